@@ -1,0 +1,149 @@
+"""The camera calibration schema shared by every dataset and system.
+
+Intrinsics are in pixels for the stored ``width`` x ``height``. ``T_body_cam`` maps camera coordinates into the
+body (IMU / robot) frame, row-major 4x4. Importers from other formats and exporters to each wrapped system's own
+format live in :mod:`harness.calibration_io`.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from harness.errors import CalibrationError
+
+
+class DistortionModel(str, Enum):
+    none = "none"
+    radtan = "radtan"  # k1 k2 p1 p2 [k3], OpenCV plumb-bob
+    equidistant = "equidistant"  # k1 k2 k3 k4, Kannala-Brandt / OpenCV fisheye
+    fov = "fov"  # omega, Devernay-Faugeras (ATAN)
+
+
+_N_COEFFS: dict[DistortionModel, tuple[int, ...]] = {
+    DistortionModel.none: (0,),
+    DistortionModel.radtan: (4, 5),
+    DistortionModel.equidistant: (4,),
+    DistortionModel.fov: (1,),
+}
+
+
+class Calibration(BaseModel):
+    """A pinhole camera with optional distortion, for images of ``width`` x ``height`` pixels."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field("", description="Free-text name, e.g. 'EuRoC cam0'.")
+    width: int = Field(gt=0, description="Image width in pixels.")
+    height: int = Field(gt=0, description="Image height in pixels.")
+    fx: float = Field(gt=0, description="Focal length x, pixels.")
+    fy: float = Field(gt=0, description="Focal length y, pixels.")
+    cx: float = Field(description="Principal point x, pixels.")
+    cy: float = Field(description="Principal point y, pixels.")
+    distortion: DistortionModel = DistortionModel.none
+    distortion_coeffs: list[float] = Field(default_factory=list, description="Coefficients of the distortion model.")
+    fps: float | None = Field(None, gt=0, description="Nominal frame rate, Hz.")
+    T_body_cam: list[list[float]] | None = Field(None, description="4x4 body-from-camera transform, row-major.")
+    user_supplied: bool = Field(
+        False, description="True for templates whose intrinsics the user must fill in from their own calibration."
+    )
+
+    @field_validator("T_body_cam")
+    @classmethod
+    def _check_transform(cls, value: list[list[float]] | None) -> list[list[float]] | None:
+        if value is None:
+            return None
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (4, 4):
+            raise ValueError(f"T_body_cam must be 4x4, got shape {arr.shape}")
+        if not np.allclose(arr[3], [0, 0, 0, 1]):
+            raise ValueError("T_body_cam last row must be [0, 0, 0, 1]")
+        return value
+
+    @model_validator(mode="after")
+    def _check_coeffs(self) -> "Calibration":
+        allowed = _N_COEFFS[self.distortion]
+        if len(self.distortion_coeffs) not in allowed:
+            raise ValueError(
+                f"distortion '{self.distortion.value}' takes {' or '.join(map(str, allowed))} coefficients, "
+                f"got {len(self.distortion_coeffs)}"
+            )
+        return self
+
+    @property
+    def K(self) -> np.ndarray:
+        """3x3 intrinsic matrix."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def T_body_cam_matrix(self) -> np.ndarray | None:
+        return None if self.T_body_cam is None else np.asarray(self.T_body_cam, dtype=float)
+
+    def opencv_dist(self) -> np.ndarray:
+        """Distortion coefficients as OpenCV expects them for this model (empty for none)."""
+        return np.asarray(self.distortion_coeffs, dtype=float)
+
+    def resized(self, width: int, height: int) -> "Calibration":
+        """The calibration for the image resized to ``width`` x ``height`` (pixel-centre convention)."""
+        sx, sy = width / self.width, height / self.height
+        return self.model_copy(
+            update={
+                "width": width,
+                "height": height,
+                "fx": self.fx * sx,
+                "fy": self.fy * sy,
+                "cx": (self.cx + 0.5) * sx - 0.5,
+                "cy": (self.cy + 0.5) * sy - 0.5,
+            }
+        )
+
+    def cropped(self, x0: int, y0: int, width: int, height: int) -> "Calibration":
+        """The calibration for the crop whose top-left pixel is (x0, y0)."""
+        if x0 < 0 or y0 < 0 or x0 + width > self.width or y0 + height > self.height:
+            raise CalibrationError(
+                f"crop {width}x{height}+{x0}+{y0} lies outside the {self.width}x{self.height} image"
+            )
+        return self.model_copy(update={"width": width, "height": height, "cx": self.cx - x0, "cy": self.cy - y0})
+
+    def check_image_size(self, width: int, height: int, source: str | Path) -> None:
+        """Raise :class:`CalibrationError` naming both sizes if an image does not match this calibration."""
+        if (width, height) != (self.width, self.height):
+            raise CalibrationError(
+                f"image is {width}x{height} but the calibration is for {self.width}x{self.height}",
+                file=source,
+                field="width/height",
+                expected=f"{self.width}x{self.height}",
+            )
+
+    @classmethod
+    def load(cls, path: str | Path) -> "Calibration":
+        """Read our YAML schema (``calibrations/*.yaml``)."""
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except FileNotFoundError:
+            raise CalibrationError("calibration file not found", file=path) from None
+        except yaml.YAMLError as exc:
+            raise CalibrationError(f"not valid YAML: {exc}", file=path) from None
+        if not isinstance(data, dict):
+            raise CalibrationError("expected a mapping of calibration fields", file=path)
+        return cls.from_dict(data, source=path)
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str | Path | None = None) -> "Calibration":
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            loc = ".".join(str(p) for p in err["loc"]) or None
+            raise CalibrationError(err["msg"], file=source, field=loc) from None
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(yaml.safe_dump(self.model_dump(mode="json", exclude_none=True), sort_keys=False))
+        return path

@@ -1,0 +1,146 @@
+"""The canonical sequence layout the harness prepares, generates and hands to every system.
+
+::
+
+    DIR/images/000000.png ...   8-bit grey or BGR PNG, in time order
+    DIR/times.txt               one timestamp per line, seconds (%.9f), one line per image in sorted order
+    DIR/calibration.yaml        harness.calibration.Calibration
+    DIR/groundtruth.tum         optional: world-from-camera poses, TUM format
+    DIR/gps.csv                 optional: timestamp,latitude,longitude,altitude,horizontal_accuracy_m
+    DIR/manifest.json           optional: provenance (source, generator parameters)
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+
+import cv2
+import numpy as np
+
+from harness.calibration import Calibration
+from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
+from harness.errors import DatasetError, FrameReadError
+
+IMAGES = "images"
+TIMES = "times.txt"
+CALIBRATION = "calibration.yaml"
+GROUND_TRUTH = "groundtruth.tum"
+GPS = "gps.csv"
+MANIFEST = "manifest.json"
+
+
+def is_canonical(path: Path) -> bool:
+    return (path / IMAGES).is_dir() and (path / TIMES).is_file() and (path / CALIBRATION).is_file()
+
+
+def read_times(path: Path) -> np.ndarray:
+    """One timestamp in seconds per non-empty line (KITTI ``times.txt`` style)."""
+    if not path.is_file():
+        raise DatasetError("times file not found", file=path, expected="one timestamp in seconds per line")
+    values = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        try:
+            values.append(float(line.split()[0]))
+        except ValueError:
+            raise DatasetError(
+                f"line {lineno}: '{line}' is not a timestamp", file=path, field="timestamp", expected="seconds"
+            ) from None
+    return check_timestamps(np.asarray(values), path)
+
+
+class ImageListSource(FrameSource):
+    """Frames from an explicit list of image files with their timestamps."""
+
+    def __init__(self, path: Path, files: list[Path], timestamps_s: np.ndarray, flags: int = cv2.IMREAD_UNCHANGED):
+        if len(files) != len(timestamps_s):
+            raise DatasetError(
+                f"{len(files)} images but {len(timestamps_s)} timestamps", file=path, field="timestamps"
+            )
+        if not files:
+            raise DatasetError("no images found", file=path)
+        self.path = path
+        self.files = files
+        self._t = check_timestamps(timestamps_s, path)
+        self._flags = flags
+
+    def timestamps_s(self) -> np.ndarray:
+        return self._t
+
+    def read(self, indices: np.ndarray) -> Iterator[tuple[int, np.ndarray | FrameReadError]]:
+        for i in indices:
+            f = self.files[int(i)]
+            img = cv2.imread(str(f), self._flags)
+            if img is None:
+                yield int(i), FrameReadError("image cannot be read or decoded", file=f)
+                continue
+            if img.dtype != np.uint8:
+                img = cv2.convertScaleAbs(img, alpha=255.0 / 65535.0) if img.dtype == np.uint16 else img.astype(np.uint8)
+            if img.ndim == 3 and img.shape[2] == 4:
+                img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+            yield int(i), img
+
+
+def read_canonical(path: Path, name: str = "") -> Sequence:
+    """Open a directory in the canonical layout."""
+    path = Path(path)
+    files = sorted((path / IMAGES).glob("*.png")) + sorted((path / IMAGES).glob("*.jpg"))
+    files.sort()
+    t = read_times(path / TIMES)
+    cal = Calibration.load(path / CALIBRATION)
+    gt = None
+    if (path / GROUND_TRUTH).is_file():
+        from harness.traj.io import read_tum
+
+        gt = read_tum(path / GROUND_TRUTH)
+    gps = None
+    if (path / GPS).is_file():
+        from harness.traj.gps_io import read_gps_csv
+
+        gps = read_gps_csv(path / GPS)
+    return Sequence(ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps)
+
+
+class CanonicalWriter:
+    """Writes a sequence into the canonical layout frame by frame; times and calibration are written on close.
+
+    Use as a context manager; on an exception nothing is marked complete (no ``times.txt``), so a half-written
+    directory is never mistaken for a finished one.
+    """
+
+    def __init__(self, path: Path, calibration: Calibration, png_compression: int = 3):
+        self.path = Path(path)
+        (self.path / IMAGES).mkdir(parents=True, exist_ok=True)
+        self.calibration = calibration
+        self._times: list[float] = []
+        self._params = [cv2.IMWRITE_PNG_COMPRESSION, png_compression]
+
+    def write(self, timestamp_s: float, image: np.ndarray) -> None:
+        if image.shape[1] != self.calibration.width or image.shape[0] != self.calibration.height:
+            self.calibration.check_image_size(image.shape[1], image.shape[0], self.path / IMAGES)
+        name = self.path / IMAGES / f"{len(self._times):06d}.png"
+        if not cv2.imwrite(str(name), image, self._params):
+            raise DatasetError("cannot write image", file=name)
+        self._times.append(float(timestamp_s))
+
+    def write_manifest(self, manifest: dict) -> None:
+        (self.path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+
+    def close(self) -> None:
+        check_timestamps(np.asarray(self._times), self.path / TIMES)
+        self.calibration.save(self.path / CALIBRATION)
+        tmp = self.path / (TIMES + ".tmp")
+        tmp.write_text("".join(f"{t:.9f}\n" for t in self._times))
+        tmp.replace(self.path / TIMES)
+
+    def __enter__(self) -> "CanonicalWriter":
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+        if exc_type is None:
+            self.close()

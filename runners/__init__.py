@@ -1,0 +1,1 @@
+"""One adapter per SLAM system, and the registry that names them."""
