@@ -1,9 +1,80 @@
-"""CLI commands of this area (filled in by its owner)."""
+"""CLI: `harness build` (system images through the docker SDK) and `harness systems` (what can run here)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import typer
 
 
 def register(app: typer.Typer) -> None:
-    """Add this area's commands to the root app."""
+    """Add `build` and `systems` to the root app."""
+
+    @app.command("build")
+    def build(
+        system: str = typer.Option(..., "--system", "-s", help="System whose docker/<system>/ image to build."),
+        source: Path | None = typer.Option(
+            None, "--source", help="Local upstream checkout(s): builds offline (only Debian packages are fetched)."
+        ),
+        tag: str | None = typer.Option(None, "--tag", "-t", help="Image tag (default: the tag the runner uses)."),
+        no_cache: bool = typer.Option(False, "--no-cache", help="Rebuild every layer."),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="Show only the build steps, not every log line."),
+    ) -> None:
+        """Build a system's container image, streaming the build log."""
+        from rich.console import Console
+        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        from harness.backends.docker_build import build_image, default_tag
+
+        console = Console()
+        with Progress(
+            SpinnerColumn(), TextColumn("[bold]{task.description}"), TimeElapsedColumn(), console=console,
+            transient=True,
+        ) as progress:  # fmt: skip
+            task = progress.add_task(f"building {tag or default_tag(system)}", total=None)
+
+            def on_log(line: str) -> None:
+                if line.startswith("Step "):
+                    progress.update(task, description=line[:100])
+                    progress.console.print(f"[cyan]{line}[/cyan]", highlight=False, markup=True)
+                elif not quiet and line.strip():
+                    progress.console.print(line, highlight=False, markup=False, style="dim")
+
+            result = build_image(system, source=source, tag=tag, on_log=on_log, nocache=no_cache)
+        console.print(
+            f"built [bold]{result.tag}[/bold] ({result.image_id[:19]}) in {result.seconds:.0f} s; "
+            f"upstream {result.labels.get('org.forest-slam-harness.upstream-ref', '?')}",
+            highlight=False,
+        )
+
+    @app.command("systems")
+    def systems() -> None:
+        """List every system, its backends and whether its binary/wheel or image is present."""
+        from rich.console import Console
+        from rich.table import Table
+
+        from harness.backends.docker_build import system_statuses
+
+        def short(reason: str | None, ok: str) -> str:
+            if reason is None:
+                return f"[green]{ok}[/green]"
+            for key, text in (("no local", "-"), ("no docker", "-"), ("not built", "not built"),
+                              ("unreachable", "no engine"), ("not on PATH", "no driver"),
+                              ("not installed", "not installed")):  # fmt: skip
+                if key in reason:
+                    return f"[yellow]{text}[/yellow]" if text != "-" else "-"
+            return f"[yellow]{reason[:40]}[/yellow]"
+
+        rows = system_statuses()
+        table = Table(title="systems")
+        for col in ("system", "backends", "local", "docker", "image", "upstream"):
+            table.add_column(col, overflow="fold")
+        for row in rows:
+            table.add_row(row.system, ",".join(row.backends), short(row.local, "ready"),
+                          short(row.docker, "image present"), row.image or "-", row.image_ref or "-")  # fmt: skip
+        console = Console()
+        console.print(table)
+        for row in rows:
+            for backend, reason in (("local", row.local), ("docker", row.docker)):
+                if reason and not reason.startswith("no ") and backend in row.backends:
+                    console.print(f"[dim]{row.system} ({backend}): {reason}[/dim]", highlight=False)

@@ -1,9 +1,143 @@
-"""CLI commands of this area (filled in by its owner)."""
+"""``harness datasets`` and ``harness dataset info|prepare|fetch``: thin commands over harness.datasets."""
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterator, Optional
+
 import typer
+
+dataset_app = typer.Typer(help="Inspect, prepare and download datasets.", no_args_is_help=True)
+
+
+@contextmanager
+def _progress_bar(description: str, bytes_mode: bool = False) -> Iterator:
+    """A rich progress bar shown from the first update on; yields a callback ``(done, total)``."""
+    from rich.progress import (BarColumn, DownloadColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeRemainingColumn, TransferSpeedColumn)
+
+    cols = [TextColumn("{task.description}"), BarColumn()]
+    cols += [DownloadColumn(), TransferSpeedColumn()] if bytes_mode else [MofNCompleteColumn()]
+    cols.append(TimeRemainingColumn())
+    state: dict = {}
+
+    def update(done: int, total: int | None) -> None:
+        if "bar" not in state:
+            state["bar"] = Progress(*cols)
+            state["bar"].start()
+            state["task"] = state["bar"].add_task(description, total=total)
+        state["bar"].update(state["task"], completed=done, total=total)
+
+    try:
+        yield update
+    finally:
+        if "bar" in state:
+            state["bar"].stop()
+
+
+def _catalog() -> None:
+    """List the catalog with what is available locally."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from harness.datasets.info import catalog_status
+    from harness.settings import data_root
+
+    table = Table(title=f"Datasets (data root {data_root()})")
+    for col in ("name", "format", "fps", "resolution", "ground truth", "gps", "status", "get it"):
+        table.add_column(col, overflow="fold", no_wrap=col == "name")
+    for r in catalog_status():
+        get = "generated" if r.format == "synthetic" else ("fetch" if r.url else "bring your own")
+        table.add_row(r.name, r.format, f"{r.fps:g}", r.resolution, r.ground_truth.split(" (")[0],
+                      "yes" if r.gps else "no", r.status, get)
+    Console().print(table)
+
+
+def info(
+    dataset: str = typer.Argument(..., help="Catalog name or path in any supported layout."),
+    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
+    topic: Optional[str] = typer.Option(None, help="Image topic of a rosbag."),
+    calibration: Optional[Path] = typer.Option(None, help="Calibration YAML overriding the dataset's."),
+) -> None:
+    """Format, frame count, duration, resolution, fps, calibration, ground truth / GPS of a dataset."""
+    from harness.datasets.info import dataset_info
+
+    opts: dict = {}
+    if topic:
+        opts["topic"] = topic
+    if calibration:
+        opts["calibration"] = calibration
+    inf = dataset_info(dataset, **opts)
+    if json_out:
+        typer.echo(inf.model_dump_json(indent=2))
+        return
+    typer.echo(_format_info(inf))
+
+
+def _format_info(inf) -> str:  # noqa: ANN001 - DatasetInfo
+    lines = [f"name:          {inf.name}", f"format:        {inf.format}", f"path:          {inf.path}"]
+    if not inf.prepared:
+        lines += ["prepared:      no", f"resolution:    {inf.width}x{inf.height} (catalog)", f"fps:           {inf.fps:g} (catalog)",
+                  f"source:        {inf.source}", f"how to get:    {inf.how_to_get}"]
+        return "\n".join(lines)
+    c = inf.calibration
+    dist = c["distortion"] + (f" {c['distortion_coeffs']}" if c["distortion_coeffs"] else "")
+    lines += [
+        f"frames:        {inf.frames}",
+        f"duration:      {inf.duration_s:.3f} s",
+        f"resolution:    {inf.width}x{inf.height}",
+        f"fps:           {inf.fps:.3f}" if inf.fps else "fps:           -",
+        f"calibration:   {c['name']}: fx {c['fx']:g} fy {c['fy']:g} cx {c['cx']:g} cy {c['cy']:g}, {dist}"
+        + (" [USER-SUPPLIED TEMPLATE/PLACEHOLDER]" if c["user_supplied"] else "")
+        + (", T_body_cam" if c["T_body_cam"] else ""),
+        f"ground truth:  {inf.ground_truth_poses} poses" if inf.ground_truth_poses else "ground truth:  none",
+        f"gps:           {inf.gps_fixes} fixes" if inf.gps_fixes else "gps:           none",
+    ]
+    if inf.extras:
+        lines.append("extras:        " + ", ".join(f"{k}={v}" for k, v in inf.extras.items()))
+    return "\n".join(lines)
+
+
+def prepare(
+    name: str = typer.Argument(..., help="Catalog name."),
+    from_path: Optional[Path] = typer.Option(None, "--from", help="Your download: folder, archive, video or bag."),
+    link: bool = typer.Option(False, "--link", help="Record a pointer to the data instead of converting it."),
+    calibration: Optional[Path] = typer.Option(None, help="Calibration YAML (our schema) for the camera."),
+    split_s: Optional[float] = typer.Option(None, "--split-s", help="SFU: seconds from start where the canopy begins."),
+    topic: Optional[str] = typer.Option(None, help="Image topic of a rosbag."),
+    fps: Optional[float] = typer.Option(None, help="Image folder / video: assume t = index / fps."),
+    times: Optional[Path] = typer.Option(None, help="Image folder: times file (one line per image)."),
+    camera: Optional[str] = typer.Option(None, help="Camera folder (EuRoC cam0, KITTI image_0, SFU folder name)."),
+    overwrite: bool = typer.Option(False, help="Replace an already prepared copy."),
+) -> None:
+    """Turn a download into the canonical layout under the data root (or record a pointer with --link)."""
+    from harness.datasets.prepare import prepare_dataset
+
+    given = {"topic": topic, "fps": fps, "times": times, "camera": camera}
+    opts = {k: v for k, v in given.items() if v is not None}
+    with _progress_bar(f"prepare {name}") as update:
+        out = prepare_dataset(name, from_path, update, link=link, calibration=calibration, split_s=split_s,
+                              overwrite=overwrite, **opts)
+    typer.echo(f"prepared {name}: {out}")
+
+
+def fetch(
+    name: str = typer.Argument(..., help="Catalog name with a download URL."),
+    timeout: float = typer.Option(10.0, help="Seconds to wait for the server before giving up."),
+) -> None:
+    """Download (resumable, checksummed) and prepare a dataset."""
+    from harness.datasets.fetch import fetch_dataset
+
+    with _progress_bar(f"download {name}", bytes_mode=True) as dl, _progress_bar(f"prepare {name}") as prep:
+        out = fetch_dataset(name, dl, timeout_s=timeout, prepare_progress=prep)
+    typer.echo(f"fetched {name}: {out}")
 
 
 def register(app: typer.Typer) -> None:
     """Add this area's commands to the root app."""
+    app.command("datasets", help="List the dataset catalog with what is available locally.")(_catalog)
+    dataset_app.command("info")(info)
+    dataset_app.command("prepare")(prepare)
+    dataset_app.command("fetch")(fetch)
+    app.add_typer(dataset_app, name="dataset")

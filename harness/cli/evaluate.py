@@ -1,9 +1,165 @@
-"""CLI commands of this area (filled in by its owner)."""
+"""``harness eval traj`` and ``harness eval gps``: thin wrappers over :mod:`harness.traj.api`."""
 
 from __future__ import annotations
+
+import json
+from enum import Enum
+from pathlib import Path
+from typing import Any
 
 import typer
 
 
+class _Fmt(str, Enum):
+    tum = "tum"
+    kitti = "kitti"
+    euroc = "euroc"
+
+
+class _Align(str, Enum):
+    none = "none"
+    se3 = "se3"
+    sim3 = "sim3"
+    posyaw = "posyaw"
+    origin = "origin"
+
+
+class _DeltaUnit(str, Enum):
+    frames = "frames"
+    m = "m"
+
+
+class _GpsFmt(str, Enum):
+    csv = "csv"
+    navsat = "navsat"
+    nmea = "nmea"
+    bag = "bag"
+
+
+def _stats_rows(table: Any, name: str, st: dict[str, float], unit: str) -> None:
+    table.add_row(f"{name} {unit}", *(f"{st[k]:.4g}" for k in ("rmse", "mean", "median", "std", "min", "max")))
+
+
+def _stats_table(title: str) -> Any:
+    from rich.table import Table
+
+    from rich import box
+
+    t = Table(title=title, box=box.SIMPLE_HEAD)
+    t.add_column("metric", no_wrap=True)
+    for k in ("rmse", "mean", "median", "std", "min", "max"):
+        t.add_column(k, justify="right", no_wrap=True)
+    return t
+
+
+def traj(
+    ref: Path = typer.Argument(..., help="Reference trajectory file (world-from-camera)."),
+    est: Path = typer.Argument(..., help="Estimated trajectory file."),
+    ref_format: _Fmt | None = typer.Option(None, "--ref-format", help="Reference format (default: detected)."),
+    est_format: _Fmt | None = typer.Option(None, "--est-format", help="Estimate format (default: detected)."),
+    ref_times: Path | None = typer.Option(None, "--ref-times", help="Times file for a KITTI reference."),
+    est_times: Path | None = typer.Option(None, "--est-times", help="Times file for a KITTI estimate."),
+    align: _Align = typer.Option(_Align.sim3, "--align", help="Alignment of the estimate onto the reference."),
+    n_align: int | None = typer.Option(None, "--n-align", help="Align on the first N matched poses only."),
+    t_max_diff: float = typer.Option(0.01, "--t-max-diff", help="Max |dt| (s) to associate two poses."),
+    t_offset: float = typer.Option(0.0, "--t-offset", help="Seconds added to the estimate's timestamps."),
+    delta: float = typer.Option(1.0, "--delta", help="RPE delta, in --delta-unit."),
+    delta_unit: _DeltaUnit = typer.Option(_DeltaUnit.frames, "--delta-unit", help="RPE delta unit."),
+    all_pairs: bool = typer.Option(False, "--all-pairs", help="RPE over all pairs instead of consecutive ones."),
+    interpolate: bool = typer.Option(False, "--interpolate", help="Sample REF at EST's times (linear + slerp) "
+                                     "instead of nearest-timestamp association (low-rate references)."),
+    strict: bool = typer.Option(False, "--strict-timestamps", help="Refuse duplicate timestamps."),
+    kitti: bool = typer.Option(False, "--kitti", help="Also KITTI 100-800 m relative errors (with --extended)."),
+    extended: bool = typer.Option(False, "--extended", help="Add rotation errors and pair counts to the JSON."),
+    as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
+) -> None:
+    """APE and RPE of EST against REF, evo-identical (APE/RPE translation in metres)."""
+    from rich.console import Console
+
+    from harness.traj.api import evaluate_trajectory
+    from harness.traj.io import read_trajectory
+
+    r = read_trajectory(ref, ref_format.value if ref_format else None, ref_times, allow_duplicates=not strict)
+    e = read_trajectory(est, est_format.value if est_format else None, est_times, allow_duplicates=not strict)
+    res = evaluate_trajectory(
+        r, e, align.value, t_max_diff, t_offset, delta, delta_unit.value, all_pairs,
+        n_align=n_align, kitti=kitti, interpolate_ref=interpolate, ref_name=str(ref), est_name=str(est),
+    )
+    if as_json:
+        typer.echo(json.dumps(res.to_json(extended or kitti)))
+        return
+    console = Console()
+    console.print(f"{ref} ({res.n_ref} poses) vs {est} ({res.n_est} poses): {res.n_matched} matched "
+                  f"(|dt| <= {t_max_diff} s), alignment {align.value}, scale {res.alignment.scale:.6f}")
+    pairs = f"RPE: delta {delta:g} {delta_unit.value}, {'all' if all_pairs else 'consecutive'} pairs ({res.n_rpe_pairs})"
+    tab = _stats_table(f"errors after {align.value} alignment; {pairs}")
+    _stats_rows(tab, "APE", res.ape.to_dict(), "m")
+    _stats_rows(tab, "APE", res.ape_rotation_deg.to_dict(), "deg")
+    _stats_rows(tab, "RPE", res.rpe.to_dict(), "m")
+    _stats_rows(tab, "RPE", res.rpe_rotation_deg.to_dict(), "deg")
+    console.print(tab)
+    if res.kitti is not None:
+        console.print(f"KITTI relative errors: {res.kitti.t_err_pct_mean:.3f} % translation, "
+                      f"{res.kitti.r_err_deg_per_100m_mean:.4f} deg/100 m rotation")
+
+
+def gps(
+    gps_file: Path = typer.Argument(..., metavar="GPS", help="GPS fixes: our CSV, navsat CSV, NMEA or a ROS bag."),
+    est: Path = typer.Argument(..., help="Estimated trajectory file."),
+    gps_format: _GpsFmt | None = typer.Option(None, "--gps-format", help="GPS format (default: detected)."),
+    topic: str | None = typer.Option(None, "--topic", help="NavSatFix topic when the bag has several."),
+    est_format: _Fmt | None = typer.Option(None, "--est-format", help="Estimate format (default: detected)."),
+    est_times: Path | None = typer.Option(None, "--est-times", help="Times file for a KITTI estimate."),
+    window_m: float = typer.Option(50.0, "--window-m", help="Scale window length, metres of GPS path."),
+    stride_m: float | None = typer.Option(None, "--stride-m", help="Window stride in metres (default: half)."),
+    horizontal: bool = typer.Option(False, "--horizontal", help="Score east/north only (ignore altitude)."),
+    t_offset: float = typer.Option(0.0, "--t-offset", help="Seconds added to the estimate's timestamps."),
+    max_gap_s: float = typer.Option(2.0, "--max-gap-s", help="Do not interpolate GPS across longer gaps."),
+    unweighted: bool = typer.Option(False, "--unweighted", help="Ignore the fixes' reported accuracy."),
+    as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
+) -> None:
+    """Global Sim(3) ATE, scale per window and scale drift of EST against GPS fixes."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from harness.traj.api import evaluate_gps
+    from harness.traj.gps_io import read_gps
+    from harness.traj.io import read_trajectory
+
+    fixes = read_gps(gps_file, gps_format.value if gps_format else None, topic=topic)
+    e = read_trajectory(est, est_format.value if est_format else None, est_times)
+    res = evaluate_gps(fixes, e, window_m, horizontal, stride_m=stride_m, t_offset=t_offset, max_gap_s=max_gap_s,
+                       weighted=not unweighted, gps_name=str(gps_file), est_name=str(est))
+    out = res.to_json()
+    if as_json:
+        typer.echo(json.dumps(out))
+        return
+    console = Console()
+    console.print(f"{gps_file}: {res.n_fixes} fixes ({res.n_rejected} rejected); {est}: {res.n_matched} poses "
+                  f"matched; {'horizontal' if horizontal else '3-D'} Sim(3) scale {res.alignment.scale:.6f}")
+    tab = _stats_table("error against GPS")
+    _stats_rows(tab, "APE", out["ape_sim3"], "m")
+    console.print(tab)
+    floor = res.gps_error_floor_m
+    console.print(f"GPS error floor (RMS of reported 1-sigma accuracy): {'unknown' if floor is None else f'{floor:.3f} m'}")
+    if res.drift is None:
+        console.print(f"no scale drift: {res.note}")
+        return
+    d = res.drift
+    wt = Table(title=f"scale per {d.window_m:g} m window (stride {d.stride_m:g} m)")
+    for c in ("start m", "poses", "scale"):
+        wt.add_column(c, justify="right")
+    for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
+        wt.add_row(f"{s0:.1f}", str(int(n)), "-" if not sc == sc else f"{sc:.5f}")
+    console.print(wt)
+    console.print(f"scale drift {d.drift_pct_per_100m:+.3f} %/100 m (95 % CI {d.drift_pct_per_100m_low:+.3f}.."
+                  f"{d.drift_pct_per_100m_high:+.3f}), last/first window {d.ratio_last_first:.4f}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add this area's commands to the root app."""
+    """Add the ``eval`` sub-app (traj, gps) to the root app."""
+    sub = typer.Typer(help="Score trajectories: APE/RPE against ground truth, scale drift against GPS.",
+                      no_args_is_help=True)
+    sub.command("traj")(traj)
+    sub.command("gps")(gps)
+    app.add_typer(sub, name="eval")

@@ -1,9 +1,126 @@
-"""CLI commands of this area (filled in by its owner)."""
+"""CLI of the experiments area: ``harness sweep``, ``harness report``, ``harness nightly``."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import typer
 
 
 def register(app: typer.Typer) -> None:
     """Add this area's commands to the root app."""
+    app.command("sweep")(sweep)
+    app.command("report")(report)
+    app.command("nightly")(nightly)
+
+
+def sweep(
+    file: Path = typer.Argument(..., help="Experiment YAML (experiments/*.yaml)."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Sweep directory [default: $HARNESS_RUNS/sweeps/NAME]."),
+    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes (0: in this process)."),
+    scheduler: str | None = typer.Option(
+        None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT (instead of local workers)."
+    ),
+    resume: bool = typer.Option(True, "--resume/--no-resume", help="Skip runs already finished in the directory."),
+    retry_failed: bool = typer.Option(
+        False, "--retry-failed", help="Redo runs that crashed, timed out, ran out of memory or wrote bad output."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Run every system x dataset x parameter x repeat of an experiment, skipping finished runs."""
+    from rich.console import Console
+
+    from harness.experiments.config import load_experiment
+    from harness.experiments.sweep import run_sweep
+    from harness.settings import runs_root
+
+    experiment = load_experiment(file)
+    out_dir = out or runs_root() / "sweeps" / experiment.name
+    result = run_sweep(
+        experiment, out_dir, workers=workers, scheduler=scheduler, resume=resume, retry_failed=retry_failed,
+        progress=not quiet, base_dir=file.resolve().parent,
+    )
+    counts = ", ".join(f"{s} {n}" for s, n in sorted(result.counts.items())) or "none"
+    console = Console()
+    console.print(
+        f"sweep {experiment.name}: {result.planned} planned, {result.skipped} already finished, "
+        f"{result.executed} run ({counts}) -> {result.sweep_dir}",
+        highlight=False,
+    )
+    for key, message in result.errors:
+        console.print(f"[red]run {key} raised:[/red] {message}", highlight=False)
+    if result.errors:
+        raise typer.Exit(1)
+
+
+def report(
+    sweep_dir: Path = typer.Argument(..., help="A sweep directory written by `harness sweep`."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Report directory [default: SWEEP_DIR/report]."),
+) -> None:
+    """Write report.html and report.md: comparison table, box plots, trajectories, timelines, failed runs."""
+    from harness.experiments.report import write_report
+
+    result = write_report(sweep_dir, out or sweep_dir / "report")
+    typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures) and {result.markdown}")
+
+
+def nightly(
+    file: Path = typer.Argument(..., help="Regression suite (e.g. experiments/nightly.yaml)."),
+    baseline: str = typer.Option(..., "--baseline", help="Baseline name in the results database."),
+    update_baseline: bool = typer.Option(
+        False, "--update-baseline", help="Save this night's runs as the baseline (after comparing with the old one)."
+    ),
+    root: Path | None = typer.Option(
+        None, "--root", help="Nightly root holding runs.sqlite and one sweep per night "
+        "[default: $HARNESS_RUNS/nightly/NAME]."
+    ),
+    junit: Path | None = typer.Option(None, "--junit", help="Write JUnit XML here for CI systems."),
+    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes."),
+    scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+) -> None:
+    """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression."""
+    from harness.experiments.nightly import run_nightly
+
+    result = run_nightly(
+        file, baseline, root=root, update_baseline=update_baseline, workers=workers, scheduler=scheduler,
+        junit_path=junit, progress=not quiet,
+    )
+    _print_nightly(result)
+    if result.regressed and not update_baseline:
+        raise typer.Exit(1)
+
+
+def _print_nightly(result: object) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    from harness.experiments.nightly import NightlyResult
+
+    assert isinstance(result, NightlyResult)
+    console = Console()
+    if result.compared:
+        table = Table(title=f"nightly {result.experiment} vs baseline '{result.baseline}'")
+        for col in ("arm", "metric", "better", "baseline", "band", "now", "n", "verdict"):
+            table.add_column(col, justify="right" if col in ("baseline", "band", "now", "n") else "left")
+        colour = {"pass": "green", "regressed": "red", "missing": "red", "improved": "cyan", "new": "yellow"}
+        for c in result.checks:
+            table.add_row(
+                c.arm_id, c.metric, c.direction, f"{c.baseline_median:.4g}", f"[{c.low:.4g}, {c.high:.4g}]",
+                f"{c.current_median:.4g}", f"{c.n_current}/{c.n_baseline}",
+                f"[{colour.get(c.verdict, 'white')}]{c.verdict}[/]",
+            )
+        console.print(table)
+        console.print(
+            f"{result.count('pass')} pass, {result.count('regressed') + result.count('missing')} regressed, "
+            f"{result.count('improved')} improved, {result.count('new')} new; "
+            f"versions now {result.current_versions}, baseline {result.baseline_versions}",
+            highlight=False,
+        )
+    for key, message in result.errors:
+        console.print(f"[red]run {key} raised:[/red] {message}", highlight=False)
+    if result.baseline_updated:
+        console.print(f"baseline '{result.baseline}' saved in {result.database}", highlight=False)
+    if result.junit_path:
+        console.print(f"JUnit XML: {result.junit_path}", highlight=False)
+    console.print(f"runs: {result.sweep_dir}", highlight=False)

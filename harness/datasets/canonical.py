@@ -30,6 +30,7 @@ CALIBRATION = "calibration.yaml"
 GROUND_TRUTH = "groundtruth.tum"
 GPS = "gps.csv"
 MANIFEST = "manifest.json"
+EXTRAS = {"camera_txt": "camera.txt", "pcalib": "pcalib.txt", "vignette": "vignette.png"}  # kept for DSO
 
 
 def is_canonical(path: Path) -> bool:
@@ -103,7 +104,10 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
         from harness.traj.gps_io import read_gps_csv
 
         gps = read_gps_csv(path / GPS)
-    return Sequence(ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps)
+    extras = {key: path / fname for key, fname in EXTRAS.items() if (path / fname).is_file()}
+    return Sequence(
+        ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps, extras=extras
+    )
 
 
 class CanonicalWriter:

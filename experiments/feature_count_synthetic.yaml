@@ -1,0 +1,18 @@
+# Stand-in for feature_count.yaml that runs on this machine: ORB-SLAM3 (pyorbslam3) with 1000 against 3000 ORB
+# features on the two synthetic forest presets, 5 repeats per arm (20 runs, ~2-4 minutes on 2 cores with -j 2).
+name: feature_count_synthetic
+description: >
+  ORB features per image, 1000 vs 3000, for ORB-SLAM3 on the synthetic forest and trail sequences (generated on
+  first use), five repeats per arm.
+systems: [orbslam3]
+datasets: [synthetic_forest, synthetic_trail]
+grid:
+  n_features: [1000, 3000]
+repeats: 5
+input:
+  head: 150
+timeout_s: 600
+memory_limit_mb: 4096
+appearance: true
+metrics: [tracked_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
+          ms_per_frame_median]

@@ -1,0 +1,88 @@
+"""A per-sequence table computed once per dataset identity and settings, cached under the harness cache."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from harness import settings as harness_settings
+from harness.appearance.parallel import ProgressFn
+from harness.appearance.pipeline import FRAMES_CSV, run_appearance
+from harness.appearance.settings import CONVENTIONS_VERSION, AppearanceSettings
+from harness.appearance.table import AppearanceTable, read_frames_csv
+from harness.datasets.sequence import Sequence
+
+log = logging.getLogger(__name__)
+
+
+def dataset_identity(seq: Sequence) -> dict[str, object]:
+    """What identifies the images of ``seq``: the resolved source path, the frame count, a hash of the timestamps,
+    the calibration of the images it yields and its transforms (count) and grey flag."""
+    t = np.ascontiguousarray(seq.timestamps_s, dtype=np.float64)
+    return {
+        "source": str(Path(seq.source.path).resolve()),
+        "n_frames": len(t),
+        "timestamps_sha256": hashlib.sha256(t.tobytes()).hexdigest(),
+        "calibration": seq.calibration.model_dump(mode="json"),
+        "n_transforms": len(seq.transforms),
+        "grey": seq.grey_output,
+    }
+
+
+def cache_key(seq: Sequence, settings: AppearanceSettings) -> str:
+    """16 hex digits hashing the dataset identity, the settings and the conventions version."""
+    payload = {
+        "conventions_version": CONVENTIONS_VERSION,
+        "dataset": dataset_identity(seq),
+        "settings": settings.model_dump(mode="json"),
+    }
+    return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def cache_dir(seq: Sequence, settings: AppearanceSettings, cache_root: Path | None = None) -> Path:
+    root = Path(cache_root) if cache_root is not None else harness_settings.cache_root()
+    return root / "appearance" / cache_key(seq, settings)
+
+
+def cached_statistics(
+    seq: Sequence,
+    settings: AppearanceSettings | None = None,
+    cache_root: Path | None = None,
+    workers: int = 1,
+    progress: ProgressFn | None = None,
+) -> AppearanceTable:
+    """The appearance table of ``seq`` under ``settings`` (default: the paper's, fps 10, skip 30), computed on first
+    use and then read from ``<cache_root>/appearance/<key>/frames.csv`` (default root: harness.settings.cache_root()).
+
+    The directory is written completely in a temporary sibling and renamed into place, so an interrupted run never
+    leaves a partial table behind. For per-frame joins to a SLAM run use ``AppearanceSettings(fps=None, skip=0)``.
+    """
+    settings = settings or AppearanceSettings()
+    final = cache_dir(seq, settings, cache_root)
+    if (final / FRAMES_CSV).is_file():
+        log.info("appearance cache hit: %s", final)
+        return read_frames_csv(final / FRAMES_CSV)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+    try:
+        result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
+        (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
+        try:
+            os.rename(tmp, final)
+        except OSError:  # another process finished first: keep its table
+            if not (final / FRAMES_CSV).is_file():
+                raise
+            shutil.rmtree(tmp, ignore_errors=True)
+            return read_frames_csv(final / FRAMES_CSV)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("appearance table cached: %s", final)
+    return result.table

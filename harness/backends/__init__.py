@@ -1,0 +1,1 @@
+"""Backends that execute a runner's :class:`runners.base.ExecRequest`: ``local`` (child process) and ``docker``."""

@@ -1,0 +1,355 @@
+"""Building the system images under ``docker/<system>/`` through the docker SDK.
+
+The build context is assembled in memory: the files of ``docker/<system>/``, ``common/`` (the drivers' shared C++
+I/O header, ``docker/common/``), ``harness-src/`` (this harness package and its ``requirements.txt``, for the
+images that run a python child) ``host-ca/`` (extra CA certificates of this site, see :func:`build_ca_certificates`) and
+``upstream/<component>/`` (a local source checkout given with ``--source``;
+empty otherwise, and the Dockerfile then clones the pinned commit). Builds use ``network_mode="host"`` (apt, PyPI,
+git); with ``--source`` the classic images need nothing from the network but Debian packages.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import subprocess
+import tarfile
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from harness import __version__
+from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION, client
+from harness.errors import DockerError
+
+log = logging.getLogger(__name__)
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DOCKER_DIR = REPO_ROOT / "docker"
+_EXCLUDE_PARTS = {"__pycache__", ".git", ".pytest_cache", ".mypy_cache", "build", "runs"}
+
+
+@dataclass(frozen=True)
+class Component:
+    """One upstream repository an image is built from: ``name`` is its directory under ``upstream/`` (and under
+    ``--source PATH``), ``arg`` the prefix of its build args ``<arg>_URL`` / ``<arg>_REF``."""
+
+    name: str
+    url: str
+    ref: str
+    arg: str
+
+
+@dataclass(frozen=True)
+class ImageSpec:
+    system: str
+    components: tuple[Component, ...] = ()
+    needs_harness: bool = False
+    build_args: dict[str, str] = field(default_factory=dict)
+    note: str = ""
+
+    @property
+    def upstream_ref(self) -> str:
+        if not self.components:
+            return ",".join(f"{k}={v}" for k, v in self.build_args.items()) or "debian"
+        return ",".join(f"{c.name}@{c.ref[:12]}" for c in self.components)
+
+
+IMAGE_SPECS: dict[str, ImageSpec] = {
+    "orbslam3": ImageSpec("orbslam3", needs_harness=True, build_args={"PYORBSLAM3_VERSION": "0.1.1"}),
+    "colmap": ImageSpec("colmap", needs_harness=True, build_args={"COLMAP": "debian-bookworm-3.8"}),
+    "orbslam2": ImageSpec(
+        "orbslam2",
+        (Component("ORB_SLAM2", "https://github.com/raulmur/ORB_SLAM2.git",
+                   "f2e6f51cdc8d067655d90a78c06261378e07e8f3", "ORBSLAM2"),),
+    ),
+    "dso": ImageSpec(
+        "dso",
+        (Component("dso", "https://github.com/JakobEngel/dso.git", "7b0c99f01d238f801c625beaff90240bcb007198", "DSO"),),
+    ),
+    "lsd_slam": ImageSpec(
+        "lsd_slam",
+        (
+            Component("lsd_slam", "https://github.com/tum-vision/lsd_slam.git",
+                      "d1e6f0e1a027889985d2e6b4c0fe7a90b0c75067", "LSD"),
+            Component("g2o", "https://github.com/RainerKuemmerle/g2o.git",
+                      "21b7ce45c9c129879f800a7047d3e4be7251444f", "G2O"),
+        ),
+    ),
+    "svo": ImageSpec(
+        "svo",
+        (
+            Component("rpg_svo", "https://github.com/uzh-rpg/rpg_svo.git",
+                      "d6161063b47f36ce78252ee4c4fedf3f6d8f2898", "SVO"),
+            Component("rpg_vikit", "https://github.com/uzh-rpg/rpg_vikit.git",
+                      "10871da6d84c8324212053c40f468c6ab4862ee0", "VIKIT"),
+            Component("fast", "https://github.com/uzh-rpg/fast.git", "1153981a7d0263909e998789a5b5029412c28f5a", "FAST"),
+            Component("Sophus", "https://github.com/strasdat/Sophus.git",
+                      "a621ff2e56c56c839a6c40418d42c3c254424b5c", "SOPHUS"),
+        ),
+    ),
+}  # fmt: skip
+
+
+def image_spec(system: str) -> ImageSpec:
+    try:
+        return IMAGE_SPECS[system]
+    except KeyError:
+        raise DockerError(
+            f"no image definition for system '{system}'", field="system", expected=", ".join(sorted(IMAGE_SPECS))
+        ) from None
+
+
+def default_tag(system: str) -> str:
+    """The image tag the system's runner expects (``Runner.docker_image``), else ``forest-slam/<system>:<version>``."""
+    try:
+        from runners.registry import SYSTEMS
+
+        tag = getattr(SYSTEMS.get(system), "docker_image", None)
+    except Exception:  # the registry may fail to import while another system is broken
+        tag = None
+    return tag or f"forest-slam/{system}:{__version__}"
+
+
+def harness_requirements(pyproject: Path = REPO_ROOT / "pyproject.toml") -> list[str]:
+    """The harness's runtime dependencies from pyproject.toml (installed in the images that run python)."""
+    data = tomllib.loads(pyproject.read_text())
+    return list(data["project"]["dependencies"])
+
+
+def host_constraints() -> list[str]:
+    """``name==version`` for every distribution installed in this environment (public releases only), used as
+    pip constraints in the images so that their python packages match the local backend's."""
+    from importlib.metadata import distributions
+
+    pins = {}
+    for dist in distributions():
+        name, version = dist.metadata["Name"], dist.version
+        if not name or "+" in version or name.lower().replace("_", "-") == "forest-slam-harness":
+            continue
+        pins[name.lower()] = f"{name}=={version}"
+    return [pins[k] for k in sorted(pins)]
+
+
+def _add_tree(tar: tarfile.TarFile, src: Path, arcname: str) -> None:
+    def _filter(info: tarfile.TarInfo) -> tarfile.TarInfo | None:
+        if any(part in _EXCLUDE_PARTS for part in Path(info.name).parts[1:]):
+            return None
+        info.uid = info.gid = 0
+        info.uname = info.gname = "root"
+        return info
+
+    tar.add(str(src), arcname=arcname, filter=_filter)
+
+
+def _add_bytes(tar: tarfile.TarFile, name: str, data: bytes, mode: int = 0o644) -> None:
+    info = tarfile.TarInfo(name)
+    info.size, info.mode, info.mtime = len(data), mode, 0
+    tar.addfile(info, io.BytesIO(data))
+
+
+def _add_dir(tar: tarfile.TarFile, name: str) -> None:
+    info = tarfile.TarInfo(name)
+    info.type, info.mode, info.mtime = tarfile.DIRTYPE, 0o755, 0
+    tar.addfile(info)
+
+
+def component_dirs(spec: ImageSpec, source: Path) -> dict[str, Path]:
+    """Map each component to its checkout under ``source``: ``source/<name>`` (case-insensitive), or ``source``
+    itself for a single-component system. Raises :class:`DockerError` naming what is missing."""
+    source = Path(source).resolve()
+    if not source.is_dir():
+        raise DockerError("source directory not found", file=source, field="--source")
+    children = {p.name.lower(): p for p in source.iterdir() if p.is_dir()}
+    found: dict[str, Path] = {}
+    for comp in spec.components:
+        sub = children.get(comp.name.lower())
+        if sub is not None:
+            found[comp.name] = sub
+        elif len(spec.components) == 1 and (source / "CMakeLists.txt").is_file():
+            found[comp.name] = source
+        else:
+            names = ", ".join(c.name for c in spec.components)
+            raise DockerError(
+                f"no checkout of {comp.name} found",
+                file=source,
+                field="--source",
+                expected=f"a directory holding {names} checkouts"
+                + (" (or the checkout itself)" if len(spec.components) == 1 else ""),
+            )
+    return found
+
+
+def build_ca_certificates() -> list[Path]:
+    """Extra CA certificates the build trusts (a site's TLS-intercepting proxy): ``*.crt`` in
+    ``$HARNESS_BUILD_CA_DIR`` or ``/usr/local/share/ca-certificates``, copied into the images' trust store."""
+    import os
+
+    root = Path(os.environ.get("HARNESS_BUILD_CA_DIR", "/usr/local/share/ca-certificates"))
+    return sorted(p for p in root.glob("*.crt") if p.is_file()) if root.is_dir() else []
+
+
+def git_head(path: Path) -> str | None:
+    try:
+        out = subprocess.run(["git", "-C", str(path), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[str, str]]:
+    """The gzipped build context of ``system`` and the resolved upstream refs (component -> ref)."""
+    spec = image_spec(system)
+    sysdir = DOCKER_DIR / system
+    if not (sysdir / "Dockerfile").is_file():
+        raise DockerError("Dockerfile not found", file=sysdir / "Dockerfile")
+    refs = {c.name: c.ref for c in spec.components}
+    buf = io.BytesIO()
+    with tarfile.open(fileobj=buf, mode="w:gz", compresslevel=1) as tar:
+        for entry in sorted(sysdir.iterdir()):
+            _add_tree(tar, entry, entry.name)
+        if (DOCKER_DIR / "common").is_dir():
+            _add_tree(tar, DOCKER_DIR / "common", "common")
+        if spec.needs_harness:
+            _add_dir(tar, "harness-src")
+            for name in ("harness", "runners"):
+                _add_tree(tar, REPO_ROOT / name, f"harness-src/{name}")
+            _add_tree(tar, REPO_ROOT / "pyproject.toml", "harness-src/pyproject.toml")
+            readme = REPO_ROOT / "README.md"
+            _add_bytes(tar, "harness-src/README.md", readme.read_bytes() if readme.is_file() else b"harness\n")
+            _add_bytes(tar, "harness-src/requirements.txt", ("\n".join(harness_requirements()) + "\n").encode())
+            _add_bytes(tar, "harness-src/constraints.txt", ("\n".join(host_constraints()) + "\n").encode())
+        _add_dir(tar, "host-ca")
+        for crt in build_ca_certificates():
+            _add_bytes(tar, f"host-ca/{crt.name}", crt.read_bytes())
+        _add_dir(tar, "upstream")
+        if source is not None:
+            if not spec.components:
+                raise DockerError(f"system '{system}' is not built from upstream sources", field="--source")
+            for name, path in component_dirs(spec, source).items():
+                _add_tree(tar, path, f"upstream/{name}")
+                refs[name] = f"local:{git_head(path) or path}"
+    return buf.getvalue(), refs
+
+
+@dataclass
+class BuildResult:
+    system: str
+    tag: str
+    image_id: str
+    seconds: float
+    labels: dict[str, str]
+
+
+def build_image(
+    system: str,
+    source: Path | None = None,
+    tag: str | None = None,
+    on_log: Callable[[str], None] | None = None,
+    nocache: bool = False,
+    build_args: dict[str, str] | None = None,
+) -> BuildResult:
+    """Build ``docker/<system>`` as ``tag`` (default :func:`default_tag`), streaming each log line to ``on_log``.
+
+    The image is labelled with the system, the upstream ref(s) and the harness version. Raises
+    :class:`DockerError` with the failing step's last lines when the build fails."""
+    spec = image_spec(system)
+    tag = tag or default_tag(system)
+    context, refs = build_context(system, source)
+    args = {**spec.build_args, **(build_args or {})}
+    for comp in spec.components:
+        args.setdefault(f"{comp.arg}_URL", comp.url)
+        args.setdefault(f"{comp.arg}_REF", comp.ref)
+    upstream = ",".join(f"{k}@{v}" for k, v in refs.items()) if refs else spec.upstream_ref
+    # Labels through build args consumed by the Dockerfile's LABEL at the top: the SDK's `labels=` would add one
+    # extra layer per label at the end, and every layer is a full rootfs copy on the vfs storage driver.
+    args.update(
+        HARNESS_SYSTEM=system,
+        HARNESS_UPSTREAM_REF=upstream,
+        HARNESS_VERSION=__version__,
+        HARNESS_SOURCE="local" if source is not None else ("git" if spec.components else "packages"),
+    )
+    api = client().api
+    start = time.monotonic()
+    tail: list[str] = []
+    image_id = None
+    log.info("building %s (%d kB context)", tag, len(context) // 1024)
+    try:
+        stream = api.build(
+            fileobj=io.BytesIO(context), custom_context=True, encoding="gzip", tag=tag, buildargs=args,
+            network_mode="host", rm=True, forcerm=True, nocache=nocache, decode=True, pull=False,
+        )  # fmt: skip
+        for chunk in stream:
+            if "error" in chunk:
+                detail = chunk.get("errorDetail", {}).get("message", chunk["error"])
+                raise DockerError(
+                    f"building {tag} failed: {detail.strip()}",
+                    file=DOCKER_DIR / system / "Dockerfile",
+                    hint="last log lines: " + " | ".join(tail[-8:]),
+                )
+            text = chunk.get("stream")
+            if text:
+                for line in text.rstrip("\n").split("\n"):
+                    tail.append(line)
+                    del tail[:-50]
+                    if on_log is not None:
+                        on_log(line)
+            aux = chunk.get("aux")
+            if isinstance(aux, dict) and "ID" in aux:
+                image_id = aux["ID"]
+    except DockerError:
+        raise
+    except Exception as exc:
+        raise DockerError(f"building {tag} failed: {exc}", file=DOCKER_DIR / system / "Dockerfile") from None
+    img = client().images.get(tag)
+    labels = dict(img.labels or {})
+    if labels.get(LABEL_SYSTEM) != system or labels.get(LABEL_VERSION) != __version__:
+        raise DockerError(
+            f"built {tag} lacks the harness labels (got {labels})",
+            file=DOCKER_DIR / system / "Dockerfile",
+            expected="ARG HARNESS_SYSTEM/HARNESS_UPSTREAM_REF/HARNESS_VERSION/HARNESS_SOURCE and a LABEL using them",
+        )
+    return BuildResult(system, tag, image_id or img.id, time.monotonic() - start, labels)
+
+
+@dataclass
+class SystemStatus:
+    """One row of ``harness systems``: ``local`` / ``docker`` are None when usable, else the reason they are not."""
+
+    system: str
+    backends: tuple[str, ...]
+    description: str
+    image: str | None
+    image_present: bool | None
+    image_ref: str | None
+    local: str | None
+    docker: str | None
+
+
+def system_statuses() -> list[SystemStatus]:
+    """Every registered system, its backends and whether its wheel/binary (local) or image (docker) is present."""
+    from harness.docker_engine import engine_available, image_labels
+    from runners.registry import SYSTEMS
+
+    engine_reason = engine_available()
+    rows = []
+    for name, cls in SYSTEMS.items():
+        runner = cls()
+        local = runner.unavailable_reason("local") if "local" in cls.backends else "no local backend"
+        image = getattr(cls, "docker_image", None)
+        present: bool | None = None
+        ref = None
+        if "docker" not in cls.backends or not image:
+            docker_reason: str | None = "no docker backend"
+        elif engine_reason is not None:
+            docker_reason = "Docker engine unreachable (run .ci/docker-engine.sh)"
+        else:
+            labels = image_labels(image)
+            present = labels is not None
+            ref = (labels or {}).get(LABEL_REF)
+            docker_reason = None if present else f"image {image} not built (harness build --system {name})"
+        rows.append(SystemStatus(name, tuple(cls.backends), getattr(cls, "description", ""), image, present, ref,
+                                 local, docker_reason))  # fmt: skip
+    return rows

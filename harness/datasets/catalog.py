@@ -1,0 +1,264 @@
+"""The catalog of named datasets (the paper's Table I and beyond) and ``open_sequence``, the one entry point.
+
+A catalog dataset lives under ``harness.settings.data_root()/<storage>``: either in the canonical layout (what
+``prepare_dataset`` writes by default), in any other supported layout, or as a recorded pointer
+(``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are generated on
+first use by ``harness.synth.ensure_dataset``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.calibration import Calibration
+from harness.datasets.formats import open_path
+from harness.datasets.sequence import Sequence
+from harness.errors import DatasetError
+from harness.settings import data_root
+
+log = logging.getLogger(__name__)
+
+CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
+POINTER = "pointer.json"
+SPLIT_OPTION = "canopy_entry_s"
+
+
+class CatalogEntry(BaseModel):
+    """One named dataset: where it comes from, how it is read, what it provides."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str
+    description: str
+    format: str | None = Field(description="Reader format (see FORMATS), 'synthetic', or None = detected.")
+    source: str = Field(description="Home page or 'bring your own'.")
+    url: str | None = Field(None, description="Direct download URL used by fetch_dataset.")
+    sha256: str | None = Field(None, description="Published checksum of the download, when known.")
+    how_to_get: str = Field("", description="What to download and how to prepare it.")
+    calibration: str | None = Field(None, description="Stem of a calibrations/*.yaml file used when the data has none.")
+    fps: float = Field(gt=0, description="Nominal frame rate, Hz (paper Table I).")
+    resolution: tuple[int, int] = Field(description="Width, height in pixels (paper Table I).")
+    ground_truth: str = Field("none", description="What ground truth exists (none, mocap, GPS, ...).")
+    gps: bool = False
+    default_crop: str = Field("none", description="Crop applied by open_sequence unless crop= is given.")
+    storage: str | None = Field(None, description="Folder under the data root (default: the name).")
+    split: Literal["before", "after"] | None = Field(
+        None, description="Keep frames before / after the canopy-entry time (canopy_entry_s, seconds from start)."
+    )
+    reader_options: dict[str, Any] = Field(default_factory=dict)
+
+    @property
+    def folder(self) -> str:
+        return self.storage or self.name
+
+    @property
+    def bring_your_own(self) -> bool:
+        return self.url is None and self.format != "synthetic"
+
+
+_SFU_HOW = (
+    "Download the dry session (camera_stereo_left-dry-a.tar / -dry-b.tar and navsat_fix-dry-*.tgz) from the SFU "
+    "Mountain page or its Academic Torrents release, extract both into one folder, then "
+    "`harness dataset prepare {name} --from FOLDER --split-s SECONDS` (the time, from the first frame, at which "
+    "the trail enters the canopy) and supply your camera calibration with --calibration FILE."
+)
+_HILLWOOD_HOW = (
+    "Hillwood was recorded by the paper's authors and is not public: obtain the videos from them, then "
+    "`harness dataset prepare {name} --from VIDEO_OR_BAG --calibration FILE`."
+)
+_TUM_MONO_HOW = (
+    "Download a sequence (sequence_XX.zip) from the TUM monoVO page, extract it, then "
+    "`harness dataset prepare {name} --from sequence_XX` (camera.txt, pcalib.txt and vignette.png are kept)."
+)
+
+_ENTRIES = [
+    CatalogEntry(name="sfu_forest", description="SFU Mountain, dry, after the trail enters the canopy",
+                 format="sfu", source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
+                 how_to_get=_SFU_HOW.format(name="sfu_forest"), calibration="sfu", fps=30, resolution=(752, 480),
+                 ground_truth="GPS only (coarse, not latency-aligned)", gps=True, storage="sfu_dry", split="after"),
+    CatalogEntry(name="sfu_road", description="SFU Mountain, dry, open road before the canopy",
+                 format="sfu", source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
+                 how_to_get=_SFU_HOW.format(name="sfu_road"), calibration="sfu", fps=30, resolution=(752, 480),
+                 ground_truth="GPS only (coarse, not latency-aligned)", gps=True, storage="sfu_dry", split="before"),
+    CatalogEntry(name="hillwood_ar", description="Hillwood forest, Parrot AR.Drone (3 videos)", format=None,
+                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="hillwood_ar"),
+                 calibration="hillwood_ar", fps=15, resolution=(320, 240)),
+    CatalogEntry(name="hillwood_bebop", description="Hillwood forest, Parrot Bebop", format=None,
+                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="hillwood_bebop"),
+                 calibration="hillwood_bebop", fps=30, resolution=(1920, 1080)),
+    CatalogEntry(name="bebop_indoor", description="Office video from the Bebop used for Hillwood", format=None,
+                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="bebop_indoor"),
+                 calibration="bebop_indoor", fps=30, resolution=(1920, 1080)),
+    CatalogEntry(name="tum_mono_indoor", description="TUM monoVO, an indoor (office) sequence", format="tum_mono",
+                 source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
+                 how_to_get=_TUM_MONO_HOW.format(name="tum_mono_indoor"), fps=50, resolution=(1280, 1024),
+                 ground_truth="start and end segments only (loop sequences)"),
+    CatalogEntry(name="tum_mono_outdoor", description="TUM monoVO, an outdoor (urban) sequence", format="tum_mono",
+                 source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
+                 how_to_get=_TUM_MONO_HOW.format(name="tum_mono_outdoor"), fps=30, resolution=(1280, 1024),
+                 ground_truth="start and end segments only (loop sequences)"),
+    CatalogEntry(name="kitti", description="KITTI odometry, a sequence with ground truth (00-10)", format="kitti",
+                 source="https://www.cvlibs.net/datasets/kitti/eval_odometry.php (registration; bring your own)",
+                 how_to_get="Download data_odometry_gray.zip and data_odometry_poses.zip (after registering), "
+                 "extract, then `harness dataset prepare kitti --from dataset/sequences/00`.",
+                 calibration="kitti_00-02", fps=10, resolution=(1241, 376), ground_truth="GPS/INS poses (00-10)"),
+    CatalogEntry(name="euroc", description="EuRoC MAV V1_01_easy, cam0", format="euroc",
+                 source="https://projects.asl.ethz.ch/datasets/euroc-mav/",
+                 url="http://robotics.ethz.ch/~asl-datasets/ijrr_euroc_mav_dataset/vicon_room1/V1_01_easy/V1_01_easy.zip",
+                 how_to_get="`harness dataset fetch euroc`, or download V1_01_easy.zip (ASL format) yourself and "
+                 "`harness dataset prepare euroc --from V1_01_easy.zip`.",
+                 calibration="euroc_cam0", fps=20, resolution=(752, 480), ground_truth="Vicon mocap (body frame; T_BS applied)"),
+    CatalogEntry(name="tum_rgbd_fr1_xyz", description="TUM RGB-D freiburg1_xyz (colour camera)", format="tum_rgbd",
+                 source="https://cvg.cit.tum.de/data/datasets/rgbd-dataset",
+                 url="https://cvg.cit.tum.de/rgbd/dataset/freiburg1/rgbd_dataset_freiburg1_xyz.tgz",
+                 how_to_get="`harness dataset fetch tum_rgbd_fr1_xyz`, or download the .tgz and prepare it.",
+                 calibration="tum_rgbd_fr1", fps=30, resolution=(640, 480), ground_truth="mocap"),
+    CatalogEntry(name="unreal", description="Unreal Engine forest flythrough (paper's simulated data)", format=None,
+                 source="bring your own",
+                 how_to_get="Render or obtain the videos / frame folders, then `harness dataset prepare unreal --from "
+                 "PATH --calibration FILE` (the camera model of your render settings).",
+                 calibration="unreal", fps=30, resolution=(640, 480)),
+    CatalogEntry(name="synthetic_forest", description="Generated forest (harness.synth preset 'forest')",
+                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
+                 ground_truth="exact (rendered)", gps=True),
+    CatalogEntry(name="synthetic_forest_calm", description="Generated forest without wind or light flicker",
+                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
+                 ground_truth="exact (rendered)", gps=True),
+    CatalogEntry(name="synthetic_trail", description="Generated forest trail (harness.synth preset 'trail')",
+                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
+                 ground_truth="exact (rendered)", gps=True),
+]
+
+CATALOG: dict[str, CatalogEntry] = {e.name: e for e in _ENTRIES}
+
+
+def get_entry(name: "str | CatalogEntry") -> CatalogEntry:
+    if isinstance(name, CatalogEntry):
+        return name
+    if name not in CATALOG:
+        raise DatasetError(f"unknown dataset '{name}'", field="dataset", expected="one of: " + ", ".join(CATALOG))
+    return CATALOG[name]
+
+
+def shipped_calibration(stem: str) -> Calibration:
+    """A calibration shipped in ``calibrations/<stem>.yaml``."""
+    return Calibration.load(CALIBRATIONS_DIR / f"{stem}.yaml")
+
+
+def dataset_dir(entry: CatalogEntry, root: Path | None = None) -> Path:
+    return (root or data_root()) / entry.folder
+
+
+def _is_placeholder(cal: Calibration) -> bool:
+    return cal.user_supplied and cal.name.startswith("placeholder")
+
+
+def locate(entry: CatalogEntry, root: Path | None = None) -> tuple[Path, str | None, dict[str, Any]] | None:
+    """(path, format, recorded options) of a prepared dataset, or None if it is not prepared."""
+    d = dataset_dir(entry, root)
+    if (d / POINTER).is_file():
+        try:
+            rec = json.loads((d / POINTER).read_text())
+            return Path(rec["path"]), rec.get("format"), dict(rec.get("options", {}))
+        except (json.JSONDecodeError, KeyError) as exc:
+            raise DatasetError(f"invalid pointer: {exc}", file=d / POINTER, expected='{"path": ..., "format": ...}') from None
+    if d.is_dir() and any(d.iterdir()):
+        opts = {}
+        manifest = d / "manifest.json"
+        if manifest.is_file():
+            opts = dict(json.loads(manifest.read_text()).get("catalog_options", {}))
+        return d, None, opts
+    return None
+
+
+def _not_prepared(entry: CatalogEntry, root: Path | None) -> DatasetError:
+    how = entry.how_to_get or f"`harness dataset prepare {entry.name} --from PATH`"
+    return DatasetError(f"dataset '{entry.name}' is not prepared (source: {entry.source})",
+                        file=dataset_dir(entry, root), hint=how)
+
+
+def _looks_like_path(value: str | Path) -> bool:
+    if isinstance(value, Path):
+        return True
+    return "/" in value or "\\" in value or value.startswith(".") or Path(value).expanduser().exists()
+
+
+def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
+    """Open a catalog dataset by name or any supported layout by path.
+
+    Options: ``format`` (force a reader), ``crop`` (default: the entry's default crop), ``canopy_entry_s`` (SFU
+    split, seconds from the first frame), ``progress`` (synthetic generation bar), ``root`` (data root override);
+    everything else goes to the reader (e.g. ``calibration``, ``topic``, ``fps``, ``times``, ``camera``).
+    """
+    crop = options.pop("crop", None)
+    root = options.pop("root", None)
+    if not isinstance(name_or_path, Path) and name_or_path in CATALOG:
+        seq = _open_entry(CATALOG[name_or_path], Path(root) if root else None, options)
+        crop = CATALOG[name_or_path].default_crop if crop is None else crop
+    elif _looks_like_path(name_or_path):
+        fmt = options.pop("format", None)
+        for key in ("progress", SPLIT_OPTION):
+            options.pop(key, None)
+        seq = open_path(Path(name_or_path), fmt, **options)
+    else:
+        raise DatasetError(f"unknown dataset '{name_or_path}' and no such path", field="dataset",
+                           expected="a path or one of: " + ", ".join(CATALOG))
+    return seq.crop(crop) if crop not in (None, "none") else seq
+
+
+def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any]) -> Sequence:
+    progress = bool(options.pop("progress", False))
+    split_s = options.pop(SPLIT_OPTION, None)
+    if entry.format == "synthetic":
+        from harness import synth  # lazy: the generator is heavy and optional for other entries
+
+        path = synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
+        seq = open_path(path, "canonical", **options)
+        return replace(seq, name=entry.name)
+    found = locate(entry, root)
+    if found is None:
+        raise _not_prepared(entry, root)
+    path, fmt, recorded = found
+    if not path.exists():
+        raise DatasetError(f"the recorded copy of '{entry.name}' is gone", file=path,
+                           hint=f"prepare it again: harness dataset prepare {entry.name} --from PATH")
+    split_s = split_s if split_s is not None else recorded.pop(SPLIT_OPTION, None)
+    recorded.pop(SPLIT_OPTION, None)
+    fmt = options.pop("format", None) or fmt
+    reader_opts = {**entry.reader_options, **recorded, **options}
+    seq = open_path(path, fmt, **reader_opts)
+    if _is_placeholder(seq.source_calibration) and entry.calibration:
+        cal = shipped_calibration(entry.calibration)
+        log.warning("%s: using the calibration template calibrations/%s.yaml%s", entry.name, entry.calibration,
+                    " (user_supplied: replace it with your own)" if cal.user_supplied else "")
+        seq = replace(seq, source_calibration=cal, calibration_after=None)
+    seq = replace(seq, name=entry.name)
+    if entry.split is not None:
+        seq = _split(seq, entry, split_s)
+    return seq
+
+
+def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequence:
+    if split_s is None:
+        raise DatasetError(
+            f"'{entry.name}' is one part of a session split where the trail enters the canopy, but no split time is set",
+            field=SPLIT_OPTION, expected="seconds from the first frame",
+            hint=f"pass {SPLIT_OPTION}=S or prepare with --split-s S",
+        )
+    split_s = float(split_s)
+    if entry.split == "before":
+        return seq.time_range(None, split_s)
+    t = seq.timestamps_s
+    keep = t > t[0] + split_s if len(t) else t
+    return seq._select(seq.source_indices[keep])
+
+
+from harness.datasets.fetch import fetch_dataset  # noqa: E402  (re-exported; these import this module)
+from harness.datasets.info import dataset_info  # noqa: E402
+from harness.datasets.prepare import prepare_dataset  # noqa: E402

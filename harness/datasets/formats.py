@@ -1,0 +1,87 @@
+"""The registry of source formats: how each layout is recognised and which reader opens it.
+
+Adding a format = one reader module (``detect(path) -> bool`` and ``open_*(path, **options) -> Sequence``) and one
+entry here. Detection tries the entries in order, most specific layout first.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.datasets import canonical, euroc, image_folder, kitti, rosbag, sfu, tum_mono, tum_rgbd, video
+from harness.datasets._common import ReaderOptions, parse_options
+from harness.datasets.sequence import Sequence
+from harness.errors import DatasetError
+
+
+@dataclass(frozen=True)
+class Format:
+    name: str
+    description: str
+    layout: str
+    detect: Callable[[Path], bool]
+    open: Callable[..., Sequence]
+
+
+class CanonicalOptions(ReaderOptions):
+    pass
+
+
+def _open_canonical(path: Path, **options: Any) -> Sequence:
+    opts = parse_options(CanonicalOptions, options, "canonical")
+    seq = canonical.read_canonical(path)
+    if opts.calibration is not None:
+        from harness.datasets._common import resolve_calibration
+        from dataclasses import replace
+
+        seq = replace(seq, source_calibration=resolve_calibration(opts.calibration))
+    return seq
+
+
+FORMATS: dict[str, Format] = {
+    f.name: f
+    for f in (
+        Format("canonical", "the harness's own layout", "images/ + times.txt + calibration.yaml",
+               lambda p: p.is_dir() and canonical.is_canonical(p), _open_canonical),
+        Format("euroc", "EuRoC MAV / ASL", "mav0/cam0/{data.csv, data/<ns>.png, sensor.yaml}", euroc.detect,
+               euroc.open_euroc),
+        Format("kitti", "KITTI odometry sequence", "image_0/%06d.png + times.txt + calib.txt", kitti.detect,
+               kitti.open_kitti),
+        Format("tum_mono", "TUM monoVO sequence", "images.zip or images/ + times.txt + camera.txt", tum_mono.detect,
+               tum_mono.open_tum_mono),
+        Format("tum_rgbd", "TUM RGB-D sequence", "rgb.txt + rgb/ (+ groundtruth.txt)", tum_rgbd.detect,
+               tum_rgbd.open_tum_rgbd),
+        Format("sfu", "SFU Mountain session", "<ns>.jpg folder + *navsat*.csv", sfu.detect, sfu.open_sfu),
+        Format("rosbag", "ROS1 .bag or ROS2 bag folder", "x.bag | folder with metadata.yaml", rosbag.detect,
+               rosbag.open_rosbag),
+        Format("video", "video file (FFmpeg via OpenCV)", "x.mp4 / .avi / .mkv / ...", video.detect, video.open_video),
+        Format("image_folder", "folder of images", "*.png / *.jpg (+ times file, ns names or fps)",
+               image_folder.detect, image_folder.open_folder),
+    )
+}
+
+
+def detect_format(path: str | Path) -> str:
+    """The name of the first format whose layout ``path`` matches; DatasetError listing the layouts if none."""
+    path = Path(path).expanduser()
+    if not path.exists():
+        raise DatasetError("path not found", file=path)
+    for fmt in FORMATS.values():
+        if fmt.detect(path):
+            return fmt.name
+    layouts = "; ".join(f"{f.name}: {f.layout}" for f in FORMATS.values())
+    raise DatasetError("layout not recognised", file=path, expected=layouts)
+
+
+def open_path(path: str | Path, format: str | None = None, **options: Any) -> Sequence:
+    """Open a path in ``format`` (detected when None) with the reader's options."""
+    path = Path(path).expanduser()
+    if not path.exists():
+        raise DatasetError("path not found", file=path)
+    name = format or detect_format(path)
+    if name not in FORMATS:
+        raise DatasetError(f"unknown format '{name}'", field="format", expected=", ".join(FORMATS))
+    return FORMATS[name].open(path, **options)

@@ -1,0 +1,78 @@
+"""KITTI odometry: ``sequences/NN/{image_0/%06d.png, times.txt, calib.txt}``, poses in ``poses/NN.txt``.
+
+Poses are 12 numbers a line (row-major 3x4 [R|t] of cam0 in the first cam0 frame), i.e. already world-from-camera
+for image_0; for image_2 the ground truth is given for cam0 and is left as it is (documented).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from harness.calibration_io import from_kitti_calib
+from harness.datasets._common import ReaderOptions, list_images, parse_options, read_times_file, resolve_calibration
+from harness.datasets.canonical import ImageListSource
+from harness.datasets.image_folder import image_size
+from harness.datasets.sequence import Sequence
+from harness.errors import DatasetError
+from harness.traj.trajectory import Trajectory
+
+FORMAT = "kitti"
+
+
+class KittiOptions(ReaderOptions):
+    camera: Literal["image_0", "image_1", "image_2", "image_3"] = "image_0"
+    """Image folder: image_0/1 grey left/right, image_2/3 colour left/right."""
+    poses: Path | None = None
+    """Ground-truth poses file (default ../../poses/NN.txt or poses.txt beside the sequence)."""
+
+
+def detect(path: Path) -> bool:
+    return path.is_dir() and (path / "calib.txt").is_file() and (path / "times.txt").is_file() and any(
+        (path / f"image_{i}").is_dir() for i in range(4)
+    )
+
+
+def read_kitti_poses(path: Path, timestamps_s: np.ndarray) -> Trajectory:
+    """12 floats a line -> Trajectory at the sequence's timestamps (one pose per frame)."""
+    try:
+        arr = np.loadtxt(path, ndmin=2)
+    except ValueError as exc:
+        raise DatasetError(f"not numeric: {exc}", file=path, expected="12 numbers a line") from None
+    if arr.shape[1] != 12:
+        raise DatasetError(f"lines have {arr.shape[1]} numbers", file=path, expected="12 (row-major 3x4 [R|t])")
+    if len(arr) != len(timestamps_s):
+        raise DatasetError(f"{len(arr)} poses but {len(timestamps_s)} frames in times.txt", file=path,
+                           expected="one pose per frame")
+    m = np.tile(np.eye(4), (len(arr), 1, 1))
+    m[:, :3, :] = arr.reshape(-1, 3, 4)
+    return Trajectory.from_matrices(timestamps_s, m)
+
+
+def _find_poses(path: Path) -> Path | None:
+    for cand in (path.parent.parent / "poses" / f"{path.name}.txt", path / "poses.txt", path / f"{path.name}.txt"):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def open_kitti(path: Path, **options: Any) -> Sequence:
+    opts = parse_options(KittiOptions, options, FORMAT)
+    img_dir = path / opts.camera
+    files = list_images(img_dir)
+    if not files:
+        raise DatasetError("no images found", file=img_dir, expected="%06d.png")
+    t = read_times_file(path / "times.txt")
+    if len(t) != len(files):
+        raise DatasetError(f"{len(t)} timestamps but {len(files)} images in {opts.camera}", file=path / "times.txt",
+                           expected="one line per image")
+    cal = resolve_calibration(opts.calibration)
+    if cal is None:
+        w, h = image_size(files[0])
+        cal = from_kitti_calib(path / "calib.txt", w, h, camera="P" + opts.camera[-1],
+                               name=f"KITTI {path.name} {opts.camera}")
+    poses = opts.poses or _find_poses(path)
+    gt = read_kitti_poses(poses, t) if poses is not None else None
+    return Sequence(ImageListSource(img_dir, files, t), cal, name=f"kitti_{path.name}", ground_truth=gt)

@@ -1,0 +1,185 @@
+"""Turn a user's download into a catalog dataset under the data root: the canonical layout, or a pointer."""
+
+from __future__ import annotations
+
+import json
+import logging
+import shutil
+import tarfile
+import zipfile
+from collections.abc import Callable
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from harness.calibration import Calibration
+from harness.datasets import canonical
+from harness.datasets._common import resolve_calibration
+from harness.datasets.catalog import (
+    POINTER,
+    SPLIT_OPTION,
+    CatalogEntry,
+    dataset_dir,
+    get_entry,
+    shipped_calibration,
+)
+from harness.datasets.formats import detect_format, open_path
+from harness.datasets.sequence import Sequence
+from harness.errors import DatasetError
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[int, int | None], None]
+ARCHIVE_SUFFIXES = (".zip", ".tar", ".tgz", ".tar.gz", ".tar.bz2", ".tar.xz")
+
+
+def is_archive(path: Path) -> bool:
+    name = path.name.lower()
+    return path.is_file() and any(name.endswith(s) for s in ARCHIVE_SUFFIXES)
+
+
+def extract_archive(archive: Path, dest: Path, progress: Progress | None = None) -> Path:
+    """Extract a zip or tar archive into ``dest``; return the single top-level folder if there is one."""
+    dest.mkdir(parents=True, exist_ok=True)
+    try:
+        if archive.name.lower().endswith(".zip"):
+            with zipfile.ZipFile(archive) as zf:
+                members = zf.infolist()
+                for i, m in enumerate(members, 1):
+                    zf.extract(m, dest)
+                    if progress:
+                        progress(i, len(members))
+        else:
+            with tarfile.open(archive) as tf:
+                members = tf.getmembers()
+                for i, m in enumerate(members, 1):
+                    tf.extract(m, dest, filter="data")
+                    if progress:
+                        progress(i, len(members))
+    except (zipfile.BadZipFile, tarfile.TarError, OSError) as exc:
+        raise DatasetError(f"cannot extract archive: {exc}", file=archive) from None
+    tops = [p for p in dest.iterdir() if not p.name.startswith(".")]
+    return tops[0] if len(tops) == 1 and tops[0].is_dir() else dest
+
+
+def prepare_dataset(
+    name: str | CatalogEntry,
+    from_path: str | Path | None = None,
+    progress: Progress | None = None,
+    *,
+    link: bool = False,
+    calibration: str | Path | Calibration | None = None,
+    split_s: float | None = None,
+    overwrite: bool = False,
+    root: Path | None = None,
+    **reader_options: Any,
+) -> Path:
+    """Prepare catalog dataset ``name`` from the user's copy at ``from_path``; return the prepared folder.
+
+    By default every frame is written into the canonical layout (PNG, times.txt, calibration.yaml, ground truth,
+    GPS, manifest.json) under ``data_root()/<storage>``; ``link=True`` records a pointer to ``from_path`` instead.
+    Archives (.zip, .tar, .tgz) are extracted first. ``split_s`` records the SFU canopy-entry time (seconds from
+    the first frame). ``progress(done, total)`` is called per frame.
+    """
+    entry = get_entry(name)
+    if entry.format == "synthetic":
+        from harness import synth
+
+        return synth.ensure_dataset(entry.name, root or _data_root(), progress=progress is not None)
+    if from_path is None:
+        raise DatasetError(f"'{entry.name}' needs the path of your download", field="from", hint=entry.how_to_get)
+    src = Path(from_path).expanduser().resolve()
+    if not src.exists():
+        raise DatasetError("path not found", file=src, hint=entry.how_to_get)
+    out = dataset_dir(entry, root)
+    if out.exists() and any(out.iterdir()):
+        if not overwrite:
+            raise DatasetError(f"dataset '{entry.name}' is already prepared", file=out, hint="pass overwrite=True (--overwrite)")
+        shutil.rmtree(out)
+    if is_archive(src) and entry.format != "video" and not (entry.format is None and detect_format(src) == "video"):
+        src = extract_archive(src, out.parent / f".{out.name}.source", progress)
+    fmt = entry.format if entry.format is not None else detect_format(src)
+    options = {**entry.reader_options, **reader_options}
+    cal = resolve_calibration(Path(calibration) if isinstance(calibration, str) else calibration)
+    if cal is not None:
+        options["calibration"] = cal
+    seq = open_path(src, fmt, **options)
+    seq = _with_template_calibration(seq, entry)
+    catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
+    if link:
+        return _write_pointer(out, src, fmt, options, catalog_options, seq)
+    return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
+
+
+def _data_root() -> Path:
+    from harness.settings import data_root
+
+    return data_root()
+
+
+def _with_template_calibration(seq: Sequence, entry: CatalogEntry) -> Sequence:
+    from dataclasses import replace
+
+    cal = seq.source_calibration
+    if cal.user_supplied and cal.name.startswith("placeholder") and entry.calibration:
+        template = shipped_calibration(entry.calibration)
+        log.warning("%s: no calibration given; using calibrations/%s.yaml%s", entry.name, entry.calibration,
+                    " (a user_supplied template: pass --calibration FILE)" if template.user_supplied else "")
+        return replace(seq, source_calibration=template)
+    return seq
+
+
+def _write_pointer(out: Path, src: Path, fmt: str, options: dict[str, Any], catalog_options: dict[str, Any],
+                   seq: Sequence) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    opts = {k: (str(v) if isinstance(v, Path) else v) for k, v in options.items() if k != "calibration"}
+    if "calibration" in options:
+        seq.source_calibration.save(out / canonical.CALIBRATION)
+        opts["calibration"] = str(out / canonical.CALIBRATION)
+    opts.update(catalog_options)
+    record = {"path": str(src), "format": fmt, "options": opts, "frames": len(seq),
+              "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    (out / POINTER).write_text(json.dumps(record, indent=2) + "\n")
+    return out
+
+
+def _write_canonical(out: Path, seq: Sequence, entry: CatalogEntry, src: Path, fmt: str,
+                     catalog_options: dict[str, Any], progress: Progress | None) -> Path:
+    """Write every frame to a temporary folder, then rename it into place (no half dataset on a crash)."""
+    tmp = out.parent / f".{out.name}.tmp"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    stats: dict[str, int] = {}
+    total = len(seq)
+    try:
+        with canonical.CanonicalWriter(tmp, seq.calibration) as writer:
+            for k, frame in enumerate(seq.frames(stats), 1):
+                writer.write(frame.timestamp_s, frame.image)
+                if progress:
+                    progress(k, total)
+            writer.write_manifest({
+                "dataset": entry.name, "source": str(src), "format": fmt, "frames": total - stats.get("skipped", 0),
+                "skipped_unreadable": stats.get("skipped", 0), "catalog_options": catalog_options,
+                "calibration_user_supplied": seq.calibration.user_supplied,
+                "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            })
+        if seq.ground_truth is not None:
+            from harness.traj.io import write_tum
+
+            write_tum(tmp / canonical.GROUND_TRUTH, seq.ground_truth)
+        if seq.gps is not None:
+            from harness.traj.gps_io import write_gps_csv
+
+            write_gps_csv(tmp / canonical.GPS, seq.gps)
+        for key, path in seq.extras.items():
+            if key != "times" and path.is_file():
+                shutil.copy2(path, tmp / path.name)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    shutil.rmtree(out.parent / f".{out.name}.source", ignore_errors=True)  # extracted archive, now converted
+    return out

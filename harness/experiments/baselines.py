@@ -1,0 +1,144 @@
+"""Nightly baselines in the results database (the experiments component of E's versioned schema).
+
+Tables, created through ``ResultsStore.apply_migrations("experiments", MIGRATIONS)``:
+
+- ``baselines``: one row per saved baseline (name, experiment, time, harness version, system versions); a name
+  may be saved several times, the newest row is the baseline of that name, older ones stay as history.
+- ``baseline_runs``: the repeats a baseline was made of (arm, repeat, run id, status, metrics as JSON), so that
+  its bands can be recomputed with other settings later.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from harness.errors import ExperimentError
+
+MIGRATIONS: tuple[str, ...] = (
+    # 1: baselines and the runs they were made of
+    """
+    CREATE TABLE baselines (
+        baseline_id INTEGER PRIMARY KEY AUTOINCREMENT,
+        name TEXT NOT NULL,
+        experiment TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        harness_version TEXT NOT NULL,
+        system_versions_json TEXT NOT NULL,
+        sweep_dir TEXT NOT NULL
+    );
+    CREATE INDEX baselines_name ON baselines(name, created_at);
+    CREATE TABLE baseline_runs (
+        baseline_id INTEGER NOT NULL REFERENCES baselines(baseline_id),
+        arm_id TEXT NOT NULL,
+        repeat INTEGER NOT NULL,
+        run_id TEXT NOT NULL,
+        status TEXT NOT NULL,
+        metrics_json TEXT NOT NULL
+    );
+    CREATE INDEX baseline_runs_id ON baseline_runs(baseline_id, arm_id);
+    """,
+)
+
+
+@dataclass(frozen=True)
+class BaselineRun:
+    arm_id: str
+    repeat: int
+    run_id: str
+    status: str
+    metrics: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class Baseline:
+    baseline_id: int
+    name: str
+    experiment: str
+    created_at: float
+    harness_version: str
+    system_versions: dict[str, str]
+    sweep_dir: str
+    runs: tuple[BaselineRun, ...]
+
+
+def ensure_schema(store: Any) -> None:
+    """Create or migrate the experiments tables of ``store`` (a harness.run.store.ResultsStore)."""
+    store.apply_migrations("experiments", MIGRATIONS)
+
+
+def save_baseline(
+    store: Any,
+    name: str,
+    experiment: str,
+    runs: list[BaselineRun],
+    system_versions: dict[str, str],
+    sweep_dir: str,
+) -> int:
+    """Save a baseline and its runs in one transaction; returns its id."""
+    from harness import __version__
+
+    if not runs:
+        raise ExperimentError(f"baseline '{name}' would have no finished runs", field="baseline")
+    ensure_schema(store)
+    with store.transaction() as conn:
+        cur = conn.execute(
+            "INSERT INTO baselines(name, experiment, created_at, harness_version, system_versions_json, sweep_dir) "
+            "VALUES (?, ?, ?, ?, ?, ?)",
+            (name, experiment, time.time(), __version__, json.dumps(system_versions, sort_keys=True), sweep_dir),
+        )
+        baseline_id = int(cur.lastrowid)
+        conn.executemany(
+            "INSERT INTO baseline_runs(baseline_id, arm_id, repeat, run_id, status, metrics_json) "
+            "VALUES (?, ?, ?, ?, ?, ?)",
+            [
+                (baseline_id, r.arm_id, r.repeat, r.run_id, r.status, json.dumps(r.metrics, sort_keys=True, default=str))
+                for r in runs
+            ],
+        )
+    return baseline_id
+
+
+def load_baseline(store: Any, name: str) -> Baseline | None:
+    """The newest baseline called ``name``, or None."""
+    ensure_schema(store)
+    with store.transaction("DEFERRED") as conn:
+        return _load(conn, name)
+
+
+def _load(conn: Any, name: str) -> Baseline | None:
+    row = conn.execute(
+        "SELECT * FROM baselines WHERE name = ? ORDER BY created_at DESC, baseline_id DESC LIMIT 1", (name,)
+    ).fetchone()
+    if row is None:
+        return None
+    runs = tuple(
+        BaselineRun(r["arm_id"], int(r["repeat"]), r["run_id"], r["status"], json.loads(r["metrics_json"]))
+        for r in conn.execute(
+            "SELECT * FROM baseline_runs WHERE baseline_id = ? ORDER BY arm_id, repeat", (row["baseline_id"],)
+        )
+    )
+    return Baseline(
+        baseline_id=int(row["baseline_id"]),
+        name=row["name"],
+        experiment=row["experiment"],
+        created_at=float(row["created_at"]),
+        harness_version=row["harness_version"],
+        system_versions=json.loads(row["system_versions_json"]),
+        sweep_dir=row["sweep_dir"],
+        runs=runs,
+    )
+
+
+def list_baselines(store: Any) -> list[tuple[str, float, int]]:
+    """(name, created_at, number of runs) of the newest baseline of every name."""
+    ensure_schema(store)
+    with store.transaction("DEFERRED") as conn:
+        rows = conn.execute(
+            "SELECT b.name, MAX(b.created_at) AS t, "
+            "(SELECT COUNT(*) FROM baseline_runs r WHERE r.baseline_id = MAX(b.baseline_id)) AS n "
+            "FROM baselines b GROUP BY b.name ORDER BY b.name"
+        ).fetchall()
+    return [(r[0], float(r[1]), int(r[2])) for r in rows]

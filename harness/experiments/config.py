@@ -1,0 +1,347 @@
+"""Experiment files: systems x datasets x parameter grid x repeats, declared once as pydantic models.
+
+An experiment YAML names the systems and datasets to run, a parameter grid expanded as a cartesian product or
+zipped element-wise, how many repeats of each arm (SLAM is nondeterministic run to run), and the run limits.
+:func:`load_experiment` validates it (unknown keys refused, errors naming the file and the field) and
+:meth:`Experiment.plan` expands it into :class:`PlannedRun` s, one per (arm, repeat), whose ``arm_id`` and
+``spec`` (a :class:`harness.run.api.RunSpec`) are stable: the same file always gives the same keys.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass
+from enum import Enum
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from harness.errors import ConfigError
+from harness.run.api import InputOptions, RunSpec
+
+NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
+
+
+class GridMode(str, Enum):
+    """How the parameter grid is expanded."""
+
+    cartesian = "cartesian"  # every combination of the listed values
+    zipped = "zipped"  # the i-th values of every list together (all lists must have the same length)
+
+
+class Direction(str, Enum):
+    """Whether a larger value of a metric is better or worse (used for verdicts and regression bands)."""
+
+    higher = "higher"
+    lower = "lower"
+
+
+class RegressionConfig(BaseModel):
+    """Tolerance bands of the nightly regression (see docs/experiments.md, "Regression bands").
+
+    For each arm and metric the band is ``baseline median +- k * max(sigma, floor)`` where ``sigma = IQR / 1.349``
+    over the baseline's repeats (the normal-consistent robust standard deviation) and ``floor =
+    max(abs_floor[metric], rel_floor * |baseline median|)`` keeps a band from collapsing to zero when the baseline's
+    repeats happen to agree.
+    """
+
+    model_config = ConfigDict(extra="forbid")
+
+    k: float = Field(3.0, gt=0, description="Band half-width in robust standard deviations.")
+    rel_floor: float = Field(0.05, ge=0, description="Smallest sigma as a fraction of |baseline median|.")
+    abs_floor: dict[str, float] = Field(
+        default_factory=dict, description="Smallest sigma per metric, in the metric's unit (e.g. tracked_fraction: 0.02)."
+    )
+    metrics: list[str] | None = Field(
+        None, description="Metrics compared (default: the experiment's metrics with a known direction)."
+    )
+
+    @field_validator("abs_floor")
+    @classmethod
+    def _non_negative(cls, value: dict[str, float]) -> dict[str, float]:
+        for key, floor in value.items():
+            if floor < 0:
+                raise ValueError(f"abs_floor of {key!r} is {floor}; expected >= 0")
+        return value
+
+
+class Experiment(BaseModel):
+    """One experiment: every field is a key of the YAML file."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    name: str = Field(..., pattern=NAME_PATTERN, description="Identifier used for the sweep directory and baselines.")
+    description: str = Field("", description="Free text shown in reports.")
+    systems: list[str] = Field(..., min_length=1, description="System names from runners.registry.SYSTEMS.")
+    datasets: list[str] = Field(
+        ..., min_length=1, description="Catalog names (e.g. synthetic_forest) or dataset paths (relative to the file)."
+    )
+    params: dict[str, Any] = Field(default_factory=dict, description="System parameters common to every arm.")
+    grid: dict[str, list[Any]] = Field(
+        default_factory=dict, description="Parameter name -> list of values; each combination is one arm."
+    )
+    mode: GridMode = Field(GridMode.cartesian, description="cartesian: every combination; zipped: element-wise.")
+    repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm (SLAM is nondeterministic).")
+    timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
+    memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
+    backend: Literal["local", "docker"] = Field("local", description="Where the system runs.")
+    appearance: bool = Field(True, description="Compute the appearance statistics of every run's frames.")
+    rerun: bool = Field(False, description="Write a rerun .rrd recording per run.")
+    vocab: Path | None = Field(None, description="ORB vocabulary file (default: the harness builds/caches one).")
+    lost_below: float = Field(
+        0.5, ge=0, le=1, description="A run's status is 'lost' when its tracked fraction is below this."
+    )
+    input: InputOptions = Field(
+        default_factory=InputOptions, description="Cut/transform of every dataset (skip, head, fps, crop, resize)."
+    )
+    cpus: float | None = Field(None, gt=0, description="CPU limit (docker) / thread hint (local) of one run.")
+    metrics: list[str] | None = Field(
+        None, description="Metrics summarised and compared (default: every numeric metric the runs report)."
+    )
+    directions: dict[str, Direction] = Field(
+        default_factory=dict, description="Metric -> higher|lower is better, added to the built-in table."
+    )
+    alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of the pairwise Mann-Whitney U tests.")
+    bootstrap: int = Field(2000, ge=100, le=100000, description="Bootstrap resamples for the CI of median differences.")
+    seed: int = Field(0, description="Seed of the bootstrap.")
+    regression: RegressionConfig = Field(default_factory=RegressionConfig, description="Nightly tolerance bands.")
+
+    @field_validator("systems", "datasets")
+    @classmethod
+    def _unique(cls, value: list[str]) -> list[str]:
+        dupes = sorted({v for v in value if value.count(v) > 1})
+        if dupes:
+            raise ValueError(f"duplicate entries {dupes}")
+        return value
+
+    @field_validator("grid")
+    @classmethod
+    def _grid_lists(cls, value: dict[str, list[Any]]) -> dict[str, list[Any]]:
+        for key, values in value.items():
+            if not values:
+                raise ValueError(f"grid parameter {key!r} has no values")
+        return value
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "Experiment":
+        if self.mode is GridMode.zipped and self.grid:
+            lengths = {k: len(v) for k, v in self.grid.items()}
+            if len(set(lengths.values())) > 1:
+                raise ValueError(f"mode 'zipped' needs grid lists of one length, got {lengths}")
+        overlap = sorted(set(self.params) & set(self.grid))
+        if overlap:
+            raise ValueError(f"parameters {overlap} are both in 'params' and in 'grid'")
+        return self
+
+    # -- expansion -------------------------------------------------------------------------------------------
+
+    def grid_points(self) -> list[dict[str, Any]]:
+        """Parameter dicts of every arm (common params plus one grid point), in file order."""
+        keys = list(self.grid)
+        if not keys:
+            combos: list[tuple[Any, ...]] = [()]
+        elif self.mode is GridMode.cartesian:
+            combos = list(itertools.product(*(self.grid[k] for k in keys)))
+        else:
+            combos = list(zip(*(self.grid[k] for k in keys)))
+        return [{**self.params, **dict(zip(keys, combo))} for combo in combos]
+
+    def arms(self) -> list["Arm"]:
+        """Every (system, dataset, params) arm, systems outermost."""
+        points = self.grid_points()
+        varied = list(self.grid)
+        return [
+            Arm(system=s, dataset=d, params=p, varied=tuple(varied))
+            for s in self.systems
+            for d in self.datasets
+            for p in points
+        ]
+
+    def plan(self, out_root: Path, base_dir: Path | None = None) -> list["PlannedRun"]:
+        """Expand into one :class:`PlannedRun` per arm and repeat (repeats innermost, so that an interrupted sweep
+        has touched every arm early). Dataset paths are resolved against ``base_dir`` (the file's directory)."""
+        runs: list[PlannedRun] = []
+        for arm in self.arms():
+            dataset = resolve_dataset(arm.dataset, base_dir)
+            for repeat in range(self.repeats):
+                runs.append(PlannedRun(arm=arm, repeat=repeat, spec=self._spec(arm, dataset, repeat, out_root)))
+        return runs
+
+    def _spec(self, arm: "Arm", dataset: str, repeat: int, out_root: Path) -> RunSpec:
+        try:
+            return RunSpec(
+                system=arm.system,
+                dataset=dataset,
+                params=dict(arm.params),
+                backend=self.backend,
+                timeout_s=self.timeout_s,
+                memory_limit_mb=self.memory_limit_mb,
+                repeat=repeat,
+                out_root=out_root,
+                vocab=self.vocab,
+                appearance=self.appearance,
+                rerun=self.rerun,
+                lost_below=self.lost_below,
+                input=self.input,
+                cpus=self.cpus,
+            )
+        except ValidationError as exc:  # a value the run layer refuses
+            raise ConfigError(f"arm {arm.arm_id} is not a valid run: {exc.errors()[0]['msg']}") from exc
+
+    def direction(self, metric: str) -> Direction | None:
+        """Whether higher or lower is better for ``metric`` (file overrides, then the built-in table)."""
+        if metric in self.directions:
+            return self.directions[metric]
+        return default_direction(metric)
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One cell of the experiment: a system on a dataset with one parameter set (repeats are its samples)."""
+
+    system: str
+    dataset: str
+    params: dict[str, Any]
+    varied: tuple[str, ...] = ()
+
+    @property
+    def arm_id(self) -> str:
+        """Readable and stable: ``system/dataset/key=value,...`` with only the grid parameters, sorted."""
+        shown = {k: self.params[k] for k in sorted(self.varied) if k in self.params}
+        tail = ",".join(f"{k}={_fmt(v)}" for k, v in shown.items()) or "default"
+        return f"{self.system}/{Path(self.dataset).name}/{tail}"
+
+    @property
+    def params_hash(self) -> str:
+        return params_hash(self.params)
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One run of a sweep: its arm, repeat index and the RunSpec handed to the run function."""
+
+    arm: Arm
+    repeat: int
+    spec: RunSpec
+
+    @property
+    def key(self) -> str:
+        return str(self.spec.key())
+
+
+# -- metric directions ---------------------------------------------------------------------------------------
+
+# E's metric names (harness.run.store.METRIC_COLUMNS) first, then name tokens for anything else.
+_KNOWN: dict[str, Direction] = {
+    "tracked_fraction": Direction.higher,
+    "longest_tracked_fraction": Direction.higher,
+    "n_tracked": Direction.higher,
+    "ate_coverage": Direction.higher,
+    "success_rate": Direction.higher,
+    "n_losses": Direction.lower,
+    "init_frame": Direction.lower,
+    "ate_sim3_rmse": Direction.lower,
+    "scale_drift_pct_per_100m": Direction.lower,
+    "runtime_s": Direction.lower,
+    "ms_per_frame_median": Direction.lower,
+    "peak_rss_mb": Direction.lower,
+}
+_HIGHER = ("tracked", "success", "coverage", "keyframes", "n_points", "fps", "inlier")
+_LOWER = ("ate_", "rpe", "error", "drift", "wall_s", "runtime", "_ms", "ms_per", "rss", "memory", "reset", "loss",
+          "lost", "init_frame", "segments")
+
+
+def default_direction(metric: str) -> Direction | None:
+    """Built-in direction: the run store's metrics by name, else by name tokens (errors, times, memory, losses and
+    resets lower; tracked fraction, coverage and map sizes higher); unknown names get none (no better/worse
+    verdict, only higher/lower)."""
+    if metric in _KNOWN:
+        return _KNOWN[metric]
+    name = metric.lower()
+    if any(token in name for token in _HIGHER):
+        return Direction.higher
+    if any(token in name for token in _LOWER):
+        return Direction.lower
+    return None
+
+
+# -- loading -------------------------------------------------------------------------------------------------
+
+
+def resolve_dataset(dataset: str, base_dir: Path | None) -> str:
+    """A catalog name stays as is; a path (contains '/', starts with '.' or '~') is made absolute against
+    ``base_dir``."""
+    if "/" in dataset or dataset.startswith((".", "~")):
+        path = Path(dataset).expanduser()
+        if not path.is_absolute() and base_dir is not None:
+            path = (base_dir / path).resolve()
+        return str(path)
+    return dataset
+
+
+def load_experiment(path: str | Path) -> Experiment:
+    """Read and validate an experiment YAML; raise :class:`ConfigError` naming the file and the field."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError("experiment file not found", file=path, hint="pass the path of an experiments/*.yaml file")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from exc
+    return parse_experiment(data, source=path)
+
+
+def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experiment:
+    """Validate an already parsed mapping (``source`` names it in errors)."""
+    if not isinstance(data, dict):
+        raise ConfigError("the experiment must be a mapping of keys", file=source, expected="a YAML mapping")
+    try:
+        return Experiment.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        field = ".".join(str(p) for p in err["loc"]) or None
+        message = _message(err)
+        expected = None
+        if err["type"] == "extra_forbidden":
+            expected = "one of " + ", ".join(sorted(_known_fields(err["loc"])))
+        more = f" ({len(exc.errors()) - 1} more error(s))" if len(exc.errors()) > 1 else ""
+        raise ConfigError(message + more, file=source, field=field, expected=expected) from exc
+
+
+def _message(err: dict[str, Any]) -> str:
+    if err["type"] == "extra_forbidden":
+        return "unknown key"
+    if err["type"] == "missing":
+        return "required key is missing"
+    text = str(err["msg"])
+    return text.removeprefix("Value error, ")
+
+
+def _known_fields(loc: tuple[Any, ...]) -> list[str]:
+    model: type[BaseModel] = Experiment
+    for part in loc[:-1]:
+        field = model.model_fields.get(str(part))
+        annotation = getattr(field, "annotation", None) if field else None
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            model = annotation
+        else:
+            break
+    return list(model.model_fields)
+
+
+def params_hash(params: dict[str, Any]) -> str:
+    """12 hex digits of SHA-256 over the canonical JSON of ``params`` (sorted keys)."""
+    blob = json.dumps(params, sort_keys=True, separators=(",", ":"), default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def _fmt(value: Any) -> str:
+    text = json.dumps(value, default=str) if not isinstance(value, str) else value
+    return re.sub(r"\s+", "", text)

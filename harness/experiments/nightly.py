@@ -1,0 +1,326 @@
+"""Nightly regression: run a suite, compare every arm with a stored baseline using bands from its spread.
+
+Band of one arm and metric (documented in docs/experiments.md, "Regression bands"):
+
+    sigma  = max(IQR_baseline / 1.349, floor),  floor = max(abs_floor[metric], rel_floor * |median_baseline|)
+    band   = median_baseline +- k * sigma
+
+IQR / 1.349 is the normal-consistent robust standard deviation of the baseline's repeats; the floor stops the band
+from collapsing when the few repeats happen to agree. The suite's new median outside the band on the bad side
+(by the metric's direction) is a regression, on the good side an improvement. The success rate (status ok) is
+banded binomially: ``p_baseline +- max(k * sqrt(p (1 - p) / n_baseline), 1 / n_baseline)``.
+
+Layout under the nightly root (default ``$HARNESS_RUNS/nightly/<experiment>``):
+``runs.sqlite`` (every nightly run plus the baselines tables) and one sweep directory per night
+``<UTC time>/`` (experiment.yaml, plan.json, its own runs.sqlite, runs/).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.errors import ExperimentError
+from harness.experiments.baselines import BaselineRun, load_baseline, save_baseline
+from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
+from harness.experiments.stats import Sample, summarise_metric
+from harness.experiments.sweep import ProgressFn, RunFn, run_sweep
+from harness.experiments.sweepdir import load_sweep_runs, open_store, sweep_samples
+
+log = logging.getLogger(__name__)
+
+#: Metrics compared by default (those of E's store that describe tracking and accuracy, not speed).
+DEFAULT_METRICS: tuple[str, ...] = (
+    "tracked_fraction",
+    "longest_tracked_fraction",
+    "n_losses",
+    "init_frame",
+    "ate_sim3_rmse",
+    "ate_coverage",
+    "scale_drift_pct_per_100m",
+)
+
+#: Smallest sigma per metric when the file does not set one (units of the metric).
+DEFAULT_ABS_FLOORS: dict[str, float] = {
+    "tracked_fraction": 0.01,
+    "longest_tracked_fraction": 0.01,
+    "ate_coverage": 0.01,
+    "n_losses": 0.33,  # one more loss than the baseline median is a regression at k=3
+    "init_frame": 1.0,
+    "ate_sim3_rmse": 0.005,  # metres
+    "scale_drift_pct_per_100m": 1.0,
+    "success_rate": 0.0,
+}
+
+PASS, REGRESSED, IMPROVED, NEW, MISSING = "pass", "regressed", "improved", "new", "missing"
+
+
+@dataclass(frozen=True)
+class Band:
+    """Tolerance band of one metric: ``centre +- k * sigma``."""
+
+    centre: float
+    sigma: float
+    k: float
+
+    @property
+    def low(self) -> float:
+        return self.centre - self.k * self.sigma
+
+    @property
+    def high(self) -> float:
+        return self.centre + self.k * self.sigma
+
+
+@dataclass(frozen=True)
+class BandCheck:
+    """One row of the nightly table."""
+
+    arm_id: str
+    metric: str
+    direction: str
+    n_baseline: int
+    n_current: int
+    baseline_median: float
+    current_median: float
+    low: float
+    high: float
+    verdict: str
+
+
+@dataclass
+class NightlyResult:
+    experiment: str
+    baseline: str
+    sweep_dir: Path
+    database: Path
+    checks: list[BandCheck] = field(default_factory=list)
+    baseline_versions: dict[str, str] = field(default_factory=dict)
+    current_versions: dict[str, str] = field(default_factory=dict)
+    baseline_updated: bool = False
+    compared: bool = True
+    junit_path: Path | None = None
+    errors: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def regressed(self) -> bool:
+        return any(c.verdict in (REGRESSED, MISSING) for c in self.checks) or bool(self.errors)
+
+    def count(self, verdict: str) -> int:
+        return sum(1 for c in self.checks if c.verdict == verdict)
+
+
+# -- pure band math ------------------------------------------------------------------------------------------
+
+
+def metric_band(values: list[float], metric: str, cfg: RegressionConfig) -> Band | None:
+    """Band from the baseline repeats' finite values (None when there are none)."""
+    summary = summarise_metric(values)
+    if summary.n == 0:
+        return None
+    abs_floor = cfg.abs_floor.get(metric, DEFAULT_ABS_FLOORS.get(metric, 0.0))
+    floor = max(abs_floor, cfg.rel_floor * abs(summary.median))
+    sigma = max(summary.robust_sigma, floor)
+    if sigma == 0.0:  # a metric that is exactly 0 in every repeat and has no floor: any change counts
+        sigma = np.finfo(float).eps
+    return Band(summary.median, sigma, cfg.k)
+
+
+def success_band(successes: list[bool], k: float) -> Band:
+    """Binomial band of the success rate: ``p +- k * max(sqrt(p (1 - p) / n), 1 / (k n))``."""
+    n = len(successes)
+    p = sum(successes) / n
+    sigma = max(math.sqrt(p * (1 - p) / n), 1.0 / (k * n))
+    return Band(p, sigma, k)
+
+
+def judge(value: float, band: Band, direction: Direction) -> str:
+    """pass inside the band; regressed/improved outside it on the bad/good side; missing when value is NaN."""
+    if not math.isfinite(value):
+        return MISSING
+    if band.low - 1e-12 <= value <= band.high + 1e-12:
+        return PASS
+    above = value > band.high
+    good = above if direction is Direction.higher else not above
+    return IMPROVED if good else REGRESSED
+
+
+def check_arms(
+    baseline: list[Sample], current: list[Sample], metrics: list[str], experiment: Experiment
+) -> list[BandCheck]:
+    """Every (arm, metric) of the current suite against the baseline's band; arms absent from the baseline are
+    'new' (never a failure)."""
+    cfg = experiment.regression
+    base_by: dict[str, list[Sample]] = {}
+    for s in baseline:
+        base_by.setdefault(s.arm_id, []).append(s)
+    cur_by: dict[str, list[Sample]] = {}
+    for s in current:
+        cur_by.setdefault(s.arm_id, []).append(s)
+    checks: list[BandCheck] = []
+    for arm_id, cur in cur_by.items():
+        base = base_by.get(arm_id)
+        if not base:
+            checks.append(BandCheck(arm_id, "*", "", 0, len(cur), math.nan, math.nan, math.nan, math.nan, NEW))
+            continue
+        band = success_band([s.success for s in base], cfg.k)
+        rate = sum(s.success for s in cur) / len(cur)
+        checks.append(_row(arm_id, "success_rate", Direction.higher, len(base), len(cur), band, rate))
+        for metric in metrics:
+            direction = experiment.direction(metric)
+            values = _finite(s.metrics.get(metric) for s in base)
+            mband = metric_band(values, metric, cfg)
+            if mband is None or direction is None:
+                continue  # not measured by the baseline: nothing to hold the suite to
+            cur_values = _finite(s.metrics.get(metric) for s in cur)
+            median = float(np.median(cur_values)) if cur_values else math.nan
+            checks.append(_row(arm_id, metric, direction, len(values), len(cur_values), mband, median))
+    return checks
+
+
+def _row(arm_id: str, metric: str, direction: Direction, n_b: int, n_c: int, band: Band, value: float) -> BandCheck:
+    return BandCheck(
+        arm_id, metric, direction.value, n_b, n_c, band.centre, value, band.low, band.high, judge(value, band, direction)
+    )
+
+
+def _finite(values: Any) -> list[float]:
+    out = []
+    for v in values:
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+            out.append(float(v))
+    return out
+
+
+# -- the nightly run -----------------------------------------------------------------------------------------
+
+
+def default_nightly_root(experiment: Experiment) -> Path:
+    from harness.settings import runs_root
+
+    return runs_root() / "nightly" / experiment.name
+
+
+def run_nightly(
+    experiment_path: str | Path,
+    baseline: str,
+    *,
+    root: str | Path | None = None,
+    update_baseline: bool = False,
+    workers: int = 1,
+    scheduler: Any | None = None,
+    junit_path: str | Path | None = None,
+    progress: bool | ProgressFn = False,
+    run_fn: RunFn | None = None,
+) -> NightlyResult:
+    """Run the suite into a fresh sweep directory, compare with baseline ``baseline`` and (with
+    ``update_baseline``) save this night's runs as the new baseline of that name.
+
+    Without ``update_baseline`` a missing baseline is an ExperimentError raised before anything runs. The result's
+    ``regressed`` says whether any arm regressed (the CLI maps it to exit code 1); nothing here exits.
+    """
+    path = Path(experiment_path)
+    experiment = load_experiment(path)
+    root = Path(root) if root is not None else default_nightly_root(experiment)
+    database = root / "runs.sqlite"
+    store = open_store(database)
+    try:
+        stored = load_baseline(store, baseline)
+        if stored is None and not update_baseline:
+            raise ExperimentError(
+                f"no baseline named '{baseline}' in the results database",
+                file=database,
+                field="baseline",
+                hint="create it with --update-baseline",
+            )
+        sweep_dir = root / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+        while sweep_dir.exists():
+            sweep_dir = sweep_dir.with_name(sweep_dir.name + "_")
+        sweep = run_sweep(
+            experiment, sweep_dir, workers=workers, scheduler=scheduler, resume=False, progress=progress,
+            run_fn=run_fn, base_dir=path.resolve().parent,
+        )
+        runs = load_sweep_runs(sweep_dir)
+        for run in runs:  # every nightly run also lands in the long-lived database
+            if run.record is not None:
+                store.add(run.record)
+        current = sweep_samples(runs)
+        versions = _versions(runs)
+        result = NightlyResult(
+            experiment=experiment.name, baseline=baseline, sweep_dir=sweep_dir, database=database,
+            current_versions=versions, errors=list(sweep.errors), compared=stored is not None,
+        )
+        if stored is not None:
+            base_samples = [Sample(r.arm_id, r.status, r.metrics, r.status == "ok") for r in stored.runs]
+            metrics = list(experiment.regression.metrics or experiment.metrics or DEFAULT_METRICS)
+            result.checks = check_arms(base_samples, current, metrics, experiment)
+            result.baseline_versions = stored.system_versions
+        if update_baseline:
+            save_baseline(
+                store, baseline, experiment.name,
+                [BaselineRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
+                 for r in runs if r.record is not None],
+                versions, str(sweep_dir),
+            )
+            result.baseline_updated = True
+    finally:
+        store.close()
+    if junit_path is not None:
+        result.junit_path = write_junit(result, Path(junit_path))
+    return result
+
+
+def _versions(runs: list[Any]) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for run in runs:
+        if run.record is not None:
+            out.setdefault(run.record.system, str(run.record.version))
+    return out
+
+
+# -- JUnit ---------------------------------------------------------------------------------------------------
+
+
+def write_junit(result: NightlyResult, path: Path) -> Path:
+    """One testsuite, one testcase per (arm, metric); regressions are failures, errors are errors."""
+    checks = result.checks
+    suite = ET.Element(
+        "testsuite",
+        name=f"nightly.{result.experiment}",
+        tests=str(len(checks) + len(result.errors)),
+        failures=str(sum(1 for c in checks if c.verdict in (REGRESSED, MISSING))),
+        errors=str(len(result.errors)),
+        skipped=str(sum(1 for c in checks if c.verdict == NEW)),
+        timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()),
+    )
+    props = ET.SubElement(suite, "properties")
+    ET.SubElement(props, "property", name="baseline", value=result.baseline)
+    for system, version in sorted(result.current_versions.items()):
+        ET.SubElement(props, "property", name=f"version.{system}", value=version)
+    for system, version in sorted(result.baseline_versions.items()):
+        ET.SubElement(props, "property", name=f"baseline_version.{system}", value=version)
+    for c in checks:
+        case = ET.SubElement(suite, "testcase", classname=c.arm_id, name=c.metric)
+        text = (
+            f"{c.metric}: current median {c.current_median:.6g} (n={c.n_current}), baseline median "
+            f"{c.baseline_median:.6g} (n={c.n_baseline}), band [{c.low:.6g}, {c.high:.6g}], {c.direction} is better"
+        )
+        if c.verdict in (REGRESSED, MISSING):
+            ET.SubElement(case, "failure", message=f"{c.verdict}: {c.metric}", type=c.verdict).text = text
+        elif c.verdict == NEW:
+            ET.SubElement(case, "skipped", message="arm not in the baseline")
+        else:
+            ET.SubElement(case, "system-out").text = f"{c.verdict}: {text}"
+    for key, message in result.errors:
+        case = ET.SubElement(suite, "testcase", classname="harness", name=f"run {key}")
+        ET.SubElement(case, "error", message="run raised", type="error").text = message
+    path.parent.mkdir(parents=True, exist_ok=True)
+    ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
+    return path

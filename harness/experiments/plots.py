@@ -1,0 +1,291 @@
+"""Figures of the sweep report (matplotlib, Agg backend; the caller selects it before importing pyplot).
+
+Top-down trajectories follow the paper's Fig. 2: the reference (ground truth, or the GPS track in local ENU metres)
+and every run's tracked segments, each segment Sim(3)-aligned on its own onto the reference with
+:func:`harness.traj.tracking.segmented_ate` (a monocular reset starts a new scale), in the plane of the
+reference's two widest axes (east/north for GPS).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from harness.errors import DatasetError, HarnessError, TrajectoryError
+from harness.traj.tracking import FrameTable
+from harness.traj.trajectory import Trajectory
+
+STATE_COLOURS = {"ok": "#2ca02c", "recently_lost": "#ff7f0e", "lost": "#d62728", "not_initialised": "#9e9e9e",
+                 "not_processed": "#000000"}
+STATE_ORDER = ("not_initialised", "ok", "recently_lost", "lost", "not_processed")
+FRAME_COLUMNS = frozenset(("index", "timestamp", "state", "pose_valid", "segment", "n_tracked_points", "process_ms",
+                           "tx", "ty", "tz", "qx", "qy", "qz", "qw"))
+
+
+@dataclass(frozen=True)
+class RunFrames:
+    """A run's frames.csv: B's FrameTable plus every other numeric column (appearance statistics)."""
+
+    table: FrameTable
+    extra: dict[str, np.ndarray]
+
+
+@dataclass
+class Track:
+    """One run's aligned segments ((M,3) positions each, in the reference frame) for the top-down plot."""
+
+    arm_id: str
+    repeat: int
+    segments: list[np.ndarray] = field(default_factory=list)
+    note: str = ""
+
+
+def read_run_frames(run_dir: Path) -> RunFrames:
+    """A run directory's frames.csv (E's schema: index,timestamp,state,pose_valid,n_tracked_points,process_ms,
+    segment, then the appearance statistics) joined with trajectory.tum (the valid poses) by timestamp.
+    TrajectoryError when frames.csv is absent or malformed."""
+    from harness.experiments.report import numeric_column, read_csv_columns
+    from harness.traj.sync import matching_time_indices
+
+    path = run_dir / "frames.csv"
+    if not path.is_file():
+        raise TrajectoryError("frames.csv is missing", file=path)
+    header, cols = read_csv_columns(path)
+    for name in ("timestamp", "state"):
+        if name not in cols:
+            raise TrajectoryError(f"column '{name}' is missing", file=path, field=name)
+    t = numeric_column(cols["timestamp"])
+    n = len(t)
+    positions = np.full((n, 3), np.nan)
+    quat = np.full((n, 4), np.nan)
+    traj = _read_trajectory(run_dir / "trajectory.tum")
+    if traj is not None and len(traj) and n:
+        i_traj, i_frame = matching_time_indices(traj.timestamps_s, t, max_diff=1e-4)
+        positions[i_frame] = traj.positions[i_traj]
+        quat[i_frame] = traj.quat_xyzw[i_traj]
+    if "pose_valid" in cols:  # trust the frame's own flag over a stray timestamp match
+        invalid = numeric_column(cols["pose_valid"]) != 1
+        positions[invalid] = np.nan
+        quat[invalid] = np.nan
+    segment = numeric_column(cols.get("segment", [""] * n))
+    index = numeric_column(cols.get("index", [str(i) for i in range(n)]))
+    table = FrameTable(
+        index=np.nan_to_num(index, nan=-1).astype(np.int64),
+        timestamps_s=t,
+        state=np.array(cols["state"], dtype=object),
+        segment=np.where(np.isnan(segment), -1, segment).astype(np.int64),
+        positions=positions,
+        quat_xyzw=quat,
+        n_tracked_points=numeric_column(cols.get("n_tracked_points", [""] * n)),
+        process_ms=numeric_column(cols.get("process_ms", [""] * n)),
+    )
+    extra = {}
+    for name in header:
+        if name in FRAME_COLUMNS:
+            continue
+        values = numeric_column(cols[name])
+        if np.isfinite(values).any():
+            extra[name] = values
+    return RunFrames(table, extra)
+
+
+def _read_trajectory(path: Path) -> Trajectory | None:
+    from harness.traj.io import read_tum
+
+    if not path.is_file() or not path.read_text().strip():
+        return None
+    try:
+        return read_tum(path)
+    except TrajectoryError:
+        return None
+
+
+def run_dataset_path(run_dir: Path) -> str | None:
+    """The dataset directory a run read (config.yaml ``dataset.path``), or None."""
+    import yaml
+
+    path = run_dir / "config.yaml"
+    if not path.is_file():
+        return None
+    try:
+        data = yaml.safe_load(path.read_text())
+        return str(data["dataset"]["path"])
+    except (yaml.YAMLError, KeyError, TypeError):
+        return None
+
+
+def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
+    """The dataset's ground truth, else its GPS fixes in local ENU metres; (None, 'none') when it has neither."""
+    seq = _open(dataset)
+    if seq.ground_truth is not None and len(seq.ground_truth):
+        return seq.ground_truth, "ground truth"
+    if seq.gps is not None and len(seq.gps):
+        from harness.traj.gps import to_enu
+
+        enu, _ = to_enu(seq.gps)
+        quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(enu), 1))
+        return Trajectory(seq.gps.timestamps_s, enu, quat), "GPS (ENU)"
+    return None, "none"
+
+
+def _open(dataset: str):  # noqa: ANN202 - a harness.datasets Sequence
+    try:
+        from harness.datasets import open_sequence
+    except ImportError:
+        open_sequence = None
+    if open_sequence is not None:
+        return open_sequence(dataset)
+    from harness.datasets.canonical import read_canonical
+    from harness.settings import data_root
+
+    path = Path(dataset)
+    if not path.is_dir():
+        path = data_root() / dataset
+    if not path.is_dir():
+        raise DatasetError("dataset directory not found", file=path)
+    return read_canonical(path)
+
+
+def aligned_track(arm_id: str, repeat: int, frames: RunFrames, reference: Trajectory | None) -> Track:
+    """The run's tracked segments aligned onto ``reference`` (unaligned raw positions when there is none)."""
+    from harness.traj.tracking import segmented_ate
+
+    t = frames.table
+    valid = t.valid
+    track = Track(arm_id, repeat)
+    if not valid.any():
+        track.note = f"{arm_id} #{repeat}: no tracked frame"
+        return track
+    if reference is None:
+        track.segments = [t.positions[valid]]
+        return track
+    try:
+        res = segmented_ate(
+            reference, t.timestamps_s, t.positions, t.quat_xyzw, t.segment, valid, len(t), t_max_diff=0.02
+        )
+    except HarnessError as exc:
+        track.note = f"{arm_id} #{repeat}: {exc.message}"
+        return track
+    segment_ids = np.asarray(t.segment)
+    for seg in res.segments:
+        if seg.alignment is None:
+            continue
+        mask = valid & (segment_ids == seg.segment)
+        track.segments.append(seg.alignment.apply_points(t.positions[mask]))
+    if not track.segments:
+        track.note = f"{arm_id} #{repeat}: no segment could be aligned"
+    return track
+
+
+def _plane_axes(points: np.ndarray, kind: str) -> tuple[int, int]:
+    if kind.startswith("GPS") or len(points) < 2:
+        return 0, 1
+    extent = np.ptp(points, axis=0)
+    a, b = sorted(np.argsort(extent)[-2:])
+    return int(a), int(b)
+
+
+def top_down(reference: Trajectory | None, kind: str, tracks: list[Track], title: str, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=100)
+    all_pts = [s for t in tracks for s in t.segments]
+    basis = reference.positions if reference is not None else (np.vstack(all_pts) if all_pts else np.zeros((0, 3)))
+    i, j = _plane_axes(basis, kind)
+    if reference is not None:
+        ax.plot(reference.positions[:, i], reference.positions[:, j], color="black", lw=2.2, label=kind, zorder=1)
+        ax.plot(*reference.positions[0, [i, j]], marker="o", color="black", ms=6)
+    arms = list(dict.fromkeys(t.arm_id for t in tracks))
+    cmap = plt.get_cmap("tab10")
+    for t in tracks:
+        colour = cmap(arms.index(t.arm_id) % 10)
+        for k, seg in enumerate(t.segments):
+            label = t.arm_id if (t is next(x for x in tracks if x.arm_id == t.arm_id) and k == 0) else None
+            ax.plot(seg[:, i], seg[:, j], color=colour, lw=1.0, alpha=0.8, label=label, zorder=2)
+    names = "xyz" if not kind.startswith("GPS") else "ENU"
+    ax.set_xlabel(f"{names[i]} [m]")
+    ax.set_ylabel(f"{names[j]} [m]")
+    ax.set_title(f"{title}: top-down, each segment Sim(3)-aligned", fontsize=10)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def box_plot(data: dict[str, list[float]], metric: str, path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    labels = list(data)
+    fig, ax = plt.subplots(figsize=(max(4.0, 1.3 * len(labels) + 1.5), 4.2), dpi=100)
+    values = [data[k] if data[k] else [math.nan] for k in labels]
+    ax.boxplot(values, tick_labels=[_wrap(k) for k in labels], showfliers=False, widths=0.5)
+    rng = np.random.default_rng(0)
+    for x, vals in enumerate(values, start=1):
+        v = np.asarray(vals, dtype=float)
+        ax.scatter(x + rng.uniform(-0.12, 0.12, len(v)), v, s=14, color="#1f77b4", alpha=0.8, zorder=3)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{metric} per arm", fontsize=10)
+    ax.tick_params(axis="x", labelsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _wrap(label: str) -> str:
+    return label.replace("/", "/\n")
+
+
+def timeline(frames: RunFrames, title: str, path: Path, max_stats: int = 6) -> None:
+    """State per frame as a colour strip, tracked points and the appearance statistics beneath, against time."""
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    t = frames.table
+    time_s = t.timestamps_s - (t.timestamps_s[0] if len(t) else 0.0)
+    stats = [(k, v) for k, v in frames.extra.items()][:max_stats]
+    rows = 2 + len(stats)
+    heights = [0.6, 1.0] + [1.0] * len(stats)
+    fig, axes = plt.subplots(rows, 1, figsize=(8.0, 0.9 + 0.85 * sum(heights)), dpi=100, sharex=True,
+                             gridspec_kw={"height_ratios": heights})
+    ax = axes[0]
+    edges = _edges(time_s)
+    codes = np.array([STATE_ORDER.index(x) if x in STATE_ORDER else len(STATE_ORDER) for x in t.state.astype(str)])
+    cmap = ListedColormap([STATE_COLOURS[s] for s in STATE_ORDER] + ["#e377c2"])
+    ax.pcolormesh(edges, [0.0, 1.0], codes[None, :].astype(float), cmap=cmap, vmin=-0.5,
+                  vmax=len(STATE_ORDER) + 0.5, shading="flat")
+    resets = np.flatnonzero(np.diff(t.segment) > 0) + 1 if len(t) > 1 else []
+    for k in resets:
+        ax.axvline(time_s[k], color="black", lw=1.2, ls="--")
+    ax.set_yticks([])
+    ax.set_ylabel("state", rotation=0, ha="right", va="center", fontsize=8)
+    ax.set_title(title, fontsize=10)
+    handles = [Patch(color=STATE_COLOURS[s], label=s) for s in STATE_ORDER]
+    ax.legend(handles=handles, ncol=5, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.05), frameon=False)
+    axes[1].plot(time_s, t.n_tracked_points, color="#333333", lw=0.9)
+    axes[1].set_ylabel("tracked\npoints", rotation=0, ha="right", va="center", fontsize=8)
+    for ax, (name, values) in zip(axes[2:], stats):
+        ax.plot(time_s, values, lw=0.9, color="#1f77b4")
+        ax.set_ylabel(name.replace("_", "\n", 1), rotation=0, ha="right", va="center", fontsize=8)
+    for ax in axes[1:]:
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+    axes[-1].set_xlabel("time from first frame [s]")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _edges(time_s: np.ndarray) -> np.ndarray:
+    if len(time_s) == 0:
+        return np.zeros(1)
+    if len(time_s) == 1:
+        return np.array([time_s[0] - 0.5, time_s[0] + 0.5])
+    mid = (time_s[1:] + time_s[:-1]) / 2
+    return np.concatenate([[2 * time_s[0] - mid[0]], mid, [2 * time_s[-1] - mid[-1]]])

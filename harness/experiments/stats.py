@@ -1,0 +1,282 @@
+"""Statistics across repeats: per-arm medians and IQRs, success rates, and pairwise arm comparisons.
+
+Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of repeats, never one number:
+- per arm and metric: median, quartiles (linear interpolation, numpy's default), IQR, n;
+- success rate: the fraction of repeats whose status is ok and whose tracked fraction reaches the threshold;
+- pairwise: the two-sided Mann-Whitney U test (scipy.stats.mannwhitneyu; exact p for small samples without ties)
+  and a seeded percentile-bootstrap confidence interval of the difference of medians (B - A). A verdict
+  ("B better", "B worse", "B higher", "B lower") is given only when p < alpha; otherwise "n.s.".
+  With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats as sps
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One repeat of one arm as the statistics see it."""
+
+    arm_id: str
+    status: str
+    metrics: Mapping[str, float]
+    success: bool
+
+
+@dataclass(frozen=True)
+class MetricSummary:
+    """Median and quartiles of one metric over an arm's repeats that reported it (finite values only)."""
+
+    n: int
+    median: float
+    q1: float
+    q3: float
+    values: tuple[float, ...]
+
+    @property
+    def iqr(self) -> float:
+        return self.q3 - self.q1
+
+    @property
+    def robust_sigma(self) -> float:
+        """IQR / 1.349: the standard deviation of a normal distribution with this IQR."""
+        return self.iqr / 1.349
+
+
+@dataclass(frozen=True)
+class ArmSummary:
+    """One arm: repeat count, success rate, status counts and the summary of every metric."""
+
+    arm_id: str
+    n_runs: int
+    n_success: int
+    status_counts: Mapping[str, int]
+    metrics: Mapping[str, MetricSummary]
+
+    @property
+    def success_rate(self) -> float:
+        return self.n_success / self.n_runs if self.n_runs else math.nan
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Arm B against arm A on one metric; ``diff`` = median(B) - median(A) with its bootstrap CI."""
+
+    arm_a: str
+    arm_b: str
+    metric: str
+    n_a: int
+    n_b: int
+    median_a: float
+    median_b: float
+    diff: float
+    ci_low: float
+    ci_high: float
+    u_statistic: float
+    p_value: float
+    p_holm: float
+    significant: bool
+    verdict: str
+
+
+def summarise_metric(values: Iterable[float]) -> MetricSummary:
+    """Median and quartiles of the finite values (NaN fields when there are none)."""
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=np.float64)
+    if arr.size == 0:
+        return MetricSummary(0, math.nan, math.nan, math.nan, ())
+    q1, med, q3 = np.percentile(arr, [25.0, 50.0, 75.0])
+    return MetricSummary(int(arr.size), float(med), float(q1), float(q3), tuple(float(v) for v in arr))
+
+
+def summarise_arms(samples: Iterable[Sample], metrics: Sequence[str] | None = None) -> dict[str, ArmSummary]:
+    """Group samples by arm (first-seen order) and summarise; ``metrics`` None means every numeric metric seen."""
+    by_arm: dict[str, list[Sample]] = {}
+    for s in samples:
+        by_arm.setdefault(s.arm_id, []).append(s)
+    names = list(metrics) if metrics is not None else numeric_metric_names(s for g in by_arm.values() for s in g)
+    out: dict[str, ArmSummary] = {}
+    for arm_id, group in by_arm.items():
+        counts: dict[str, int] = {}
+        for s in group:
+            counts[s.status] = counts.get(s.status, 0) + 1
+        out[arm_id] = ArmSummary(
+            arm_id=arm_id,
+            n_runs=len(group),
+            n_success=sum(1 for s in group if s.success),
+            status_counts=counts,
+            metrics={m: summarise_metric(_value(s.metrics.get(m)) for s in group) for m in names},
+        )
+    return out
+
+
+def numeric_metric_names(samples: Iterable[Sample]) -> list[str]:
+    """Names of metrics with at least one finite numeric value, in first-seen order."""
+    names: dict[str, None] = {}
+    for s in samples:
+        for key, value in s.metrics.items():
+            v = _value(value)
+            if v is not None and math.isfinite(v):
+                names.setdefault(key, None)
+    return list(names)
+
+
+def bootstrap_median_diff_ci(
+    a: Sequence[float], b: Sequence[float], *, n_boot: int = 2000, confidence: float = 0.95, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile bootstrap CI of median(b) - median(a), resampling each group with replacement (seeded)."""
+    xa = np.asarray(a, dtype=np.float64)
+    xb = np.asarray(b, dtype=np.float64)
+    if xa.size == 0 or xb.size == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    ma = np.median(xa[rng.integers(0, xa.size, size=(n_boot, xa.size))], axis=1)
+    mb = np.median(xb[rng.integers(0, xb.size, size=(n_boot, xb.size))], axis=1)
+    tail = (1.0 - confidence) / 2.0 * 100.0
+    low, high = np.percentile(mb - ma, [tail, 100.0 - tail])
+    return (float(low), float(high))
+
+
+def compare_samples(
+    a: Sequence[float],
+    b: Sequence[float],
+    *,
+    arm_a: str = "A",
+    arm_b: str = "B",
+    metric: str = "metric",
+    higher_is_better: bool | None = None,
+    alpha: float = 0.05,
+    n_boot: int = 2000,
+    seed: int = 0,
+) -> Comparison:
+    """Mann-Whitney U (two-sided) and a bootstrap CI of the median difference B - A, with a verdict if p < alpha."""
+    xa = [float(v) for v in a if math.isfinite(v)]
+    xb = [float(v) for v in b if math.isfinite(v)]
+    med_a = float(np.median(xa)) if xa else math.nan
+    med_b = float(np.median(xb)) if xb else math.nan
+    if len(xa) >= 1 and len(xb) >= 1 and len(set(xa) | set(xb)) > 1:
+        res = sps.mannwhitneyu(xb, xa, alternative="two-sided", method="auto")
+        u, p = float(res.statistic), float(res.pvalue)
+    else:  # no data, or every value identical: no evidence of a difference
+        u, p = math.nan, 1.0 if xa and xb else math.nan
+    low, high = bootstrap_median_diff_ci(xa, xb, n_boot=n_boot, seed=seed)
+    significant = bool(math.isfinite(p) and p < alpha)
+    return Comparison(
+        arm_a=arm_a,
+        arm_b=arm_b,
+        metric=metric,
+        n_a=len(xa),
+        n_b=len(xb),
+        median_a=med_a,
+        median_b=med_b,
+        diff=med_b - med_a,
+        ci_low=low,
+        ci_high=high,
+        u_statistic=u,
+        p_value=p,
+        p_holm=p,
+        significant=significant,
+        verdict=_verdict(med_b - med_a, significant, higher_is_better),
+    )
+
+
+def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
+    if not significant or not math.isfinite(diff) or diff == 0:
+        return "n.s."
+    if higher_is_better is None:
+        return "B higher" if diff > 0 else "B lower"
+    better = (diff > 0) == higher_is_better
+    return "B better" if better else "B worse"
+
+
+def holm_adjust(p_values: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (NaN stays NaN), controlling the family-wise error over all comparisons."""
+    idx = [i for i, p in enumerate(p_values) if math.isfinite(p)]
+    order = sorted(idx, key=lambda i: p_values[i])
+    m = len(order)
+    adjusted = [math.nan] * len(p_values)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+@dataclass(frozen=True)
+class ArmKey:
+    """What makes an arm: used to pick pairs that differ in exactly one factor."""
+
+    arm_id: str
+    system: str
+    dataset: str
+    params: Mapping[str, object] = field(default_factory=dict)
+
+    def factors(self) -> dict[str, object]:
+        return {"system": self.system, **{f"param:{k}": repr(v) for k, v in self.params.items()}}
+
+
+def one_factor_pairs(arms: Sequence[ArmKey]) -> list[tuple[ArmKey, ArmKey]]:
+    """Pairs of arms on the same dataset that differ in exactly one factor (the system or one parameter)."""
+    pairs = []
+    for i, a in enumerate(arms):
+        for b in arms[i + 1 :]:
+            if a.dataset != b.dataset:
+                continue
+            fa, fb = a.factors(), b.factors()
+            differing = [k for k in set(fa) | set(fb) if fa.get(k) != fb.get(k)]
+            if len(differing) == 1:
+                pairs.append((a, b))
+    return pairs
+
+
+def compare_arms(
+    samples: Iterable[Sample],
+    arms: Sequence[ArmKey],
+    metrics: Sequence[str],
+    *,
+    directions: Mapping[str, bool | None] | None = None,
+    alpha: float = 0.05,
+    n_boot: int = 2000,
+    seed: int = 0,
+    holm: bool = False,
+) -> list[Comparison]:
+    """Compare every one-factor pair of arms on every metric; ``holm`` makes significance use Holm-adjusted p."""
+    by_arm: dict[str, list[Sample]] = {}
+    for s in samples:
+        by_arm.setdefault(s.arm_id, []).append(s)
+    directions = directions or {}
+    out: list[Comparison] = []
+    for a, b in one_factor_pairs(arms):
+        for metric in metrics:
+            va = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(a.arm_id, [])) if v is not None]
+            vb = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(b.arm_id, [])) if v is not None]
+            out.append(
+                compare_samples(
+                    va, vb, arm_a=a.arm_id, arm_b=b.arm_id, metric=metric,
+                    higher_is_better=directions.get(metric), alpha=alpha, n_boot=n_boot, seed=seed,
+                )
+            )
+    adjusted = holm_adjust([c.p_value for c in out])
+    final = []
+    for c, p_adj in zip(out, adjusted):
+        significant = bool(math.isfinite(p_adj) and p_adj < alpha) if holm else c.significant
+        final.append(
+            Comparison(
+                **{**c.__dict__, "p_holm": p_adj, "significant": significant,
+                   "verdict": _verdict(c.diff, significant, directions.get(c.metric))}
+            )
+        )
+    return final
+
+
+def _value(value: object) -> float | None:
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, (int, float)):
+        return float(value)
+    return None

@@ -1,0 +1,155 @@
+"""The layout of a sweep directory and reading it back.
+
+    SWEEP_DIR/experiment.yaml   the resolved experiment (dataset paths absolute), rerunnable as is
+    SWEEP_DIR/plan.json         every planned run: key, arm, repeat, system, dataset, params (written before runs)
+    SWEEP_DIR/runs.sqlite       the results store (harness.run.store.ResultsStore), one row per finished run
+    SWEEP_DIR/runs/<run_id>/    each run's directory (written by harness.run.api.execute_run)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from harness.errors import ExperimentError
+from harness.experiments.config import Experiment, PlannedRun, parse_experiment
+
+EXPERIMENT_FILE = "experiment.yaml"
+PLAN_FILE = "plan.json"
+STORE_FILE = "runs.sqlite"
+
+
+@dataclass(frozen=True)
+class PlanEntry:
+    """One planned run as recorded in plan.json (independent of versions installed when the report is made)."""
+
+    key: str
+    arm_id: str
+    repeat: int
+    system: str
+    dataset: str
+    params: dict[str, Any]
+    varied: tuple[str, ...]
+
+
+def store_path(sweep_dir: Path) -> Path:
+    return Path(sweep_dir) / STORE_FILE
+
+
+def open_store(path: Path) -> Any:
+    """E's ResultsStore on ``path`` (created with its schema if absent)."""
+    from harness.run.store import ResultsStore
+
+    return ResultsStore(path)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write via a temp file in the same directory and rename, so a kill never leaves half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def resolved_experiment_data(experiment: Experiment, plan: list[PlannedRun]) -> dict[str, Any]:
+    """The experiment as a mapping with its datasets as the runs will see them (absolute paths)."""
+    data = experiment.model_dump(mode="json", exclude_none=True)
+    seen: dict[str, str] = {}
+    for run in plan:
+        seen.setdefault(run.arm.dataset, str(run.spec.dataset))
+    data["datasets"] = [seen.get(d, d) for d in experiment.datasets]
+    return data
+
+
+def write_sweep_files(sweep_dir: Path, experiment: Experiment, plan: list[PlannedRun]) -> None:
+    """experiment.yaml and plan.json (atomically)."""
+    data = resolved_experiment_data(experiment, plan)
+    atomic_write_text(sweep_dir / EXPERIMENT_FILE, yaml.safe_dump(data, sort_keys=False))
+    entries = [
+        {
+            "key": run.key,
+            "arm_id": run.arm.arm_id,
+            "repeat": run.repeat,
+            "system": run.arm.system,
+            "dataset": str(run.spec.dataset),
+            "params": run.arm.params,
+            "varied": list(run.arm.varied),
+        }
+        for run in plan
+    ]
+    atomic_write_text(sweep_dir / PLAN_FILE, json.dumps({"runs": entries}, indent=1, default=str))
+
+
+def read_sweep_experiment(sweep_dir: Path) -> Experiment:
+    path = Path(sweep_dir) / EXPERIMENT_FILE
+    if not path.is_file():
+        raise ExperimentError(
+            "not a sweep directory: experiment.yaml is missing", file=sweep_dir, hint="run `harness sweep FILE --out DIR`"
+        )
+    return parse_experiment(yaml.safe_load(path.read_text(encoding="utf-8")), source=path)
+
+
+def read_plan(sweep_dir: Path) -> list[PlanEntry]:
+    path = Path(sweep_dir) / PLAN_FILE
+    if not path.is_file():
+        raise ExperimentError("not a sweep directory: plan.json is missing", file=sweep_dir)
+    try:
+        runs = json.loads(path.read_text(encoding="utf-8"))["runs"]
+        return [
+            PlanEntry(
+                key=r["key"], arm_id=r["arm_id"], repeat=int(r["repeat"]), system=r["system"], dataset=r["dataset"],
+                params=dict(r["params"]), varied=tuple(r.get("varied", ())),
+            )
+            for r in runs
+        ]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ExperimentError(f"plan.json is malformed: {exc}", file=path) from exc
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """A planned run with its stored record (None while not finished)."""
+
+    plan: PlanEntry
+    record: Any | None
+
+
+def load_sweep_runs(sweep_dir: Path) -> list[SweepRun]:
+    """Every planned run of a sweep with its record from the store."""
+    sweep_dir = Path(sweep_dir)
+    plan = read_plan(sweep_dir)
+    if not store_path(sweep_dir).is_file():
+        return [SweepRun(p, None) for p in plan]
+    store = open_store(store_path(sweep_dir))
+    try:
+        return [SweepRun(p, store.get_by_key(p.key)) for p in plan]
+    finally:
+        close = getattr(store, "close", None)
+        if close:
+            close()
+
+
+def sweep_samples(runs: list[SweepRun]) -> list[Any]:
+    """The finished runs as :class:`harness.experiments.stats.Sample` s (success: status ok)."""
+    from harness.experiments.stats import Sample
+
+    out = []
+    for run in runs:
+        if run.record is None:
+            continue
+        status = str(getattr(run.record.status, "value", run.record.status))
+        out.append(Sample(arm_id=run.plan.arm_id, status=status, metrics=dict(run.record.metrics), success=status == "ok"))
+    return out

@@ -1,0 +1,132 @@
+"""The library API of ``harness run``: a typed run specification in, a stored run record out.
+
+``execute_run(spec)`` prepares the system's input, executes it through a backend with a timeout and memory limit,
+collects and scores the output, writes the run directory ``<out_root>/<system>/<dataset>/<run-id>/`` and adds a
+row to ``<out_root>/runs.sqlite``. A failing system never raises: the record's status says what happened.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from harness.errors import ConfigError
+from harness.settings import runs_root
+
+#: Called while a system runs with (frames processed so far, total frames).
+ProgressFn = Callable[[int, int], None]
+
+
+class InputOptions(BaseModel):
+    """How the dataset is cut and transformed before the system sees it (applied in this order)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    skip: int = Field(0, ge=0, description="Drop this many frames at the start.")
+    start_s: float | None = Field(None, description="Keep frames from this time (seconds from the first frame).")
+    end_s: float | None = Field(None, description="Keep frames up to this time (seconds from the first frame).")
+    fps: float | None = Field(None, gt=0, description="Resample to this frame rate (Hz); None keeps every frame.")
+    head: int | None = Field(None, gt=0, description="Keep at most this many frames.")
+    crop: Literal["none", "top-half", "bottom-half"] = Field("none", description="Crop every image.")
+    resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
+
+    def is_identity(self) -> bool:
+        return self == InputOptions()
+
+
+class RunSpec(BaseModel):
+    """Everything that defines one run. ``params`` are the system's own parameters (validated by its runner)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    system: str = Field(description="Registered system name, e.g. 'orbslam3'.")
+    dataset: str = Field(description="Catalog name (e.g. 'synthetic_trail') or a dataset directory.")
+    params: dict[str, Any] = Field(default_factory=dict, description="System parameters (see `harness systems`).")
+    input: InputOptions = Field(default_factory=InputOptions, description="Cut/transform of the dataset.")
+    backend: Literal["local", "docker"] = Field("local", description="Where the system runs.")
+    timeout_s: float = Field(3600.0, gt=0, description="Wall-clock limit of the system process, seconds.")
+    memory_limit_mb: int = Field(8192, gt=0, description="Resident memory limit of the system process, MiB.")
+    cpus: float | None = Field(None, gt=0, description="CPU limit (docker) / thread hint (local).")
+    repeat: int = Field(0, ge=0, description="Repetition index (results vary run to run: threads, RANSAC).")
+    out_root: Path = Field(default_factory=runs_root, description="Output root holding runs and runs.sqlite.")
+    vocab: Path | None = Field(None, description="ORB vocabulary (DBoW2 text) for ORB-based systems.")
+    appearance: bool = Field(True, description="Join the dataset's appearance statistics into frames.csv.")
+    rerun: bool = Field(False, description="Write recording.rrd (Rerun) into the run directory.")
+    lost_below: float = Field(
+        0.5, ge=0, le=1, description="Status 'lost' when the tracked fraction of frames is below this."
+    )
+    keep_input: bool = Field(False, description="Keep the materialised input images in the run's work/ dir.")
+
+    @field_validator("out_root", "vocab")
+    @classmethod
+    def _absolute(cls, value: Path | None) -> Path | None:
+        return None if value is None else Path(value).expanduser().resolve()
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], source: str | Path | None = None) -> "RunSpec":
+        """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
+        try:
+            return cls.model_validate(data)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            loc = ".".join(str(p) for p in err["loc"]) or None
+            raise ConfigError(err["msg"], file=source, field=loc) from None
+
+    def params_hash(self) -> str:
+        """sha256 (16 hex) of the canonical JSON of params and input options."""
+        blob = json.dumps({"params": self.params, "input": self.input.model_dump(mode="json")}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def key(self, version: str | None = None) -> str:
+        """Idempotency key (sha256, 24 hex): system, system version, dataset, parameter hash, vocabulary, backend,
+        repeat. ``version`` defaults to the registered runner's version()."""
+        if version is None:
+            from runners.registry import get_runner
+
+            version = get_runner(self.system).version()
+        parts = {
+            "system": self.system,
+            "version": version,
+            "dataset": self.dataset,
+            "params": self.params_hash(),
+            "vocab": str(self.vocab) if self.vocab else None,
+            "backend": self.backend,
+            "repeat": self.repeat,
+        }
+        return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:24]
+
+
+class RunRecord(BaseModel):
+    """One finished run as stored in runs.sqlite and returned by :func:`execute_run`."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    run_id: str
+    key: str
+    run_dir: Path
+    status: str
+    metrics: dict[str, Any]
+    params: dict[str, Any]
+    system: str
+    dataset: str
+    repeat: int
+    version: str = "unknown"
+    backend: str = "local"
+    params_hash: str = ""
+    created_at: float = Field(default_factory=time.time, description="Unix time the run finished.")
+    vocabulary_sha256: str | None = None
+
+
+def execute_run(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
+    """Run ``spec`` once, write its run directory and store row, and return the record (never raises for a
+    failing system; raises HarnessError for an unusable spec: unknown system/dataset, bad parameters, missing
+    backend)."""
+    from harness.run.execute import run_once
+
+    return run_once(spec, progress)

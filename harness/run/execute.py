@@ -1,0 +1,276 @@
+"""One run from spec to stored record: prepare, execute, collect, score, write the run directory, store the row."""
+
+from __future__ import annotations
+
+import logging
+import secrets
+import shutil
+import threading
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.datasets.sequence import Sequence
+from harness.errors import HarnessError, RunnerError
+from harness.run.api import InputOptions, ProgressFn, RunRecord, RunSpec
+from harness.run.rundir import (
+    FrameArrays,
+    frame_arrays,
+    harness_info,
+    host_info,
+    metrics_path,
+    write_config,
+    write_frames_csv,
+    write_json,
+    write_log,
+    write_outputs,
+)
+from harness.run.schema import WORK, RunMetrics
+from harness.run.status import classify
+from runners.base import DRIVER_FRAMES, BadOutputError, ExecOutcome, Runner, RunStatus, SystemOutput
+
+log = logging.getLogger(__name__)
+
+
+def open_input(spec_dataset: str, options: InputOptions) -> Sequence:
+    """The dataset (catalog name or path) cut and transformed by ``options``."""
+    from harness.datasets import open_sequence
+
+    seq = open_sequence(spec_dataset)
+    if options.skip:
+        seq = seq.skip(options.skip)
+    if options.start_s is not None or options.end_s is not None:
+        seq = seq.time_range(options.start_s, options.end_s)
+    if options.fps is not None:
+        seq = seq.resample(options.fps)
+    if options.head is not None:
+        seq = seq.head(options.head)
+    if options.crop != "none":
+        seq = seq.crop(options.crop)
+    if options.resize is not None:
+        seq = seq.resize(*options.resize)
+    if len(seq) == 0:
+        raise HarnessError(f"dataset '{spec_dataset}' has no frames left after {options.model_dump(exclude_defaults=True)}",
+                           field="input")  # fmt: skip
+    return seq
+
+
+def dataset_label(dataset: str) -> str:
+    """The run directory's dataset component: the catalog name, or the directory name of a path."""
+    p = Path(dataset)
+    return p.name if ("/" in dataset or p.exists()) else dataset
+
+
+def _utc(ts: float) -> str:
+    return datetime.fromtimestamp(ts, timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+
+
+def new_run_id(key: str, repeat: int, now: float) -> str:
+    """``<UTC time>-<key prefix>-r<repeat>-<random>``: sortable and unique across concurrent processes."""
+    stamp = datetime.fromtimestamp(now, timezone.utc).strftime("%Y%m%dT%H%M%S")
+    return f"{stamp}-{key[:8]}-r{repeat}-{secrets.token_hex(2)}"
+
+
+class _ProgressWatcher:
+    """Counts rows of driver_frames.csv while the system runs and reports them (a daemon thread)."""
+
+    def __init__(self, path: Path, total: int, progress: ProgressFn | None, period_s: float = 0.25):
+        self.path, self.total, self.progress, self.period_s = path, total, progress, period_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, daemon=True) if progress else None
+
+    def _count(self) -> int:
+        try:
+            with open(self.path, "rb") as fh:
+                return max(0, fh.read().count(b"\n") - 1)
+        except OSError:
+            return 0
+
+    def _loop(self) -> None:
+        while not self._stop.wait(self.period_s):
+            self.progress(min(self._count(), self.total), self.total)
+
+    def __enter__(self) -> "_ProgressWatcher":
+        if self._thread:
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        if self._thread:
+            self._thread.join()
+            self.progress(min(self._count(), self.total), self.total)
+
+
+def _appearance(seq: Sequence, timestamps_s: np.ndarray) -> tuple[dict[str, np.ndarray] | None, dict | None]:
+    """The appearance statistics of every fed frame (cached per dataset + settings), joined by timestamp."""
+    from harness.appearance import STATISTICS, AppearanceSettings, cache_key, cached_statistics, join_by_timestamp
+
+    settings = AppearanceSettings(fps=None, skip=0)
+    table = cached_statistics(seq, settings)
+    joined = join_by_timestamp(table, timestamps_s)
+    info = {"settings": settings.model_dump(mode="json"), "cache_key": cache_key(seq, settings)}
+    return {name: joined.values[name] for name in STATISTICS}, info
+
+
+def _metrics(
+    frames: FrameArrays,
+    output: SystemOutput | None,
+    outcome: ExecOutcome | None,
+    seq: Sequence,
+    status: RunStatus,
+    failure: str | None,
+    wall_s: float,
+) -> dict[str, Any]:
+    from harness.traj.api import score_run
+
+    score = score_run(
+        frames.timestamps_s, frames.valid, frames.state, np.where(frames.segment < 0, 0, frames.segment),
+        frames.positions, frames.quat_xyzw, ground_truth=seq.ground_truth, gps=seq.gps,
+    )  # fmt: skip
+    t = score.tracking
+    ms = frames.process_ms[np.isfinite(frames.process_ms)]
+    has_gt = seq.ground_truth is not None
+    metrics = RunMetrics(
+        status=status,
+        failure=failure,
+        n_frames=t.n_frames,
+        n_tracked=t.n_tracked,
+        tracked_fraction=t.tracked_fraction,
+        init_frame=t.init_frame,
+        n_losses=t.n_losses,
+        longest_tracked_run=t.longest_tracked_run,
+        longest_tracked_fraction=t.longest_tracked_fraction,
+        n_reinits=t.n_reinits,
+        n_relocalisations=t.n_relocalisations,
+        n_segments=t.n_segments,
+        ate_sim3_rmse=score.ate_sim3_rmse,
+        ate_coverage=score.ate_coverage if has_gt else None,
+        ate_n_matched=score.ate.n_matched if score.ate else (0 if has_gt else None),
+        scale_drift_pct_per_100m=score.scale_drift_pct_per_100m,
+        scale_ratio_last_first=score.scale_ratio_last_first,
+        scale_drift_source=score.scale_drift_source,
+        gps_ape_sim3_rmse=score.gps_ape_sim3_rmse,
+        runtime_s=outcome.wall_s if outcome else wall_s,
+        ms_per_frame_median=float(np.median(ms)) if len(ms) else None,
+        peak_rss_mb=outcome.peak_rss_mb if outcome else None,
+        exit_code=outcome.exit_code if outcome else None,
+        signal=outcome.signal if outcome else None,
+        n_keyframes=len(output.keyframes) if output and output.keyframes is not None else 0,
+        n_map_points=len(output.points) if output and output.points is not None else 0,
+        score_notes=list(score.notes),
+        system=dict(output.notes) if output else {},
+    )
+    return metrics.model_dump(mode="json")
+
+
+def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
+    """See :func:`harness.run.api.execute_run`."""
+    from harness.run.backends import get_backend
+    from harness.run.store import ResultsStore
+    from runners.registry import get_runner
+
+    runner: Runner = get_runner(spec.system)
+    params_in = dict(spec.params)
+    if spec.vocab is not None:
+        if "vocab" not in runner.Params.model_fields:
+            raise RunnerError(f"{spec.system} takes no vocabulary", field="vocab")
+        params_in["vocab"] = spec.vocab
+    params = runner.parse_params(params_in)
+    reason = runner.unavailable_reason(spec.backend)
+    if reason:
+        raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
+    backend = get_backend(spec.backend)
+    seq = open_input(spec.dataset, spec.input)
+    version = runner.version()
+    key = spec.key(version)
+    started = time.time()
+    run_id = new_run_id(key, spec.repeat, started)
+    run_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
+    workdir = run_dir / WORK
+    workdir.mkdir(parents=True)
+    resolved = runner.resolved_inputs(params)
+    req = runner.prepare(seq, params, workdir)
+    req.timeout_s, req.memory_limit_mb = spec.timeout_s, spec.memory_limit_mb
+    req.cpus = spec.cpus if spec.cpus is not None else req.cpus
+    if req.image is None:
+        req.image = runner.docker_image
+    log.info("%s: %s on %s (%d frames) -> %s", run_id, spec.system, spec.dataset, len(seq), run_dir)
+
+    with _ProgressWatcher(workdir / DRIVER_FRAMES, len(seq), progress):
+        outcome = backend.execute(req)
+    output: SystemOutput | None = None
+    bad: str | None = None
+    try:
+        output = runner.collect(workdir, outcome)
+    except BadOutputError as exc:
+        bad = str(exc)
+    frames, problem = frame_arrays(seq.source_indices, seq.timestamps_s, output.frames if output else [])
+    if output is not None and bad is None:
+        n_reported = int((frames.state != "not_processed").sum())
+        if problem:
+            bad = problem
+        elif n_reported < len(seq) and outcome.exit_code == 0:
+            bad = f"the system reported {n_reported} of {len(seq)} frames"
+    status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below)
+    appearance, appearance_info = (None, None)
+    if spec.appearance:
+        appearance, appearance_info = _appearance(seq, seq.timestamps_s)
+    write_frames_csv(run_dir / "frames.csv", frames, appearance)
+    write_outputs(run_dir, frames, output)
+    metrics = _metrics(frames, output, outcome, seq, status, failure, time.time() - started)
+    write_json(metrics_path(run_dir), metrics)
+    finished = time.time()
+    config = {
+        "run": {"run_id": run_id, "key": key, "repeat": spec.repeat, "started_utc": _utc(started),
+                "finished_utc": _utc(finished)},
+        "system": {"name": spec.system, "version": version, "backend": spec.backend, "image": req.image,
+                   "argv": [str(a) for a in req.argv]},
+        "params": params.model_dump(mode="json"),
+        "dataset": {
+            "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),
+            "input": spec.input.model_dump(mode="json"), "n_frames": len(seq), "duration_s": seq.duration_s,
+            "fps": seq.fps, "ground_truth": seq.ground_truth is not None, "gps": seq.gps is not None,
+            "materialised": (workdir / "input").exists(),
+        },
+        "calibration": seq.calibration.model_dump(mode="json"),
+        "vocabulary": resolved.get("vocabulary"),
+        "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": req.cpus,
+                   "lost_below": spec.lost_below},
+        "appearance": appearance_info,
+        "harness": harness_info(),
+        "host": host_info(),
+        "spec": spec.model_dump(mode="json"),
+    }  # fmt: skip
+    write_config(run_dir, config)
+    if spec.rerun:
+        from harness.run.recording import record_run
+
+        try:
+            record_run(run_dir, seq, frames, output, appearance)
+        except Exception as exc:  # a recording problem must not lose the run
+            log.warning("recording.rrd not written: %s", exc)
+    write_log(
+        run_dir,
+        [f"run {run_id}", f"system {spec.system} {version} via {spec.backend}", f"dataset {spec.dataset}",
+         f"argv {' '.join(map(str, req.argv))}", f"started {_utc(started)}"],
+        outcome,
+        [f"status {status.value}" + (f": {failure}" if failure else ""),
+         f"exit_code {outcome.exit_code} signal {outcome.signal} timed_out {outcome.timed_out} oom {outcome.oom}",
+         f"wall {outcome.wall_s:.2f} s, peak rss {outcome.peak_rss_mb} MiB"],
+    )  # fmt: skip
+    if (workdir / "input").exists() and not spec.keep_input:
+        shutil.rmtree(workdir / "input", ignore_errors=True)
+    vocab = resolved.get("vocabulary")
+    record = RunRecord(
+        run_id=run_id, key=key, run_dir=run_dir, status=status.value, metrics=metrics,
+        params=params.model_dump(mode="json"), system=spec.system, dataset=dataset_label(spec.dataset),
+        repeat=spec.repeat, version=version, backend=spec.backend, params_hash=spec.params_hash(),
+        created_at=finished, vocabulary_sha256=vocab["sha256"] if isinstance(vocab, dict) else None,
+    )  # fmt: skip
+    with ResultsStore.under(spec.out_root) as store:
+        store.add(record)
+    return record

@@ -1,0 +1,211 @@
+"""The schema of a run directory ``<out_root>/<system>/<dataset>/<run-id>/``, and its validator.
+
+``config.yaml`` and ``metrics.json`` are described by the pydantic models below (their JSON Schema is
+:func:`run_dir_schema`); ``frames.csv`` by :data:`FRAME_COLUMNS` plus the appearance statistics columns.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from harness.errors import HarnessError
+from runners.base import FrameState, RunStatus
+
+CONFIG = "config.yaml"
+FRAMES = "frames.csv"
+TRAJECTORY = "trajectory.tum"
+KEYFRAMES = "keyframes.tum"
+POINTS = "points.ply"
+LOG = "log.txt"
+METRICS = "metrics.json"
+RECORDING = "recording.rrd"
+WORK = "work"
+
+FRAME_COLUMNS = ("index", "timestamp", "state", "pose_valid", "n_tracked_points", "process_ms", "segment")
+#: frames.csv state: a driver state, or not_processed for frames the system never reported (crash, timeout)
+FRAME_STATES = tuple(s.value for s in FrameState) + ("not_processed",)
+
+REQUIRED_FILES = (CONFIG, FRAMES, TRAJECTORY, LOG, METRICS)
+OPTIONAL_FILES = (KEYFRAMES, POINTS, RECORDING, WORK)
+
+
+class RunDirError(HarnessError):
+    """A run directory does not follow the schema."""
+
+
+class RunMetrics(BaseModel):
+    """``metrics.json``. Fractions are of the frames fed to the system; ATE in metres; None = not computable."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    status: RunStatus
+    failure: str | None = Field(None, description="Why the status is not ok (one line).")
+    n_frames: int = Field(ge=0, description="Frames fed to the system.")
+    n_tracked: int = Field(ge=0, description="Frames with a valid pose.")
+    tracked_fraction: float = Field(ge=0, le=1)
+    init_frame: int | None = Field(None, description="Position of the first tracked frame in the fed stream.")
+    n_losses: int = Field(ge=0)
+    longest_tracked_run: int = Field(ge=0)
+    longest_tracked_fraction: float = Field(ge=0, le=1)
+    n_reinits: int = Field(ge=0)
+    n_relocalisations: int = Field(ge=0)
+    n_segments: int = Field(ge=0)
+    ate_sim3_rmse: float | None = Field(None, description="Pooled per-segment Sim(3) ATE RMSE (m), with GT.")
+    ate_coverage: float | None = Field(None, description="Frames in aligned segments / frames fed, with GT.")
+    ate_n_matched: int | None = None
+    scale_drift_pct_per_100m: float | None = Field(None, description="Scale change per 100 m (GPS, else GT).")
+    scale_ratio_last_first: float | None = None
+    scale_drift_source: str | None = None
+    gps_ape_sim3_rmse: float | None = None
+    runtime_s: float = Field(ge=0, description="Wall-clock time of the system process, seconds.")
+    ms_per_frame_median: float | None = Field(None, description="Median of the system's own per-frame time, ms.")
+    peak_rss_mb: float | None = Field(None, description="Peak resident memory of the system process, MiB.")
+    exit_code: int | None = None
+    signal: int | None = None
+    n_keyframes: int = Field(0, ge=0)
+    n_map_points: int = Field(0, ge=0)
+    score_notes: list[str] = Field(default_factory=list)
+    system: dict[str, Any] = Field(default_factory=dict, description="System-specific facts (e.g. COLMAP models).")
+
+
+class RunInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    run_id: str
+    key: str
+    repeat: int
+    started_utc: str
+    finished_utc: str
+
+
+class SystemInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    version: str
+    backend: str
+    image: str | None = None
+    argv: list[str]
+
+
+class DatasetInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: str
+    path: str
+    input: dict[str, Any]
+    n_frames: int
+    duration_s: float
+    fps: float | None
+    ground_truth: bool
+    gps: bool
+    materialised: bool
+
+
+class VocabularyInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    path: str
+    sha256: str
+    k: int
+    levels: int
+
+
+class HarnessInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    version: str
+    git_commit: str | None
+    git_dirty: bool | None
+
+
+class HostInfo(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    hostname: str
+    platform: str
+    python: str
+    cpu_count: int | None
+    memory_gb: float | None
+
+
+class RunConfig(BaseModel):
+    """``config.yaml``: everything resolved; ``spec`` reruns the run as is (``harness run --config``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    run: RunInfo
+    system: SystemInfo
+    params: dict[str, Any]
+    dataset: DatasetInfo
+    calibration: dict[str, Any]
+    vocabulary: VocabularyInfo | None
+    limits: dict[str, Any]
+    appearance: dict[str, Any] | None
+    harness: HarnessInfo
+    host: HostInfo
+    spec: dict[str, Any]
+
+
+def run_dir_schema() -> dict[str, Any]:
+    """A JSON Schema document for the run directory: the files, and the schemas of config.yaml and metrics.json."""
+    return {
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": "harness run directory",
+        "required_files": list(REQUIRED_FILES),
+        "optional_files": list(OPTIONAL_FILES),
+        "files": {
+            CONFIG: RunConfig.model_json_schema(),
+            METRICS: RunMetrics.model_json_schema(),
+            FRAMES: {
+                "type": "csv",
+                "leading_columns": list(FRAME_COLUMNS),
+                "state": list(FRAME_STATES),
+                "then": "the appearance statistics (harness.appearance.STATISTICS) when the run joined them",
+            },
+            TRAJECTORY: "TUM: t tx ty tz qx qy qz qw, world-from-camera, every frame with a valid pose",
+            KEYFRAMES: "TUM keyframe poses, when the system reports them",
+            POINTS: "PLY map points x y z [red green blue]",
+        },
+    }
+
+
+def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
+    """Check ``run_dir`` against the schema; raise :class:`RunDirError` naming the file and field on a violation."""
+    run_dir = Path(run_dir)
+    for name in REQUIRED_FILES:
+        if not (run_dir / name).is_file():
+            raise RunDirError("required file missing", file=run_dir / name)
+    config = _validated(RunConfig, yaml.safe_load((run_dir / CONFIG).read_text()), run_dir / CONFIG)
+    metrics = _validated(RunMetrics, json.loads((run_dir / METRICS).read_text()), run_dir / METRICS)
+    with open(run_dir / FRAMES, newline="") as fh:
+        rows = list(csv.reader(fh))
+    header = rows[0] if rows else []
+    if tuple(header[: len(FRAME_COLUMNS)]) != FRAME_COLUMNS:
+        raise RunDirError("wrong leading columns", file=run_dir / FRAMES, expected=",".join(FRAME_COLUMNS))
+    if len(rows) - 1 != metrics.n_frames:
+        raise RunDirError(f"{len(rows) - 1} rows but n_frames = {metrics.n_frames}", file=run_dir / FRAMES)
+    n_valid = 0
+    for lineno, row in enumerate(rows[1:], 2):
+        if len(row) != len(header):
+            raise RunDirError(f"line {lineno}: {len(row)} cells", file=run_dir / FRAMES, expected=str(len(header)))
+        if row[2] not in FRAME_STATES:
+            raise RunDirError(f"line {lineno}: state '{row[2]}'", file=run_dir / FRAMES, expected=", ".join(FRAME_STATES))
+        if row[3] not in ("0", "1"):
+            raise RunDirError(f"line {lineno}: pose_valid '{row[3]}'", file=run_dir / FRAMES, expected="0 or 1")
+        n_valid += row[3] == "1"
+    n_traj = sum(1 for line in (run_dir / TRAJECTORY).read_text().splitlines() if line.strip())
+    if n_traj != n_valid or n_valid != metrics.n_tracked:
+        raise RunDirError(
+            f"{n_traj} trajectory poses, {n_valid} valid frames, n_tracked {metrics.n_tracked}: must agree",
+            file=run_dir / TRAJECTORY,
+        )
+    return config, metrics
+
+
+def _validated(model: type[BaseModel], data: Any, path: Path) -> Any:
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        raise RunDirError(err["msg"], file=path, field=".".join(str(p) for p in err["loc"])) from None

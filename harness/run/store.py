@@ -1,0 +1,226 @@
+"""The SQLite results store: one row per finished run (``runs.sqlite`` under the output root).
+
+WAL journal, a busy timeout and ``BEGIN IMMEDIATE`` transactions make several processes writing at once safe (each
+waits its turn; none loses a row). The schema is versioned per component: ``schema_versions(component, version)``
+records how many migrations of each component were applied; :meth:`ResultsStore.apply_migrations` runs the missing
+ones in one exclusive transaction. The core component is ``runs``; another area (e.g. experiments) registers its own
+tables by calling ``apply_migrations("experiments", [...])`` with its own list.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+
+from harness.errors import ExperimentError
+from harness.run.api import RunRecord
+
+STORE_NAME = "runs.sqlite"
+
+# Columns copied out of metrics.json so that queries can filter and sort on them; metrics_json keeps everything.
+METRIC_COLUMNS: tuple[str, ...] = (
+    "tracked_fraction",
+    "n_frames",
+    "n_tracked",
+    "init_frame",
+    "n_losses",
+    "longest_tracked_fraction",
+    "ate_sim3_rmse",
+    "ate_coverage",
+    "scale_drift_pct_per_100m",
+    "runtime_s",
+    "ms_per_frame_median",
+    "peak_rss_mb",
+)
+
+RUNS_MIGRATIONS: tuple[str, ...] = (
+    # 1: the runs table
+    """
+    CREATE TABLE runs (
+        run_id TEXT PRIMARY KEY,
+        key TEXT NOT NULL,
+        system TEXT NOT NULL,
+        version TEXT NOT NULL,
+        dataset TEXT NOT NULL,
+        backend TEXT NOT NULL,
+        repeat INTEGER NOT NULL,
+        params_hash TEXT NOT NULL,
+        params_json TEXT NOT NULL,
+        status TEXT NOT NULL,
+        metrics_json TEXT NOT NULL,
+        run_dir TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        tracked_fraction REAL, n_frames INTEGER, n_tracked INTEGER, init_frame INTEGER, n_losses INTEGER,
+        longest_tracked_fraction REAL, ate_sim3_rmse REAL, ate_coverage REAL, scale_drift_pct_per_100m REAL,
+        runtime_s REAL, ms_per_frame_median REAL, peak_rss_mb REAL
+    );
+    CREATE INDEX runs_key ON runs(key);
+    CREATE INDEX runs_system_dataset ON runs(system, dataset);
+    """,
+    # 2: the vocabulary a run used (path and sha256), NULL for systems without one
+    """
+    ALTER TABLE runs ADD COLUMN vocabulary_sha256 TEXT;
+    """,
+)
+
+
+class ResultsStore:
+    """A results database at ``path`` (created with the current schema if absent)."""
+
+    def __init__(self, path: str | Path, timeout_s: float = 60.0):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.timeout_s = timeout_s
+        self._conn = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
+        self._conn.row_factory = sqlite3.Row
+        self._conn.execute(f"PRAGMA busy_timeout = {int(timeout_s * 1000)}")
+        self._retry(lambda: self._conn.execute("PRAGMA journal_mode = WAL"))
+        self._conn.execute("PRAGMA synchronous = NORMAL")
+        self.apply_migrations("runs", RUNS_MIGRATIONS)
+
+    @classmethod
+    def under(cls, out_root: str | Path) -> "ResultsStore":
+        """The store ``out_root/runs.sqlite``."""
+        return cls(Path(out_root) / STORE_NAME)
+
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> "ResultsStore":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- transactions and migrations ------------------------------------------------------------------------------
+
+    def _retry(self, fn, attempts: int = 50):  # noqa: ANN001, ANN202
+        """Retry ``fn`` while the database is locked beyond the busy timeout (rare: WAL setup races)."""
+        for i in range(attempts):
+            try:
+                return fn()
+            except sqlite3.OperationalError as exc:
+                if "locked" not in str(exc) and "busy" not in str(exc) or i == attempts - 1:
+                    raise
+                time.sleep(0.05 * (i + 1))
+        return None
+
+    @contextmanager
+    def transaction(self, mode: str = "IMMEDIATE") -> Iterator[sqlite3.Connection]:
+        """One transaction (``BEGIN IMMEDIATE`` takes the write lock up front so concurrent writers queue)."""
+        self._retry(lambda: self._conn.execute(f"BEGIN {mode}"))
+        try:
+            yield self._conn
+        except BaseException:
+            self._conn.execute("ROLLBACK")
+            raise
+        self._conn.execute("COMMIT")
+
+    def schema_version(self, component: str = "runs") -> int:
+        row = self._conn.execute("SELECT version FROM schema_versions WHERE component = ?", (component,)).fetchone()
+        return int(row[0]) if row else 0
+
+    def apply_migrations(self, component: str, migrations: Sequence[str]) -> int:
+        """Apply the migrations of ``component`` not yet applied (each an SQL script), in order, in one exclusive
+        transaction; returns the resulting version. A database newer than the code raises ExperimentError."""
+        with self.transaction("EXCLUSIVE") as conn:
+            conn.execute("CREATE TABLE IF NOT EXISTS schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
+            row = conn.execute("SELECT version FROM schema_versions WHERE component = ?", (component,)).fetchone()
+            current = int(row[0]) if row else 0
+            if current > len(migrations):
+                raise ExperimentError(
+                    f"schema '{component}' is at version {current} but this harness knows {len(migrations)}",
+                    file=self.path,
+                    hint="upgrade the harness or use another output root",
+                )
+            for sql in migrations[current:]:
+                for statement in _split_sql(sql):
+                    conn.execute(statement)
+            conn.execute(
+                "INSERT INTO schema_versions(component, version) VALUES(?, ?) "
+                "ON CONFLICT(component) DO UPDATE SET version = excluded.version",
+                (component, len(migrations)),
+            )
+        return len(migrations)
+
+    # -- runs -----------------------------------------------------------------------------------------------------
+
+    def add(self, record: RunRecord) -> None:
+        """Insert (or replace, same run_id) one run in one transaction."""
+        m = record.metrics
+        cols = {
+            "run_id": record.run_id,
+            "key": record.key,
+            "system": record.system,
+            "version": record.version,
+            "dataset": record.dataset,
+            "backend": record.backend,
+            "repeat": record.repeat,
+            "params_hash": record.params_hash,
+            "params_json": json.dumps(record.params, sort_keys=True, default=str),
+            "status": record.status,
+            "metrics_json": json.dumps(m, sort_keys=True, default=str),
+            "run_dir": str(record.run_dir),
+            "created_at": record.created_at,
+            "vocabulary_sha256": record.vocabulary_sha256,
+        }
+        for name in METRIC_COLUMNS:
+            value = m.get(name)
+            cols[name] = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
+        names = ", ".join(cols)
+        marks = ", ".join("?" for _ in cols)
+        with self.transaction() as conn:
+            conn.execute(f"INSERT OR REPLACE INTO runs ({names}) VALUES ({marks})", tuple(cols.values()))
+
+    def get(self, run_id: str) -> RunRecord | None:
+        row = self._conn.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
+        return _record(row) if row else None
+
+    def get_by_key(self, key: str) -> RunRecord | None:
+        """The most recent run with idempotency ``key``, or None."""
+        row = self._conn.execute(
+            "SELECT * FROM runs WHERE key = ? ORDER BY created_at DESC LIMIT 1", (key,)
+        ).fetchone()
+        return _record(row) if row else None
+
+    def query(
+        self, system: str | None = None, dataset: str | None = None, status: str | None = None
+    ) -> list[RunRecord]:
+        """Runs matching every given filter, oldest first."""
+        where, args = [], []
+        for column, value in (("system", system), ("dataset", dataset), ("status", status)):
+            if value is not None:
+                where.append(f"{column} = ?")
+                args.append(value)
+        sql = "SELECT * FROM runs" + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY created_at"
+        return [_record(row) for row in self._conn.execute(sql, args).fetchall()]
+
+    def count(self) -> int:
+        return int(self._conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+
+
+def _split_sql(script: str) -> list[str]:
+    return [s.strip() for s in script.split(";") if s.strip()]
+
+
+def _record(row: sqlite3.Row) -> RunRecord:
+    return RunRecord(
+        run_id=row["run_id"],
+        key=row["key"],
+        run_dir=Path(row["run_dir"]),
+        status=row["status"],
+        metrics=json.loads(row["metrics_json"]),
+        params=json.loads(row["params_json"]),
+        system=row["system"],
+        version=row["version"],
+        dataset=row["dataset"],
+        backend=row["backend"],
+        repeat=row["repeat"],
+        params_hash=row["params_hash"],
+        created_at=row["created_at"],
+        vocabulary_sha256=row["vocabulary_sha256"],
+    )

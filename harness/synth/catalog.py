@@ -1,0 +1,88 @@
+"""The embedded default datasets: synthetic sequences generated on first use into the data root, then reused."""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import logging
+from pathlib import Path
+
+from harness.datasets.canonical import MANIFEST, is_canonical
+from harness.errors import DatasetError
+from harness.synth.generate import GENERATOR_VERSION, generate
+from harness.synth.presets import SynthParams, make_params
+
+log = logging.getLogger(__name__)
+
+# catalog name -> (preset, overrides). 300 frames at 15 Hz (20 s), 640x480, seed 0.
+_CATALOG: dict[str, tuple[str, dict]] = {
+    "synthetic_trail": ("trail", {"frames": 300, "fps": 15.0, "seed": 0}),
+    "synthetic_forest": ("forest", {"frames": 300, "fps": 15.0, "seed": 0}),
+    "synthetic_forest_calm": ("forest_calm", {"frames": 300, "fps": 15.0, "seed": 0}),
+}
+CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
+
+
+def catalog_params(catalog_name: str) -> SynthParams:
+    """The generator parameters of a catalog entry; DatasetError listing the valid names for an unknown one."""
+    if catalog_name not in _CATALOG:
+        raise DatasetError(f"unknown synthetic dataset '{catalog_name}'", field="name",
+                           expected=", ".join(CATALOG_NAMES))
+    preset, over = _CATALOG[catalog_name]
+    return make_params(preset, **over)
+
+
+def _is_current(path: Path, params: SynthParams) -> bool:
+    if not is_canonical(path) or not (path / MANIFEST).is_file():
+        return False
+    try:
+        man = json.loads((path / MANIFEST).read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    return man.get("generator_version") == GENERATOR_VERSION and man.get("params") == params.model_dump(mode="json")
+
+
+def ensure_dataset(catalog_name: str, root: Path, progress: bool = True, workers: int | None = None) -> Path:
+    """Return ``root/<catalog_name>``, generating it first if absent or made by other parameters.
+
+    Generation writes to a temporary directory and renames it into place, under a lock file, so concurrent callers
+    and crashes never see a half dataset. ``progress`` shows a rich progress bar on stderr.
+    """
+    params = catalog_params(catalog_name)
+    root = Path(root)
+    out = root / catalog_name
+    if _is_current(out, params):
+        return out
+    root.mkdir(parents=True, exist_ok=True)
+    with open(root / f".{catalog_name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if _is_current(out, params):
+            return out
+        if out.exists():
+            log.warning("regenerating %s: it was made by other generator parameters", out)
+        n_workers = workers if workers is not None else min(2, _cpu_count())
+        if progress:
+            _generate_with_bar(params, out, n_workers, catalog_name)
+        else:
+            generate(params, out, workers=n_workers, overwrite=True, name=catalog_name)
+    return out
+
+
+def _cpu_count() -> int:
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _generate_with_bar(params: SynthParams, out: Path, workers: int, label: str) -> None:
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(TextColumn("generating {task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task(label, total=params.frames)
+        generate(params, out, workers=workers, overwrite=True, name=label,
+                 progress=lambda done, total: bar.update(task, completed=done))

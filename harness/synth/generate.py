@@ -1,0 +1,163 @@
+"""Write a synthetic sequence in the canonical layout (images, times, calibration, ground truth, GPS, manifest).
+
+Frames are rendered independently (one process, or ``workers`` processes that each build the same world from the
+parameters) and written in order; the output is written into a temporary sibling directory and renamed into place
+at the end, so an interrupted run never leaves a half dataset under the final name.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing as mp
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
+from harness.errors import DatasetError
+from harness.synth.camera import make_camera
+from harness.synth.gps import simulate_gps
+from harness.synth.presets import SynthParams, validate_params
+from harness.synth.render import Renderer
+from harness.synth.scene import build_world
+from harness.traj.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+GENERATOR_VERSION = "1"
+ProgressFn = Callable[[int, int], None]
+
+WORLD_FRAME = ("ENU-like: x east, y north, z up, metres; origin on the ground (z = 0) below the camera's start; "
+               "GPS origin (origin_lat_deg, origin_lon_deg, origin_alt_m) is this point")
+CAMERA_FRAME = "x right, y down, z forward (OpenCV); groundtruth.tum is world-from-camera"
+
+_worker_renderer: Renderer | None = None
+
+
+def frame_times_s(params: SynthParams) -> np.ndarray:
+    """Timestamps of the frames, seconds: i / fps."""
+    return np.arange(params.frames, dtype=np.float64) / params.fps
+
+
+def ground_truth(params: SynthParams) -> Trajectory:
+    """World-from-camera poses at the frame times (builds only the path, not the textures)."""
+    from harness.synth.motion import build_motion
+
+    motion = build_motion(params, np.random.default_rng([params.seed, 0x3071]))
+    t = frame_times_s(params)
+    return Trajectory.from_matrices(t, motion.poses_world_from_cam(t))
+
+
+def make_renderer(params: SynthParams) -> Renderer:
+    return Renderer(build_world(params), make_camera(params.camera))
+
+
+def _init_worker(params_json: str) -> None:
+    global _worker_renderer
+    import cv2
+
+    cv2.setNumThreads(1)
+    _worker_renderer = make_renderer(validate_params(__import__("json").loads(params_json)))
+
+
+def _render_in_worker(index: int) -> np.ndarray:
+    assert _worker_renderer is not None
+    return _worker_renderer.render(index).image
+
+
+def render_frames(params: SynthParams, workers: int = 1) -> Iterator[np.ndarray]:
+    """Yield the images of frames 0..frames-1 in order, rendered in ``workers`` processes (1 = this process)."""
+    if workers <= 1:
+        import cv2
+
+        previous = cv2.getNumThreads()
+        cv2.setNumThreads(1)
+        try:
+            renderer = make_renderer(params)
+            for i in range(params.frames):
+                yield renderer.render(i).image
+        finally:
+            cv2.setNumThreads(previous)
+        return
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(workers, initializer=_init_worker, initargs=(params.model_dump_json(),)) as pool:
+        yield from pool.imap(_render_in_worker, range(params.frames), chunksize=2)
+
+
+def manifest(params: SynthParams, extra: dict | None = None) -> dict:
+    """Provenance of a generated sequence: every parameter plus the frame conventions."""
+    cam = make_camera(params.camera)
+    out = {
+        "source": "synthetic",
+        "generator": "harness.synth",
+        "generator_version": GENERATOR_VERSION,
+        "params": params.model_dump(mode="json"),
+        "world_frame": WORLD_FRAME,
+        "camera_frame": CAMERA_FRAME,
+        "intrinsics": {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "distortion": list(cam.dist_coeffs)},
+        "images": "8-bit grey PNG, linear sensor response",
+        "frames": params.frames,
+        "fps": params.fps,
+    }
+    if extra:
+        out.update(extra)
+    return out
+
+
+def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: ProgressFn | None = None,
+             overwrite: bool = False, name: str | None = None) -> Path:
+    """Render ``params`` into the canonical directory ``out`` and return it.
+
+    Raises :class:`DatasetError` if ``out`` exists and is not empty (unless ``overwrite``) or cannot be written.
+    ``progress(done, total)`` is called after every frame.
+    """
+    out = Path(out)
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        raise DatasetError("output directory exists and is not empty", file=out,
+                           hint="choose another --out or remove it first")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+        os.chmod(tmp, 0o755)  # mkdtemp makes it 0700: a dataset must stay readable by other users (containers)
+    except OSError as exc:
+        raise DatasetError(f"cannot create output directory: {exc}", file=out.parent) from None
+    try:
+        cam = make_camera(params.camera)
+        calibration = cam.calibration(params.fps, name or f"synthetic {params.preset}")
+        times = frame_times_s(params)
+        gt = ground_truth(params)
+        with CanonicalWriter(tmp, calibration) as writer:
+            for i, image in enumerate(render_frames(params, workers)):
+                writer.write(float(times[i]), image)
+                if progress is not None:
+                    progress(i + 1, params.frames)
+            _write_ground_truth(tmp / GROUND_TRUTH, gt)
+            if params.gps.enabled:
+                fixes = simulate_gps(gt.timestamps_s, gt.positions, params.gps,
+                                     np.random.default_rng([params.seed, 0x6795]))
+                _write_gps(tmp / GPS, fixes)
+            writer.write_manifest(manifest(params, {"name": name or out.name}))
+        if out.exists():
+            shutil.rmtree(out)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("wrote %d synthetic frames to %s", params.frames, out)
+    return out
+
+
+def _write_ground_truth(path: Path, traj: Trajectory) -> None:
+    from harness.traj.io import write_tum
+
+    write_tum(path, traj)
+
+
+def _write_gps(path: Path, fixes) -> None:
+    from harness.traj.gps_io import write_gps_csv
+
+    write_gps_csv(path, fixes)

@@ -1,0 +1,177 @@
+"""Parameters of the synthetic forest generator (pydantic, ``extra="forbid"``) and the named presets.
+
+Every control is a number in 0..1 whose physical meaning is documented on its field (and in docs/synthetic.md).
+:func:`make_params` resolves a preset plus explicit overrides into one validated :class:`SynthParams`; that object
+is the complete description of a dataset: the same params (including ``seed``) give the same bytes.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from harness.errors import ConfigError
+
+Unit = Field(ge=0.0, le=1.0)
+
+
+class SceneParams(BaseModel):
+    """The procedural world: a flat forest floor (z = 0) with trunks, undergrowth, a canopy and its gaps."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    trees_per_100m2: float = Field(7.0, gt=0, le=60, description="Trunk density, trees per 100 m^2.")
+    trunk_radius_m: tuple[float, float] = Field((0.08, 0.35), description="Trunk radius range (log-uniform), m.")
+    undergrowth_per_100m2: float = Field(20.0, ge=0, le=80, description="Shrub/fern billboards per 100 m^2.")
+    foliage_per_tree: float = Field(0.6, ge=0, le=4, description="Mean low branch sprays (billboards) per trunk.")
+    trail_clearance_m: float = Field(1.3, gt=0.3, le=6, description="No trunk or shrub closer than this to the path.")
+    canopy_height_m: float = Field(9.0, gt=2, le=40, description="Height of the canopy layer (trunk tops), m.")
+    canopy_openness: float = Field(
+        0.45, ge=0.05, le=0.95, description="Fraction of the canopy that is gap (sky / sun through), 0..1."
+    )
+    sky: bool = Field(True, description="Canopy gaps show a bright sky band; False: closed canopy seen from below.")
+    sun_elevation_deg: float = Field(55.0, gt=5, le=90, description="Sun elevation above the horizon, degrees.")
+    sun_azimuth_deg: float = Field(30.0, ge=0, lt=360, description="Sun azimuth, degrees east of north.")
+    visibility_m: float = Field(30.0, gt=5, le=120, description="Distance at which haze hides everything, m.")
+    texture_contrast: float = Field(1.0, gt=0.1, le=2.0, description="Gain on the contrast of every surface texture.")
+
+
+class CameraParams(BaseModel):
+    """Pinhole camera, optionally with radial-tangential (OpenCV plumb-bob) distortion."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    width: int = Field(640, ge=32, le=4096, description="Image width, pixels.")
+    height: int = Field(480, ge=32, le=4096, description="Image height, pixels.")
+    hfov_deg: float = Field(70.0, gt=20, lt=150, description="Horizontal field of view of the pinhole, degrees.")
+    distortion: bool = Field(False, description="Apply radtan distortion (coefficients below) to the images.")
+    radtan: tuple[float, float, float, float] = Field(
+        (-0.22, 0.05, 0.0008, -0.0005), description="k1 k2 p1 p2 used when distortion is on."
+    )
+
+
+class MotionParams(BaseModel):
+    """Camera trajectory. ``trail``: ground robot; ``drone``: winding flight with yaw, roll and revisits."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    profile: Literal["trail", "drone"] = Field("trail", description="Motion profile.")
+    length_m: float = Field(20.0, gt=0.5, le=2000, description="Path length of the outbound leg, metres.")
+    return_leg: bool = Field(False, description="Turn round and come back along the same path (loop closure).")
+    camera_height_m: float | None = Field(
+        None, gt=0.1, le=30, description="Camera height above the ground; default 0.75 (trail) or 2.2 (drone)."
+    )
+
+
+class GpsParams(BaseModel):
+    """Simulated consumer GNSS under canopy: correlated ENU error, white noise, dropouts."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    enabled: bool = True
+    rate_hz: float = Field(2.0, ge=1.0, le=5.0, description="Fix rate, Hz (1-5).")
+    sigma_horizontal_m: float = Field(3.0, ge=0, le=30, description="1-sigma horizontal error under canopy, m.")
+    sigma_vertical_m: float = Field(5.0, ge=0, le=50, description="1-sigma vertical error, m.")
+    correlation_s: float = Field(15.0, gt=0, le=600, description="Correlation time of the error (Gauss-Markov), s.")
+    dropout_fraction: float = Field(0.12, ge=0, lt=0.9, description="Mean fraction of time without fixes.")
+    dropout_mean_s: float = Field(4.0, gt=0, le=120, description="Mean length of one outage, s.")
+    origin_lat_deg: float = Field(49.2781, ge=-90, le=90, description="Latitude of the world origin, degrees.")
+    origin_lon_deg: float = Field(-122.9199, ge=-180, le=180, description="Longitude of the world origin, degrees.")
+    origin_alt_m: float = Field(300.0, description="Ellipsoidal altitude of the world origin (ground), m.")
+
+
+class SynthParams(BaseModel):
+    """Everything that defines one synthetic sequence."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    preset: str = Field("custom", description="Name of the preset these values started from.")
+    frames: int = Field(300, ge=2, le=100_000, description="Number of images.")
+    fps: float = Field(15.0, gt=0, le=240, description="Frame rate, Hz.")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="Seed of the world and of every per-frame random draw.")
+    lighting: float = Field(
+        0.5, ge=0, le=1,
+        description="Sun-patch change: amplitude and speed of canopy-gap drift, cloud and exposure swings, 0..1.",
+    )
+    wind: float = Field(0.3, ge=0, le=1, description="Foliage and branch sway: displacement per frame, 0..1.")
+    blur: float = Field(0.1, ge=0, le=1, description="Motion blur (exposure as fraction of frame interval) and lens softness, 0..1.")
+    noise: float = Field(0.3, ge=0, le=1, description="Sensor noise: read and shot noise scale, 0..1.")
+    ambient: float = Field(0.3, ge=0, le=1, description="Shadow fill: 0 = deep shade under canopy, 1 = flat ambient light.")
+    scene: SceneParams = Field(default_factory=SceneParams)
+    camera: CameraParams = Field(default_factory=CameraParams)
+    motion: MotionParams = Field(default_factory=MotionParams)
+    gps: GpsParams = Field(default_factory=GpsParams)
+
+    @model_validator(mode="after")
+    def _check(self) -> "SynthParams":
+        lo, hi = self.scene.trunk_radius_m
+        if not (0.02 <= lo <= hi <= 2.0):
+            raise ValueError(f"scene.trunk_radius_m must satisfy 0.02 <= min <= max <= 2.0, got ({lo}, {hi})")
+        return self
+
+    @property
+    def duration_s(self) -> float:
+        return self.frames / self.fps
+
+    @property
+    def camera_height_m(self) -> float:
+        if self.motion.camera_height_m is not None:
+            return self.motion.camera_height_m
+        return 0.75 if self.motion.profile == "trail" else 2.2
+
+
+# Presets: partial dicts merged over the defaults. Each says what it is for.
+PRESETS: dict[str, dict[str, Any]] = {
+    # The hard case: dappled light that changes, wind in the undergrowth, a noisy sensor, winding drone motion.
+    "forest": {
+        "lighting": 0.7, "wind": 0.7, "blur": 0.05, "noise": 0.6, "ambient": 0.15,
+        "motion": {"profile": "drone", "length_m": 30.0},
+    },
+    # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free, smooth motion.
+    "forest_calm": {
+        "lighting": 0.0, "wind": 0.0, "blur": 0.6, "noise": 0.0, "ambient": 0.85,
+        "motion": {"profile": "drone", "length_m": 30.0},
+    },
+    # Forest light (dappled, moderate change and wind) on slow ground-robot motion along a trail.
+    "trail": {
+        "lighting": 0.35, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
+        "motion": {"profile": "trail", "length_m": 20.0},
+    },
+}
+
+PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def make_params(preset: str = "trail", **overrides: Any) -> SynthParams:
+    """Resolve ``preset`` plus ``overrides`` (top-level fields, or nested dicts for scene/camera/motion/gps).
+
+    Overrides whose value is None are ignored (so CLI options left unset keep the preset's value).
+    Raises :class:`ConfigError` for an unknown preset or an invalid value, naming the field.
+    """
+    if preset not in PRESETS:
+        raise ConfigError(f"unknown preset '{preset}'", field="preset", expected=", ".join(PRESET_NAMES))
+    data = _merge(PRESETS[preset], {"preset": preset})
+    clean = {k: v for k, v in overrides.items() if v is not None}
+    data = _merge(data, clean)
+    return validate_params(data)
+
+
+def validate_params(data: dict[str, Any], source: str | None = None) -> SynthParams:
+    """Validate a parameter dict (e.g. from a manifest) into :class:`SynthParams`, raising ConfigError."""
+    try:
+        return SynthParams.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in err["loc"]) or None
+        raise ConfigError(err["msg"], file=source, field=loc) from None

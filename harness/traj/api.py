@@ -1,0 +1,431 @@
+"""Library API of the trajectory toolkit: what the CLI, the runner framework and the experiments call.
+
+- :func:`evaluate_trajectory`: evo-identical association, alignment, APE and RPE of an estimate against a 6-DoF
+  reference (the ``harness eval traj`` JSON contract).
+- :func:`evaluate_gps`: an estimate against GPS fixes (ENU about the first fix, outliers rejected, accuracy
+  weighted): global Sim(3) ATE with the GPS error floor, per-window scale and scale drift.
+- :func:`score_run`: tracking statistics, per-segment Sim(3) ATE with coverage, and scale drift of one run from its
+  per-frame arrays.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from harness.errors import TrajectoryError
+from harness.traj.align import AlignMode, Sim3, align, umeyama
+from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
+from harness.traj.metrics import (
+    DeltaUnit,
+    KittiErrors,
+    Stats,
+    ape_rotation_deg,
+    ape_translation,
+    kitti_relative_errors,
+    rpe,
+    rpe_pairs,
+    stats,
+)
+from harness.traj.scale_drift import ScaleDrift, scale_drift, smoothed_path_distance
+from harness.traj.sync import associate, interpolate
+from harness.traj.tracking import (
+    FrameTable,
+    SegmentedAte,
+    TrackingStats,
+    pose_valid,
+    segmented_ate,
+    split_segments,
+    tracking_stats,
+)
+from harness.traj.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+MIN_MATCHED = 3
+
+
+@dataclass(frozen=True)
+class TrajectoryEvaluation:
+    """Result of :func:`evaluate_trajectory`. ``ape``/``rpe``: translation, metres; ``*_rotation_deg``: degrees."""
+
+    n_ref: int
+    n_est: int
+    n_matched: int
+    align: AlignMode
+    alignment: Sim3
+    ape: Stats
+    ape_rotation_deg: Stats
+    rpe: Stats
+    rpe_rotation_deg: Stats
+    n_rpe_pairs: int
+    delta: float
+    delta_unit: DeltaUnit
+    all_pairs: bool
+    matched_timestamps_s: np.ndarray = field(repr=False)
+    ape_errors_m: np.ndarray = field(repr=False)
+    kitti: KittiErrors | None = None
+
+    def to_json(self, extended: bool = False) -> dict[str, Any]:
+        """The ``harness eval traj --json`` contract; ``extended`` adds rotation errors, pair counts, KITTI."""
+        out: dict[str, Any] = {
+            "n_ref": self.n_ref,
+            "n_est": self.n_est,
+            "n_matched": self.n_matched,
+            "ape": self.ape.to_dict(),
+            "rpe": self.rpe.to_dict(),
+            "alignment": self.alignment.to_dict(),
+        }
+        if extended:
+            out["align"] = self.align.value
+            out["ape_rotation_deg"] = self.ape_rotation_deg.to_dict()
+            out["rpe_rotation_deg"] = self.rpe_rotation_deg.to_dict()
+            out["rpe_pairs"] = self.n_rpe_pairs
+            out["delta"] = self.delta
+            out["delta_unit"] = self.delta_unit.value
+            out["all_pairs"] = self.all_pairs
+            if self.kitti is not None:
+                out["kitti"] = self.kitti.to_dict()
+        return out
+
+
+def match(
+    ref: Trajectory,
+    est: Trajectory,
+    t_max_diff: float = 0.01,
+    t_offset: float = 0.0,
+    *,
+    ref_name: str = "reference",
+    est_name: str = "estimate",
+    min_matched: int = MIN_MATCHED,
+) -> tuple[Trajectory, Trajectory]:
+    """Validated, associated copies (ref, est) of equal length (evo's ``associate_trajectories``)."""
+    ref.validate(ref_name, allow_duplicates=True)
+    est.validate(est_name, allow_duplicates=True)
+    assoc = associate(ref, est, t_max_diff, t_offset, ref_name=ref_name, est_name=est_name)
+    if len(assoc) < min_matched:
+        raise TrajectoryError(
+            f"only {len(assoc)} poses of {ref_name} and {est_name} match in time (|dt| <= {t_max_diff} s); at "
+            f"least {min_matched} are needed",
+            file=est_name,
+            hint="try a larger --t-max-diff, or a --t-offset if the clocks differ",
+        )
+    return ref.subset(assoc.ref_index), est.subset(assoc.est_index)
+
+
+def match_interpolated(
+    ref: Trajectory,
+    est: Trajectory,
+    t_offset: float = 0.0,
+    max_gap_s: float | None = None,
+    *,
+    ref_name: str = "reference",
+    est_name: str = "estimate",
+) -> tuple[Trajectory, Trajectory]:
+    """(ref sampled at the estimate's times + ``t_offset``, the estimate poses inside ref's time span)."""
+    ref.validate(ref_name, allow_duplicates=True)
+    est.validate(est_name, allow_duplicates=True)
+    sampled, ok = interpolate(ref, est.timestamps_s + t_offset, max_gap_s=max_gap_s)
+    if ok.sum() < MIN_MATCHED:
+        raise TrajectoryError(
+            f"only {int(ok.sum())} poses of {est_name} lie inside the time span of {ref_name}; at least "
+            f"{MIN_MATCHED} are needed", file=est_name, hint="check the clocks, or pass --t-offset")
+    return sampled, est.subset(ok)
+
+
+def evaluate_trajectory(
+    ref: Trajectory,
+    est: Trajectory,
+    align_mode: AlignMode | str = AlignMode.sim3,
+    t_max_diff: float = 0.01,
+    t_offset: float = 0.0,
+    delta: float = 1,
+    delta_unit: DeltaUnit | str = DeltaUnit.frames,
+    all_pairs: bool = False,
+    *,
+    n_align: int | None = None,
+    rel_delta_tol: float = 0.1,
+    kitti: bool = False,
+    interpolate_ref: bool = False,
+    max_gap_s: float | None = None,
+    ref_name: str = "reference",
+    est_name: str = "estimate",
+) -> TrajectoryEvaluation:
+    """APE and RPE of ``est`` against ``ref`` as evo computes them.
+
+    Association: nearest timestamp within ``t_max_diff`` s, ``t_offset`` s added to the estimate. Alignment
+    ``align_mode`` (none, se3, sim3, posyaw, origin, scale) on the matched positions (only the first ``n_align``
+    poses when given); the RPE uses the same aligned (with sim3: scaled) estimate, pairs chosen on the estimate with
+    ``delta`` in frames or metres. ``kitti`` adds the KITTI 100-800 m relative errors. ``interpolate_ref`` samples
+    the reference at the estimate's times instead (linear + slerp; for low-rate references; not in evo's default),
+    skipping times outside it or in gaps longer than ``max_gap_s``.
+    """
+    mode = AlignMode(align_mode)
+    unit = DeltaUnit(delta_unit)
+    if interpolate_ref:
+        r, e = match_interpolated(ref, est, t_offset, max_gap_s, ref_name=ref_name, est_name=est_name)
+    else:
+        r, e = match(ref, est, t_max_diff, t_offset, ref_name=ref_name, est_name=est_name)
+    tf = align(r, e, mode, n_align)
+    e_al = tf.apply(e)
+    ape_err = ape_translation(r, e_al)
+    i, j = rpe_pairs(e_al, delta, unit, all_pairs, rel_delta_tol)
+    rel = rpe(r, e_al, i, j)
+    kit = kitti_relative_errors(r, e_al) if kitti else None
+    return TrajectoryEvaluation(
+        n_ref=len(ref), n_est=len(est), n_matched=len(r), align=mode, alignment=tf,
+        ape=stats(ape_err), ape_rotation_deg=stats(ape_rotation_deg(r, e_al)),
+        rpe=stats(rel.translation_m), rpe_rotation_deg=stats(rel.rotation_deg), n_rpe_pairs=len(i),
+        delta=float(delta), delta_unit=unit, all_pairs=all_pairs,
+        matched_timestamps_s=e.timestamps_s, ape_errors_m=ape_err, kitti=kit,
+    )
+
+
+# ---------------------------------------------------------------- GPS
+
+
+@dataclass(frozen=True)
+class GpsEvaluation:
+    """Result of :func:`evaluate_gps`. ``ape_sim3``: metres after the global (weighted) Sim(3); ``gps_error_floor_m``:
+    RMS of the matched fixes' reported 1-sigma horizontal accuracy (None when the receiver gave none): an ATE near
+    it means the estimate is as good as this GPS can tell."""
+
+    n_fixes: int
+    n_rejected: int
+    n_matched: int
+    horizontal: bool
+    alignment: Sim3
+    ape_sim3: Stats
+    gps_error_floor_m: float | None
+    drift: ScaleDrift | None
+    note: str = ""
+
+    def to_json(self) -> dict[str, Any]:
+        d = self.drift
+        return {
+            "n_matched": self.n_matched,
+            "scale_per_window": [] if d is None else d.to_dict()["scale"],
+            "scale_drift_pct_per_100m": None if d is None or not np.isfinite(d.drift_pct_per_100m)
+            else d.drift_pct_per_100m,
+            "scale_ratio_last_first": None if d is None or not np.isfinite(d.ratio_last_first)
+            else d.ratio_last_first,
+            "ape_sim3": self.ape_sim3.to_dict(),
+            "gps_error_floor_m": self.gps_error_floor_m,
+        }
+
+
+def gps_reference(
+    fixes: GpsFixes, *, max_accuracy_m: float | None = None, source: str = "GPS"
+) -> tuple[Trajectory, np.ndarray, int]:
+    """Fixes -> a position-only ENU Trajectory (about the first fix) with outliers removed; returns it, the kept
+    fixes' accuracies and the number rejected."""
+    fixes.validate(source)
+    enu, _ = to_enu(fixes)
+    keep = reject_outliers(enu, fixes.timestamps_s, fixes.horizontal_accuracy_m, max_accuracy_m=max_accuracy_m)
+    if keep.sum() < 2:
+        raise TrajectoryError(f"only {int(keep.sum())} GPS fixes left after outlier rejection", file=source,
+                              hint="raise max_accuracy_m")
+    return (Trajectory.from_positions(fixes.timestamps_s[keep], enu[keep]),
+            np.asarray(fixes.horizontal_accuracy_m)[keep], int((~keep).sum()))
+
+
+def _horizontal_refine(ref_xyz: np.ndarray, est_xyz: np.ndarray, w: np.ndarray | None, tf: Sim3) -> Sim3:
+    """Refine a 3-D Sim(3) by a 2-D similarity on east/north (GPS altitude is too noisy to score)."""
+    moved = tf.apply_points(est_xyz)
+    r2, t2, s2 = umeyama(moved[:, :2], ref_xyz[:, :2], True, w)
+    r3 = np.eye(3)
+    r3[:2, :2] = r2
+    t3 = np.array([t2[0], t2[1], 0.0])
+    return Sim3(r3 @ tf.rotation, s2 * (r3 @ tf.translation) + t3, s2 * tf.scale)
+
+
+def evaluate_gps(
+    gps_fixes: GpsFixes,
+    est: Trajectory,
+    window_m: float = 50.0,
+    horizontal: bool = False,
+    *,
+    stride_m: float | None = None,
+    t_offset: float = 0.0,
+    max_gap_s: float = 2.0,
+    smooth_s: float = 5.0,
+    weighted: bool = True,
+    max_accuracy_m: float | None = None,
+    gps_name: str = "GPS",
+    est_name: str = "estimate",
+) -> GpsEvaluation:
+    """Score ``est`` (world-from-camera, seconds) against GPS fixes.
+
+    The GPS ENU track is interpolated linearly at the estimate's times (+ ``t_offset`` s), skipping times outside it
+    or in gaps longer than ``max_gap_s``; a global Sim(3) (weighted by 1/sigma^2 when ``weighted``) gives the ATE;
+    ``horizontal`` refines the alignment and scores on east/north only. Windows of ``window_m`` metres of GPS path
+    (stride ``stride_m``, default half a window; distance measured on the GPS track smoothed over ``smooth_s``
+    seconds) give the scale per window and its drift (% per 100 m).
+    """
+    est.validate(est_name, allow_duplicates=True)
+    ref_traj, acc, n_rej = gps_reference(gps_fixes, max_accuracy_m=max_accuracy_m, source=gps_name)
+    if len(ref_traj) < 2:
+        raise TrajectoryError("needs at least 2 GPS fixes", file=gps_name)
+    t_query = est.timestamps_s + t_offset
+    sampled, ok = interpolate(ref_traj, t_query, max_gap_s=max_gap_s)
+    if ok.sum() < MIN_MATCHED:
+        raise TrajectoryError(
+            f"only {int(ok.sum())} estimate poses fall inside the GPS track ({ref_traj.timestamps_s[0]:.3f}.."
+            f"{ref_traj.timestamps_s[-1]:.3f} s, gaps <= {max_gap_s} s); at least {MIN_MATCHED} are needed",
+            file=est_name, hint="check both use the same clock, or pass --t-offset",
+        )
+    ref_xyz = sampled.positions
+    est_xyz = est.positions[ok]
+    acc_i = np.interp(sampled.timestamps_s, ref_traj.timestamps_s,
+                      np.where(np.isfinite(acc), acc, np.nan)) if np.isfinite(acc).any() else np.full(len(ref_xyz), np.nan)
+    w = accuracy_weights(acc_i) if weighted else None
+    r, t, s = umeyama(est_xyz, ref_xyz, True, w)
+    tf = Sim3(r, t, s)
+    if horizontal:
+        tf = _horizontal_refine(ref_xyz, est_xyz, w, tf)
+        err = np.linalg.norm(tf.apply_points(est_xyz)[:, :2] - ref_xyz[:, :2], axis=1)
+    else:
+        err = np.linalg.norm(tf.apply_points(est_xyz) - ref_xyz, axis=1)
+    floor = float(np.sqrt(np.nanmean(acc_i ** 2))) if np.isfinite(acc_i).any() else None
+    drift: ScaleDrift | None = None
+    note = ""
+    try:
+        if horizontal:
+            rotated = est_xyz @ tf.rotation.T
+            dist = smoothed_path_distance(ref_xyz[:, :2], sampled.timestamps_s, smooth_s)
+            drift = scale_drift(ref_xyz[:, :2], rotated[:, :2], window_m, stride_m, w, distance_m=dist)
+        else:
+            dist = smoothed_path_distance(ref_xyz, sampled.timestamps_s, smooth_s)
+            drift = scale_drift(ref_xyz, est_xyz, window_m, stride_m, w, distance_m=dist)
+    except TrajectoryError as exc:
+        note = str(exc)
+        log.info("no scale drift: %s", exc)
+    return GpsEvaluation(len(gps_fixes), n_rej, int(ok.sum()), horizontal, tf, stats(err), floor, drift, note)
+
+
+def evaluate_scale_drift(
+    ref: Trajectory, est: Trajectory, window_m: float = 50.0, stride_m: float | None = None,
+    t_max_diff: float = 0.01, t_offset: float = 0.0,
+) -> ScaleDrift:
+    """Scale per window and drift of ``est`` against a 6-DoF reference (associated as in evo)."""
+    r, e = match(ref, est, t_max_diff, t_offset)
+    return scale_drift(r.positions, e.positions, window_m, stride_m)
+
+
+# ---------------------------------------------------------------- run scores
+
+
+def score_frames(
+    table: "FrameTable",
+    ground_truth: Trajectory | None = None,
+    gps: GpsFixes | None = None,
+    **kwargs: Any,
+) -> "RunScore":
+    """:func:`score_run` on a :class:`~harness.traj.tracking.FrameTable` (e.g. from ``read_frames_csv``)."""
+    return score_run(table.timestamps_s, None, table.state, table.segment, table.positions, table.quat_xyzw,
+                     ground_truth, gps, **kwargs)
+
+
+@dataclass(frozen=True)
+class RunScore:
+    """Scores of one run. Fractions are of the frames fed; ATE in metres with its coverage; None = not computable
+    (no reference, nothing tracked, too short)."""
+
+    tracking: TrackingStats
+    ate: SegmentedAte | None
+    ate_sim3_rmse: float | None
+    ate_coverage: float
+    scale_drift_pct_per_100m: float | None
+    scale_ratio_last_first: float | None
+    scale_drift_source: str | None
+    gps_ape_sim3_rmse: float | None
+    gps_error_floor_m: float | None
+    notes: tuple[str, ...] = ()
+
+    def to_metrics(self) -> dict[str, float | int | None]:
+        """Flat metrics for a results store (tracking stats + ATE + scale drift)."""
+        out: dict[str, float | int | None] = {k: v for k, v in asdict(self.tracking).items()}
+        out.update(
+            ate_sim3_rmse=self.ate_sim3_rmse,
+            ate_coverage=self.ate_coverage,
+            ate_n_matched=self.ate.n_matched if self.ate else 0,
+            ate_n_segments_aligned=sum(1 for s in self.ate.segments if s.ape is not None) if self.ate else 0,
+            scale_drift_pct_per_100m=self.scale_drift_pct_per_100m,
+            scale_ratio_last_first=self.scale_ratio_last_first,
+            gps_ape_sim3_rmse=self.gps_ape_sim3_rmse,
+            gps_error_floor_m=self.gps_error_floor_m,
+        )
+        return out
+
+
+def _finite_or_none(x: float | None) -> float | None:
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
+def score_run(
+    timestamps_s: np.ndarray,
+    valid: np.ndarray | None,
+    state: np.ndarray | None,
+    segment: np.ndarray | None,
+    positions: np.ndarray,
+    quat_xyzw: np.ndarray,
+    ground_truth: Trajectory | None = None,
+    gps: GpsFixes | None = None,
+    *,
+    t_max_diff: float = 0.01,
+    window_m: float = 50.0,
+    horizontal: bool = False,
+) -> RunScore:
+    """Score one run from per-frame arrays over the N frames fed (never raises for a failed system).
+
+    ``positions`` (N,3) / ``quat_xyzw`` (N,4) world-from-camera, NaN where no pose; ``valid`` (N,) bool (default:
+    finite pose); ``state`` (N,) str is kept for the caller, validity decides; ``segment`` (N,) int (default: one
+    segment). With ``ground_truth``: per-segment Sim(3) ATE + coverage, and scale drift against it when there is
+    no GPS. With ``gps``: scale drift (on the segment with most tracked frames) and global Sim(3) ATE vs GPS.
+    """
+    t = np.asarray(timestamps_s, dtype=np.float64).reshape(-1)
+    n = len(t)
+    p = np.asarray(positions, dtype=np.float64).reshape(n, 3)
+    q = np.asarray(quat_xyzw, dtype=np.float64).reshape(n, 4)
+    v = pose_valid(p, q) if valid is None else (np.asarray(valid, dtype=bool).reshape(n) & pose_valid(p, q))
+    seg = np.zeros(n, dtype=np.int64) if segment is None else np.asarray(segment, dtype=np.int64).reshape(n)
+    trk = tracking_stats(v, seg)
+    notes: list[str] = []
+    ate = None
+    if ground_truth is not None and trk.n_tracked:
+        ate = segmented_ate(ground_truth, t, p, q, seg, v, n, t_max_diff=t_max_diff)
+        notes += [f"segment {s.segment}: {s.note}" for s in ate.segments if s.note]
+    drift_pct = ratio = gps_rmse = floor = None
+    source = None
+    segs = split_segments(seg, v)
+    if segs:
+        main = max(segs, key=len)
+        est_main = Trajectory(t[main], p[main], q[main])
+        try:
+            if gps is not None:
+                g = evaluate_gps(gps, est_main, window_m, horizontal)
+                gps_rmse, floor = g.ape_sim3.rmse, g.gps_error_floor_m
+                if g.drift is not None:
+                    drift_pct, ratio, source = g.drift.drift_pct_per_100m, g.drift.ratio_last_first, "gps"
+                elif g.note:
+                    notes.append(f"scale drift: {g.note}")
+            elif ground_truth is not None:
+                d = evaluate_scale_drift(ground_truth, est_main, window_m, t_max_diff=t_max_diff)
+                drift_pct, ratio, source = d.drift_pct_per_100m, d.ratio_last_first, "ground_truth"
+        except TrajectoryError as exc:
+            notes.append(f"scale drift: {exc}")
+    return RunScore(
+        tracking=trk,
+        ate=ate,
+        ate_sim3_rmse=ate.rmse_m if ate else None,
+        ate_coverage=ate.coverage if ate else 0.0,
+        scale_drift_pct_per_100m=_finite_or_none(drift_pct),
+        scale_ratio_last_first=_finite_or_none(ratio),
+        scale_drift_source=source if _finite_or_none(drift_pct) is not None else None,
+        gps_ape_sim3_rmse=_finite_or_none(gps_rmse),
+        gps_error_floor_m=floor,
+        notes=tuple(notes),
+    )

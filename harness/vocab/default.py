@@ -1,0 +1,44 @@
+"""The harness's default ORB vocabulary: built once from synthetic forest frames into ``cache_root()/vocab/``.
+
+No package ships ORBvoc.txt and the official download is not reachable everywhere, so the harness trains its own
+k=10, L=5 vocabulary (about 50k words) on frames of the ``synthetic_forest`` dataset the first time a run needs it.
+Concurrent first uses are serialised by a file lock; the file is written atomically.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import logging
+from collections.abc import Callable
+from pathlib import Path
+
+from harness.settings import cache_root, data_root
+from harness.vocab.build import build_vocabulary
+
+log = logging.getLogger(__name__)
+
+DEFAULT_NAME = "harness-forest-k10-L5-v1.txt"
+DEFAULT_SOURCE = "synthetic_forest"
+DEFAULT_IMAGES = 200
+
+
+def default_vocabulary_path() -> Path:
+    return cache_root() / "vocab" / DEFAULT_NAME
+
+
+def default_vocabulary(progress: Callable[[str, int, int], None] | None = None) -> Path:
+    """The default vocabulary, building it on first use (``progress(stage, done, total)`` while building)."""
+    path = default_vocabulary_path()
+    if path.is_file():
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.is_file():  # another process built it while we waited
+            return path
+        from harness.synth import ensure_dataset
+
+        source = ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None)
+        log.info("building the default ORB vocabulary from %s into %s", source, path)
+        build_vocabulary([source], k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
+    return path

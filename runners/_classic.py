@@ -1,0 +1,276 @@
+"""Shared machinery of the four classic systems run through our C++ drivers (ORB-SLAM2, DSO, LSD-SLAM, SVO).
+
+Each system's image (``docker/<system>/``) installs a driver ``harness-<system>-driver`` on PATH that takes
+``key=value`` arguments, reads the canonical layout (``input=DIR``: ``images/`` + ``times.txt``) and the system's
+own settings file, runs headless as fast as possible, and writes the driver output contract (``driver_frames.csv``
+per frame, flushed; ``keyframes.tum``; ``points.ply``) into the work directory, plus the system's own native output
+where it has one (ORB-SLAM2 ``KeyFrameTrajectory.txt``, DSO ``result.txt``, SVO ``traj_estimate.txt``).
+The same driver built natively and put on PATH makes the ``local`` backend available.
+
+:func:`detect_log_events` applies the failure-message regexes of ``shared/reference/systems.md`` section 6 to the
+run's stdout/stderr.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import re
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from harness import __version__
+from harness.traj.trajectory import Trajectory
+from runners.base import (
+    DRIVER_FRAMES,
+    KEYFRAMES,
+    BadOutputError,
+    ExecOutcome,
+    ExecRequest,
+    FrameRecord,
+    FrameState,
+    Runner,
+    SystemOutput,
+    collect_driver_output,
+    read_tum_lenient,
+)
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class LogPattern:
+    """One failure/progress message: ``name`` of the event, ``regex`` (multiline), ``kind`` 'failure' or 'info'."""
+
+    name: str
+    regex: str
+    kind: str = "failure"
+
+
+# The regex sets of systems.md section 6, one pattern per event so each can be counted.
+LOG_PATTERNS: dict[str, tuple[LogPattern, ...]] = {
+    "orbslam2": (
+        LogPattern("wrong_initialization", r"Wrong initialization, reseting"),
+        LogPattern("lost_after_init", r"Track lost soon after initialisation"),
+        LogPattern("system_reset", r"System Reseting"),
+        LogPattern("new_map", r"New [Mm]ap created with (\d+) points", "info"),
+        LogPattern("loop_detected", r"Loop detected!", "info"),
+    ),
+    "dso": (
+        LogPattern("init_failed", r"INITIALIZATINO FAILED"),
+        LogPattern("resetting", r"RESETTING!"),
+        LogPattern("initial_tracking_lost", r"Initial Tracking failed: LOST!"),
+        LogPattern("lost", r"^LOST!!"),
+        LogPattern("tracking_failed_entirely", r"BIG ERROR! tracking failed entirely"),
+        LogPattern("initialized", r"INITIALIZE FROM INITIALIZER", "info"),
+        LogPattern("skipframe", r"SKIPFRAME"),
+    ),
+    "lsd_slam": (
+        LogPattern("tracking_lost", r"TRACKING LOST for frame (\d+)"),
+        LogPattern("relocalized", r"RELOCALIZED! frame (\d+)", "info"),
+        LogPattern("relocalization_failed", r"RELOCALIZATION FAILED BADLY"),
+        LogPattern("full_reset", r"FULL RESET!"),
+        LogPattern("graph_finalized", r"Done Finalizing Graph", "info"),
+        LogPattern("bad_size", r"image dimensions must be multiples of 16"),
+    ),
+    "svo": (
+        LogPattern("init_selected", r"Init: Selected (first|second) frame", "info"),
+        LogPattern("relocalizing", r"Relocalizing frame"),
+        LogPattern("relocalized", r"Relocalization successful", "info"),
+        LogPattern("not_enough_matches", r"Not enough matched features"),
+        LogPattern("lost_features", r"Lost \d+ features"),
+        LogPattern("few_features", r"Tracking less than \d+ features"),
+        LogPattern("reset", r"RESET"),
+    ),
+}
+
+
+def detect_log_events(system: str, text: str, max_examples: int = 5) -> dict[str, dict[str, object]]:
+    """Count every pattern of ``system`` in ``text``: ``{name: {"count", "kind", "examples", "groups"}}`` for the
+    patterns that occur (examples: the first matching lines; groups: the captured values, e.g. frame numbers)."""
+    events: dict[str, dict[str, object]] = {}
+    for pat in LOG_PATTERNS[system]:
+        rx = re.compile(pat.regex, re.MULTILINE)
+        matches = list(rx.finditer(text))
+        if not matches:
+            continue
+        lines = []
+        for m in matches[:max_examples]:
+            start = text.rfind("\n", 0, m.start()) + 1
+            end = text.find("\n", m.end())
+            lines.append(text[start : end if end >= 0 else len(text)].strip())
+        groups = [m.group(1) for m in matches if m.groups()]
+        events[pat.name] = {"count": len(matches), "kind": pat.kind, "examples": lines, "groups": groups[:1000]}
+    return events
+
+
+def read_logs(outcome: ExecOutcome | None, workdir: Path) -> str:
+    """stdout + stderr of the run (the backend's files, else the work directory's ``*.log``)."""
+    paths = [outcome.stdout_path, outcome.stderr_path] if outcome is not None else sorted(workdir.glob("std*.log"))
+    parts = []
+    for p in paths:
+        try:
+            parts.append(Path(p).read_text(errors="replace"))
+        except OSError:
+            continue
+    return "\n".join(parts)
+
+
+# -- native output formats ---------------------------------------------------------------------------------------
+
+
+def read_tum_file(path: Path, what: str) -> Trajectory | None:
+    """A TUM-format (``t tx ty tz qx qy qz qw``, camera-to-world) native trajectory; None when absent or empty."""
+    try:
+        return read_tum_lenient(path)
+    except BadOutputError as exc:
+        raise BadOutputError(f"{what}: {exc.message}", file=path, expected=exc.expected) from None
+
+
+def read_orbslam2_keyframes(path: Path) -> Trajectory | None:
+    """ORB-SLAM2 ``KeyFrameTrajectory.txt`` (SaveKeyFrameTrajectoryTUM): keyframes, TUM, camera-to-world."""
+    return read_tum_file(path, "ORB-SLAM2 KeyFrameTrajectory.txt")
+
+
+def read_dso_result(path: Path) -> Trajectory | None:
+    """DSO ``result.txt`` (printResult): marginalised keyframes, ``t tx ty tz qx qy qz qw`` camToWorld."""
+    return read_tum_file(path, "DSO result.txt")
+
+
+def read_svo_traj_estimate(path: Path) -> Trajectory | None:
+    """SVO ``traj_estimate.txt``: ``t tx ty tz qx qy qz qw`` (T_w_f, camera-to-world) for every frame tracked in
+    STAGE_DEFAULT_FRAME (SVO 1.0 benchmark node), or with a leading frame id ``id t tx ... qw`` (SVO Pro)."""
+    if not path.is_file():
+        return None
+    rows = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+        line = line.strip()
+        if not line or line.startswith("#"):
+            continue
+        try:
+            vals = [float(v) for v in line.split()]
+        except ValueError:
+            raise BadOutputError(f"line {lineno}: not numbers", file=path, expected="t tx ty tz qx qy qz qw") from None
+        if len(vals) == 9:
+            vals = vals[1:]
+        if len(vals) != 8 or not all(math.isfinite(v) for v in vals):
+            raise BadOutputError(
+                f"line {lineno}: {len(vals)} values", file=path, expected="[id] t tx ty tz qx qy qz qw (8 or 9 values)"
+            )
+        rows.append(vals)
+    if not rows:
+        return None
+    arr = np.asarray(rows)
+    arr = arr[np.argsort(arr[:, 0], kind="stable")]
+    arr = arr[np.concatenate([[True], np.diff(arr[:, 0]) > 0])]
+    q = arr[:, 4:8] / np.linalg.norm(arr[:, 4:8], axis=1, keepdims=True)
+    return Trajectory(arr[:, 0], arr[:, 1:4], q)
+
+
+def frames_from_trajectory(traj: Trajectory, timestamps_s: np.ndarray | None = None) -> list[FrameRecord]:
+    """Per-frame records from a native per-frame trajectory (every pose is a tracked frame); with the sequence's
+    ``timestamps_s`` the frames without a pose are reported as lost (after the first pose) or not initialised."""
+    poses = traj.matrices()
+    by_time = {round(float(t), 6): p for t, p in zip(traj.timestamps_s, poses)}
+    if timestamps_s is None:
+        return [
+            FrameRecord(i, float(t), FrameState.ok, p, 0, math.nan)
+            for i, (t, p) in enumerate(zip(traj.timestamps_s, poses))
+        ]
+    out, started = [], False
+    for i, t in enumerate(timestamps_s):
+        p = by_time.get(round(float(t), 6))
+        started = started or p is not None
+        state = FrameState.ok if p is not None else (FrameState.lost if started else FrameState.not_initialised)
+        out.append(FrameRecord(i, float(t), state, p, 0, math.nan))
+    return out
+
+
+# -- the runner base ---------------------------------------------------------------------------------------------
+
+
+def image_tag(system: str) -> str:
+    """The image tag of a classic system (what ``harness build --system S`` makes by default)."""
+    return f"forest-slam/{system}:{__version__}"
+
+
+class ClassicRunner(Runner):
+    """Base of the four driver-based runners: backends docker (the image) and local (the driver on PATH)."""
+
+    backends: ClassVar[tuple[str, ...]] = ("docker", "local")
+    driver: ClassVar[str]  # executable name, on PATH in the image
+    native_keyframes: ClassVar[str | None] = None  # the system's own keyframe file, if any
+
+    def version(self) -> str:
+        try:
+            from harness.docker_engine import LABEL_REF, image_labels
+
+            labels = image_labels(self.docker_image or "")
+        except Exception:  # no engine: the version is unknown, not an error
+            labels = None
+        if labels:
+            return f"{self.name}-{labels.get(LABEL_REF, 'unknown')}"
+        return f"{self.name}-driver-local" if shutil.which(self.driver) else f"{self.name}-unbuilt"
+
+    def unavailable_reason(self, backend: str = "docker") -> str | None:
+        reason = super().unavailable_reason(backend)
+        if reason:
+            return reason
+        if backend == "local":
+            if shutil.which(self.driver) is None:
+                return (
+                    f"the {self.driver} driver is not on PATH (build docker/{self.name} natively, or use "
+                    f"--backend docker after `harness build --system {self.name} --source PATH`)"
+                )
+            return None
+        from harness.docker_engine import engine_available, image_present
+
+        engine = engine_available()
+        if engine is not None:
+            return engine
+        if not image_present(self.docker_image or ""):
+            return f"image {self.docker_image} is not built: run `harness build --system {self.name} --source PATH`"
+        return None
+
+    def request(self, argv_tail: list[str], workdir: Path, ro_paths: list[Path], timeout_s: float = 3600.0) -> ExecRequest:
+        return ExecRequest(
+            argv=[self.driver, *argv_tail, f"out={workdir}"],
+            workdir=workdir,
+            ro_paths=ro_paths,
+            env={"OMP_NUM_THREADS": "1"},
+            image=self.docker_image,
+            timeout_s=timeout_s,
+        )
+
+    def native_frames(self, workdir: Path) -> list[FrameRecord] | None:
+        """Per-frame records from the system's own per-frame output when the driver's are missing (SVO)."""
+        return None
+
+    def collect(self, workdir: Path, outcome: ExecOutcome) -> SystemOutput:
+        workdir = Path(workdir)
+        if (workdir / DRIVER_FRAMES).is_file():
+            out = collect_driver_output(workdir)
+        else:
+            frames = self.native_frames(workdir)
+            if frames is None:
+                raise BadOutputError("the driver wrote no per-frame output", file=workdir / DRIVER_FRAMES)
+            out = SystemOutput(frames=frames)
+            out.notes["frames_from"] = "native"
+        if self.native_keyframes:
+            native = self.read_native_keyframes(workdir / self.native_keyframes)
+            if native is not None:
+                out.notes["native_keyframes"] = len(native.timestamps_s)
+                if out.keyframes is None or not (workdir / KEYFRAMES).is_file():
+                    out.keyframes = native
+        events = detect_log_events(self.name, read_logs(outcome, workdir))
+        if events:
+            out.notes["log_events"] = events
+        return out
+
+    def read_native_keyframes(self, path: Path) -> Trajectory | None:
+        return read_tum_file(path, self.native_keyframes or path.name)
+

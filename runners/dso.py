@@ -1,0 +1,77 @@
+"""DSO (JakobEngel/dso 7b0c99f) through our headless driver in the ``dso`` image.
+
+Calibration: DSO ``camera.txt`` (:func:`harness.calibration_io.to_dso_camera`); no photometric calibration (mode 1:
+affine brightness optimised, or mode 2: perfect images). The point densities are options of our driver that set
+DSO's ``setting_desiredPointDensity`` / ``setting_desiredImmatureDensity`` after the preset, not compile-time
+constants. Tracking and mapping run in lock-step (``linearizeOperation``, no real-time pacing).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from runners._classic import ClassicRunner, image_tag, read_dso_result
+from runners.base import ExecRequest
+from runners.inputs import materialise_canonical
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
+    from harness.traj.trajectory import Trajectory
+
+CAMERA = "dso_camera.txt"
+
+
+class DsoParams(BaseModel):
+    """DSO parameters (defaults: upstream preset 0, mode 1)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    preset: int = Field(
+        0, ge=0, le=3, description="DSO preset: 0/1 2000 points, 5-7 KFs; 2/3 800 points at 424x320 (1/3 real-time "
+        "pacing is ignored: the driver never sleeps)."
+    )  # fmt: skip
+    photometric_mode: int = Field(1, ge=1, le=2, description="1: no photometric calibration (affine brightness "
+                                  "optimised); 2: perfect images (affine fixed).")  # fmt: skip
+    desired_point_density: float | None = Field(
+        None, gt=0, description="setting_desiredPointDensity (active points); None keeps the preset's (2000 or 800)."
+    )
+    desired_immature_density: float | None = Field(
+        None, gt=0, description="setting_desiredImmatureDensity; None keeps the preset's (1500 or 600)."
+    )
+    single_threaded: bool = Field(False, description="nomt: single-threaded reductions (closer to repeatable).")
+
+
+class DsoRunner(ClassicRunner):
+    """DSO monocular, no viewer, per-frame poses from an Output3DWrapper."""
+
+    name: ClassVar[str] = "dso"
+    Params: ClassVar[type[BaseModel]] = DsoParams
+    docker_image: ClassVar[str | None] = image_tag("dso")
+    driver: ClassVar[str] = "harness-dso-driver"
+    native_keyframes: ClassVar[str | None] = "result.txt"
+    description: ClassVar[str] = "DSO monocular (7b0c99f, Debian 12 build), headless C++ driver"
+
+    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
+        from harness.calibration_io import to_dso_camera
+
+        assert isinstance(params, DsoParams)
+        workdir = Path(workdir).resolve()
+        workdir.mkdir(parents=True, exist_ok=True)
+        input_dir = materialise_canonical(seq, workdir)
+        camera = workdir / CAMERA
+        camera.write_text(to_dso_camera(seq.calibration))
+        args = [
+            f"input={input_dir}", f"calib={camera}", f"preset={params.preset}", f"mode={params.photometric_mode}",
+            f"nomt={int(params.single_threaded)}",
+        ]  # fmt: skip
+        if params.desired_point_density is not None:
+            args.append(f"point_density={params.desired_point_density:g}")
+        if params.desired_immature_density is not None:
+            args.append(f"immature_density={params.desired_immature_density:g}")
+        return self.request(args, workdir, [input_dir])
+
+    def read_native_keyframes(self, path: Path) -> Trajectory | None:
+        return read_dso_result(path)

@@ -1,0 +1,84 @@
+"""LSD-SLAM (tum-vision/lsd_slam d1e6f0e, core built without ROS) through our headless driver in its image.
+
+LSD-SLAM needs output images whose width and height are multiples of 16. Without distortion, :meth:`prepare`
+crops (centred; default) or resizes the sequence to the largest such size and updates the calibration; with
+distortion, LSD-SLAM's own undistorter maps the input to that size (cfg line 3 ``crop``). Calibration:
+:func:`harness.calibration_io.to_lsd_cfg`. Timestamps come from ``times.txt`` (upstream's ``dataset_slam`` invents
+0.03 s steps); frames are tracked with ``blockUntilMapped`` (``_hz:=0`` behaviour: no real-time pacing).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.calibration import DistortionModel
+from runners._classic import ClassicRunner, image_tag
+from runners.base import ExecRequest
+from runners.inputs import materialise_canonical
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
+
+CALIB = "lsd_calib.cfg"
+
+
+class LsdSlamParams(BaseModel):
+    """LSD-SLAM parameters (defaults: upstream settings.cpp)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    kf_usage_weight: float = Field(3.0, ge=0, le=100, description="KFUsageWeight: new keyframe by pixel usage.")
+    kf_dist_weight: float = Field(4.0, ge=0, le=100, description="KFDistWeight: new keyframe by distance.")
+    min_use_grad: float = Field(5.0, ge=0, le=255, description="minUseGrad: minimum image gradient for a pixel.")
+    multithreading: bool = Field(True, description="multiThreading (False reduces run-to-run variance).")
+    fit_16: Literal["crop", "resize"] = Field(
+        "crop", description="How an undistorted sequence is brought to multiples of 16: centred crop or resize."
+    )
+
+
+def size_16(width: int, height: int) -> tuple[int, int]:
+    """The largest width x height, both multiples of 16, not larger than the input."""
+    return width // 16 * 16, height // 16 * 16
+
+
+def fit_to_16(seq: Sequence, how: str) -> Sequence:
+    """``seq`` cropped (centred) or resized to multiples of 16 when it has no distortion and is not already;
+    the Sequence operations update the calibration."""
+    cal = seq.calibration
+    w16, h16 = size_16(cal.width, cal.height)
+    if (w16, h16) == (cal.width, cal.height) or cal.distortion != DistortionModel.none:
+        return seq
+    if how == "resize":
+        return seq.resize(w16, h16)
+    return seq.crop(((cal.width - w16) // 2, (cal.height - h16) // 2, w16, h16))
+
+
+class LsdSlamRunner(ClassicRunner):
+    """LSD-SLAM monocular, displays off, per-frame poses from an Output3DWrapper."""
+
+    name: ClassVar[str] = "lsd_slam"
+    Params: ClassVar[type[BaseModel]] = LsdSlamParams
+    docker_image: ClassVar[str | None] = image_tag("lsd_slam")
+    driver: ClassVar[str] = "harness-lsd_slam-driver"
+    description: ClassVar[str] = "LSD-SLAM monocular (d1e6f0e core, no ROS, Debian 12 build), headless C++ driver"
+
+    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
+        from harness.calibration_io import to_lsd_cfg
+
+        assert isinstance(params, LsdSlamParams)
+        workdir = Path(workdir).resolve()
+        workdir.mkdir(parents=True, exist_ok=True)
+        seq = fit_to_16(seq, params.fit_16)
+        input_dir = materialise_canonical(seq, workdir)
+        calib = workdir / CALIB
+        cal = seq.calibration
+        calib.write_text(to_lsd_cfg(cal, size_16(cal.width, cal.height)))
+        args = [
+            f"input={input_dir}", f"calib={calib}", f"kf_usage_weight={params.kf_usage_weight:g}",
+            f"kf_dist_weight={params.kf_dist_weight:g}", f"min_use_grad={params.min_use_grad:g}",
+            f"multithreading={int(params.multithreading)}",
+        ]  # fmt: skip
+        return self.request(args, workdir, [input_dir])

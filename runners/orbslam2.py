@@ -1,0 +1,96 @@
+"""ORB-SLAM2 (monocular, raulmur/ORB_SLAM2 f2e6f51) through our headless driver in the ``orbslam2`` image.
+
+Settings: the ORB-SLAM2 ``%YAML:1.0`` file (camera, fps, ``ORBextractor.*``) written by
+:func:`harness.calibration_io.to_orbslam2_settings`. Vocabulary: the same handling as ORB-SLAM3 (the harness's
+built DBoW2 text vocabulary by default, the official ``ORBvoc.txt`` when given).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.calibration import Calibration
+from runners._classic import ClassicRunner, image_tag, read_orbslam2_keyframes
+from runners.base import ExecRequest
+from runners.inputs import materialise_canonical
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
+    from harness.traj.trajectory import Trajectory
+
+SETTINGS = "orbslam2_settings.yaml"
+
+
+class OrbSlam2Params(BaseModel):
+    """ORB-SLAM2 monocular parameters (defaults: the TUM monocular examples)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    n_features: int = Field(1000, ge=100, le=20000, description="ORBextractor.nFeatures: ORB features per image.")
+    scale_factor: float = Field(1.2, gt=1.0, le=2.0, description="ORBextractor.scaleFactor between pyramid levels.")
+    n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
+    ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
+    min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
+    vocab: Path | None = Field(
+        None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
+    )
+
+
+def orbslam2_settings_text(cal: Calibration, params: OrbSlam2Params, fps: float | None) -> str:
+    """The ORB-SLAM2 monocular settings for ``cal`` and ``params``; ``fps`` (Hz) fills in a calibration without
+    a frame rate."""
+    from harness.calibration_io import to_orbslam2_settings
+
+    if cal.fps is None and fps:
+        cal = cal.model_copy(update={"fps": float(fps)})
+    orb = {
+        "nFeatures": params.n_features,
+        "scaleFactor": params.scale_factor,
+        "nLevels": params.n_levels,
+        "iniThFAST": params.ini_th_fast,
+        "minThFAST": params.min_th_fast,
+    }
+    return to_orbslam2_settings(cal, orb)
+
+
+class OrbSlam2Runner(ClassicRunner):
+    """ORB-SLAM2 monocular, viewer compiled out, per-frame TrackMonocular + GetTrackingState."""
+
+    name: ClassVar[str] = "orbslam2"
+    Params: ClassVar[type[BaseModel]] = OrbSlam2Params
+    docker_image: ClassVar[str | None] = image_tag("orbslam2")
+    driver: ClassVar[str] = "harness-orbslam2-driver"
+    native_keyframes: ClassVar[str | None] = "KeyFrameTrajectory.txt"
+    description: ClassVar[str] = "ORB-SLAM2 monocular (f2e6f51, Debian 12 build), headless C++ driver"
+
+    def vocabulary(self, params: OrbSlam2Params) -> Path:
+        """params.vocab, else the harness default vocabulary (built once on first use)."""
+        from harness.vocab import check_vocabulary, default_vocabulary
+
+        path = params.vocab if params.vocab is not None else default_vocabulary()
+        check_vocabulary(path)
+        return Path(path).resolve()
+
+    def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
+        from harness.vocab import vocabulary_info
+
+        assert isinstance(params, OrbSlam2Params)
+        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
+
+    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
+        assert isinstance(params, OrbSlam2Params)
+        workdir = Path(workdir).resolve()
+        workdir.mkdir(parents=True, exist_ok=True)
+        vocab = self.vocabulary(params)
+        input_dir = materialise_canonical(seq, workdir)
+        settings = workdir / SETTINGS
+        settings.write_text(orbslam2_settings_text(seq.calibration, params, seq.fps))
+        return self.request(
+            [f"vocab={vocab}", f"settings={settings}", f"input={input_dir}"], workdir, [input_dir, vocab]
+        )
+
+    def read_native_keyframes(self, path: Path) -> Trajectory | None:
+        return read_orbslam2_keyframes(path)

@@ -1,0 +1,131 @@
+"""The ORB-SLAM3 driver process: ``python -m runners.orbslam3_child --input DIR --settings FILE --vocab FILE --out DIR``.
+
+Runs pyorbslam3 headless (monocular, no viewer) over a canonical image directory and writes the driver output
+contract (runners/base.py) into ``--out``: ``driver_frames.csv`` flushed after every frame, ``keyframes.tum`` after
+shutdown, ``points.ply`` (map points accumulated from ``tracked_map_points()`` of the largest map segment), and
+``driver_timing.json`` (seconds spent loading, tracking, reading images and shutting down).
+This module is the system process: it is run by a backend, never imported by the harness.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from runners.base import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState
+from runners.ply import write_ply
+
+TIMING = "driver_timing.json"
+
+
+def _state_name(state: object) -> FrameState:
+    name = getattr(state, "name", str(state))
+    if name in ("OK", "OK_KLT"):
+        return FrameState.ok
+    if name == "RECENTLY_LOST":
+        return FrameState.recently_lost
+    if name == "LOST":
+        return FrameState.lost
+    return FrameState.not_initialised  # SYSTEM_NOT_READY, NO_IMAGES_YET, NOT_INITIALIZED
+
+
+def _read_input(input_dir: Path) -> tuple[list[Path], list[float]]:
+    files = sorted(p for p in (input_dir / "images").iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    times = [float(line.split()[0]) for line in (input_dir / "times.txt").read_text().splitlines() if line.strip()]
+    if len(files) != len(times):
+        raise SystemExit(f"{input_dir}: {len(files)} images but {len(times)} timestamps")
+    return files, times
+
+
+class _Segments:
+    """Map segment bookkeeping: a new segment begins when tracking becomes ok again after a (re)initialisation,
+    i.e. from any state other than recently_lost (relocalisation into the same map keeps the segment)."""
+
+    def __init__(self) -> None:
+        self.current = 0
+        self.started = False
+        self.prev = FrameState.not_initialised
+        self.points: dict[int, list[np.ndarray]] = {}
+        self.tracked: dict[int, int] = {}
+
+    def update(self, state: FrameState) -> int:
+        if state is FrameState.ok and self.prev is not FrameState.ok and self.prev is not FrameState.recently_lost:
+            if self.started:
+                self.current += 1
+            self.started = True
+        self.prev = state
+        return self.current
+
+    def add_points(self, pts: np.ndarray) -> None:
+        if pts is not None and len(pts):
+            self.points.setdefault(self.current, []).append(np.asarray(pts, dtype=np.float32).reshape(-1, 3))
+        self.tracked[self.current] = self.tracked.get(self.current, 0) + 1
+
+    def main_points(self) -> tuple[int | None, np.ndarray]:
+        if not self.tracked:
+            return None, np.zeros((0, 3), np.float32)
+        seg = max(self.tracked, key=lambda s: self.tracked[s])
+        chunks = self.points.get(seg, [])
+        if not chunks:
+            return seg, np.zeros((0, 3), np.float32)
+        pts = np.concatenate(chunks)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        return seg, np.unique(pts, axis=0)  # the same map point seen in many frames appears once
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--input", type=Path, required=True, help="canonical dir (images/, times.txt)")
+    ap.add_argument("--settings", type=Path, required=True, help="ORB-SLAM3 v1.0 settings YAML")
+    ap.add_argument("--vocab", type=Path, required=True, help="DBoW2 text vocabulary")
+    ap.add_argument("--out", type=Path, required=True, help="directory for the driver output files")
+    args = ap.parse_args(argv)
+
+    import pyorbslam3
+
+    timing = {"load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
+    files, times = _read_input(args.input)
+    t0 = time.perf_counter()
+    slam = pyorbslam3.Slam(str(args.vocab), str(args.settings), pyorbslam3.Sensor.MONOCULAR, use_viewer=False)
+    timing["load_s"] = time.perf_counter() - t0
+    segments = _Segments()
+    with DriverFramesWriter(args.out / DRIVER_FRAMES) as writer:
+        for index, (path, t) in enumerate(zip(files, times)):
+            t0 = time.perf_counter()
+            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            t1 = time.perf_counter()
+            timing["read_s"] += t1 - t0
+            if image is None:
+                print(f"cannot read {path}", file=sys.stderr)
+                return 3
+            result = slam.track_monocular(image, t)
+            ms = (time.perf_counter() - t1) * 1000.0
+            timing["track_s"] += ms / 1000.0
+            state = _state_name(result.state)
+            segment = segments.update(state)
+            pose = result.pose_wc if (result.pose_valid and state is FrameState.ok) else None
+            if state is FrameState.ok:
+                segments.add_points(slam.tracked_map_points())
+            writer.write(index, t, state, segment, int(result.num_tracked_points), ms, pose)
+    t0 = time.perf_counter()
+    slam.shutdown()
+    timing["shutdown_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    slam.save_keyframe_trajectory_tum(str(args.out / KEYFRAMES))
+    seg, pts = segments.main_points()
+    write_ply(args.out / POINTS, pts)
+    timing["save_s"] = time.perf_counter() - t0
+    timing["points_segment"] = seg
+    (args.out / TIMING).write_text(json.dumps(timing, indent=2) + "\n")
+    sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,109 @@
+"""COLMAP through pycolmap (CPU): the offline structure-from-motion reference, run in a child process."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from harness.errors import RunnerError
+from runners.base import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from runners.inputs import materialise_canonical
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
+
+
+class ColmapParams(BaseModel):
+    """Sequential SfM options (shared by ``pycolmap`` and the ``colmap`` CLI runner)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    max_features: int = Field(2048, ge=64, le=65536, description="SIFT features per image.")
+    max_image_size: int = Field(-1, ge=-1, description="Downscale images larger than this (pixels); -1 keeps size.")
+    overlap: int = Field(10, ge=1, le=200, description="Sequential matching: match each image with the next N.")
+    loop_detection: bool = Field(False, description="Sequential matching with loop detection (needs vocab_tree_path).")
+    vocab_tree_path: Path | None = Field(None, description="COLMAP vocabulary tree for loop detection.")
+    init_min_tri_angle: float = Field(
+        4.0, gt=0, description="Mapper.init_min_tri_angle (degrees); COLMAP's 16 rejects forward motion."
+    )
+    init_max_forward_motion: float = Field(
+        0.999, gt=0, le=1, description="Mapper.init_max_forward_motion; COLMAP's 0.95 rejects forward motion."
+    )
+    refine_intrinsics: bool = Field(False, description="Refine focal length and distortion in bundle adjustment.")
+    num_threads: int = Field(-1, description="Threads (-1: all cores, or the run's cpus limit).")
+    random_seed: int = Field(0, ge=0, description="Mapper random seed.")
+
+    @model_validator(mode="after")
+    def _loop_needs_tree(self) -> "ColmapParams":
+        if self.loop_detection and self.vocab_tree_path is None:
+            raise ValueError("loop_detection needs vocab_tree_path (a COLMAP vocabulary tree file)")
+        return self
+
+
+def colmap_camera(seq: Sequence) -> tuple[str, list[float]]:
+    """COLMAP camera model name and parameters for the sequence's calibration."""
+    from harness.calibration_io import to_colmap
+
+    return to_colmap(seq.calibration)
+
+
+def read_colmap_summary(workdir: Path, out: SystemOutput) -> SystemOutput:
+    summary = Path(workdir) / "colmap_summary.json"
+    if summary.is_file():
+        try:
+            out.notes.update(json.loads(summary.read_text()))
+        except json.JSONDecodeError:
+            pass
+    return out
+
+
+class PycolmapRunner(Runner):
+    """Incremental SfM with pycolmap on the CPU (SIFT, sequential matching, incremental mapping)."""
+
+    name: ClassVar[str] = "pycolmap"
+    Params: ClassVar[type[BaseModel]] = ColmapParams
+    backends: ClassVar[tuple[str, ...]] = ("local",)
+    description: ClassVar[str] = "COLMAP incremental SfM via pycolmap (CPU), offline reference"
+
+    def version(self) -> str:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return f"pycolmap-{version('pycolmap')}"
+        except PackageNotFoundError:
+            return "pycolmap-missing"
+
+    def unavailable_reason(self, backend: str = "local") -> str | None:
+        reason = super().unavailable_reason(backend)
+        if reason:
+            return reason
+        from importlib.util import find_spec
+
+        if find_spec("pycolmap") is None:
+            return "pycolmap is not installed (pip install 'forest-slam-harness[colmap]')"
+        return None
+
+    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
+        assert isinstance(params, ColmapParams)
+        reason = self.unavailable_reason("local")
+        if reason:
+            raise RunnerError(reason, field="system")
+        workdir = Path(workdir).resolve()
+        workdir.mkdir(parents=True, exist_ok=True)
+        input_dir = materialise_canonical(seq, workdir)
+        model, cam_params = colmap_camera(seq)
+        options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
+        (workdir / "pycolmap_options.json").write_text(json.dumps(options, indent=2) + "\n")
+        argv = [
+            sys.executable, "-u", "-m", "runners.pycolmap_child",
+            "--input", str(input_dir), "--out", str(workdir), "--options", str(workdir / "pycolmap_options.json"),
+        ]  # fmt: skip
+        ro = [input_dir] + ([params.vocab_tree_path.resolve()] if params.vocab_tree_path else [])
+        return ExecRequest(argv=argv, workdir=workdir, ro_paths=ro)
+
+    def collect(self, workdir: Path, outcome: ExecOutcome) -> SystemOutput:
+        return read_colmap_summary(workdir, collect_driver_output(Path(workdir)))

@@ -1,0 +1,142 @@
+"""The pycolmap driver process: ``python -m runners.pycolmap_child --input DIR --out DIR --options JSON``.
+
+SIFT extraction on the CPU with the calibration fixed, sequential matching (optional loop detection with a COLMAP
+vocabulary tree), incremental mapping with the initial-pair options that work on forward motion; then the driver
+output contract (runners/base.py) for the LARGEST model: ``driver_frames.csv`` (registered frames ``ok`` with their
+world-from-camera pose; unregistered frames ``not_initialised`` before the first registered one, else ``lost``;
+``process_ms`` is the total time amortised over the frames), ``points.ply`` with colours, ``keyframes.tum`` (the
+registered poses), and ``colmap_summary.json`` (models, registered counts, stage timings).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from runners.base import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState, write_tum
+from runners.ply import write_ply
+
+SUMMARY = "colmap_summary.json"
+
+
+def _world_from_cam(image: object) -> np.ndarray:
+    cam_from_world = image.cam_from_world()  # a method in pycolmap 4.x
+    m = np.eye(4)
+    m[:3, :4] = cam_from_world.inverse().matrix()
+    return m
+
+
+def _options(pycolmap: object, opt: dict) -> tuple[object, ...]:
+    extraction = pycolmap.FeatureExtractionOptions()
+    extraction.sift.max_num_features = int(opt["max_features"])
+    extraction.max_image_size = int(opt["max_image_size"])
+    extraction.num_threads = int(opt["num_threads"])
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = opt["camera_model"]
+    reader.camera_params = ",".join(repr(float(v)) for v in opt["camera_params"])
+    pairing = pycolmap.SequentialPairingOptions()
+    pairing.overlap = int(opt["overlap"])
+    pairing.loop_detection = bool(opt["loop_detection"])
+    if opt.get("vocab_tree_path"):
+        pairing.vocab_tree_path = str(opt["vocab_tree_path"])
+    pipeline = pycolmap.IncrementalPipelineOptions()
+    pipeline.mapper.init_min_tri_angle = float(opt["init_min_tri_angle"])
+    pipeline.mapper.init_max_forward_motion = float(opt["init_max_forward_motion"])
+    pipeline.ba_refine_focal_length = bool(opt["refine_intrinsics"])
+    pipeline.ba_refine_principal_point = False
+    pipeline.ba_refine_extra_params = bool(opt["refine_intrinsics"])
+    pipeline.num_threads = int(opt["num_threads"])
+    pipeline.random_seed = int(opt["random_seed"])
+    pipeline.multiple_models = True
+    return extraction, reader, pairing, pipeline
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--input", type=Path, required=True)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--options", type=Path, required=True, help="JSON of PycolmapParams plus camera_model/params")
+    args = ap.parse_args(argv)
+
+    import pycolmap
+
+    opt = json.loads(args.options.read_text())
+    image_dir = args.input / "images"
+    names = sorted(p.name for p in image_dir.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    times = [float(line.split()[0]) for line in (args.input / "times.txt").read_text().splitlines() if line.strip()]
+    if len(names) != len(times):
+        print(f"{args.input}: {len(names)} images but {len(times)} timestamps", file=sys.stderr)
+        return 3
+    extraction, reader, pairing, pipeline = _options(pycolmap, opt)
+    db = args.out / "colmap.db"
+    db.unlink(missing_ok=True)
+    timing: dict[str, float] = {}
+    t0 = time.perf_counter()
+    pycolmap.extract_features(
+        db, image_dir, image_names=names, camera_mode=pycolmap.CameraMode.SINGLE, reader_options=reader,
+        extraction_options=extraction, device=pycolmap.Device.cpu,
+    )  # fmt: skip
+    timing["extraction_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    pycolmap.match_sequential(db, pairing_options=pairing, device=pycolmap.Device.cpu)
+    timing["matching_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sparse = args.out / "sparse"
+    sparse.mkdir(exist_ok=True)
+    models = pycolmap.incremental_mapping(db, image_dir, sparse, options=pipeline)
+    timing["mapping_s"] = time.perf_counter() - t0
+    total_ms = sum(timing.values()) * 1000.0
+
+    sizes = {int(i): rec.num_reg_images() for i, rec in models.items()}
+    best = max(sizes, key=lambda i: sizes[i]) if sizes else None
+    poses: dict[str, np.ndarray] = {}
+    n_obs: dict[str, int] = {}
+    in_other: set[str] = set()
+    if best is not None:
+        rec = models[best]
+        for image in rec.images.values():
+            if image.has_pose:
+                poses[image.name] = _world_from_cam(image)
+                n_obs[image.name] = int(image.num_points3D)
+        for i, other in models.items():
+            if int(i) != best:
+                in_other |= {im.name for im in other.images.values() if im.has_pose}
+        xyz = np.array([p.xyz for p in rec.points3D.values()], dtype=np.float64).reshape(-1, 3)
+        rgb = np.array([p.color for p in rec.points3D.values()], dtype=np.uint8).reshape(-1, 3)
+        write_ply(args.out / POINTS, xyz, rgb)
+
+    started = False
+    kf_t, kf_m = [], []
+    with DriverFramesWriter(args.out / DRIVER_FRAMES) as writer:
+        for index, (name, t) in enumerate(zip(names, times)):
+            pose = poses.get(name)
+            started |= pose is not None
+            state = FrameState.ok if pose is not None else (FrameState.lost if started else FrameState.not_initialised)
+            writer.write(index, t, state, 0, n_obs.get(name, 0), total_ms / len(names), pose)
+            if pose is not None:
+                kf_t.append(t)
+                kf_m.append(pose)
+    if kf_t:
+        from harness.traj.trajectory import Trajectory
+
+        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)))
+    summary = {
+        "n_models": len(models),
+        "model_sizes": sorted(sizes.values(), reverse=True),
+        "largest_model_images": sizes.get(best, 0) if best is not None else 0,
+        "registered_fraction": (sizes.get(best, 0) / len(names)) if best is not None else 0.0,
+        "registered_in_other_models": len(in_other - set(poses)),
+        "n_points": int(models[best].num_points3D()) if best is not None else 0,
+        "timing": timing,
+    }
+    (args.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""SVO 1.0 (uzh-rpg/rpg_svo d616106 + vikit_common + fast + Sophus a621ff, no ROS) through our headless driver.
+
+Camera: the vikit camera parameters (:func:`harness.calibration_io.to_svo_yaml`). The driver sets ``svo::Config``
+(max features, grid size, the tracking-quality thresholds, pyramid levels, initial disparity) and reports every
+frame's stage and tracking quality; it also writes SVO's benchmark ``traj_estimate.txt`` (frames tracked in
+STAGE_DEFAULT_FRAME), which :meth:`collect` can read when the per-frame file is missing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, ClassVar
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from runners._classic import ClassicRunner, frames_from_trajectory, image_tag, read_svo_traj_estimate
+from runners.base import ExecRequest, FrameRecord
+from runners.inputs import materialise_canonical
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
+
+CAMERA = "svo_camera.yaml"
+TRAJ = "traj_estimate.txt"
+
+
+class SvoParams(BaseModel):
+    """SVO parameters (defaults: svo/src/config.cpp)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    max_features: int = Field(120, ge=10, le=5000, description="max_fts: features tracked per frame.")
+    grid_size: int = Field(30, ge=5, le=200, description="grid_size: feature grid cell size, pixels.")
+    quality_min_fts: int = Field(50, ge=1, le=5000, description="quality_min_fts: fewer tracked = insufficient.")
+    quality_max_drop_fts: int = Field(40, ge=1, le=5000, description="quality_max_drop_fts: larger drop = bad.")
+    n_pyr_levels: int = Field(3, ge=1, le=8, description="n_pyr_levels: image pyramid levels.")
+    init_min_disparity: float = Field(50.0, gt=0, description="init_min_disparity: pixels before initialising.")
+
+
+class SvoRunner(ClassicRunner):
+    """SVO 1.0 monocular, per-frame stage and tracking quality."""
+
+    name: ClassVar[str] = "svo"
+    Params: ClassVar[type[BaseModel]] = SvoParams
+    docker_image: ClassVar[str | None] = image_tag("svo")
+    driver: ClassVar[str] = "harness-svo-driver"
+    description: ClassVar[str] = "SVO 1.0 monocular (d616106, no ROS, Debian 12 build), headless C++ driver"
+
+    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
+        from harness.calibration_io import to_svo_yaml
+
+        assert isinstance(params, SvoParams)
+        workdir = Path(workdir).resolve()
+        workdir.mkdir(parents=True, exist_ok=True)
+        input_dir = materialise_canonical(seq, workdir)
+        camera = workdir / CAMERA
+        camera.write_text(to_svo_yaml(seq.calibration))
+        args = [
+            f"input={input_dir}", f"camera={camera}", f"max_fts={params.max_features}",
+            f"grid_size={params.grid_size}", f"quality_min_fts={params.quality_min_fts}",
+            f"quality_max_drop_fts={params.quality_max_drop_fts}", f"n_pyr_levels={params.n_pyr_levels}",
+            f"init_min_disparity={params.init_min_disparity:g}",
+        ]  # fmt: skip
+        return self.request(args, workdir, [input_dir])
+
+    def native_frames(self, workdir: Path) -> list[FrameRecord] | None:
+        traj = read_svo_traj_estimate(Path(workdir) / TRAJ)
+        if traj is None:
+            return None
+        times = None
+        for cand in (Path(workdir) / "input" / "times.txt",):
+            if cand.is_file():
+                from harness.datasets.canonical import read_times
+
+                times = read_times(cand)
+        return frames_from_trajectory(traj, times)
+
+    def read_native_keyframes(self, path: Path) -> None:
+        return None

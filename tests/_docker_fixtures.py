@@ -1,0 +1,58 @@
+"""Docker fixtures: a running engine (the private one from .ci/docker-engine.sh) and images built once per session.
+
+Import explicitly: ``from tests._docker_fixtures import docker_engine, built_image  # noqa: F401``.
+The engine fixture reuses an engine that already answers (``$DOCKER_HOST`` or the private socket); otherwise it runs
+``.ci/docker-engine.sh``, which installs docker.io/debootstrap when missing, starts a private dockerd and creates the
+``debian:bookworm`` base image. It skips (with the script's reason) only when no engine can be started here; with
+``HARNESS_REQUIRE_DOCKER=1`` (CI) that is a failure instead.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+
+import pytest
+
+from harness.docker_engine import BASE_IMAGE
+
+
+def _unavailable(reason: str) -> None:
+    if os.environ.get("HARNESS_REQUIRE_DOCKER") == "1":
+        pytest.fail(f"Docker engine required (HARNESS_REQUIRE_DOCKER=1) but unavailable: {reason}")
+    pytest.skip(f"no Docker engine can be started here: {reason}")
+
+
+@pytest.fixture(scope="session")
+def docker_engine():
+    """A pinged docker SDK client for an engine that has the base image."""
+    from harness import docker_engine as de
+    from harness.errors import DockerError
+
+    reason = de.engine_available()
+    if reason is None and de.image_present(BASE_IMAGE):
+        return de.client()
+    try:
+        de.start_private_engine()
+    except DockerError as exc:
+        _unavailable(str(exc))
+    reason = de.engine_available()
+    if reason is not None:
+        _unavailable(reason)
+    return de.client()
+
+
+@pytest.fixture(scope="session")
+def built_image(docker_engine) -> Callable[[str], str]:
+    """``built_image(system) -> tag``: builds docker/<system> once per session (layer cache makes rebuilds of an
+    unchanged context take seconds) and returns the tag the system's runner uses."""
+    from harness.backends.docker_build import build_image
+
+    done: dict[str, str] = {}
+
+    def _build(system: str) -> str:
+        if system not in done:
+            done[system] = build_image(system).tag
+        return done[system]
+
+    return _build

@@ -1,0 +1,32 @@
+"""Shared fixtures: the real data beside the clone, and an isolated harness cache per test session."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = REPO.parent / "shared"
+
+
+@pytest.fixture(scope="session")
+def shared_dir() -> Path:
+    """``../shared`` beside the clone (real EuRoC frames and trajectories); skip when a user's clone lacks it."""
+    if not (SHARED / "data").is_dir():
+        pytest.skip(f"real data not present: {SHARED / 'data'} is absent (only shipped beside the project's CI)")
+    return SHARED
+
+
+@pytest.fixture(scope="session", autouse=True)
+def harness_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Point HARNESS_CACHE (and so the data root) at one directory for the whole session.
+
+    Generated datasets and vocabularies are built once per session; set HARNESS_TEST_CACHE to keep them across
+    sessions while developing.
+    """
+    root = Path(os.environ.get("HARNESS_TEST_CACHE") or tmp_path_factory.mktemp("harness-cache"))
+    os.environ["HARNESS_CACHE"] = str(root)
+    os.environ.pop("HARNESS_DATA", None)
+    return root

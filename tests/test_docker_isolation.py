@@ -1,0 +1,138 @@
+"""The docker backend's isolation and limits, on real containers of the locally made debian:bookworm image."""
+
+from __future__ import annotations
+
+import _thread
+import os
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from harness.backends.docker import DockerBackend
+from harness.docker_engine import BASE_IMAGE
+from harness.errors import DockerError, RunnerError
+from runners.base import Backend, ExecRequest
+from tests._docker_fixtures import docker_engine  # noqa: F401
+
+pytestmark = [pytest.mark.docker, pytest.mark.slow]
+RUN_LABEL = "org.forest-slam-harness.run"
+
+
+def _leftovers(client, workdir: Path) -> list:
+    return client.containers.list(all=True, filters={"label": f"{RUN_LABEL}={workdir.resolve()}"})
+
+
+@pytest.fixture()
+def dirs(tmp_path: Path) -> tuple[Path, Path]:
+    data = tmp_path / "dataset"
+    data.mkdir()
+    (data / "times.txt").write_text("0.0\n")
+    work = tmp_path / "work"
+    work.mkdir()
+    return data, work
+
+
+def _req(argv: list[str], work: Path, data: Path, **kw) -> ExecRequest:
+    return ExecRequest(argv=argv, workdir=work, ro_paths=[data], image=BASE_IMAGE, **{"timeout_s": 60.0, **kw})
+
+
+def test_backend_protocol() -> None:
+    assert isinstance(DockerBackend(client=object()), Backend)
+    assert DockerBackend.name == "docker"
+
+
+def test_mounts_user_logs_and_no_network(docker_engine, dirs) -> None:
+    data, work = dirs
+    script = (
+        f"id -u; cat {data}/times.txt; pwd; echo to-stderr >&2; echo result > out.txt; "
+        f"if touch {data}/written 2>/dev/null; then echo DATASET-WRITABLE; else echo dataset-read-only; fi; "
+        "if (echo > /dev/tcp/1.1.1.1/80) 2>/dev/null; then echo NETWORK; else echo no-network; fi; "
+        "if getent hosts deb.debian.org >/dev/null; then echo DNS; else echo no-dns; fi; "
+        "ls /sys/class/net"
+    )
+    out = DockerBackend(client=docker_engine).execute(_req(["bash", "-c", script], work, data))
+    assert out.exit_code == 0 and out.signal is None and not out.timed_out and not out.oom
+    stdout = out.stdout_path.read_text().split()
+    assert out.stdout_path == work / "stdout.log" and out.stderr_path == work / "stderr.log"
+    assert stdout[0] == "1000"  # the workdir is root-owned here: the fixed non-root uid
+    assert stdout[1] == "0.0" and stdout[2] == str(work.resolve())
+    assert "dataset-read-only" in stdout and "DATASET-WRITABLE" not in stdout
+    assert "no-network" in stdout and "no-dns" in stdout
+    assert stdout[-1] == "lo"  # only the loopback interface exists
+    assert out.stderr_path.read_text().strip() == "to-stderr"
+    assert (work / "out.txt").read_text() == "result\n"
+    assert not (data / "written").exists()
+    assert _leftovers(docker_engine, work) == []
+
+
+def test_workdir_owner_uid_is_used(docker_engine, dirs) -> None:
+    data, work = dirs
+    os.chown(work, 4321, 4321)
+    out = DockerBackend(client=docker_engine).execute(_req(["sh", "-c", "id -u; id -g; touch mine"], work, data))
+    assert out.exit_code == 0
+    assert out.stdout_path.read_text().split() == ["4321", "4321"]
+    assert (work / "mine").stat().st_uid == 4321
+
+
+def test_exit_code_and_signal(docker_engine, dirs) -> None:
+    data, work = dirs
+    backend = DockerBackend(client=docker_engine)
+    assert backend.execute(_req(["sh", "-c", "exit 3"], work, data)).exit_code == 3
+    out = backend.execute(_req(["sh", "-c", "kill -SEGV $$"], work, data))
+    assert out.exit_code is None and out.signal == 11 and not out.oom and not out.timed_out
+
+
+def test_memory_limit_is_recorded_as_oom_and_removed(docker_engine, dirs) -> None:
+    data, work = dirs
+    # tail keeps a line without newline in memory: /dev/zero grows it until the cgroup limit
+    out = DockerBackend(client=docker_engine).execute(_req(["tail", "/dev/zero"], work, data, memory_limit_mb=48))
+    assert out.oom and not out.timed_out and out.signal == 9
+    assert _leftovers(docker_engine, work) == []
+
+
+def test_timeout_kills_and_removes(docker_engine, dirs) -> None:
+    data, work = dirs
+    t0 = time.monotonic()
+    out = DockerBackend(client=docker_engine).execute(
+        _req(["sh", "-c", "echo started; sleep 300"], work, data, timeout_s=2.0)
+    )
+    assert out.timed_out and not out.oom
+    assert 2.0 <= out.wall_s < 20 and time.monotonic() - t0 < 60
+    assert out.stdout_path.read_text() == "started\n"  # logs up to the kill are kept
+    assert _leftovers(docker_engine, work) == []
+
+
+def test_ctrl_c_removes_the_container(docker_engine, dirs) -> None:
+    data, work = dirs
+    started = threading.Event()
+
+    def interrupt() -> None:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if _leftovers(docker_engine, work):
+                started.set()
+                time.sleep(1.0)
+                _thread.interrupt_main()
+                return
+            time.sleep(0.2)
+
+    threading.Thread(target=interrupt, daemon=True).start()
+    with pytest.raises(KeyboardInterrupt):
+        DockerBackend(client=docker_engine).execute(_req(["sleep", "300"], work, data, timeout_s=120))
+    assert started.is_set()
+    assert _leftovers(docker_engine, work) == []
+
+
+def test_missing_image_and_missing_input(docker_engine, dirs, tmp_path: Path) -> None:
+    data, work = dirs
+    backend = DockerBackend(client=docker_engine)
+    with pytest.raises(DockerError, match="harness build --system nosuch"):
+        backend.execute(ExecRequest(argv=["true"], workdir=work, image="forest-slam/nosuch:0"))
+    with pytest.raises(RunnerError, match="does not exist"):
+        backend.execute(_req(["true"], work, tmp_path / "absent"))
+    private = tmp_path / "private"
+    private.mkdir(mode=0o700)
+    with pytest.raises(RunnerError, match="cannot read this input"):
+        backend.execute(_req(["true"], work, private))
