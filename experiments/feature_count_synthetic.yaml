@@ -1,5 +1,6 @@
 # Stand-in for feature_count.yaml that runs on this machine: ORB-SLAM3 (pyorbslam3) with 1000 against 3000 ORB
-# features on the two synthetic forest presets, 5 repeats per arm (20 runs, ~2-4 minutes on 2 cores with -j 2).
+# features on the two synthetic forest presets (150 frames at 320x240), 5 repeats per arm (20 runs, ~2 minutes on
+# 2 cores with -j 2).
 name: feature_count_synthetic
 description: >
   ORB features per image, 1000 vs 3000, for ORB-SLAM3 on the synthetic forest and trail sequences (generated on
@@ -11,6 +12,7 @@ grid:
 repeats: 5
 input:
   head: 150
+  resize: [320, 240]  # measured: at 640x480 orbslam3 lost track in all 20 runs (tracked 7-30 %)
 timeout_s: 600
 memory_limit_mb: 4096
 appearance: true

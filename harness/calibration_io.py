@@ -41,7 +41,10 @@ def _matrix(value: Any, source: Path, field: str, shape: tuple[int, int]) -> np.
         raise CalibrationError("not a numeric matrix", file=source, field=field) from None
     if arr.size != shape[0] * shape[1]:
         raise CalibrationError(
-            f"has {arr.size} values", file=source, field=field, expected=f"{shape[0]}x{shape[1]} = {shape[0] * shape[1]}"
+            f"has {arr.size} values",
+            file=source,
+            field=field,
+            expected=f"{shape[0]}x{shape[1]} = {shape[0] * shape[1]}",
         )
     return arr.reshape(shape)
 
@@ -72,8 +75,9 @@ def from_euroc_sensor_yaml(path: str | Path, name: str = "") -> Calibration:
         raise CalibrationError("expected a mapping", file=path)
     model = str(data.get("camera_model", "pinhole"))
     if model != "pinhole":
-        raise CalibrationError(f"camera_model '{model}' is not supported", file=path, field="camera_model",
-                               expected="pinhole")
+        raise CalibrationError(
+            f"camera_model '{model}' is not supported", file=path, field="camera_model", expected="pinhole"
+        )
     intr = np.asarray(_require(data, "intrinsics", path), dtype=float).reshape(-1)
     if intr.size != 4:
         raise CalibrationError(f"has {intr.size} values", file=path, field="intrinsics", expected="[fu, fv, cu, cv]")
@@ -82,8 +86,12 @@ def from_euroc_sensor_yaml(path: str | Path, name: str = "") -> Calibration:
         raise CalibrationError(f"has {len(res)} values", file=path, field="resolution", expected="[width, height]")
     dist_name = str(data.get("distortion_model", "none"))
     if dist_name not in _EUROC_DISTORTION:
-        raise CalibrationError(f"unknown distortion model '{dist_name}'", file=path, field="distortion_model",
-                               expected=", ".join(_EUROC_DISTORTION))
+        raise CalibrationError(
+            f"unknown distortion model '{dist_name}'",
+            file=path,
+            field="distortion_model",
+            expected=", ".join(_EUROC_DISTORTION),
+        )
     dist = _EUROC_DISTORTION[dist_name]
     coeffs = [float(c) for c in data.get("distortion_coefficients", [])] if dist != DistortionModel.none else []
     T = _matrix(data["T_BS"], path, "T_BS", (4, 4)).tolist() if "T_BS" in data else None
@@ -135,8 +143,14 @@ def from_kitti_calib(
         raise CalibrationError(f"has {P.size} values", file=path, field=camera, expected="12 (3x4 row-major)")
     P = P.reshape(3, 4)
     return Calibration(
-        name=name or f"KITTI {path.parent.name} {camera}", width=width, height=height,
-        fx=P[0, 0], fy=P[1, 1], cx=P[0, 2], cy=P[1, 2], fps=fps,
+        name=name or f"KITTI {path.parent.name} {camera}",
+        width=width,
+        height=height,
+        fx=P[0, 0],
+        fy=P[1, 1],
+        cx=P[0, 2],
+        cy=P[1, 2],
+        fps=fps,
     )
 
 
@@ -169,7 +183,9 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
     expected_n = {"Pinhole": 5, "FOV": 5, "RadTan": 8, "EquiDistant": 8, "KannalaBrandt": 8}
     if prefix not in expected_n or n != expected_n[prefix]:
         raise CalibrationError(
-            f"line 1 '{lines[0]}' is not a supported camera model", file=path, field="line 1",
+            f"line 1 '{lines[0]}' is not a supported camera model",
+            file=path,
+            field="line 1",
             expected="Pinhole/FOV fx fy cx cy x, RadTan/EquiDistant/KannalaBrandt fx fy cx cy + 4 coefficients",
         )
     fx, fy, cx, cy = vals[:4]
@@ -182,8 +198,18 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
         "EquiDistant": (DistortionModel.equidistant, vals[4:8]),
         "KannalaBrandt": (DistortionModel.equidistant, vals[4:8]),
     }[prefix]
-    return Calibration(name=name or path.parent.name, width=w, height=h, fx=fx, fy=fy, cx=cx, cy=cy,
-                       distortion=dist, distortion_coeffs=coeffs, fps=fps)
+    return Calibration(
+        name=name or path.parent.name,
+        width=w,
+        height=h,
+        fx=fx,
+        fy=fy,
+        cx=cx,
+        cy=cy,
+        distortion=dist,
+        distortion_coeffs=coeffs,
+        fps=fps,
+    )
 
 
 def _is_number(s: str) -> bool:
@@ -216,27 +242,47 @@ def from_opencv_yaml(path: str | Path, name: str = "") -> Calibration:
     w = int(data.get("image_width", data.get("width", 0)) or 0)
     h = int(data.get("image_height", data.get("height", 0)) or 0)
     if w <= 0 or h <= 0:
-        raise CalibrationError("image size missing", file=path, field="image_width/image_height",
-                               expected="positive integers")
+        raise CalibrationError(
+            "image size missing", file=path, field="image_width/image_height", expected="positive integers"
+        )
     raw = data.get("distortion_coefficients", data.get("dist_coeffs"))
-    coeffs = np.zeros(0) if raw is None else np.asarray(raw.get("data") if isinstance(raw, dict) else raw, float).ravel()
+    coeffs = (
+        np.zeros(0) if raw is None else np.asarray(raw.get("data") if isinstance(raw, dict) else raw, float).ravel()
+    )
     model_name = str(data.get("distortion_model", "equidistant" if data.get("fisheye") else "plumb_bob"))
     if model_name not in _OPENCV_DIST or _OPENCV_DIST[model_name] is None:
-        raise CalibrationError(f"distortion model '{model_name}' is not supported", file=path,
-                               field="distortion_model", expected="plumb_bob, equidistant")
+        raise CalibrationError(
+            f"distortion model '{model_name}' is not supported",
+            file=path,
+            field="distortion_model",
+            expected="plumb_bob, equidistant",
+        )
     dist = _OPENCV_DIST[model_name]
     if not np.any(coeffs):
         dist, coeffs = DistortionModel.none, np.zeros(0)
     elif dist == DistortionModel.radtan:
         if len(coeffs) > 5 and np.any(coeffs[5:]):
-            raise CalibrationError(f"{len(coeffs)} non-zero coefficients", file=path,
-                                   field="distortion_coefficients", expected="k1 k2 p1 p2 [k3]")
+            raise CalibrationError(
+                f"{len(coeffs)} non-zero coefficients",
+                file=path,
+                field="distortion_coefficients",
+                expected="k1 k2 p1 p2 [k3]",
+            )
         coeffs = coeffs[:5] if len(coeffs) >= 5 and coeffs[4] != 0 else coeffs[:4]
     fps = data.get("fps")
     return Calibration.from_dict(
-        {"name": name or path.stem, "width": w, "height": h, "fx": K[0, 0], "fy": K[1, 1], "cx": K[0, 2],
-         "cy": K[1, 2], "distortion": dist.value, "distortion_coeffs": [float(c) for c in coeffs],
-         "fps": float(fps) if fps else None},
+        {
+            "name": name or path.stem,
+            "width": w,
+            "height": h,
+            "fx": K[0, 0],
+            "fy": K[1, 1],
+            "cx": K[0, 2],
+            "cy": K[1, 2],
+            "distortion": dist.value,
+            "distortion_coeffs": [float(c) for c in coeffs],
+            "fps": float(fps) if fps else None,
+        },
         source=path,
     )
 
@@ -296,20 +342,32 @@ def _orb_params(orb: dict | OrbParams | None) -> OrbParams:
         return OrbParams.model_validate(orb or {})
     except ValidationError as exc:
         err = exc.errors()[0]
-        raise ConfigError(f"ORB parameters: {err['msg']}", field=".".join(map(str, err["loc"])),
-                          expected=", ".join(OrbParams.model_fields)) from None
+        raise ConfigError(
+            f"ORB parameters: {err['msg']}",
+            field=".".join(map(str, err["loc"])),
+            expected=", ".join(OrbParams.model_fields),
+        ) from None
 
 
 _VIEWER = (
-    ("KeyFrameSize", 0.05), ("KeyFrameLineWidth", 1.0), ("GraphLineWidth", 0.9), ("PointSize", 2.0),
-    ("CameraSize", 0.08), ("CameraLineWidth", 3.0), ("ViewpointX", 0.0), ("ViewpointY", -0.7),
-    ("ViewpointZ", -1.8), ("ViewpointF", 500.0),
+    ("KeyFrameSize", 0.05),
+    ("KeyFrameLineWidth", 1.0),
+    ("GraphLineWidth", 0.9),
+    ("PointSize", 2.0),
+    ("CameraSize", 0.08),
+    ("CameraLineWidth", 3.0),
+    ("ViewpointX", 0.0),
+    ("ViewpointY", -0.7),
+    ("ViewpointZ", -1.8),
+    ("ViewpointF", 500.0),
 )
 
 
 def _fps(cal: Calibration, system: str) -> float:
     if cal.fps is None:
-        raise CalibrationError(f"{system} settings need the frame rate", field="fps", expected="fps: N in the calibration")
+        raise CalibrationError(
+            f"{system} settings need the frame rate", field="fps", expected="fps: N in the calibration"
+        )
     return cal.fps
 
 
@@ -331,7 +389,8 @@ def _radtan_or_none(cal: Calibration, system: str) -> list[float]:
         return list(cal.distortion_coeffs)
     raise CalibrationError(
         f"{system} supports pinhole with radial-tangential distortion only, not '{cal.distortion.value}'",
-        field="distortion", expected="none or radtan; undistort the images first",
+        field="distortion",
+        expected="none or radtan; undistort the images first",
     )
 
 
@@ -339,10 +398,20 @@ def to_orbslam2_settings(cal: Calibration, orb: dict | OrbParams | None = None) 
     """ORB-SLAM2 monocular settings (``%YAML:1.0``): Camera.fx..k3, fps, RGB, ORBextractor.*, Viewer.*."""
     p = _orb_params(orb)
     d = _radtan_or_none(cal, "ORB-SLAM2")
-    lines = ["%YAML:1.0", f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)", "",
-             f"Camera.fx: {_f(cal.fx)}", f"Camera.fy: {_f(cal.fy)}", f"Camera.cx: {_f(cal.cx)}",
-             f"Camera.cy: {_f(cal.cy)}", "",
-             f"Camera.k1: {_f(d[0])}", f"Camera.k2: {_f(d[1])}", f"Camera.p1: {_f(d[2])}", f"Camera.p2: {_f(d[3])}"]
+    lines = [
+        "%YAML:1.0",
+        f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)",
+        "",
+        f"Camera.fx: {_f(cal.fx)}",
+        f"Camera.fy: {_f(cal.fy)}",
+        f"Camera.cx: {_f(cal.cx)}",
+        f"Camera.cy: {_f(cal.cy)}",
+        "",
+        f"Camera.k1: {_f(d[0])}",
+        f"Camera.k2: {_f(d[1])}",
+        f"Camera.p1: {_f(d[2])}",
+        f"Camera.p2: {_f(d[3])}",
+    ]
     if len(d) == 5:
         lines.append(f"Camera.k3: {_f(d[4])}")
     lines += ["", f"Camera.fps: {_f(_fps(cal, 'ORB-SLAM2'))}", f"Camera.RGB: {int(p.rgb)}", ""]
@@ -362,11 +431,21 @@ def to_orbslam3_settings(
     else:
         d = _radtan_or_none(cal, "ORB-SLAM3")
         cam_type, names = "PinHole", ("k1", "k2", "p1", "p2", "k3")[: len(d)]
-    lines = ["%YAML:1.0", f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)", "",
-             'File.version: "1.0"', "", f'Camera.type: "{cam_type}"', "",
-             f"Camera1.fx: {_f(cal.fx)}", f"Camera1.fy: {_f(cal.fy)}", f"Camera1.cx: {_f(cal.cx)}",
-             f"Camera1.cy: {_f(cal.cy)}", ""]
-    lines += [f"Camera1.{n}: {_f(v)}" for n, v in zip(names, d)]
+    lines = [
+        "%YAML:1.0",
+        f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)",
+        "",
+        'File.version: "1.0"',
+        "",
+        f'Camera.type: "{cam_type}"',
+        "",
+        f"Camera1.fx: {_f(cal.fx)}",
+        f"Camera1.fy: {_f(cal.fy)}",
+        f"Camera1.cx: {_f(cal.cx)}",
+        f"Camera1.cy: {_f(cal.cy)}",
+        "",
+    ]
+    lines += [f"Camera1.{n}: {_f(v)}" for n, v in zip(names, d, strict=True)]
     lines += ["", f"Camera.width: {cal.width}", f"Camera.height: {cal.height}"]
     if new_size is not None:
         lines += [f"Camera.newWidth: {int(new_size[0])}", f"Camera.newHeight: {int(new_size[1])}"]
@@ -389,8 +468,9 @@ def to_dso_camera(cal: Calibration, out_size: tuple[int, int] | None = None) -> 
         first = f"EquiDistant {k} {' '.join(c)}"
     else:
         if len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4] != 0:
-            raise CalibrationError("DSO's RadTan model has no k3", field="distortion_coeffs",
-                                   expected="k1 k2 p1 p2 (k3 = 0)")
+            raise CalibrationError(
+                "DSO's RadTan model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
+            )
         first = f"RadTan {k} {' '.join(c[:4])}"
     ow, oh = out_size or (cal.width, cal.height)
     third = "none" if cal.distortion == DistortionModel.none and (ow, oh) == (cal.width, cal.height) else "crop"
@@ -406,20 +486,25 @@ def to_lsd_cfg(cal: Calibration, out_size: tuple[int, int] | None = None) -> str
     """LSD-SLAM calib cfg: FOV/ATAN relative intrinsics (pinhole = omega 0) or OpenCV ``fx fy cx cy k1 k2 p1 p2``."""
     ow, oh = out_size or lsd_output_size(cal)
     if ow % 16 or oh % 16:
-        raise CalibrationError(f"LSD-SLAM output size {ow}x{oh} is not a multiple of 16", field="out_size",
-                               expected="width and height divisible by 16")
+        raise CalibrationError(
+            f"LSD-SLAM output size {ow}x{oh} is not a multiple of 16",
+            field="out_size",
+            expected="width and height divisible by 16",
+        )
     if cal.distortion in (DistortionModel.none, DistortionModel.fov):
         omega = cal.distortion_coeffs[0] if cal.distortion == DistortionModel.fov else 0.0
         rel = _relative(cal)
         first = " ".join(_f(v) for v in (*rel, omega))
     elif cal.distortion == DistortionModel.radtan:
         if len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4] != 0:
-            raise CalibrationError("LSD-SLAM's OpenCV model has no k3", field="distortion_coeffs",
-                                   expected="k1 k2 p1 p2 (k3 = 0)")
+            raise CalibrationError(
+                "LSD-SLAM's OpenCV model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
+            )
         first = " ".join(_f(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy, *cal.distortion_coeffs[:4]))
     else:
-        raise CalibrationError("LSD-SLAM has no equidistant (fisheye) model", field="distortion",
-                               expected="none, fov or radtan")
+        raise CalibrationError(
+            "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan"
+        )
     third = "none" if cal.distortion == DistortionModel.none and (ow, oh) == (cal.width, cal.height) else "crop"
     return f"{first}\n{cal.width} {cal.height}\n{third}\n{ow} {oh}\n"
 
@@ -433,16 +518,31 @@ def to_svo_yaml(cal: Calibration) -> str:
     """SVO 1.0 camera parameters (vikit camera_loader): Pinhole with cam_d0..d3 = k1 k2 p1 p2, or ATAN (FOV)."""
     if cal.distortion == DistortionModel.fov:
         fx, fy, cx, cy = _relative(cal)
-        lines = ["cam_model: ATAN", f"cam_width: {cal.width}", f"cam_height: {cal.height}",
-                 f"cam_fx: {_f(fx)}", f"cam_fy: {_f(fy)}", f"cam_cx: {_f(cx)}", f"cam_cy: {_f(cy)}",
-                 f"cam_d0: {_f(cal.distortion_coeffs[0])}"]
+        lines = [
+            "cam_model: ATAN",
+            f"cam_width: {cal.width}",
+            f"cam_height: {cal.height}",
+            f"cam_fx: {_f(fx)}",
+            f"cam_fy: {_f(fy)}",
+            f"cam_cx: {_f(cx)}",
+            f"cam_cy: {_f(cy)}",
+            f"cam_d0: {_f(cal.distortion_coeffs[0])}",
+        ]
         return "\n".join(lines) + "\n"
     d = _radtan_or_none(cal, "SVO 1.0")
     if len(d) == 5 and d[4] != 0:
-        raise CalibrationError("SVO 1.0's pinhole model has no k3", field="distortion_coeffs",
-                               expected="k1 k2 p1 p2 (k3 = 0)")
-    lines = ["cam_model: Pinhole", f"cam_width: {cal.width}", f"cam_height: {cal.height}",
-             f"cam_fx: {_f(cal.fx)}", f"cam_fy: {_f(cal.fy)}", f"cam_cx: {_f(cal.cx)}", f"cam_cy: {_f(cal.cy)}"]
+        raise CalibrationError(
+            "SVO 1.0's pinhole model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
+        )
+    lines = [
+        "cam_model: Pinhole",
+        f"cam_width: {cal.width}",
+        f"cam_height: {cal.height}",
+        f"cam_fx: {_f(cal.fx)}",
+        f"cam_fy: {_f(cal.fy)}",
+        f"cam_cx: {_f(cal.cx)}",
+        f"cam_cy: {_f(cal.cy)}",
+    ]
     lines += [f"cam_d{i}: {_f(v)}" for i, v in enumerate(d[:4])]
     return "\n".join(lines) + "\n"
 
@@ -456,17 +556,35 @@ def to_svo_pro_calib(cal: Calibration, label: str = "cam0") -> str:
         DistortionModel.fov: ("fisheye", list(cal.distortion_coeffs)),
     }[cal.distortion]
     if cal.distortion == DistortionModel.radtan and len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4]:
-        raise CalibrationError("SVO Pro's radial-tangential model has no k3", field="distortion_coeffs",
-                               expected="k1 k2 p1 p2 (k3 = 0)")
+        raise CalibrationError(
+            "SVO Pro's radial-tangential model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
+        )
     T = cal.T_body_cam_matrix if cal.T_body_cam is not None else np.eye(4)
     t_rows = ",\n".join("             " + ", ".join(_f(v) for v in row) for row in T)
     lines = [
-        f"label: \"{cal.name or label}\"", "id: 0", "cameras:", "- camera:", f"    label: {label}",
-        "    id: 0", "    line-delay-nanoseconds: 0", f"    image_height: {cal.height}",
-        f"    image_width: {cal.width}", "    type: pinhole", "    intrinsics:", "      cols: 1", "      rows: 4",
-        f"      data: [{', '.join(_f(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy))}]", "    distortion:",
-        f"      type: {dist_type}", "      parameters:", "        cols: 1", f"        rows: {len(params)}",
-        f"        data: [{', '.join(_f(v) for v in params)}]", "  T_B_C:", "    cols: 4", "    rows: 4",
+        f'label: "{cal.name or label}"',
+        "id: 0",
+        "cameras:",
+        "- camera:",
+        f"    label: {label}",
+        "    id: 0",
+        "    line-delay-nanoseconds: 0",
+        f"    image_height: {cal.height}",
+        f"    image_width: {cal.width}",
+        "    type: pinhole",
+        "    intrinsics:",
+        "      cols: 1",
+        "      rows: 4",
+        f"      data: [{', '.join(_f(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy))}]",
+        "    distortion:",
+        f"      type: {dist_type}",
+        "      parameters:",
+        "        cols: 1",
+        f"        rows: {len(params)}",
+        f"        data: [{', '.join(_f(v) for v in params)}]",
+        "  T_B_C:",
+        "    cols: 4",
+        "    rows: 4",
         "    data: [" + t_rows.lstrip() + "]",
     ]
     return "\n".join(lines) + "\n"

@@ -48,12 +48,13 @@ def write_kitti(root: Path, n: int = 5) -> Path:
     for i in range(n):
         cv2.imwrite(str(seq / "image_0" / f"{i:06d}.png"), frame(i, colour=False))
     (seq / "times.txt").write_text("".join(f"{0.103 * i:e}\n" for i in range(n)))
-    p0 = "7.070912e+02 0.000000e+00 6.018873e+02 0.000000e+00 0.000000e+00 7.070912e+02 1.831104e+02 0.000000e+00 0.000000e+00 0.000000e+00 1.000000e+00 0.000000e+00"
+    p0 = (
+        "7.070912e+02 0.000000e+00 6.018873e+02 0.000000e+00 0.000000e+00 7.070912e+02 1.831104e+02 0.000000e+00 "
+        "0.000000e+00 0.000000e+00 1.000000e+00 0.000000e+00"
+    )
     (seq / "calib.txt").write_text(f"P0: {p0}\nP1: {p0}\nP2: {p0}\nP3: {p0}\nTr: {p0}\n")
     (root / "poses").mkdir()
-    (root / "poses" / "04.txt").write_text(
-        "".join(f"1 0 0 {0.1 * i} 0 1 0 0 0 0 1 {0.5 * i}\n" for i in range(n))
-    )
+    (root / "poses" / "04.txt").write_text("".join(f"1 0 0 {0.1 * i} 0 1 0 0 0 0 1 {0.5 * i}\n" for i in range(n)))
     return seq
 
 
@@ -103,14 +104,19 @@ def write_sfu(root: Path, n: int = 6) -> Path:
 
 def _image_msg(types, store, i: int, t_ns: int, compressed: bool):
     Header, Time = types["std_msgs/msg/Header"], types["builtin_interfaces/msg/Time"]
-    header = Header(seq=i, stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="cam") if "seq" in Header.__dataclass_fields__ else Header(stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="cam")
+    header = (
+        Header(seq=i, stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="cam")
+        if "seq" in Header.__dataclass_fields__
+        else Header(stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9), frame_id="cam")
+    )
     img = frame(i)
     if compressed:
         ok, buf = cv2.imencode(".png", img)
         return types["sensor_msgs/msg/CompressedImage"](header=header, format="png", data=buf.reshape(-1))
     rgb = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    return types["sensor_msgs/msg/Image"](header=header, height=H, width=W, encoding="rgb8", is_bigendian=0,
-                                          step=W * 3, data=rgb.reshape(-1))
+    return types["sensor_msgs/msg/Image"](
+        header=header, height=H, width=W, encoding="rgb8", is_bigendian=0, step=W * 3, data=rgb.reshape(-1)
+    )
 
 
 def _navsat_msg(types, k: int, t_ns: int):
@@ -120,13 +126,20 @@ def _navsat_msg(types, k: int, t_ns: int):
     status = types["sensor_msgs/msg/NavSatStatus"](status=0, service=1)
     cov = np.zeros(9)
     cov[0] = cov[4] = 4.0
-    return types["sensor_msgs/msg/NavSatFix"](header=header, status=status, latitude=49.0 + k * 1e-5,
-                                              longitude=-122.0, altitude=300.0, position_covariance=cov,
-                                              position_covariance_type=2)
+    return types["sensor_msgs/msg/NavSatFix"](
+        header=header,
+        status=status,
+        latitude=49.0 + k * 1e-5,
+        longitude=-122.0,
+        altitude=300.0,
+        position_covariance=cov,
+        position_covariance_type=2,
+    )
 
 
-def write_bag(path: Path, ros2: bool, n: int = 6, compressed: bool = False, extra_topic: bool = False,
-              zero_stamps: bool = False) -> Path:
+def write_bag(
+    path: Path, ros2: bool, n: int = 6, compressed: bool = False, extra_topic: bool = False, zero_stamps: bool = False
+) -> Path:
     from rosbags.typesys import Stores, get_typestore
 
     store = get_typestore(Stores.ROS2_HUMBLE if ros2 else Stores.ROS1_NOETIC)
@@ -177,8 +190,10 @@ def write_euroc(root: Path, n: int = 4) -> Path:
     )
     gt = root / "mav0" / "state_groundtruth_estimate0"
     gt.mkdir()
-    (gt / "data.csv").write_text("#timestamp,px,py,pz,qw,qx,qy,qz\n" + "".join(
-        f"{t0 + i * 50_000_000},{0.1 * i},0,0,1,0,0,0\n" for i in range(n)))
+    (gt / "data.csv").write_text(
+        "#timestamp,px,py,pz,qw,qx,qy,qz\n"
+        + "".join(f"{t0 + i * 50_000_000},{0.1 * i},0,0,1,0,0,0\n" for i in range(n))
+    )
     return root
 
 
@@ -264,4 +279,34 @@ def write_vfr_video(path: Path, pts_ms: list[int]) -> Path:
                 out.mux(pkt)
         for pkt in st.encode():
             out.mux(pkt)
+    return path
+
+
+def write_mono8_bag_with_camera_info(path: Path, n: int = 3) -> Path:
+    """A ROS1 bag as the EuRoC bags are: mono8 /cam0/image_raw, plus a /cam0/camera_info (plumb_bob)."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS1_NOETIC)
+    T = store.types
+    t0 = 1_403_715_273_262_142_976
+    with Writer(path) as writer:
+        img_c = writer.add_connection("/cam0/image_raw", "sensor_msgs/msg/Image", typestore=store)
+        info_c = writer.add_connection("/cam0/camera_info", "sensor_msgs/msg/CameraInfo", typestore=store)
+        for i in range(n):
+            t = t0 + i * 50_000_000
+            stamp = T["builtin_interfaces/msg/Time"](sec=t // 10**9, nanosec=t % 10**9)
+            header = T["std_msgs/msg/Header"](seq=i, stamp=stamp, frame_id="cam0")
+            grey = frame(i, colour=False)
+            img = T["sensor_msgs/msg/Image"](header=header, height=H, width=W, encoding="mono8", is_bigendian=0,
+                                             step=W, data=grey.reshape(-1))
+            writer.write(img_c, t, store.serialize_ros1(img, "sensor_msgs/msg/Image"))
+            roi = T["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+            info = T["sensor_msgs/msg/CameraInfo"](
+                header=header, height=H, width=W, distortion_model="plumb_bob",
+                D=np.array([-0.28, 0.07, 0.0002, 0.00002, 0.0]),
+                K=np.array([50.0, 0, 31.5, 0, 51.0, 23.5, 0, 0, 1]), R=np.eye(3).reshape(-1),
+                P=np.array([50.0, 0, 31.5, 0, 0, 51.0, 23.5, 0, 0, 0, 1, 0]), binning_x=0, binning_y=0, roi=roi,
+            )
+            writer.write(info_c, t, store.serialize_ros1(info, "sensor_msgs/msg/CameraInfo"))
     return path

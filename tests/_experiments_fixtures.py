@@ -8,19 +8,47 @@ from pathlib import Path
 
 import yaml
 
-#: Frames and size of the test clip: short enough for a few seconds per orbslam3 run on 2 shared cores.
+#: Frames and size of the test clip: short enough for a few seconds per orbslam3 run on 2 shared cores. Measured:
+#: orbslam3 at 1000 features tracks ~96 % of these frames (status ok); at 150 features it never initialises.
 CLIP_FRAMES = 70
+CLIP_RENDERED = 80
 CLIP_SIZE = (320, 240)
-CLIP_PRESET = "synthetic_forest"
+CLIP_NAME = "trail_clip80"
 
 
 def clip_dataset() -> str:
-    """The catalog dataset the tests run on (generated once per session under HARNESS_CACHE by harness.synth)."""
-    from harness.settings import data_root
-    from harness.synth import ensure_dataset
+    """A canonical dir with the first 80 frames (640x480) of the catalog's synthetic_trail and their ground truth,
+    rendered once per session under the data root with harness.synth (runs resize them to 320x240)."""
+    import json
+    import shutil
+    import tempfile
 
-    ensure_dataset(CLIP_PRESET, data_root(), progress=False)
-    return CLIP_PRESET
+    from harness.datasets.canonical import CanonicalWriter
+    from harness.settings import data_root
+    from harness.synth import catalog_params, ground_truth, make_renderer
+    from harness.synth.camera import make_camera
+    from harness.synth.generate import frame_times_s
+    from harness.traj.io import write_tum
+
+    out = data_root() / CLIP_NAME
+    if (out / "groundtruth.tum").is_file():
+        return str(out)
+    params = catalog_params("synthetic_trail")
+    calibration = make_camera(params.camera).calibration(params.fps, CLIP_NAME)
+    times = frame_times_s(params)[:CLIP_RENDERED]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{CLIP_NAME}.", dir=out.parent))
+    renderer = make_renderer(params)
+    with CanonicalWriter(tmp, calibration) as writer:
+        for i, t in enumerate(times):
+            writer.write(float(t), renderer.render(i).image)
+        writer.write_manifest({"name": CLIP_NAME, "source": "synthetic", "frames": CLIP_RENDERED,
+                               "params": json.loads(params.model_dump_json())})
+    write_tum(tmp / "groundtruth.tum", ground_truth(params).subset(slice(0, CLIP_RENDERED)))
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    return str(out)
 
 
 def write_experiment(path: Path, name: str, dataset: str, *, grid: dict | None = None, params: dict | None = None,

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _appearance_fixtures import translated_frames, write_sequence
 from typer.testing import CliRunner
 
-from _appearance_fixtures import translated_frames, write_sequence
 from harness.cli.main import app
 
 runner = CliRunner()
@@ -84,3 +84,29 @@ def test_compare_a_parent_directory_and_a_missing_one(sources: tuple[Path, Path]
     assert report.datasets == ["fast_pan", "slow_pan"]
     with pytest.raises(DatasetError, match="no appearance table"):
         compare_datasets([tmp_path / "nothing"], tmp_path / "r2")
+
+
+def test_compare_with_a_single_frame_dataset_has_empty_distances(sources: tuple[Path, Path], tmp_path: Path) -> None:
+    from harness.appearance import AppearanceSettings, run_appearance
+    from harness.appearance.compare import compare_datasets
+    from harness.datasets import open_sequence
+
+    seq = open_sequence(sources[0])
+    run_appearance(seq.head(1), AppearanceSettings(skip=0), tmp_path / "one")
+    run_appearance(seq, AppearanceSettings(skip=0), tmp_path / "all")
+    report = compare_datasets([tmp_path / "one", tmp_path / "all"], tmp_path / "report")
+    kl = [d for d in report.distances if d.statistic == "kl_divergence"]
+    assert len(kl) == 1 and kl[0].n_a == 0 and kl[0].ks_statistic is None and kl[0].wasserstein is None
+    lum = next(d for d in report.distances if d.statistic == "luminance")
+    assert lum.n_a == 1 and lum.ks_statistic is not None
+    assert (tmp_path / "report" / "fig3_primary.png").is_file()
+
+
+def test_bad_frames_csv_names_the_file(tmp_path: Path) -> None:
+    from harness.appearance import read_frames_csv
+    from harness.errors import DatasetError
+
+    bad = tmp_path / "frames.csv"
+    bad.write_text("index,timestamp,luminance\n0,0.0,0.5\n")
+    with pytest.raises(DatasetError, match=r"frames\.csv.*header"):
+        read_frames_csv(bad)

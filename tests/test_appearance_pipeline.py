@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
 from dataclasses import replace
@@ -9,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _appearance_fixtures import CountingSource, translated_frames, write_sequence
+
 from harness.appearance import (
     COLUMNS,
     AppearanceSettings,
@@ -78,7 +79,7 @@ def test_real_euroc_crop_top_half(euroc) -> None:
 
 def test_parallel_output_is_identical_to_serial(moving, tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     settings = AppearanceSettings(fps=None, skip=0)
-    assert len(plan_chunks(100, 2)) == 6
+    assert len(plan_chunks(100, 2)) == 4
     with caplog.at_level(logging.WARNING):
         serial = run_appearance(moving, settings, tmp_path / "serial", workers=1)
     parallel = run_appearance(moving, settings, tmp_path / "parallel", workers=2)
@@ -103,7 +104,7 @@ def test_chunks_cover_every_frame_once() -> None:
     for n in (1, 15, 16, 33, 100, 5000):
         chunks = plan_chunks(n, 2)
         assert chunks[0][0] == 0 and chunks[-1][1] == n
-        assert all(a[1] == b[0] for a, b in zip(chunks, chunks[1:]))
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(chunks))
 
 
 def test_single_frame(moving) -> None:
@@ -186,3 +187,21 @@ def test_every_frame_table_joins_each_frame_to_itself(moving, tmp_path: Path) ->
     table = cached_statistics(seq, AppearanceSettings(fps=None, skip=0), cache_root=tmp_path)
     joined = join_by_timestamp(table, seq.timestamps_s)
     np.testing.assert_array_equal(joined.index, np.arange(5))
+
+
+def test_parallel_equals_serial_across_unreadable_overlap_frames(moving, tmp_path: Path) -> None:
+    import shutil
+
+    from harness.datasets.canonical import read_canonical
+
+    root = tmp_path / "corrupt"
+    shutil.copytree(moving.source.path, root)
+    for i in (24, 48, 49):  # the overlap frame of chunk 2 (starts at 25) and both frames before chunk 3 (starts at 50)
+        (root / "images" / f"{i:06d}.png").write_bytes(b"not a png")
+    seq = read_canonical(root).allow_unreadable()
+    settings = AppearanceSettings(fps=None, skip=0)
+    serial = run_appearance(seq, settings, tmp_path / "s")
+    parallel = run_appearance(seq, settings, tmp_path / "p", workers=2)
+    assert len(serial.table) == 97 and 24 not in serial.table.index
+    assert not np.isnan(serial.table.values["kl_divergence"][serial.table.index == 50][0])  # paired with frame 47
+    assert serial.frames_csv.read_bytes() == parallel.frames_csv.read_bytes()

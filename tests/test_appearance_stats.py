@@ -8,16 +8,16 @@ import math
 import cv2
 import numpy as np
 import pytest
-
 from _appearance_fixtures import texture, translated_frames
+
 from harness.appearance import AppearanceTracker
 from harness.appearance.stats import (
     covered_mask,
     frame_features,
     good_matches,
+    histogram,
     homography,
     kl_divergence,
-    histogram,
     laplacian_variance,
     luminance,
     normalise,

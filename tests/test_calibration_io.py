@@ -43,8 +43,18 @@ def kitti() -> Calibration:
 
 
 def fov_cal() -> Calibration:
-    return Calibration(name="fov", width=640, height=480, fx=320.0, fy=320.0, cx=319.5, cy=239.5,
-                       distortion="fov", distortion_coeffs=[0.9], fps=30.0)
+    return Calibration(
+        name="fov",
+        width=640,
+        height=480,
+        fx=320.0,
+        fy=320.0,
+        cx=319.5,
+        cy=239.5,
+        distortion="fov",
+        distortion_coeffs=[0.9],
+        fps=30.0,
+    )
 
 
 VIEWER = """\
@@ -79,8 +89,10 @@ def test_euroc_sensor_yaml_real(shared_dir: Path) -> None:
 
 def test_kitti_calib(tmp_path: Path) -> None:
     p = tmp_path / "calib.txt"
-    p.write_text("P0: 7.188560e+02 0 6.071928e+02 0 0 7.188560e+02 1.852157e+02 0 0 0 1 0\n"
-                 "P2: 7.188560e+02 0 6.071928e+02 4.538225e+01 0 7.188560e+02 1.852157e+02 -1.130887e-01 0 0 1 3.779761e-03\n")
+    p.write_text(
+        "P0: 7.188560e+02 0 6.071928e+02 0 0 7.188560e+02 1.852157e+02 0 0 0 1 0\n"
+        "P2: 7.188560e+02 0 6.071928e+02 4.538225e+01 0 7.188560e+02 1.852157e+02 -1.130887e-01 0 0 1 3.779761e-03\n"
+    )
     cal = from_kitti_calib(p, 1241, 376)
     shipped = Calibration.load(CALS / "kitti_00-02.yaml")
     assert (cal.fx, cal.fy, cal.cx, cal.cy) == (shipped.fx, shipped.fy, shipped.cx, shipped.cy)
@@ -117,7 +129,8 @@ def test_dso_camera_txt_models(tmp_path: Path) -> None:
 
 def test_opencv_and_ros_yaml(tmp_path: Path) -> None:
     cv = tmp_path / "cv.yaml"
-    cv.write_text(textwrap.dedent("""\
+    cv.write_text(
+        textwrap.dedent("""\
         %YAML:1.0
         image_width: 640
         image_height: 480
@@ -131,19 +144,22 @@ def test_opencv_and_ros_yaml(tmp_path: Path) -> None:
            cols: 5
            dt: d
            data: [ -0.1, 0.01, 0.001, 0.002, 0. ]
-        """))
+        """)
+    )
     c = from_opencv_yaml(cv)
     assert (c.fx, c.fy, c.cx, c.cy) == (500.0, 501.0, 320.5, 240.5)
     assert c.distortion_coeffs == [-0.1, 0.01, 0.001, 0.002]  # zero k3 dropped
     ros = tmp_path / "ros.yaml"
-    ros.write_text(textwrap.dedent("""\
+    ros.write_text(
+        textwrap.dedent("""\
         image_width: 752
         image_height: 480
         camera_name: cam0
         camera_matrix: {rows: 3, cols: 3, data: [458.0, 0, 367.0, 0, 457.0, 248.0, 0, 0, 1]}
         distortion_model: equidistant
         distortion_coefficients: {rows: 1, cols: 4, data: [0.1, 0.01, 0.001, 0.0001]}
-        """))
+        """)
+    )
     r = from_opencv_yaml(ros)
     assert r.distortion == DistortionModel.equidistant and r.width == 752
     assert load_calibration(ros).model_dump() == r.model_dump()  # content sniffing
@@ -166,10 +182,27 @@ def test_schema_refuses_unknown_keys_and_bad_coeffs(tmp_path: Path) -> None:
 def test_shipped_calibrations_load() -> None:
     files = sorted(CALS.glob("*.yaml"))
     names = {f.stem for f in files}
-    assert {"euroc_cam0", "kitti_00-02", "kitti_03", "kitti_04-12", "tum_rgbd_fr1", "tum_rgbd_fr2",
-            "tum_rgbd_fr3", "sfu", "hillwood_ar", "hillwood_bebop", "bebop_indoor", "unreal"} <= names
-    table1 = {"sfu": (752, 480, 30), "hillwood_ar": (320, 240, 15), "hillwood_bebop": (1920, 1080, 30),
-              "bebop_indoor": (1920, 1080, 30), "unreal": (640, 480, 30)}
+    assert {
+        "euroc_cam0",
+        "kitti_00-02",
+        "kitti_03",
+        "kitti_04-12",
+        "tum_rgbd_fr1",
+        "tum_rgbd_fr2",
+        "tum_rgbd_fr3",
+        "sfu",
+        "hillwood_ar",
+        "hillwood_bebop",
+        "bebop_indoor",
+        "unreal",
+    } <= names
+    table1 = {
+        "sfu": (752, 480, 30),
+        "hillwood_ar": (320, 240, 15),
+        "hillwood_bebop": (1920, 1080, 30),
+        "bebop_indoor": (1920, 1080, 30),
+        "unreal": (640, 480, 30),
+    }
     for f in files:
         cal = Calibration.load(f)
         if f.stem in table1:
@@ -220,8 +253,18 @@ def test_orbslam3_settings_exact(kitti: Calibration) -> None:
 
 
 def test_orbslam3_fisheye() -> None:
-    cal = Calibration(name="fish", width=640, height=480, fx=300, fy=300, cx=320, cy=240, distortion="equidistant",
-                      distortion_coeffs=[0.1, 0.01, 0.001, 0.0001], fps=30)
+    cal = Calibration(
+        name="fish",
+        width=640,
+        height=480,
+        fx=300,
+        fy=300,
+        cx=320,
+        cy=240,
+        distortion="equidistant",
+        distortion_coeffs=[0.1, 0.01, 0.001, 0.0001],
+        fps=30,
+    )
     text = to_orbslam3_settings(cal)
     assert 'Camera.type: "KannalaBrandt8"' in text
     assert "Camera1.k1: 0.1\nCamera1.k2: 0.01\nCamera1.k3: 0.001\nCamera1.k4: 0.0001\n" in text
@@ -233,9 +276,11 @@ def test_orbslam3_settings_load_in_pyorbslam3(euroc: Calibration, tmp_path: Path
     (tmp_path / "s.yaml").write_text(to_orbslam3_settings(euroc, {"nFeatures": 1234}))
     leaves = ["0 1 " + " ".join([b] * 32) + " 1.0" for b in ("0", "255")]
     (tmp_path / "voc.txt").write_text("\n".join(["2 1 0 0", *leaves]))  # smallest valid DBoW2 text vocabulary
-    code = ("from pyorbslam3 import Slam, Sensor; import numpy as np;"
-            "s = Slam('voc.txt', 's.yaml', Sensor.MONOCULAR, use_viewer=False);"
-            "r = s.track_monocular(np.zeros((480, 752), np.uint8), 0.0); print('STATE', r.state); s.shutdown()")
+    code = (
+        "from pyorbslam3 import Slam, Sensor; import numpy as np;"
+        "s = Slam('voc.txt', 's.yaml', Sensor.MONOCULAR, use_viewer=False);"
+        "r = s.track_monocular(np.zeros((480, 752), np.uint8), 0.0); print('STATE', r.state); s.shutdown()"
+    )
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     log = out.stdout + out.stderr
     assert out.returncode == 0, log
@@ -260,13 +305,17 @@ def test_dso_round_trip(euroc: Calibration, tmp_path: Path) -> None:
     p.write_text(to_dso_camera(euroc))
     back = from_dso_camera_txt(p)
     assert (back.fx, back.fy, back.cx, back.cy, back.distortion_coeffs) == (
-        euroc.fx, euroc.fy, euroc.cx, euroc.cy, euroc.distortion_coeffs)
+        euroc.fx,
+        euroc.fy,
+        euroc.cx,
+        euroc.cy,
+        euroc.distortion_coeffs,
+    )
 
 
 def test_lsd_cfg_exact(euroc: Calibration) -> None:
     assert to_lsd_cfg(euroc) == (
-        "458.654 457.296 367.215 248.375 -0.28340811 0.07395907 0.00019359 1.76187114e-05\n"
-        "752 480\ncrop\n752 480\n"
+        "458.654 457.296 367.215 248.375 -0.28340811 0.07395907 0.00019359 1.76187114e-05\n752 480\ncrop\n752 480\n"
     )
     # FOV: relative intrinsics (fx/w, fy/h, (cx+0.5)/w, (cy+0.5)/h) and omega; 640x480 is a multiple of 16
     assert to_lsd_cfg(fov_cal()) == "0.5 0.6666666666666666 0.5 0.5 0.9\n640 480\ncrop\n640 480\n"
@@ -299,8 +348,10 @@ def test_svo_pro_calib(euroc: Calibration) -> None:
 
 
 def test_colmap_exact(euroc: Calibration, kitti: Calibration) -> None:
-    assert to_colmap(euroc) == ("OPENCV", [458.654, 457.296, 367.715, 248.875, -0.28340811, 0.07395907,
-                                           0.00019359, 1.76187114e-05])
+    assert to_colmap(euroc) == (
+        "OPENCV",
+        [458.654, 457.296, 367.715, 248.875, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05],
+    )
     assert to_colmap(kitti) == ("PINHOLE", [718.856, 718.856, 607.6928, 185.7157])
     fr1 = Calibration.load(CALS / "tum_rgbd_fr1.yaml")
     model, params = to_colmap(fr1)
@@ -311,10 +362,23 @@ def test_colmap_exact(euroc: Calibration, kitti: Calibration) -> None:
 
 def test_colmap_models_accepted_by_pycolmap(euroc: Calibration) -> None:
     pycolmap = pytest.importorskip("pycolmap")
-    fish = Calibration(width=640, height=480, fx=300, fy=300, cx=320, cy=240, distortion="equidistant",
-                       distortion_coeffs=[0.1, 0.01, 0.001, 0.0001])
-    for cal in (euroc, Calibration.load(CALS / "tum_rgbd_fr1.yaml"), fov_cal(), fish,
-                Calibration.load(CALS / "kitti_04-12.yaml")):
+    fish = Calibration(
+        width=640,
+        height=480,
+        fx=300,
+        fy=300,
+        cx=320,
+        cy=240,
+        distortion="equidistant",
+        distortion_coeffs=[0.1, 0.01, 0.001, 0.0001],
+    )
+    for cal in (
+        euroc,
+        Calibration.load(CALS / "tum_rgbd_fr1.yaml"),
+        fov_cal(),
+        fish,
+        Calibration.load(CALS / "kitti_04-12.yaml"),
+    ):
         model, params = to_colmap(cal)
         cam = pycolmap.Camera(model=model, width=cal.width, height=cal.height, params=params)
         assert cam.model.name == model

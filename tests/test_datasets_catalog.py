@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _datasets_fixtures import RangeServer, mean_index, write_euroc, write_sfu, write_video, zip_tree
+
 from harness.datasets import CATALOG, open_sequence, prepare_dataset
 from harness.datasets.catalog import CatalogEntry
 from harness.datasets.fetch import download, fetch_dataset
@@ -27,9 +27,21 @@ def data_root(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 
 
 def test_catalog_entries_cover_table1() -> None:
-    for name in ("sfu_forest", "sfu_road", "hillwood_ar", "hillwood_bebop", "bebop_indoor", "tum_mono_indoor",
-                 "tum_mono_outdoor", "kitti", "euroc", "unreal", "synthetic_forest", "synthetic_forest_calm",
-                 "synthetic_trail"):
+    for name in (
+        "sfu_forest",
+        "sfu_road",
+        "hillwood_ar",
+        "hillwood_bebop",
+        "bebop_indoor",
+        "tum_mono_indoor",
+        "tum_mono_outdoor",
+        "kitti",
+        "euroc",
+        "unreal",
+        "synthetic_forest",
+        "synthetic_forest_calm",
+        "synthetic_trail",
+    ):
         e = CATALOG[name]
         assert e.source and e.fps > 0 and e.resolution[0] > 0
         if e.bring_your_own:
@@ -110,13 +122,15 @@ def test_sfu_split_required(data_root: Path, tmp_path: Path) -> None:
     assert exc.value.field == "canopy_entry_s"
 
 
-def test_synthetic_entry_goes_through_ensure_dataset(data_root: Path, tmp_path: Path,
-                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+def test_synthetic_entry_goes_through_ensure_dataset(
+    data_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """Stand-in for the generator (its own tests cover it): the catalog calls it lazily with the data root."""
+    from _datasets_fixtures import frame
+
     from harness import synth
     from harness.calibration import Calibration
     from harness.datasets.canonical import CanonicalWriter
-    from _datasets_fixtures import frame
 
     calls = []
 
@@ -203,8 +217,16 @@ def test_fetch_dataset_downloads_and_prepares(data_root: Path, tmp_path: Path) -
     payload = archive.read_bytes()
     srv = RangeServer(payload, "V1.zip")
     try:
-        entry = CatalogEntry(name="tiny_euroc", description="test", format="euroc", source="loopback",
-                             url=srv.url, sha256=hashlib.sha256(payload).hexdigest(), fps=20, resolution=(64, 48))
+        entry = CatalogEntry(
+            name="tiny_euroc",
+            description="test",
+            format="euroc",
+            source="loopback",
+            url=srv.url,
+            sha256=hashlib.sha256(payload).hexdigest(),
+            fps=20,
+            resolution=(64, 48),
+        )
         out = fetch_dataset(entry, timeout_s=5)
         assert out == data_root / "tiny_euroc" and (out / "times.txt").read_text().count("\n") == 3
         assert (data_root / "downloads" / "V1.zip").is_file()
@@ -212,3 +234,85 @@ def test_fetch_dataset_downloads_and_prepares(data_root: Path, tmp_path: Path) -
         srv.close()
     with pytest.raises(DatasetError, match="no download URL"):
         fetch_dataset("kitti")
+
+
+def test_prepare_tum_mono_keeps_photometric_files(data_root: Path, tmp_path: Path) -> None:
+    from _datasets_fixtures import write_tum_mono
+
+    src = write_tum_mono(tmp_path / "sequence_01", n=4, zipped=True)
+    out = prepare_dataset("tum_mono_indoor", src)
+    seq = open_sequence("tum_mono_indoor")
+    assert set(seq.extras) == {"camera_txt", "pcalib", "vignette", "exposure_times"}
+    assert (out / "exposure_times.txt").read_text() == (src / "times.txt").read_text()
+    assert seq.calibration.distortion.value == "fov" and np.allclose(seq.timestamps_s, 1.5 + 0.02 * np.arange(4))
+
+
+def test_prepare_skip_unreadable(data_root: Path, tmp_path: Path) -> None:
+    from _datasets_fixtures import write_image_folder
+
+    write_image_folder(tmp_path / "render", n=5, names="ns")
+    bad = sorted((tmp_path / "render").iterdir())[1]
+    bad.write_bytes(b"\x89PNG broken")
+    from harness.calibration import Calibration
+    from harness.errors import CalibrationError, FrameReadError
+
+    with pytest.raises(CalibrationError, match="image is 64x48 but the calibration is for 640x480"):
+        prepare_dataset("unreal", tmp_path / "render")  # the Table I template does not fit these renders
+    cal = Calibration(name="render cam", width=64, height=48, fx=40, fy=40, cx=31.5, cy=23.5, fps=30)
+    with pytest.raises(FrameReadError, match="cannot be read"):
+        prepare_dataset("unreal", tmp_path / "render", calibration=cal)
+    assert not (data_root / "unreal").exists() and not (data_root / ".unreal.tmp").exists()  # nothing half-written
+    out = prepare_dataset("unreal", tmp_path / "render", calibration=cal, skip_unreadable=True)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["frames"] == 4 and manifest["skipped_unreadable"] == 1
+    assert len(open_sequence("unreal")) == 4
+
+
+def test_entries_with_several_sequences(data_root: Path, tmp_path: Path) -> None:
+    from _datasets_fixtures import write_kitti
+
+    a = write_kitti(tmp_path / "a")
+    prepare_dataset("kitti", a, sequence="04", link=True)
+    assert len(open_sequence("kitti")) == 5  # the only sequence
+    assert open_sequence("kitti").name == "kitti:04"
+    b = write_kitti(tmp_path / "b", n=3)
+    prepare_dataset("kitti", b, sequence="07")
+    with pytest.raises(DatasetError, match="holds 2 prepared sequences") as exc:
+        open_sequence("kitti")
+    assert exc.value.expected == "kitti:04, kitti:07"
+    assert len(open_sequence("kitti:07")) == 3 and open_sequence("kitti:07").ground_truth is not None
+    assert {r.name: r.status for r in catalog_status()}["kitti"] == "2 sequences: 04, 07"
+    with pytest.raises(DatasetError, match="'kitti:99' is not prepared"):
+        open_sequence("kitti:99")
+    with pytest.raises(DatasetError, match="already holds prepared sequences"):
+        prepare_dataset("kitti", a)
+    with pytest.raises(DatasetError, match="invalid sequence name"):
+        prepare_dataset("kitti", a, sequence="../x")
+    info = dataset_info("kitti:07")
+    assert info.frames == 3 and info.name == "kitti:07"
+
+
+def test_prepare_link_real_euroc(data_root: Path, shared_dir: Path) -> None:
+    src = shared_dir / "data" / "euroc_v101_micro"
+    prepare_dataset("euroc", src, link=True)
+    seq = open_sequence("euroc")
+    assert len(seq) == 95 and seq.calibration.fx == 458.654 and len(seq.ground_truth) == 2895
+    info = dataset_info("euroc")
+    assert info.format == "euroc" and info.path == str(src) and info.frames == 95
+
+
+def test_prepare_detected_format_from_tar(data_root: Path, tmp_path: Path) -> None:
+    import tarfile
+
+    from _datasets_fixtures import write_image_folder
+
+    write_image_folder(tmp_path / "render_01", n=3, names="ns")
+    archive = tmp_path / "render_01.tgz"
+    with tarfile.open(archive, "w:gz") as tf:
+        tf.add(tmp_path / "render_01", arcname="render_01")
+    from harness.calibration import Calibration
+
+    cal = Calibration(name="render cam", width=64, height=48, fx=40, fy=40, cx=31.5, cy=23.5, fps=30)
+    out = prepare_dataset("unreal", archive, calibration=cal, sequence="render_01")
+    assert json.loads((out / "manifest.json").read_text())["format"] == "image_folder"
+    assert len(open_sequence("unreal:render_01")) == 3

@@ -9,14 +9,14 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from _datasets_fixtures import RangeServer, write_euroc, write_video, zip_tree
 
 
 def run(args: list[str], data_root: Path, **env: str) -> subprocess.CompletedProcess:
     full_env = {**os.environ, "HARNESS_DATA": str(data_root), "COLUMNS": "200", **env}
-    return subprocess.run([sys.executable, "-m", "harness", *args], capture_output=True, text=True, env=full_env,
-                          timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "harness", *args], capture_output=True, text=True, env=full_env, timeout=120
+    )
 
 
 def test_datasets_table_and_info_json(tmp_path: Path, shared_dir: Path) -> None:
@@ -70,6 +70,9 @@ def test_fetch_from_loopback_mirror_and_unreachable(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert srv.requests[0][0] == "/mirror/V1_01_easy.zip"
     assert (data / "euroc" / "times.txt").read_text().count("\n") == 3
-    out = run(["dataset", "fetch", "euroc", "--timeout", "1"], tmp_path / "data2",
-              HARNESS_DATASET_MIRROR="http://127.0.0.1:9/")
+    out = run(
+        ["dataset", "fetch", "euroc", "--timeout", "1"],
+        tmp_path / "data2",
+        HARNESS_DATASET_MIRROR="http://127.0.0.1:9/",
+    )
     assert out.returncode == 2 and "cannot reach 127.0.0.1:9 within 1 s" in out.stderr

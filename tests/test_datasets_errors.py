@@ -4,11 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
-import numpy as np
 import pytest
+from _datasets_fixtures import H, W, write_bag, write_image_folder, write_kitti, write_tum_mono, write_video
 
-from _datasets_fixtures import W, H, frame, write_bag, write_image_folder, write_kitti, write_tum_mono, write_video
 from harness.calibration import Calibration
 from harness.datasets import open_sequence
 from harness.errors import CalibrationError, ConfigError, DatasetError, FrameReadError
@@ -75,7 +73,9 @@ def test_bad_timestamps(tmp_path: Path, times: str, kind: str) -> None:
     (tmp_path / "f" / "times.txt").write_text(times)
     with pytest.raises(DatasetError, match=f"{kind} timestamps at frames 1 and 2") as exc:
         open_sequence(tmp_path / "f")
-    assert exc.value.file == str(tmp_path / "f" / "times.txt") and exc.value.expected == "strictly increasing timestamps"
+    assert (
+        exc.value.file == str(tmp_path / "f" / "times.txt") and exc.value.expected == "strictly increasing timestamps"
+    )
 
 
 def test_times_count_mismatch(tmp_path: Path) -> None:
@@ -172,3 +172,10 @@ def test_rosbag_unset_header_stamps(tmp_path: Path) -> None:
         open_sequence(path)
     assert "timestamps='record'" in exc.value.hint
     assert len(open_sequence(path, timestamps="record")) == 3
+
+
+def test_folder_of_videos_asks_for_one(tmp_path: Path) -> None:
+    for name in ("flight1.mp4", "flight2.mp4"):
+        write_video(tmp_path / name, n=2)
+    with pytest.raises(DatasetError, match="folder holds 2 videos \\(flight1.mp4, flight2.mp4\\)"):
+        open_sequence(tmp_path)

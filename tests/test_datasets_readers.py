@@ -8,7 +8,6 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from _datasets_fixtures import (
     H,
     W,
@@ -22,6 +21,7 @@ from _datasets_fixtures import (
     write_tum_rgbd,
     write_video,
 )
+
 from harness.calibration import Calibration, DistortionModel
 from harness.datasets import detect_format, open_sequence
 
@@ -139,7 +139,7 @@ def test_tum_mono(tmp_path: Path, zipped: bool) -> None:
     assert len(seq) == 5 and np.allclose(seq.timestamps_s, 1.5 + 0.02 * np.arange(5))
     cal = seq.calibration
     assert cal.distortion == DistortionModel.fov and cal.fx == pytest.approx(0.535719 * W)
-    assert set(seq.extras) == {"camera_txt", "pcalib", "vignette", "times"}
+    assert set(seq.extras) == {"camera_txt", "pcalib", "vignette", "times", "exposure_times"}
     imgs = [f.image for f in seq]
     assert [mean_index(i) for i in imgs] == list(range(5)) and imgs[0].shape == (H, W)
 
@@ -213,3 +213,55 @@ def test_rosbag_record_times_and_unset_header_stamps(tmp_path: Path) -> None:
     path = write_bag(tmp_path / "x.bag", ros2=False, n=4)
     rec = open_sequence(path, timestamps="record")
     assert np.allclose(rec.timestamps_s - 1.7e9, 0.05 * np.arange(4) + 0.005, atol=1e-7)  # receive times
+
+
+def test_rosbag_mono8_with_camera_info(tmp_path: Path) -> None:
+    from _datasets_fixtures import write_mono8_bag_with_camera_info
+
+    seq = open_sequence(write_mono8_bag_with_camera_info(tmp_path / "euroc_like.bag"))
+    cal = seq.calibration
+    assert not cal.user_supplied and (cal.fx, cal.fy, cal.cx, cal.cy) == (50.0, 51.0, 31.5, 23.5)
+    assert cal.distortion == DistortionModel.radtan and cal.distortion_coeffs == [-0.28, 0.07, 0.0002, 0.00002]
+    imgs = [f.image for f in seq]
+    assert imgs[0].ndim == 2 and np.array_equal(imgs[1], frame(1, colour=False))
+    assert seq.gps is None
+
+
+def test_kitti_colour_camera(tmp_path: Path) -> None:
+    seq_dir = write_kitti(tmp_path)
+    (seq_dir / "image_2").mkdir()
+    for i in range(5):
+        cv2.imwrite(str(seq_dir / "image_2" / f"{i:06d}.png"), frame(i))
+    seq = open_sequence(seq_dir, camera="image_2")
+    assert next(iter(seq)).image.shape == (H, W, 3) and seq.calibration.name.endswith("image_2")
+
+
+def test_video_timestamp_pass_is_cached_and_invalidated(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HARNESS_CACHE", str(tmp_path / "cache"))
+    path = write_video(tmp_path / "v.mp4", n=5)
+    assert len(open_sequence(path)) == 5
+    scans = list((tmp_path / "cache" / "video_scans").glob("*.json"))
+    assert len(scans) == 1
+    import json
+
+    assert len(json.loads(scans[0].read_text())["pts_ms"]) == 5
+    assert np.allclose(open_sequence(path).timestamps_s, np.arange(5) / 25.0)  # served from the cache
+    write_video(path, n=7)  # the file changes: size and mtime differ, so it is scanned again
+    assert len(open_sequence(path)) == 7
+    other = write_video(tmp_path / "w.mp4", n=3)
+    open_sequence(other, cache=False)
+    assert len(list((tmp_path / "cache" / "video_scans").glob("*.json"))) == 2
+
+
+def test_folder_of_ros1_bags_is_one_sequence(tmp_path: Path) -> None:
+    """Recordings split into several .bag files (as SFU's) are read together, in time order."""
+    from _datasets_fixtures import write_mono8_bag_with_camera_info
+
+    folder = tmp_path / "split"
+    folder.mkdir()
+    write_bag(folder / "part_b.bag", ros2=False, n=3)  # t0 = 1.7e9
+    write_mono8_bag_with_camera_info(folder / "part_a.bag", n=2)  # earlier: 1.4e9, other topic
+    assert detect_format(folder) == "rosbag"
+    seq = open_sequence(folder, topic="/cam0/image_raw")
+    assert len(seq) == 5 and np.all(np.diff(seq.timestamps_s) > 0)
+    assert [f.image.ndim for f in seq] == [2, 2, 3, 3, 3]

@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from _datasets_fixtures import H, W, mean_index, write_image_folder, write_video
+
 from harness.calibration import Calibration
 from harness.datasets import open_sequence
 
@@ -81,7 +81,10 @@ def test_grey_on_real_frames_and_lazy(shared_dir: Path) -> None:
     it = iter(seq.grey().resize(376, 240))
     first = next(it)
     assert first.image.shape == (240, 376)
-    ref = cv2.resize(cv2.imread(str(shared_dir / "data/euroc_v101_micro/mav0/cam0/data/1403715273262142976.png"), 0),
-                     (376, 240), interpolation=cv2.INTER_AREA)
+    ref = cv2.resize(
+        cv2.imread(str(shared_dir / "data/euroc_v101_micro/mav0/cam0/data/1403715273262142976.png"), 0),
+        (376, 240),
+        interpolation=cv2.INTER_AREA,
+    )
     assert np.array_equal(first.image, ref)
     assert seq.resample(10).skip(1).head(3).timestamps_s == pytest.approx(seq.timestamps_s[[2, 4, 6]])

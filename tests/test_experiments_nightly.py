@@ -51,7 +51,7 @@ def test_regression_detected_and_baseline_rerun_passes(tmp_path: Path, dataset: 
 
     rerun = run_nightly(good, "main", root=root, workers=2, junit_path=tmp_path / "pass.xml")
     verdicts = {(c.arm_id, c.metric): c.verdict for c in rerun.checks}
-    assert ("orbslam3/synthetic_forest/default", "tracked_fraction") in verdicts
+    assert ("orbslam3/trail_clip80/default", "tracked_fraction") in verdicts
     assert not rerun.regressed, verdicts
     suite = ET.parse(tmp_path / "pass.xml").getroot()
     assert suite.get("failures") == "0" and int(suite.get("tests")) == len(rerun.checks)
@@ -62,7 +62,7 @@ def test_regression_detected_and_baseline_rerun_passes(tmp_path: Path, dataset: 
            "--junit", str(tmp_path / "fail.xml"), "--workers", "2", "-q"]
     proc = subprocess.run(cmd, env=harness_env(), capture_output=True, text=True, timeout=300)
     assert proc.returncode == 1, proc.stdout + proc.stderr
-    assert "regressed" in proc.stdout
+    assert "regressed" in proc.stdout and "regressed against baseline 'main'" in proc.stderr
     suite = ET.parse(tmp_path / "fail.xml").getroot()
     failed = [c.get("name") for c in suite.iter("testcase") if c.find("failure") is not None]
     assert "tracked_fraction" in failed or "longest_tracked_fraction" in failed

@@ -97,7 +97,9 @@ def test_one_factor_pairs_and_compare_arms() -> None:
     samples = [Sample("s3/f/1000", "ok", {"ate": v}, True) for v in (1.0, 1.1, 0.9, 1.05, 0.95)]
     samples += [Sample("s3/f/3000", "ok", {"ate": v}, True) for v in (0.5, 0.55, 0.45, 0.52, 0.48)]
     out = compare_arms(samples, arms[:2], ["ate"], directions={"ate": False})
-    assert len(out) == 1 and out[0].verdict == "B better" and out[0].p_holm == out[0].p_value
+    assert [c.metric for c in out] == ["success_rate", "ate"]
+    assert out[0].verdict == "n.s." and out[0].diff == 0.0
+    assert out[1].verdict == "B better" and out[1].p_holm >= out[1].p_value
 
 
 def test_bands_and_judgement() -> None:
@@ -132,3 +134,12 @@ def test_check_arms_flags_only_the_degraded_arm() -> None:
         ("b", "tracked_fraction"): "regressed",
         ("c", "*"): "new",
     }
+
+
+def test_success_rate_comparison_fisher() -> None:
+    from harness.experiments.stats import compare_success
+
+    c = compare_success([True] * 8, [False] * 7 + [True], arm_a="a", arm_b="b")
+    assert c.metric == "success_rate" and c.diff == pytest.approx(-7 / 8)
+    assert c.p_value < 0.01 and c.verdict == "B worse" and c.ci_high < 0
+    assert compare_success([True, False], [True, False]).verdict == "n.s."

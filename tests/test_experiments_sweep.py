@@ -48,8 +48,8 @@ def test_dask_sweep_stores_every_run_once(dask_sweep: tuple[Path, Path, list[Swe
     runs = load_sweep_runs(sweep_dir)
     assert all(r.record is not None for r in runs)
     assert Counter(r.plan.arm_id for r in runs) == {
-        "orbslam3/synthetic_forest/n_features=1000": 2,
-        "orbslam3/synthetic_forest/n_features=3000": 2,
+        "orbslam3/trail_clip80/n_features=1000": 2,
+        "orbslam3/trail_clip80/n_features=3000": 2,
     }
     for r in runs:  # a real orbslam3 run: it tracked most of the clip and wrote its frames
         assert r.record.system == "orbslam3" and r.record.params["n_features"] in (1000, 3000)
@@ -83,7 +83,7 @@ def test_report_of_the_sweep(dask_sweep: tuple[Path, Path, list[SweepEvent]], tm
         assert "tracked_fraction" in text and "Mann-Whitney" in text
     names = {p.name for p in result.figures}
     assert "box_tracked_fraction.png" in names
-    assert "traj_synthetic_forest.png" in names
+    assert "traj_trail_clip80.png" in names
     assert sum(n.startswith("timeline_") for n in names) == 4
     for p in result.figures:
         assert p.stat().st_size > 5000 and p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

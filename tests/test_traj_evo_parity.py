@@ -34,11 +34,11 @@ def test_published_fr2_desk_figures(tdir: Path, align: str, metric: str, expecte
 
 def _evo():
     pytest.importorskip("evo")
+    import evo.main_ape as ma
+    import evo.main_rpe as mr
     from evo.core import metrics, sync
     from evo.core.units import Unit
     from evo.tools import file_interface as fi
-    import evo.main_ape as ma
-    import evo.main_rpe as mr
 
     return metrics, sync, Unit, fi, ma, mr
 
@@ -46,7 +46,7 @@ def _evo():
 def _evo_results(ref, est, align: str, delta: float, unit: str, all_pairs: bool):
     metrics, sync, Unit, _fi, ma, mr = _evo()
     a, b = sync.associate_trajectories(ref, est, max_diff=0.01)
-    kw = dict(align=align in ("se3", "sim3"), correct_scale=align == "sim3", align_origin=align == "origin")
+    kw = {"align": align in ("se3", "sim3"), "correct_scale": align == "sim3", "align_origin": align == "origin"}
     u = Unit.frames if unit == "frames" else Unit.meters
     out = {}
     for key, rel, fn in (("ape", metrics.PoseRelation.translation_part, "ape"),
@@ -158,3 +158,17 @@ def test_cli_no_overlap_error(tdir: Path) -> None:
     assert isinstance(res.exception, TrajectoryError) and res.stdout == ""
     msg = str(res.exception)
     assert "freiburg1_xyz-rgbdslam.txt" in msg and "--t-max-diff" in msg
+
+
+def test_cli_kitti_with_times_extended(tdir: Path) -> None:
+    from typer.testing import CliRunner
+
+    from harness.cli.main import app
+
+    times = str(tdir / "KITTI_00_gt_times.txt")
+    res = CliRunner().invoke(app, ["eval", "traj", str(tdir / "KITTI_00_gt.txt"), str(tdir / "KITTI_00_SPTAM.txt"),
+                                   "--ref-times", times, "--est-times", times, "--kitti", "--json"])
+    assert res.exit_code == 0, res.output
+    d = json.loads(res.stdout)
+    assert d["n_matched"] == 4541 and d["align"] == "sim3" and len(d["kitti"]["t_err_pct"]) == 8
+    assert set(d["ape_rotation_deg"]) == set(STATS)

@@ -7,13 +7,27 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
 from harness.traj.api import evaluate_gps
-from harness.traj.gps import EnuOrigin, GpsFixes, accuracy_weights, from_enu, reject_outliers, to_enu
-from harness.traj.gps_io import read_bag_navsatfix, read_gps, read_gps_csv, read_navsat_csv, read_nmea, write_gps_csv
+from harness.traj.gps import (
+    EnuOrigin,
+    GpsFixes,
+    accuracy_weights,
+    from_enu,
+    reject_outliers,
+    to_enu,
+)
+from harness.traj.gps_io import (
+    read_bag_navsatfix,
+    read_gps,
+    read_gps_csv,
+    read_navsat_csv,
+    read_nmea,
+    write_gps_csv,
+)
 from harness.traj.io import write_tum
-from tests._traj_fixtures import monocular_estimate, trail
 
 ORIGIN = EnuOrigin(49.2781, -122.9199, 350.0)  # Burnaby Mountain
 
@@ -94,7 +108,7 @@ def test_nmea_gga_rmc_gst(tmp_path: Path) -> None:
     assert fixes.horizontal_accuracy_m[0] == pytest.approx(np.sqrt((1.0 + 4.0) / 2))
     import datetime as dt
 
-    day = dt.datetime(2026, 5, 13, tzinfo=dt.timezone.utc).timestamp()
+    day = dt.datetime(2026, 5, 13, tzinfo=dt.UTC).timestamp()
     assert fixes.timestamps_s.tolist() == [day + 12 * 3600 + 35 * 60 + 19, day + 12 * 3600 + 35 * 60 + 20]
     assert read_gps(tmp_path / "log.nmea").latitude_deg.tolist() == fixes.latitude_deg.tolist()
 
@@ -103,7 +117,7 @@ def test_navsat_csv_rostopic_style(tmp_path: Path) -> None:
     header = ("%time,field.header.seq,field.header.stamp,field.header.frame_id,field.status.status,"
               "field.status.service,field.latitude,field.longitude,field.altitude,"
               + ",".join(f"field.position_covariance{i}" for i in range(9)) + ",field.position_covariance_type")
-    cov = ",".join(["4.0", "0", "0", "0", "9.0", "0", "0", "0", "16.0"])
+    cov = "4.0,0,0,0,9.0,0,0,0,16.0"
     rows = [header,
             f"1400000000000000000,1,1400000000100000000,gps,0,1,49.1,-122.1,300.0,{cov},2",
             f"1400000000200000000,2,1400000000300000000,gps,-1,1,0,0,0,{cov},2",
@@ -159,13 +173,13 @@ def test_evaluate_gps_recovers_scale_drift(gps_case) -> None:
     res = evaluate_gps(fixes, est, window_m=50.0)
     assert res.n_rejected == 3 and res.n_matched == len(est) - 1
     d = res.drift
-    assert d is not None and d.drift_pct_per_100m == pytest.approx(2.0, abs=0.5)
+    assert d is not None and d.drift_pct_per_100m == pytest.approx(2.0, abs=0.3)
     good = np.isfinite(d.scale)
     assert np.allclose(d.scale[good], 0.37 * 1.02 ** (d.window_center_m[good] / 100), rtol=0.05)
     assert res.gps_error_floor_m == pytest.approx(1.5)
     hor = evaluate_gps(fixes, est, window_m=50.0, horizontal=True)
     assert hor.ape_sim3.rmse < res.ape_sim3.rmse  # altitude noise (3 m) left out
-    assert hor.drift is not None and hor.drift.drift_pct_per_100m == pytest.approx(2.0, abs=0.5)
+    assert hor.drift is not None and hor.drift.drift_pct_per_100m == pytest.approx(2.0, abs=0.3)
 
 
 def test_evaluate_gps_errors(gps_case) -> None:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
 from harness.traj.api import evaluate_trajectory
@@ -22,7 +23,6 @@ from harness.traj.io import (
     write_tum,
 )
 from harness.traj.tracking import FrameTable
-from tests._traj_fixtures import monocular_estimate, trail
 
 
 def test_tum_round_trip_is_bit_exact(tmp_path: Path) -> None:
@@ -148,6 +148,6 @@ def test_cli_error_is_one_line_with_exit_code(tmp_path: Path) -> None:
     write_tum(tmp_path / "gt.tum", trail(50))
     _write(tmp_path / "est.tum", ["0 0 0 0 0 0 0 1", "1 nan 0 0 0 0 0 1"])
     p = subprocess.run([sys.executable, "-m", "harness", "eval", "traj", str(tmp_path / "gt.tum"),
-                        str(tmp_path / "est.tum")], capture_output=True, text=True)
+                        str(tmp_path / "est.tum")], capture_output=True, text=True, check=False)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert "est.tum" in p.stderr and "non-finite position" in p.stderr

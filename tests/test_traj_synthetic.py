@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _traj_fixtures import TRUE_SIM3, monocular_estimate, trail
 from scipy.spatial.transform import Rotation
 
 from harness.errors import TrajectoryError
@@ -13,7 +14,6 @@ from harness.traj.metrics import rpe_pairs, stats
 from harness.traj.scale_drift import scale_drift
 from harness.traj.sync import associate, interpolate, matching_time_indices
 from harness.traj.trajectory import Trajectory
-from tests._traj_fixtures import TRUE_SIM3, monocular_estimate, trail
 
 
 @pytest.fixture(scope="module")
@@ -180,3 +180,42 @@ def test_interpolated_reference_for_low_rate_ground_truth(ref: Trajectory) -> No
     assert interp.n_matched > 9 * len(low)
     assert interp.alignment.scale == pytest.approx(0.37, rel=1e-3)
     assert interp.ape.rmse < 0.1  # linear interpolation of a smooth trail between 1 Hz samples
+
+
+def test_quaternion_slerp_matches_scipy() -> None:
+    from scipy.spatial.transform import Slerp
+
+    from harness.traj import quat
+
+    a, b = Rotation.random(50, random_state=1), Rotation.random(50, random_state=2)
+    f = np.random.default_rng(0).uniform(0, 1, 50)
+    ours = Rotation.from_quat(quat.slerp(a.as_quat(), -b.as_quat(), f))  # sign of q must not matter
+    want = Rotation.concatenate([Slerp([0, 1], Rotation.concatenate([a[k], b[k]]))([f[k]])[0] for k in range(50)])
+    assert (ours.inv() * want).magnitude().max() < 1e-12
+
+
+def test_path_pairs_match_evo_filters_with_stationary_poses() -> None:
+    """Random walks with repeated (stationary) poses: pair indices identical to evo's filter_pairs_by_path."""
+    filters = pytest.importorskip("evo.core.filters")
+    rng = np.random.default_rng(7)
+    for trial in range(20):
+        steps = rng.exponential(0.3, (300, 3)) * (rng.uniform(size=(300, 1)) > 0.3)  # ~30 % zero steps
+        p = np.cumsum(steps, axis=0)
+        traj = Trajectory(np.arange(300.0), p, np.tile([0, 0, 0, 1.0], (300, 1)))
+        poses = list(traj.matrices())
+        for delta, all_pairs in ((1.0, False), (2.5, True), (0.7, True)):
+            want = filters.filter_pairs_by_path(poses, delta, delta * 0.1, all_pairs)
+            i, j = rpe_pairs(traj, delta, "m", all_pairs=all_pairs)
+            assert list(zip(i.tolist(), j.tolist())) == want, (trial, delta, all_pairs)
+
+
+def test_matching_indices_match_evo_on_jittered_stamps() -> None:
+    sync = pytest.importorskip("evo.core.sync")
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        long = np.sort(np.round(rng.uniform(0, 10, 400), 3))  # rounding makes duplicates and exact ties
+        short = np.sort(rng.uniform(-0.5, 10.5, 120))
+        offset = float(rng.uniform(-0.02, 0.02))
+        want = sync.matching_time_indices(short, long, 0.01, offset)
+        got = matching_time_indices(short, long, 0.01, offset)
+        assert (got[0].tolist(), got[1].tolist()) == want

@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _traj_fixtures import monocular_estimate, trail
 from scipy.spatial.transform import Rotation
 
 from harness.traj.align import Sim3
 from harness.traj.api import score_run
-from harness.traj.gps import from_enu
-from harness.traj.gps import EnuOrigin, GpsFixes
+from harness.traj.gps import EnuOrigin, GpsFixes, from_enu
 from harness.traj.tracking import tracking_stats
-from tests._traj_fixtures import monocular_estimate, trail
 
 # 100 frames: 0-9 not initialised, 10-49 segment 0, 50-59 lost, 60-79 segment 1 (reset), 80-84 lost,
 # 85-99 segment 1 again (relocalised in the same map)

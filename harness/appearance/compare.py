@@ -15,7 +15,7 @@ import numpy as np
 from harness.appearance.pipeline import FRAMES_CSV, SUMMARY_JSON
 from harness.appearance.table import AppearanceTable, describe, read_frames_csv
 from harness.appearance.tracker import STATISTICS
-from harness.errors import DatasetError
+from harness.errors import DatasetError, HarnessError
 
 log = logging.getLogger(__name__)
 
@@ -120,8 +120,12 @@ def distances(tables: dict[str, AppearanceTable]) -> list[Distance]:
 
 def box_figure(tables: dict[str, AppearanceTable], stats: tuple[str, ...], title: str, path: Path) -> Path:
     """One panel per statistic, datasets side by side; boxes at the quartiles, whiskers at 5 and 95 %."""
-    import matplotlib
-
+    try:
+        import matplotlib
+    except ImportError:
+        raise HarnessError(
+            "the comparison plots need matplotlib", hint="pip install 'forest-slam-harness[viz]'"
+        ) from None
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -144,7 +148,7 @@ def box_figure(tables: dict[str, AppearanceTable], stats: tuple[str, ...], title
     return path
 
 
-def _fmt(v: float | int | None) -> str:
+def _fmt(v: float | None) -> str:
     return "" if v is None else f"{v:.4g}"
 
 
@@ -161,8 +165,8 @@ def markdown_report(tables: dict[str, AppearanceTable], dists: list[Distance], f
             d = describe(tables[n].values[stat])
             cells.append(f"{_fmt(d['median'])} [{_fmt(d['q1'])}, {_fmt(d['q3'])}] ({d['n']})" if d["n"] else "(0)")
         lines.append(f"| {stat} | " + " | ".join(cells) + " |")
-    lines += ["", "## Distribution distances", "", "Two-sample Kolmogorov-Smirnov statistic (p-value) and "
-              "Wasserstein-1 distance, in the statistic's own units.", ""]
+    lines += ["", "## Distribution distances", "", ("Two-sample Kolmogorov-Smirnov statistic (p-value) and "
+              "Wasserstein-1 distance, in the statistic's own units."), ""]
     lines.append("| statistic | dataset A | dataset B | KS | KS p-value | Wasserstein |")
     lines.append("|---|---|---|---|---|---|")
     for d in dists:

@@ -11,6 +11,7 @@ instead, which keep OpenCV's own threading (changing it after a fork deadlocks O
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import multiprocessing as mp
@@ -30,7 +31,7 @@ log = logging.getLogger(__name__)
 ProgressFn = Callable[[int, int], None]  # (frames done, frames total)
 
 MIN_CHUNK = 16
-CHUNKS_PER_WORKER = 4
+CHUNKS_PER_WORKER = 2  # few chunks: a sequential reader (video) decodes from the start to each chunk
 
 _KEPT: Sequence | None = None  # the kept-frame sequence of this worker
 
@@ -46,11 +47,26 @@ def plan_chunks(n_frames: int, workers: int, min_chunk: int = MIN_CHUNK) -> list
 
 
 def run_chunk(kept: Sequence, start: int, stop: int) -> list[FrameStats]:
-    """Rows of kept frames [start, stop), computed with the one-frame overlap."""
-    lo = max(start - 1, 0)
+    """Rows of kept frames [start, stop), computed with the one-frame overlap.
+
+    The overlap is the last frame before the chunk that decodes: if that frame is unreadable (and the sequence
+    allows skipping it), the worker steps back further, exactly as the serial run pairs across the gap.
+    """
+    first_index = int(kept.source_indices[start])
+    lo = start
+    while True:
+        lo = max(lo - 1, 0)
+        frames = iter(kept.skip(lo).head(stop - lo))
+        first = next(frames, None)
+        if first is None or first.index < first_index or lo == 0:
+            break
     tracker = AppearanceTracker()
-    rows = [tracker.update(f.index, f.timestamp_s, f.image) for f in kept.skip(lo).head(stop - lo)]
-    return rows[start - lo :]
+    rows = []
+    for f in itertools.chain([first] if first is not None else [], frames):
+        row = tracker.update(f.index, f.timestamp_s, f.image)
+        if f.index >= first_index:
+            rows.append(row)
+    return rows
 
 
 def _init_worker(seq: Sequence, settings: AppearanceSettings, set_threads: bool) -> None:

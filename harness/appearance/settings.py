@@ -42,7 +42,7 @@ class AppearanceSettings(BaseModel):
     crop: Crop = Field(Crop.none, description="Crop applied to the grey frames: none, top-half or bottom-half.")
 
     @classmethod
-    def from_options(cls, **values: Any) -> "AppearanceSettings":
+    def from_options(cls, **values: Any) -> AppearanceSettings:
         """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
         try:
             return cls.model_validate(values)

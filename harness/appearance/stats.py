@@ -194,6 +194,6 @@ def pair_statistics(prev: FrameFeatures, cur: FrameFeatures) -> PairStats:
         luminance_change=abs(cur.luminance - prev.luminance),
         contrast_change=contrast_change,
         kl_divergence=kl_divergence(cur.hist, prev.hist),
-        sift_matches=int(len(matches)),
+        sift_matches=len(matches),
         reprojected_mse=mse,
     )

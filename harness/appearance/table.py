@@ -54,7 +54,7 @@ class AppearanceTable:
         return [self.row(i) for i in range(len(self))]
 
     @classmethod
-    def from_rows(cls, rows: Iterable[FrameStats]) -> "AppearanceTable":
+    def from_rows(cls, rows: Iterable[FrameStats]) -> AppearanceTable:
         rows = list(rows)
         nan = float("nan")
         values = {
@@ -68,7 +68,7 @@ class AppearanceTable:
         )
 
 
-def _cell(name: str, value: float | int | None) -> str:
+def _cell(name: str, value: float | None) -> str:
     if value is None:
         return ""
     if name in ("index", "sift_matches"):
@@ -137,7 +137,7 @@ def describe(values: np.ndarray) -> dict[str, float | int | None]:
         return {"n": 0, **{k: None for k in SUMMARY_FIELDS[1:]}}
     p5, q1, median, q3, p95 = np.percentile(v, [5, 25, 50, 75, 95])
     return {
-        "n": int(len(v)),
+        "n": len(v),
         "median": float(median),
         "q1": float(q1),
         "q3": float(q3),

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Optional
 
 import click
 import typer
@@ -46,7 +45,9 @@ def run(
     skip: int = typer.Option(30, help="Source frames skipped at the start."),
     crop: _CropOption = typer.Option(_CropOption.none, help="Crop of the grey frames."),
     workers: int = typer.Option(1, min=1, help="Worker processes (output identical to one worker)."),
-    out: Optional[Path] = typer.Option(None, help="Output root; one sub-directory per source [default: ./runs/appearance]."),
+    out: Path | None = typer.Option(
+        None, help="Output root, one sub-directory per source (default: $HARNESS_RUNS/appearance or ./runs/appearance)."
+    ),
 ) -> None:
     """Compute frames.csv and summary.json for each SOURCE."""
     from rich.console import Console
@@ -70,7 +71,7 @@ def run(
                       console=console, transient=True) as bar:
             task = bar.add_task(name, total=None)
             result = run_appearance(seq, settings, out_root / name, workers=workers,
-                                    progress=lambda done, total: bar.update(task, completed=done, total=total))
+                                    progress=lambda done, total, task=task: bar.update(task, completed=done, total=total))
         summaries[name] = result.summary["statistics"]
         console.print(f"{name}: {len(result.table)} frames -> {result.frames_csv}, {result.summary_json}",
                       highlight=False, soft_wrap=True)

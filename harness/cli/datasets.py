@@ -14,8 +14,15 @@ dataset_app = typer.Typer(help="Inspect, prepare and download datasets.", no_arg
 @contextmanager
 def _progress_bar(description: str, bytes_mode: bool = False) -> Iterator:
     """A rich progress bar shown from the first update on; yields a callback ``(done, total)``."""
-    from rich.progress import (BarColumn, DownloadColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeRemainingColumn, TransferSpeedColumn)
+    from rich.progress import (
+        BarColumn,
+        DownloadColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+        TransferSpeedColumn,
+    )
 
     cols = [TextColumn("{task.description}"), BarColumn()]
     cols += [DownloadColumn(), TransferSpeedColumn()] if bytes_mode else [MofNCompleteColumn()]
@@ -49,13 +56,24 @@ def _catalog() -> None:
         table.add_column(col, overflow="fold", no_wrap=col == "name")
     for r in catalog_status():
         get = "generated" if r.format == "synthetic" else ("fetch" if r.url else "bring your own")
-        table.add_row(r.name, r.format, f"{r.fps:g}", r.resolution, r.ground_truth.split(" (")[0],
-                      "yes" if r.gps else "no", r.status, get)
-    Console().print(table)
+        table.add_row(
+            r.name,
+            r.format,
+            f"{r.fps:g}",
+            r.resolution,
+            r.ground_truth.split(" (")[0],
+            "yes" if r.gps else "no",
+            r.status,
+            get,
+        )
+    console = Console()
+    if not console.is_terminal:  # piped: do not squeeze the table into 80 columns
+        console = Console(width=120)
+    console.print(table)
 
 
 def info(
-    dataset: str = typer.Argument(..., help="Catalog name or path in any supported layout."),
+    dataset: str = typer.Argument(..., help="Catalog name (NAME or NAME:SEQUENCE) or a path in any supported layout."),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     topic: Optional[str] = typer.Option(None, help="Image topic of a rosbag."),
     calibration: Optional[Path] = typer.Option(None, help="Calibration YAML overriding the dataset's."),
@@ -78,8 +96,20 @@ def info(
 def _format_info(inf) -> str:  # noqa: ANN001 - DatasetInfo
     lines = [f"name:          {inf.name}", f"format:        {inf.format}", f"path:          {inf.path}"]
     if not inf.prepared:
-        lines += ["prepared:      no", f"resolution:    {inf.width}x{inf.height} (catalog)", f"fps:           {inf.fps:g} (catalog)",
-                  f"source:        {inf.source}", f"how to get:    {inf.how_to_get}"]
+        lines += [
+            "prepared:      no",
+            f"resolution:    {inf.width}x{inf.height} (catalog)",
+            f"fps:           {inf.fps:g} (catalog)",
+            f"source:        {inf.source}",
+            f"how to get:    {inf.how_to_get}",
+        ]
+        return "\n".join(lines)
+    if inf.calibration is None:  # an entry with several prepared sequences
+        lines += [
+            f"resolution:    {inf.width}x{inf.height} (catalog)",
+            f"fps:           {inf.fps:g} (catalog)",
+            "sequences:     " + ", ".join(f"{inf.name}:{q}" for q in inf.sequences),
+        ]
         return "\n".join(lines)
     c = inf.calibration
     dist = c["distortion"] + (f" {c['distortion_coeffs']}" if c["distortion_coeffs"] else "")
@@ -94,6 +124,8 @@ def _format_info(inf) -> str:  # noqa: ANN001 - DatasetInfo
         f"ground truth:  {inf.ground_truth_poses} poses" if inf.ground_truth_poses else "ground truth:  none",
         f"gps:           {inf.gps_fixes} fixes" if inf.gps_fixes else "gps:           none",
     ]
+    if inf.sequences:
+        lines.append("sequences:     " + ", ".join(f"{inf.name}:{q}" for q in inf.sequences))
     if inf.extras:
         lines.append("extras:        " + ", ".join(f"{k}={v}" for k, v in inf.extras.items()))
     return "\n".join(lines)
@@ -110,6 +142,8 @@ def prepare(
     times: Optional[Path] = typer.Option(None, help="Image folder: times file (one line per image)."),
     camera: Optional[str] = typer.Option(None, help="Camera folder (EuRoC cam0, KITTI image_0, SFU folder name)."),
     overwrite: bool = typer.Option(False, help="Replace an already prepared copy."),
+    skip_unreadable: bool = typer.Option(False, help="Skip frames that fail to decode (counted) instead of failing."),
+    sequence: Optional[str] = typer.Option(None, help="Prepare one of several sequences (opened as NAME:SEQUENCE)."),
 ) -> None:
     """Turn a download into the canonical layout under the data root (or record a pointer with --link)."""
     from harness.datasets.prepare import prepare_dataset
@@ -117,9 +151,19 @@ def prepare(
     given = {"topic": topic, "fps": fps, "times": times, "camera": camera}
     opts = {k: v for k, v in given.items() if v is not None}
     with _progress_bar(f"prepare {name}") as update:
-        out = prepare_dataset(name, from_path, update, link=link, calibration=calibration, split_s=split_s,
-                              overwrite=overwrite, **opts)
-    typer.echo(f"prepared {name}: {out}")
+        out = prepare_dataset(
+            name,
+            from_path,
+            update,
+            link=link,
+            calibration=calibration,
+            split_s=split_s,
+            overwrite=overwrite,
+            skip_unreadable=skip_unreadable,
+            sequence=sequence,
+            **opts,
+        )
+    typer.echo(f"prepared {name}{':' + sequence if sequence else ''}: {out}")
 
 
 def fetch(

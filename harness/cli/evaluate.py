@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from enum import Enum
 from pathlib import Path
 from typing import Any
@@ -41,9 +42,8 @@ def _stats_rows(table: Any, name: str, st: dict[str, float], unit: str) -> None:
 
 
 def _stats_table(title: str) -> Any:
-    from rich.table import Table
-
     from rich import box
+    from rich.table import Table
 
     t = Table(title=title, box=box.SIMPLE_HEAD)
     t.add_column("metric", no_wrap=True)
@@ -150,7 +150,7 @@ def gps(
     for c in ("start m", "poses", "scale"):
         wt.add_column(c, justify="right")
     for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
-        wt.add_row(f"{s0:.1f}", str(int(n)), "-" if not sc == sc else f"{sc:.5f}")
+        wt.add_row(f"{s0:.1f}", str(int(n)), f"{sc:.5f}" if math.isfinite(sc) else "-")
     console.print(wt)
     console.print(f"scale drift {d.drift_pct_per_100m:+.3f} %/100 m (95 % CI {d.drift_pct_per_100m_low:+.3f}.."
                   f"{d.drift_pct_per_100m_high:+.3f}), last/first window {d.ratio_last_first:.4f}")

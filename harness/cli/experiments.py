@@ -2,9 +2,34 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
+
+from harness.errors import ExperimentError
+
+if TYPE_CHECKING:
+    from harness.experiments.nightly import NightlyResult
+
+
+class RegressionDetected(ExperimentError):
+    """`harness nightly` found an arm outside its baseline band (exit code 1, as CI systems expect)."""
+
+    exit_code = 1
+
+
+class RunsRaised(ExperimentError):
+    """Some runs of a sweep raised instead of finishing with a status (exit code 1)."""
+
+    exit_code = 1
+
+
+def _console():  # noqa: ANN202 - rich.console.Console
+    from rich.console import Console
+
+    return Console(width=None if sys.stdout.isatty() else 200)
 
 
 def register(app: typer.Typer) -> None:
@@ -28,8 +53,6 @@ def sweep(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
 ) -> None:
     """Run every system x dataset x parameter x repeat of an experiment, skipping finished runs."""
-    from rich.console import Console
-
     from harness.experiments.config import load_experiment
     from harness.experiments.sweep import run_sweep
     from harness.settings import runs_root
@@ -41,7 +64,7 @@ def sweep(
         progress=not quiet, base_dir=file.resolve().parent,
     )
     counts = ", ".join(f"{s} {n}" for s, n in sorted(result.counts.items())) or "none"
-    console = Console()
+    console = _console()
     console.print(
         f"sweep {experiment.name}: {result.planned} planned, {result.skipped} already finished, "
         f"{result.executed} run ({counts}) -> {result.sweep_dir}",
@@ -50,7 +73,7 @@ def sweep(
     for key, message in result.errors:
         console.print(f"[red]run {key} raised:[/red] {message}", highlight=False)
     if result.errors:
-        raise typer.Exit(1)
+        raise RunsRaised(f"{len(result.errors)} run(s) raised instead of finishing", file=result.sweep_dir)
 
 
 def report(
@@ -88,17 +111,18 @@ def nightly(
     )
     _print_nightly(result)
     if result.regressed and not update_baseline:
-        raise typer.Exit(1)
+        n = result.count("regressed") + result.count("missing")
+        raise RegressionDetected(
+            f"{n} check(s) regressed against baseline '{baseline}'" + (f", {len(result.errors)} run(s) raised"
+                                                                       if result.errors else ""),
+            file=result.junit_path or result.sweep_dir,
+        )
 
 
-def _print_nightly(result: object) -> None:
-    from rich.console import Console
+def _print_nightly(result: "NightlyResult") -> None:
     from rich.table import Table
 
-    from harness.experiments.nightly import NightlyResult
-
-    assert isinstance(result, NightlyResult)
-    console = Console()
+    console = _console()
     if result.compared:
         table = Table(title=f"nightly {result.experiment} vs baseline '{result.baseline}'")
         for col in ("arm", "metric", "better", "baseline", "band", "now", "n", "verdict"):

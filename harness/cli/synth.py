@@ -1,9 +1,99 @@
-"""CLI commands of this area (filled in by its owner)."""
+"""``harness synth``: render a synthetic forest sequence (thin command over harness.synth.generate)."""
 
 from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
 
 import typer
 
 
+def _parse_size(size: str) -> tuple[int, int]:
+    from harness.errors import ConfigError
+
+    try:
+        w, h = (int(v) for v in size.lower().split("x"))
+    except ValueError:
+        raise ConfigError(f"'{size}' is not WIDTHxHEIGHT", field="--size", expected="e.g. 640x480") from None
+    return w, h
+
+
+def synth(
+    out: Path = typer.Option(..., "--out", help="Output directory (canonical layout); must not exist or be empty."),
+    preset: str = typer.Option("trail", "--preset", help="forest | forest_calm | trail."),
+    frames: Optional[int] = typer.Option(None, "--frames", help="Number of images [300]."),
+    fps: Optional[float] = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
+    size: Optional[str] = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
+    seed: Optional[int] = typer.Option(None, "--seed", help="World and noise seed [0]; same seed, same bytes."),
+    lighting: Optional[float] = typer.Option(None, "--lighting", help="0..1 sun-patch change and exposure swings."),
+    wind: Optional[float] = typer.Option(None, "--wind", help="0..1 foliage sway."),
+    blur: Optional[float] = typer.Option(None, "--blur", help="0..1 motion blur (exposure / frame interval)."),
+    noise: Optional[float] = typer.Option(None, "--noise", help="0..1 sensor noise."),
+    ambient: Optional[float] = typer.Option(None, "--ambient", help="0..1 shadow fill (1 = game-engine look)."),
+    motion: Optional[str] = typer.Option(None, "--motion", help="trail | drone."),
+    length_m: Optional[float] = typer.Option(None, "--length-m", help="Outbound path length, metres."),
+    return_leg: bool = typer.Option(False, "--return-leg", help="Come back along the same path."),
+    distortion: bool = typer.Option(False, "--distortion", help="Apply radtan lens distortion."),
+    no_sky: bool = typer.Option(False, "--no-sky", help="Closed canopy: no bright sky in the gaps."),
+    no_gps: bool = typer.Option(False, "--no-gps", help="Do not write gps.csv."),
+    gps_rate: Optional[float] = typer.Option(None, "--gps-rate", help="GPS fix rate, Hz (1-5) [2]."),
+    origin: Optional[str] = typer.Option(None, "--origin", help="GPS origin LAT,LON[,ALT] of the world origin."),
+    workers: int = typer.Option(1, "--workers", min=1, help="Render processes (2 uses both cores)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help="Replace a non-empty --out."),
+) -> None:
+    """Render a procedural forest sequence with ground truth, simulated GPS and a manifest."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from harness.errors import ConfigError
+    from harness.synth import generate, make_params
+
+    camera: dict = {}
+    if size is not None:
+        camera["width"], camera["height"] = _parse_size(size)
+    if distortion:
+        camera["distortion"] = True
+    mot: dict = {}
+    if motion is not None:
+        mot["profile"] = motion
+    if length_m is not None:
+        mot["length_m"] = length_m
+    if return_leg:
+        mot["return_leg"] = True
+    gps: dict = {}
+    if no_gps:
+        gps["enabled"] = False
+    if gps_rate is not None:
+        gps["rate_hz"] = gps_rate
+    if origin is not None:
+        try:
+            vals = [float(v) for v in origin.split(",")]
+        except ValueError:
+            vals = []
+        if len(vals) not in (2, 3):
+            raise ConfigError(f"'{origin}' is not LAT,LON[,ALT]", field="--origin", expected="e.g. 49.278,-122.92,300")
+        gps["origin_lat_deg"], gps["origin_lon_deg"] = vals[:2]
+        if len(vals) == 3:
+            gps["origin_alt_m"] = vals[2]
+    params = make_params(
+        preset, frames=frames, fps=fps, seed=seed, lighting=lighting, wind=wind, blur=blur, noise=noise,
+        ambient=ambient, camera=camera or None, motion=mot or None, gps=gps or None,
+        scene={"sky": False} if no_sky else None,
+    )
+    console = Console(stderr=True)
+    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
+                  console=console) as bar:
+        task = bar.add_task("frames", total=params.frames)
+        path = generate(params, out, workers=workers, overwrite=overwrite,
+                        progress=lambda done, total: bar.update(task, completed=done))
+    m = params.motion
+    typer.echo(
+        f"wrote {params.frames} frames {params.camera.width}x{params.camera.height} at {params.fps:g} Hz "
+        f"(preset {params.preset}, {m.profile} motion, {m.length_m:g} m{' + return' if m.return_leg else ''}) "
+        f"to {path}"
+    )
+
+
 def register(app: typer.Typer) -> None:
     """Add this area's commands to the root app."""
+    app.command("synth", help="Render a synthetic forest sequence (canonical layout, ground truth, GPS).")(synth)

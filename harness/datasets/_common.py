@@ -56,7 +56,9 @@ def placeholder_calibration(width: int, height: int, source: Path, fps: float | 
     It keeps appearance statistics and format conversion usable; it is flagged ``user_supplied`` so that runners
     and reports can tell it is not a real calibration.
     """
-    log.warning("%s: no calibration given; using a placeholder (fx = fy = width, centred). Pass calibration=...", source)
+    log.warning(
+        "%s: no calibration given; using a placeholder (fx = fy = width, centred). Pass calibration=...", source
+    )
     return Calibration(
         name=f"placeholder for {source.name} (no calibration given)",
         width=width,

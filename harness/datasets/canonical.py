@@ -30,7 +30,12 @@ CALIBRATION = "calibration.yaml"
 GROUND_TRUTH = "groundtruth.tum"
 GPS = "gps.csv"
 MANIFEST = "manifest.json"
-EXTRAS = {"camera_txt": "camera.txt", "pcalib": "pcalib.txt", "vignette": "vignette.png"}  # kept for DSO
+EXTRAS = {  # kept from TUM monoVO for DSO (photometric calibration, per-frame exposures: id t exposure_ms)
+    "camera_txt": "camera.txt",
+    "pcalib": "pcalib.txt",
+    "vignette": "vignette.png",
+    "exposure_times": "exposure_times.txt",
+}
 
 
 def is_canonical(path: Path) -> bool:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import logging
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
@@ -78,61 +79,162 @@ _TUM_MONO_HOW = (
 )
 
 _ENTRIES = [
-    CatalogEntry(name="sfu_forest", description="SFU Mountain, dry, after the trail enters the canopy",
-                 format="sfu", source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
-                 how_to_get=_SFU_HOW.format(name="sfu_forest"), calibration="sfu", fps=30, resolution=(752, 480),
-                 ground_truth="GPS only (coarse, not latency-aligned)", gps=True, storage="sfu_dry", split="after"),
-    CatalogEntry(name="sfu_road", description="SFU Mountain, dry, open road before the canopy",
-                 format="sfu", source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
-                 how_to_get=_SFU_HOW.format(name="sfu_road"), calibration="sfu", fps=30, resolution=(752, 480),
-                 ground_truth="GPS only (coarse, not latency-aligned)", gps=True, storage="sfu_dry", split="before"),
-    CatalogEntry(name="hillwood_ar", description="Hillwood forest, Parrot AR.Drone (3 videos)", format=None,
-                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="hillwood_ar"),
-                 calibration="hillwood_ar", fps=15, resolution=(320, 240)),
-    CatalogEntry(name="hillwood_bebop", description="Hillwood forest, Parrot Bebop", format=None,
-                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="hillwood_bebop"),
-                 calibration="hillwood_bebop", fps=30, resolution=(1920, 1080)),
-    CatalogEntry(name="bebop_indoor", description="Office video from the Bebop used for Hillwood", format=None,
-                 source="bring your own", how_to_get=_HILLWOOD_HOW.format(name="bebop_indoor"),
-                 calibration="bebop_indoor", fps=30, resolution=(1920, 1080)),
-    CatalogEntry(name="tum_mono_indoor", description="TUM monoVO, an indoor (office) sequence", format="tum_mono",
-                 source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
-                 how_to_get=_TUM_MONO_HOW.format(name="tum_mono_indoor"), fps=50, resolution=(1280, 1024),
-                 ground_truth="start and end segments only (loop sequences)"),
-    CatalogEntry(name="tum_mono_outdoor", description="TUM monoVO, an outdoor (urban) sequence", format="tum_mono",
-                 source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
-                 how_to_get=_TUM_MONO_HOW.format(name="tum_mono_outdoor"), fps=30, resolution=(1280, 1024),
-                 ground_truth="start and end segments only (loop sequences)"),
-    CatalogEntry(name="kitti", description="KITTI odometry, a sequence with ground truth (00-10)", format="kitti",
-                 source="https://www.cvlibs.net/datasets/kitti/eval_odometry.php (registration; bring your own)",
-                 how_to_get="Download data_odometry_gray.zip and data_odometry_poses.zip (after registering), "
-                 "extract, then `harness dataset prepare kitti --from dataset/sequences/00`.",
-                 calibration="kitti_00-02", fps=10, resolution=(1241, 376), ground_truth="GPS/INS poses (00-10)"),
-    CatalogEntry(name="euroc", description="EuRoC MAV V1_01_easy, cam0", format="euroc",
-                 source="https://projects.asl.ethz.ch/datasets/euroc-mav/",
-                 url="http://robotics.ethz.ch/~asl-datasets/ijrr_euroc_mav_dataset/vicon_room1/V1_01_easy/V1_01_easy.zip",
-                 how_to_get="`harness dataset fetch euroc`, or download V1_01_easy.zip (ASL format) yourself and "
-                 "`harness dataset prepare euroc --from V1_01_easy.zip`.",
-                 calibration="euroc_cam0", fps=20, resolution=(752, 480), ground_truth="Vicon mocap (body frame; T_BS applied)"),
-    CatalogEntry(name="tum_rgbd_fr1_xyz", description="TUM RGB-D freiburg1_xyz (colour camera)", format="tum_rgbd",
-                 source="https://cvg.cit.tum.de/data/datasets/rgbd-dataset",
-                 url="https://cvg.cit.tum.de/rgbd/dataset/freiburg1/rgbd_dataset_freiburg1_xyz.tgz",
-                 how_to_get="`harness dataset fetch tum_rgbd_fr1_xyz`, or download the .tgz and prepare it.",
-                 calibration="tum_rgbd_fr1", fps=30, resolution=(640, 480), ground_truth="mocap"),
-    CatalogEntry(name="unreal", description="Unreal Engine forest flythrough (paper's simulated data)", format=None,
-                 source="bring your own",
-                 how_to_get="Render or obtain the videos / frame folders, then `harness dataset prepare unreal --from "
-                 "PATH --calibration FILE` (the camera model of your render settings).",
-                 calibration="unreal", fps=30, resolution=(640, 480)),
-    CatalogEntry(name="synthetic_forest", description="Generated forest (harness.synth preset 'forest')",
-                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
-                 ground_truth="exact (rendered)", gps=True),
-    CatalogEntry(name="synthetic_forest_calm", description="Generated forest without wind or light flicker",
-                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
-                 ground_truth="exact (rendered)", gps=True),
-    CatalogEntry(name="synthetic_trail", description="Generated forest trail (harness.synth preset 'trail')",
-                 format="synthetic", source="generated on first use", fps=15, resolution=(640, 480),
-                 ground_truth="exact (rendered)", gps=True),
+    CatalogEntry(
+        name="sfu_forest",
+        description="SFU Mountain, dry, after the trail enters the canopy",
+        format="sfu",
+        source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
+        how_to_get=_SFU_HOW.format(name="sfu_forest"),
+        calibration="sfu",
+        fps=30,
+        resolution=(752, 480),
+        ground_truth="GPS only (coarse, not latency-aligned)",
+        gps=True,
+        storage="sfu_dry",
+        split="after",
+    ),
+    CatalogEntry(
+        name="sfu_road",
+        description="SFU Mountain, dry, open road before the canopy",
+        format="sfu",
+        source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
+        how_to_get=_SFU_HOW.format(name="sfu_road"),
+        calibration="sfu",
+        fps=30,
+        resolution=(752, 480),
+        ground_truth="GPS only (coarse, not latency-aligned)",
+        gps=True,
+        storage="sfu_dry",
+        split="before",
+    ),
+    CatalogEntry(
+        name="hillwood_ar",
+        description="Hillwood forest, Parrot AR.Drone (3 videos)",
+        format=None,
+        source="bring your own",
+        how_to_get=_HILLWOOD_HOW.format(name="hillwood_ar"),
+        calibration="hillwood_ar",
+        fps=15,
+        resolution=(320, 240),
+    ),
+    CatalogEntry(
+        name="hillwood_bebop",
+        description="Hillwood forest, Parrot Bebop",
+        format=None,
+        source="bring your own",
+        how_to_get=_HILLWOOD_HOW.format(name="hillwood_bebop"),
+        calibration="hillwood_bebop",
+        fps=30,
+        resolution=(1920, 1080),
+    ),
+    CatalogEntry(
+        name="bebop_indoor",
+        description="Office video from the Bebop used for Hillwood",
+        format=None,
+        source="bring your own",
+        how_to_get=_HILLWOOD_HOW.format(name="bebop_indoor"),
+        calibration="bebop_indoor",
+        fps=30,
+        resolution=(1920, 1080),
+    ),
+    CatalogEntry(
+        name="tum_mono_indoor",
+        description="TUM monoVO, an indoor (office) sequence",
+        format="tum_mono",
+        source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
+        how_to_get=_TUM_MONO_HOW.format(name="tum_mono_indoor"),
+        fps=50,
+        resolution=(1280, 1024),
+        ground_truth="start and end segments only (loop sequences)",
+    ),
+    CatalogEntry(
+        name="tum_mono_outdoor",
+        description="TUM monoVO, an outdoor (urban) sequence",
+        format="tum_mono",
+        source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
+        how_to_get=_TUM_MONO_HOW.format(name="tum_mono_outdoor"),
+        fps=30,
+        resolution=(1280, 1024),
+        ground_truth="start and end segments only (loop sequences)",
+    ),
+    CatalogEntry(
+        name="kitti",
+        description="KITTI odometry, a sequence with ground truth (00-10)",
+        format="kitti",
+        source="https://www.cvlibs.net/datasets/kitti/eval_odometry.php (registration; bring your own)",
+        how_to_get="Download data_odometry_gray.zip and data_odometry_poses.zip (after registering), "
+        "extract, then `harness dataset prepare kitti --from dataset/sequences/00`.",
+        calibration="kitti_00-02",
+        fps=10,
+        resolution=(1241, 376),
+        ground_truth="GPS/INS poses (00-10)",
+    ),
+    CatalogEntry(
+        name="euroc",
+        description="EuRoC MAV V1_01_easy, cam0",
+        format="euroc",
+        source="https://projects.asl.ethz.ch/datasets/euroc-mav/",
+        url="http://robotics.ethz.ch/~asl-datasets/ijrr_euroc_mav_dataset/vicon_room1/V1_01_easy/V1_01_easy.zip",
+        how_to_get="`harness dataset fetch euroc`, or download V1_01_easy.zip (ASL format) yourself and "
+        "`harness dataset prepare euroc --from V1_01_easy.zip`.",
+        calibration="euroc_cam0",
+        fps=20,
+        resolution=(752, 480),
+        ground_truth="Vicon mocap (body frame; T_BS applied)",
+    ),
+    CatalogEntry(
+        name="tum_rgbd_fr1_xyz",
+        description="TUM RGB-D freiburg1_xyz (colour camera)",
+        format="tum_rgbd",
+        source="https://cvg.cit.tum.de/data/datasets/rgbd-dataset",
+        url="https://cvg.cit.tum.de/rgbd/dataset/freiburg1/rgbd_dataset_freiburg1_xyz.tgz",
+        how_to_get="`harness dataset fetch tum_rgbd_fr1_xyz`, or download the .tgz and prepare it.",
+        calibration="tum_rgbd_fr1",
+        fps=30,
+        resolution=(640, 480),
+        ground_truth="mocap",
+    ),
+    CatalogEntry(
+        name="unreal",
+        description="Unreal Engine forest flythrough (paper's simulated data)",
+        format=None,
+        source="bring your own",
+        how_to_get="Render or obtain the videos / frame folders, then `harness dataset prepare unreal --from "
+        "PATH --calibration FILE` (the camera model of your render settings).",
+        calibration="unreal",
+        fps=30,
+        resolution=(640, 480),
+    ),
+    CatalogEntry(
+        name="synthetic_forest",
+        description="Generated forest (harness.synth preset 'forest')",
+        format="synthetic",
+        source="generated on first use",
+        fps=15,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
+    CatalogEntry(
+        name="synthetic_forest_calm",
+        description="Generated forest without wind or light flicker",
+        format="synthetic",
+        source="generated on first use",
+        fps=15,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
+    CatalogEntry(
+        name="synthetic_trail",
+        description="Generated forest trail (harness.synth preset 'trail')",
+        format="synthetic",
+        source="generated on first use",
+        fps=15,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
 ]
 
 CATALOG: dict[str, CatalogEntry] = {e.name: e for e in _ENTRIES}
@@ -151,36 +253,94 @@ def shipped_calibration(stem: str) -> Calibration:
     return Calibration.load(CALIBRATIONS_DIR / f"{stem}.yaml")
 
 
-def dataset_dir(entry: CatalogEntry, root: Path | None = None) -> Path:
-    return (root or data_root()) / entry.folder
+SEQUENCE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def dataset_dir(entry: CatalogEntry, root: Path | None = None, sequence: str | None = None) -> Path:
+    """Where ``entry`` (or one of its sequences, e.g. KITTI '05') is prepared under the data root."""
+    d = (root or data_root()) / entry.folder
+    if sequence is None:
+        return d
+    if not SEQUENCE_NAME.match(sequence):
+        raise DatasetError(
+            f"invalid sequence name '{sequence}'", field="sequence", expected="letters, digits, '_', '.', '-'"
+        )
+    return d / sequence
+
+
+def parse_name(value: str) -> tuple[CatalogEntry, str | None] | None:
+    """``'kitti'`` -> (entry, None); ``'kitti:05'`` -> (entry, '05'); anything else -> None."""
+    name, sep, sequence = value.partition(":")
+    if name not in CATALOG or (sep and not sequence):
+        return None
+    return CATALOG[name], (sequence or None)
+
+
+def _is_prepared_dir(d: Path) -> bool:
+    return (d / POINTER).is_file() or (d / "times.txt").is_file() or (d / "manifest.json").is_file()
+
+
+def prepared_sequences(entry: CatalogEntry, root: Path | None = None) -> list[str]:
+    """Names of the sequences prepared under ``entry`` (``harness dataset prepare NAME --sequence S``)."""
+    d = dataset_dir(entry, root)
+    if not d.is_dir():
+        return []
+    return sorted(p.name for p in d.iterdir() if p.is_dir() and not p.name.startswith(".") and _is_prepared_dir(p))
 
 
 def _is_placeholder(cal: Calibration) -> bool:
     return cal.user_supplied and cal.name.startswith("placeholder")
 
 
-def locate(entry: CatalogEntry, root: Path | None = None) -> tuple[Path, str | None, dict[str, Any]] | None:
-    """(path, format, recorded options) of a prepared dataset, or None if it is not prepared."""
-    d = dataset_dir(entry, root)
+def locate(
+    entry: CatalogEntry, root: Path | None = None, sequence: str | None = None
+) -> tuple[Path, str | None, dict[str, Any]] | None:
+    """(path, format, recorded options) of a prepared dataset (or one of its sequences), None if not prepared.
+
+    Without ``sequence``, an entry prepared only as sequences resolves to its only sequence; with several it is a
+    DatasetError listing them.
+    """
+    d = dataset_dir(entry, root, sequence)
+    if sequence is None and not _is_prepared_dir(d):
+        seqs = prepared_sequences(entry, root)
+        if len(seqs) == 1:
+            return locate(entry, root, seqs[0])
+        if len(seqs) > 1:
+            raise DatasetError(
+                f"'{entry.name}' holds {len(seqs)} prepared sequences",
+                field="sequence",
+                expected=", ".join(f"{entry.name}:{q}" for q in seqs),
+            )
     if (d / POINTER).is_file():
         try:
             rec = json.loads((d / POINTER).read_text())
             return Path(rec["path"]), rec.get("format"), dict(rec.get("options", {}))
         except (json.JSONDecodeError, KeyError) as exc:
-            raise DatasetError(f"invalid pointer: {exc}", file=d / POINTER, expected='{"path": ..., "format": ...}') from None
+            raise DatasetError(
+                f"invalid pointer: {exc}", file=d / POINTER, expected='{"path": ..., "format": ...}'
+            ) from None
     if d.is_dir() and any(d.iterdir()):
         opts = {}
         manifest = d / "manifest.json"
         if manifest.is_file():
-            opts = dict(json.loads(manifest.read_text()).get("catalog_options", {}))
+            try:
+                opts = dict(json.loads(manifest.read_text()).get("catalog_options", {}))
+            except (json.JSONDecodeError, AttributeError) as exc:
+                raise DatasetError(f"invalid manifest: {exc}", file=manifest, expected="a JSON object") from None
         return d, None, opts
     return None
 
 
-def _not_prepared(entry: CatalogEntry, root: Path | None) -> DatasetError:
+def _not_prepared(entry: CatalogEntry, root: Path | None, sequence: str | None = None) -> DatasetError:
     how = entry.how_to_get or f"`harness dataset prepare {entry.name} --from PATH`"
-    return DatasetError(f"dataset '{entry.name}' is not prepared (source: {entry.source})",
-                        file=dataset_dir(entry, root), hint=how)
+    label = f"{entry.name}:{sequence}" if sequence else entry.name
+    if sequence:
+        how = f"`harness dataset prepare {entry.name} --sequence {sequence} --from PATH`; " + how
+    return DatasetError(
+        f"dataset '{label}' is not prepared (source: {entry.source})",
+        file=dataset_dir(entry, root, sequence),
+        hint=how,
+    )
 
 
 def _looks_like_path(value: str | Path) -> bool:
@@ -190,7 +350,8 @@ def _looks_like_path(value: str | Path) -> bool:
 
 
 def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
-    """Open a catalog dataset by name or any supported layout by path.
+    """Open a catalog dataset by name (``'kitti'``, or ``'kitti:05'`` for one of its prepared sequences) or any
+    supported layout by path.
 
     Options: ``format`` (force a reader), ``crop`` (default: the entry's default crop), ``canopy_entry_s`` (SFU
     split, seconds from the first frame), ``progress`` (synthetic generation bar), ``root`` (data root override);
@@ -198,21 +359,26 @@ def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
     """
     crop = options.pop("crop", None)
     root = options.pop("root", None)
-    if not isinstance(name_or_path, Path) and name_or_path in CATALOG:
-        seq = _open_entry(CATALOG[name_or_path], Path(root) if root else None, options)
-        crop = CATALOG[name_or_path].default_crop if crop is None else crop
+    parsed = parse_name(name_or_path) if isinstance(name_or_path, str) else None
+    if parsed is not None:
+        entry, sequence = parsed
+        seq = _open_entry(entry, Path(root) if root else None, options, sequence)
+        crop = entry.default_crop if crop is None else crop
     elif _looks_like_path(name_or_path):
         fmt = options.pop("format", None)
         for key in ("progress", SPLIT_OPTION):
             options.pop(key, None)
         seq = open_path(Path(name_or_path), fmt, **options)
     else:
-        raise DatasetError(f"unknown dataset '{name_or_path}' and no such path", field="dataset",
-                           expected="a path or one of: " + ", ".join(CATALOG))
+        raise DatasetError(
+            f"unknown dataset '{name_or_path}' and no such path",
+            field="dataset",
+            expected="a path or one of: " + ", ".join(CATALOG),
+        )
     return seq.crop(crop) if crop not in (None, "none") else seq
 
 
-def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any]) -> Sequence:
+def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any], sequence: str | None) -> Sequence:
     progress = bool(options.pop("progress", False))
     split_s = options.pop(SPLIT_OPTION, None)
     if entry.format == "synthetic":
@@ -221,13 +387,19 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any])
         path = synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
         seq = open_path(path, "canonical", **options)
         return replace(seq, name=entry.name)
-    found = locate(entry, root)
+    if sequence is None and not _is_prepared_dir(dataset_dir(entry, root)):
+        only = prepared_sequences(entry, root)
+        sequence = only[0] if len(only) == 1 else None  # several: locate() lists them
+    found = locate(entry, root, sequence)
     if found is None:
-        raise _not_prepared(entry, root)
+        raise _not_prepared(entry, root, sequence)
     path, fmt, recorded = found
     if not path.exists():
-        raise DatasetError(f"the recorded copy of '{entry.name}' is gone", file=path,
-                           hint=f"prepare it again: harness dataset prepare {entry.name} --from PATH")
+        raise DatasetError(
+            f"the recorded copy of '{entry.name}' is gone",
+            file=path,
+            hint=f"prepare it again: harness dataset prepare {entry.name} --from PATH",
+        )
     split_s = split_s if split_s is not None else recorded.pop(SPLIT_OPTION, None)
     recorded.pop(SPLIT_OPTION, None)
     fmt = options.pop("format", None) or fmt
@@ -235,10 +407,14 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any])
     seq = open_path(path, fmt, **reader_opts)
     if _is_placeholder(seq.source_calibration) and entry.calibration:
         cal = shipped_calibration(entry.calibration)
-        log.warning("%s: using the calibration template calibrations/%s.yaml%s", entry.name, entry.calibration,
-                    " (user_supplied: replace it with your own)" if cal.user_supplied else "")
+        log.warning(
+            "%s: using the calibration template calibrations/%s.yaml%s",
+            entry.name,
+            entry.calibration,
+            " (user_supplied: replace it with your own)" if cal.user_supplied else "",
+        )
         seq = replace(seq, source_calibration=cal, calibration_after=None)
-    seq = replace(seq, name=entry.name)
+    seq = replace(seq, name=f"{entry.name}:{sequence}" if sequence else entry.name)
     if entry.split is not None:
         seq = _split(seq, entry, split_s)
     return seq
@@ -247,8 +423,10 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any])
 def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequence:
     if split_s is None:
         raise DatasetError(
-            f"'{entry.name}' is one part of a session split where the trail enters the canopy, but no split time is set",
-            field=SPLIT_OPTION, expected="seconds from the first frame",
+            f"'{entry.name}' is one part of a session split where the trail enters the canopy, "
+            "but no split time is set",
+            field=SPLIT_OPTION,
+            expected="seconds from the first frame",
             hint=f"pass {SPLIT_OPTION}=S or prepare with --split-s S",
         )
     split_s = float(split_s)
@@ -259,6 +437,7 @@ def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequenc
     return seq._select(seq.source_indices[keep])
 
 
-from harness.datasets.fetch import fetch_dataset  # noqa: E402  (re-exported; these import this module)
-from harness.datasets.info import dataset_info  # noqa: E402
-from harness.datasets.prepare import prepare_dataset  # noqa: E402
+# Re-exported here (they import this module, hence at the end).
+from harness.datasets.fetch import fetch_dataset  # noqa: E402, F401
+from harness.datasets.info import dataset_info  # noqa: E402, F401
+from harness.datasets.prepare import prepare_dataset  # noqa: E402, F401

@@ -58,8 +58,12 @@ def read_data_csv(path: Path) -> tuple[np.ndarray, list[str]]:
             try:
                 ns.append(int(row[0].strip()))
             except ValueError:
-                raise DatasetError(f"line {lineno}: '{row[0]}' is not an integer", file=path,
-                                   field="timestamp [ns]", expected="nanoseconds") from None
+                raise DatasetError(
+                    f"line {lineno}: '{row[0]}' is not an integer",
+                    file=path,
+                    field="timestamp [ns]",
+                    expected="nanoseconds",
+                ) from None
             names.append(row[1].strip())
     if not ns:
         raise DatasetError("no frames listed", file=path)
@@ -74,8 +78,11 @@ def read_euroc_groundtruth(path: Path) -> Trajectory:
             if not row or row[0].lstrip().startswith("#"):
                 continue
             if len(row) < 8:
-                raise DatasetError(f"line {lineno} has {len(row)} columns", file=path,
-                                   expected="timestamp_ns, p_RS_R x y z, q_RS w x y z, ...")
+                raise DatasetError(
+                    f"line {lineno} has {len(row)} columns",
+                    file=path,
+                    expected="timestamp_ns, p_RS_R x y z, q_RS w x y z, ...",
+                )
             try:
                 rows.append([int(row[0])] + [float(v) for v in row[1:8]])
             except ValueError:
@@ -112,7 +119,9 @@ def open_euroc(path: Path, **options: Any) -> Sequence:
     cal = resolve_calibration(opts.calibration)
     if cal is None:
         if not sensor.is_file():
-            raise DatasetError("sensor.yaml not found", file=sensor, expected="EuRoC camera sensor.yaml or calibration=")
+            raise DatasetError(
+                "sensor.yaml not found", file=sensor, expected="EuRoC camera sensor.yaml or calibration="
+            )
         cal = from_euroc_sensor_yaml(sensor, name=f"EuRoC {mav0.parent.name} {opts.camera}")
     gt = _ground_truth(mav0, opts.ground_truth, cal, sensor)
     source = ImageListSource(cam_dir, files, check_timestamps(ns_to_s(ns), cam_dir / "data.csv"))
@@ -133,6 +142,10 @@ def _ground_truth(mav0: Path, given: Path | None, cal: Calibration, sensor: Path
         return None
     T = cal.T_body_cam_matrix
     if T is None:
-        raise DatasetError("ground truth is in the body frame but the calibration has no T_body_cam", file=sensor,
-                           field="T_BS", expected="4x4 body-from-camera transform")
+        raise DatasetError(
+            "ground truth is in the body frame but the calibration has no T_body_cam",
+            file=sensor,
+            field="T_BS",
+            expected="4x4 body-from-camera transform",
+        )
     return body_to_camera(body, T)

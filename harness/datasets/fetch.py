@@ -49,14 +49,16 @@ def _open(url: str, offset: int, timeout_s: float):  # noqa: ANN202 - http.clien
         reason = getattr(exc, "reason", exc)
         host = urlparse(url).netloc
         raise NetworkError(
-            f"cannot reach {host} within {timeout_s:g} s: {reason}", file=url,
+            f"cannot reach {host} within {timeout_s:g} s: {reason}",
+            file=url,
             hint=f"check the network, or download the file yourself and run `harness dataset prepare`, "
             f"or set {MIRROR_ENV} to a mirror",
         ) from None
 
 
-def download(url: str, dest: Path, sha256: str | None = None, progress: Progress | None = None,
-             timeout_s: float = 10.0) -> Path:
+def download(
+    url: str, dest: Path, sha256: str | None = None, progress: Progress | None = None, timeout_s: float = 10.0
+) -> Path:
     """Download ``url`` to ``dest`` (resuming ``dest.part`` with an HTTP Range request), verify its sha256."""
     dest.parent.mkdir(parents=True, exist_ok=True)
     if dest.is_file() and (sha256 is None or sha256_file(dest) == sha256):
@@ -77,8 +79,11 @@ def download(url: str, dest: Path, sha256: str | None = None, progress: Progress
                     try:
                         block = resp.read(CHUNK)
                     except (socket.timeout, TimeoutError, OSError, http.client.HTTPException) as exc:
-                        raise NetworkError(f"download interrupted after {done} bytes: {exc}", file=url,
-                                           hint="run the same command again to resume") from None
+                        raise NetworkError(
+                            f"download interrupted after {done} bytes: {exc}",
+                            file=url,
+                            hint="run the same command again to resume",
+                        ) from None
                     if not block:
                         break
                     fh.write(block)
@@ -86,13 +91,21 @@ def download(url: str, dest: Path, sha256: str | None = None, progress: Progress
                     if progress:
                         progress(done, total)
             if total is not None and done < total:
-                raise NetworkError(f"download ended after {done} of {total} bytes", file=url,
-                                   hint="run the same command again to resume")
+                raise NetworkError(
+                    f"download ended after {done} of {total} bytes",
+                    file=url,
+                    hint="run the same command again to resume",
+                )
     digest = sha256_file(part)
     if sha256 is not None and digest != sha256.lower():
         part.unlink()
-        raise NetworkError(f"checksum mismatch: got sha256 {digest}", file=url, field="sha256",
-                           expected=sha256.lower(), hint="the partial file was removed; fetch again")
+        raise NetworkError(
+            f"checksum mismatch: got sha256 {digest}",
+            file=url,
+            field="sha256",
+            expected=sha256.lower(),
+            hint="the partial file was removed; fetch again",
+        )
     part.replace(dest)
     (dest.with_name(dest.name + ".sha256")).write_text(f"{digest}  {dest.name}\n")
     if sha256 is None:
@@ -109,8 +122,15 @@ def resolve_url(entry: CatalogEntry) -> str:
     return entry.url
 
 
-def fetch_dataset(name: str | CatalogEntry, progress: Progress | None = None, *, timeout_s: float = 10.0,
-                  root: Path | None = None, prepare: bool = True, prepare_progress: Progress | None = None) -> Path:
+def fetch_dataset(
+    name: str | CatalogEntry,
+    progress: Progress | None = None,
+    *,
+    timeout_s: float = 10.0,
+    root: Path | None = None,
+    prepare: bool = True,
+    prepare_progress: Progress | None = None,
+) -> Path:
     """Download a catalog dataset (resumable, checksummed) and prepare it; return the prepared (or downloaded) path."""
     from harness.settings import data_root
 

@@ -34,8 +34,9 @@ def _open_canonical(path: Path, **options: Any) -> Sequence:
     opts = parse_options(CanonicalOptions, options, "canonical")
     seq = canonical.read_canonical(path)
     if opts.calibration is not None:
-        from harness.datasets._common import resolve_calibration
         from dataclasses import replace
+
+        from harness.datasets._common import resolve_calibration
 
         seq = replace(seq, source_calibration=resolve_calibration(opts.calibration))
     return seq
@@ -44,22 +45,57 @@ def _open_canonical(path: Path, **options: Any) -> Sequence:
 FORMATS: dict[str, Format] = {
     f.name: f
     for f in (
-        Format("canonical", "the harness's own layout", "images/ + times.txt + calibration.yaml",
-               lambda p: p.is_dir() and canonical.is_canonical(p), _open_canonical),
-        Format("euroc", "EuRoC MAV / ASL", "mav0/cam0/{data.csv, data/<ns>.png, sensor.yaml}", euroc.detect,
-               euroc.open_euroc),
-        Format("kitti", "KITTI odometry sequence", "image_0/%06d.png + times.txt + calib.txt", kitti.detect,
-               kitti.open_kitti),
-        Format("tum_mono", "TUM monoVO sequence", "images.zip or images/ + times.txt + camera.txt", tum_mono.detect,
-               tum_mono.open_tum_mono),
-        Format("tum_rgbd", "TUM RGB-D sequence", "rgb.txt + rgb/ (+ groundtruth.txt)", tum_rgbd.detect,
-               tum_rgbd.open_tum_rgbd),
+        Format(
+            "canonical",
+            "the harness's own layout",
+            "images/ + times.txt + calibration.yaml",
+            lambda p: p.is_dir() and canonical.is_canonical(p),
+            _open_canonical,
+        ),
+        Format(
+            "euroc",
+            "EuRoC MAV / ASL",
+            "mav0/cam0/{data.csv, data/<ns>.png, sensor.yaml}",
+            euroc.detect,
+            euroc.open_euroc,
+        ),
+        Format(
+            "kitti",
+            "KITTI odometry sequence",
+            "image_0/%06d.png + times.txt + calib.txt",
+            kitti.detect,
+            kitti.open_kitti,
+        ),
+        Format(
+            "tum_mono",
+            "TUM monoVO sequence",
+            "images.zip or images/ + times.txt + camera.txt",
+            tum_mono.detect,
+            tum_mono.open_tum_mono,
+        ),
+        Format(
+            "tum_rgbd",
+            "TUM RGB-D sequence",
+            "rgb.txt + rgb/ (+ groundtruth.txt)",
+            tum_rgbd.detect,
+            tum_rgbd.open_tum_rgbd,
+        ),
         Format("sfu", "SFU Mountain session", "<ns>.jpg folder + *navsat*.csv", sfu.detect, sfu.open_sfu),
-        Format("rosbag", "ROS1 .bag or ROS2 bag folder", "x.bag | folder with metadata.yaml", rosbag.detect,
-               rosbag.open_rosbag),
+        Format(
+            "rosbag",
+            "ROS1 .bag or ROS2 bag folder",
+            "x.bag | folder with metadata.yaml",
+            rosbag.detect,
+            rosbag.open_rosbag,
+        ),
         Format("video", "video file (FFmpeg via OpenCV)", "x.mp4 / .avi / .mkv / ...", video.detect, video.open_video),
-        Format("image_folder", "folder of images", "*.png / *.jpg (+ times file, ns names or fps)",
-               image_folder.detect, image_folder.open_folder),
+        Format(
+            "image_folder",
+            "folder of images",
+            "*.png / *.jpg (+ times file, ns names or fps)",
+            image_folder.detect,
+            image_folder.open_folder,
+        ),
     )
 }
 
@@ -73,6 +109,11 @@ def detect_format(path: str | Path) -> str:
         if fmt.detect(path):
             return fmt.name
     layouts = "; ".join(f"{f.name}: {f.layout}" for f in FORMATS.values())
+    videos = sorted(p.name for p in path.iterdir() if video.detect(p)) if path.is_dir() else []
+    if videos:
+        shown = ", ".join(videos[:5]) + (", ..." if len(videos) > 5 else "")
+        raise DatasetError(f"folder holds {len(videos)} videos ({shown}); open one video at a time", file=path,
+                           expected="the path of one video file")
     raise DatasetError("layout not recognised", file=path, expected=layouts)
 
 

@@ -74,7 +74,9 @@ def open_folder(path: Path, **options: Any) -> Sequence:
     t = folder_timestamps(path, files, opts.times, opts.fps)
     if len(t) != len(files):
         raise DatasetError(
-            f"{len(files)} images but {len(t)} timestamps", file=opts.times or path, field="timestamps",
+            f"{len(files)} images but {len(t)} timestamps",
+            file=opts.times or path,
+            field="timestamps",
             expected="one timestamp per image",
         )
     cal = resolve_calibration(opts.calibration)

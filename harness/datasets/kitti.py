@@ -30,8 +30,11 @@ class KittiOptions(ReaderOptions):
 
 
 def detect(path: Path) -> bool:
-    return path.is_dir() and (path / "calib.txt").is_file() and (path / "times.txt").is_file() and any(
-        (path / f"image_{i}").is_dir() for i in range(4)
+    return (
+        path.is_dir()
+        and (path / "calib.txt").is_file()
+        and (path / "times.txt").is_file()
+        and any((path / f"image_{i}").is_dir() for i in range(4))
     )
 
 
@@ -44,8 +47,9 @@ def read_kitti_poses(path: Path, timestamps_s: np.ndarray) -> Trajectory:
     if arr.shape[1] != 12:
         raise DatasetError(f"lines have {arr.shape[1]} numbers", file=path, expected="12 (row-major 3x4 [R|t])")
     if len(arr) != len(timestamps_s):
-        raise DatasetError(f"{len(arr)} poses but {len(timestamps_s)} frames in times.txt", file=path,
-                           expected="one pose per frame")
+        raise DatasetError(
+            f"{len(arr)} poses but {len(timestamps_s)} frames in times.txt", file=path, expected="one pose per frame"
+        )
     m = np.tile(np.eye(4), (len(arr), 1, 1))
     m[:, :3, :] = arr.reshape(-1, 3, 4)
     return Trajectory.from_matrices(timestamps_s, m)
@@ -66,13 +70,17 @@ def open_kitti(path: Path, **options: Any) -> Sequence:
         raise DatasetError("no images found", file=img_dir, expected="%06d.png")
     t = read_times_file(path / "times.txt")
     if len(t) != len(files):
-        raise DatasetError(f"{len(t)} timestamps but {len(files)} images in {opts.camera}", file=path / "times.txt",
-                           expected="one line per image")
+        raise DatasetError(
+            f"{len(t)} timestamps but {len(files)} images in {opts.camera}",
+            file=path / "times.txt",
+            expected="one line per image",
+        )
     cal = resolve_calibration(opts.calibration)
     if cal is None:
         w, h = image_size(files[0])
-        cal = from_kitti_calib(path / "calib.txt", w, h, camera="P" + opts.camera[-1],
-                               name=f"KITTI {path.name} {opts.camera}")
+        cal = from_kitti_calib(
+            path / "calib.txt", w, h, camera="P" + opts.camera[-1], name=f"KITTI {path.name} {opts.camera}"
+        )
     poses = opts.poses or _find_poses(path)
     gt = read_kitti_poses(poses, t) if poses is not None else None
     return Sequence(ImageListSource(img_dir, files, t), cal, name=f"kitti_{path.name}", ground_truth=gt)

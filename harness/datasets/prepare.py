@@ -21,6 +21,7 @@ from harness.datasets.catalog import (
     CatalogEntry,
     dataset_dir,
     get_entry,
+    prepared_sequences,
     shipped_calibration,
 )
 from harness.datasets.formats import detect_format, open_path
@@ -71,6 +72,8 @@ def prepare_dataset(
     calibration: str | Path | Calibration | None = None,
     split_s: float | None = None,
     overwrite: bool = False,
+    skip_unreadable: bool = False,
+    sequence: str | None = None,
     root: Path | None = None,
     **reader_options: Any,
 ) -> Path:
@@ -79,7 +82,9 @@ def prepare_dataset(
     By default every frame is written into the canonical layout (PNG, times.txt, calibration.yaml, ground truth,
     GPS, manifest.json) under ``data_root()/<storage>``; ``link=True`` records a pointer to ``from_path`` instead.
     Archives (.zip, .tar, .tgz) are extracted first. ``split_s`` records the SFU canopy-entry time (seconds from
-    the first frame). ``progress(done, total)`` is called per frame.
+    the first frame). ``skip_unreadable`` drops frames that fail to decode (counted in manifest.json) instead of
+    failing. ``sequence`` prepares one of several sequences of the entry (opened as ``NAME:SEQUENCE``).
+    ``progress(done, total)`` is called per archive member while extracting, then per frame.
     """
     entry = get_entry(name)
     if entry.format == "synthetic":
@@ -91,12 +96,22 @@ def prepare_dataset(
     src = Path(from_path).expanduser().resolve()
     if not src.exists():
         raise DatasetError("path not found", file=src, hint=entry.how_to_get)
-    out = dataset_dir(entry, root)
+    out = dataset_dir(entry, root, sequence)
+    label = f"{entry.name}:{sequence}" if sequence else entry.name
+    if sequence is None and prepared_sequences(entry, root):
+        raise DatasetError(
+            f"'{entry.name}' already holds prepared sequences",
+            field="sequence",
+            expected=", ".join(prepared_sequences(entry, root)),
+            hint="pass --sequence NAME",
+        )
     if out.exists() and any(out.iterdir()):
         if not overwrite:
-            raise DatasetError(f"dataset '{entry.name}' is already prepared", file=out, hint="pass overwrite=True (--overwrite)")
-        shutil.rmtree(out)
-    if is_archive(src) and entry.format != "video" and not (entry.format is None and detect_format(src) == "video"):
+            raise DatasetError(
+                f"dataset '{label}' is already prepared", file=out, hint="pass overwrite=True (--overwrite)"
+            )
+        # the old copy is replaced only once the new one is complete (see _write_canonical / _write_pointer)
+    if is_archive(src):  # (no video suffix is an archive suffix)
         src = extract_archive(src, out.parent / f".{out.name}.source", progress)
     fmt = entry.format if entry.format is not None else detect_format(src)
     options = {**entry.reader_options, **reader_options}
@@ -104,7 +119,7 @@ def prepare_dataset(
     if cal is not None:
         options["calibration"] = cal
     seq = open_path(src, fmt, **options)
-    seq = _with_template_calibration(seq, entry)
+    seq = _with_template_calibration(seq, entry).allow_unreadable(skip_unreadable)
     catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
     if link:
         return _write_pointer(out, src, fmt, options, catalog_options, seq)
@@ -123,28 +138,47 @@ def _with_template_calibration(seq: Sequence, entry: CatalogEntry) -> Sequence:
     cal = seq.source_calibration
     if cal.user_supplied and cal.name.startswith("placeholder") and entry.calibration:
         template = shipped_calibration(entry.calibration)
-        log.warning("%s: no calibration given; using calibrations/%s.yaml%s", entry.name, entry.calibration,
-                    " (a user_supplied template: pass --calibration FILE)" if template.user_supplied else "")
+        log.warning(
+            "%s: no calibration given; using calibrations/%s.yaml%s",
+            entry.name,
+            entry.calibration,
+            " (a user_supplied template: pass --calibration FILE)" if template.user_supplied else "",
+        )
         return replace(seq, source_calibration=template)
     return seq
 
 
-def _write_pointer(out: Path, src: Path, fmt: str, options: dict[str, Any], catalog_options: dict[str, Any],
-                   seq: Sequence) -> Path:
+def _write_pointer(
+    out: Path, src: Path, fmt: str, options: dict[str, Any], catalog_options: dict[str, Any], seq: Sequence
+) -> Path:
+    if out.exists():
+        shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
     opts = {k: (str(v) if isinstance(v, Path) else v) for k, v in options.items() if k != "calibration"}
     if "calibration" in options:
         seq.source_calibration.save(out / canonical.CALIBRATION)
         opts["calibration"] = str(out / canonical.CALIBRATION)
     opts.update(catalog_options)
-    record = {"path": str(src), "format": fmt, "options": opts, "frames": len(seq),
-              "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    record = {
+        "path": str(src),
+        "format": fmt,
+        "options": opts,
+        "frames": len(seq),
+        "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
     (out / POINTER).write_text(json.dumps(record, indent=2) + "\n")
     return out
 
 
-def _write_canonical(out: Path, seq: Sequence, entry: CatalogEntry, src: Path, fmt: str,
-                     catalog_options: dict[str, Any], progress: Progress | None) -> Path:
+def _write_canonical(
+    out: Path,
+    seq: Sequence,
+    entry: CatalogEntry,
+    src: Path,
+    fmt: str,
+    catalog_options: dict[str, Any],
+    progress: Progress | None,
+) -> Path:
     """Write every frame to a temporary folder, then rename it into place (no half dataset on a crash)."""
     tmp = out.parent / f".{out.name}.tmp"
     if tmp.exists():
@@ -157,12 +191,19 @@ def _write_canonical(out: Path, seq: Sequence, entry: CatalogEntry, src: Path, f
                 writer.write(frame.timestamp_s, frame.image)
                 if progress:
                     progress(k, total)
-            writer.write_manifest({
-                "dataset": entry.name, "source": str(src), "format": fmt, "frames": total - stats.get("skipped", 0),
-                "skipped_unreadable": stats.get("skipped", 0), "catalog_options": catalog_options,
-                "calibration_user_supplied": seq.calibration.user_supplied,
-                "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            })
+            writer.write_manifest(
+                {
+                    "dataset": entry.name,
+                    "sequence": out.name if out.parent.name == entry.folder else None,
+                    "source": str(src),
+                    "format": fmt,
+                    "frames": total - stats.get("skipped", 0),
+                    "skipped_unreadable": stats.get("skipped", 0),
+                    "catalog_options": catalog_options,
+                    "calibration_user_supplied": seq.calibration.user_supplied,
+                    "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                }
+            )
         if seq.ground_truth is not None:
             from harness.traj.io import write_tum
 
@@ -172,8 +213,13 @@ def _write_canonical(out: Path, seq: Sequence, entry: CatalogEntry, src: Path, f
 
             write_gps_csv(tmp / canonical.GPS, seq.gps)
         for key, path in seq.extras.items():
-            if key != "times" and path.is_file():
-                shutil.copy2(path, tmp / path.name)
+            name = canonical.EXTRAS.get(key)
+            if name is None or not path.is_file():
+                continue
+            if key == "exposure_times" and stats.get("skipped"):
+                log.warning("%s: %d frames skipped; per-frame exposures not kept", entry.name, stats["skipped"])
+                continue
+            shutil.copy2(path, tmp / name)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

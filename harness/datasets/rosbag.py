@@ -9,6 +9,7 @@ on the image's namespace becomes the calibration when none is given.
 from __future__ import annotations
 
 import logging
+import struct
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, Literal
@@ -68,13 +69,39 @@ def _stamp_s(msg: Any) -> float:
     return float(st.sec) + float(st.nanosec) * 1e-9
 
 
+def _raw_header_stamp_s(raw: bytes | memoryview, is_ros2: bool, deserialize: Any) -> float:
+    """The header stamp of an Image / CompressedImage read from the first bytes, without decoding the pixels.
+
+    ROS1: ``uint32 seq, uint32 sec, uint32 nsec`` (little endian). ROS2 CDR: a 4-byte encapsulation header
+    (byte 1 = 1 for little endian), then ``int32 sec, uint32 nanosec``. Anything unexpected falls back to a full
+    deserialisation.
+    """
+    buf = bytes(raw[:12])
+    if len(buf) == 12:
+        if not is_ros2:
+            sec, nsec = struct.unpack_from("<II", buf, 4)
+            return float(sec) + nsec * 1e-9
+        if buf[0] == 0 and buf[1] in (0, 1):
+            sec, nsec = struct.unpack_from("<iI" if buf[1] == 1 else ">iI", buf, 4)
+            return float(sec) + nsec * 1e-9
+    return _stamp_s(deserialize())
+
+
 _ENCODINGS = {  # encoding -> (dtype, channels, cv2 conversion to grey/BGR or None)
-    "mono8": (np.uint8, 1, None), "8uc1": (np.uint8, 1, None), "mono16": (np.uint16, 1, None),
-    "16uc1": (np.uint16, 1, None), "bgr8": (np.uint8, 3, None), "8uc3": (np.uint8, 3, None),
-    "rgb8": (np.uint8, 3, cv2.COLOR_RGB2BGR), "bgra8": (np.uint8, 4, cv2.COLOR_BGRA2BGR),
-    "rgba8": (np.uint8, 4, cv2.COLOR_RGBA2BGR), "bayer_rggb8": (np.uint8, 1, cv2.COLOR_BayerBG2BGR),
-    "bayer_bggr8": (np.uint8, 1, cv2.COLOR_BayerRG2BGR), "bayer_gbrg8": (np.uint8, 1, cv2.COLOR_BayerGR2BGR),
-    "bayer_grbg8": (np.uint8, 1, cv2.COLOR_BayerGB2BGR), "yuv422": (np.uint8, 2, cv2.COLOR_YUV2BGR_UYVY),
+    "mono8": (np.uint8, 1, None),
+    "8uc1": (np.uint8, 1, None),
+    "mono16": (np.uint16, 1, None),
+    "16uc1": (np.uint16, 1, None),
+    "bgr8": (np.uint8, 3, None),
+    "8uc3": (np.uint8, 3, None),
+    "rgb8": (np.uint8, 3, cv2.COLOR_RGB2BGR),
+    "bgra8": (np.uint8, 4, cv2.COLOR_BGRA2BGR),
+    "rgba8": (np.uint8, 4, cv2.COLOR_RGBA2BGR),
+    "bayer_rggb8": (np.uint8, 1, cv2.COLOR_BayerBG2BGR),
+    "bayer_bggr8": (np.uint8, 1, cv2.COLOR_BayerRG2BGR),
+    "bayer_gbrg8": (np.uint8, 1, cv2.COLOR_BayerGR2BGR),
+    "bayer_grbg8": (np.uint8, 1, cv2.COLOR_BayerGB2BGR),
+    "yuv422": (np.uint8, 2, cv2.COLOR_YUV2BGR_UYVY),
 }
 
 
@@ -110,12 +137,20 @@ def _pick_topic(path: Path, connections: list, topic: str | None) -> str:
             images[c.topic] = images.get(c.topic, 0) + c.msgcount
     if not images:
         found = ", ".join(sorted({f"{c.topic} ({c.msgtype})" for c in connections})) or "none"
-        raise DatasetError("no image topic in the bag", file=path, field="topic",
-                           expected=f"a sensor_msgs Image or CompressedImage topic; topics: {found}")
+        raise DatasetError(
+            "no image topic in the bag",
+            file=path,
+            field="topic",
+            expected=f"a sensor_msgs Image or CompressedImage topic; topics: {found}",
+        )
     if topic is not None:
         if topic not in images:
-            raise DatasetError(f"topic '{topic}' is not an image topic of the bag", file=path, field="topic",
-                               expected=", ".join(sorted(images)))
+            raise DatasetError(
+                f"topic '{topic}' is not an image topic of the bag",
+                file=path,
+                field="topic",
+                expected=", ".join(sorted(images)),
+            )
         return topic
     chosen = max(sorted(images), key=lambda k: images[k])
     if len(images) > 1:
@@ -130,7 +165,9 @@ class RosbagSource(FrameSource):
         self.path = path
         paths = bag_paths(path)
         if paths is None:
-            raise DatasetError("not a rosbag", file=path, expected="a .bag file or a ROS2 bag folder with metadata.yaml")
+            raise DatasetError(
+                "not a rosbag", file=path, expected="a .bag file or a ROS2 bag folder with metadata.yaml"
+            )
         self.paths = paths
         stamps: list[float] = []
         try:
@@ -142,7 +179,8 @@ class RosbagSource(FrameSource):
                     if timestamps == "record":
                         stamps.append(record_ns * 1e-9)
                     else:
-                        stamps.append(_stamp_s(reader.deserialize(raw, conn.msgtype)))
+                        decode = lambda raw=raw, typ=conn.msgtype: reader.deserialize(raw, typ)  # noqa: E731
+                        stamps.append(_raw_header_stamp_s(raw, reader.is2, decode))
                 self.camera_info = self._camera_info(reader)
         except DatasetError:
             raise
@@ -150,9 +188,13 @@ class RosbagSource(FrameSource):
             raise DatasetError(f"cannot read the bag: {exc}", file=path) from None
         t = np.asarray(stamps)
         if timestamps == "header" and len(t) > 1 and np.all(t == t[0]):
-            raise DatasetError(f"every header stamp on {self.topic} is {t[0]:.9f} s (unset)", file=path,
-                               field=f"{self.topic} header.stamp", expected="camera timestamps",
-                               hint="pass timestamps='record' to use the bag's record times")
+            raise DatasetError(
+                f"every header stamp on {self.topic} is {t[0]:.9f} s (unset)",
+                file=path,
+                field=f"{self.topic} header.stamp",
+                expected="camera timestamps",
+                hint="pass timestamps='record' to use the bag's record times",
+            )
         self._t = check_timestamps(t, path, field_name=f"{self.topic} {timestamps} time")
 
     def _camera_info(self, reader: Any) -> Any:
@@ -191,10 +233,11 @@ class RosbagSource(FrameSource):
 
 def calibration_from_camera_info(msg: Any, name: str) -> Calibration | None:
     """sensor_msgs/CameraInfo (plumb_bob / equidistant) -> Calibration; None if it holds no intrinsics."""
-    K = np.asarray(msg.k, dtype=float).reshape(3, 3)
+    k_field = msg.k if hasattr(msg, "k") else msg.K  # ROS2 names the fields k/d, ROS1 K/D
+    K = np.asarray(k_field, dtype=float).reshape(3, 3)
     if K[0, 0] <= 0 or msg.width <= 0:
         return None
-    d = [float(v) for v in msg.d]
+    d = [float(v) for v in (msg.d if hasattr(msg, "d") else msg.D)]
     model = msg.distortion_model
     if not any(d):
         dist, d = DistortionModel.none, []
@@ -205,8 +248,17 @@ def calibration_from_camera_info(msg: Any, name: str) -> Calibration | None:
     else:
         log.warning("CameraInfo distortion model '%s' with %d coefficients is not supported", model, len(d))
         return None
-    return Calibration(name=name, width=int(msg.width), height=int(msg.height), fx=K[0, 0], fy=K[1, 1],
-                       cx=K[0, 2], cy=K[1, 2], distortion=dist, distortion_coeffs=d)
+    return Calibration(
+        name=name,
+        width=int(msg.width),
+        height=int(msg.height),
+        fx=K[0, 0],
+        fy=K[1, 1],
+        cx=K[0, 2],
+        cy=K[1, 2],
+        distortion=dist,
+        distortion_coeffs=d,
+    )
 
 
 def read_navsat(paths: list[Path], path: Path, topic: str | None) -> GpsFixes | None:

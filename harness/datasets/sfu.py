@@ -122,8 +122,11 @@ def open_sfu(path: Path, **options: Any) -> Sequence:
     opts = parse_options(SfuOptions, options, FORMAT)
     folder = find_image_folder(path, opts.camera)
     if folder is None:
-        raise DatasetError("no folder of JPEGs named by nanosecond timestamps", file=path / (opts.camera or DEFAULT_CAMERA),
-                           expected="<ns>.jpg files")
+        raise DatasetError(
+            "no folder of JPEGs named by nanosecond timestamps",
+            file=path / (opts.camera or DEFAULT_CAMERA),
+            expected="<ns>.jpg files",
+        )
     files = list_images(folder)
     gps_file = opts.gps or find_navsat_csv(path)
     gps = read_navsat_csv(gps_file) if gps_file is not None else None

@@ -13,8 +13,14 @@ import cv2
 import numpy as np
 
 from harness.calibration_io import from_dso_camera_txt
-from harness.datasets._common import IMAGE_SUFFIXES, ReaderOptions, list_images, parse_options, read_times_file
-from harness.datasets._common import resolve_calibration
+from harness.datasets._common import (
+    IMAGE_SUFFIXES,
+    ReaderOptions,
+    list_images,
+    parse_options,
+    read_times_file,
+    resolve_calibration,
+)
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
@@ -42,8 +48,11 @@ class ZipImageSource(FrameSource):
         self.path = path
         try:
             with zipfile.ZipFile(path) as zf:
-                names = [i.filename for i in zf.infolist()
-                         if not i.is_dir() and Path(i.filename).suffix.lower() in IMAGE_SUFFIXES]
+                names = [
+                    i.filename
+                    for i in zf.infolist()
+                    if not i.is_dir() and Path(i.filename).suffix.lower() in IMAGE_SUFFIXES
+                ]
         except (zipfile.BadZipFile, OSError) as exc:
             raise DatasetError(f"cannot open zip archive: {exc}", file=path) from None
         if not names:
@@ -78,19 +87,26 @@ def open_tum_mono(path: Path, **options: Any) -> Sequence:
     if (path / "images").is_dir():
         files = list_images(path / "images")
         if len(files) != len(t):
-            raise DatasetError(f"{len(files)} images but {len(t)} timestamps", file=path / "times.txt",
-                               expected="one line per image")
+            raise DatasetError(
+                f"{len(files)} images but {len(t)} timestamps", file=path / "times.txt", expected="one line per image"
+            )
         source: FrameSource = ImageListSource(path / "images", files, t)
     else:
         source = ZipImageSource(path / "images.zip")
         if len(source.names) != len(t):
-            raise DatasetError(f"{len(source.names)} images in images.zip but {len(t)} timestamps",
-                               file=path / "times.txt", expected="one line per image")
+            raise DatasetError(
+                f"{len(source.names)} images in images.zip but {len(t)} timestamps",
+                file=path / "times.txt",
+                expected="one line per image",
+            )
         source._t = check_timestamps(t, path / "times.txt")
     fps = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else None
-    cal = resolve_calibration(opts.calibration) or from_dso_camera_txt(path / "camera.txt", fps=fps,
-                                                                       name=f"TUM monoVO {path.name}")
+    cal = resolve_calibration(opts.calibration) or from_dso_camera_txt(
+        path / "camera.txt", fps=fps, name=f"TUM monoVO {path.name}"
+    )
     extras = {"camera_txt": path / "camera.txt", "times": path / "times.txt"}
+    if any(len(line.split()) >= 3 for line in (path / "times.txt").read_text().splitlines()[:1]):
+        extras["exposure_times"] = path / "times.txt"  # id t exposure_ms, as DSO reads it
     for key, name in (("pcalib", "pcalib.txt"), ("vignette", "vignette.png")):
         if (path / name).is_file():
             extras[key] = path / name

@@ -10,10 +10,15 @@ from typing import Any
 import numpy as np
 
 from harness.calibration import Calibration
-from harness.datasets._common import ReaderOptions, parse_options, read_tum_arrays, resolve_calibration
+from harness.datasets._common import (
+    ReaderOptions,
+    parse_options,
+    placeholder_calibration,
+    read_tum_arrays,
+    resolve_calibration,
+)
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
-from harness.datasets._common import placeholder_calibration
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import DatasetError
 from harness.traj.trajectory import Trajectory
@@ -46,8 +51,9 @@ def read_image_list(path: Path) -> tuple[np.ndarray, list[str]]:
         try:
             t.append(float(parts[0]))
         except ValueError:
-            raise DatasetError(f"line {lineno}: '{parts[0]}' is not a timestamp", file=path, field="timestamp",
-                               expected="seconds") from None
+            raise DatasetError(
+                f"line {lineno}: '{parts[0]}' is not a timestamp", file=path, field="timestamp", expected="seconds"
+            ) from None
         names.append(parts[1])
     return np.asarray(t), names
 

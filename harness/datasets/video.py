@@ -1,12 +1,16 @@
 """Video files read with OpenCV; timestamps are the container's presentation times (CAP_PROP_POS_MSEC).
 
-A first pass grabs every frame (no retrieval, nothing kept) to collect the presentation times; frames are then
+A first pass grabs every frame (no retrieval, nothing kept) to collect the presentation times (cached under
+``cache_root()/video_scans`` per file path, size and mtime, so a long video is scanned once); frames are then
 decoded lazily in a second, sequential pass. A file OpenCV cannot open or that holds no frame is a DatasetError.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
+import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -22,12 +26,15 @@ from harness.errors import DatasetError, FrameReadError
 log = logging.getLogger(__name__)
 
 FORMAT = "video"
+SCAN_VERSION = 1
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".m4v", ".webm", ".mpg", ".mpeg", ".wmv", ".flv", ".ts", ".h264")
 
 
 class VideoOptions(ReaderOptions):
     fps: float | None = Field(None, gt=0)
     """Ignore the container's presentation times and use t = index / fps (for streams without usable times)."""
+    cache: bool = True
+    """Reuse the timestamp pass from harness.settings.cache_root()/video_scans (keyed by path, size, mtime)."""
 
 
 def detect(path: Path) -> bool:
@@ -48,29 +55,81 @@ def _open_capture(path: Path) -> cv2.VideoCapture:
     return cap
 
 
+def _scan(path: Path) -> dict[str, Any]:
+    """The timestamp pass: grab() every frame (decoded, never retrieved or kept) and read its presentation time."""
+    cap = _open_capture(path)
+    try:
+        scan: dict[str, Any] = {
+            "width": int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)),
+            "height": int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)),
+            "fps": float(cap.get(cv2.CAP_PROP_FPS)) or None,
+            "frame_count": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)),
+        }
+        pts_ms = []
+        while cap.grab():
+            pts_ms.append(cap.get(cv2.CAP_PROP_POS_MSEC))
+    finally:
+        cap.release()
+    scan["pts_ms"] = pts_ms
+    return scan
+
+
+def _scan_cache_file(path: Path) -> Path:
+    """Cache entry keyed by the file's absolute path, size and modification time (any change invalidates it)."""
+    from harness.settings import cache_root
+
+    st = path.stat()
+    key = hashlib.sha256(f"{path.resolve()}|{st.st_size}|{st.st_mtime_ns}|{SCAN_VERSION}".encode()).hexdigest()
+    return cache_root() / "video_scans" / f"{key[:32]}.json"
+
+
+def _load_scan(path: Path) -> dict[str, Any] | None:
+    try:
+        f = _scan_cache_file(path)
+        return json.loads(f.read_text()) if f.is_file() else None
+    except (OSError, ValueError):
+        return None
+
+
+def _save_scan(path: Path, scan: dict[str, Any]) -> None:
+    """Best effort: a read-only cache only costs the next open a new timestamp pass."""
+    if not scan["pts_ms"]:
+        return
+    try:
+        f = _scan_cache_file(path)
+        f.parent.mkdir(parents=True, exist_ok=True)
+        tmp = f.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({**scan, "source": str(path)}))
+        tmp.replace(f)
+    except OSError as exc:
+        log.info("cannot cache the timestamp pass of %s: %s", path, exc)
+
+
 class VideoSource(FrameSource):
     """Frames of one video file, decoded on demand in a sequential pass."""
 
-    def __init__(self, path: Path, fps: float | None = None):
+    def __init__(self, path: Path, fps: float | None = None, cache: bool = True):
         self.path = path
-        cap = _open_capture(path)
-        try:
-            self.width = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH))
-            self.height = int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
-            self.container_fps = float(cap.get(cv2.CAP_PROP_FPS)) or None
-            self.container_frame_count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-            pts_ms = []
-            while cap.grab():
-                pts_ms.append(cap.get(cv2.CAP_PROP_POS_MSEC))
-        finally:
-            cap.release()
+        scan = _load_scan(path) if cache else None
+        if scan is None:
+            scan = _scan(path)
+            if cache:
+                _save_scan(path, scan)
+        self.width, self.height = scan["width"], scan["height"]
+        self.container_fps, self.container_frame_count = scan["fps"], scan["frame_count"]
+        pts_ms = scan["pts_ms"]
         if not pts_ms:
             raise DatasetError("video holds no decodable frame: corrupt or empty stream", file=path)
         if self.container_frame_count > len(pts_ms) + max(2, len(pts_ms) // 20):
             # the count is exact for indexed containers (avi, mp4) and estimated (duration x fps) for others
-            log.warning("%s: the stream ends after %d frames but the container announces %d: the file may be "
-                        "truncated or corrupt from frame %d on", path, len(pts_ms), self.container_frame_count,
-                        len(pts_ms))
+            log.warning(
+                "%s: the stream ends after %d frames but the container announces %d: the file may be "
+                "truncated or corrupt from frame %d on",
+                path,
+                len(pts_ms),
+                self.container_frame_count,
+                len(pts_ms),
+            )
         if fps is not None:
             t = np.arange(len(pts_ms), dtype=np.float64) / fps
         else:
@@ -93,8 +152,11 @@ class VideoSource(FrameSource):
                     ok = cap.grab()
                     pos += 1
                 if not ok:
-                    yield int(i), FrameReadError(
-                        f"frame {int(i)} could not be grabbed (stream ended or is corrupt)", file=self.path
+                    yield (
+                        int(i),
+                        FrameReadError(
+                            f"frame {int(i)} could not be grabbed (stream ended or is corrupt)", file=self.path
+                        ),
                     )
                     continue
                 ok, img = cap.retrieve()
@@ -108,7 +170,7 @@ class VideoSource(FrameSource):
 
 def open_video(path: Path, **options: Any) -> Sequence:
     opts = parse_options(VideoOptions, options, FORMAT)
-    source = VideoSource(path, fps=opts.fps)
+    source = VideoSource(path, fps=opts.fps, cache=opts.cache)
     cal = resolve_calibration(opts.calibration)
     if cal is None:
         cal = placeholder_calibration(source.width, source.height, path, fps=source.container_fps)

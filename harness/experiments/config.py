@@ -107,6 +107,7 @@ class Experiment(BaseModel):
         default_factory=dict, description="Metric -> higher|lower is better, added to the built-in table."
     )
     alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of the pairwise Mann-Whitney U tests.")
+    holm: bool = Field(False, description="Verdicts on Holm-adjusted p-values over all the report's comparisons.")
     bootstrap: int = Field(2000, ge=100, le=100000, description="Bootstrap resamples for the CI of median differences.")
     seed: int = Field(0, description="Seed of the bootstrap.")
     regression: RegressionConfig = Field(default_factory=RegressionConfig, description="Nightly tolerance bands.")
@@ -166,13 +167,20 @@ class Experiment(BaseModel):
         """Expand into one :class:`PlannedRun` per arm and repeat (repeats innermost, so that an interrupted sweep
         has touched every arm early). Dataset paths are resolved against ``base_dir`` (the file's directory)."""
         runs: list[PlannedRun] = []
-        for arm in self.arms():
+        arms = self.arms()
+        ids = [a.arm_id for a in arms]
+        clash = sorted({i for i in ids if ids.count(i) > 1})
+        if clash:
+            raise ConfigError(f"two datasets give the same arm {clash[0]}", field="datasets",
+                              hint="give dataset directories distinct names")
+        for arm in arms:
             dataset = resolve_dataset(arm.dataset, base_dir)
             for repeat in range(self.repeats):
-                runs.append(PlannedRun(arm=arm, repeat=repeat, spec=self._spec(arm, dataset, repeat, out_root)))
+                spec = self._spec(arm, dataset, repeat, out_root, base_dir)
+                runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec))
         return runs
 
-    def _spec(self, arm: "Arm", dataset: str, repeat: int, out_root: Path) -> RunSpec:
+    def _spec(self, arm: "Arm", dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
         try:
             return RunSpec(
                 system=arm.system,
@@ -183,7 +191,7 @@ class Experiment(BaseModel):
                 memory_limit_mb=self.memory_limit_mb,
                 repeat=repeat,
                 out_root=out_root,
-                vocab=self.vocab,
+                vocab=self.vocab if self.vocab is None or base_dir is None else base_dir / self.vocab.expanduser(),
                 appearance=self.appearance,
                 rerun=self.rerun,
                 lost_below=self.lost_below,

@@ -29,7 +29,7 @@ from harness.experiments.sweepdir import SweepRun, load_sweep_runs, read_sweep_e
 log = logging.getLogger(__name__)
 
 LOG_TAIL_LINES = 20
-MAX_TIMELINE_STATS = 6
+MAX_TIMELINE_STATS = 8
 
 
 @dataclass
@@ -53,7 +53,7 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     import matplotlib
 
     matplotlib.use("Agg")
-    sweep_dir, out_dir = Path(sweep_dir), Path(out_dir)
+    sweep_dir, out_dir = Path(sweep_dir).resolve(), Path(out_dir)
     experiment = read_sweep_experiment(sweep_dir)
     runs = load_sweep_runs(sweep_dir)
     finished = [r for r in runs if r.record is not None]
@@ -68,12 +68,12 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     directions = {m: (d.value == "higher") if (d := experiment.direction(m)) else None for m in metrics}
     comparisons = compare_arms(
         samples, arms, metrics, directions=directions, alpha=experiment.alpha, n_boot=experiment.bootstrap,
-        seed=experiment.seed,
+        seed=experiment.seed, holm=experiment.holm,
     )
     figures: list[Path] = []
     sections = [
         _summary_section(experiment, runs, summaries, metrics),
-        _comparison_section(comparisons, experiment.alpha),
+        _comparison_section(comparisons, experiment.alpha, experiment.holm),
         _boxplot_section(summaries, metrics, fig_dir, figures),
         _trajectory_section(finished, fig_dir, figures),
         _timeline_section(finished, fig_dir, figures),
@@ -126,8 +126,9 @@ def _fmt(v: float, digits: int = 4) -> str:
 
 
 def _table(header: list[str], rows: list[list[str]]) -> tuple[list[str], list[str]]:
-    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    md += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in rows]
+    md = ["\n".join(lines)]  # one markdown block: no blank lines inside a table
     h = ["<table><thead><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in header) + "</tr></thead><tbody>"]
     h += ["<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row) + "</tr>" for row in rows]
     h.append("</tbody></table>")
@@ -156,11 +157,12 @@ def _summary_section(
     return sec
 
 
-def _comparison_section(comparisons: list[Comparison], alpha: float) -> _Section:
+def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool) -> _Section:
     sec = _Section("Pairwise comparisons (arms differing in one factor)")
     text = (
         f"Two-sided Mann-Whitney U test of B against A; diff = median(B) - median(A) with a 95 % percentile "
-        f"bootstrap CI; a verdict only where p < {alpha} (Holm-adjusted p shown for the whole family)."
+        f"bootstrap CI; success_rate by Fisher's exact test; a verdict only where p < {alpha}"
+        + (" after Holm's adjustment over all comparisons." if holm else " (Holm-adjusted p shown for the family).")
     )
     sec.md.append(text)
     sec.html.append(f"<p>{html.escape(text)}</p>")

@@ -185,6 +185,30 @@ def compare_samples(
     )
 
 
+def compare_success(
+    a: Sequence[bool], b: Sequence[bool], *, arm_a: str = "A", arm_b: str = "B", alpha: float = 0.05,
+    n_boot: int = 2000, seed: int = 0,
+) -> Comparison:
+    """Success rates of two arms: Fisher's exact test on the 2x2 table and a bootstrap CI of rate(B) - rate(A)."""
+    xa = np.asarray(a, dtype=float)
+    xb = np.asarray(b, dtype=float)
+    ra = float(xa.mean()) if xa.size else math.nan
+    rb = float(xb.mean()) if xb.size else math.nan
+    if xa.size and xb.size:
+        table = [[int(xb.sum()), int(xb.size - xb.sum())], [int(xa.sum()), int(xa.size - xa.sum())]]
+        res = sps.fisher_exact(table, alternative="two-sided")
+        p, u = float(res.pvalue), math.nan
+        rng = np.random.default_rng(seed)
+        boot = (xb[rng.integers(0, xb.size, (n_boot, xb.size))].mean(axis=1)
+                - xa[rng.integers(0, xa.size, (n_boot, xa.size))].mean(axis=1))
+        low, high = (float(v) for v in np.percentile(boot, [2.5, 97.5]))
+    else:
+        p = u = low = high = math.nan
+    significant = bool(math.isfinite(p) and p < alpha)
+    return Comparison(arm_a, arm_b, "success_rate", int(xa.size), int(xb.size), ra, rb, rb - ra, low, high, u, p, p,
+                      significant, _verdict(rb - ra, significant, True))
+
+
 def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
     if not significant or not math.isfinite(diff) or diff == 0:
         return "n.s."
@@ -252,6 +276,10 @@ def compare_arms(
     directions = directions or {}
     out: list[Comparison] = []
     for a, b in one_factor_pairs(arms):
+        out.append(
+            compare_success([s.success for s in by_arm.get(a.arm_id, [])], [s.success for s in by_arm.get(b.arm_id, [])],
+                            arm_a=a.arm_id, arm_b=b.arm_id, alpha=alpha, n_boot=n_boot, seed=seed)
+        )
         for metric in metrics:
             va = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(a.arm_id, [])) if v is not None]
             vb = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(b.arm_id, [])) if v is not None]
@@ -268,7 +296,8 @@ def compare_arms(
         final.append(
             Comparison(
                 **{**c.__dict__, "p_holm": p_adj, "significant": significant,
-                   "verdict": _verdict(c.diff, significant, directions.get(c.metric))}
+                   "verdict": _verdict(c.diff, significant,
+                                       True if c.metric == "success_rate" else directions.get(c.metric))}
             )
         )
     return final

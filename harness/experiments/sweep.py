@@ -18,6 +18,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import logging
 import multiprocessing
+import os
 import signal
 import threading
 import time
@@ -92,6 +93,42 @@ def call_run_fn(run_fn: RunFn, spec: Any) -> Any:
     return run_fn(spec)
 
 
+def _kill_descendants() -> None:
+    """SIGKILL every process below this one (a system started in its own session is still our descendant)."""
+    try:
+        import psutil
+
+        for child in psutil.Process().children(recursive=True):
+            try:
+                child.kill()
+            except psutil.Error:
+                pass
+    except Exception:  # noqa: BLE001 - best effort while dying
+        pass
+
+
+def _pool_worker_init(parent_pid: int) -> None:
+    """Initializer of local pool workers: Ctrl-C goes to the sweep process only (it stops the workers); SIGTERM
+    from the sweep kills this worker's SLAM process tree first; a worker whose sweep died (SIGKILL) does the same
+    within a second instead of lingering."""
+
+    def die(signum: int, frame: Any) -> None:
+        _kill_descendants()
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, die)
+
+    def watch_parent() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent_pid:
+                _kill_descendants()
+                os._exit(1)
+
+    threading.Thread(target=watch_parent, name="sweep-parent-watch", daemon=True).start()
+
+
 def default_run_fn() -> RunFn:
     from harness.run.api import execute_run
 
@@ -103,7 +140,12 @@ class _PoolExecutor:
 
     def __init__(self, workers: int, run_fn: RunFn) -> None:
         self.run_fn = run_fn
-        self.pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+        self.pool = cf.ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_pool_worker_init,
+            initargs=(os.getpid(),),
+        )
 
     def submit(self, run: PlannedRun) -> cf.Future:
         return self.pool.submit(call_run_fn, self.run_fn, run.spec)
@@ -288,10 +330,10 @@ def run_sweep(
             )
         write_sweep_files(sweep_dir, experiment, plan)
         result = SweepResult(sweep_dir=sweep_dir, planned=len(plan), skipped=skipped)
-        fn = run_fn or default_run_fn()
+        executor = _make_executor(workers, scheduler, run_fn or default_run_fn())  # fails fast: no scheduler
         with _progress(progress) as report:
             report(SweepEvent("start", len(plan), skipped, dict(result.counts)))
-            _execute(todo, store, _make_executor(workers, scheduler, fn), result, report)
+            _execute(todo, store, executor, result, report)
     finally:
         close = getattr(store, "close", None)
         if close:
@@ -324,7 +366,8 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
                     record = executor.result(fut)
                 except Exception as exc:  # noqa: BLE001 - a bug or an unusable backend on one worker
                     message = f"{type(exc).__name__}: {exc}"
-                    log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message)
+                    log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message,
+                              exc_info=exc)
                     result.errors.append((run.key, message))
                     report(SweepEvent("error", total, result.skipped + result.executed, dict(result.counts),
                                       run.key, run.arm.arm_id, "error", message))

@@ -246,13 +246,12 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         "spec": spec.model_dump(mode="json"),
     }  # fmt: skip
     write_config(run_dir, config)
-    if spec.rerun:
-        from harness.run.recording import record_run
+    from harness.run.recording import make_recorder
 
-        try:
-            record_run(run_dir, seq, frames, output, appearance)
-        except Exception as exc:  # a recording problem must not lose the run
-            log.warning("recording.rrd not written: %s", exc)
+    try:
+        make_recorder(spec.rerun, run_dir).record(seq, frames, output, appearance)
+    except Exception as exc:  # noqa: BLE001 - a recording problem must not lose the run
+        log.warning("recording.rrd not written: %s", exc)
     write_log(
         run_dir,
         [f"run {run_id}", f"system {spec.system} {version} via {spec.backend}", f"dataset {spec.dataset}",

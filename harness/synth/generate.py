@@ -7,6 +7,7 @@ at the end, so an interrupted run never leaves a half dataset under the final na
 
 from __future__ import annotations
 
+import json
 import logging
 import multiprocessing as mp
 import os
@@ -61,7 +62,7 @@ def _init_worker(params_json: str) -> None:
     import cv2
 
     cv2.setNumThreads(1)
-    _worker_renderer = make_renderer(validate_params(__import__("json").loads(params_json)))
+    _worker_renderer = make_renderer(validate_params(json.loads(params_json)))
 
 
 def _render_in_worker(index: int) -> np.ndarray:
@@ -83,6 +84,7 @@ def render_frames(params: SynthParams, workers: int = 1) -> Iterator[np.ndarray]
         finally:
             cv2.setNumThreads(previous)
         return
+    # spawn, not fork: forking a process whose OpenCV thread pool is running can deadlock the children.
     ctx = mp.get_context("spawn")
     with ctx.Pool(workers, initializer=_init_worker, initargs=(params.model_dump_json(),)) as pool:
         yield from pool.imap(_render_in_worker, range(params.frames), chunksize=2)

@@ -38,7 +38,7 @@ class Sim3:
     scale: float = 1.0
 
     @classmethod
-    def identity(cls) -> "Sim3":
+    def identity(cls) -> Sim3:
         return cls()
 
     def matrix(self) -> np.ndarray:

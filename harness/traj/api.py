@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from harness.errors import TrajectoryError
-from harness.traj.align import AlignMode, Sim3, align, umeyama
+from harness.traj.align import AlignMode, Sim3, umeyama
+from harness.traj.align import align as align_matched
 from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
 from harness.traj.metrics import (
     DeltaUnit,
@@ -139,7 +140,7 @@ def match_interpolated(
 def evaluate_trajectory(
     ref: Trajectory,
     est: Trajectory,
-    align_mode: AlignMode | str = AlignMode.sim3,
+    align: AlignMode | str = AlignMode.sim3,
     t_max_diff: float = 0.01,
     t_offset: float = 0.0,
     delta: float = 1,
@@ -157,19 +158,19 @@ def evaluate_trajectory(
     """APE and RPE of ``est`` against ``ref`` as evo computes them.
 
     Association: nearest timestamp within ``t_max_diff`` s, ``t_offset`` s added to the estimate. Alignment
-    ``align_mode`` (none, se3, sim3, posyaw, origin, scale) on the matched positions (only the first ``n_align``
+    ``align`` (none, se3, sim3, posyaw, origin, scale) on the matched positions (only the first ``n_align``
     poses when given); the RPE uses the same aligned (with sim3: scaled) estimate, pairs chosen on the estimate with
     ``delta`` in frames or metres. ``kitti`` adds the KITTI 100-800 m relative errors. ``interpolate_ref`` samples
     the reference at the estimate's times instead (linear + slerp; for low-rate references; not in evo's default),
     skipping times outside it or in gaps longer than ``max_gap_s``.
     """
-    mode = AlignMode(align_mode)
+    mode = AlignMode(align)
     unit = DeltaUnit(delta_unit)
     if interpolate_ref:
         r, e = match_interpolated(ref, est, t_offset, max_gap_s, ref_name=ref_name, est_name=est_name)
     else:
         r, e = match(ref, est, t_max_diff, t_offset, ref_name=ref_name, est_name=est_name)
-    tf = align(r, e, mode, n_align)
+    tf = align_matched(r, e, mode, n_align)
     e_al = tf.apply(e)
     ape_err = ape_translation(r, e_al)
     i, j = rpe_pairs(e_al, delta, unit, all_pairs, rel_delta_tol)
@@ -319,11 +320,11 @@ def evaluate_scale_drift(
 
 
 def score_frames(
-    table: "FrameTable",
+    table: FrameTable,
     ground_truth: Trajectory | None = None,
     gps: GpsFixes | None = None,
     **kwargs: Any,
-) -> "RunScore":
+) -> RunScore:
     """:func:`score_run` on a :class:`~harness.traj.tracking.FrameTable` (e.g. from ``read_frames_csv``)."""
     return score_run(table.timestamps_s, None, table.state, table.segment, table.positions, table.quat_xyzw,
                      ground_truth, gps, **kwargs)
@@ -378,19 +379,22 @@ def score_run(
     t_max_diff: float = 0.01,
     window_m: float = 50.0,
     horizontal: bool = False,
+    gps_t_offset: float = 0.0,
 ) -> RunScore:
     """Score one run from per-frame arrays over the N frames fed (never raises for a failed system).
 
     ``positions`` (N,3) / ``quat_xyzw`` (N,4) world-from-camera, NaN where no pose; ``valid`` (N,) bool (default:
     finite pose); ``state`` (N,) str is kept for the caller, validity decides; ``segment`` (N,) int (default: one
     segment). With ``ground_truth``: per-segment Sim(3) ATE + coverage, and scale drift against it when there is
-    no GPS. With ``gps``: scale drift (on the segment with most tracked frames) and global Sim(3) ATE vs GPS.
+    no GPS. With ``gps``: scale drift (on the segment with most tracked frames) and global Sim(3) ATE vs GPS
+    (``gps_t_offset`` s added to the frame times to reach the GPS clock).
     """
     t = np.asarray(timestamps_s, dtype=np.float64).reshape(-1)
     n = len(t)
     p = np.asarray(positions, dtype=np.float64).reshape(n, 3)
     q = np.asarray(quat_xyzw, dtype=np.float64).reshape(n, 4)
     v = pose_valid(p, q) if valid is None else (np.asarray(valid, dtype=bool).reshape(n) & pose_valid(p, q))
+    v &= np.isfinite(t)
     seg = np.zeros(n, dtype=np.int64) if segment is None else np.asarray(segment, dtype=np.int64).reshape(n)
     trk = tracking_stats(v, seg)
     notes: list[str] = []
@@ -406,7 +410,7 @@ def score_run(
         est_main = Trajectory(t[main], p[main], q[main])
         try:
             if gps is not None:
-                g = evaluate_gps(gps, est_main, window_m, horizontal)
+                g = evaluate_gps(gps, est_main, window_m, horizontal, t_offset=gps_t_offset)
                 gps_rmse, floor = g.ape_sim3.rmse, g.gps_error_floor_m
                 if g.drift is not None:
                     drift_pct, ratio, source = g.drift.drift_pct_per_100m, g.drift.ratio_last_first, "gps"

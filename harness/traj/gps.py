@@ -31,11 +31,11 @@ class GpsFixes:
     def __len__(self) -> int:
         return len(self.timestamps_s)
 
-    def subset(self, mask_or_index: np.ndarray) -> "GpsFixes":
+    def subset(self, mask_or_index: np.ndarray) -> GpsFixes:
         return GpsFixes(*(np.asarray(a)[mask_or_index] for a in (
             self.timestamps_s, self.latitude_deg, self.longitude_deg, self.altitude_m, self.horizontal_accuracy_m)))
 
-    def validate(self, source: str = "GPS") -> "GpsFixes":
+    def validate(self, source: str = "GPS") -> GpsFixes:
         """Raise TrajectoryError (naming ``source``) on no fixes, non-finite times or lat/lon, out-of-range
         coordinates, or duplicate / decreasing timestamps."""
         if not len(self):

@@ -127,7 +127,7 @@ def read_nmea(path: str | Path, date: dt.date | None = None) -> GpsFixes:
             if f[0][-3:] == "RMC" and len(f) > 9 and len(f[9]) == 6 and f[9].isdigit():
                 date = dt.date(2000 + int(f[9][4:6]), int(f[9][2:4]), int(f[9][0:2]))
                 break
-    base = dt.datetime(date.year, date.month, date.day, tzinfo=dt.timezone.utc).timestamp() if date else 0.0
+    base = dt.datetime(date.year, date.month, date.day, tzinfo=dt.UTC).timestamp() if date else 0.0
     epochs: dict[tuple[int, float], dict[str, float]] = {}
     day, last_tod = 0, -1.0
     for f in sentences:

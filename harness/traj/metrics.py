@@ -229,7 +229,7 @@ def kitti_relative_errors(
         else:
             per_t.append(float("nan"))
             per_r.append(float("nan"))
-        counts.append(int(len(f)))
+        counts.append(len(f))
     if not all_t:
         raise TrajectoryError(
             f"the reference path ({dist[-1]:.1f} m) is shorter than the shortest KITTI length {min(lengths_m)} m",

@@ -64,3 +64,16 @@ def apply_matrix(r: np.ndarray, points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     r = np.asarray(r, dtype=np.float64)
     return p[:, 0:1] * r[:, 0] + p[:, 1:2] * r[:, 1] + p[:, 2:3] * r[:, 2]
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, frac: np.ndarray) -> np.ndarray:
+    """Spherical linear interpolation between unit quaternions (N,4) at ``frac`` (N,) in [0, 1], shortest arc."""
+    q0 = normalize(q0)
+    rel = mul(conj(q0), normalize(q1))
+    rel = np.where(rel[..., 3:4] < 0, -rel, rel)  # shortest path
+    s = norm(rel[..., :3])
+    half = np.arctan2(s, rel[..., 3])  # half the rotation angle
+    axis = np.where(s[..., None] > 1e-300, rel[..., :3] / np.where(s > 1e-300, s, 1.0)[..., None], 0.0)
+    f = np.asarray(frac, dtype=np.float64)
+    step = np.concatenate((axis * np.sin(f * half)[..., None], np.cos(f * half)[..., None]), axis=-1)
+    return mul(q0, step)

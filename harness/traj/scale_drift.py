@@ -151,7 +151,7 @@ def scale_drift(
     good = np.isfinite(scale) & (scale > 0)
     if good.sum() >= 2:
         slope, _, low, high = theilslopes(np.log(scale[good]), centers[good])
-        pct = lambda b: float(100.0 * np.expm1(100.0 * b))  # noqa: E731
+        pct = lambda b: float(100.0 * np.expm1(100.0 * b))
         drift, drift_lo, drift_hi = pct(slope), pct(low), pct(high)
         first, last = scale[good][0], scale[good][-1]
         ratio = float(last / first)

@@ -12,9 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from harness.errors import TrajectoryError
+from harness.traj import quat
 from harness.traj.trajectory import Trajectory
 
 
@@ -114,13 +114,8 @@ def interpolate(
     dt = t1 - t0
     frac = np.clip(np.where(dt > 0, (t - t0) / np.where(dt > 0, dt, 1.0), 0.0), 0.0, 1.0)
     p = ref.positions[i - 1] + frac[:, None] * (ref.positions[i] - ref.positions[i - 1])
-    if len(t):
-        r0 = Rotation.from_quat(ref.quat_xyzw[i - 1])
-        rel = r0.inv() * Rotation.from_quat(ref.quat_xyzw[i])
-        quat = (r0 * Rotation.from_rotvec(rel.as_rotvec() * frac[:, None])).as_quat()
-    else:
-        quat = np.zeros((0, 4))
-    return Trajectory(t, p, quat), ok
+    q = quat.slerp(ref.quat_xyzw[i - 1], ref.quat_xyzw[i], frac) if len(t) else np.zeros((0, 4))
+    return Trajectory(t, p, q), ok
 
 
 def interpolate_at(ref: Trajectory, timestamps_s: np.ndarray) -> Trajectory:

@@ -217,4 +217,4 @@ def segmented_ate(
     pooled = np.concatenate(errors)
     st = stats(pooled)
     covered = sum(r.n_frames for r in results if r.ape is not None)
-    return SegmentedAte(st.rmse, st, int(len(pooled)), covered / n_fed if n_fed else 0.0, tuple(results))
+    return SegmentedAte(st.rmse, st, len(pooled), covered / n_fed if n_fed else 0.0, tuple(results))

@@ -39,7 +39,7 @@ class Trajectory:
         return len(self.timestamps_s)
 
     @classmethod
-    def from_matrices(cls, timestamps_s: np.ndarray, poses: np.ndarray) -> "Trajectory":
+    def from_matrices(cls, timestamps_s: np.ndarray, poses: np.ndarray) -> Trajectory:
         """From (N,4,4) (or (N,3,4)) world-from-camera matrices; rotations are projected onto SO(3)."""
         poses = np.asarray(poses, dtype=np.float64)
         poses = poses.reshape(-1, poses.shape[-2], 4) if poses.size else np.zeros((0, 4, 4))
@@ -47,7 +47,7 @@ class Trajectory:
         return cls(timestamps_s, poses[:, :3, 3], quat)
 
     @classmethod
-    def from_positions(cls, timestamps_s: np.ndarray, positions: np.ndarray) -> "Trajectory":
+    def from_positions(cls, timestamps_s: np.ndarray, positions: np.ndarray) -> Trajectory:
         """Position-only data (e.g. GPS in ENU): identity orientations."""
         positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
         quat = np.zeros((len(positions), 4))
@@ -72,16 +72,16 @@ class Trajectory:
             out[:, :3, 3] = self.positions
         return out
 
-    def subset(self, mask_or_index: np.ndarray | slice) -> "Trajectory":
+    def subset(self, mask_or_index: np.ndarray | slice) -> Trajectory:
         """The poses selected by a boolean mask, an index array or a slice."""
         return Trajectory(
             self.timestamps_s[mask_or_index], self.positions[mask_or_index], self.quat_xyzw[mask_or_index]
         )
 
-    def with_timestamps(self, timestamps_s: np.ndarray) -> "Trajectory":
+    def with_timestamps(self, timestamps_s: np.ndarray) -> Trajectory:
         return Trajectory(timestamps_s, self.positions, self.quat_xyzw)
 
-    def shifted(self, offset_s: float) -> "Trajectory":
+    def shifted(self, offset_s: float) -> Trajectory:
         """Timestamps plus ``offset_s`` seconds."""
         return self.with_timestamps(self.timestamps_s + offset_s)
 
@@ -104,7 +104,7 @@ class Trajectory:
     def duration_s(self) -> float:
         return float(self.timestamps_s[-1] - self.timestamps_s[0]) if len(self) else 0.0
 
-    def validate(self, source: str = "trajectory", *, allow_duplicates: bool = False) -> "Trajectory":
+    def validate(self, source: str = "trajectory", *, allow_duplicates: bool = False) -> Trajectory:
         """Raise :class:`TrajectoryError` naming ``source`` on NaN values, zero quaternions, decreasing timestamps
         or (unless ``allow_duplicates``: evo accepts them, and evo's own test files contain some) duplicate
         timestamps; return self for chaining."""
@@ -115,7 +115,7 @@ class Trajectory:
             if not finite.all():
                 i = int(np.flatnonzero(~finite)[0])
                 raise TrajectoryError(
-                    f"pose {i} (line of the {i + 1}th pose) has a non-finite {name}",
+                    f"pose {i} (0-based, comments not counted) has a non-finite {name}",
                     file=source,
                     field=name,
                     expected="finite numbers",

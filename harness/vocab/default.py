@@ -38,7 +38,8 @@ def default_vocabulary(progress: Callable[[str, int, int], None] | None = None) 
             return path
         from harness.synth import ensure_dataset
 
-        source = ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None)
+        # workers=1: render in this process (a forked pool can deadlock in a process that already runs threads)
+        source = ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None, workers=1)
         log.info("building the default ORB vocabulary from %s into %s", source, path)
         build_vocabulary([source], k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
     return path

@@ -49,7 +49,6 @@ def main() -> int:
     args = ap.parse_args()
 
     import cv2  # noqa: F401  (the baseline includes every import the streaming needs)
-    import numpy as np
 
     from harness.datasets import open_sequence
 
@@ -64,7 +63,7 @@ def main() -> int:
         print(f"wrote {video} ({video.stat().st_size / 2**20:.1f} MB) in {time.perf_counter() - t0:.1f} s")
 
     t0 = time.perf_counter()
-    seq = open_sequence(video)
+    seq = open_sequence(video, cache=False)  # measure the real timestamp pass, not the cached one
     t_open = time.perf_counter() - t0
     after_open_mb = peak_rss_mb()
     t0 = time.perf_counter()
@@ -83,7 +82,12 @@ def main() -> int:
     print(f"streaming overhead:         {peak_mb - baseline_mb:.1f} MB ({peak_mb / baseline_mb:.2f}x baseline)")
     one_frame_mb = 752 * 480 * 3 / 2**20
     print(f"whole video decoded would be {n * one_frame_mb:.0f} MB; peak is {peak_mb / (n * one_frame_mb):.4f} of it")
-    ok = peak_mb < LIMIT_MB and n == len(seq) == args.frames
+    open_sequence(video)  # fills the timestamp cache
+    t0 = time.perf_counter()
+    cached = open_sequence(video)
+    t_cached = time.perf_counter() - t0
+    print(f"open with cached timestamps: {t_cached * 1000:.0f} ms ({t_open / t_cached:.0f}x faster than the scan)")
+    ok = len(cached) == n and peak_mb < LIMIT_MB and n == len(seq) == args.frames
     print(f"{'PASS' if ok else 'FAIL'}: peak {peak_mb:.1f} MB {'<' if peak_mb < LIMIT_MB else '>='} {LIMIT_MB:.0f} MB")
     tmp.cleanup()
     return 0 if ok else 1

@@ -14,13 +14,12 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/ (for _traj_fixtures)
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+from _traj_fixtures import monocular_estimate, trail
 
-from harness.traj.api import evaluate_trajectory  # noqa: E402
-from harness.traj.io import read_tum, write_tum  # noqa: E402
-from tests._traj_fixtures import monocular_estimate, trail  # noqa: E402
+from harness.traj.api import evaluate_trajectory
+from harness.traj.io import read_tum, write_tum
 
 
 def best_of(fn, repeat: int) -> tuple[float, object]:
@@ -38,11 +37,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
 
-    from evo.core import metrics, sync
-    from evo.tools import file_interface as fi
     import evo.main_ape as ma
     import evo.main_rpe as mr
+    from evo.core import metrics, sync
     from evo.core.units import Unit
+    from evo.tools import file_interface as fi
 
     n = args.poses
     ref = trail(n, length_m=n * 0.1, rate_hz=20.0)

@@ -1,0 +1,20 @@
+"""Experiments: sweeps over systems x datasets x parameters x repeats, statistics, reports, nightly regression.
+
+Layering: ``stats`` (pure numpy/scipy) and the band math in ``nightly`` -> ``config`` (experiment files) ->
+``sweepdir``/``baselines`` (files and tables) -> ``sweep``/``report``/``nightly`` (library API) -> harness.cli.experiments.
+"""
+
+from harness.experiments.config import Experiment, load_experiment, parse_experiment
+from harness.experiments.nightly import NightlyResult, run_nightly
+from harness.experiments.sweep import SweepEvent, SweepResult, run_sweep
+
+__all__ = [
+    "Experiment",
+    "NightlyResult",
+    "SweepEvent",
+    "SweepResult",
+    "load_experiment",
+    "parse_experiment",
+    "run_nightly",
+    "run_sweep",
+]
