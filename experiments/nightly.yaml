@@ -1,4 +1,4 @@
-# Nightly regression suite: short synthetic forest clips with ORB-SLAM3, 3 repeats each (6 runs, a few minutes on
+# Nightly regression suite: short synthetic forest clips with ORB-SLAM3, 5 repeats each (10 runs, about 2 minutes on
 # 2 cores). `harness nightly experiments/nightly.yaml --baseline main` compares every arm with the stored baseline.
 name: nightly
 description: Short forest clips (synthetic forest and trail, 120 frames at 320x240) with ORB-SLAM3 defaults.
@@ -6,7 +6,7 @@ systems: [orbslam3]
 datasets: [synthetic_forest, synthetic_trail]
 params:
   n_features: 1000
-repeats: 3
+repeats: 5
 input:
   head: 120
   resize: [320, 240]

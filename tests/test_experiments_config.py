@@ -128,3 +128,27 @@ def test_vocab_relative_to_file_and_arm_clash(tmp_path: Path) -> None:
     clash = write(tmp_path, BASE.replace("[synthetic_forest, synthetic_trail]", "[./a/clip, ./b/clip]"))
     with pytest.raises(ConfigError, match="same arm"):
         load_experiment(clash).plan(tmp_path / "out", base_dir=tmp_path)
+
+
+def test_unknown_system_is_refused_before_running(tmp_path: Path) -> None:
+    from harness.errors import ExperimentError
+    from harness.experiments.sweep import run_sweep
+
+    path = write(tmp_path, BASE.replace("[orbslam3]", "[orbslam9]"))
+    with pytest.raises(ExperimentError) as info:
+        run_sweep(path, tmp_path / "out")
+    assert info.value.file == str(path) and info.value.field == "systems" and "orbslam3" in str(info.value)
+    assert not (tmp_path / "out" / "plan.json").exists()
+
+
+def test_unknown_dataset_is_refused_before_running(tmp_path: Path) -> None:
+    from harness.errors import ExperimentError
+    from harness.experiments.sweep import run_sweep
+
+    for datasets, fragment in (("[synthetic_forst]", "unknown dataset 'synthetic_forst'"),
+                               ("[./missing/clip]", "does not exist")):
+        path = write(tmp_path, BASE.replace("[synthetic_forest, synthetic_trail]", datasets))
+        with pytest.raises(ExperimentError, match=fragment) as info:
+            run_sweep(path, tmp_path / "out")
+        assert info.value.file == str(path) and info.value.field == "datasets"
+    assert not (tmp_path / "out").exists()

@@ -9,8 +9,8 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
 from _experiments_fixtures import clip_dataset, harness_env, write_experiment
+
 from harness.errors import ExperimentError
 from harness.experiments.baselines import list_baselines, load_baseline
 from harness.experiments.nightly import run_nightly
@@ -60,7 +60,7 @@ def test_regression_detected_and_baseline_rerun_passes(tmp_path: Path, dataset: 
                                 repeats=3, frames=NIGHTLY_FRAMES)
     cmd = [sys.executable, "-m", "harness", "nightly", str(degraded), "--baseline", "main", "--root", str(root),
            "--junit", str(tmp_path / "fail.xml"), "--workers", "2", "-q"]
-    proc = subprocess.run(cmd, env=harness_env(), capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(cmd, env=harness_env(), capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "regressed" in proc.stdout and "regressed against baseline 'main'" in proc.stderr
     suite = ET.parse(tmp_path / "fail.xml").getroot()

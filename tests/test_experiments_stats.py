@@ -16,6 +16,7 @@ from harness.experiments.stats import (
     compare_arms,
     compare_samples,
     holm_adjust,
+    iqr_consistency,
     one_factor_pairs,
     summarise_arms,
     summarise_metric,
@@ -25,7 +26,13 @@ from harness.experiments.stats import (
 def test_summary_median_iqr() -> None:
     s = summarise_metric([1.0, 2.0, 3.0, 4.0, float("nan"), 100.0])
     assert s.n == 5 and s.median == 3.0 and s.q1 == 2.0 and s.q3 == 4.0 and s.iqr == 2.0
-    assert math.isclose(s.robust_sigma, 2.0 / 1.349)
+    assert math.isclose(s.robust_sigma, 2.0 / iqr_consistency(5))
+    # the small-sample consistency constant: E[IQR] of n standard normals, 1.349 asymptotically
+    assert iqr_consistency(3) == pytest.approx(0.846, abs=0.01) and iqr_consistency(5) == pytest.approx(0.99, abs=0.01)
+    assert iqr_consistency(1000) == pytest.approx(1.349, abs=0.001)
+    rng = np.random.default_rng(5)
+    sigmas = [summarise_metric(rng.normal(0.0, 2.0, 3)).robust_sigma for _ in range(4000)]
+    assert np.mean(sigmas) == pytest.approx(2.0, rel=0.05)  # unbiased at n = 3 (IQR/1.349 would give 1.25)
     assert summarise_metric([]).n == 0 and math.isnan(summarise_metric([]).median)
 
 
@@ -106,7 +113,7 @@ def test_bands_and_judgement() -> None:
     cfg = parse_experiment({"name": "n", "systems": ["x"], "datasets": ["d"]}).regression
     band = metric_band([0.90, 0.92, 0.94], "tracked_fraction", cfg)
     assert band is not None and band.centre == pytest.approx(0.92)
-    iqr_sigma = (0.93 - 0.91) / 1.349
+    iqr_sigma = (0.93 - 0.91) / iqr_consistency(3)
     assert band.sigma == pytest.approx(max(iqr_sigma, 0.05 * 0.92))
     assert judge(0.92, band, Direction.higher) == "pass"
     assert judge(0.5, band, Direction.higher) == "regressed"

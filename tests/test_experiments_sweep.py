@@ -13,8 +13,8 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-
 from _experiments_fixtures import clip_dataset, harness_env, stored_rows, write_experiment
+
 from harness.errors import ExperimentError
 from harness.experiments.sweep import SweepEvent, run_sweep
 from harness.experiments.sweepdir import load_sweep_runs, read_plan
@@ -42,7 +42,7 @@ def dask_sweep(tmp_path_factory: pytest.TempPathFactory, dataset: str) -> tuple[
 
 
 def test_dask_sweep_stores_every_run_once(dask_sweep: tuple[Path, Path, list[SweepEvent]]) -> None:
-    exp, sweep_dir, events = dask_sweep
+    _, sweep_dir, events = dask_sweep
     rows = stored_rows(sweep_dir / "runs.sqlite")
     assert len(rows) == 4 and len({key for _, key, _ in rows}) == 4
     runs = load_sweep_runs(sweep_dir)

@@ -25,7 +25,7 @@ def tdir(shared_dir: Path) -> Path:
     [("se3", "ape", 0.008119), ("sim3", "ape", 0.006123), ("none", "rpe", 0.003490)],
 )
 def test_published_fr2_desk_figures(tdir: Path, align: str, metric: str, expected: float) -> None:
-    ev = evaluate_trajectory(read_tum(tdir / "fr2_desk_groundtruth.txt"), read_tum(tdir / "fr2_desk_ORB.txt"), align)
+    ev = evaluate_trajectory(read_tum(tdir / "fr2_desk_groundtruth.txt", allow_duplicates=True), read_tum(tdir / "fr2_desk_ORB.txt", allow_duplicates=True), align)
     got = getattr(ev, metric).rmse
     # published figures are rounded to 6 decimals: agree to 1e-6 m
     assert abs(got - expected) <= 0.5e-6 + 1e-12, got
@@ -86,7 +86,7 @@ def test_tum_matches_evo_api(tdir: Path, est_name: str, align: str, delta: float
     ref_path, est_path = tdir / "fr2_desk_groundtruth.txt", tdir / est_name
     evo_res = _evo_results(fi.read_tum_trajectory_file(str(ref_path)), fi.read_tum_trajectory_file(str(est_path)),
                            align, delta, unit, all_pairs)
-    ev = evaluate_trajectory(read_tum(ref_path), read_tum(est_path), align, delta=delta, delta_unit=unit,
+    ev = evaluate_trajectory(read_tum(ref_path, allow_duplicates=True), read_tum(est_path, allow_duplicates=True), align, delta=delta, delta_unit=unit,
                              all_pairs=all_pairs)
     _compare(ev, evo_res, atol=1e-9, rtol=1e-9)
 
@@ -97,7 +97,7 @@ def test_euroc_v102_matches_evo_api(tdir: Path, align: str, delta: float, unit: 
     ref_path, est_path = tdir / "V102_groundtruth.csv", tdir / "V102.txt"
     evo_res = _evo_results(fi.read_euroc_csv_trajectory(str(ref_path)), fi.read_tum_trajectory_file(str(est_path)),
                            align, delta, unit, all_pairs)
-    ev = evaluate_trajectory(read_euroc_csv(ref_path), read_tum(est_path), align, delta=delta, delta_unit=unit,
+    ev = evaluate_trajectory(read_euroc_csv(ref_path, allow_duplicates=True), read_tum(est_path, allow_duplicates=True), align, delta=delta, delta_unit=unit,
                              all_pairs=all_pairs)
     _compare(ev, evo_res, atol=1e-9, rtol=1e-9)
 
@@ -134,9 +134,15 @@ def test_cli_json_contract(tdir: Path) -> None:
     from typer.testing import CliRunner
 
     from harness.cli.main import app
+    from harness.errors import TrajectoryError
 
     res = CliRunner().invoke(app, ["eval", "traj", str(tdir / "fr2_desk_groundtruth.txt"),
                                    str(tdir / "fr2_desk_ORB.txt"), "--align", "se3", "--json"])
+    assert isinstance(res.exception, TrajectoryError), res.output  # the ground truth repeats a timestamp
+    assert "fr2_desk_groundtruth.txt" in str(res.exception) and "--allow-duplicate-timestamps" in str(res.exception)
+    res = CliRunner().invoke(app, ["eval", "traj", str(tdir / "fr2_desk_groundtruth.txt"),
+                                   str(tdir / "fr2_desk_ORB.txt"), "--align", "se3", "--json",
+                                   "--allow-duplicate-timestamps"])
     assert res.exit_code == 0, res.output
     d = json.loads(res.stdout)
     assert set(d) == {"n_ref", "n_est", "n_matched", "ape", "rpe", "alignment"}
@@ -154,7 +160,8 @@ def test_cli_no_overlap_error(tdir: Path) -> None:
     from harness.errors import TrajectoryError
 
     res = CliRunner().invoke(app, ["eval", "traj", str(tdir / "fr2_desk_groundtruth.txt"),
-                                   str(tdir / "freiburg1_xyz-rgbdslam.txt"), "--json"])
+                                   str(tdir / "freiburg1_xyz-rgbdslam.txt"), "--json",
+                                   "--allow-duplicate-timestamps"])
     assert isinstance(res.exception, TrajectoryError) and res.stdout == ""
     msg = str(res.exception)
     assert "freiburg1_xyz-rgbdslam.txt" in msg and "--t-max-diff" in msg

@@ -99,8 +99,8 @@ def test_unsorted_timestamps_error(tmp_path: Path) -> None:
 def test_duplicate_timestamps_strict_error_lenient_evo_behaviour(tmp_path: Path) -> None:
     p = _write(tmp_path / "est.txt", ["0 0 0 0 0 0 0 1", "1 0 0 0 0 0 0 1", "1 1 0 0 0 0 0 1"])
     with pytest.raises(TrajectoryError, match=r"est\.txt.*duplicate timestamps at poses 1 and 2"):
-        read_tum(p, allow_duplicates=False)
-    assert len(read_tum(p)) == 3  # evo accepts them (its own test files contain some)
+        read_tum(p)
+    assert len(read_tum(p, allow_duplicates=True)) == 3  # evo's behaviour, on request
 
 
 def test_wrong_column_count_and_garbage(tmp_path: Path) -> None:

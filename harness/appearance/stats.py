@@ -7,7 +7,6 @@ computed once per frame in :func:`frame_features` and reused for both pairs the 
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass
 
 import cv2
@@ -21,8 +20,6 @@ from harness.appearance.settings import (
     RANSAC_THRESHOLD_PX,
     SIFT_FEATURES,
 )
-
-log = logging.getLogger(__name__)
 
 
 def _check_grey(image: np.ndarray) -> np.ndarray:

@@ -68,7 +68,8 @@ def traj(
     all_pairs: bool = typer.Option(False, "--all-pairs", help="RPE over all pairs instead of consecutive ones."),
     interpolate: bool = typer.Option(False, "--interpolate", help="Sample REF at EST's times (linear + slerp) "
                                      "instead of nearest-timestamp association (low-rate references)."),
-    strict: bool = typer.Option(False, "--strict-timestamps", help="Refuse duplicate timestamps."),
+    allow_dup: bool = typer.Option(False, "--allow-duplicate-timestamps", help="Keep repeated timestamps as evo does "
+                                   "(matching picks one pose per time) instead of refusing the file."),
     kitti: bool = typer.Option(False, "--kitti", help="Also KITTI 100-800 m relative errors (with --extended)."),
     extended: bool = typer.Option(False, "--extended", help="Add rotation errors and pair counts to the JSON."),
     as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
@@ -79,8 +80,8 @@ def traj(
     from harness.traj.api import evaluate_trajectory
     from harness.traj.io import read_trajectory
 
-    r = read_trajectory(ref, ref_format.value if ref_format else None, ref_times, allow_duplicates=not strict)
-    e = read_trajectory(est, est_format.value if est_format else None, est_times, allow_duplicates=not strict)
+    r = read_trajectory(ref, ref_format.value if ref_format else None, ref_times, allow_duplicates=allow_dup)
+    e = read_trajectory(est, est_format.value if est_format else None, est_times, allow_duplicates=allow_dup)
     res = evaluate_trajectory(
         r, e, align.value, t_max_diff, t_offset, delta, delta_unit.value, all_pairs,
         n_align=n_align, kitti=kitti, interpolate_ref=interpolate, ref_name=str(ref), est_name=str(est),

@@ -26,7 +26,7 @@ class RunsRaised(ExperimentError):
     exit_code = 1
 
 
-def _console():  # noqa: ANN202 - rich.console.Console
+def _console():
     from rich.console import Console
 
     return Console(width=None if sys.stdout.isatty() else 200)
@@ -119,7 +119,7 @@ def nightly(
         )
 
 
-def _print_nightly(result: "NightlyResult") -> None:
+def _print_nightly(result: NightlyResult) -> None:
     from rich.table import Table
 
     console = _console()

@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
 from harness.errors import ConfigError
 from harness.run.api import InputOptions, RunSpec
@@ -111,6 +111,11 @@ class Experiment(BaseModel):
     bootstrap: int = Field(2000, ge=100, le=100000, description="Bootstrap resamples for the CI of median differences.")
     seed: int = Field(0, description="Seed of the bootstrap.")
     regression: RegressionConfig = Field(default_factory=RegressionConfig, description="Nightly tolerance bands.")
+    _source: str | None = PrivateAttr(None)  # the file it was read from (named in errors)
+
+    @property
+    def source(self) -> str | None:
+        return self._source
 
     @field_validator("systems", "datasets")
     @classmethod
@@ -129,7 +134,7 @@ class Experiment(BaseModel):
         return value
 
     @model_validator(mode="after")
-    def _consistent(self) -> "Experiment":
+    def _consistent(self) -> Experiment:
         if self.mode is GridMode.zipped and self.grid:
             lengths = {k: len(v) for k, v in self.grid.items()}
             if len(set(lengths.values())) > 1:
@@ -152,7 +157,7 @@ class Experiment(BaseModel):
             combos = list(zip(*(self.grid[k] for k in keys)))
         return [{**self.params, **dict(zip(keys, combo))} for combo in combos]
 
-    def arms(self) -> list["Arm"]:
+    def arms(self) -> list[Arm]:
         """Every (system, dataset, params) arm, systems outermost."""
         points = self.grid_points()
         varied = list(self.grid)
@@ -163,7 +168,7 @@ class Experiment(BaseModel):
             for p in points
         ]
 
-    def plan(self, out_root: Path, base_dir: Path | None = None) -> list["PlannedRun"]:
+    def plan(self, out_root: Path, base_dir: Path | None = None) -> list[PlannedRun]:
         """Expand into one :class:`PlannedRun` per arm and repeat (repeats innermost, so that an interrupted sweep
         has touched every arm early). Dataset paths are resolved against ``base_dir`` (the file's directory)."""
         runs: list[PlannedRun] = []
@@ -171,7 +176,7 @@ class Experiment(BaseModel):
         ids = [a.arm_id for a in arms]
         clash = sorted({i for i in ids if ids.count(i) > 1})
         if clash:
-            raise ConfigError(f"two datasets give the same arm {clash[0]}", field="datasets",
+            raise ConfigError(f"two datasets give the same arm {clash[0]}", file=self.source, field="datasets",
                               hint="give dataset directories distinct names")
         for arm in arms:
             dataset = resolve_dataset(arm.dataset, base_dir)
@@ -180,7 +185,7 @@ class Experiment(BaseModel):
                 runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec))
         return runs
 
-    def _spec(self, arm: "Arm", dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
+    def _spec(self, arm: Arm, dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
         try:
             return RunSpec(
                 system=arm.system,
@@ -199,7 +204,7 @@ class Experiment(BaseModel):
                 cpus=self.cpus,
             )
         except ValidationError as exc:  # a value the run layer refuses
-            raise ConfigError(f"arm {arm.arm_id} is not a valid run: {exc.errors()[0]['msg']}") from exc
+            raise ConfigError(f"arm {arm.arm_id} is not a valid run: {exc.errors()[0]['msg']}", file=self.source) from exc
 
     def direction(self, metric: str) -> Direction | None:
         """Whether higher or lower is better for ``metric`` (file overrides, then the built-in table)."""
@@ -311,7 +316,9 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
     if not isinstance(data, dict):
         raise ConfigError("the experiment must be a mapping of keys", file=source, expected="a YAML mapping")
     try:
-        return Experiment.model_validate(data)
+        experiment = Experiment.model_validate(data)
+        experiment._source = str(source)
+        return experiment
     except ValidationError as exc:
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or None

@@ -308,8 +308,9 @@ def write_junit(result: NightlyResult, path: Path) -> Path:
         ET.SubElement(props, "property", name=f"baseline_version.{system}", value=version)
     for c in checks:
         case = ET.SubElement(suite, "testcase", classname=c.arm_id, name=c.metric)
+        what = "rate" if c.metric == "success_rate" else "median"
         text = (
-            f"{c.metric}: current median {c.current_median:.6g} (n={c.n_current}), baseline median "
+            f"{c.metric}: current {what} {c.current_median:.6g} (n={c.n_current}), baseline {what} "
             f"{c.baseline_median:.6g} (n={c.n_baseline}), band [{c.low:.6g}, {c.high:.6g}], {c.direction} is better"
         )
         if c.verdict in (REGRESSED, MISSING):
@@ -322,5 +323,6 @@ def write_junit(result: NightlyResult, path: Path) -> Path:
         case = ET.SubElement(suite, "testcase", classname="harness", name=f"run {key}")
         ET.SubElement(case, "error", message="run raised", type="error").text = message
     path.parent.mkdir(parents=True, exist_ok=True)
+    ET.indent(suite)
     ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
     return path

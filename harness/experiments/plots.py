@@ -131,7 +131,7 @@ def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
     return None, "none"
 
 
-def _open(dataset: str):  # noqa: ANN202 - a harness.datasets Sequence
+def _open(dataset: str):
     try:
         from harness.datasets import open_sequence
     except ImportError:

@@ -301,8 +301,10 @@ def _markdown(experiment: Experiment, sweep_dir: Path, sections: list[_Section])
     lines = [f"# Sweep report: {experiment.name}", ""]
     if experiment.description:
         lines += [experiment.description.strip(), ""]
-    lines += [f"Sweep directory `{sweep_dir}`; systems {', '.join(experiment.systems)}; "
-              f"{experiment.repeats} repeats per arm.", ""]
+    lines += [
+        f"Sweep directory `{sweep_dir}`; systems {', '.join(experiment.systems)}; {experiment.repeats} repeats per arm.",
+        "",
+    ]
     for sec in sections:
         lines += [f"## {sec.title}", ""] + [*(x for item in sec.md for x in (item, ""))]
     return "\n".join(lines)

@@ -11,6 +11,7 @@ Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -45,8 +46,9 @@ class MetricSummary:
 
     @property
     def robust_sigma(self) -> float:
-        """IQR / 1.349: the standard deviation of a normal distribution with this IQR."""
-        return self.iqr / 1.349
+        """IQR / c(n): an estimate of the standard deviation that is unbiased for normal samples of this size
+        (c(n) = E[sample IQR] of n standard normal values; c -> 1.349 for large n, c(3) = 0.85, c(5) = 0.99)."""
+        return self.iqr / iqr_consistency(self.n) if self.n >= 2 else 0.0
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,20 @@ class Comparison:
     p_holm: float
     significant: bool
     verdict: str
+
+
+@functools.lru_cache(maxsize=256)
+def iqr_consistency(n: int, reps: int = 40000) -> float:
+    """E[IQR] of ``n`` standard normal values with numpy's (linear) quartiles, by a seeded Monte Carlo (exact
+    enough: relative standard error < 0.5 %); 1.349 (the population IQR) for n > 200."""
+    if n < 2:
+        return math.nan
+    if n > 200:
+        return 1.3489795
+    reps = min(reps, 2_000_000 // n)
+    x = np.random.default_rng(12345 + n).standard_normal((reps, n))
+    q1, q3 = np.percentile(x, [25.0, 75.0], axis=1)
+    return float(np.mean(q3 - q1))
 
 
 def summarise_metric(values: Iterable[float]) -> MetricSummary:

@@ -101,10 +101,10 @@ def _kill_descendants() -> None:
         for child in psutil.Process().children(recursive=True):
             try:
                 child.kill()
-            except psutil.Error:
-                pass
-    except Exception:  # noqa: BLE001 - best effort while dying
-        pass
+            except psutil.Error:  # already gone
+                continue
+    except Exception:  # noqa: BLE001 - best effort while dying: nothing to report to
+        return
 
 
 def _pool_worker_init(parent_pid: int) -> None:
@@ -267,8 +267,26 @@ def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = 
         try:
             get_runner(system)
         except HarnessError as exc:
-            raise ExperimentError(str(exc.message), field="systems", expected=exc.expected) from exc
-    return experiment.plan(sweep_dir, base_dir=base_dir)
+            raise ExperimentError(str(exc.message), file=experiment.source, field="systems", expected=exc.expected) from exc
+    plan = experiment.plan(sweep_dir, base_dir=base_dir)
+    _check_datasets(experiment, sorted({str(run.spec.dataset) for run in plan}))
+    return plan
+
+
+def _check_datasets(experiment: Experiment, datasets: list[str]) -> None:
+    """A dataset path must exist and a name must be in the catalog (its data may still need preparing)."""
+    try:
+        from harness.datasets.catalog import CATALOG
+    except ImportError:  # pragma: no cover - catalog not available
+        CATALOG = None
+    for dataset in datasets:
+        if Path(dataset).is_absolute():
+            if not Path(dataset).exists():
+                raise ExperimentError(f"dataset path {dataset} does not exist", file=experiment.source,
+                                      field="datasets")
+        elif CATALOG is not None and dataset.split(":")[0] not in CATALOG:
+            raise ExperimentError(f"unknown dataset '{dataset}'", file=experiment.source, field="datasets",
+                                  expected="a path or one of " + ", ".join(sorted(CATALOG)))
 
 
 def select_todo(plan: list[PlannedRun], store: Any, retry_failed: bool) -> tuple[list[PlannedRun], int]:
@@ -316,9 +334,9 @@ def run_sweep(
     if workers < 0:
         raise ExperimentError(f"workers must be >= 0, got {workers}", field="workers")
     sweep_dir = Path(out_dir).resolve()
-    sweep_dir.mkdir(parents=True, exist_ok=True)
     _check_same_experiment(sweep_dir, experiment)
     plan = plan_sweep(experiment, sweep_dir / RUNS_DIR, base_dir)
+    sweep_dir.mkdir(parents=True, exist_ok=True)
     store = open_store(store_path(sweep_dir))
     try:
         todo, skipped = select_todo(plan, store, retry_failed)
@@ -364,7 +382,7 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
                 run = by_future[id(fut)]
                 try:
                     record = executor.result(fut)
-                except Exception as exc:  # noqa: BLE001 - a bug or an unusable backend on one worker
+                except Exception as exc:
                     message = f"{type(exc).__name__}: {exc}"
                     log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message,
                               exc_info=exc)

@@ -5,7 +5,7 @@ origin). Camera frame: x right, y down, z forward. :meth:`CameraMotion.poses_wor
 world-from-camera matrices at any times (used for ground truth and, at sub-frame times, for motion blur).
 
 Profiles:
-- ``trail``: a ground robot on a winding trail, ~1 m/s, camera at 0.75 m, pitch -6 deg, roll and pitch within
+- ``trail``: a ground robot on a winding trail, ~1 m/s, camera at 0.75 m, pitch -10 deg, roll and pitch within
   about 1 deg, slow look-around yaw of a few degrees; the optional return leg is a tight U-turn then the same trail
   back, 1.2 m to the side.
 - ``drone``: a figure-of-eight flight (the path crosses itself: revisits) at about 2.2 m with height changes,
@@ -72,7 +72,7 @@ class CameraMotion:
             z = self.height_m + 0.008 * np.sin(2 * np.pi * 1.7 * t + ph[0]) + 0.004 * np.sin(2 * np.pi * 3.1 * t + ph[1])
             yaw = head + np.radians(3.0) * np.sin(2 * np.pi * t / 7.0 + ph[2]) + np.radians(1.0) * np.sin(
                 2 * np.pi * t / 2.3 + ph[3])
-            pitch = np.radians(-6.0) + np.radians(0.8) * np.sin(2 * np.pi * 1.3 * t + ph[4])
+            pitch = np.radians(-10.0) + np.radians(0.8) * np.sin(2 * np.pi * 1.3 * t + ph[4])
             roll = np.radians(0.8) * np.sin(2 * np.pi * 0.9 * t + ph[5])
         else:
             z = self.height_m + 0.45 * np.sin(2 * np.pi * s / 9.0 + ph[0]) + 0.25 * np.sin(2 * np.pi * s / 4.3 + ph[1])
@@ -157,8 +157,8 @@ def build_motion(params: SynthParams, rng: np.random.Generator) -> CameraMotion:
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
     s = s + np.arange(len(s)) * 1e-9  # strictly increasing even where the path pauses
     curvature = np.gradient(heading_s, s)
-    # relative speed: ease in over the first metre, smooth variation of +-10 %, slow in the turn
-    rel = slow * (0.35 + 0.65 * np.clip(s / 1.0, 0, 1)) * (1 + 0.1 * np.sin(2 * np.pi * s / 11.0 + rng.uniform(0, 6)))
+    # relative speed: smooth variation of +-10 %, slow in the turn
+    rel = slow * (1 + 0.1 * np.sin(2 * np.pi * s / 11.0 + rng.uniform(0, 6)))
     dt = np.diff(s) / rel[:-1]
     t = np.concatenate([[0.0], np.cumsum(dt)])
     t *= params.duration_s / t[-1]

@@ -21,7 +21,7 @@ class SceneParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    trees_per_100m2: float = Field(7.0, gt=0, le=60, description="Trunk density, trees per 100 m^2.")
+    trees_per_100m2: float = Field(10.0, gt=0, le=60, description="Trunk density, trees per 100 m^2.")
     trunk_radius_m: tuple[float, float] = Field((0.08, 0.35), description="Trunk radius range (log-uniform), m.")
     undergrowth_per_100m2: float = Field(20.0, ge=0, le=80, description="Shrub/fern billboards per 100 m^2.")
     foliage_per_tree: float = Field(0.6, ge=0, le=4, description="Mean low branch sprays (billboards) per trunk.")
@@ -34,7 +34,7 @@ class SceneParams(BaseModel):
     sun_elevation_deg: float = Field(55.0, gt=5, le=90, description="Sun elevation above the horizon, degrees.")
     sun_azimuth_deg: float = Field(30.0, ge=0, lt=360, description="Sun azimuth, degrees east of north.")
     visibility_m: float = Field(30.0, gt=5, le=120, description="Distance at which haze hides everything, m.")
-    texture_contrast: float = Field(1.0, gt=0.1, le=2.0, description="Gain on the contrast of every surface texture.")
+    texture_contrast: float = Field(1.6, gt=0.1, le=2.0, description="Gain on the contrast of every surface texture.")
 
 
 class CameraParams(BaseModel):

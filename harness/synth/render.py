@@ -59,6 +59,16 @@ def _sample(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, level: np.nda
     return out
 
 
+def _sample_trilinear(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, footprint_texels: np.ndarray) -> np.ndarray:
+    """Trilinear (mip-blended) samples of a wrapping single-channel pyramid: no popping between levels."""
+    lv = np.clip(np.log2(np.maximum(footprint_texels, 1e-6)), 0, len(pyr) - 1.001)
+    lo = np.floor(lv).astype(np.int8)
+    frac = (lv - lo).astype(F32)
+    a = _sample(pyr, u0, v0, lo, wrap=True)
+    b = _sample(pyr, u0, v0, (lo + 1).astype(np.int8), wrap=True)
+    return a + frac * (b - a)
+
+
 def _levels(footprint_texels: np.ndarray, n_levels: int) -> np.ndarray:
     lv = np.floor(np.log2(np.maximum(footprint_texels, 1e-6)) + 0.5)
     return np.clip(lv, 0, n_levels - 1).astype(np.int8)
@@ -257,8 +267,8 @@ class Renderer:
             gx, gy = Px.ravel()[gi], Py.ravel()[gi]
             k = F32(GROUND_PX / GROUND_TILE_M)
             cos_i = np.maximum(-Dz.ravel()[gi] / self.ray_len.ravel()[gi], 0.03)
-            fp = dist.ravel()[gi] / F32(fx) / np.sqrt(cos_i) * k
-            tex = _sample(w.ground, gx * k, gy * k, _levels(fp, len(w.ground)), wrap=True)
+            fp = dist.ravel()[gi] / F32(fx) / cos_i ** F32(0.3) * k
+            tex = _sample_trilinear(w.ground, gx * k, gy * k, fp)
             km = F32(w.macro.shape[0] / MACRO_TILE_M)
             mac = remap_points(w.macro, gx * km, gy * km, cv2.BORDER_WRAP)
             albedo.ravel()[gi] = tex * mac
@@ -279,7 +289,7 @@ class Renderer:
             cos_i = np.maximum(-(nx * Dx.ravel()[ti] + ny * Dy.ravel()[ti]) / self.ray_len.ravel()[ti], 0.15)
             stretch = (2 * np.pi * r) / (w.tree_wraps[j] * BARK_W_M)
             fp = dist.ravel()[ti] / F32(fx) / np.sqrt(cos_i) * k_v / np.minimum(stretch, 1).astype(F32)
-            tex = _sample(w.bark, u_m * k_u, v_m * k_v, _levels(fp, len(w.bark)), wrap=True)
+            tex = _sample_trilinear(w.bark, u_m * k_u, v_m * k_v, fp)
             albedo.ravel()[ti] = tex * w.tree_tone[j].astype(F32)
             ldx, ldy = F32(light.sun_dir[0]), F32(light.sun_dir[1])
             ndl.ravel()[ti] = np.maximum(nx * ldx + ny * ldy, 0) / lz
@@ -301,11 +311,11 @@ class Renderer:
             fp = dist.ravel()[ci] / F32(fx) * k
             leaf = _sample(w.ground, cx * k, cy * k, _levels(fp, len(w.ground)), wrap=True)
             leaf_rad = leaf * F32(0.45) * (amb + (F32(1) - amb) * F32(0.5 * sun))
-            sky_rad = F32(1.6 * (0.7 + 0.3 * sun)) if p.scene.sky else F32(0.4) * leaf_rad / F32(0.45) + F32(0.1)
+            sky_rad = F32(1.25 * (0.7 + 0.3 * sun)) if p.scene.sky else F32(0.4) * leaf_rad / F32(0.45) + F32(0.1)
             rad.ravel()[ci] = gap * sky_rad + (F32(1) - gap) * leaf_rad
 
         fog_rad = F32(0.28) * (amb + (F32(1) - amb) * F32(0.6 * sun))
-        fd = np.where(kind == CANOPY, dist * F32(0.6), dist)
+        fd = np.where(kind == CANOPY, dist * F32(0.9), dist)
         fog = np.clip((fd - F32(0.3) * self.vis) / (F32(0.7) * self.vis), 0, 1)
         rad = rad + fog * (fog_rad - rad)
         rad[kind == FAR] = fog_rad

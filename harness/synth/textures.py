@@ -84,6 +84,20 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
             cv2.line(im, (int(x0), int(y0)), (int(x0 + dx), int(y0 + dy)), tone, thick, cv2.LINE_AA)
 
         _draw_wrapped(img, draw_twig, x, y, int(length) + 2)
+    n_blobs = int(metres * metres * 5)  # moss cushions, stones, bare soil: distinctive mid-scale landmarks
+    for _ in range(n_blobs):
+        x, y = rng.random(2) * size
+        ax = int(rng.uniform(0.03, 0.14) * px_per_m)
+        ay = int(ax * rng.uniform(0.5, 1.0))
+        ang = float(rng.uniform(0, 180))
+        tone = float(rng.choice([rng.uniform(0.05, 0.15), rng.uniform(0.6, 0.85)]))
+
+        def draw_blob(im: np.ndarray, x0: float, y0: float, ax: int = ax, ay: int = ay, ang: float = ang,
+                      tone: float = tone) -> None:
+            cv2.ellipse(im, (int(x0), int(y0)), (ax, ay), ang, 0, 360, tone, -1, cv2.LINE_AA)
+
+        _draw_wrapped(img, draw_blob, x, y, ax + 2)
+    img *= 1.0 + 0.3 * np.clip(fractal_noise(rng, (size, size), 12, 3), -2.5, 2.5)
     img += 0.04 * fractal_noise(rng, (size, size), 64, 2)
     return _finish(img, contrast, 0.35)
 
@@ -94,11 +108,22 @@ def bark(rng: np.random.Generator, width: int, height: int, contrast: float = 1.
     fissures = np.abs(fractal_noise(rng, (height, width), 24, 3, aspect=0.12))
     img = 0.33 + 0.07 * ridges - 0.09 * np.exp(-fissures * 3.0)
     img += 0.035 * fractal_noise(rng, (height, width), 48, 2)
-    n_lichen = int(width * height / 9000)
+    n_knots = int(width * height / 60000)
+    for _ in range(n_knots):
+        x, y = rng.random(2) * (width, height)
+        ax, ay = int(rng.uniform(6, 22)), int(rng.uniform(4, 12))
+        tone = float(rng.uniform(0.05, 0.15))
+
+        def draw_knot(im: np.ndarray, x0: float, y0: float, ax: int = ax, ay: int = ay, tone: float = tone) -> None:
+            cv2.ellipse(im, (int(x0), int(y0)), (ax, ay), 0, 0, 360, tone, -1, cv2.LINE_AA)
+            cv2.ellipse(im, (int(x0), int(y0)), (ax + 3, ay + 3), 0, 0, 360, tone + 0.25, 2, cv2.LINE_AA)
+
+        _draw_wrapped(img, draw_knot, x, y, 30)
+    n_lichen = int(width * height / 4000)
     for _ in range(n_lichen):
         x, y = rng.random(2) * (width, height)
-        r = int(rng.uniform(3, 16))
-        tone = float(rng.uniform(0.45, 0.65))
+        r = int(rng.uniform(3, 22))
+        tone = float(rng.uniform(0.45, 0.75))
 
         def draw(im: np.ndarray, x0: float, y0: float, r: int = r, tone: float = tone) -> None:
             cv2.circle(im, (int(x0), int(y0)), r, tone, -1, cv2.LINE_AA)

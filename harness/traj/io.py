@@ -48,7 +48,7 @@ def _load_matrix(path: Path, delimiter: str | None, n_cols: int, exact: bool, wh
     return mat
 
 
-def read_tum(path: str | Path, *, allow_duplicates: bool = True) -> Trajectory:
+def read_tum(path: str | Path, *, allow_duplicates: bool = False) -> Trajectory:
     """Read a TUM file (``t tx ty tz qx qy qz qw`` per line, seconds, world-from-camera).
 
     Duplicate timestamps are kept with a warning (evo accepts them, and real files have them) unless
@@ -75,7 +75,7 @@ def read_times(path: str | Path) -> np.ndarray:
 
 
 def read_kitti(
-    path: str | Path, times_path: str | Path | None = None, *, allow_duplicates: bool = True
+    path: str | Path, times_path: str | Path | None = None, *, allow_duplicates: bool = False
 ) -> Trajectory:
     """Read a KITTI poses file (12 values per line: rows 1-3 of the world-from-camera matrix).
 
@@ -109,7 +109,7 @@ def write_kitti(path: str | Path, traj: Trajectory, times_path: str | Path | Non
         np.savetxt(Path(times_path), traj.timestamps_s, fmt="%.17g")
 
 
-def read_euroc_csv(path: str | Path, *, allow_duplicates: bool = True) -> Trajectory:
+def read_euroc_csv(path: str | Path, *, allow_duplicates: bool = False) -> Trajectory:
     """Read an EuRoC ASL csv (``t_ns, px, py, pz, qw, qx, qy, qz, ...``); seconds = ns / 1e9 as in evo."""
     path = Path(path)
     mat = _load_matrix(path, ",", 8, False, "at least 8 comma-separated values: t_ns, p xyz, q wxyz")
@@ -151,7 +151,7 @@ def detect_format(path: str | Path) -> TrajectoryFormat:
 
 
 def read_trajectory(
-    path: str | Path, fmt: str | None = None, times_path: str | Path | None = None, *, allow_duplicates: bool = True
+    path: str | Path, fmt: str | None = None, times_path: str | Path | None = None, *, allow_duplicates: bool = False
 ) -> Trajectory:
     """Read ``path`` in ``fmt`` ('tum', 'kitti', 'euroc'; detected from the content when None)."""
     fmt = fmt or detect_format(path)

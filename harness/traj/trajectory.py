@@ -141,6 +141,7 @@ class Trajectory:
                     file=source,
                     field="timestamp",
                     expected="strictly increasing timestamps",
-                    hint="sort the file by time and remove repeated poses",
+                    hint=("sort the file by time and remove repeated poses, or pass --allow-duplicate-timestamps to keep "
+                          "them as evo does (matching then picks one pose per time)"),
                 )
         return self

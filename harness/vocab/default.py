@@ -26,8 +26,12 @@ def default_vocabulary_path() -> Path:
     return cache_root() / "vocab" / DEFAULT_NAME
 
 
-def default_vocabulary(progress: Callable[[str, int, int], None] | None = None) -> Path:
-    """The default vocabulary, building it on first use (``progress(stage, done, total)`` while building)."""
+def default_vocabulary(
+    progress: Callable[[str, int, int], None] | None = None, images: list[str | Path] | None = None
+) -> Path:
+    """The default vocabulary, building it on first use (``progress(stage, done, total)`` while building).
+
+    ``images`` replaces the training frames of a first build (default: the ``synthetic_forest`` dataset)."""
     path = default_vocabulary_path()
     if path.is_file():
         return path
@@ -36,10 +40,11 @@ def default_vocabulary(progress: Callable[[str, int, int], None] | None = None) 
         fcntl.flock(lock, fcntl.LOCK_EX)
         if path.is_file():  # another process built it while we waited
             return path
-        from harness.synth import ensure_dataset
+        if images is None:
+            from harness.synth import ensure_dataset
 
-        # workers=1: render in this process (a forked pool can deadlock in a process that already runs threads)
-        source = ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None, workers=1)
-        log.info("building the default ORB vocabulary from %s into %s", source, path)
-        build_vocabulary([source], k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
+            # workers=1: render in this process (a forked pool can deadlock in a process that already runs threads)
+            images = [ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None, workers=1)]
+        log.info("building the default ORB vocabulary from %s into %s", images, path)
+        build_vocabulary(images, k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
     return path

@@ -138,44 +138,45 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}")
     with tempfile.TemporaryDirectory(prefix="bench_appearance_") as tmp:
         tmp = Path(tmp)
-        video = write_video(tmp / "speed.mp4", args.speed_frames)
-        seq = open_sequence(video)
-        settings = AppearanceSettings(fps=None, skip=0)
-        kept = kept_frames(seq, settings)
-        n = len(kept)
-        print(f"speed: {n} frames of 752x480 (every frame), OpenCV threads per process: 1")
-        variants = {
-            "straightforward (SIFT twice per pair)": lambda: straightforward(kept),
-            "SIFT-only floor (one detection per frame)": lambda: sift_floor(kept),
-            "harness.appearance, 1 worker": lambda: run_appearance(seq, settings, None, 1),
-            "harness.appearance, 2 workers": lambda: run_appearance(seq, settings, None, 2),
-        }
-        wall = {k: [] for k in variants}
-        cpu = {k: [] for k in variants}
-        outs = {}
-        for _ in range(args.rounds):  # interleaved rounds: a load change on the shared machine hits every variant
-            for name, fn in variants.items():
-                w, c, outs[name] = timed(fn)
-                wall[name].append(w)
-                cpu[name].append(c)
-        print(f"  {'variant':45s} {'frames/s (wall)':>16s} {'frames/s per CPU-s':>19s}   best of {args.rounds} rounds")
-        for name in variants:
-            print(f"  {name:45s} {n / min(wall[name]):16.2f} {n / min(cpu[name]):19.2f}")
-        names = list(variants)
-        naive, floor, one, two = (min(wall[k]) for k in names)
-        naive_c, floor_c, one_c, two_c = (min(cpu[k]) for k in names)
-        print(f"  speed-up vs straightforward, 1 worker: {naive / one:.2f}x wall, {naive_c / one_c:.2f}x CPU (target >= 1.8x)")
-        print(f"  speed-up vs straightforward, 2 workers: {naive / two:.2f}x wall")
-        print(f"  1 worker vs SIFT-only floor: {floor / one:.2f} of the floor's rate (wall), {floor_c / one_c:.2f} (CPU)")
-        print(f"  scaling 1 -> 2 workers: {one / two:.2f}x wall (linear = 2.00x); CPU of 2 workers / 1 worker: "
-              f"{two_c / one_c:.2f}")
-        r1, r2 = outs[names[2]], outs[names[3]]
-        ours = [int(v) for v in r1.table.values["sift_matches"][1:]]
-        same = ours == outs[names[0]] and all(
-            r1.table.values[k].tobytes() == r2.table.values[k].tobytes() for k in r1.table.values
-        )
-        print(f"  SIFT match counts identical to the straightforward implementation, all columns identical for 1 and "
-              f"2 workers: {same}")
+        if args.speed_frames:
+            video = write_video(tmp / "speed.mp4", args.speed_frames)
+            seq = open_sequence(video)
+            settings = AppearanceSettings(fps=None, skip=0)
+            kept = kept_frames(seq, settings)
+            n = len(kept)
+            print(f"speed: {n} frames of 752x480 (every frame), OpenCV threads per process: 1")
+            variants = {
+                "straightforward (SIFT twice per pair)": lambda: straightforward(kept),
+                "SIFT-only floor (one detection per frame)": lambda: sift_floor(kept),
+                "harness.appearance, 1 worker": lambda: run_appearance(seq, settings, None, 1),
+                "harness.appearance, 2 workers": lambda: run_appearance(seq, settings, None, 2),
+            }
+            wall = {k: [] for k in variants}
+            cpu = {k: [] for k in variants}
+            outs = {}
+            for _ in range(args.rounds):  # interleaved rounds: a load change on the shared machine hits every variant
+                for name, fn in variants.items():
+                    w, c, outs[name] = timed(fn)
+                    wall[name].append(w)
+                    cpu[name].append(c)
+            print(f"  {'variant':45s} {'frames/s (wall)':>16s} {'frames/s per CPU-s':>19s}   best of {args.rounds} rounds")
+            for name in variants:
+                print(f"  {name:45s} {n / min(wall[name]):16.2f} {n / min(cpu[name]):19.2f}")
+            names = list(variants)
+            naive, floor, one, two = (min(wall[k]) for k in names)
+            naive_c, floor_c, one_c, two_c = (min(cpu[k]) for k in names)
+            print(f"  speed-up vs straightforward, 1 worker: {naive / one:.2f}x wall, {naive_c / one_c:.2f}x CPU (target >= 1.8x)")
+            print(f"  speed-up vs straightforward, 2 workers: {naive / two:.2f}x wall")
+            print(f"  1 worker vs SIFT-only floor: {floor / one:.2f} of the floor's rate (wall), {floor_c / one_c:.2f} (CPU)")
+            print(f"  scaling 1 -> 2 workers: {one / two:.2f}x wall (linear = 2.00x); CPU of 2 workers / 1 worker: "
+                  f"{two_c / one_c:.2f}")
+            r1, r2 = outs[names[2]], outs[names[3]]
+            ours = [int(v) for v in r1.table.values["sift_matches"][1:]]
+            same = ours == outs[names[0]] and all(
+                r1.table.values[k].tobytes() == r2.table.values[k].tobytes() for k in r1.table.values
+            )
+            print(f"  SIFT match counts identical to the straightforward implementation, all columns identical for 1 and "
+                  f"2 workers: {same}")
 
         if args.memory_frames:
             big = write_video(tmp / "memory.mp4", args.memory_frames)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from _experiments_fixtures import write_experiment  # noqa: E402
+from _experiments_fixtures import write_experiment
 
 
 def main() -> None:

@@ -1,0 +1,94 @@
+"""orbslam3 and colmap in their images vs the local backend, on a short synthetic sequence.
+
+Runs the runner's own prepare/collect with the docker backend (the same steps `harness run --backend docker`
+takes) and with the local backend, and compares status, frame counts and tracked fraction. The images are built
+once per session (docker layer cache: seconds when the context is unchanged, ~3 and ~6 minutes from scratch).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from harness.backends.docker import DockerBackend
+from harness.backends.local import LocalBackend
+from runners.base import ExecOutcome, SystemOutput
+from runners.registry import get_runner
+from tests._docker_fixtures import built_image, docker_engine  # noqa: F401
+
+pytestmark = [pytest.mark.docker, pytest.mark.slow]
+
+
+@pytest.fixture(scope="session")
+def short_sequence(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from harness.synth.generate import generate
+    from harness.synth.presets import make_params
+
+    out = tmp_path_factory.mktemp("docker-seq") / "trail40"
+    generate(make_params("trail", frames=40, seed=3), out, workers=1)
+    return out
+
+
+@pytest.fixture(scope="session")
+def small_vocab(tmp_path_factory: pytest.TempPathFactory, short_sequence: Path) -> Path:
+    from harness.vocab.build import build_vocabulary
+
+    out = tmp_path_factory.mktemp("docker-vocab") / "voc-k10-L5.txt"
+    build_vocabulary([short_sequence], k=10, levels=5, out=out, max_images=40)
+    return out
+
+
+def _run(system: str, params: dict, seq_dir: Path, workdir: Path, backend, image: str | None):
+    from harness.datasets.canonical import read_canonical
+
+    runner = get_runner(system)
+    seq = read_canonical(seq_dir)
+    workdir.mkdir(parents=True)
+    req = runner.prepare(seq, runner.parse_params(params), workdir)
+    req.image, req.timeout_s, req.memory_limit_mb = image, 600.0, 4096
+    outcome: ExecOutcome = backend.execute(req)
+    return req, outcome, runner.collect(workdir, outcome)
+
+
+def _tracked_fraction(out: SystemOutput) -> float:
+    return out.n_tracked / max(1, len(out.frames))
+
+
+@pytest.mark.parametrize(
+    "system,params_fn,noise",
+    [
+        ("orbslam3", lambda voc: {"n_features": 1500, "vocab": voc}, 0.25),
+        ("colmap", lambda voc: {"max_features": 1024, "max_image_size": 320, "overlap": 5}, 0.25),
+    ],
+)
+def test_image_matches_local_backend(
+    system, params_fn, noise, built_image, short_sequence, small_vocab, tmp_path: Path, docker_engine
+) -> None:
+    runner = get_runner(system)
+    if runner.unavailable_reason("local"):
+        pytest.skip(f"local {system} unavailable for the comparison: {runner.unavailable_reason('local')}")
+    image = built_image(system)
+    labels = docker_engine.images.get(image).labels
+    assert labels["org.forest-slam-harness.system"] == system
+    params = params_fn(small_vocab)
+
+    req, outcome, docker_out = _run(system, params, short_sequence, tmp_path / "docker", DockerBackend(), image)
+    assert not outcome.timed_out and not outcome.oom, outcome.stderr_path.read_text()[-2000:]
+    assert outcome.exit_code == 0, outcome.stderr_path.read_text()[-2000:]
+    assert outcome.stdout_path.stat().st_size > 0  # the system's own log was captured
+    _, local_outcome, local_out = _run(system, params, short_sequence, tmp_path / "local", LocalBackend(), None)
+    assert local_outcome.exit_code == 0
+
+    # the same frames were reported, with the same status, and a tracked fraction within run-to-run noise
+    assert [f.index for f in docker_out.frames] == [f.index for f in local_out.frames]
+    assert len(docker_out.frames) == 40
+    assert (docker_out.n_tracked > 0) == (local_out.n_tracked > 0)
+    assert abs(_tracked_fraction(docker_out) - _tracked_fraction(local_out)) <= noise
+    # nothing was written beside the dataset, and the container is gone
+    assert sorted(p.name for p in short_sequence.iterdir()) == sorted(
+        ["images", "times.txt", "calibration.yaml", "groundtruth.tum", "gps.csv", "manifest.json"]
+    ) or not any(p.name.startswith(("driver_", "stdout")) for p in short_sequence.iterdir())
+    assert docker_engine.containers.list(all=True, filters={"ancestor": image}) == []
+    shutil.rmtree(tmp_path / "docker", ignore_errors=True)

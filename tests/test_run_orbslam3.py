@@ -1,0 +1,65 @@
+"""Real end-to-end ORB-SLAM3 runs (pyorbslam3 in a child process) on a short clean synthetic sequence, and on the
+real EuRoC micro clip (which correctly does not initialise)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.schema import validate_run_dir
+from harness.run.store import ResultsStore
+from harness.vocab import default_vocabulary, file_sha256
+from runners.ply import read_ply
+from tests._run_seq import clean_sequence
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def seq_dir(harness_cache: Path) -> Path:
+    return clean_sequence(harness_cache)
+
+
+@pytest.fixture(scope="module")
+def vocab(seq_dir: Path) -> Path:
+    # the default vocabulary, trained here on the test frames when the session has not built it yet
+    return default_vocabulary(images=[seq_dir])
+
+
+@pytest.mark.parametrize("n_features", [1000, 3000])
+def test_orbslam3_tracks_synthetic(seq_dir: Path, vocab: Path, tmp_path: Path, n_features: int) -> None:
+    spec = RunSpec(system="orbslam3", dataset=str(seq_dir), params={"n_features": n_features}, out_root=tmp_path,
+                   appearance=False, timeout_s=240)  # fmt: skip
+    rec = execute_run(spec)
+    m = rec.metrics
+    assert rec.status == "ok", m["failure"]
+    assert m["tracked_fraction"] > 0.6 and m["init_frame"] < 20
+    assert m["ate_sim3_rmse"] is not None and m["ate_sim3_rmse"] < 0.2  # metres, on a ~3 m path
+    assert m["ate_coverage"] > 0.5 and m["n_keyframes"] >= 3 and m["n_map_points"] > 200
+    assert 100 < m["peak_rss_mb"] < 2000 and m["ms_per_frame_median"] > 0
+    config, _ = validate_run_dir(rec.run_dir)
+    assert config.params["n_features"] == n_features
+    assert f"Features per image: {n_features}" in (rec.run_dir / "log.txt").read_text()  # the setting is honoured
+    assert config.vocabulary is not None and config.vocabulary.sha256 == file_sha256(vocab)
+    assert config.vocabulary.levels >= 5
+    points, _ = read_ply(rec.run_dir / "points.ply")
+    assert len(points) == m["n_map_points"]
+    assert (rec.run_dir / "keyframes.tum").read_text().count("\n") == m["n_keyframes"]
+    with ResultsStore.under(tmp_path) as store:
+        (row,) = store.query(system="orbslam3")
+    assert row.vocabulary_sha256 == config.vocabulary.sha256 and row.params["n_features"] == n_features
+
+
+def test_euroc_micro_does_not_initialise(shared_dir: Path, vocab: Path, tmp_path: Path) -> None:
+    clip = shared_dir / "data" / "euroc_v101_micro"
+    spec = RunSpec(system="orbslam3", dataset=str(clip), out_root=tmp_path, appearance=False, timeout_s=240,
+                   input=InputOptions(head=60))  # fmt: skip
+    rec = execute_run(spec)
+    assert rec.status == "not_initialised"  # the camera moves about 2 cm: monocular SLAM rightly refuses
+    assert rec.metrics["n_frames"] == 60 and rec.metrics["n_tracked"] == 0 and rec.metrics["exit_code"] == 0
+    config, metrics = validate_run_dir(rec.run_dir)
+    assert config.dataset.materialised and config.calibration["distortion"] == "radtan"
+    assert json.loads((rec.run_dir / "metrics.json").read_text())["status"] == "not_initialised"
