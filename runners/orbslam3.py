@@ -30,6 +30,16 @@ class OrbSlam3Params(BaseModel):
     n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
     ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
     min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
+    playback_speed: float = Field(
+        1.0, ge=0, le=100,
+        description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
+        "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
+    )
+    idle_ratio: float = Field(
+        0.0, ge=0, le=20,
+        description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
+        "CPU when tracking is slower than real time (slow or shared machines); 0 = pure real-time playback.",
+    )
     vocab: Path | None = Field(
         None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
     )
@@ -107,6 +117,7 @@ class OrbSlam3Runner(Runner):
         argv = [
             sys.executable, "-u", "-m", "runners.orbslam3_child",
             "--input", str(input_dir), "--settings", str(settings), "--vocab", str(vocab), "--out", str(workdir),
+            "--speed", str(params.playback_speed), "--idle-ratio", str(params.idle_ratio),
         ]  # fmt: skip
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=[input_dir, vocab], env={"OMP_NUM_THREADS": "1"})
 

@@ -85,11 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--settings", type=Path, required=True, help="ORB-SLAM3 v1.0 settings YAML")
     ap.add_argument("--vocab", type=Path, required=True, help="DBoW2 text vocabulary")
     ap.add_argument("--out", type=Path, required=True, help="directory for the driver output files")
+    ap.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time, 0 = no waiting)")
+    ap.add_argument("--idle-ratio", type=float, default=0.0, help="wait at least this multiple of each frame's time")
     args = ap.parse_args(argv)
 
     import pyorbslam3
 
-    timing = {"load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
+    timing = {"load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "pace_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
     files, times = _read_input(args.input)
     t0 = time.perf_counter()
     slam = pyorbslam3.Slam(str(args.vocab), str(args.settings), pyorbslam3.Sensor.MONOCULAR, use_viewer=False)
@@ -113,6 +115,15 @@ def main(argv: list[str] | None = None) -> int:
             if state is FrameState.ok:
                 segments.add_points(slam.tracked_map_points())
             writer.write(index, t, state, segment, int(result.num_tracked_points), ms, pose)
+            if index + 1 < len(times):
+                # like ORB-SLAM's own examples: wait out the frame interval so the mapping threads keep up; on a
+                # slow or shared machine also leave them idle_ratio x this frame's time
+                spent = time.perf_counter() - t0
+                interval = (times[index + 1] - t) / args.speed if args.speed > 0 else 0.0
+                wait = max(interval - spent, args.idle_ratio * ms / 1000.0)
+                if wait > 0:
+                    time.sleep(wait)
+                    timing["pace_s"] += wait
     t0 = time.perf_counter()
     slam.shutdown()
     timing["shutdown_s"] = time.perf_counter() - t0

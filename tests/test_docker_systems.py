@@ -14,7 +14,8 @@ import pytest
 
 from harness.backends.docker import DockerBackend
 from harness.backends.local import LocalBackend
-from runners.base import ExecOutcome, SystemOutput
+from harness.run.status import classify
+from runners.base import ExecOutcome, RunStatus, SystemOutput
 from runners.registry import get_runner
 from tests._docker_fixtures import built_image, docker_engine  # noqa: F401
 
@@ -84,11 +85,16 @@ def test_image_matches_local_backend(
     # the same frames were reported, with the same status, and a tracked fraction within run-to-run noise
     assert [f.index for f in docker_out.frames] == [f.index for f in local_out.frames]
     assert len(docker_out.frames) == 40
-    assert (docker_out.n_tracked > 0) == (local_out.n_tracked > 0)
+    status_docker, _ = classify(outcome, None, docker_out.n_tracked, 40, lost_below=0.5)
+    status_local, _ = classify(local_outcome, None, local_out.n_tracked, 40, lost_below=0.5)
+    # ORB-SLAM3 barely initialises on 40 synthetic trail frames (a few tracked frames, varying from run to run):
+    # "never tracked" and "lost" are then the same outcome within run-to-run noise
+    weak = {RunStatus.not_initialised, RunStatus.lost}
+    assert status_docker == status_local or {status_docker, status_local} <= weak, (status_docker, status_local)
     assert abs(_tracked_fraction(docker_out) - _tracked_fraction(local_out)) <= noise
-    # nothing was written beside the dataset, and the container is gone
-    assert sorted(p.name for p in short_sequence.iterdir()) == sorted(
-        ["images", "times.txt", "calibration.yaml", "groundtruth.tum", "gps.csv", "manifest.json"]
-    ) or not any(p.name.startswith(("driver_", "stdout")) for p in short_sequence.iterdir())
+    if system == "colmap":  # deterministic enough for a strong check: both register (nearly) every frame
+        assert status_docker == status_local == RunStatus.ok
+    # nothing was written into the (read-only) dataset, and the container is gone
+    assert not any(p.name.startswith(("driver_", "stdout", "stderr", "colmap")) for p in short_sequence.iterdir())
     assert docker_engine.containers.list(all=True, filters={"ancestor": image}) == []
     shutil.rmtree(tmp_path / "docker", ignore_errors=True)

@@ -122,6 +122,10 @@ def test_bands_and_judgement() -> None:
     # identical repeats: the floor keeps a band (n_losses: one extra loss is a regression at k=3)
     losses = metric_band([0.0, 0.0, 0.0], "n_losses", cfg)
     assert judge(0.0, losses, Direction.lower) == "pass" and judge(1.0, losses, Direction.lower) == "regressed"
+    # monocular ATE: repeats that happen to agree still get a 25 % floor (measured spread is tens of percent)
+    ate = metric_band([0.128, 0.132, 0.138], "ate_sim3_rmse", cfg)
+    assert ate.sigma == pytest.approx(0.25 * 0.132)
+    assert judge(0.1677, ate, Direction.lower) == "pass" and judge(0.25, ate, Direction.lower) == "regressed"
     rate = success_band([True, True, True], k=3.0)
     assert judge(2 / 3, rate, Direction.higher) == "pass" and judge(1 / 3, rate, Direction.higher) == "regressed"
 

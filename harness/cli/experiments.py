@@ -41,7 +41,7 @@ def register(app: typer.Typer) -> None:
 
 def sweep(
     file: Path = typer.Argument(..., help="Experiment YAML (experiments/*.yaml)."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Sweep directory [default: $HARNESS_RUNS/sweeps/NAME]."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Sweep directory (default: $HARNESS_RUNS/sweeps/NAME)."),
     workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes (0: in this process)."),
     scheduler: str | None = typer.Option(
         None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT (instead of local workers)."
@@ -78,7 +78,7 @@ def sweep(
 
 def report(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory written by `harness sweep`."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Report directory [default: SWEEP_DIR/report]."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Report directory (default: SWEEP_DIR/report)."),
 ) -> None:
     """Write report.html and report.md: comparison table, box plots, trajectories, timelines, failed runs."""
     from harness.experiments.report import write_report
@@ -95,7 +95,7 @@ def nightly(
     ),
     root: Path | None = typer.Option(
         None, "--root", help="Nightly root holding runs.sqlite and one sweep per night "
-        "[default: $HARNESS_RUNS/nightly/NAME]."
+        "(default: $HARNESS_RUNS/nightly/NAME)."
     ),
     junit: Path | None = typer.Option(None, "--junit", help="Write JUnit XML here for CI systems."),
     workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes."),

@@ -44,7 +44,7 @@ for module in (datasets, synth, evaluate, appearance, run, build, experiments):
 def main() -> None:
     """Run the CLI; a HarnessError becomes one line on stderr and its exit code, never a traceback."""
     try:
-        app(standalone_mode=False)
+        code = app(standalone_mode=False)  # a typer.Exit(n) inside a command comes back as n here
     except HarnessError as exc:
         err_console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
         sys.exit(exc.exit_code)
@@ -63,6 +63,7 @@ def main() -> None:
             exc.show()
             sys.exit(exc.exit_code)
         raise
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -274,7 +274,9 @@ def _summary(records: list[Any], title: str | None = None) -> None:
         cells = [_fmt(r.metrics.get(c)) for c in SUMMARY_COLUMNS]
         cells[0] = f"[{colour}]{r.status}[/{colour}]"
         table.add_row(r.run_id, r.system, r.dataset, *cells)
-    console = Console()
+    import sys
+
+    console = Console(width=None if sys.stdout.isatty() else 220)  # no wrapping when piped or captured
     console.print(table)
     if len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)

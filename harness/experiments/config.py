@@ -46,14 +46,17 @@ class RegressionConfig(BaseModel):
 
     For each arm and metric the band is ``baseline median +- k * max(sigma, floor)`` where ``sigma = IQR / 1.349``
     over the baseline's repeats (the normal-consistent robust standard deviation) and ``floor =
-    max(abs_floor[metric], rel_floor * |baseline median|)`` keeps a band from collapsing to zero when the baseline's
-    repeats happen to agree.
+    max(abs_floor[metric], rel_floor[metric] * |baseline median|)`` keeps a band from collapsing to zero when the
+    baseline's repeats happen to agree.
     """
 
     model_config = ConfigDict(extra="forbid")
 
     k: float = Field(3.0, gt=0, description="Band half-width in robust standard deviations.")
     rel_floor: float = Field(0.05, ge=0, description="Smallest sigma as a fraction of |baseline median|.")
+    rel_floors: dict[str, float] = Field(
+        default_factory=dict, description="Per-metric rel_floor (built in: ATE and scale drift 0.25)."
+    )
     abs_floor: dict[str, float] = Field(
         default_factory=dict, description="Smallest sigma per metric, in the metric's unit (e.g. tracked_fraction: 0.02)."
     )
@@ -61,12 +64,12 @@ class RegressionConfig(BaseModel):
         None, description="Metrics compared (default: the experiment's metrics with a known direction)."
     )
 
-    @field_validator("abs_floor")
+    @field_validator("abs_floor", "rel_floors")
     @classmethod
     def _non_negative(cls, value: dict[str, float]) -> dict[str, float]:
         for key, floor in value.items():
             if floor < 0:
-                raise ValueError(f"abs_floor of {key!r} is {floor}; expected >= 0")
+                raise ValueError(f"floor of {key!r} is {floor}; expected >= 0")
         return value
 
 

@@ -2,11 +2,12 @@
 
 Band of one arm and metric (documented in docs/experiments.md, "Regression bands"):
 
-    sigma  = max(IQR_baseline / 1.349, floor),  floor = max(abs_floor[metric], rel_floor * |median_baseline|)
+    sigma  = max(IQR_baseline / c(n), floor),  floor = max(abs_floor[metric], rel_floor[metric] * |median_baseline|)
     band   = median_baseline +- k * sigma
 
-IQR / 1.349 is the normal-consistent robust standard deviation of the baseline's repeats; the floor stops the band
-from collapsing when the few repeats happen to agree. The suite's new median outside the band on the bad side
+IQR / c(n) is the robust standard deviation of the baseline's n repeats, unbiased for normal samples of that size
+(:func:`harness.experiments.stats.iqr_consistency`); the floor stops the band from collapsing when the few repeats
+happen to agree. The suite's new median outside the band on the bad side
 (by the metric's direction) is a regression, on the good side an improvement. The success rate (status ok) is
 banded binomially: ``p_baseline +- max(k * sqrt(p (1 - p) / n_baseline), 1 / n_baseline)``.
 
@@ -57,6 +58,14 @@ DEFAULT_ABS_FLOORS: dict[str, float] = {
     "ate_sim3_rmse": 0.005,  # metres
     "scale_drift_pct_per_100m": 1.0,
     "success_rate": 0.0,
+}
+
+#: Relative floors that differ from ``rel_floor``: monocular ATE and scale drift vary by tens of percent run to run
+#: (orbslam3 on one 70-frame clip here: ATE 0.08-0.26 m over repeats), more than 3 repeats reliably show.
+DEFAULT_REL_FLOORS: dict[str, float] = {
+    "ate_sim3_rmse": 0.25,
+    "gps_ape_sim3_rmse": 0.25,
+    "scale_drift_pct_per_100m": 0.25,
 }
 
 PASS, REGRESSED, IMPROVED, NEW, MISSING = "pass", "regressed", "improved", "new", "missing"
@@ -126,7 +135,8 @@ def metric_band(values: list[float], metric: str, cfg: RegressionConfig) -> Band
     if summary.n == 0:
         return None
     abs_floor = cfg.abs_floor.get(metric, DEFAULT_ABS_FLOORS.get(metric, 0.0))
-    floor = max(abs_floor, cfg.rel_floor * abs(summary.median))
+    rel_floor = cfg.rel_floors.get(metric, DEFAULT_REL_FLOORS.get(metric, cfg.rel_floor))
+    floor = max(abs_floor, rel_floor * abs(summary.median))
     sigma = max(summary.robust_sigma, floor)
     if sigma == 0.0:  # a metric that is exactly 0 in every repeat and has no floor: any change counts
         sigma = np.finfo(float).eps

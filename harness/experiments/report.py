@@ -222,14 +222,21 @@ def _trajectory_section(finished: list[SweepRun], fig_dir: Path, figures: list[P
             sec.md.append(f"{dataset}: no reference trajectory ({exc})")
             sec.html.append(f"<p>{html.escape(sec.md[-1])}</p>")
             reference, ref_kind = None, "none"
-        tracks = []
+        tracks, spans = [], []
         for r in group:
             try:
                 table = plots.read_run_frames(Path(r.record.run_dir))
             except HarnessError as exc:
                 log.info("no frames for run %s: %s", r.record.run_id, exc)
                 continue
+            if len(table.table):
+                spans.append((float(np.nanmin(table.table.timestamps_s)), float(np.nanmax(table.table.timestamps_s))))
             tracks.append(plots.aligned_track(r.plan.arm_id, r.plan.repeat, table, reference))
+        if reference is not None and spans:  # the part of the path the systems were fed
+            t0, t1 = min(a for a, _ in spans), max(b for _, b in spans)
+            keep = (reference.timestamps_s >= t0 - 0.5) & (reference.timestamps_s <= t1 + 0.5)
+            if keep.sum() >= 2:
+                reference = reference.subset(keep)
         if not any(t.segments for t in tracks) and reference is None:
             continue
         path = fig_dir / f"traj_{_slug(Path(dataset).name)}.png"
@@ -271,7 +278,10 @@ def _failure_section(finished: list[SweepRun]) -> _Section:
         run_dir = Path(r.record.run_dir)
         log_path, tail = log_tail(run_dir)
         head = f"{r.plan.arm_id} · repeat {r.plan.repeat} · status **{r.record.status}** · {run_dir}"
-        sec.md.append(f"#### {r.plan.arm_id} repeat {r.plan.repeat}: {r.record.status}")
+        reason = r.record.metrics.get("failure")
+        if reason:
+            head += f" · {reason}"
+        sec.md.append(f"#### {r.plan.arm_id} repeat {r.plan.repeat}: {r.record.status}" + (f" ({reason})" if reason else ""))
         sec.md.append(f"Run directory `{run_dir}`; log `{log_path.name if log_path else '-'}` (last lines):")
         sec.md.append("```\n" + (tail or "(no log)") + "\n```")
         sec.html.append(f"<h4>{html.escape(head.replace('**', ''))}</h4>")

@@ -81,8 +81,12 @@ def _undistorted_positions(cam: SynthCamera) -> tuple[np.ndarray, np.ndarray]:
     """For every distorted sensor pixel, where it lies on the ideal render grid (float32 maps)."""
     xs, ys = np.meshgrid(np.arange(cam.width, dtype=np.float64), np.arange(cam.height, dtype=np.float64))
     pts = np.stack([xs.ravel(), ys.ravel()], axis=1).reshape(-1, 1, 2)
-    und = cv2.undistortPointsIter(pts, cam.K, np.asarray(cam.dist_coeffs), None, None,
-                                  (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)).reshape(-1, 2)
+    criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 40, 1e-10)
+    if hasattr(cv2, "undistortPointsIter"):  # OpenCV 4.x spelling of the iterative variant
+        und = cv2.undistortPointsIter(pts, cam.K, np.asarray(cam.dist_coeffs), None, None, criteria)
+    else:
+        und = cv2.undistortPoints(pts, cam.K, np.asarray(cam.dist_coeffs), None, None, None, criteria)
+    und = und.reshape(-1, 2)
     mx = (und[:, 0] * cam.fx + cam.render_cx).reshape(cam.height, cam.width).astype(np.float32)
     my = (und[:, 1] * cam.fy + cam.render_cy).reshape(cam.height, cam.width).astype(np.float32)
     return mx, my

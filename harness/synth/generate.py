@@ -29,7 +29,7 @@ from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "4"
 ProgressFn = Callable[[int, int], None]
 
 WORLD_FRAME = ("ENU-like: x east, y north, z up, metres; origin on the ground (z = 0) below the camera's start; "

@@ -7,8 +7,9 @@ when looking up are the same ones.
 
 ``lighting`` (0..1) sets how this changes with time: the two canopy layers drift against each other at
 0.35 * lighting m/s and sway +-0.3 * lighting m (patches appear, move and vanish), clouds dim the sun by up to
-60 * lighting % over seconds, and the camera's auto-exposure swings by up to exp(+-0.35 * lighting). At
-lighting = 0 the patches are fixed to the world and the exposure is constant.
+60 * lighting % over seconds, and the camera's auto-exposure swings by up to exp(+-0.5 * lighting) over ~1 s. At
+lighting = 0 the patches are fixed to the world and the exposure is constant, except for the shimmer ``wind``
+adds: canopy leaves shaking move one canopy layer by 0.25 * wind m at 1.5-2.6 Hz.
 ``ambient`` (0..1) is the shadow fill: the shade receives 0.06 + 0.9 * ambient of the sunlit irradiance.
 """
 
@@ -44,6 +45,7 @@ def _interp_cubic(t: float, knots_t: np.ndarray, values: np.ndarray) -> float:
 @dataclass
 class LightField:
     lighting: float
+    wind: float
     ambient_fill: float
     canopy_height_m: float
     sun_dir: np.ndarray  # unit vector towards the sun (ENU)
@@ -63,7 +65,11 @@ class LightField:
         ph = self.phases
         sway = 0.3 * L * np.array([np.sin(2 * np.pi * 0.45 * t + ph[0]), np.sin(2 * np.pi * 0.37 * t + ph[1])])
         sway_b = 0.3 * L * np.array([np.sin(2 * np.pi * 0.52 * t + ph[2]), np.sin(2 * np.pi * 0.41 * t + ph[3])])
-        return self.drift_a * 0.35 * L * t + sway, self.drift_b * 0.35 * L * t + sway_b
+        # wind shakes the canopy leaves: fast small shimmer of the sun flecks (0.25 * wind m at 1.5-2.6 Hz)
+        W = self.wind
+        shimmer = 0.25 * W * np.array([np.sin(2 * np.pi * 1.9 * t + ph[1]) + 0.5 * np.sin(2 * np.pi * 2.6 * t + ph[2]),
+                                       np.sin(2 * np.pi * 1.5 * t + ph[3]) + 0.5 * np.sin(2 * np.pi * 2.3 * t + ph[0])])
+        return self.drift_a * 0.35 * L * t + sway, self.drift_b * 0.35 * L * t + sway_b + shimmer
 
     def gap(self, qx: np.ndarray, qy: np.ndarray, t: float) -> np.ndarray:
         """Canopy openness in [0,1] at canopy-plane points (qx, qy) (metres), time ``t``."""
@@ -90,7 +96,7 @@ class LightField:
 
     def exposure(self, t: float) -> float:
         """Auto-exposure gain swing (multiplicative, 1 = nominal)."""
-        return float(np.exp(0.35 * self.lighting * np.tanh(_interp_cubic(t, *self.expo))))
+        return float(np.exp(0.5 * self.lighting * np.tanh(_interp_cubic(t, *self.expo))))
 
 
 def build_light(params: SynthParams, rng: np.random.Generator) -> LightField:
@@ -107,6 +113,7 @@ def build_light(params: SynthParams, rng: np.random.Generator) -> LightField:
     dur = params.duration_s + 2.0
     return LightField(
         lighting=params.lighting,
+        wind=params.wind,
         ambient_fill=0.06 + 0.9 * params.ambient,
         canopy_height_m=sc.canopy_height_m,
         sun_dir=sun,
@@ -118,5 +125,5 @@ def build_light(params: SynthParams, rng: np.random.Generator) -> LightField:
         drift_b=np.array([np.cos(ang_b), np.sin(ang_b)]),
         phases=rng.uniform(0, 2 * np.pi, 4),
         cloud=_smooth_series(rng, dur, 2.5),
-        expo=_smooth_series(rng, dur, 1.2),
+        expo=_smooth_series(rng, dur, 0.8),
     )

@@ -23,8 +23,8 @@ class SceneParams(BaseModel):
 
     trees_per_100m2: float = Field(10.0, gt=0, le=60, description="Trunk density, trees per 100 m^2.")
     trunk_radius_m: tuple[float, float] = Field((0.08, 0.35), description="Trunk radius range (log-uniform), m.")
-    undergrowth_per_100m2: float = Field(20.0, ge=0, le=80, description="Shrub/fern billboards per 100 m^2.")
-    foliage_per_tree: float = Field(0.6, ge=0, le=4, description="Mean low branch sprays (billboards) per trunk.")
+    undergrowth_per_100m2: float = Field(25.0, ge=0, le=80, description="Shrub/fern billboards per 100 m^2.")
+    foliage_per_tree: float = Field(1.0, ge=0, le=4, description="Mean low branch sprays (billboards) per trunk.")
     trail_clearance_m: float = Field(1.3, gt=0.3, le=6, description="No trunk or shrub closer than this to the path.")
     canopy_height_m: float = Field(9.0, gt=2, le=40, description="Height of the canopy layer (trunk tops), m.")
     canopy_openness: float = Field(
@@ -130,13 +130,13 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free, smooth motion.
     "forest_calm": {
-        "lighting": 0.0, "wind": 0.0, "blur": 0.6, "noise": 0.0, "ambient": 0.85,
+        "lighting": 0.0, "wind": 0.0, "blur": 0.4, "noise": 0.0, "ambient": 0.85,
         "motion": {"profile": "drone", "length_m": 30.0},
     },
     # Forest light (dappled, moderate change and wind) on slow ground-robot motion along a trail.
     "trail": {
         "lighting": 0.35, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
-        "motion": {"profile": "trail", "length_m": 20.0},
+        "motion": {"profile": "trail", "length_m": 15.0},
     },
 }
 

@@ -201,7 +201,8 @@ class Renderer:
         b = w.billboards
         albedo = np.zeros(depth.shape, F32)
         dxy = np.hypot(b.x - o[0], b.y - o[1])
-        near = np.flatnonzero(dxy < self.vis)
+        # beyond 0.75 * visibility a shrub is >= 64 % haze and a few pixels tall: not drawn
+        near = np.flatnonzero(dxy < F32(0.75) * self.vis)
         boxes, vis = self._boxes(self.bill_corners[near], _QUAD_EDGES, R, o)
         wind = p.wind
         for j, (x0, y0, x1, y1) in zip(near[vis], boxes[vis]):
@@ -223,7 +224,7 @@ class Renderer:
             s = F32(self.b_e[j, 0]) * px + F32(self.b_e[j, 1]) * py
             hgt = F32(b.height[j])
             f = np.clip(hz / hgt, 0, 1)
-            if wind > 0:
+            if wind > 0:  # sway grows with height on the plant (cantilever), gusts plus leaf flutter
                 ph = b.sway_phase[j]
                 om = 2 * np.pi * b.sway_freq[j] * t
                 amp = F32(0.3 * wind * b.stiffness[j] * b.width[j])
@@ -237,6 +238,7 @@ class Renderer:
             if not inside.any():
                 continue
             iy, ix, tq, u0, v0 = iy[inside], ix[inside], tq[inside], u0[inside], v0[inside]
+            hz, s = hz[inside], s[inside]
             dist = float(np.hypot(b.x[j] - o[0], b.y[j] - o[1])) + 0.3
             texel = b.width[j] / FOLIAGE_PX
             lv = _levels(np.array([dist / self.cam.fx / texel]), len(w.foliage[b.tex[j]]))[0]
@@ -245,10 +247,14 @@ class Renderer:
             keep = val[:, 1] > 0.5
             if not keep.any():
                 continue
+            alb = val[keep, 0]
+            if wind > 0:  # fluttering leaves turn their paler undersides: ripples of brightness across the spray
+                alb = alb * (F32(1) + F32(0.45 * wind) * np.sin(F32(3.7 * om + 2 * ph) + F32(11.0) * hz[keep]
+                                                                 + F32(7.0) * s[keep]))
             iy, ix = iy[keep], ix[keep]
             db[iy, ix] = tq[keep]
             kind[sl][iy, ix] = FOLIAGE
-            albedo[sl][iy, ix] = val[keep, 0]
+            albedo[sl][iy, ix] = alb
 
         # hit points and shading
         Px = ox + depth * Dx
@@ -333,7 +339,7 @@ class Renderer:
 
     def _motion_blur(self, rad: np.ndarray, P: tuple, t: float) -> np.ndarray:
         p = self.world.params
-        expo = p.blur / p.fps
+        expo = 0.5 * p.blur / p.fps  # shutter open for half the frame interval at blur = 1
         if expo <= 0:
             return rad
         poses = self.world.motion.poses_world_from_cam(np.array([t - expo / 2, t + expo / 2]))
@@ -362,7 +368,7 @@ class Renderer:
         rad, depth, kind, P = self.radiance(pose, t)
         rad = self._motion_blur(rad, P, t)
         if p.blur > 0:
-            sigma = 1.1 * p.blur
+            sigma = 1.5 * p.blur  # lens / anti-aliasing softness, pixels
             rad = cv2.GaussianBlur(rad, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
         if self.dist_maps is not None:
             rad = cv2.remap(rad, self.dist_maps[0], self.dist_maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)

@@ -55,21 +55,24 @@ def majority(bits: np.ndarray) -> np.ndarray:
 
 
 def kmeanspp_seeds(bits: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
-    """k-means++ seeding: indices of ``k`` distinct rows."""
+    """Greedy k-means++ seeding: indices of up to ``k`` distinct rows. Each step samples ``2 + ln k`` candidates with
+    probability proportional to the squared distance to the nearest chosen seed and keeps the one that lowers the
+    total potential most (the local-trials variant of Arthur & Vassilvitskii, as in scikit-learn)."""
     n = len(bits)
+    trials = 2 + int(np.log(k))
     first = int(rng.integers(n))
     chosen = [first]
     d2 = hamming_to(bits, bits[first : first + 1])[:, 0].astype(np.float64) ** 2
     for _ in range(1, k):
         total = d2.sum()
         if total <= 0:  # every remaining row equals a chosen one
-            rest = np.setdiff1d(np.arange(n), chosen)
-            if len(rest) == 0:
-                break
-            chosen.append(int(rng.choice(rest)))
-        else:
-            chosen.append(int(np.searchsorted(np.cumsum(d2), rng.random() * total, side="right").clip(0, n - 1)))
-        d2 = np.minimum(d2, hamming_to(bits, bits[chosen[-1] : chosen[-1] + 1])[:, 0].astype(np.float64) ** 2)
+            break
+        cand = np.searchsorted(np.cumsum(d2), rng.random(trials) * total, side="right").clip(0, n - 1)
+        cand_d2 = hamming_to(bits, bits[cand]).astype(np.float64) ** 2  # (n, trials)
+        pots = np.minimum(d2[:, None], cand_d2).sum(axis=0)
+        best = int(np.argmin(pots))
+        chosen.append(int(cand[best]))
+        d2 = np.minimum(d2, cand_d2[:, best])
     return np.asarray(chosen)
 
 

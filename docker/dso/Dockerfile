@@ -1,0 +1,37 @@
+# DSO (JakobEngel/dso, pinned) on Debian 12 without Pangolin (no viewer), with the harness's headless driver.
+#   harness build --system dso                       # clones DSO_URL at DSO_REF (network)
+#   harness build --system dso --source DIR          # DIR = a dso checkout: offline, Debian packages only
+# Fixes from shared/reference/building-on-debian12.md are applied by patch.py at build time. -march=native: the
+# image runs on CPUs like the build machine's.
+ARG BASE_IMAGE=debian:bookworm
+FROM ${BASE_IMAGE}
+
+ARG DSO_URL=https://github.com/JakobEngel/dso.git
+ARG DSO_REF=7b0c99f01d238f801c625beaff90240bcb007198
+ARG HARNESS_SYSTEM=dso
+ARG HARNESS_UPSTREAM_REF=dso@7b0c99f01d23
+ARG HARNESS_VERSION=unknown
+ARG HARNESS_SOURCE=git
+LABEL org.forest-slam-harness.system="${HARNESS_SYSTEM}" \
+      org.forest-slam-harness.upstream-ref="${HARNESS_UPSTREAM_REF}" \
+      org.forest-slam-harness.version="${HARNESS_VERSION}" \
+      org.forest-slam-harness.source="${HARNESS_SOURCE}"
+ENV DEBIAN_FRONTEND=noninteractive LANG=C.UTF-8
+CMD ["harness-dso-driver"]
+
+COPY host-ca/ /usr/local/share/ca-certificates/
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends build-essential cmake pkg-config python3 git ca-certificates \
+       libopencv-dev libeigen3-dev libsuitesparse-dev libboost-system-dev libboost-thread-dev libzip-dev \
+    && update-ca-certificates \
+    && rm -rf /var/lib/apt/lists/*
+
+COPY . /src/harness/dso-context/
+RUN set -eux; \
+    mkdir -p /src/harness; \
+    cp -a /src/harness/dso-context/common /src/harness/common; \
+    cp -a /src/harness/dso-context /src/harness/dso; \
+    mv /src/harness/dso/upstream /src/upstream; \
+    sh /src/harness/common/fetch.sh dso "${DSO_URL}" "${DSO_REF}"; \
+    sh /src/harness/dso/build.sh; \
+    rm -rf /src/upstream /src/harness/dso-context /src/dso/.git

@@ -1,0 +1,47 @@
+"""Scripted edits that make lsd_slam_core d1e6f0e build on Debian 12 without ROS: building-on-debian12.md §3.
+Usage: python3 patch.py /src/lsd_slam/lsd_slam_core"""
+
+import re
+import sys
+from pathlib import Path
+
+sys.path.insert(0, "/src/harness/common")
+from patchlib import Patcher, PatchError  # noqa: E402
+
+root = Path(sys.argv[1])
+p = Patcher(root)
+# 1. Boost 1.74 bind placeholders (IndexThreadReduce.h is included by every user, DepthMap.cpp among them)
+p.insert_after_first_include(
+    "src/util/IndexThreadReduce.h", "#include <boost/bind/bind.hpp>\nusing namespace boost::placeholders;"
+)
+# 2. libstdc++ 12: allocator value_type must match the container's
+p.sub("src/DataStructures/Frame.h", r"pair<\s*const\s+Frame\s*\*\s*,\s*Sim3\s*>", "pair<Frame* const, Sim3>")
+p.sub(
+    "src/GlobalMapping/KeyFrameGraph.h",
+    r"(std::vector<\s*KFConstraintStruct\s*\*\s*,\s*Eigen::aligned_allocator<\s*)FramePoseStruct(\s*\*\s*>)",
+    r"\1KFConstraintStruct\2",
+)
+p.sub("src/SlamSystem.cpp", r"(aligned_allocator<\s*(?:std::)?pair<\s*)Frame\s*\*\s*,\s*Sim3\s*>", r"\1Frame* const, Sim3>")
+
+
+# 3. OpenCV 4 constants, wherever they occur in the core sources
+def everywhere(pattern: str, repl: str) -> None:
+    total = 0
+    for f in sorted((root / "src").rglob("*")):
+        if f.suffix not in (".cpp", ".h") or "/ROS/" in str(f):
+            continue
+        text = f.read_text(errors="surrogateescape")
+        new, n = re.subn(pattern, repl, text)
+        if n:
+            f.write_text(new, errors="surrogateescape")
+            total += n
+    if total == 0:
+        raise PatchError(f"patch: no occurrence of {pattern!r} in {root}/src")
+    p.applied += 1
+
+
+everywhere(r"\bCV_GRAY2RGB\b", "cv::COLOR_GRAY2RGB")
+everywhere(r"\bCV_RGB2GRAY\b", "cv::COLOR_RGB2GRAY")
+everywhere(r"\bCV_FONT_HERSHEY_SIMPLEX\b", "cv::FONT_HERSHEY_SIMPLEX")
+everywhere(r"\bcvPoint\(", "cv::Point(")
+p.done("LSD-SLAM")

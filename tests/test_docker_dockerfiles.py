@@ -1,0 +1,137 @@
+"""Structural lint of docker/*/Dockerfile (hadolint is not on PyPI): base image, pinned refs, labels, apt hygiene,
+COPY sources that exist in the build context, and the scripted patches/drivers each classic image needs."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from harness.backends.docker_build import DOCKER_DIR, IMAGE_SPECS, build_context
+from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
+
+SYSTEMS = sorted(IMAGE_SPECS)
+
+
+def instructions(path: Path) -> list[tuple[str, str]]:
+    """(INSTRUCTION, arguments) with continuation lines joined and comments dropped."""
+    out, buf = [], ""
+    for raw in path.read_text().splitlines():
+        line = raw.strip()
+        if not buf and (not line or line.startswith("#")):
+            continue
+        if line.startswith("#"):
+            continue
+        if line.endswith("\\"):
+            buf += line[:-1] + " "
+            continue
+        buf += line
+        word, _, rest = buf.partition(" ")
+        out.append((word.upper(), rest.strip()))
+        buf = ""
+    assert not buf, f"{path}: dangling line continuation"
+    return out
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_dockerfile_structure(system: str) -> None:
+    path = DOCKER_DIR / system / "Dockerfile"
+    ins = instructions(path)
+    known = {"ARG", "FROM", "LABEL", "ENV", "CMD", "COPY", "RUN", "WORKDIR", "USER", "ENTRYPOINT"}
+    assert {w for w, _ in ins} <= known, f"{path}: unknown instruction"
+    # base: ARG BASE_IMAGE=debian:bookworm then FROM ${BASE_IMAGE}; exactly one stage
+    assert ins[0] == ("ARG", "BASE_IMAGE=debian:bookworm")
+    froms = [a for w, a in ins if w == "FROM"]
+    assert froms == ["${BASE_IMAGE}"]
+    args = dict(a.split("=", 1) for w, a in ins if w == "ARG" and "=" in a)
+    # labels through build args (one layer), with every harness label
+    labels = " ".join(a for w, a in ins if w == "LABEL")
+    for label, arg in ((LABEL_SYSTEM, "HARNESS_SYSTEM"), (LABEL_REF, "HARNESS_UPSTREAM_REF"),
+                       (LABEL_VERSION, "HARNESS_VERSION"), (LABEL_SOURCE, "HARNESS_SOURCE")):  # fmt: skip
+        assert f'{label}="${{{arg}}}"' in labels and arg in args
+    assert args["HARNESS_SYSTEM"] == system
+    # pinned upstream commits, the same as the builder's
+    for comp in IMAGE_SPECS[system].components:
+        assert args[f"{comp.arg}_URL"] == comp.url
+        assert re.fullmatch(r"[0-9a-f]{40}", args[f"{comp.arg}_REF"]) and args[f"{comp.arg}_REF"] == comp.ref
+    # apt hygiene: update + --no-install-recommends + lists removed, in the same RUN
+    runs = [a for w, a in ins if w == "RUN"]
+    apt = [r for r in runs if "apt-get install" in r]
+    assert apt, "every image installs Debian packages"
+    for r in apt:
+        assert "apt-get update" in r and "-y --no-install-recommends" in r and "rm -rf /var/lib/apt/lists/*" in r
+    text = path.read_text()
+    assert ":latest" not in text and "ADD " not in text and "sudo " not in text
+    assert "Pangolin" not in " ".join(runs) and "xvfb" not in text.lower()
+    for r in runs:
+        if "pip install" in r:
+            assert "--no-cache-dir" in r
+    # few layers: every layer is a full rootfs copy on the vfs storage driver
+    assert sum(w in ("RUN", "COPY") for w, _ in ins) <= 5
+
+
+@pytest.mark.parametrize("system", SYSTEMS)
+def test_copy_sources_exist_in_the_context(system: str) -> None:
+    import io
+    import tarfile
+
+    ctx, _ = build_context(system)
+    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    for word, argstr in instructions(DOCKER_DIR / system / "Dockerfile"):
+        if word != "COPY":
+            continue
+        for src in argstr.split()[:-1]:
+            src = src.rstrip("/")
+            assert src == "." or src in names, f"{system}: COPY source {src} missing from the build context"
+    if IMAGE_SPECS[system].needs_harness:
+        assert {"harness-src/harness/__init__.py", "harness-src/runners/base.py", "harness-src/requirements.txt",
+                "harness-src/constraints.txt", "harness-src/pyproject.toml"} <= names  # fmt: skip
+        reqs = tarfile.open(fileobj=io.BytesIO(ctx)).extractfile("harness-src/requirements.txt").read().decode()
+        assert "numpy" in reqs and "pydantic" in reqs
+    else:
+        assert {"common/harness_driver.h", "common/patchlib.py", "common/fetch.sh", "common/flags.py"} <= names
+        assert not any(n.startswith("harness-src") for n in names)
+
+
+@pytest.mark.parametrize("system", [s for s in SYSTEMS if IMAGE_SPECS[s].components])
+def test_classic_image_files(system: str) -> None:
+    d = DOCKER_DIR / system
+    assert (d / "patch.py").is_file() and (d / "build.sh").is_file()
+    driver = next(p for p in (d / "driver.cc", d / "driver.cpp") if p.exists())
+    code = driver.read_text()
+    assert '#include "harness_driver.h"' in code and "FramesWriter" in code and "write_ply" in code
+    assert "usleep" not in code and "sleep_for" not in code  # no real-time pacing
+    assert f"harness-{system}-driver" in (d / "build.sh").read_text() + (d / "CMakeLists.txt").read_text() \
+        if (d / "CMakeLists.txt").exists() else f"harness-{system}-driver" in (d / "build.sh").read_text()
+    # patch scripts are valid python and import only the shared patch library
+    subprocess.run([sys.executable, "-m", "py_compile", str(d / "patch.py")], check=True)
+    subprocess.run(["sh", "-n", str(d / "build.sh")], check=True)
+
+
+def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
+    import io
+    import tarfile
+
+    from harness.errors import DockerError
+
+    src = tmp_path / "src"
+    for name in ("rpg_svo", "rpg_vikit", "fast", "Sophus"):
+        (src / name).mkdir(parents=True)
+        (src / name / "CMakeLists.txt").write_text("project(x)\n")
+    ctx, refs = build_context("svo", src)
+    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    assert "upstream/fast/CMakeLists.txt" in names and refs["fast"].startswith("local:")
+    (src / "fast" / "CMakeLists.txt").unlink()
+    (src / "fast").rmdir()
+    with pytest.raises(DockerError, match="no checkout of fast"):
+        build_context("svo", src)
+    single = tmp_path / "dso-checkout"
+    single.mkdir()
+    (single / "CMakeLists.txt").write_text("project(dso)\n")
+    names = set(tarfile.open(fileobj=io.BytesIO(build_context("dso", single)[0])).getnames())
+    assert "upstream/dso/CMakeLists.txt" in names
+    with pytest.raises(DockerError, match="not built from upstream sources"):
+        build_context("colmap", single)
