@@ -30,29 +30,20 @@ from pydantic import BaseModel, ValidationError
 
 from harness.errors import ConfigError, RunnerError
 from harness.traj.trajectory import Trajectory
+from runners.driver_io import (  # noqa: F401 - re-exported: the contract's names live here for adapters
+    DRIVER_COLUMNS,
+    DRIVER_FRAMES,
+    DRIVER_HEADER,
+    KEYFRAMES,
+    POINTS,
+    DriverFramesWriter,
+    FrameState,
+    quat_xyzw_from_matrix,
+    write_tum,
+)
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
-
-DRIVER_FRAMES = "driver_frames.csv"
-KEYFRAMES = "keyframes.tum"
-POINTS = "points.ply"
-DRIVER_COLUMNS = (
-    "index",
-    "timestamp",
-    "state",
-    "segment",
-    "n_tracked_points",
-    "process_ms",
-    "tx",
-    "ty",
-    "tz",
-    "qx",
-    "qy",
-    "qz",
-    "qw",
-)
-DRIVER_HEADER = ",".join(DRIVER_COLUMNS)
 
 
 class RunStatus(str, Enum):
@@ -65,15 +56,6 @@ class RunStatus(str, Enum):
     timeout = "timeout"  # wall-clock limit reached, process group killed
     oom = "oom"  # memory limit reached (allocation failure or watchdog kill)
     bad_output = "bad_output"  # the system exited but its output is missing or malformed
-
-
-class FrameState(str, Enum):
-    """Per-frame tracking state in ``driver_frames.csv``."""
-
-    not_initialised = "not_initialised"
-    ok = "ok"
-    recently_lost = "recently_lost"
-    lost = "lost"
 
 
 class BadOutputError(RunnerError):
@@ -325,52 +307,3 @@ def collect_driver_output(workdir: Path) -> SystemOutput:
     return SystemOutput(frames=frames, keyframes=keyframes, points=points, colours=colours)
 
 
-# -- driver output contract: writer (for python children) ---------------------------------------------------------
-
-
-class DriverFramesWriter:
-    """Appends rows to ``driver_frames.csv``, flushed after every frame."""
-
-    def __init__(self, path: Path):
-        self._fh = open(path, "w", buffering=1)
-        self._fh.write(DRIVER_HEADER + "\n")
-        self._fh.flush()
-
-    def write(
-        self,
-        index: int,
-        timestamp_s: float,
-        state: FrameState | str,
-        segment: int,
-        n_tracked_points: int,
-        process_ms: float,
-        pose_world_from_cam: np.ndarray | None,
-    ) -> None:
-        from scipy.spatial.transform import Rotation
-
-        state = FrameState(state).value
-        pose_txt = ",,,,,,"
-        if pose_world_from_cam is not None and np.all(np.isfinite(pose_world_from_cam)):
-            m = np.asarray(pose_world_from_cam, dtype=float)
-            q = Rotation.from_matrix(m[:3, :3]).as_quat()
-            pose_txt = ",".join(f"{v:.9g}" for v in (*m[:3, 3], *q))
-        self._fh.write(
-            f"{index},{timestamp_s:.9f},{state},{segment},{n_tracked_points},{process_ms:.3f},{pose_txt}\n"
-        )
-        self._fh.flush()
-
-    def close(self) -> None:
-        self._fh.close()
-
-    def __enter__(self) -> "DriverFramesWriter":
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-
-def write_tum(path: Path, traj: Trajectory) -> None:
-    """Write ``traj`` as TUM lines (``t tx ty tz qx qy qz qw``)."""
-    with open(path, "w") as fh:
-        for t, p, q in zip(traj.timestamps_s, traj.positions, traj.quat_xyzw):
-            fh.write(f"{t:.9f} {p[0]:.9g} {p[1]:.9g} {p[2]:.9g} {q[0]:.9g} {q[1]:.9g} {q[2]:.9g} {q[3]:.9g}\n")

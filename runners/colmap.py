@@ -13,7 +13,13 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel
 
 from harness.errors import RunnerError
-from runners.base import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from runners.base import (
+    ExecOutcome,
+    ExecRequest,
+    Runner,
+    SystemOutput,
+    collect_driver_output,
+)
 from runners.inputs import materialise_canonical
 from runners.pycolmap import ColmapParams, colmap_camera, read_colmap_summary
 

@@ -17,7 +17,14 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from runners.base import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState, write_tum
+from runners.driver_io import (
+    DRIVER_FRAMES,
+    KEYFRAMES,
+    POINTS,
+    DriverFramesWriter,
+    FrameState,
+    write_tum,
+)
 from runners.ply import write_ply
 
 SUMMARY = "colmap_summary.json"
@@ -131,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         "model_sizes": sizes,
         "largest_model_images": sizes[0] if sizes else 0,
         "registered_fraction": (sizes[0] / len(names)) if sizes else 0.0,
-        "n_points": int(len(xyz)) if best is not None else 0,
+        "n_points": len(xyz) if best is not None else 0,
         "timing": timing,
     }
     (args.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")

@@ -11,7 +11,13 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration
 from harness.errors import RunnerError
-from runners.base import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from runners.base import (
+    ExecOutcome,
+    ExecRequest,
+    Runner,
+    SystemOutput,
+    collect_driver_output,
+)
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:

@@ -18,7 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from runners.base import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState
+from runners.driver_io import (
+    DRIVER_FRAMES,
+    KEYFRAMES,
+    POINTS,
+    DriverFramesWriter,
+    FrameState,
+)
 from runners.ply import write_ply
 
 TIMING = "driver_timing.json"
@@ -33,6 +39,25 @@ def _state_name(state: object) -> FrameState:
     if name == "LOST":
         return FrameState.lost
     return FrameState.not_initialised  # SYSTEM_NOT_READY, NO_IMAGES_YET, NOT_INITIALIZED
+
+
+class _Prefetcher:
+    """Decodes the next images in a background thread (cv2 releases the GIL) so tracking never waits on PNGs."""
+
+    def __init__(self, files: list[Path], depth: int = 8):
+        import queue
+        import threading
+
+        self._q: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=depth)
+        self._thread = threading.Thread(target=self._run, args=(files,), daemon=True)
+        self._thread.start()
+
+    def _run(self, files: list[Path]) -> None:
+        for path in files:
+            self._q.put(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE))
+
+    def next(self) -> np.ndarray | None:
+        return self._q.get()
 
 
 def _read_input(input_dir: Path) -> tuple[list[Path], list[float]]:
@@ -89,10 +114,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--idle-ratio", type=float, default=0.0, help="wait at least this multiple of each frame's time")
     args = ap.parse_args(argv)
 
-    import pyorbslam3
+    t0 = time.perf_counter()
+    import pyorbslam3  # loads the ORB-SLAM3, DBoW2, g2o and OpenCV shared libraries: the system's own start-up
 
-    timing = {"load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "pace_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
+    timing = {"import_s": time.perf_counter() - t0, "load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "pace_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
     files, times = _read_input(args.input)
+    images = _Prefetcher(files)  # decode the first frames while the vocabulary loads
     t0 = time.perf_counter()
     slam = pyorbslam3.Slam(str(args.vocab), str(args.settings), pyorbslam3.Sensor.MONOCULAR, use_viewer=False)
     timing["load_s"] = time.perf_counter() - t0
@@ -100,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     with DriverFramesWriter(args.out / DRIVER_FRAMES) as writer:
         for index, (path, t) in enumerate(zip(files, times)):
             t0 = time.perf_counter()
-            image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+            image = images.next()
             t1 = time.perf_counter()
             timing["read_s"] += t1 - t0
             if image is None:

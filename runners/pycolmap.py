@@ -10,7 +10,13 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.errors import RunnerError
-from runners.base import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from runners.base import (
+    ExecOutcome,
+    ExecRequest,
+    Runner,
+    SystemOutput,
+    collect_driver_output,
+)
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:
@@ -38,7 +44,7 @@ class ColmapParams(BaseModel):
     random_seed: int = Field(0, ge=0, description="Mapper random seed.")
 
     @model_validator(mode="after")
-    def _loop_needs_tree(self) -> "ColmapParams":
+    def _loop_needs_tree(self) -> ColmapParams:
         if self.loop_detection and self.vocab_tree_path is None:
             raise ValueError("loop_detection needs vocab_tree_path (a COLMAP vocabulary tree file)")
         return self

@@ -18,7 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
-from runners.base import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState, write_tum
+from runners.driver_io import (
+    DRIVER_FRAMES,
+    KEYFRAMES,
+    POINTS,
+    DriverFramesWriter,
+    FrameState,
+    write_tum,
+)
 from runners.ply import write_ply
 
 SUMMARY = "colmap_summary.json"

@@ -76,7 +76,7 @@ class OracleRunner(Runner):
     def version(self) -> str:
         return "oracle-1"
 
-    def prepare(self, seq, params, workdir: Path) -> ExecRequest:  # noqa: ANN001
+    def prepare(self, seq, params, workdir: Path) -> ExecRequest:
         input_dir = materialise_canonical(seq, workdir)
         if not (input_dir / "groundtruth.tum").is_file() and seq.ground_truth is not None:
             from harness.traj.io import write_tum

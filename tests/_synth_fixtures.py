@@ -4,7 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.appearance.stats import histogram, kl_divergence, laplacian_variance, luminance, normalise, rms_contrast
+from harness.appearance.stats import (
+    histogram,
+    kl_divergence,
+    laplacian_variance,
+    luminance,
+    normalise,
+    rms_contrast,
+)
 from harness.synth import make_params, render_frames
 from harness.synth.presets import SynthParams
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -107,7 +106,7 @@ def test_classic_image_files(system: str) -> None:
     assert f"harness-{system}-driver" in (d / "build.sh").read_text() + (d / "CMakeLists.txt").read_text() \
         if (d / "CMakeLists.txt").exists() else f"harness-{system}-driver" in (d / "build.sh").read_text()
     # patch scripts are valid python and import only the shared patch library
-    subprocess.run([sys.executable, "-m", "py_compile", str(d / "patch.py")], check=True)
+    compile((d / "patch.py").read_text(), str(d / "patch.py"), "exec")  # no __pycache__ left in docker/
     subprocess.run(["sh", "-n", str(d / "build.sh")], check=True)
 
 

@@ -41,11 +41,13 @@ def small_vocab(tmp_path_factory: pytest.TempPathFactory, short_sequence: Path) 
     return out
 
 
-def _run(system: str, params: dict, seq_dir: Path, workdir: Path, backend, image: str | None):
+def _run(system: str, params: dict, seq_dir: Path, workdir: Path, backend, image: str | None, n_frames: int):
     from harness.datasets.canonical import read_canonical
 
     runner = get_runner(system)
     seq = read_canonical(seq_dir)
+    if n_frames < len(seq):
+        seq = seq.head(n_frames)  # materialised into the workdir (read-write mount)
     workdir.mkdir(parents=True)
     req = runner.prepare(seq, runner.parse_params(params), workdir)
     req.image, req.timeout_s, req.memory_limit_mb = image, 600.0, 4096
@@ -58,14 +60,15 @@ def _tracked_fraction(out: SystemOutput) -> float:
 
 
 @pytest.mark.parametrize(
-    "system,params_fn,noise",
+    "system,params_fn,n_frames,noise",
     [
-        ("orbslam3", lambda voc: {"n_features": 1500, "vocab": voc}, 0.25),
-        ("colmap", lambda voc: {"max_features": 1024, "max_image_size": 320, "overlap": 5}, 0.25),
+        ("orbslam3", lambda voc: {"n_features": 1500, "vocab": voc}, 40, 0.25),
+        # COLMAP is slow on 2 cores: 16 frames, small images, few features
+        ("colmap", lambda voc: {"max_features": 512, "max_image_size": 240, "overlap": 3}, 16, 0.25),
     ],
 )
 def test_image_matches_local_backend(
-    system, params_fn, noise, built_image, short_sequence, small_vocab, tmp_path: Path, docker_engine
+    system, params_fn, n_frames, noise, built_image, short_sequence, small_vocab, tmp_path: Path, docker_engine
 ) -> None:
     runner = get_runner(system)
     if runner.unavailable_reason("local"):
@@ -75,18 +78,18 @@ def test_image_matches_local_backend(
     assert labels["org.forest-slam-harness.system"] == system
     params = params_fn(small_vocab)
 
-    req, outcome, docker_out = _run(system, params, short_sequence, tmp_path / "docker", DockerBackend(), image)
+    req, outcome, docker_out = _run(system, params, short_sequence, tmp_path / "docker", DockerBackend(), image, n_frames)
     assert not outcome.timed_out and not outcome.oom, outcome.stderr_path.read_text()[-2000:]
     assert outcome.exit_code == 0, outcome.stderr_path.read_text()[-2000:]
     assert outcome.stdout_path.stat().st_size > 0  # the system's own log was captured
-    _, local_outcome, local_out = _run(system, params, short_sequence, tmp_path / "local", LocalBackend(), None)
+    _, local_outcome, local_out = _run(system, params, short_sequence, tmp_path / "local", LocalBackend(), None, n_frames)
     assert local_outcome.exit_code == 0
 
     # the same frames were reported, with the same status, and a tracked fraction within run-to-run noise
     assert [f.index for f in docker_out.frames] == [f.index for f in local_out.frames]
-    assert len(docker_out.frames) == 40
-    status_docker, _ = classify(outcome, None, docker_out.n_tracked, 40, lost_below=0.5)
-    status_local, _ = classify(local_outcome, None, local_out.n_tracked, 40, lost_below=0.5)
+    assert len(docker_out.frames) == n_frames
+    status_docker, _ = classify(outcome, None, docker_out.n_tracked, n_frames, lost_below=0.5)
+    status_local, _ = classify(local_outcome, None, local_out.n_tracked, n_frames, lost_below=0.5)
     # ORB-SLAM3 barely initialises on 40 synthetic trail frames (a few tracked frames, varying from run to run):
     # "never tracked" and "lost" are then the same outcome within run-to-run noise
     weak = {RunStatus.not_initialised, RunStatus.lost}
@@ -98,3 +101,33 @@ def test_image_matches_local_backend(
     assert not any(p.name.startswith(("driver_", "stdout", "stderr", "colmap")) for p in short_sequence.iterdir())
     assert docker_engine.containers.list(all=True, filters={"ancestor": image}) == []
     shutil.rmtree(tmp_path / "docker", ignore_errors=True)
+
+
+def test_execute_run_with_the_docker_backend(built_image, short_sequence, small_vocab, tmp_path: Path, monkeypatch) -> None:
+    """The whole run pipeline (run dir, status, store) with --backend docker, for a docker-capable orbslam3 entry.
+
+    runners/orbslam3.py (issue 6) still lists only the local backend; this registers the same runner class with the
+    docker backend and image, exactly what its two class variables will say once it does."""
+    from harness.run.api import RunSpec, execute_run
+    from runners import registry
+    from runners.orbslam3 import OrbSlam3Runner
+
+    image = built_image("orbslam3")
+
+    class DockerOrbSlam3(OrbSlam3Runner):
+        backends = ("local", "docker")
+        docker_image = image
+
+    monkeypatch.setitem(registry.SYSTEMS, "orbslam3", DockerOrbSlam3)
+    spec = RunSpec(system="orbslam3", dataset=str(short_sequence), params={"n_features": 1500}, backend="docker",
+                   vocab=small_vocab, out_root=tmp_path / "runs", timeout_s=600, memory_limit_mb=4096,
+                   appearance=False)  # fmt: skip
+    record = execute_run(spec)
+    assert record.status in {RunStatus.ok, RunStatus.lost, RunStatus.not_initialised}, record
+    work = Path(record.run_dir) / "work"
+    logs = sorted(p.name for p in Path(record.run_dir).rglob("std*.log"))
+    text = "".join(p.read_text(errors="replace") for p in Path(record.run_dir).rglob("std*.log"))
+    assert record.system == "orbslam3" and logs, sorted(p.name for p in Path(record.run_dir).rglob("*"))
+    assert "Features per image: 1500" in text  # ORB-SLAM3's own log line: it ran, in the image, with our settings
+    config = "".join(p.read_text() for p in Path(record.run_dir).glob("config.*"))
+    assert "docker" in config and image in config

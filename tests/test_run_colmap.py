@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 TINY = InputOptions(fps=7.5, head=14, resize=(320, 240))  # 14 frames of 320x240, 0.13 m apart
 
 
-def _check(rec, tmp_path: Path) -> None:  # noqa: ANN001
+def _check(rec, tmp_path: Path) -> None:
     m = rec.metrics
     assert rec.status == "ok", m["failure"]
     s = m["system"]

@@ -42,7 +42,7 @@ def test_canonical_output_reads_back(tmp_path: Path) -> None:
     assert "z up" in man["world_frame"]
     gps = seq.gps
     assert gps is not None and len(gps) == 15  # 5 Hz over 2.9 s, no dropouts
-    e, n, u = pymap3d.geodetic2enu(gps.latitude_deg, gps.longitude_deg, gps.altitude_m,
+    e, n, _u = pymap3d.geodetic2enu(gps.latitude_deg, gps.longitude_deg, gps.altitude_m,
                                    params.gps.origin_lat_deg, params.gps.origin_lon_deg, params.gps.origin_alt_m)
     truth = np.stack([np.interp(gps.timestamps_s, gt.timestamps_s, gt.positions[:, k]) for k in range(3)], 1)
     horiz = np.hypot(e - truth[:, 0], n - truth[:, 1])

@@ -8,8 +8,20 @@ import numpy as np
 import pytest
 
 from harness.errors import ConfigError, RunnerError
-from harness.vocab import build_vocabulary, check_vocabulary, read_vocabulary, vocabulary_info
-from harness.vocab.kmeans import build_tree, hamming_to, kmeans_binary, majority, transform, unpack
+from harness.vocab import (
+    build_vocabulary,
+    check_vocabulary,
+    read_vocabulary,
+    vocabulary_info,
+)
+from harness.vocab.kmeans import (
+    build_tree,
+    hamming_to,
+    kmeans_binary,
+    majority,
+    transform,
+    unpack,
+)
 
 
 def test_hamming_and_majority_match_definitions() -> None:

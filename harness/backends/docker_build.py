@@ -272,6 +272,10 @@ def build_image(
         HARNESS_SOURCE="local" if source is not None else ("git" if spec.components else "packages"),
     )
     api = client().api
+    try:
+        previous = client().images.get(tag).id
+    except Exception:  # not built yet
+        previous = None
     start = time.monotonic()
     tail: list[str] = []
     image_id = None
@@ -304,6 +308,11 @@ def build_image(
     except Exception as exc:
         raise DockerError(f"building {tag} failed: {exc}", file=DOCKER_DIR / system / "Dockerfile") from None
     img = client().images.get(tag)
+    if previous and previous != img.id:  # the replaced image would linger untagged (a full copy on vfs)
+        try:
+            client().images.remove(previous, noprune=False)
+        except Exception as exc:  # still used by a container, or shares layers: leave it
+            log.debug("keeping previous image %s: %s", previous[:19], exc)
     labels = dict(img.labels or {})
     if labels.get(LABEL_SYSTEM) != system or labels.get(LABEL_VERSION) != __version__:
         raise DockerError(

@@ -116,6 +116,15 @@ def register(app: typer.Typer) -> None:
             base["appearance"] = False
         console = Console(stderr=True)
         specs = [RunSpec.from_dict({**base, "repeat": i}, source=config) for i in range(repeat)]
+        from runners.registry import get_runner
+
+        from harness.errors import RunnerError
+
+        runner = get_runner(specs[0].system)
+        runner.parse_params(specs[0].params)  # refuse bad parameters and backends before any slow work
+        reason = runner.unavailable_reason(specs[0].backend)
+        if reason:
+            raise RunnerError(reason, field="backend")
         _warm_up(specs[0], console)
         records = [_run_with_bar(spec, console) for spec in specs]
         if as_json:
@@ -211,7 +220,13 @@ class _StageBar:
     """A rich progress bar with one task per stage name (``update(stage, done, total)``)."""
 
     def __init__(self, console: Any):
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
 
         self._progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                                   TimeElapsedColumn(), console=console, transient=True)  # fmt: skip
@@ -222,7 +237,7 @@ class _StageBar:
             self._tasks[stage] = self._progress.add_task(stage, total=total)
         self._progress.update(self._tasks[stage], completed=done, total=total)
 
-    def __enter__(self) -> "_StageBar":
+    def __enter__(self) -> _StageBar:
         self._progress.__enter__()
         return self
 
@@ -247,7 +262,13 @@ def _warm_up(spec: Any, console: Any) -> None:
 
 
 def _run_with_bar(spec: Any, console: Any) -> Any:
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
 
     from harness.run.api import execute_run
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -21,29 +20,35 @@ def _parse_size(size: str) -> tuple[int, int]:
 def synth(
     out: Path = typer.Option(..., "--out", help="Output directory (canonical layout); must not exist or be empty."),
     preset: str = typer.Option("trail", "--preset", help="forest | forest_calm | trail."),
-    frames: Optional[int] = typer.Option(None, "--frames", help="Number of images [300]."),
-    fps: Optional[float] = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
-    size: Optional[str] = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
-    seed: Optional[int] = typer.Option(None, "--seed", help="World and noise seed [0]; same seed, same bytes."),
-    lighting: Optional[float] = typer.Option(None, "--lighting", help="0..1 sun-patch change and exposure swings."),
-    wind: Optional[float] = typer.Option(None, "--wind", help="0..1 foliage sway."),
-    blur: Optional[float] = typer.Option(None, "--blur", help="0..1 motion blur (exposure / frame interval)."),
-    noise: Optional[float] = typer.Option(None, "--noise", help="0..1 sensor noise."),
-    ambient: Optional[float] = typer.Option(None, "--ambient", help="0..1 shadow fill (1 = game-engine look)."),
-    motion: Optional[str] = typer.Option(None, "--motion", help="trail | drone."),
-    length_m: Optional[float] = typer.Option(None, "--length-m", help="Outbound path length, metres."),
+    frames: int | None = typer.Option(None, "--frames", help="Number of images [300]."),
+    fps: float | None = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
+    size: str | None = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
+    seed: int | None = typer.Option(None, "--seed", help="World and noise seed [0]; same seed, same bytes."),
+    lighting: float | None = typer.Option(None, "--lighting", help="0..1 sun-patch change and exposure swings."),
+    wind: float | None = typer.Option(None, "--wind", help="0..1 foliage sway."),
+    blur: float | None = typer.Option(None, "--blur", help="0..1 motion blur (exposure / frame interval)."),
+    noise: float | None = typer.Option(None, "--noise", help="0..1 sensor noise."),
+    ambient: float | None = typer.Option(None, "--ambient", help="0..1 shadow fill (1 = game-engine look)."),
+    motion: str | None = typer.Option(None, "--motion", help="trail | drone."),
+    length_m: float | None = typer.Option(None, "--length-m", help="Outbound path length, metres."),
     return_leg: bool = typer.Option(False, "--return-leg", help="Come back along the same path."),
     distortion: bool = typer.Option(False, "--distortion", help="Apply radtan lens distortion."),
     no_sky: bool = typer.Option(False, "--no-sky", help="Closed canopy: no bright sky in the gaps."),
     no_gps: bool = typer.Option(False, "--no-gps", help="Do not write gps.csv."),
-    gps_rate: Optional[float] = typer.Option(None, "--gps-rate", help="GPS fix rate, Hz (1-5) [2]."),
-    origin: Optional[str] = typer.Option(None, "--origin", help="GPS origin LAT,LON[,ALT] of the world origin."),
+    gps_rate: float | None = typer.Option(None, "--gps-rate", help="GPS fix rate, Hz (1-5) [2]."),
+    origin: str | None = typer.Option(None, "--origin", help="GPS origin LAT,LON[,ALT] of the world origin."),
     workers: int = typer.Option(1, "--workers", min=1, help="Render processes (2 uses both cores)."),
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace a non-empty --out."),
 ) -> None:
     """Render a procedural forest sequence with ground truth, simulated GPS and a manifest."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     from harness.errors import ConfigError
     from harness.synth import generate, make_params

@@ -69,7 +69,7 @@ class RunSpec(BaseModel):
         return None if value is None else Path(value).expanduser().resolve()
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any], source: str | Path | None = None) -> "RunSpec":
+    def from_dict(cls, data: dict[str, Any], source: str | Path | None = None) -> RunSpec:
         """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
         try:
             return cls.model_validate(data)

@@ -7,7 +7,7 @@ import secrets
 import shutil
 import threading
 import time
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +30,14 @@ from harness.run.rundir import (
 )
 from harness.run.schema import WORK, RunMetrics
 from harness.run.status import classify
-from runners.base import DRIVER_FRAMES, BadOutputError, ExecOutcome, Runner, RunStatus, SystemOutput
+from runners.base import (
+    DRIVER_FRAMES,
+    BadOutputError,
+    ExecOutcome,
+    Runner,
+    RunStatus,
+    SystemOutput,
+)
 
 log = logging.getLogger(__name__)
 
@@ -65,12 +72,12 @@ def dataset_label(dataset: str) -> str:
 
 
 def _utc(ts: float) -> str:
-    return datetime.fromtimestamp(ts, timezone.utc).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
+    return datetime.fromtimestamp(ts, UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
 def new_run_id(key: str, repeat: int, now: float) -> str:
     """``<UTC time>-<key prefix>-r<repeat>-<random>``: sortable and unique across concurrent processes."""
-    stamp = datetime.fromtimestamp(now, timezone.utc).strftime("%Y%m%dT%H%M%S")
+    stamp = datetime.fromtimestamp(now, UTC).strftime("%Y%m%dT%H%M%S")
     return f"{stamp}-{key[:8]}-r{repeat}-{secrets.token_hex(2)}"
 
 
@@ -93,7 +100,7 @@ class _ProgressWatcher:
         while not self._stop.wait(self.period_s):
             self.progress(min(self._count(), self.total), self.total)
 
-    def __enter__(self) -> "_ProgressWatcher":
+    def __enter__(self) -> _ProgressWatcher:
         if self._thread:
             self._thread.start()
         return self
@@ -107,7 +114,13 @@ class _ProgressWatcher:
 
 def _appearance(seq: Sequence, timestamps_s: np.ndarray) -> tuple[dict[str, np.ndarray] | None, dict | None]:
     """The appearance statistics of every fed frame (cached per dataset + settings), joined by timestamp."""
-    from harness.appearance import STATISTICS, AppearanceSettings, cache_key, cached_statistics, join_by_timestamp
+    from harness.appearance import (
+        STATISTICS,
+        AppearanceSettings,
+        cache_key,
+        cached_statistics,
+        join_by_timestamp,
+    )
 
     settings = AppearanceSettings(fps=None, skip=0)
     table = cached_statistics(seq, settings)
@@ -192,8 +205,12 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     run_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
     workdir = run_dir / WORK
     workdir.mkdir(parents=True)
-    resolved = runner.resolved_inputs(params)
-    req = runner.prepare(seq, params, workdir)
+    try:
+        resolved = runner.resolved_inputs(params)
+        req = runner.prepare(seq, params, workdir)
+    except BaseException:
+        shutil.rmtree(run_dir, ignore_errors=True)  # nothing ran: leave no half run directory behind
+        raise
     req.timeout_s, req.memory_limit_mb = spec.timeout_s, spec.memory_limit_mb
     req.cpus = spec.cpus if spec.cpus is not None else req.cpus
     if req.image is None:
@@ -208,6 +225,9 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         output = runner.collect(workdir, outcome)
     except BadOutputError as exc:
         bad = str(exc)
+    except (HarnessError, ValueError, OSError, UnicodeDecodeError) as exc:  # unreadable output, not a harness crash
+        log.warning("%s: collecting the output failed: %s", run_id, exc)
+        bad = f"output could not be read: {exc}"
     frames, problem = frame_arrays(seq.source_indices, seq.timestamps_s, output.frames if output else [])
     if output is not None and bad is None:
         n_reported = int((frames.state != "not_processed").sum())

@@ -17,11 +17,19 @@ import numpy as np
 import yaml
 
 from harness import __version__
+from harness.run.schema import (
+    CONFIG,
+    FRAME_COLUMNS,
+    FRAMES,
+    KEYFRAMES,
+    LOG,
+    METRICS,
+    POINTS,
+    TRAJECTORY,
+)
 from harness.traj.trajectory import Trajectory
 from runners.base import ExecOutcome, FrameRecord, SystemOutput, write_tum
 from runners.ply import write_ply
-
-from harness.run.schema import CONFIG, FRAME_COLUMNS, FRAMES, KEYFRAMES, LOG, METRICS, POINTS, TRAJECTORY
 
 
 @dataclass

@@ -83,14 +83,14 @@ class ResultsStore:
         self.apply_migrations("runs", RUNS_MIGRATIONS)
 
     @classmethod
-    def under(cls, out_root: str | Path) -> "ResultsStore":
+    def under(cls, out_root: str | Path) -> ResultsStore:
         """The store ``out_root/runs.sqlite``."""
         return cls(Path(out_root) / STORE_NAME)
 
     def close(self) -> None:
         self._conn.close()
 
-    def __enter__(self) -> "ResultsStore":
+    def __enter__(self) -> ResultsStore:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -98,7 +98,7 @@ class ResultsStore:
 
     # -- transactions and migrations ------------------------------------------------------------------------------
 
-    def _retry(self, fn, attempts: int = 50):  # noqa: ANN001, ANN202
+    def _retry(self, fn, attempts: int = 50):
         """Retry ``fn`` while the database is locked beyond the busy timeout (rare: WAL setup races)."""
         for i in range(attempts):
             try:

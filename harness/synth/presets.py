@@ -104,7 +104,7 @@ class SynthParams(BaseModel):
     gps: GpsParams = Field(default_factory=GpsParams)
 
     @model_validator(mode="after")
-    def _check(self) -> "SynthParams":
+    def _check(self) -> SynthParams:
         lo, hi = self.scene.trunk_radius_m
         if not (0.02 <= lo <= hi <= 2.0):
             raise ValueError(f"scene.trunk_radius_m must satisfy 0.02 <= min <= max <= 2.0, got ({lo}, {hi})")
@@ -128,14 +128,14 @@ PRESETS: dict[str, dict[str, Any]] = {
         "lighting": 0.7, "wind": 0.7, "blur": 0.05, "noise": 0.6, "ambient": 0.15,
         "motion": {"profile": "drone", "length_m": 30.0},
     },
-    # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free, smooth motion.
+    # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free (same flight as forest).
     "forest_calm": {
         "lighting": 0.0, "wind": 0.0, "blur": 0.4, "noise": 0.0, "ambient": 0.85,
         "motion": {"profile": "drone", "length_m": 30.0},
     },
     # Forest light (dappled, moderate change and wind) on slow ground-robot motion along a trail.
     "trail": {
-        "lighting": 0.35, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
+        "lighting": 0.25, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
         "motion": {"profile": "trail", "length_m": 15.0},
     },
 }

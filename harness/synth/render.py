@@ -17,7 +17,6 @@ import cv2
 import numpy as np
 
 from harness.synth.camera import SynthCamera
-from harness.synth.textures import remap_points
 from harness.synth.scene import (
     BARK_H_M,
     BARK_PX,
@@ -28,6 +27,7 @@ from harness.synth.scene import (
     MACRO_TILE_M,
     World,
 )
+from harness.synth.textures import remap_points
 
 FAR, GROUND, CANOPY, TRUNK, FOLIAGE = 0, 1, 2, 3, 4
 NEAR_M = 0.05

@@ -80,7 +80,8 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
         tone = float(rng.uniform(0.1, 0.25))
         thick = max(1, int(rng.uniform(0.004, 0.012) * px_per_m))
 
-        def draw_twig(im: np.ndarray, x0: float, y0: float) -> None:
+        def draw_twig(im: np.ndarray, x0: float, y0: float, dx: float = dx, dy: float = dy, tone: float = tone,
+                      thick: int = thick) -> None:
             cv2.line(im, (int(x0), int(y0)), (int(x0 + dx), int(y0 + dy)), tone, thick, cv2.LINE_AA)
 
         _draw_wrapped(img, draw_twig, x, y, int(length) + 2)

@@ -114,7 +114,7 @@ def build_tree(
     k: int = 10,
     levels: int = 5,
     seed: int = 0,
-    progress: "callable | None" = None,
+    progress: callable | None = None,
 ) -> VocabTree:
     """Build the tree from (N, 32) uint8 descriptors; ``image_ids`` (N,) says which training image each came
     from, for the idf weights ``log(n_images / n_images_containing_word)`` (DBoW2 TF-IDF). ``progress(done,
