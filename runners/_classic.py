@@ -193,11 +193,6 @@ def frames_from_trajectory(traj: Trajectory, timestamps_s: np.ndarray | None = N
 # -- the runner base ---------------------------------------------------------------------------------------------
 
 
-def image_tag(system: str) -> str:
-    """The image tag of a classic system (what ``harness build --system S`` makes by default)."""
-    return f"forest-slam/{system}:{__version__}"
-
-
 class ClassicRunner(Runner):
     """Base of the four driver-based runners: backends docker (the image) and local (the driver on PATH)."""
 
@@ -220,20 +215,11 @@ class ClassicRunner(Runner):
         reason = super().unavailable_reason(backend)
         if reason:
             return reason
-        if backend == "local":
-            if shutil.which(self.driver) is None:
-                return (
-                    f"the {self.driver} driver is not on PATH (build docker/{self.name} natively, or use "
-                    f"--backend docker after `harness build --system {self.name} --source PATH`)"
-                )
-            return None
-        from harness.docker_engine import engine_available, image_present
-
-        engine = engine_available()
-        if engine is not None:
-            return engine
-        if not image_present(self.docker_image or ""):
-            return f"image {self.docker_image} is not built: run `harness build --system {self.name} --source PATH`"
+        if backend == "local" and shutil.which(self.driver) is None:
+            return (
+                f"the {self.driver} driver is not on PATH (build docker/{self.name} natively, or use "
+                f"--backend docker after `harness build --system {self.name} --source PATH`)"
+            )
         return None
 
     def request(self, argv_tail: list[str], workdir: Path, ro_paths: list[Path], timeout_s: float = 3600.0) -> ExecRequest:

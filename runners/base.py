@@ -153,6 +153,13 @@ class SystemOutput:
         )
 
 
+def image_tag(system: str) -> str:
+    """The default image tag of a system (what ``harness build --system S`` makes)."""
+    from harness import __version__
+
+    return f"forest-slam/{system}:{__version__}"
+
+
 class Runner(ABC):
     """One SLAM system. Subclasses set the class variables and implement :meth:`prepare` (and :meth:`collect` when
     the system does not follow the driver output contract)."""
@@ -185,6 +192,19 @@ class Runner(ABC):
         """None when the system can run on ``backend`` here, else a one-line reason (missing wheel, binary, image)."""
         if backend not in self.backends:
             return f"{self.name} has no '{backend}' backend (available: {', '.join(self.backends)})"
+        if backend == "docker":
+            return self.docker_unavailable_reason()
+        return None
+
+    def docker_unavailable_reason(self) -> str | None:
+        """None when the engine answers and this system's image is built, else how to get there."""
+        from harness.docker_engine import engine_available, image_present
+
+        engine = engine_available()
+        if engine is not None:
+            return engine
+        if not image_present(self.docker_image or ""):
+            return f"image {self.docker_image} is not built: run `harness build --system {self.name}`"
         return None
 
     def resolved_inputs(self, params: BaseModel) -> dict[str, object]:

@@ -14,6 +14,7 @@ from pydantic import BaseModel
 
 from harness.errors import RunnerError
 from runners.base import (
+    image_tag,
     ExecOutcome,
     ExecRequest,
     Runner,
@@ -42,7 +43,8 @@ class ColmapRunner(Runner):
 
     name: ClassVar[str] = "colmap"
     Params: ClassVar[type[BaseModel]] = ColmapParams
-    backends: ClassVar[tuple[str, ...]] = ("local",)
+    backends: ClassVar[tuple[str, ...]] = ("local", "docker")
+    docker_image: ClassVar[str | None] = image_tag("colmap")
     description: ClassVar[str] = "COLMAP incremental SfM through the colmap CLI (CPU)"
 
     def version(self) -> str:
@@ -60,7 +62,7 @@ class ColmapRunner(Runner):
 
     def unavailable_reason(self, backend: str = "local") -> str | None:
         reason = super().unavailable_reason(backend)
-        if reason:
+        if reason or backend == "docker":
             return reason
         if colmap_binary() is None:
             return f"the colmap binary is not on PATH (apt-get install colmap, or set ${COLMAP_ENV})"
@@ -68,9 +70,6 @@ class ColmapRunner(Runner):
 
     def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
         assert isinstance(params, ColmapParams)
-        reason = self.unavailable_reason("local")
-        if reason:
-            raise RunnerError(reason, field="system")
         workdir = Path(workdir).resolve()
         workdir.mkdir(parents=True, exist_ok=True)
         input_dir = materialise_canonical(seq, workdir)
@@ -78,7 +77,7 @@ class ColmapRunner(Runner):
         options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
         (workdir / "colmap_options.json").write_text(json.dumps(options, indent=2) + "\n")
         argv = [
-            sys.executable, "-u", "-m", "runners.colmap_child", "--colmap", str(colmap_binary()),
+            sys.executable, "-u", "-m", "runners.colmap_child", "--colmap", colmap_binary() or "colmap",
             "--input", str(input_dir), "--out", str(workdir), "--options", str(workdir / "colmap_options.json"),
         ]  # fmt: skip
         # Debian's colmap links Qt: run it without a display

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from runners._classic import ClassicRunner, image_tag, read_dso_result
+from runners._classic import ClassicRunner, read_dso_result
+from runners.base import image_tag
 from runners.base import ExecRequest
 from runners.inputs import materialise_canonical
 

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import DistortionModel
-from runners._classic import ClassicRunner, image_tag
+from runners._classic import ClassicRunner
+from runners.base import image_tag
 from runners.base import ExecRequest
 from runners.inputs import materialise_canonical
 

@@ -13,7 +13,8 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration
-from runners._classic import ClassicRunner, image_tag, read_orbslam2_keyframes
+from runners._classic import ClassicRunner, read_orbslam2_keyframes
+from runners.base import image_tag
 from runners.base import ExecRequest
 from runners.inputs import materialise_canonical
 
@@ -68,11 +69,9 @@ class OrbSlam2Runner(ClassicRunner):
 
     def vocabulary(self, params: OrbSlam2Params) -> Path:
         """params.vocab, else the harness default vocabulary (built once on first use)."""
-        from harness.vocab import check_vocabulary, default_vocabulary
+        from harness.vocab import resolve_vocabulary
 
-        path = params.vocab if params.vocab is not None else default_vocabulary()
-        check_vocabulary(path)
-        return Path(path).resolve()
+        return resolve_vocabulary(params.vocab)
 
     def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
         from harness.vocab import vocabulary_info

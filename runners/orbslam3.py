@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration
 from harness.errors import RunnerError
 from runners.base import (
+    image_tag,
     ExecOutcome,
     ExecRequest,
     Runner,
@@ -73,8 +74,8 @@ class OrbSlam3Runner(Runner):
 
     name: ClassVar[str] = "orbslam3"
     Params: ClassVar[type[BaseModel]] = OrbSlam3Params
-    backends: ClassVar[tuple[str, ...]] = ("local",)
-    docker_image: ClassVar[str | None] = None
+    backends: ClassVar[tuple[str, ...]] = ("local", "docker")
+    docker_image: ClassVar[str | None] = image_tag("orbslam3")
     description: ClassVar[str] = "ORB-SLAM3 v1.0 monocular (pyorbslam3 wheel), headless child process"
 
     def version(self) -> str:
@@ -87,7 +88,7 @@ class OrbSlam3Runner(Runner):
 
     def unavailable_reason(self, backend: str = "local") -> str | None:
         reason = super().unavailable_reason(backend)
-        if reason:
+        if reason or backend == "docker":
             return reason
         from importlib.util import find_spec
 
@@ -96,12 +97,10 @@ class OrbSlam3Runner(Runner):
         return None
 
     def vocabulary(self, params: OrbSlam3Params) -> Path:
-        """The vocabulary this run uses: params.vocab, else the harness default (built once on first use)."""
-        from harness.vocab import check_vocabulary, default_vocabulary
+        """params.vocab, else the harness default vocabulary (built once on first use)."""
+        from harness.vocab import resolve_vocabulary
 
-        path = params.vocab if params.vocab is not None else default_vocabulary()
-        check_vocabulary(path)
-        return Path(path).resolve()
+        return resolve_vocabulary(params.vocab)
 
     def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
         from harness.vocab import vocabulary_info
@@ -111,9 +110,6 @@ class OrbSlam3Runner(Runner):
 
     def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
         assert isinstance(params, OrbSlam3Params)
-        reason = self.unavailable_reason("local")
-        if reason:
-            raise RunnerError(reason, field="system")
         workdir = Path(workdir).resolve()
         workdir.mkdir(parents=True, exist_ok=True)
         vocab = self.vocabulary(params)

@@ -205,3 +205,33 @@ def test_parallel_equals_serial_across_unreadable_overlap_frames(moving, tmp_pat
     assert len(serial.table) == 97 and 24 not in serial.table.index
     assert not np.isnan(serial.table.values["kl_divergence"][serial.table.index == 50][0])  # paired with frame 47
     assert serial.frames_csv.read_bytes() == parallel.frames_csv.read_bytes()
+
+
+def test_cache_is_not_served_for_a_regenerated_dataset(tmp_path: Path) -> None:
+    """Same path, same timestamps, new images (a dataset regenerated in place): the cache must recompute."""
+    import os
+
+    import numpy as np
+
+    from harness.appearance import AppearanceSettings, cached_statistics
+    from harness.calibration import Calibration
+    from harness.datasets.canonical import CanonicalWriter, read_canonical
+
+    cal = Calibration(width=64, height=48, fx=50, fy=50, cx=31.5, cy=23.5)
+
+    def write(level: int) -> None:
+        with CanonicalWriter(tmp_path / "seq", cal) as w:
+            for i in range(4):
+                w.write(i * 0.1, np.full((48, 64), level + 10 * i, np.uint8))
+
+    settings = AppearanceSettings(fps=None, skip=0)
+    write(50)
+    first = cached_statistics(read_canonical(tmp_path / "seq"), settings, cache_root=tmp_path / "cache")
+    for f in (tmp_path / "seq" / "images").iterdir():  # an old mtime, so the rewrite surely changes it
+        os.utime(f, ns=(0, 0))
+    first_again = cached_statistics(read_canonical(tmp_path / "seq"), settings, cache_root=tmp_path / "cache")
+    write(120)
+    second = cached_statistics(read_canonical(tmp_path / "seq"), settings, cache_root=tmp_path / "cache")
+    assert abs(first.rows()[0]["luminance"] - 50 / 255) < 1e-9
+    assert abs(first_again.rows()[0]["luminance"] - 50 / 255) < 1e-9
+    assert abs(second.rows()[0]["luminance"] - 120 / 255) < 1e-9

@@ -140,9 +140,11 @@ def test_gps_csv_without_latitude(tmp_path: Path) -> None:
 
     root = write_sfu(tmp_path / "dry-a", n=2)
     (root / "navsat_fix-dry-a.csv").write_text("timestamp,foo,bar\n1,2,3\n")
-    with pytest.raises(DatasetError, match="column not found") as exc:
+    from harness.errors import TrajectoryError
+
+    with pytest.raises(TrajectoryError, match="column not found") as exc:  # the GPS reader of harness.traj.gps_io
         open_sequence(root)
-    assert exc.value.field == "latitude"
+    assert exc.value.field == "latitude" and "navsat_fix-dry-a.csv" in str(exc.value)
 
 
 def test_crop_outside_image(tmp_path: Path) -> None:

@@ -103,26 +103,23 @@ def test_image_matches_local_backend(
     shutil.rmtree(tmp_path / "docker", ignore_errors=True)
 
 
-def test_execute_run_with_the_docker_backend(built_image, short_sequence, small_vocab, tmp_path: Path, monkeypatch) -> None:
-    """The whole run pipeline (run dir, status, store) with --backend docker, for a docker-capable orbslam3 entry.
+def test_harness_run_with_the_docker_backend(built_image, short_sequence, small_vocab, tmp_path: Path) -> None:
+    """`harness run --backend docker`: the whole run pipeline (run dir, status, store) with orbslam3 in its image."""
+    from typer.testing import CliRunner
 
-    runners/orbslam3.py (issue 6) still lists only the local backend; this registers the same runner class with the
-    docker backend and image, exactly what its two class variables will say once it does."""
-    from harness.run.api import RunSpec, execute_run
-    from runners import registry
+    from harness.cli.main import app
+    from harness.run.store import ResultsStore
     from runners.orbslam3 import OrbSlam3Runner
 
     image = built_image("orbslam3")
-
-    class DockerOrbSlam3(OrbSlam3Runner):
-        backends = ("local", "docker")
-        docker_image = image
-
-    monkeypatch.setitem(registry.SYSTEMS, "orbslam3", DockerOrbSlam3)
-    spec = RunSpec(system="orbslam3", dataset=str(short_sequence), params={"n_features": 1500}, backend="docker",
-                   vocab=small_vocab, out_root=tmp_path / "runs", timeout_s=600, memory_limit_mb=4096,
-                   appearance=False)  # fmt: skip
-    record = execute_run(spec)
+    assert image == OrbSlam3Runner.docker_image
+    res = CliRunner().invoke(app, [
+        "run", "--system", "orbslam3", "--dataset", str(short_sequence), "--backend", "docker",
+        "--set", "n_features=1500", "--vocab", str(small_vocab), "--out", str(tmp_path / "runs"),
+        "--timeout", "600", "--no-appearance", "--json",
+    ])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    (record,) = ResultsStore.under(tmp_path / "runs").query(system="orbslam3")
     assert record.status in {RunStatus.ok, RunStatus.lost, RunStatus.not_initialised}, record
     work = Path(record.run_dir) / "work"
     logs = sorted(p.name for p in Path(record.run_dir).rglob("std*.log"))

@@ -22,12 +22,29 @@ from harness.datasets.sequence import Sequence
 log = logging.getLogger(__name__)
 
 
+def _content_stamp(seq: Sequence) -> str:
+    """A hash of the size and modification time of the files behind the selected frames (the image files of a
+    folder source, else the source file itself), so a regenerated or replaced dataset is never served stale."""
+    files = getattr(seq.source, "files", None)
+    paths = [files[int(i)] for i in seq.source_indices] if files is not None else [Path(seq.source.path)]
+    h = hashlib.sha256()
+    for path in paths:
+        try:
+            st = os.stat(path)
+        except OSError:
+            continue
+        h.update(f"{path}:{st.st_size}:{st.st_mtime_ns};".encode())
+    return h.hexdigest()
+
+
 def dataset_identity(seq: Sequence) -> dict[str, object]:
-    """What identifies the images of ``seq``: the resolved source path, the frame count, a hash of the timestamps,
-    the calibration of the images it yields and its transforms (count) and grey flag."""
+    """What identifies the images of ``seq``: the resolved source path, the size and mtime of its files, the frame
+    count, a hash of the timestamps, the calibration of the images it yields and its transforms (count) and grey
+    flag."""
     t = np.ascontiguousarray(seq.timestamps_s, dtype=np.float64)
     return {
         "source": str(Path(seq.source.path).resolve()),
+        "content": _content_stamp(seq),
         "n_frames": len(t),
         "timestamps_sha256": hashlib.sha256(t.tobytes()).hexdigest(),
         "calibration": seq.calibration.model_dump(mode="json"),

@@ -7,11 +7,9 @@ The GPS was not latency-aligned by the dataset authors and is only a coarse refe
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from harness.datasets._common import (
     ReaderOptions,
@@ -26,7 +24,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
-from harness.traj.gps import GpsFixes
+from harness.traj.gps_io import read_navsat_csv
 
 FORMAT = "sfu"
 DEFAULT_CAMERA = "camera_stereo_left"
@@ -71,51 +69,6 @@ def detect(path: Path) -> bool:
         return False
     folder = find_image_folder(path)
     return folder is not None and find_navsat_csv(path) is not None
-
-
-def _column(header: list[str], *keys: str, avoid: tuple[str, ...] = ()) -> int | None:
-    low = [h.strip().lower() for h in header]
-    for key in keys:
-        for i, h in enumerate(low):
-            if key in h and not any(a in h for a in avoid):
-                return i
-    return None
-
-
-def read_navsat_csv(path: Path) -> GpsFixes:
-    """A navsat CSV with a header row -> GpsFixes (seconds, degrees, metres)."""
-    if not path.is_file():
-        raise DatasetError("GPS file not found", file=path)
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r]
-    if len(rows) < 2:
-        raise DatasetError("no GPS fixes", file=path, expected="a header row and one fix per line")
-    header = rows[0]
-    i_t = _column(header, "header.stamp", "stamp", "time")
-    i_lat, i_lon = _column(header, "latitude", "lat"), _column(header, "longitude", "lon")
-    i_alt = _column(header, "altitude", "alt")
-    i_acc = _column(header, "horizontal_accuracy", "accuracy")
-    i_c0, i_c4 = _column(header, "position_covariance0"), _column(header, "position_covariance4")
-    for name, idx in (("timestamp", i_t), ("latitude", i_lat), ("longitude", i_lon)):
-        if idx is None:
-            raise DatasetError("column not found", file=path, field=name, expected=f"a header naming {name}")
-    try:
-        data = np.asarray([[float(v) if v.strip() not in ("", "nan") else np.nan for v in r] for r in rows[1:]])
-    except ValueError as exc:
-        raise DatasetError(f"non-numeric value: {exc}", file=path) from None
-    if data.ndim != 2 or data.shape[1] < len(header):
-        raise DatasetError("rows have fewer columns than the header", file=path)
-    t = data[:, i_t]
-    t = t * 1e-9 if np.nanmedian(t) > 1e14 else t
-    n = len(t)
-    if i_acc is not None:
-        acc = data[:, i_acc]
-    elif i_c0 is not None and i_c4 is not None:
-        acc = np.sqrt(np.clip((data[:, i_c0] + data[:, i_c4]) / 2.0, 0, None))
-    else:
-        acc = np.full(n, np.nan)
-    alt = data[:, i_alt] if i_alt is not None else np.full(n, np.nan)
-    return GpsFixes(t, data[:, i_lat], data[:, i_lon], alt, acc)
 
 
 def open_sfu(path: Path, **options: Any) -> Sequence:

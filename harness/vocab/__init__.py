@@ -11,7 +11,7 @@ from harness.vocab.build import (
     vocabulary_info,
     write_vocabulary,
 )
-from harness.vocab.default import default_vocabulary, default_vocabulary_path
+from harness.vocab.default import default_vocabulary, default_vocabulary_path, resolve_vocabulary
 
 __all__ = [
     "MIN_LEVELS",
@@ -23,6 +23,7 @@ __all__ = [
     "file_sha256",
     "read_header",
     "read_vocabulary",
+    "resolve_vocabulary",
     "vocabulary_info",
     "write_vocabulary",
 ]

@@ -48,3 +48,13 @@ def default_vocabulary(
         log.info("building the default ORB vocabulary from %s into %s", images, path)
         build_vocabulary(images, k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
     return path
+
+
+def resolve_vocabulary(path: str | Path | None) -> Path:
+    """The vocabulary a run uses: ``path`` (e.g. the official ORBvoc.txt) when given, else the harness default
+    (built once on first use); checked to be a usable DBoW2 text vocabulary (L >= 5)."""
+    from harness.vocab.build import check_vocabulary
+
+    chosen = Path(path) if path is not None else default_vocabulary()
+    check_vocabulary(chosen)
+    return chosen.resolve()
