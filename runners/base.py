@@ -204,7 +204,8 @@ class Runner(ABC):
         if engine is not None:
             return engine
         if not image_present(self.docker_image or ""):
-            return f"image {self.docker_image} is not built: run `harness build --system {self.name}`"
+            return (f"image {self.docker_image} is not built: run `harness build --system {self.name}` (add "
+                    "`--source PATH` to build from a local upstream source tree)")
         return None
 
     def resolved_inputs(self, params: BaseModel) -> dict[str, object]:

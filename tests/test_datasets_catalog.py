@@ -298,7 +298,7 @@ def test_prepare_link_real_euroc(data_root: Path, shared_dir: Path) -> None:
     seq = open_sequence("euroc")
     assert len(seq) == 95 and seq.calibration.fx == 458.654 and len(seq.ground_truth) == 2895
     info = dataset_info("euroc")
-    assert info.format == "euroc" and info.path == str(src) and info.frames == 95
+    assert info.format == "euroc" and info.path == str(src.resolve()) and info.frames == 95
 
 
 def test_prepare_detected_format_from_tar(data_root: Path, tmp_path: Path) -> None:

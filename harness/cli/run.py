@@ -70,7 +70,7 @@ def register(app: typer.Typer) -> None:
         sets: list[str] = typer.Option([], "--set", help="System parameter key=value (input.KEY=... for the input)."),
         params_file: Path | None = typer.Option(None, "--params", help="YAML/JSON file of system parameters."),
         config: Path | None = typer.Option(None, "--config", help="Rerun a run's config.yaml (or a RunSpec YAML)."),
-        backend: str = typer.Option(None, "--backend", "-b", help="local or docker."),
+        backend: str = typer.Option(None, "--backend", "-b", help="local or docker (default: the system's first backend, docker for the four classic systems)."),
         timeout: float = typer.Option(None, "--timeout", help="Wall-clock limit of the system, seconds."),
         memory_mb: int = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
         repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
@@ -115,12 +115,13 @@ def register(app: typer.Typer) -> None:
         if no_appearance:
             base["appearance"] = False
         console = Console(stderr=True)
-        specs = [RunSpec.from_dict({**base, "repeat": i}, source=config) for i in range(repeat)]
         from runners.registry import get_runner
 
         from harness.errors import RunnerError
 
-        runner = get_runner(specs[0].system)
+        runner = get_runner(str(base["system"]))
+        base.setdefault("backend", runner.backends[0])  # the system's own first choice (docker for the classics)
+        specs = [RunSpec.from_dict({**base, "repeat": i}, source=config) for i in range(repeat)]
         runner.parse_params(specs[0].params)  # refuse bad parameters and backends before any slow work
         reason = runner.unavailable_reason(specs[0].backend)
         if reason:
