@@ -23,7 +23,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from harness import __version__
 from harness.traj.trajectory import Trajectory
 from runners.base import (
     DRIVER_FRAMES,

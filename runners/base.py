@@ -153,6 +153,22 @@ class SystemOutput:
         )
 
 
+class OrbVocabularyMixin:
+    """For runners whose parameters have a ``vocab`` field (ORB-SLAM2, ORB-SLAM3): which DBoW2 vocabulary a run
+    uses, recorded (path and sha256) in its config.yaml."""
+
+    def vocabulary(self, params: BaseModel) -> Path:
+        """params.vocab (e.g. the official ORBvoc.txt), else the harness default (built once on first use)."""
+        from harness.vocab import resolve_vocabulary
+
+        return resolve_vocabulary(getattr(params, "vocab"))
+
+    def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
+        from harness.vocab import vocabulary_info
+
+        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
+
+
 def image_tag(system: str) -> str:
     """The default image tag of a system (what ``harness build --system S`` makes)."""
     from harness import __version__

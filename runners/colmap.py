@@ -12,14 +12,13 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel
 
-from harness.errors import RunnerError
 from runners.base import (
-    image_tag,
     ExecOutcome,
     ExecRequest,
     Runner,
     SystemOutput,
     collect_driver_output,
+    image_tag,
 )
 from runners.inputs import materialise_canonical
 from runners.pycolmap import ColmapParams, colmap_camera, read_colmap_summary

@@ -14,8 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from runners._classic import ClassicRunner, read_dso_result
-from runners.base import image_tag
-from runners.base import ExecRequest
+from runners.base import ExecRequest, image_tag
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:

@@ -16,8 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import DistortionModel
 from runners._classic import ClassicRunner
-from runners.base import image_tag
-from runners.base import ExecRequest
+from runners.base import ExecRequest, image_tag
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:

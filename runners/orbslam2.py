@@ -14,8 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
-from runners.base import image_tag
-from runners.base import ExecRequest
+from runners.base import ExecRequest, OrbVocabularyMixin, image_tag
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:
@@ -57,7 +56,7 @@ def orbslam2_settings_text(cal: Calibration, params: OrbSlam2Params, fps: float 
     return to_orbslam2_settings(cal, orb)
 
 
-class OrbSlam2Runner(ClassicRunner):
+class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner):
     """ORB-SLAM2 monocular, viewer compiled out, per-frame TrackMonocular + GetTrackingState."""
 
     name: ClassVar[str] = "orbslam2"
@@ -66,18 +65,6 @@ class OrbSlam2Runner(ClassicRunner):
     driver: ClassVar[str] = "harness-orbslam2-driver"
     native_keyframes: ClassVar[str | None] = "KeyFrameTrajectory.txt"
     description: ClassVar[str] = "ORB-SLAM2 monocular (f2e6f51, Debian 12 build), headless C++ driver"
-
-    def vocabulary(self, params: OrbSlam2Params) -> Path:
-        """params.vocab, else the harness default vocabulary (built once on first use)."""
-        from harness.vocab import resolve_vocabulary
-
-        return resolve_vocabulary(params.vocab)
-
-    def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
-        from harness.vocab import vocabulary_info
-
-        assert isinstance(params, OrbSlam2Params)
-        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
 
     def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
         assert isinstance(params, OrbSlam2Params)

@@ -10,14 +10,14 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration
-from harness.errors import RunnerError
 from runners.base import (
-    image_tag,
     ExecOutcome,
     ExecRequest,
+    OrbVocabularyMixin,
     Runner,
     SystemOutput,
     collect_driver_output,
+    image_tag,
 )
 from runners.inputs import materialise_canonical
 
@@ -69,7 +69,7 @@ def orbslam3_settings_text(cal: Calibration, params: OrbSlam3Params, fps: float 
     return to_orbslam3_settings(cal, orb)
 
 
-class OrbSlam3Runner(Runner):
+class OrbSlam3Runner(OrbVocabularyMixin, Runner):
     """ORB-SLAM3 v1.0 monocular (pyorbslam3 wheel), headless."""
 
     name: ClassVar[str] = "orbslam3"
@@ -95,18 +95,6 @@ class OrbSlam3Runner(Runner):
         if find_spec("pyorbslam3") is None:
             return "pyorbslam3 is not installed (pip install 'forest-slam-harness[orbslam3]')"
         return None
-
-    def vocabulary(self, params: OrbSlam3Params) -> Path:
-        """params.vocab, else the harness default vocabulary (built once on first use)."""
-        from harness.vocab import resolve_vocabulary
-
-        return resolve_vocabulary(params.vocab)
-
-    def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
-        from harness.vocab import vocabulary_info
-
-        assert isinstance(params, OrbSlam3Params)
-        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
 
     def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
         assert isinstance(params, OrbSlam3Params)

@@ -13,10 +13,12 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
-from runners.base import image_tag
-from runners.base import image_tag
-from runners.base import ExecRequest, FrameRecord
+from runners._classic import (
+    ClassicRunner,
+    frames_from_trajectory,
+    read_svo_traj_estimate,
+)
+from runners.base import ExecRequest, FrameRecord, image_tag
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:

@@ -121,7 +121,6 @@ def test_harness_run_with_the_docker_backend(built_image, short_sequence, small_
     assert res.exit_code == 0, res.output
     (record,) = ResultsStore.under(tmp_path / "runs").query(system="orbslam3")
     assert record.status in {RunStatus.ok, RunStatus.lost, RunStatus.not_initialised}, record
-    work = Path(record.run_dir) / "work"
     logs = sorted(p.name for p in Path(record.run_dir).rglob("std*.log"))
     text = "".join(p.read_text(errors="replace") for p in Path(record.run_dir).rglob("std*.log"))
     assert record.system == "orbslam3" and logs, sorted(p.name for p in Path(record.run_dir).rglob("*"))

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness import __version__
-from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION, client
+from harness.docker_engine import LABEL_REF, LABEL_SYSTEM, LABEL_VERSION, client
 from harness.errors import DockerError
 
 log = logging.getLogger(__name__)
