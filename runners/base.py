@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from harness.errors import ConfigError, RunnerError
 from harness.traj.trajectory import Trajectory
@@ -153,19 +153,46 @@ class SystemOutput:
         )
 
 
+class OrbParams(BaseModel):
+    """The ORB extractor parameters and vocabulary shared by ORB-SLAM2 and ORB-SLAM3 (defaults: their monocular
+    examples)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    n_features: int = Field(1000, ge=100, le=20000, description="ORBextractor.nFeatures: ORB features per image.")
+    scale_factor: float = Field(1.2, gt=1.0, le=2.0, description="ORBextractor.scaleFactor between pyramid levels.")
+    n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
+    ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
+    min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
+    vocab: Path | None = Field(
+        None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
+    )
+
+    def orb_settings(self) -> dict[str, float | int]:
+        """The ``ORBextractor.*`` keys of the systems' settings files."""
+        return {
+            "nFeatures": self.n_features,
+            "scaleFactor": self.scale_factor,
+            "nLevels": self.n_levels,
+            "iniThFAST": self.ini_th_fast,
+            "minThFAST": self.min_th_fast,
+        }
+
+
 class OrbVocabularyMixin:
-    """For runners whose parameters have a ``vocab`` field (ORB-SLAM2, ORB-SLAM3): which DBoW2 vocabulary a run
+    """For runners whose parameters are :class:`OrbParams` (ORB-SLAM2, ORB-SLAM3): which DBoW2 vocabulary a run
     uses, recorded (path and sha256) in its config.yaml."""
 
-    def vocabulary(self, params: BaseModel) -> Path:
+    def vocabulary(self, params: OrbParams) -> Path:
         """params.vocab (e.g. the official ORBvoc.txt), else the harness default (built once on first use)."""
         from harness.vocab import resolve_vocabulary
 
-        return resolve_vocabulary(getattr(params, "vocab"))
+        return resolve_vocabulary(params.vocab)
 
     def resolved_inputs(self, params: BaseModel) -> dict[str, object]:
         from harness.vocab import vocabulary_info
 
+        assert isinstance(params, OrbParams)
         return {"vocabulary": vocabulary_info(self.vocabulary(params))}
 
 

@@ -10,11 +10,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel
 
 from harness.calibration import Calibration
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
-from runners.base import ExecRequest, OrbVocabularyMixin, image_tag
+from runners.base import ExecRequest, OrbParams, OrbVocabularyMixin, image_tag
 from runners.inputs import materialise_canonical
 
 if TYPE_CHECKING:
@@ -24,19 +24,8 @@ if TYPE_CHECKING:
 SETTINGS = "orbslam2_settings.yaml"
 
 
-class OrbSlam2Params(BaseModel):
+class OrbSlam2Params(OrbParams):
     """ORB-SLAM2 monocular parameters (defaults: the TUM monocular examples)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    n_features: int = Field(1000, ge=100, le=20000, description="ORBextractor.nFeatures: ORB features per image.")
-    scale_factor: float = Field(1.2, gt=1.0, le=2.0, description="ORBextractor.scaleFactor between pyramid levels.")
-    n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
-    ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
-    min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
-    vocab: Path | None = Field(
-        None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
-    )
 
 
 def orbslam2_settings_text(cal: Calibration, params: OrbSlam2Params, fps: float | None) -> str:
@@ -46,14 +35,7 @@ def orbslam2_settings_text(cal: Calibration, params: OrbSlam2Params, fps: float 
 
     if cal.fps is None and fps:
         cal = cal.model_copy(update={"fps": float(fps)})
-    orb = {
-        "nFeatures": params.n_features,
-        "scaleFactor": params.scale_factor,
-        "nLevels": params.n_levels,
-        "iniThFAST": params.ini_th_fast,
-        "minThFAST": params.min_th_fast,
-    }
-    return to_orbslam2_settings(cal, orb)
+    return to_orbslam2_settings(cal, params.orb_settings())
 
 
 class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner):

@@ -7,12 +7,13 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, Field
 
 from harness.calibration import Calibration
 from runners.base import (
     ExecOutcome,
     ExecRequest,
+    OrbParams,
     OrbVocabularyMixin,
     Runner,
     SystemOutput,
@@ -27,16 +28,9 @@ if TYPE_CHECKING:
 SETTINGS = "orbslam3_settings.yaml"
 
 
-class OrbSlam3Params(BaseModel):
+class OrbSlam3Params(OrbParams):
     """ORB-SLAM3 monocular parameters (defaults are those of the EuRoC monocular example)."""
 
-    model_config = ConfigDict(extra="forbid")
-
-    n_features: int = Field(1000, ge=100, le=20000, description="ORBextractor.nFeatures: ORB features per image.")
-    scale_factor: float = Field(1.2, gt=1.0, le=2.0, description="ORBextractor.scaleFactor between pyramid levels.")
-    n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
-    ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
-    min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
     playback_speed: float = Field(
         1.0, ge=0, le=100,
         description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
@@ -47,9 +41,6 @@ class OrbSlam3Params(BaseModel):
         description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
         "CPU when tracking is slower than real time (slow or shared machines); 0 = pure real-time playback.",
     )
-    vocab: Path | None = Field(
-        None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
-    )
 
 
 def orbslam3_settings_text(cal: Calibration, params: OrbSlam3Params, fps: float | None) -> str:
@@ -59,14 +50,7 @@ def orbslam3_settings_text(cal: Calibration, params: OrbSlam3Params, fps: float 
 
     if fps:
         cal = cal.model_copy(update={"fps": float(fps)})
-    orb = {
-        "nFeatures": params.n_features,
-        "scaleFactor": params.scale_factor,
-        "nLevels": params.n_levels,
-        "iniThFAST": params.ini_th_fast,
-        "minThFAST": params.min_th_fast,
-    }
-    return to_orbslam3_settings(cal, orb)
+    return to_orbslam3_settings(cal, params.orb_settings())
 
 
 class OrbSlam3Runner(OrbVocabularyMixin, Runner):
