@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from harness.errors import CalibrationError
+from harness.errors import CalibrationError, validated
 
 
 class DistortionModel(str, Enum):
@@ -135,12 +135,7 @@ class Calibration(BaseModel):
 
     @classmethod
     def from_dict(cls, data: dict, source: str | Path | None = None) -> "Calibration":
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err["loc"]) or None
-            raise CalibrationError(err["msg"], file=source, field=loc) from None
+        return validated(cls, data, CalibrationError, file=source)
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)

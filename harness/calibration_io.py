@@ -15,10 +15,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.errors import CalibrationError, ConfigError
+from harness.errors import CalibrationError, validated
 
 # -- number formatting --------------------------------------------------------------------------------------------
 
@@ -338,15 +338,7 @@ class OrbParams(BaseModel):
 def _orb_params(orb: dict | OrbParams | None) -> OrbParams:
     if isinstance(orb, OrbParams):
         return orb
-    try:
-        return OrbParams.model_validate(orb or {})
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        raise ConfigError(
-            f"ORB parameters: {err['msg']}",
-            field=".".join(map(str, err["loc"])),
-            expected=", ".join(OrbParams.model_fields),
-        ) from None
+    return validated(OrbParams, orb or {}, prefix="ORB parameters: ", expected=", ".join(OrbParams.model_fields))
 
 
 _VIEWER = (

@@ -7,6 +7,9 @@ place that turns them into a one-line message and an exit code; anything else is
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ValidationError
 
 
 class HarnessError(Exception):
@@ -83,3 +86,25 @@ class DockerError(RunnerError):
 
 class ExperimentError(HarnessError):
     """An experiment file, sweep directory, results store or baseline is invalid."""
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def validated(
+    model: type[M],
+    data: Any,
+    error: type[HarnessError] = ConfigError,
+    *,
+    file: str | Path | None = None,
+    prefix: str = "",
+    expected: str | None = None,
+) -> M:
+    """``model.model_validate(data)``, with the first pydantic error raised as ``error`` naming the file, the field
+    (dotted location) and, when given, what was expected; ``prefix`` goes before pydantic's message."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = ".".join(str(p) for p in err["loc"]) or None
+        raise error(prefix + err["msg"], file=file, field=loc, expected=expected) from None

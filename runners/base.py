@@ -26,9 +26,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from harness.errors import ConfigError, RunnerError
+from harness.errors import RunnerError, validated
 from harness.traj.trajectory import Trajectory
 from runners.driver_io import (  # noqa: F401 - re-exported: the contract's names live here for adapters
     DRIVER_COLUMNS,
@@ -221,15 +221,8 @@ class Runner(ABC):
         """Validate parameters; unknown keys or wrong types raise :class:`ConfigError` naming the field."""
         if isinstance(values, self.Params):
             return values
-        try:
-            return self.Params.model_validate(dict(values or {}))
-        except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err["loc"]) or None
-            valid = ", ".join(self.Params.model_fields)
-            raise ConfigError(
-                f"{self.name}: {err['msg']}", field=loc, expected=f"parameters among: {valid}"
-            ) from None
+        valid = ", ".join(self.Params.model_fields)
+        return validated(self.Params, dict(values or {}), prefix=f"{self.name}: ", expected=f"parameters among: {valid}")
 
     def unavailable_reason(self, backend: str = "local") -> str | None:
         """None when the system can run on ``backend`` here, else a one-line reason (missing wheel, binary, image)."""

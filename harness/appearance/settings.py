@@ -5,9 +5,9 @@ from __future__ import annotations
 from enum import Enum
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from harness.errors import ConfigError
+from harness.errors import validated
 
 #: Bumped whenever a definition below changes, so cached tables computed under the old one are not reused.
 CONVENTIONS_VERSION = 1
@@ -44,12 +44,7 @@ class AppearanceSettings(BaseModel):
     @classmethod
     def from_options(cls, **values: Any) -> AppearanceSettings:
         """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
-        try:
-            return cls.model_validate(values)
-        except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err["loc"]) or None
-            raise ConfigError(err["msg"], field=loc, expected="fps > 0 or none, skip >= 0, crop none|top-half|bottom-half") from None
+        return validated(cls, values, expected="fps > 0 or none, skip >= 0, crop none|top-half|bottom-half")
 
 
 #: The fixed definitions, written into every summary.json.

@@ -9,10 +9,10 @@ from typing import Any, TypeVar
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict
 
 from harness.calibration import Calibration
-from harness.errors import CalibrationError, ConfigError, DatasetError
+from harness.errors import CalibrationError, DatasetError, validated
 
 log = logging.getLogger(__name__)
 
@@ -33,15 +33,8 @@ class ReaderOptions(BaseModel):
 
 def parse_options(model: type[O], options: dict[str, Any], fmt: str) -> O:
     """Validate reader options; an unknown or mistyped option becomes a ConfigError naming it and the valid ones."""
-    try:
-        return model.model_validate(options)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"]) or None
-        valid = ", ".join(sorted(model.model_fields))
-        raise ConfigError(
-            f"invalid option for format '{fmt}': {err['msg']}", field=loc, expected=f"one of: {valid}"
-        ) from None
+    valid = ", ".join(sorted(model.model_fields))
+    return validated(model, options, prefix=f"invalid option for format '{fmt}': ", expected=f"one of: {valid}")
 
 
 def resolve_calibration(value: Path | Calibration | None) -> Calibration | None:

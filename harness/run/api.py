@@ -14,9 +14,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from harness.errors import ConfigError
+from harness.errors import validated
 from harness.settings import runs_root
 
 #: Called while a system runs with (frames processed so far, total frames).
@@ -71,12 +71,7 @@ class RunSpec(BaseModel):
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str | Path | None = None) -> RunSpec:
         """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
-        try:
-            return cls.model_validate(data)
-        except ValidationError as exc:
-            err = exc.errors()[0]
-            loc = ".".join(str(p) for p in err["loc"]) or None
-            raise ConfigError(err["msg"], file=source, field=loc) from None
+        return validated(cls, data, file=source)
 
     def params_hash(self) -> str:
         """sha256 (16 hex) of the canonical JSON of params and input options."""

@@ -12,9 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 
-from harness.errors import HarnessError
+from harness.errors import HarnessError, validated
 from runners.base import FrameState, RunStatus
 
 CONFIG = "config.yaml"
@@ -176,8 +176,8 @@ def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
     for name in REQUIRED_FILES:
         if not (run_dir / name).is_file():
             raise RunDirError("required file missing", file=run_dir / name)
-    config = _validated(RunConfig, yaml.safe_load((run_dir / CONFIG).read_text()), run_dir / CONFIG)
-    metrics = _validated(RunMetrics, json.loads((run_dir / METRICS).read_text()), run_dir / METRICS)
+    config = validated(RunConfig, yaml.safe_load((run_dir / CONFIG).read_text()), RunDirError, file=run_dir / CONFIG)
+    metrics = validated(RunMetrics, json.loads((run_dir / METRICS).read_text()), RunDirError, file=run_dir / METRICS)
     with open(run_dir / FRAMES, newline="") as fh:
         rows = list(csv.reader(fh))
     header = rows[0] if rows else []
@@ -202,10 +202,3 @@ def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
         )
     return config, metrics
 
-
-def _validated(model: type[BaseModel], data: Any, path: Path) -> Any:
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        raise RunDirError(err["msg"], file=path, field=".".join(str(p) for p in err["loc"])) from None

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from harness.errors import ConfigError
+from harness.errors import ConfigError, validated
 
 Unit = Field(ge=0.0, le=1.0)
 
@@ -169,9 +169,4 @@ def make_params(preset: str = "trail", **overrides: Any) -> SynthParams:
 
 def validate_params(data: dict[str, Any], source: str | None = None) -> SynthParams:
     """Validate a parameter dict (e.g. from a manifest) into :class:`SynthParams`, raising ConfigError."""
-    try:
-        return SynthParams.model_validate(data)
-    except ValidationError as exc:
-        err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"]) or None
-        raise ConfigError(err["msg"], file=source, field=loc) from None
+    return validated(SynthParams, data, file=source)
