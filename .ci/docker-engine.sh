@@ -35,18 +35,32 @@ DOCKER_CLI="$(command -v docker)"
 
 engine_up() { timeout 10 "$DOCKER_CLI" info >/dev/null 2>&1; }
 
+# overlay2 when the kernel mounts an overlay whose upper layer lives where the engine keeps its data (no copy of
+# the whole image per layer and container); vfs otherwise. HARNESS_DOCKER_STORAGE overrides the choice.
+storage_driver() {
+    local probe="$DIR/overlay-probe"
+    rm -rf "$probe"; mkdir -p "$probe/lower" "$probe/upper" "$probe/work" "$probe/merged"
+    if mount -t overlay overlay -o "lowerdir=$probe/lower,upperdir=$probe/upper,workdir=$probe/work" \
+        "$probe/merged" 2>/dev/null; then
+        umount "$probe/merged"; rm -rf "$probe"; echo overlay2
+    else
+        rm -rf "$probe"; log "overlay mounts fail under $DIR: falling back to vfs"; echo vfs
+    fi
+}
+
 mkdir -p "$DIR" "$CACHE"
 if engine_up; then
-    log "engine already answering on $SOCK"
+    log "engine already answering on $SOCK (storage driver $("$DOCKER_CLI" info --format '{{.Driver}}'))"
 else
     if [ -f "$DIR/dockerd.pid" ] && kill -0 "$(cat "$DIR/dockerd.pid")" 2>/dev/null; then
         log "dockerd $(cat "$DIR/dockerd.pid") is running but not answering yet"
     else
         rm -f "$SOCK" "$DIR/dockerd.pid"
-        log "starting dockerd (state in $DIR, log $DIR/dockerd.log)"
+        DRIVER="${HARNESS_DOCKER_STORAGE:-$(storage_driver)}"
+        log "starting dockerd with the $DRIVER storage driver (state in $DIR, log $DIR/dockerd.log)"
         # setsid: the daemon outlives this script and is not killed with the caller's process group.
         setsid dockerd \
-            --storage-driver vfs --iptables=false --ip6tables=false --bridge=none \
+            --storage-driver "$DRIVER" --iptables=false --ip6tables=false --bridge=none \
             --data-root "$DIR/data" --exec-root "$DIR/exec" \
             -H "unix://$SOCK" --pidfile "$DIR/dockerd.pid" \
             >"$DIR/dockerd.log" 2>&1 < /dev/null &
@@ -59,7 +73,7 @@ else
         log "dockerd did not answer within 60 s; last log lines:"; tail -n 20 "$DIR/dockerd.log" >&2 || true
         exit 4
     fi
-    log "engine up: $("$DOCKER_CLI" version --format 'server {{.Server.Version}}')"
+    log "engine up: $("$DOCKER_CLI" info --format 'server {{.ServerVersion}}, storage driver {{.Driver}}')"
 fi
 
 debian_mirror() {

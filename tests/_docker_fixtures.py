@@ -1,6 +1,8 @@
 """Docker fixtures: a running engine (the private one from .ci/docker-engine.sh) and images built once per session.
 
 Import explicitly: ``from tests._docker_fixtures import docker_engine, built_image  # noqa: F401``.
+``classic_image`` gives the image of a classic system (ORB-SLAM2, DSO, LSD-SLAM, SVO): the one present in the
+engine (``.ci/run`` builds all four from the pinned archives first), else built here from those archives.
 The engine fixture reuses an engine that already answers (``$DOCKER_HOST`` or the private socket); otherwise it runs
 ``.ci/docker-engine.sh``, which installs docker.io/debootstrap when missing, starts a private dockerd and creates the
 ``debian:bookworm`` base image. It skips (with the script's reason) only when no engine can be started here; with
@@ -56,3 +58,26 @@ def built_image(docker_engine) -> Callable[[str], str]:
         return done[system]
 
     return _build
+
+
+@pytest.fixture(scope="session")
+def classic_image(docker_engine) -> Callable[[str], str]:
+    """``classic_image(system) -> tag`` for orbslam2/dso/lsd_slam/svo: present, or built from the pinned upstream
+    archive beside the clone (offline); a failure (CI) or skip with the reason when neither is possible."""
+    from harness import docker_engine as de
+    from harness.backends.docker_build import build_image, default_tag
+    from tests.conftest import SHARED_UPSTREAM
+
+    def _image(system: str) -> str:
+        tag = default_tag(system)
+        if de.image_present(tag):
+            return tag
+        archive = SHARED_UPSTREAM / f"{system}.tar.gz"
+        if not archive.is_file():
+            reason = f"image {tag} is not built and its pinned sources ({archive}) are not beside the clone"
+            if os.environ.get("HARNESS_REQUIRE_DOCKER") == "1":
+                pytest.fail(f"classic image required (HARNESS_REQUIRE_DOCKER=1): {reason}")
+            pytest.skip(reason)
+        return build_image(system, source=archive).tag
+
+    return _image

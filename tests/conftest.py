@@ -9,6 +9,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
+SHARED_UPSTREAM = SHARED / "upstream"  # the pinned upstream sources of the classic images, one archive each
 
 
 @pytest.fixture(scope="session")

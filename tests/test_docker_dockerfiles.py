@@ -122,7 +122,7 @@ def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
         (src / name / "CMakeLists.txt").write_text("project(x)\n")
     ctx, refs = build_context("svo", src)
     names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
-    assert "upstream/fast/CMakeLists.txt" in names and refs["fast"].startswith("local:")
+    assert "upstream/fast/CMakeLists.txt" in names and refs["source"] == "local:unverified"
     (src / "fast" / "CMakeLists.txt").unlink()
     (src / "fast").rmdir()
     with pytest.raises(DockerError, match="no checkout of fast"):
@@ -134,3 +134,37 @@ def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
     assert "upstream/dso/CMakeLists.txt" in names
     with pytest.raises(DockerError, match="not built from upstream sources"):
         build_context("colmap", single)
+
+
+def test_source_archive_is_unpacked_and_its_provenance_recorded(tmp_path: Path) -> None:
+    import io
+    import tarfile
+
+    src = tmp_path / "src"
+    for name in ("lsd_slam", "g2o"):
+        (src / name).mkdir(parents=True)
+        (src / name / "CMakeLists.txt").write_text(f"project({name})\n")
+    archive = tmp_path / "lsd.tar.gz"
+    with tarfile.open(archive, "w:gz") as tar:
+        tar.add(src, arcname=".")
+    ctx, refs = build_context("lsd_slam", archive)
+    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    assert {"upstream/lsd_slam/CMakeLists.txt", "upstream/g2o/CMakeLists.txt"} <= names
+    assert refs["source"].startswith("local:unverified(sha256=")  # not a known archive of the pinned commits
+    broken = tmp_path / "broken.tar.gz"
+    broken.write_bytes(archive.read_bytes()[:100])
+    from harness.errors import DockerError
+
+    with pytest.raises(DockerError, match="cannot unpack the source archive"):
+        build_context("lsd_slam", broken)
+
+
+@pytest.mark.parametrize("system", ["orbslam2", "dso", "lsd_slam", "svo"])
+def test_pinned_upstream_archives_are_recognised(system: str) -> None:
+    from tests.conftest import SHARED_UPSTREAM
+
+    archive = SHARED_UPSTREAM / f"{system}.tar.gz"
+    if not archive.is_file():
+        pytest.skip(f"the pinned upstream archives are not beside the clone ({archive} missing)")
+    _ctx, refs = build_context(system, archive)
+    assert refs["source"] == "local-archive:pinned"

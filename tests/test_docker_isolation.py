@@ -57,7 +57,7 @@ def test_mounts_user_logs_and_no_network(docker_engine, dirs) -> None:
     stdout = out.stdout_path.read_text().split()
     assert out.stdout_path == work / "stdout.log" and out.stderr_path == work / "stderr.log"
     assert stdout[0] == "1000"  # the workdir is root-owned here: the fixed non-root uid
-    assert stdout[1] == "0.0" and stdout[2] == str(work.resolve())
+    assert stdout[1] == "0.0" and stdout[2] == "/harness/work"  # neutral mount points, host paths rewritten
     assert "dataset-read-only" in stdout and "DATASET-WRITABLE" not in stdout
     assert "no-network" in stdout and "no-dns" in stdout
     assert stdout[-1] == "lo"  # only the loopback interface exists
@@ -65,6 +65,30 @@ def test_mounts_user_logs_and_no_network(docker_engine, dirs) -> None:
     assert (work / "out.txt").read_text() == "result\n"
     assert not (data / "written").exists()
     assert _leftovers(docker_engine, work) == []
+
+
+def test_inputs_under_a_private_home_directory(docker_engine, tmp_path: Path) -> None:
+    """A data root below a 0700 directory (root's home, as the default cache is when run as root) is readable:
+    the container sees the inputs at neutral mount points, and every host path in argv is rewritten to them."""
+    home = tmp_path / "home"
+    data = home / ".cache" / "harness" / "datasets" / "seq"
+    data.mkdir(parents=True)
+    (data / "times.txt").write_text("0.5\n")
+    vocab = home / ".cache" / "harness" / "vocab" / "voc.txt"
+    vocab.parent.mkdir(parents=True)
+    vocab.write_text("10 5 0 0")
+    home.chmod(0o700)
+    work = tmp_path / "work"
+    work.mkdir()
+    script = f"cat {data}/times.txt; cat {vocab}; echo; echo $MYPATH; ls {data}"
+    req = ExecRequest(argv=["sh", "-c", script], workdir=work, ro_paths=[data, vocab], image=BASE_IMAGE,
+                      env={"MYPATH": f"{data}/times.txt"}, timeout_s=60.0)  # fmt: skip
+    out = DockerBackend(client=docker_engine).execute(req)
+    assert out.exit_code == 0, out.stderr_path.read_text()
+    lines = out.stdout_path.read_text().split()
+    assert lines[:2] == ["0.5", "10"] and lines[4] == "0", lines
+    assert lines[5].startswith("/harness/in/") and lines[5].endswith("/times.txt")
+    assert lines[-1] == "times.txt"
 
 
 def test_workdir_owner_uid_is_used(docker_engine, dirs) -> None:

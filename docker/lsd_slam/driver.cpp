@@ -99,8 +99,14 @@ int main(int argc, char** argv) {
         int w = undistorter->getOutputWidth(), h = undistorter->getOutputHeight();
         int w_in = undistorter->getInputWidth(), h_in = undistorter->getInputHeight();
         if (w % 16 || h % 16) throw std::runtime_error("output size must be multiples of 16 (prepare() crops/resizes)");
-        float fx = undistorter->getK().at<double>(0, 0), fy = undistorter->getK().at<double>(1, 1);
-        float cx = undistorter->getK().at<double>(0, 2), cy = undistorter->getK().at<double>(1, 2);
+        // LSD-SLAM's undistorters keep K TRANSPOSED (both end with K_ = K_.t()): the principal point is at (2,0)
+        // and (2,1), as upstream's main_on_images reads it. Reading (0,2)/(1,2) gives cx = cy = 0, and LSD-SLAM
+        // then "tracks" every frame with a pose that barely moves.
+        const cv::Mat& Kt = undistorter->getK();
+        float fx = Kt.at<double>(0, 0), fy = Kt.at<double>(1, 1);
+        float cx = Kt.at<double>(2, 0), cy = Kt.at<double>(2, 1);
+        if (Kt.at<double>(0, 2) != 0 || Kt.at<double>(1, 2) != 0 || !(cx > 0 && cx < w && cy > 0 && cy < h))
+            throw std::runtime_error("unexpected layout of LSD-SLAM's camera matrix (principal point not at (2,0)/(2,1))");
         Sophus::Matrix3f K;
         K << fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0;
 
@@ -134,7 +140,9 @@ int main(int argc, char** argv) {
                 initialised = false;
                 just_initialised = false;
             }
-            if (rec->last_id == static_cast<int>(i)) {
+            // Tracked only when LSD-SLAM itself says so: it published the frame (trackFrame returns before that
+            // when relocalising or when it declares the frame lost) and its tracking-is-good state holds after it.
+            if (rec->last_id == static_cast<int>(i) && slam->trackingIsGood) {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], harness::State::ok, rec->segment, 0, ms, &rec->last_pose);
             } else if (just_initialised) {  // randomInit's frame is the new map's reference: identity pose
                 harness::Pose identity = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, {0, 0, 0}};

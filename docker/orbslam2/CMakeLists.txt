@@ -1,10 +1,12 @@
 # libORB_SLAM2 (viewer compiled out) and the harness driver, with exactly ORB-SLAM2's flags:
-# -O3 -march=native -std=c++11 -DCOMPILEDWITHC11 (the bundled DBoW2 and g2o are built with -std=c++11 as well).
+# -O3 -std=c++11 -DCOMPILEDWITHC11, with the image's portable -march baseline instead of upstream's native (the
+# bundled DBoW2 and g2o are built with the same -std and -march).
 cmake_minimum_required(VERSION 3.16)
 project(harness_orbslam2 CXX)
 set(CMAKE_BUILD_TYPE Release)
 set(CMAKE_CXX_FLAGS_RELEASE "")
-set(CMAKE_CXX_FLAGS "-Wall -O3 -march=native -std=c++11")
+set(HARNESS_MARCH "x86-64-v2" CACHE STRING "-march baseline shared with DBoW2, g2o and the driver")
+set(CMAKE_CXX_FLAGS "-Wall -O3 -march=${HARNESS_MARCH} -std=c++11")
 set(ORB_ROOT "/src/ORB_SLAM2" CACHE PATH "ORB-SLAM2 source tree")
 
 find_package(OpenCV 4 REQUIRED)

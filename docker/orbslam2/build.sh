@@ -1,20 +1,25 @@
 #!/bin/sh
-# Build ORB-SLAM2 (DBoW2, g2o, library without viewer) and the harness driver inside the image.
+# Build ORB-SLAM2 (DBoW2, g2o, library without viewer) and the harness driver inside the image, every part with
+# -std=c++11 and the same portable -march (Eigen's alignment must agree across the library boundaries).
 set -eux
 export HOME=/tmp/build-home   # keep CMake's user package registry out of the way
+: "${HARNESS_MARCH:?HARNESS_MARCH must name the portable -march baseline}"
 ROOT=/src/ORB_SLAM2
 python3 /src/harness/orbslam2/patch.py "$ROOT"
+python3 /src/harness/common/march.py "$ROOT" "$HARNESS_MARCH"
 for lib in DBoW2 g2o; do
     cmake -S "$ROOT/Thirdparty/$lib" -B "$ROOT/Thirdparty/$lib/build" -DCMAKE_BUILD_TYPE=Release \
-        -DCMAKE_CXX_FLAGS="-std=c++11" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+        -DCMAKE_CXX_FLAGS="-std=c++11 -march=$HARNESS_MARCH" -DCMAKE_C_FLAGS="-march=$HARNESS_MARCH" \
+        -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
     make -C "$ROOT/Thirdparty/$lib/build" -j"$(nproc)"
-    # fix 8 of building-on-debian12.md: g2o must be C++11 like ORB-SLAM2 (aligned-new mismatch otherwise)
     sh /src/harness/common/check_std.sh "$ROOT/Thirdparty/$lib/build" "-std=c++11"
+    sh /src/harness/common/check_std.sh "$ROOT/Thirdparty/$lib/build" "-march=$HARNESS_MARCH"
 done
-cmake -S /src/harness/orbslam2 -B /src/build -DORB_ROOT="$ROOT" -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
+cmake -S /src/harness/orbslam2 -B /src/build -DORB_ROOT="$ROOT" -DHARNESS_MARCH="$HARNESS_MARCH" \
+    -DCMAKE_EXPORT_COMPILE_COMMANDS=ON
 make -C /src/build -j"$(nproc)"
 sh /src/harness/common/check_std.sh /src/build "-std=c++11"
-sh /src/harness/common/check_std.sh /src/build "-march=native"
+sh /src/harness/common/check_std.sh /src/build "-march=$HARNESS_MARCH"
 make -C /src/build install
 ldconfig
 rm -rf /src/build "$ROOT/Thirdparty/DBoW2/build" "$ROOT/Thirdparty/g2o/build"

@@ -1,6 +1,6 @@
 """Scripted edits that make ORB-SLAM2 f2e6f51 build on Debian 12 (OpenCV 4.6, Eigen 3.4, gcc 12) without Pangolin.
 
-Each fix is from shared/reference/building-on-debian12.md section 1; every edit must apply (patchlib).
+Every edit must apply (patchlib), or the build stops naming it.
 Usage: python3 patch.py /src/ORB_SLAM2
 """
 
@@ -31,10 +31,16 @@ p.sub("src/Sim3Solver.cc", r"\bCV_REDUCE_SUM\b", "cv::REDUCE_SUM")
 p.insert_after_first_include("include/System.h", "#include <unistd.h>")
 # 6. libstdc++ 12: the map's allocator must have the map's value_type
 p.sub("include/LoopClosing.h", r"std::pair<\s*const\s+KeyFrame\s*\*\s*,\s*g2o::Sim3\s*>", "std::pair<KeyFrame* const, g2o::Sim3>")
-# 7. (examples are not built) 8. g2o's -std=c++11 is set on its cmake command line and checked after the build.
+# 7. (examples are not built) 8. g2o must be C++11 like ORB-SLAM2 (C++17 aligned new against C++11 class new is a
+# double free in BundleAdjustment): set on its cmake command line and checked after the build.
 # Viewer compiled out: guard every Pangolin line outside Viewer.cc / MapDrawer.cc (replaced by nodraw.cc).
 p.sub("include/MapDrawer.h", r"^([^\n]*pangolin[^\n]*)$", r"#ifndef ORB_SLAM2_NO_VIEWER\n\1\n#endif", min_count=2)
-p.sub("src/System.cc", r"^([^\n]*pangolin[^\n]*)$", r"#ifndef ORB_SLAM2_NO_VIEWER\n\1\n#endif", min_count=1)
+# System.cc: the Pangolin include, and the two-line `if(mpViewer) pangolin::BindToContext(...)` of Shutdown()
+# together (guarding only the call would leave the `if` without a body).
+p.sub("src/System.cc", r"^(#include <pangolin/pangolin\.h>)$", r"#ifndef ORB_SLAM2_NO_VIEWER\n\1\n#endif", min_count=1,
+      max_count=1)
+p.sub("src/System.cc", r"^([ \t]*if\s*\(\s*mpViewer\s*\)\s*\n[ \t]*pangolin::BindToContext\([^\n]*\);)$",
+      r"#ifndef ORB_SLAM2_NO_VIEWER\n\1\n#endif", min_count=1, max_count=1)
 for f in sorted((root / "src").glob("*.cc")) + sorted((root / "include").glob("*.h")):
     rel = str(f.relative_to(root))
     if rel in ("src/Viewer.cc", "src/MapDrawer.cc", "include/MapDrawer.h", "src/System.cc"):

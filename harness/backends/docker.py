@@ -1,8 +1,11 @@
 """The docker backend: a runner's :class:`~runners.base.ExecRequest` executed in a throw-away container.
 
-Isolation: ``network_mode="none"`` (loopback only); every ``ro_paths`` entry bind-mounted read-only and ``workdir``
-read-write, each at the SAME absolute path as on the host (so argv is identical to the local backend); a non-root
-user (the workdir owner's uid:gid, or 1000:1000 when the owner is root, with the workdir opened for writing);
+Isolation: ``network_mode="none"`` (loopback only); ``workdir`` bind-mounted read-write at ``/harness/work`` and
+every ``ro_paths`` entry read-only at ``/harness/in/<n>-<name>`` (or below ``/harness/work`` when it lies inside the
+work directory): neutral paths, so that a host path under a directory the container user cannot enter (a data root
+in ``/root``, mode 0700 in the image too) works. Host paths in ``argv`` and ``env`` are rewritten to the container's
+(:class:`PathMap`); a non-root user (the workdir owner's uid:gid, or 1000:1000 when the owner is root, with the
+workdir opened for writing);
 ``mem_limit`` with an equal ``memswap_limit`` (no swap), ``nano_cpus``, ``pids_limit``; a tiny init (tini) as
 PID 1 so signals and zombies behave as on the host. A wall-clock timeout kills the container (``timed_out``); the
 kernel's OOM kill is read from the container state ``OOMKilled`` (``oom``). stdout and stderr are saved separately
@@ -14,10 +17,11 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 import stat
 import threading
 import time
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING
 
 from harness.errors import DockerError, RunnerError
@@ -55,6 +59,41 @@ def _open_for_user(path: Path) -> None:
         for d in [root, *(os.path.join(root, x) for x in dirs)]:
             mode = os.stat(d).st_mode
             os.chmod(d, stat.S_IMODE(mode) | 0o777)
+
+
+CONTAINER_WORKDIR = PurePosixPath("/harness/work")
+CONTAINER_INPUTS = PurePosixPath("/harness/in")
+
+
+class PathMap:
+    """Host paths and where the container sees them: the work directory at :data:`CONTAINER_WORKDIR`, each
+    read-only input at ``CONTAINER_INPUTS/<n>-<name>`` unless it lies inside the work directory (then it keeps its
+    place below the work directory's mount). :meth:`rewrite` maps every host path prefix in a string (an argument
+    ``key=/host/path/file`` or a bare path) to the container's, longest prefix first, at path boundaries only."""
+
+    def __init__(self, workdir: Path, ro_paths: list[Path]):
+        self.workdir = Path(workdir).resolve()
+        self.targets: dict[Path, PurePosixPath] = {self.workdir: CONTAINER_WORKDIR}
+        self.ro: list[tuple[Path, PurePosixPath]] = []
+        for p in ro_paths:
+            p = Path(p).resolve()
+            if p in self.targets:
+                continue
+            if p.is_relative_to(self.workdir):
+                target = CONTAINER_WORKDIR / p.relative_to(self.workdir).as_posix()
+            else:
+                target = CONTAINER_INPUTS / f"{len(self.ro)}-{p.name or 'root'}"
+            self.targets[p] = target
+            self.ro.append((p, target))
+        prefixes = sorted(self.targets, key=lambda h: len(str(h)), reverse=True)
+        self._rx = re.compile("|".join(f"({re.escape(str(h))})(?=/|$|[\\s,;:=])" for h in prefixes))
+        self._by_group = [self.targets[h] for h in prefixes]
+
+    def rewrite(self, text: str) -> str:
+        def repl(m: re.Match[str]) -> str:
+            return str(self._by_group[m.lastindex - 1]) if m.lastindex else m.group(0)
+
+        return self._rx.sub(repl, text)
 
 
 def container_argv(argv: list[str], labels: dict[str, str]) -> list[str]:
@@ -137,22 +176,17 @@ class DockerBackend:
         _open_for_user(workdir)
         return f"{FALLBACK_UID}:{FALLBACK_UID}"
 
-    def _mounts(self, req: ExecRequest, uid: int | None = None) -> list:
+    @staticmethod
+    def _mounts(paths: PathMap, uid: int | None = None) -> list:
         from docker.types import Mount
 
-        workdir = Path(req.workdir).resolve()
-        mounts = [Mount(target=str(workdir), source=str(workdir), type="bind", read_only=False)]
-        seen = {workdir}
-        for p in req.ro_paths:
-            p = Path(p).resolve()
-            if p in seen:
-                continue
-            if not p.exists():
-                raise RunnerError("input path to mount does not exist", file=p, field="ro_paths")
+        mounts = [Mount(target=str(CONTAINER_WORKDIR), source=str(paths.workdir), type="bind", read_only=False)]
+        for host, target in paths.ro:
+            if not host.exists():
+                raise RunnerError("input path to mount does not exist", file=host, field="ro_paths")
             if uid is not None:
-                _check_readable(p, uid)
-            seen.add(p)
-            mounts.append(Mount(target=str(p), source=str(p), type="bind", read_only=True))
+                _check_readable(host, uid)
+            mounts.append(Mount(target=str(target), source=str(host), type="bind", read_only=True))
         return mounts
 
     def execute(self, req: ExecRequest) -> ExecOutcome:
@@ -177,12 +211,13 @@ class DockerBackend:
         if req.cpus:
             env.setdefault("OMP_NUM_THREADS", str(max(1, int(req.cpus))))
         user = self._user_for(workdir)
+        paths = PathMap(workdir, [Path(p) for p in req.ro_paths])
         kwargs = dict(
             image=req.image,
-            command=container_argv(req.argv, image.labels or {}),
-            working_dir=str(workdir),
-            environment=env,
-            mounts=self._mounts(req, int(user.split(":")[0]) if user.split(":")[0].isdigit() else None),
+            command=[paths.rewrite(a) for a in container_argv(req.argv, image.labels or {})],
+            working_dir=str(CONTAINER_WORKDIR),
+            environment={k: paths.rewrite(v) for k, v in env.items()},
+            mounts=self._mounts(paths, int(user.split(":")[0]) if user.split(":")[0].isdigit() else None),
             user=user,
             network_mode="none",
             mem_limit=mem,

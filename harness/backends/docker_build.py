@@ -44,11 +44,16 @@ class Component:
 
 @dataclass(frozen=True)
 class ImageSpec:
+    """One image: its upstream ``components``; ``archive_sha256`` the digests of source archives known to hold
+    exactly the pinned commits (``git archive`` of each component, one folder per component), so that a build from
+    such an archive is recorded as matching the pinned refs."""
+
     system: str
     components: tuple[Component, ...] = ()
     needs_harness: bool = False
     build_args: dict[str, str] = field(default_factory=dict)
     note: str = ""
+    archive_sha256: tuple[str, ...] = ()
 
     @property
     def upstream_ref(self) -> str:
@@ -64,10 +69,12 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
         "orbslam2",
         (Component("ORB_SLAM2", "https://github.com/raulmur/ORB_SLAM2.git",
                    "f2e6f51cdc8d067655d90a78c06261378e07e8f3", "ORBSLAM2"),),
+        archive_sha256=("81e6378fb8f1296b8f3f29391a0c1021424ab39dacd00a2965759c664b7fa643",),
     ),
     "dso": ImageSpec(
         "dso",
         (Component("dso", "https://github.com/JakobEngel/dso.git", "7b0c99f01d238f801c625beaff90240bcb007198", "DSO"),),
+        archive_sha256=("beda499d4ef7d6539a5cc3eee7dee33f1a9b6414d90a8bb377c903b25162b95b",),
     ),
     "lsd_slam": ImageSpec(
         "lsd_slam",
@@ -77,6 +84,7 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
             Component("g2o", "https://github.com/RainerKuemmerle/g2o.git",
                       "21b7ce45c9c129879f800a7047d3e4be7251444f", "G2O"),
         ),
+        archive_sha256=("aa7f9d117611ab7514450b773c6bdd9253ce228eba69d38bbc4698ee5b2c3d1b",),
     ),
     "svo": ImageSpec(
         "svo",
@@ -89,8 +97,29 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
             Component("Sophus", "https://github.com/strasdat/Sophus.git",
                       "a621ff2e56c56c839a6c40418d42c3c254424b5c", "SOPHUS"),
         ),
+        archive_sha256=("03eedbf693b90856eef1fc407c73c1dfc9707c8ebaa24ab6d9044a72eb54ba69",),
     ),
 }  # fmt: skip
+
+
+# The portable instruction-set baseline of the classic images, per host architecture (never -march=native).
+MARCH_BY_MACHINE = {"x86_64": "x86-64-v2", "amd64": "x86-64-v2", "aarch64": "armv8-a", "arm64": "armv8-a"}
+
+
+def portable_march(machine: str | None = None) -> str:
+    """The ``-march`` baseline for images built on ``machine`` (default: this host, ``platform.machine()``)."""
+    import platform
+
+    machine = (machine or platform.machine()).lower()
+    try:
+        return MARCH_BY_MACHINE[machine]
+    except KeyError:
+        raise DockerError(
+            f"no portable -march baseline known for the architecture '{machine}'",
+            field="HARNESS_MARCH",
+            expected=", ".join(sorted(MARCH_BY_MACHINE)),
+            hint="pass --build-arg HARNESS_MARCH=<value> for this architecture",
+        ) from None
 
 
 def image_spec(system: str) -> ImageSpec:
@@ -199,8 +228,66 @@ def git_head(path: Path) -> str | None:
     return out.stdout.strip() if out.returncode == 0 else None
 
 
+ARCHIVE_SUFFIXES = (".tar.gz", ".tgz", ".tar", ".tar.xz", ".tar.bz2")
+
+
+def is_archive(path: Path) -> bool:
+    return path.is_file() and path.name.lower().endswith(ARCHIVE_SUFFIXES)
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def unpack_archive(archive: Path, dest: Path) -> Path:
+    """Unpack a source archive into ``dest`` (members outside it refused) and return the folder holding the
+    component folders: ``dest`` itself, or its single top-level folder when the archive wraps everything in one."""
+    try:
+        with tarfile.open(archive) as tar:
+            tar.extractall(dest, filter="data")
+    except (tarfile.TarError, OSError, EOFError) as exc:
+        raise DockerError(f"cannot unpack the source archive: {exc}", file=archive, field="--source",
+                          expected="a .tar/.tar.gz/.tgz archive of the upstream checkout(s)") from None  # fmt: skip
+    entries = [p for p in dest.iterdir() if not p.name.startswith(".")]
+    return entries[0] if len(entries) == 1 and entries[0].is_dir() and not (dest / "CMakeLists.txt").exists() \
+        and not (entries[0] / "CMakeLists.txt").exists() else dest  # fmt: skip
+
+
+def source_provenance(spec: ImageSpec, source: Path, dirs: dict[str, Path]) -> str:
+    """How a local source relates to the pinned refs, for the image's source label: ``local-archive:pinned``
+    (an archive whose sha256 is a known archive of the pinned commits), ``local-git:pinned`` (every checkout's HEAD
+    is its pinned commit), ``local-git:differs(...)`` naming the components whose HEAD is not, or
+    ``local:unverified`` (a folder without git metadata, or an unknown archive, with its sha256)."""
+    if is_archive(source):
+        digest = _sha256(source)
+        return "local-archive:pinned" if digest in spec.archive_sha256 else f"local:unverified(sha256={digest[:16]})"
+    heads = {c.name: git_head(dirs[c.name]) for c in spec.components}
+    if any(h is None for h in heads.values()):
+        return "local:unverified"
+    differs = [f"{c.name}@{heads[c.name][:12]}" for c in spec.components if heads[c.name] != c.ref]  # type: ignore[index]
+    return "local-git:pinned" if not differs else f"local-git:differs({','.join(differs)})"
+
+
 def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[str, str]]:
-    """The gzipped build context of ``system`` and the resolved upstream refs (component -> ref)."""
+    """The gzipped build context of ``system`` and the resolved upstream refs (component -> ref).
+
+    ``source``: a folder of component checkouts (or the checkout itself for a one-component system), or an archive
+    of them (``.tar.gz`` as shipped with the pinned sources). The refs map also holds ``"source"``: the provenance
+    of the local tree (:func:`source_provenance`)."""
+    if source is not None and is_archive(Path(source)):
+        import tempfile
+
+        with tempfile.TemporaryDirectory(prefix="harness-src-") as tmp:
+            ctx, refs = build_context(system, unpack_archive(Path(source), Path(tmp)))
+            dirs = {c.name: Path(tmp) for c in image_spec(system).components}
+            refs["source"] = source_provenance(image_spec(system), Path(source), dirs)
+            return ctx, refs
     spec = image_spec(system)
     sysdir = DOCKER_DIR / system
     if not (sysdir / "Dockerfile").is_file():
@@ -228,9 +315,10 @@ def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[
         if source is not None:
             if not spec.components:
                 raise DockerError(f"system '{system}' is not built from upstream sources", field="--source")
-            for name, path in component_dirs(spec, source).items():
+            dirs = component_dirs(spec, source)
+            for name, path in dirs.items():
                 _add_tree(tar, path, f"upstream/{name}")
-                refs[name] = f"local:{git_head(path) or path}"
+            refs["source"] = source_provenance(spec, Path(source), dirs)
     return buf.getvalue(), refs
 
 
@@ -262,14 +350,16 @@ def build_image(
     for comp in spec.components:
         args.setdefault(f"{comp.arg}_URL", comp.url)
         args.setdefault(f"{comp.arg}_REF", comp.ref)
-    upstream = ",".join(f"{k}@{v}" for k, v in refs.items()) if refs else spec.upstream_ref
-    # Labels through build args consumed by the Dockerfile's LABEL at the top: the SDK's `labels=` would add one
-    # extra layer per label at the end, and every layer is a full rootfs copy on the vfs storage driver.
+    if spec.components:
+        args.setdefault("HARNESS_MARCH", portable_march())
+    # The pinned refs always; where the sources came from, and whether they matched the pin, in the source label.
+    # Labels go through build args consumed by the Dockerfile's LABEL (one layer, not one per label).
+    provenance = refs.pop("source", None)
     args.update(
         HARNESS_SYSTEM=system,
-        HARNESS_UPSTREAM_REF=upstream,
+        HARNESS_UPSTREAM_REF=spec.upstream_ref,
         HARNESS_VERSION=__version__,
-        HARNESS_SOURCE="local" if source is not None else ("git" if spec.components else "packages"),
+        HARNESS_SOURCE=provenance or ("git" if spec.components else "packages"),
     )
     api = client().api
     try:

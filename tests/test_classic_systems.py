@@ -1,0 +1,43 @@
+"""ORB-SLAM2, DSO, LSD-SLAM and SVO for real, in their images, through the whole run pipeline.
+
+Each system's positive control: a sequence it is known to handle, so that a failure in the forest can be told
+apart from a broken adapter. DSO and ORB-SLAM2 (3000 features) on the synthetic trail; SVO and LSD-SLAM on the
+synthetic nadir survey (a drone looking straight down at the forest floor: the sequences SVO was designed for).
+The images are built by ``.ci/run`` from the pinned upstream archives (or here, on first use).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from harness.run.api import RunSpec, execute_run
+from tests._docker_fixtures import classic_image, docker_engine  # noqa: F401
+
+pytestmark = [pytest.mark.docker, pytest.mark.slow]
+
+# system, dataset, params, minimum tracked fraction, maximum Sim(3) ATE RMSE (m)
+CONTROLS = [
+    ("dso", "synthetic_trail", {}, 0.9, 0.05),
+    ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.05),
+    ("svo", "synthetic_survey", {}, 0.8, 0.05),
+    ("lsd_slam", "synthetic_survey", {}, 0.8, 0.05),
+]
+
+
+@pytest.mark.parametrize("system,dataset,params,min_tracked,max_ate", CONTROLS, ids=[c[0] for c in CONTROLS])
+def test_positive_control(
+    classic_image, tmp_path: Path, system: str, dataset: str, params: dict, min_tracked: float, max_ate: float
+) -> None:
+    classic_image(system)
+    spec = RunSpec(system=system, dataset=dataset, params=params, backend="docker", out_root=tmp_path / "runs",
+                   timeout_s=1200.0, appearance=False)  # fmt: skip
+    record = execute_run(spec)
+    m = record.metrics
+    summary = f"{system} on {dataset}: {record.status}, tracked {m.get('tracked_fraction')}, ATE {m.get('ate_sim3_rmse')}"
+    assert record.status == "ok", summary
+    assert m["tracked_fraction"] >= min_tracked, summary
+    assert m["ate_sim3_rmse"] is not None and m["ate_sim3_rmse"] < max_ate, summary
+    run_dir = Path(record.run_dir)
+    assert (run_dir / "trajectory.tum").stat().st_size > 0 and (run_dir / "points.ply").is_file()
