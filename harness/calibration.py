@@ -32,6 +32,19 @@ _N_COEFFS: dict[DistortionModel, tuple[int, ...]] = {
 }
 
 
+class PrincipalPointError(ValueError):
+    """The principal point lies outside the image (raised inside pydantic validation; ``field`` names the axis)."""
+
+    def __init__(self, axis: str, value: float, size: int) -> None:
+        self.field = axis
+        dim = "width" if axis == "cx" else "height"
+        super().__init__(
+            f"principal point {axis} = {value:g} lies outside the image ({dim} {size} pixels): expected "
+            f"-0.5 <= {axis} <= {size - 0.5:g} (pixel centres, the top-left pixel at 0); intrinsics for another "
+            f"image size or in normalised units?"
+        )
+
+
 class Calibration(BaseModel):
     """A pinhole camera with optional distortion, for images of ``width`` x ``height`` pixels."""
 
@@ -72,6 +85,13 @@ class Calibration(BaseModel):
                 f"distortion '{self.distortion.value}' takes {' or '.join(map(str, allowed))} coefficients, "
                 f"got {len(self.distortion_coeffs)}"
             )
+        return self
+
+    @model_validator(mode="after")
+    def _check_principal_point(self) -> "Calibration":
+        for axis, value, size in (("cx", self.cx, self.width), ("cy", self.cy, self.height)):
+            if not -0.5 <= value <= size - 0.5:
+                raise PrincipalPointError(axis, value, size)
         return self
 
     @property

@@ -142,15 +142,10 @@ def from_kitti_calib(
     if P.size != 12:
         raise CalibrationError(f"has {P.size} values", file=path, field=camera, expected="12 (3x4 row-major)")
     P = P.reshape(3, 4)
-    return Calibration(
-        name=name or f"KITTI {path.parent.name} {camera}",
-        width=width,
-        height=height,
-        fx=P[0, 0],
-        fy=P[1, 1],
-        cx=P[0, 2],
-        cy=P[1, 2],
-        fps=fps,
+    return Calibration.from_dict(
+        dict(name=name or f"KITTI {path.parent.name} {camera}", width=width, height=height, fx=P[0, 0], fy=P[1, 1],
+             cx=P[0, 2], cy=P[1, 2], fps=fps),
+        source=path,
     )
 
 
@@ -198,17 +193,10 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
         "EquiDistant": (DistortionModel.equidistant, vals[4:8]),
         "KannalaBrandt": (DistortionModel.equidistant, vals[4:8]),
     }[prefix]
-    return Calibration(
-        name=name or path.parent.name,
-        width=w,
-        height=h,
-        fx=fx,
-        fy=fy,
-        cx=cx,
-        cy=cy,
-        distortion=dist,
-        distortion_coeffs=coeffs,
-        fps=fps,
+    return Calibration.from_dict(
+        dict(name=name or path.parent.name, width=w, height=h, fx=fx, fy=fy, cx=cx, cy=cy, distortion=dist,
+             distortion_coeffs=coeffs, fps=fps),
+        source=path,
     )
 
 

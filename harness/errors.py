@@ -6,8 +6,11 @@ place that turns them into a one-line message and an exit code; anything else is
 
 from __future__ import annotations
 
+import difflib
+import types
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, Union, get_args, get_origin
 
 from pydantic import BaseModel, ValidationError
 
@@ -88,6 +91,71 @@ class ExperimentError(HarnessError):
     """An experiment file, sweep directory, results store or baseline is invalid."""
 
 
+def closest(name: str, choices: Iterable[str], n: int = 3) -> str:
+    """``"did you mean a, b?"`` naming the up to ``n`` choices closest to ``name`` (difflib ratio >= 0.6, then
+    case-insensitive prefix matches), or ``""`` when none is close. Use it as (part of) a ``hint``."""
+    pool = sorted({str(c) for c in choices})
+    matches = difflib.get_close_matches(name, pool, n=n, cutoff=0.6)
+    if not matches:
+        low = name.lower()
+        lowered = {c.lower(): c for c in pool}
+        matches = [lowered[c] for c in difflib.get_close_matches(low, list(lowered), n=n, cutoff=0.6)]
+    if not matches and name:
+        matches = [c for c in pool if c.lower().startswith(name.lower()) or name.lower().startswith(c.lower())][:n]
+    return f"did you mean {', '.join(matches)}?" if matches else ""
+
+
+def _model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | None:
+    """The pydantic model class that holds the field at ``loc`` (the location minus its last part), or None."""
+    current: Any = model
+    for part in loc:
+        current = _unwrap_model(current, part)
+        if current is None:
+            return None
+    return current if isinstance(current, type) and issubclass(current, BaseModel) else None
+
+
+def _unwrap_model(tp: Any, part: Any) -> Any:
+    """The type one step down ``part`` (a field name, list index or dict key) from type ``tp``."""
+    if isinstance(tp, type) and issubclass(tp, BaseModel):
+        field = tp.model_fields.get(str(part))
+        if field is None:
+            return None
+        return _as_model(field.annotation)
+    origin = get_origin(tp)
+    if origin in (list, tuple, set, frozenset, dict):
+        args = get_args(tp)
+        return _as_model(args[-1]) if args else None
+    return None
+
+
+def _as_model(tp: Any) -> Any:
+    """``tp`` with Optional/Union around a single pydantic model removed (the model or container is returned)."""
+    origin = get_origin(tp)
+    if origin is Union or origin is types.UnionType:
+        candidates = [a for a in get_args(tp) if a is not type(None)]
+        models = [a for a in candidates if isinstance(a, type) and issubclass(a, BaseModel)]
+        if len(models) == 1:
+            return models[0]
+        containers = [a for a in candidates if get_origin(a) in (list, tuple, dict)]
+        return containers[0] if len(containers) == 1 else (candidates[0] if len(candidates) == 1 else None)
+    return tp
+
+
+def field_hint(model: type[BaseModel], loc: tuple[Any, ...], list_valid: bool = True) -> str | None:
+    """For an unknown key at ``loc`` of ``model``: "valid keys: a, b, c; did you mean b?" (without the list when
+    ``list_valid`` is False; None when there is nothing to say)."""
+    holder = _model_at(model, loc[:-1])
+    if holder is None:
+        return None
+    names = list(holder.model_fields)
+    aliases = [f.alias for f in holder.model_fields.values() if f.alias]
+    names = names + [a for a in aliases if a not in names]
+    text = "valid keys: " + ", ".join(names) if list_valid else ""
+    near = closest(str(loc[-1]), names) if loc else ""
+    return "; ".join(p for p in (text, near) if p) or None
+
+
 M = TypeVar("M", bound=BaseModel)
 
 
@@ -101,10 +169,17 @@ def validated(
     expected: str | None = None,
 ) -> M:
     """``model.model_validate(data)``, with the first pydantic error raised as ``error`` naming the file, the field
-    (dotted location) and, when given, what was expected; ``prefix`` goes before pydantic's message."""
+    (dotted location) and, when given, what was expected; ``prefix`` goes before pydantic's message. An unknown
+    key (``extra="forbid"``) gets a hint listing the valid keys at that level and the closest ones."""
     try:
         return model.model_validate(data)
     except ValidationError as exc:
         err = exc.errors()[0]
-        loc = ".".join(str(p) for p in err["loc"]) or None
-        raise error(prefix + err["msg"], file=file, field=loc, expected=expected) from None
+        parts = tuple(err["loc"])
+        msg = err["msg"].removeprefix("Value error, ")  # a validator's own message reads better without it
+        cause = err.get("ctx", {}).get("error")
+        if isinstance(cause, ValueError) and isinstance(getattr(cause, "field", None), str):
+            parts, msg = (*parts, cause.field), str(cause)  # a model validator that names its field
+        loc = ".".join(str(p) for p in parts) or None
+        hint = field_hint(model, parts, list_valid=expected is None) if err.get("type") == "extra_forbidden" else None
+        raise error(prefix + msg, file=file, field=loc, expected=expected, hint=hint) from None

@@ -48,8 +48,8 @@ def write_kitti(root: Path, n: int = 5) -> Path:
     for i in range(n):
         cv2.imwrite(str(seq / "image_0" / f"{i:06d}.png"), frame(i, colour=False))
     (seq / "times.txt").write_text("".join(f"{0.103 * i:e}\n" for i in range(n)))
-    p0 = (
-        "7.070912e+02 0.000000e+00 6.018873e+02 0.000000e+00 0.000000e+00 7.070912e+02 1.831104e+02 0.000000e+00 "
+    p0 = (  # KITTI's P0 layout, intrinsics for the W x H frames (the principal point must lie inside the image)
+        "7.070912e+01 0.000000e+00 3.101887e+01 0.000000e+00 0.000000e+00 7.070912e+01 2.331104e+01 0.000000e+00 "
         "0.000000e+00 0.000000e+00 1.000000e+00 0.000000e+00"
     )
     (seq / "calib.txt").write_text(f"P0: {p0}\nP1: {p0}\nP2: {p0}\nP3: {p0}\nTr: {p0}\n")

@@ -58,7 +58,7 @@ def test_missing_times_file(tmp_path: Path) -> None:
     write_image_folder(tmp_path / "f", n=3)
     with pytest.raises(DatasetError, match="times file not found") as exc:
         open_sequence(tmp_path / "f")
-    assert exc.value.field == "times" and "fps=N" in exc.value.expected
+    assert exc.value.field == "times" and "--fps N" in exc.value.hint
     seq_dir = write_kitti(tmp_path / "k")
     (seq_dir / "times.txt").unlink()
     with pytest.raises(DatasetError):

@@ -126,7 +126,7 @@ def test_kitti(tmp_path: Path) -> None:
     seq = open_sequence(seq_dir)
     assert len(seq) == 5 and np.allclose(seq.timestamps_s, 0.103 * np.arange(5))
     cal = seq.calibration
-    assert (cal.fx, cal.cx, cal.cy, cal.width, cal.height) == (707.0912, 601.8873, 183.1104, W, H)
+    assert (cal.fx, cal.cx, cal.cy, cal.width, cal.height) == (70.70912, 31.01887, 23.31104, W, H)
     assert np.allclose(seq.ground_truth.positions[-1], [0.4, 0.0, 2.0])
     assert [mean_index(f.image) for f in seq] == list(range(5))
 

@@ -168,3 +168,18 @@ def test_pinned_upstream_archives_are_recognised(system: str) -> None:
         pytest.skip(f"the pinned upstream archives are not beside the clone ({archive} missing)")
     _ctx, refs = build_context(system, archive)
     assert refs["source"] == "local-archive:pinned"
+
+
+def test_path_map_rewrites_host_paths_at_boundaries(tmp_path: Path) -> None:
+    from harness.backends.docker import CONTAINER_INPUTS, CONTAINER_WORKDIR, PathMap
+
+    work, data, vocab = tmp_path / "w", tmp_path / "root" / "data", tmp_path / "root" / "vocab" / "v.txt"
+    m = PathMap(work, [data, work / "input", vocab, data])
+    assert m.ro == [(data.resolve(), CONTAINER_INPUTS / "0-data"), ((work / "input").resolve(), CONTAINER_WORKDIR / "input"),
+                    (vocab.resolve(), CONTAINER_INPUTS / "2-v.txt")]  # fmt: skip
+    assert m.rewrite(f"input={data}") == f"input={CONTAINER_INPUTS}/0-data"
+    assert m.rewrite(f"{work}/input/times.txt") == f"{CONTAINER_WORKDIR}/input/times.txt"
+    assert m.rewrite(f"out={work}") == f"out={CONTAINER_WORKDIR}"
+    assert m.rewrite(f"cat {data}/a {vocab}") == f"cat {CONTAINER_INPUTS}/0-data/a {CONTAINER_INPUTS}/2-v.txt"
+    # a longer name that merely starts with a mounted path is not a path below it
+    assert m.rewrite(f"{data}x/file") == f"{data}x/file" and m.rewrite(f"{work}2") == f"{work}2"

@@ -51,7 +51,7 @@ def test_run_json_rerun_and_results(tiny: Path, tmp_path: Path) -> None:
     rows = list(csv.DictReader(io.StringIO(res.stdout)))
     assert len(rows) == 2 and {r["repeat"] for r in rows} == {"0", "1"}
     assert rows[0]["status"] == "ok" and float(rows[0]["tracked_fraction"]) == pytest.approx(0.9, abs=0.05)
-    res = cli.invoke(app, ["results", "--out", str(tmp_path), "--system", "nothing", "--json"])
+    res = cli.invoke(app, ["results", "--out", str(tmp_path), "--system", "orbslam3", "--json"])  # none stored
     assert res.exit_code == 0 and json.loads(res.stdout) == []
     res = cli.invoke(app, ["results", "--out", str(tmp_path)])
     assert "test_oracle" in res.stdout and "ok" in res.stdout

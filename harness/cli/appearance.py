@@ -63,7 +63,7 @@ def run(
     console = Console()
     summaries: dict[str, dict] = {}
     for source in sources:
-        seq = open_sequence(source)
+        seq = open_sequence(source).verify()  # missing files, first frame against the calibration
         name = _safe_name(seq.name or Path(source).name)
         while name in summaries:
             name += "_"

@@ -65,10 +65,15 @@ def register(app: typer.Typer) -> None:
                     return f"[yellow]{text}[/yellow]" if text != "-" else "-"
             return f"[yellow]{reason[:40]}[/yellow]"
 
+        from rich import box
+
         rows = system_statuses()
-        table = Table(title="systems")
-        for col in ("system", "backends", "local", "docker", "image", "upstream"):
-            table.add_column(col, overflow="fold")
+        # one line per system: short cells never wrap, long ones (image tag, upstream ref) end in an ellipsis
+        table = Table(title="systems", box=box.SIMPLE_HEAD, title_justify="left")
+        for col in ("system", "backends", "local", "docker"):
+            table.add_column(col, no_wrap=True)
+        for col in ("image", "upstream"):
+            table.add_column(col, no_wrap=True, overflow="ellipsis", ratio=1)
         for row in rows:
             table.add_row(row.system, ",".join(row.backends), short(row.local, "ready"),
                           short(row.docker, "image present"), row.image or "-", row.image_ref or "-")  # fmt: skip

@@ -37,6 +37,15 @@ class _GpsFmt(str, Enum):
     bag = "bag"
 
 
+def _positive(value: float, option: str, allow_zero: bool = False) -> None:
+    """Refuse a non-finite, negative (or, unless ``allow_zero``, zero) numeric option with a one-line ConfigError."""
+    from harness.errors import ConfigError
+
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        raise ConfigError(f"{option} {value:g} is not allowed", field=option,
+                          expected="a non-negative number" if allow_zero else "a positive number")
+
+
 def _stats_rows(table: Any, name: str, st: dict[str, float], unit: str) -> None:
     table.add_row(f"{name} {unit}", *(f"{st[k]:.4g}" for k in ("rmse", "mean", "median", "std", "min", "max")))
 
@@ -77,11 +86,20 @@ def traj(
     """APE and RPE of EST against REF, evo-identical (APE/RPE translation in metres)."""
     from rich.console import Console
 
+    from harness.errors import ConfigError
     from harness.traj.api import evaluate_trajectory
-    from harness.traj.io import read_trajectory
+    from harness.traj.io import check_index_pairing, is_untimed, read_trajectory
 
+    if n_align is not None and n_align < 1:
+        raise ConfigError(f"--n-align {n_align} aligns on no pose", field="--n-align",
+                          expected="a positive number of poses", hint="omit it to align on all matched poses")
+    _positive(t_max_diff, "--t-max-diff", allow_zero=True)
+    _positive(delta, "--delta")
     r = read_trajectory(ref, ref_format.value if ref_format else None, ref_times, allow_duplicates=allow_dup)
     e = read_trajectory(est, est_format.value if est_format else None, est_times, allow_duplicates=allow_dup)
+    if is_untimed(ref, ref_format.value if ref_format else None, ref_times) and is_untimed(
+            est, est_format.value if est_format else None, est_times):
+        check_index_pairing(r, ref, e, est)
     res = evaluate_trajectory(
         r, e, align.value, t_max_diff, t_offset, delta, delta_unit.value, all_pairs,
         n_align=n_align, kitti=kitti, interpolate_ref=interpolate, ref_name=str(ref), est_name=str(est),
@@ -119,13 +137,19 @@ def gps(
     unweighted: bool = typer.Option(False, "--unweighted", help="Ignore the fixes' reported accuracy."),
     as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
 ) -> None:
-    """Global Sim(3) ATE, scale per window and scale drift of EST against GPS fixes."""
+    """Global Sim(3) ATE, scale drift (joint fit, with its interval; windowed beside it) and, for an out-and-back
+    track, the return/outbound scale ratio of EST against GPS fixes."""
     from rich.console import Console
     from rich.table import Table
 
     from harness.traj.api import evaluate_gps
     from harness.traj.gps_io import read_gps
     from harness.traj.io import read_trajectory
+
+    _positive(window_m, "--window-m")
+    if stride_m is not None:
+        _positive(stride_m, "--stride-m")
+    _positive(max_gap_s, "--max-gap-s")
 
     fixes = read_gps(gps_file, gps_format.value if gps_format else None, topic=topic)
     e = read_trajectory(est, est_format.value if est_format else None, est_times)
@@ -143,18 +167,30 @@ def gps(
     console.print(tab)
     floor = res.gps_error_floor_m
     console.print(f"GPS error floor (RMS of reported 1-sigma accuracy): {'unknown' if floor is None else f'{floor:.3f} m'}")
-    if res.drift is None:
-        console.print(f"no scale drift: {res.note}")
-        return
     d = res.drift
-    wt = Table(title=f"scale per {d.window_m:g} m window (stride {d.stride_m:g} m)")
-    for c in ("start m", "poses", "scale"):
-        wt.add_column(c, justify="right")
-    for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
-        wt.add_row(f"{s0:.1f}", str(int(n)), f"{sc:.5f}" if math.isfinite(sc) else "-")
-    console.print(wt)
-    console.print(f"scale drift {d.drift_pct_per_100m:+.3f} %/100 m (95 % CI {d.drift_pct_per_100m_low:+.3f}.."
-                  f"{d.drift_pct_per_100m_high:+.3f}), last/first window {d.ratio_last_first:.4f}")
+    if d is None:
+        console.print(f"no windowed scale drift: {res.note}")
+    else:
+        wt = Table(title=f"scale per {d.window_m:g} m window (stride {d.stride_m:g} m)")
+        for c in ("start m", "poses", "scale"):
+            wt.add_column(c, justify="right")
+        for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
+            wt.add_row(f"{s0:.1f}", str(int(n)), f"{sc:.5f}" if math.isfinite(sc) else "-")
+        console.print(wt)
+        console.print(f"windowed scale drift {d.drift_pct_per_100m:+.3f} %/100 m (Theil-Sen 95 % CI "
+                      f"{d.drift_pct_per_100m_low:+.3f}..{d.drift_pct_per_100m_high:+.3f}), last/first window "
+                      f"{d.ratio_last_first:.4f}")
+    j = res.joint
+    if j is not None and j.drift is not None:
+        lo, hi = j.drift.ci95_pct_per_100m
+        console.print(f"scale drift {j.drift.drift_pct_per_100m:+.3f} %/100 m (joint fit of {j.drift.n_fixes} fixes, "
+                      f"95 % CI {lo:+.3f}..{hi:+.3f}, {j.drift.n_effective:.0f} effective fixes)")
+    if j is not None and j.legs is not None and j.turn is not None:
+        lo, hi = j.legs.ci95
+        console.print(f"return/outbound scale ratio {j.legs.ratio:.4f} (95 % CI {lo:.4f}..{hi:.4f}; turn at "
+                      f"{j.turn.path_distance_m:.0f} m of {j.turn.path_length_m:.0f} m of GPS path)")
+    for n in () if j is None else j.notes:
+        console.print(f"note: {n}")
 
 
 def register(app: typer.Typer) -> None:

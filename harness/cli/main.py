@@ -7,9 +7,10 @@ import sys
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from harness import __version__
-from harness.cli import appearance, build, datasets, evaluate, experiments, run, synth
+from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth
 from harness.errors import HarnessError
 
 app = typer.Typer(
@@ -37,7 +38,7 @@ def _root(
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
 
-for module in (datasets, synth, evaluate, appearance, run, build, experiments):
+for module in (datasets, synth, evaluate, appearance, run, build, experiments, failure_map):
     module.register(app)
 
 
@@ -46,10 +47,17 @@ def main() -> None:
     try:
         code = app(standalone_mode=False)  # a typer.Exit(n) inside a command comes back as n here
     except HarnessError as exc:
-        err_console.print(f"[red]error:[/red] {exc}", highlight=False, soft_wrap=True)
+        text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())  # always one line
+        err_console.print(f"[red]error:[/red] {escape(text)}", highlight=False, soft_wrap=True)
         sys.exit(exc.exit_code)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
+    except OSError as exc:  # the machine (read-only, full, permissions), not the harness: one line, exit 2
+        from harness.run.safety import os_error_line
+
+        where = f"{exc.filename}: " if exc.filename else ""
+        err_console.print(f"[red]error:[/red] {escape(where + os_error_line(exc))}", highlight=False, soft_wrap=True)
+        sys.exit(2)
     except typer.Abort:
         err_console.print("aborted")
         sys.exit(130)

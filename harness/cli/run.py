@@ -7,8 +7,15 @@ from typing import Any
 
 import typer
 
-SUMMARY_COLUMNS = ("status", "tracked_fraction", "init_frame", "n_losses", "ate_sim3_rmse", "ate_coverage",
-                   "runtime_s", "ms_per_frame_median", "peak_rss_mb")  # fmt: skip
+# (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
+SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("status", "status"), ("tracked_fraction", "tracked"), ("ate_sim3_rmse", "ATE m"), ("ate_coverage", "cover"),
+    ("n_losses", "losses"), ("runtime_s", "time s"),
+)  # fmt: skip
+WIDE_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("init_frame", "init frame"), ("scale_drift_pct_per_100m", "drift %/100m"),
+    ("ms_per_frame_median", "ms/frame"), ("peak_rss_mb", "rss MiB"),
+)  # fmt: skip
 
 
 def _fmt(value: Any) -> str:
@@ -54,7 +61,9 @@ def _load_mapping(path: Path, what: str) -> dict[str, Any]:
     except FileNotFoundError:
         raise ConfigError(f"{what} file not found", file=path) from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"not valid YAML/JSON: {exc}", file=path) from None
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ConfigError(f"not valid YAML/JSON{where}: {getattr(exc, 'problem', None) or exc}", file=path) from None
     if not isinstance(data, dict):
         raise ConfigError("expected a mapping", file=path)
     return data
@@ -79,6 +88,7 @@ def register(app: typer.Typer) -> None:
         rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
         no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
         as_json: bool = typer.Option(False, "--json", help="Print metrics.json and the run directory as JSON."),
+        wide: bool = typer.Option(False, "--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS."),
     ) -> None:
         """Run a system on a dataset: run directory, metrics and a row in runs.sqlite."""
         import json
@@ -90,15 +100,20 @@ def register(app: typer.Typer) -> None:
 
         base: dict[str, Any] = {}
         if config is not None:
-            data = _load_mapping(config, "config")
-            base = dict(data.get("spec", data))
-            base.pop("repeat", None)
+            base = _run_config_spec(config)
         if system:
             base["system"] = system
         if dataset:
             base["dataset"] = dataset
-        if "system" not in base or "dataset" not in base:
-            raise ConfigError("--system and --dataset are required (or --config)", field="--system/--dataset")
+        missing = [k for k in ("system", "dataset") if not base.get(k)]
+        if missing and config is not None:
+            raise ConfigError(f"the run config names no {' and no '.join(missing)}", file=config, field=missing[0],
+                              hint=f"add it to the file or pass --{missing[0]}")  # fmt: skip
+        if missing:
+            raise ConfigError("--system and --dataset are required (or --config)", field="--" + missing[0])
+        from harness.run.names import canonical_system
+
+        base["system"] = canonical_system(str(base["system"]), field="--system" if system else "system")
         params = dict(base.get("params", {}))
         if params_file is not None:
             params.update(_load_mapping(params_file, "params"))
@@ -126,13 +141,16 @@ def register(app: typer.Typer) -> None:
         reason = runner.unavailable_reason(specs[0].backend)
         if reason:
             raise RunnerError(reason, field="backend")
+        from harness.run.safety import preflight
+
+        preflight(specs[0].out_root)  # a read-only or full output root, or a corrupt store: before any slow work
         _warm_up(specs[0], console)
         records = [_run_with_bar(spec, console) for spec in specs]
         if as_json:
             payload = [{"run_dir": str(r.run_dir), "metrics": r.metrics} for r in records]
             typer.echo(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
         else:
-            _summary(records)
+            _summary(records, wide=wide, show_dir=True)
 
     @app.command("results")
     def results(
@@ -142,8 +160,13 @@ def register(app: typer.Typer) -> None:
         out: Path | None = typer.Option(None, "--out", "-o", help="Output root holding runs.sqlite."),
         as_json: bool = typer.Option(False, "--json", help="JSON records."),
         as_csv: bool = typer.Option(False, "--csv", help="CSV with one column per metric."),
+        wide: bool = typer.Option(False, "--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS."),
+        rebuild: bool = typer.Option(
+            False, "--rebuild", help="Re-insert every run directory under --out missing from runs.sqlite (a corrupt "
+            "store is moved aside and built again)."
+        ),
     ) -> None:
-        """Query the results store (runs.sqlite under the output root)."""
+        """Query the results store (runs.sqlite under the output root); a read-only store is opened read-only."""
         import json
 
         from harness.errors import ExperimentError
@@ -151,16 +174,21 @@ def register(app: typer.Typer) -> None:
         from harness.settings import runs_root
 
         root = (out or runs_root()).expanduser()
+        if rebuild:
+            _rebuild(root)
+            return
         if not (root / STORE_NAME).is_file():
             raise ExperimentError("no results store", file=root / STORE_NAME, hint="run `harness run` first or pass --out")
-        with ResultsStore.under(root) as store:
+        with ResultsStore(root / STORE_NAME, readonly=None, check=True) as store:
+            system = _check_filter(store, "system", system, "--system")
+            status = _check_filter(store, "status", status, "--status")
             rows = store.query(system=system, dataset=dataset, status=status)
         if as_json:
             typer.echo(json.dumps([r.model_dump(mode="json") for r in rows], indent=2))
         elif as_csv:
             typer.echo(_csv(rows), nl=False)
         else:
-            _summary(rows, title=f"{len(rows)} runs in {root / STORE_NAME}")
+            _summary(rows, title=f"{len(rows)} runs in {root / STORE_NAME}", wide=wide)
 
     @app.command("params")
     def params_cmd(system: str = typer.Option(..., "--system", "-s", help="System name.")) -> None:
@@ -170,6 +198,9 @@ def register(app: typer.Typer) -> None:
 
         from runners.registry import get_runner
 
+        from harness.run.names import canonical_system
+
+        system = canonical_system(system, field="--system")
         runner = get_runner(system)
         table = Table(title=f"{system} parameters")
         for col in ("name", "default", "description"):
@@ -215,6 +246,78 @@ def register(app: typer.Typer) -> None:
             path = default_vocabulary(progress=bar.update)
         info = vocabulary_info(path)
         typer.echo(f"{info['path']} k={info['k']} L={info['levels']} sha256 {info['sha256']}")
+
+
+def _run_config_spec(path: Path) -> dict[str, Any]:
+    """The RunSpec mapping of a ``--config`` file: a run directory's config.yaml (its ``spec``) or a RunSpec YAML.
+    Any other mapping is refused naming what it is not."""
+    from harness.errors import ConfigError
+    from harness.run.api import RunSpec
+
+    data = _load_mapping(path, "config")
+    if "spec" in data:
+        spec = data["spec"]
+        if not isinstance(spec, dict):
+            raise ConfigError("'spec' is not a mapping", file=path, field="spec", expected="a RunSpec mapping")
+        base = dict(spec)
+    else:
+        known = set(RunSpec.model_fields)
+        if not known & set(data):
+            from harness.errors import closest
+
+            keys = ", ".join(sorted(map(str, data))[:8])
+            near = next((closest(str(k), known) for k in data if closest(str(k), known)), "")
+            raise ConfigError(
+                f"not a run config: it has none of the RunSpec keys (it has {keys})", file=path,
+                expected="a run directory's config.yaml or a mapping with system, dataset, params, ...",
+                hint=near or "see `harness run --help`",
+            )  # fmt: skip
+        base = dict(data)
+    unknown = [str(k) for k in base if k not in RunSpec.model_fields]
+    if unknown:
+        from harness.errors import closest
+
+        raise ConfigError("unknown key", file=path, field=("spec." if "spec" in data else "") + unknown[0],
+                          hint=closest(unknown[0], RunSpec.model_fields) or "valid keys: " + ", ".join(RunSpec.model_fields))  # fmt: skip
+    base.pop("repeat", None)
+    return base
+
+
+def _check_filter(store: Any, column: str, value: str | None, option: str) -> str | None:
+    """``value`` as stored (systems case-insensitively); a value that is neither a known name nor stored raises
+    ConfigError listing the valid values."""
+    if value is None:
+        return None
+    from harness.errors import ConfigError, closest
+
+    stored = store.distinct(column)
+    if column == "status":
+        from runners.base import RunStatus
+
+        valid = [s.value for s in RunStatus]
+    else:
+        from harness.run.names import system_names
+
+        valid = sorted(set(system_names()) | set(stored))
+    if value in valid:
+        return value
+    by_lower = {v.lower(): v for v in valid}
+    if value.lower() in by_lower:
+        return by_lower[value.lower()]
+    raise ConfigError(f"unknown {column} '{value}'", field=option, expected="one of: " + ", ".join(valid),
+                      hint=closest(value, valid) or None)  # fmt: skip
+
+
+def _rebuild(root: Path) -> None:
+    from harness.run.safety import rebuild_store
+
+    result = rebuild_store(root)
+    if result.moved_aside:
+        typer.echo(f"the corrupt store was moved to {result.moved_aside}")
+    typer.echo(f"{result.store}: {len(result.added)} run(s) added, {result.present} already stored, "
+               f"{len(result.skipped)} unreadable run directory(ies)")  # fmt: skip
+    for run_dir, reason in result.skipped:
+        typer.echo(f"  skipped {run_dir}: {reason}")
 
 
 class _StageBar:
@@ -281,26 +384,37 @@ def _run_with_bar(spec: Any, console: Any) -> Any:
     return record
 
 
-def _summary(records: list[Any], title: str | None = None) -> None:
+def short_run_id(run_id: str) -> str:
+    """``<key prefix>-r<repeat>-<random>``: the run id without its time stamp (unique enough for a table)."""
+    parts = run_id.split("-", 1)
+    return parts[1] if len(parts) == 2 and parts[0][:8].isdigit() else run_id
+
+
+def _summary(records: list[Any], title: str | None = None, wide: bool = False, show_dir: bool = False) -> None:
+    """The run/results table: fits a 100-column terminal (``wide`` adds the full id and more metrics)."""
+    import os
+    import sys
+
+    from rich import box
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=title)
-    table.add_column("run", overflow="fold")
-    table.add_column("system")
-    table.add_column("dataset")
-    for col in SUMMARY_COLUMNS:
-        table.add_column(col.replace("_", " "), justify="right" if col != "status" else "left")
+    columns = SUMMARY_COLUMNS + (WIDE_COLUMNS if wide else ())
+    table = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
+    table.add_column("run", no_wrap=True)
+    table.add_column("system", no_wrap=True)
+    table.add_column("dataset", no_wrap=not wide, overflow="ellipsis" if not wide else "fold", max_width=24)
+    for col, header in columns:
+        table.add_column(header, justify="left" if col == "status" else "right", no_wrap=True)
     for r in records:
         colour = "green" if r.status == "ok" else "yellow" if r.status in ("lost", "not_initialised") else "red"
-        cells = [_fmt(r.metrics.get(c)) for c in SUMMARY_COLUMNS]
+        cells = [_fmt(r.metrics.get(c)) for c, _ in columns]
         cells[0] = f"[{colour}]{r.status}[/{colour}]"
-        table.add_row(r.run_id, r.system, r.dataset, *cells)
-    import sys
-
-    console = Console(width=None if sys.stdout.isatty() else 220)  # no wrapping when piped or captured
+        table.add_row(r.run_id if wide else short_run_id(r.run_id), r.system, r.dataset, *cells)
+    width = None if sys.stdout.isatty() or os.environ.get("COLUMNS") else (220 if wide else 100)
+    console = Console(width=width)
     console.print(table)
-    if len(records) == 1:
+    if show_dir and len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)
 
 

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from harness.calibration import Calibration
+from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
 
@@ -63,7 +64,8 @@ def read_times(path: Path) -> np.ndarray:
 class ImageListSource(FrameSource):
     """Frames from an explicit list of image files with their timestamps."""
 
-    def __init__(self, path: Path, files: list[Path], timestamps_s: np.ndarray, flags: int = cv2.IMREAD_UNCHANGED):
+    def __init__(self, path: Path, files: list[Path], timestamps_s: np.ndarray, flags: int = cv2.IMREAD_UNCHANGED,
+                 listed_in: Path | None = None):
         if len(files) != len(timestamps_s):
             raise DatasetError(
                 f"{len(files)} images but {len(timestamps_s)} timestamps", file=path, field="timestamps"
@@ -74,22 +76,21 @@ class ImageListSource(FrameSource):
         self.files = files
         self._t = check_timestamps(timestamps_s, path)
         self._flags = flags
+        self.listed_in = listed_in  # the index file that lists the images (EuRoC data.csv), for messages
 
     def timestamps_s(self) -> np.ndarray:
         return self._t
 
+    def frame_name(self, index: int) -> str:
+        return str(self.files[int(index)])
+
+    def missing(self) -> list[int]:
+        """Indices of the listed files that do not exist on disk (one stat per file, nothing decoded)."""
+        return [i for i, f in enumerate(self.files) if not f.is_file()]
+
     def read(self, indices: np.ndarray) -> Iterator[tuple[int, np.ndarray | FrameReadError]]:
         for i in indices:
-            f = self.files[int(i)]
-            img = cv2.imread(str(f), self._flags)
-            if img is None:
-                yield int(i), FrameReadError("image cannot be read or decoded", file=f)
-                continue
-            if img.dtype != np.uint8:
-                img = cv2.convertScaleAbs(img, alpha=255.0 / 65535.0) if img.dtype == np.uint16 else img.astype(np.uint8)
-            if img.ndim == 3 and img.shape[2] == 4:
-                img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
-            yield int(i), img
+            yield int(i), read_image_file(self.files[int(i)], self._flags, self.listed_in)
 
 
 def read_canonical(path: Path, name: str = "") -> Sequence:

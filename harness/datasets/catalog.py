@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration
 from harness.datasets.formats import open_path
 from harness.datasets.sequence import Sequence
-from harness.errors import DatasetError
+from harness.errors import DatasetError, closest
 from harness.settings import data_root
 
 log = logging.getLogger(__name__)
@@ -235,6 +235,26 @@ _ENTRIES = [
         ground_truth="exact (rendered)",
         gps=True,
     ),
+    CatalogEntry(
+        name="synthetic_survey",
+        description="Generated nadir survey flight over the forest floor (harness.synth preset 'survey')",
+        format="synthetic",
+        source="generated on first use",
+        fps=15,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
+    CatalogEntry(
+        name="synthetic_trail_long",
+        description="Generated 300 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
+        format="synthetic",
+        source="generated on first use",
+        fps=10,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
 ]
 
 CATALOG: dict[str, CatalogEntry] = {e.name: e for e in _ENTRIES}
@@ -244,7 +264,8 @@ def get_entry(name: "str | CatalogEntry") -> CatalogEntry:
     if isinstance(name, CatalogEntry):
         return name
     if name not in CATALOG:
-        raise DatasetError(f"unknown dataset '{name}'", field="dataset", expected="one of: " + ", ".join(CATALOG))
+        raise DatasetError(f"unknown dataset '{name}'", field="dataset", expected="one of: " + ", ".join(CATALOG),
+                           hint=closest(str(name).split(":")[0], CATALOG) or None)
     return CATALOG[name]
 
 
@@ -374,6 +395,7 @@ def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
             f"unknown dataset '{name_or_path}' and no such path",
             field="dataset",
             expected="a path or one of: " + ", ".join(CATALOG),
+            hint=closest(str(name_or_path).split(":")[0], CATALOG) or None,
         )
     return seq.crop(crop) if crop not in (None, "none") else seq
 

@@ -124,7 +124,8 @@ def open_euroc(path: Path, **options: Any) -> Sequence:
             )
         cal = from_euroc_sensor_yaml(sensor, name=f"EuRoC {mav0.parent.name} {opts.camera}")
     gt = _ground_truth(mav0, opts.ground_truth, cal, sensor)
-    source = ImageListSource(cam_dir, files, check_timestamps(ns_to_s(ns), cam_dir / "data.csv"))
+    source = ImageListSource(cam_dir, files, check_timestamps(ns_to_s(ns), cam_dir / "data.csv"),
+                             listed_in=cam_dir / "data.csv")
     return Sequence(source, cal, name=mav0.parent.name, ground_truth=gt)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 from pydantic import Field
 
@@ -20,6 +19,7 @@ from harness.datasets._common import (
     timestamps_from_ns_names,
 )
 from harness.datasets.canonical import ImageListSource
+from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, FrameReadError
 
@@ -40,9 +40,9 @@ def detect(path: Path) -> bool:
 
 def image_size(file: Path) -> tuple[int, int]:
     """Width and height of one image file (decoded once)."""
-    img = cv2.imread(str(file), cv2.IMREAD_UNCHANGED)
-    if img is None:
-        raise FrameReadError("image cannot be read or decoded", file=file)
+    img = read_image_file(file)
+    if isinstance(img, FrameReadError):
+        raise img
     return img.shape[1], img.shape[0]
 
 
@@ -62,7 +62,11 @@ def folder_timestamps(path: Path, files: list[Path], times: Path | None, fps: fl
         "times file not found and image names are not nanosecond timestamps",
         file=path / TIMES_CANDIDATES[0],
         field="times",
-        expected=f"{' or '.join(TIMES_CANDIDATES)} in the folder or its parent, option times=FILE, or fps=N",
+        expected=f"{' or '.join(TIMES_CANDIDATES)} (one timestamp in seconds per line) in the folder or its parent, "
+        "or nanosecond file names",
+        hint=f"write {TIMES_CANDIDATES[0]} beside the images (for a constant rate N: line i holds i / N); "
+        "`harness dataset prepare NAME --from FOLDER --fps N` (or --times FILE) does it for a catalog entry; "
+        "from Python: open_sequence(folder, fps=N) or times=FILE",
     )
 
 

@@ -17,7 +17,7 @@ from harness.datasets.catalog import (
     prepared_sequences,
 )
 from harness.datasets.formats import detect_format
-from harness.errors import DatasetError
+from harness.errors import DatasetError, closest
 
 
 class DatasetInfo(BaseModel):
@@ -96,8 +96,9 @@ def dataset_info(name_or_path: str | Path, **options: Any) -> DatasetInfo:
             f"unknown dataset '{name_or_path}' and no such path",
             field="dataset",
             expected="a path or one of: " + ", ".join(CATALOG),
+            hint=closest(str(name_or_path).split(":")[0], CATALOG) or None,
         )
-    seq = open_sequence(name_or_path, **options)
+    seq = open_sequence(name_or_path, **options).verify()
     cal = seq.calibration
     return DatasetInfo(
         name=seq.name,

@@ -19,6 +19,7 @@ import numpy as np
 
 from harness.calibration import Calibration, DistortionModel
 from harness.datasets._common import ReaderOptions, parse_options, placeholder_calibration, resolve_calibration
+from harness.datasets.decode import truncation
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
 from harness.traj.gps import GpsFixes
@@ -108,7 +109,10 @@ _ENCODINGS = {  # encoding -> (dtype, channels, cv2 conversion to grey/BGR or No
 def image_from_msg(msg: Any, msgtype: str) -> np.ndarray:
     """Decode a sensor_msgs Image / CompressedImage into uint8 grey or BGR. Raises ValueError if it cannot."""
     if msgtype.endswith("CompressedImage"):
-        img = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_UNCHANGED)
+        data = bytes(msg.data)
+        if (problem := truncation(data)) is not None:
+            raise ValueError(problem)
+        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise ValueError(f"compressed data ({msg.format}) cannot be decoded")
     else:
@@ -248,16 +252,10 @@ def calibration_from_camera_info(msg: Any, name: str) -> Calibration | None:
     else:
         log.warning("CameraInfo distortion model '%s' with %d coefficients is not supported", model, len(d))
         return None
-    return Calibration(
-        name=name,
-        width=int(msg.width),
-        height=int(msg.height),
-        fx=K[0, 0],
-        fy=K[1, 1],
-        cx=K[0, 2],
-        cy=K[1, 2],
-        distortion=dist,
-        distortion_coeffs=d,
+    return Calibration.from_dict(
+        dict(name=name, width=int(msg.width), height=int(msg.height), fx=K[0, 0], fy=K[1, 1], cx=K[0, 2],
+             cy=K[1, 2], distortion=dist, distortion_coeffs=d),
+        source=name,
     )
 
 

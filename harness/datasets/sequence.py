@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from harness.calibration import Calibration
+from harness.datasets.decode import MissingFrameError
 from harness.errors import DatasetError, FrameReadError
 from harness.traj.gps import GpsFixes
 from harness.traj.trajectory import Trajectory
@@ -48,6 +49,16 @@ class FrameSource(ABC):
         """Yield ``(index, image)`` for the given increasing indices; an unreadable frame yields the error instead
         of raising, so that a stream can continue past it when the caller allows."""
 
+    def frame_name(self, index: int) -> str:
+        """The file source frame ``index`` comes from, for messages (the image file where each frame has one)."""
+        return str(self.path)
+
+    def missing(self) -> list[int]:
+        """Indices of frames known to be absent without decoding anything (listed image files not on disk)."""
+        return []
+
+    listed_in: Path | None = None  # the index file listing the frames (EuRoC data.csv), named in messages
+
 
 def check_timestamps(timestamps_s: np.ndarray, source: str | Path, field_name: str = "timestamp") -> np.ndarray:
     """Raise :class:`DatasetError` on NaN, duplicate or decreasing timestamps; return them as float64."""
@@ -66,6 +77,20 @@ def check_timestamps(timestamps_s: np.ndarray, source: str | Path, field_name: s
             expected="strictly increasing timestamps",
         )
     return t
+
+
+MAX_SIDE_PX = 32768  # OpenCV's limit for one image side
+
+
+def check_resize(width: object, height: object, field_name: str = "resize") -> tuple[int, int]:
+    """Refuse a resize that is not two whole positive pixel sizes (width, height) up to ``MAX_SIDE_PX``."""
+    ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 < int(v) <= MAX_SIDE_PX
+             for v in (width, height))
+    if not ok:
+        raise DatasetError(
+            f"cannot resize to {width}x{height}", field=field_name,
+            expected=f"(width, height) in whole pixels, each 1..{MAX_SIDE_PX}, e.g. (640, 480)")
+    return int(width), int(height)  # type: ignore[arg-type]
 
 
 CropBox = tuple[int, int, int, int]  # x0, y0, width, height
@@ -188,7 +213,8 @@ class Sequence:
         return self._transform(lambda img: img[y0 : y0 + h, x0 : x0 + w], cal.cropped(x0, y0, w, h))
 
     def resize(self, width: int, height: int) -> "Sequence":
-        """Resize every image (INTER_AREA) and scale the intrinsics to match."""
+        """Resize every image (INTER_AREA) to ``width`` x ``height`` pixels and scale the intrinsics to match."""
+        check_resize(width, height)
         cal = self.calibration
         if (width, height) == (cal.width, cal.height):
             return self
@@ -203,6 +229,24 @@ class Sequence:
     def allow_unreadable(self, allow: bool = True) -> "Sequence":
         """Skip frames that fail to decode (with a warning and a count in ``n_skipped``) instead of raising."""
         return replace(self, skip_unreadable=allow)
+
+    def verify(self) -> "Sequence":
+        """Check what can be checked without streaming everything: every listed image file exists (one stat per
+        file, when the source is a file list) and the first selected frame decodes and matches the calibration.
+        Raises :class:`DatasetError` / :class:`CalibrationError` naming the file; returns self."""
+        if gone := self.source.missing():
+            listed = self.source.listed_in
+            total = len(self._all_timestamps())
+            raise MissingFrameError(
+                f"{len(gone)} of {total} frames{f' listed in {listed}' if listed else ''} are missing on disk "
+                f"(first: frame {gone[0]})",
+                file=self.source.frame_name(gone[0]),
+                expected="every listed image file",
+                hint="re-copy the dataset, or remove the missing frames from the list",
+            )
+        for _ in self.head(1).allow_unreadable(False):
+            break
+        return self
 
     # -- streaming ---------------------------------------------------------------------------------------------
 
@@ -225,8 +269,17 @@ class Sequence:
                     stats["skipped"] = skipped
                 continue
             if not checked:
-                cal.check_image_size(image.shape[1], image.shape[0], self.source.path)
+                cal.check_image_size(image.shape[1], image.shape[0], self.source.frame_name(i))
                 checked = True
+            elif image.shape[:2] != (cal.height, cal.width):
+                raise DatasetError(
+                    f"frame {int(i)} is {image.shape[1]}x{image.shape[0]} but the other frames of the sequence are "
+                    f"{cal.width}x{cal.height}",
+                    file=self.source.frame_name(i),
+                    field="width/height",
+                    expected=f"every frame {cal.width}x{cal.height}",
+                    hint="resize or remove that frame",
+                )
             if self.grey_output and image.ndim == 3:
                 image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
             for fn in self.transforms:

@@ -22,6 +22,7 @@ from harness.datasets._common import (
     resolve_calibration,
 )
 from harness.datasets.canonical import ImageListSource
+from harness.datasets.decode import decode_bytes
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
 
@@ -63,6 +64,9 @@ class ZipImageSource(FrameSource):
     def timestamps_s(self) -> np.ndarray:
         return self._t
 
+    def frame_name(self, index: int) -> str:
+        return f"{self.path}:{self.names[int(index)]}"
+
     def read(self, indices: np.ndarray) -> Iterator[tuple[int, np.ndarray | FrameReadError]]:
         with zipfile.ZipFile(self.path) as zf:
             for i in indices:
@@ -72,13 +76,7 @@ class ZipImageSource(FrameSource):
                 except (zipfile.BadZipFile, OSError, KeyError) as exc:
                     yield int(i), FrameReadError(f"member '{name}' cannot be read: {exc}", file=self.path)
                     continue
-                img = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
-                if img is None:
-                    yield int(i), FrameReadError(f"member '{name}' cannot be decoded", file=self.path)
-                    continue
-                if img.dtype == np.uint16:
-                    img = cv2.convertScaleAbs(img, alpha=255.0 / 65535.0)
-                yield int(i), img
+                yield int(i), decode_bytes(data.tobytes(), f"{self.path}:{name}")
 
 
 def open_tum_mono(path: Path, **options: Any) -> Sequence:

@@ -21,7 +21,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
-from harness.errors import ConfigError
+from harness.errors import ConfigError, closest
 from harness.run.api import InputOptions, RunSpec
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
@@ -73,6 +73,23 @@ class RegressionConfig(BaseModel):
         return value
 
 
+class StudyConfig(BaseModel):
+    """The paper-study section of ``harness report`` (harness.experiments.study): findings against the paper's
+    claims, leg-coloured trajectories over GPS and ground truth, point clouds, scale drift, the verdict of the two
+    values of ``compare``, and the appearance statistics of ``appearance_datasets``."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    compare: str | None = Field(
+        "n_features", description="Grid parameter whose two values are tested against each other per system and "
+        "dataset (Fisher's exact test on successes, Mann-Whitney U on tracked fraction); null: none."
+    )
+    appearance_datasets: list[str] = Field(
+        default_factory=list, description="Catalog names or dataset paths (relative to the file) whose appearance "
+        "statistics are compared (the paper's Fig. 3 and 4); a path that does not exist is skipped with a note."
+    )
+
+
 class Experiment(BaseModel):
     """One experiment: every field is a key of the YAML file."""
 
@@ -88,11 +105,18 @@ class Experiment(BaseModel):
     grid: dict[str, list[Any]] = Field(
         default_factory=dict, description="Parameter name -> list of values; each combination is one arm."
     )
+    system_grid: dict[str, dict[str, list[Any]]] = Field(
+        default_factory=dict, description="System -> its own grid, used instead of `grid` for that system (e.g. "
+        "feature counts for the ORB systems only; the other systems run `grid`)."
+    )
     mode: GridMode = Field(GridMode.cartesian, description="cartesian: every combination; zipped: element-wise.")
     repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm (SLAM is nondeterministic).")
     timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
     memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
-    backend: Literal["local", "docker"] = Field("local", description="Where the system runs.")
+    backend: Literal["local", "docker"] | None = Field(
+        None, description="Where the systems run; unset: each system's first backend (docker for ORB-SLAM2, DSO, "
+        "LSD-SLAM and SVO; local for ORB-SLAM3, pycolmap and COLMAP)."
+    )
     appearance: bool = Field(True, description="Compute the appearance statistics of every run's frames.")
     rerun: bool = Field(False, description="Write a rerun .rrd recording per run.")
     vocab: Path | None = Field(None, description="ORB vocabulary file (default: the harness builds/caches one).")
@@ -114,11 +138,21 @@ class Experiment(BaseModel):
     bootstrap: int = Field(2000, ge=100, le=100000, description="Bootstrap resamples for the CI of median differences.")
     seed: int = Field(0, description="Seed of the bootstrap.")
     regression: RegressionConfig = Field(default_factory=RegressionConfig, description="Nightly tolerance bands.")
+    study: StudyConfig | None = Field(
+        None, description="Add the paper-study section to `harness report` (harness.experiments.study)."
+    )
     _source: str | None = PrivateAttr(None)  # the file it was read from (named in errors)
 
     @property
     def source(self) -> str | None:
         return self._source
+
+    @field_validator("systems")
+    @classmethod
+    def _system_case(cls, value: list[str]) -> list[str]:
+        from harness.run.names import normalise_system
+
+        return [normalise_system(v) for v in value]
 
     @field_validator("systems", "datasets")
     @classmethod
@@ -136,39 +170,62 @@ class Experiment(BaseModel):
                 raise ValueError(f"grid parameter {key!r} has no values")
         return value
 
+    @field_validator("system_grid")
+    @classmethod
+    def _system_grids(cls, value: dict[str, dict[str, list[Any]]]) -> dict[str, dict[str, list[Any]]]:
+        from harness.run.names import normalise_system
+
+        out: dict[str, dict[str, list[Any]]] = {}
+        for system, grid in value.items():
+            empty = [k for k, values in grid.items() if not values]
+            if empty:
+                raise ValueError(f"system_grid.{system}: grid parameter {empty[0]!r} has no values")
+            out[normalise_system(system)] = grid
+        return out
+
     @model_validator(mode="after")
     def _consistent(self) -> Experiment:
-        if self.mode is GridMode.zipped and self.grid:
-            lengths = {k: len(v) for k, v in self.grid.items()}
-            if len(set(lengths.values())) > 1:
-                raise ValueError(f"mode 'zipped' needs grid lists of one length, got {lengths}")
-        overlap = sorted(set(self.params) & set(self.grid))
-        if overlap:
-            raise ValueError(f"parameters {overlap} are both in 'params' and in 'grid'")
+        grids = {"grid": self.grid, **{f"system_grid.{s}": g for s, g in self.system_grid.items()}}
+        for where, grid in grids.items():
+            if self.mode is GridMode.zipped and grid:
+                lengths = {k: len(v) for k, v in grid.items()}
+                if len(set(lengths.values())) > 1:
+                    raise ValueError(f"mode 'zipped' needs {where} lists of one length, got {lengths}")
+            overlap = sorted(set(self.params) & set(grid))
+            if overlap:
+                raise ValueError(f"parameters {overlap} are both in 'params' and in '{where}'")
+        stray = sorted(set(self.system_grid) - set(self.systems))
+        if stray:
+            raise ValueError(f"system_grid names {stray}, which are not in 'systems' {self.systems}")
         return self
 
     # -- expansion -------------------------------------------------------------------------------------------
 
-    def grid_points(self) -> list[dict[str, Any]]:
-        """Parameter dicts of every arm (common params plus one grid point), in file order."""
-        keys = list(self.grid)
+    def grid_for(self, system: str | None = None) -> dict[str, list[Any]]:
+        """The grid of ``system``: its ``system_grid`` entry when it has one, else ``grid``."""
+        if system is not None and system in self.system_grid:
+            return self.system_grid[system]
+        return self.grid
+
+    def grid_points(self, system: str | None = None) -> list[dict[str, Any]]:
+        """Parameter dicts of every arm of ``system`` (common params plus one point of its grid), in file order."""
+        grid = self.grid_for(system)
+        keys = list(grid)
         if not keys:
             combos: list[tuple[Any, ...]] = [()]
         elif self.mode is GridMode.cartesian:
-            combos = list(itertools.product(*(self.grid[k] for k in keys)))
+            combos = list(itertools.product(*(grid[k] for k in keys)))
         else:
-            combos = list(zip(*(self.grid[k] for k in keys)))
+            combos = list(zip(*(grid[k] for k in keys)))
         return [{**self.params, **dict(zip(keys, combo))} for combo in combos]
 
     def arms(self) -> list[Arm]:
         """Every (system, dataset, params) arm, systems outermost."""
-        points = self.grid_points()
-        varied = list(self.grid)
         return [
-            Arm(system=s, dataset=d, params=p, varied=tuple(varied))
+            Arm(system=s, dataset=d, params=p, varied=tuple(self.grid_for(s)))
             for s in self.systems
             for d in self.datasets
-            for p in points
+            for p in self.grid_points(s)
         ]
 
     def plan(self, out_root: Path, base_dir: Path | None = None) -> list[PlannedRun]:
@@ -189,12 +246,14 @@ class Experiment(BaseModel):
         return runs
 
     def _spec(self, arm: Arm, dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
+        from harness.run.api import default_backend
+
         try:
             return RunSpec(
                 system=arm.system,
                 dataset=dataset,
                 params=dict(arm.params),
-                backend=self.backend,
+                backend=self.backend or default_backend(arm.system),
                 timeout_s=self.timeout_s,
                 memory_limit_mb=self.memory_limit_mb,
                 repeat=repeat,
@@ -311,7 +370,11 @@ def load_experiment(path: str | Path) -> Experiment:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from exc
-    return parse_experiment(data, source=path)
+    experiment = parse_experiment(data, source=path)
+    if experiment.study is not None and experiment.study.appearance_datasets:
+        resolved = [resolve_dataset(d, path.resolve().parent) for d in experiment.study.appearance_datasets]
+        experiment.study = experiment.study.model_copy(update={"appearance_datasets": resolved})
+    return experiment
 
 
 def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experiment:
@@ -326,11 +389,13 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
         err = exc.errors()[0]
         field = ".".join(str(p) for p in err["loc"]) or None
         message = _message(err)
-        expected = None
+        expected = hint = None
         if err["type"] == "extra_forbidden":
-            expected = "one of " + ", ".join(sorted(_known_fields(err["loc"])))
+            known = sorted(_known_fields(err["loc"]))
+            expected = "one of " + ", ".join(known)
+            hint = closest(str(err["loc"][-1]), known) or None
         more = f" ({len(exc.errors()) - 1} more error(s))" if len(exc.errors()) > 1 else ""
-        raise ConfigError(message + more, file=source, field=field, expected=expected) from exc
+        raise ConfigError(message + more, file=source, field=field, expected=expected, hint=hint) from None
 
 
 def _message(err: dict[str, Any]) -> str:

@@ -289,3 +289,151 @@ def _edges(time_s: np.ndarray) -> np.ndarray:
         return np.array([time_s[0] - 0.5, time_s[0] + 0.5])
     mid = (time_s[1:] + time_s[:-1]) / 2
     return np.concatenate([[2 * time_s[0] - mid[0]], mid, [2 * time_s[-1] - mid[-1]]])
+
+
+# -- study figures (harness.experiments.study) ----------------------------------------------------------------
+
+LEG_COLOURS = {"outbound": "#1f77b4", "return": "#ff7f0e"}
+
+
+@dataclass
+class LegPanel:
+    """One system's runs for :func:`legs_top_down`: (outbound (M,3), return (K,3)) positions per aligned segment,
+    in the reference frame (metres)."""
+
+    title: str
+    legs: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+
+
+@dataclass
+class CloudPanel:
+    """One system's aligned map points ((N,3) metres, reference frame) for :func:`clouds_top_down`; None: no map."""
+
+    title: str
+    points: np.ndarray | None = None
+
+
+def _panel_grid(n: int) -> tuple[int, int]:
+    cols = min(3, max(1, n))
+    return int(math.ceil(n / cols)), cols
+
+
+def _ground(ax, reference: Trajectory | None, kind: str, gps_xyz: np.ndarray | None) -> None:
+    if gps_xyz is not None and len(gps_xyz):
+        ax.scatter(gps_xyz[:, 0], gps_xyz[:, 1], s=5, color="#7f7f7f", alpha=0.6, label="GPS", zorder=1)
+    if reference is not None:
+        ax.plot(reference.positions[:, 0], reference.positions[:, 1], color="black", lw=1.8, label=kind, zorder=2)
+        ax.plot(*reference.positions[0, :2], marker="o", color="black", ms=5, zorder=2)
+
+
+def legs_top_down(reference: Trajectory | None, kind: str, gps_xyz: np.ndarray | None, panels: list[LegPanel],
+                  title: str, path: Path) -> None:
+    """The paper's Fig. 2b: one panel per system on the ground plane (x east, y north): the reference, the GPS
+    fixes and every run's aligned segments, outbound and return legs in two colours."""
+    import matplotlib.pyplot as plt
+
+    rows, cols = _panel_grid(len(panels))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.2 * rows), dpi=100, squeeze=False)
+    for ax, panel in zip(axes.flat, panels):
+        _ground(ax, reference, kind, gps_xyz)
+        labelled: set[str] = set()
+        for out, back in panel.legs:
+            for leg, xyz in (("outbound", out), ("return", back)):
+                if len(xyz) < 2:
+                    continue
+                ax.plot(xyz[:, 0], xyz[:, 1], color=LEG_COLOURS[leg], lw=0.9, alpha=0.75, zorder=3,
+                        label=None if leg in labelled else leg)
+                labelled.add(leg)
+        if not panel.legs:
+            ax.text(0.5, 0.5, "nothing tracked", transform=ax.transAxes, ha="center", va="center", color="#d62728")
+        ax.set_title(panel.title, fontsize=9)
+        ax.set_xlabel("x (east) [m]", fontsize=8)
+        ax.set_ylabel("y (north) [m]", fontsize=8)
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+        ax.legend(fontsize=6, loc="best")
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], title: str, path: Path) -> None:
+    """The paper's Fig. 2c seen from above: one panel per system, its aligned map points coloured by height (z)
+    over the reference path; axis limits at the 1st-99th percentiles of the points and the path."""
+    import matplotlib.pyplot as plt
+
+    rows, cols = _panel_grid(len(panels))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.2 * rows), dpi=100, squeeze=False)
+    for ax, panel in zip(axes.flat, panels):
+        extent = [reference.positions[:, :2]] if reference is not None else []
+        if panel.points is not None and len(panel.points):
+            p = panel.points
+            lo, hi = np.percentile(p[:, 2], [2, 98])
+            sc = ax.scatter(p[:, 0], p[:, 1], c=np.clip(p[:, 2], lo, hi), s=1.0, cmap="viridis", alpha=0.7, zorder=1)
+            fig.colorbar(sc, ax=ax, fraction=0.046, pad=0.02).set_label("z [m]", fontsize=7)
+            extent.append(np.percentile(p[:, :2], [1, 99], axis=0))
+            ax.set_title(f"{panel.title} ({len(p)} points)", fontsize=9)
+        else:
+            ax.text(0.5, 0.5, "no aligned map", transform=ax.transAxes, ha="center", va="center", color="#d62728")
+            ax.set_title(panel.title, fontsize=9)
+        if reference is not None:
+            ax.plot(reference.positions[:, 0], reference.positions[:, 1], color="black", lw=1.2, zorder=2)
+        if extent:
+            box = np.vstack(extent)
+            pad = 0.05 * max(float(np.ptp(box[:, 0])), float(np.ptp(box[:, 1])), 1.0)
+            ax.set_xlim(box[:, 0].min() - pad, box[:, 0].max() + pad)
+            ax.set_ylim(box[:, 1].min() - pad, box[:, 1].max() + pad)
+        ax.set_xlabel("x (east) [m]", fontsize=8)
+        ax.set_ylabel("y (north) [m]", fontsize=8)
+        ax.set_aspect("equal", adjustable="box")
+        ax.grid(True, alpha=0.3)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    fig.suptitle(f"{title}: map points, top-down, Sim(3)-aligned", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def scale_drift_figure(
+    rows: list[tuple[str, float, tuple[float, float] | None, float, tuple[float, float] | None]], path: Path
+) -> None:
+    """Two panels over the arms: each run's scale drift (% per 100 m) with its 95 % interval as an error bar,
+    and its return/outbound scale ratio with its interval (dashed line at 1); "n/a" where no run reported it."""
+    import matplotlib.pyplot as plt
+
+    arms = list(dict.fromkeys(r[0] for r in rows))
+    fig, axes = plt.subplots(1, 2, figsize=(max(7.0, 1.1 * len(arms) + 4.0), 4.6), dpi=100)
+    for ax, value_i, ci_i, label in ((axes[0], 1, 2, "scale drift [% per 100 m]"),
+                                     (axes[1], 3, 4, "return/outbound scale ratio")):
+        seen = 0
+        per_arm: dict[str, int] = {}
+        for r in rows:
+            value, ci = r[value_i], r[ci_i]
+            if value is None or not math.isfinite(value):
+                continue
+            k = per_arm.get(r[0], 0)
+            per_arm[r[0]] = k + 1
+            x = arms.index(r[0]) + (k - 2) * 0.06
+            err = None if ci is None else [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
+            ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#1f77b4", alpha=0.85)
+            seen += 1
+        if value_i == 3:
+            ax.axhline(1.0, color="black", lw=0.8, ls="--")
+        if not seen:
+            ax.text(0.5, 0.5, "n/a: no run reported it", transform=ax.transAxes, ha="center", va="center",
+                    color="#d62728")
+        ax.set_xticks(range(len(arms)), [_wrap(a) for a in arms], fontsize=6)
+        ax.set_xlim(-0.6, max(len(arms) - 0.4, 0.6))
+        ax.set_ylabel(label, fontsize=8)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.tick_params(axis="y", labelsize=7)
+    fig.suptitle("scale drift per run with 95 % intervals", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

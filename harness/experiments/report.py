@@ -39,6 +39,7 @@ class ReportResult:
     n_runs: int
     n_figures: int
     figures: list[Path] = field(default_factory=list)
+    study: Any = None  # harness.experiments.study.StudyResult when the experiment has a `study:` block
 
 
 @dataclass
@@ -79,10 +80,17 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
         _timeline_section(finished, fig_dir, figures),
         _failure_section(finished),
     ]
+    study = None
+    if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
+        from harness.experiments.study import build_study
+
+        study = build_study(experiment, runs, out_dir, fig_dir)
+        sections[2:2] = study.sections
+        figures += study.figures
     md_path, html_path = out_dir / "report.md", out_dir / "report.html"
     md_path.write_text(_markdown(experiment, sweep_dir, sections), encoding="utf-8")
     html_path.write_text(_html(experiment, sweep_dir, sections), encoding="utf-8")
-    return ReportResult(html_path, md_path, len(finished), len(figures), figures)
+    return ReportResult(html_path, md_path, len(finished), len(figures), figures, study)
 
 
 # -- data ----------------------------------------------------------------------------------------------------

@@ -325,3 +325,10 @@ def _value(value: object) -> float | None:
     if isinstance(value, (int, float)):
         return float(value)
     return None
+
+
+def significance(p_value: float, alpha: float = 0.05) -> str:
+    """"significant" only when p < alpha, "not significant" otherwise, "n/a" for a p-value that is not finite."""
+    if p_value is None or not math.isfinite(p_value):
+        return "n/a"
+    return "significant" if p_value < alpha else "not significant"

@@ -260,17 +260,57 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = None) -> list[PlannedRun]:
-    """Expand the experiment for this sweep directory (run dirs under it) and check the systems exist."""
-    from runners.registry import get_runner
+    """Expand the experiment for this sweep directory (run dirs under it) and refuse, before anything is written
+    or run: unknown systems, parameters of any grid point that the system's Params model refuses (unknown name,
+    wrong type; with did-you-mean suggestions), and datasets that do not exist or whose first frame does not
+    match their calibration."""
+    from harness.run.names import canonical_system
 
     for system in experiment.systems:
         try:
-            get_runner(system)
+            canonical_system(system)
         except HarnessError as exc:
-            raise ExperimentError(str(exc.message), file=experiment.source, field="systems", expected=exc.expected) from exc
+            raise ExperimentError(str(exc.message), file=experiment.source, field="systems", expected=exc.expected,
+                                  hint=exc.hint) from None  # fmt: skip
+    check_grid_params(experiment)
     plan = experiment.plan(sweep_dir, base_dir=base_dir)
-    _check_datasets(experiment, sorted({str(run.spec.dataset) for run in plan}))
+    datasets = sorted({str(run.spec.dataset) for run in plan})
+    _check_datasets(experiment, datasets)
+    for dataset in datasets:
+        _check_dataset_opens(experiment, dataset)
     return plan
+
+
+def check_grid_params(experiment: Experiment) -> None:
+    """Validate every grid point's parameters against each system's pydantic Params model; the first refusal is
+    raised as ExperimentError naming the file and ``grid.KEY`` or ``params.KEY``."""
+    from harness.errors import closest
+    from runners.registry import get_runner
+
+    for system in experiment.systems:
+        runner = get_runner(system)
+        names = list(runner.Params.model_fields)
+        grid = experiment.grid_for(system)
+        grid_field = f"system_grid.{system}" if system in experiment.system_grid else "grid"
+        for point in experiment.grid_points(system):
+            unknown = [k for k in point if k not in names]
+            if unknown:
+                key = unknown[0]
+                where = grid_field if key in grid else "params"
+                raise ExperimentError(
+                    f"{system} has no parameter '{key}'", file=experiment.source, field=f"{where}.{key}",
+                    expected="one of: " + ", ".join(names), hint=closest(key, names) or None,
+                )  # fmt: skip
+            try:
+                runner.parse_params(point)
+            except HarnessError as exc:
+                key = (exc.field or "").split(".")[0]
+                where = grid_field if key in grid else "params"
+                value = point.get(key, "?")
+                raise ExperimentError(
+                    f"{system}: value {value!r} refused: {exc.message.removeprefix(f'{system}: ')}",
+                    file=experiment.source, field=f"{where}.{key}" if key else where,
+                ) from None
 
 
 def _check_datasets(experiment: Experiment, datasets: list[str]) -> None:
@@ -287,6 +327,34 @@ def _check_datasets(experiment: Experiment, datasets: list[str]) -> None:
         elif CATALOG is not None and dataset.split(":")[0] not in CATALOG:
             raise ExperimentError(f"unknown dataset '{dataset}'", file=experiment.source, field="datasets",
                                   expected="a path or one of " + ", ".join(sorted(CATALOG)))
+
+
+def _check_dataset_opens(experiment: Experiment, dataset: str) -> None:
+    """Open the dataset as the runs will (with the experiment's input options) and decode its first frame, so a
+    calibration that does not match the images is refused before the sweep starts. A catalog dataset whose data is
+    not there yet (generated or prepared on first use) is left to the first run."""
+    from harness.run.execute import open_input
+
+    if not _catalog_data_present(dataset):
+        return
+    try:
+        seq = open_input(dataset, experiment.input)
+        for _ in seq:
+            break
+    except HarnessError as exc:
+        raise ExperimentError(f"dataset '{dataset}': {exc}", file=experiment.source, field="datasets") from None
+
+
+def _catalog_data_present(name: str) -> bool:
+    """False for a synthetic catalog dataset not generated yet (the first run generates it, with its progress);
+    True for everything else (an unprepared dataset is refused by opening it)."""
+    from harness.datasets.catalog import dataset_dir, parse_name
+
+    parsed = parse_name(name)
+    if parsed is None:
+        return True
+    entry, _ = parsed
+    return entry.format != "synthetic" or dataset_dir(entry).exists()
 
 
 def select_todo(plan: list[PlannedRun], store: Any, retry_failed: bool) -> tuple[list[PlannedRun], int]:
@@ -336,8 +404,10 @@ def run_sweep(
     sweep_dir = Path(out_dir).resolve()
     _check_same_experiment(sweep_dir, experiment)
     plan = plan_sweep(experiment, sweep_dir / RUNS_DIR, base_dir)
-    sweep_dir.mkdir(parents=True, exist_ok=True)
-    store = open_store(store_path(sweep_dir))
+    from harness.run.safety import check_output_root
+
+    check_output_root(sweep_dir)  # creates it: every check that needs no directory has passed
+    store = open_store(store_path(sweep_dir), check=True)
     try:
         todo, skipped = select_todo(plan, store, retry_failed)
         if not resume and skipped:
@@ -390,7 +460,16 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
                     report(SweepEvent("error", total, result.skipped + result.executed, dict(result.counts),
                                       run.key, run.arm.arm_id, "error", message))
                     continue
-                store.add(record)  # one transaction: the run is durable from here on
+                try:
+                    store.add(record)  # one transaction: the run is durable from here on
+                except HarnessError as exc:
+                    from harness.run.store import rebuild_hint
+
+                    raise ExperimentError(
+                        f"run {getattr(record, 'run_id', run.key)} finished and its directory "
+                        f"{getattr(record, 'run_dir', '?')} is complete, but the sweep store refused its row: "
+                        f"{exc.message}", file=store_path(result.sweep_dir), hint=rebuild_hint(result.sweep_dir),
+                    ) from None
                 status = _status(record)
                 result.executed += 1
                 result.counts[status] = result.counts.get(status, 0) + 1

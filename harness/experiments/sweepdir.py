@@ -42,11 +42,12 @@ def store_path(sweep_dir: Path) -> Path:
     return Path(sweep_dir) / STORE_FILE
 
 
-def open_store(path: Path) -> Any:
-    """E's ResultsStore on ``path`` (created with its schema if absent)."""
+def open_store(path: Path, *, check: bool = False, readonly: bool | None = False) -> Any:
+    """The ResultsStore on ``path`` (created with its schema if absent; ``readonly=None`` opens a store this
+    process cannot write read-only); ``check`` runs ``PRAGMA quick_check`` first."""
     from harness.run.store import ResultsStore
 
-    return ResultsStore(path)
+    return ResultsStore(path, check=check, readonly=readonly)
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -133,7 +134,7 @@ def load_sweep_runs(sweep_dir: Path) -> list[SweepRun]:
     plan = read_plan(sweep_dir)
     if not store_path(sweep_dir).is_file():
         return [SweepRun(p, None) for p in plan]
-    store = open_store(store_path(sweep_dir))
+    store = open_store(store_path(sweep_dir), readonly=None)
     try:
         return [SweepRun(p, store.get_by_key(p.key)) for p in plan]
     finally:

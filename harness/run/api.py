@@ -36,6 +36,14 @@ class InputOptions(BaseModel):
     crop: Literal["none", "top-half", "bottom-half"] = Field("none", description="Crop every image.")
     resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
 
+    @field_validator("resize")
+    @classmethod
+    def _positive_size(cls, value: tuple[int, int] | None) -> tuple[int, int] | None:
+        if value is not None and not all(0 < v <= 32768 for v in value):
+            raise ValueError(f"resize to {value[0]}x{value[1]} pixels is impossible: expected (width, height), each "
+                             "a whole number of pixels from 1 to 32768, e.g. input.resize=[640,480]")
+        return value
+
     def is_identity(self) -> bool:
         return self == InputOptions()
 
@@ -62,6 +70,13 @@ class RunSpec(BaseModel):
         0.5, ge=0, le=1, description="Status 'lost' when the tracked fraction of frames is below this."
     )
     keep_input: bool = Field(False, description="Keep the materialised input images in the run's work/ dir.")
+
+    @field_validator("system")
+    @classmethod
+    def _system_case(cls, value: str) -> str:
+        from harness.run.names import normalise_system
+
+        return normalise_system(value)
 
     @field_validator("out_root", "vocab")
     @classmethod
@@ -95,6 +110,14 @@ class RunSpec(BaseModel):
             "repeat": self.repeat,
         }
         return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def default_backend(system: str) -> Literal["local", "docker"]:
+    """The backend a system runs on unless told otherwise: its runner's first (docker for the classic systems)."""
+    from runners.registry import get_runner
+
+    first = get_runner(system).backends[0]
+    return "docker" if first == "docker" else "local"
 
 
 class RunRecord(BaseModel):

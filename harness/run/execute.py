@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import os
 import secrets
 import shutil
 import threading
@@ -112,8 +113,11 @@ class _ProgressWatcher:
             self.progress(min(self._count(), self.total), self.total)
 
 
-def _appearance(seq: Sequence, timestamps_s: np.ndarray) -> tuple[dict[str, np.ndarray] | None, dict | None]:
-    """The appearance statistics of every fed frame (cached per dataset + settings), joined by timestamp."""
+def _appearance(
+    seq: Sequence, timestamps_s: np.ndarray
+) -> tuple[dict[str, np.ndarray] | None, dict | None, np.ndarray]:
+    """The appearance statistics of every fed frame (cached per dataset + settings), joined by timestamp, and the
+    timestamps (s) of the table rows they were joined to (NaN where none)."""
     from harness.appearance import (
         STATISTICS,
         AppearanceSettings,
@@ -126,7 +130,7 @@ def _appearance(seq: Sequence, timestamps_s: np.ndarray) -> tuple[dict[str, np.n
     table = cached_statistics(seq, settings)
     joined = join_by_timestamp(table, timestamps_s)
     info = {"settings": settings.model_dump(mode="json"), "cache_key": cache_key(seq, settings)}
-    return {name: joined.values[name] for name in STATISTICS}, info
+    return {name: joined.values[name] for name in STATISTICS}, info, joined.timestamp_s
 
 
 def _metrics(
@@ -164,7 +168,12 @@ def _metrics(
         ate_coverage=score.ate_coverage if has_gt else None,
         ate_n_matched=score.ate.n_matched if score.ate else (0 if has_gt else None),
         scale_drift_pct_per_100m=score.scale_drift_pct_per_100m,
+        scale_drift_ci95_pct_per_100m=score.scale_drift_ci95_pct_per_100m,
+        scale_drift_method=score.scale_drift_method,
+        scale_drift_windowed_pct_per_100m=score.scale_drift_windowed_pct_per_100m,
         scale_ratio_last_first=score.scale_ratio_last_first,
+        return_outbound_scale_ratio=score.return_outbound_scale_ratio,
+        return_outbound_scale_ratio_ci95=score.return_outbound_scale_ratio_ci95,
         scale_drift_source=score.scale_drift_source,
         gps_ape_sim3_rmse=score.gps_ape_sim3_rmse,
         runtime_s=outcome.wall_s if outcome else wall_s,
@@ -180,13 +189,53 @@ def _metrics(
     return metrics.model_dump(mode="json")
 
 
+def _check_first_frame(seq: Sequence) -> None:
+    """Decode the first frame the system will see: a calibration that does not match the images, or an
+    unreadable first image, is refused before anything runs."""
+    for _ in seq:
+        return
+
+
+def _checked_appearance(seq: Sequence) -> tuple[dict[str, np.ndarray] | None, dict | None]:
+    """:func:`_appearance`, with a cached table that is unreadable (truncated, corrupt) or lacks some of the frames
+    fed (a table cut at a line boundary) dropped from the cache and computed again, once."""
+    from harness.appearance import AppearanceSettings
+    from harness.appearance.cache import cache_dir
+
+    entry = cache_dir(seq, AppearanceSettings(fps=None, skip=0))
+    cached = entry.exists()
+    try:
+        appearance, info, matched_s = _appearance(seq, seq.timestamps_s)
+        if not cached or np.allclose(matched_s, seq.timestamps_s, atol=1e-6, equal_nan=False):
+            return appearance, info
+        problem: object = "it lacks some of the frames fed"
+    except (HarnessError, ValueError, OSError) as exc:
+        if not cached:
+            raise
+        problem = exc
+    log.warning("appearance cache entry %s is unusable (%s): computing it again", entry, problem)
+    shutil.rmtree(entry, ignore_errors=True)
+    appearance, info, _ = _appearance(seq, seq.timestamps_s)
+    return appearance, info
+
+
 def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
-    """See :func:`harness.run.api.execute_run`."""
+    """See :func:`harness.run.api.execute_run`.
+
+    Everything that can be checked is checked before the system starts: parameters, backend, dataset (its first
+    frame against the calibration), output root (takes data), results store (opens, quick_check) and the
+    appearance statistics (computed now, or a bad cache entry recomputed). The run directory is written under a
+    hidden temporary name and renamed into place only when complete; on any failure before that the temporary
+    directory, and the input frames copied into it, are deleted. A failure to store the row after the rename keeps
+    the complete run directory and raises one line naming it, with the command that re-imports it.
+    """
     from harness.run.backends import get_backend
-    from harness.run.store import ResultsStore
+    from harness.run.names import canonical_system
+    from harness.run.safety import OutputError, output_error, preflight, remove_tree
+    from harness.run.store import ResultsStore, StoreError, rebuild_hint
     from runners.registry import get_runner
 
-    runner: Runner = get_runner(spec.system)
+    runner: Runner = get_runner(canonical_system(spec.system))
     params_in = dict(spec.params)
     if spec.vocab is not None:
         if "vocab" not in runner.Params.model_fields:
@@ -198,24 +247,64 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
     backend = get_backend(spec.backend)
     seq = open_input(spec.dataset, spec.input)
+    _check_first_frame(seq)
+    preflight(spec.out_root)
+    appearance, appearance_info = _checked_appearance(seq) if spec.appearance else (None, None)
     version = runner.version()
     key = spec.key(version)
     started = time.time()
     run_id = new_run_id(key, spec.repeat, started)
-    run_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
+    final_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
+    run_dir = final_dir.with_name(f".{run_id}.partial")  # renamed to final_dir when complete
+    try:
+        status, record = _execute_into(spec, runner, params, backend, seq, run_dir, final_dir, run_id, key,
+                                       version, started, appearance, appearance_info, progress)  # fmt: skip
+        os.rename(run_dir, final_dir)
+    except OSError as exc:
+        remove_tree(run_dir)
+        raise output_error(exc, "the run stopped on a file error (its temporary directory was removed)") from None
+    except BaseException:
+        remove_tree(run_dir)  # no half-written run directory, no copied input frames outlive a failed run
+        raise
+    try:
+        with ResultsStore.under(spec.out_root) as store:
+            store.add(record)
+    except (StoreError, OSError) as exc:
+        detail = exc.message if isinstance(exc, StoreError) else str(exc)
+        raise OutputError(
+            f"run {run_id} finished ({status}) and its directory is complete, but its row was not stored: {detail}",
+            file=final_dir, hint=rebuild_hint(spec.out_root),
+        ) from None
+    return record
+
+
+def _execute_into(
+    spec: RunSpec,
+    runner: Runner,
+    params: Any,
+    backend: Any,
+    seq: Sequence,
+    run_dir: Path,
+    final_dir: Path,
+    run_id: str,
+    key: str,
+    version: str,
+    started: float,
+    appearance: dict[str, np.ndarray] | None,
+    appearance_info: dict | None,
+    progress: ProgressFn | None,
+) -> tuple[str, RunRecord]:
+    """Prepare, execute, collect, score and write every file of the run into ``run_dir`` (the temporary name);
+    the record names ``final_dir``."""
     workdir = run_dir / WORK
     workdir.mkdir(parents=True)
-    try:
-        resolved = runner.resolved_inputs(params)
-        req = runner.prepare(seq, params, workdir)
-    except BaseException:
-        shutil.rmtree(run_dir, ignore_errors=True)  # nothing ran: leave no half run directory behind
-        raise
+    resolved = runner.resolved_inputs(params)
+    req = runner.prepare(seq, params, workdir)
     req.timeout_s, req.memory_limit_mb = spec.timeout_s, spec.memory_limit_mb
     req.cpus = spec.cpus if spec.cpus is not None else req.cpus
     if req.image is None:
         req.image = runner.docker_image
-    log.info("%s: %s on %s (%d frames) -> %s", run_id, spec.system, spec.dataset, len(seq), run_dir)
+    log.info("%s: %s on %s (%d frames) -> %s", run_id, spec.system, spec.dataset, len(seq), final_dir)
 
     with _ProgressWatcher(workdir / DRIVER_FRAMES, len(seq), progress):
         outcome = backend.execute(req)
@@ -236,19 +325,17 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         elif n_reported < len(seq) and outcome.exit_code == 0:
             bad = f"the system reported {n_reported} of {len(seq)} frames"
     status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below)
-    appearance, appearance_info = (None, None)
-    if spec.appearance:
-        appearance, appearance_info = _appearance(seq, seq.timestamps_s)
     write_frames_csv(run_dir / "frames.csv", frames, appearance)
     write_outputs(run_dir, frames, output)
     metrics = _metrics(frames, output, outcome, seq, status, failure, time.time() - started)
     write_json(metrics_path(run_dir), metrics)
     finished = time.time()
+    argv = [str(a).replace(str(run_dir), str(final_dir)) for a in req.argv]  # the paths as they will be
     config = {
         "run": {"run_id": run_id, "key": key, "repeat": spec.repeat, "started_utc": _utc(started),
                 "finished_utc": _utc(finished)},
         "system": {"name": spec.system, "version": version, "backend": spec.backend, "image": req.image,
-                   "argv": [str(a) for a in req.argv]},
+                   "argv": argv},
         "params": params.model_dump(mode="json"),
         "dataset": {
             "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),
@@ -275,7 +362,7 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     write_log(
         run_dir,
         [f"run {run_id}", f"system {spec.system} {version} via {spec.backend}", f"dataset {spec.dataset}",
-         f"argv {' '.join(map(str, req.argv))}", f"started {_utc(started)}"],
+         f"argv {' '.join(argv)}", f"started {_utc(started)}"],
         outcome,
         [f"status {status.value}" + (f": {failure}" if failure else ""),
          f"exit_code {outcome.exit_code} signal {outcome.signal} timed_out {outcome.timed_out} oom {outcome.oom}",
@@ -285,11 +372,9 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         shutil.rmtree(workdir / "input", ignore_errors=True)
     vocab = resolved.get("vocabulary")
     record = RunRecord(
-        run_id=run_id, key=key, run_dir=run_dir, status=status.value, metrics=metrics,
+        run_id=run_id, key=key, run_dir=final_dir, status=status.value, metrics=metrics,
         params=params.model_dump(mode="json"), system=spec.system, dataset=dataset_label(spec.dataset),
         repeat=spec.repeat, version=version, backend=spec.backend, params_hash=spec.params_hash(),
         created_at=finished, vocabulary_sha256=vocab["sha256"] if isinstance(vocab, dict) else None,
     )  # fmt: skip
-    with ResultsStore.under(spec.out_root) as store:
-        store.add(record)
-    return record
+    return status.value, record

@@ -60,7 +60,12 @@ class RunMetrics(BaseModel):
     ate_coverage: float | None = Field(None, description="Frames in aligned segments / frames fed, with GT.")
     ate_n_matched: int | None = None
     scale_drift_pct_per_100m: float | None = Field(None, description="Scale change per 100 m (GPS, else GT).")
+    scale_drift_ci95_pct_per_100m: list[float] | None = Field(None, description="95 % interval [lo, hi].")
+    scale_drift_method: str | None = Field(None, description="How the headline drift was fitted: joint.")
+    scale_drift_windowed_pct_per_100m: float | None = Field(None, description="Drift of the per-window scales.")
     scale_ratio_last_first: float | None = None
+    return_outbound_scale_ratio: float | None = Field(None, description="Return/outbound leg scale (out and back).")
+    return_outbound_scale_ratio_ci95: list[float] | None = None
     scale_drift_source: str | None = None
     gps_ape_sim3_rmse: float | None = None
     runtime_s: float = Field(ge=0, description="Wall-clock time of the system process, seconds.")

@@ -10,6 +10,7 @@ tables by calling ``apply_migrations("experiments", [...])`` with its own list.
 from __future__ import annotations
 
 import json
+import os
 import sqlite3
 import time
 from collections.abc import Iterator, Sequence
@@ -20,6 +21,23 @@ from harness.errors import ExperimentError
 from harness.run.api import RunRecord
 
 STORE_NAME = "runs.sqlite"
+
+
+class StoreError(ExperimentError):
+    """The results store cannot be opened, read or written (corrupt, truncated, not a database, read-only)."""
+
+
+def rebuild_hint(out_root: str | Path) -> str:
+    """The command that rebuilds (or re-imports into) the store of ``out_root`` from its run directories."""
+    return f"rebuild it from the run directories with `harness results --rebuild --out {out_root}`"
+
+
+def _writable(path: Path) -> bool:
+    """Whether the store at ``path`` (and its directory, for the WAL and shm files) can be written by this process."""
+    if path.exists() and not os.access(path, os.W_OK):
+        return False
+    parent = path.parent if path.parent.exists() else next(p for p in path.parents if p.exists())
+    return os.access(parent, os.W_OK)
 
 # Columns copied out of metrics.json so that queries can filter and sort on them; metrics_json keeps everything.
 METRIC_COLUMNS: tuple[str, ...] = (
@@ -69,18 +87,64 @@ RUNS_MIGRATIONS: tuple[str, ...] = (
 
 
 class ResultsStore:
-    """A results database at ``path`` (created with the current schema if absent)."""
+    """A results database at ``path`` (created with the current schema if absent).
 
-    def __init__(self, path: str | Path, timeout_s: float = 60.0):
+    ``readonly=None`` opens a store that this process cannot write (the file or its directory is not writable, or
+    the file system is read-only) read-only (SQLite ``mode=ro``), so it stays queryable; ``readonly=True`` always
+    does, and never creates or migrates. ``check=True`` runs ``PRAGMA quick_check`` first. Every SQLite failure is
+    raised as :class:`StoreError` naming the file.
+    """
+
+    def __init__(self, path: str | Path, timeout_s: float = 60.0, *, readonly: bool | None = False,
+                 check: bool = False):  # fmt: skip
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.timeout_s = timeout_s
-        self._conn = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
-        self._conn.row_factory = sqlite3.Row
-        self._conn.execute(f"PRAGMA busy_timeout = {int(timeout_s * 1000)}")
-        self._retry(lambda: self._conn.execute("PRAGMA journal_mode = WAL"))
-        self._conn.execute("PRAGMA synchronous = NORMAL")
-        self.apply_migrations("runs", RUNS_MIGRATIONS)
+        if readonly is None:
+            readonly = self.path.is_file() and not _writable(self.path)
+        self.readonly = bool(readonly)
+        if self.readonly and not self.path.is_file():
+            raise StoreError("no results store", file=self.path, hint="run `harness run` first or pass --out")
+        sidecars = [self.path.with_name(self.path.name + suffix) for suffix in ("-wal", "-shm")]
+        absent = [p for p in sidecars if not p.exists()]
+        try:
+            if self.readonly:
+                self._conn = _connect_readonly(self.path, timeout_s)
+            else:
+                try:
+                    self.path.parent.mkdir(parents=True, exist_ok=True)
+                except OSError as exc:
+                    raise StoreError(f"cannot create the store's directory: {exc.strerror}", file=self.path.parent) from None
+                self._conn = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
+            self._conn.row_factory = sqlite3.Row
+            self._conn.execute(f"PRAGMA busy_timeout = {int(timeout_s * 1000)}")
+            if check:
+                self.quick_check()
+            if not self.readonly:
+                self._retry(lambda: self._conn.execute("PRAGMA journal_mode = WAL"))
+                self._conn.execute("PRAGMA synchronous = NORMAL")
+                self.apply_migrations("runs", RUNS_MIGRATIONS)
+            else:
+                self._conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        except (sqlite3.Error, StoreError) as exc:
+            conn = getattr(self, "_conn", None)
+            if conn is not None:
+                conn.close()
+            for p in absent:  # leave an unusable store as it was found: no WAL files of ours beside it
+                try:
+                    p.unlink(missing_ok=True)
+                except OSError:
+                    pass
+            raise (exc if isinstance(exc, StoreError) else _store_error(self.path, exc)) from None
+
+    def quick_check(self) -> None:
+        """``PRAGMA quick_check``; raise :class:`StoreError` unless it answers ok."""
+        try:
+            rows = [r[0] for r in self._conn.execute("PRAGMA quick_check").fetchall()]
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
+        if rows != ["ok"]:
+            raise StoreError(f"the results store is corrupt (quick_check: {rows[0]})", file=self.path,
+                             hint=rebuild_hint(self.path.parent))  # fmt: skip
 
     @classmethod
     def under(cls, out_root: str | Path) -> ResultsStore:
@@ -173,18 +237,37 @@ class ResultsStore:
             cols[name] = value if isinstance(value, (int, float)) and not isinstance(value, bool) else None
         names = ", ".join(cols)
         marks = ", ".join("?" for _ in cols)
-        with self.transaction() as conn:
-            conn.execute(f"INSERT OR REPLACE INTO runs ({names}) VALUES ({marks})", tuple(cols.values()))
+        if self.readonly:
+            raise StoreError("the results store is read-only here", file=self.path,
+                             hint="choose a writable --out directory")  # fmt: skip
+        try:
+            with self.transaction() as conn:
+                conn.execute(f"INSERT OR REPLACE INTO runs ({names}) VALUES ({marks})", tuple(cols.values()))
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
+
+    def run_ids(self) -> set[str]:
+        """Every stored run id."""
+        try:
+            return {row[0] for row in self._conn.execute("SELECT run_id FROM runs").fetchall()}
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
 
     def get(self, run_id: str) -> RunRecord | None:
-        row = self._conn.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
+        try:
+            row = self._conn.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
         return _record(row) if row else None
 
     def get_by_key(self, key: str) -> RunRecord | None:
         """The most recent run with idempotency ``key``, or None."""
-        row = self._conn.execute(
-            "SELECT * FROM runs WHERE key = ? ORDER BY created_at DESC LIMIT 1", (key,)
-        ).fetchone()
+        try:
+            row = self._conn.execute(
+                "SELECT * FROM runs WHERE key = ? ORDER BY created_at DESC LIMIT 1", (key,)
+            ).fetchone()
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
         return _record(row) if row else None
 
     def query(
@@ -197,10 +280,57 @@ class ResultsStore:
                 where.append(f"{column} = ?")
                 args.append(value)
         sql = "SELECT * FROM runs" + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY created_at"
-        return [_record(row) for row in self._conn.execute(sql, args).fetchall()]
+        try:
+            return [_record(row) for row in self._conn.execute(sql, args).fetchall()]
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
+
+    def distinct(self, column: str) -> list[str]:
+        """The distinct values of ``column`` (system, dataset or status) among the stored runs, sorted."""
+        if column not in ("system", "dataset", "status"):
+            raise ValueError(column)
+        try:
+            return sorted(r[0] for r in self._conn.execute(f"SELECT DISTINCT {column} FROM runs").fetchall())
+        except sqlite3.Error as exc:
+            raise _store_error(self.path, exc) from None
 
     def count(self) -> int:
         return int(self._conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
+
+
+def _connect_readonly(path: Path, timeout_s: float) -> sqlite3.Connection:
+    """Open ``path`` with ``mode=ro``; when SQLite cannot even create the WAL index beside a read-only file (no -shm
+    and a read-only directory), fall back to ``immutable=1`` (nobody can write it from here either)."""
+    uri = path.resolve().as_uri()
+    conn = sqlite3.connect(f"{uri}?mode=ro", uri=True, timeout=timeout_s, isolation_level=None)
+    try:
+        conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
+        return conn
+    except sqlite3.OperationalError as exc:
+        conn.close()
+        if "unable to open" not in str(exc) and "readonly" not in str(exc).replace("-", "").replace(" ", ""):
+            raise
+    return sqlite3.connect(f"{uri}?mode=ro&immutable=1", uri=True, timeout=timeout_s, isolation_level=None)
+
+
+def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
+    """One line for a SQLite failure: what went wrong and how to recover."""
+    text = str(exc)
+    low = text.lower()
+    if "not a database" in low or "malformed" in low or "corrupt" in low:
+        return StoreError(f"the results store is corrupt or truncated ({text})", file=path, hint=rebuild_hint(path.parent))
+    if "readonly" in low.replace(" ", "") or "read-only" in low:
+        return StoreError(f"the results store cannot be written ({text})", file=path,
+                          hint="choose a writable --out directory")  # fmt: skip
+    if "unable to open" in low:
+        return StoreError(f"the results store cannot be opened ({text})", file=path,
+                          hint=f"check that {path.parent} exists and is writable")  # fmt: skip
+    if "disk" in low and "full" in low:
+        return StoreError(f"no space left for the results store ({text})", file=path, hint="free disk space")
+    if "locked" in low or "busy" in low:
+        return StoreError(f"the results store stayed locked ({text})", file=path, hint="retry when other writers finish")
+    return StoreError(f"the results store cannot be used ({text})", file=path, hint=rebuild_hint(path.parent))
+
 
 
 def _split_sql(script: str) -> list[str]:

@@ -9,16 +9,19 @@ from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
 from harness.errors import DatasetError
-from harness.synth.generate import GENERATOR_VERSION, generate
+from harness.synth.generate import GENERATOR_VERSION, ProgressFn, generate
 from harness.synth.presets import SynthParams, make_params
 
 log = logging.getLogger(__name__)
 
-# catalog name -> (preset, overrides). 300 frames at 15 Hz (20 s), 640x480, seed 0.
+# catalog name -> (preset, overrides). 640x480, seed 0; 300 frames at 15 Hz (20 s) except the long trail.
 _CATALOG: dict[str, tuple[str, dict]] = {
     "synthetic_trail": ("trail", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_forest": ("forest", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_forest_calm": ("forest_calm", {"frames": 300, "fps": 15.0, "seed": 0}),
+    "synthetic_survey": ("survey", {"frames": 300, "fps": 15.0, "seed": 0}),
+    # 300 m out and back at 1.4 m/s: 4320 frames at 10 Hz (432 s, 602 m); about 0.9 GB of PNGs
+    "synthetic_trail_long": ("trail_long", {"frames": 4320, "fps": 10.0, "seed": 0}),
 }
 CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
 
@@ -48,23 +51,31 @@ def ensure_dataset(catalog_name: str, root: Path, progress: bool = True, workers
     Generation writes to a temporary directory and renames it into place, under a lock file, so concurrent callers
     and crashes never see a half dataset. ``progress`` shows a rich progress bar on stderr.
     """
-    params = catalog_params(catalog_name)
-    root = Path(root)
-    out = root / catalog_name
+    return ensure_generated(catalog_params(catalog_name), Path(root) / catalog_name, progress=progress,
+                            workers=workers)
+
+
+def ensure_generated(
+    params: SynthParams, out: Path, progress: bool | ProgressFn = True, workers: int | None = None
+) -> Path:
+    """Return ``out``, generating the sequence of ``params`` there first unless it holds exactly that sequence
+    (same parameters and generator version, read from its manifest). Atomic and locked as :func:`ensure_dataset`;
+    ``progress`` True shows a rich bar on stderr, a callable receives (frames done, total)."""
+    out = Path(out)
     if _is_current(out, params):
         return out
-    root.mkdir(parents=True, exist_ok=True)
-    with open(root / f".{catalog_name}.lock", "w") as lock:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with open(out.parent / f".{out.name}.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         if _is_current(out, params):
             return out
         if out.exists():
             log.warning("regenerating %s: it was made by other generator parameters", out)
         n_workers = workers if workers is not None else min(2, _cpu_count())
-        if progress:
-            _generate_with_bar(params, out, n_workers, catalog_name)
+        if progress and not callable(progress):
+            _generate_with_bar(params, out, n_workers, out.name)
         else:
-            generate(params, out, workers=n_workers, overwrite=True, name=catalog_name)
+            generate(params, out, workers=n_workers, overwrite=True, name=out.name, progress=progress or None)
     return out
 
 

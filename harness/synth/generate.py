@@ -21,7 +21,7 @@ import numpy as np
 from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
 from harness.errors import DatasetError
 from harness.synth.camera import make_camera
-from harness.synth.gps import simulate_gps
+from harness.synth.gps import GPS_ERRORS, simulate_gps_track, write_gps_errors
 from harness.synth.presets import SynthParams, validate_params
 from harness.synth.render import Renderer
 from harness.synth.scene import build_world
@@ -138,11 +138,15 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
                 if progress is not None:
                     progress(i + 1, params.frames)
             _write_ground_truth(tmp / GROUND_TRUTH, gt)
+            extra: dict = {"name": name or out.name}
             if params.gps.enabled:
-                fixes = simulate_gps(gt.timestamps_s, gt.positions, params.gps,
-                                     np.random.default_rng([params.seed, 0x6795]))
-                _write_gps(tmp / GPS, fixes)
-            writer.write_manifest(manifest(params, {"name": name or out.name}))
+                track = simulate_gps_track(gt.timestamps_s, gt.positions, params.gps,
+                                           np.random.default_rng([params.seed, 0x6795]))
+                _write_gps(tmp / GPS, track.fixes)
+                if params.gps.multipath_per_min > 0:  # the outliers are flagged beside the fixes
+                    write_gps_errors(tmp / GPS_ERRORS, track)
+                    extra["gps_errors"] = {"file": GPS_ERRORS, "multipath_fixes": int(track.multipath.sum())}
+            writer.write_manifest(manifest(params, extra))
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)

@@ -11,6 +11,10 @@ Profiles:
 - ``drone``: a figure-of-eight flight (the path crosses itself: revisits) at about 2.2 m with height changes,
   look-around yaw of +-20 deg on top of the path heading, banking roll up to ~15 deg and pitch swings of +-5 deg;
   the return leg flies the same path backwards.
+- ``survey``: a slow nadir survey flight (the downward-looking camera SVO was designed for): a gently meandering
+  path, the optical axis straight down (tilt within ~2 deg), the image top pointing along the path heading, yaw
+  wobble of +-3 deg, height ``height_m`` +-1.2 m with slow changes (under 0.5 m/s), always within 2-10 m; the
+  optional return leg is a slow U-turn of radius 1 m and the same path back 2 m to the side (footprints overlap).
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import numpy as np
 from harness.synth.presets import SynthParams
 
 DS = 0.01  # path sampling, metres
+SURVEY_HEIGHT_RANGE_M = (2.0, 10.0)  # the survey camera never leaves this band above the ground
 
 
 def rotation_world_from_cam(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
@@ -74,6 +79,13 @@ class CameraMotion:
                 2 * np.pi * t / 2.3 + ph[3])
             pitch = np.radians(-10.0) + np.radians(0.8) * np.sin(2 * np.pi * 1.3 * t + ph[4])
             roll = np.radians(0.8) * np.sin(2 * np.pi * 0.9 * t + ph[5])
+        elif self.profile == "survey":
+            z = self.height_m + 1.0 * np.sin(2 * np.pi * s / 17.0 + ph[0]) + 0.2 * np.sin(2 * np.pi * s / 6.1 + ph[1])
+            z = np.clip(z, *SURVEY_HEIGHT_RANGE_M)
+            yaw = head + np.radians(3.0) * np.sin(2 * np.pi * t / 9.0 + ph[2]) + np.radians(1.0) * np.sin(
+                2 * np.pi * t / 3.1 + ph[3])
+            pitch = np.radians(-90.0) + np.radians(1.5) * np.sin(2 * np.pi * t / 4.3 + ph[4])
+            roll = np.radians(1.2) * np.sin(2 * np.pi * t / 3.7 + ph[5])
         else:
             z = self.height_m + 0.45 * np.sin(2 * np.pi * s / 9.0 + ph[0]) + 0.25 * np.sin(2 * np.pi * s / 4.3 + ph[1])
             yaw = head + np.radians(20.0) * np.sin(2 * np.pi * t / 6.0 + ph[2]) + np.radians(5.0) * np.sin(
@@ -103,6 +115,14 @@ def _trail_path(length_m: float, rng: np.random.Generator) -> tuple[np.ndarray, 
     return _integrate(heading, np.zeros(2)), heading
 
 
+def _survey_path(length_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    s = np.arange(0.0, length_m + DS / 2, DS)
+    heading = np.full_like(s, rng.uniform(0, 2 * np.pi))
+    for lam, amp in ((31.0, 0.2), (11.0, 0.1)):
+        heading += amp * rng.uniform(0.6, 1.0) * np.sin(2 * np.pi * s / lam + rng.uniform(0, 2 * np.pi))
+    return _integrate(heading, np.zeros(2)), heading
+
+
 def _drone_path(length_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     n_loops = max(1, int(round(length_m / 45.0)))
     u = np.linspace(0, 2 * np.pi * n_loops, 20000 * n_loops)
@@ -128,12 +148,14 @@ def build_motion(params: SynthParams, rng: np.random.Generator) -> CameraMotion:
     m = params.motion
     if m.profile == "trail":
         xy, heading = _trail_path(m.length_m, rng)
+    elif m.profile == "survey":
+        xy, heading = _survey_path(m.length_m, rng)
     else:
         xy, heading = _drone_path(m.length_m, rng)
     slow = np.ones(len(xy))  # relative speed along the path
     if m.return_leg:
-        if m.profile == "trail":
-            radius = 0.6
+        if m.profile in ("trail", "survey"):
+            radius = 0.6 if m.profile == "trail" else 1.0
             n_turn = int(np.pi * radius / DS)
             turn_heading = heading[-1] + np.linspace(0, np.pi, n_turn + 1)[1:]
             turn_xy = _integrate(turn_heading, xy[-1] + DS * np.array([np.cos(heading[-1]), np.sin(heading[-1])]))

@@ -35,6 +35,18 @@ class SceneParams(BaseModel):
     sun_azimuth_deg: float = Field(30.0, ge=0, lt=360, description="Sun azimuth, degrees east of north.")
     visibility_m: float = Field(30.0, gt=5, le=120, description="Distance at which haze hides everything, m.")
     texture_contrast: float = Field(1.6, gt=0.1, le=2.0, description="Gain on the contrast of every surface texture.")
+    ground_tile_m: float = Field(
+        8.0, ge=4, le=32, description="Side of the repeating forest-floor texture tile (2048 texels), m."
+    )
+    ground_relief_m: float = Field(
+        0.0, ge=0, le=0.5, description="Standard deviation of the floor's undulation (hummocks and hollows, 1-4 m "
+        "across), m; 0 = the flat plane z = 0."
+    )
+    floor_detail: float = Field(
+        0.0, ge=0, le=1,
+        description="Extra floor structure drawn into the ground texture (fallen branches, roots, moss carpets, "
+        "low plants seen from above), 0..1; 0 = leaf litter, twigs and blobs only.",
+    )
 
 
 class CameraParams(BaseModel):
@@ -45,6 +57,10 @@ class CameraParams(BaseModel):
     width: int = Field(640, ge=32, le=4096, description="Image width, pixels.")
     height: int = Field(480, ge=32, le=4096, description="Image height, pixels.")
     hfov_deg: float = Field(70.0, gt=20, lt=150, description="Horizontal field of view of the pinhole, degrees.")
+    exposure: float = Field(
+        1.0, gt=0.1, le=4.0, description="Multiplier on the nominal exposure (about 115 DN for a typical shaded "
+        "forward view); below 1 for scenes brighter than that, e.g. a sunlit floor filling a downward view."
+    )
     distortion: bool = Field(False, description="Apply radtan distortion (coefficients below) to the images.")
     radtan: tuple[float, float, float, float] = Field(
         (-0.22, 0.05, 0.0008, -0.0005), description="k1 k2 p1 p2 used when distortion is on."
@@ -52,15 +68,18 @@ class CameraParams(BaseModel):
 
 
 class MotionParams(BaseModel):
-    """Camera trajectory. ``trail``: ground robot; ``drone``: winding flight with yaw, roll and revisits."""
+    """Camera trajectory. ``trail``: ground robot; ``drone``: winding flight with yaw, roll and revisits;
+    ``survey``: slow nadir (straight-down) flight over the forest floor at 2-10 m."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    profile: Literal["trail", "drone"] = Field("trail", description="Motion profile.")
+    profile: Literal["trail", "drone", "survey"] = Field("trail", description="Motion profile.")
     length_m: float = Field(20.0, gt=0.5, le=2000, description="Path length of the outbound leg, metres.")
     return_leg: bool = Field(False, description="Turn round and come back along the same path (loop closure).")
     camera_height_m: float | None = Field(
-        None, gt=0.1, le=30, description="Camera height above the ground; default 0.75 (trail) or 2.2 (drone)."
+        None, gt=0.1, le=30,
+        description="Mean camera height above the ground, m; default 0.75 (trail), 2.2 (drone), 4.5 (survey; the "
+        "survey height is kept within 2-10 m).",
     )
 
 
@@ -76,6 +95,16 @@ class GpsParams(BaseModel):
     correlation_s: float = Field(15.0, gt=0, le=600, description="Correlation time of the error (Gauss-Markov), s.")
     dropout_fraction: float = Field(0.12, ge=0, lt=0.9, description="Mean fraction of time without fixes.")
     dropout_mean_s: float = Field(4.0, gt=0, le=120, description="Mean length of one outage, s.")
+    multipath_per_min: float = Field(
+        0.0, ge=0, le=30, description="Multipath events per minute (Poisson); each shifts a few consecutive fixes "
+        "by tens of metres. 0 = none."
+    )
+    multipath_jump_m: tuple[float, float] = Field(
+        (15.0, 50.0), description="Range of the horizontal jump of one multipath event (uniform magnitude), m."
+    )
+    multipath_fixes: tuple[int, int] = Field(
+        (1, 4), description="Range of the number of consecutive fixes one multipath event shifts (inclusive)."
+    )
     origin_lat_deg: float = Field(49.2781, ge=-90, le=90, description="Latitude of the world origin, degrees.")
     origin_lon_deg: float = Field(-122.9199, ge=-180, le=180, description="Longitude of the world origin, degrees.")
     origin_alt_m: float = Field(300.0, description="Ellipsoidal altitude of the world origin (ground), m.")
@@ -108,6 +137,12 @@ class SynthParams(BaseModel):
         lo, hi = self.scene.trunk_radius_m
         if not (0.02 <= lo <= hi <= 2.0):
             raise ValueError(f"scene.trunk_radius_m must satisfy 0.02 <= min <= max <= 2.0, got ({lo}, {hi})")
+        lo, hi = self.gps.multipath_jump_m
+        if not (0 < lo <= hi <= 1000):
+            raise ValueError(f"gps.multipath_jump_m must satisfy 0 < min <= max <= 1000, got ({lo}, {hi})")
+        lo_n, hi_n = self.gps.multipath_fixes
+        if not (1 <= lo_n <= hi_n <= 100):
+            raise ValueError(f"gps.multipath_fixes must satisfy 1 <= min <= max <= 100, got ({lo_n}, {hi_n})")
         return self
 
     @property
@@ -118,7 +153,7 @@ class SynthParams(BaseModel):
     def camera_height_m(self) -> float:
         if self.motion.camera_height_m is not None:
             return self.motion.camera_height_m
-        return 0.75 if self.motion.profile == "trail" else 2.2
+        return {"trail": 0.75, "drone": 2.2, "survey": 4.5}[self.motion.profile]
 
 
 # Presets: partial dicts merged over the defaults. Each says what it is for.
@@ -137,6 +172,26 @@ PRESETS: dict[str, dict[str, Any]] = {
     "trail": {
         "lighting": 0.25, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
         "motion": {"profile": "trail", "length_m": 15.0},
+    },
+    # Positive control for direct and semi-direct systems (SVO-style downward camera): a slow nadir survey flight
+    # at 3-6 m under a tall canopy over a richly structured floor, calm light and air, a clean sensor.
+    "survey": {
+        "lighting": 0.1, "wind": 0.15, "blur": 0.1, "noise": 0.2, "ambient": 0.7,
+        "scene": {"canopy_height_m": 18.0, "trees_per_100m2": 6.0, "trail_clearance_m": 2.5,
+                  "undergrowth_per_100m2": 30.0, "ground_tile_m": 16.0, "floor_detail": 1.0, "ground_relief_m": 0.2,
+                  "texture_contrast": 1.0},
+        "camera": {"exposure": 0.75},
+        "motion": {"profile": "survey", "length_m": 15.0},
+    },
+    # A long walk (camera at 1.4 m, chest height) 300 m out along a trail and back along it (loop closure, scale
+    # drift), trail light, and GNSS the way a canopy degrades it: 5 m correlated error (40 s), multipath jumps of
+    # 15-50 m about once a minute, outages averaging 12 s.
+    "trail_long": {
+        "lighting": 0.25, "wind": 0.3, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
+        "motion": {"profile": "trail", "length_m": 300.0, "return_leg": True, "camera_height_m": 1.4},
+        "gps": {"rate_hz": 1.0, "sigma_horizontal_m": 5.0, "sigma_vertical_m": 8.0, "correlation_s": 40.0,
+                "dropout_fraction": 0.15, "dropout_mean_s": 12.0, "multipath_per_min": 1.0,
+                "multipath_jump_m": (15.0, 50.0), "multipath_fixes": (1, 4)},
     },
 }
 

@@ -115,7 +115,7 @@ class Renderer:
         light = world.light
         a = light.ambient_fill
         typical = 0.33 * (a + (1 - a) * 0.9 * p.scene.canopy_openness * (1 - 0.3 * p.lighting))
-        self.gain = 115.0 / typical
+        self.gain = 115.0 / typical * p.camera.exposure
 
     # -- geometry ---------------------------------------------------------------------------------------------
 
@@ -147,6 +147,25 @@ class Renderer:
         vis = valid.any(1) & (box[:, 2] > box[:, 0]) & (box[:, 3] > box[:, 1])
         return box, vis
 
+    def _ground_t(self, t_flat: np.ndarray, o: np.ndarray, Dx: np.ndarray, Dy: np.ndarray,
+                  Dz: np.ndarray) -> np.ndarray:
+        """Ray parameter of the hit on the undulating floor, by fixed-point iteration from the flat-plane hit.
+
+        t <- (h(o + t D) - o_z) / D_z contracts by |grad h . D_xy / D_z| (under 0.5 for the survey's relief and
+        view); 5 steps leave millimetres.
+        """
+        idx = np.flatnonzero(np.isfinite(t_flat))
+        if not len(idx):
+            return t_flat
+        dx, dy, dz = Dx.ravel()[idx], Dy.ravel()[idx], Dz.ravel()[idx]
+        ox, oy, oz = (F32(v) for v in o)
+        tt = t_flat.ravel()[idx]
+        for _ in range(5):
+            tt = (self.world.ground_height(ox + tt * dx, oy + tt * dy) - oz) / dz
+        out = t_flat.copy()
+        out.ravel()[idx] = np.maximum(tt, F32(NEAR_M))
+        return out
+
     def radiance(self, pose: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
         """Linear radiance on the ideal grid, camera depth, hit kind, and the world hit points (Px, Py, Pz)."""
         w = self.world
@@ -164,6 +183,8 @@ class Renderer:
         with np.errstate(divide="ignore", invalid="ignore"):
             tg = np.where(Dz < 0, -oz / Dz, np.inf).astype(F32)
             tc = np.where(Dz > 0, (hc - oz) / Dz, np.inf).astype(F32)
+        if w.relief is not None:
+            tg = self._ground_t(tg, o, Dx, Dy, Dz)
         m = tg < depth
         depth[m] = tg[m]
         kind[m] = GROUND
@@ -271,7 +292,7 @@ class Renderer:
         gi = np.flatnonzero(kind == GROUND)
         if len(gi):
             gx, gy = Px.ravel()[gi], Py.ravel()[gi]
-            k = F32(GROUND_PX / GROUND_TILE_M)
+            k = F32(GROUND_PX / w.ground_tile_m)
             cos_i = np.maximum(-Dz.ravel()[gi] / self.ray_len.ravel()[gi], 0.03)
             fp = dist.ravel()[gi] / F32(fx) / cos_i ** F32(0.3) * k
             tex = _sample_trilinear(w.ground, gx * k, gy * k, fp)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -22,6 +23,8 @@ GROUND_PX = 2048
 BARK_W_M, BARK_H_M = 1.0, 4.0
 BARK_PX = (512, 2048)
 MACRO_TILE_M = 37.0
+RELIEF_TILE_M = 24.0
+RELIEF_PX = 256
 FOLIAGE_PX = 256
 N_FOLIAGE_TEX = 6
 
@@ -61,6 +64,18 @@ class World:
     macro: np.ndarray  # large-scale albedo modulation, MACRO_TILE_M square
     bark: list[np.ndarray]
     foliage: list[list[np.ndarray]]  # per texture: mip pyramid of (H,W,2) albedo+alpha
+    ground_tile_m: float = GROUND_TILE_M  # side of the ground texture tile, m (GROUND_PX texels)
+    relief: np.ndarray | None = None  # (RELIEF_PX, RELIEF_PX) floor height over RELIEF_TILE_M, m; None = flat
+
+    def ground_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Floor height (m, z up) at world points (x, y); zeros on the flat floor."""
+        if self.relief is None:
+            return np.zeros(np.shape(x), np.float32)
+        k = np.float32(RELIEF_PX / RELIEF_TILE_M)
+        shape = np.shape(x)
+        flat_x = np.asarray(x, np.float32).reshape(-1) * k
+        flat_y = np.asarray(y, np.float32).reshape(-1) * k
+        return textures.remap_points(self.relief, flat_x, flat_y, cv2.BORDER_WRAP).reshape(shape)
 
     @property
     def canopy_height_m(self) -> float:
@@ -68,9 +83,9 @@ class World:
 
 
 @functools.lru_cache(maxsize=4)
-def _textures(seed: int, contrast: float) -> tuple:
+def _textures(seed: int, contrast: float, ground_tile_m: float = GROUND_TILE_M, floor_detail: float = 0.0) -> tuple:
     rng = np.random.default_rng([seed, 0x7E47])
-    ground = textures.pyramid(textures.leaf_litter(rng, GROUND_PX, GROUND_TILE_M, contrast), 8)
+    ground = textures.pyramid(textures.leaf_litter(rng, GROUND_PX, ground_tile_m, contrast, floor_detail), 8)
     macro = 0.8 + 0.2 * textures.fractal_noise(rng, (256, 256), 4, 3)
     macro = np.clip(macro, 0.5, 1.4).astype(np.float32)
     bark = textures.pyramid(textures.bark(rng, BARK_PX[0], BARK_PX[1], contrast), 8)
@@ -157,7 +172,15 @@ def build_world(params: SynthParams) -> World:
         sway_phase=rng.uniform(0, 2 * np.pi, nt),
         stiffness=np.concatenate([rng.uniform(0.6, 1.0, ns), rng.uniform(0.8, 1.3, nb)]),
     )
-    ground, macro, bark, fol = _textures(params.seed, sc.texture_contrast)
+    ground, macro, bark, fol = _textures(params.seed, sc.texture_contrast, sc.ground_tile_m, sc.floor_detail)
+    relief = None
+    if sc.ground_relief_m > 0:  # its own random stream: a flat world draws nothing more
+        noise = textures.fractal_noise(np.random.default_rng([params.seed, 0x4E11EF]), (RELIEF_PX, RELIEF_PX), 6, 3)
+        relief = (noise * np.float32(sc.ground_relief_m)).astype(np.float32)
+        k = np.float32(RELIEF_PX / RELIEF_TILE_M)
+        hs = textures.remap_points(relief, (s_xy[:, 0] * k).astype(np.float32), (s_xy[:, 1] * k).astype(np.float32),
+                                   cv2.BORDER_WRAP) if ns else np.zeros(0)
+        bill.z0[:ns] = hs - 0.05  # shrubs stand on the floor
     return World(
         params=params,
         motion=motion,
@@ -173,4 +196,6 @@ def build_world(params: SynthParams) -> World:
         macro=macro,
         bark=bark,
         foliage=fol,
+        ground_tile_m=sc.ground_tile_m,
+        relief=relief,
     )

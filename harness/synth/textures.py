@@ -45,8 +45,13 @@ def _draw_wrapped(img: np.ndarray, draw, x: float, y: float, margin: int) -> Non
             draw(img, xx, yy)
 
 
-def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: float = 1.0) -> np.ndarray:
-    """Forest floor: soil noise under thousands of fallen leaves and twigs, ``size`` px square covering ``metres``."""
+def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: float = 1.0,
+                detail: float = 0.0) -> np.ndarray:
+    """Forest floor: soil noise under thousands of fallen leaves and twigs, ``size`` px square covering ``metres``.
+
+    ``detail`` (0..1) adds :func:`floor_structure` (fallen branches, roots, moss, low plants); 0 draws nothing more
+    and consumes no random numbers, so the texture is the same as without the argument.
+    """
     px_per_m = size / metres
     soil = 0.30 + 0.06 * fractal_noise(rng, (size, size), 8, 5)
     img = soil.astype(np.float32)
@@ -98,9 +103,110 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
             cv2.ellipse(im, (int(x0), int(y0)), (ax, ay), ang, 0, 360, tone, -1, cv2.LINE_AA)
 
         _draw_wrapped(img, draw_blob, x, y, ax + 2)
+    if detail > 0:
+        floor_structure(rng, img, px_per_m, detail)
     img *= 1.0 + 0.3 * np.clip(fractal_noise(rng, (size, size), 12, 3), -2.5, 2.5)
     img += 0.04 * fractal_noise(rng, (size, size), 64, 2)
     return _finish(img, contrast, 0.35)
+
+
+def _polyline(rng: np.random.Generator, x: float, y: float, length_px: float, n_seg: int, wiggle: float) -> np.ndarray:
+    """(n_seg + 1, 2) points of a meandering line from (x, y), ``length_px`` long, heading wandering by ``wiggle``."""
+    a = rng.uniform(0, 2 * np.pi) + np.cumsum(rng.normal(0, wiggle, n_seg))
+    steps = np.stack([np.cos(a), np.sin(a)], 1) * (length_px / n_seg)
+    return np.concatenate([[[x, y]], [x, y] + np.cumsum(steps, axis=0)])
+
+
+def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, amount: float) -> None:
+    """Draw the floor's larger structure into ``img`` (in place, tileable), as seen from above.
+
+    Per 100 m^2 at ``amount`` = 1: 15 fallen branches (0.6-2.5 m, 2.5-9 cm thick, with a shadow edge, a lit top
+    and side twigs), 8 root systems (3-6 meandering roots, 0.5-2 m, tapering), 25 moss carpets (clusters of
+    cushions, 0.2-0.7 m across) and 100 low plants (rosettes of 5-9 leaves, 8-25 cm across).
+    """
+    h = img.shape[0]
+    area = (h / px_per_m) ** 2
+    s = 4  # drawing shift (sub-pixel precision)
+    S = float(1 << s)
+
+    def poly(im: np.ndarray, pts: np.ndarray, tone: float, thick: int) -> None:
+        cv2.polylines(im, [np.round(pts * S).astype(np.int32)], False, tone, max(1, thick), cv2.LINE_AA, s)
+
+    n_moss = int(area * 0.25 * amount)
+    for _ in range(n_moss):
+        x, y = rng.random(2) * h
+        r = rng.uniform(0.1, 0.35) * px_per_m
+        k = int(rng.integers(8, 20))
+        cx = x + rng.normal(0, 0.5, k) * r
+        cy = y + rng.normal(0, 0.5, k) * r
+        rr = rng.uniform(0.15, 0.45, k) * r
+        tones = np.clip(rng.normal(0.62, 0.07, k), 0.4, 0.85)
+
+        def draw_moss(im: np.ndarray, x0: float, y0: float, cx=cx - x, cy=cy - y, rr=rr, tones=tones) -> None:
+            for i in range(len(rr)):
+                c = (int((x0 + cx[i]) * S), int((y0 + cy[i]) * S))
+                cv2.circle(im, c, int(rr[i] * S), float(tones[i]), -1, cv2.LINE_AA, s)
+                cv2.circle(im, c, int(rr[i] * S), float(tones[i] * 0.7), 1, cv2.LINE_AA, s)
+
+        _draw_wrapped(img, draw_moss, x, y, int(2 * r) + 4)
+    n_roots = int(area * 0.08 * amount)
+    for _ in range(n_roots):
+        x, y = rng.random(2) * h
+        roots = [(_polyline(rng, 0.0, 0.0, rng.uniform(0.5, 2.0) * px_per_m, 12, 0.25),
+                  rng.uniform(0.02, 0.04) * px_per_m, float(rng.uniform(0.16, 0.3)))
+                 for _ in range(int(rng.integers(3, 7)))]
+
+        def draw_roots(im: np.ndarray, x0: float, y0: float, roots=roots) -> None:
+            for pts, w0, tone in roots:
+                n = len(pts) - 1
+                for i in range(n):  # tapering: thick at the root collar, thin at the tip
+                    w = w0 * (1 - 0.8 * i / n)
+                    seg = pts[i : i + 2] + [x0, y0]
+                    poly(im, seg + [0.3 * w, 0.3 * w], tone * 0.45, int(w) + 1)
+                    poly(im, seg, tone, int(w))
+                    poly(im, seg - [0.15 * w, 0.15 * w], min(tone * 1.6, 0.9), max(1, int(w * 0.25)))
+
+        _draw_wrapped(img, draw_roots, x, y, int(2.1 * px_per_m))
+    n_branches = int(area * 0.15 * amount)
+    for _ in range(n_branches):
+        x, y = rng.random(2) * h
+        length = rng.uniform(0.6, 2.5) * px_per_m
+        pts = _polyline(rng, 0.0, 0.0, length, 8, 0.12)
+        w = rng.uniform(0.025, 0.09) * px_per_m
+        tone = float(rng.uniform(0.3, 0.55))
+        twigs = []
+        for _ in range(int(rng.integers(2, 6))):
+            i = int(rng.integers(1, len(pts) - 1))
+            twigs.append(_polyline(rng, *pts[i], rng.uniform(0.15, 0.5) * px_per_m, 4, 0.3))
+
+        def draw_branch(im: np.ndarray, x0: float, y0: float, pts=pts, w=w, tone=tone, twigs=twigs) -> None:
+            off = np.array([x0, y0])
+            for tw in twigs:
+                poly(im, tw + off, tone * 0.8, max(1, int(w * 0.3)))
+            poly(im, pts + off + [0.35 * w, 0.35 * w], 0.06, int(w * 1.3) + 1)  # shadow edge
+            poly(im, pts + off, tone, int(w))
+            poly(im, pts + off - [0.2 * w, 0.2 * w], min(tone * 1.5, 0.9), max(1, int(w * 0.3)))  # lit top
+
+        _draw_wrapped(img, draw_branch, x, y, int(length + 0.5 * px_per_m) + 4)
+    n_plants = int(area * 1.0 * amount)
+    for _ in range(n_plants):
+        x, y = rng.random(2) * h
+        k = int(rng.integers(5, 10))
+        le = rng.uniform(0.04, 0.12) * px_per_m
+        a0 = rng.uniform(0, 360)
+        tone = float(rng.uniform(0.5, 0.8))
+
+        def draw_plant(im: np.ndarray, x0: float, y0: float, k=k, le=le, a0=a0, tone=tone) -> None:
+            for i in range(k):
+                ang = a0 + 360.0 * i / k
+                c = (x0 + 0.5 * le * np.cos(np.radians(ang)), y0 + 0.5 * le * np.sin(np.radians(ang)))
+                cc = (int(c[0] * S), int(c[1] * S))
+                axes = (int(0.5 * le * S), int(0.18 * le * S) + 1)
+                cv2.ellipse(im, cc, axes, ang, 0, 360, tone, -1, cv2.LINE_AA, s)
+                cv2.ellipse(im, cc, axes, ang, 0, 360, tone * 0.6, 1, cv2.LINE_AA, s)
+            cv2.circle(im, (int(x0 * S), int(y0 * S)), int(0.12 * le * S) + 1, tone * 0.4, -1, cv2.LINE_AA, s)
+
+        _draw_wrapped(img, draw_plant, x, y, int(le) + 4)
 
 
 def bark(rng: np.random.Generator, width: int, height: int, contrast: float = 1.0) -> np.ndarray:

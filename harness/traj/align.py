@@ -103,7 +103,8 @@ def umeyama(
     if np.count_nonzero(d > np.finfo(d.dtype).eps) < m - 1:
         raise TrajectoryError(
             "Umeyama alignment is degenerate: the matched positions are constant or collinear",
-            hint="the estimate barely moves in the matched span; use more poses or --align none/origin",
+            hint="the estimate or the reference barely moves in the matched span: use more poses (eval traj also "
+                 "offers --align none or --align origin)",
         )
     s = np.eye(m)
     if np.linalg.det(u) * np.linalg.det(vt) < 0.0:

@@ -3,7 +3,9 @@
 - :func:`evaluate_trajectory`: evo-identical association, alignment, APE and RPE of an estimate against a 6-DoF
   reference (the ``harness eval traj`` JSON contract).
 - :func:`evaluate_gps`: an estimate against GPS fixes (ENU about the first fix, outliers rejected, accuracy
-  weighted): global Sim(3) ATE with the GPS error floor, per-window scale and scale drift.
+  weighted): global Sim(3) ATE with the GPS error floor, the joint scale drift (all fixes at once, with a 95 %
+  interval; the headline), the windowed per-window scale and drift, and the return/outbound scale ratio of an
+  out-and-back track.
 - :func:`score_run`: tracking statistics, per-segment Sim(3) ATE with coverage, and scale drift of one run from its
   per-frame arrays.
 """
@@ -31,7 +33,14 @@ from harness.traj.metrics import (
     rpe_pairs,
     stats,
 )
+from harness.traj.out_and_back import Turn, find_turn
 from harness.traj.scale_drift import ScaleDrift, scale_drift, smoothed_path_distance
+from harness.traj.scale_drift_joint import (
+    JointScaleDrift,
+    LegScaleRatio,
+    joint_scale_drift,
+    return_outbound_ratio,
+)
 from harness.traj.sync import associate, interpolate
 from harness.traj.tracking import (
     FrameTable,
@@ -203,19 +212,88 @@ class GpsEvaluation:
     gps_error_floor_m: float | None
     drift: ScaleDrift | None
     note: str = ""
+    joint: JointScores | None = None
 
     def to_json(self) -> dict[str, Any]:
+        """The ``harness eval gps --json`` contract: ``scale_drift_pct_per_100m`` is the joint estimate (with
+        ``scale_drift_ci95_pct_per_100m`` and ``scale_drift_method``), the windowed one is
+        ``scale_drift_windowed_pct_per_100m`` beside ``scale_per_window``."""
         d = self.drift
-        return {
+        out: dict[str, Any] = {
             "n_matched": self.n_matched,
             "scale_per_window": [] if d is None else d.to_dict()["scale"],
-            "scale_drift_pct_per_100m": None if d is None or not np.isfinite(d.drift_pct_per_100m)
-            else d.drift_pct_per_100m,
-            "scale_ratio_last_first": None if d is None or not np.isfinite(d.ratio_last_first)
-            else d.ratio_last_first,
-            "ape_sim3": self.ape_sim3.to_dict(),
-            "gps_error_floor_m": self.gps_error_floor_m,
         }
+        out.update((self.joint or JointScores()).to_json())
+        out.update(
+            scale_drift_windowed_pct_per_100m=None if d is None else _finite_or_none(d.drift_pct_per_100m),
+            scale_ratio_last_first=None if d is None else _finite_or_none(d.ratio_last_first),
+            ape_sim3=self.ape_sim3.to_dict(),
+            gps_error_floor_m=self.gps_error_floor_m,
+        )
+        return out
+
+
+@dataclass(frozen=True)
+class JointScores:
+    """Joint scale drift and, for an out-and-back track, the return/outbound scale ratio (None = not computable,
+    or no return leg; ``notes`` say why)."""
+
+    drift: JointScaleDrift | None = None
+    legs: LegScaleRatio | None = None
+    turn: Turn | None = None
+    notes: tuple[str, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        d, g = self.drift, self.legs
+        return {
+            "scale_drift_pct_per_100m": None if d is None else d.drift_pct_per_100m,
+            "scale_drift_ci95_pct_per_100m": None if d is None else list(d.ci95_pct_per_100m),
+            "scale_drift_method": None if d is None else d.method,
+            "scale_drift_n_effective": None if d is None else d.n_effective,
+            "return_outbound_scale_ratio": None if g is None else g.ratio,
+            "return_outbound_scale_ratio_ci95": None if g is None else list(g.ci95),
+        }
+
+
+def joint_scale_scores(
+    ref_timestamps_s: np.ndarray,
+    ref_positions: np.ndarray,
+    est: Trajectory,
+    *,
+    weights: np.ndarray | None = None,
+    t_offset: float = 0.0,
+    max_gap_s: float | None = None,
+    horizontal_rotation: np.ndarray | None = None,
+) -> JointScores:
+    """Joint scale drift of ``est`` (world-from-camera; ``t_offset`` s added to its times) against reference
+    positions (GPS ENU fixes or ground truth; (n,3) metres at (n,) s), and the return/outbound scale ratio when the
+    reference part covered by the estimate is out-and-back (:func:`~harness.traj.out_and_back.find_turn`).
+    ``horizontal_rotation`` (3,3): score east/north only, the estimate first rotated by it (the tilt of a global
+    Sim(3)); the distance travelled stays 3-D. Never raises: failures become notes."""
+    t_ref = np.asarray(ref_timestamps_s, dtype=np.float64)
+    p_ref = np.asarray(ref_positions, dtype=np.float64)
+    t_est, first = np.unique(est.timestamps_s + t_offset, return_index=True)
+    p_est = est.positions[first]
+    u = smoothed_path_distance(p_est, t_est, 1.0)
+    if horizontal_rotation is not None:
+        p_est = (p_est @ np.asarray(horizontal_rotation).T)[:, :2]
+        p_ref = p_ref[:, :2]
+    kw: dict[str, Any] = dict(weights=weights, est_distance=u, max_gap_s=max_gap_s)
+    notes: list[str] = []
+    drift = legs = turn = None
+    try:
+        drift = joint_scale_drift(t_ref, p_ref, t_est, p_est, **kw)
+    except TrajectoryError as exc:
+        notes.append(f"joint scale drift: {exc}")
+    inside = (t_ref >= t_est[0]) & (t_ref <= t_est[-1])
+    if inside.sum() >= 10:
+        turn = find_turn(t_ref[inside], p_ref[inside])
+    if turn is not None:
+        try:
+            legs = return_outbound_ratio(t_ref, p_ref, t_est, p_est, turn.time_s, **kw)
+        except TrajectoryError as exc:
+            notes.append(f"return/outbound scale ratio: {exc}")
+    return JointScores(drift, legs, turn, tuple(notes))
 
 
 def gps_reference(
@@ -262,9 +340,11 @@ def evaluate_gps(
 
     The GPS ENU track is interpolated linearly at the estimate's times (+ ``t_offset`` s), skipping times outside it
     or in gaps longer than ``max_gap_s``; a global Sim(3) (weighted by 1/sigma^2 when ``weighted``) gives the ATE;
-    ``horizontal`` refines the alignment and scores on east/north only. Windows of ``window_m`` metres of GPS path
+    ``horizontal`` refines the alignment and scores on east/north only. ``joint``: the scale drift fitted on all
+    fixes at once with its 95 % interval, and the return/outbound scale ratio of an out-and-back track
+    (:func:`joint_scale_scores`; the fixes weighted by 1/sigma^2 too). Windows of ``window_m`` metres of GPS path
     (stride ``stride_m``, default half a window; distance measured on the GPS track smoothed over ``smooth_s``
-    seconds) give the scale per window and its drift (% per 100 m).
+    seconds) give the scale per window and the windowed drift (% per 100 m).
     """
     est.validate(est_name, allow_duplicates=True)
     ref_traj, acc, n_rej = gps_reference(gps_fixes, max_accuracy_m=max_accuracy_m, source=gps_name)
@@ -304,7 +384,13 @@ def evaluate_gps(
     except TrajectoryError as exc:
         note = str(exc)
         log.info("no scale drift: %s", exc)
-    return GpsEvaluation(len(gps_fixes), n_rej, int(ok.sum()), horizontal, tf, stats(err), floor, drift, note)
+    joint = joint_scale_scores(
+        ref_traj.timestamps_s, ref_traj.positions, est, weights=accuracy_weights(acc) if weighted else None,
+        t_offset=t_offset, max_gap_s=max_gap_s, horizontal_rotation=tf.rotation if horizontal else None)
+    for n in joint.notes:
+        log.info("%s", n)
+    return GpsEvaluation(len(gps_fixes), n_rej, int(ok.sum()), horizontal, tf, stats(err), floor, drift, note,
+                         joint)
 
 
 def evaluate_scale_drift(
@@ -345,21 +431,35 @@ class RunScore:
     gps_ape_sim3_rmse: float | None
     gps_error_floor_m: float | None
     notes: tuple[str, ...] = ()
+    scale_drift_ci95_pct_per_100m: tuple[float, float] | None = None
+    scale_drift_method: str | None = None
+    scale_drift_windowed_pct_per_100m: float | None = None
+    return_outbound_scale_ratio: float | None = None
+    return_outbound_scale_ratio_ci95: tuple[float, float] | None = None
 
-    def to_metrics(self) -> dict[str, float | int | None]:
-        """Flat metrics for a results store (tracking stats + ATE + scale drift)."""
-        out: dict[str, float | int | None] = {k: v for k, v in asdict(self.tracking).items()}
+    def to_metrics(self) -> dict[str, Any]:
+        """Flat metrics for a results store (tracking stats + ATE + scale drift; intervals as [lo, hi])."""
+        out: dict[str, Any] = {k: v for k, v in asdict(self.tracking).items()}
         out.update(
             ate_sim3_rmse=self.ate_sim3_rmse,
             ate_coverage=self.ate_coverage,
             ate_n_matched=self.ate.n_matched if self.ate else 0,
             ate_n_segments_aligned=sum(1 for s in self.ate.segments if s.ape is not None) if self.ate else 0,
             scale_drift_pct_per_100m=self.scale_drift_pct_per_100m,
+            scale_drift_ci95_pct_per_100m=_interval(self.scale_drift_ci95_pct_per_100m),
+            scale_drift_method=self.scale_drift_method,
+            scale_drift_windowed_pct_per_100m=self.scale_drift_windowed_pct_per_100m,
             scale_ratio_last_first=self.scale_ratio_last_first,
+            return_outbound_scale_ratio=self.return_outbound_scale_ratio,
+            return_outbound_scale_ratio_ci95=_interval(self.return_outbound_scale_ratio_ci95),
             gps_ape_sim3_rmse=self.gps_ape_sim3_rmse,
             gps_error_floor_m=self.gps_error_floor_m,
         )
         return out
+
+
+def _interval(ci: tuple[float, float] | None) -> list[float] | None:
+    return None if ci is None else [float(ci[0]), float(ci[1])]
 
 
 def _finite_or_none(x: float | None) -> float | None:
@@ -387,7 +487,9 @@ def score_run(
     finite pose); ``state`` (N,) str is kept for the caller, validity decides; ``segment`` (N,) int (default: one
     segment). With ``ground_truth``: per-segment Sim(3) ATE + coverage, and scale drift against it when there is
     no GPS. With ``gps``: scale drift (on the segment with most tracked frames) and global Sim(3) ATE vs GPS
-    (``gps_t_offset`` s added to the frame times to reach the GPS clock).
+    (``gps_t_offset`` s added to the frame times to reach the GPS clock). The headline scale drift is the joint
+    estimate (``scale_drift_method`` "joint", with its 95 % interval), the windowed one is kept beside it; an
+    out-and-back reference adds the return/outbound scale ratio.
     """
     t = np.asarray(timestamps_s, dtype=np.float64).reshape(-1)
     n = len(t)
@@ -402,8 +504,9 @@ def score_run(
     if ground_truth is not None and trk.n_tracked:
         ate = segmented_ate(ground_truth, t, p, q, seg, v, n, t_max_diff=t_max_diff)
         notes += [f"segment {s.segment}: {s.note}" for s in ate.segments if s.note]
-    drift_pct = ratio = gps_rmse = floor = None
+    drift_pct = ratio = gps_rmse = floor = windowed = None
     source = None
+    joint = JointScores()
     segs = split_segments(seg, v)
     if segs:
         main = max(segs, key=len)
@@ -412,15 +515,20 @@ def score_run(
             if gps is not None:
                 g = evaluate_gps(gps, est_main, window_m, horizontal, t_offset=gps_t_offset)
                 gps_rmse, floor = g.ape_sim3.rmse, g.gps_error_floor_m
+                joint, source = g.joint or JointScores(), "gps"
                 if g.drift is not None:
-                    drift_pct, ratio, source = g.drift.drift_pct_per_100m, g.drift.ratio_last_first, "gps"
+                    windowed, ratio = g.drift.drift_pct_per_100m, g.drift.ratio_last_first
                 elif g.note:
                     notes.append(f"scale drift: {g.note}")
             elif ground_truth is not None:
+                source = "ground_truth"
+                joint = joint_scale_scores(ground_truth.timestamps_s, ground_truth.positions, est_main)
                 d = evaluate_scale_drift(ground_truth, est_main, window_m, t_max_diff=t_max_diff)
-                drift_pct, ratio, source = d.drift_pct_per_100m, d.ratio_last_first, "ground_truth"
+                windowed, ratio = d.drift_pct_per_100m, d.ratio_last_first
         except TrajectoryError as exc:
             notes.append(f"scale drift: {exc}")
+        notes += list(joint.notes)
+        drift_pct = joint.drift.drift_pct_per_100m if joint.drift is not None else None
     return RunScore(
         tracking=trk,
         ate=ate,
@@ -432,4 +540,9 @@ def score_run(
         gps_ape_sim3_rmse=_finite_or_none(gps_rmse),
         gps_error_floor_m=floor,
         notes=tuple(notes),
+        scale_drift_ci95_pct_per_100m=joint.drift.ci95_pct_per_100m if joint.drift is not None else None,
+        scale_drift_method=joint.drift.method if joint.drift is not None else None,
+        scale_drift_windowed_pct_per_100m=_finite_or_none(windowed),
+        return_outbound_scale_ratio=joint.legs.ratio if joint.legs is not None else None,
+        return_outbound_scale_ratio_ci95=joint.legs.ci95 if joint.legs is not None else None,
     )

@@ -28,13 +28,31 @@ def _num(text: str) -> float:
     return float(text) if text and text.lower() != "nan" else math.nan
 
 
+def _csv_rows(path: Path) -> tuple[list[list[str]], list[int]]:
+    """The non-blank CSV rows of a text file and each one's 1-based line number (clean error for binary files)."""
+    if path.is_dir():
+        raise TrajectoryError("is a directory, not a GPS file", file=path, hint="pass the file (or --gps-format bag)")
+    rows: list[list[str]] = []
+    numbers: list[int] = []
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as f:
+            reader = csv.reader(f)
+            for row in reader:
+                if row and any(c.strip() for c in row):
+                    rows.append(row)
+                    numbers.append(reader.line_num)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise TrajectoryError(f"is not a CSV text file: {exc}", file=path,
+                              expected="a GPS CSV with a header row") from None
+    return rows, numbers
+
+
 def read_gps_csv(path: str | Path) -> GpsFixes:
     """Read our GPS CSV (see module docstring); validates the fixes."""
     path = Path(path)
     if not path.is_file():
         raise TrajectoryError("GPS file does not exist", file=path, hint="check the path")
-    with path.open(newline="", encoding="utf-8-sig") as f:
-        rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    rows, line_no = _csv_rows(path)
     if not rows:
         raise TrajectoryError("is empty", file=path, expected="header " + ",".join(GPS_CSV_HEADER))
     header = [h.strip() for h in rows[0]]
@@ -50,9 +68,9 @@ def read_gps_csv(path: str | Path) -> GpsFixes:
                 try:
                     data[k, j] = _num(row[c])
                 except ValueError:
-                    raise TrajectoryError(f"line {k + 2}: '{row[c]}' is not a number", file=path,
+                    raise TrajectoryError(f"line {line_no[k + 1]}: '{row[c]}' is not a number", file=path,
                                           field=GPS_CSV_HEADER[j]) from None
-    return GpsFixes(*data.T.copy()).validate(str(path))
+    return GpsFixes(*data.T.copy()).validate(str(path), lines=np.asarray(line_no[1:]))
 
 
 def write_gps_csv(path: str | Path, fixes: GpsFixes) -> None:
@@ -197,8 +215,7 @@ def read_navsat_csv(path: str | Path) -> GpsFixes:
     path = Path(path)
     if not path.is_file():
         raise TrajectoryError("GPS file does not exist", file=path, hint="check the path")
-    with path.open(newline="", encoding="utf-8-sig") as f:
-        rows = [r for r in csv.reader(f) if r and any(c.strip() for c in r)]
+    rows, line_no = _csv_rows(path)
     if len(rows) < 2:
         raise TrajectoryError("no GPS fixes", file=path, expected="a header row and one fix per line")
     header = rows[0]
@@ -221,7 +238,7 @@ def read_navsat_csv(path: str | Path) -> GpsFixes:
                 try:
                     data[k, j] = _num(row[j])
                 except ValueError:
-                    raise TrajectoryError(f"line {k + 2}: '{row[j]}' is not a number", file=path,
+                    raise TrajectoryError(f"line {line_no[k + 1]}: '{row[j]}' is not a number", file=path,
                                           field=header[j]) from None
     t = data[:, i_t]
     t = t * 1e-9 if np.nanmedian(np.abs(t)) > 1e14 else t
@@ -235,9 +252,15 @@ def read_navsat_csv(path: str | Path) -> GpsFixes:
     alt = data[:, i_alt] if i_alt is not None else np.full(n, np.nan)
     keep = np.isfinite(data[:, i_lat]) & np.isfinite(data[:, i_lon])
     if i_st is not None:
-        keep &= ~(data[:, i_st] < 0)
+        no_fix = data[:, i_st] < 0
+        if no_fix.any() and not (keep & ~no_fix).any():
+            raise TrajectoryError(
+                f"all {int(no_fix.sum())} fixes with a position have status < 0 (no fix) and were dropped for it, so "
+                "none remain", file=path, field=header[i_st], expected="at least one fix with status >= 0",
+                hint="the receiver never had a fix in this recording")
+        keep &= ~no_fix
     fixes = GpsFixes(t, data[:, i_lat], data[:, i_lon], alt, acc).subset(keep)
-    return fixes.validate(str(path))
+    return fixes.validate(str(path), lines=np.asarray(line_no[1:])[keep])
 
 
 # ---------------------------------------------------------------- ROS bags
@@ -255,6 +278,7 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
     if not path.exists():
         raise TrajectoryError("bag does not exist", file=path, hint="check the path")
     rows: list[tuple[float, float, float, float, float]] = []
+    n_no_fix = 0
     try:
         with AnyReader([path]) as reader:
             conns = [c for c in reader.connections if c.msgtype in ("sensor_msgs/msg/NavSatFix",
@@ -271,6 +295,7 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
             for conn, _t, raw in reader.messages(connections=conns):
                 msg = reader.deserialize(raw, conn.msgtype)
                 if msg.status.status < 0:
+                    n_no_fix += 1
                     continue
                 stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
                 cov = np.asarray(msg.position_covariance, dtype=np.float64)
@@ -281,6 +306,12 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
         raise
     except Exception as exc:  # rosbags raises its own hierarchy for corrupt or unsupported bags
         raise TrajectoryError(f"cannot read bag: {exc}", file=path) from exc
+    if not rows and n_no_fix:
+        raise TrajectoryError(f"all {n_no_fix} NavSatFix messages have status < 0 (no fix) and were dropped for it, "
+                              "so none remain", file=path, field="status.status",
+                              expected="at least one fix with status >= 0",
+                              hint="the receiver never had a fix in this recording" + ("" if topic else
+                                   "; or choose another topic with --topic"))
     if not rows:
         raise TrajectoryError("no NavSatFix message with a valid fix", file=path)
     arr = np.array(sorted(rows))
@@ -292,15 +323,25 @@ def read_gps(path: str | Path, fmt: str | None = None, *, topic: str | None = No
     path = Path(path)
     if fmt is None:
         fmt = _detect_gps_format(path)
-    if fmt == "csv":
-        return read_gps_csv(path)
-    if fmt == "navsat":
-        return read_navsat_csv(path)
-    if fmt == "nmea":
-        return read_nmea(path)
-    if fmt == "bag":
-        return read_bag_navsatfix(path, topic)
+    readers = {"csv": read_gps_csv, "navsat": read_navsat_csv, "nmea": read_nmea,
+               "bag": lambda p: read_bag_navsatfix(p, topic)}
+    if fmt in readers:
+        return check_track_moves(readers[fmt](path), path)
     raise TrajectoryError(f"unknown GPS format '{fmt}'", file=path, field="format", expected="csv, navsat, nmea, bag")
+
+
+def check_track_moves(fixes: GpsFixes, source: str | Path) -> GpsFixes:
+    """Refuse a track whose fixes all have the same latitude and longitude (a ground truth that never moves cannot
+    score anything; all zeros is what a logger writes without a fix); return the fixes."""
+    lat, lon = np.asarray(fixes.latitude_deg), np.asarray(fixes.longitude_deg)
+    if len(fixes) > 1 and np.all(lat == lat[0]) and np.all(lon == lon[0]):
+        zero = lat[0] == 0 and lon[0] == 0
+        raise TrajectoryError(
+            f"all {len(fixes)} fixes are at the same position (latitude {lat[0]:g}, longitude {lon[0]:g})",
+            file=source, field="latitude/longitude", expected="a GPS track that moves",
+            hint=("latitude 0, longitude 0 is what a receiver writes without a fix: " if zero else "")
+            + "check the file (or --topic) holds the recording's GPS track")
+    return fixes
 
 
 def _detect_gps_format(path: Path) -> str:
@@ -310,6 +351,9 @@ def _detect_gps_format(path: Path) -> str:
         raise TrajectoryError("GPS file does not exist", file=path, hint="check the path")
     with path.open(errors="replace") as f:
         head = f.read(4096)
+    if "\x00" in head or head.startswith(("\ufffdPNG", "\x89PNG")):
+        raise TrajectoryError("is a binary file, not GPS fixes", file=path,
+                              expected="our GPS CSV, a navsat CSV, NMEA text or a ROS bag (--gps-format bag)")
     if "$" in head and ("GGA" in head or "RMC" in head):
         return "nmea"
     first = head.splitlines()[0] if head else ""

@@ -58,14 +58,23 @@ def smoothed_path_distance(positions: np.ndarray, timestamps_s: np.ndarray, smoo
     t = np.asarray(timestamps_s, dtype=np.float64)
     if len(p) < 3 or smooth_s <= 0:
         return path_distance(p)
+    t_mean, p_mean = block_means(p, t, smooth_s)
+    if len(t_mean) < 2:
+        return path_distance(p)
+    return np.interp(t, t_mean, path_distance(p_mean))
+
+
+def block_means(positions: np.ndarray, timestamps_s: np.ndarray, smooth_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Mean time (K,) and mean position (K,m) of consecutive blocks of ``smooth_s`` seconds (empty blocks
+    skipped): a noisy track smoothed without shifting it in time."""
+    p = np.asarray(positions, dtype=np.float64)
+    t = np.asarray(timestamps_s, dtype=np.float64)
     block = np.floor((t - t[0]) / smooth_s).astype(np.int64)
     _, block = np.unique(block, return_inverse=True)
     count = np.bincount(block).astype(np.float64)
-    if len(count) < 2:
-        return path_distance(p)
     t_mean = np.bincount(block, weights=t) / count
     p_mean = np.column_stack([np.bincount(block, weights=p[:, k]) / count for k in range(p.shape[1])])
-    return np.interp(t, t_mean, path_distance(p_mean))
+    return t_mean, p_mean
 
 
 def window_scales(

@@ -1,0 +1,47 @@
+# The paper's study as one experiment (Garforth & Webb, ICRA 2019, Methods and Results): the five monocular
+# systems on the four synthetic forest sequences, ORB-SLAM2 and ORB-SLAM3 at 1000 and 3000 ORB features, the
+# others at their defaults, 5 repeats per arm: 7 arms x 4 datasets x 5 repeats = 140 runs.
+#
+#   harness sweep experiments/paper.yaml -j 2 && harness report runs/sweeps/paper
+#
+# The report adds the study section (harness.experiments.study): findings against the paper's claims, out/back
+# trajectories over GPS and ground truth (Fig. 2b), point clouds (Fig. 2c), scale drift with 95 % intervals, the
+# 1000-vs-3000 verdicts and the appearance statistics of the presets and a real EuRoC clip (Fig. 3 and 4).
+#
+# Needs the orbslam2, dso, lsd_slam and svo images (`harness build --system S --source PATH`; every system runs on
+# its default backend: docker for those four, local for orbslam3).
+#
+# Duration: an ESTIMATE, not a measurement of the whole study (see docs/experiments.md, "The paper's study").
+# Runs are paced at the camera rate, so a run lasts at least its sequence: 20 s for the three 300-frame sequences,
+# 432 s for synthetic_trail_long. Measured single orbslam3 runs here (2 shared cores, load average 13-17):
+# about 60-90 s each on synthetic_forest at 640x480 (against 22 s on a quiet machine). Per run, about 30 s on a quiet machine
+# (20 s paced + start, vocabulary load, scoring) for the short sequences and about 470 s for the long trail:
+# 105 x 30 s + 35 x 470 s = 19 600 s of runs, 2.7 h with -j 2 on a quiet 2-core machine, plus generating
+# synthetic_trail_long once (4320 frames, about 0.9 GB, several minutes) and its appearance statistics; two to
+# three times that on a shared machine.
+name: paper
+description: >
+  Garforth & Webb's comparison rerun on the synthetic forest: ORB-SLAM2, DSO, LSD-SLAM, SVO and ORB-SLAM3 on the
+  long out-and-back trail (canopy GPS), the forest, the calm forest and the trail; ORB-SLAM2 and ORB-SLAM3 with
+  1000 and 3000 ORB features. The paper found that only ORB-SLAM2 and DSO tracked the forest and that LSD-SLAM
+  and SVO failed to start.
+systems: [orbslam2, dso, lsd_slam, svo, orbslam3]
+datasets: [synthetic_trail_long, synthetic_forest, synthetic_forest_calm, synthetic_trail]
+system_grid:
+  orbslam2:
+    n_features: [1000, 3000]
+  orbslam3:
+    n_features: [1000, 3000]
+repeats: 5
+timeout_s: 1800  # the long trail plays 432 s in real time
+memory_limit_mb: 6144
+appearance: true
+lost_below: 0.5
+metrics: [tracked_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
+          scale_drift_pct_per_100m, return_outbound_scale_ratio, gps_ape_sim3_rmse, ms_per_frame_median]
+alpha: 0.05
+study:
+  compare: n_features
+  # Relative to this file: the EuRoC V1_01 clip beside the clone (skipped with a note in the report when absent).
+  appearance_datasets: [synthetic_trail_long, synthetic_forest, synthetic_forest_calm, synthetic_trail,
+                        ../../shared/data/euroc_v101_micro]

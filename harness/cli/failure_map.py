@@ -1,0 +1,110 @@
+"""``harness failure-map``: thin command over :func:`harness.experiments.failure_map.run_failure_map`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import typer
+
+if TYPE_CHECKING:
+    from harness.experiments.failure_map import FailureMapResult
+
+
+def _floats(text: str, option: str) -> list[float]:
+    from harness.errors import ConfigError
+
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        values = []
+    if not values:
+        raise ConfigError(f"'{text}' is not a comma-separated list of numbers", field=option, expected="e.g. 0,0.5,1")
+    return values
+
+
+def failure_map(
+    system: list[str] = typer.Option(..., "--system", "-s", help="System to map (repeatable)."),
+    out: Path | None = typer.Option(None, "--out", "-o", help="Output and sweep directory "
+                                    "(default: $HARNESS_RUNS/failure_map/PRESET)."),
+    preset: str = typer.Option("forest", "--preset", help="Synthetic preset giving everything but lighting and wind."),
+    lighting: str = typer.Option("0,0.25,0.5,0.75,1", "--lighting", help="Lighting-change values, comma-separated."),
+    wind: str = typer.Option("0,0.5,1", "--wind", help="Wind values, comma-separated."),
+    repeats: int = typer.Option(3, "--repeats", "-r", help="Runs of every system on every sequence."),
+    frames: int | None = typer.Option(None, "--frames", help="Frames per sequence [300]."),
+    size: str | None = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
+    fps: float | None = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
+    seed: int = typer.Option(0, "--seed", help="World seed (the same scene at every grid point)."),
+    backend: str = typer.Option("auto", "--backend", help="auto | local | docker."),
+    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes (0: in this process)."),
+    dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address tcp://HOST:PORT (instead of -j)."),
+    horizon: int = typer.Option(5, "--horizon", help="Loss model: a loss within this many frames."),
+    window: int = typer.Option(5, "--window", help="Loss model: statistics averaged over frames t-window..t."),
+    bootstrap: int = typer.Option(1000, "--bootstrap", help="Loss model: cluster-bootstrap resamples over runs."),
+    timeout: float = typer.Option(600.0, "--timeout", help="Wall-clock limit of one run, seconds."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
+) -> None:
+    """Map tracked fraction over the synthetic forest's lighting and wind, and rank the appearance statistics by
+    how well they predict the next loss of track."""
+    from rich.console import Console
+
+    from harness.cli.experiments import RunsRaised
+    from harness.cli.run import _StageBar
+    from harness.cli.synth import _parse_size
+    from harness.experiments.failure_map import parse_config, run_failure_map
+    from harness.settings import runs_root
+
+    config = parse_config({
+        "systems": system, "preset": preset, "lighting": _floats(lighting, "--lighting"),
+        "wind": _floats(wind, "--wind"), "repeats": repeats, "frames": frames,
+        "size": _parse_size(size) if size else None, "fps": fps, "seed": seed, "backend": backend,
+        "horizon": horizon, "window": window, "bootstrap": bootstrap, "timeout_s": timeout,
+    }, source="harness failure-map")
+    out_dir = out or runs_root() / "failure_map" / preset
+    if quiet:
+        result = run_failure_map(config, out_dir, workers=workers, scheduler=dask, progress=False)
+    else:
+        with _StageBar(Console(stderr=True)) as bar:  # one live display: stages, then the runs
+            result = run_failure_map(
+                config, out_dir, workers=workers, scheduler=dask, stage=bar.update,
+                progress=lambda event: bar.update("runs", event.finished, event.total),
+            )
+    _print(result)
+    if result.sweep.errors:
+        raise RunsRaised(f"{len(result.sweep.errors)} run(s) raised instead of finishing", file=result.out_dir)
+
+
+def _print(result: FailureMapResult) -> None:
+    from rich.table import Table
+
+    from harness.cli.experiments import _console
+
+    console = _console()
+    table = Table(title="median tracked fraction")
+    for col in ("system", "lighting", "wind", "runs", "tracked"):
+        table.add_column(col, justify="left" if col == "system" else "right")
+    for c in result.cells:
+        med = "–" if c.median is None else f"{c.median:.3f}"
+        table.add_row(c.system, f"{c.lighting:g}", f"{c.wind:g}", f"{len(c.tracked)}/{c.n_planned}", med)
+    console.print(table)
+    for system, model in result.loss_models.items():
+        if "effects" not in model:
+            console.print(f"{system}: no loss model ({model.get('error')})", highlight=False)
+            continue
+        ranked = ", ".join(f"{e['statistic']} {e['coef']:+.2f} [{e['ci_low']:+.2f}, {e['ci_high']:+.2f}]"
+                           for e in model["effects"])  # fmt: skip
+        console.print(f"{system} loss model ({model['n_events']} losses, {model['n_runs']} runs): {ranked}",
+                      highlight=False)  # fmt: skip
+    s = result.sweep
+    for key, message in s.errors:
+        console.print(f"[red]run {key} raised:[/red] {message}", highlight=False)
+    counts = ", ".join(f"{k} {v}" for k, v in sorted(s.counts.items())) or "none"
+    console.print(f"failure map: {s.planned} planned, {s.skipped} already finished, {s.executed} run ({counts})",
+                  highlight=False)  # fmt: skip
+    console.print(f"report: {result.html} and {result.markdown}; grid {result.json_path}; "
+                  f"loss model {result.loss_model_path}", highlight=False, soft_wrap=True)
+
+
+def register(app: typer.Typer) -> None:
+    """Add this area's command to the root app."""
+    app.command("failure-map")(failure_map)

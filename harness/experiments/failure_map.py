@@ -1,0 +1,419 @@
+"""``harness failure-map``: tracked fraction over the synthetic forest's lighting-change and wind controls.
+
+For every grid point (``lighting`` x ``wind`` of :class:`harness.synth.presets.SynthParams`, the rest from a
+preset) the sequence is generated once into ``data_root()/failure_map/<preset>_lighting<L>_wind<W>_<digest>``
+(digest: the full generator parameters and the generator version, so other frames, sizes or a new generator get
+their own directory and their own run keys), its appearance statistics are computed once (the per-frame
+convention the runs join into frames.csv: every frame, no skip; harness.appearance's cache), and every system
+runs on it ``repeats`` times through :func:`harness.experiments.sweep.run_sweep` with the output directory as the
+sweep directory: resumable (finished keys are skipped), on a local process pool or a Dask cluster, every run a row
+of ``OUT/runs.sqlite``. Then the grid is summarised (``failure_map.json``), the per-frame loss model is fitted per
+system (``loss_model.json``, :mod:`harness.experiments.loss_model`) and the figures and documents are written
+(:mod:`harness.experiments.failure_plots`, :mod:`harness.experiments.failure_report`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from harness.errors import ExperimentError, validated
+from harness.experiments import loss_model as lm
+from harness.experiments.sweep import RETRYABLE_STATUSES, ProgressFn, SweepResult, run_sweep
+from harness.synth.presets import SynthParams
+
+log = logging.getLogger(__name__)
+
+EXPERIMENT_NAME = "failure_map"
+GRID_DIR = "failure_map"  # under the data root
+JSON_FILE = "failure_map.json"
+LOSS_MODEL_FILE = "loss_model.json"
+#: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames).
+SEQUENCE_STATS: tuple[str, ...] = ("luminance_change", "kl_divergence", "laplacian_var")
+
+#: ``stage(description, done, total)``: the progress of generation, appearance and vocabulary (as
+#: harness.vocab.default_vocabulary reports it; the CLI draws it with its stage bar).
+StageFn = Callable[[str, int, int], None]
+
+
+class FailureMapConfig(BaseModel):
+    """What ``harness failure-map`` maps: systems, the preset, the lighting x wind grid, repeats, run limits, and
+    the per-frame loss model's horizon and window (frames)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    systems: list[str] = Field(..., min_length=1, description="Registered system names.")
+    preset: str = Field("forest", description="Synthetic preset giving every parameter but lighting and wind.")
+    lighting: list[float] = Field([0.0, 0.25, 0.5, 0.75, 1.0], min_length=1, description="Lighting-change values, 0..1.")
+    wind: list[float] = Field([0.0, 0.5, 1.0], min_length=1, description="Wind values, 0..1.")
+    repeats: int = Field(3, ge=1, le=1000, description="Runs of every system on every sequence.")
+    frames: int | None = Field(None, ge=10, description="Frames per sequence (default: the generator's 300).")
+    size: tuple[int, int] | None = Field(None, description="Image size (width, height) in pixels (default 640x480).")
+    fps: float | None = Field(None, gt=0, description="Frame rate, Hz (default 15).")
+    seed: int = Field(0, ge=0, description="World seed: the same scene and path at every grid point.")
+    backend: Literal["auto", "local", "docker"] = Field(
+        "auto", description="auto: local when every system runs locally here, else docker."
+    )
+    params: dict[str, Any] = Field(default_factory=dict, description="System parameters common to every run.")
+    timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
+    memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
+    lost_below: float = Field(0.5, ge=0, le=1, description="Run status 'lost' below this tracked fraction.")
+    horizon: int = Field(lm.DEFAULT_HORIZON, ge=1, description="Loss model: a loss within this many frames.")
+    window: int = Field(lm.DEFAULT_WINDOW, ge=0, description="Loss model: statistics averaged over t-window..t.")
+    ridge: float = Field(lm.DEFAULT_RIDGE, ge=0, description="Loss model: ridge penalty on the coefficients.")
+    bootstrap: int = Field(lm.DEFAULT_BOOTSTRAP, ge=0, le=100000, description="Loss model: cluster resamples.")
+
+    @field_validator("lighting", "wind")
+    @classmethod
+    def _unit_values(cls, value: list[float]) -> list[float]:
+        bad = [v for v in value if not 0.0 <= v <= 1.0]
+        if bad:
+            raise ValueError(f"values must be in 0..1, got {bad}")
+        if len(set(value)) != len(value):
+            raise ValueError(f"duplicate values in {value}")
+        return [float(v) for v in value]
+
+    @field_validator("systems")
+    @classmethod
+    def _unique(cls, value: list[str]) -> list[str]:
+        if len(set(value)) != len(value):
+            raise ValueError(f"duplicate systems in {value}")
+        return value
+
+
+def parse_config(data: dict[str, Any], source: str | Path | None = None) -> FailureMapConfig:
+    """Validate a mapping into :class:`FailureMapConfig` (ConfigError naming the field)."""
+    return validated(FailureMapConfig, data, file=source)
+
+
+@dataclass(frozen=True)
+class GridPoint:
+    """One synthetic sequence of the grid and where it lives."""
+
+    lighting: float
+    wind: float
+    params: SynthParams
+    path: Path
+
+    @property
+    def name(self) -> str:
+        return self.path.name
+
+
+@dataclass
+class SequenceSummary:
+    """A grid sequence with the median (and quartiles) of every appearance statistic over its frames."""
+
+    name: str
+    lighting: float
+    wind: float
+    path: str
+    n_frames: int
+    statistics: dict[str, dict[str, float | int | None]]
+
+    def median(self, stat: str) -> float:
+        v = self.statistics.get(stat, {}).get("median")
+        return float(v) if v is not None else math.nan
+
+
+@dataclass
+class RunSummary:
+    """One planned run of the map: where it stands and what it measured."""
+
+    system: str
+    lighting: float
+    wind: float
+    sequence: str
+    repeat: int
+    key: str
+    status: str | None  # None while not finished
+    tracked_fraction: float | None
+    run_dir: str | None
+
+
+@dataclass
+class Cell:
+    """One (system, lighting, wind) cell: tracked fractions over the usable repeats (infrastructure failures,
+    i.e. crashed/timeout/oom/bad_output, are counted but not in the median)."""
+
+    system: str
+    lighting: float
+    wind: float
+    sequence: str
+    n_planned: int
+    n_finished: int
+    statuses: dict[str, int]
+    tracked: list[float]
+    median: float | None
+    q1: float | None
+    q3: float | None
+
+
+@dataclass
+class FailureMapResult:
+    out_dir: Path
+    sweep: SweepResult
+    sequences: list[SequenceSummary]
+    runs: list[RunSummary]
+    cells: list[Cell]
+    loss_models: dict[str, dict[str, Any]]
+    json_path: Path
+    loss_model_path: Path
+    html: Path
+    markdown: Path
+    figures: list[Path] = field(default_factory=list)
+
+
+# -- grid ----------------------------------------------------------------------------------------------------
+
+
+def grid_points(config: FailureMapConfig, root: Path | None = None) -> list[GridPoint]:
+    """Every (lighting, wind) of the config, lighting outermost, with its generator parameters and directory."""
+    from harness.settings import data_root
+    from harness.synth.generate import GENERATOR_VERSION
+    from harness.synth.presets import make_params
+
+    base = Path(root) if root is not None else data_root() / GRID_DIR
+    camera = {"width": config.size[0], "height": config.size[1]} if config.size else None
+    points = []
+    for lighting in config.lighting:
+        for wind in config.wind:
+            params = make_params(config.preset, lighting=lighting, wind=wind, frames=config.frames, fps=config.fps,
+                                 seed=config.seed, camera=camera)  # fmt: skip
+            blob = json.dumps({"params": params.model_dump(mode="json"), "generator": GENERATOR_VERSION},
+                              sort_keys=True)  # fmt: skip
+            digest = hashlib.sha256(blob.encode()).hexdigest()[:10]
+            name = f"{config.preset}_lighting{lighting:g}_wind{wind:g}_{digest}"
+            points.append(GridPoint(lighting, wind, params, base / name))
+    return points
+
+
+def prepare_sequences(
+    points: list[GridPoint], stage: StageFn | None = None, workers: int | None = None
+) -> list[SequenceSummary]:
+    """Generate every sequence not yet in place (harness.synth's cached, atomic generation) and compute its
+    appearance statistics once (harness.appearance's cache, the settings the runs join: every frame, no skip)."""
+    from harness.appearance import AppearanceSettings, cached_statistics
+    from harness.appearance.table import summarise
+    from harness.datasets import open_sequence
+    from harness.synth.catalog import ensure_generated
+
+    settings = AppearanceSettings(fps=None, skip=0)
+    out = []
+    for point in points:
+        label = f"generate {point.name}"
+        gen_progress: Any = (lambda done, total, label=label: stage(label, done, total)) if stage else False
+        ensure_generated(point.params, point.path, progress=gen_progress, workers=workers)
+        seq = open_sequence(str(point.path))
+        label = f"appearance {point.name}"
+        app_progress = (lambda done, total, label=label: stage(label, done, total)) if stage else None
+        table = cached_statistics(seq, settings, progress=app_progress)
+        out.append(SequenceSummary(point.name, point.lighting, point.wind, str(point.path), len(seq),
+                                   summarise(table)))  # fmt: skip
+    return out
+
+
+def choose_backend(config: FailureMapConfig) -> str:
+    """The backend of every run: the config's, or for ``auto`` local when every system runs locally here, else
+    docker. ExperimentError naming the system when a system cannot run on it."""
+    from runners.registry import get_runner
+
+    runners = {name: get_runner(name) for name in config.systems}
+    backend = config.backend
+    if backend == "auto":
+        backend = "local" if all(r.unavailable_reason("local") is None for r in runners.values()) else "docker"
+    for name, runner in runners.items():
+        reason = runner.unavailable_reason(backend)
+        if reason:
+            raise ExperimentError(f"{name} cannot run on the {backend} backend: {reason}", field="systems",
+                                  hint="choose another --backend or leave the system out")
+    return backend
+
+
+def _warm_vocabulary(config: FailureMapConfig, stage: StageFn | None) -> None:
+    """Build the default ORB vocabulary once, here, before parallel runs would each wait for it."""
+    from runners.registry import get_runner
+
+    needs = [s for s in config.systems if "vocab" in get_runner(s).Params.model_fields]
+    if needs and config.params.get("vocab") is None:
+        from harness.vocab import default_vocabulary
+
+        default_vocabulary(progress=stage)
+
+
+def experiment_for(config: FailureMapConfig, points: list[GridPoint], backend: str) -> Any:
+    """The sweep experiment of the map: every system on every grid sequence, ``repeats`` times."""
+    from harness.experiments.config import parse_experiment
+
+    return parse_experiment(
+        {
+            "name": EXPERIMENT_NAME,
+            "description": f"failure map: {', '.join(config.systems)} on preset {config.preset} over lighting "
+                           f"{config.lighting} x wind {config.wind}",
+            "systems": list(config.systems),
+            "datasets": [str(p.path) for p in points],
+            "params": dict(config.params),
+            "repeats": config.repeats,
+            "timeout_s": config.timeout_s,
+            "memory_limit_mb": config.memory_limit_mb,
+            "backend": backend,
+            "appearance": True,
+            "lost_below": config.lost_below,
+        },
+        source="failure-map",
+    )
+
+
+def run_failure_map(
+    config: FailureMapConfig,
+    out_dir: str | Path,
+    *,
+    workers: int = 1,
+    scheduler: Any | None = None,
+    progress: bool | ProgressFn = False,
+    stage: StageFn | None = None,
+    data_root: Path | None = None,
+    gen_workers: int | None = None,
+) -> FailureMapResult:
+    """Generate the grid, run every system x sequence x repeat not yet in ``out_dir`` (the sweep directory), and
+    write ``failure_map.json``, ``loss_model.json``, ``failure_map.html``/``.md`` and ``figures/*.png`` there.
+
+    ``workers``/``scheduler``/``progress`` are those of :func:`run_sweep`; ``stage`` receives the progress of
+    generation, appearance statistics and the vocabulary; ``data_root`` overrides where the sequences are kept
+    (default ``harness.settings.data_root()/failure_map``)."""
+    out = Path(out_dir).resolve()
+    backend = choose_backend(config)
+    points = grid_points(config, data_root)
+    sequences = prepare_sequences(points, stage, gen_workers)
+    _warm_vocabulary(config, stage)
+    experiment = experiment_for(config, points, backend)
+    sweep = run_sweep(experiment, out, workers=workers, scheduler=scheduler, progress=progress)
+    return write_failure_map(config, out, points, sequences, sweep)
+
+
+def write_failure_map(
+    config: FailureMapConfig, out: Path, points: list[GridPoint], sequences: list[SequenceSummary],
+    sweep: SweepResult,
+) -> FailureMapResult:
+    """Read the sweep back, summarise the grid, fit the loss models and write every output file."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.experiments import failure_plots, failure_report
+    from harness.experiments.sweepdir import atomic_write_text
+
+    runs = collect_runs(out, points)
+    cells = grid_cells(config, points, runs)
+    models = fit_loss_models(config, runs)
+    fig_dir = out / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    figures = failure_plots.draw_all(config, sequences, runs, cells, models, fig_dir)
+    data = {
+        "config": config.model_dump(mode="json"),
+        "sweep_dir": str(out),
+        "sequences": [asdict(s) for s in sequences],
+        "cells": [asdict(c) for c in cells],
+        "runs": [asdict(r) for r in runs],
+        "sweep": {"planned": sweep.planned, "skipped": sweep.skipped, "executed": sweep.executed,
+                  "counts": sweep.counts, "errors": [list(e) for e in sweep.errors]},
+    }
+    json_path, model_path = out / JSON_FILE, out / LOSS_MODEL_FILE
+    atomic_write_text(json_path, json.dumps(json_safe(data), indent=1) + "\n")
+    atomic_write_text(model_path, json.dumps(json_safe(models), indent=1) + "\n")
+    md, html = failure_report.write_documents(out, config, sequences, cells, runs, models, figures)
+    return FailureMapResult(out, sweep, sequences, runs, cells, models, json_path, model_path, html, md, figures)
+
+
+# -- results -------------------------------------------------------------------------------------------------
+
+
+def collect_runs(sweep_dir: Path, points: list[GridPoint]) -> list[RunSummary]:
+    """Every planned run of the sweep directory on one of ``points``, with its record when finished."""
+    from harness.experiments.sweepdir import load_sweep_runs
+
+    by_name = {p.name: p for p in points}
+    out = []
+    for run in load_sweep_runs(sweep_dir):
+        point = by_name.get(Path(run.plan.dataset).name)
+        if point is None:
+            continue
+        rec = run.record
+        status = None if rec is None else str(getattr(rec.status, "value", rec.status))
+        tracked = None if rec is None else rec.metrics.get("tracked_fraction")
+        out.append(RunSummary(
+            system=run.plan.system, lighting=point.lighting, wind=point.wind, sequence=point.name,
+            repeat=run.plan.repeat, key=run.plan.key, status=status,
+            tracked_fraction=float(tracked) if tracked is not None else None,
+            run_dir=str(rec.run_dir) if rec is not None else None,
+        ))
+    return out
+
+
+def usable(run: RunSummary) -> bool:
+    """A finished run whose outcome is the system's (not an infrastructure failure)."""
+    return run.status is not None and run.status not in RETRYABLE_STATUSES
+
+
+def grid_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[RunSummary]) -> list[Cell]:
+    """One cell per system and grid point: median [q1, q3] of the usable runs' tracked fractions."""
+    cells = []
+    for system in config.systems:
+        for point in points:
+            mine = [r for r in runs if r.system == system and r.sequence == point.name]
+            statuses: dict[str, int] = {}
+            for r in mine:
+                if r.status is not None:
+                    statuses[r.status] = statuses.get(r.status, 0) + 1
+            tracked = [r.tracked_fraction for r in mine if usable(r) and r.tracked_fraction is not None]
+            if tracked:
+                q1, med, q3 = (float(v) for v in np.percentile(tracked, [25, 50, 75]))
+            else:
+                q1 = med = q3 = None
+            cells.append(Cell(system, point.lighting, point.wind, point.name, len(mine),
+                              sum(r.status is not None for r in mine), statuses, tracked, med, q1, q3))  # fmt: skip
+    return cells
+
+
+def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
+    """Per system, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
+    out: dict[str, dict[str, Any]] = {}
+    for system in config.systems:
+        tables = []
+        for r in runs:
+            if r.system != system or not usable(r) or r.run_dir is None:
+                continue
+            try:
+                tables.append(lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name))
+            except ExperimentError as exc:
+                log.warning("run %s left out of the loss model: %s", r.run_dir, exc)
+        try:
+            model = lm.loss_model_from_runs(tables, horizon=config.horizon, window=config.window,
+                                            ridge=config.ridge, n_bootstrap=config.bootstrap)  # fmt: skip
+            out[system] = model.to_dict()
+        except ExperimentError as exc:
+            out[system] = {"error": exc.message, "n_runs": len(tables)}
+    return out
+
+
+def json_safe(o: Any) -> Any:
+    """``o`` with paths as strings, numpy scalars as Python numbers and NaN/inf as None (strict JSON)."""
+    if isinstance(o, dict):
+        return {str(k): json_safe(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [json_safe(v) for v in o]
+    if isinstance(o, np.generic):
+        o = o.item()
+    if isinstance(o, float):
+        return o if math.isfinite(o) else None
+    if isinstance(o, Path):
+        return str(o)
+    return o

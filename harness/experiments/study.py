@@ -1,0 +1,624 @@
+"""The paper-study section of ``harness report``: the sweep read as Garforth & Webb's study (ICRA 2019).
+
+Written for a sweep whose experiment has a ``study:`` block (:class:`harness.experiments.config.StudyConfig`):
+
+- **findings**: per system x dataset (arms pooled), how many repeats initialised (at least one tracked frame) and
+  tracked (status ok), the status counts, the median tracked fraction and median Sim(3) ATE (m), beside the
+  paper's claim for that system (only ORB-SLAM2 and DSO tracked the forest; LSD-SLAM and SVO failed to start)
+  and whether the runs agree with it (judged on runs with a system outcome: ok, lost, not_initialised; runs that
+  crashed, timed out, ran out of memory or wrote bad output say nothing about the system);
+- **out/back trajectories** (the paper's Fig. 2b): per dataset one panel per system, ground truth and GPS with
+  every run's tracked segments, each Sim(3)-aligned on its own onto the reference
+  (:func:`harness.traj.tracking.segmented_ate`), coloured by leg: outbound before the reference's turning point
+  (:func:`harness.traj.out_and_back.find_turn`), return after it, on the ground plane (x east, y north);
+- **point clouds** (Fig. 2c): per dataset and system the ``points.ply`` of the run with most tracked frames, moved
+  by the Sim(3) of the map segment the points belong to, top-down over the ground truth;
+- **scale drift** per run with its 95 % interval (``scale_drift_pct_per_100m``, ``scale_drift_ci95_pct_per_100m``)
+  and the return/outbound scale ratio; a metric the runs did not report is "n/a";
+- **feature-count verdicts**: per system and dataset, the two values of ``study.compare`` (e.g. n_features 1000
+  and 3000): Fisher's exact test on the status-ok counts and the Mann-Whitney U test on tracked fraction
+  (:mod:`harness.experiments.stats`), "significant" only at p < alpha;
+- **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
+  over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
+  the appearance cache; a dataset path that does not exist is skipped with a note.
+
+Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the numbers to ``OUT/study.json``.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.errors import HarnessError
+from harness.experiments.config import Experiment, StudyConfig
+from harness.experiments.report import _fmt, _Section, _slug, _table
+from harness.experiments.sweepdir import SweepRun
+from harness.traj.trajectory import Trajectory
+
+log = logging.getLogger(__name__)
+
+#: Statuses that are outcomes of the system (the others are infrastructure failures).
+OUTCOMES = ("ok", "lost", "not_initialised")
+#: The paper's finding per system: (expected outcome, the paper's words). "tracks", "fails" or None (not tested).
+PAPER_CLAIMS: dict[str, tuple[str | None, str]] = {
+    "orbslam2": ("tracks", "tracked the forest (SFU Forest, with 3000 features)"),
+    "dso": ("tracks", "tracked the forest (SFU Forest)"),
+    "lsd_slam": ("fails", "failed to start tracking on every forest video"),
+    "svo": ("fails", "failed to start tracking on every forest video"),
+    "orbslam3": (None, "not in the paper (2019)"),
+}
+MAX_CLOUD_POINTS = 20000
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One system on one dataset, its arms pooled: counts over the finished repeats, medians over those that
+    reported the metric (tracked fraction 0..1, ATE in metres)."""
+
+    system: str
+    dataset: str
+    n_runs: int
+    n_initialised: int
+    n_ok: int
+    status_counts: dict[str, int]
+    median_tracked_fraction: float
+    median_ate_sim3_rmse: float
+    n_ate: int
+    claim: str
+    agreement: str
+
+
+@dataclass(frozen=True)
+class FeatureVerdict:
+    """Arm B (the larger value of ``param``) against arm A on one system and dataset."""
+
+    system: str
+    dataset: str
+    param: str
+    value_a: Any
+    value_b: Any
+    ok_a: int
+    n_a: int
+    ok_b: int
+    n_b: int
+    fisher_p: float
+    fisher_verdict: str
+    median_tracked_a: float
+    median_tracked_b: float
+    mannwhitney_p: float
+    mannwhitney_verdict: str
+
+
+@dataclass(frozen=True)
+class DriftRow:
+    """Scale drift of one run (% per 100 m, with its 95 % interval) and its return/outbound scale ratio."""
+
+    arm_id: str
+    repeat: int
+    status: str
+    drift_pct_per_100m: float
+    drift_ci95: tuple[float, float] | None
+    method: str | None
+    return_outbound_ratio: float
+    ratio_ci95: tuple[float, float] | None
+
+
+@dataclass
+class StudyResult:
+    """Everything the study section computed (also written to ``study.json``)."""
+
+    findings: list[Finding] = field(default_factory=list)
+    verdicts: list[FeatureVerdict] = field(default_factory=list)
+    drift: list[DriftRow] = field(default_factory=list)
+    appearance_datasets: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    sections: list[_Section] = field(default_factory=list)
+    json_path: Path | None = None
+
+
+# -- numbers -------------------------------------------------------------------------------------------------
+
+
+def _status(run: SweepRun) -> str:
+    return str(getattr(run.record.status, "value", run.record.status))
+
+
+def _metric(run: SweepRun, name: str) -> float:
+    value = run.record.metrics.get(name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return math.nan
+    return float(value)
+
+
+def _interval(value: object) -> tuple[float, float] | None:
+    if isinstance(value, (list, tuple)) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value):
+        return float(value[0]), float(value[1])
+    return None
+
+
+def _median(values: Sequence[float]) -> tuple[float, int]:
+    finite = [v for v in values if math.isfinite(v)]
+    return (float(np.median(finite)) if finite else math.nan), len(finite)
+
+
+def dataset_name(dataset: str) -> str:
+    return Path(dataset).name
+
+
+def initialised(run: SweepRun) -> bool:
+    """The system produced at least one tracked pose."""
+    n = _metric(run, "n_tracked")
+    return math.isfinite(n) and n > 0
+
+
+def agreement(claim: str | None, statuses: Sequence[str]) -> str:
+    """Whether the runs' outcomes agree with the paper's claim: "tracks" agrees when at least half of the runs
+    with a system outcome are ok, "fails" when none is; "n/a" without a claim or without a system outcome."""
+    outcomes = [s for s in statuses if s in OUTCOMES]
+    if claim is None:
+        return "n/a (no claim)"
+    if not outcomes:
+        return "n/a (no run with a system outcome)"
+    n_ok = sum(1 for s in outcomes if s == "ok")
+    if claim == "tracks":
+        return "agrees" if 2 * n_ok >= len(outcomes) else "differs"
+    return "agrees" if n_ok == 0 else "differs"
+
+
+def findings(runs: Sequence[SweepRun]) -> list[Finding]:
+    """One :class:`Finding` per system x dataset of the finished runs, in plan order."""
+    groups: dict[tuple[str, str], list[SweepRun]] = {}
+    for r in runs:
+        if r.record is not None:
+            groups.setdefault((r.plan.system, r.plan.dataset), []).append(r)
+    out = []
+    for (system, dataset), group in groups.items():
+        statuses = [_status(r) for r in group]
+        counts: dict[str, int] = {}
+        for s in statuses:
+            counts[s] = counts.get(s, 0) + 1
+        tracked, _ = _median([_metric(r, "tracked_fraction") for r in group])
+        ate, n_ate = _median([_metric(r, "ate_sim3_rmse") for r in group])
+        kind, words = PAPER_CLAIMS.get(system, (None, "not in the paper"))
+        out.append(Finding(
+            system=system, dataset=dataset_name(dataset), n_runs=len(group),
+            n_initialised=sum(1 for r in group if initialised(r)), n_ok=counts.get("ok", 0),
+            status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
+            median_ate_sim3_rmse=ate, n_ate=n_ate, claim=words, agreement=agreement(kind, statuses),
+        ))
+    return out
+
+
+def feature_verdict(
+    ok_a: int, n_a: int, ok_b: int, n_b: int, tracked_a: Sequence[float] = (), tracked_b: Sequence[float] = (),
+    *, alpha: float = 0.05, system: str = "", dataset: str = "", param: str = "", value_a: Any = None,
+    value_b: Any = None,
+) -> FeatureVerdict:
+    """Fisher's exact test (two-sided) on ok_a of n_a against ok_b of n_b, and the Mann-Whitney U test on the
+    tracked fractions; each verdict "significant" only at p < alpha."""
+    from harness.experiments.stats import compare_samples, compare_success, significance
+
+    success = compare_success([True] * ok_a + [False] * (n_a - ok_a), [True] * ok_b + [False] * (n_b - ok_b),
+                              alpha=alpha)
+    mw = compare_samples(list(tracked_a), list(tracked_b), metric="tracked_fraction", alpha=alpha)
+    return FeatureVerdict(
+        system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
+        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b,
+        fisher_p=success.p_value, fisher_verdict=significance(success.p_value, alpha),
+        median_tracked_a=mw.median_a, median_tracked_b=mw.median_b,
+        mannwhitney_p=mw.p_value, mannwhitney_verdict=significance(mw.p_value, alpha),
+    )
+
+
+def feature_verdicts(runs: Sequence[SweepRun], param: str | None, alpha: float) -> list[FeatureVerdict]:
+    """Per system and dataset whose arms differ only in ``param`` with exactly two values: the smaller value (A)
+    against the larger (B)."""
+    if not param:
+        return []
+    arms: dict[tuple[str, str], dict[Any, list[SweepRun]]] = {}
+    for r in runs:
+        if r.record is None or param not in r.plan.varied or param not in r.plan.params:
+            continue
+        arms.setdefault((r.plan.system, r.plan.dataset), {}).setdefault(r.plan.params[param], []).append(r)
+    out = []
+    for (system, dataset), by_value in arms.items():
+        if len(by_value) != 2:
+            continue
+        (va, ra), (vb, rb) = sorted(by_value.items(), key=lambda kv: kv[0])
+        out.append(feature_verdict(
+            sum(_status(r) == "ok" for r in ra), len(ra), sum(_status(r) == "ok" for r in rb), len(rb),
+            [_metric(r, "tracked_fraction") for r in ra], [_metric(r, "tracked_fraction") for r in rb],
+            alpha=alpha, system=system, dataset=dataset_name(dataset), param=param, value_a=va, value_b=vb,
+        ))
+    return out
+
+
+def drift_rows(runs: Sequence[SweepRun]) -> list[DriftRow]:
+    """Every finished run's scale drift and return/outbound ratio (NaN where not reported)."""
+    return [
+        DriftRow(
+            arm_id=r.plan.arm_id, repeat=r.plan.repeat, status=_status(r),
+            drift_pct_per_100m=_metric(r, "scale_drift_pct_per_100m"),
+            drift_ci95=_interval(r.record.metrics.get("scale_drift_ci95_pct_per_100m")),
+            method=r.record.metrics.get("scale_drift_method"),
+            return_outbound_ratio=_metric(r, "return_outbound_scale_ratio"),
+            ratio_ci95=_interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")),
+        )
+        for r in runs if r.record is not None
+    ]
+
+
+# -- geometry ------------------------------------------------------------------------------------------------
+
+
+@dataclass
+class RunGeometry:
+    """One run in the reference frame: aligned tracked segments (timestamps s, positions (M,3) m) and the Sim(3)
+    of every aligned segment id."""
+
+    run: SweepRun
+    segments: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    alignments: dict[int, Any] = field(default_factory=dict)
+    segment_sizes: dict[int, int] = field(default_factory=dict)
+    n_tracked: int = 0
+    note: str = ""
+
+
+@dataclass
+class DatasetReference:
+    """Ground truth (or GPS when there is none) of a dataset, the GPS track in its frame, and the turn time."""
+
+    reference: Trajectory | None
+    kind: str
+    gps_xyz: np.ndarray | None
+    turn_s: float | None
+    turn_note: str
+
+
+def dataset_reference(dataset: str) -> DatasetReference:
+    """The run code's reference of ``dataset`` (:func:`harness.experiments.plots.load_reference`), its GPS fixes in
+    the reference frame (both east-north-up: shifted by their median offset to the ground truth) and the turning
+    point of an out-and-back reference."""
+    from harness.experiments import plots
+    from harness.traj.gps import to_enu
+    from harness.traj.out_and_back import find_turn
+
+    reference, kind = plots.load_reference(dataset)
+    gps_xyz = None
+    seq = plots._open(dataset)
+    if seq.gps is not None and len(seq.gps):
+        enu, _ = to_enu(seq.gps)
+        if kind == "ground truth":
+            t = seq.gps.timestamps_s
+            inside = (t >= reference.timestamps_s[0]) & (t <= reference.timestamps_s[-1])
+            if inside.sum() >= 1:
+                truth = np.column_stack([np.interp(t[inside], reference.timestamps_s, reference.positions[:, k])
+                                         for k in range(3)])
+                enu = enu + np.median(truth - enu[inside], axis=0)
+        gps_xyz = enu
+    turn_s, note = None, "not out-and-back (no turning point found)"
+    if reference is not None and len(reference) >= 2:
+        turn = find_turn(reference.timestamps_s, reference.positions)
+        if turn is not None:
+            turn_s, note = turn.time_s, f"turn at {turn.time_s:.1f} s, {turn.radius_m:.0f} m from the start"
+        elif (short := farthest_interior_point(reference.timestamps_s, reference.positions)) is not None:
+            turn_s, note = short, f"turn at {short:.1f} s (farthest point from the start)"
+    return DatasetReference(reference, kind, gps_xyz, turn_s, note)
+
+
+def farthest_interior_point(timestamps_s: np.ndarray, positions: np.ndarray) -> float | None:
+    """Time (s) of the point farthest (horizontally) from the start when it lies inside the path, each side
+    holding at least ``MIN_LEG_FRACTION`` of the path length: the turn of an out-and-back track too short for
+    :func:`harness.traj.out_and_back.find_turn` (which wants 10 m); None for a one-way track."""
+    from harness.traj.out_and_back import MIN_LEG_FRACTION
+    from harness.traj.scale_drift import path_distance
+
+    xy = np.asarray(positions, dtype=np.float64)[:, :2]
+    if len(xy) < 3:
+        return None
+    dist = path_distance(xy)
+    k = int(np.argmax(np.linalg.norm(xy - xy[0], axis=1)))
+    if dist[-1] <= 0 or not (MIN_LEG_FRACTION <= dist[k] / dist[-1] <= 1.0 - MIN_LEG_FRACTION):
+        return None
+    return float(np.asarray(timestamps_s, dtype=np.float64)[k])
+
+
+def run_geometry(run: SweepRun, reference: Trajectory | None) -> RunGeometry:
+    """The run's frames.csv + trajectory.tum, each tracked segment Sim(3)-aligned on its own onto ``reference``."""
+    from harness.experiments import plots
+    from harness.traj.tracking import segmented_ate
+
+    geo = RunGeometry(run)
+    try:
+        frames = plots.read_run_frames(Path(run.record.run_dir))
+    except HarnessError as exc:
+        geo.note = f"{run.plan.arm_id} #{run.plan.repeat}: {exc.message}"
+        return geo
+    t = frames.table
+    valid = t.valid
+    geo.n_tracked = int(valid.sum())
+    if reference is None or not valid.any():
+        return geo
+    try:
+        res = segmented_ate(reference, t.timestamps_s, t.positions, t.quat_xyzw, t.segment, valid, len(t),
+                            t_max_diff=0.02)
+    except HarnessError as exc:
+        geo.note = f"{run.plan.arm_id} #{run.plan.repeat}: {exc.message}"
+        return geo
+    seg_ids = np.asarray(t.segment)
+    for seg in res.segments:
+        if seg.alignment is None:
+            continue
+        mask = valid & (seg_ids == seg.segment)
+        geo.alignments[seg.segment] = seg.alignment
+        geo.segment_sizes[seg.segment] = int(mask.sum())
+        geo.segments.append((t.timestamps_s[mask], seg.alignment.apply_points(t.positions[mask])))
+    return geo
+
+
+def aligned_points(geo: RunGeometry) -> np.ndarray | None:
+    """The run's points.ply in the reference frame: moved by the Sim(3) of the map segment the points belong to
+    (``points_segment`` reported by the driver, else the largest aligned segment); None without points or
+    alignment."""
+    from runners.ply import read_ply
+
+    path = Path(geo.run.record.run_dir) / "points.ply"
+    if not path.is_file() or not geo.alignments:
+        return None
+    timing = (geo.run.record.metrics.get("system") or {}).get("driver_timing") or {}
+    seg = timing.get("points_segment")
+    if not isinstance(seg, int) or seg not in geo.alignments:
+        seg = max(geo.segment_sizes, key=geo.segment_sizes.get)
+    try:
+        points, _ = read_ply(path)
+    except HarnessError as exc:
+        log.info("unreadable points of %s: %s", path, exc)
+        return None
+    points = points[np.isfinite(points).all(axis=1)]
+    if not len(points):
+        return None
+    if len(points) > MAX_CLOUD_POINTS:
+        points = points[np.random.default_rng(0).choice(len(points), MAX_CLOUD_POINTS, replace=False)]
+    return geo.alignments[seg].apply_points(points)
+
+
+# -- sections ------------------------------------------------------------------------------------------------
+
+
+def _text(sec: _Section, text: str) -> None:
+    sec.md.append(text)
+    sec.html.append(f"<p>{html.escape(text)}</p>")
+
+
+def _add_table(sec: _Section, header: list[str], rows: list[list[str]]) -> None:
+    md, h = _table(header, rows)
+    sec.md += md
+    sec.html += h
+
+
+def _figure(sec: _Section, out_dir: Path, path: Path, caption: str) -> None:
+    rel = path.relative_to(out_dir).as_posix()
+    sec.md.append(f"![{caption}]({rel})")
+    sec.html.append(f'<figure><img src="{html.escape(rel)}" alt="{html.escape(caption)}"><figcaption>'
+                    f"{html.escape(caption)}</figcaption></figure>")
+
+
+def _p(p: float) -> str:
+    return "n/a" if not math.isfinite(p) else f"{p:.4f}"
+
+
+def _na(v: float, digits: int = 4) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else _fmt(v, digits)
+
+
+def _ci(ci: tuple[float, float] | None) -> str:
+    return "n/a" if ci is None else f"[{_fmt(ci[0])}, {_fmt(ci[1])}]"
+
+
+def findings_section(rows: list[Finding]) -> _Section:
+    sec = _Section("Study: findings against the paper")
+    _text(sec, "Per system and dataset, arms pooled. Initialised: at least one tracked frame; tracked: status ok. "
+          "Medians over the repeats that reported the metric (n). The agreement is judged on runs with a system "
+          "outcome (ok, lost, not_initialised): a claim that the system tracks agrees when at least half are ok, a "
+          "claim that it fails to start agrees when none is.")
+    header = ["system", "dataset", "runs", "initialised", "tracked (ok)", "statuses", "median tracked fraction",
+              "median ATE Sim(3) [m] (n)", "paper", "agreement"]
+    body = [
+        [f.system, f.dataset, str(f.n_runs), f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
+         ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
+         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", f.claim, f.agreement]
+        for f in rows
+    ]
+    _add_table(sec, header, body)
+    return sec
+
+
+def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float) -> _Section:
+    sec = _Section(f"Study: {param or 'parameter'} verdicts")
+    if not rows:
+        _text(sec, f"No system and dataset has exactly two values of {param!r} to compare." if param
+              else "No parameter to compare (study.compare is null).")
+        return sec
+    _text(sec, f"A = the smaller value, B = the larger. Successes (status ok) by Fisher's exact test (two-sided); "
+          f"tracked fraction by the two-sided Mann-Whitney U test; \"significant\" only at p < {alpha}.")
+    header = ["system", "dataset", "A", "B", "ok A", "ok B", "Fisher p", "verdict", "median tracked A",
+              "median tracked B", "Mann-Whitney p", "verdict"]
+    body = [
+        [v.system, v.dataset, f"{v.param}={v.value_a}", f"{v.param}={v.value_b}", f"{v.ok_a}/{v.n_a}",
+         f"{v.ok_b}/{v.n_b}", _p(v.fisher_p), v.fisher_verdict, _na(v.median_tracked_a, 3),
+         _na(v.median_tracked_b, 3), _p(v.mannwhitney_p), v.mannwhitney_verdict]
+        for v in rows
+    ]
+    _add_table(sec, header, body)
+    return sec
+
+
+def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> _Section:
+    from harness.experiments import plots
+
+    sec = _Section("Study: scale drift and the return/outbound scale ratio")
+    _text(sec, "scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
+          "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
+          "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there).")
+    path = fig_dir / "study_scale_drift.png"
+    plots.scale_drift_figure(
+        [(r.arm_id, r.drift_pct_per_100m, r.drift_ci95, r.return_outbound_ratio, r.ratio_ci95) for r in rows], path)
+    figures.append(path)
+    _figure(sec, out_dir, path, "scale drift per run (95 % intervals) and return/outbound scale ratio")
+    header = ["arm", "repeat", "status", "scale drift [%/100 m]", "95 % interval", "method", "return/outbound",
+              "95 % interval"]
+    body = [[r.arm_id, str(r.repeat), r.status, _na(r.drift_pct_per_100m), _ci(r.drift_ci95), r.method or "n/a",
+             _na(r.return_outbound_ratio), _ci(r.ratio_ci95)] for r in rows]
+    _add_table(sec, header, body)
+    return sec
+
+
+def geometry_sections(
+    runs: Sequence[SweepRun], systems: Sequence[str], out_dir: Path, fig_dir: Path, figures: list[Path],
+    notes: list[str],
+) -> tuple[_Section, _Section]:
+    from harness.experiments import plots
+
+    traj = _Section("Study: outbound and return legs, top-down (Fig. 2b)")
+    cloud = _Section("Study: point clouds, top-down (Fig. 2c)")
+    _text(traj, "Each run's tracked segments Sim(3)-aligned on their own onto the ground truth, coloured by leg "
+          "(outbound before the reference's turning point, return after it); GPS fixes shifted onto the ground "
+          "truth by their median offset (both east-north-up).")
+    _text(cloud, "points.ply of the run with the most tracked frames per system, moved by the Sim(3) alignment of "
+          "its map segment; ground truth for scale.")
+    by_dataset: dict[str, list[SweepRun]] = {}
+    for r in runs:
+        if r.record is not None:
+            by_dataset.setdefault(r.plan.dataset, []).append(r)
+    for dataset, group in by_dataset.items():
+        name = dataset_name(dataset)
+        source = next((p for r in group if (p := plots.run_dataset_path(Path(r.record.run_dir)))), dataset)
+        try:
+            ref = dataset_reference(source)
+        except HarnessError as exc:
+            notes.append(f"{name}: no reference ({exc.message})")
+            _text(traj, notes[-1])
+            ref = DatasetReference(None, "none", None, None, "no reference")
+        panels, clouds = [], []
+        for system in systems:
+            geos = [run_geometry(r, ref.reference) for r in group if r.plan.system == system]
+            if not geos:
+                continue
+            legs = []
+            for g in geos:
+                if g.note:
+                    notes.append(g.note)
+                for t, xyz in g.segments:
+                    out = t <= ref.turn_s if ref.turn_s is not None else np.ones(len(t), bool)
+                    legs.append((xyz[out], xyz[~out]))
+            n_ok = sum(1 for g in geos if _status(g.run) == "ok")
+            panels.append(plots.LegPanel(f"{system} ({n_ok}/{len(geos)} ok)", legs))
+            best = max(geos, key=lambda g: g.n_tracked)
+            pts = aligned_points(best) if best.n_tracked else None
+            label = f"{system}: {best.run.plan.arm_id.split('/')[-1]} #{best.run.plan.repeat}"
+            clouds.append(plots.CloudPanel(label if pts is not None else f"{system}: no map", pts))
+        if not panels:
+            continue
+        path = fig_dir / f"study_traj_{_slug(name)}.png"
+        plots.legs_top_down(ref.reference, ref.kind, ref.gps_xyz, panels, f"{name} ({ref.turn_note})", path)
+        figures.append(path)
+        _figure(traj, out_dir, path, f"{name}: outbound and return legs per system against {ref.kind} and GPS")
+        path = fig_dir / f"study_points_{_slug(name)}.png"
+        plots.clouds_top_down(ref.reference, clouds, name, path)
+        figures.append(path)
+        _figure(cloud, out_dir, path, f"{name}: map points per system, top-down, aligned")
+    return traj, cloud
+
+
+def appearance_section(
+    study: StudyConfig, out_dir: Path, fig_dir: Path, figures: list[Path], notes: list[str], used: list[str],
+) -> _Section:
+    from harness.appearance import AppearanceSettings
+    from harness.appearance.cache import cache_dir, cached_statistics
+    from harness.appearance.compare import compare_datasets
+    from harness.datasets import open_sequence
+
+    sec = _Section("Study: appearance statistics across datasets (Fig. 3 and 4)")
+    if not study.appearance_datasets:
+        _text(sec, "No dataset listed in study.appearance_datasets.")
+        return sec
+    settings = AppearanceSettings()  # the paper's conventions: skip 30 frames, 10 fps
+    dirs: list[Path] = []
+    for dataset in study.appearance_datasets:
+        looks_like_path = "/" in dataset or dataset.startswith((".", "~"))
+        if looks_like_path and not Path(dataset).expanduser().exists():
+            notes.append(f"appearance: {dataset_name(dataset)} skipped: {dataset} is not there")
+            _text(sec, notes[-1])
+            continue
+        try:
+            seq = open_sequence(dataset)
+            cached_statistics(seq, settings)
+        except HarnessError as exc:
+            notes.append(f"appearance: {dataset_name(dataset)} skipped: {exc.message}")
+            _text(sec, notes[-1])
+            continue
+        dirs.append(cache_dir(seq, settings))
+        used.append(dataset_name(dataset))
+    if not dirs:
+        _text(sec, "No appearance table could be computed.")
+        return sec
+    compared = compare_datasets(dirs, fig_dir / "appearance")
+    _text(sec, "harness appearance compare over the datasets above (paper conventions: skip the first 30 frames, "
+          "10 fps); medians, quartiles and KS / Wasserstein distances in "
+          f"{compared.markdown.relative_to(out_dir).as_posix()}.")
+    for path in compared.figures:
+        figures.append(path)
+        _figure(sec, out_dir, path, f"{path.stem.replace('_', ' ')}: {', '.join(compared.datasets)}")
+    return sec
+
+
+def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path) -> StudyResult:
+    """Compute the study and its report sections (``experiment.study`` must be set); figures under ``fig_dir``,
+    numbers in ``out_dir/study.json``."""
+    study = experiment.study or StudyConfig()
+    result = StudyResult()
+    result.findings = findings(runs)
+    result.verdicts = feature_verdicts(runs, study.compare, experiment.alpha)
+    result.drift = drift_rows(runs)
+    traj, cloud = geometry_sections(runs, experiment.systems, out_dir, fig_dir, result.figures, result.notes)
+    result.sections = [
+        findings_section(result.findings),
+        verdict_section(result.verdicts, study.compare, experiment.alpha),
+        traj,
+        cloud,
+        drift_section(result.drift, out_dir, fig_dir, result.figures),
+        appearance_section(study, out_dir, fig_dir, result.figures, result.notes, result.appearance_datasets),
+    ]
+    result.json_path = out_dir / "study.json"
+    result.json_path.write_text(json.dumps(_clean({
+        "findings": [asdict(f) for f in result.findings],
+        "verdicts": [asdict(v) for v in result.verdicts],
+        "scale_drift": [asdict(d) for d in result.drift],
+        "appearance_datasets": result.appearance_datasets,
+        "notes": result.notes,
+        "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
+    }), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    return result
+
+
+def _clean(value: Any) -> Any:
+    """JSON-ready: NaN and infinities become null, tuples lists, anything else unknown its string."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return str(value)

@@ -1,0 +1,214 @@
+"""The paper-study report (harness.experiments.study) on a small real sweep, the per-system grid, the verdicts.
+
+The sweep: real orbslam3 (local backend), n_features 1000 against 3000, 2 repeats, on a 60-frame 320x240
+synthetic trail that goes out 2 m and comes back (return leg, simulated GPS), generated once per session.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy import stats as sps
+
+from harness.errors import ConfigError
+from harness.experiments.config import load_experiment, parse_experiment
+from harness.experiments.study import agreement, farthest_interior_point, feature_verdict
+
+REPO = Path(__file__).resolve().parent.parent
+SHARED = REPO.parent / "shared"
+EUROC = SHARED / "data" / "euroc_v101_micro"
+CLIP_NAME = "study_trail_return60"
+
+
+def _clip() -> str:
+    """60 frames at 320x240, 15 Hz, of the trail preset going 2 m out and back, with ground truth and GPS."""
+    from harness.settings import data_root
+    from harness.synth.catalog import ensure_generated
+    from harness.synth.presets import make_params
+
+    params = make_params("trail", frames=60, fps=15.0, seed=0, camera={"width": 320, "height": 240},
+                         motion={"length_m": 2.0, "return_leg": True})
+    return str(ensure_generated(params, data_root() / CLIP_NAME, progress=False, workers=1))
+
+
+@pytest.fixture(scope="module")
+def study_report(tmp_path_factory: pytest.TempPathFactory):
+    from harness.experiments.report import write_report
+    from harness.experiments.sweep import run_sweep
+
+    root = tmp_path_factory.mktemp("study")
+    clip = _clip()
+    appearance = [clip] + ([str(EUROC)] if EUROC.is_dir() else [str(root / "absent_clip")])
+    exp = parse_experiment({
+        "name": "study_small",
+        "systems": ["orbslam3"],
+        "datasets": [clip],
+        "backend": "local",
+        "system_grid": {"orbslam3": {"n_features": [1000, 3000]}},
+        "repeats": 2,
+        "timeout_s": 180,
+        "memory_limit_mb": 2048,
+        "study": {"compare": "n_features", "appearance_datasets": appearance},
+    }, source=root / "study_small.yaml")
+    sweep_dir = root / "sweep"
+    result = run_sweep(exp, sweep_dir, workers=2, progress=False)
+    assert not result.errors, result.errors
+    report = write_report(sweep_dir, sweep_dir / "report")
+    return sweep_dir, report
+
+
+def test_study_figures_are_real_pngs(study_report) -> None:
+    sweep_dir, report = study_report
+    study = report.study
+    assert study is not None
+    names = sorted(p.name for p in study.figures)
+    clip = f"study_traj_{CLIP_NAME}.png"
+    for expected in (clip, f"study_points_{CLIP_NAME}.png", "study_scale_drift.png", "fig3_primary.png",
+                     "fig4_secondary.png"):
+        assert expected in names, names
+    for path in study.figures:
+        data = path.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n", path
+        assert len(data) > 10_000, (path, len(data))
+        assert path in report.figures
+    md = report.markdown.read_text()
+    page = report.html.read_text()
+    for path in study.figures:
+        rel = path.relative_to(report.markdown.parent).as_posix()
+        assert f"({rel})" in md and f'src="{rel}"' in page
+    assert "Study: findings against the paper" in md and "Study: findings against the paper" in page
+    if not EUROC.is_dir():
+        assert any("absent_clip skipped" in n for n in study.notes)
+
+
+def test_findings_match_the_store(study_report) -> None:
+    sweep_dir, report = study_report
+    with sqlite3.connect(sweep_dir / "runs.sqlite") as conn:
+        rows = conn.execute("SELECT system, dataset, status, metrics_json FROM runs").fetchall()
+    assert len(rows) == 4
+    findings = report.study.findings
+    assert [(f.system, f.dataset) for f in findings] == [("orbslam3", CLIP_NAME)]
+    f = findings[0]
+    statuses = [r[2] for r in rows]
+    metrics = [json.loads(r[3]) for r in rows]
+    assert f.n_runs == 4
+    assert f.n_ok == statuses.count("ok")
+    assert f.status_counts == {s: statuses.count(s) for s in set(statuses)}
+    assert f.n_initialised == sum(1 for m in metrics if (m.get("n_tracked") or 0) > 0)
+    tracked = [m["tracked_fraction"] for m in metrics if m.get("tracked_fraction") is not None]
+    assert f.median_tracked_fraction == pytest.approx(float(np.median(tracked)))
+    ate = [m["ate_sim3_rmse"] for m in metrics if m.get("ate_sim3_rmse") is not None]
+    assert f.n_ate == len(ate)
+    if ate:
+        assert f.median_ate_sim3_rmse == pytest.approx(float(np.median(ate)))
+    assert f.claim == "not in the paper (2019)" and f.agreement == "n/a (no claim)"
+    saved = json.loads((report.markdown.parent / "study.json").read_text())
+    assert saved["findings"][0]["n_ok"] == f.n_ok
+
+
+def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
+    sweep_dir, report = study_report
+    with sqlite3.connect(sweep_dir / "runs.sqlite") as conn:
+        rows = conn.execute("SELECT status, params_json FROM runs").fetchall()
+    ok = {1000: 0, 3000: 0}
+    n = {1000: 0, 3000: 0}
+    for status, params in rows:
+        value = json.loads(params)["n_features"]
+        n[value] += 1
+        ok[value] += status == "ok"
+    (v,) = report.study.verdicts
+    assert (v.value_a, v.value_b, v.ok_a, v.n_a, v.ok_b, v.n_b) == (1000, 3000, ok[1000], 2, ok[3000], 2)
+    expected = sps.fisher_exact([[ok[3000], 2 - ok[3000]], [ok[1000], 2 - ok[1000]]]).pvalue
+    assert v.fisher_p == pytest.approx(expected, rel=1e-12)
+    assert v.fisher_verdict == "not significant"  # 2 repeats per arm can never reach p < 0.05
+
+
+def test_trajectory_legs_split_at_the_return(study_report) -> None:
+    from harness.experiments.study import dataset_reference
+
+    ref = dataset_reference(_clip())
+    assert ref.kind == "ground truth" and ref.gps_xyz is not None and len(ref.gps_xyz) > 3
+    assert ref.turn_s is not None
+    t, p = ref.reference.timestamps_s, ref.reference.positions
+    # the turn is the farthest point from the start, with path on both sides
+    k = int(np.argmin(np.abs(t - ref.turn_s)))
+    assert 0.25 * len(t) < k < 0.75 * len(t)
+    assert np.linalg.norm(p[k, :2] - p[0, :2]) == pytest.approx(np.linalg.norm(p[:, :2] - p[0, :2], axis=1).max())
+
+
+def test_verdict_logic_on_fixed_counts() -> None:
+    v = feature_verdict(0, 5, 5, 5)
+    assert v.fisher_p == pytest.approx(0.0079365, abs=1e-6) and v.fisher_verdict == "significant"
+    v = feature_verdict(2, 5, 3, 5)
+    assert v.fisher_p == pytest.approx(1.0) and v.fisher_verdict == "not significant"
+    v = feature_verdict(1, 5, 5, 5, [0.1, 0.2, 0.15, 0.3, 0.25], [0.9, 0.95, 0.97, 0.99, 0.92])
+    assert v.fisher_p == pytest.approx(sps.fisher_exact([[5, 0], [1, 4]]).pvalue)
+    assert v.fisher_p == pytest.approx(0.047619, abs=1e-6) and v.fisher_verdict == "significant"
+    assert v.mannwhitney_p == pytest.approx(sps.mannwhitneyu([0.9, 0.95, 0.97, 0.99, 0.92],
+                                                             [0.1, 0.2, 0.15, 0.3, 0.25]).pvalue)
+    assert v.mannwhitney_verdict == "significant"
+    v = feature_verdict(0, 0, 0, 0)
+    assert math.isnan(v.fisher_p) and v.fisher_verdict == "n/a"
+
+
+def test_agreement_with_the_paper() -> None:
+    assert agreement("tracks", ["ok", "ok", "lost", "ok", "crashed"]) == "agrees"
+    assert agreement("tracks", ["lost", "not_initialised", "ok"]) == "differs"
+    assert agreement("fails", ["not_initialised"] * 5) == "agrees"
+    assert agreement("fails", ["not_initialised", "ok"]) == "differs"
+    assert agreement("fails", ["crashed"] * 5).startswith("n/a")
+    assert agreement(None, ["ok"]).startswith("n/a")
+
+
+def test_farthest_interior_point() -> None:
+    t = np.arange(5.0)
+    out_back = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [1, 0.1, 0], [0, 0.1, 0]], float)
+    assert farthest_interior_point(t, out_back) == 2.0
+    one_way = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0], [4, 0, 0]], float)
+    assert farthest_interior_point(t, one_way) is None
+
+
+def test_system_grid_arms_and_errors(tmp_path: Path) -> None:
+    base = {"name": "g", "systems": ["orbslam2", "dso", "orbslam3"], "datasets": ["synthetic_trail"], "repeats": 1}
+    exp = parse_experiment({**base, "system_grid": {"orbslam2": {"n_features": [1000, 3000]},
+                                                    "orbslam3": {"n_features": [1000, 3000]}}})
+    assert [a.arm_id for a in exp.arms()] == [
+        "orbslam2/synthetic_trail/n_features=1000", "orbslam2/synthetic_trail/n_features=3000",
+        "dso/synthetic_trail/default",
+        "orbslam3/synthetic_trail/n_features=1000", "orbslam3/synthetic_trail/n_features=3000",
+    ]
+    assert exp.grid_points("dso") == [{}]
+    with pytest.raises(ConfigError) as err:
+        parse_experiment({**base, "system_grid": {"svo": {"max_features": [100]}}}, source="x.yaml")
+    assert "system_grid names ['svo']" in err.value.message
+    with pytest.raises(ConfigError) as err:
+        parse_experiment({**base, "params": {"n_features": 1000},
+                          "system_grid": {"orbslam3": {"n_features": [1000]}}}, source="x.yaml")
+    assert "system_grid.orbslam3" in err.value.message
+    with pytest.raises(ConfigError):
+        parse_experiment({**base, "system_grid": {"orbslam3": {"n_features": []}}}, source="x.yaml")
+    from harness.errors import ExperimentError
+    from harness.experiments.sweep import check_grid_params
+
+    bad = parse_experiment({**base, "system_grid": {"dso": {"n_features": [1000]}}}, source="x.yaml")
+    with pytest.raises(ExperimentError) as err:
+        check_grid_params(bad)
+    assert err.value.field == "system_grid.dso.n_features"
+
+
+def test_shipped_paper_experiment() -> None:
+    exp = load_experiment(REPO / "experiments" / "paper.yaml")
+    assert exp.systems == ["orbslam2", "dso", "lsd_slam", "svo", "orbslam3"]
+    assert exp.datasets == ["synthetic_trail_long", "synthetic_forest", "synthetic_forest_calm", "synthetic_trail"]
+    assert exp.repeats == 5 and len(exp.arms()) == 7 * 4
+    assert exp.study is not None and exp.study.compare == "n_features"
+    # the EuRoC clip is resolved against the file, so it lands beside the clone wherever that is
+    assert exp.study.appearance_datasets[-1] == str(EUROC.resolve())
+    data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
+    assert "backend" not in data  # every system on its default backend

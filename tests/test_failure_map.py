@@ -1,0 +1,222 @@
+"""`harness failure-map`: the per-frame loss model on generated data with a known effect, and a small real grid
+(orbslam3, local backend) through the sweep machinery: every run stored, heat maps drawn, grid JSON complete,
+rerun resumable."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+from scipy.special import expit
+
+from harness.errors import ConfigError, ExperimentError
+from harness.experiments import loss_model as lm
+
+# -- per-frame loss model on generated data -------------------------------------------------------------------
+
+
+def _ar1(rng: np.random.Generator, n: int, phi: float = 0.8) -> np.ndarray:
+    """A standardised AR(1) series: strongly correlated from frame to frame, as the real statistics are."""
+    x = np.zeros(n)
+    e = rng.normal(size=n) * np.sqrt(1 - phi**2)
+    x[0] = rng.normal()
+    for t in range(1, n):
+        x[t] = phi * x[t - 1] + e[t]
+    return x
+
+
+def _simulate(seed: int, slope: float, n_runs: int = 20, n: int = 250, intercept: float = -3.0) -> list[lm.RunTable]:
+    """Runs whose tracking follows a logistic law of ``signal``: from a tracked frame t, frame t+1 is lost with
+    probability expit(intercept + slope * signal[t]); a lost frame recovers with probability 0.3. ``signal`` has
+    mean 5 and SD 2 (slope is per unit); ``null`` and ``noise`` have no effect."""
+    rng = np.random.default_rng(seed)
+    runs = []
+    for r in range(n_runs):
+        signal = 5.0 + 2.0 * _ar1(rng, n)
+        tracked = np.ones(n, dtype=bool)
+        for t in range(1, n):
+            if tracked[t - 1]:
+                tracked[t] = rng.random() >= expit(intercept + slope * (signal[t - 1] - 5.0))
+            else:
+                tracked[t] = rng.random() < 0.3
+        runs.append(lm.RunTable(f"run{r}", tracked, {"signal": signal, "null": _ar1(rng, n),
+                                                      "noise": rng.normal(size=n)}))
+    return runs
+
+
+def test_labels_and_windows_on_a_hand_made_run() -> None:
+    tracked = np.array([0, 1, 1, 1, 0, 0, 1, 1, 1, 1, 1], dtype=bool)
+    at_risk, positive = lm.loss_labels(tracked, horizon=2)
+    # frames 0..8 have 2 frames after them; at risk when tracked; positive when frame t+1 or t+2 is lost
+    assert at_risk.tolist() == [False, True, True, True, False, False, True, True, True, False, False]
+    assert positive.tolist() == [False, False, True, True, False, False, False, False, False, False, False]
+    v = np.array([1.0, np.nan, 3.0, 5.0, np.nan, np.nan])
+    np.testing.assert_allclose(lm.window_means(v, 1), [1.0, 1.0, 3.0, 4.0, 5.0, np.nan])
+    np.testing.assert_allclose(lm.window_means(v, 0), v)
+    with pytest.raises(ExperimentError):
+        lm.loss_labels(tracked, horizon=0)
+
+
+def test_newton_fit_matches_scipy_optimiser() -> None:
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=(800, 3))
+    y = (rng.random(800) < expit(-0.5 + x @ np.array([1.0, -0.7, 0.0]))).astype(float)
+    ridge = 2.0
+    fit = lm.fit_logistic(x, y, ridge=ridge)
+    x1 = np.column_stack([np.ones(len(x)), x])
+
+    def loss(b: np.ndarray) -> float:
+        eta = x1 @ b
+        return float(-(y @ eta - np.logaddexp(0, eta).sum()) + 0.5 * ridge * b[1:] @ b[1:])
+
+    ref = minimize(loss, np.zeros(4), method="BFGS", options={"gtol": 1e-9})
+    assert fit.converged
+    np.testing.assert_allclose(fit.beta, ref.x, atol=1e-4)
+    # separable data: the ridge keeps the coefficient finite
+    xs = np.linspace(-1, 1, 50)[:, None]
+    sep = lm.fit_logistic(xs, (xs[:, 0] > 0).astype(float), ridge=1.0)
+    assert sep.converged and np.isfinite(sep.beta).all() and sep.beta[1] > 3
+
+
+def test_known_effect_is_recovered_and_ranked_first() -> None:
+    """horizon 1, window 0: P(loss at t+1 | tracked at t) = expit(a + b signal[t]) exactly, so the per-SD
+    coefficient's truth is b * SD(signal over the at-risk rows). Over 8 independent simulations the bootstrap
+    interval must contain the truth and the null statistics' intervals 0 in at least 6 (95 % intervals: a
+    correct method misses that in about 1 % of cases), and signal must rank first every time."""
+    slope = 0.9
+    cover_truth = cover_null = cover_noise = 0
+    n_sim = 8
+    for seed in range(n_sim):
+        model = lm.loss_model_from_runs(_simulate(seed, slope), features=("null", "signal", "noise"), horizon=1,
+                                        window=0, n_bootstrap=200, seed=seed)  # fmt: skip
+        effects = {e.statistic: e for e in model.effects}
+        assert model.ranking()[0] == "signal" and effects["signal"].rank == 1
+        assert "cluster bootstrap over 20 runs" in model.interval and model.n_bootstrap_used >= 190
+        sig = effects["signal"]
+        truth = slope * sig.sd
+        cover_truth += sig.ci_low <= truth <= sig.ci_high
+        cover_null += effects["null"].ci_low <= 0 <= effects["null"].ci_high
+        cover_noise += effects["noise"].ci_low <= 0 <= effects["noise"].ci_high
+        assert abs(sig.per_unit - slope) < 0.25  # per-unit slope near the truth in every simulation
+    assert cover_truth >= 6 and cover_null >= 6 and cover_noise >= 6, (cover_truth, cover_null, cover_noise)
+
+
+def test_design_rows_and_no_events_is_an_error() -> None:
+    runs = _simulate(11, 0.9, n_runs=3, n=120)
+    design = lm.build_design(runs, features=("signal", "null"), horizon=3, window=4)
+    expected_rows = sum(int(r.tracked[:-3].sum()) for r in runs)  # tracked frames with 3 frames after them
+    assert design.n_rows == expected_rows and design.n_dropped_nan == 0
+    first = runs[0]
+    rows0 = np.flatnonzero(first.tracked[:-3])
+    t = rows0[5]
+    np.testing.assert_allclose(design.x[5, 0], first.stats["signal"][max(0, t - 4): t + 1].mean())
+    assert design.y[5] == float((~first.tracked[t + 1: t + 4]).any())
+    steady = [lm.RunTable("r", np.ones(50, dtype=bool), {"signal": np.arange(50.0)})]
+    with pytest.raises(ExperimentError, match="no loss model"):
+        lm.loss_model_from_runs(steady, features=("signal",))
+
+
+# -- configuration errors -------------------------------------------------------------------------------------
+
+
+def test_config_errors_name_the_field() -> None:
+    from harness.experiments.failure_map import choose_backend, parse_config
+
+    with pytest.raises(ConfigError) as err:
+        parse_config({"systems": ["orbslam3"], "lighting": [0.0, 1.5]})
+    assert err.value.field == "lighting" and "0..1" in err.value.message
+    with pytest.raises(ConfigError) as err:
+        parse_config({"systems": ["orbslam3"], "winds": [0.0]})
+    assert err.value.field == "winds"
+    with pytest.raises(ConfigError) as err:
+        parse_config({"systems": ["orbslam3"], "wind": [0.5, 0.5]})
+    assert err.value.field == "wind"
+    from harness.errors import HarnessError
+
+    with pytest.raises(HarnessError, match="unknown system 'orbslam9'"):
+        choose_backend(parse_config({"systems": ["orbslam9"]}))
+
+
+# -- a small real grid: orbslam3 on 2 lighting x 2 wind sequences ---------------------------------------------
+
+GRID = {"systems": ["orbslam3"], "preset": "forest", "lighting": [0.0, 1.0], "wind": [0.0, 1.0], "repeats": 1,
+        "frames": 70, "size": (320, 240), "timeout_s": 180, "memory_limit_mb": 2048, "bootstrap": 200}
+
+
+def _image_is_a_figure(path: Path) -> None:
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    assert img is not None, path
+    h, w = img.shape[:2]
+    assert h >= 200 and w >= 300, (path, img.shape)
+    assert float(img.std()) > 10.0  # not a blank canvas
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50  # colour map, text and axes, not a flat fill
+
+
+@pytest.fixture(scope="module")
+def real_map(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    from harness.experiments.failure_map import parse_config, run_failure_map
+
+    out = tmp_path_factory.mktemp("failure-map") / "map"
+    result = run_failure_map(parse_config(GRID), out, workers=2)
+    return out, result
+
+
+@pytest.mark.slow
+def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, object]) -> None:
+    out, result = real_map
+    assert result.sweep.planned == 4 and result.sweep.executed + result.sweep.skipped == 4
+    assert not result.sweep.errors
+    with sqlite3.connect(out / "runs.sqlite") as conn:
+        rows = conn.execute("SELECT key, system, status FROM runs").fetchall()
+    assert len(rows) == 4 and len({k for k, _, _ in rows}) == 4 and {s for _, s, _ in rows} == {"orbslam3"}
+    data = json.loads((out / "failure_map.json").read_text())
+    cells = {(c["lighting"], c["wind"]): c for c in data["cells"]}
+    assert set(cells) == {(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)}
+    for c in cells.values():
+        assert c["system"] == "orbslam3" and c["n_planned"] == 1 and c["n_finished"] == 1
+        assert sum(c["statuses"].values()) == 1
+        if c["tracked"]:
+            assert 0.0 <= c["median"] <= 1.0 and c["median"] == c["tracked"][0]
+    assert len(data["runs"]) == 4 and all(r["status"] for r in data["runs"])
+    seqs = {(s["lighting"], s["wind"]): s for s in data["sequences"]}
+    assert all(s["n_frames"] == 70 for s in seqs.values())
+    for wind in (0.0, 1.0):  # the lighting control changes the measured statistics, as the generator promises
+        calm, bright = seqs[(0.0, wind)]["statistics"], seqs[(1.0, wind)]["statistics"]
+        assert bright["luminance_change"]["median"] > calm["luminance_change"]["median"]
+    for name in ("heatmap_controls.png", "tracked_vs_appearance.png", "appearance_plane.png"):
+        _image_is_a_figure(out / "figures" / name)
+    models = json.loads((out / "loss_model.json").read_text())
+    assert set(models) == {"orbslam3"}
+    if "effects" in models["orbslam3"]:
+        _image_is_a_figure(out / "figures" / "loss_model_orbslam3.png")
+        assert sorted(e["rank"] for e in models["orbslam3"]["effects"]) == list(range(1, 7))
+    md = (out / "failure_map.md").read_text()
+    assert "figures/heatmap_controls.png" in md and "| orbslam3 | 1 | 1 |" in md
+    assert (out / "failure_map.html").read_text().count("<img") >= 3
+
+
+@pytest.mark.slow
+def test_rerun_through_the_cli_runs_nothing_new(real_map: tuple[Path, object]) -> None:
+    import os
+    import subprocess
+    import sys
+
+    out, result = real_map
+    seq_dirs = [Path(s.path) for s in result.sequences]
+    stamps = [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs]
+    argv = [sys.executable, "-m", "harness", "failure-map", "--system", "orbslam3", "--preset", "forest",
+            "--lighting", "0,1", "--wind", "0,1", "--repeats", "1", "--frames", "70", "--size", "320x240",
+            "--timeout", "180", "--bootstrap", "200", "-j", "2", "-q", "--out", str(out)]
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=dict(os.environ))
+    assert proc.returncode == 0, proc.stderr
+    assert "4 planned, 4 already finished, 0 run" in proc.stdout
+    with sqlite3.connect(out / "runs.sqlite") as conn:
+        assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
+    assert [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs] == stamps  # sequences reused
+    assert json.loads((out / "failure_map.json").read_text())["sweep"]["executed"] == 0
