@@ -13,12 +13,13 @@
 #
 # Duration: an ESTIMATE, not a measurement of the whole study (see docs/experiments.md, "The paper's study").
 # Runs are paced at the camera rate, so a run lasts at least its sequence: 20 s for the three 300-frame sequences,
-# 432 s for synthetic_trail_long. Measured single orbslam3 runs here (2 shared cores, load average 13-17):
-# about 60-90 s each on synthetic_forest at 640x480 (against 22 s on a quiet machine). Per run, about 30 s on a quiet machine
-# (20 s paced + start, vocabulary load, scoring) for the short sequences and about 470 s for the long trail:
-# 105 x 30 s + 35 x 470 s = 19 600 s of runs, 2.7 h with -j 2 on a quiet 2-core machine, plus generating
-# synthetic_trail_long once (4320 frames, about 0.9 GB, several minutes) and its appearance statistics; two to
-# three times that on a shared machine.
+# 432 s for synthetic_trail_long. Measured: one orbslam3 run (1000 features) on synthetic_forest at 640x480 took
+# 139 s (339 ms per frame, tracked 3 %, lost) with the 2 cores shared at a load average of 25; the same kind of run
+# takes 22 s on a quiet machine (README). The classic systems' container runs were not measured here. Assuming
+# about 30 s per run on a quiet machine for the short sequences (20 s paced + start, vocabulary load, scoring) and
+# about 470 s for the long trail: 105 x 30 s + 35 x 470 s = 19 600 s of runs, about 2.7 h with -j 2, plus
+# generating synthetic_trail_long once (4320 frames, about 0.9 GB) and its appearance statistics; several times
+# that on a shared machine.
 name: paper
 description: >
   Garforth & Webb's comparison rerun on the synthetic forest: ORB-SLAM2, DSO, LSD-SLAM, SVO and ORB-SLAM3 on the

@@ -371,7 +371,7 @@ def test_case_insensitive_system_and_compact_tables(world: World, capsys, monkey
     assert max(len(line) for line in lines) <= 100, stdout
     from runners.registry import SYSTEMS
 
-    for name in SYSTEMS:  # one line per system: its row starts with its name, none wraps onto a second line
+    for name in [n for n in SYSTEMS if not n.startswith("test_")]:  # one line per system: its row starts with its name, none wraps onto a second line
         rows = [line for line in lines if line.split()[:1] == [name] and not line.split()[1].startswith("(")]
         assert len(rows) == 1 and ("ready" in rows[0] or "no driver" in rows[0] or "-" in rows[0]), (name, stdout)
     assert os.environ["COLUMNS"] == "100"

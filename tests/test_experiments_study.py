@@ -212,3 +212,19 @@ def test_shipped_paper_experiment() -> None:
     assert exp.study.appearance_datasets[-1] == str(EUROC.resolve())
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
+
+
+def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.experiments.plots import scale_drift_figure
+
+    rows = [("a", 4.0, (2.5, 6.0), 0.93, (0.9, 0.97)), ("a", 5.5, None, math.nan, None),
+            ("b", -1.0, (-3.0, 0.5), 1.02, (0.98, 1.06))]
+    drawn = tmp_path / "drift.png"
+    scale_drift_figure(rows, drawn)
+    empty = tmp_path / "empty.png"
+    scale_drift_figure([("a", math.nan, None, math.nan, None)], empty)
+    assert drawn.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and drawn.stat().st_size > 10_000
+    assert drawn.read_bytes() != empty.read_bytes()

@@ -118,6 +118,10 @@ def test_design_rows_and_no_events_is_an_error() -> None:
     steady = [lm.RunTable("r", np.ones(50, dtype=bool), {"signal": np.arange(50.0)})]
     with pytest.raises(ExperimentError, match="no loss model"):
         lm.loss_model_from_runs(steady, features=("signal",))
+    # one loss: 5 positive frames against 15 that stay tracked, fewer than 10 per statistic in the rarer class
+    once = [lm.RunTable("r", np.r_[np.ones(20, dtype=bool), np.zeros(5, dtype=bool)], {"signal": np.arange(25.0)})]
+    with pytest.raises(ExperimentError, match="the rarer outcome has 5 frames, fewer than the 10"):
+        lm.loss_model_from_runs(once, features=("signal",))
 
 
 # -- configuration errors -------------------------------------------------------------------------------------

@@ -41,6 +41,9 @@ DEFAULT_HORIZON = 5
 DEFAULT_WINDOW = 5
 DEFAULT_RIDGE = 1.0
 DEFAULT_BOOTSTRAP = 1000
+#: Fewest frames of the rarer class (losses, or frames that stay tracked) per statistic for a fit: the usual
+#: ten events per variable. Below it the coefficients are set by the ridge and the bootstrap, not by the data.
+MIN_EVENTS_PER_STATISTIC = 10
 
 
 @dataclass(frozen=True)
@@ -282,12 +285,15 @@ def fit_loss_model(
 
     Raises ExperimentError when there is nothing to fit (no at-risk rows, or no loss / no non-loss event)."""
     n_events = int(design.y.sum())
-    if design.n_rows == 0 or n_events == 0 or n_events == design.n_rows:
+    rarer = min(n_events, design.n_rows - n_events)
+    needed = MIN_EVENTS_PER_STATISTIC * len(design.features)
+    if rarer < needed:
         raise ExperimentError(
             f"no loss model: {design.n_rows} at-risk frames with {n_events} losses within {horizon} frames "
-            f"in {len(design.run_ids)} run(s)",
+            f"in {len(design.run_ids)} run(s); the rarer outcome has {rarer} frames, fewer than the {needed} "
+            f"needed for {len(design.features)} statistics",
             field="loss_model",
-            hint="the runs need both tracked frames followed by a loss and frames that stay tracked",
+            hint="more or longer runs, with both tracked stretches that end in a loss and stretches that stay tracked",
         )
     mean = design.x.mean(axis=0)
     sd = design.x.std(axis=0)

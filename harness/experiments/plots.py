@@ -9,6 +9,7 @@ reference's two widest axes (east/north for GPS).
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -333,7 +334,7 @@ def legs_top_down(reference: Trajectory | None, kind: str, gps_xyz: np.ndarray |
     import matplotlib.pyplot as plt
 
     rows, cols = _panel_grid(len(panels))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.2 * rows), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(6.4, 4.6 * cols), 4.4 * rows), dpi=100, squeeze=False)
     for ax, panel in zip(axes.flat, panels):
         _ground(ax, reference, kind, gps_xyz)
         labelled: set[str] = set()
@@ -355,7 +356,7 @@ def legs_top_down(reference: Trajectory | None, kind: str, gps_xyz: np.ndarray |
         ax.legend(fontsize=6, loc="best")
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(textwrap.fill(title, 90), fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -367,7 +368,7 @@ def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], titl
     import matplotlib.pyplot as plt
 
     rows, cols = _panel_grid(len(panels))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.2 * rows), dpi=100, squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(6.4, 4.6 * cols), 4.4 * rows), dpi=100, squeeze=False)
     for ax, panel in zip(axes.flat, panels):
         extent = [reference.positions[:, :2]] if reference is not None else []
         if panel.points is not None and len(panel.points):
@@ -394,7 +395,7 @@ def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], titl
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
-    fig.suptitle(f"{title}: map points, top-down, Sim(3)-aligned", fontsize=10)
+    fig.suptitle(textwrap.fill(f"{title}: map points, top-down, Sim(3)-aligned", 90), fontsize=9)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -142,7 +142,8 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
         rr = rng.uniform(0.15, 0.45, k) * r
         tones = np.clip(rng.normal(0.62, 0.07, k), 0.4, 0.85)
 
-        def draw_moss(im: np.ndarray, x0: float, y0: float, cx=cx - x, cy=cy - y, rr=rr, tones=tones) -> None:
+        def draw_moss(im: np.ndarray, x0: float, y0: float, cx: np.ndarray = cx - x, cy: np.ndarray = cy - y,
+                      rr: np.ndarray = rr, tones: np.ndarray = tones) -> None:
             for i in range(len(rr)):
                 c = (int((x0 + cx[i]) * S), int((y0 + cy[i]) * S))
                 cv2.circle(im, c, int(rr[i] * S), float(tones[i]), -1, cv2.LINE_AA, s)
@@ -156,7 +157,7 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
                   rng.uniform(0.02, 0.04) * px_per_m, float(rng.uniform(0.16, 0.3)))
                  for _ in range(int(rng.integers(3, 7)))]
 
-        def draw_roots(im: np.ndarray, x0: float, y0: float, roots=roots) -> None:
+        def draw_roots(im: np.ndarray, x0: float, y0: float, roots: list = roots) -> None:
             for pts, w0, tone in roots:
                 n = len(pts) - 1
                 for i in range(n):  # tapering: thick at the root collar, thin at the tip
@@ -179,7 +180,8 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
             i = int(rng.integers(1, len(pts) - 1))
             twigs.append(_polyline(rng, *pts[i], rng.uniform(0.15, 0.5) * px_per_m, 4, 0.3))
 
-        def draw_branch(im: np.ndarray, x0: float, y0: float, pts=pts, w=w, tone=tone, twigs=twigs) -> None:
+        def draw_branch(im: np.ndarray, x0: float, y0: float, pts: np.ndarray = pts, w: float = w, tone: float = tone,
+                        twigs: list = twigs) -> None:
             off = np.array([x0, y0])
             for tw in twigs:
                 poly(im, tw + off, tone * 0.8, max(1, int(w * 0.3)))
@@ -196,7 +198,8 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
         a0 = rng.uniform(0, 360)
         tone = float(rng.uniform(0.5, 0.8))
 
-        def draw_plant(im: np.ndarray, x0: float, y0: float, k=k, le=le, a0=a0, tone=tone) -> None:
+        def draw_plant(im: np.ndarray, x0: float, y0: float, k: int = k, le: float = le, a0: float = a0,
+                       tone: float = tone) -> None:
             for i in range(k):
                 ang = a0 + 360.0 * i / k
                 c = (x0 + 0.5 * le * np.cos(np.radians(ang)), y0 + 0.5 * le * np.sin(np.radians(ang)))
