@@ -43,6 +43,6 @@ metrics: [tracked_fraction, longest_tracked_fraction, n_losses, init_frame, ate_
 alpha: 0.05
 study:
   compare: n_features
-  # Relative to this file: the EuRoC V1_01 clip beside the clone (skipped with a note in the report when absent).
-  appearance_datasets: [synthetic_trail_long, synthetic_forest, synthetic_forest_calm, synthetic_trail,
-                        ../../shared/data/euroc_v101_micro]
+  # The real EuRoC MAV sequence of the catalog (`harness dataset fetch euroc`, or prepare a local copy): skipped
+  # with a note in the report until it is there.
+  appearance_datasets: [synthetic_trail_long, synthetic_forest, synthetic_forest_calm, synthetic_trail, euroc]

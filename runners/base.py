@@ -167,6 +167,16 @@ class OrbParams(BaseModel):
     vocab: Path | None = Field(
         None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
     )
+    playback_speed: float = Field(
+        1.0, ge=0, le=100,
+        description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
+        "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
+    )
+    idle_ratio: float = Field(
+        0.0, ge=0, le=20,
+        description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
+        "CPU when tracking is slower than real time (slow or shared machines); 0 = pure real-time playback.",
+    )
 
     def orb_settings(self) -> dict[str, float | int]:
         """The ``ORBextractor.*`` keys of the systems' settings files."""

@@ -57,7 +57,10 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner):
         settings = workdir / SETTINGS
         settings.write_text(orbslam2_settings_text(seq.calibration, params, seq.fps))
         return self.request(
-            [f"vocab={vocab}", f"settings={settings}", f"input={input_dir}"], workdir, [input_dir, vocab]
+            [f"vocab={vocab}", f"settings={settings}", f"input={input_dir}", f"speed={params.playback_speed:g}",
+             f"idle_ratio={params.idle_ratio:g}"],
+            workdir,
+            [input_dir, vocab],
         )
 
     def read_native_keyframes(self, path: Path) -> Trajectory | None:

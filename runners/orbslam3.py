@@ -31,17 +31,6 @@ SETTINGS = "orbslam3_settings.yaml"
 class OrbSlam3Params(OrbParams):
     """ORB-SLAM3 monocular parameters (defaults are those of the EuRoC monocular example)."""
 
-    playback_speed: float = Field(
-        1.0, ge=0, le=100,
-        description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
-        "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
-    )
-    idle_ratio: float = Field(
-        0.0, ge=0, le=20,
-        description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
-        "CPU when tracking is slower than real time (slow or shared machines); 0 = pure real-time playback.",
-    )
-
 
 def orbslam3_settings_text(cal: Calibration, params: OrbSlam3Params, fps: float | None) -> str:
     """The ORB-SLAM3 v1.0 monocular settings file for ``cal`` and ``params``; ``fps`` (Hz, the sequence's median

@@ -20,7 +20,8 @@ pytestmark = [pytest.mark.docker, pytest.mark.slow]
 # system, dataset, params, minimum tracked fraction, maximum Sim(3) ATE RMSE (m)
 CONTROLS = [
     ("dso", "synthetic_trail", {}, 0.9, 0.05),
-    ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.05),
+    # idle_ratio: local mapping gets CPU even when tracking 3000 features is slower than real time (2 cores)
+    ("orbslam2", "synthetic_trail", {"n_features": 3000, "idle_ratio": 1.0}, 0.8, 0.05),
     ("svo", "synthetic_survey", {}, 0.8, 0.05),
     ("lsd_slam", "synthetic_survey", {}, 0.8, 0.05),
 ]

@@ -113,12 +113,14 @@ def test_shipped_experiments_validate(name: str, tmp_path: Path) -> None:
     exp = load_experiment(REPO / "experiments" / f"{name}.yaml")
     assert exp.name == name
     assert "n_features" in exp.grid or "n_features" in exp.params
-    if name != "feature_count":  # the stand-ins run here: orbslam3 on the synthetic presets
-        assert exp.systems == ["orbslam3"]
+    if name != "feature_count":  # the stand-ins run here: on the synthetic presets
+        assert exp.systems == (["orbslam2", "orbslam3"] if name == "feature_count_synthetic" else ["orbslam3"])
         assert set(exp.datasets) == {"synthetic_forest", "synthetic_trail"}
         assert all(p.key for p in exp.plan(tmp_path))
     if name == "feature_count_synthetic":
         assert exp.repeats == 5 and exp.grid["n_features"] == [1000, 3000]
+        backends = {p.spec.system: p.spec.backend for p in exp.plan(tmp_path)}
+        assert backends == {"orbslam2": "docker", "orbslam3": "local"}  # each system's default backend
 
 
 def test_vocab_relative_to_file_and_arm_clash(tmp_path: Path) -> None:

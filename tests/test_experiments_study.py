@@ -208,8 +208,7 @@ def test_shipped_paper_experiment() -> None:
     assert exp.datasets == ["synthetic_trail_long", "synthetic_forest", "synthetic_forest_calm", "synthetic_trail"]
     assert exp.repeats == 5 and len(exp.arms()) == 7 * 4
     assert exp.study is not None and exp.study.compare == "n_features"
-    # the EuRoC clip is resolved against the file, so it lands beside the clone wherever that is
-    assert exp.study.appearance_datasets[-1] == str(EUROC.resolve())
+    assert exp.study.appearance_datasets[-1] == "euroc"  # the catalog entry: skipped with a note until prepared
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
 

@@ -1,9 +1,13 @@
-// harness-orbslam2-driver: ORB-SLAM2 monocular on a canonical sequence, headless, no real-time pacing.
-//   harness-orbslam2-driver vocab=ORBvoc.txt settings=settings.yaml input=DIR out=DIR
+// harness-orbslam2-driver: ORB-SLAM2 monocular on a canonical sequence, headless.
+//   harness-orbslam2-driver vocab=ORBvoc.txt settings=settings.yaml input=DIR out=DIR [speed=1] [idle_ratio=0]
+// Frames are fed at speed x their real rate (speed=0: as fast as tracking returns), as upstream's mono examples
+// do: local mapping and loop closing run in their own threads, and a tracker that outruns them loses the map.
 // Writes driver_frames.csv (every frame: TrackMonocular's pose, GetTrackingState, tracked map points),
 // keyframes.tum and points.ply from the final map, and ORB-SLAM2's own KeyFrameTrajectory.txt.
 #include <algorithm>
+#include <chrono>
 #include <iostream>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -30,7 +34,9 @@ int main(int argc, char** argv) {
         harness::Options opt(argc, argv);
         const std::string vocab = opt.str("vocab"), settings = opt.str("settings"), out = opt.str("out");
         harness::Sequence seq = harness::read_canonical(opt.str("input"));
+        const double speed = opt.num("speed", 1.0), idle_ratio = opt.num("idle_ratio", 0.0);
         opt.check_all_used();
+        if (speed < 0 || idle_ratio < 0) throw std::runtime_error("speed and idle_ratio must be >= 0");
 
         ORB_SLAM2::System slam(vocab, settings, ORB_SLAM2::System::MONOCULAR, false);
         harness::FramesWriter frames(out + "/driver_frames.csv");
@@ -54,6 +60,11 @@ int main(int argc, char** argv) {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], state, segment, n_tracked, ms, &pose);
             } else {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], state, segment, n_tracked, ms, 0);
+            }
+            if (i + 1 < seq.images.size()) {  // wait out the frame interval (mono_tum.cc), at least idle_ratio x ms
+                double interval = speed > 0 ? (seq.timestamps_s[i + 1] - seq.timestamps_s[i]) / speed : 0.0;
+                double wait = std::max(interval - harness::ms_since(t0) / 1000.0, idle_ratio * ms / 1000.0);
+                if (wait > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
             }
         }
         slam.Shutdown();
