@@ -69,14 +69,19 @@ def register(app: typer.Typer) -> None:
 
         rows = system_statuses()
         # one line per system: short cells never wrap, long ones (image tag, upstream ref) end in an ellipsis
-        table = Table(title="systems", box=box.SIMPLE_HEAD, title_justify="left")
-        for col in ("system", "backends", "local", "docker"):
-            table.add_column(col, no_wrap=True)
-        for col in ("image", "upstream"):
-            table.add_column(col, no_wrap=True, overflow="ellipsis", ratio=1)
+        table = Table(title="systems", box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
+        for col, width in (("system", 8), ("backends", 12), ("local", 9), ("docker", 13)):
+            table.add_column(col, no_wrap=True, min_width=width)
+        for col, width in (("image", 18), ("upstream", 24)):
+            table.add_column(col, no_wrap=True, overflow="ellipsis", max_width=width)
+
+        def ref(text: str | None) -> str:  # the first component's pinned ref, "+N" for the others
+            parts = (text or "-").split(",")
+            return parts[0] + (f" +{len(parts) - 1}" if len(parts) > 1 else "")
+
         for row in rows:
             table.add_row(row.system, ",".join(row.backends), short(row.local, "ready"),
-                          short(row.docker, "image present"), row.image or "-", row.image_ref or "-")  # fmt: skip
+                          short(row.docker, "image present"), (row.image or "-").split("/")[-1], ref(row.image_ref))  # fmt: skip
         console = Console()
         console.print(table)
         for row in rows:
