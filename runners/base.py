@@ -173,9 +173,10 @@ class OrbParams(BaseModel):
         "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
     )
     idle_ratio: float = Field(
-        0.0, ge=0, le=20,
+        1.0, ge=0, le=20,
         description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
-        "CPU when tracking is slower than real time (slow or shared machines); 0 = pure real-time playback.",
+        "CPU even when tracking is slower than real time (measured on 2 cores: with 0, i.e. pure real-time "
+        "playback, ORB-SLAM3 lost synthetic_trail in 2 of 3 runs; with 1 it tracked 99.3 % in 3 of 3).",
     )
 
     def orb_settings(self) -> dict[str, float | int]:

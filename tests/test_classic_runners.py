@@ -115,7 +115,7 @@ def test_orbslam2_prepare_writes_settings_and_argv(tmp_path: Path) -> None:
     assert settings == ORB2_SETTINGS
     assert req.argv == [
         "harness-orbslam2-driver", f"vocab={vocab.resolve()}", f"settings={tmp_path / 'work' / 'orbslam2_settings.yaml'}",
-        f"input={seq_dir.resolve()}", "speed=1", "idle_ratio=0", f"out={tmp_path / 'work'}",
+        f"input={seq_dir.resolve()}", "speed=1", "idle_ratio=1", f"out={tmp_path / 'work'}",
     ]  # fmt: skip
     assert set(req.ro_paths) == {seq_dir.resolve(), vocab.resolve()}
     assert req.image == runner.docker_image
