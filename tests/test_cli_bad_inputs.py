@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass
@@ -23,6 +22,7 @@ from harness.run import RunSpec, execute_run
 from harness.run.store import STORE_NAME
 from runners import registry
 from tests._run_fixtures import OracleRunner, write_tiny_sequence
+from tests.test_run_safety import cli as invoke
 from tests.test_run_safety import full_file_system, read_only_view, tree
 
 
@@ -302,18 +302,6 @@ NO_SWEEP_DIR = {"sweep_unknown_grid_param", "sweep_wrong_type", "sweep_unknown_c
                 "sweep_calibration_mismatch", "sweep_unknown_key", "sweep_unknown_system"}  # fmt: skip
 
 
-def invoke(argv: list[str], capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> tuple[int, str, str]:
-    from harness.cli.main import main
-
-    monkeypatch.setattr(sys, "argv", ["harness", *argv])
-    capsys.readouterr()
-    try:
-        main()
-        code = 0
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def snapshot(world: World) -> dict[str, dict[str, bytes]]:
