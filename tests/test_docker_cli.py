@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from harness.backends.docker_build import default_tag
 from runners.registry import SYSTEMS
 
 
@@ -31,4 +32,4 @@ def test_systems_lists_every_system_without_an_engine(tmp_path: Path) -> None:
     for name in SYSTEMS:
         assert name in r.stdout
     assert "no engine" in r.stdout and "no driver" in r.stdout
-    assert "forest-slam/orbslam2:" in r.stdout
+    assert default_tag("orbslam2").split("/")[-1] in r.stdout  # the table shows the tag without its repository

@@ -52,7 +52,9 @@ def test_regression_detected_and_baseline_rerun_passes(tmp_path: Path, dataset: 
     rerun = run_nightly(good, "main", root=root, workers=2, junit_path=tmp_path / "pass.xml")
     verdicts = {(c.arm_id, c.metric): c.verdict for c in rerun.checks}
     assert ("orbslam3/trail_clip80/default", "tracked_fraction") in verdicts
-    assert not rerun.regressed, verdicts
+    outside = [(c.metric, c.verdict, c.baseline_median, c.current_median, c.low, c.high)
+               for c in rerun.checks if c.verdict != "pass"]
+    assert not rerun.regressed, outside
     suite = ET.parse(tmp_path / "pass.xml").getroot()
     assert suite.get("failures") == "0" and int(suite.get("tests")) == len(rerun.checks)
 
