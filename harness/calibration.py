@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -78,7 +79,7 @@ class Calibration(BaseModel):
         return value
 
     @model_validator(mode="after")
-    def _check_coeffs(self) -> "Calibration":
+    def _check_coeffs(self) -> Calibration:
         allowed = _N_COEFFS[self.distortion]
         if len(self.distortion_coeffs) not in allowed:
             raise ValueError(
@@ -88,7 +89,7 @@ class Calibration(BaseModel):
         return self
 
     @model_validator(mode="after")
-    def _check_principal_point(self) -> "Calibration":
+    def _check_principal_point(self) -> Calibration:
         for axis, value, size in (("cx", self.cx, self.width), ("cy", self.cy, self.height)):
             if not -0.5 <= value <= size - 0.5:
                 raise PrincipalPointError(axis, value, size)
@@ -107,7 +108,7 @@ class Calibration(BaseModel):
         """Distortion coefficients as OpenCV expects them for this model (empty for none)."""
         return np.asarray(self.distortion_coeffs, dtype=float)
 
-    def resized(self, width: int, height: int) -> "Calibration":
+    def resized(self, width: int, height: int) -> Calibration:
         """The calibration for the image resized to ``width`` x ``height`` (pixel-centre convention)."""
         sx, sy = width / self.width, height / self.height
         return self.model_copy(
@@ -121,7 +122,7 @@ class Calibration(BaseModel):
             }
         )
 
-    def cropped(self, x0: int, y0: int, width: int, height: int) -> "Calibration":
+    def cropped(self, x0: int, y0: int, width: int, height: int) -> Calibration:
         """The calibration for the crop whose top-left pixel is (x0, y0)."""
         if x0 < 0 or y0 < 0 or x0 + width > self.width or y0 + height > self.height:
             raise CalibrationError(
@@ -140,21 +141,16 @@ class Calibration(BaseModel):
             )
 
     @classmethod
-    def load(cls, path: str | Path) -> "Calibration":
+    def load(cls, path: str | Path) -> Calibration:
         """Read our YAML schema (``calibrations/*.yaml``)."""
         path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except FileNotFoundError:
-            raise CalibrationError("calibration file not found", file=path) from None
-        except yaml.YAMLError as exc:
-            raise CalibrationError(f"not valid YAML: {exc}", file=path) from None
+        data = parse_yaml(read_yaml_text(path), path)
         if not isinstance(data, dict):
             raise CalibrationError("expected a mapping of calibration fields", file=path)
         return cls.from_dict(data, source=path)
 
     @classmethod
-    def from_dict(cls, data: dict, source: str | Path | None = None) -> "Calibration":
+    def from_dict(cls, data: dict, source: str | Path | None = None) -> Calibration:
         return validated(cls, data, CalibrationError, file=source)
 
     def save(self, path: str | Path) -> Path:
@@ -162,3 +158,27 @@ class Calibration(BaseModel):
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(yaml.safe_dump(self.model_dump(mode="json", exclude_none=True), sort_keys=False))
         return path
+
+
+def read_yaml_text(path: Path) -> str:
+    """The UTF-8 text of a calibration file; :class:`CalibrationError` naming it when it is missing, a directory or
+    not text."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CalibrationError("calibration file not found", file=path) from None
+    except (IsADirectoryError, UnicodeDecodeError) as exc:
+        what = "is a directory" if isinstance(exc, IsADirectoryError) else f"is not a text file ({exc.reason})"
+        raise CalibrationError(what, file=path, expected="a YAML calibration file") from None
+
+
+def parse_yaml(text: str, source: Path) -> Any:
+    """``yaml.safe_load`` of a calibration file's text; :class:`CalibrationError` naming the file, the line and the
+    column when it is not valid YAML."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise CalibrationError(f"not valid YAML{where}: {problem}", file=source) from None

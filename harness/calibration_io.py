@@ -1,12 +1,10 @@
-"""Calibration importers (EuRoC, KITTI, TUM-mono/DSO, OpenCV/ROS YAML) and exporters to each system's own format.
+"""Calibration importers (EuRoC, KITTI, TUM-mono/DSO, OpenCV/ROS YAML); each system's settings exporter lives
+beside its runner in ``runners/``.
 
 Our schema (:class:`harness.calibration.Calibration`) uses the OpenCV pixel convention: the centre of the top-left
 pixel is (0, 0). Formats with relative intrinsics (DSO/TUM-mono camera.txt, LSD-SLAM FOV, SVO ATAN) use
 ``fx = fx_rel * width``, ``cx = cx_rel * width - 0.5`` (Undistort.cpp in DSO); COLMAP puts the centre of the
 top-left pixel at (0.5, 0.5), so its principal point is ours + 0.5.
-
-Every exporter returns the file text (or the COLMAP model name and parameter list) and raises
-:class:`CalibrationError` when the target system cannot represent the distortion model.
 """
 
 from __future__ import annotations
@@ -15,38 +13,30 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.errors import CalibrationError, validated
-
-# -- number formatting --------------------------------------------------------------------------------------------
-
-
-def _f(x: float) -> str:
-    """A float as OpenCV's YAML parser reads back as a real (always a '.' or an exponent), shortest round trip."""
-    s = repr(float(x))
-    return s if any(c in s for c in ".en") else s + ".0"
-
+from harness.errors import CalibrationError
 
 # -- importers ----------------------------------------------------------------------------------------------------
 
 
-def _matrix(value: Any, source: Path, field: str, shape: tuple[int, int]) -> np.ndarray:
-    """A matrix written either as a flat list or as an OpenCV/ROS mapping {rows, cols, data}."""
+def _numbers(value: Any, source: Path, field: str, size: int | None = None, expected: str = "") -> np.ndarray:
+    """The numbers of a list, or of the ``data`` of an OpenCV/ROS mapping {rows, cols, data}, as a flat float array
+    (``size`` of them when given; ``expected`` describes them in the error)."""
     data = value.get("data") if isinstance(value, dict) else value
     try:
-        arr = np.asarray(data, dtype=float)
+        arr = np.asarray(data, dtype=float).ravel()
     except (TypeError, ValueError):
-        raise CalibrationError("not a numeric matrix", file=source, field=field) from None
-    if arr.size != shape[0] * shape[1]:
-        raise CalibrationError(
-            f"has {arr.size} values",
-            file=source,
-            field=field,
-            expected=f"{shape[0]}x{shape[1]} = {shape[0] * shape[1]}",
-        )
-    return arr.reshape(shape)
+        raise CalibrationError("not numeric", file=source, field=field, expected=expected or "numbers") from None
+    if size is not None and arr.size != size:
+        raise CalibrationError(f"has {arr.size} values", file=source, field=field, expected=expected or str(size))
+    return arr
+
+
+def _matrix(value: Any, source: Path, field: str, shape: tuple[int, int]) -> np.ndarray:
+    """A matrix written either as a flat list or as an OpenCV/ROS mapping {rows, cols, data}."""
+    n = shape[0] * shape[1]
+    return _numbers(value, source, field, n, f"{shape[0]}x{shape[1]} = {n} numbers").reshape(shape)
 
 
 def _require(data: dict, key: str, source: Path) -> Any:
@@ -78,12 +68,8 @@ def from_euroc_sensor_yaml(path: str | Path, name: str = "") -> Calibration:
         raise CalibrationError(
             f"camera_model '{model}' is not supported", file=path, field="camera_model", expected="pinhole"
         )
-    intr = np.asarray(_require(data, "intrinsics", path), dtype=float).reshape(-1)
-    if intr.size != 4:
-        raise CalibrationError(f"has {intr.size} values", file=path, field="intrinsics", expected="[fu, fv, cu, cv]")
-    res = list(_require(data, "resolution", path))
-    if len(res) != 2:
-        raise CalibrationError(f"has {len(res)} values", file=path, field="resolution", expected="[width, height]")
+    intr = _numbers(_require(data, "intrinsics", path), path, "intrinsics", 4, "[fu, fv, cu, cv]")
+    res = _numbers(_require(data, "resolution", path), path, "resolution", 2, "[width, height]")
     dist_name = str(data.get("distortion_model", "none"))
     if dist_name not in _EUROC_DISTORTION:
         raise CalibrationError(
@@ -93,7 +79,8 @@ def from_euroc_sensor_yaml(path: str | Path, name: str = "") -> Calibration:
             expected=", ".join(_EUROC_DISTORTION),
         )
     dist = _EUROC_DISTORTION[dist_name]
-    coeffs = [float(c) for c in data.get("distortion_coefficients", [])] if dist != DistortionModel.none else []
+    coeffs = (_numbers(data.get("distortion_coefficients", []), path, "distortion_coefficients").tolist()
+              if dist != DistortionModel.none else [])
     T = _matrix(data["T_BS"], path, "T_BS", (4, 4)).tolist() if "T_BS" in data else None
     return Calibration.from_dict(
         {
@@ -218,8 +205,9 @@ _OPENCV_DIST = {
 
 
 def from_opencv_yaml(path: str | Path, name: str = "") -> Calibration:
-    """OpenCV calibration output (``camera_matrix``, ``distortion_coefficients``, ``image_width``/``image_height``)
-    or a ROS ``camera_info`` YAML (the same keys plus ``distortion_model``); ``%YAML:1.0`` files are accepted."""
+    """OpenCV calibration output (``camera_matrix``, ``distortion_coefficients``, ``image_width``/``image_height``;
+    ``fisheye_model: 1`` or ``fisheye: true`` for the equidistant model) or a ROS ``camera_info`` YAML (the same
+    keys plus ``distortion_model``); ``%YAML:1.0`` files with ``!!opencv-matrix`` are accepted."""
     from harness.datasets._common import load_yaml_tolerant
 
     path = Path(path)
@@ -227,25 +215,24 @@ def from_opencv_yaml(path: str | Path, name: str = "") -> Calibration:
     if not isinstance(data, dict):
         raise CalibrationError("expected a mapping", file=path)
     K = _matrix(_require(data, "camera_matrix", path), path, "camera_matrix", (3, 3))
-    w = int(data.get("image_width", data.get("width", 0)) or 0)
-    h = int(data.get("image_height", data.get("height", 0)) or 0)
+    size = [data.get("image_width", data.get("width")) or 0, data.get("image_height", data.get("height")) or 0]
+    w, h = (int(v) for v in _numbers(size, path, "image_width/image_height", 2, "positive integers"))
     if w <= 0 or h <= 0:
         raise CalibrationError(
             "image size missing", file=path, field="image_width/image_height", expected="positive integers"
         )
     raw = data.get("distortion_coefficients", data.get("dist_coeffs"))
-    coeffs = (
-        np.zeros(0) if raw is None else np.asarray(raw.get("data") if isinstance(raw, dict) else raw, float).ravel()
-    )
-    model_name = str(data.get("distortion_model", "equidistant" if data.get("fisheye") else "plumb_bob"))
-    if model_name not in _OPENCV_DIST or _OPENCV_DIST[model_name] is None:
+    coeffs = np.zeros(0) if raw is None else _numbers(raw, path, "distortion_coefficients")
+    fisheye = data.get("fisheye") or data.get("fisheye_model")  # the latter from OpenCV's camera_calibration sample
+    model_name = str(data.get("distortion_model", "equidistant" if fisheye else "plumb_bob"))
+    dist = _OPENCV_DIST.get(model_name)
+    if dist is None:
         raise CalibrationError(
             f"distortion model '{model_name}' is not supported",
             file=path,
             field="distortion_model",
             expected="plumb_bob, equidistant",
         )
-    dist = _OPENCV_DIST[model_name]
     if not np.any(coeffs):
         dist, coeffs = DistortionModel.none, np.zeros(0)
     elif dist == DistortionModel.radtan:
@@ -305,306 +292,3 @@ def _sniff(path: Path) -> str:
     if "fx:" in head and "width:" in head:
         return "harness"
     return "dso"
-
-
-# -- exporters ----------------------------------------------------------------------------------------------------
-
-
-class OrbParams(BaseModel):
-    """ORB extractor parameters shared by ORB-SLAM2 and ORB-SLAM3 settings files (their defaults)."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    nFeatures: int = Field(1000, gt=0, description="Features per image (the paper needed 3000 in forests).")
-    scaleFactor: float = Field(1.2, gt=1.0, description="Scale between pyramid levels.")
-    nLevels: int = Field(8, gt=0, description="Pyramid levels.")
-    iniThFAST: int = Field(20, gt=0, description="Initial FAST threshold.")
-    minThFAST: int = Field(7, gt=0, description="FAST threshold when too few corners are found.")
-    rgb: bool = Field(False, description="Camera.RGB: True if colour images are RGB, False for BGR (OpenCV).")
-
-
-def _orb_params(orb: dict | OrbParams | None) -> OrbParams:
-    if isinstance(orb, OrbParams):
-        return orb
-    return validated(OrbParams, orb or {}, prefix="ORB parameters: ", expected=", ".join(OrbParams.model_fields))
-
-
-_VIEWER = (
-    ("KeyFrameSize", 0.05),
-    ("KeyFrameLineWidth", 1.0),
-    ("GraphLineWidth", 0.9),
-    ("PointSize", 2.0),
-    ("CameraSize", 0.08),
-    ("CameraLineWidth", 3.0),
-    ("ViewpointX", 0.0),
-    ("ViewpointY", -0.7),
-    ("ViewpointZ", -1.8),
-    ("ViewpointF", 500.0),
-)
-
-
-def _fps(cal: Calibration, system: str) -> float:
-    if cal.fps is None:
-        raise CalibrationError(
-            f"{system} settings need the frame rate", field="fps", expected="fps: N in the calibration"
-        )
-    return cal.fps
-
-
-def _orb_block(p: OrbParams) -> list[str]:
-    return [
-        f"ORBextractor.nFeatures: {p.nFeatures}",
-        f"ORBextractor.scaleFactor: {_f(p.scaleFactor)}",
-        f"ORBextractor.nLevels: {p.nLevels}",
-        f"ORBextractor.iniThFAST: {p.iniThFAST}",
-        f"ORBextractor.minThFAST: {p.minThFAST}",
-        "",
-    ] + [f"Viewer.{k}: {_f(v)}" for k, v in _VIEWER]
-
-
-def _radtan_or_none(cal: Calibration, system: str) -> list[float]:
-    if cal.distortion == DistortionModel.none:
-        return [0.0, 0.0, 0.0, 0.0]
-    if cal.distortion == DistortionModel.radtan:
-        return list(cal.distortion_coeffs)
-    raise CalibrationError(
-        f"{system} supports pinhole with radial-tangential distortion only, not '{cal.distortion.value}'",
-        field="distortion",
-        expected="none or radtan; undistort the images first",
-    )
-
-
-def to_orbslam2_settings(cal: Calibration, orb: dict | OrbParams | None = None) -> str:
-    """ORB-SLAM2 monocular settings (``%YAML:1.0``): Camera.fx..k3, fps, RGB, ORBextractor.*, Viewer.*."""
-    p = _orb_params(orb)
-    d = _radtan_or_none(cal, "ORB-SLAM2")
-    lines = [
-        "%YAML:1.0",
-        f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)",
-        "",
-        f"Camera.fx: {_f(cal.fx)}",
-        f"Camera.fy: {_f(cal.fy)}",
-        f"Camera.cx: {_f(cal.cx)}",
-        f"Camera.cy: {_f(cal.cy)}",
-        "",
-        f"Camera.k1: {_f(d[0])}",
-        f"Camera.k2: {_f(d[1])}",
-        f"Camera.p1: {_f(d[2])}",
-        f"Camera.p2: {_f(d[3])}",
-    ]
-    if len(d) == 5:
-        lines.append(f"Camera.k3: {_f(d[4])}")
-    lines += ["", f"Camera.fps: {_f(_fps(cal, 'ORB-SLAM2'))}", f"Camera.RGB: {int(p.rgb)}", ""]
-    return "\n".join(lines + _orb_block(p)) + "\n"
-
-
-def to_orbslam3_settings(
-    cal: Calibration, orb: dict | OrbParams | None = None, new_size: tuple[int, int] | None = None
-) -> str:
-    """ORB-SLAM3 v1.0 monocular settings (``File.version: "1.0"``); PinHole (+radtan) or KannalaBrandt8.
-
-    ``new_size`` (width, height) makes ORB-SLAM3 resize the images itself (Camera.newWidth/newHeight).
-    """
-    p = _orb_params(orb)
-    if cal.distortion == DistortionModel.equidistant:
-        cam_type, names, d = "KannalaBrandt8", ("k1", "k2", "k3", "k4"), list(cal.distortion_coeffs)
-    else:
-        d = _radtan_or_none(cal, "ORB-SLAM3")
-        cam_type, names = "PinHole", ("k1", "k2", "p1", "p2", "k3")[: len(d)]
-    lines = [
-        "%YAML:1.0",
-        f"# {cal.name or 'camera'}: {cal.width}x{cal.height} (generated by harness)",
-        "",
-        'File.version: "1.0"',
-        "",
-        f'Camera.type: "{cam_type}"',
-        "",
-        f"Camera1.fx: {_f(cal.fx)}",
-        f"Camera1.fy: {_f(cal.fy)}",
-        f"Camera1.cx: {_f(cal.cx)}",
-        f"Camera1.cy: {_f(cal.cy)}",
-        "",
-    ]
-    lines += [f"Camera1.{n}: {_f(v)}" for n, v in zip(names, d, strict=True)]
-    lines += ["", f"Camera.width: {cal.width}", f"Camera.height: {cal.height}"]
-    if new_size is not None:
-        lines += [f"Camera.newWidth: {int(new_size[0])}", f"Camera.newHeight: {int(new_size[1])}"]
-    lines += ["", f"Camera.fps: {int(round(_fps(cal, 'ORB-SLAM3')))}", f"Camera.RGB: {int(p.rgb)}", ""]
-    return "\n".join(lines + _orb_block(p)) + "\n"
-
-
-def to_dso_camera(cal: Calibration, out_size: tuple[int, int] | None = None) -> str:
-    """DSO ``camera.txt`` with absolute pixel intrinsics; line 3 ``crop`` (undistort and crop) or ``none``.
-
-    DSO's RadTan has no k3: a non-zero k3 is refused. ``out_size`` defaults to the input size.
-    """
-    k = f"{_f(cal.fx)} {_f(cal.fy)} {_f(cal.cx)} {_f(cal.cy)}"
-    c = [_f(v) for v in cal.distortion_coeffs]
-    if cal.distortion == DistortionModel.none:
-        first = f"Pinhole {k} 0"
-    elif cal.distortion == DistortionModel.fov:
-        first = f"FOV {k} {c[0]}"
-    elif cal.distortion == DistortionModel.equidistant:
-        first = f"EquiDistant {k} {' '.join(c)}"
-    else:
-        if len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4] != 0:
-            raise CalibrationError(
-                "DSO's RadTan model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
-            )
-        first = f"RadTan {k} {' '.join(c[:4])}"
-    ow, oh = out_size or (cal.width, cal.height)
-    third = "none" if cal.distortion == DistortionModel.none and (ow, oh) == (cal.width, cal.height) else "crop"
-    return f"{first}\n{cal.width} {cal.height}\n{third}\n{ow} {oh}\n"
-
-
-def lsd_output_size(cal: Calibration) -> tuple[int, int]:
-    """LSD-SLAM needs output sizes that are multiples of 16: the input size rounded down."""
-    return cal.width // 16 * 16, cal.height // 16 * 16
-
-
-def to_lsd_cfg(cal: Calibration, out_size: tuple[int, int] | None = None) -> str:
-    """LSD-SLAM calib cfg: FOV/ATAN relative intrinsics (pinhole = omega 0) or OpenCV ``fx fy cx cy k1 k2 p1 p2``."""
-    ow, oh = out_size or lsd_output_size(cal)
-    if ow % 16 or oh % 16:
-        raise CalibrationError(
-            f"LSD-SLAM output size {ow}x{oh} is not a multiple of 16",
-            field="out_size",
-            expected="width and height divisible by 16",
-        )
-    if cal.distortion in (DistortionModel.none, DistortionModel.fov):
-        omega = cal.distortion_coeffs[0] if cal.distortion == DistortionModel.fov else 0.0
-        rel = _relative(cal)
-        first = " ".join(_f(v) for v in (*rel, omega))
-    elif cal.distortion == DistortionModel.radtan:
-        if len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4] != 0:
-            raise CalibrationError(
-                "LSD-SLAM's OpenCV model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
-            )
-        first = " ".join(_f(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy, *cal.distortion_coeffs[:4]))
-    else:
-        raise CalibrationError(
-            "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan"
-        )
-    third = "none" if cal.distortion == DistortionModel.none and (ow, oh) == (cal.width, cal.height) else "crop"
-    return f"{first}\n{cal.width} {cal.height}\n{third}\n{ow} {oh}\n"
-
-
-def _relative(cal: Calibration) -> tuple[float, float, float, float]:
-    """(fx/w, fy/h, (cx+0.5)/w, (cy+0.5)/h): the PTAM/ATAN relative convention of LSD-SLAM, DSO and SVO."""
-    return cal.fx / cal.width, cal.fy / cal.height, (cal.cx + 0.5) / cal.width, (cal.cy + 0.5) / cal.height
-
-
-def to_svo_yaml(cal: Calibration) -> str:
-    """SVO 1.0 camera parameters (vikit camera_loader): Pinhole with cam_d0..d3 = k1 k2 p1 p2, or ATAN (FOV)."""
-    if cal.distortion == DistortionModel.fov:
-        fx, fy, cx, cy = _relative(cal)
-        lines = [
-            "cam_model: ATAN",
-            f"cam_width: {cal.width}",
-            f"cam_height: {cal.height}",
-            f"cam_fx: {_f(fx)}",
-            f"cam_fy: {_f(fy)}",
-            f"cam_cx: {_f(cx)}",
-            f"cam_cy: {_f(cy)}",
-            f"cam_d0: {_f(cal.distortion_coeffs[0])}",
-        ]
-        return "\n".join(lines) + "\n"
-    d = _radtan_or_none(cal, "SVO 1.0")
-    if len(d) == 5 and d[4] != 0:
-        raise CalibrationError(
-            "SVO 1.0's pinhole model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
-        )
-    lines = [
-        "cam_model: Pinhole",
-        f"cam_width: {cal.width}",
-        f"cam_height: {cal.height}",
-        f"cam_fx: {_f(cal.fx)}",
-        f"cam_fy: {_f(cal.fy)}",
-        f"cam_cx: {_f(cal.cx)}",
-        f"cam_cy: {_f(cal.cy)}",
-    ]
-    lines += [f"cam_d{i}: {_f(v)}" for i, v in enumerate(d[:4])]
-    return "\n".join(lines) + "\n"
-
-
-def to_svo_pro_calib(cal: Calibration, label: str = "cam0") -> str:
-    """SVO Pro calibration YAML (kalibr-like ``cameras:`` list with intrinsics, distortion and T_B_C)."""
-    dist_type, params = {
-        DistortionModel.none: ("none", []),
-        DistortionModel.radtan: ("radial-tangential", list(cal.distortion_coeffs[:4])),
-        DistortionModel.equidistant: ("equidistant", list(cal.distortion_coeffs)),
-        DistortionModel.fov: ("fisheye", list(cal.distortion_coeffs)),
-    }[cal.distortion]
-    if cal.distortion == DistortionModel.radtan and len(cal.distortion_coeffs) == 5 and cal.distortion_coeffs[4]:
-        raise CalibrationError(
-            "SVO Pro's radial-tangential model has no k3", field="distortion_coeffs", expected="k1 k2 p1 p2 (k3 = 0)"
-        )
-    T = cal.T_body_cam_matrix if cal.T_body_cam is not None else np.eye(4)
-    t_rows = ",\n".join("             " + ", ".join(_f(v) for v in row) for row in T)
-    lines = [
-        f'label: "{cal.name or label}"',
-        "id: 0",
-        "cameras:",
-        "- camera:",
-        f"    label: {label}",
-        "    id: 0",
-        "    line-delay-nanoseconds: 0",
-        f"    image_height: {cal.height}",
-        f"    image_width: {cal.width}",
-        "    type: pinhole",
-        "    intrinsics:",
-        "      cols: 1",
-        "      rows: 4",
-        f"      data: [{', '.join(_f(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy))}]",
-        "    distortion:",
-        f"      type: {dist_type}",
-        "      parameters:",
-        "        cols: 1",
-        f"        rows: {len(params)}",
-        f"        data: [{', '.join(_f(v) for v in params)}]",
-        "  T_B_C:",
-        "    cols: 4",
-        "    rows: 4",
-        "    data: [" + t_rows.lstrip() + "]",
-    ]
-    return "\n".join(lines) + "\n"
-
-
-def to_colmap(cal: Calibration) -> tuple[str, list[float]]:
-    """COLMAP camera model name and parameters; the principal point is shifted by +0.5 px (COLMAP convention).
-
-    none -> PINHOLE, radtan -> OPENCV (or FULL_OPENCV with k3), equidistant -> OPENCV_FISHEYE, fov -> FOV.
-    """
-    k = [cal.fx, cal.fy, cal.cx + 0.5, cal.cy + 0.5]
-    c = list(cal.distortion_coeffs)
-    if cal.distortion == DistortionModel.none:
-        return "PINHOLE", k
-    if cal.distortion == DistortionModel.radtan:
-        if len(c) == 5 and c[4] != 0:
-            return "FULL_OPENCV", k + c[:4] + [c[4], 0.0, 0.0, 0.0]
-        return "OPENCV", k + c[:4]
-    if cal.distortion == DistortionModel.equidistant:
-        return "OPENCV_FISHEYE", k + c
-    return "FOV", k + c
-
-
-def to_colmap_cameras_txt(cal: Calibration, camera_id: int = 1) -> str:
-    """A COLMAP ``cameras.txt`` with one camera."""
-    model, params = to_colmap(cal)
-    return (
-        "# Camera list with one line of data per camera:\n"
-        "#   CAMERA_ID, MODEL, WIDTH, HEIGHT, PARAMS[]\n"
-        "# Number of cameras: 1\n"
-        f"{camera_id} {model} {cal.width} {cal.height} {' '.join(repr(float(v)) for v in params)}\n"
-    )
-
-
-EXPORTERS = {
-    "orbslam2": to_orbslam2_settings,
-    "orbslam3": to_orbslam3_settings,
-    "dso": to_dso_camera,
-    "lsd_slam": to_lsd_cfg,
-    "svo": to_svo_yaml,
-    "svo_pro": to_svo_pro_calib,
-    "colmap": to_colmap_cameras_txt,
-}

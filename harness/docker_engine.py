@@ -61,7 +61,7 @@ _HINT = (
 )
 
 
-def connect(base_url: str | None = None, timeout_s: float = 60.0) -> "docker.DockerClient":
+def connect(base_url: str | None = None, timeout_s: float = 60.0) -> docker.DockerClient:
     """A client connected to the engine (pinged); :class:`DockerError` when no engine answers."""
     try:
         import docker
@@ -85,11 +85,11 @@ def connect(base_url: str | None = None, timeout_s: float = 60.0) -> "docker.Doc
 
 
 @lru_cache(maxsize=4)
-def _cached_client(url: str) -> "docker.DockerClient":
+def _cached_client(url: str) -> docker.DockerClient:
     return connect(url)
 
 
-def client() -> "docker.DockerClient":
+def client() -> docker.DockerClient:
     """A cached, pinged client for :func:`docker_host` (raises :class:`DockerError` when unreachable)."""
     url = docker_host()
     if url is None:

@@ -83,6 +83,10 @@ class RunnerError(HarnessError):
     """A system cannot be prepared or run (unknown system, missing binary or image, bad parameters)."""
 
 
+class BadOutputError(RunnerError):
+    """A system's output files are missing or malformed (the run's status becomes ``bad_output``)."""
+
+
 class DockerError(RunnerError):
     """The Docker engine is unreachable or an image build failed."""
 
@@ -178,8 +182,9 @@ def validated(
         parts = tuple(err["loc"])
         msg = err["msg"].removeprefix("Value error, ")  # a validator's own message reads better without it
         cause = err.get("ctx", {}).get("error")
-        if isinstance(cause, ValueError) and isinstance(getattr(cause, "field", None), str):
-            parts, msg = (*parts, cause.field), str(cause)  # a model validator that names its field
+        cause_field = getattr(cause, "field", None)
+        if isinstance(cause, ValueError) and isinstance(cause_field, str):
+            parts, msg = (*parts, cause_field), str(cause)  # a model validator that names its field
         loc = ".".join(str(p) for p in parts) or None
         hint = field_hint(model, parts, list_valid=expected is None) if err.get("type") == "extra_forbidden" else None
         raise error(prefix + msg, file=file, field=loc, expected=expected, hint=hint) from None

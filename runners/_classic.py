@@ -7,8 +7,8 @@ per frame, flushed; ``keyframes.tum``; ``points.ply``) into the work directory, 
 where it has one (ORB-SLAM2 ``KeyFrameTrajectory.txt``, DSO ``result.txt``, SVO ``traj_estimate.txt``).
 The same driver built natively and put on PATH makes the ``local`` backend available.
 
-:func:`detect_log_events` applies the failure-message regexes of ``shared/reference/systems.md`` section 6 to the
-run's stdout/stderr.
+:func:`detect_log_events` counts each system's known failure and progress messages (the lines its upstream code
+prints on initialisation failure, loss, reset, relocalisation) in the run's stdout/stderr.
 """
 
 from __future__ import annotations
@@ -19,12 +19,12 @@ import re
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
 import numpy as np
+from pydantic import BaseModel
 
-from harness.traj.trajectory import Trajectory
-from runners.base import (
+from harness.run.contract import (
     DRIVER_FRAMES,
     KEYFRAMES,
     BadOutputError,
@@ -35,8 +35,9 @@ from runners.base import (
     Runner,
     SystemOutput,
     collect_driver_output,
-    read_tum_lenient,
+    read_native_tum,
 )
+from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,7 @@ class LogPattern:
     kind: str = "failure"
 
 
-# The regex sets of systems.md section 6, one pattern per event so each can be counted.
+# One pattern per event so each can be counted; the texts are those the upstream sources print.
 LOG_PATTERNS: dict[str, tuple[LogPattern, ...]] = {
     "orbslam2": (
         LogPattern("wrong_initialization", r"Wrong initialization, reseting"),
@@ -122,52 +123,20 @@ def read_logs(outcome: ExecOutcome | None, workdir: Path) -> str:
 # -- native output formats ---------------------------------------------------------------------------------------
 
 
-def read_tum_file(path: Path, what: str) -> Trajectory | None:
-    """A TUM-format (``t tx ty tz qx qy qz qw``, camera-to-world) native trajectory; None when absent or empty."""
-    try:
-        return read_tum_lenient(path)
-    except BadOutputError as exc:
-        raise BadOutputError(f"{what}: {exc.message}", file=path, expected=exc.expected) from None
-
-
 def read_orbslam2_keyframes(path: Path) -> Trajectory | None:
     """ORB-SLAM2 ``KeyFrameTrajectory.txt`` (SaveKeyFrameTrajectoryTUM): keyframes, TUM, camera-to-world."""
-    return read_tum_file(path, "ORB-SLAM2 KeyFrameTrajectory.txt")
+    return read_native_tum(path, "ORB-SLAM2 KeyFrameTrajectory.txt")
 
 
 def read_dso_result(path: Path) -> Trajectory | None:
     """DSO ``result.txt`` (printResult): marginalised keyframes, ``t tx ty tz qx qy qz qw`` camToWorld."""
-    return read_tum_file(path, "DSO result.txt")
+    return read_native_tum(path, "DSO result.txt")
 
 
 def read_svo_traj_estimate(path: Path) -> Trajectory | None:
     """SVO ``traj_estimate.txt``: ``t tx ty tz qx qy qz qw`` (T_w_f, camera-to-world) for every frame tracked in
     STAGE_DEFAULT_FRAME (SVO 1.0 benchmark node), or with a leading frame id ``id t tx ... qw`` (SVO Pro)."""
-    if not path.is_file():
-        return None
-    rows = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        try:
-            vals = [float(v) for v in line.split()]
-        except ValueError:
-            raise BadOutputError(f"line {lineno}: not numbers", file=path, expected="t tx ty tz qx qy qz qw") from None
-        if len(vals) == 9:
-            vals = vals[1:]
-        if len(vals) != 8 or not all(math.isfinite(v) for v in vals):
-            raise BadOutputError(
-                f"line {lineno}: {len(vals)} values", file=path, expected="[id] t tx ty tz qx qy qz qw (8 or 9 values)"
-            )
-        rows.append(vals)
-    if not rows:
-        return None
-    arr = np.asarray(rows)
-    arr = arr[np.argsort(arr[:, 0], kind="stable")]
-    arr = arr[np.concatenate([[True], np.diff(arr[:, 0]) > 0])]
-    q = arr[:, 4:8] / np.linalg.norm(arr[:, 4:8], axis=1, keepdims=True)
-    return Trajectory(arr[:, 0], arr[:, 1:4], q)
+    return read_native_tum(path, frame_id=True)
 
 
 def frames_from_trajectory(traj: Trajectory, timestamps_s: np.ndarray | None = None) -> list[FrameRecord]:
@@ -192,22 +161,17 @@ def frames_from_trajectory(traj: Trajectory, timestamps_s: np.ndarray | None = N
 # -- the runner base ---------------------------------------------------------------------------------------------
 
 
-class ClassicRunner(Runner):
+P = TypeVar("P", bound=BaseModel)
+
+
+class ClassicRunner(Runner[P]):
     """Base of the four driver-based runners: backends docker (the image) and local (the driver on PATH)."""
 
     backends: ClassVar[tuple[str, ...]] = ("docker", "local")
     driver: ClassVar[str]  # executable name, on PATH in the image
     native_keyframes: ClassVar[str | None] = None  # the system's own keyframe file, if any
 
-    def version(self) -> str:
-        try:
-            from harness.docker_engine import LABEL_REF, image_labels
-
-            labels = image_labels(self.docker_image or "")
-        except Exception:  # no engine: the version is unknown, not an error
-            labels = None
-        if labels:
-            return f"{self.name}-{labels.get(LABEL_REF, 'unknown')}"
+    def local_version(self) -> str:
         return f"{self.name}-driver-local" if shutil.which(self.driver) else f"{self.name}-unbuilt"
 
     def unavailable_reason(self, backend: str = "docker") -> str | None:
@@ -221,7 +185,9 @@ class ClassicRunner(Runner):
             )
         return None
 
-    def request(self, argv_tail: list[str], workdir: Path, ro_paths: list[Path], timeout_s: float = 3600.0) -> ExecRequest:
+    def request(self, argv_tail: list[str], workdir: Path, ro_paths: list[Path], timeout_s: float = 3600.0
+                ) -> ExecRequest:
+        """The driver's command line: ``argv_tail`` (``key=value`` options) plus ``out=workdir``."""
         return ExecRequest(
             argv=[self.driver, *argv_tail, f"out={workdir}"],
             workdir=workdir,
@@ -257,5 +223,5 @@ class ClassicRunner(Runner):
         return out
 
     def read_native_keyframes(self, path: Path) -> Trajectory | None:
-        return read_tum_file(path, self.native_keyframes or path.name)
+        return read_native_tum(path, self.native_keyframes or path.name)
 

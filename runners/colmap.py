@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
 import subprocess
@@ -12,16 +11,8 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel
 
-from runners.base import (
-    ExecOutcome,
-    ExecRequest,
-    Runner,
-    SystemOutput,
-    collect_driver_output,
-    image_tag,
-)
-from runners.inputs import materialise_canonical
-from runners.pycolmap import ColmapParams, colmap_camera, read_colmap_summary
+from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output, image_tag
+from runners.pycolmap import ColmapParams, read_colmap_summary, write_colmap_options
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -37,7 +28,7 @@ def colmap_binary() -> str | None:
     return shutil.which("colmap")
 
 
-class ColmapRunner(Runner):
+class ColmapRunner(Runner[ColmapParams]):
     """COLMAP CLI: feature_extractor, sequential_matcher, mapper (CPU)."""
 
     name: ClassVar[str] = "colmap"
@@ -46,7 +37,7 @@ class ColmapRunner(Runner):
     docker_image: ClassVar[str | None] = image_tag("colmap")
     description: ClassVar[str] = "COLMAP incremental SfM through the colmap CLI (CPU)"
 
-    def version(self) -> str:
+    def local_version(self) -> str:
         binary = colmap_binary()
         if binary is None:
             return "colmap-missing"
@@ -67,17 +58,11 @@ class ColmapRunner(Runner):
             return f"the colmap binary is not on PATH (apt-get install colmap, or set ${COLMAP_ENV})"
         return None
 
-    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
-        assert isinstance(params, ColmapParams)
-        workdir = Path(workdir).resolve()
-        workdir.mkdir(parents=True, exist_ok=True)
-        input_dir = materialise_canonical(seq, workdir)
-        model, cam_params = colmap_camera(seq)
-        options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
-        (workdir / "colmap_options.json").write_text(json.dumps(options, indent=2) + "\n")
+    def build_request(self, seq: Sequence, params: ColmapParams, workdir: Path, input_dir: Path) -> ExecRequest:
+        options = write_colmap_options(seq, params, workdir / "colmap_options.json")
         argv = [
             sys.executable, "-u", "-m", "runners.colmap_child", "--colmap", colmap_binary() or "colmap",
-            "--input", str(input_dir), "--out", str(workdir), "--options", str(workdir / "colmap_options.json"),
+            "--input", str(input_dir), "--out", str(workdir), "--options", str(options),
         ]  # fmt: skip
         # Debian's colmap links Qt: run it without a display
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=[input_dir], env={"QT_QPA_PLATFORM": "offscreen"})

@@ -17,15 +17,16 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from runners.driver_io import (
+from harness.formats.driver_frames import (
     DRIVER_FRAMES,
     KEYFRAMES,
     POINTS,
     DriverFramesWriter,
     FrameState,
-    write_tum,
 )
-from runners.ply import write_ply
+from harness.formats.ply import write_ply
+from harness.formats.times import read_times
+from harness.formats.tum import write_tum
 
 SUMMARY = "colmap_summary.json"
 
@@ -40,7 +41,7 @@ def _run(cmd: list[str]) -> None:
 
 def read_images_txt(path: Path) -> dict[str, tuple[np.ndarray, int]]:
     """``images.txt`` -> {name: (world-from-camera 4x4, number of observed 3D points)}."""
-    lines = [l for l in path.read_text().splitlines() if l and not l.startswith("#")]
+    lines = [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
     out = {}
     for head, obs in zip(lines[0::2], lines[1::2]):
         f = head.split()
@@ -54,7 +55,7 @@ def read_images_txt(path: Path) -> dict[str, tuple[np.ndarray, int]]:
 
 
 def read_points_txt(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    rows = [l.split() for l in path.read_text().splitlines() if l and not l.startswith("#")]
+    rows = [ln.split() for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
     xyz = np.array([[float(v) for v in r[1:4]] for r in rows]).reshape(-1, 3)
     rgb = np.array([[int(v) for v in r[4:7]] for r in rows], dtype=np.uint8).reshape(-1, 3)
     return xyz, rgb
@@ -70,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     opt = json.loads(args.options.read_text())
     image_dir = args.input / "images"
     names = sorted(p.name for p in image_dir.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
-    times = [float(line.split()[0]) for line in (args.input / "times.txt").read_text().splitlines() if line.strip()]
+    times = read_times(args.input / "times.txt").tolist()
     db, sparse = args.out / "colmap.db", args.out / "sparse"
     db.unlink(missing_ok=True)
     sparse.mkdir(exist_ok=True)
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     if kf_t:
         from harness.traj.trajectory import Trajectory
 
-        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)))
+        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)), header=False)
     sizes = sorted((len(r) for r in registered.values()), reverse=True)
     summary = {
         "n_models": len(registered),

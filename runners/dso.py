@@ -1,6 +1,6 @@
 """DSO (JakobEngel/dso 7b0c99f) through our headless driver in the ``dso`` image.
 
-Calibration: DSO ``camera.txt`` (:func:`harness.calibration_io.to_dso_camera`); no photometric calibration (mode 1:
+Calibration: DSO ``camera.txt`` (:func:`to_dso_camera`); no photometric calibration (mode 1:
 affine brightness optimised, or mode 2: perfect images). The point densities are options of our driver that set
 DSO's ``setting_desiredPointDensity`` / ``setting_desiredImmatureDensity`` after the preset, not compile-time
 constants. Tracking and mapping run in lock-step (``linearizeOperation``, no real-time pacing).
@@ -13,9 +13,10 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from harness.calibration import Calibration, DistortionModel
+from harness.run.contract import ExecRequest, image_tag
 from runners._classic import ClassicRunner, read_dso_result
-from runners.base import ExecRequest, image_tag
-from runners.inputs import materialise_canonical
+from runners._settings import crop_line, refuse_k3, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -44,7 +45,27 @@ class DsoParams(BaseModel):
     single_threaded: bool = Field(False, description="nomt: single-threaded reductions (closer to repeatable).")
 
 
-class DsoRunner(ClassicRunner):
+def to_dso_camera(cal: Calibration, out_size: tuple[int, int] | None = None) -> str:
+    """DSO ``camera.txt`` with absolute pixel intrinsics; line 3 ``crop`` (undistort and crop) or ``none``.
+
+    DSO's RadTan has no k3: a non-zero k3 is refused. ``out_size`` defaults to the input size.
+    """
+    k = " ".join(yaml_float(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy))
+    c = [yaml_float(v) for v in cal.distortion_coeffs]
+    if cal.distortion == DistortionModel.none:
+        first = f"Pinhole {k} 0"
+    elif cal.distortion == DistortionModel.fov:
+        first = f"FOV {k} {c[0]}"
+    elif cal.distortion == DistortionModel.equidistant:
+        first = f"EquiDistant {k} {' '.join(c)}"
+    else:
+        refuse_k3(cal, "DSO's RadTan model")
+        first = f"RadTan {k} {' '.join(c[:4])}"
+    ow, oh = out_size or (cal.width, cal.height)
+    return f"{first}\n{cal.width} {cal.height}\n{crop_line(cal, (ow, oh))}\n{ow} {oh}\n"
+
+
+class DsoRunner(ClassicRunner[DsoParams]):
     """DSO monocular, no viewer, per-frame poses from an Output3DWrapper."""
 
     name: ClassVar[str] = "dso"
@@ -54,13 +75,7 @@ class DsoRunner(ClassicRunner):
     native_keyframes: ClassVar[str | None] = "result.txt"
     description: ClassVar[str] = "DSO monocular (7b0c99f, Debian 12 build), headless C++ driver"
 
-    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
-        from harness.calibration_io import to_dso_camera
-
-        assert isinstance(params, DsoParams)
-        workdir = Path(workdir).resolve()
-        workdir.mkdir(parents=True, exist_ok=True)
-        input_dir = materialise_canonical(seq, workdir)
+    def build_request(self, seq: Sequence, params: DsoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA
         camera.write_text(to_dso_camera(seq.calibration))
         args = [

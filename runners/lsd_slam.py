@@ -1,9 +1,9 @@
 """LSD-SLAM (tum-vision/lsd_slam d1e6f0e, core built without ROS) through our headless driver in its image.
 
-LSD-SLAM needs output images whose width and height are multiples of 16. Without distortion, :meth:`prepare`
+LSD-SLAM needs output images whose width and height are multiples of 16. Without distortion, :meth:`adapt_sequence`
 crops (centred; default) or resizes the sequence to the largest such size and updates the calibration; with
 distortion, LSD-SLAM's own undistorter maps the input to that size (cfg line 3 ``crop``). Calibration:
-:func:`harness.calibration_io.to_lsd_cfg`. Timestamps come from ``times.txt`` (upstream's ``dataset_slam`` invents
+:func:`to_lsd_cfg`. Timestamps come from ``times.txt`` (upstream's ``dataset_slam`` invents
 0.03 s steps); frames are tracked with ``blockUntilMapped`` (``_hz:=0`` behaviour: no real-time pacing).
 """
 
@@ -14,10 +14,11 @@ from typing import TYPE_CHECKING, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from harness.calibration import DistortionModel
+from harness.calibration import Calibration, DistortionModel
+from harness.errors import CalibrationError
+from harness.run.contract import ExecRequest, image_tag
 from runners._classic import ClassicRunner
-from runners.base import ExecRequest, image_tag
-from runners.inputs import materialise_canonical
+from runners._settings import crop_line, refuse_k3, relative_intrinsics, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -56,7 +57,31 @@ def fit_to_16(seq: Sequence, how: str) -> Sequence:
     return seq.crop(((cal.width - w16) // 2, (cal.height - h16) // 2, w16, h16))
 
 
-class LsdSlamRunner(ClassicRunner):
+def to_lsd_cfg(cal: Calibration, out_size: tuple[int, int] | None = None) -> str:
+    """LSD-SLAM calib cfg: FOV/ATAN relative intrinsics (pinhole = omega 0) or OpenCV ``fx fy cx cy k1 k2 p1 p2``;
+    ``out_size`` defaults to the input size rounded down to multiples of 16."""
+    ow, oh = out_size or size_16(cal.width, cal.height)
+    if ow % 16 or oh % 16:
+        raise CalibrationError(
+            f"LSD-SLAM output size {ow}x{oh} is not a multiple of 16",
+            field="out_size",
+            expected="width and height divisible by 16",
+        )
+    if cal.distortion in (DistortionModel.none, DistortionModel.fov):
+        omega = cal.distortion_coeffs[0] if cal.distortion == DistortionModel.fov else 0.0
+        values: tuple[float, ...] = (*relative_intrinsics(cal), omega)
+    elif cal.distortion == DistortionModel.radtan:
+        refuse_k3(cal, "LSD-SLAM's OpenCV model")
+        values = (cal.fx, cal.fy, cal.cx, cal.cy, *cal.distortion_coeffs[:4])
+    else:
+        raise CalibrationError(
+            "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan"
+        )
+    first = " ".join(yaml_float(v) for v in values)
+    return f"{first}\n{cal.width} {cal.height}\n{crop_line(cal, (ow, oh))}\n{ow} {oh}\n"
+
+
+class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
     """LSD-SLAM monocular, displays off, per-frame poses from an Output3DWrapper."""
 
     name: ClassVar[str] = "lsd_slam"
@@ -65,14 +90,10 @@ class LsdSlamRunner(ClassicRunner):
     driver: ClassVar[str] = "harness-lsd_slam-driver"
     description: ClassVar[str] = "LSD-SLAM monocular (d1e6f0e core, no ROS, Debian 12 build), headless C++ driver"
 
-    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
-        from harness.calibration_io import to_lsd_cfg
+    def adapt_sequence(self, seq: Sequence, params: LsdSlamParams) -> Sequence:
+        return fit_to_16(seq, params.fit_16)
 
-        assert isinstance(params, LsdSlamParams)
-        workdir = Path(workdir).resolve()
-        workdir.mkdir(parents=True, exist_ok=True)
-        seq = fit_to_16(seq, params.fit_16)
-        input_dir = materialise_canonical(seq, workdir)
+    def build_request(self, seq: Sequence, params: LsdSlamParams, workdir: Path, input_dir: Path) -> ExecRequest:
         calib = workdir / CALIB
         cal = seq.calibration
         calib.write_text(to_lsd_cfg(cal, size_16(cal.width, cal.height)))

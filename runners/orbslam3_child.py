@@ -1,9 +1,10 @@
-"""The ORB-SLAM3 driver process: ``python -m runners.orbslam3_child --input DIR --settings FILE --vocab FILE --out DIR``.
+"""The ORB-SLAM3 driver process:
+``python -m runners.orbslam3_child --input DIR --settings FILE --vocab FILE --out DIR``.
 
 Runs pyorbslam3 headless (monocular, no viewer) over a canonical image directory and writes the driver output
-contract (runners/base.py) into ``--out``: ``driver_frames.csv`` flushed after every frame, ``keyframes.tum`` after
-shutdown, ``points.ply`` (map points accumulated from ``tracked_map_points()`` of the largest map segment), and
-``driver_timing.json`` (seconds spent loading, tracking, reading images and shutting down).
+contract (harness/run/contract.py) into ``--out``: ``driver_frames.csv`` flushed after every frame,
+``keyframes.tum`` after shutdown, ``points.ply`` (map points accumulated from ``tracked_map_points()`` of the
+largest map segment), and ``driver_timing.json`` (seconds spent loading, tracking, reading images and shutting down).
 This module is the system process: it is run by a backend, never imported by the harness.
 """
 
@@ -18,14 +19,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from runners.driver_io import (
+from harness.formats.driver_frames import (
     DRIVER_FRAMES,
     KEYFRAMES,
     POINTS,
     DriverFramesWriter,
     FrameState,
 )
-from runners.ply import write_ply
+from harness.formats.ply import write_ply
+from harness.formats.times import read_times
 
 TIMING = "driver_timing.json"
 
@@ -62,7 +64,7 @@ class _Prefetcher:
 
 def _read_input(input_dir: Path) -> tuple[list[Path], list[float]]:
     files = sorted(p for p in (input_dir / "images").iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
-    times = [float(line.split()[0]) for line in (input_dir / "times.txt").read_text().splitlines() if line.strip()]
+    times = read_times(input_dir / "times.txt").tolist()
     if len(files) != len(times):
         raise SystemExit(f"{input_dir}: {len(files)} images but {len(times)} timestamps")
     return files, times
@@ -117,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     import pyorbslam3  # loads the ORB-SLAM3, DBoW2, g2o and OpenCV shared libraries: the system's own start-up
 
-    timing = {"import_s": time.perf_counter() - t0, "load_s": 0.0, "track_s": 0.0, "read_s": 0.0, "pace_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
+    timing: dict[str, float] = {"import_s": time.perf_counter() - t0, "load_s": 0.0, "track_s": 0.0, "read_s": 0.0,
+                                "pace_s": 0.0, "shutdown_s": 0.0, "save_s": 0.0}
     files, times = _read_input(args.input)
     images = _Prefetcher(files)  # decode the first frames while the vocabulary loads
     t0 = time.perf_counter()
@@ -159,8 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     seg, pts = segments.main_points()
     write_ply(args.out / POINTS, pts)
     timing["save_s"] = time.perf_counter() - t0
-    timing["points_segment"] = seg
-    (args.out / TIMING).write_text(json.dumps(timing, indent=2) + "\n")
+    (args.out / TIMING).write_text(json.dumps({**timing, "points_segment": seg}, indent=2) + "\n")
     sys.stdout.flush()
     return 0
 

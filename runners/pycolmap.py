@@ -9,15 +9,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from harness.calibration import Calibration, DistortionModel
 from harness.errors import RunnerError
-from runners.base import (
-    ExecOutcome,
-    ExecRequest,
-    Runner,
-    SystemOutput,
-    collect_driver_output,
-)
-from runners.inputs import materialise_canonical
+from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -50,11 +44,30 @@ class ColmapParams(BaseModel):
         return self
 
 
-def colmap_camera(seq: Sequence) -> tuple[str, list[float]]:
-    """COLMAP camera model name and parameters for the sequence's calibration."""
-    from harness.calibration_io import to_colmap
+def to_colmap(cal: Calibration) -> tuple[str, list[float]]:
+    """COLMAP camera model name and parameters; the principal point is shifted by +0.5 px (COLMAP convention).
 
-    return to_colmap(seq.calibration)
+    none -> PINHOLE, radtan -> OPENCV (or FULL_OPENCV with k3), equidistant -> OPENCV_FISHEYE, fov -> FOV.
+    """
+    k = [cal.fx, cal.fy, cal.cx + 0.5, cal.cy + 0.5]
+    c = list(cal.distortion_coeffs)
+    if cal.distortion == DistortionModel.none:
+        return "PINHOLE", k
+    if cal.distortion == DistortionModel.radtan:
+        if len(c) == 5 and c[4] != 0:
+            return "FULL_OPENCV", k + c[:4] + [c[4], 0.0, 0.0, 0.0]
+        return "OPENCV", k + c[:4]
+    if cal.distortion == DistortionModel.equidistant:
+        return "OPENCV_FISHEYE", k + c
+    return "FOV", k + c
+
+
+def write_colmap_options(seq: Sequence, params: ColmapParams, path: Path) -> Path:
+    """The options file the colmap/pycolmap children read: the parameters plus the camera model of ``seq``."""
+    model, cam_params = to_colmap(seq.calibration)
+    options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
+    path.write_text(json.dumps(options, indent=2) + "\n")
+    return path
 
 
 def read_colmap_summary(workdir: Path, out: SystemOutput) -> SystemOutput:
@@ -67,7 +80,7 @@ def read_colmap_summary(workdir: Path, out: SystemOutput) -> SystemOutput:
     return out
 
 
-class PycolmapRunner(Runner):
+class PycolmapRunner(Runner[ColmapParams]):
     """Incremental SfM with pycolmap on the CPU (SIFT, sequential matching, incremental mapping)."""
 
     name: ClassVar[str] = "pycolmap"
@@ -75,7 +88,7 @@ class PycolmapRunner(Runner):
     backends: ClassVar[tuple[str, ...]] = ("local",)
     description: ClassVar[str] = "COLMAP incremental SfM via pycolmap (CPU), offline reference"
 
-    def version(self) -> str:
+    def local_version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version
 
         try:
@@ -93,20 +106,14 @@ class PycolmapRunner(Runner):
             return "pycolmap is not installed (pip install 'forest-slam-harness[colmap]')"
         return None
 
-    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
-        assert isinstance(params, ColmapParams)
+    def build_request(self, seq: Sequence, params: ColmapParams, workdir: Path, input_dir: Path) -> ExecRequest:
         reason = self.unavailable_reason("local")
         if reason:
             raise RunnerError(reason, field="system")
-        workdir = Path(workdir).resolve()
-        workdir.mkdir(parents=True, exist_ok=True)
-        input_dir = materialise_canonical(seq, workdir)
-        model, cam_params = colmap_camera(seq)
-        options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
-        (workdir / "pycolmap_options.json").write_text(json.dumps(options, indent=2) + "\n")
+        options = write_colmap_options(seq, params, workdir / "pycolmap_options.json")
         argv = [
             sys.executable, "-u", "-m", "runners.pycolmap_child",
-            "--input", str(input_dir), "--out", str(workdir), "--options", str(workdir / "pycolmap_options.json"),
+            "--input", str(input_dir), "--out", str(workdir), "--options", str(options),
         ]  # fmt: skip
         ro = [input_dir] + ([params.vocab_tree_path.resolve()] if params.vocab_tree_path else [])
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=ro)

@@ -2,10 +2,10 @@
 
 SIFT extraction on the CPU with the calibration fixed, sequential matching (optional loop detection with a COLMAP
 vocabulary tree), incremental mapping with the initial-pair options that work on forward motion; then the driver
-output contract (runners/base.py) for the LARGEST model: ``driver_frames.csv`` (registered frames ``ok`` with their
-world-from-camera pose; unregistered frames ``not_initialised`` before the first registered one, else ``lost``;
-``process_ms`` is the total time amortised over the frames), ``points.ply`` with colours, ``keyframes.tum`` (the
-registered poses), and ``colmap_summary.json`` (models, registered counts, stage timings).
+output contract (harness/run/contract.py) for the LARGEST model: ``driver_frames.csv`` (registered frames ``ok``
+with their world-from-camera pose; unregistered frames ``not_initialised`` before the first registered one, else
+``lost``; ``process_ms`` is the total time amortised over the frames), ``points.ply`` with colours,
+``keyframes.tum`` (the registered poses), and ``colmap_summary.json`` (models, registered counts, stage timings).
 """
 
 from __future__ import annotations
@@ -15,30 +15,32 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from runners.driver_io import (
+from harness.formats.driver_frames import (
     DRIVER_FRAMES,
     KEYFRAMES,
     POINTS,
     DriverFramesWriter,
     FrameState,
-    write_tum,
 )
-from runners.ply import write_ply
+from harness.formats.ply import write_ply
+from harness.formats.times import read_times
+from harness.formats.tum import write_tum
 
 SUMMARY = "colmap_summary.json"
 
 
-def _world_from_cam(image: object) -> np.ndarray:
+def _world_from_cam(image: Any) -> np.ndarray:
     cam_from_world = image.cam_from_world()  # a method in pycolmap 4.x
     m = np.eye(4)
     m[:3, :4] = cam_from_world.inverse().matrix()
     return m
 
 
-def _options(pycolmap: object, opt: dict) -> tuple[object, ...]:
+def _options(pycolmap: Any, opt: dict) -> tuple[Any, ...]:
     extraction = pycolmap.FeatureExtractionOptions()
     extraction.sift.max_num_features = int(opt["max_features"])
     extraction.max_image_size = int(opt["max_image_size"])
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> int:
     opt = json.loads(args.options.read_text())
     image_dir = args.input / "images"
     names = sorted(p.name for p in image_dir.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
-    times = [float(line.split()[0]) for line in (args.input / "times.txt").read_text().splitlines() if line.strip()]
+    times = read_times(args.input / "times.txt").tolist()
     if len(names) != len(times):
         print(f"{args.input}: {len(names)} images but {len(times)} timestamps", file=sys.stderr)
         return 3
@@ -131,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     if kf_t:
         from harness.traj.trajectory import Trajectory
 
-        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)))
+        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)), header=False)
     summary = {
         "n_models": len(models),
         "model_sizes": sorted(sizes.values(), reverse=True),

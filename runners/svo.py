@@ -1,6 +1,6 @@
 """SVO 1.0 (uzh-rpg/rpg_svo d616106 + vikit_common + fast + Sophus a621ff, no ROS) through our headless driver.
 
-Camera: the vikit camera parameters (:func:`harness.calibration_io.to_svo_yaml`). The driver sets ``svo::Config``
+Camera: the vikit camera parameters (:func:`to_svo_yaml`). The driver sets ``svo::Config``
 (max features, grid size, the tracking-quality thresholds, pyramid levels, initial disparity) and reports every
 frame's stage and tracking quality; it also writes SVO's benchmark ``traj_estimate.txt`` (frames tracked in
 STAGE_DEFAULT_FRAME), which :meth:`collect` can read when the per-frame file is missing.
@@ -13,13 +13,10 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from runners._classic import (
-    ClassicRunner,
-    frames_from_trajectory,
-    read_svo_traj_estimate,
-)
-from runners.base import ExecRequest, FrameRecord, image_tag
-from runners.inputs import materialise_canonical
+from harness.calibration import Calibration, DistortionModel
+from harness.run.contract import ExecRequest, FrameRecord, image_tag
+from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
+from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -41,7 +38,21 @@ class SvoParams(BaseModel):
     init_min_disparity: float = Field(50.0, gt=0, description="init_min_disparity: pixels before initialising.")
 
 
-class SvoRunner(ClassicRunner):
+def to_svo_yaml(cal: Calibration) -> str:
+    """SVO 1.0 camera parameters (vikit camera_loader): Pinhole with cam_d0..d3 = k1 k2 p1 p2, or ATAN (FOV)."""
+    if cal.distortion == DistortionModel.fov:
+        model, (fx, fy, cx, cy), d = "ATAN", relative_intrinsics(cal), [cal.distortion_coeffs[0]]
+    else:
+        d = radtan_or_none(cal, "SVO 1.0")
+        refuse_k3(cal, "SVO 1.0's pinhole model")
+        model, (fx, fy, cx, cy), d = "Pinhole", (cal.fx, cal.fy, cal.cx, cal.cy), d[:4]
+    lines = [f"cam_model: {model}", f"cam_width: {cal.width}", f"cam_height: {cal.height}"]
+    lines += [f"cam_{k}: {yaml_float(v)}" for k, v in (("fx", fx), ("fy", fy), ("cx", cx), ("cy", cy))]
+    lines += [f"cam_d{i}: {yaml_float(v)}" for i, v in enumerate(d)]
+    return "\n".join(lines) + "\n"
+
+
+class SvoRunner(ClassicRunner[SvoParams]):
     """SVO 1.0 monocular, per-frame stage and tracking quality."""
 
     name: ClassVar[str] = "svo"
@@ -50,13 +61,7 @@ class SvoRunner(ClassicRunner):
     driver: ClassVar[str] = "harness-svo-driver"
     description: ClassVar[str] = "SVO 1.0 monocular (d616106, no ROS, Debian 12 build), headless C++ driver"
 
-    def prepare(self, seq: Sequence, params: BaseModel, workdir: Path) -> ExecRequest:
-        from harness.calibration_io import to_svo_yaml
-
-        assert isinstance(params, SvoParams)
-        workdir = Path(workdir).resolve()
-        workdir.mkdir(parents=True, exist_ok=True)
-        input_dir = materialise_canonical(seq, workdir)
+    def build_request(self, seq: Sequence, params: SvoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA
         camera.write_text(to_svo_yaml(seq.calibration))
         args = [
@@ -74,7 +79,7 @@ class SvoRunner(ClassicRunner):
         times = None
         for cand in (Path(workdir) / "input" / "times.txt",):
             if cand.is_file():
-                from harness.datasets.canonical import read_times
+                from harness.formats.times import read_times
 
                 times = read_times(cand)
         return frames_from_trajectory(traj, times)

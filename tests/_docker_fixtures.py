@@ -1,6 +1,6 @@
 """Docker fixtures: a running engine (the private one from .ci/docker-engine.sh) and images built once per session.
 
-Import explicitly: ``from tests._docker_fixtures import docker_engine, built_image  # noqa: F401``.
+tests/conftest.py makes them available to every test.
 ``classic_image`` gives the image of a classic system (ORB-SLAM2, DSO, LSD-SLAM, SVO): the one present in the
 engine (``.ci/run`` builds all four from the pinned archives first), else built here from those archives.
 The engine fixture reuses an engine that already answers (``$DOCKER_HOST`` or the private socket); otherwise it runs

@@ -14,8 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
 from harness.traj.trajectory import Trajectory
-from runners.base import ExecRequest, Runner
-from runners.inputs import materialise_canonical
+from harness.run.contract import ExecRequest, Runner
 
 
 def write_tiny_sequence(path: Path, n: int = 30, width: int = 64, height: int = 48, fps: float = 10.0) -> Path:
@@ -27,7 +26,7 @@ def write_tiny_sequence(path: Path, n: int = 30, width: int = 64, height: int = 
     with CanonicalWriter(path, cal) as writer:
         for ti in t:
             writer.write(float(ti), rng.integers(0, 255, (height, width), dtype=np.uint8))
-    from harness.traj.io import write_tum
+    from harness.formats.tum import write_tum
 
     pos = np.stack([0.05 * np.sin(np.arange(n) / 5.0), np.zeros(n), 0.1 * np.arange(n)], axis=1)
     write_tum(path / "groundtruth.tum", Trajectory(t, pos, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))))
@@ -46,8 +45,8 @@ ORACLE = textwrap.dedent(
     import sys
     from pathlib import Path
     import numpy as np
-    from runners.base import DriverFramesWriter, write_tum
-    from harness.traj.io import read_tum
+    from harness.formats.driver_frames import DriverFramesWriter
+    from harness.formats.tum import read_tum
     inp, out, a, b, scale = Path(sys.argv[1]), Path(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), float(sys.argv[5])
     times = [float(l) for l in (inp / "times.txt").read_text().split()]
     gt = read_tum(inp / "groundtruth.tum")
@@ -65,7 +64,7 @@ ORACLE = textwrap.dedent(
 )
 
 
-class OracleRunner(Runner):
+class OracleRunner(Runner[ChildParams]):
     """Reports the ground truth (scaled) as its estimate between two fractions of the sequence: a real process
     that follows the driver output contract, for status, metrics and store tests."""
 
@@ -73,13 +72,12 @@ class OracleRunner(Runner):
     Params: ClassVar[type[BaseModel]] = ChildParams
     code: ClassVar[str] = ORACLE
 
-    def version(self) -> str:
+    def local_version(self) -> str:
         return "oracle-1"
 
-    def prepare(self, seq, params, workdir: Path) -> ExecRequest:
-        input_dir = materialise_canonical(seq, workdir)
+    def build_request(self, seq, params: ChildParams, workdir: Path, input_dir: Path) -> ExecRequest:
         if not (input_dir / "groundtruth.tum").is_file() and seq.ground_truth is not None:
-            from harness.traj.io import write_tum
+            from harness.formats.tum import write_tum
 
             write_tum(input_dir / "groundtruth.tum", seq.ground_truth)
         argv = [sys.executable, "-c", self.code, str(input_dir), str(workdir), str(params.tracked_from),

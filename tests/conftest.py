@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from tests._docker_fixtures import built_image, classic_image, docker_engine  # noqa: F401 - fixtures for every test
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 SHARED_UPSTREAM = SHARED / "upstream"  # the pinned upstream sources of the classic images, one archive each
@@ -14,7 +16,8 @@ SHARED_UPSTREAM = SHARED / "upstream"  # the pinned upstream sources of the clas
 
 @pytest.fixture(scope="session")
 def shared_dir() -> Path:
-    """``../shared`` beside the clone (real EuRoC frames and trajectories); skip when a user's clone lacks it."""
+    """The real-data folder beside the clone (``SHARED``: real EuRoC frames and trajectories); skip when a user's
+    clone lacks it."""
     if not (SHARED / "data").is_dir():
         pytest.skip(f"real data not present: {SHARED / 'data'} is absent (only shipped beside the project's CI)")
     return SHARED

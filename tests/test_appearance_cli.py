@@ -31,8 +31,8 @@ def test_default_form_and_run_subcommand_write_the_same_tables(sources: tuple[Pa
     assert "slow_pan: 12 frames" in res.output and "kl_divergence" in res.output
     res2 = runner.invoke(app, ["appearance", "run", str(slow), "--skip", "2", "--workers", "2", "--out", str(tmp_path / "b")])
     assert res2.exit_code == 0, res2.output
-    a = (tmp_path / "a" / "slow_pan" / "frames.csv").read_bytes()
-    assert a == (tmp_path / "b" / "slow_pan" / "frames.csv").read_bytes()
+    a = (tmp_path / "a" / "slow_pan" / "appearance.csv").read_bytes()
+    assert a == (tmp_path / "b" / "slow_pan" / "appearance.csv").read_bytes()
     summary = json.loads((tmp_path / "a" / "fast_pan" / "summary.json").read_text())
     assert summary["statistics"]["sift_matches"]["n"] == 11 and summary["settings"]["skip"] == 2
 
@@ -102,11 +102,11 @@ def test_compare_with_a_single_frame_dataset_has_empty_distances(sources: tuple[
     assert (tmp_path / "report" / "fig3_primary.png").is_file()
 
 
-def test_bad_frames_csv_names_the_file(tmp_path: Path) -> None:
-    from harness.appearance import read_frames_csv
+def test_bad_appearance_csv_names_the_file(tmp_path: Path) -> None:
+    from harness.appearance import read_appearance_csv
     from harness.errors import DatasetError
 
-    bad = tmp_path / "frames.csv"
+    bad = tmp_path / "appearance.csv"
     bad.write_text("index,timestamp,luminance\n0,0.0,0.5\n")
-    with pytest.raises(DatasetError, match=r"frames\.csv.*header"):
-        read_frames_csv(bad)
+    with pytest.raises(DatasetError, match=r"appearance\.csv.*header"):
+        read_appearance_csv(bad)

@@ -19,7 +19,7 @@ from harness.appearance import (
     cached_statistics,
     join_by_timestamp,
     kept_frames,
-    read_frames_csv,
+    read_appearance_csv,
     run_appearance,
 )
 from harness.appearance.parallel import plan_chunks
@@ -46,7 +46,7 @@ def moving(tmp_path_factory: pytest.TempPathFactory):
 
 def test_real_euroc_frames(euroc, tmp_path: Path) -> None:
     result = run_appearance(euroc, AppearanceSettings(), tmp_path)
-    lines = result.frames_csv.read_text().splitlines()
+    lines = result.appearance_csv.read_text().splitlines()
     assert lines[0] == "index,timestamp,luminance,luminance_change,contrast,contrast_change,kl_divergence,laplacian_var,sift_matches,reprojected_mse"
     table = result.table
     # 95 frames at 20 Hz, skip 30, resampled to 10 Hz: every other frame from index 30
@@ -67,7 +67,7 @@ def test_real_euroc_frames(euroc, tmp_path: Path) -> None:
     lum = summary["statistics"]["luminance_change"]
     assert list(lum) == ["n", "median", "q1", "q3", "p5", "p95", "min", "max", "mean"] and lum["n"] == 32
     assert lum["median"] == pytest.approx(float(np.nanmedian(v["luminance_change"])))
-    assert read_frames_csv(result.frames_csv).values["kl_divergence"].tobytes() == v["kl_divergence"].tobytes()
+    assert read_appearance_csv(result.appearance_csv).values["kl_divergence"].tobytes() == v["kl_divergence"].tobytes()
 
 
 def test_real_euroc_crop_top_half(euroc) -> None:
@@ -83,7 +83,7 @@ def test_parallel_output_is_identical_to_serial(moving, tmp_path: Path, caplog: 
     with caplog.at_level(logging.WARNING):
         serial = run_appearance(moving, settings, tmp_path / "serial", workers=1)
     parallel = run_appearance(moving, settings, tmp_path / "parallel", workers=2)
-    assert serial.frames_csv.read_bytes() == parallel.frames_csv.read_bytes()
+    assert serial.appearance_csv.read_bytes() == parallel.appearance_csv.read_bytes()
     assert serial.summary == parallel.summary
     t = serial.table
     assert len(t) == 100 and np.nanmin(t.values["sift_matches"][1:50]) > 30
@@ -97,7 +97,7 @@ def test_parallel_with_an_unpicklable_sequence_forks(moving, tmp_path: Path) -> 
     settings = AppearanceSettings(fps=None, skip=0)
     serial = run_appearance(cropped, settings, tmp_path / "s")
     parallel = run_appearance(cropped, settings, tmp_path / "p", workers=2)
-    assert serial.frames_csv.read_bytes() == parallel.frames_csv.read_bytes() and len(serial.table) == 40
+    assert serial.appearance_csv.read_bytes() == parallel.appearance_csv.read_bytes() and len(serial.table) == 40
 
 
 def test_chunks_cover_every_frame_once() -> None:
@@ -150,7 +150,7 @@ def test_cache_hit_does_not_recompute(moving, tmp_path: Path) -> None:
     first = cached_statistics(seq, settings, cache_root=tmp_path)
     assert counting.frames_read == 12
     key = cache_key(seq, settings)
-    assert (tmp_path / "appearance" / key / "frames.csv").is_file()
+    assert (tmp_path / "appearance" / key / "appearance.csv").is_file()
     assert not [p for p in (tmp_path / "appearance").iterdir() if p.name.startswith(".")]  # no temp dir left
     second = cached_statistics(seq, settings, cache_root=tmp_path)
     assert counting.frames_read == 12  # read from the cache: no frame decoded again
@@ -160,10 +160,20 @@ def test_cache_hit_does_not_recompute(moving, tmp_path: Path) -> None:
     assert cache_key(seq.head(11), settings) != key
 
 
+def test_cache_entry_of_the_older_layout_is_replaced(moving, tmp_path: Path) -> None:
+    seq = moving.head(4)
+    settings = AppearanceSettings(fps=None, skip=0)
+    old = tmp_path / "appearance" / cache_key(seq, settings)
+    old.mkdir(parents=True)
+    (old / "frames.csv").write_text("index,timestamp\n")  # the table's name before it became appearance.csv
+    table = cached_statistics(seq, settings, cache_root=tmp_path)
+    assert len(table) == 4 and (old / "appearance.csv").is_file() and not (old / "frames.csv").exists()
+
+
 def test_cache_defaults_to_harness_cache(moving, harness_cache: Path) -> None:
     seq = moving.head(3)
     cached_statistics(seq, AppearanceSettings(fps=None, skip=0))
-    assert (harness_cache / "appearance" / cache_key(seq, AppearanceSettings(fps=None, skip=0)) / "frames.csv").is_file()
+    assert (harness_cache / "appearance" / cache_key(seq, AppearanceSettings(fps=None, skip=0)) / "appearance.csv").is_file()
 
 
 def test_join_by_timestamp_is_an_as_of_join() -> None:
@@ -204,7 +214,7 @@ def test_parallel_equals_serial_across_unreadable_overlap_frames(moving, tmp_pat
     parallel = run_appearance(seq, settings, tmp_path / "p", workers=2)
     assert len(serial.table) == 97 and 24 not in serial.table.index
     assert not np.isnan(serial.table.values["kl_divergence"][serial.table.index == 50][0])  # paired with frame 47
-    assert serial.frames_csv.read_bytes() == parallel.frames_csv.read_bytes()
+    assert serial.appearance_csv.read_bytes() == parallel.appearance_csv.read_bytes()
 
 
 def test_cache_is_not_served_for_a_regenerated_dataset(tmp_path: Path) -> None:

@@ -17,16 +17,14 @@ from harness.calibration_io import (
     from_kitti_calib,
     from_opencv_yaml,
     load_calibration,
-    to_colmap,
-    to_colmap_cameras_txt,
-    to_dso_camera,
-    to_lsd_cfg,
-    to_orbslam2_settings,
-    to_orbslam3_settings,
-    to_svo_pro_calib,
-    to_svo_yaml,
 )
 from harness.errors import CalibrationError, ConfigError
+from runners.dso import to_dso_camera
+from runners.lsd_slam import to_lsd_cfg
+from runners.orbslam2 import to_orbslam2_settings
+from runners.orbslam3 import to_orbslam3_settings
+from runners.pycolmap import to_colmap
+from runners.svo import to_svo_yaml
 
 REPO = Path(__file__).resolve().parents[1]
 CALS = REPO / "calibrations"
@@ -337,16 +335,6 @@ def test_svo_yaml_exact(euroc: Calibration) -> None:
     )
 
 
-def test_svo_pro_calib(euroc: Calibration) -> None:
-    import yaml
-
-    data = yaml.safe_load(to_svo_pro_calib(euroc))
-    cam = data["cameras"][0]["camera"]
-    assert cam["intrinsics"]["data"] == [458.654, 457.296, 367.215, 248.375]
-    assert cam["distortion"]["type"] == "radial-tangential"
-    assert np.allclose(np.reshape(data["cameras"][0]["T_B_C"]["data"], (4, 4)), euroc.T_body_cam_matrix)
-
-
 def test_colmap_exact(euroc: Calibration, kitti: Calibration) -> None:
     assert to_colmap(euroc) == (
         "OPENCV",
@@ -357,7 +345,6 @@ def test_colmap_exact(euroc: Calibration, kitti: Calibration) -> None:
     model, params = to_colmap(fr1)
     assert model == "FULL_OPENCV" and params[8:] == [1.163314, 0.0, 0.0, 0.0]
     assert to_colmap(fov_cal()) == ("FOV", [320.0, 320.0, 320.0, 240.0, 0.9])
-    assert to_colmap_cameras_txt(kitti).splitlines()[-1] == "1 PINHOLE 1241 376 718.856 718.856 607.6928 185.7157"
 
 
 def test_colmap_models_accepted_by_pycolmap(euroc: Calibration) -> None:

@@ -18,8 +18,8 @@ from harness.backends.docker_build import DOCKER_DIR
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
 from runners._classic import ClassicRunner
-from runners.base import FrameState, collect_driver_output
-from runners.registry import get_runner
+from harness.run.contract import FrameState, collect_driver_output
+from harness.run.systems import get_runner
 
 GXX = shutil.which("g++")
 pytestmark = pytest.mark.skipif(GXX is None, reason="no C++ compiler (g++) on this machine")

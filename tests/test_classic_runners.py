@@ -1,5 +1,5 @@
 """The four classic runners without their upstream sources: parameters, config files, native-format parsers, the
-driver output contract, and failure-message detection on the log lines quoted in shared/reference/systems.md."""
+driver output contract, and failure-message detection on log lines as the systems print them."""
 
 from __future__ import annotations
 
@@ -18,8 +18,11 @@ from runners._classic import (
     read_orbslam2_keyframes,
     read_svo_traj_estimate,
 )
-from runners.base import DRIVER_HEADER, BadOutputError, ExecOutcome, FrameState
-from runners.registry import SYSTEMS, get_runner
+from harness.errors import BadOutputError
+from harness.formats.driver_frames import DRIVER_HEADER
+from harness.run.contract import ExecOutcome, FrameState
+from harness.run.systems import get_runner
+from runners.registry import SYSTEMS
 
 CLASSIC = ("orbslam2", "dso", "lsd_slam", "svo")
 
@@ -106,11 +109,9 @@ def test_orbslam2_prepare_writes_settings_and_argv(tmp_path: Path) -> None:
     vocab.write_text("10 5 0 0\n" + "0 1 " + " ".join(["0"] * 32) + " 0.5")
     runner = get_runner("orbslam2")
     seq_dir = _seq(tmp_path)
-    try:
-        req = runner.prepare(read_canonical(seq_dir), runner.parse_params({"n_features": 3000, "vocab": vocab}),
-                             tmp_path / "work")  # fmt: skip
-    except Exception as exc:  # the vocabulary checker may reject a one-word toy file
-        pytest.skip(f"vocabulary check refused the toy file: {exc}")
+    # the header "10 5" (k=10, L=5) is what the vocabulary check reads: deep enough for ORB-SLAM
+    req = runner.prepare(read_canonical(seq_dir), runner.parse_params({"n_features": 3000, "vocab": vocab}),
+                         tmp_path / "work")  # fmt: skip
     settings = (tmp_path / "work" / "orbslam2_settings.yaml").read_text()
     assert settings == ORB2_SETTINGS
     assert req.argv == [
@@ -325,3 +326,14 @@ def test_failure_message_groups() -> None:
     assert ev["tracking_lost"]["kind"] == "failure" and ev["graph_finalized"]["kind"] == "info"
     # DSO's LOST!! is anchored at a line start; "Initial Tracking failed: LOST!" alone does not count as LOST!!
     assert "lost" not in detect_log_events("dso", "Initial Tracking failed: LOST!\n")
+
+
+def test_version_follows_the_backend(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A local run never records an image's version (the run key, which sweeps use to skip finished runs, must not
+    change when an image is built), and without an engine the docker version says the image is missing."""
+    monkeypatch.setenv("DOCKER_HOST", f"unix://{tmp_path}/none.sock")
+    assert get_runner("orbslam3").version("local").startswith("pyorbslam3-")
+    assert get_runner("orbslam3").version("docker") == "orbslam3-image-missing"
+    for name in CLASSIC:
+        assert get_runner(name).version("local") in (f"{name}-driver-local", f"{name}-unbuilt")
+        assert get_runner(name).version("docker") == f"{name}-image-missing"

@@ -13,7 +13,6 @@ from pathlib import Path
 import pytest
 
 from harness.run.api import RunSpec, execute_run
-from tests._docker_fixtures import classic_image, docker_engine  # noqa: F401
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
 

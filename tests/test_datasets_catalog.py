@@ -122,30 +122,32 @@ def test_sfu_split_required(data_root: Path, tmp_path: Path) -> None:
     assert exc.value.field == "canopy_entry_s"
 
 
-def test_synthetic_entry_goes_through_ensure_dataset(
-    data_root: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+def test_synthetic_entry_is_generated_on_first_open_then_reused(
+    data_root: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """Stand-in for the generator (its own tests cover it): the catalog calls it lazily with the data root."""
-    from _datasets_fixtures import frame
+    """The catalog generates a synthetic entry under the data root on first use (a 4-frame, 96x72 version of the
+    entry, the real generator) and opens the same files afterwards."""
+    from harness.synth import catalog as synth_catalog
+    from harness.synth import make_params
 
-    from harness import synth
-    from harness.calibration import Calibration
-    from harness.datasets.canonical import CanonicalWriter
-
-    calls = []
-
-    def fake_ensure(name: str, root: Path, progress: bool = True) -> Path:
-        calls.append((name, root, progress))
-        out = root / name
-        if not out.exists():
-            with CanonicalWriter(out, Calibration(width=64, height=48, fx=50, fy=50, cx=31.5, cy=23.5)) as w:
-                for i in range(3):
-                    w.write(i / 30, frame(i, colour=False))
-        return out
-
-    monkeypatch.setattr(synth, "ensure_dataset", fake_ensure)
+    tiny = {"frames": 4, "fps": 10.0, "seed": 0, "camera": {"width": 96, "height": 72}, "motion": {"length_m": 1.0}}
+    monkeypatch.setitem(synth_catalog._CATALOG, "synthetic_trail", ("trail", tiny))
+    assert not (data_root / "synthetic_trail").exists()
     seq = open_sequence("synthetic_trail")
-    assert calls == [("synthetic_trail", data_root, False)] and len(seq) == 3 and seq.name == "synthetic_trail"
+    path = data_root / "synthetic_trail"
+    manifest = json.loads((path / "manifest.json").read_text())
+    assert manifest["params"] == make_params("trail", **tiny).model_dump(mode="json")
+    assert seq.name == "synthetic_trail" and len(seq) == 4
+    assert (seq.calibration.width, seq.calibration.height) == (96, 72)
+    np.testing.assert_allclose(seq.timestamps_s, [0.0, 0.1, 0.2, 0.3], atol=1e-9)
+    assert seq.ground_truth is not None and len(seq.ground_truth) == 4
+    images = [f.image for f in seq.frames()]
+    assert all(img.shape[:2] == (72, 96) for img in images) and float(np.std(images[0])) > 1.0  # a rendered view
+    stamp = (path / "images" / "000000.png").stat().st_mtime_ns
+    again = open_sequence("synthetic_trail")
+    assert len(again) == 4 and (path / "images" / "000000.png").stat().st_mtime_ns == stamp
+    info = dataset_info("synthetic_trail")
+    assert info.prepared and info.frames == 4 and info.format == "canonical" and info.width == 96
 
 
 # -- fetch ------------------------------------------------------------------------------------------------------
@@ -162,7 +164,7 @@ def test_download_resume_after_drop(tmp_path: Path) -> None:
         part = tmp_path / "blob.bin.part"
         assert part.stat().st_size == 1024 * 1024
         seen = []
-        download(srv.url, dest, digest, progress=lambda d, t: seen.append((d, t)), timeout_s=5)
+        download(srv.url, dest, digest, progress=lambda e: seen.append((e.done, e.total)), timeout_s=5)
         assert dest.read_bytes() == payload and not part.exists()
         assert srv.requests[-1][1] == f"bytes={1024 * 1024}-"  # resumed with a Range request
         assert seen[0][0] > 1024 * 1024 and seen[-1] == (len(payload), len(payload))

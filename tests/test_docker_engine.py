@@ -9,7 +9,6 @@ import pytest
 
 from harness import docker_engine as de
 from harness.errors import DockerError
-from tests._docker_fixtures import docker_engine  # noqa: F401
 
 
 def test_unreachable_engine_is_a_clear_docker_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:

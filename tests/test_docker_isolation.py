@@ -13,8 +13,7 @@ import pytest
 from harness.backends.docker import DockerBackend
 from harness.docker_engine import BASE_IMAGE
 from harness.errors import DockerError, RunnerError
-from runners.base import Backend, ExecRequest
-from tests._docker_fixtures import docker_engine  # noqa: F401
+from harness.run.contract import ExecRequest
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
 RUN_LABEL = "org.forest-slam-harness.run"
@@ -38,9 +37,14 @@ def _req(argv: list[str], work: Path, data: Path, **kw) -> ExecRequest:
     return ExecRequest(argv=argv, workdir=work, ro_paths=[data], image=BASE_IMAGE, **{"timeout_s": 60.0, **kw})
 
 
-def test_backend_protocol() -> None:
-    assert isinstance(DockerBackend(client=object()), Backend)
+def test_backends_by_name() -> None:
+    from harness.backends.local import LocalBackend
+    from harness.run.backends import get_backend
+
+    assert isinstance(get_backend("local"), LocalBackend) and get_backend("local").name == "local"
     assert DockerBackend.name == "docker"
+    with pytest.raises(RunnerError, match="backend"):
+        get_backend("k8s")
 
 
 def test_mounts_user_logs_and_no_network(docker_engine, dirs) -> None:

@@ -15,9 +15,8 @@ import pytest
 from harness.backends.docker import DockerBackend
 from harness.backends.local import LocalBackend
 from harness.run.status import classify
-from runners.base import ExecOutcome, RunStatus, SystemOutput
-from runners.registry import get_runner
-from tests._docker_fixtures import built_image, docker_engine  # noqa: F401
+from harness.run.contract import ExecOutcome, RunStatus, SystemOutput
+from harness.run.systems import get_runner
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
 

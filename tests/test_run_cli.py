@@ -85,7 +85,7 @@ def test_appearance_joined_and_computed_once(tiny: Path, tmp_path: Path, harness
     assert len(rows) == 30 and all(name in rows[0] for name in STATISTICS)
     assert all(r["luminance"] for r in rows) and rows[0]["luminance_change"] == "" and rows[1]["luminance_change"] != ""
     key = validate_run_dir(recs[0].run_dir)[0].appearance["cache_key"]
-    table = harness_cache / "appearance" / key / "frames.csv"
+    table = harness_cache / "appearance" / key / "appearance.csv"
     assert table.is_file()
     assert validate_run_dir(recs[1].run_dir)[0].appearance["cache_key"] == key  # the second run reused the table
 

@@ -8,14 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from runners.base import (
-    BadOutputError,
-    DriverFramesWriter,
-    FrameState,
-    quat_xyzw_from_matrix,
-    read_driver_frames,
-)
-from runners.ply import read_ply, write_ply
+from harness.errors import BadOutputError
+from harness.formats.driver_frames import DriverFramesWriter, FrameState, quat_xyzw_from_matrix, read_driver_frames
+from harness.formats.ply import read_ply, write_ply
 
 
 def test_round_trip_and_truncated_last_row(tmp_path: Path) -> None:

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
+from harness.formats.ply import read_ply
 from harness.run import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.run.store import ResultsStore
 from harness.vocab import default_vocabulary, file_sha256
-from runners.ply import read_ply
 from tests._run_seq import clean_sequence
 
 pytestmark = pytest.mark.slow

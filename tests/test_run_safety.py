@@ -260,7 +260,7 @@ def test_truncated_appearance_cache_entry_is_recomputed_before_the_run(tiny: Pat
                                                                        harness_cache: Path) -> None:  # fmt: skip
     first = execute_run(RunSpec(system="test_oracle", dataset=str(tiny), out_root=tmp_path / "a"))
     key = validate_run_dir(first.run_dir)[0].appearance["cache_key"]
-    table = harness_cache / "appearance" / key / "frames.csv"
+    table = harness_cache / "appearance" / key / "appearance.csv"
     good = table.read_text()
     lines = good.splitlines(keepends=True)
     for cut in (good[: len(good) - len(lines[-1]) // 2], "".join(lines[:8])):  # mid-line, then a line boundary

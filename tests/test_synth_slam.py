@@ -1,4 +1,4 @@
-"""The point of the synthetic forest (issue 4, item 7): ORB-SLAM3 at default settings tracks the catalog's
+"""The point of the synthetic forest: ORB-SLAM3 at default settings tracks the catalog's
 `synthetic_trail`, and tracks measurably less of `synthetic_forest`, where lighting change and wind are turned up
 (and the motion is a drone's). Real runs of the real system on the real catalog datasets."""
 

@@ -1,4 +1,4 @@
-"""The controls move the paper's image statistics in the documented direction (issue 4, item 6)."""
+"""The controls move the paper's image statistics in the documented direction."""
 
 from __future__ import annotations
 

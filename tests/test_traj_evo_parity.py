@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.formats.tum import read_tum
 from harness.traj.api import evaluate_trajectory
-from harness.traj.io import read_euroc_csv, read_kitti, read_tum
+from harness.traj.io import read_euroc_csv, read_kitti
 
 STATS = ("rmse", "mean", "median", "std", "min", "max", "sse")
 

@@ -10,6 +10,7 @@ import pytest
 from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
+from harness.formats.tum import write_tum
 from harness.traj.api import evaluate_gps
 from harness.traj.gps import (
     EnuOrigin,
@@ -27,7 +28,6 @@ from harness.traj.gps_io import (
     read_nmea,
     write_gps_csv,
 )
-from harness.traj.io import write_tum
 
 ORIGIN = EnuOrigin(49.2781, -122.9199, 350.0)  # Burnaby Mountain
 

@@ -9,18 +9,16 @@ import pytest
 from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
+from harness.formats.driver_frames import read_frames_table, write_frames_table
+from harness.formats.tum import read_tum, write_tum
 from harness.traj.api import evaluate_trajectory
 from harness.traj.io import (
     detect_format,
     read_euroc_csv,
-    read_frames_csv,
     read_kitti,
     read_trajectory,
-    read_tum,
     write_euroc_csv,
-    write_frames_csv,
     write_kitti,
-    write_tum,
 )
 from harness.traj.tracking import FrameTable
 
@@ -64,11 +62,11 @@ def test_frames_csv_round_trip(tmp_path: Path) -> None:
     quat[[0, 3]] = np.nan
     table = FrameTable(np.arange(n), np.arange(n) * 0.05, np.array(["not_initialised", "ok", "ok", "lost", "ok", "ok"],
                        dtype=object), np.array([0, 0, 0, 0, 1, 1]), pos, quat, np.arange(n) * 10.0, np.full(n, 3.5))
-    write_frames_csv(tmp_path / "driver_frames.csv", table)
+    write_frames_table(tmp_path / "driver_frames.csv", table)
     text = (tmp_path / "driver_frames.csv").read_text().splitlines()
     assert text[0] == "index,timestamp,state,segment,n_tracked_points,process_ms,tx,ty,tz,qx,qy,qz,qw"
     assert text[1].endswith(",,,,,,,")
-    back = read_frames_csv(tmp_path / "driver_frames.csv")
+    back = read_frames_table(tmp_path / "driver_frames.csv")
     assert back.valid.tolist() == [False, True, True, False, True, True]
     assert back.state.tolist() == table.state.tolist() and back.segment.tolist() == [0, 0, 0, 0, 1, 1]
     assert np.array_equal(back.positions[back.valid], pos[table.valid])

@@ -110,8 +110,8 @@ def test_score_run_with_gps_scale_drift() -> None:
 
 
 def test_score_frames_from_driver_csv(tmp_path, ref) -> None:
+    from harness.formats.driver_frames import read_frames_table, write_frames_table
     from harness.traj.api import score_frames
-    from harness.traj.io import read_frames_csv, write_frames_csv
     from harness.traj.tracking import FrameTable
 
     tf0 = Sim3(np.eye(3), np.zeros(3), 0.37)
@@ -119,8 +119,8 @@ def test_score_frames_from_driver_csv(tmp_path, ref) -> None:
     pos, quat = _run_arrays(ref, {0: tf0, 1: tf1})
     state = np.where(VALID, "ok", "lost").astype(object)
     state[:10] = "not_initialised"
-    write_frames_csv(tmp_path / "driver_frames.csv",
-                     FrameTable(np.arange(100), ref.timestamps_s, state, SEGMENT, pos, quat))
-    s = score_frames(read_frames_csv(tmp_path / "driver_frames.csv"), ground_truth=ref)
+    write_frames_table(tmp_path / "driver_frames.csv",
+                       FrameTable(np.arange(100), ref.timestamps_s, state, SEGMENT, pos, quat))
+    s = score_frames(read_frames_table(tmp_path / "driver_frames.csv"), ground_truth=ref)
     assert s.tracking.n_tracked == 75 and s.tracking.n_reinits == 1 and s.ate_coverage == 0.75
     assert s.ate_sim3_rmse < 0.005

@@ -412,7 +412,7 @@ def test_truncated_frames_in_a_zip_and_a_bag_message(tmp_path: Path) -> None:
 def test_other_bad_trajectory_and_gps_inputs(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                              monkeypatch: pytest.MonkeyPatch) -> None:
     from harness.errors import TrajectoryError
-    from harness.traj.io import read_frames_csv
+    from harness.formats.driver_frames import read_frames_table
 
     tum = _tum_est(tmp_path / "est.tum")
     times = _write(tmp_path / "times.txt", [f"{i:e}" for i in range(60)])
@@ -425,7 +425,7 @@ def test_other_bad_trajectory_and_gps_inputs(tmp_path: Path, capsys: pytest.Capt
     code, _, err = cli(["eval", "gps", str(png), str(tum), "--gps-format", "csv"], capsys, monkeypatch)
     one_error_line(code, err, str(png), "is not a CSV text file")
     with pytest.raises(TrajectoryError, match="is a binary file"):
-        read_frames_csv(png)
+        read_frames_table(png)
 
 
 def test_stationary_estimate_against_gps_gets_a_hint_eval_gps_can_follow(

@@ -1,9 +1,9 @@
 """The paper's visual appearance statistics (Garforth & Webb, Methods III-D): per frame, incremental, cached."""
 
 from harness.appearance.cache import cache_key, cached_statistics
-from harness.appearance.pipeline import AppearanceResult, kept_frames, run_appearance, stream_statistics
-from harness.appearance.settings import CONVENTIONS, AppearanceSettings, Crop
-from harness.appearance.table import AppearanceTable, join_by_timestamp, read_frames_csv, write_frames_csv
+from harness.appearance.pipeline import AppearanceResult, run_appearance, stream_statistics
+from harness.appearance.settings import CONVENTIONS, AppearanceSettings, Crop, kept_frames
+from harness.appearance.table import AppearanceTable, join_by_timestamp, read_appearance_csv, write_appearance_csv
 from harness.appearance.tracker import COLUMNS, STATISTICS, AppearanceTracker, FrameStats
 
 __all__ = [
@@ -20,8 +20,8 @@ __all__ = [
     "cached_statistics",
     "join_by_timestamp",
     "kept_frames",
-    "read_frames_csv",
+    "read_appearance_csv",
     "run_appearance",
     "stream_statistics",
-    "write_frames_csv",
+    "write_appearance_csv",
 ]

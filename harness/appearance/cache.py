@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from harness import settings as harness_settings
-from harness.appearance.parallel import ProgressFn
-from harness.appearance.pipeline import FRAMES_CSV, run_appearance
+from harness.appearance.pipeline import APPEARANCE_CSV, run_appearance
 from harness.appearance.settings import CONVENTIONS_VERSION, AppearanceSettings
-from harness.appearance.table import AppearanceTable, read_frames_csv
+from harness.appearance.table import AppearanceTable, read_appearance_csv
 from harness.datasets.sequence import Sequence
+from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
 
@@ -76,28 +76,31 @@ def cached_statistics(
     progress: ProgressFn | None = None,
 ) -> AppearanceTable:
     """The appearance table of ``seq`` under ``settings`` (default: the paper's, fps 10, skip 30), computed on first
-    use and then read from ``<cache_root>/appearance/<key>/frames.csv`` (default root: harness.settings.cache_root()).
+    use and then read from ``<cache_root>/appearance/<key>/appearance.csv`` (default root:
+    harness.settings.cache_root()).
 
     The directory is written completely in a temporary sibling and renamed into place, so an interrupted run never
     leaves a partial table behind. For per-frame joins to a SLAM run use ``AppearanceSettings(fps=None, skip=0)``.
     """
     settings = settings or AppearanceSettings()
     final = cache_dir(seq, settings, cache_root)
-    if (final / FRAMES_CSV).is_file():
+    if (final / APPEARANCE_CSV).is_file():
         log.info("appearance cache hit: %s", final)
-        return read_frames_csv(final / FRAMES_CSV)
+        return read_appearance_csv(final / APPEARANCE_CSV)
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
     try:
         result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
         (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
+        if final.is_dir() and not (final / APPEARANCE_CSV).is_file():  # an entry of the older layout (frames.csv)
+            shutil.rmtree(final, ignore_errors=True)
         try:
             os.rename(tmp, final)
         except OSError:  # another process finished first: keep its table
-            if not (final / FRAMES_CSV).is_file():
+            if not (final / APPEARANCE_CSV).is_file():
                 raise
             shutil.rmtree(tmp, ignore_errors=True)
-            return read_frames_csv(final / FRAMES_CSV)
+            return read_appearance_csv(final / APPEARANCE_CSV)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

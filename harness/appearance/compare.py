@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.appearance.pipeline import FRAMES_CSV, SUMMARY_JSON
-from harness.appearance.table import AppearanceTable, describe, read_frames_csv
+from harness.appearance.pipeline import APPEARANCE_CSV, SUMMARY_JSON
+from harness.appearance.table import AppearanceTable, describe, read_appearance_csv
 from harness.appearance.tracker import STATISTICS
 from harness.errors import DatasetError, HarnessError
 
@@ -57,20 +57,21 @@ class CompareReport:
 
 
 def find_tables(dirs: list[Path]) -> list[tuple[str, Path]]:
-    """(name, frames.csv) for each DIR holding a frames.csv, or for each sub-directory of DIR holding one."""
+    """(name, appearance.csv) for each DIR holding an appearance.csv, or for each sub-directory of DIR holding one."""
     found: list[tuple[str, Path]] = []
     for d in map(Path, dirs):
-        if d.is_file() and d.name == FRAMES_CSV:
+        if d.is_file() and d.name == APPEARANCE_CSV:
             d = d.parent
-        if (d / FRAMES_CSV).is_file():
-            found.append((_name(d), d / FRAMES_CSV))
+        if (d / APPEARANCE_CSV).is_file():
+            found.append((_name(d), d / APPEARANCE_CSV))
             continue
-        subs = sorted(p for p in d.iterdir() if (p / FRAMES_CSV).is_file()) if d.is_dir() else []
+        subs = sorted(p for p in d.iterdir() if (p / APPEARANCE_CSV).is_file()) if d.is_dir() else []
         if not subs:
             raise DatasetError(
-                "no appearance table here", file=d, expected=f"a directory with {FRAMES_CSV} (from `harness appearance`)"
+                "no appearance table here", file=d,
+                expected=f"a directory with {APPEARANCE_CSV} (from `harness appearance`)",
             )
-        found.extend((_name(p), p / FRAMES_CSV) for p in subs)
+        found.extend((_name(p), p / APPEARANCE_CSV) for p in subs)
     names = [n for n, _ in found]
     out = [(n if names.count(n) == 1 else f"{n} ({p.parent.parent.name})", p) for n, p in found]
     names = [n for n, _ in out]
@@ -155,7 +156,8 @@ def _fmt(v: float | None) -> str:
 def markdown_report(tables: dict[str, AppearanceTable], dists: list[Distance], figures: list[Path]) -> str:
     lines = ["# Appearance statistics compared", ""]
     lines += [f"![{f.stem}]({f.name})" for f in figures] + [""]
-    lines += ["## Medians and quartiles", "", "median [q1, q3] (n) per dataset; whiskers of the box plots at 5 and 95 %.", ""]
+    lines += ["## Medians and quartiles", "",
+              "median [q1, q3] (n) per dataset; whiskers of the box plots at 5 and 95 %.", ""]
     names = list(tables)
     lines.append("| statistic | " + " | ".join(names) + " |")
     lines.append("|---|" + "---|" * len(names))
@@ -169,17 +171,17 @@ def markdown_report(tables: dict[str, AppearanceTable], dists: list[Distance], f
               "Wasserstein-1 distance, in the statistic's own units."), ""]
     lines.append("| statistic | dataset A | dataset B | KS | KS p-value | Wasserstein |")
     lines.append("|---|---|---|---|---|---|")
-    for d in dists:
-        lines.append(f"| {d.statistic} | {d.dataset_a} | {d.dataset_b} | {_fmt(d.ks_statistic)} | "
-                     f"{_fmt(d.ks_pvalue)} | {_fmt(d.wasserstein)} |")
+    for dist in dists:
+        lines.append(f"| {dist.statistic} | {dist.dataset_a} | {dist.dataset_b} | {_fmt(dist.ks_statistic)} | "
+                     f"{_fmt(dist.ks_pvalue)} | {_fmt(dist.wasserstein)} |")
     return "\n".join(lines) + "\n"
 
 
 def compare_datasets(dirs: list[Path], out_dir: Path) -> CompareReport:
-    """Read each DIR's frames.csv and write fig3_primary.png, fig4_secondary.png, report.md, distances.csv and
+    """Read each DIR's appearance.csv and write fig3_primary.png, fig4_secondary.png, report.md, distances.csv and
     report.json into ``out_dir``."""
     found = find_tables(dirs)
-    tables = {name: read_frames_csv(path) for name, path in found}
+    tables = {name: read_appearance_csv(path) for name, path in found}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = [

@@ -16,19 +16,24 @@ import logging
 import math
 import multiprocessing as mp
 import pickle
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 
 import cv2
 
-from harness.appearance.settings import AppearanceSettings
+from harness.appearance.settings import AppearanceSettings, kept_frames
 from harness.appearance.tracker import AppearanceTracker, FrameStats
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError
+from harness.progress import ProgressFn, report
 
 log = logging.getLogger(__name__)
 
-ProgressFn = Callable[[int, int], None]  # (frames done, frames total)
+
+def appearance_task(seq: Sequence) -> str:
+    """The progress task name of the statistics of ``seq`` (frames done of the kept frames)."""
+    return f"appearance {seq.name}" if seq.name else "appearance"
+
 
 MIN_CHUNK = 16
 CHUNKS_PER_WORKER = 2  # few chunks: a sequential reader (video) decodes from the start to each chunk
@@ -73,8 +78,6 @@ def _init_worker(seq: Sequence, settings: AppearanceSettings, set_threads: bool)
     global _KEPT
     if set_threads:
         cv2.setNumThreads(1)
-    from harness.appearance.pipeline import kept_frames
-
     _KEPT = kept_frames(seq, settings)
 
 
@@ -88,7 +91,7 @@ def _context(seq: Sequence) -> tuple[mp.context.BaseContext, bool]:
     """spawn when ``seq`` pickles (clean workers, OpenCV set to one thread), else fork (inherits ``seq``)."""
     try:
         pickle.dumps(seq)
-    except Exception as exc:  # noqa: BLE001 - any pickling failure means: inherit instead
+    except Exception as exc:  # any pickling failure means: inherit instead
         if "fork" not in mp.get_all_start_methods():
             raise HarnessError(
                 f"the sequence cannot be sent to worker processes ({exc})", hint="use --workers 1"
@@ -102,8 +105,6 @@ def parallel_statistics(
     seq: Sequence, settings: AppearanceSettings, workers: int, progress: ProgressFn | None = None
 ) -> Iterator[FrameStats]:
     """Rows of every kept frame of ``seq`` in order, computed by ``workers`` processes (identical to serial)."""
-    from harness.appearance.pipeline import kept_frames
-
     n = len(kept_frames(seq, settings))
     chunks = plan_chunks(n, workers)
     done = 0
@@ -116,8 +117,7 @@ def parallel_statistics(
             for fut in futures:
                 rows = fut.result()
                 done += len(rows)
-                if progress is not None:
-                    progress(done, n)
+                report(progress, appearance_task(seq), done, n)
                 yield from rows
         finally:
             for fut in futures:

@@ -8,49 +8,32 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from harness.appearance.parallel import ProgressFn, parallel_statistics, plan_chunks
-from harness.appearance.settings import CONVENTIONS, AppearanceSettings
+from harness.appearance.parallel import appearance_task, parallel_statistics, plan_chunks
+from harness.appearance.settings import CONVENTIONS, AppearanceSettings, kept_frames
 from harness.appearance.table import (
     AppearanceTable,
     summarise,
-    write_frames_csv,
+    write_appearance_csv,
     write_summary_json,
 )
 from harness.appearance.tracker import AppearanceTracker, FrameStats
 from harness.datasets.sequence import Sequence
-from harness.errors import DatasetError
+from harness.progress import ProgressFn, report
 
 log = logging.getLogger(__name__)
 
-FRAMES_CSV = "frames.csv"
+APPEARANCE_CSV = "appearance.csv"
 SUMMARY_JSON = "summary.json"
-
-
-def kept_frames(seq: Sequence, settings: AppearanceSettings) -> Sequence:
-    """The frames the statistics see: skip the first ``skip`` frames, resample to ``fps``, 8-bit grey, crop."""
-    kept = seq.skip(settings.skip)
-    if settings.fps is not None:
-        kept = kept.resample(settings.fps)
-    kept = kept.grey().crop(settings.crop.value)
-    if len(kept) == 0:
-        raise DatasetError(
-            f"no frames left after skipping {settings.skip} of {len(seq)} frames",
-            file=seq.source.path,
-            field="skip",
-            expected=f"fewer than {len(seq)} skipped frames",
-            hint="lower --skip",
-        )
-    return kept
 
 
 def iter_statistics(kept: Sequence, progress: ProgressFn | None = None) -> Iterator[FrameStats]:
     """Serial: one row per frame of ``kept`` (already prepared with :func:`kept_frames`), in order."""
     tracker = AppearanceTracker()
     n = len(kept)
+    task = appearance_task(kept)
     for done, frame in enumerate(kept, 1):
         yield tracker.update(frame.index, frame.timestamp_s, frame.image)
-        if progress is not None:
-            progress(done, n)
+        report(progress, task, done, n)
 
 
 def stream_statistics(
@@ -69,12 +52,13 @@ class AppearanceResult:
 
     table: AppearanceTable
     summary: dict[str, Any]
-    frames_csv: Path | None = None
+    appearance_csv: Path | None = None
     summary_json: Path | None = None
 
 
 def build_summary(seq: Sequence, settings: AppearanceSettings, table: AppearanceTable) -> dict[str, Any]:
-    """summary.json: source, settings, the fixed conventions and per-statistic n/median/quartiles/p5/p95/min/max/mean."""
+    """summary.json: source, settings, the fixed conventions and per-statistic
+    n/median/quartiles/p5/p95/min/max/mean."""
     return {
         "name": seq.name or Path(seq.source.path).name,
         "source": str(seq.source.path),
@@ -94,7 +78,7 @@ def run_appearance(
     workers: int = 1,
     progress: ProgressFn | None = None,
 ) -> AppearanceResult:
-    """Compute the statistics of ``seq``; with ``out_dir``, write frames.csv (streamed) and summary.json into it."""
+    """Compute the statistics of ``seq``; with ``out_dir``, write appearance.csv (streamed) and summary.json into it."""
     rows: list[FrameStats] = []
 
     def collect() -> Iterator[FrameStats]:
@@ -102,9 +86,9 @@ def run_appearance(
             rows.append(row)
             yield row
 
-    frames_csv = summary_json = None
+    appearance_csv = summary_json = None
     if out_dir is not None:
-        frames_csv = write_frames_csv(Path(out_dir) / FRAMES_CSV, collect())
+        appearance_csv = write_appearance_csv(Path(out_dir) / APPEARANCE_CSV, collect())
     else:
         for _ in collect():
             pass
@@ -113,4 +97,4 @@ def run_appearance(
     if out_dir is not None:
         summary_json = write_summary_json(Path(out_dir) / SUMMARY_JSON, summary)
     log.info("appearance statistics of %s: %d frames", summary["name"], len(table))
-    return AppearanceResult(table, summary, frames_csv, summary_json)
+    return AppearanceResult(table, summary, appearance_csv, summary_json)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from enum import Enum
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from harness.errors import validated
+from harness.errors import DatasetError, validated
+
+if TYPE_CHECKING:
+    from harness.datasets.sequence import Sequence
 
 #: Bumped whenever a definition below changes, so cached tables computed under the old one are not reused.
 CONVENTIONS_VERSION = 1
@@ -34,17 +37,36 @@ class AppearanceSettings(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     fps: float | None = Field(
-        10.0,
+        default=10.0,
         gt=0,
         description="Resample to this rate (Hz) by timestamp before the statistics; None keeps every frame.",
     )
-    skip: int = Field(30, ge=0, description="Source frames dropped at the start (camera auto-calibration artefacts).")
-    crop: Crop = Field(Crop.none, description="Crop applied to the grey frames: none, top-half or bottom-half.")
+    skip: int = Field(
+        default=30, ge=0, description="Source frames dropped at the start (camera auto-calibration artefacts)."
+    )
+    crop: Crop = Field(default=Crop.none, description="Crop applied to the grey frames: none, top-half or bottom-half.")
 
     @classmethod
     def from_options(cls, **values: Any) -> AppearanceSettings:
         """Validate, turning a pydantic error into a :class:`ConfigError` naming the field."""
         return validated(cls, values, expected="fps > 0 or none, skip >= 0, crop none|top-half|bottom-half")
+
+
+def kept_frames(seq: Sequence, settings: AppearanceSettings) -> Sequence:
+    """The frames the statistics see: skip the first ``skip`` frames, resample to ``fps``, 8-bit grey, crop."""
+    kept = seq.skip(settings.skip)
+    if settings.fps is not None:
+        kept = kept.resample(settings.fps)
+    kept = kept.grey().crop(settings.crop.value)
+    if len(kept) == 0:
+        raise DatasetError(
+            f"no frames left after skipping {settings.skip} of {len(seq)} frames",
+            file=seq.source.path,
+            field="skip",
+            expected=f"fewer than {len(seq)} skipped frames",
+            hint="lower --skip",
+        )
+    return kept
 
 
 #: The fixed definitions, written into every summary.json.

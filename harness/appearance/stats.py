@@ -67,7 +67,7 @@ def laplacian_variance(image_u8: np.ndarray) -> float:
 
 
 def make_sift(n_features: int = SIFT_FEATURES) -> cv2.SIFT:
-    return cv2.SIFT_create(nfeatures=n_features)
+    return cv2.SIFT.create(nfeatures=n_features)
 
 
 @dataclass(frozen=True)

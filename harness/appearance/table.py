@@ -1,4 +1,5 @@
-"""The per-frame table (frames.csv), its summary (summary.json) and the as-of join onto other frame times."""
+"""The per-frame appearance table (appearance.csv), its summary (summary.json) and the as-of join onto other frame
+times."""
 
 from __future__ import annotations
 
@@ -22,7 +23,7 @@ SUMMARY_FIELDS = ("n", "median", "q1", "q3", "p5", "p95", "min", "max", "mean")
 
 @dataclass(frozen=True)
 class AppearanceTable:
-    """Columns of frames.csv as arrays: ``index`` int64 (-1 for no frame), ``timestamp_s`` float64 seconds, and one
+    """Columns of appearance.csv as arrays: ``index`` int64 (-1 for no frame), ``timestamp_s`` float64 seconds, and one
     float64 array per statistic in ``values`` with NaN where the CSV cell is empty."""
 
     index: np.ndarray
@@ -40,7 +41,7 @@ class AppearanceTable:
         return self.values[name]
 
     def row(self, i: int) -> dict[str, float | int | None]:
-        """Row ``i`` with the frames.csv column names; None for empty cells."""
+        """Row ``i`` with the appearance.csv column names; None for empty cells."""
         out: dict[str, float | int | None] = {
             "index": int(self.index[i]) if self.index[i] >= 0 else None,
             "timestamp": None if math.isnan(self.timestamp_s[i]) else float(self.timestamp_s[i]),
@@ -58,7 +59,8 @@ class AppearanceTable:
         rows = list(rows)
         nan = float("nan")
         values = {
-            name: np.array([nan if getattr(r, name) is None else float(getattr(r, name)) for r in rows], dtype=np.float64)
+            name: np.array([nan if getattr(r, name) is None else float(getattr(r, name)) for r in rows],
+                           dtype=np.float64)
             for name in STATISTICS
         }
         return cls(
@@ -80,8 +82,8 @@ def format_row(row: FrameStats) -> list[str]:
     return [_cell(c, v) for c, v in row.as_dict().items()]
 
 
-def write_frames_csv(path: Path, rows: Iterable[FrameStats]) -> Path:
-    """Write frames.csv atomically (temporary file in the same folder, then rename)."""
+def write_appearance_csv(path: Path, rows: Iterable[FrameStats]) -> Path:
+    """Write appearance.csv atomically (temporary file in the same folder, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
@@ -98,11 +100,11 @@ def write_frames_csv(path: Path, rows: Iterable[FrameStats]) -> Path:
     return path
 
 
-def read_frames_csv(path: Path) -> AppearanceTable:
-    """Read a frames.csv written by :func:`write_frames_csv` (exact round trip of every value)."""
+def read_appearance_csv(path: Path) -> AppearanceTable:
+    """Read an appearance.csv written by :func:`write_appearance_csv` (exact round trip of every value)."""
     path = Path(path)
     if not path.is_file():
-        raise DatasetError("appearance table not found", file=path, expected="frames.csv from `harness appearance`")
+        raise DatasetError("appearance table not found", file=path, expected="appearance.csv from `harness appearance`")
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)

@@ -13,7 +13,7 @@ from harness.appearance.stats import FrameFeatures, frame_features, make_sift, p
 
 log = logging.getLogger(__name__)
 
-#: Columns of frames.csv, in order.
+#: Columns of appearance.csv, in order.
 COLUMNS: tuple[str, ...] = (
     "index",
     "timestamp",
@@ -33,7 +33,7 @@ STATISTICS: tuple[str, ...] = COLUMNS[2:]
 
 @dataclass(frozen=True)
 class FrameStats:
-    """One row of frames.csv: ``index`` in the source sequence, ``timestamp_s`` in seconds, the statistics of the
+    """One row of appearance.csv: ``index`` in the source sequence, ``timestamp_s`` in seconds, the statistics of the
     frame and of the pair (previous kept frame, this frame); None where empty (first frame, undefined contrast, no
     homography)."""
 
@@ -49,7 +49,7 @@ class FrameStats:
     reprojected_mse: float | None
 
     def as_dict(self) -> dict[str, float | int | None]:
-        """Column name -> value, with the column names of frames.csv."""
+        """Column name -> value, with the column names of appearance.csv."""
         d = asdict(self)
         d["timestamp"] = d.pop("timestamp_s")
         return {c: d[c] for c in COLUMNS}
@@ -75,11 +75,13 @@ class AppearanceTracker:
             image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         cur = frame_features(np.ascontiguousarray(image), self._sift)
         if cur.contrast is None:
-            log.warning("frame %d (t=%.6f s) has mean intensity 0: RMS contrast is undefined, left empty", index, timestamp_s)
+            log.warning("frame %d (t=%.6f s) has mean intensity 0: RMS contrast is undefined, left empty",
+                        index, timestamp_s)
         prev, self._prev = self._prev, cur
         if prev is None:
             return FrameStats(
-                int(index), float(timestamp_s), cur.luminance, None, cur.contrast, None, None, cur.laplacian_var, None, None
+                int(index), float(timestamp_s), cur.luminance, None, cur.contrast, None, None, cur.laplacian_var,
+                None, None,
             )
         pair = pair_statistics(prev, cur)
         return FrameStats(

@@ -1,1 +1,2 @@
-"""Backends that execute a runner's :class:`runners.base.ExecRequest`: ``local`` (child process) and ``docker``."""
+"""Backends that execute a runner's :class:`harness.run.contract.ExecRequest`: ``local`` (child process) and
+``docker`` (container)."""

@@ -1,4 +1,4 @@
-"""The docker backend: a runner's :class:`~runners.base.ExecRequest` executed in a throw-away container.
+"""The docker backend: a runner's :class:`~harness.run.contract.ExecRequest` executed in a throw-away container.
 
 Isolation: ``network_mode="none"`` (loopback only); ``workdir`` bind-mounted read-write at ``/harness/work`` and
 every ``ro_paths`` entry read-only at ``/harness/in/<n>-<name>`` (or below ``/harness/work`` when it lies inside the
@@ -25,7 +25,7 @@ from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING
 
 from harness.errors import DockerError, RunnerError
-from runners.base import ExecOutcome, ExecRequest
+from harness.run.contract import ExecOutcome, ExecRequest
 
 if TYPE_CHECKING:
     import docker
@@ -115,7 +115,7 @@ def container_argv(argv: list[str], labels: dict[str, str]) -> list[str]:
 class _MemorySampler(threading.Thread):
     """Samples the container's resident memory (cgroup rss, MiB) from the stats stream until it stops."""
 
-    def __init__(self, api: "docker.APIClient", container_id: str):
+    def __init__(self, api: docker.APIClient, container_id: str):
         super().__init__(daemon=True, name=f"stats-{container_id[:12]}")
         self._api = api
         self._id = container_id
@@ -147,7 +147,7 @@ class DockerBackend:
 
     def __init__(
         self,
-        client: "docker.DockerClient | None" = None,
+        client: docker.DockerClient | None = None,
         pids_limit: int = 4096,
         user: str | None = None,
         init: bool = True,
@@ -160,7 +160,7 @@ class DockerBackend:
         self.sample_memory = sample_memory
 
     @property
-    def client(self) -> "docker.DockerClient":
+    def client(self) -> docker.DockerClient:
         if self._client is None:
             from harness.docker_engine import client
 
@@ -266,7 +266,7 @@ class DockerBackend:
             if container is not None:
                 self._remove(container)
 
-    def _wait(self, container: "docker.models.containers.Container", timeout_s: float, start: float) -> bool:
+    def _wait(self, container: docker.models.containers.Container, timeout_s: float, start: float) -> bool:
         """Block until the container exits; kill it when ``timeout_s`` has passed. Returns True if it was killed.
 
         Waits in slices so that Ctrl-C is seen promptly; the SDK's wait raises a requests timeout per slice."""
@@ -289,14 +289,14 @@ class DockerBackend:
                 continue
 
     @staticmethod
-    def _save_logs(container: "docker.models.containers.Container", stdout_path: Path, stderr_path: Path) -> None:
+    def _save_logs(container: docker.models.containers.Container, stdout_path: Path, stderr_path: Path) -> None:
         for path, out, err in ((stdout_path, True, False), (stderr_path, False, True)):
             with open(path, "wb") as fh:
                 for chunk in container.logs(stdout=out, stderr=err, stream=True, follow=False):
                     fh.write(chunk)
 
     @staticmethod
-    def _remove(container: "docker.models.containers.Container") -> None:
+    def _remove(container: docker.models.containers.Container) -> None:
         for attempt in range(3):
             try:
                 container.remove(force=True)

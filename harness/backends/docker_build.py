@@ -93,7 +93,8 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
                       "d6161063b47f36ce78252ee4c4fedf3f6d8f2898", "SVO"),
             Component("rpg_vikit", "https://github.com/uzh-rpg/rpg_vikit.git",
                       "10871da6d84c8324212053c40f468c6ab4862ee0", "VIKIT"),
-            Component("fast", "https://github.com/uzh-rpg/fast.git", "1153981a7d0263909e998789a5b5029412c28f5a", "FAST"),
+            Component("fast", "https://github.com/uzh-rpg/fast.git", "1153981a7d0263909e998789a5b5029412c28f5a",
+                      "FAST"),
             Component("Sophus", "https://github.com/strasdat/Sophus.git",
                       "a621ff2e56c56c839a6c40418d42c3c254424b5c", "SOPHUS"),
         ),
@@ -134,9 +135,9 @@ def image_spec(system: str) -> ImageSpec:
 def default_tag(system: str) -> str:
     """The image tag the system's runner expects (``Runner.docker_image``), else ``forest-slam/<system>:<version>``."""
     try:
-        from runners.registry import SYSTEMS
+        from harness.run.systems import registry
 
-        tag = getattr(SYSTEMS.get(system), "docker_image", None)
+        tag = getattr(registry().get(system), "docker_image", None)
     except Exception:  # the registry may fail to import while another system is broken
         tag = None
     return tag or f"forest-slam/{system}:{__version__}"
@@ -430,11 +431,11 @@ class SystemStatus:
 def system_statuses() -> list[SystemStatus]:
     """Every registered system, its backends and whether its wheel/binary (local) or image (docker) is present."""
     from harness.docker_engine import engine_available, image_labels
-    from runners.registry import SYSTEMS
+    from harness.run.systems import registry
 
     engine_reason = engine_available()
     rows = []
-    for name, cls in SYSTEMS.items():
+    for name, cls in registry().items():
         runner = cls()
         local = runner.unavailable_reason("local") if "local" in cls.backends else "no local backend"
         image = getattr(cls, "docker_image", None)

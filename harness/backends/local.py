@@ -21,7 +21,7 @@ from pathlib import Path
 import psutil
 
 from harness.errors import RunnerError
-from runners.base import ExecOutcome, ExecRequest
+from harness.run.contract import ExecOutcome, ExecRequest
 
 log = logging.getLogger(__name__)
 

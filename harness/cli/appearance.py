@@ -3,24 +3,19 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from pathlib import Path
+from typing import Any
 
-import click
 import typer
 from typer.core import TyperGroup
 
-
-class _CropOption(str, Enum):
-    none = "none"
-    top_half = "top-half"
-    bottom_half = "bottom-half"
+from harness.appearance.settings import Crop
 
 
 class _RunByDefault(TyperGroup):
     """A group whose default subcommand is ``run``: ``harness appearance SRC`` == ``harness appearance run SRC``."""
 
-    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:  # typer's own click Context
         if args and args[0] not in self.commands and args[0] not in ("--help", "-h"):
             args = ["run", *args]
         return super().parse_args(ctx, args)
@@ -43,18 +38,18 @@ def run(
     sources: list[str] = typer.Argument(..., help="Catalog names or paths in any supported layout."),
     fps: float = typer.Option(10.0, help="Resample to this rate (Hz) by timestamp; 0 keeps every frame."),
     skip: int = typer.Option(30, help="Source frames skipped at the start."),
-    crop: _CropOption = typer.Option(_CropOption.none, help="Crop of the grey frames."),
+    crop: Crop = typer.Option(Crop.none, help="Crop of the grey frames."),
     workers: int = typer.Option(1, min=1, help="Worker processes (output identical to one worker)."),
     out: Path | None = typer.Option(
         None, help="Output root, one sub-directory per source (default: $HARNESS_RUNS/appearance or ./runs/appearance)."
     ),
 ) -> None:
-    """Compute frames.csv and summary.json for each SOURCE."""
+    """Compute appearance.csv and summary.json for each SOURCE."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
     from rich.table import Table
 
     from harness.appearance import STATISTICS, AppearanceSettings, run_appearance
+    from harness.cli.progress import ProgressDisplay
     from harness.datasets import open_sequence
     from harness.settings import runs_root
 
@@ -67,13 +62,10 @@ def run(
         name = _safe_name(seq.name or Path(source).name)
         while name in summaries:
             name += "_"
-        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                      console=console, transient=True) as bar:
-            task = bar.add_task(name, total=None)
-            result = run_appearance(seq, settings, out_root / name, workers=workers,
-                                    progress=lambda done, total, task=task: bar.update(task, completed=done, total=total))
+        with ProgressDisplay(console) as display:
+            result = run_appearance(seq, settings, out_root / name, workers=workers, progress=display)
         summaries[name] = result.summary["statistics"]
-        console.print(f"{name}: {len(result.table)} frames -> {result.frames_csv}, {result.summary_json}",
+        console.print(f"{name}: {len(result.table)} frames -> {result.appearance_csv}, {result.summary_json}",
                       highlight=False, soft_wrap=True)
     table = Table(title="median \\[q1, q3]")
     table.add_column("statistic")

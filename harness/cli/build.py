@@ -21,24 +21,27 @@ def register(app: typer.Typer) -> None:
         quiet: bool = typer.Option(False, "--quiet", "-q", help="Show only the build steps, not every log line."),
     ) -> None:
         """Build a system's container image, streaming the build log."""
+        import re
+
         from rich.console import Console
-        from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+        from rich.markup import escape
 
         from harness.backends.docker_build import build_image, default_tag
+        from harness.cli.progress import ProgressDisplay
+        from harness.progress import ProgressEvent
 
         console = Console()
-        with Progress(
-            SpinnerColumn(), TextColumn("[bold]{task.description}"), TimeElapsedColumn(), console=console,
-            transient=True,
-        ) as progress:  # fmt: skip
-            task = progress.add_task(f"building {tag or default_tag(system)}", total=None)
+        task = f"building {tag or default_tag(system)}"
+        with ProgressDisplay(console) as display:
+            display(ProgressEvent(task, 0))
 
             def on_log(line: str) -> None:
-                if line.startswith("Step "):
-                    progress.update(task, description=line[:100])
-                    progress.console.print(f"[cyan]{line}[/cyan]", highlight=False, markup=True)
+                step = re.match(r"Step (\d+)/(\d+)", line)
+                if step:
+                    display(ProgressEvent(task, int(step[1]) - 1, int(step[2]), detail=escape(line[:60])))
+                    display.print(f"[cyan]{escape(line)}[/cyan]", highlight=False)
                 elif not quiet and line.strip():
-                    progress.console.print(line, highlight=False, markup=False, style="dim")
+                    display.print(line, highlight=False, markup=False, style="dim")
 
             result = build_image(system, source=source, tag=tag, on_log=on_log, nocache=no_cache)
         console.print(
@@ -80,8 +83,9 @@ def register(app: typer.Typer) -> None:
             return parts[0] + (f" +{len(parts) - 1}" if len(parts) > 1 else "")
 
         for row in rows:
+            image = (row.image or "-").split("/")[-1]
             table.add_row(row.system, ",".join(row.backends), short(row.local, "ready"),
-                          short(row.docker, "image present"), (row.image or "-").split("/")[-1], ref(row.image_ref))  # fmt: skip
+                          short(row.docker, "image present"), image, ref(row.image_ref))  # fmt: skip
         console = Console()
         console.print(table)
         for row in rows:

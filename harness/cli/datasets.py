@@ -2,45 +2,12 @@
 
 from __future__ import annotations
 
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Any
 
 import typer
 
 dataset_app = typer.Typer(help="Inspect, prepare and download datasets.", no_args_is_help=True)
-
-
-@contextmanager
-def _progress_bar(description: str, bytes_mode: bool = False) -> Iterator:
-    """A rich progress bar shown from the first update on; yields a callback ``(done, total)``."""
-    from rich.progress import (
-        BarColumn,
-        DownloadColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-        TransferSpeedColumn,
-    )
-
-    cols = [TextColumn("{task.description}"), BarColumn()]
-    cols += [DownloadColumn(), TransferSpeedColumn()] if bytes_mode else [MofNCompleteColumn()]
-    cols.append(TimeRemainingColumn())
-    state: dict = {}
-
-    def update(done: int, total: int | None) -> None:
-        if "bar" not in state:
-            state["bar"] = Progress(*cols)
-            state["bar"].start()
-            state["task"] = state["bar"].add_task(description, total=total)
-        state["bar"].update(state["task"], completed=done, total=total)
-
-    try:
-        yield update
-    finally:
-        if "bar" in state:
-            state["bar"].stop()
 
 
 def _catalog() -> None:
@@ -75,8 +42,8 @@ def _catalog() -> None:
 def info(
     dataset: str = typer.Argument(..., help="Catalog name (NAME or NAME:SEQUENCE) or a path in any supported layout."),
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
-    topic: Optional[str] = typer.Option(None, help="Image topic of a rosbag."),
-    calibration: Optional[Path] = typer.Option(None, help="Calibration YAML overriding the dataset's."),
+    topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
+    calibration: Path | None = typer.Option(None, help="Calibration YAML overriding the dataset's."),
 ) -> None:
     """Format, frame count, duration, resolution, fps, calibration, ground truth / GPS of a dataset."""
     from harness.datasets.info import dataset_info
@@ -93,7 +60,7 @@ def info(
     typer.echo(_format_info(inf))
 
 
-def _format_info(inf) -> str:  # noqa: ANN001 - DatasetInfo
+def _format_info(inf) -> str:
     lines = [f"name:          {inf.name}", f"format:        {inf.format}", f"path:          {inf.path}"]
     if not inf.prepared:
         lines += [
@@ -133,28 +100,29 @@ def _format_info(inf) -> str:  # noqa: ANN001 - DatasetInfo
 
 def prepare(
     name: str = typer.Argument(..., help="Catalog name."),
-    from_path: Optional[Path] = typer.Option(None, "--from", help="Your download: folder, archive, video or bag."),
+    from_path: Path | None = typer.Option(None, "--from", help="Your download: folder, archive, video or bag."),
     link: bool = typer.Option(False, "--link", help="Record a pointer to the data instead of converting it."),
-    calibration: Optional[Path] = typer.Option(None, help="Calibration YAML (our schema) for the camera."),
-    split_s: Optional[float] = typer.Option(None, "--split-s", help="SFU: seconds from start where the canopy begins."),
-    topic: Optional[str] = typer.Option(None, help="Image topic of a rosbag."),
-    fps: Optional[float] = typer.Option(None, help="Image folder / video: assume t = index / fps."),
-    times: Optional[Path] = typer.Option(None, help="Image folder: times file (one line per image)."),
-    camera: Optional[str] = typer.Option(None, help="Camera folder (EuRoC cam0, KITTI image_0, SFU folder name)."),
+    calibration: Path | None = typer.Option(None, help="Calibration YAML (our schema) for the camera."),
+    split_s: float | None = typer.Option(None, "--split-s", help="SFU: seconds from start where the canopy begins."),
+    topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
+    fps: float | None = typer.Option(None, help="Image folder / video: assume t = index / fps."),
+    times: Path | None = typer.Option(None, help="Image folder: times file (one line per image)."),
+    camera: str | None = typer.Option(None, help="Camera folder (EuRoC cam0, KITTI image_0, SFU folder name)."),
     overwrite: bool = typer.Option(False, help="Replace an already prepared copy."),
     skip_unreadable: bool = typer.Option(False, help="Skip frames that fail to decode (counted) instead of failing."),
-    sequence: Optional[str] = typer.Option(None, help="Prepare one of several sequences (opened as NAME:SEQUENCE)."),
+    sequence: str | None = typer.Option(None, help="Prepare one of several sequences (opened as NAME:SEQUENCE)."),
 ) -> None:
     """Turn a download into the canonical layout under the data root (or record a pointer with --link)."""
+    from harness.cli.progress import ProgressDisplay
     from harness.datasets.prepare import prepare_dataset
 
     given = {"topic": topic, "fps": fps, "times": times, "camera": camera}
-    opts = {k: v for k, v in given.items() if v is not None}
-    with _progress_bar(f"prepare {name}") as update:
+    opts: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+    with ProgressDisplay() as display:
         out = prepare_dataset(
             name,
             from_path,
-            update,
+            display,
             link=link,
             calibration=calibration,
             split_s=split_s,
@@ -171,10 +139,11 @@ def fetch(
     timeout: float = typer.Option(10.0, help="Seconds to wait for the server before giving up."),
 ) -> None:
     """Download (resumable, checksummed) and prepare a dataset."""
+    from harness.cli.progress import ProgressDisplay
     from harness.datasets.fetch import fetch_dataset
 
-    with _progress_bar(f"download {name}", bytes_mode=True) as dl, _progress_bar(f"prepare {name}") as prep:
-        out = fetch_dataset(name, dl, timeout_s=timeout, prepare_progress=prep)
+    with ProgressDisplay() as display:
+        out = fetch_dataset(name, display, timeout_s=timeout, prepare_progress=display)
     typer.echo(f"fetched {name}: {out}")
 
 

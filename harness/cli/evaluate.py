@@ -10,24 +10,14 @@ from typing import Any
 
 import typer
 
+from harness.traj.align import AlignMode
+from harness.traj.metrics import DeltaUnit
+
 
 class _Fmt(str, Enum):
     tum = "tum"
     kitti = "kitti"
     euroc = "euroc"
-
-
-class _Align(str, Enum):
-    none = "none"
-    se3 = "se3"
-    sim3 = "sim3"
-    posyaw = "posyaw"
-    origin = "origin"
-
-
-class _DeltaUnit(str, Enum):
-    frames = "frames"
-    m = "m"
 
 
 class _GpsFmt(str, Enum):
@@ -68,12 +58,12 @@ def traj(
     est_format: _Fmt | None = typer.Option(None, "--est-format", help="Estimate format (default: detected)."),
     ref_times: Path | None = typer.Option(None, "--ref-times", help="Times file for a KITTI reference."),
     est_times: Path | None = typer.Option(None, "--est-times", help="Times file for a KITTI estimate."),
-    align: _Align = typer.Option(_Align.sim3, "--align", help="Alignment of the estimate onto the reference."),
+    align: AlignMode = typer.Option(AlignMode.sim3, "--align", help="Alignment of the estimate onto the reference."),
     n_align: int | None = typer.Option(None, "--n-align", help="Align on the first N matched poses only."),
     t_max_diff: float = typer.Option(0.01, "--t-max-diff", help="Max |dt| (s) to associate two poses."),
     t_offset: float = typer.Option(0.0, "--t-offset", help="Seconds added to the estimate's timestamps."),
     delta: float = typer.Option(1.0, "--delta", help="RPE delta, in --delta-unit."),
-    delta_unit: _DeltaUnit = typer.Option(_DeltaUnit.frames, "--delta-unit", help="RPE delta unit."),
+    delta_unit: DeltaUnit = typer.Option(DeltaUnit.frames, "--delta-unit", help="RPE delta unit."),
     all_pairs: bool = typer.Option(False, "--all-pairs", help="RPE over all pairs instead of consecutive ones."),
     interpolate: bool = typer.Option(False, "--interpolate", help="Sample REF at EST's times (linear + slerp) "
                                      "instead of nearest-timestamp association (low-rate references)."),
@@ -110,7 +100,8 @@ def traj(
     console = Console()
     console.print(f"{ref} ({res.n_ref} poses) vs {est} ({res.n_est} poses): {res.n_matched} matched "
                   f"(|dt| <= {t_max_diff} s), alignment {align.value}, scale {res.alignment.scale:.6f}")
-    pairs = f"RPE: delta {delta:g} {delta_unit.value}, {'all' if all_pairs else 'consecutive'} pairs ({res.n_rpe_pairs})"
+    kind = "all" if all_pairs else "consecutive"
+    pairs = f"RPE: delta {delta:g} {delta_unit.value}, {kind} pairs ({res.n_rpe_pairs})"
     tab = _stats_table(f"errors after {align.value} alignment; {pairs}")
     _stats_rows(tab, "APE", res.ape.to_dict(), "m")
     _stats_rows(tab, "APE", res.ape_rotation_deg.to_dict(), "deg")
@@ -166,7 +157,8 @@ def gps(
     _stats_rows(tab, "APE", out["ape_sim3"], "m")
     console.print(tab)
     floor = res.gps_error_floor_m
-    console.print(f"GPS error floor (RMS of reported 1-sigma accuracy): {'unknown' if floor is None else f'{floor:.3f} m'}")
+    floor_text = "unknown" if floor is None else f"{floor:.3f} m"
+    console.print(f"GPS error floor (RMS of reported 1-sigma accuracy): {floor_text}")
     d = res.drift
     if d is None:
         console.print(f"no windowed scale drift: {res.note}")

@@ -53,16 +53,18 @@ def sweep(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
 ) -> None:
     """Run every system x dataset x parameter x repeat of an experiment, skipping finished runs."""
+    from harness.cli.progress import ProgressDisplay
     from harness.experiments.config import load_experiment
     from harness.experiments.sweep import run_sweep
     from harness.settings import runs_root
 
     experiment = load_experiment(file)
     out_dir = out or runs_root() / "sweeps" / experiment.name
-    result = run_sweep(
-        experiment, out_dir, workers=workers, scheduler=scheduler, resume=resume, retry_failed=retry_failed,
-        progress=not quiet, base_dir=file.resolve().parent,
-    )
+    with ProgressDisplay(transient=False, enabled=not quiet) as display:
+        result = run_sweep(
+            experiment, out_dir, workers=workers, scheduler=scheduler, resume=resume, retry_failed=retry_failed,
+            progress=display.callback, base_dir=file.resolve().parent,
+        )
     counts = ", ".join(f"{s} {n}" for s, n in sorted(result.counts.items())) or "none"
     console = _console()
     console.print(
@@ -103,12 +105,14 @@ def nightly(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
 ) -> None:
     """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression."""
+    from harness.cli.progress import ProgressDisplay
     from harness.experiments.nightly import run_nightly
 
-    result = run_nightly(
-        file, baseline, root=root, update_baseline=update_baseline, workers=workers, scheduler=scheduler,
-        junit_path=junit, progress=not quiet,
-    )
+    with ProgressDisplay(transient=False, enabled=not quiet) as display:
+        result = run_nightly(
+            file, baseline, root=root, update_baseline=update_baseline, workers=workers, scheduler=scheduler,
+            junit_path=junit, progress=display.callback,
+        )
     _print_nightly(result)
     if result.regressed and not update_baseline:
         n = result.count("regressed") + result.count("missing")

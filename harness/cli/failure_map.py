@@ -46,10 +46,8 @@ def failure_map(
 ) -> None:
     """Map tracked fraction over the synthetic forest's lighting and wind, and rank the appearance statistics by
     how well they predict the next loss of track."""
-    from rich.console import Console
-
     from harness.cli.experiments import RunsRaised
-    from harness.cli.run import _StageBar
+    from harness.cli.progress import ProgressDisplay
     from harness.cli.synth import _parse_size
     from harness.experiments.failure_map import parse_config, run_failure_map
     from harness.settings import runs_root
@@ -61,14 +59,8 @@ def failure_map(
         "horizon": horizon, "window": window, "bootstrap": bootstrap, "timeout_s": timeout,
     }, source="harness failure-map")
     out_dir = out or runs_root() / "failure_map" / preset
-    if quiet:
-        result = run_failure_map(config, out_dir, workers=workers, scheduler=dask, progress=False)
-    else:
-        with _StageBar(Console(stderr=True)) as bar:  # one live display: stages, then the runs
-            result = run_failure_map(
-                config, out_dir, workers=workers, scheduler=dask, stage=bar.update,
-                progress=lambda event: bar.update("runs", event.finished, event.total),
-            )
+    with ProgressDisplay(enabled=not quiet) as display:  # one live display: stages, then the runs
+        result = run_failure_map(config, out_dir, workers=workers, scheduler=dask, progress=display.callback)
     _print(result)
     if result.sweep.errors:
         raise RunsRaised(f"{len(result.sweep.errors)} run(s) raised instead of finishing", file=result.out_dir)

@@ -41,15 +41,7 @@ def synth(
     overwrite: bool = typer.Option(False, "--overwrite", help="Replace a non-empty --out."),
 ) -> None:
     """Render a procedural forest sequence with ground truth, simulated GPS and a manifest."""
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
+    from harness.cli.progress import ProgressDisplay
     from harness.errors import ConfigError
     from harness.synth import generate, make_params
 
@@ -85,12 +77,8 @@ def synth(
         ambient=ambient, camera=camera or None, motion=mot or None, gps=gps or None,
         scene={"sky": False} if no_sky else None,
     )
-    console = Console(stderr=True)
-    with Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(),
-                  console=console) as bar:
-        task = bar.add_task("frames", total=params.frames)
-        path = generate(params, out, workers=workers, overwrite=overwrite,
-                        progress=lambda done, total: bar.update(task, completed=done))
+    with ProgressDisplay(transient=False) as display:
+        path = generate(params, out, workers=workers, overwrite=overwrite, progress=display)
     m = params.motion
     typer.echo(
         f"wrote {params.frames} frames {params.camera.width}x{params.camera.height} at {params.fps:g} Hz "

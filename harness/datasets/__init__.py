@@ -6,8 +6,11 @@ layout (see :data:`harness.datasets.formats.FORMATS`).
 
 from __future__ import annotations
 
-from harness.datasets.catalog import CATALOG, dataset_info, fetch_dataset, open_sequence, prepare_dataset
+from harness.datasets.catalog import CATALOG, open_sequence
+from harness.datasets.fetch import fetch_dataset
 from harness.datasets.formats import FORMATS, detect_format
+from harness.datasets.info import dataset_info
+from harness.datasets.prepare import prepare_dataset
 from harness.datasets.sequence import Frame, FrameSource, Sequence
 
 __all__ = [

@@ -1,25 +1,26 @@
-"""Helpers shared by the format readers: option validation, ns file names, TUM text, tolerant YAML, placeholders."""
+"""Helpers shared by the format readers: option validation, ns file names, TUM ground truth, tolerant YAML,
+placeholders."""
 
 from __future__ import annotations
 
 import logging
 import re
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict
 
-from harness.calibration import Calibration
-from harness.errors import CalibrationError, DatasetError, validated
+from harness.calibration import Calibration, parse_yaml, read_yaml_text
+from harness.errors import DatasetError, TrajectoryError, validated
+from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff")
 NS_NAME = re.compile(r"^\d{16,20}$")  # Unix time in nanoseconds: 19 digits until 2286
 
-O = TypeVar("O", bound=BaseModel)
+OptionsT = TypeVar("OptionsT", bound=BaseModel)
 
 
 class ReaderOptions(BaseModel):
@@ -31,13 +32,18 @@ class ReaderOptions(BaseModel):
     """Calibration YAML (our schema) or object overriding the one the dataset provides."""
 
 
-def parse_options(model: type[O], options: dict[str, Any], fmt: str) -> O:
+def parse_options(model: type[OptionsT], options: dict[str, Any], fmt: str) -> OptionsT:
     """Validate reader options; an unknown or mistyped option becomes a ConfigError naming it and the valid ones."""
     valid = ", ".join(sorted(model.model_fields))
     return validated(model, options, prefix=f"invalid option for format '{fmt}': ", expected=f"one of: {valid}")
 
 
+@overload
+def resolve_calibration(value: None) -> None: ...
+@overload
+def resolve_calibration(value: Path | Calibration) -> Calibration: ...
 def resolve_calibration(value: Path | Calibration | None) -> Calibration | None:
+    """A calibration given as itself or as the path of a calibration file (loaded); None stays None."""
     if value is None or isinstance(value, Calibration):
         return value
     return Calibration.load(value)
@@ -93,79 +99,25 @@ def ns_to_s(ns: np.ndarray) -> np.ndarray:
 
 
 def load_yaml_tolerant(path: Path) -> Any:
-    """Parse YAML, including OpenCV FileStorage files (``%YAML:1.0`` directive, ``!!opencv-matrix`` tags)."""
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise DatasetError("file not found", file=path) from None
+    """Parse YAML, including OpenCV FileStorage files (``%YAML:1.0`` directive, ``!!opencv-matrix`` tags: the
+    matrix is read as its mapping ``{rows, cols, dt, data}`` with the numbers as written).
+
+    PyYAML rather than ``cv2.FileStorage``: the latter reads ``dt: f`` matrices as float32, has no anchors and
+    raises on an empty file. Missing file: :class:`DatasetError`; not text or not valid YAML:
+    :class:`CalibrationError` naming the file (and the line and column)."""
+    if not path.exists():
+        raise DatasetError("file not found", file=path)
+    text = read_yaml_text(path)
     text = re.sub(r"^%YAML[: ]\s*1\.\d+\s*$", "", text, count=1, flags=re.M)
-    text = text.replace("!!opencv-matrix", "")
+    return parse_yaml(text.replace("!!opencv-matrix", ""), path)
+
+
+def read_tum_ground_truth(path: Path) -> Trajectory:
+    """A dataset's TUM ground truth (:func:`harness.formats.tum.read_tum`, commas accepted, repeated timestamps
+    kept as evo does), errors as :class:`DatasetError` naming the file."""
+    from harness.formats.tum import read_tum
+
     try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise CalibrationError(f"not valid YAML: {exc}", file=path) from None
-
-
-def read_tum_arrays(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Read a TUM trajectory ``t tx ty tz qx qy qz qw`` into (t (N,), xyz (N,3), quat_xyzw (N,4))."""
-    if not path.is_file():
-        raise DatasetError("trajectory file not found", file=path)
-    rows = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = line.replace(",", " ").split()
-        if len(parts) != 8:
-            raise DatasetError(
-                f"line {lineno} has {len(parts)} columns", file=path, expected="8 columns: t tx ty tz qx qy qz qw"
-            )
-        try:
-            rows.append([float(v) for v in parts])
-        except ValueError:
-            raise DatasetError(f"line {lineno} is not numeric: '{line}'", file=path) from None
-    if not rows:
-        raise DatasetError("no poses", file=path, expected="lines t tx ty tz qx qy qz qw")
-    arr = np.asarray(rows)
-    return arr[:, 0], arr[:, 1:4], arr[:, 4:8]
-
-
-def read_times_file(path: Path) -> np.ndarray:
-    """Timestamps in seconds from a times file, one line per image, in any of the layouts the datasets use.
-
-    Accepted lines: ``t`` (KITTI, canonical), ``id t [exposure_ms]`` (TUM monoVO / DSO, id an integer counter) and
-    ``t filename`` (TUM RGB-D lists). ``#`` comments and blank lines are ignored.
-    """
-    if not path.is_file():
-        raise DatasetError("times file not found", file=path, expected="one timestamp in seconds per line")
-    rows: list[list[str]] = []
-    for line in path.read_text().splitlines():
-        line = line.strip()
-        if line and not line.startswith("#"):
-            rows.append(line.replace(",", " ").split())
-    if not rows:
-        raise DatasetError("times file is empty", file=path, expected="one timestamp in seconds per line")
-    col = 0
-    if len(rows[0]) >= 2:
-        try:
-            float(rows[0][1])
-            second_numeric = True
-        except ValueError:
-            second_numeric = False
-        first_is_counter = rows[0][0].isdigit() and all(r[0].isdigit() for r in rows[: min(len(rows), 5)])
-        if second_numeric and first_is_counter:
-            col = 1
-    values = []
-    for lineno, r in enumerate(rows, 1):
-        try:
-            values.append(float(r[col]))
-        except (ValueError, IndexError):
-            raise DatasetError(
-                f"entry {lineno} ('{' '.join(r)}') has no timestamp in column {col + 1}",
-                file=path,
-                field="timestamp",
-                expected="seconds",
-            ) from None
-    from harness.datasets.sequence import check_timestamps
-
-    return check_timestamps(np.asarray(values), path)
+        return read_tum(path, commas=True, allow_duplicates=True)
+    except TrajectoryError as exc:
+        raise DatasetError(exc.message, file=path, field=exc.field, expected=exc.expected, hint=exc.hint) from None

@@ -24,6 +24,7 @@ from harness.calibration import Calibration
 from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import read_times, write_times
 
 IMAGES = "images"
 TIMES = "times.txt"
@@ -41,24 +42,6 @@ EXTRAS = {  # kept from TUM monoVO for DSO (photometric calibration, per-frame e
 
 def is_canonical(path: Path) -> bool:
     return (path / IMAGES).is_dir() and (path / TIMES).is_file() and (path / CALIBRATION).is_file()
-
-
-def read_times(path: Path) -> np.ndarray:
-    """One timestamp in seconds per non-empty line (KITTI ``times.txt`` style)."""
-    if not path.is_file():
-        raise DatasetError("times file not found", file=path, expected="one timestamp in seconds per line")
-    values = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        try:
-            values.append(float(line.split()[0]))
-        except ValueError:
-            raise DatasetError(
-                f"line {lineno}: '{line}' is not a timestamp", file=path, field="timestamp", expected="seconds"
-            ) from None
-    return check_timestamps(np.asarray(values), path)
 
 
 class ImageListSource(FrameSource):
@@ -102,7 +85,7 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
     cal = Calibration.load(path / CALIBRATION)
     gt = None
     if (path / GROUND_TRUTH).is_file():
-        from harness.traj.io import read_tum
+        from harness.formats.tum import read_tum
 
         gt = read_tum(path / GROUND_TRUTH)
     gps = None
@@ -144,13 +127,12 @@ class CanonicalWriter:
     def close(self) -> None:
         check_timestamps(np.asarray(self._times), self.path / TIMES)
         self.calibration.save(self.path / CALIBRATION)
-        tmp = self.path / (TIMES + ".tmp")
-        tmp.write_text("".join(f"{t:.9f}\n" for t in self._times))
-        tmp.replace(self.path / TIMES)
+        write_times(self.path / TIMES, self._times)
 
-    def __enter__(self) -> "CanonicalWriter":
+    def __enter__(self) -> CanonicalWriter:
         return self
 
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         if exc_type is None:
             self.close()

@@ -260,7 +260,8 @@ _ENTRIES = [
 CATALOG: dict[str, CatalogEntry] = {e.name: e for e in _ENTRIES}
 
 
-def get_entry(name: "str | CatalogEntry") -> CatalogEntry:
+def get_entry(name: str | CatalogEntry) -> CatalogEntry:
+    """The catalog entry named ``name`` (an entry is returned as is); DatasetError with the closest name."""
     if isinstance(name, CatalogEntry):
         return name
     if name not in CATALOG:
@@ -364,10 +365,21 @@ def _not_prepared(entry: CatalogEntry, root: Path | None, sequence: str | None =
     )
 
 
-def _looks_like_path(value: str | Path) -> bool:
+def looks_like_path(value: str | Path) -> bool:
+    """Whether ``value`` names a path rather than a catalog entry (a Path, a separator, a leading '.', or exists)."""
     if isinstance(value, Path):
         return True
     return "/" in value or "\\" in value or value.startswith(".") or Path(value).expanduser().exists()
+
+
+def unknown_dataset(name_or_path: str | Path) -> DatasetError:
+    """The error for a value that is neither a catalog name nor an existing path (with the closest name)."""
+    return DatasetError(
+        f"unknown dataset '{name_or_path}' and no such path",
+        field="dataset",
+        expected="a path or one of: " + ", ".join(CATALOG),
+        hint=closest(str(name_or_path).split(":")[0], CATALOG) or None,
+    )
 
 
 def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
@@ -375,8 +387,9 @@ def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
     supported layout by path.
 
     Options: ``format`` (force a reader), ``crop`` (default: the entry's default crop), ``canopy_entry_s`` (SFU
-    split, seconds from the first frame), ``progress`` (synthetic generation bar), ``root`` (data root override);
-    everything else goes to the reader (e.g. ``calibration``, ``topic``, ``fps``, ``times``, ``camera``).
+    split, seconds from the first frame), ``progress`` (a :data:`harness.progress.ProgressFn` receiving the synthetic
+    generation), ``root`` (data root override); everything else goes to the reader (e.g. ``calibration``,
+    ``topic``, ``fps``, ``times``, ``camera``).
     """
     crop = options.pop("crop", None)
     root = options.pop("root", None)
@@ -385,23 +398,18 @@ def open_sequence(name_or_path: str | Path, **options: Any) -> Sequence:
         entry, sequence = parsed
         seq = _open_entry(entry, Path(root) if root else None, options, sequence)
         crop = entry.default_crop if crop is None else crop
-    elif _looks_like_path(name_or_path):
+    elif looks_like_path(name_or_path):
         fmt = options.pop("format", None)
         for key in ("progress", SPLIT_OPTION):
             options.pop(key, None)
         seq = open_path(Path(name_or_path), fmt, **options)
     else:
-        raise DatasetError(
-            f"unknown dataset '{name_or_path}' and no such path",
-            field="dataset",
-            expected="a path or one of: " + ", ".join(CATALOG),
-            hint=closest(str(name_or_path).split(":")[0], CATALOG) or None,
-        )
+        raise unknown_dataset(name_or_path)
     return seq.crop(crop) if crop not in (None, "none") else seq
 
 
 def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any], sequence: str | None) -> Sequence:
-    progress = bool(options.pop("progress", False))
+    progress = options.pop("progress", None)
     split_s = options.pop(SPLIT_OPTION, None)
     if entry.format == "synthetic":
         from harness import synth  # lazy: the generator is heavy and optional for other entries
@@ -458,8 +466,3 @@ def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequenc
     keep = t > t[0] + split_s if len(t) else t
     return seq._select(seq.source_indices[keep])
 
-
-# Re-exported here (they import this module, hence at the end).
-from harness.datasets.fetch import fetch_dataset  # noqa: E402, F401
-from harness.datasets.info import dataset_info  # noqa: E402, F401
-from harness.datasets.prepare import prepare_dataset  # noqa: E402, F401

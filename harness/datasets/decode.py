@@ -27,12 +27,11 @@ class MissingFrameError(FrameReadError):
 
 def truncation(data: bytes) -> str | None:
     """Why ``data`` (an encoded JPEG or PNG) is incomplete, or None when it ends properly or is another format."""
-    if data.startswith(JPEG_SOI):
-        if not data.rstrip(b"\x00").endswith(JPEG_EOI):
-            return f"JPEG is truncated: no end-of-image marker FF D9 at the end of its {len(data)} bytes"
-    elif data.startswith(PNG_SIGNATURE):
-        if not data.rstrip(b"\x00").endswith(PNG_IEND):
-            return f"PNG is truncated: no IEND chunk at the end of its {len(data)} bytes"
+    end = data.rstrip(b"\x00")
+    if data.startswith(JPEG_SOI) and not end.endswith(JPEG_EOI):
+        return f"JPEG is truncated: no end-of-image marker FF D9 at the end of its {len(data)} bytes"
+    if data.startswith(PNG_SIGNATURE) and not end.endswith(PNG_IEND):
+        return f"PNG is truncated: no IEND chunk at the end of its {len(data)} bytes"
     return None
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.calibration_io import from_euroc_sensor_yaml
-from harness.datasets._common import ReaderOptions, ns_to_s, parse_options, read_tum_arrays, resolve_calibration
+from harness.datasets._common import ReaderOptions, ns_to_s, parse_options, read_tum_ground_truth, resolve_calibration
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import DatasetError
@@ -132,13 +132,11 @@ def open_euroc(path: Path, **options: Any) -> Sequence:
 def _ground_truth(mav0: Path, given: Path | None, cal: Calibration, sensor: Path) -> Trajectory | None:
     gt_csv = mav0 / "state_groundtruth_estimate0" / "data.csv"
     if given is not None:
-        t, xyz, q = read_tum_arrays(given)
-        body = Trajectory(t, xyz, q)
+        body = read_tum_ground_truth(given)
     elif gt_csv.is_file():
         body = read_euroc_groundtruth(gt_csv)
     elif (tum := _find_tum_gt(mav0)) is not None:
-        t, xyz, q = read_tum_arrays(tum)
-        body = Trajectory(t, xyz, q)
+        body = read_tum_ground_truth(tum)
     else:
         return None
     T = cal.T_body_cam_matrix

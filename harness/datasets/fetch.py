@@ -10,19 +10,19 @@ import hashlib
 import http.client
 import logging
 import os
-import socket
 import urllib.error
 import urllib.request
-from collections.abc import Callable
 from pathlib import Path
 from urllib.parse import urlparse
 
 from harness.datasets.catalog import CatalogEntry, get_entry
+from harness.datasets.prepare import prepare_dataset
 from harness.errors import DatasetError, NetworkError
+from harness.progress import ProgressFn, report
+from harness.settings import data_root
 
 log = logging.getLogger(__name__)
 
-Progress = Callable[[int, int | None], None]
 CHUNK = 1 << 20
 MIRROR_ENV = "HARNESS_DATASET_MIRROR"
 
@@ -35,7 +35,7 @@ def sha256_file(path: Path) -> str:
     return h.hexdigest()
 
 
-def _open(url: str, offset: int, timeout_s: float):  # noqa: ANN202 - http.client.HTTPResponse
+def _open(url: str, offset: int, timeout_s: float):
     headers = {"User-Agent": "forest-slam-harness"}
     if offset:
         headers["Range"] = f"bytes={offset}-"
@@ -45,7 +45,7 @@ def _open(url: str, offset: int, timeout_s: float):  # noqa: ANN202 - http.clien
         if exc.code == 416 and offset:
             return None  # the partial file is already complete
         raise NetworkError(f"HTTP {exc.code} {exc.reason}", file=url, expected="HTTP 200 or 206") from None
-    except (urllib.error.URLError, socket.timeout, TimeoutError, ConnectionError, OSError) as exc:
+    except (urllib.error.URLError, TimeoutError, ConnectionError, OSError) as exc:
         reason = getattr(exc, "reason", exc)
         host = urlparse(url).netloc
         raise NetworkError(
@@ -57,9 +57,10 @@ def _open(url: str, offset: int, timeout_s: float):  # noqa: ANN202 - http.clien
 
 
 def download(
-    url: str, dest: Path, sha256: str | None = None, progress: Progress | None = None, timeout_s: float = 10.0
+    url: str, dest: Path, sha256: str | None = None, progress: ProgressFn | None = None, timeout_s: float = 10.0
 ) -> Path:
-    """Download ``url`` to ``dest`` (resuming ``dest.part`` with an HTTP Range request), verify its sha256."""
+    """Download ``url`` to ``dest`` (resuming ``dest.part`` with an HTTP Range request), verify its sha256.
+    ``progress`` receives the bytes received (task ``download <file>``; total None when the server sends none)."""
     dest.parent.mkdir(parents=True, exist_ok=True)
     if dest.is_file() and (sha256 is None or sha256_file(dest) == sha256):
         return dest
@@ -78,7 +79,7 @@ def download(
                 while True:
                     try:
                         block = resp.read(CHUNK)
-                    except (socket.timeout, TimeoutError, OSError, http.client.HTTPException) as exc:
+                    except (TimeoutError, OSError, http.client.HTTPException) as exc:
                         raise NetworkError(
                             f"download interrupted after {done} bytes: {exc}",
                             file=url,
@@ -88,8 +89,7 @@ def download(
                         break
                     fh.write(block)
                     done += len(block)
-                    if progress:
-                        progress(done, total)
+                    report(progress, f"download {dest.name}", done, total, unit="bytes")
             if total is not None and done < total:
                 raise NetworkError(
                     f"download ended after {done} of {total} bytes",
@@ -124,22 +124,18 @@ def resolve_url(entry: CatalogEntry) -> str:
 
 def fetch_dataset(
     name: str | CatalogEntry,
-    progress: Progress | None = None,
+    progress: ProgressFn | None = None,
     *,
     timeout_s: float = 10.0,
     root: Path | None = None,
     prepare: bool = True,
-    prepare_progress: Progress | None = None,
+    prepare_progress: ProgressFn | None = None,
 ) -> Path:
     """Download a catalog dataset (resumable, checksummed) and prepare it; return the prepared (or downloaded) path."""
-    from harness.settings import data_root
-
     entry = name if isinstance(name, CatalogEntry) else get_entry(name)
     url = resolve_url(entry)
     dest = (root or data_root()) / "downloads" / Path(urlparse(url).path).name
     download(url, dest, entry.sha256, progress, timeout_s)
     if not prepare:
         return dest
-    from harness.datasets.prepare import prepare_dataset
-
     return prepare_dataset(entry, dest, prepare_progress, root=root, overwrite=True)

@@ -7,12 +7,12 @@ entry here. Detection tries the entries in order, most specific layout first.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from harness.datasets import canonical, euroc, image_folder, kitti, rosbag, sfu, tum_mono, tum_rgbd, video
-from harness.datasets._common import ReaderOptions, parse_options
+from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 
@@ -34,10 +34,6 @@ def _open_canonical(path: Path, **options: Any) -> Sequence:
     opts = parse_options(CanonicalOptions, options, "canonical")
     seq = canonical.read_canonical(path)
     if opts.calibration is not None:
-        from dataclasses import replace
-
-        from harness.datasets._common import resolve_calibration
-
         seq = replace(seq, source_calibration=resolve_calibration(opts.calibration))
     return seq
 

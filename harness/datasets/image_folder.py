@@ -14,7 +14,6 @@ from harness.datasets._common import (
     ns_names,
     parse_options,
     placeholder_calibration,
-    read_times_file,
     resolve_calibration,
     timestamps_from_ns_names,
 )
@@ -22,6 +21,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import read_times
 
 FORMAT = "image_folder"
 TIMES_CANDIDATES = ("times.txt", "timestamps.txt")
@@ -49,7 +49,7 @@ def image_size(file: Path) -> tuple[int, int]:
 def folder_timestamps(path: Path, files: list[Path], times: Path | None, fps: float | None) -> np.ndarray:
     """Timestamps for a sorted image list: explicit times file > fps > ns names > a times file beside the images."""
     if times is not None:
-        return read_times_file(times)
+        return read_times(times)
     if fps is not None:
         return np.arange(len(files), dtype=np.float64) / fps
     if ns_names(files):
@@ -57,7 +57,7 @@ def folder_timestamps(path: Path, files: list[Path], times: Path | None, fps: fl
     for parent in (path, path.parent):
         for name in TIMES_CANDIDATES:
             if (parent / name).is_file():
-                return read_times_file(parent / name)
+                return read_times(parent / name)
     raise DatasetError(
         "times file not found and image names are not nanosecond timestamps",
         file=path / TIMES_CANDIDATES[0],

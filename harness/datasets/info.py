@@ -9,15 +9,17 @@ from pydantic import BaseModel
 
 from harness.datasets.catalog import (
     CATALOG,
-    _looks_like_path,
+    CatalogEntry,
     dataset_dir,
     locate,
+    looks_like_path,
     open_sequence,
     parse_name,
     prepared_sequences,
+    unknown_dataset,
 )
 from harness.datasets.formats import detect_format
-from harness.errors import DatasetError, closest
+from harness.datasets.sequence import Sequence
 
 
 class DatasetInfo(BaseModel):
@@ -45,60 +47,49 @@ def dataset_info(name_or_path: str | Path, **options: Any) -> DatasetInfo:
     """Open the dataset (streaming nothing but timestamps) and describe it; an unprepared catalog entry is
     described from the catalog with ``prepared=False``."""
     parsed = parse_name(name_or_path) if isinstance(name_or_path, str) else None
-    entry, sequence = parsed if parsed is not None else (None, None)
-    if entry is not None and entry.format == "synthetic" and not (dataset_dir(entry) / "times.txt").is_file():
-        return DatasetInfo(
-            name=entry.name,
-            format="synthetic",
-            path=str(dataset_dir(entry)),
-            prepared=False,
-            width=entry.resolution[0],
-            height=entry.resolution[1],
-            fps=entry.fps,
-            source=entry.source,
-            how_to_get=f"generated on first use (open_sequence or `harness dataset prepare {entry.name}`)",
-        )
-    if entry is not None and sequence is None and len(seqs := prepared_sequences(entry)) > 1:
-        return DatasetInfo(  # an entry with several sequences: describe it, each one is opened as NAME:SEQUENCE
-            name=entry.name,
-            format=entry.format or "detected",
-            path=str(dataset_dir(entry)),
-            prepared=True,
-            width=entry.resolution[0],
-            height=entry.resolution[1],
-            fps=entry.fps,
-            source=entry.source,
-            sequences=seqs,
-        )
-    if entry is not None:
-        found = locate(entry, None, sequence) if entry.format != "synthetic" else None
-        if entry.format != "synthetic" and found is None:
-            return DatasetInfo(
-                name=f"{entry.name}:{sequence}" if sequence else entry.name,
-                format=entry.format or "detected",
-                path=str(dataset_dir(entry, None, sequence)),
-                prepared=False,
-                width=entry.resolution[0],
-                height=entry.resolution[1],
-                fps=entry.fps,
-                source=entry.source,
-                how_to_get=entry.how_to_get,
-            )
-        fmt = (found[1] if found else None) or (entry.format if entry.format != "synthetic" else "canonical")
-        if found and found[1] is None:
-            fmt = detect_format(found[0])
-        path = str(found[0]) if found else str(dataset_dir(entry))
-    elif _looks_like_path(name_or_path):
+    if parsed is None:
+        if not looks_like_path(name_or_path):
+            raise unknown_dataset(name_or_path)
         path = str(Path(name_or_path).expanduser())
         fmt = options.get("format") or detect_format(path)
+        return _describe(open_sequence(name_or_path, **options).verify(), fmt, path, None, None)
+    entry, sequence = parsed
+    if entry.format == "synthetic" and not (dataset_dir(entry) / "times.txt").is_file():
+        how = f"generated on first use (open_sequence or `harness dataset prepare {entry.name}`)"
+        return _from_catalog(entry, None, prepared=False, how_to_get=how)
+    if sequence is None and len(seqs := prepared_sequences(entry)) > 1:
+        # an entry with several sequences: describe it, each one is opened as NAME:SEQUENCE
+        return _from_catalog(entry, None, prepared=True, sequences=seqs)
+    if entry.format == "synthetic":
+        fmt, path = "canonical", str(dataset_dir(entry))
     else:
-        raise DatasetError(
-            f"unknown dataset '{name_or_path}' and no such path",
-            field="dataset",
-            expected="a path or one of: " + ", ".join(CATALOG),
-            hint=closest(str(name_or_path).split(":")[0], CATALOG) or None,
-        )
-    seq = open_sequence(name_or_path, **options).verify()
+        found = locate(entry, None, sequence)
+        if found is None:
+            return _from_catalog(entry, sequence, prepared=False, how_to_get=entry.how_to_get)
+        fmt = detect_format(found[0]) if found[1] is None else found[1]
+        path = str(found[0])
+    return _describe(open_sequence(name_or_path, **options).verify(), fmt, path, entry, sequence)
+
+
+def _from_catalog(entry: CatalogEntry, sequence: str | None, *, prepared: bool, how_to_get: str | None = None,
+                  sequences: list[str] | None = None) -> DatasetInfo:
+    """What the catalog alone says about ``entry`` (nothing opened): nominal size and rate, where it lives."""
+    return DatasetInfo(
+        name=f"{entry.name}:{sequence}" if sequence else entry.name,
+        format=entry.format or "detected",
+        path=str(dataset_dir(entry, None, sequence)),
+        prepared=prepared,
+        width=entry.resolution[0],
+        height=entry.resolution[1],
+        fps=entry.fps,
+        source=entry.source,
+        how_to_get=how_to_get,
+        sequences=sequences or [],
+    )
+
+
+def _describe(seq: Sequence, fmt: str, path: str, entry: CatalogEntry | None, sequence: str | None) -> DatasetInfo:
+    """The description of an opened sequence ``seq`` read from ``path`` in format ``fmt``."""
     cal = seq.calibration
     return DatasetInfo(
         name=seq.name,

@@ -12,11 +12,12 @@ from typing import Any, Literal
 import numpy as np
 
 from harness.calibration_io import from_kitti_calib
-from harness.datasets._common import ReaderOptions, list_images, parse_options, read_times_file, resolve_calibration
+from harness.datasets._common import ReaderOptions, list_images, parse_options, resolve_calibration
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
+from harness.formats.times import read_times
 from harness.traj.trajectory import Trajectory
 
 FORMAT = "kitti"
@@ -68,7 +69,7 @@ def open_kitti(path: Path, **options: Any) -> Sequence:
     files = list_images(img_dir)
     if not files:
         raise DatasetError("no images found", file=img_dir, expected="%06d.png")
-    t = read_times_file(path / "times.txt")
+    t = read_times(path / "times.txt")
     if len(t) != len(files):
         raise DatasetError(
             f"{len(t)} timestamps but {len(files)} images in {opts.camera}",

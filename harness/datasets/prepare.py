@@ -7,8 +7,8 @@ import logging
 import shutil
 import tarfile
 import zipfile
-from collections.abc import Callable
-from datetime import datetime, timezone
+from dataclasses import replace
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -27,10 +27,13 @@ from harness.datasets.catalog import (
 from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
+from harness.formats.tum import write_tum
+from harness.progress import ProgressFn, report
+from harness.settings import data_root
+from harness.traj.gps_io import write_gps_csv
 
 log = logging.getLogger(__name__)
 
-Progress = Callable[[int, int | None], None]
 ARCHIVE_SUFFIXES = (".zip", ".tar", ".tgz", ".tar.gz", ".tar.bz2", ".tar.xz")
 
 
@@ -39,24 +42,22 @@ def is_archive(path: Path) -> bool:
     return path.is_file() and any(name.endswith(s) for s in ARCHIVE_SUFFIXES)
 
 
-def extract_archive(archive: Path, dest: Path, progress: Progress | None = None) -> Path:
+def extract_archive(archive: Path, dest: Path, progress: ProgressFn | None = None) -> Path:
     """Extract a zip or tar archive into ``dest``; return the single top-level folder if there is one."""
     dest.mkdir(parents=True, exist_ok=True)
     try:
         if archive.name.lower().endswith(".zip"):
             with zipfile.ZipFile(archive) as zf:
-                members = zf.infolist()
-                for i, m in enumerate(members, 1):
-                    zf.extract(m, dest)
-                    if progress:
-                        progress(i, len(members))
+                entries = zf.infolist()
+                for i, entry in enumerate(entries, 1):
+                    zf.extract(entry, dest)
+                    report(progress, f"extract {archive.name}", i, len(entries))
         else:
             with tarfile.open(archive) as tf:
                 members = tf.getmembers()
                 for i, m in enumerate(members, 1):
                     tf.extract(m, dest, filter="data")
-                    if progress:
-                        progress(i, len(members))
+                    report(progress, f"extract {archive.name}", i, len(members))
     except (zipfile.BadZipFile, tarfile.TarError, OSError) as exc:
         raise DatasetError(f"cannot extract archive: {exc}", file=archive) from None
     tops = [p for p in dest.iterdir() if not p.name.startswith(".")]
@@ -66,7 +67,7 @@ def extract_archive(archive: Path, dest: Path, progress: Progress | None = None)
 def prepare_dataset(
     name: str | CatalogEntry,
     from_path: str | Path | None = None,
-    progress: Progress | None = None,
+    progress: ProgressFn | None = None,
     *,
     link: bool = False,
     calibration: str | Path | Calibration | None = None,
@@ -84,33 +85,20 @@ def prepare_dataset(
     Archives (.zip, .tar, .tgz) are extracted first. ``split_s`` records the SFU canopy-entry time (seconds from
     the first frame). ``skip_unreadable`` drops frames that fail to decode (counted in manifest.json) instead of
     failing. ``sequence`` prepares one of several sequences of the entry (opened as ``NAME:SEQUENCE``).
-    ``progress(done, total)`` is called per archive member while extracting, then per frame.
+    ``progress`` receives the archive members extracted (task ``extract <archive>``), then the frames written
+    (task ``prepare <folder>``; ``generate <name>`` for a synthetic entry).
     """
     entry = get_entry(name)
     if entry.format == "synthetic":
         from harness import synth
 
-        return synth.ensure_dataset(entry.name, root or _data_root(), progress=progress is not None)
+        return synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
     if from_path is None:
         raise DatasetError(f"'{entry.name}' needs the path of your download", field="from", hint=entry.how_to_get)
     src = Path(from_path).expanduser().resolve()
     if not src.exists():
         raise DatasetError("path not found", file=src, hint=entry.how_to_get)
-    out = dataset_dir(entry, root, sequence)
-    label = f"{entry.name}:{sequence}" if sequence else entry.name
-    if sequence is None and prepared_sequences(entry, root):
-        raise DatasetError(
-            f"'{entry.name}' already holds prepared sequences",
-            field="sequence",
-            expected=", ".join(prepared_sequences(entry, root)),
-            hint="pass --sequence NAME",
-        )
-    if out.exists() and any(out.iterdir()):
-        if not overwrite:
-            raise DatasetError(
-                f"dataset '{label}' is already prepared", file=out, hint="pass overwrite=True (--overwrite)"
-            )
-        # the old copy is replaced only once the new one is complete (see _write_canonical / _write_pointer)
+    out = _target_dir(entry, root, sequence, overwrite)
     if is_archive(src):  # (no video suffix is an archive suffix)
         src = extract_archive(src, out.parent / f".{out.name}.source", progress)
     fmt = entry.format if entry.format is not None else detect_format(src)
@@ -126,15 +114,25 @@ def prepare_dataset(
     return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
 
 
-def _data_root() -> Path:
-    from harness.settings import data_root
-
-    return data_root()
+def _target_dir(entry: CatalogEntry, root: Path | None, sequence: str | None, overwrite: bool) -> Path:
+    """The folder ``entry`` (or its ``sequence``) is prepared into; DatasetError if it already holds data (unless
+    ``overwrite``) or, without ``sequence``, if the entry holds prepared sequences."""
+    out = dataset_dir(entry, root, sequence)
+    if sequence is None and prepared_sequences(entry, root):
+        raise DatasetError(
+            f"'{entry.name}' already holds prepared sequences",
+            field="sequence",
+            expected=", ".join(prepared_sequences(entry, root)),
+            hint="pass --sequence NAME",
+        )
+    # with overwrite, the old copy is replaced only once the new one is complete (_write_canonical / _write_pointer)
+    if out.exists() and any(out.iterdir()) and not overwrite:
+        label = f"{entry.name}:{sequence}" if sequence else entry.name
+        raise DatasetError(f"dataset '{label}' is already prepared", file=out, hint="pass overwrite=True (--overwrite)")
+    return out
 
 
 def _with_template_calibration(seq: Sequence, entry: CatalogEntry) -> Sequence:
-    from dataclasses import replace
-
     cal = seq.source_calibration
     if cal.user_supplied and cal.name.startswith("placeholder") and entry.calibration:
         template = shipped_calibration(entry.calibration)
@@ -164,7 +162,7 @@ def _write_pointer(
         "format": fmt,
         "options": opts,
         "frames": len(seq),
-        "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "prepared": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     (out / POINTER).write_text(json.dumps(record, indent=2) + "\n")
     return out
@@ -177,7 +175,7 @@ def _write_canonical(
     src: Path,
     fmt: str,
     catalog_options: dict[str, Any],
-    progress: Progress | None,
+    progress: ProgressFn | None,
 ) -> Path:
     """Write every frame to a temporary folder, then rename it into place (no half dataset on a crash)."""
     tmp = out.parent / f".{out.name}.tmp"
@@ -189,8 +187,7 @@ def _write_canonical(
         with canonical.CanonicalWriter(tmp, seq.calibration) as writer:
             for k, frame in enumerate(seq.frames(stats), 1):
                 writer.write(frame.timestamp_s, frame.image)
-                if progress:
-                    progress(k, total)
+                report(progress, f"prepare {out.name}", k, total)
             writer.write_manifest(
                 {
                     "dataset": entry.name,
@@ -201,16 +198,12 @@ def _write_canonical(
                     "skipped_unreadable": stats.get("skipped", 0),
                     "catalog_options": catalog_options,
                     "calibration_user_supplied": seq.calibration.user_supplied,
-                    "prepared": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                    "prepared": datetime.now(UTC).isoformat(timespec="seconds"),
                 }
             )
         if seq.ground_truth is not None:
-            from harness.traj.io import write_tum
-
             write_tum(tmp / canonical.GROUND_TRUTH, seq.ground_truth)
         if seq.gps is not None:
-            from harness.traj.gps_io import write_gps_csv
-
             write_gps_csv(tmp / canonical.GPS, seq.gps)
         for key, path in seq.extras.items():
             name = canonical.EXTRAS.get(key)

@@ -12,7 +12,7 @@ import logging
 import struct
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import cv2
 import numpy as np
@@ -23,6 +23,9 @@ from harness.datasets.decode import truncation
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
 from harness.traj.gps import GpsFixes
+
+if TYPE_CHECKING:
+    from rosbags.highlevel import AnyReader
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +61,8 @@ def detect(path: Path) -> bool:
     return bag_paths(path) is not None
 
 
-def _reader(paths: list[Path]):  # noqa: ANN202 - rosbags' AnyReader
+def _reader(paths: list[Path]) -> AnyReader:
+    """A reader of the bag files ``paths`` (ROS1 message types by default); rosbags is imported on first use."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
@@ -112,7 +116,7 @@ def image_from_msg(msg: Any, msgtype: str) -> np.ndarray:
         data = bytes(msg.data)
         if (problem := truncation(data)) is not None:
             raise ValueError(problem)
-        img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+        img: np.ndarray | None = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
         if img is None:
             raise ValueError(f"compressed data ({msg.format}) cannot be decoded")
     else:
@@ -183,7 +187,7 @@ class RosbagSource(FrameSource):
                     if timestamps == "record":
                         stamps.append(record_ns * 1e-9)
                     else:
-                        decode = lambda raw=raw, typ=conn.msgtype: reader.deserialize(raw, typ)  # noqa: E731
+                        decode = lambda raw=raw, typ=conn.msgtype: reader.deserialize(raw, typ)
                         stamps.append(_raw_header_stamp_s(raw, reader.is2, decode))
                 self.camera_info = self._camera_info(reader)
         except DatasetError:
@@ -269,7 +273,7 @@ def read_navsat(paths: list[Path], path: Path, topic: str | None) -> GpsFixes | 
         if not conns:
             return None
         for conn, _, raw in reader.messages(connections=conns):
-            m = reader.deserialize(raw, conn.msgtype)
+            m: Any = reader.deserialize(raw, conn.msgtype)
             cov = np.asarray(m.position_covariance, dtype=float)
             acc = float(np.sqrt((cov[0] + cov[4]) / 2.0)) if m.position_covariance_type > 0 else np.nan
             rows.append((_stamp_s(m), m.latitude, m.longitude, m.altitude, acc))

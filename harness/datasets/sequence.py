@@ -84,13 +84,19 @@ MAX_SIDE_PX = 32768  # OpenCV's limit for one image side
 
 def check_resize(width: object, height: object, field_name: str = "resize") -> tuple[int, int]:
     """Refuse a resize that is not two whole positive pixel sizes (width, height) up to ``MAX_SIDE_PX``."""
-    ok = all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) and 0 < int(v) <= MAX_SIDE_PX
-             for v in (width, height))
-    if not ok:
+    w, h = _whole_pixels(width), _whole_pixels(height)
+    if w is None or h is None:
         raise DatasetError(
             f"cannot resize to {width}x{height}", field=field_name,
             expected=f"(width, height) in whole pixels, each 1..{MAX_SIDE_PX}, e.g. (640, 480)")
-    return int(width), int(height)  # type: ignore[arg-type]
+    return w, h
+
+
+def _whole_pixels(value: object) -> int | None:
+    """``value`` as a pixel count if it is an integer (not a bool) in 1..MAX_SIDE_PX, else None."""
+    if isinstance(value, int | np.integer) and not isinstance(value, bool) and 0 < int(value) <= MAX_SIDE_PX:
+        return int(value)
+    return None
 
 
 CropBox = tuple[int, int, int, int]  # x0, y0, width, height
@@ -158,18 +164,18 @@ class Sequence:
         t = self.timestamps_s
         return float(1.0 / np.median(np.diff(t))) if len(t) > 1 else self.calibration.fps
 
-    def _select(self, idx: np.ndarray) -> "Sequence":
+    def _select(self, idx: np.ndarray) -> Sequence:
         return replace(self, indices=np.asarray(idx, dtype=np.int64))
 
-    def skip(self, n: int) -> "Sequence":
+    def skip(self, n: int) -> Sequence:
         """Drop the first ``n`` frames of the current selection."""
         return self._select(self.source_indices[n:])
 
-    def head(self, n: int) -> "Sequence":
+    def head(self, n: int) -> Sequence:
         """Keep the first ``n`` frames of the current selection."""
         return self._select(self.source_indices[:n])
 
-    def time_range(self, start_s: float | None = None, end_s: float | None = None, relative: bool = True) -> "Sequence":
+    def time_range(self, start_s: float | None = None, end_s: float | None = None, relative: bool = True) -> Sequence:
         """Keep frames with start <= t <= end; times relative to the first selected frame unless ``relative=False``."""
         t = self.timestamps_s
         if len(t) == 0:
@@ -182,7 +188,7 @@ class Sequence:
             keep &= t <= base + end_s
         return self._select(self.source_indices[keep])
 
-    def resample(self, fps: float) -> "Sequence":
+    def resample(self, fps: float) -> Sequence:
         """Keep the frame nearest each point of a regular ``1/fps`` grid starting at the first selected frame.
 
         A source slower than ``fps`` keeps every frame (each grid point maps to a distinct frame or none).
@@ -200,10 +206,10 @@ class Sequence:
 
     # -- image transforms --------------------------------------------------------------------------------------
 
-    def _transform(self, fn: Callable[[np.ndarray], np.ndarray], calibration: Calibration) -> "Sequence":
+    def _transform(self, fn: Callable[[np.ndarray], np.ndarray], calibration: Calibration) -> Sequence:
         return replace(self, transforms=(*self.transforms, fn), calibration_after=calibration)
 
-    def crop(self, spec: str | CropBox | None) -> "Sequence":
+    def crop(self, spec: str | CropBox | None) -> Sequence:
         """Crop every image (``'top-half'`` as the paper did to remove sky) and shift the principal point."""
         cal = self.calibration
         box = crop_box(spec, cal.width, cal.height)
@@ -212,7 +218,7 @@ class Sequence:
         x0, y0, w, h = box
         return self._transform(lambda img: img[y0 : y0 + h, x0 : x0 + w], cal.cropped(x0, y0, w, h))
 
-    def resize(self, width: int, height: int) -> "Sequence":
+    def resize(self, width: int, height: int) -> Sequence:
         """Resize every image (INTER_AREA) to ``width`` x ``height`` pixels and scale the intrinsics to match."""
         check_resize(width, height)
         cal = self.calibration
@@ -222,15 +228,15 @@ class Sequence:
             lambda img: cv2.resize(img, (width, height), interpolation=cv2.INTER_AREA), cal.resized(width, height)
         )
 
-    def grey(self) -> "Sequence":
+    def grey(self) -> Sequence:
         """Yield 8-bit grey images (OpenCV BGR to grey)."""
         return replace(self, grey_output=True)
 
-    def allow_unreadable(self, allow: bool = True) -> "Sequence":
+    def allow_unreadable(self, allow: bool = True) -> Sequence:
         """Skip frames that fail to decode (with a warning and a count in ``n_skipped``) instead of raising."""
         return replace(self, skip_unreadable=allow)
 
-    def verify(self) -> "Sequence":
+    def verify(self) -> Sequence:
         """Check what can be checked without streaming everything: every listed image file exists (one stat per
         file, when the source is a file list) and the first selected frame decodes and matches the calibration.
         Raises :class:`DatasetError` / :class:`CalibrationError` naming the file; returns self."""

@@ -10,7 +10,6 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-
 from harness.datasets._common import (
     ReaderOptions,
     list_images,

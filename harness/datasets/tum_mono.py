@@ -9,7 +9,6 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import cv2
 import numpy as np
 
 from harness.calibration_io import from_dso_camera_txt
@@ -18,13 +17,13 @@ from harness.datasets._common import (
     ReaderOptions,
     list_images,
     parse_options,
-    read_times_file,
     resolve_calibration,
 )
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.decode import decode_bytes
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import read_times
 
 FORMAT = "tum_mono"
 
@@ -81,7 +80,7 @@ class ZipImageSource(FrameSource):
 
 def open_tum_mono(path: Path, **options: Any) -> Sequence:
     opts = parse_options(TumMonoOptions, options, FORMAT)
-    t = read_times_file(path / "times.txt")
+    t = read_times(path / "times.txt")
     if (path / "images").is_dir():
         files = list_images(path / "images")
         if len(files) != len(t):

@@ -14,14 +14,13 @@ from harness.datasets._common import (
     ReaderOptions,
     parse_options,
     placeholder_calibration,
-    read_tum_arrays,
+    read_tum_ground_truth,
     resolve_calibration,
 )
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import DatasetError
-from harness.traj.trajectory import Trajectory
 
 FORMAT = "tum_rgbd"
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
@@ -79,5 +78,5 @@ def open_tum_rgbd(path: Path, **options: Any) -> Sequence:
         cal = placeholder_calibration(w, h, path, fps=30.0)
     gt = None
     if (path / "groundtruth.txt").is_file():
-        gt = Trajectory(*read_tum_arrays(path / "groundtruth.txt"))
+        gt = read_tum_ground_truth(path / "groundtruth.txt")
     return Sequence(ImageListSource(path, files, t), cal, name=path.name, ground_truth=gt)

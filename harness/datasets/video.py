@@ -22,6 +22,7 @@ from pydantic import Field
 from harness.datasets._common import ReaderOptions, parse_options, placeholder_calibration, resolve_calibration
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
+from harness.settings import cache_root
 
 log = logging.getLogger(__name__)
 
@@ -76,8 +77,6 @@ def _scan(path: Path) -> dict[str, Any]:
 
 def _scan_cache_file(path: Path) -> Path:
     """Cache entry keyed by the file's absolute path, size and modification time (any change invalidates it)."""
-    from harness.settings import cache_root
-
     st = path.stat()
     key = hashlib.sha256(f"{path.resolve()}|{st.st_size}|{st.st_mtime_ns}|{SCAN_VERSION}".encode()).hexdigest()
     return cache_root() / "video_scans" / f"{key[:32]}.json"

@@ -1,7 +1,8 @@
 """Experiments: sweeps over systems x datasets x parameters x repeats, statistics, reports, nightly regression.
 
 Layering: ``stats`` (pure numpy/scipy) and the band math in ``nightly`` -> ``config`` (experiment files) ->
-``sweepdir``/``baselines`` (files and tables) -> ``sweep``/``report``/``nightly`` (library API) -> harness.cli.experiments.
+``sweepdir``/``baselines`` (files and tables) -> ``sweep``/``report``/``nightly`` (library API) ->
+harness.cli.experiments.
 """
 
 from harness.experiments.config import Experiment, load_experiment, parse_experiment

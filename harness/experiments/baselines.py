@@ -1,4 +1,5 @@
-"""Nightly baselines in the results database (the experiments component of E's versioned schema).
+"""Nightly baselines in the results database (the ``experiments`` component of the run store's versioned schema,
+:mod:`harness.run.store`).
 
 Tables, created through ``ResultsStore.apply_migrations("experiments", MIGRATIONS)``:
 
@@ -94,7 +95,8 @@ def save_baseline(
             "INSERT INTO baseline_runs(baseline_id, arm_id, repeat, run_id, status, metrics_json) "
             "VALUES (?, ?, ?, ?, ?, ?)",
             [
-                (baseline_id, r.arm_id, r.repeat, r.run_id, r.status, json.dumps(r.metrics, sort_keys=True, default=str))
+                (baseline_id, r.arm_id, r.repeat, r.run_id, r.status,
+                 json.dumps(r.metrics, sort_keys=True, default=str))
                 for r in runs
             ],
         )

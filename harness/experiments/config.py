@@ -20,6 +20,7 @@ from typing import Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
+from pydantic_core import ErrorDetails
 
 from harness.errors import ConfigError, closest
 from harness.run.api import InputOptions, RunSpec
@@ -34,7 +35,7 @@ class GridMode(str, Enum):
     zipped = "zipped"  # the i-th values of every list together (all lists must have the same length)
 
 
-class Direction(str, Enum):
+class Direction(Enum):
     """Whether a larger value of a metric is better or worse (used for verdicts and regression bands)."""
 
     higher = "higher"
@@ -52,16 +53,17 @@ class RegressionConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    k: float = Field(3.0, gt=0, description="Band half-width in robust standard deviations.")
-    rel_floor: float = Field(0.05, ge=0, description="Smallest sigma as a fraction of |baseline median|.")
+    k: float = Field(default=3.0, gt=0, description="Band half-width in robust standard deviations.")
+    rel_floor: float = Field(default=0.05, ge=0, description="Smallest sigma as a fraction of |baseline median|.")
     rel_floors: dict[str, float] = Field(
         default_factory=dict, description="Per-metric rel_floor (built in: ATE and scale drift 0.25)."
     )
     abs_floor: dict[str, float] = Field(
-        default_factory=dict, description="Smallest sigma per metric, in the metric's unit (e.g. tracked_fraction: 0.02)."
+        default_factory=dict,
+        description="Smallest sigma per metric, in the metric's unit (e.g. tracked_fraction: 0.02).",
     )
     metrics: list[str] | None = Field(
-        None, description="Metrics compared (default: the experiment's metrics with a known direction)."
+        default=None, description="Metrics compared (default: the experiment's metrics with a known direction)."
     )
 
     @field_validator("abs_floor", "rel_floors")
@@ -81,8 +83,9 @@ class StudyConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     compare: str | None = Field(
-        "n_features", description="Grid parameter whose two values are tested against each other per system and "
-        "dataset (Fisher's exact test on successes, Mann-Whitney U on tracked fraction); null: none."
+        default="n_features",
+        description="Grid parameter whose two values are tested against each other per system and dataset"
+        " (Fisher's exact test on successes, Mann-Whitney U on tracked fraction); null: none."
     )
     appearance_datasets: list[str] = Field(
         default_factory=list, description="Catalog names or dataset paths (relative to the file) whose appearance "
@@ -97,7 +100,7 @@ class Experiment(BaseModel):
 
     name: str = Field(..., pattern=NAME_PATTERN, description="Identifier used for the sweep directory and baselines.")
     description: str = Field("", description="Free text shown in reports.")
-    systems: list[str] = Field(..., min_length=1, description="System names from runners.registry.SYSTEMS.")
+    systems: list[str] = Field(..., min_length=1, description="Registered system names (`harness systems`).")
     datasets: list[str] = Field(
         ..., min_length=1, description="Catalog names (e.g. synthetic_forest) or dataset paths (relative to the file)."
     )
@@ -150,7 +153,7 @@ class Experiment(BaseModel):
     @field_validator("systems")
     @classmethod
     def _system_case(cls, value: list[str]) -> list[str]:
-        from harness.run.names import normalise_system
+        from harness.run.systems import normalise_system
 
         return [normalise_system(v) for v in value]
 
@@ -173,7 +176,7 @@ class Experiment(BaseModel):
     @field_validator("system_grid")
     @classmethod
     def _system_grids(cls, value: dict[str, dict[str, list[Any]]]) -> dict[str, dict[str, list[Any]]]:
-        from harness.run.names import normalise_system
+        from harness.run.systems import normalise_system
 
         out: dict[str, dict[str, list[Any]]] = {}
         for system, grid in value.items():
@@ -266,7 +269,9 @@ class Experiment(BaseModel):
                 cpus=self.cpus,
             )
         except ValidationError as exc:  # a value the run layer refuses
-            raise ConfigError(f"arm {arm.arm_id} is not a valid run: {exc.errors()[0]['msg']}", file=self.source) from exc
+            raise ConfigError(
+                f"arm {arm.arm_id} is not a valid run: {exc.errors()[0]['msg']}", file=self.source
+            ) from exc
 
     def direction(self, metric: str) -> Direction | None:
         """Whether higher or lower is better for ``metric`` (file overrides, then the built-in table)."""
@@ -311,7 +316,7 @@ class PlannedRun:
 
 # -- metric directions ---------------------------------------------------------------------------------------
 
-# E's metric names (harness.run.store.METRIC_COLUMNS) first, then name tokens for anything else.
+# The run store's metric names (harness.run.store.METRIC_COLUMNS) first, then name tokens for anything else.
 _KNOWN: dict[str, Direction] = {
     "tracked_fraction": Direction.higher,
     "longest_tracked_fraction": Direction.higher,
@@ -398,7 +403,7 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
         raise ConfigError(message + more, file=source, field=field, expected=expected, hint=hint) from None
 
 
-def _message(err: dict[str, Any]) -> str:
+def _message(err: ErrorDetails) -> str:
     if err["type"] == "extra_forbidden":
         return "unknown key"
     if err["type"] == "missing":

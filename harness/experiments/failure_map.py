@@ -18,7 +18,6 @@ import hashlib
 import json
 import logging
 import math
-from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -28,7 +27,8 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.errors import ExperimentError, validated
 from harness.experiments import loss_model as lm
-from harness.experiments.sweep import RETRYABLE_STATUSES, ProgressFn, SweepResult, run_sweep
+from harness.experiments.sweep import RETRYABLE_STATUSES, SweepResult, run_sweep
+from harness.progress import ProgressFn
 from harness.synth.presets import SynthParams
 
 log = logging.getLogger(__name__)
@@ -40,11 +40,6 @@ LOSS_MODEL_FILE = "loss_model.json"
 #: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames).
 SEQUENCE_STATS: tuple[str, ...] = ("luminance_change", "kl_divergence", "laplacian_var")
 
-#: ``stage(description, done, total)``: the progress of generation, appearance and vocabulary (as
-#: harness.vocab.default_vocabulary reports it; the CLI draws it with its stage bar).
-StageFn = Callable[[str, int, int], None]
-
-
 class FailureMapConfig(BaseModel):
     """What ``harness failure-map`` maps: systems, the preset, the lighting x wind grid, repeats, run limits, and
     the per-frame loss model's horizon and window (frames)."""
@@ -53,7 +48,9 @@ class FailureMapConfig(BaseModel):
 
     systems: list[str] = Field(..., min_length=1, description="Registered system names.")
     preset: str = Field("forest", description="Synthetic preset giving every parameter but lighting and wind.")
-    lighting: list[float] = Field([0.0, 0.25, 0.5, 0.75, 1.0], min_length=1, description="Lighting-change values, 0..1.")
+    lighting: list[float] = Field(
+        [0.0, 0.25, 0.5, 0.75, 1.0], min_length=1, description="Lighting-change values, 0..1."
+    )
     wind: list[float] = Field([0.0, 0.5, 1.0], min_length=1, description="Wind values, 0..1.")
     repeats: int = Field(3, ge=1, le=1000, description="Runs of every system on every sequence.")
     frames: int | None = Field(None, ge=10, description="Frames per sequence (default: the generator's 300).")
@@ -198,7 +195,7 @@ def grid_points(config: FailureMapConfig, root: Path | None = None) -> list[Grid
 
 
 def prepare_sequences(
-    points: list[GridPoint], stage: StageFn | None = None, workers: int | None = None
+    points: list[GridPoint], progress: ProgressFn | None = None, workers: int | None = None
 ) -> list[SequenceSummary]:
     """Generate every sequence not yet in place (harness.synth's cached, atomic generation) and compute its
     appearance statistics once (harness.appearance's cache, the settings the runs join: every frame, no skip)."""
@@ -210,13 +207,9 @@ def prepare_sequences(
     settings = AppearanceSettings(fps=None, skip=0)
     out = []
     for point in points:
-        label = f"generate {point.name}"
-        gen_progress: Any = (lambda done, total, label=label: stage(label, done, total)) if stage else False
-        ensure_generated(point.params, point.path, progress=gen_progress, workers=workers)
+        ensure_generated(point.params, point.path, progress=progress, workers=workers)
         seq = open_sequence(str(point.path))
-        label = f"appearance {point.name}"
-        app_progress = (lambda done, total, label=label: stage(label, done, total)) if stage else None
-        table = cached_statistics(seq, settings, progress=app_progress)
+        table = cached_statistics(seq, settings, progress=progress)
         out.append(SequenceSummary(point.name, point.lighting, point.wind, str(point.path), len(seq),
                                    summarise(table)))  # fmt: skip
     return out
@@ -225,7 +218,7 @@ def prepare_sequences(
 def choose_backend(config: FailureMapConfig) -> str:
     """The backend of every run: the config's, or for ``auto`` local when every system runs locally here, else
     docker. ExperimentError naming the system when a system cannot run on it."""
-    from runners.registry import get_runner
+    from harness.run.systems import get_runner
 
     runners = {name: get_runner(name) for name in config.systems}
     backend = config.backend
@@ -239,15 +232,15 @@ def choose_backend(config: FailureMapConfig) -> str:
     return backend
 
 
-def _warm_vocabulary(config: FailureMapConfig, stage: StageFn | None) -> None:
+def _warm_vocabulary(config: FailureMapConfig, progress: ProgressFn | None) -> None:
     """Build the default ORB vocabulary once, here, before parallel runs would each wait for it."""
-    from runners.registry import get_runner
+    from harness.run.systems import get_runner
 
     needs = [s for s in config.systems if "vocab" in get_runner(s).Params.model_fields]
     if needs and config.params.get("vocab") is None:
         from harness.vocab import default_vocabulary
 
-        default_vocabulary(progress=stage)
+        default_vocabulary(progress=progress)
 
 
 def experiment_for(config: FailureMapConfig, points: list[GridPoint], backend: str) -> Any:
@@ -279,22 +272,21 @@ def run_failure_map(
     *,
     workers: int = 1,
     scheduler: Any | None = None,
-    progress: bool | ProgressFn = False,
-    stage: StageFn | None = None,
+    progress: ProgressFn | None = None,
     data_root: Path | None = None,
     gen_workers: int | None = None,
 ) -> FailureMapResult:
     """Generate the grid, run every system x sequence x repeat not yet in ``out_dir`` (the sweep directory), and
     write ``failure_map.json``, ``loss_model.json``, ``failure_map.html``/``.md`` and ``figures/*.png`` there.
 
-    ``workers``/``scheduler``/``progress`` are those of :func:`run_sweep`; ``stage`` receives the progress of
-    generation, appearance statistics and the vocabulary; ``data_root`` overrides where the sequences are kept
+    ``workers``/``scheduler`` are those of :func:`run_sweep`; ``progress`` receives the events of generation,
+    appearance statistics and the vocabulary, then the sweep's; ``data_root`` overrides where the sequences are kept
     (default ``harness.settings.data_root()/failure_map``)."""
     out = Path(out_dir).resolve()
     backend = choose_backend(config)
     points = grid_points(config, data_root)
-    sequences = prepare_sequences(points, stage, gen_workers)
-    _warm_vocabulary(config, stage)
+    sequences = prepare_sequences(points, progress, gen_workers)
+    _warm_vocabulary(config, progress)
     experiment = experiment_for(config, points, backend)
     sweep = run_sweep(experiment, out, workers=workers, scheduler=scheduler, progress=progress)
     return write_failure_map(config, out, points, sequences, sweep)
@@ -374,10 +366,11 @@ def grid_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[Run
                 if r.status is not None:
                     statuses[r.status] = statuses.get(r.status, 0) + 1
             tracked = [r.tracked_fraction for r in mine if usable(r) and r.tracked_fraction is not None]
+            q1: float | None = None
+            med: float | None = None
+            q3: float | None = None
             if tracked:
                 q1, med, q3 = (float(v) for v in np.percentile(tracked, [25, 50, 75]))
-            else:
-                q1 = med = q3 = None
             cells.append(Cell(system, point.lighting, point.wind, point.name, len(mine),
                               sum(r.status is not None for r in mine), statuses, tracked, med, q1, q3))  # fmt: skip
     return cells

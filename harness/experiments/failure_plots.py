@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from harness.experiments.document import slug
+
 if TYPE_CHECKING:
     from harness.experiments.failure_map import Cell, FailureMapConfig, RunSummary, SequenceSummary
 
@@ -30,9 +32,7 @@ STAT_LABELS = {
 
 def forest_plot_name(system: str) -> str:
     """File name of a system's forest plot under figures/."""
-    from harness.experiments.report import _slug
-
-    return f"loss_model_{_slug(system)}.png"
+    return f"loss_model_{slug(system)}.png"
 
 
 def draw_all(

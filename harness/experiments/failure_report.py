@@ -7,8 +7,8 @@ import html
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from harness.experiments.document import Section, fmt, html_page, markdown_page
 from harness.experiments.failure_plots import forest_plot_name
-from harness.experiments.report import _CSS, _fmt, _image, _Section, _table
 
 if TYPE_CHECKING:
     from harness.experiments.failure_map import Cell, FailureMapConfig, RunSummary, SequenceSummary
@@ -35,31 +35,15 @@ def write_documents(
         f"timelines and trajectories)."
     )
     md_path, html_path = out / MD_FILE, out / HTML_FILE
-    lines = ["# Failure map", "", intro, ""]
-    for sec in sections:
-        lines += [f"## {sec.title}", ""] + [x for item in sec.md for x in (item, "")]
-    md_path.write_text("\n".join(lines), encoding="utf-8")
-    body = ["<h1>Failure map</h1>", f"<p>{html.escape(intro)}</p>"]
-    for sec in sections:
-        body.append(f"<h2>{html.escape(sec.title)}</h2>")
-        body += sec.html
-    html_path.write_text(
-        "<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>Failure map</title>"
-        f"<style>{_CSS}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n",
-        encoding="utf-8",
-    )
+    md_path.write_text(markdown_page("Failure map", [intro], sections), encoding="utf-8")
+    html_path.write_text(html_page("Failure map", [f"<p>{html.escape(intro)}</p>"], sections), encoding="utf-8")
     return md_path, html_path
 
 
-def _para(sec: _Section, text: str) -> None:
-    sec.md.append(text)
-    sec.html.append(f"<p>{html.escape(text)}</p>")
-
-
-def _grid_section(sequences: list[SequenceSummary], cells: list[Cell], runs: list[RunSummary]) -> _Section:
-    sec = _Section("Grid: tracked fraction per system and sequence")
+def _grid_section(sequences: list[SequenceSummary], cells: list[Cell], runs: list[RunSummary]) -> Section:
+    sec = Section("Grid: tracked fraction per system and sequence")
     n_done = sum(r.status is not None for r in runs)
-    _para(sec, f"{n_done} of {len(runs)} planned runs finished. Tracked fraction: median [q1, q3] over the usable "
+    sec.para(f"{n_done} of {len(runs)} planned runs finished. Tracked fraction: median [q1, q3] over the usable "
                "repeats (crashed, timeout, oom and bad_output runs are counted in the statuses but not in the "
                "median). Sequence statistics: medians over the sequence's frames (every frame, no skip).")
     by_name = {s.name: s for s in sequences}
@@ -69,58 +53,55 @@ def _grid_section(sequences: list[SequenceSummary], cells: list[Cell], runs: lis
     for c in cells:
         s = by_name[c.sequence]
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(c.statuses.items())) or "–"
-        tracked = f"{_fmt(c.median, 3)} [{_fmt(c.q1, 3)}, {_fmt(c.q3, 3)}] ({len(c.tracked)})" if c.tracked else "–"
-        rows.append([c.system, f"{c.lighting:g}", f"{c.wind:g}", _fmt(s.median("luminance_change")),
-                     _fmt(s.median("kl_divergence")), _fmt(s.median("laplacian_var")),
+        tracked = f"{fmt(c.median, 3)} [{fmt(c.q1, 3)}, {fmt(c.q3, 3)}] ({len(c.tracked)})" if c.tracked else "–"
+        rows.append([c.system, f"{c.lighting:g}", f"{c.wind:g}", fmt(s.median("luminance_change")),
+                     fmt(s.median("kl_divergence")), fmt(s.median("laplacian_var")),
                      f"{c.n_finished}/{c.n_planned}", statuses, tracked])  # fmt: skip
-    md, h = _table(header, rows)
-    sec.md += md
-    sec.html += h
+    sec.add_table(header, rows)
     return sec
 
 
-def _figure_section(title: str, figures: list[Path]) -> _Section:
-    sec = _Section(title)
+def _figure_section(title: str, figures: list[Path]) -> Section:
+    sec = Section(title)
     captions = {
         "heatmap_controls.png": "median tracked fraction over lighting x wind (n = usable repeats)",
         "tracked_vs_appearance.png": "tracked fraction against the sequence's measured statistics",
         "appearance_plane.png": "sequences by median luminance change and KL divergence, coloured by tracked fraction",
     }
     for path in figures:
-        _image(sec, path, captions.get(path.name, path.stem))
+        sec.figure(path, captions.get(path.name, path.stem))
     return sec
 
 
-def _loss_section(config: FailureMapConfig, models: dict[str, dict[str, Any]], figures: list[Path]) -> _Section:
-    sec = _Section("Which statistics predict the next loss of track")
-    _para(sec, (
+def _loss_section(config: FailureMapConfig, models: dict[str, dict[str, Any]], figures: list[Path]) -> Section:
+    sec = Section("Which statistics predict the next loss of track")
+    sec.para(
         f"Per frame t that is tracked: positive when tracking is lost within the next {config.horizon} frames. "
         f"Features: the mean of each statistic over frames t-{config.window}..t, standardised over all rows; a "
         f"ridge-penalised (lambda {config.ridge:g}) logistic regression by Newton's method. Coefficient = change "
         "in log-odds of a loss per standard deviation, the other statistics held fixed; ranked by its magnitude. "
         "Frames within a run are correlated, so the 95 % interval is a cluster bootstrap over runs (the Wald "
         "interval, which treats frames as independent, is shown for reference and is narrower)."
-    ))
+    )
     by_name = {p.name: p for p in figures}
     for system, model in models.items():
         if "effects" not in model:
-            _para(sec, f"{system}: no model ({model.get('error')}).")
+            sec.para(f"{system}: no model ({model.get('error')}).")
             continue
-        _para(sec, (
+        sec.para(
             f"{system}: {model['n_events']} losses in {model['n_rows']} at-risk frames of {model['n_runs']} runs "
             f"({model['n_dropped_nan']} frames dropped for empty statistics); interval: {model['interval']}."
-        ))
-        header = ["rank", "statistic", "coef (per SD)", "95% CI", "Wald 95% CI", "odds ratio", "per unit", "CI excludes 0"]
+        )
+        header = ["rank", "statistic", "coef (per SD)", "95% CI", "Wald 95% CI", "odds ratio", "per unit",
+                  "CI excludes 0"]
         rows = [
-            [str(e["rank"]), e["statistic"], _fmt(e["coef"], 3), f"[{_fmt(e['ci_low'], 3)}, {_fmt(e['ci_high'], 3)}]",
-             f"[{_fmt(e['wald_low'], 3)}, {_fmt(e['wald_high'], 3)}]", _fmt(e["odds_ratio"], 3),
-             _fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no"]
+            [str(e["rank"]), e["statistic"], fmt(e["coef"], 3), f"[{fmt(e['ci_low'], 3)}, {fmt(e['ci_high'], 3)}]",
+             f"[{fmt(e['wald_low'], 3)}, {fmt(e['wald_high'], 3)}]", fmt(e["odds_ratio"], 3),
+             fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no"]
             for e in model["effects"]
         ]
-        md, h = _table(header, rows)
-        sec.md += md
-        sec.html += h
+        sec.add_table(header, rows)
         fig = by_name.get(forest_plot_name(system))
         if fig is not None:
-            _image(sec, fig, f"{system}: standardised coefficients with 95 % intervals (thick: bootstrap over runs)")
+            sec.figure(fig, f"{system}: standardised coefficients with 95 % intervals (thick: bootstrap over runs)")
     return sec

@@ -26,7 +26,7 @@ import numpy as np
 from scipy.special import expit
 from scipy.stats import norm
 
-from harness.errors import ExperimentError
+from harness.errors import ExperimentError, TrajectoryError
 
 #: The statistics used as features by default (frames.csv columns written by harness.run).
 FEATURES: tuple[str, ...] = (
@@ -173,7 +173,10 @@ def build_design(
     window: int = DEFAULT_WINDOW,
 ) -> Design:
     """Stack the at-risk frames of every run; rows with a feature NaN over the whole window are dropped (counted)."""
-    xs, ys, cs, ids = [], [], [], []
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    cs: list[np.ndarray] = []
+    ids: list[str] = []
     dropped = 0
     for run in runs:
         missing = [f for f in features if f not in run.stats]
@@ -207,17 +210,17 @@ def build_design(
 def read_run_table(run_dir: Path, run_id: str | None = None) -> RunTable:
     """A run directory's frames.csv as a :class:`RunTable` (tracked = ``pose_valid`` 1; every other numeric
     column as a statistic). ExperimentError when the file or its ``pose_valid`` column is missing."""
-    from harness.experiments.report import numeric_column, read_csv_columns
+    from harness.formats.run_frames import read_run_frames
 
     path = Path(run_dir) / "frames.csv"
-    if not path.is_file():
-        raise ExperimentError("frames.csv is missing", file=path)
-    header, cols = read_csv_columns(path)
-    if "pose_valid" not in cols:
+    try:
+        table = read_run_frames(Path(run_dir), poses=False)
+    except TrajectoryError as exc:
+        raise ExperimentError(exc.message, file=path, field=exc.field) from None
+    if table.reported_valid is None:
         raise ExperimentError("column 'pose_valid' is missing", file=path, field="pose_valid")
-    tracked = numeric_column(cols["pose_valid"]) == 1
-    skip = {"index", "timestamp", "state", "pose_valid", "segment"}
-    stats = {h: numeric_column(cols[h]) for h in header if h not in skip}
+    tracked = table.reported_valid
+    stats = {"n_tracked_points": table.n_tracked_points, "process_ms": table.process_ms, **table.extra}
     return RunTable(run_id=run_id or Path(run_dir).name, tracked=tracked, stats=stats)
 
 
@@ -251,8 +254,9 @@ def fit_logistic(
     eta = x1 @ beta
     current = _penalised_loglik(eta, y, beta, ridge)
     converged = False
-    it = 0
-    for it in range(1, max_iter + 1):
+    n_iter = 0
+    for _ in range(max_iter):
+        n_iter += 1
         mu = expit(eta)
         grad = x1.T @ (y - mu) - penalty * beta
         hessian = (x1 * (mu * (1.0 - mu))[:, None]).T @ x1 + np.diag(penalty)
@@ -274,7 +278,7 @@ def fit_logistic(
             break
     mu = expit(eta)
     hessian = (x1 * (mu * (1.0 - mu))[:, None]).T @ x1 + np.diag(penalty)
-    return LogisticFit(beta=beta, hessian=hessian, converged=converged, n_iter=it, log_likelihood=current)
+    return LogisticFit(beta=beta, hessian=hessian, converged=converged, n_iter=n_iter, log_likelihood=current)
 
 
 def fit_loss_model(

@@ -32,12 +32,13 @@ from harness.errors import ExperimentError
 from harness.experiments.baselines import BaselineRun, load_baseline, save_baseline
 from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
 from harness.experiments.stats import Sample, summarise_metric
-from harness.experiments.sweep import ProgressFn, RunFn, run_sweep
-from harness.experiments.sweepdir import load_sweep_runs, open_store, sweep_samples
+from harness.experiments.sweep import RunFn, run_sweep
+from harness.experiments.sweepdir import SweepRun, finished_runs, load_sweep_runs, open_store, sweep_samples
+from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
 
-#: Metrics compared by default (those of E's store that describe tracking and accuracy, not speed).
+#: Metrics compared by default (the run store's metrics that describe tracking and accuracy, not speed).
 DEFAULT_METRICS: tuple[str, ...] = (
     "tracked_fraction",
     "longest_tracked_fraction",
@@ -197,7 +198,8 @@ def check_arms(
 
 def _row(arm_id: str, metric: str, direction: Direction, n_b: int, n_c: int, band: Band, value: float) -> BandCheck:
     return BandCheck(
-        arm_id, metric, direction.value, n_b, n_c, band.centre, value, band.low, band.high, judge(value, band, direction)
+        arm_id, metric, direction.value, n_b, n_c, band.centre, value, band.low, band.high,
+        judge(value, band, direction),
     )
 
 
@@ -218,6 +220,26 @@ def default_nightly_root(experiment: Experiment) -> Path:
     return runs_root() / "nightly" / experiment.name
 
 
+def _new_sweep_dir(root: Path) -> Path:
+    """``root/<UTC time>`` (``_`` appended until no such directory exists)."""
+    sweep_dir = root / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    while sweep_dir.exists():
+        sweep_dir = sweep_dir.with_name(sweep_dir.name + "_")
+    return sweep_dir
+
+
+def _save_as_baseline(
+    store: Any, baseline: str, experiment: str, runs: list[SweepRun], versions: dict[str, str], sweep_dir: Path
+) -> None:
+    """Save the finished runs of this night as baseline ``baseline``."""
+    save_baseline(
+        store, baseline, experiment,
+        [BaselineRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
+         for r in finished_runs(runs)],
+        versions, str(sweep_dir),
+    )
+
+
 def run_nightly(
     experiment_path: str | Path,
     baseline: str,
@@ -227,7 +249,7 @@ def run_nightly(
     workers: int = 1,
     scheduler: Any | None = None,
     junit_path: str | Path | None = None,
-    progress: bool | ProgressFn = False,
+    progress: ProgressFn | None = None,
     run_fn: RunFn | None = None,
 ) -> NightlyResult:
     """Run the suite into a fresh sweep directory, compare with baseline ``baseline`` and (with
@@ -250,17 +272,14 @@ def run_nightly(
                 field="baseline",
                 hint="create it with --update-baseline",
             )
-        sweep_dir = root / time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
-        while sweep_dir.exists():
-            sweep_dir = sweep_dir.with_name(sweep_dir.name + "_")
+        sweep_dir = _new_sweep_dir(root)
         sweep = run_sweep(
             experiment, sweep_dir, workers=workers, scheduler=scheduler, resume=False, progress=progress,
             run_fn=run_fn, base_dir=path.resolve().parent,
         )
         runs = load_sweep_runs(sweep_dir)
-        for run in runs:  # every nightly run also lands in the long-lived database
-            if run.record is not None:
-                store.add(run.record)
+        for run in finished_runs(runs):  # every nightly run also lands in the long-lived database
+            store.add(run.record)
         current = sweep_samples(runs)
         versions = _versions(runs)
         result = NightlyResult(
@@ -273,12 +292,7 @@ def run_nightly(
             result.checks = check_arms(base_samples, current, metrics, experiment)
             result.baseline_versions = stored.system_versions
         if update_baseline:
-            save_baseline(
-                store, baseline, experiment.name,
-                [BaselineRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
-                 for r in runs if r.record is not None],
-                versions, str(sweep_dir),
-            )
+            _save_as_baseline(store, baseline, experiment.name, runs, versions, sweep_dir)
             result.baseline_updated = True
     finally:
         store.close()

@@ -12,26 +12,18 @@ import math
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from harness.errors import DatasetError, HarnessError, TrajectoryError
+from harness.errors import HarnessError
+from harness.experiments.runframes import align_segments
 from harness.traj.tracking import FrameTable
 from harness.traj.trajectory import Trajectory
 
 STATE_COLOURS = {"ok": "#2ca02c", "recently_lost": "#ff7f0e", "lost": "#d62728", "not_initialised": "#9e9e9e",
                  "not_processed": "#000000"}
 STATE_ORDER = ("not_initialised", "ok", "recently_lost", "lost", "not_processed")
-FRAME_COLUMNS = frozenset(("index", "timestamp", "state", "pose_valid", "segment", "n_tracked_points", "process_ms",
-                           "tx", "ty", "tz", "qx", "qy", "qz", "qw"))
-
-
-@dataclass(frozen=True)
-class RunFrames:
-    """A run's frames.csv: B's FrameTable plus every other numeric column (appearance statistics)."""
-
-    table: FrameTable
-    extra: dict[str, np.ndarray]
 
 
 @dataclass
@@ -44,117 +36,9 @@ class Track:
     note: str = ""
 
 
-def read_run_frames(run_dir: Path) -> RunFrames:
-    """A run directory's frames.csv (E's schema: index,timestamp,state,pose_valid,n_tracked_points,process_ms,
-    segment, then the appearance statistics) joined with trajectory.tum (the valid poses) by timestamp.
-    TrajectoryError when frames.csv is absent or malformed."""
-    from harness.experiments.report import numeric_column, read_csv_columns
-    from harness.traj.sync import matching_time_indices
-
-    path = run_dir / "frames.csv"
-    if not path.is_file():
-        raise TrajectoryError("frames.csv is missing", file=path)
-    header, cols = read_csv_columns(path)
-    for name in ("timestamp", "state"):
-        if name not in cols:
-            raise TrajectoryError(f"column '{name}' is missing", file=path, field=name)
-    t = numeric_column(cols["timestamp"])
-    n = len(t)
-    positions = np.full((n, 3), np.nan)
-    quat = np.full((n, 4), np.nan)
-    traj = _read_trajectory(run_dir / "trajectory.tum")
-    if traj is not None and len(traj) and n:
-        i_traj, i_frame = matching_time_indices(traj.timestamps_s, t, max_diff=1e-4)
-        positions[i_frame] = traj.positions[i_traj]
-        quat[i_frame] = traj.quat_xyzw[i_traj]
-    if "pose_valid" in cols:  # trust the frame's own flag over a stray timestamp match
-        invalid = numeric_column(cols["pose_valid"]) != 1
-        positions[invalid] = np.nan
-        quat[invalid] = np.nan
-    segment = numeric_column(cols.get("segment", [""] * n))
-    index = numeric_column(cols.get("index", [str(i) for i in range(n)]))
-    table = FrameTable(
-        index=np.nan_to_num(index, nan=-1).astype(np.int64),
-        timestamps_s=t,
-        state=np.array(cols["state"], dtype=object),
-        segment=np.where(np.isnan(segment), -1, segment).astype(np.int64),
-        positions=positions,
-        quat_xyzw=quat,
-        n_tracked_points=numeric_column(cols.get("n_tracked_points", [""] * n)),
-        process_ms=numeric_column(cols.get("process_ms", [""] * n)),
-    )
-    extra = {}
-    for name in header:
-        if name in FRAME_COLUMNS:
-            continue
-        values = numeric_column(cols[name])
-        if np.isfinite(values).any():
-            extra[name] = values
-    return RunFrames(table, extra)
-
-
-def _read_trajectory(path: Path) -> Trajectory | None:
-    from harness.traj.io import read_tum
-
-    if not path.is_file() or not path.read_text().strip():
-        return None
-    try:
-        return read_tum(path)
-    except TrajectoryError:
-        return None
-
-
-def run_dataset_path(run_dir: Path) -> str | None:
-    """The dataset directory a run read (config.yaml ``dataset.path``), or None."""
-    import yaml
-
-    path = run_dir / "config.yaml"
-    if not path.is_file():
-        return None
-    try:
-        data = yaml.safe_load(path.read_text())
-        return str(data["dataset"]["path"])
-    except (yaml.YAMLError, KeyError, TypeError):
-        return None
-
-
-def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
-    """The dataset's ground truth, else its GPS fixes in local ENU metres; (None, 'none') when it has neither."""
-    seq = _open(dataset)
-    if seq.ground_truth is not None and len(seq.ground_truth):
-        return seq.ground_truth, "ground truth"
-    if seq.gps is not None and len(seq.gps):
-        from harness.traj.gps import to_enu
-
-        enu, _ = to_enu(seq.gps)
-        quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(enu), 1))
-        return Trajectory(seq.gps.timestamps_s, enu, quat), "GPS (ENU)"
-    return None, "none"
-
-
-def _open(dataset: str):
-    try:
-        from harness.datasets import open_sequence
-    except ImportError:
-        open_sequence = None
-    if open_sequence is not None:
-        return open_sequence(dataset)
-    from harness.datasets.canonical import read_canonical
-    from harness.settings import data_root
-
-    path = Path(dataset)
-    if not path.is_dir():
-        path = data_root() / dataset
-    if not path.is_dir():
-        raise DatasetError("dataset directory not found", file=path)
-    return read_canonical(path)
-
-
-def aligned_track(arm_id: str, repeat: int, frames: RunFrames, reference: Trajectory | None) -> Track:
+def aligned_track(arm_id: str, repeat: int, frames: FrameTable, reference: Trajectory | None) -> Track:
     """The run's tracked segments aligned onto ``reference`` (unaligned raw positions when there is none)."""
-    from harness.traj.tracking import segmented_ate
-
-    t = frames.table
+    t = frames
     valid = t.valid
     track = Track(arm_id, repeat)
     if not valid.any():
@@ -164,18 +48,10 @@ def aligned_track(arm_id: str, repeat: int, frames: RunFrames, reference: Trajec
         track.segments = [t.positions[valid]]
         return track
     try:
-        res = segmented_ate(
-            reference, t.timestamps_s, t.positions, t.quat_xyzw, t.segment, valid, len(t), t_max_diff=0.02
-        )
+        track.segments = [seg.positions for seg in align_segments(frames, reference)]
     except HarnessError as exc:
         track.note = f"{arm_id} #{repeat}: {exc.message}"
         return track
-    segment_ids = np.asarray(t.segment)
-    for seg in res.segments:
-        if seg.alignment is None:
-            continue
-        mask = valid & (segment_ids == seg.segment)
-        track.segments.append(seg.alignment.apply_points(t.positions[mask]))
     if not track.segments:
         track.note = f"{arm_id} #{repeat}: no segment could be aligned"
     return track
@@ -242,15 +118,15 @@ def _wrap(label: str) -> str:
     return label.replace("/", "/\n")
 
 
-def timeline(frames: RunFrames, title: str, path: Path, max_stats: int = 6) -> None:
+def timeline(frames: FrameTable, title: str, path: Path, max_stats: int = 6) -> None:
     """State per frame as a colour strip, tracked points and the appearance statistics beneath, against time."""
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
-    t = frames.table
+    t = frames
     time_s = t.timestamps_s - (t.timestamps_s[0] if len(t) else 0.0)
-    stats = [(k, v) for k, v in frames.extra.items()][:max_stats]
+    stats = [(k, v) for k, v in frames.extra.items() if np.isfinite(v).any()][:max_stats]
     rows = 2 + len(stats)
     heights = [0.6, 1.0] + [1.0] * len(stats)
     fig, axes = plt.subplots(rows, 1, figsize=(8.0, 0.9 + 0.85 * sum(heights)), dpi=100, sharex=True,
@@ -261,7 +137,7 @@ def timeline(frames: RunFrames, title: str, path: Path, max_stats: int = 6) -> N
     cmap = ListedColormap([STATE_COLOURS[s] for s in STATE_ORDER] + ["#e377c2"])
     ax.pcolormesh(edges, [0.0, 1.0], codes[None, :].astype(float), cmap=cmap, vmin=-0.5,
                   vmax=len(STATE_ORDER) + 0.5, shading="flat")
-    resets = np.flatnonzero(np.diff(t.segment) > 0) + 1 if len(t) > 1 else []
+    resets = np.flatnonzero(np.diff(t.segment) > 0) + 1 if len(t) > 1 else np.zeros(0, dtype=np.int64)
     for k in resets:
         ax.axvline(time_s[k], color="black", lw=1.2, ls="--")
     ax.set_yticks([])
@@ -401,6 +277,35 @@ def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], titl
     plt.close(fig)
 
 
+def _interval_panel(
+    ax: Any, arms: list[str], points: list[tuple[str, float, tuple[float, float] | None]], label: str,
+    line_at_one: bool,
+) -> None:
+    """One panel of :func:`scale_drift_figure`: (arm, value, 95 % interval or None) per run as error bars, the
+    runs of one arm side by side; NaN values are left out."""
+    seen = 0
+    per_arm: dict[str, int] = {}
+    for arm, value, ci in points:
+        if value is None or not math.isfinite(value):
+            continue
+        k = per_arm.get(arm, 0)
+        per_arm[arm] = k + 1
+        x = arms.index(arm) + (k - 2) * 0.06
+        err = None if ci is None else [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
+        ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#1f77b4", alpha=0.85)
+        seen += 1
+    if line_at_one:
+        ax.axhline(1.0, color="black", lw=0.8, ls="--")
+    if not seen:
+        ax.text(0.5, 0.5, "n/a: no run reported it", transform=ax.transAxes, ha="center", va="center",
+                color="#d62728")
+    ax.set_xticks(range(len(arms)), [_wrap(a) for a in arms], fontsize=6)
+    ax.set_xlim(-0.6, max(len(arms) - 0.4, 0.6))
+    ax.set_ylabel(label, fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.tick_params(axis="y", labelsize=7)
+
+
 def scale_drift_figure(
     rows: list[tuple[str, float, tuple[float, float] | None, float, tuple[float, float] | None]], path: Path
 ) -> None:
@@ -410,30 +315,8 @@ def scale_drift_figure(
 
     arms = list(dict.fromkeys(r[0] for r in rows))
     fig, axes = plt.subplots(1, 2, figsize=(max(7.0, 1.1 * len(arms) + 4.0), 4.6), dpi=100)
-    for ax, value_i, ci_i, label in ((axes[0], 1, 2, "scale drift [% per 100 m]"),
-                                     (axes[1], 3, 4, "return/outbound scale ratio")):
-        seen = 0
-        per_arm: dict[str, int] = {}
-        for r in rows:
-            value, ci = r[value_i], r[ci_i]
-            if value is None or not math.isfinite(value):
-                continue
-            k = per_arm.get(r[0], 0)
-            per_arm[r[0]] = k + 1
-            x = arms.index(r[0]) + (k - 2) * 0.06
-            err = None if ci is None else [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
-            ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#1f77b4", alpha=0.85)
-            seen += 1
-        if value_i == 3:
-            ax.axhline(1.0, color="black", lw=0.8, ls="--")
-        if not seen:
-            ax.text(0.5, 0.5, "n/a: no run reported it", transform=ax.transAxes, ha="center", va="center",
-                    color="#d62728")
-        ax.set_xticks(range(len(arms)), [_wrap(a) for a in arms], fontsize=6)
-        ax.set_xlim(-0.6, max(len(arms) - 0.4, 0.6))
-        ax.set_ylabel(label, fontsize=8)
-        ax.grid(True, axis="y", alpha=0.3)
-        ax.tick_params(axis="y", labelsize=7)
+    _interval_panel(axes[0], arms, [(r[0], r[1], r[2]) for r in rows], "scale drift [% per 100 m]", False)
+    _interval_panel(axes[1], arms, [(r[0], r[3], r[4]) for r in rows], "return/outbound scale ratio", True)
     fig.suptitle("scale drift per run with 95 % intervals", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)

@@ -4,8 +4,10 @@ Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of 
 - per arm and metric: median, quartiles (linear interpolation, numpy's default), IQR, n;
 - success rate: the fraction of repeats whose status is ok and whose tracked fraction reaches the threshold;
 - pairwise: the two-sided Mann-Whitney U test (scipy.stats.mannwhitneyu; exact p for small samples without ties)
-  and a seeded percentile-bootstrap confidence interval of the difference of medians (B - A). A verdict
-  ("B better", "B worse", "B higher", "B lower") is given only when p < alpha; otherwise "n.s.".
+  and a seeded bootstrap confidence interval of the difference of medians (B - A) by scipy.stats.bootstrap: BCa
+  (bias-corrected and accelerated) where each arm has >= 3 values, percentile otherwise (see
+  :func:`bootstrap_ci`). A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha;
+  otherwise "n.s.".
   With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
 """
 
@@ -13,8 +15,10 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Iterable, Mapping, Sequence
+import warnings
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from scipy import stats as sps
@@ -101,7 +105,7 @@ def iqr_consistency(n: int, reps: int = 40000) -> float:
     return float(np.mean(q3 - q1))
 
 
-def summarise_metric(values: Iterable[float]) -> MetricSummary:
+def summarise_metric(values: Iterable[float | None]) -> MetricSummary:
     """Median and quartiles of the finite values (NaN fields when there are none)."""
     arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=np.float64)
     if arr.size == 0:
@@ -142,20 +146,67 @@ def numeric_metric_names(samples: Iterable[Sample]) -> list[str]:
     return list(names)
 
 
-def bootstrap_median_diff_ci(
-    a: Sequence[float], b: Sequence[float], *, n_boot: int = 2000, confidence: float = 0.95, seed: int = 0
+BootstrapMethod = Literal["BCa", "percentile"]
+
+BCA_MIN_N = 3
+"""Smallest sample (per group) given a BCa interval; smaller ones get the percentile interval."""
+
+
+def _median_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.median(b, axis=axis) - np.median(a, axis=axis)
+
+
+def _mean_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    return np.mean(b, axis=axis) - np.mean(a, axis=axis)
+
+
+def bootstrap_ci(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    statistic: Callable[..., np.ndarray],
+    *,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+    method: BootstrapMethod = "BCa",
 ) -> tuple[float, float]:
-    """Percentile bootstrap CI of median(b) - median(a), resampling each group with replacement (seeded)."""
+    """Two-sided CI of ``statistic(a, b, axis)`` by ``scipy.stats.bootstrap``, each group resampled with replacement
+    on its own, ``n_boot`` resamples from ``numpy.random.default_rng(seed)`` (the same inputs give the same CI).
+
+    ``method`` "BCa" is used where the sample allows it: each group has >= 3 values and the BCa interval is defined
+    (it is not when the resampled statistic is degenerate, e.g. all values equal); otherwise the percentile interval
+    of the same resamples. A group with one value is passed as two copies of it (its resamples are that value
+    either way; scipy needs two). (NaN, NaN) when a group is empty.
+    """
     xa = np.asarray(a, dtype=np.float64)
     xb = np.asarray(b, dtype=np.float64)
     if xa.size == 0 or xb.size == 0:
         return (math.nan, math.nan)
-    rng = np.random.default_rng(seed)
-    ma = np.median(xa[rng.integers(0, xa.size, size=(n_boot, xa.size))], axis=1)
-    mb = np.median(xb[rng.integers(0, xb.size, size=(n_boot, xb.size))], axis=1)
-    tail = (1.0 - confidence) / 2.0 * 100.0
-    low, high = np.percentile(mb - ma, [tail, 100.0 - tail])
-    return (float(low), float(high))
+    data = tuple(np.repeat(x, 2) if x.size == 1 else x for x in (xa, xb))
+    use = "BCa" if method == "BCa" and min(xa.size, xb.size) >= BCA_MIN_N else "percentile"
+    with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+        warnings.simplefilter("ignore", sps.DegenerateDataWarning)  # undefined BCa: the percentile interval below
+        res = sps.bootstrap(data, statistic, n_resamples=n_boot, confidence_level=confidence, method=use,
+                            vectorized=True, rng=np.random.default_rng(seed))
+        ci = res.confidence_interval
+        if not (math.isfinite(ci.low) and math.isfinite(ci.high)):
+            ci = sps.bootstrap(data, statistic, n_resamples=0, confidence_level=confidence, method="percentile",
+                               vectorized=True, bootstrap_result=res).confidence_interval
+    return (float(ci.low), float(ci.high))
+
+
+def bootstrap_median_diff_ci(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    *,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+    method: BootstrapMethod = "BCa",
+) -> tuple[float, float]:
+    """Seeded bootstrap CI of median(b) - median(a): BCa where the sample allows, else percentile
+    (:func:`bootstrap_ci`)."""
+    return bootstrap_ci(a, b, _median_diff, n_boot=n_boot, confidence=confidence, seed=seed, method=method)
 
 
 def compare_samples(
@@ -205,7 +256,8 @@ def compare_success(
     a: Sequence[bool], b: Sequence[bool], *, arm_a: str = "A", arm_b: str = "B", alpha: float = 0.05,
     n_boot: int = 2000, seed: int = 0,
 ) -> Comparison:
-    """Success rates of two arms: Fisher's exact test on the 2x2 table and a bootstrap CI of rate(B) - rate(A)."""
+    """Success rates of two arms: Fisher's exact test on the 2x2 table and a 95 % bootstrap CI of rate(B) - rate(A)
+    (:func:`bootstrap_ci`)."""
     xa = np.asarray(a, dtype=float)
     xb = np.asarray(b, dtype=float)
     ra = float(xa.mean()) if xa.size else math.nan
@@ -214,10 +266,7 @@ def compare_success(
         table = [[int(xb.sum()), int(xb.size - xb.sum())], [int(xa.sum()), int(xa.size - xa.sum())]]
         res = sps.fisher_exact(table, alternative="two-sided")
         p, u = float(res.pvalue), math.nan
-        rng = np.random.default_rng(seed)
-        boot = (xb[rng.integers(0, xb.size, (n_boot, xb.size))].mean(axis=1)
-                - xa[rng.integers(0, xa.size, (n_boot, xa.size))].mean(axis=1))
-        low, high = (float(v) for v in np.percentile(boot, [2.5, 97.5]))
+        low, high = bootstrap_ci(xa, xb, _mean_diff, n_boot=n_boot, seed=seed)
     else:
         p = u = low = high = math.nan
     significant = bool(math.isfinite(p) and p < alpha)
@@ -293,7 +342,8 @@ def compare_arms(
     out: list[Comparison] = []
     for a, b in one_factor_pairs(arms):
         out.append(
-            compare_success([s.success for s in by_arm.get(a.arm_id, [])], [s.success for s in by_arm.get(b.arm_id, [])],
+            compare_success([s.success for s in by_arm.get(a.arm_id, [])],
+                            [s.success for s in by_arm.get(b.arm_id, [])],
                             arm_a=a.arm_id, arm_b=b.arm_id, alpha=alpha, n_boot=n_boot, seed=seed)
         )
         for metric in metrics:

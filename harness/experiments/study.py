@@ -27,7 +27,6 @@ Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the n
 
 from __future__ import annotations
 
-import html
 import json
 import logging
 import math
@@ -38,10 +37,27 @@ from typing import Any
 
 import numpy as np
 
+from harness.appearance.cache import cache_dir, cached_statistics
+from harness.appearance.compare import compare_datasets
+from harness.appearance.settings import AppearanceSettings
+from harness.datasets import open_sequence
 from harness.errors import HarnessError
+from harness.experiments import plots
 from harness.experiments.config import Experiment, StudyConfig
-from harness.experiments.report import _fmt, _Section, _slug, _table
-from harness.experiments.sweepdir import SweepRun
+from harness.experiments.document import Section, fmt, slug
+from harness.experiments.runframes import (
+    align_segments,
+    dataset_source,
+    load_reference,
+    runs_by_dataset,
+)
+from harness.experiments.stats import compare_samples, compare_success, significance
+from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
+from harness.formats.run_frames import read_run_frames
+from harness.traj.align import Sim3
+from harness.traj.gps import to_enu
+from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
+from harness.traj.scale_drift import path_distance
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -122,18 +138,18 @@ class StudyResult:
     appearance_datasets: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
-    sections: list[_Section] = field(default_factory=list)
+    sections: list[Section] = field(default_factory=list)
     json_path: Path | None = None
 
 
 # -- numbers -------------------------------------------------------------------------------------------------
 
 
-def _status(run: SweepRun) -> str:
+def _status(run: FinishedRun) -> str:
     return str(getattr(run.record.status, "value", run.record.status))
 
 
-def _metric(run: SweepRun, name: str) -> float:
+def _metric(run: FinishedRun, name: str) -> float:
     value = run.record.metrics.get(name)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return math.nan
@@ -155,7 +171,7 @@ def dataset_name(dataset: str) -> str:
     return Path(dataset).name
 
 
-def initialised(run: SweepRun) -> bool:
+def initialised(run: FinishedRun) -> bool:
     """The system produced at least one tracked pose."""
     n = _metric(run, "n_tracked")
     return math.isfinite(n) and n > 0
@@ -177,10 +193,9 @@ def agreement(claim: str | None, statuses: Sequence[str]) -> str:
 
 def findings(runs: Sequence[SweepRun]) -> list[Finding]:
     """One :class:`Finding` per system x dataset of the finished runs, in plan order."""
-    groups: dict[tuple[str, str], list[SweepRun]] = {}
-    for r in runs:
-        if r.record is not None:
-            groups.setdefault((r.plan.system, r.plan.dataset), []).append(r)
+    groups: dict[tuple[str, str], list[FinishedRun]] = {}
+    for r in finished_runs(runs):
+        groups.setdefault((r.plan.system, r.plan.dataset), []).append(r)
     out = []
     for (system, dataset), group in groups.items():
         statuses = [_status(r) for r in group]
@@ -206,8 +221,6 @@ def feature_verdict(
 ) -> FeatureVerdict:
     """Fisher's exact test (two-sided) on ok_a of n_a against ok_b of n_b, and the Mann-Whitney U test on the
     tracked fractions; each verdict "significant" only at p < alpha."""
-    from harness.experiments.stats import compare_samples, compare_success, significance
-
     success = compare_success([True] * ok_a + [False] * (n_a - ok_a), [True] * ok_b + [False] * (n_b - ok_b),
                               alpha=alpha)
     mw = compare_samples(list(tracked_a), list(tracked_b), metric="tracked_fraction", alpha=alpha)
@@ -225,9 +238,9 @@ def feature_verdicts(runs: Sequence[SweepRun], param: str | None, alpha: float) 
     against the larger (B)."""
     if not param:
         return []
-    arms: dict[tuple[str, str], dict[Any, list[SweepRun]]] = {}
-    for r in runs:
-        if r.record is None or param not in r.plan.varied or param not in r.plan.params:
+    arms: dict[tuple[str, str], dict[Any, list[FinishedRun]]] = {}
+    for r in finished_runs(runs):
+        if param not in r.plan.varied or param not in r.plan.params:
             continue
         arms.setdefault((r.plan.system, r.plan.dataset), {}).setdefault(r.plan.params[param], []).append(r)
     out = []
@@ -254,7 +267,7 @@ def drift_rows(runs: Sequence[SweepRun]) -> list[DriftRow]:
             return_outbound_ratio=_metric(r, "return_outbound_scale_ratio"),
             ratio_ci95=_interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")),
         )
-        for r in runs if r.record is not None
+        for r in finished_runs(runs)
     ]
 
 
@@ -266,9 +279,9 @@ class RunGeometry:
     """One run in the reference frame: aligned tracked segments (timestamps s, positions (M,3) m) and the Sim(3)
     of every aligned segment id."""
 
-    run: SweepRun
+    run: FinishedRun
     segments: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
-    alignments: dict[int, Any] = field(default_factory=dict)
+    alignments: dict[int, Sim3] = field(default_factory=dict)
     segment_sizes: dict[int, int] = field(default_factory=dict)
     n_tracked: int = 0
     note: str = ""
@@ -286,19 +299,15 @@ class DatasetReference:
 
 
 def dataset_reference(dataset: str) -> DatasetReference:
-    """The run code's reference of ``dataset`` (:func:`harness.experiments.plots.load_reference`), its GPS fixes in
-    the reference frame (both east-north-up: shifted by their median offset to the ground truth) and the turning
-    point of an out-and-back reference."""
-    from harness.experiments import plots
-    from harness.traj.gps import to_enu
-    from harness.traj.out_and_back import find_turn
-
-    reference, kind = plots.load_reference(dataset)
+    """The run code's reference of ``dataset`` (:func:`harness.experiments.runframes.load_reference`), its GPS
+    fixes in the reference frame (both east-north-up: shifted by their median offset to the ground truth) and the
+    turning point of an out-and-back reference."""
+    reference, kind = load_reference(dataset)
     gps_xyz = None
-    seq = plots._open(dataset)
+    seq = open_sequence(dataset)
     if seq.gps is not None and len(seq.gps):
         enu, _ = to_enu(seq.gps)
-        if kind == "ground truth":
+        if reference is not None and kind == "ground truth":
             t = seq.gps.timestamps_s
             inside = (t >= reference.timestamps_s[0]) & (t <= reference.timestamps_s[-1])
             if inside.sum() >= 1:
@@ -320,9 +329,6 @@ def farthest_interior_point(timestamps_s: np.ndarray, positions: np.ndarray) -> 
     """Time (s) of the point farthest (horizontally) from the start when it lies inside the path, each side
     holding at least ``MIN_LEG_FRACTION`` of the path length: the turn of an out-and-back track too short for
     :func:`harness.traj.out_and_back.find_turn` (which wants 10 m); None for a one-way track."""
-    from harness.traj.out_and_back import MIN_LEG_FRACTION
-    from harness.traj.scale_drift import path_distance
-
     xy = np.asarray(positions, dtype=np.float64)[:, :2]
     if len(xy) < 3:
         return None
@@ -333,36 +339,20 @@ def farthest_interior_point(timestamps_s: np.ndarray, positions: np.ndarray) -> 
     return float(np.asarray(timestamps_s, dtype=np.float64)[k])
 
 
-def run_geometry(run: SweepRun, reference: Trajectory | None) -> RunGeometry:
+def run_geometry(run: FinishedRun, reference: Trajectory | None) -> RunGeometry:
     """The run's frames.csv + trajectory.tum, each tracked segment Sim(3)-aligned on its own onto ``reference``."""
-    from harness.experiments import plots
-    from harness.traj.tracking import segmented_ate
-
     geo = RunGeometry(run)
     try:
-        frames = plots.read_run_frames(Path(run.record.run_dir))
+        frames = read_run_frames(Path(run.record.run_dir))
+        geo.n_tracked = int(frames.valid.sum())
+        aligned = align_segments(frames, reference) if reference is not None else []
     except HarnessError as exc:
         geo.note = f"{run.plan.arm_id} #{run.plan.repeat}: {exc.message}"
         return geo
-    t = frames.table
-    valid = t.valid
-    geo.n_tracked = int(valid.sum())
-    if reference is None or not valid.any():
-        return geo
-    try:
-        res = segmented_ate(reference, t.timestamps_s, t.positions, t.quat_xyzw, t.segment, valid, len(t),
-                            t_max_diff=0.02)
-    except HarnessError as exc:
-        geo.note = f"{run.plan.arm_id} #{run.plan.repeat}: {exc.message}"
-        return geo
-    seg_ids = np.asarray(t.segment)
-    for seg in res.segments:
-        if seg.alignment is None:
-            continue
-        mask = valid & (seg_ids == seg.segment)
+    for seg in aligned:
         geo.alignments[seg.segment] = seg.alignment
-        geo.segment_sizes[seg.segment] = int(mask.sum())
-        geo.segments.append((t.timestamps_s[mask], seg.alignment.apply_points(t.positions[mask])))
+        geo.segment_sizes[seg.segment] = int(seg.mask.sum())
+        geo.segments.append((frames.timestamps_s[seg.mask], seg.positions))
     return geo
 
 
@@ -370,7 +360,7 @@ def aligned_points(geo: RunGeometry) -> np.ndarray | None:
     """The run's points.ply in the reference frame: moved by the Sim(3) of the map segment the points belong to
     (``points_segment`` reported by the driver, else the largest aligned segment); None without points or
     alignment."""
-    from runners.ply import read_ply
+    from harness.formats.ply import read_ply
 
     path = Path(geo.run.record.run_dir) / "points.ply"
     if not path.is_file() or not geo.alignments:
@@ -378,7 +368,7 @@ def aligned_points(geo: RunGeometry) -> np.ndarray | None:
     timing = (geo.run.record.metrics.get("system") or {}).get("driver_timing") or {}
     seg = timing.get("points_segment")
     if not isinstance(seg, int) or seg not in geo.alignments:
-        seg = max(geo.segment_sizes, key=geo.segment_sizes.get)
+        seg = max(geo.segment_sizes, key=lambda k: geo.segment_sizes[k])
     try:
         points, _ = read_ply(path)
     except HarnessError as exc:
@@ -395,39 +385,21 @@ def aligned_points(geo: RunGeometry) -> np.ndarray | None:
 # -- sections ------------------------------------------------------------------------------------------------
 
 
-def _text(sec: _Section, text: str) -> None:
-    sec.md.append(text)
-    sec.html.append(f"<p>{html.escape(text)}</p>")
-
-
-def _add_table(sec: _Section, header: list[str], rows: list[list[str]]) -> None:
-    md, h = _table(header, rows)
-    sec.md += md
-    sec.html += h
-
-
-def _figure(sec: _Section, out_dir: Path, path: Path, caption: str) -> None:
-    rel = path.relative_to(out_dir).as_posix()
-    sec.md.append(f"![{caption}]({rel})")
-    sec.html.append(f'<figure><img src="{html.escape(rel)}" alt="{html.escape(caption)}"><figcaption>'
-                    f"{html.escape(caption)}</figcaption></figure>")
-
-
 def _p(p: float) -> str:
     return "n/a" if not math.isfinite(p) else f"{p:.4f}"
 
 
 def _na(v: float, digits: int = 4) -> str:
-    return "n/a" if v is None or not math.isfinite(v) else _fmt(v, digits)
+    return "n/a" if v is None or not math.isfinite(v) else fmt(v, digits)
 
 
 def _ci(ci: tuple[float, float] | None) -> str:
-    return "n/a" if ci is None else f"[{_fmt(ci[0])}, {_fmt(ci[1])}]"
+    return "n/a" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
-def findings_section(rows: list[Finding]) -> _Section:
-    sec = _Section("Study: findings against the paper")
-    _text(sec, "Per system and dataset, arms pooled. Initialised: at least one tracked frame; tracked: status ok. "
+def findings_section(rows: list[Finding]) -> Section:
+    sec = Section("Study: findings against the paper")
+    sec.para("Per system and dataset, arms pooled. Initialised: at least one tracked frame; tracked: status ok. "
           "Medians over the repeats that reported the metric (n). The agreement is judged on runs with a system "
           "outcome (ok, lost, not_initialised): a claim that the system tracks agrees when at least half are ok, a "
           "claim that it fails to start agrees when none is.")
@@ -439,17 +411,17 @@ def findings_section(rows: list[Finding]) -> _Section:
          f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", f.claim, f.agreement]
         for f in rows
     ]
-    _add_table(sec, header, body)
+    sec.add_table(header, body)
     return sec
 
 
-def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float) -> _Section:
-    sec = _Section(f"Study: {param or 'parameter'} verdicts")
+def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float) -> Section:
+    sec = Section(f"Study: {param or 'parameter'} verdicts")
     if not rows:
-        _text(sec, f"No system and dataset has exactly two values of {param!r} to compare." if param
+        sec.para(f"No system and dataset has exactly two values of {param!r} to compare." if param
               else "No parameter to compare (study.compare is null).")
         return sec
-    _text(sec, f"A = the smaller value, B = the larger. Successes (status ok) by Fisher's exact test (two-sided); "
+    sec.para(f"A = the smaller value, B = the larger. Successes (status ok) by Fisher's exact test (two-sided); "
           f"tracked fraction by the two-sided Mann-Whitney U test; \"significant\" only at p < {alpha}.")
     header = ["system", "dataset", "A", "B", "ok A", "ok B", "Fisher p", "verdict", "median tracked A",
               "median tracked B", "Mann-Whitney p", "verdict"]
@@ -459,98 +431,93 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float)
          _na(v.median_tracked_b, 3), _p(v.mannwhitney_p), v.mannwhitney_verdict]
         for v in rows
     ]
-    _add_table(sec, header, body)
+    sec.add_table(header, body)
     return sec
 
 
-def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> _Section:
-    from harness.experiments import plots
-
-    sec = _Section("Study: scale drift and the return/outbound scale ratio")
-    _text(sec, "scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
+def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
+    sec = Section("Study: scale drift and the return/outbound scale ratio")
+    sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
           "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
           "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there).")
     path = fig_dir / "study_scale_drift.png"
     plots.scale_drift_figure(
         [(r.arm_id, r.drift_pct_per_100m, r.drift_ci95, r.return_outbound_ratio, r.ratio_ci95) for r in rows], path)
     figures.append(path)
-    _figure(sec, out_dir, path, "scale drift per run (95 % intervals) and return/outbound scale ratio")
+    sec.figure(path, "scale drift per run (95 % intervals) and return/outbound scale ratio", out_dir)
     header = ["arm", "repeat", "status", "scale drift [%/100 m]", "95 % interval", "method", "return/outbound",
               "95 % interval"]
     body = [[r.arm_id, str(r.repeat), r.status, _na(r.drift_pct_per_100m), _ci(r.drift_ci95), r.method or "n/a",
              _na(r.return_outbound_ratio), _ci(r.ratio_ci95)] for r in rows]
-    _add_table(sec, header, body)
+    sec.add_table(header, body)
     return sec
+
+
+def _system_panels(
+    group: list[FinishedRun], systems: Sequence[str], ref: DatasetReference, notes: list[str]
+) -> tuple[list[plots.LegPanel], list[plots.CloudPanel]]:
+    """Per system with runs in ``group``: its legs panel (segments split at the turn) and its cloud panel (the
+    run with the most tracked frames)."""
+    panels, clouds = [], []
+    for system in systems:
+        geos = [run_geometry(r, ref.reference) for r in group if r.plan.system == system]
+        if not geos:
+            continue
+        legs = []
+        for g in geos:
+            if g.note:
+                notes.append(g.note)
+            for t, xyz in g.segments:
+                out = t <= ref.turn_s if ref.turn_s is not None else np.ones(len(t), bool)
+                legs.append((xyz[out], xyz[~out]))
+        n_ok = sum(1 for g in geos if _status(g.run) == "ok")
+        panels.append(plots.LegPanel(f"{system} ({n_ok}/{len(geos)} ok)", legs))
+        best = max(geos, key=lambda g: g.n_tracked)
+        pts = aligned_points(best) if best.n_tracked else None
+        label = f"{system}: {best.run.plan.arm_id.split('/')[-1]} #{best.run.plan.repeat}"
+        clouds.append(plots.CloudPanel(label if pts is not None else f"{system}: no map", pts))
+    return panels, clouds
 
 
 def geometry_sections(
     runs: Sequence[SweepRun], systems: Sequence[str], out_dir: Path, fig_dir: Path, figures: list[Path],
     notes: list[str],
-) -> tuple[_Section, _Section]:
-    from harness.experiments import plots
-
-    traj = _Section("Study: outbound and return legs, top-down (Fig. 2b)")
-    cloud = _Section("Study: point clouds, top-down (Fig. 2c)")
-    _text(traj, "Each run's tracked segments Sim(3)-aligned on their own onto the ground truth, coloured by leg "
-          "(outbound before the reference's turning point, return after it); GPS fixes shifted onto the ground "
-          "truth by their median offset (both east-north-up).")
-    _text(cloud, "points.ply of the run with the most tracked frames per system, moved by the Sim(3) alignment of "
-          "its map segment; ground truth for scale.")
-    by_dataset: dict[str, list[SweepRun]] = {}
-    for r in runs:
-        if r.record is not None:
-            by_dataset.setdefault(r.plan.dataset, []).append(r)
-    for dataset, group in by_dataset.items():
+) -> tuple[Section, Section]:
+    traj = Section("Study: outbound and return legs, top-down (Fig. 2b)")
+    cloud = Section("Study: point clouds, top-down (Fig. 2c)")
+    traj.para("Each run's tracked segments Sim(3)-aligned on their own onto the ground truth, coloured by leg "
+              "(outbound before the reference's turning point, return after it); GPS fixes shifted onto the ground "
+              "truth by their median offset (both east-north-up).")
+    cloud.para("points.ply of the run with the most tracked frames per system, moved by the Sim(3) alignment of "
+               "its map segment; ground truth for scale.")
+    for dataset, group in runs_by_dataset(finished_runs(runs)).items():
         name = dataset_name(dataset)
-        source = next((p for r in group if (p := plots.run_dataset_path(Path(r.record.run_dir)))), dataset)
         try:
-            ref = dataset_reference(source)
+            ref = dataset_reference(dataset_source(dataset, group))
         except HarnessError as exc:
             notes.append(f"{name}: no reference ({exc.message})")
-            _text(traj, notes[-1])
+            traj.para(notes[-1])
             ref = DatasetReference(None, "none", None, None, "no reference")
-        panels, clouds = [], []
-        for system in systems:
-            geos = [run_geometry(r, ref.reference) for r in group if r.plan.system == system]
-            if not geos:
-                continue
-            legs = []
-            for g in geos:
-                if g.note:
-                    notes.append(g.note)
-                for t, xyz in g.segments:
-                    out = t <= ref.turn_s if ref.turn_s is not None else np.ones(len(t), bool)
-                    legs.append((xyz[out], xyz[~out]))
-            n_ok = sum(1 for g in geos if _status(g.run) == "ok")
-            panels.append(plots.LegPanel(f"{system} ({n_ok}/{len(geos)} ok)", legs))
-            best = max(geos, key=lambda g: g.n_tracked)
-            pts = aligned_points(best) if best.n_tracked else None
-            label = f"{system}: {best.run.plan.arm_id.split('/')[-1]} #{best.run.plan.repeat}"
-            clouds.append(plots.CloudPanel(label if pts is not None else f"{system}: no map", pts))
+        panels, clouds = _system_panels(group, systems, ref, notes)
         if not panels:
             continue
-        path = fig_dir / f"study_traj_{_slug(name)}.png"
+        path = fig_dir / f"study_traj_{slug(name)}.png"
         plots.legs_top_down(ref.reference, ref.kind, ref.gps_xyz, panels, f"{name} ({ref.turn_note})", path)
         figures.append(path)
-        _figure(traj, out_dir, path, f"{name}: outbound and return legs per system against {ref.kind} and GPS")
-        path = fig_dir / f"study_points_{_slug(name)}.png"
+        traj.figure(path, f"{name}: outbound and return legs per system against {ref.kind} and GPS", out_dir)
+        path = fig_dir / f"study_points_{slug(name)}.png"
         plots.clouds_top_down(ref.reference, clouds, name, path)
         figures.append(path)
-        _figure(cloud, out_dir, path, f"{name}: map points per system, top-down, aligned")
+        cloud.figure(path, f"{name}: map points per system, top-down, aligned", out_dir)
     return traj, cloud
 
 
 def appearance_section(
     study: StudyConfig, out_dir: Path, fig_dir: Path, figures: list[Path], notes: list[str], used: list[str],
-) -> _Section:
-    from harness.appearance import AppearanceSettings
-    from harness.appearance.cache import cache_dir, cached_statistics
-    from harness.appearance.compare import compare_datasets
-    from harness.datasets import open_sequence
-
-    sec = _Section("Study: appearance statistics across datasets (Fig. 3 and 4)")
+) -> Section:
+    sec = Section("Study: appearance statistics across datasets (Fig. 3 and 4)")
     if not study.appearance_datasets:
-        _text(sec, "No dataset listed in study.appearance_datasets.")
+        sec.para("No dataset listed in study.appearance_datasets.")
         return sec
     settings = AppearanceSettings()  # the paper's conventions: skip 30 frames, 10 fps
     dirs: list[Path] = []
@@ -558,27 +525,27 @@ def appearance_section(
         looks_like_path = "/" in dataset or dataset.startswith((".", "~"))
         if looks_like_path and not Path(dataset).expanduser().exists():
             notes.append(f"appearance: {dataset_name(dataset)} skipped: {dataset} is not there")
-            _text(sec, notes[-1])
+            sec.para(notes[-1])
             continue
         try:
             seq = open_sequence(dataset)
             cached_statistics(seq, settings)
         except HarnessError as exc:
             notes.append(f"appearance: {dataset_name(dataset)} skipped: {exc.message}")
-            _text(sec, notes[-1])
+            sec.para(notes[-1])
             continue
         dirs.append(cache_dir(seq, settings))
         used.append(dataset_name(dataset))
     if not dirs:
-        _text(sec, "No appearance table could be computed.")
+        sec.para("No appearance table could be computed.")
         return sec
     compared = compare_datasets(dirs, fig_dir / "appearance")
-    _text(sec, "harness appearance compare over the datasets above (paper conventions: skip the first 30 frames, "
+    sec.para("harness appearance compare over the datasets above (paper conventions: skip the first 30 frames, "
           "10 fps); medians, quartiles and KS / Wasserstein distances in "
           f"{compared.markdown.relative_to(out_dir).as_posix()}.")
     for path in compared.figures:
         figures.append(path)
-        _figure(sec, out_dir, path, f"{path.stem.replace('_', ' ')}: {', '.join(compared.datasets)}")
+        sec.figure(path, f"{path.stem.replace('_', ' ')}: {', '.join(compared.datasets)}", out_dir)
     return sec
 
 

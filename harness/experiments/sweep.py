@@ -37,6 +37,7 @@ from harness.experiments.sweepdir import (
     store_path,
     write_sweep_files,
 )
+from harness.progress import ProgressEvent, ProgressFn
 
 log = logging.getLogger(__name__)
 
@@ -46,21 +47,30 @@ RETRYABLE_STATUSES = frozenset({"crashed", "timeout", "oom", "bad_output"})
 RunFn = Callable[[Any], Any]  # RunSpec -> RunRecord
 
 
-@dataclass(frozen=True)
-class SweepEvent:
-    """What a progress callback receives: ``kind`` is 'start', 'skip', 'done', 'error' or 'end'."""
+@dataclass(frozen=True, kw_only=True)
+class SweepEvent(ProgressEvent):
+    """The progress event of a sweep (task 'sweep', ``done`` runs finished or skipped of ``total`` planned):
+    ``kind`` is 'start', 'skip', 'done', 'error' or 'end'; ``counts`` the runs executed so far per status; the run
+    it is about (``key``, ``arm_id``, its ``status`` or the ``message`` it raised) for 'done' and 'error'."""
 
+    task: str = "sweep"
     kind: str
-    total: int
-    finished: int
     counts: dict[str, int]
     key: str | None = None
     arm_id: str | None = None
     status: str | None = None
     message: str | None = None
 
+    @property
+    def finished(self) -> int:
+        """Runs finished or skipped so far (``done``)."""
+        return self.done
 
-ProgressFn = Callable[[SweepEvent], None]
+
+def _event(kind: str, total: int, finished: int, counts: dict[str, int], key: str | None = None,
+           arm_id: str | None = None, status: str | None = None, message: str | None = None) -> SweepEvent:
+    return SweepEvent(done=finished, total=total, kind=kind, counts=counts, key=key, arm_id=arm_id, status=status,
+                      message=message)  # fmt: skip
 
 
 @dataclass
@@ -103,7 +113,7 @@ def _kill_descendants() -> None:
                 child.kill()
             except psutil.Error:  # already gone
                 continue
-    except Exception:  # noqa: BLE001 - best effort while dying: nothing to report to
+    except Exception:  # best effort while dying: nothing to report to
         return
 
 
@@ -218,7 +228,7 @@ class _InProcessExecutor:
     def __init__(self, run_fn: RunFn) -> None:
         self.run_fn = run_fn
 
-    def submit(self, run: PlannedRun) -> cf.Future:
+    def submit(self, run: PlannedRun) -> _LazyFuture:
         return _LazyFuture(lambda: call_run_fn(self.run_fn, run.spec))
 
     def completed(self, futures: list[Any]) -> Iterator[Any]:
@@ -264,7 +274,7 @@ def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = 
     or run: unknown systems, parameters of any grid point that the system's Params model refuses (unknown name,
     wrong type; with did-you-mean suggestions), and datasets that do not exist or whose first frame does not
     match their calibration."""
-    from harness.run.names import canonical_system
+    from harness.run.systems import canonical_system
 
     for system in experiment.systems:
         try:
@@ -285,7 +295,7 @@ def check_grid_params(experiment: Experiment) -> None:
     """Validate every grid point's parameters against each system's pydantic Params model; the first refusal is
     raised as ExperimentError naming the file and ``grid.KEY`` or ``params.KEY``."""
     from harness.errors import closest
-    from runners.registry import get_runner
+    from harness.run.systems import get_runner
 
     for system in experiment.systems:
         runner = get_runner(system)
@@ -315,16 +325,14 @@ def check_grid_params(experiment: Experiment) -> None:
 
 def _check_datasets(experiment: Experiment, datasets: list[str]) -> None:
     """A dataset path must exist and a name must be in the catalog (its data may still need preparing)."""
-    try:
-        from harness.datasets.catalog import CATALOG
-    except ImportError:  # pragma: no cover - catalog not available
-        CATALOG = None
+    from harness.datasets.catalog import CATALOG
+
     for dataset in datasets:
         if Path(dataset).is_absolute():
             if not Path(dataset).exists():
                 raise ExperimentError(f"dataset path {dataset} does not exist", file=experiment.source,
                                       field="datasets")
-        elif CATALOG is not None and dataset.split(":")[0] not in CATALOG:
+        elif dataset.split(":")[0] not in CATALOG:
             raise ExperimentError(f"unknown dataset '{dataset}'", file=experiment.source, field="datasets",
                                   expected="a path or one of " + ", ".join(sorted(CATALOG)))
 
@@ -383,7 +391,7 @@ def run_sweep(
     scheduler: Any | None = None,
     resume: bool = True,
     retry_failed: bool = False,
-    progress: bool | ProgressFn = False,
+    progress: ProgressFn | None = None,
     run_fn: RunFn | None = None,
     base_dir: Path | None = None,
 ) -> SweepResult:
@@ -391,9 +399,9 @@ def run_sweep(
 
     ``experiment`` is a model or a YAML path (dataset paths relative to it). ``workers`` sizes the local process
     pool (0 runs in this process); ``scheduler`` (a ``tcp://host:port`` address or a distributed cluster) uses Dask
-    instead. ``resume=False`` refuses a directory that already holds runs. ``progress`` True shows a rich bar;
-    a callable receives :class:`SweepEvent` s instead. Raises ExperimentError for an unusable experiment or
-    directory; a failing system is a status, never an exception.
+    instead. ``resume=False`` refuses a directory that already holds runs. ``progress`` receives a
+    :class:`SweepEvent` at the start, per finished run and at the end. Raises ExperimentError for an unusable
+    experiment or directory; a failing system is a status, never an exception.
     """
     if not isinstance(experiment, Experiment):
         path = Path(experiment)
@@ -419,9 +427,9 @@ def run_sweep(
         write_sweep_files(sweep_dir, experiment, plan)
         result = SweepResult(sweep_dir=sweep_dir, planned=len(plan), skipped=skipped)
         executor = _make_executor(workers, scheduler, run_fn or default_run_fn())  # fails fast: no scheduler
-        with _progress(progress) as report:
-            report(SweepEvent("start", len(plan), skipped, dict(result.counts)))
-            _execute(todo, store, executor, result, report)
+        report: ProgressFn = progress or (lambda event: None)
+        report(_event("start", len(plan), skipped, dict(result.counts)))
+        _execute(todo, store, executor, result, report)
     finally:
         close = getattr(store, "close", None)
         if close:
@@ -457,7 +465,7 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
                     log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message,
                               exc_info=exc)
                     result.errors.append((run.key, message))
-                    report(SweepEvent("error", total, result.skipped + result.executed, dict(result.counts),
+                    report(_event("error", total, result.skipped + result.executed, dict(result.counts),
                                       run.key, run.arm.arm_id, "error", message))
                     continue
                 try:
@@ -473,7 +481,7 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
                 status = _status(record)
                 result.executed += 1
                 result.counts[status] = result.counts.get(status, 0) + 1
-                report(SweepEvent("done", total, result.skipped + result.executed, dict(result.counts),
+                report(_event("done", total, result.skipped + result.executed, dict(result.counts),
                                   run.key, run.arm.arm_id, status))
     except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt):
@@ -482,7 +490,7 @@ def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: Sw
         executor.stop(futures)
         raise
     executor.close()
-    report(SweepEvent("end", total, result.skipped + result.executed, dict(result.counts)))
+    report(_event("end", total, result.skipped + result.executed, dict(result.counts)))
 
 
 def _status(record: Any) -> str:
@@ -501,43 +509,3 @@ def _check_same_experiment(sweep_dir: Path, experiment: Experiment) -> None:
             field="name",
             hint="choose another --out directory",
         )
-
-
-# -- progress ------------------------------------------------------------------------------------------------
-
-
-@contextmanager
-def _progress(progress: bool | ProgressFn) -> Iterator[ProgressFn]:
-    if callable(progress):
-        yield progress
-        return
-    if not progress:
-        yield lambda event: None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    bar = Progress(
-        TextColumn("[bold]sweep[/bold]"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        TextColumn("{task.fields[counts]}"),
-        transient=False,
-    )
-    task = bar.add_task("runs", total=None, counts="")
-
-    def report(event: SweepEvent) -> None:
-        counts = "  ".join(f"{_colour(s)}{s} {n}[/]" for s, n in sorted(event.counts.items()))
-        skipped = event.finished - sum(event.counts.values())
-        if skipped:
-            counts += f"  [dim]skipped {skipped}[/]"
-        bar.update(task, total=event.total, completed=event.finished, counts=counts)
-        if event.kind == "error":
-            bar.console.print(f"[red]run {event.arm_id} failed to execute:[/red] {event.message}")
-
-    with bar:
-        yield report
-
-
-def _colour(status: str) -> str:
-    return {"ok": "[green]", "lost": "[yellow]", "not_initialised": "[yellow]"}.get(status, "[red]")

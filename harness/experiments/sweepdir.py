@@ -11,14 +11,18 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from harness.errors import ExperimentError
 from harness.experiments.config import Experiment, PlannedRun, parse_experiment
+
+if TYPE_CHECKING:
+    from harness.run.store import RunRecord
 
 EXPERIMENT_FILE = "experiment.yaml"
 PLAN_FILE = "plan.json"
@@ -98,7 +102,8 @@ def read_sweep_experiment(sweep_dir: Path) -> Experiment:
     path = Path(sweep_dir) / EXPERIMENT_FILE
     if not path.is_file():
         raise ExperimentError(
-            "not a sweep directory: experiment.yaml is missing", file=sweep_dir, hint="run `harness sweep FILE --out DIR`"
+            "not a sweep directory: experiment.yaml is missing", file=sweep_dir,
+            hint="run `harness sweep FILE --out DIR`",
         )
     return parse_experiment(yaml.safe_load(path.read_text(encoding="utf-8")), source=path)
 
@@ -125,7 +130,20 @@ class SweepRun:
     """A planned run with its stored record (None while not finished)."""
 
     plan: PlanEntry
-    record: Any | None
+    record: RunRecord | None
+
+
+@dataclass(frozen=True)
+class FinishedRun:
+    """A planned run that finished: its record is in the store."""
+
+    plan: PlanEntry
+    record: RunRecord
+
+
+def finished_runs(runs: Iterable[SweepRun]) -> list[FinishedRun]:
+    """The runs that have a record, in plan order."""
+    return [FinishedRun(r.plan, r.record) for r in runs if r.record is not None]
 
 
 def load_sweep_runs(sweep_dir: Path) -> list[SweepRun]:
@@ -152,5 +170,6 @@ def sweep_samples(runs: list[SweepRun]) -> list[Any]:
         if run.record is None:
             continue
         status = str(getattr(run.record.status, "value", run.record.status))
-        out.append(Sample(arm_id=run.plan.arm_id, status=status, metrics=dict(run.record.metrics), success=status == "ok"))
+        out.append(Sample(arm_id=run.plan.arm_id, status=status, metrics=dict(run.record.metrics),
+                          success=status == "ok"))
     return out

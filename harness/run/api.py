@@ -10,17 +10,15 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from harness.appearance.settings import Crop
 from harness.errors import validated
+from harness.progress import ProgressFn
 from harness.settings import runs_root
-
-#: Called while a system runs with (frames processed so far, total frames).
-ProgressFn = Callable[[int, int], None]
 
 
 class InputOptions(BaseModel):
@@ -33,7 +31,7 @@ class InputOptions(BaseModel):
     end_s: float | None = Field(None, description="Keep frames up to this time (seconds from the first frame).")
     fps: float | None = Field(None, gt=0, description="Resample to this frame rate (Hz); None keeps every frame.")
     head: int | None = Field(None, gt=0, description="Keep at most this many frames.")
-    crop: Literal["none", "top-half", "bottom-half"] = Field("none", description="Crop every image.")
+    crop: Crop = Field(Crop.none, description="Crop every image: none, top-half or bottom-half.")
     resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
 
     @field_validator("resize")
@@ -74,7 +72,7 @@ class RunSpec(BaseModel):
     @field_validator("system")
     @classmethod
     def _system_case(cls, value: str) -> str:
-        from harness.run.names import normalise_system
+        from harness.run.systems import normalise_system
 
         return normalise_system(value)
 
@@ -95,11 +93,11 @@ class RunSpec(BaseModel):
 
     def key(self, version: str | None = None) -> str:
         """Idempotency key (sha256, 24 hex): system, system version, dataset, parameter hash, vocabulary, backend,
-        repeat. ``version`` defaults to the registered runner's version()."""
+        repeat. ``version`` defaults to the registered runner's version on the spec's backend."""
         if version is None:
-            from runners.registry import get_runner
+            from harness.run.systems import get_runner
 
-            version = get_runner(self.system).version()
+            version = get_runner(self.system).version(self.backend)
         parts = {
             "system": self.system,
             "version": version,
@@ -114,7 +112,7 @@ class RunSpec(BaseModel):
 
 def default_backend(system: str) -> Literal["local", "docker"]:
     """The backend a system runs on unless told otherwise: its runner's first (docker for the classic systems)."""
-    from runners.registry import get_runner
+    from harness.run.systems import get_runner
 
     first = get_runner(system).backends[0]
     return "docker" if first == "docker" else "local"
@@ -143,7 +141,9 @@ class RunRecord(BaseModel):
 
 def execute_run(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     """Run ``spec`` once, write its run directory and store row, and return the record (never raises for a
-    failing system; raises HarnessError for an unusable spec: unknown system/dataset, bad parameters, missing
+    failing system; ``progress`` receives the generation of a synthetic dataset and the build of the default
+    vocabulary when they happen, then the frames the system has processed, task ``<system> on <dataset> (repeat
+    N)``; raises HarnessError for an unusable spec: unknown system/dataset, bad parameters, missing
     backend)."""
     from harness.run.execute import run_once
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from harness.errors import RunnerError
-from runners.base import Backend
+from harness.run.contract import Backend
 
 BACKEND_NAMES = ("local", "docker")
 

@@ -8,15 +8,29 @@ import secrets
 import shutil
 import threading
 import time
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from pydantic import BaseModel
 
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError, RunnerError
-from harness.run.api import InputOptions, ProgressFn, RunRecord, RunSpec
+from harness.formats.run_frames import write_run_frames
+from harness.progress import ProgressFn, report
+from harness.run.api import InputOptions, RunRecord, RunSpec
+from harness.run.contract import (
+    DRIVER_FRAMES,
+    Backend,
+    BadOutputError,
+    ExecOutcome,
+    ExecRequest,
+    Runner,
+    RunStatus,
+    SystemOutput,
+)
 from harness.run.rundir import (
     FrameArrays,
     frame_arrays,
@@ -24,30 +38,21 @@ from harness.run.rundir import (
     host_info,
     metrics_path,
     write_config,
-    write_frames_csv,
     write_json,
     write_log,
     write_outputs,
 )
 from harness.run.schema import WORK, RunMetrics
 from harness.run.status import classify
-from runners.base import (
-    DRIVER_FRAMES,
-    BadOutputError,
-    ExecOutcome,
-    Runner,
-    RunStatus,
-    SystemOutput,
-)
 
 log = logging.getLogger(__name__)
 
 
-def open_input(spec_dataset: str, options: InputOptions) -> Sequence:
-    """The dataset (catalog name or path) cut and transformed by ``options``."""
+def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | None = None) -> Sequence:
+    """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation)."""
     from harness.datasets import open_sequence
 
-    seq = open_sequence(spec_dataset)
+    seq = open_sequence(spec_dataset, progress=progress) if progress else open_sequence(spec_dataset)
     if options.skip:
         seq = seq.skip(options.skip)
     if options.start_s is not None or options.end_s is not None:
@@ -61,7 +66,8 @@ def open_input(spec_dataset: str, options: InputOptions) -> Sequence:
     if options.resize is not None:
         seq = seq.resize(*options.resize)
     if len(seq) == 0:
-        raise HarnessError(f"dataset '{spec_dataset}' has no frames left after {options.model_dump(exclude_defaults=True)}",
+        cut = options.model_dump(exclude_defaults=True)
+        raise HarnessError(f"dataset '{spec_dataset}' has no frames left after {cut}",
                            field="input")  # fmt: skip
     return seq
 
@@ -83,10 +89,11 @@ def new_run_id(key: str, repeat: int, now: float) -> str:
 
 
 class _ProgressWatcher:
-    """Counts rows of driver_frames.csv while the system runs and reports them (a daemon thread)."""
+    """Counts rows of driver_frames.csv while the system runs and reports them as ``task`` (a daemon thread)."""
 
-    def __init__(self, path: Path, total: int, progress: ProgressFn | None, period_s: float = 0.25):
+    def __init__(self, path: Path, total: int, progress: ProgressFn | None, task: str, period_s: float = 0.25):
         self.path, self.total, self.progress, self.period_s = path, total, progress, period_s
+        self.task = task
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True) if progress else None
 
@@ -99,7 +106,7 @@ class _ProgressWatcher:
 
     def _loop(self) -> None:
         while not self._stop.wait(self.period_s):
-            self.progress(min(self._count(), self.total), self.total)
+            report(self.progress, self.task, min(self._count(), self.total), self.total)
 
     def __enter__(self) -> _ProgressWatcher:
         if self._thread:
@@ -110,7 +117,7 @@ class _ProgressWatcher:
         self._stop.set()
         if self._thread:
             self._thread.join()
-            self.progress(min(self._count(), self.total), self.total)
+            report(self.progress, self.task, min(self._count(), self.total), self.total)
 
 
 def _appearance(
@@ -230,10 +237,9 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     the complete run directory and raises one line naming it, with the command that re-imports it.
     """
     from harness.run.backends import get_backend
-    from harness.run.names import canonical_system
     from harness.run.safety import OutputError, output_error, preflight, remove_tree
     from harness.run.store import ResultsStore, StoreError, rebuild_hint
-    from runners.registry import get_runner
+    from harness.run.systems import canonical_system, get_runner
 
     runner: Runner = get_runner(canonical_system(spec.system))
     params_in = dict(spec.params)
@@ -246,19 +252,23 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     if reason:
         raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
     backend = get_backend(spec.backend)
-    seq = open_input(spec.dataset, spec.input)
+    seq = open_input(spec.dataset, spec.input, progress)
     _check_first_frame(seq)
     preflight(spec.out_root)
     appearance, appearance_info = _checked_appearance(seq) if spec.appearance else (None, None)
-    version = runner.version()
+    if progress and "vocab" in runner.Params.model_fields and getattr(params, "vocab", None) is None:
+        from harness.vocab import default_vocabulary
+
+        default_vocabulary(progress=progress)  # built once, with its progress, before the system starts
+    version = runner.version(spec.backend)
     key = spec.key(version)
     started = time.time()
     run_id = new_run_id(key, spec.repeat, started)
     final_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
     run_dir = final_dir.with_name(f".{run_id}.partial")  # renamed to final_dir when complete
+    run = _Run(spec, runner, params, seq, run_dir, final_dir, run_id, key, version, started)
     try:
-        status, record = _execute_into(spec, runner, params, backend, seq, run_dir, final_dir, run_id, key,
-                                       version, started, appearance, appearance_info, progress)  # fmt: skip
+        record = _execute_into(run, backend, appearance, appearance_info, progress)
         os.rename(run_dir, final_dir)
     except OSError as exc:
         remove_tree(run_dir)
@@ -272,51 +282,47 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     except (StoreError, OSError) as exc:
         detail = exc.message if isinstance(exc, StoreError) else str(exc)
         raise OutputError(
-            f"run {run_id} finished ({status}) and its directory is complete, but its row was not stored: {detail}",
+            f"run {run_id} finished ({record.status}) and its directory is complete, but its row was not stored: "
+            f"{detail}",
             file=final_dir, hint=rebuild_hint(spec.out_root),
         ) from None
     return record
 
 
+@dataclass(frozen=True)
+class _Run:
+    """One run being executed: what runs, on what, under which id and key, written into ``run_dir`` (the hidden
+    temporary name) and recorded under ``final_dir`` (where it is renamed to when complete)."""
+
+    spec: RunSpec
+    runner: Runner
+    params: BaseModel
+    seq: Sequence
+    run_dir: Path
+    final_dir: Path
+    run_id: str
+    key: str
+    version: str
+    started: float
+
+    @property
+    def workdir(self) -> Path:
+        return self.run_dir / WORK
+
+
 def _execute_into(
-    spec: RunSpec,
-    runner: Runner,
-    params: Any,
-    backend: Any,
-    seq: Sequence,
-    run_dir: Path,
-    final_dir: Path,
-    run_id: str,
-    key: str,
-    version: str,
-    started: float,
+    run: _Run,
+    backend: Backend,
     appearance: dict[str, np.ndarray] | None,
     appearance_info: dict | None,
     progress: ProgressFn | None,
-) -> tuple[str, RunRecord]:
-    """Prepare, execute, collect, score and write every file of the run into ``run_dir`` (the temporary name);
-    the record names ``final_dir``."""
-    workdir = run_dir / WORK
-    workdir.mkdir(parents=True)
-    resolved = runner.resolved_inputs(params)
-    req = runner.prepare(seq, params, workdir)
-    req.timeout_s, req.memory_limit_mb = spec.timeout_s, spec.memory_limit_mb
-    req.cpus = spec.cpus if spec.cpus is not None else req.cpus
-    if req.image is None:
-        req.image = runner.docker_image
-    log.info("%s: %s on %s (%d frames) -> %s", run_id, spec.system, spec.dataset, len(seq), final_dir)
-
-    with _ProgressWatcher(workdir / DRIVER_FRAMES, len(seq), progress):
-        outcome = backend.execute(req)
-    output: SystemOutput | None = None
-    bad: str | None = None
-    try:
-        output = runner.collect(workdir, outcome)
-    except BadOutputError as exc:
-        bad = str(exc)
-    except (HarnessError, ValueError, OSError, UnicodeDecodeError) as exc:  # unreadable output, not a harness crash
-        log.warning("%s: collecting the output failed: %s", run_id, exc)
-        bad = f"output could not be read: {exc}"
+) -> RunRecord:
+    """Prepare, execute, collect, score and write every file of the run into ``run.run_dir``; the record names
+    ``run.final_dir``."""
+    spec, seq, run_dir = run.spec, run.seq, run.run_dir
+    run.workdir.mkdir(parents=True)
+    resolved = run.runner.resolved_inputs(run.params)
+    req, outcome, output, bad = _execute_system(run, backend, progress)
     frames, problem = frame_arrays(seq.source_indices, seq.timestamps_s, output.frames if output else [])
     if output is not None and bad is None:
         n_reported = int((frames.state != "not_processed").sum())
@@ -325,23 +331,78 @@ def _execute_into(
         elif n_reported < len(seq) and outcome.exit_code == 0:
             bad = f"the system reported {n_reported} of {len(seq)} frames"
     status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below)
-    write_frames_csv(run_dir / "frames.csv", frames, appearance)
+    write_run_frames(run_dir / "frames.csv", frames, appearance)
     write_outputs(run_dir, frames, output)
-    metrics = _metrics(frames, output, outcome, seq, status, failure, time.time() - started)
+    metrics = _metrics(frames, output, outcome, seq, status, failure, time.time() - run.started)
     write_json(metrics_path(run_dir), metrics)
     finished = time.time()
-    argv = [str(a).replace(str(run_dir), str(final_dir)) for a in req.argv]  # the paths as they will be
-    config = {
-        "run": {"run_id": run_id, "key": key, "repeat": spec.repeat, "started_utc": _utc(started),
+    argv = [str(a).replace(str(run_dir), str(run.final_dir)) for a in req.argv]  # the paths as they will be
+    write_config(run_dir, _run_config(run, req, argv, resolved, appearance_info, finished))
+    from harness.run.recording import make_recorder
+
+    try:
+        make_recorder(spec.rerun, run_dir).record(seq, frames, output, appearance)
+    except Exception as exc:
+        log.warning("recording.rrd not written: %s", exc)
+    write_log(
+        run_dir,
+        [f"run {run.run_id}", f"system {spec.system} {run.version} via {spec.backend}", f"dataset {spec.dataset}",
+         f"argv {' '.join(argv)}", f"started {_utc(run.started)}"],
+        outcome,
+        [f"status {status.value}" + (f": {failure}" if failure else ""),
+         f"exit_code {outcome.exit_code} signal {outcome.signal} timed_out {outcome.timed_out} oom {outcome.oom}",
+         f"wall {outcome.wall_s:.2f} s, peak rss {outcome.peak_rss_mb} MiB"],
+    )  # fmt: skip
+    if (run.workdir / "input").exists() and not spec.keep_input:
+        shutil.rmtree(run.workdir / "input", ignore_errors=True)
+    vocab = resolved.get("vocabulary")
+    return RunRecord(
+        run_id=run.run_id, key=run.key, run_dir=run.final_dir, status=status.value, metrics=metrics,
+        params=run.params.model_dump(mode="json"), system=spec.system, dataset=dataset_label(spec.dataset),
+        repeat=spec.repeat, version=run.version, backend=spec.backend, params_hash=spec.params_hash(),
+        created_at=finished, vocabulary_sha256=vocab["sha256"] if isinstance(vocab, dict) else None,
+    )  # fmt: skip
+
+
+def _execute_system(
+    run: _Run, backend: Backend, progress: ProgressFn | None
+) -> tuple[ExecRequest, ExecOutcome, SystemOutput | None, str | None]:
+    """Prepare the system's input, run it through ``backend`` with the spec's limits and collect its output:
+    (request, outcome, output or None, why the output is bad or None)."""
+    spec = run.spec
+    req = run.runner.prepare(run.seq, run.params, run.workdir)
+    req.timeout_s, req.memory_limit_mb = spec.timeout_s, spec.memory_limit_mb
+    req.cpus = spec.cpus if spec.cpus is not None else req.cpus
+    if req.image is None:
+        req.image = run.runner.docker_image
+    log.info("%s: %s on %s (%d frames) -> %s", run.run_id, spec.system, spec.dataset, len(run.seq), run.final_dir)
+    task = f"{spec.system} on {dataset_label(spec.dataset)} (repeat {spec.repeat})"
+    with _ProgressWatcher(run.workdir / DRIVER_FRAMES, len(run.seq), progress, task):
+        outcome = backend.execute(req)
+    try:
+        return req, outcome, run.runner.collect(run.workdir, outcome), None
+    except BadOutputError as exc:
+        return req, outcome, None, str(exc)
+    except (HarnessError, ValueError, OSError, UnicodeDecodeError) as exc:  # unreadable output, not a harness crash
+        log.warning("%s: collecting the output failed: %s", run.run_id, exc)
+        return req, outcome, None, f"output could not be read: {exc}"
+
+
+def _run_config(run: _Run, req: ExecRequest, argv: list[str], resolved: dict[str, object],
+                appearance_info: dict | None, finished: float) -> dict[str, Any]:
+    """The resolved configuration saved as the run's config.yaml (enough to rerun it as is)."""
+    spec, seq = run.spec, run.seq
+    return {
+        "run": {"run_id": run.run_id, "key": run.key, "repeat": spec.repeat, "started_utc": _utc(run.started),
                 "finished_utc": _utc(finished)},
-        "system": {"name": spec.system, "version": version, "backend": spec.backend, "image": req.image,
+        "system": {"name": spec.system, "version": run.version, "backend": spec.backend, "image": req.image,
                    "argv": argv},
-        "params": params.model_dump(mode="json"),
+        "params": run.params.model_dump(mode="json"),
         "dataset": {
             "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),
             "input": spec.input.model_dump(mode="json"), "n_frames": len(seq), "duration_s": seq.duration_s,
             "fps": seq.fps, "ground_truth": seq.ground_truth is not None, "gps": seq.gps is not None,
-            "materialised": (workdir / "input").exists(),
+            "materialised": (run.workdir / "input").exists(),
         },
         "calibration": seq.calibration.model_dump(mode="json"),
         "vocabulary": resolved.get("vocabulary"),
@@ -352,29 +413,3 @@ def _execute_into(
         "host": host_info(),
         "spec": spec.model_dump(mode="json"),
     }  # fmt: skip
-    write_config(run_dir, config)
-    from harness.run.recording import make_recorder
-
-    try:
-        make_recorder(spec.rerun, run_dir).record(seq, frames, output, appearance)
-    except Exception as exc:  # noqa: BLE001 - a recording problem must not lose the run
-        log.warning("recording.rrd not written: %s", exc)
-    write_log(
-        run_dir,
-        [f"run {run_id}", f"system {spec.system} {version} via {spec.backend}", f"dataset {spec.dataset}",
-         f"argv {' '.join(argv)}", f"started {_utc(started)}"],
-        outcome,
-        [f"status {status.value}" + (f": {failure}" if failure else ""),
-         f"exit_code {outcome.exit_code} signal {outcome.signal} timed_out {outcome.timed_out} oom {outcome.oom}",
-         f"wall {outcome.wall_s:.2f} s, peak rss {outcome.peak_rss_mb} MiB"],
-    )  # fmt: skip
-    if (workdir / "input").exists() and not spec.keep_input:
-        shutil.rmtree(workdir / "input", ignore_errors=True)
-    vocab = resolved.get("vocabulary")
-    record = RunRecord(
-        run_id=run_id, key=key, run_dir=final_dir, status=status.value, metrics=metrics,
-        params=params.model_dump(mode="json"), system=spec.system, dataset=dataset_label(spec.dataset),
-        repeat=spec.repeat, version=version, backend=spec.backend, params_hash=spec.params_hash(),
-        created_at=finished, vocabulary_sha256=vocab["sha256"] if isinstance(vocab, dict) else None,
-    )  # fmt: skip
-    return status.value, record

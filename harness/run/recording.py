@@ -17,9 +17,10 @@ from typing import Protocol
 import numpy as np
 
 from harness.datasets.sequence import Sequence
+from harness.run.contract import SystemOutput
 from harness.run.rundir import FrameArrays
 from harness.run.schema import RECORDING
-from runners.base import SystemOutput
+from harness.traj.align import Sim3
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +48,7 @@ def make_recorder(enabled: bool, run_dir: Path) -> Recorder:
     return RerunRecorder(Path(run_dir) / RECORDING) if enabled else NullRecorder()
 
 
-def aligned_segments(frames: FrameArrays, seq: Sequence) -> tuple[np.ndarray, np.ndarray | None, dict[int, object]]:
+def aligned_segments(frames: FrameArrays, seq: Sequence) -> tuple[np.ndarray, np.ndarray | None, dict[int, Sim3]]:
     """Estimated positions aligned for display ((N,3), NaN without pose), the reference path ((M,3) or None) and
     the Sim(3) of each aligned segment id. Segments that cannot be aligned keep their own frame."""
     from harness.traj.tracking import segmented_ate
@@ -55,7 +56,7 @@ def aligned_segments(frames: FrameArrays, seq: Sequence) -> tuple[np.ndarray, np
     pos = frames.positions.copy()
     valid = frames.valid
     seg = np.where(frames.segment < 0, 0, frames.segment)
-    transforms: dict[int, object] = {}
+    transforms: dict[int, Sim3] = {}
     reference = None
     if seq.ground_truth is not None and valid.any():
         reference = seq.ground_truth.positions

@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import socket
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -17,9 +15,11 @@ import numpy as np
 import yaml
 
 from harness import __version__
+from harness.formats.ply import write_ply
+from harness.formats.tum import write_tum
+from harness.run.contract import ExecOutcome, FrameRecord, SystemOutput
 from harness.run.schema import (
     CONFIG,
-    FRAME_COLUMNS,
     FRAMES,
     KEYFRAMES,
     LOG,
@@ -27,32 +27,11 @@ from harness.run.schema import (
     POINTS,
     TRAJECTORY,
 )
-from harness.traj.trajectory import Trajectory
-from runners.base import ExecOutcome, FrameRecord, SystemOutput, write_tum
-from runners.ply import write_ply
+from harness.traj.tracking import FrameTable
 
-
-@dataclass
-class FrameArrays:
-    """Per-frame arrays over the N frames fed (the run's input order): source index, timestamps (s), state, segment
-    (-1 unknown), positions/quaternions world-from-camera (NaN without pose), tracked points, process time (ms)."""
-
-    index: np.ndarray
-    timestamps_s: np.ndarray
-    state: np.ndarray
-    segment: np.ndarray
-    positions: np.ndarray
-    quat_xyzw: np.ndarray
-    n_tracked_points: np.ndarray
-    process_ms: np.ndarray
-
-    @property
-    def valid(self) -> np.ndarray:
-        return np.isfinite(self.positions).all(axis=1)
-
-    def trajectory(self) -> Trajectory:
-        v = self.valid
-        return Trajectory(self.timestamps_s[v], self.positions[v], self.quat_xyzw[v])
+#: The run's per-frame arrays over the N frames fed (the run's input order): a FrameTable whose ``state`` is
+#: ``not_processed`` for frames the system never reported and ``segment`` -1 where unknown.
+FrameArrays = FrameTable
 
 
 def frame_arrays(
@@ -104,40 +83,11 @@ def frame_arrays(
     return arr, problem
 
 
-def _cell(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
-    return str(v)
-
-
-def write_frames_csv(path: Path, frames: FrameArrays, appearance: dict[str, np.ndarray] | None) -> Path:
-    """``frames.csv``: the leading columns, then one column per appearance statistic (empty where unknown)."""
-    extra = list(appearance) if appearance else []
-    valid = frames.valid
-    lines = [",".join(FRAME_COLUMNS + tuple(extra))]
-    for i in range(len(frames.timestamps_s)):
-        row = [
-            str(int(frames.index[i])),
-            f"{frames.timestamps_s[i]:.9f}",
-            str(frames.state[i]),
-            "1" if valid[i] else "0",
-            str(int(frames.n_tracked_points[i])),
-            _cell(float(frames.process_ms[i])),
-            str(int(frames.segment[i])),
-        ]
-        row += [_cell(float(appearance[name][i])) for name in extra] if appearance else []
-        lines.append(",".join(row))
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
 def write_outputs(run_dir: Path, frames: FrameArrays, output: SystemOutput | None) -> None:
     """trajectory.tum (every frame with a valid pose; empty when none), keyframes.tum and points.ply when present."""
-    write_tum(run_dir / TRAJECTORY, frames.trajectory())
+    write_tum(run_dir / TRAJECTORY, frames.trajectory(), header=False)
     if output is not None and output.keyframes is not None:
-        write_tum(run_dir / KEYFRAMES, output.keyframes)
+        write_tum(run_dir / KEYFRAMES, output.keyframes, header=False)
     if output is not None and output.points is not None and len(output.points):
         write_ply(run_dir / POINTS, output.points, output.colours)
 

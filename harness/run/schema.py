@@ -15,7 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.errors import HarnessError, validated
-from runners.base import FrameState, RunStatus
+from harness.run.contract import FrameState, RunStatus
 
 CONFIG = "config.yaml"
 FRAMES = "frames.csv"
@@ -195,7 +195,8 @@ def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
         if len(row) != len(header):
             raise RunDirError(f"line {lineno}: {len(row)} cells", file=run_dir / FRAMES, expected=str(len(header)))
         if row[2] not in FRAME_STATES:
-            raise RunDirError(f"line {lineno}: state '{row[2]}'", file=run_dir / FRAMES, expected=", ".join(FRAME_STATES))
+            raise RunDirError(f"line {lineno}: state '{row[2]}'", file=run_dir / FRAMES,
+                              expected=", ".join(FRAME_STATES))
         if row[3] not in ("0", "1"):
             raise RunDirError(f"line {lineno}: pose_valid '{row[3]}'", file=run_dir / FRAMES, expected="0 or 1")
         n_valid += row[3] == "1"

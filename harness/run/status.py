@@ -12,7 +12,7 @@
 
 from __future__ import annotations
 
-from runners.base import ExecOutcome, RunStatus
+from harness.run.contract import ExecOutcome, RunStatus
 
 
 def classify(

@@ -113,7 +113,8 @@ class ResultsStore:
                 try:
                     self.path.parent.mkdir(parents=True, exist_ok=True)
                 except OSError as exc:
-                    raise StoreError(f"cannot create the store's directory: {exc.strerror}", file=self.path.parent) from None
+                    raise StoreError(f"cannot create the store's directory: {exc.strerror}",
+                                     file=self.path.parent) from None
                 self._conn = sqlite3.connect(self.path, timeout=timeout_s, isolation_level=None)
             self._conn.row_factory = sqlite3.Row
             self._conn.execute(f"PRAGMA busy_timeout = {int(timeout_s * 1000)}")
@@ -318,7 +319,8 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
     text = str(exc)
     low = text.lower()
     if "not a database" in low or "malformed" in low or "corrupt" in low:
-        return StoreError(f"the results store is corrupt or truncated ({text})", file=path, hint=rebuild_hint(path.parent))
+        return StoreError(f"the results store is corrupt or truncated ({text})", file=path,
+                          hint=rebuild_hint(path.parent))
     if "readonly" in low.replace(" ", "") or "read-only" in low:
         return StoreError(f"the results store cannot be written ({text})", file=path,
                           hint="choose a writable --out directory")  # fmt: skip
@@ -328,7 +330,8 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
     if "disk" in low and "full" in low:
         return StoreError(f"no space left for the results store ({text})", file=path, hint="free disk space")
     if "locked" in low or "busy" in low:
-        return StoreError(f"the results store stayed locked ({text})", file=path, hint="retry when other writers finish")
+        return StoreError(f"the results store stayed locked ({text})", file=path,
+                          hint="retry when other writers finish")
     return StoreError(f"the results store cannot be used ({text})", file=path, hint=rebuild_hint(path.parent))
 
 
@@ -354,3 +357,25 @@ def _record(row: sqlite3.Row) -> RunRecord:
         created_at=row["created_at"],
         vocabulary_sha256=row["vocabulary_sha256"],
     )
+
+
+def records_csv(records: Sequence[RunRecord]) -> str:
+    """The records as CSV: identity columns, one column per scalar metric (first-seen order; nested metrics
+    left out), then status and run directory. Empty cells for missing values."""
+    import csv
+    import io
+
+    metric_names: list[str] = []
+    for r in records:
+        for k, v in r.metrics.items():
+            if k not in metric_names and k != "status" and not isinstance(v, (dict, list)):
+                metric_names.append(k)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    head = ["run_id", "system", "version", "dataset", "backend", "repeat", "params_hash", "params_json"]
+    writer.writerow(head + metric_names + ["status", "run_dir"])
+    for r in records:
+        cells = ["" if r.metrics.get(m) is None else str(r.metrics.get(m)) for m in metric_names]
+        writer.writerow([r.run_id, r.system, r.version, r.dataset, r.backend, r.repeat, r.params_hash,
+                         json.dumps(r.params, sort_keys=True), *cells, r.status, str(r.run_dir)])  # fmt: skip
+    return buf.getvalue()

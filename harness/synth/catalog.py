@@ -5,11 +5,13 @@ from __future__ import annotations
 import fcntl
 import json
 import logging
+import os
 from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
 from harness.errors import DatasetError
-from harness.synth.generate import GENERATOR_VERSION, ProgressFn, generate
+from harness.progress import ProgressFn
+from harness.synth.generate import GENERATOR_VERSION, generate
 from harness.synth.presets import SynthParams, make_params
 
 log = logging.getLogger(__name__)
@@ -45,22 +47,23 @@ def _is_current(path: Path, params: SynthParams) -> bool:
     return man.get("generator_version") == GENERATOR_VERSION and man.get("params") == params.model_dump(mode="json")
 
 
-def ensure_dataset(catalog_name: str, root: Path, progress: bool = True, workers: int | None = None) -> Path:
+def ensure_dataset(catalog_name: str, root: Path, progress: ProgressFn | None = None,
+                   workers: int | None = None) -> Path:
     """Return ``root/<catalog_name>``, generating it first if absent or made by other parameters.
 
     Generation writes to a temporary directory and renames it into place, under a lock file, so concurrent callers
-    and crashes never see a half dataset. ``progress`` shows a rich progress bar on stderr.
+    and crashes never see a half dataset. ``progress`` receives the frames generated (task ``generate <name>``).
     """
     return ensure_generated(catalog_params(catalog_name), Path(root) / catalog_name, progress=progress,
                             workers=workers)
 
 
 def ensure_generated(
-    params: SynthParams, out: Path, progress: bool | ProgressFn = True, workers: int | None = None
+    params: SynthParams, out: Path, progress: ProgressFn | None = None, workers: int | None = None
 ) -> Path:
     """Return ``out``, generating the sequence of ``params`` there first unless it holds exactly that sequence
     (same parameters and generator version, read from its manifest). Atomic and locked as :func:`ensure_dataset`;
-    ``progress`` True shows a rich bar on stderr, a callable receives (frames done, total)."""
+    ``progress`` as there."""
     out = Path(out)
     if _is_current(out, params):
         return out
@@ -72,34 +75,12 @@ def ensure_generated(
         if out.exists():
             log.warning("regenerating %s: it was made by other generator parameters", out)
         n_workers = workers if workers is not None else min(2, _cpu_count())
-        if progress and not callable(progress):
-            _generate_with_bar(params, out, n_workers, out.name)
-        else:
-            generate(params, out, workers=n_workers, overwrite=True, name=out.name, progress=progress or None)
+        generate(params, out, workers=n_workers, overwrite=True, name=out.name, progress=progress or None)
     return out
 
 
 def _cpu_count() -> int:
-    import os
-
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # pragma: no cover - non-Linux
         return max(1, os.cpu_count() or 1)
-
-
-def _generate_with_bar(params: SynthParams, out: Path, workers: int, label: str) -> None:
-    from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
-
-    with Progress(TextColumn("generating {task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeRemainingColumn(), console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task(label, total=params.frames)
-        generate(params, out, workers=workers, overwrite=True, name=label,
-                 progress=lambda done, total: bar.update(task, completed=done))

@@ -13,24 +13,28 @@ import multiprocessing as mp
 import os
 import shutil
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
 from harness.errors import DatasetError
+from harness.formats.tum import write_tum
+from harness.progress import ProgressFn, report
 from harness.synth.camera import make_camera
 from harness.synth.gps import GPS_ERRORS, simulate_gps_track, write_gps_errors
+from harness.synth.motion import build_motion
 from harness.synth.presets import SynthParams, validate_params
 from harness.synth.render import Renderer
 from harness.synth.scene import build_world
+from harness.traj.gps_io import write_gps_csv
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
 GENERATOR_VERSION = "4"
-ProgressFn = Callable[[int, int], None]
 
 WORLD_FRAME = ("ENU-like: x east, y north, z up, metres; origin on the ground (z = 0) below the camera's start; "
                "GPS origin (origin_lat_deg, origin_lon_deg, origin_alt_m) is this point")
@@ -46,8 +50,6 @@ def frame_times_s(params: SynthParams) -> np.ndarray:
 
 def ground_truth(params: SynthParams) -> Trajectory:
     """World-from-camera poses at the frame times (builds only the path, not the textures)."""
-    from harness.synth.motion import build_motion
-
     motion = build_motion(params, np.random.default_rng([params.seed, 0x3071]))
     t = frame_times_s(params)
     return Trajectory.from_matrices(t, motion.poses_world_from_cam(t))
@@ -59,8 +61,6 @@ def make_renderer(params: SynthParams) -> Renderer:
 
 def _init_worker(params_json: str) -> None:
     global _worker_renderer
-    import cv2
-
     cv2.setNumThreads(1)
     _worker_renderer = make_renderer(validate_params(json.loads(params_json)))
 
@@ -73,8 +73,6 @@ def _render_in_worker(index: int) -> np.ndarray:
 def render_frames(params: SynthParams, workers: int = 1) -> Iterator[np.ndarray]:
     """Yield the images of frames 0..frames-1 in order, rendered in ``workers`` processes (1 = this process)."""
     if workers <= 1:
-        import cv2
-
         previous = cv2.getNumThreads()
         cv2.setNumThreads(1)
         try:
@@ -115,7 +113,7 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
     """Render ``params`` into the canonical directory ``out`` and return it.
 
     Raises :class:`DatasetError` if ``out`` exists and is not empty (unless ``overwrite``) or cannot be written.
-    ``progress(done, total)`` is called after every frame.
+    ``progress`` receives frames done of total (task ``generate <name>``) after every frame.
     """
     out = Path(out)
     if out.exists() and any(out.iterdir()) and not overwrite:
@@ -135,14 +133,13 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
         with CanonicalWriter(tmp, calibration) as writer:
             for i, image in enumerate(render_frames(params, workers)):
                 writer.write(float(times[i]), image)
-                if progress is not None:
-                    progress(i + 1, params.frames)
-            _write_ground_truth(tmp / GROUND_TRUTH, gt)
+                report(progress, f"generate {name or out.name}", i + 1, params.frames)
+            write_tum(tmp / GROUND_TRUTH, gt)
             extra: dict = {"name": name or out.name}
             if params.gps.enabled:
                 track = simulate_gps_track(gt.timestamps_s, gt.positions, params.gps,
                                            np.random.default_rng([params.seed, 0x6795]))
-                _write_gps(tmp / GPS, track.fixes)
+                write_gps_csv(tmp / GPS, track.fixes)
                 if params.gps.multipath_per_min > 0:  # the outliers are flagged beside the fixes
                     write_gps_errors(tmp / GPS_ERRORS, track)
                     extra["gps_errors"] = {"file": GPS_ERRORS, "multipath_fixes": int(track.multipath.sum())}
@@ -155,15 +152,3 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
         raise
     log.info("wrote %d synthetic frames to %s", params.frames, out)
     return out
-
-
-def _write_ground_truth(path: Path, traj: Trajectory) -> None:
-    from harness.traj.io import write_tum
-
-    write_tum(path, traj)
-
-
-def _write_gps(path: Path, fixes) -> None:
-    from harness.traj.gps_io import write_gps_csv
-
-    write_gps_csv(path, fixes)

@@ -39,7 +39,8 @@ def _interp_cubic(t: float, knots_t: np.ndarray, values: np.ndarray) -> float:
     i = int(np.clip(np.floor(x), 1, len(values) - 3))
     f = x - i
     p0, p1, p2, p3 = values[i - 1 : i + 3]
-    return float(0.5 * ((2 * p1) + (-p0 + p2) * f + (2 * p0 - 5 * p1 + 4 * p2 - p3) * f**2 + (-p0 + 3 * p1 - 3 * p2 + p3) * f**3))
+    return float(0.5 * ((2 * p1) + (-p0 + p2) * f + (2 * p0 - 5 * p1 + 4 * p2 - p3) * f**2
+                        + (-p0 + 3 * p1 - 3 * p2 + p3) * f**3))
 
 
 @dataclass

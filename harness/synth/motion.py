@@ -74,7 +74,8 @@ class CameraMotion:
         kappa = np.interp(s, self.s_m, self.curvature)
         ph = self.phases
         if self.profile == "trail":
-            z = self.height_m + 0.008 * np.sin(2 * np.pi * 1.7 * t + ph[0]) + 0.004 * np.sin(2 * np.pi * 3.1 * t + ph[1])
+            z = (self.height_m + 0.008 * np.sin(2 * np.pi * 1.7 * t + ph[0])
+                 + 0.004 * np.sin(2 * np.pi * 3.1 * t + ph[1]))
             yaw = head + np.radians(3.0) * np.sin(2 * np.pi * t / 7.0 + ph[2]) + np.radians(1.0) * np.sin(
                 2 * np.pi * t / 2.3 + ph[3])
             pitch = np.radians(-10.0) + np.radians(0.8) * np.sin(2 * np.pi * 1.3 * t + ph[4])

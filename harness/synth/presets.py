@@ -124,9 +124,13 @@ class SynthParams(BaseModel):
         description="Sun-patch change: amplitude and speed of canopy-gap drift, cloud and exposure swings, 0..1.",
     )
     wind: float = Field(0.3, ge=0, le=1, description="Foliage and branch sway: displacement per frame, 0..1.")
-    blur: float = Field(0.1, ge=0, le=1, description="Motion blur (exposure as fraction of frame interval) and lens softness, 0..1.")
+    blur: float = Field(
+        0.1, ge=0, le=1, description="Motion blur (exposure as fraction of frame interval) and lens softness, 0..1."
+    )
     noise: float = Field(0.3, ge=0, le=1, description="Sensor noise: read and shot noise scale, 0..1.")
-    ambient: float = Field(0.3, ge=0, le=1, description="Shadow fill: 0 = deep shade under canopy, 1 = flat ambient light.")
+    ambient: float = Field(
+        0.3, ge=0, le=1, description="Shadow fill: 0 = deep shade under canopy, 1 = flat ambient light."
+    )
     scene: SceneParams = Field(default_factory=SceneParams)
     camera: CameraParams = Field(default_factory=CameraParams)
     motion: MotionParams = Field(default_factory=MotionParams)

@@ -46,6 +46,24 @@ class RenderOutput:
     kind: np.ndarray
 
 
+HitPoints = tuple[np.ndarray, np.ndarray, np.ndarray]  # world x, y, z of the hit per ideal pixel, metres
+
+
+@dataclass(frozen=True)
+class _Rays:
+    """The rays of one frame: world-from-camera rotation ``R`` and centre ``o`` (float64, and ``ox, oy, oz`` as
+    float32), and the world direction components per ideal pixel, scaled so the camera z component is 1."""
+
+    R: np.ndarray
+    o: np.ndarray
+    ox: np.floating
+    oy: np.floating
+    oz: np.floating
+    Dx: np.ndarray
+    Dy: np.ndarray
+    Dz: np.ndarray
+
+
 def _sample(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, level: np.ndarray, wrap: bool) -> np.ndarray:
     """Bilinear samples of a mip pyramid at level-0 texel coordinates, each at its own integer level."""
     ch = pyr[0].shape[2] if pyr[0].ndim == 3 else 1
@@ -59,7 +77,8 @@ def _sample(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, level: np.nda
     return out
 
 
-def _sample_trilinear(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, footprint_texels: np.ndarray) -> np.ndarray:
+def _sample_trilinear(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray,
+                      footprint_texels: np.ndarray) -> np.ndarray:
     """Trilinear (mip-blended) samples of a wrapping single-channel pyramid: no popping between levels."""
     lv = np.clip(np.log2(np.maximum(footprint_texels, 1e-6)), 0, len(pyr) - 1.001)
     lo = np.floor(lv).astype(np.int8)
@@ -119,7 +138,8 @@ class Renderer:
 
     # -- geometry ---------------------------------------------------------------------------------------------
 
-    def _boxes(self, corners_w: np.ndarray, edges: np.ndarray, R: np.ndarray, o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _boxes(self, corners_w: np.ndarray, edges: np.ndarray, R: np.ndarray,
+               o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel bounding boxes (x0, y0, x1, y1 exclusive) on the ideal grid of convex objects; and a visible mask."""
         n = len(corners_w)
         if n == 0:
@@ -166,10 +186,26 @@ class Renderer:
         out.ravel()[idx] = np.maximum(tt, F32(NEAR_M))
         return out
 
-    def radiance(self, pose: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    def radiance(self, pose: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, HitPoints]:
         """Linear radiance on the ideal grid, camera depth, hit kind, and the world hit points (Px, Py, Pz)."""
-        w = self.world
-        p = w.params
+        rays = self._rays(pose)
+        depth, kind = self._hit_planes(rays)
+        tid = self._hit_trunks(rays, depth, kind)
+        albedo = self._hit_foliage(rays, depth, kind, t)
+        P = (rays.ox + depth * rays.Dx, rays.oy + depth * rays.Dy, rays.oz + depth * rays.Dz)
+        dist = depth * self.ray_len
+        ndl = np.zeros(depth.shape, F32)  # cosine of the sun on the surface over that of the flat floor
+        self._shade_ground(rays, kind, P, dist, albedo, ndl)
+        self._shade_trunks(rays, kind, tid, P, dist, albedo, ndl)
+        ndl[kind == FOLIAGE] = 0.8
+        rad = self._direct_light(kind, P, albedo, ndl, t)
+        self._shade_canopy(kind, P, dist, rad, t)
+        return self._haze(kind, dist, rad, t), depth, kind, P
+
+    # -- ray casting ---------------------------------------------------------------------------------------------
+
+    def _rays(self, pose: np.ndarray) -> _Rays:
+        """World ray directions of the ideal grid for the world-from-camera ``pose`` (4x4, metres)."""
         R, o = pose[:3, :3].astype(np.float64), pose[:3, 3].astype(np.float64)
         ox, oy, oz = (F32(v) for v in o)
         Rf = R.astype(F32)
@@ -177,27 +213,37 @@ class Renderer:
         Dx = Rf[0, 0] * rx + Rf[0, 1] * ry + Rf[0, 2]
         Dy = Rf[1, 0] * rx + Rf[1, 1] * ry + Rf[1, 2]
         Dz = Rf[2, 0] * rx + Rf[2, 1] * ry + Rf[2, 2]
+        return _Rays(R, o, ox, oy, oz, Dx, Dy, Dz)
+
+    def _hit_planes(self, rays: _Rays) -> tuple[np.ndarray, np.ndarray]:
+        """Ray parameter (camera depth, m) and kind of the nearest of the floor, the canopy plane and the haze."""
+        Dx, Dy, Dz, oz = rays.Dx, rays.Dy, rays.Dz, rays.oz
         depth = self.far_t.copy()
         kind = np.zeros(depth.shape, np.uint8)
-        hc = F32(p.scene.canopy_height_m)
+        hc = F32(self.world.params.scene.canopy_height_m)
         with np.errstate(divide="ignore", invalid="ignore"):
             tg = np.where(Dz < 0, -oz / Dz, np.inf).astype(F32)
             tc = np.where(Dz > 0, (hc - oz) / Dz, np.inf).astype(F32)
-        if w.relief is not None:
-            tg = self._ground_t(tg, o, Dx, Dy, Dz)
+        if self.world.relief is not None:
+            tg = self._ground_t(tg, rays.o, Dx, Dy, Dz)
         m = tg < depth
         depth[m] = tg[m]
         kind[m] = GROUND
         m = np.isfinite(tc) & (tc * self.ray_len < 3 * self.vis)
         depth[m] = tc[m]
         kind[m] = CANOPY
+        return depth, kind
+
+    def _hit_trunks(self, rays: _Rays, depth: np.ndarray, kind: np.ndarray) -> np.ndarray:
+        """Intersect the trunks (vertical cylinders) in place into ``depth``/``kind``; the tree index per pixel."""
+        w = self.world
+        o, oz, Dx, Dy, Dz = rays.o, rays.oz, rays.Dx, rays.Dy, rays.Dz
+        hc = F32(w.params.scene.canopy_height_m)
         tid = np.full(depth.shape, -1, np.int32)
         A = Dx * Dx + Dy * Dy
-
-        # trunks
         dxy = np.hypot(w.tree_xy[:, 0] - o[0], w.tree_xy[:, 1] - o[1])
         near = np.flatnonzero(dxy < self.vis + w.tree_r)
-        boxes, vis = self._boxes(self.tree_corners[near], _BOX_EDGES, R, o)
+        boxes, vis = self._boxes(self.tree_corners[near], _BOX_EDGES, rays.R, o)
         for j, (x0, y0, x1, y1) in zip(near[vis], boxes[vis]):
             sl = (slice(y0, y1), slice(x0, x1))
             ocx, ocy = F32(o[0] - w.tree_xy[j, 0]), F32(o[1] - w.tree_xy[j, 1])
@@ -217,148 +263,179 @@ class Renderer:
                 db[mm] = tt[mm]
                 kind[sl][mm] = TRUNK
                 tid[sl][mm] = j
+        return tid
 
-        # foliage billboards (alpha-tested, sampled in the loop)
-        b = w.billboards
+    def _hit_foliage(self, rays: _Rays, depth: np.ndarray, kind: np.ndarray, t: float) -> np.ndarray:
+        """Intersect the foliage billboards (alpha-tested) in place into ``depth``/``kind``; their albedo per pixel."""
+        b = self.world.billboards
         albedo = np.zeros(depth.shape, F32)
-        dxy = np.hypot(b.x - o[0], b.y - o[1])
+        dxy = np.hypot(b.x - rays.o[0], b.y - rays.o[1])
         # beyond 0.75 * visibility a shrub is >= 64 % haze and a few pixels tall: not drawn
         near = np.flatnonzero(dxy < F32(0.75) * self.vis)
-        boxes, vis = self._boxes(self.bill_corners[near], _QUAD_EDGES, R, o)
-        wind = p.wind
+        boxes, vis = self._boxes(self.bill_corners[near], _QUAD_EDGES, rays.R, rays.o)
         for j, (x0, y0, x1, y1) in zip(near[vis], boxes[vis]):
-            sl = (slice(y0, y1), slice(x0, x1))
-            nx, ny = F32(self.b_n[j, 0]), F32(self.b_n[j, 1])
-            den = nx * Dx[sl] + ny * Dy[sl]
-            num = F32(nx * (b.x[j] - o[0]) + ny * (b.y[j] - o[1]))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                tt = num / den
-            db = depth[sl]
-            cand = (tt > NEAR_M) & (tt < db)
-            if not cand.any():
-                continue
-            iy, ix = np.nonzero(cand)
-            tq = tt[iy, ix]
-            px = F32(o[0] - b.x[j]) + tq * Dx[sl][iy, ix]
-            py = F32(o[1] - b.y[j]) + tq * Dy[sl][iy, ix]
-            hz = F32(o[2] - b.z0[j]) + tq * Dz[sl][iy, ix]
-            s = F32(self.b_e[j, 0]) * px + F32(self.b_e[j, 1]) * py
-            hgt = F32(b.height[j])
-            f = np.clip(hz / hgt, 0, 1)
-            if wind > 0:  # sway grows with height on the plant (cantilever), gusts plus leaf flutter
-                ph = b.sway_phase[j]
-                om = 2 * np.pi * b.sway_freq[j] * t
-                amp = F32(0.3 * wind * b.stiffness[j] * b.width[j])
-                gust = np.sin(om + ph) * 0.65 + 0.35 * np.sin(2.3 * om + 1.7 * ph)
-                flutter = F32(0.25) * np.sin(F32(2.9 * om + ph) + F32(9.0) * hz + F32(5.0) * s)
-                s = s - amp * f * f * (F32(gust) + flutter)
-            wid = F32(b.width[j])
-            u0 = (s / wid + F32(0.5)) * F32(FOLIAGE_PX) - F32(0.5)
-            v0 = (F32(1.0) - hz / hgt) * F32(FOLIAGE_PX) - F32(0.5)
-            inside = (u0 > -1) & (u0 < FOLIAGE_PX) & (v0 > -1) & (v0 < FOLIAGE_PX)
-            if not inside.any():
-                continue
-            iy, ix, tq, u0, v0 = iy[inside], ix[inside], tq[inside], u0[inside], v0[inside]
-            hz, s = hz[inside], s[inside]
-            dist = float(np.hypot(b.x[j] - o[0], b.y[j] - o[1])) + 0.3
-            texel = b.width[j] / FOLIAGE_PX
-            lv = _levels(np.array([dist / self.cam.fx / texel]), len(w.foliage[b.tex[j]]))[0]
-            pyr = w.foliage[b.tex[j]]
-            val = _sample(pyr, u0, v0, np.full(len(u0), lv, np.int8), wrap=False)
-            keep = val[:, 1] > 0.5
-            if not keep.any():
-                continue
-            alb = val[keep, 0]
-            if wind > 0:  # fluttering leaves turn their paler undersides: ripples of brightness across the spray
-                alb = alb * (F32(1) + F32(0.45 * wind) * np.sin(F32(3.7 * om + 2 * ph) + F32(11.0) * hz[keep]
-                                                                 + F32(7.0) * s[keep]))
-            iy, ix = iy[keep], ix[keep]
-            db[iy, ix] = tq[keep]
-            kind[sl][iy, ix] = FOLIAGE
-            albedo[sl][iy, ix] = alb
+            self._hit_billboard(rays, int(j), (slice(y0, y1), slice(x0, x1)), depth, kind, albedo, t)
+        return albedo
 
-        # hit points and shading
-        Px = ox + depth * Dx
-        Py = oy + depth * Dy
-        Pz = oz + depth * Dz
-        dist = depth * self.ray_len
-        fx = self.cam.fx
+    def _hit_billboard(self, rays: _Rays, j: int, sl: tuple[slice, slice], depth: np.ndarray, kind: np.ndarray,
+                       albedo: np.ndarray, t: float) -> None:
+        """Billboard ``j`` over the pixel box ``sl``: sway, texture lookup, alpha test, nearer-hit write."""
+        w = self.world
+        b = w.billboards
+        o, Dx, Dy, Dz = rays.o, rays.Dx, rays.Dy, rays.Dz
+        wind = w.params.wind
+        nx, ny = F32(self.b_n[j, 0]), F32(self.b_n[j, 1])
+        den = nx * Dx[sl] + ny * Dy[sl]
+        num = F32(nx * (b.x[j] - o[0]) + ny * (b.y[j] - o[1]))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tt = num / den
+        db = depth[sl]
+        cand = (tt > NEAR_M) & (tt < db)
+        if not cand.any():
+            return
+        iy, ix = np.nonzero(cand)
+        tq = tt[iy, ix]
+        px = F32(o[0] - b.x[j]) + tq * Dx[sl][iy, ix]
+        py = F32(o[1] - b.y[j]) + tq * Dy[sl][iy, ix]
+        hz = F32(o[2] - b.z0[j]) + tq * Dz[sl][iy, ix]
+        s = F32(self.b_e[j, 0]) * px + F32(self.b_e[j, 1]) * py
+        hgt = F32(b.height[j])
+        f = np.clip(hz / hgt, 0, 1)
+        om = ph = 0.0
+        if wind > 0:  # sway grows with height on the plant (cantilever), gusts plus leaf flutter
+            ph = b.sway_phase[j]
+            om = 2 * np.pi * b.sway_freq[j] * t
+            amp = F32(0.3 * wind * b.stiffness[j] * b.width[j])
+            gust = np.sin(om + ph) * 0.65 + 0.35 * np.sin(2.3 * om + 1.7 * ph)
+            flutter = F32(0.25) * np.sin(F32(2.9 * om + ph) + F32(9.0) * hz + F32(5.0) * s)
+            s = s - amp * f * f * (F32(gust) + flutter)
+        wid = F32(b.width[j])
+        u0 = (s / wid + F32(0.5)) * F32(FOLIAGE_PX) - F32(0.5)
+        v0 = (F32(1.0) - hz / hgt) * F32(FOLIAGE_PX) - F32(0.5)
+        inside = (u0 > -1) & (u0 < FOLIAGE_PX) & (v0 > -1) & (v0 < FOLIAGE_PX)
+        if not inside.any():
+            return
+        iy, ix, tq, u0, v0 = iy[inside], ix[inside], tq[inside], u0[inside], v0[inside]
+        hz, s = hz[inside], s[inside]
+        dist = float(np.hypot(b.x[j] - o[0], b.y[j] - o[1])) + 0.3
+        texel = b.width[j] / FOLIAGE_PX
+        lv = _levels(np.array([dist / self.cam.fx / texel]), len(w.foliage[b.tex[j]]))[0]
+        pyr = w.foliage[b.tex[j]]
+        val = _sample(pyr, u0, v0, np.full(len(u0), lv, np.int8), wrap=False)
+        keep = val[:, 1] > 0.5
+        if not keep.any():
+            return
+        alb = val[keep, 0]
+        if wind > 0:  # fluttering leaves turn their paler undersides: ripples of brightness across the spray
+            alb = alb * (F32(1) + F32(0.45 * wind) * np.sin(F32(3.7 * om + 2 * ph) + F32(11.0) * hz[keep]
+                                                             + F32(7.0) * s[keep]))
+        iy, ix = iy[keep], ix[keep]
+        db[iy, ix] = tq[keep]
+        kind[sl][iy, ix] = FOLIAGE
+        albedo[sl][iy, ix] = alb
+
+    # -- shading -------------------------------------------------------------------------------------------------
+
+    def _shade_ground(self, rays: _Rays, kind: np.ndarray, P: HitPoints, dist: np.ndarray, albedo: np.ndarray,
+                      ndl: np.ndarray) -> None:
+        """Albedo of the floor pixels (trilinear leaf litter times the macro modulation); the floor faces up."""
+        gi = np.flatnonzero(kind == GROUND)
+        if not len(gi):
+            return
+        w = self.world
+        gx, gy = P[0].ravel()[gi], P[1].ravel()[gi]
+        k = F32(GROUND_PX / w.ground_tile_m)
+        cos_i = np.maximum(-rays.Dz.ravel()[gi] / self.ray_len.ravel()[gi], 0.03)
+        fp = dist.ravel()[gi] / F32(self.cam.fx) / cos_i ** F32(0.3) * k
+        tex = _sample_trilinear(w.ground, gx * k, gy * k, fp)
+        km = F32(w.macro.shape[0] / MACRO_TILE_M)
+        mac = remap_points(w.macro, gx * km, gy * km, cv2.BORDER_WRAP)
+        albedo.ravel()[gi] = tex * mac
+        ndl.ravel()[gi] = 1.0
+
+    def _shade_trunks(self, rays: _Rays, kind: np.ndarray, tid: np.ndarray, P: HitPoints, dist: np.ndarray,
+                      albedo: np.ndarray, ndl: np.ndarray) -> None:
+        """Albedo (bark wrapped round the cylinder, per-tree tone) and sun cosine of the trunk pixels."""
+        ti = np.flatnonzero(kind == TRUNK)
+        if not len(ti):
+            return
+        w = self.world
+        light = w.light
+        j = tid.ravel()[ti]
+        r = w.tree_r[j].astype(F32)
+        nx = (P[0].ravel()[ti] - w.tree_xy[j, 0].astype(F32)) / r
+        ny = (P[1].ravel()[ti] - w.tree_xy[j, 1].astype(F32)) / r
+        ang = np.arctan2(ny, nx)
+        k_u = F32(BARK_PX[0] / BARK_W_M)
+        k_v = F32(BARK_PX[1] / BARK_H_M)
+        u_m = (ang * F32(1 / (2 * np.pi)) + F32(0.5)) * w.tree_wraps[j].astype(F32) * F32(BARK_W_M) + \
+            w.tree_u0[j].astype(F32)
+        v_m = -(P[2].ravel()[ti] + w.tree_v0[j].astype(F32))
+        cos_i = np.maximum(-(nx * rays.Dx.ravel()[ti] + ny * rays.Dy.ravel()[ti]) / self.ray_len.ravel()[ti], 0.15)
+        stretch = (2 * np.pi * r) / (w.tree_wraps[j] * BARK_W_M)
+        fp = dist.ravel()[ti] / F32(self.cam.fx) / np.sqrt(cos_i) * k_v / np.minimum(stretch, 1).astype(F32)
+        tex = _sample_trilinear(w.bark, u_m * k_u, v_m * k_v, fp)
+        albedo.ravel()[ti] = tex * w.tree_tone[j].astype(F32)
+        ldx, ldy = F32(light.sun_dir[0]), F32(light.sun_dir[1])
+        ndl.ravel()[ti] = np.maximum(nx * ldx + ny * ldy, 0) / F32(light.sun_dir[2])
+
+    def _direct_light(self, kind: np.ndarray, P: HitPoints, albedo: np.ndarray, ndl: np.ndarray,
+                      t: float) -> np.ndarray:
+        """Radiance of the lit surfaces (floor, trunks, foliage): albedo times shadow fill plus the visible sun."""
+        light = self.world.light
+        amb = F32(light.ambient_fill)
+        lit = (kind == GROUND) | (kind == TRUNK) | (kind == FOLIAGE)
+        li = np.flatnonzero(lit)
+        vis_sun = np.zeros(kind.shape, F32)
+        if len(li):
+            vis_sun.ravel()[li] = light.sun_visibility(P[0].ravel()[li], P[1].ravel()[li], P[2].ravel()[li], t)
+        irr = amb + (F32(1) - amb) * F32(light.sun_strength(t)) * vis_sun * ndl
+        return albedo * irr
+
+    def _shade_canopy(self, kind: np.ndarray, P: HitPoints, dist: np.ndarray, rad: np.ndarray, t: float) -> None:
+        """Radiance of the canopy pixels in place: sky (or closed canopy) through the gaps, lit leaves elsewhere."""
+        ci = np.flatnonzero(kind == CANOPY)
+        if not len(ci):
+            return
+        w = self.world
         light = w.light
         sun = light.sun_strength(t)
         amb = F32(light.ambient_fill)
-        ndl = np.zeros(depth.shape, F32)
-        lz = F32(light.sun_dir[2])
+        cx, cy = P[0].ravel()[ci], P[1].ravel()[ci]
+        gap = light.gap(cx, cy, t)
+        k = F32(GROUND_PX / GROUND_TILE_M * 2.0)
+        fp = dist.ravel()[ci] / F32(self.cam.fx) * k
+        leaf = _sample(w.ground, cx * k, cy * k, _levels(fp, len(w.ground)), wrap=True)
+        leaf_rad = leaf * F32(0.45) * (amb + (F32(1) - amb) * F32(0.5 * sun))
+        if w.params.scene.sky:
+            sky_rad: np.ndarray | np.floating = F32(1.25 * (0.7 + 0.3 * sun))
+        else:
+            sky_rad = F32(0.4) * leaf_rad / F32(0.45) + F32(0.1)
+        rad.ravel()[ci] = gap * sky_rad + (F32(1) - gap) * leaf_rad
 
-        gi = np.flatnonzero(kind == GROUND)
-        if len(gi):
-            gx, gy = Px.ravel()[gi], Py.ravel()[gi]
-            k = F32(GROUND_PX / w.ground_tile_m)
-            cos_i = np.maximum(-Dz.ravel()[gi] / self.ray_len.ravel()[gi], 0.03)
-            fp = dist.ravel()[gi] / F32(fx) / cos_i ** F32(0.3) * k
-            tex = _sample_trilinear(w.ground, gx * k, gy * k, fp)
-            km = F32(w.macro.shape[0] / MACRO_TILE_M)
-            mac = remap_points(w.macro, gx * km, gy * km, cv2.BORDER_WRAP)
-            albedo.ravel()[gi] = tex * mac
-            ndl.ravel()[gi] = 1.0
-
-        ti = np.flatnonzero(kind == TRUNK)
-        if len(ti):
-            j = tid.ravel()[ti]
-            r = w.tree_r[j].astype(F32)
-            nx = (Px.ravel()[ti] - w.tree_xy[j, 0].astype(F32)) / r
-            ny = (Py.ravel()[ti] - w.tree_xy[j, 1].astype(F32)) / r
-            ang = np.arctan2(ny, nx)
-            k_u = F32(BARK_PX[0] / BARK_W_M)
-            k_v = F32(BARK_PX[1] / BARK_H_M)
-            u_m = (ang * F32(1 / (2 * np.pi)) + F32(0.5)) * w.tree_wraps[j].astype(F32) * F32(BARK_W_M) + \
-                w.tree_u0[j].astype(F32)
-            v_m = -(Pz.ravel()[ti] + w.tree_v0[j].astype(F32))
-            cos_i = np.maximum(-(nx * Dx.ravel()[ti] + ny * Dy.ravel()[ti]) / self.ray_len.ravel()[ti], 0.15)
-            stretch = (2 * np.pi * r) / (w.tree_wraps[j] * BARK_W_M)
-            fp = dist.ravel()[ti] / F32(fx) / np.sqrt(cos_i) * k_v / np.minimum(stretch, 1).astype(F32)
-            tex = _sample_trilinear(w.bark, u_m * k_u, v_m * k_v, fp)
-            albedo.ravel()[ti] = tex * w.tree_tone[j].astype(F32)
-            ldx, ldy = F32(light.sun_dir[0]), F32(light.sun_dir[1])
-            ndl.ravel()[ti] = np.maximum(nx * ldx + ny * ldy, 0) / lz
-        ndl[kind == FOLIAGE] = 0.8
-
-        lit = (kind == GROUND) | (kind == TRUNK) | (kind == FOLIAGE)
-        li = np.flatnonzero(lit)
-        vis_sun = np.zeros(depth.shape, F32)
-        if len(li):
-            vis_sun.ravel()[li] = light.sun_visibility(Px.ravel()[li], Py.ravel()[li], Pz.ravel()[li], t)
-        irr = amb + (F32(1) - amb) * F32(sun) * vis_sun * ndl
-        rad = albedo * irr
-
-        ci = np.flatnonzero(kind == CANOPY)
-        if len(ci):
-            cx, cy = Px.ravel()[ci], Py.ravel()[ci]
-            gap = light.gap(cx, cy, t)
-            k = F32(GROUND_PX / GROUND_TILE_M * 2.0)
-            fp = dist.ravel()[ci] / F32(fx) * k
-            leaf = _sample(w.ground, cx * k, cy * k, _levels(fp, len(w.ground)), wrap=True)
-            leaf_rad = leaf * F32(0.45) * (amb + (F32(1) - amb) * F32(0.5 * sun))
-            sky_rad = F32(1.25 * (0.7 + 0.3 * sun)) if p.scene.sky else F32(0.4) * leaf_rad / F32(0.45) + F32(0.1)
-            rad.ravel()[ci] = gap * sky_rad + (F32(1) - gap) * leaf_rad
-
-        fog_rad = F32(0.28) * (amb + (F32(1) - amb) * F32(0.6 * sun))
+    def _haze(self, kind: np.ndarray, dist: np.ndarray, rad: np.ndarray, t: float) -> np.ndarray:
+        """Blend towards the haze radiance with distance (full at the visibility); the background is all haze."""
+        light = self.world.light
+        amb = F32(light.ambient_fill)
+        fog_rad = F32(0.28) * (amb + (F32(1) - amb) * F32(0.6 * light.sun_strength(t)))
         fd = np.where(kind == CANOPY, dist * F32(0.9), dist)
         fog = np.clip((fd - F32(0.3) * self.vis) / (F32(0.7) * self.vis), 0, 1)
         rad = rad + fog * (fog_rad - rad)
         rad[kind == FAR] = fog_rad
-        return rad, depth, kind, (Px, Py, Pz)
+        return rad
 
     # -- camera effects ----------------------------------------------------------------------------------------
 
-    def _project(self, pose: np.ndarray, P: tuple) -> tuple[np.ndarray, np.ndarray]:
+    def _project(self, pose: np.ndarray, P: HitPoints) -> tuple[np.ndarray, np.ndarray]:
         R, o = pose[:3, :3].astype(F32), pose[:3, 3].astype(F32)
         X, Y, Z = P[0] - o[0], P[1] - o[1], P[2] - o[2]
         xc = R[0, 0] * X + R[1, 0] * Y + R[2, 0] * Z
         yc = R[0, 1] * X + R[1, 1] * Y + R[2, 1] * Z
         zc = np.maximum(R[0, 2] * X + R[1, 2] * Y + R[2, 2] * Z, F32(NEAR_M))
-        return F32(self.cam.fx) * xc / zc + F32(self.cam.render_cx), F32(self.cam.fy) * yc / zc + F32(self.cam.render_cy)
+        u = F32(self.cam.fx) * xc / zc + F32(self.cam.render_cx)
+        return u, F32(self.cam.fy) * yc / zc + F32(self.cam.render_cy)
 
-    def _motion_blur(self, rad: np.ndarray, P: tuple, t: float) -> np.ndarray:
+    def _motion_blur(self, rad: np.ndarray, P: HitPoints, t: float) -> np.ndarray:
         p = self.world.params
         expo = 0.5 * p.blur / p.fps  # shutter open for half the frame interval at blur = 1
         if expo <= 0:
@@ -392,7 +469,8 @@ class Renderer:
             sigma = 1.5 * p.blur  # lens / anti-aliasing softness, pixels
             rad = cv2.GaussianBlur(rad, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
         if self.dist_maps is not None:
-            rad = cv2.remap(rad, self.dist_maps[0], self.dist_maps[1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+            rad = cv2.remap(rad, self.dist_maps[0], self.dist_maps[1], cv2.INTER_LINEAR,
+                            borderMode=cv2.BORDER_REPLICATE)
         dn = rad * F32(self.gain * w.light.exposure(t))
         if p.noise > 0:
             rng = np.random.default_rng([p.seed, 0xF4A3E, index])

@@ -16,7 +16,7 @@ from scipy.spatial import cKDTree
 from harness.synth import textures
 from harness.synth.light import LightField, build_light
 from harness.synth.motion import CameraMotion, build_motion
-from harness.synth.presets import SynthParams
+from harness.synth.presets import SceneParams, SynthParams
 
 GROUND_TILE_M = 8.0
 GROUND_PX = 2048
@@ -110,9 +110,43 @@ def build_world(params: SynthParams) -> World:
     path_tree = cKDTree(path)
     margin = sc.visibility_m + 5.0
     lo, hi = path.min(axis=0) - margin, path.max(axis=0) + margin
-    area = float(np.prod(hi - lo))
+    tree_xy, tree_r = _place_trunks(rng, sc, path_tree, lo, hi)
+    n = len(tree_r)
+    circumference = 2 * np.pi * tree_r
+    wraps = np.maximum(1, np.round(circumference / BARK_W_M)).astype(np.int64)
+    bill, n_shrubs = _place_billboards(rng, sc, path_tree, lo, hi, tree_xy, tree_r)
+    ground, macro, bark, fol = _textures(params.seed, sc.texture_contrast, sc.ground_tile_m, sc.floor_detail)
+    relief = _relief(params.seed, sc.ground_relief_m)
+    if relief is not None and n_shrubs:  # shrubs stand on the floor
+        k = np.float32(RELIEF_PX / RELIEF_TILE_M)
+        s_x, s_y = bill.x[:n_shrubs], bill.y[:n_shrubs]
+        hs = textures.remap_points(relief, (s_x * k).astype(np.float32), (s_y * k).astype(np.float32),
+                                   cv2.BORDER_WRAP)
+        bill.z0[:n_shrubs] = hs - 0.05
+    return World(
+        params=params,
+        motion=motion,
+        light=light,
+        tree_xy=tree_xy,
+        tree_r=tree_r,
+        tree_u0=rng.uniform(0, BARK_W_M, n),
+        tree_v0=rng.uniform(0, BARK_H_M, n),
+        tree_wraps=wraps,
+        tree_tone=rng.uniform(0.75, 1.2, n),
+        billboards=bill,
+        ground=ground,
+        macro=macro,
+        bark=bark,
+        foliage=fol,
+        ground_tile_m=sc.ground_tile_m,
+        relief=relief,
+    )
 
-    # trunks: log-uniform radii, no overlap, clear of the path
+
+def _place_trunks(rng: np.random.Generator, sc: SceneParams, path_tree: cKDTree, lo: np.ndarray,
+                  hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Trunk centres (N, 2) and radii (N,), m: log-uniform radii, 0.4 m apart at least, clear of the path."""
+    area = float(np.prod(hi - lo))
     n_cand = int(area * sc.trees_per_100m2 / 100.0 * 1.6)
     xy = _scatter(rng, n_cand, lo, hi)
     r_lo, r_hi = sc.trunk_radius_m
@@ -132,12 +166,14 @@ def build_world(params: SynthParams) -> World:
             continue
         kept[k], kept_r[k] = xy[i], radius[i]
         keep.append(i)
-    tree_xy, tree_r = xy[keep], radius[keep]
-    n = len(tree_r)
-    circumference = 2 * np.pi * tree_r
-    wraps = np.maximum(1, np.round(circumference / BARK_W_M)).astype(np.int64)
+    return xy[keep], radius[keep]
 
-    # billboards: ground shrubs/ferns and low branch sprays on trunks
+
+def _place_billboards(rng: np.random.Generator, sc: SceneParams, path_tree: cKDTree, lo: np.ndarray,
+                      hi: np.ndarray, tree_xy: np.ndarray, tree_r: np.ndarray) -> tuple[Billboards, int]:
+    """Ground shrubs/ferns (first, with z0 = 0) then low branch sprays on the trunks; and the number of shrubs."""
+    area = float(np.prod(hi - lo))
+    n = len(tree_r)
     n_shrub = int(area * sc.undergrowth_per_100m2 / 100.0)
     s_xy = _scatter(rng, n_shrub, lo, hi)
     s_d, _ = path_tree.query(s_xy)
@@ -172,30 +208,13 @@ def build_world(params: SynthParams) -> World:
         sway_phase=rng.uniform(0, 2 * np.pi, nt),
         stiffness=np.concatenate([rng.uniform(0.6, 1.0, ns), rng.uniform(0.8, 1.3, nb)]),
     )
-    ground, macro, bark, fol = _textures(params.seed, sc.texture_contrast, sc.ground_tile_m, sc.floor_detail)
-    relief = None
-    if sc.ground_relief_m > 0:  # its own random stream: a flat world draws nothing more
-        noise = textures.fractal_noise(np.random.default_rng([params.seed, 0x4E11EF]), (RELIEF_PX, RELIEF_PX), 6, 3)
-        relief = (noise * np.float32(sc.ground_relief_m)).astype(np.float32)
-        k = np.float32(RELIEF_PX / RELIEF_TILE_M)
-        hs = textures.remap_points(relief, (s_xy[:, 0] * k).astype(np.float32), (s_xy[:, 1] * k).astype(np.float32),
-                                   cv2.BORDER_WRAP) if ns else np.zeros(0)
-        bill.z0[:ns] = hs - 0.05  # shrubs stand on the floor
-    return World(
-        params=params,
-        motion=motion,
-        light=light,
-        tree_xy=tree_xy,
-        tree_r=tree_r,
-        tree_u0=rng.uniform(0, BARK_W_M, n),
-        tree_v0=rng.uniform(0, BARK_H_M, n),
-        tree_wraps=wraps,
-        tree_tone=rng.uniform(0.75, 1.2, n),
-        billboards=bill,
-        ground=ground,
-        macro=macro,
-        bark=bark,
-        foliage=fol,
-        ground_tile_m=sc.ground_tile_m,
-        relief=relief,
-    )
+    return bill, ns
+
+
+def _relief(seed: int, relief_m: float) -> np.ndarray | None:
+    """Floor height over one RELIEF_TILE_M tile, m (RELIEF_PX square); None for a flat floor. Its own random
+    stream: a flat world draws nothing more."""
+    if relief_m <= 0:
+        return None
+    noise = textures.fractal_noise(np.random.default_rng([seed, 0x4E11EF]), (RELIEF_PX, RELIEF_PX), 6, 3)
+    return (noise * np.float32(relief_m)).astype(np.float32)

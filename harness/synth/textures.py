@@ -55,7 +55,19 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
     px_per_m = size / metres
     soil = 0.30 + 0.06 * fractal_noise(rng, (size, size), 8, 5)
     img = soil.astype(np.float32)
-    n_leaves = int(metres * metres * 340)
+    _draw_leaves(rng, img, px_per_m, int(metres * metres * 340))
+    _draw_twigs(rng, img, px_per_m, int(metres * metres * 6))
+    _draw_blobs(rng, img, px_per_m, int(metres * metres * 5))
+    if detail > 0:
+        floor_structure(rng, img, px_per_m, detail)
+    img *= 1.0 + 0.3 * np.clip(fractal_noise(rng, (size, size), 12, 3), -2.5, 2.5)
+    img += 0.04 * fractal_noise(rng, (size, size), 64, 2)
+    return _finish(img, contrast, 0.35)
+
+
+def _draw_leaves(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_leaves: int) -> None:
+    """Fallen leaves (3-9 cm ellipses, half with a dark rim) into the square tile ``img``, in place."""
+    size = img.shape[0]
     margin = int(0.12 * px_per_m)
     xs = rng.random(n_leaves) * size
     ys = rng.random(n_leaves) * size
@@ -76,7 +88,11 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
                             cv2.LINE_AA, 2)
 
         _draw_wrapped(img, draw, xs[i], ys[i], margin)
-    n_twigs = int(metres * metres * 6)
+
+
+def _draw_twigs(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_twigs: int) -> None:
+    """Straight dark twigs (8-40 cm) into the square tile ``img``, in place."""
+    size = img.shape[0]
     for _ in range(n_twigs):
         x, y = rng.random(2) * size
         length = rng.uniform(0.08, 0.4) * px_per_m
@@ -90,7 +106,11 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
             cv2.line(im, (int(x0), int(y0)), (int(x0 + dx), int(y0 + dy)), tone, thick, cv2.LINE_AA)
 
         _draw_wrapped(img, draw_twig, x, y, int(length) + 2)
-    n_blobs = int(metres * metres * 5)  # moss cushions, stones, bare soil: distinctive mid-scale landmarks
+
+
+def _draw_blobs(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_blobs: int) -> None:
+    """Moss cushions, stones, bare soil (dark or bright ellipses, 3-14 cm): distinctive mid-scale landmarks."""
+    size = img.shape[0]
     for _ in range(n_blobs):
         x, y = rng.random(2) * size
         ax = int(rng.uniform(0.03, 0.14) * px_per_m)
@@ -103,18 +123,23 @@ def leaf_litter(rng: np.random.Generator, size: int, metres: float, contrast: fl
             cv2.ellipse(im, (int(x0), int(y0)), (ax, ay), ang, 0, 360, tone, -1, cv2.LINE_AA)
 
         _draw_wrapped(img, draw_blob, x, y, ax + 2)
-    if detail > 0:
-        floor_structure(rng, img, px_per_m, detail)
-    img *= 1.0 + 0.3 * np.clip(fractal_noise(rng, (size, size), 12, 3), -2.5, 2.5)
-    img += 0.04 * fractal_noise(rng, (size, size), 64, 2)
-    return _finish(img, contrast, 0.35)
 
 
-def _polyline(rng: np.random.Generator, x: float, y: float, length_px: float, n_seg: int, wiggle: float) -> np.ndarray:
+def _polyline(rng: np.random.Generator, x: float, y: float, length_px: float, n_seg: int,
+              wiggle: float) -> np.ndarray:
     """(n_seg + 1, 2) points of a meandering line from (x, y), ``length_px`` long, heading wandering by ``wiggle``."""
     a = rng.uniform(0, 2 * np.pi) + np.cumsum(rng.normal(0, wiggle, n_seg))
     steps = np.stack([np.cos(a), np.sin(a)], 1) * (length_px / n_seg)
     return np.concatenate([[[x, y]], [x, y] + np.cumsum(steps, axis=0)])
+
+
+_SHIFT = 4  # sub-pixel precision of the floor-structure drawing, bits
+_SCALE = float(1 << _SHIFT)
+
+
+def _poly(im: np.ndarray, pts: np.ndarray, tone: float, thick: int) -> None:
+    """Anti-aliased open polyline through ``pts`` (pixels, sub-pixel precise)."""
+    cv2.polylines(im, [np.round(pts * _SCALE).astype(np.int32)], False, tone, max(1, thick), cv2.LINE_AA, _SHIFT)
 
 
 def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, amount: float) -> None:
@@ -124,15 +149,16 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
     and side twigs), 8 root systems (3-6 meandering roots, 0.5-2 m, tapering), 25 moss carpets (clusters of
     cushions, 0.2-0.7 m across) and 100 low plants (rosettes of 5-9 leaves, 8-25 cm across).
     """
-    h = img.shape[0]
-    area = (h / px_per_m) ** 2
-    s = 4  # drawing shift (sub-pixel precision)
-    S = float(1 << s)
+    area = (img.shape[0] / px_per_m) ** 2
+    _draw_moss(rng, img, px_per_m, int(area * 0.25 * amount))
+    _draw_roots(rng, img, px_per_m, int(area * 0.08 * amount))
+    _draw_branches(rng, img, px_per_m, int(area * 0.15 * amount))
+    _draw_plants(rng, img, px_per_m, int(area * 1.0 * amount))
 
-    def poly(im: np.ndarray, pts: np.ndarray, tone: float, thick: int) -> None:
-        cv2.polylines(im, [np.round(pts * S).astype(np.int32)], False, tone, max(1, thick), cv2.LINE_AA, s)
 
-    n_moss = int(area * 0.25 * amount)
+def _draw_moss(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_moss: int) -> None:
+    """Moss carpets: clusters of 8-19 pale cushions, 0.2-0.7 m across, into ``img`` in place."""
+    h, s, S = img.shape[0], _SHIFT, _SCALE
     for _ in range(n_moss):
         x, y = rng.random(2) * h
         r = rng.uniform(0.1, 0.35) * px_per_m
@@ -150,7 +176,11 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
                 cv2.circle(im, c, int(rr[i] * S), float(tones[i] * 0.7), 1, cv2.LINE_AA, s)
 
         _draw_wrapped(img, draw_moss, x, y, int(2 * r) + 4)
-    n_roots = int(area * 0.08 * amount)
+
+
+def _draw_roots(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_roots: int) -> None:
+    """Root systems: 3-6 meandering, tapering roots (0.5-2 m) from one collar, into ``img`` in place."""
+    h = img.shape[0]
     for _ in range(n_roots):
         x, y = rng.random(2) * h
         roots = [(_polyline(rng, 0.0, 0.0, rng.uniform(0.5, 2.0) * px_per_m, 12, 0.25),
@@ -163,12 +193,16 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
                 for i in range(n):  # tapering: thick at the root collar, thin at the tip
                     w = w0 * (1 - 0.8 * i / n)
                     seg = pts[i : i + 2] + [x0, y0]
-                    poly(im, seg + [0.3 * w, 0.3 * w], tone * 0.45, int(w) + 1)
-                    poly(im, seg, tone, int(w))
-                    poly(im, seg - [0.15 * w, 0.15 * w], min(tone * 1.6, 0.9), max(1, int(w * 0.25)))
+                    _poly(im, seg + [0.3 * w, 0.3 * w], tone * 0.45, int(w) + 1)
+                    _poly(im, seg, tone, int(w))
+                    _poly(im, seg - [0.15 * w, 0.15 * w], min(tone * 1.6, 0.9), max(1, int(w * 0.25)))
 
         _draw_wrapped(img, draw_roots, x, y, int(2.1 * px_per_m))
-    n_branches = int(area * 0.15 * amount)
+
+
+def _draw_branches(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_branches: int) -> None:
+    """Fallen branches (0.6-2.5 m, with side twigs, a shadow edge and a lit top), into ``img`` in place."""
+    h = img.shape[0]
     for _ in range(n_branches):
         x, y = rng.random(2) * h
         length = rng.uniform(0.6, 2.5) * px_per_m
@@ -178,19 +212,23 @@ def floor_structure(rng: np.random.Generator, img: np.ndarray, px_per_m: float, 
         twigs = []
         for _ in range(int(rng.integers(2, 6))):
             i = int(rng.integers(1, len(pts) - 1))
-            twigs.append(_polyline(rng, *pts[i], rng.uniform(0.15, 0.5) * px_per_m, 4, 0.3))
+            twigs.append(_polyline(rng, pts[i, 0], pts[i, 1], rng.uniform(0.15, 0.5) * px_per_m, 4, 0.3))
 
         def draw_branch(im: np.ndarray, x0: float, y0: float, pts: np.ndarray = pts, w: float = w, tone: float = tone,
                         twigs: list = twigs) -> None:
             off = np.array([x0, y0])
             for tw in twigs:
-                poly(im, tw + off, tone * 0.8, max(1, int(w * 0.3)))
-            poly(im, pts + off + [0.35 * w, 0.35 * w], 0.06, int(w * 1.3) + 1)  # shadow edge
-            poly(im, pts + off, tone, int(w))
-            poly(im, pts + off - [0.2 * w, 0.2 * w], min(tone * 1.5, 0.9), max(1, int(w * 0.3)))  # lit top
+                _poly(im, tw + off, tone * 0.8, max(1, int(w * 0.3)))
+            _poly(im, pts + off + [0.35 * w, 0.35 * w], 0.06, int(w * 1.3) + 1)  # shadow edge
+            _poly(im, pts + off, tone, int(w))
+            _poly(im, pts + off - [0.2 * w, 0.2 * w], min(tone * 1.5, 0.9), max(1, int(w * 0.3)))  # lit top
 
         _draw_wrapped(img, draw_branch, x, y, int(length + 0.5 * px_per_m) + 4)
-    n_plants = int(area * 1.0 * amount)
+
+
+def _draw_plants(rng: np.random.Generator, img: np.ndarray, px_per_m: float, n_plants: int) -> None:
+    """Low plants: rosettes of 5-9 leaves, 8-25 cm across, into ``img`` in place."""
+    h, s, S = img.shape[0], _SHIFT, _SCALE
     for _ in range(n_plants):
         x, y = rng.random(2) * h
         k = int(rng.integers(5, 10))

@@ -360,8 +360,8 @@ def evaluate_gps(
         )
     ref_xyz = sampled.positions
     est_xyz = est.positions[ok]
-    acc_i = np.interp(sampled.timestamps_s, ref_traj.timestamps_s,
-                      np.where(np.isfinite(acc), acc, np.nan)) if np.isfinite(acc).any() else np.full(len(ref_xyz), np.nan)
+    acc_i = (np.interp(sampled.timestamps_s, ref_traj.timestamps_s, np.where(np.isfinite(acc), acc, np.nan))
+             if np.isfinite(acc).any() else np.full(len(ref_xyz), np.nan))
     w = accuracy_weights(acc_i) if weighted else None
     r, t, s = umeyama(est_xyz, ref_xyz, True, w)
     tf = Sim3(r, t, s)
@@ -411,7 +411,8 @@ def score_frames(
     gps: GpsFixes | None = None,
     **kwargs: Any,
 ) -> RunScore:
-    """:func:`score_run` on a :class:`~harness.traj.tracking.FrameTable` (e.g. from ``read_frames_csv``)."""
+    """:func:`score_run` on a :class:`~harness.traj.tracking.FrameTable` (e.g. from
+    :func:`harness.formats.run_frames.read_run_frames` or :func:`harness.formats.driver_frames.read_frames_table`)."""
     return score_run(table.timestamps_s, None, table.state, table.segment, table.positions, table.quat_xyzw,
                      ground_truth, gps, **kwargs)
 

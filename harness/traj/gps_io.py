@@ -12,6 +12,7 @@ import datetime as dt
 import logging
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,8 @@ def _nmea_checksum_ok(sentence: str) -> bool:
 
 
 def _nmea_angle(value: str, hemi: str) -> float:
-    if not value:
+    """Degrees from NMEA ``(d)ddmm.mmmm`` and its hemisphere letter; NaN when either is empty or not N/S/E/W."""
+    if not value or hemi not in ("N", "S", "E", "W"):
         return math.nan
     v = float(value)
     deg = math.floor(v / 100.0)
@@ -121,9 +123,10 @@ def _nmea_tod(value: str) -> float:
 def read_nmea(path: str | Path, date: dt.date | None = None) -> GpsFixes:
     """Read NMEA 0183 text: GGA (position, ellipsoidal altitude = MSL + geoid separation, fix quality), RMC (date,
     position when there is no GGA for that epoch), GST (lat/lon sigma -> horizontal accuracy). Any talker (GP, GN,
-    GL, ...). Sentences with a bad checksum or no fix are skipped. Timestamps are UTC seconds since the epoch,
-    using the first RMC date (or ``date``), with midnight rollovers counted; without a date they are seconds of the
-    day (a warning is logged)."""
+    GL, ...); text before the ``$`` (a logger's timestamp) is ignored. Sentences with a bad checksum, no fix or a
+    position without its hemisphere letter are skipped. Timestamps are UTC seconds since the epoch, using the
+    first RMC date (or ``date``), with midnight rollovers counted; without a date they are seconds of the day (a
+    warning is logged)."""
     path = Path(path)
     if not path.is_file():
         raise TrajectoryError("NMEA file does not exist", file=path, hint="check the path")
@@ -181,7 +184,8 @@ def read_nmea(path: str | Path, date: dt.date | None = None) -> GpsFixes:
         log.warning("%s: skipped %d malformed or bad-checksum NMEA sentences", path, bad)
     if date is None:
         log.warning("%s: no RMC date in the file; timestamps are UTC seconds of the day", path)
-    rows = [r for r in epochs.values() if "lat" in r and "nofix" not in r and not math.isnan(r["lat"])]
+    rows = [r for r in epochs.values()
+            if "lat" in r and "nofix" not in r and math.isfinite(r["lat"]) and math.isfinite(r["lon"])]
     if not rows:
         raise TrajectoryError("no GGA/RMC sentence with a valid fix", file=path, expected="NMEA 0183 text")
     rows.sort(key=lambda r: r["t"])
@@ -293,7 +297,7 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
                 raise TrajectoryError("no sensor_msgs/NavSatFix messages" + (f" on {topic}" if topic else ""),
                                       file=path, field="topic", expected=", ".join(topics) or "a NavSatFix topic")
             for conn, _t, raw in reader.messages(connections=conns):
-                msg = reader.deserialize(raw, conn.msgtype)
+                msg: Any = reader.deserialize(raw, conn.msgtype)  # a sensor_msgs/NavSatFix dataclass
                 if msg.status.status < 0:
                     n_no_fix += 1
                     continue

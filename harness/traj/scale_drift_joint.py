@@ -328,8 +328,8 @@ def fit_joint(
     x = first.x
     for _ in range(MAX_IRLS):  # Huber by iteratively reweighted least squares (MINPACK's LM: no LAPACK SVD)
         sw = np.sqrt(np.minimum(1.0, c / np.maximum(np.abs(fun(x)), 1e-300)))
-        nxt = least_squares(lambda z: sw * fun(z), x, jac=lambda z: sw[:, None] * jac(z), method="lm",
-                            x_scale="jac").x
+        nxt = least_squares(lambda z, sw=sw: sw * fun(z), x, jac=lambda z, sw=sw: sw[:, None] * jac(z),
+                            method="lm", x_scale="jac").x
         done = np.allclose(nxt, x, rtol=1e-6, atol=1e-7)
         x = nxt
         if done:

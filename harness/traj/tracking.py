@@ -36,7 +36,9 @@ class FrameTable:
     """Per-frame records of a run (N frames fed): ``index`` (N,) int, ``timestamps_s`` (N,), ``state`` (N,) str,
     ``segment`` (N,) int (increments at every reset / new map; -1 unknown), ``positions`` (N,3) and ``quat_xyzw``
     (N,4) world-from-camera with NaN where there is no valid pose, ``n_tracked_points`` and ``process_ms`` (N,)
-    float (NaN unknown)."""
+    float (NaN unknown); ``reported_valid`` (N,) bool, the file's own pose-valid flag where it has one (a run
+    directory's frames.csv), else None; ``extra`` every other numeric per-frame column by name, in file order (the
+    appearance statistics), NaN where empty."""
 
     index: np.ndarray
     timestamps_s: np.ndarray
@@ -46,6 +48,8 @@ class FrameTable:
     quat_xyzw: np.ndarray
     n_tracked_points: np.ndarray = field(default_factory=lambda: np.zeros(0))
     process_ms: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reported_valid: np.ndarray | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         n = len(self.timestamps_s)

@@ -110,7 +110,8 @@ class Trajectory:
         timestamps; return self for chaining."""
         if not len(self):
             raise TrajectoryError("contains no poses", file=source, hint="check the file is not empty")
-        for name, arr in (("timestamp", self.timestamps_s), ("position", self.positions), ("quaternion", self.quat_xyzw)):
+        columns = (("timestamp", self.timestamps_s), ("position", self.positions), ("quaternion", self.quat_xyzw))
+        for name, arr in columns:
             finite = np.isfinite(arr) if arr.ndim == 1 else np.isfinite(arr).all(axis=1)
             if not finite.all():
                 i = int(np.flatnonzero(~finite)[0])
@@ -141,7 +142,7 @@ class Trajectory:
                     file=source,
                     field="timestamp",
                     expected="strictly increasing timestamps",
-                    hint=("sort the file by time and remove repeated poses, or pass --allow-duplicate-timestamps to keep "
-                          "them as evo does (matching then picks one pose per time)"),
+                    hint=("sort the file by time and remove repeated poses, or pass --allow-duplicate-timestamps to "
+                          "keep them as evo does (matching then picks one pose per time)"),
                 )
         return self

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import logging
 import os
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from harness.errors import ConfigError, RunnerError
+from harness.progress import ProgressFn, report
 from harness.vocab.kmeans import VocabTree, build_tree
 
 log = logging.getLogger(__name__)
@@ -65,7 +66,7 @@ def _source_images(sources: Iterable[str | Path], max_images: int) -> Iterator[n
         else:
             names.append(str(src))
     for name in names:  # a catalog name or a dataset layout the readers recognise
-        from harness.datasets import open_sequence  # type: ignore[attr-defined]
+        from harness.datasets import open_sequence
 
         seq = open_sequence(name)
         n = len(seq)
@@ -85,7 +86,7 @@ def orb_descriptors(
     images: Iterable[np.ndarray], n_features: int = 1000, scale_factor: float = 1.2, n_levels: int = 8
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """ORB descriptors of every image: ((N,32) uint8, (N,) image id, number of images)."""
-    orb = cv2.ORB_create(nfeatures=n_features, scaleFactor=scale_factor, nlevels=n_levels)
+    orb = cv2.ORB.create(nfeatures=n_features, scaleFactor=scale_factor, nlevels=n_levels)
     chunks, ids = [], []
     n_images = 0
     for img in images:
@@ -125,7 +126,8 @@ def read_vocabulary(path: Path) -> VocabTree:
         for lineno, line in enumerate(fh, 2):
             parts = line.split()
             if len(parts) != 35:
-                raise RunnerError(f"line {lineno}: {len(parts)} fields", file=path, expected="35: parent leaf d0..d31 w")
+                raise RunnerError(f"line {lineno}: {len(parts)} fields", file=path,
+                                  expected="35: parent leaf d0..d31 w")
             parents.append(int(parts[0]))
             leaf.append(parts[1] != "0")
             desc.append([int(v) for v in parts[2:34]])
@@ -196,12 +198,13 @@ def build_vocabulary(
     max_images: int = 300,
     n_features: int = 1000,
     seed: int = 0,
-    progress: Callable[[str, int, int], None] | None = None,
+    progress: ProgressFn | None = None,
 ) -> VocabularyBuild:
     """Train a k-ary, L-level vocabulary on ORB descriptors of the images in ``image_sources`` (image files,
     directories, canonical dataset dirs, or catalog names) and write it in DBoW2 text format to ``out``.
 
-    ``progress(stage, done, total)`` reports 'images' and 'clustering'."""
+    ``progress`` receives the tasks 'vocabulary: images' (training images read) and 'vocabulary:
+    clustering' (descriptors placed)."""
     if levels < MIN_LEVELS:
         raise ConfigError(
             f"levels={levels}: ORB-SLAM needs a vocabulary at least {MIN_LEVELS} levels deep",
@@ -213,13 +216,11 @@ def build_vocabulary(
 
     def images() -> Iterator[np.ndarray]:
         for i, img in enumerate(_source_images(image_sources, max_images)):
-            if progress is not None:
-                progress("images", i + 1, max_images)
+            report(progress, "vocabulary: images", i + 1, max_images)
             yield img
 
     desc, ids, n_images = orb_descriptors(images(), n_features=n_features)
     log.info("clustering %d descriptors from %d images into k=%d L=%d", len(desc), n_images, k, levels)
-    cluster_progress = (lambda d, t: progress("clustering", d, t)) if progress is not None else None
-    tree = build_tree(desc, ids, k=k, levels=levels, seed=seed, progress=cluster_progress)
+    tree = build_tree(desc, ids, k=k, levels=levels, seed=seed, progress=progress)
     path = write_vocabulary(tree, Path(out))
     return VocabularyBuild(path, file_sha256(path), k, levels, tree.n_words, len(tree.parent) - 1, n_images, len(desc))

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import fcntl
 import logging
-from collections.abc import Callable
 from pathlib import Path
 
+from harness.progress import ProgressFn
 from harness.settings import cache_root, data_root
 from harness.vocab.build import build_vocabulary
 
@@ -27,9 +27,10 @@ def default_vocabulary_path() -> Path:
 
 
 def default_vocabulary(
-    progress: Callable[[str, int, int], None] | None = None, images: list[str | Path] | None = None
+    progress: ProgressFn | None = None, images: list[str | Path] | None = None
 ) -> Path:
-    """The default vocabulary, building it on first use (``progress(stage, done, total)`` while building).
+    """The default vocabulary, building it on first use (``progress`` receives the generation of
+    its training frames, then the build's events, see :func:`build_vocabulary`).
 
     ``images`` replaces the training frames of a first build (default: the ``synthetic_forest`` dataset)."""
     path = default_vocabulary_path()
@@ -44,7 +45,7 @@ def default_vocabulary(
             from harness.synth import ensure_dataset
 
             # workers=1: render in this process (a forked pool can deadlock in a process that already runs threads)
-            images = [ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress is not None, workers=1)]
+            images = [ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress, workers=1)]
         log.info("building the default ORB vocabulary from %s into %s", images, path)
         build_vocabulary(images, k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
     return path

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness.progress import ProgressFn, report
+
 BITS = 256
 
 
@@ -114,11 +116,11 @@ def build_tree(
     k: int = 10,
     levels: int = 5,
     seed: int = 0,
-    progress: callable | None = None,
+    progress: ProgressFn | None = None,
 ) -> VocabTree:
     """Build the tree from (N, 32) uint8 descriptors; ``image_ids`` (N,) says which training image each came
-    from, for the idf weights ``log(n_images / n_images_containing_word)`` (DBoW2 TF-IDF). ``progress(done,
-    total)`` is called with the number of descriptors placed in leaves."""
+    from, for the idf weights ``log(n_images / n_images_containing_word)`` (DBoW2 TF-IDF). ``progress``
+    receives the descriptors placed in leaves (task 'vocabulary: clustering')."""
     rng = np.random.default_rng(seed)
     bits_all = unpack(descriptors)
     parents: list[int] = [-1]
@@ -140,8 +142,7 @@ def build_tree(
             if is_leaf:
                 word_of[child_members] = child
                 placed += len(child_members)
-                if progress is not None:
-                    progress(placed, len(bits_all))
+                report(progress, "vocabulary: clustering", placed, len(bits_all))
             else:
                 queue.append((child, child_members, depth + 1))
     parent = np.asarray(parents)

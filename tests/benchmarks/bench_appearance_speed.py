@@ -1,4 +1,4 @@
-"""Speed and memory of the appearance statistics (issue 5), measured against baselines in the same run.
+"""Speed and memory of the appearance statistics, measured against baselines in the same run.
 
     /opt/hv/bin/python tests/benchmarks/bench_appearance_speed.py [--speed-frames 100] [--rounds 3] [--memory-frames 5000]
 
@@ -11,7 +11,7 @@
    frames/s and as frames per CPU-second (robust to other load on a shared machine).
 2. peak RSS streaming a generated 5 000-frame 752x480 video with the paper's settings (10 fps, skip 30), in a
    fresh subprocess per worker count (the parent's and the largest worker's peak RSS are printed).
-Targets (issue 5): >= 1.8x the straightforward implementation on one worker, close to linear in workers, < 300 MB.
+Targets: >= 1.8x the straightforward implementation on one worker, close to linear in workers, < 300 MB.
 """
 
 from __future__ import annotations

@@ -35,7 +35,7 @@ def main() -> None:
     import runners.registry  # noqa: F401
 
     print(f"harness imports (paid once per process) {time.perf_counter() - t0:.2f} s")
-    seq = open_sequence(args.dataset, progress=True)
+    seq = open_sequence(args.dataset)
     vocab = args.vocab or default_vocabulary()
     t0 = time.perf_counter()
     cached_statistics(seq, AppearanceSettings(fps=None, skip=0))  # warm the appearance cache

@@ -18,8 +18,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/ (for _tra
 
 from _traj_fixtures import monocular_estimate, trail
 
+from harness.formats.tum import read_tum, write_tum
 from harness.traj.api import evaluate_trajectory
-from harness.traj.io import read_tum, write_tum
 
 
 def best_of(fn, repeat: int) -> tuple[float, object]:

@@ -1,0 +1,1 @@
+"""One module per file format: every reader and writer of the project's files lives here."""

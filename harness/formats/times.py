@@ -1,0 +1,71 @@
+"""Times files (``times.txt``): one line per image, timestamps in seconds; ``#`` comments and blank lines ignored.
+
+Accepted layouts: ``t`` (KITTI, the canonical layout), ``id t [exposure_ms]`` (TUM monoVO / DSO, ``id`` an integer
+counter) and ``t filename`` (TUM RGB-D lists); commas count as separators. Errors are
+:class:`~harness.errors.DatasetError` naming the file. Light to import (numpy only at import time): system child
+processes read their input's times with it.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+EXPECTED = "one timestamp in seconds per line"
+
+
+def _error(message: str, path: Path, **kw: str) -> Exception:
+    from harness.errors import DatasetError
+
+    return DatasetError(message, file=path, **kw)
+
+
+def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
+    """Timestamps (seconds, float64) of a times file in any accepted layout (module docstring); with
+    ``increasing`` (the default) NaN, duplicate or decreasing times are an error."""
+    path = Path(path)
+    if not path.is_file():
+        raise _error("times file not found", path, expected=EXPECTED)
+    rows: list[list[str]] = []
+    for line in path.read_text().splitlines():
+        line = line.strip()
+        if line and not line.startswith("#"):
+            rows.append(line.replace(",", " ").split())
+    if not rows:
+        raise _error("times file is empty", path, expected=EXPECTED)
+    col = 0
+    if len(rows[0]) >= 2:
+        try:
+            float(rows[0][1])
+            second_numeric = True
+        except ValueError:
+            second_numeric = False
+        first_is_counter = rows[0][0].isdigit() and all(r[0].isdigit() for r in rows[: min(len(rows), 5)])
+        if second_numeric and first_is_counter:
+            col = 1
+    values = []
+    for lineno, r in enumerate(rows, 1):
+        try:
+            values.append(float(r[col]))
+        except (ValueError, IndexError):
+            raise _error(f"entry {lineno} ('{' '.join(r)}') has no timestamp in column {col + 1}", path,
+                         field="timestamp", expected="seconds") from None
+    t = np.asarray(values, dtype=np.float64)
+    if not increasing:
+        return t
+    from harness.datasets.sequence import check_timestamps
+
+    return check_timestamps(t, path)
+
+
+def write_times(path: str | Path, timestamps_s: np.ndarray | list[float], fmt: str = "%.9f") -> Path:
+    """Write one timestamp a line (seconds, ``fmt``: nanoseconds by default, ``%.17g`` for every float64 bit)
+    atomically: a temporary file beside ``path``, then renamed, so a present times file is always complete."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
+    tmp.write_text("".join(fmt % t + "\n" for t in np.asarray(timestamps_s, dtype=np.float64).tolist()))
+    tmp.replace(path)
+    return path

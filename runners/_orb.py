@@ -1,0 +1,104 @@
+"""What ORB-SLAM2 and ORB-SLAM3 share: their ORB parameters, vocabulary handling and the ORB block of their
+settings files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from harness.errors import ConfigError, closest, validated
+from runners._settings import yaml_float
+
+
+class OrbParams(BaseModel):
+    """The ORB extractor parameters, vocabulary and playback of ORB-SLAM2 and ORB-SLAM3 (defaults: their monocular
+    examples)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    n_features: int = Field(1000, ge=100, le=20000, description="ORBextractor.nFeatures: ORB features per image.")
+    scale_factor: float = Field(1.2, gt=1.0, le=2.0, description="ORBextractor.scaleFactor between pyramid levels.")
+    n_levels: int = Field(8, ge=1, le=16, description="ORBextractor.nLevels: pyramid levels.")
+    ini_th_fast: int = Field(20, ge=1, le=255, description="ORBextractor.iniThFAST: initial FAST threshold.")
+    min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
+    vocab: Path | None = Field(
+        None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
+    )
+    playback_speed: float = Field(
+        1.0, ge=0, le=100,
+        description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
+        "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
+    )
+    idle_ratio: float = Field(
+        1.0, ge=0, le=20,
+        description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
+        "CPU even when tracking is slower than real time (measured on 2 cores: with 0, i.e. pure real-time "
+        "playback, ORB-SLAM3 lost synthetic_trail in 2 of 3 runs; with 1 it tracked 99.3 % in 3 of 3).",
+    )
+
+    def orb_settings(self) -> dict[str, float | int]:
+        """The ``ORBextractor.*`` keys of the systems' settings files."""
+        return {key: getattr(self, name) for key, name in SETTINGS_KEYS.items()}
+
+
+#: Settings-file key -> OrbParams field.
+SETTINGS_KEYS = {
+    "nFeatures": "n_features",
+    "scaleFactor": "scale_factor",
+    "nLevels": "n_levels",
+    "iniThFAST": "ini_th_fast",
+    "minThFAST": "min_th_fast",
+}
+
+
+def orb_from_settings_keys(orb: dict | OrbParams | None) -> tuple[OrbParams, bool]:
+    """``(params, rgb)`` from OrbParams or a dict in the settings file's own keys (``nFeatures`` ..., plus ``rgb``:
+    Camera.RGB); an unknown key raises ConfigError naming it."""
+    if isinstance(orb, OrbParams):
+        return orb, False
+    values = dict(orb or {})
+    rgb = bool(values.pop("rgb", False))
+    for key in values:
+        if key not in SETTINGS_KEYS:
+            valid = [*SETTINGS_KEYS, "rgb"]
+            raise ConfigError(f"ORB parameters: unknown key '{key}'", field=key, expected=", ".join(valid),
+                              hint=closest(key, valid) or None)  # fmt: skip
+    params = validated(OrbParams, {SETTINGS_KEYS[k]: v for k, v in values.items()}, prefix="ORB parameters: ")
+    return params, rgb
+
+
+class OrbVocabularyMixin:
+    """For runners whose parameters are :class:`OrbParams`: which DBoW2 vocabulary a run uses, recorded (path and
+    sha256) in its config.yaml."""
+
+    def vocabulary(self, params: OrbParams) -> Path:
+        """params.vocab (e.g. the official ORBvoc.txt), else the harness default (built once on first use)."""
+        from harness.vocab import resolve_vocabulary
+
+        return resolve_vocabulary(params.vocab)
+
+    def resolved_inputs(self, params: OrbParams) -> dict[str, object]:
+        from harness.vocab import vocabulary_info
+
+        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
+
+
+_VIEWER = (
+    ("KeyFrameSize", 0.05),
+    ("KeyFrameLineWidth", 1.0),
+    ("GraphLineWidth", 0.9),
+    ("PointSize", 2.0),
+    ("CameraSize", 0.08),
+    ("CameraLineWidth", 3.0),
+    ("ViewpointX", 0.0),
+    ("ViewpointY", -0.7),
+    ("ViewpointZ", -1.8),
+    ("ViewpointF", 500.0),
+)
+
+
+def orb_block(p: OrbParams) -> list[str]:
+    """The ``ORBextractor.*`` and ``Viewer.*`` lines of an ORB-SLAM settings file."""
+    orb = [f"ORBextractor.{k}: {yaml_float(v) if isinstance(v, float) else v}" for k, v in p.orb_settings().items()]
+    return [*orb, "", *(f"Viewer.{k}: {yaml_float(v)}" for k, v in _VIEWER)]

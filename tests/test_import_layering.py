@@ -1,0 +1,187 @@
+"""The ``harness`` and ``runners`` packages import each other without cycles (module-level imports only).
+
+The graph is built from the source with ``ast``: every import a module runs when it is imported (module body,
+class bodies, ``if``/``try``/``with`` blocks; not function bodies, not ``if TYPE_CHECKING:``). Importing
+``a.b.c`` also runs the ``__init__`` of ``a`` and ``a.b``, so those packages are edges too, except the packages
+the importing module itself lives in (a package's ``__init__`` importing its own submodules is not a cycle).
+"""
+
+from __future__ import annotations
+
+import ast
+from collections import deque
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("harness", "runners")
+
+
+def _modules() -> dict[str, Path]:
+    """Dotted module name -> source file, for every module of PACKAGES (a package is named by its __init__)."""
+    mods: dict[str, Path] = {}
+    for pkg in PACKAGES:
+        for path in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            mods[".".join(parts)] = path
+    return mods
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _import_time_nodes(body: list[ast.stmt]) -> list[ast.Import | ast.ImportFrom]:
+    """The import statements that run when a module with this body is imported."""
+    found: list[ast.Import | ast.ImportFrom] = []
+    stack = list(body)
+    while stack:
+        node = stack.pop()
+        if isinstance(node, ast.Import | ast.ImportFrom):
+            found.append(node)
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        elif isinstance(node, ast.If):
+            stack.extend(node.orelse)
+            if not _is_type_checking(node.test):
+                stack.extend(node.body)
+        elif isinstance(node, ast.ClassDef | ast.With | ast.For | ast.While):
+            stack.extend(node.body)
+        elif isinstance(node, ast.Try):
+            stack.extend(node.body + node.orelse + node.finalbody)
+            for handler in node.handlers:
+                stack.extend(handler.body)
+    return found
+
+
+def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom, mods: dict[str, Path]) -> set[str]:
+    """The project modules an import statement of ``module`` names (before adding their parent packages)."""
+
+    def known(name: str) -> str | None:
+        while name and name not in mods:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    names: list[str] = []
+    if isinstance(node, ast.Import):
+        names = [alias.name for alias in node.names]
+    else:
+        if node.level:
+            base = module.split(".") if is_package else module.split(".")[:-1]
+            base = base[: len(base) - (node.level - 1)]
+            source = ".".join(base + ([node.module] if node.module else []))
+        else:
+            source = node.module or ""
+        for alias in node.names:
+            sub = f"{source}.{alias.name}"
+            names.append(sub if sub in mods else source)
+    return {m for m in (known(n) for n in names) if m is not None}
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the project modules (and their parent packages) it imports at import time."""
+    mods = _modules()
+    graph: dict[str, set[str]] = {}
+    for module, path in mods.items():
+        is_package = path.name == "__init__.py"
+        own_packages = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)}
+        deps: set[str] = set()
+        for node in _import_time_nodes(ast.parse(path.read_text(), filename=str(path)).body):
+            for target in _targets(module, is_package, node, mods):
+                deps.add(target)
+                parts = target.split(".")
+                deps.update(p for p in (".".join(parts[:i]) for i in range(1, len(parts))) if p in mods)
+        graph[module] = deps - own_packages - {module}
+    return graph
+
+
+def strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan, iterative)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    on_stack: set[str] = set()
+    stack: list[str] = []
+    components: list[list[str]] = []
+    counter = 0
+    for root in sorted(graph):
+        if root in index:
+            continue
+        work = [(root, iter(sorted(graph[root])))]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            node, children = work[-1]
+            child = next(children, None)
+            if child is not None:
+                if child not in index:
+                    index[child] = low[child] = counter
+                    counter += 1
+                    stack.append(child)
+                    on_stack.add(child)
+                    work.append((child, iter(sorted(graph.get(child, ())))))
+                elif child in on_stack:
+                    low[node] = min(low[node], index[child])
+                continue
+            work.pop()
+            if work:
+                low[work[-1][0]] = min(low[work[-1][0]], low[node])
+            if low[node] == index[node]:
+                component = []
+                while True:
+                    member = stack.pop()
+                    on_stack.discard(member)
+                    component.append(member)
+                    if member == node:
+                        break
+                if len(component) > 1:
+                    components.append(sorted(component))
+    return components
+
+
+def one_cycle(graph: dict[str, set[str]], component: list[str]) -> list[str]:
+    """A shortest import cycle through the first module of ``component`` (start repeated at the end)."""
+    start, members = component[0], set(component)
+    parent: dict[str, str] = {}
+    queue = deque([start])
+    while queue:
+        node = queue.popleft()
+        for child in sorted(graph[node] & members):
+            if child == start:
+                path = [node]
+                while path[-1] != start:
+                    path.append(parent[path[-1]])
+                return [*reversed(path), start]
+            if child not in parent:
+                parent[child] = node
+                queue.append(child)
+    raise AssertionError(f"{component} is not a cycle")
+
+
+def test_graph_sees_known_edges() -> None:
+    graph = import_graph()
+    assert "harness.datasets.catalog" in graph["harness.datasets.prepare"]
+    assert "harness.datasets" in graph["harness.synth.catalog"]  # a parent package's __init__ runs too
+    assert "harness.datasets" not in graph["harness.datasets.prepare"]  # ... but not the importer's own package
+    assert "harness.synth" not in graph["harness.datasets.catalog"]  # the synthetic generator is imported lazily
+
+
+def test_cycle_detection_reports_a_cycle() -> None:
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a", "d"}, "d": set()}
+    components = strongly_connected(graph)
+    assert components == [["a", "b", "c"]]
+    assert one_cycle(graph, components[0]) == ["a", "b", "c", "a"]
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_no_import_cycles(package: str) -> None:
+    graph = import_graph()
+    components = [c for c in strongly_connected(graph) if any(m.split(".")[0] == package for m in c)]
+    report = [f"{' -> '.join(one_cycle(graph, c))}  (tangle of {len(c)}: {', '.join(c)})" for c in components]
+    assert not report, "import cycles:\n" + "\n".join(report)
