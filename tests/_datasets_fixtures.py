@@ -220,7 +220,7 @@ class RangeServer:
             def log_message(self, *args) -> None:  # keep test output quiet
                 pass
 
-            def do_GET(self) -> None:  # noqa: N802
+            def do_GET(self) -> None:
                 server.requests.append((self.path, self.headers.get("Range")))
                 if self.path.rsplit("/", 1)[-1] != server.name:
                     self.send_error(404)

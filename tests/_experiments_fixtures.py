@@ -24,11 +24,11 @@ def clip_dataset() -> str:
     import tempfile
 
     from harness.datasets.canonical import CanonicalWriter
+    from harness.formats.tum import write_tum
     from harness.settings import data_root
     from harness.synth import catalog_params, ground_truth, make_renderer
     from harness.synth.camera import make_camera
     from harness.synth.generate import frame_times_s
-    from harness.formats.tum import write_tum
 
     out = data_root() / CLIP_NAME
     if (out / "groundtruth.tum").is_file():

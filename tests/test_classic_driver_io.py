@@ -1,5 +1,5 @@
 """docker/common/harness_driver.h, the I/O every classic driver shares, compiled for real with each system's -std
-and -march and run on a canonical sequence; its output must satisfy the driver contract readers in runners/base.py.
+and -march and run on a canonical sequence; its output must satisfy the driver contract readers in harness/run/contract.py.
 
 (The drivers themselves link ORB-SLAM2 / DSO / LSD-SLAM / SVO, whose sources cannot be downloaded here: they are
 compiled only inside the images, by `harness build --system S --source PATH`.)"""
@@ -17,9 +17,9 @@ from scipy.spatial.transform import Rotation
 from harness.backends.docker_build import DOCKER_DIR
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
-from runners._classic import ClassicRunner
 from harness.run.contract import FrameState, collect_driver_output
 from harness.run.systems import get_runner
+from runners._classic import ClassicRunner
 
 GXX = shutil.which("g++")
 pytestmark = pytest.mark.skipif(GXX is None, reason="no C++ compiler (g++) on this machine")

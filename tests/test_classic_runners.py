@@ -11,17 +11,16 @@ import pytest
 
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter, read_canonical
-from harness.errors import ConfigError
+from harness.errors import BadOutputError, ConfigError
+from harness.formats.driver_frames import DRIVER_HEADER
+from harness.run.contract import ExecOutcome, FrameState
+from harness.run.systems import get_runner
 from runners._classic import (
     detect_log_events,
     read_dso_result,
     read_orbslam2_keyframes,
     read_svo_traj_estimate,
 )
-from harness.errors import BadOutputError
-from harness.formats.driver_frames import DRIVER_HEADER
-from harness.run.contract import ExecOutcome, FrameState
-from harness.run.systems import get_runner
 from runners.registry import SYSTEMS
 
 CLASSIC = ("orbslam2", "dso", "lsd_slam", "svo")

@@ -66,7 +66,7 @@ def test_prepare_canonical_from_zip(data_root: Path, tmp_path: Path) -> None:
     src = write_euroc(tmp_path / "dl" / "V1_01_easy", n=4)
     archive = zip_tree(src, tmp_path / "V1_01_easy.zip")
     calls: list[tuple[int, int | None]] = []
-    out = prepare_dataset("euroc", archive, lambda d, t: calls.append((d, t)))
+    out = prepare_dataset("euroc", archive, lambda e: calls.append((e.done, e.total)))
     assert out == data_root / "euroc"
     assert (out / "images" / "000003.png").is_file() and (out / "groundtruth.tum").is_file()
     assert not (data_root / ".euroc.source").exists() and not (data_root / ".euroc.tmp").exists()

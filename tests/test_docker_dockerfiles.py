@@ -3,8 +3,10 @@ COPY sources that exist in the build context, and the scripted patches/drivers e
 
 from __future__ import annotations
 
+import io
 import re
 import subprocess
+import tarfile
 from pathlib import Path
 
 import pytest
@@ -13,6 +15,20 @@ from harness.backends.docker_build import DOCKER_DIR, IMAGE_SPECS, build_context
 from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
 
 SYSTEMS = sorted(IMAGE_SPECS)
+
+
+def context_names(ctx: bytes) -> set[str]:
+    """The member names of a gzipped build context."""
+    with tarfile.open(fileobj=io.BytesIO(ctx)) as tar:
+        return set(tar.getnames())
+
+
+def context_file(ctx: bytes, name: str) -> str:
+    """One text file of a gzipped build context."""
+    with tarfile.open(fileobj=io.BytesIO(ctx)) as tar:
+        member = tar.extractfile(name)
+        assert member is not None, name
+        return member.read().decode()
 
 
 def instructions(path: Path) -> list[tuple[str, str]]:
@@ -74,11 +90,9 @@ def test_dockerfile_structure(system: str) -> None:
 
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_copy_sources_exist_in_the_context(system: str) -> None:
-    import io
-    import tarfile
 
     ctx, _ = build_context(system)
-    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    names = context_names(ctx)
     for word, argstr in instructions(DOCKER_DIR / system / "Dockerfile"):
         if word != "COPY":
             continue
@@ -86,9 +100,9 @@ def test_copy_sources_exist_in_the_context(system: str) -> None:
             src = src.rstrip("/")
             assert src == "." or src in names, f"{system}: COPY source {src} missing from the build context"
     if IMAGE_SPECS[system].needs_harness:
-        assert {"harness-src/harness/__init__.py", "harness-src/runners/base.py", "harness-src/requirements.txt",
+        assert {"harness-src/harness/__init__.py", "harness-src/runners/registry.py", "harness-src/requirements.txt",
                 "harness-src/constraints.txt", "harness-src/pyproject.toml"} <= names  # fmt: skip
-        reqs = tarfile.open(fileobj=io.BytesIO(ctx)).extractfile("harness-src/requirements.txt").read().decode()
+        reqs = context_file(ctx, "harness-src/requirements.txt")
         assert "numpy" in reqs and "pydantic" in reqs
     else:
         assert {"common/harness_driver.h", "common/patchlib.py", "common/fetch.sh", "common/flags.py"} <= names
@@ -112,8 +126,6 @@ def test_classic_image_files(system: str) -> None:
 
 
 def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
-    import io
-    import tarfile
 
     from harness.errors import DockerError
 
@@ -122,7 +134,7 @@ def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
         (src / name).mkdir(parents=True)
         (src / name / "CMakeLists.txt").write_text("project(x)\n")
     ctx, refs = build_context("svo", src)
-    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    names = context_names(ctx)
     assert "upstream/fast/CMakeLists.txt" in names and refs["source"] == "local:unverified"
     (src / "fast" / "CMakeLists.txt").unlink()
     (src / "fast").rmdir()
@@ -131,15 +143,13 @@ def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
     single = tmp_path / "dso-checkout"
     single.mkdir()
     (single / "CMakeLists.txt").write_text("project(dso)\n")
-    names = set(tarfile.open(fileobj=io.BytesIO(build_context("dso", single)[0])).getnames())
+    names = context_names(build_context("dso", single)[0])
     assert "upstream/dso/CMakeLists.txt" in names
     with pytest.raises(DockerError, match="not built from upstream sources"):
         build_context("colmap", single)
 
 
 def test_source_archive_is_unpacked_and_its_provenance_recorded(tmp_path: Path) -> None:
-    import io
-    import tarfile
 
     src = tmp_path / "src"
     for name in ("lsd_slam", "g2o"):
@@ -149,7 +159,7 @@ def test_source_archive_is_unpacked_and_its_provenance_recorded(tmp_path: Path) 
     with tarfile.open(archive, "w:gz") as tar:
         tar.add(src, arcname=".")
     ctx, refs = build_context("lsd_slam", archive)
-    names = set(tarfile.open(fileobj=io.BytesIO(ctx)).getnames())
+    names = context_names(ctx)
     assert {"upstream/lsd_slam/CMakeLists.txt", "upstream/g2o/CMakeLists.txt"} <= names
     assert refs["source"].startswith("local:unverified(sha256=")  # not a known archive of the pinned commits
     broken = tmp_path / "broken.tar.gz"

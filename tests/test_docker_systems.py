@@ -14,8 +14,8 @@ import pytest
 
 from harness.backends.docker import DockerBackend
 from harness.backends.local import LocalBackend
-from harness.run.status import classify
 from harness.run.contract import ExecOutcome, RunStatus, SystemOutput
+from harness.run.status import classify
 from harness.run.systems import get_runner
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]

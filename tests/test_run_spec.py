@@ -85,7 +85,8 @@ def test_a_run_directory_config_reruns_its_spec_with_a_new_repeat(tmp_path: Path
     assert "repeat" not in config_spec(config)
     again = resolve_run_spec(config=config)
     assert again.model_dump(exclude={"repeat"}) == original.model_dump(exclude={"repeat"}) and again.repeat == 0
-    assert again.key("v") != original.key("v") and resolve_run_spec(config=config, repeat=4).key("v") == original.key("v")
+    assert again.key("v") != original.key("v")
+    assert resolve_run_spec(config=config, repeat=4).key("v") == original.key("v")  # the same run's key
 
 
 @pytest.mark.parametrize("as_json", [False, True], ids=["yaml", "json"])

@@ -30,10 +30,10 @@ def test_catalog_survey_is_a_slow_nadir_flight_in_the_height_band() -> None:
     R = gt.matrices()[:, :3, :3]
     assert _tilt_deg(R).max() < 3.0
     z = gt.positions[:, 2]
-    assert 3.0 < z.min() and z.max() < 6.5 and np.ptp(z) > 1.0  # gentle height changes within 2-10 m
+    assert z.min() > 3.0 and z.max() < 6.5 and np.ptp(z) > 1.0  # gentle height changes within 2-10 m
     step = np.diff(gt.positions, axis=0)
     horiz = np.linalg.norm(step[:, :2], axis=1) * params.fps
-    assert 0.5 < horiz.min() and horiz.max() < 1.0  # m/s, parallel to the ground
+    assert horiz.min() > 0.5 and horiz.max() < 1.0  # m/s, parallel to the ground
     assert np.abs(step[:, 2]).max() * params.fps < 0.5  # climb/descent rate, m/s
     rel = Rotation.from_matrix(np.einsum("nji,njk->nik", R[:-1], R[1:])).magnitude()
     assert np.degrees(rel).max() < 1.0  # no fast rotation: under 15 deg/s at 15 Hz

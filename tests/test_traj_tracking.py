@@ -43,7 +43,7 @@ def _run_arrays(ref, seg_sim3: dict[int, Sim3]):
     pos = np.full((100, 3), np.nan)
     quat = np.full((100, 4), np.nan)
     for sid, tf in seg_sim3.items():
-        m = VALID & (SEGMENT == sid)
+        m = VALID & (sid == SEGMENT)
         e = monocular_estimate(ref, tf, noise_m=0.001, seed=sid)
         pos[m], quat[m] = e.positions[m], e.quat_xyzw[m]
     return pos, quat

@@ -31,4 +31,4 @@ RUN apt-get update \
 
 COPY harness-src /opt/harness-src
 RUN pip install --no-cache-dir --no-deps /opt/harness-src \
-    &&     python -c "import runners.base, harness; print('colmap image ok')"
+    &&     python -c "import runners.registry, harness; print('colmap image ok')"

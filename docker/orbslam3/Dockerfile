@@ -34,4 +34,4 @@ RUN apt-get update \
 # The harness itself (no dependencies: installed above), so the child runs exactly as with the local backend.
 COPY harness-src /opt/harness-src
 RUN pip install --no-cache-dir --no-deps /opt/harness-src \
-    &&     python -c "import pyorbslam3, runners.base, harness; print('orbslam3 image ok')"
+    &&     python -c "import pyorbslam3, runners.registry, harness; print('orbslam3 image ok')"

@@ -22,7 +22,7 @@ import stat
 import threading
 import time
 from pathlib import Path, PurePosixPath
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from harness.errors import DockerError, RunnerError
 from harness.run.contract import ExecOutcome, ExecRequest
@@ -190,45 +190,13 @@ class DockerBackend:
         return mounts
 
     def execute(self, req: ExecRequest) -> ExecOutcome:
-        from docker.errors import APIError, ImageNotFound
+        from docker.errors import APIError
 
-        if not req.image:
-            raise RunnerError("the docker backend needs an image for this system", field="image")
         workdir = Path(req.workdir).resolve()
         workdir.mkdir(parents=True, exist_ok=True)
         stdout_path, stderr_path = workdir / STDOUT_LOG, workdir / STDERR_LOG
+        kwargs = self._container_kwargs(req, workdir)
         client = self.client
-        try:
-            image = client.images.get(req.image)
-        except ImageNotFound:
-            raise DockerError(
-                f"image '{req.image}' is not present in the engine",
-                field="image",
-                hint=f"build it with `harness build --system {req.image.split(':')[0].split('/')[-1]}`",
-            ) from None
-        mem = f"{int(req.memory_limit_mb)}m"
-        env = {"HOME": "/tmp", **req.env}
-        if req.cpus:
-            env.setdefault("OMP_NUM_THREADS", str(max(1, int(req.cpus))))
-        user = self._user_for(workdir)
-        paths = PathMap(workdir, [Path(p) for p in req.ro_paths])
-        kwargs = dict(
-            image=req.image,
-            command=[paths.rewrite(a) for a in container_argv(req.argv, image.labels or {})],
-            working_dir=str(CONTAINER_WORKDIR),
-            environment={k: paths.rewrite(v) for k, v in env.items()},
-            mounts=self._mounts(paths, int(user.split(":")[0]) if user.split(":")[0].isdigit() else None),
-            user=user,
-            network_mode="none",
-            mem_limit=mem,
-            memswap_limit=mem,
-            pids_limit=self.pids_limit,
-            init=self.init,
-            detach=True,
-            labels={"org.forest-slam-harness.run": str(workdir)},
-        )
-        if req.cpus:
-            kwargs["nano_cpus"] = int(req.cpus * 1e9)
         container = None
         try:
             try:
@@ -245,7 +213,6 @@ class DockerBackend:
             container.reload()
             state = container.attrs["State"]
             code = int(state.get("ExitCode", -1))
-            oom = bool(state.get("OOMKilled")) and not timed_out
             self._save_logs(container, stdout_path, stderr_path)
             if sampler is not None:
                 sampler.join(timeout=2.0)
@@ -256,7 +223,7 @@ class DockerBackend:
                 exit_code=None if sig is not None else code,
                 signal=sig,
                 timed_out=timed_out,
-                oom=oom,
+                oom=bool(state.get("OOMKilled")) and not timed_out,
                 wall_s=wall,
                 peak_rss_mb=sampler.peak_mb if sampler is not None else None,
                 stdout_path=stdout_path,
@@ -265,6 +232,46 @@ class DockerBackend:
         finally:
             if container is not None:
                 self._remove(container)
+
+    def _container_kwargs(self, req: ExecRequest, workdir: Path) -> dict[str, Any]:
+        """The ``containers.create`` arguments of ``req``: its image (which must be present), argv and env with
+        host paths rewritten to the mounts, the limits, no network, the caller's user."""
+        from docker.errors import ImageNotFound
+
+        if not req.image:
+            raise RunnerError("the docker backend needs an image for this system", field="image")
+        try:
+            image = self.client.images.get(req.image)
+        except ImageNotFound:
+            raise DockerError(
+                f"image '{req.image}' is not present in the engine",
+                field="image",
+                hint=f"build it with `harness build --system {req.image.split(':')[0].split('/')[-1]}`",
+            ) from None
+        mem = f"{int(req.memory_limit_mb)}m"
+        env = {"HOME": "/tmp", **req.env}
+        if req.cpus:
+            env.setdefault("OMP_NUM_THREADS", str(max(1, int(req.cpus))))
+        user = self._user_for(workdir)
+        paths = PathMap(workdir, [Path(p) for p in req.ro_paths])
+        kwargs: dict[str, Any] = dict(
+            image=req.image,
+            command=[paths.rewrite(a) for a in container_argv(req.argv, image.labels or {})],
+            working_dir=str(CONTAINER_WORKDIR),
+            environment={k: paths.rewrite(v) for k, v in env.items()},
+            mounts=self._mounts(paths, int(user.split(":")[0]) if user.split(":")[0].isdigit() else None),
+            user=user,
+            network_mode="none",
+            mem_limit=mem,
+            memswap_limit=mem,
+            pids_limit=self.pids_limit,
+            init=self.init,
+            detach=True,
+            labels={"org.forest-slam-harness.run": str(workdir)},
+        )
+        if req.cpus:
+            kwargs["nano_cpus"] = int(req.cpus * 1e9)
+        return kwargs
 
     def _wait(self, container: docker.models.containers.Container, timeout_s: float, start: float) -> bool:
         """Block until the container exits; kill it when ``timeout_s`` has passed. Returns True if it was killed.

@@ -347,57 +347,14 @@ def build_image(
     spec = image_spec(system)
     tag = tag or default_tag(system)
     context, refs = build_context(system, source)
-    args = {**spec.build_args, **(build_args or {})}
-    for comp in spec.components:
-        args.setdefault(f"{comp.arg}_URL", comp.url)
-        args.setdefault(f"{comp.arg}_REF", comp.ref)
-    if spec.components:
-        args.setdefault("HARNESS_MARCH", portable_march())
-    # The pinned refs always; where the sources came from, and whether they matched the pin, in the source label.
-    # Labels go through build args consumed by the Dockerfile's LABEL (one layer, not one per label).
-    provenance = refs.pop("source", None)
-    args.update(
-        HARNESS_SYSTEM=system,
-        HARNESS_UPSTREAM_REF=spec.upstream_ref,
-        HARNESS_VERSION=__version__,
-        HARNESS_SOURCE=provenance or ("git" if spec.components else "packages"),
-    )
-    api = client().api
+    args = _build_args(system, spec, refs.pop("source", None), build_args)
     try:
         previous = client().images.get(tag).id
     except Exception:  # not built yet
         previous = None
     start = time.monotonic()
-    tail: list[str] = []
-    image_id = None
     log.info("building %s (%d kB context)", tag, len(context) // 1024)
-    try:
-        stream = api.build(
-            fileobj=io.BytesIO(context), custom_context=True, encoding="gzip", tag=tag, buildargs=args,
-            network_mode="host", rm=True, forcerm=True, nocache=nocache, decode=True, pull=False,
-        )  # fmt: skip
-        for chunk in stream:
-            if "error" in chunk:
-                detail = chunk.get("errorDetail", {}).get("message", chunk["error"])
-                raise DockerError(
-                    f"building {tag} failed: {detail.strip()}",
-                    file=DOCKER_DIR / system / "Dockerfile",
-                    hint="last log lines: " + " | ".join(tail[-8:]),
-                )
-            text = chunk.get("stream")
-            if text:
-                for line in text.rstrip("\n").split("\n"):
-                    tail.append(line)
-                    del tail[:-50]
-                    if on_log is not None:
-                        on_log(line)
-            aux = chunk.get("aux")
-            if isinstance(aux, dict) and "ID" in aux:
-                image_id = aux["ID"]
-    except DockerError:
-        raise
-    except Exception as exc:
-        raise DockerError(f"building {tag} failed: {exc}", file=DOCKER_DIR / system / "Dockerfile") from None
+    image_id = _stream_build(system, tag, context, args, nocache, on_log)
     img = client().images.get(tag)
     if previous and previous != img.id:  # the replaced image would linger untagged (a full copy on vfs)
         try:
@@ -413,6 +370,59 @@ def build_image(
         )
     return BuildResult(system, tag, image_id or img.id, time.monotonic() - start, labels)
 
+
+def _build_args(system: str, spec: ImageSpec, provenance: str | None, extra: dict[str, str] | None) -> dict[str, str]:
+    """The build args: the image's own, the pinned component URLs/refs, the portable -march, and the label values
+    (the pinned refs always; where the sources came from, and whether they matched the pin, in the source label).
+    Labels go through build args consumed by the Dockerfile's LABEL (one layer, not one per label)."""
+    args = {**spec.build_args, **(extra or {})}
+    for comp in spec.components:
+        args.setdefault(f"{comp.arg}_URL", comp.url)
+        args.setdefault(f"{comp.arg}_REF", comp.ref)
+    if spec.components:
+        args.setdefault("HARNESS_MARCH", portable_march())
+    args.update(
+        HARNESS_SYSTEM=system,
+        HARNESS_UPSTREAM_REF=spec.upstream_ref,
+        HARNESS_VERSION=__version__,
+        HARNESS_SOURCE=provenance or ("git" if spec.components else "packages"),
+    )
+    return args
+
+
+def _stream_build(system: str, tag: str, context: bytes, args: dict[str, str], nocache: bool,
+                  on_log: Callable[[str], None] | None) -> str | None:
+    """Run the engine's build of ``context`` as ``tag``, passing each log line to ``on_log``; the built image id
+    (None when the engine did not report it). A failing step raises DockerError with the last log lines."""
+    tail: list[str] = []
+    image_id = None
+    try:
+        stream = client().api.build(
+            fileobj=io.BytesIO(context), custom_context=True, encoding="gzip", tag=tag, buildargs=args,
+            network_mode="host", rm=True, forcerm=True, nocache=nocache, decode=True, pull=False,
+        )  # fmt: skip
+        for chunk in stream:
+            if "error" in chunk:
+                detail = chunk.get("errorDetail", {}).get("message", chunk["error"])
+                raise DockerError(
+                    f"building {tag} failed: {detail.strip()}",
+                    file=DOCKER_DIR / system / "Dockerfile",
+                    hint="last log lines: " + " | ".join(tail[-8:]),
+                )
+            text = chunk.get("stream")
+            for line in text.rstrip("\n").split("\n") if text else ():
+                tail.append(line)
+                del tail[:-50]
+                if on_log is not None:
+                    on_log(line)
+            aux = chunk.get("aux")
+            if isinstance(aux, dict) and "ID" in aux:
+                image_id = aux["ID"]
+    except DockerError:
+        raise
+    except Exception as exc:
+        raise DockerError(f"building {tag} failed: {exc}", file=DOCKER_DIR / system / "Dockerfile") from None
+    return image_id
 
 @dataclass
 class SystemStatus:

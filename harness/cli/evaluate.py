@@ -10,8 +10,7 @@ from typing import Any
 
 import typer
 
-from harness.traj.align import AlignMode
-from harness.traj.metrics import DeltaUnit
+from harness.traj.modes import AlignMode, DeltaUnit
 
 
 class _Fmt(str, Enum):

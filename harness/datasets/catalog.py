@@ -412,7 +412,9 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
     progress = options.pop("progress", None)
     split_s = options.pop(SPLIT_OPTION, None)
     if entry.format == "synthetic":
-        from harness import synth  # lazy: the generator is heavy and optional for other entries
+        # on first use only: the generator sits above this package (it writes harness.datasets.canonical, which
+        # runs this package's __init__), and no other entry needs it
+        from harness import synth
 
         path = synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
         seq = open_path(path, "canonical", **options)

@@ -90,7 +90,7 @@ def prepare_dataset(
     """
     entry = get_entry(name)
     if entry.format == "synthetic":
-        from harness import synth
+        from harness import synth  # on first use only, as in catalog._open_entry (the generator is above us)
 
         return synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
     if from_path is None:

@@ -19,6 +19,7 @@ import numpy as np
 from harness.calibration import Calibration
 from harness.datasets.decode import MissingFrameError
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import check_timestamps  # noqa: F401 - re-exported for the readers
 from harness.traj.gps import GpsFixes
 from harness.traj.trajectory import Trajectory
 
@@ -58,25 +59,6 @@ class FrameSource(ABC):
         return []
 
     listed_in: Path | None = None  # the index file listing the frames (EuRoC data.csv), named in messages
-
-
-def check_timestamps(timestamps_s: np.ndarray, source: str | Path, field_name: str = "timestamp") -> np.ndarray:
-    """Raise :class:`DatasetError` on NaN, duplicate or decreasing timestamps; return them as float64."""
-    t = np.asarray(timestamps_s, dtype=np.float64)
-    if not np.all(np.isfinite(t)):
-        bad = int(np.flatnonzero(~np.isfinite(t))[0])
-        raise DatasetError(f"timestamp of frame {bad} is not a number", file=source, field=field_name)
-    d = np.diff(t)
-    if np.any(d <= 0):
-        i = int(np.flatnonzero(d <= 0)[0])
-        kind = "duplicate" if d[i] == 0 else "non-monotonic"
-        raise DatasetError(
-            f"{kind} timestamps at frames {i} and {i + 1} ({t[i]:.9f} s, {t[i + 1]:.9f} s)",
-            file=source,
-            field=field_name,
-            expected="strictly increasing timestamps",
-        )
-    return t
 
 
 MAX_SIDE_PX = 32768  # OpenCV's limit for one image side

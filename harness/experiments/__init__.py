@@ -2,7 +2,9 @@
 
 Layering: ``stats`` (pure numpy/scipy) and the band math in ``nightly`` -> ``config`` (experiment files) ->
 ``sweepdir``/``baselines`` (files and tables) -> ``sweep``/``report``/``nightly`` (library API) ->
-harness.cli.experiments.
+harness.cli.experiments. The reports: ``runframes`` (one run's frames, reference and aligned segments) ->
+``plots``/``failure_plots`` (figures) and ``document`` (sections, tables, pages) -> ``study`` -> ``report``;
+``failure_report`` beside them for ``failure_map``.
 """
 
 from harness.experiments.config import Experiment, load_experiment, parse_experiment

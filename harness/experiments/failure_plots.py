@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from harness.experiments.document import slug
-
-if TYPE_CHECKING:
-    from harness.experiments.failure_map import Cell, FailureMapConfig, RunSummary, SequenceSummary
+from harness.experiments.failure_grid import SEQUENCE_STATS, Cell, FailureMapConfig, RunSummary, SequenceSummary, usable
 
 CMAP = "viridis"
 STAT_LABELS = {
@@ -93,8 +91,6 @@ def tracked_vs_appearance(
     path: Path,
 ) -> Path:
     import matplotlib.pyplot as plt
-
-    from harness.experiments.failure_map import SEQUENCE_STATS, usable
 
     by_name = {s.name: s for s in sequences}
     n = len(config.systems)

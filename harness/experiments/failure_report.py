@@ -5,13 +5,11 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
+from harness.experiments.failure_grid import Cell, FailureMapConfig, RunSummary, SequenceSummary
 from harness.experiments.failure_plots import forest_plot_name
-
-if TYPE_CHECKING:
-    from harness.experiments.failure_map import Cell, FailureMapConfig, RunSummary, SequenceSummary
 
 MD_FILE = "failure_map.md"
 HTML_FILE = "failure_map.html"

@@ -3,7 +3,7 @@
 Accepted layouts: ``t`` (KITTI, the canonical layout), ``id t [exposure_ms]`` (TUM monoVO / DSO, ``id`` an integer
 counter) and ``t filename`` (TUM RGB-D lists); commas count as separators. Errors are
 :class:`~harness.errors.DatasetError` naming the file. Light to import (numpy only at import time): system child
-processes read their input's times with it.
+processes read their input's times with it. :func:`check_timestamps` is the one check of a sequence's frame times.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 EXPECTED = "one timestamp in seconds per line"
 
 
-def _error(message: str, path: Path, **kw: str) -> Exception:
+def _error(message: str, path: str | Path, **kw: str) -> Exception:
     from harness.errors import DatasetError
 
     return DatasetError(message, file=path, **kw)
@@ -53,11 +53,23 @@ def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
             raise _error(f"entry {lineno} ('{' '.join(r)}') has no timestamp in column {col + 1}", path,
                          field="timestamp", expected="seconds") from None
     t = np.asarray(values, dtype=np.float64)
-    if not increasing:
-        return t
-    from harness.datasets.sequence import check_timestamps
+    return check_timestamps(t, path) if increasing else t
 
-    return check_timestamps(t, path)
+
+def check_timestamps(timestamps_s: np.ndarray, source: str | Path, field_name: str = "timestamp") -> np.ndarray:
+    """Raise :class:`~harness.errors.DatasetError` on NaN, duplicate or decreasing timestamps (seconds); return
+    them as float64."""
+    t = np.asarray(timestamps_s, dtype=np.float64)
+    if not np.all(np.isfinite(t)):
+        bad = int(np.flatnonzero(~np.isfinite(t))[0])
+        raise _error(f"timestamp of frame {bad} is not a number", source, field=field_name)
+    d = np.diff(t)
+    if np.any(d <= 0):
+        i = int(np.flatnonzero(d <= 0)[0])
+        kind = "duplicate" if d[i] == 0 else "non-monotonic"
+        raise _error(f"{kind} timestamps at frames {i} and {i + 1} ({t[i]:.9f} s, {t[i + 1]:.9f} s)", source,
+                     field=field_name, expected="strictly increasing timestamps")
+    return t
 
 
 def write_times(path: str | Path, timestamps_s: np.ndarray | list[float], fmt: str = "%.9f") -> Path:

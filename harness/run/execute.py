@@ -252,9 +252,9 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     if reason:
         raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
     backend = get_backend(spec.backend)
+    preflight(spec.out_root)  # before a synthetic dataset is generated or a vocabulary built
     seq = open_input(spec.dataset, spec.input, progress)
     _check_first_frame(seq)
-    preflight(spec.out_root)
     appearance, appearance_info = _checked_appearance(seq) if spec.appearance else (None, None)
     if progress and "vocab" in runner.Params.model_fields and getattr(params, "vocab", None) is None:
         from harness.vocab import default_vocabulary

@@ -8,25 +8,14 @@ transformed estimate (positions scaled, rotated and shifted; orientations rotate
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import Enum
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from harness.errors import TrajectoryError
 from harness.traj import quat
+from harness.traj.modes import AlignMode
 from harness.traj.trajectory import Trajectory
-
-
-class AlignMode(str, Enum):
-    """How the estimate is brought into the reference frame before the errors are computed."""
-
-    none = "none"
-    se3 = "se3"  # Umeyama, rotation + translation
-    sim3 = "sim3"  # Umeyama with scale (monocular)
-    posyaw = "posyaw"  # rotation about gravity (z) + translation, optional scale
-    origin = "origin"  # first estimate pose onto the first reference pose
-    scale = "scale"  # Umeyama scale only (evo's -s without -a)
 
 
 @dataclass(frozen=True)

@@ -19,11 +19,10 @@ from typing import Any
 import numpy as np
 
 from harness.errors import TrajectoryError
-from harness.traj.align import AlignMode, Sim3, umeyama
+from harness.traj.align import Sim3, umeyama
 from harness.traj.align import align as align_matched
 from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
 from harness.traj.metrics import (
-    DeltaUnit,
     KittiErrors,
     Stats,
     ape_rotation_deg,
@@ -33,6 +32,7 @@ from harness.traj.metrics import (
     rpe_pairs,
     stats,
 )
+from harness.traj.modes import AlignMode, DeltaUnit
 from harness.traj.out_and_back import Turn, find_turn
 from harness.traj.scale_drift import ScaleDrift, scale_drift, smoothed_path_distance
 from harness.traj.scale_drift_joint import (

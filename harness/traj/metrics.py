@@ -9,18 +9,13 @@ median, std (population, ddof=0), min, max, sse. All vectorised over poses.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from enum import Enum
 
 import numpy as np
 
 from harness.errors import TrajectoryError
 from harness.traj import quat
+from harness.traj.modes import DeltaUnit
 from harness.traj.trajectory import Trajectory
-
-
-class DeltaUnit(str, Enum):
-    frames = "frames"
-    m = "m"
 
 
 @dataclass(frozen=True)

@@ -23,8 +23,9 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from harness.errors import TrajectoryError
-from harness.traj.align import AlignMode, Sim3, align
+from harness.traj.align import Sim3, align
 from harness.traj.metrics import Stats, ape_translation, stats
+from harness.traj.modes import AlignMode
 from harness.traj.sync import associate
 from harness.traj.trajectory import Trajectory
 

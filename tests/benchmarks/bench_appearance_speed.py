@@ -32,7 +32,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests"))
 
-from _appearance_fixtures import texture
+from _appearance_fixtures import texture  # noqa: E402 - after the path is set
 
 
 def write_video(path: Path, n_frames: int, fps: float = 30.0, width: int = 752, height: int = 480) -> Path:
