@@ -19,16 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.formats.driver_frames import (
-    DRIVER_FRAMES,
-    KEYFRAMES,
-    POINTS,
-    DriverFramesWriter,
-    FrameState,
-)
-from harness.formats.ply import write_ply
-from harness.formats.times import read_times
-from harness.formats.tum import write_tum
+from runners._sfm_output import read_input, write_sfm_output
 
 SUMMARY = "colmap_summary.json"
 
@@ -65,25 +56,10 @@ def _options(pycolmap: Any, opt: dict) -> tuple[Any, ...]:
     return extraction, reader, pairing, pipeline
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--input", type=Path, required=True)
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--options", type=Path, required=True, help="JSON of PycolmapParams plus camera_model/params")
-    args = ap.parse_args(argv)
-
-    import pycolmap
-
-    opt = json.loads(args.options.read_text())
-    image_dir = args.input / "images"
-    names = sorted(p.name for p in image_dir.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
-    times = read_times(args.input / "times.txt").tolist()
-    if len(names) != len(times):
-        print(f"{args.input}: {len(names)} images but {len(times)} timestamps", file=sys.stderr)
-        return 3
+def reconstruct(pycolmap: Any, opt: dict, image_dir: Path, names: list[str], db: Path, sparse: Path
+                ) -> tuple[dict, dict[str, float]]:
+    """Extraction, sequential matching and incremental mapping into ``sparse``: (models by id, stage seconds)."""
     extraction, reader, pairing, pipeline = _options(pycolmap, opt)
-    db = args.out / "colmap.db"
-    db.unlink(missing_ok=True)
     timing: dict[str, float] = {}
     t0 = time.perf_counter()
     pycolmap.extract_features(
@@ -95,17 +71,36 @@ def main(argv: list[str] | None = None) -> int:
     pycolmap.match_sequential(db, pairing_options=pairing, device=pycolmap.Device.cpu)
     timing["matching_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    sparse = args.out / "sparse"
-    sparse.mkdir(exist_ok=True)
     models = pycolmap.incremental_mapping(db, image_dir, sparse, options=pipeline)
     timing["mapping_s"] = time.perf_counter() - t0
-    total_ms = sum(timing.values()) * 1000.0
+    return models, timing
 
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--input", type=Path, required=True)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--options", type=Path, required=True, help="JSON of PycolmapParams plus camera_model/params")
+    args = ap.parse_args(argv)
+
+    import pycolmap
+
+    opt = json.loads(args.options.read_text())
+    try:
+        image_dir, names, times = read_input(args.input)
+    except ValueError as exc:
+        print(exc, file=sys.stderr)
+        return 3
+    db, sparse = args.out / "colmap.db", args.out / "sparse"
+    db.unlink(missing_ok=True)
+    sparse.mkdir(exist_ok=True)
+    models, timing = reconstruct(pycolmap, opt, image_dir, names, db, sparse)
     sizes = {int(i): rec.num_reg_images() for i, rec in models.items()}
     best = max(sizes, key=lambda i: sizes[i]) if sizes else None
     poses: dict[str, np.ndarray] = {}
     n_obs: dict[str, int] = {}
     in_other: set[str] = set()
+    points = None
     if best is not None:
         rec = models[best]
         for image in rec.images.values():
@@ -115,25 +110,9 @@ def main(argv: list[str] | None = None) -> int:
         for i, other in models.items():
             if int(i) != best:
                 in_other |= {im.name for im in other.images.values() if im.has_pose}
-        xyz = np.array([p.xyz for p in rec.points3D.values()], dtype=np.float64).reshape(-1, 3)
-        rgb = np.array([p.color for p in rec.points3D.values()], dtype=np.uint8).reshape(-1, 3)
-        write_ply(args.out / POINTS, xyz, rgb)
-
-    started = False
-    kf_t, kf_m = [], []
-    with DriverFramesWriter(args.out / DRIVER_FRAMES) as writer:
-        for index, (name, t) in enumerate(zip(names, times)):
-            pose = poses.get(name)
-            started |= pose is not None
-            state = FrameState.ok if pose is not None else (FrameState.lost if started else FrameState.not_initialised)
-            writer.write(index, t, state, 0, n_obs.get(name, 0), total_ms / len(names), pose)
-            if pose is not None:
-                kf_t.append(t)
-                kf_m.append(pose)
-    if kf_t:
-        from harness.traj.trajectory import Trajectory
-
-        write_tum(args.out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)), header=False)
+        points = (np.array([p.xyz for p in rec.points3D.values()], dtype=np.float64).reshape(-1, 3),
+                  np.array([p.color for p in rec.points3D.values()], dtype=np.uint8).reshape(-1, 3))  # fmt: skip
+    write_sfm_output(args.out, names, times, poses, n_obs, sum(timing.values()) * 1000.0, points)
     summary = {
         "n_models": len(models),
         "model_sizes": sorted(sizes.values(), reverse=True),

@@ -1,0 +1,54 @@
+"""What the colmap and pycolmap children share: reading the canonical input and writing a structure-from-motion
+model as the driver output contract (harness/run/contract.py) for its registered frames.
+
+Registered frames are ``ok`` with their world-from-camera pose; unregistered ones ``not_initialised`` before the
+first registered frame, else ``lost``; ``process_ms`` is the total time amortised over the frames. Imported by child
+processes: numpy and harness.formats only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from harness.formats.driver_frames import DRIVER_FRAMES, KEYFRAMES, POINTS, DriverFramesWriter, FrameState
+from harness.formats.ply import write_ply
+from harness.formats.times import read_times
+from harness.formats.tum import write_tum
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def read_input(input_dir: Path) -> tuple[Path, list[str], list[float]]:
+    """(images dir, image names in order, timestamps in seconds) of a canonical input dir; ValueError when the
+    counts differ."""
+    image_dir = input_dir / "images"
+    names = sorted(p.name for p in image_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    times = read_times(input_dir / "times.txt").tolist()
+    if len(names) != len(times):
+        raise ValueError(f"{input_dir}: {len(names)} images but {len(times)} timestamps")
+    return image_dir, names, times
+
+
+def write_sfm_output(out: Path, names: list[str], times: list[float], poses: dict[str, np.ndarray],
+                     n_obs: dict[str, int], total_ms: float, points: tuple[np.ndarray, np.ndarray] | None) -> None:
+    """``driver_frames.csv`` for every input frame, ``keyframes.tum`` (the registered poses) and ``points.ply``
+    (``points`` = (N,3) xyz metres, (N,3) uint8 rgb) of one model; ``poses`` world-from-camera 4x4 by image name."""
+    if points is not None:
+        write_ply(out / POINTS, *points)
+    started = False
+    kf_t, kf_m = [], []
+    with DriverFramesWriter(out / DRIVER_FRAMES) as writer:
+        for index, (name, t) in enumerate(zip(names, times)):
+            pose = poses.get(name)
+            started |= pose is not None
+            state = FrameState.ok if pose is not None else (FrameState.lost if started else FrameState.not_initialised)
+            writer.write(index, t, state, 0, n_obs.get(name, 0), total_ms / max(len(names), 1), pose)
+            if pose is not None:
+                kf_t.append(t)
+                kf_m.append(pose)
+    if kf_t:
+        from harness.traj.trajectory import Trajectory
+
+        write_tum(out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)), header=False)
