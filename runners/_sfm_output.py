@@ -8,6 +8,9 @@ processes: numpy and harness.formats only.
 
 from __future__ import annotations
 
+import argparse
+import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +21,38 @@ from harness.formats.times import read_times
 from harness.formats.tum import write_tum
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+@dataclass(frozen=True)
+class SfmJob:
+    """One child's work: its ``options`` (the runner's parameters plus the camera model), the input images in
+    order with their timestamps (seconds), and the output dir with a fresh COLMAP database path and model dir."""
+
+    options: dict
+    image_dir: Path
+    names: list[str]
+    times: list[float]
+    out: Path
+    db: Path
+    sparse: Path
+
+
+def parse_job(description: str | None, argv: list[str] | None, *, colmap_binary: bool = False
+              ) -> tuple[SfmJob, argparse.Namespace]:
+    """The command line ``[--colmap BIN] --input DIR --out DIR --options JSON`` as a job (the stale database of an
+    earlier attempt removed); ValueError when the input's images and timestamps differ in number."""
+    ap = argparse.ArgumentParser(description=description)
+    if colmap_binary:
+        ap.add_argument("--colmap", required=True)
+    ap.add_argument("--input", type=Path, required=True)
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--options", type=Path, required=True, help="JSON of ColmapParams plus camera_model/params")
+    args = ap.parse_args(argv)
+    image_dir, names, times = read_input(args.input)
+    db, sparse = args.out / "colmap.db", args.out / "sparse"
+    db.unlink(missing_ok=True)
+    sparse.mkdir(exist_ok=True)
+    return SfmJob(json.loads(args.options.read_text()), image_dir, names, times, args.out, db, sparse), args
 
 
 def read_input(input_dir: Path) -> tuple[Path, list[str], list[float]]:

@@ -7,7 +7,6 @@ exactly as :mod:`runners.pycolmap_child` does. A failing COLMAP step ends this p
 
 from __future__ import annotations
 
-import argparse
 import json
 import subprocess
 import sys
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from runners._sfm_output import read_input, write_sfm_output
+from runners._sfm_output import parse_job, write_sfm_output
 
 SUMMARY = "colmap_summary.json"
 
@@ -86,25 +85,15 @@ def reconstruct(colmap: str, image_dir: Path, db: Path, sparse: Path, opt: dict)
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--colmap", required=True)
-    ap.add_argument("--input", type=Path, required=True)
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--options", type=Path, required=True)
-    args = ap.parse_args(argv)
-    opt = json.loads(args.options.read_text())
     try:
-        image_dir, names, times = read_input(args.input)
+        job, args = parse_job(__doc__, argv, colmap_binary=True)
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 3
-    db, sparse = args.out / "colmap.db", args.out / "sparse"
-    db.unlink(missing_ok=True)
-    sparse.mkdir(exist_ok=True)
-    timing = reconstruct(args.colmap, image_dir, db, sparse, opt)
+    timing = reconstruct(args.colmap, job.image_dir, job.db, job.sparse, job.options)
     models = {}
-    for model_dir in sorted(p for p in sparse.iterdir() if p.is_dir()):
-        txt = args.out / f"model_txt_{model_dir.name}"
+    for model_dir in sorted(p for p in job.sparse.iterdir() if p.is_dir()):
+        txt = job.out / f"model_txt_{model_dir.name}"
         txt.mkdir(exist_ok=True)
         _run([args.colmap, "model_converter", "--input_path", str(model_dir), "--output_path", str(txt),
               "--output_type", "TXT"])  # fmt: skip
@@ -113,18 +102,18 @@ def main(argv: list[str] | None = None) -> int:
     best = max(registered, key=lambda m: len(registered[m])) if registered else None
     entries = registered.get(best, {}) if best is not None else {}
     points = read_points_txt(models[best] / "points3D.txt") if best is not None else None
-    write_sfm_output(args.out, names, times, {n: e[0] for n, e in entries.items()},
+    write_sfm_output(job.out, job.names, job.times, {n: e[0] for n, e in entries.items()},
                      {n: e[1] for n, e in entries.items()}, sum(timing.values()) * 1000.0, points)  # fmt: skip
     sizes = sorted((len(r) for r in registered.values()), reverse=True)
     summary = {
         "n_models": len(registered),
         "model_sizes": sizes,
         "largest_model_images": sizes[0] if sizes else 0,
-        "registered_fraction": (sizes[0] / len(names)) if sizes else 0.0,
+        "registered_fraction": (sizes[0] / len(job.names)) if sizes else 0.0,
         "n_points": len(points[0]) if points is not None else 0,
         "timing": timing,
     }
-    (args.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+    (job.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
     return 0
 
 

@@ -10,7 +10,6 @@ with their world-from-camera pose; unregistered frames ``not_initialised`` befor
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -19,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from runners._sfm_output import read_input, write_sfm_output
+from runners._sfm_output import parse_job, write_sfm_output
 
 SUMMARY = "colmap_summary.json"
 
@@ -77,24 +76,14 @@ def reconstruct(pycolmap: Any, opt: dict, image_dir: Path, names: list[str], db:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--input", type=Path, required=True)
-    ap.add_argument("--out", type=Path, required=True)
-    ap.add_argument("--options", type=Path, required=True, help="JSON of PycolmapParams plus camera_model/params")
-    args = ap.parse_args(argv)
-
-    import pycolmap
-
-    opt = json.loads(args.options.read_text())
     try:
-        image_dir, names, times = read_input(args.input)
+        job, _ = parse_job(__doc__, argv)
     except ValueError as exc:
         print(exc, file=sys.stderr)
         return 3
-    db, sparse = args.out / "colmap.db", args.out / "sparse"
-    db.unlink(missing_ok=True)
-    sparse.mkdir(exist_ok=True)
-    models, timing = reconstruct(pycolmap, opt, image_dir, names, db, sparse)
+    import pycolmap
+
+    models, timing = reconstruct(pycolmap, job.options, job.image_dir, job.names, job.db, job.sparse)
     sizes = {int(i): rec.num_reg_images() for i, rec in models.items()}
     best = max(sizes, key=lambda i: sizes[i]) if sizes else None
     poses: dict[str, np.ndarray] = {}
@@ -112,17 +101,17 @@ def main(argv: list[str] | None = None) -> int:
                 in_other |= {im.name for im in other.images.values() if im.has_pose}
         points = (np.array([p.xyz for p in rec.points3D.values()], dtype=np.float64).reshape(-1, 3),
                   np.array([p.color for p in rec.points3D.values()], dtype=np.uint8).reshape(-1, 3))  # fmt: skip
-    write_sfm_output(args.out, names, times, poses, n_obs, sum(timing.values()) * 1000.0, points)
+    write_sfm_output(job.out, job.names, job.times, poses, n_obs, sum(timing.values()) * 1000.0, points)
     summary = {
         "n_models": len(models),
         "model_sizes": sorted(sizes.values(), reverse=True),
         "largest_model_images": sizes.get(best, 0) if best is not None else 0,
-        "registered_fraction": (sizes.get(best, 0) / len(names)) if best is not None else 0.0,
+        "registered_fraction": (sizes.get(best, 0) / len(job.names)) if best is not None else 0.0,
         "registered_in_other_models": len(in_other - set(poses)),
         "n_points": int(models[best].num_points3D()) if best is not None else 0,
         "timing": timing,
     }
-    (args.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+    (job.out / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
     return 0
 
 

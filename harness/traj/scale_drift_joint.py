@@ -118,7 +118,10 @@ class JointScaleDrift:
 
 
 def _pct(kappa: float) -> float:
-    return float(100.0 * np.expm1(kappa))
+    """Percent scale change per 100 m of a log-scale drift ``kappa``; inf for a degenerate fit (|kappa| beyond
+    what a float holds), which the callers report as no estimate."""
+    with np.errstate(over="ignore"):
+        return float(100.0 * np.expm1(kappa))
 
 
 @dataclass(frozen=True)
