@@ -124,3 +124,14 @@ def test_score_frames_from_driver_csv(tmp_path, ref) -> None:
     s = score_frames(read_frames_table(tmp_path / "driver_frames.csv"), ground_truth=ref)
     assert s.tracking.n_tracked == 75 and s.tracking.n_reinits == 1 and s.ate_coverage == 0.75
     assert s.ate_sim3_rmse < 0.005
+
+
+def test_score_run_reports_no_scale_drift_on_a_few_metres() -> None:
+    """A drift per 100 m from a 10 m trajectory would be an extrapolation of 10x: none is reported, a note says
+    why, and 30 m of the same trajectory gets one."""
+    for length_m, reported in ((10.0, False), (30.0, True)):
+        ref = trail(int(length_m * 10), length_m=length_m, rate_hz=10.0)
+        est = monocular_estimate(ref, noise_m=0.002, drift_pct_per_100m=2.0)
+        s = score_run(est.timestamps_s, None, None, None, est.positions, est.quat_xyzw, ground_truth=ref)
+        assert (s.scale_drift_pct_per_100m is not None) is reported, (length_m, s.notes)
+        assert any("a drift per 100 m needs" in n for n in s.notes) is not reported

@@ -56,6 +56,9 @@ from harness.traj.trajectory import Trajectory
 log = logging.getLogger(__name__)
 
 MIN_MATCHED = 3
+#: Reference distance (metres) the estimate must cover for a scale drift per 100 m: below it the drift is an
+#: extrapolation of more than 5x (ORB-SLAM3 on a 3 m clip gave 4e4 to 5e6 %/100 m over repeats) and is not reported.
+MIN_DRIFT_DISTANCE_M = 20.0
 
 
 @dataclass(frozen=True)
@@ -281,11 +284,16 @@ def joint_scale_scores(
     kw: dict[str, Any] = dict(weights=weights, est_distance=u, max_gap_s=max_gap_s)
     notes: list[str] = []
     drift = legs = turn = None
+    inside = (t_ref >= t_est[0]) & (t_ref <= t_est[-1])
+    covered = float(smoothed_path_distance(p_ref[inside], t_ref[inside], 1.0)[-1]) if inside.sum() >= 2 else 0.0
+    if covered < MIN_DRIFT_DISTANCE_M:
+        notes.append(f"joint scale drift: the estimate covers {covered:.1f} m of the reference, fewer than the "
+                     f"{MIN_DRIFT_DISTANCE_M:g} m a drift per 100 m needs")
+        return JointScores(None, None, None, tuple(notes))
     try:
         drift = joint_scale_drift(t_ref, p_ref, t_est, p_est, **kw)
     except TrajectoryError as exc:
         notes.append(f"joint scale drift: {exc}")
-    inside = (t_ref >= t_est[0]) & (t_ref <= t_est[-1])
     if inside.sum() >= 10:
         turn = find_turn(t_ref[inside], p_ref[inside])
     if turn is not None:
