@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import _thread
 import os
+import signal
 import threading
 import time
 from pathlib import Path
@@ -146,9 +147,14 @@ def test_ctrl_c_removes_the_container(docker_engine, dirs) -> None:
                 return
             time.sleep(0.2)
 
-    threading.Thread(target=interrupt, daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        DockerBackend(client=docker_engine).execute(_req(["sleep", "300"], work, data, timeout_s=120))
+    # Ctrl-C must raise KeyboardInterrupt here whatever an earlier test (or library) did with SIGINT
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        threading.Thread(target=interrupt, daemon=True).start()
+        with pytest.raises(KeyboardInterrupt):
+            DockerBackend(client=docker_engine).execute(_req(["sleep", "300"], work, data, timeout_s=120))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert started.is_set()
     assert _leftovers(docker_engine, work) == []
 
