@@ -38,6 +38,11 @@ def test_orbslam3_tracks_synthetic(
     spec = RunSpec(system="orbslam3", dataset=str(seq_dir), params={"n_features": n_features, "idle_ratio": idle_ratio},
                    input=InputOptions(head=frames), out_root=tmp_path, appearance=False, timeout_s=300)  # fmt: skip
     rec = execute_run(spec)
+    if rec.status == "ok" and (rec.metrics["ate_sim3_rmse"] or 1.0) >= 0.1:
+        # ORB-SLAM3 is not deterministic: a poor monocular initialisation now and then gives 15-20 cm on this path
+        # (seen once in CI at 3000 features); an adapter that mixes up poses fails both runs, so one more run decides
+        tmp_path = tmp_path / "second-run"
+        rec = execute_run(spec.model_copy(update={"out_root": tmp_path}))
     m = rec.metrics
     assert rec.status == "ok", m["failure"]
     assert m["tracked_fraction"] > 0.6 and m["init_frame"] < 20
