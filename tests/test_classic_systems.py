@@ -41,3 +41,25 @@ def test_positive_control(
     assert m["ate_sim3_rmse"] is not None and m["ate_sim3_rmse"] < max_ate, summary
     run_dir = Path(record.run_dir)
     assert (run_dir / "trajectory.tum").stat().st_size > 0 and (run_dir / "points.ply").is_file()
+
+
+def test_every_system_is_ready_on_its_default_backend_once_the_images_exist(classic_image, built_image) -> None:
+    """What `.ci/run` leaves behind: `harness systems` says all seven systems are ready, the classic four on docker."""
+    import os
+    import subprocess
+    import sys
+
+    from harness.backends.docker_build import system_statuses
+
+    for system in ("orbslam2", "dso", "lsd_slam", "svo"):
+        classic_image(system)
+    for system in ("orbslam3", "colmap"):
+        built_image(system)
+    rows = {row.system: row for row in system_statuses()}
+    assert {name: (row.local, row.docker) for name, row in rows.items() if not row.ready} == {}
+    assert all(rows[s].usable_backends[0] == "docker" for s in ("orbslam2", "dso", "lsd_slam", "svo"))
+    out = subprocess.run([sys.executable, "-m", "harness", "systems"], capture_output=True, text=True, check=True,
+                         env={**os.environ, "COLUMNS": "120"}).stdout  # fmt: skip
+    for name in rows:
+        line = next(line for line in out.splitlines() if line.split()[:1] == [name])
+        assert line.split()[1] == "yes", line

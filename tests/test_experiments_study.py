@@ -18,7 +18,8 @@ from scipy import stats as sps
 
 from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
-from harness.experiments.study import agreement, farthest_interior_point, feature_verdict
+from harness.experiments.stats import feature_verdict
+from harness.experiments.study import agreement, farthest_interior_point
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
@@ -211,6 +212,14 @@ def test_shipped_paper_experiment() -> None:
     assert exp.study.appearance_datasets[-1] == "euroc"  # the catalog entry: skipped with a note until prepared
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
+
+
+def test_shipped_feature_count_finding(tmp_path: Path) -> None:
+    exp = load_experiment(REPO / "experiments" / "paper_features.yaml")
+    assert (exp.systems, exp.datasets, exp.repeats) == (["orbslam2"], ["synthetic_trail"], 5)
+    assert exp.grid["n_features"] == [1000, 3000] and exp.study is not None and exp.study.compare == "n_features"
+    plan = exp.plan(tmp_path)
+    assert len(plan) == 10 and {p.spec.backend for p in plan} == {"docker"}  # ORB-SLAM2's default backend
 
 
 def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:

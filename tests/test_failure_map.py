@@ -1,6 +1,6 @@
-"""`harness failure-map`: the per-frame loss model on generated data with a known effect, and a small real grid
-(orbslam3, local backend) through the sweep machinery: every run stored, heat maps drawn, grid JSON complete,
-rerun resumable."""
+"""`harness failure-map`: the per-frame loss model on generated data with a known effect, the per-cell comparison
+of two parameter values on hand-made outcomes, and a small real grid (orbslam3 at 1000 and 3000 features, local
+backend) through the sweep machinery: every run stored, heat maps drawn, grid JSON complete, rerun resumable."""
 
 from __future__ import annotations
 
@@ -139,16 +139,72 @@ def test_config_errors_name_the_field() -> None:
     with pytest.raises(ConfigError) as err:
         parse_config({"systems": ["orbslam3"], "wind": [0.5, 0.5]})
     assert err.value.field == "wind"
+    with pytest.raises(ConfigError) as err:
+        parse_config({"systems": ["orbslam3"], "compare": {"n_features": [1000, 2000, 3000]}})
+    assert err.value.field == "compare" and "two different values" in err.value.message
+    with pytest.raises(ConfigError) as err:
+        parse_config({"systems": ["orbslam3"], "compare": {"n_features": [1000, 3000], "idle_ratio": [0, 1]}})
+    assert err.value.field == "compare" and "one parameter" in err.value.message
     from harness.errors import HarnessError
 
     with pytest.raises(HarnessError, match="unknown system 'orbslam9'"):
         choose_backend(parse_config({"systems": ["orbslam9"]}))
 
 
-# -- a small real grid: orbslam3 on 2 lighting x 2 wind sequences ---------------------------------------------
+# -- comparing two values of a parameter per grid point --------------------------------------------------------
+
+
+def _outcomes(config, points, per_point: dict[str, tuple[list[float], list[float]]]):
+    """RunSummary rows: per grid point name, the tracked fractions of arm A's and arm B's runs (ok at >= 0.5)."""
+    from harness.experiments.failure_grid import Arm, RunSummary
+
+    (param, (a, b)), = config.compare.items()
+    rows = []
+    for point in points:
+        for value, fractions in zip((a, b), per_point[point.name]):
+            for i, f in enumerate(fractions):
+                rows.append(RunSummary("orbslam3", Arm("orbslam3", param, value).label, point.lighting, point.wind,
+                                       point.name, i, f"k{point.name}{value}{i}", "ok" if f >= 0.5 else "lost", f,
+                                       None))  # fmt: skip
+    return rows
+
+
+def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(tmp_path: Path) -> None:
+    import yaml
+
+    from harness.experiments.failure_map import compare_cells, grid_points, parse_config, write_found_preset
+    from harness.experiments.failure_plots import heatmap_compare
+
+    config = parse_config({"systems": ["orbslam3"], "lighting": [0.0, 1.0], "wind": [0.5], "repeats": 5,
+                           "compare": {"n_features": [1000, 3000]}})  # fmt: skip
+    assert [a.label for a in config.arms()] == ["orbslam3 n_features=1000", "orbslam3 n_features=3000"]
+    points = grid_points(config, tmp_path / "grid")  # names and parameters only: nothing is generated
+    split = ([0.1, 0.2, 0.15, 0.05, 0.3], [0.9, 0.95, 0.97, 0.99, 0.92])  # A all lost, B all ok
+    same = ([0.9, 0.2, 0.95, 0.1, 0.97], [0.92, 0.15, 0.9, 0.2, 0.96])
+    runs = _outcomes(config, points, {points[0].name: same, points[1].name: split})
+    comparisons = compare_cells(config, points, runs)
+    by_light = {c.lighting: c for c in comparisons}
+    strong = by_light[1.0].verdict
+    assert (strong.ok_a, strong.n_a, strong.ok_b, strong.n_b) == (0, 5, 5, 5)
+    assert strong.fisher_p == pytest.approx(2 / 252) and strong.mannwhitney_p == pytest.approx(2 / 252)
+    assert by_light[1.0].holds and not by_light[0.0].holds and by_light[0.0].verdict.fisher_p == 1.0
+    found = write_found_preset(config, points, comparisons, tmp_path / "found_preset.yaml")
+    assert found is not None
+    doc = yaml.safe_load(found.read_text())
+    assert (doc["name"], doc["base_preset"], doc["lighting"], doc["wind"]) == ("forest_n_features_split", "forest",
+                                                                                 1.0, 0.5)  # fmt: skip
+    assert doc["found_by"]["ok_a"] == "0/5" and doc["generator_params"]["lighting"] == 1.0
+    _image_is_a_figure(heatmap_compare(config, comparisons, tmp_path / "heatmap_compare.png"))
+    none = compare_cells(config, points, _outcomes(config, points, {p.name: same for p in points}))
+    assert write_found_preset(config, points, none, found) is None and not found.exists()
+
+
+# -- a small real grid: orbslam3 at 1000 and 3000 features on 2 lighting x 2 wind sequences --------------------
 
 GRID = {"systems": ["orbslam3"], "preset": "forest", "lighting": [0.0, 1.0], "wind": [0.0, 1.0], "repeats": 1,
-        "frames": 70, "size": (320, 240), "timeout_s": 180, "memory_limit_mb": 2048, "bootstrap": 200}
+        "frames": 70, "size": (320, 240), "timeout_s": 180, "memory_limit_mb": 2048, "bootstrap": 200,
+        "compare": {"n_features": [1000, 3000]}}
+ARMS = ("orbslam3 n_features=1000", "orbslam3 n_features=3000")
 
 
 def _image_is_a_figure(path: Path) -> None:
@@ -174,35 +230,44 @@ def real_map(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
 @pytest.mark.slow
 def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, object]) -> None:
     out, result = real_map
-    assert result.sweep.planned == 4 and result.sweep.executed + result.sweep.skipped == 4
+    assert result.sweep.planned == 8 and result.sweep.executed + result.sweep.skipped == 8
     assert not result.sweep.errors
     with sqlite3.connect(out / "runs.sqlite") as conn:
         rows = conn.execute("SELECT key, system, status FROM runs").fetchall()
-    assert len(rows) == 4 and len({k for k, _, _ in rows}) == 4 and {s for _, s, _ in rows} == {"orbslam3"}
+    assert len(rows) == 8 and len({k for k, _, _ in rows}) == 8 and {s for _, s, _ in rows} == {"orbslam3"}
     data = json.loads((out / "failure_map.json").read_text())
-    cells = {(c["lighting"], c["wind"]): c for c in data["cells"]}
-    assert set(cells) == {(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)}
+    cells = {(c["arm"], c["lighting"], c["wind"]): c for c in data["cells"]}
+    assert set(cells) == {(a, lt, w) for a in ARMS for lt in (0.0, 1.0) for w in (0.0, 1.0)}
     for c in cells.values():
         assert c["system"] == "orbslam3" and c["n_planned"] == 1 and c["n_finished"] == 1
         assert sum(c["statuses"].values()) == 1
         if c["tracked"]:
             assert 0.0 <= c["median"] <= 1.0 and c["median"] == c["tracked"][0]
-    assert len(data["runs"]) == 4 and all(r["status"] for r in data["runs"])
+    assert len(data["runs"]) == 8 and all(r["status"] for r in data["runs"])
+    comparisons = {(c["lighting"], c["wind"]): c["verdict"] for c in data["comparisons"]}
+    assert set(comparisons) == {(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)}
+    for v in comparisons.values():  # one run per arm: never significant, and the report says so
+        assert v["n_a"] == v["n_b"] == 1 and (v["value_a"], v["value_b"]) == (1000, 3000) and v["fisher_p"] == 1.0
+    assert data["found_preset"] is None and not (out / "found_preset.yaml").exists()
     seqs = {(s["lighting"], s["wind"]): s for s in data["sequences"]}
     assert all(s["n_frames"] == 70 for s in seqs.values())
     for wind in (0.0, 1.0):  # the lighting control changes the measured statistics, as the generator promises
         calm, bright = seqs[(0.0, wind)]["statistics"], seqs[(1.0, wind)]["statistics"]
         assert bright["luminance_change"]["median"] > calm["luminance_change"]["median"]
-    for name in ("heatmap_controls.png", "tracked_vs_appearance.png", "appearance_plane.png"):
+    for name in ("heatmap_controls.png", "heatmap_compare.png", "tracked_vs_appearance.png", "appearance_plane.png"):
         _image_is_a_figure(out / "figures" / name)
     models = json.loads((out / "loss_model.json").read_text())
-    assert set(models) == {"orbslam3"}
-    if "effects" in models["orbslam3"]:
-        _image_is_a_figure(out / "figures" / "loss_model_orbslam3.png")
-        assert sorted(e["rank"] for e in models["orbslam3"]["effects"]) == list(range(1, 7))
+    assert set(models) == set(ARMS)
+    from harness.experiments.failure_plots import forest_plot_name
+
+    for arm in ARMS:
+        if "effects" in models[arm]:
+            _image_is_a_figure(out / "figures" / forest_plot_name(arm))
+            assert sorted(e["rank"] for e in models[arm]["effects"]) == list(range(1, 7))
     md = (out / "failure_map.md").read_text()
-    assert "figures/heatmap_controls.png" in md and "| orbslam3 | 1 | 1 |" in md
-    assert (out / "failure_map.html").read_text().count("<img") >= 3
+    assert "figures/heatmap_controls.png" in md and "| orbslam3 n_features=3000 | 1 | 1 |" in md
+    assert "figures/heatmap_compare.png" in md and "No grid point shows it" in md
+    assert (out / "failure_map.html").read_text().count("<img") >= 4
 
 
 @pytest.mark.slow
@@ -216,11 +281,13 @@ def test_rerun_through_the_cli_runs_nothing_new(real_map: tuple[Path, object]) -
     stamps = [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs]
     argv = [sys.executable, "-m", "harness", "failure-map", "--system", "orbslam3", "--preset", "forest",
             "--lighting", "0,1", "--wind", "0,1", "--repeats", "1", "--frames", "70", "--size", "320x240",
-            "--timeout", "180", "--bootstrap", "200", "-j", "2", "-q", "--out", str(out)]
+            "--timeout", "180", "--bootstrap", "200", "--compare", "n_features=1000,3000", "-j", "2", "-q",
+            "--out", str(out)]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=dict(os.environ))
     assert proc.returncode == 0, proc.stderr
-    assert "4 planned, 4 already finished, 0 run" in proc.stdout
+    assert "8 planned, 8 already finished, 0 run" in proc.stdout
+    assert "no grid point shows a significant difference" in proc.stdout
     with sqlite3.connect(out / "runs.sqlite") as conn:
-        assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 4
+        assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 8
     assert [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs] == stamps  # sequences reused
     assert json.loads((out / "failure_map.json").read_text())["sweep"]["executed"] == 0

@@ -437,6 +437,16 @@ class SystemStatus:
     local: str | None
     docker: str | None
 
+    @property
+    def usable_backends(self) -> tuple[str, ...]:
+        """The backends this system can run on now, in its order of preference (the default one first)."""
+        return tuple(b for b in self.backends if (self.local if b == "local" else self.docker) is None)
+
+    @property
+    def ready(self) -> bool:
+        """True when the system's default backend (the first) can run it now."""
+        return bool(self.backends) and self.backends[0] in self.usable_backends
+
 
 def system_statuses() -> list[SystemStatus]:
     """Every registered system, its backends and whether its wheel/binary (local) or image (docker) is present."""

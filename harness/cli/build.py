@@ -52,7 +52,8 @@ def register(app: typer.Typer) -> None:
 
     @app.command("systems")
     def systems() -> None:
-        """List every system, its backends and whether its binary/wheel or image is present."""
+        """List every system, whether it can run now on its default backend (the first listed; otherwise the
+        other backend that can, or no), and whether its binary/wheel or image is present."""
         from rich.console import Console
         from rich.table import Table
 
@@ -73,7 +74,7 @@ def register(app: typer.Typer) -> None:
         rows = system_statuses()
         # one line per system: short cells never wrap, long ones (image tag, upstream ref) end in an ellipsis
         table = Table(title="systems", box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
-        for col, width in (("system", 8), ("backends", 12), ("local", 9), ("docker", 13)):
+        for col, width in (("system", 8), ("ready", 7), ("backends", 12), ("local", 9), ("docker", 13)):
             table.add_column(col, no_wrap=True, min_width=width)
         for col, width in (("image", 18), ("upstream", 24)):
             table.add_column(col, no_wrap=True, overflow="ellipsis", max_width=width)
@@ -84,7 +85,11 @@ def register(app: typer.Typer) -> None:
 
         for row in rows:
             image = (row.image or "-").split("/")[-1]
-            table.add_row(row.system, ",".join(row.backends), short(row.local, "ready"),
+            if row.ready:
+                ready = "[green]yes[/green]"
+            else:
+                ready = f"[yellow]{row.usable_backends[0]}[/yellow]" if row.usable_backends else "[red]no[/red]"
+            table.add_row(row.system, ready, ",".join(row.backends), short(row.local, "ready"),
                           short(row.docker, "image present"), image, ref(row.image_ref))  # fmt: skip
         console = Console()
         console.print(table)

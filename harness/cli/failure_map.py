@@ -23,6 +23,27 @@ def _floats(text: str, option: str) -> list[float]:
     return values
 
 
+def _compare(text: str) -> dict[str, object]:
+    from harness.errors import ConfigError
+    from harness.run.spec import parse_sets
+
+    name, _, values = text.partition("=")
+    if not name.strip() or len([v for v in values.split(",") if v.strip()]) != 2:
+        raise ConfigError(f"'{text}' is not PARAM=A,B", field="--compare", expected="e.g. n_features=1000,3000")
+    return parse_sets([f"{name}=[{values}]"])[0]
+
+
+def _settings(items: list[str]) -> dict[str, object]:
+    from harness.errors import ConfigError
+    from harness.run.spec import parse_sets
+
+    params, inputs = parse_sets(items)
+    if inputs:
+        raise ConfigError(f"input options are not settable here: {sorted(inputs)}", field="--set",
+                          expected="system parameters, e.g. --set idle_ratio=1")  # fmt: skip
+    return params
+
+
 def failure_map(
     system: list[str] = typer.Option(..., "--system", "-s", help="System to map (repeatable)."),
     out: Path | None = typer.Option(None, "--out", "-o", help="Output and sweep directory "
@@ -42,6 +63,9 @@ def failure_map(
     window: int = typer.Option(5, "--window", help="Loss model: statistics averaged over frames t-window..t."),
     bootstrap: int = typer.Option(1000, "--bootstrap", help="Loss model: cluster-bootstrap resamples over runs."),
     timeout: float = typer.Option(600.0, "--timeout", help="Wall-clock limit of one run, seconds."),
+    compare: str | None = typer.Option(None, "--compare", help="PARAM=A,B: run every cell at both values of one "
+                                       "system parameter and test B against A, e.g. n_features=1000,3000."),
+    param: list[str] = typer.Option([], "--set", help="System parameter common to every run, KEY=VALUE (repeatable)."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
 ) -> None:
     """Map tracked fraction over the synthetic forest's lighting and wind, and rank the appearance statistics by
@@ -57,6 +81,7 @@ def failure_map(
         "wind": _floats(wind, "--wind"), "repeats": repeats, "frames": frames,
         "size": _parse_size(size) if size else None, "fps": fps, "seed": seed, "backend": backend,
         "horizon": horizon, "window": window, "bootstrap": bootstrap, "timeout_s": timeout,
+        "compare": _compare(compare) if compare else {}, "params": _settings(param),
     }, source="harness failure-map")
     out_dir = out or runs_root() / "failure_map" / preset
     with ProgressDisplay(enabled=not quiet) as display:  # one live display: stages, then the runs
@@ -73,11 +98,11 @@ def _print(result: FailureMapResult) -> None:
 
     console = _console()
     table = Table(title="median tracked fraction")
-    for col in ("system", "lighting", "wind", "runs", "tracked"):
-        table.add_column(col, justify="left" if col == "system" else "right")
+    for col in ("arm", "lighting", "wind", "runs", "tracked"):
+        table.add_column(col, justify="left" if col == "arm" else "right")
     for c in result.cells:
         med = "–" if c.median is None else f"{c.median:.3f}"
-        table.add_row(c.system, f"{c.lighting:g}", f"{c.wind:g}", f"{len(c.tracked)}/{c.n_planned}", med)
+        table.add_row(c.arm, f"{c.lighting:g}", f"{c.wind:g}", f"{len(c.tracked)}/{c.n_planned}", med)
     console.print(table)
     for system, model in result.loss_models.items():
         if "effects" not in model:
@@ -87,6 +112,15 @@ def _print(result: FailureMapResult) -> None:
                            for e in model["effects"])  # fmt: skip
         console.print(f"{system} loss model ({model['n_events']} losses, {model['n_runs']} runs): {ranked}",
                       highlight=False)  # fmt: skip
+    for cmp in result.comparisons:
+        v = cmp.verdict
+        console.print(f"{v.system} lighting {cmp.lighting:g} wind {cmp.wind:g}: {v.param}={v.value_a} ok "
+                      f"{v.ok_a}/{v.n_a}, {v.param}={v.value_b} ok {v.ok_b}/{v.n_b}; Fisher p {v.fisher_p:.3g}, "
+                      f"Mann-Whitney p {v.mannwhitney_p:.3g}{' (shown)' if cmp.holds else ''}",
+                      highlight=False)  # fmt: skip
+    if result.comparisons:
+        console.print(f"found preset: {result.found_preset}" if result.found_preset else
+                      "no grid point shows a significant difference", highlight=False)  # fmt: skip
     s = result.sweep
     for key, message in s.errors:
         console.print(f"[red]run {key} raised:[/red] {message}", highlight=False)

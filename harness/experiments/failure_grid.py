@@ -1,6 +1,7 @@
 """The failure map's grid and what is read back from it: the configuration (systems x lighting x wind, repeats,
-run limits, the loss model's horizon and window), the grid's sequences, every planned run's outcome, and the cells
-of the grid table. Shared by :mod:`harness.experiments.failure_map` (which runs it) and its figures and documents."""
+run limits, the loss model's horizon and window, an optional two-valued parameter to compare), the grid's
+sequences, every planned run's outcome, the cells of the grid table and the per-cell comparisons. Shared by
+:mod:`harness.experiments.failure_map` (which runs it) and its figures and documents."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.errors import validated
 from harness.experiments import loss_model as lm
+from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweep import RETRYABLE_STATUSES
 from harness.synth.presets import SynthParams
 
@@ -48,6 +50,12 @@ class FailureMapConfig(BaseModel):
     window: int = Field(lm.DEFAULT_WINDOW, ge=0, description="Loss model: statistics averaged over t-window..t.")
     ridge: float = Field(lm.DEFAULT_RIDGE, ge=0, description="Loss model: ridge penalty on the coefficients.")
     bootstrap: int = Field(lm.DEFAULT_BOOTSTRAP, ge=0, le=100000, description="Loss model: cluster resamples.")
+    compare: dict[str, list[Any]] = Field(
+        default_factory=dict,
+        description="At most one system parameter with two values, e.g. {n_features: [1000, 3000]}: every run of "
+        "the map is made at both (arm A the first value, B the second) and every cell compares them.",
+    )
+    alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of the per-cell comparison.")
 
     @field_validator("lighting", "wind")
     @classmethod
@@ -66,10 +74,45 @@ class FailureMapConfig(BaseModel):
             raise ValueError(f"duplicate systems in {value}")
         return value
 
+    @field_validator("compare")
+    @classmethod
+    def _two_values(cls, value: dict[str, list[Any]]) -> dict[str, list[Any]]:
+        if len(value) > 1:
+            raise ValueError(f"one parameter to compare, got {sorted(value)}")
+        for name, values in value.items():
+            if len(values) != 2 or values[0] == values[1]:
+                raise ValueError(f"{name}: two different values to compare, got {values}")
+        return value
+
+    @property
+    def compare_param(self) -> str | None:
+        """The compared parameter, or None when the map compares nothing."""
+        return next(iter(self.compare), None)
+
+    def arms(self) -> list[Arm]:
+        """What the map has one panel, cell and loss model of: each system, or each system at each compared value."""
+        param = self.compare_param
+        if param is None:
+            return [Arm(system) for system in self.systems]
+        return [Arm(system, param, value) for system in self.systems for value in self.compare[param]]
+
 
 def parse_config(data: dict[str, Any], source: str | Path | None = None) -> FailureMapConfig:
     """Validate a mapping into :class:`FailureMapConfig` (ConfigError naming the field)."""
     return validated(FailureMapConfig, data, file=source)
+
+
+@dataclass(frozen=True)
+class Arm:
+    """A system, at one value of the compared parameter when the map compares one."""
+
+    system: str
+    param: str | None = None
+    value: Any = None
+
+    @property
+    def label(self) -> str:
+        return self.system if self.param is None else f"{self.system} {self.param}={self.value}"
 
 
 @dataclass(frozen=True)
@@ -107,6 +150,7 @@ class RunSummary:
     """One planned run of the map: where it stands and what it measured."""
 
     system: str
+    arm: str  # Arm.label
     lighting: float
     wind: float
     sequence: str
@@ -123,6 +167,7 @@ class Cell:
     i.e. crashed/timeout/oom/bad_output, are counted but not in the median)."""
 
     system: str
+    arm: str  # Arm.label
     lighting: float
     wind: float
     sequence: str
@@ -133,6 +178,19 @@ class Cell:
     median: float | None
     q1: float | None
     q3: float | None
+
+
+@dataclass
+class CellComparison:
+    """Arm B against arm A of one system at one grid point (usable runs only): Fisher's exact test on the status-ok
+    counts and the Mann-Whitney U test on tracked fraction. ``holds``: both significant at alpha and B ahead on
+    both (more runs ok, higher median tracked fraction)."""
+
+    lighting: float
+    wind: float
+    sequence: str
+    verdict: FeatureVerdict
+    holds: bool
 
 
 def usable(run: RunSummary) -> bool:

@@ -7,8 +7,12 @@ their own directory and their own run keys), its appearance statistics are compu
 convention the runs join into frames.csv: every frame, no skip; harness.appearance's cache), and every system
 runs on it ``repeats`` times through :func:`harness.experiments.sweep.run_sweep` with the output directory as the
 sweep directory: resumable (finished keys are skipped), on a local process pool or a Dask cluster, every run a row
-of ``OUT/runs.sqlite``. Then the grid is summarised (``failure_map.json``), the per-frame loss model is fitted per
-system (``loss_model.json``, :mod:`harness.experiments.loss_model`) and the figures and documents are written
+of ``OUT/runs.sqlite``. With ``compare`` (one system parameter, two values) every run is made at both values and
+each system at each grid point gets Fisher's exact test on its ok counts and the Mann-Whitney U test on its tracked
+fractions; the grid points where B beats A significantly on both are listed, and the strongest is written to
+``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found. Then the
+grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
+:mod:`harness.experiments.loss_model`) and the figures and documents are written
 (:mod:`harness.experiments.failure_plots`, :mod:`harness.experiments.failure_report`).
 """
 
@@ -29,7 +33,9 @@ from harness.experiments import failure_plots, failure_report
 from harness.experiments import loss_model as lm
 from harness.experiments.failure_grid import SEQUENCE_STATS as SEQUENCE_STATS  # re-exported: part of the API
 from harness.experiments.failure_grid import (
+    Arm,
     Cell,
+    CellComparison,
     FailureMapConfig,
     GridPoint,
     RunSummary,
@@ -37,6 +43,7 @@ from harness.experiments.failure_grid import (
     usable,
 )
 from harness.experiments.failure_grid import parse_config as parse_config  # re-exported: part of the API
+from harness.experiments.stats import feature_verdict
 from harness.experiments.sweep import SweepResult, run_sweep
 from harness.progress import ProgressFn
 
@@ -46,6 +53,7 @@ EXPERIMENT_NAME = "failure_map"
 GRID_DIR = "failure_map"  # under the data root
 JSON_FILE = "failure_map.json"
 LOSS_MODEL_FILE = "loss_model.json"
+FOUND_PRESET_FILE = "found_preset.yaml"
 
 
 @dataclass
@@ -56,6 +64,8 @@ class FailureMapResult:
     runs: list[RunSummary]
     cells: list[Cell]
     loss_models: dict[str, dict[str, Any]]
+    comparisons: list[CellComparison]
+    found_preset: Path | None  # where B beats A most clearly, when some grid point shows it
     json_path: Path
     loss_model_path: Path
     html: Path
@@ -137,11 +147,14 @@ def _warm_vocabulary(config: FailureMapConfig, progress: ProgressFn | None) -> N
 
 
 def experiment_for(config: FailureMapConfig, points: list[GridPoint], backend: str) -> Any:
-    """The sweep experiment of the map: every system on every grid sequence, ``repeats`` times."""
+    """The sweep experiment of the map: every system on every grid sequence (at both compared values), ``repeats``
+    times."""
     from harness.experiments.config import parse_experiment
 
+    grid = {"grid": dict(config.compare)} if config.compare else {}
     return parse_experiment(
         {
+            **grid,
             "name": EXPERIMENT_NAME,
             "description": f"failure map: {', '.join(config.systems)} on preset {config.preset} over lighting "
                            f"{config.lighting} x wind {config.wind}",
@@ -195,17 +208,21 @@ def write_failure_map(
     matplotlib.use("Agg")
     from harness.experiments.sweepdir import atomic_write_text
 
-    runs = collect_runs(out, points)
+    runs = collect_runs(config, out, points)
     cells = grid_cells(config, points, runs)
+    comparisons = compare_cells(config, points, runs)
     models = fit_loss_models(config, runs)
+    found = write_found_preset(config, points, comparisons, out / FOUND_PRESET_FILE)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    figures = failure_plots.draw_all(config, sequences, runs, cells, models, fig_dir)
+    figures = failure_plots.draw_all(config, sequences, runs, cells, comparisons, models, fig_dir)
     data = {
         "config": config.model_dump(mode="json"),
         "sweep_dir": str(out),
         "sequences": [asdict(s) for s in sequences],
         "cells": [asdict(c) for c in cells],
+        "comparisons": [asdict(c) for c in comparisons],
+        "found_preset": str(found) if found else None,
         "runs": [asdict(r) for r in runs],
         "sweep": {"planned": sweep.planned, "skipped": sweep.skipped, "executed": sweep.executed,
                   "counts": sweep.counts, "errors": [list(e) for e in sweep.errors]},
@@ -213,28 +230,34 @@ def write_failure_map(
     json_path, model_path = out / JSON_FILE, out / LOSS_MODEL_FILE
     atomic_write_text(json_path, json.dumps(json_safe(data), indent=1) + "\n")
     atomic_write_text(model_path, json.dumps(json_safe(models), indent=1) + "\n")
-    md, html = failure_report.write_documents(out, config, sequences, cells, runs, models, figures)
-    return FailureMapResult(out, sweep, sequences, runs, cells, models, json_path, model_path, html, md, figures)
+    md, html = failure_report.write_documents(out, config, sequences, cells, runs, comparisons, found, models,
+                                              figures)  # fmt: skip
+    return FailureMapResult(out, sweep, sequences, runs, cells, models, comparisons, found, json_path, model_path,
+                            html, md, figures)  # fmt: skip
 
 
 # -- results -------------------------------------------------------------------------------------------------
 
 
-def collect_runs(sweep_dir: Path, points: list[GridPoint]) -> list[RunSummary]:
-    """Every planned run of the sweep directory on one of ``points``, with its record when finished."""
+def collect_runs(config: FailureMapConfig, sweep_dir: Path, points: list[GridPoint]) -> list[RunSummary]:
+    """Every planned run of the sweep directory on one of ``points`` and one of the config's arms, with its record
+    when finished."""
     from harness.experiments.sweepdir import load_sweep_runs
 
     by_name = {p.name: p for p in points}
+    param = config.compare_param
+    labels = {arm.label for arm in config.arms()}
     out = []
     for run in load_sweep_runs(sweep_dir):
         point = by_name.get(Path(run.plan.dataset).name)
-        if point is None:
+        arm = Arm(run.plan.system) if param is None else Arm(run.plan.system, param, run.plan.params.get(param))
+        if point is None or arm.label not in labels:
             continue
         rec = run.record
         status = None if rec is None else str(getattr(rec.status, "value", rec.status))
         tracked = None if rec is None else rec.metrics.get("tracked_fraction")
         out.append(RunSummary(
-            system=run.plan.system, lighting=point.lighting, wind=point.wind, sequence=point.name,
+            system=run.plan.system, arm=arm.label, lighting=point.lighting, wind=point.wind, sequence=point.name,
             repeat=run.plan.repeat, key=run.plan.key, status=status,
             tracked_fraction=float(tracked) if tracked is not None else None,
             run_dir=str(rec.run_dir) if rec is not None else None,
@@ -243,11 +266,11 @@ def collect_runs(sweep_dir: Path, points: list[GridPoint]) -> list[RunSummary]:
 
 
 def grid_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[RunSummary]) -> list[Cell]:
-    """One cell per system and grid point: median [q1, q3] of the usable runs' tracked fractions."""
+    """One cell per arm and grid point: median [q1, q3] of the usable runs' tracked fractions."""
     cells = []
-    for system in config.systems:
+    for arm in config.arms():
         for point in points:
-            mine = [r for r in runs if r.system == system and r.sequence == point.name]
+            mine = [r for r in runs if r.arm == arm.label and r.sequence == point.name]
             statuses: dict[str, int] = {}
             for r in mine:
                 if r.status is not None:
@@ -258,18 +281,78 @@ def grid_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[Run
             q3: float | None = None
             if tracked:
                 q1, med, q3 = (float(v) for v in np.percentile(tracked, [25, 50, 75]))
-            cells.append(Cell(system, point.lighting, point.wind, point.name, len(mine),
+            cells.append(Cell(arm.system, arm.label, point.lighting, point.wind, point.name, len(mine),
                               sum(r.status is not None for r in mine), statuses, tracked, med, q1, q3))  # fmt: skip
     return cells
 
 
-def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
-    """Per system, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
-    out: dict[str, dict[str, Any]] = {}
+def compare_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[RunSummary]) -> list[CellComparison]:
+    """Per system and grid point, arm B (the second compared value) against arm A over the usable runs; empty
+    when the map compares nothing."""
+    param = config.compare_param
+    if param is None:
+        return []
+    value_a, value_b = config.compare[param]
+    out = []
     for system in config.systems:
+        label_a, label_b = Arm(system, param, value_a).label, Arm(system, param, value_b).label
+        for point in points:
+            here = [r for r in runs if r.sequence == point.name and usable(r)]
+            ra, rb = [r for r in here if r.arm == label_a], [r for r in here if r.arm == label_b]
+            v = feature_verdict(
+                sum(r.status == "ok" for r in ra), len(ra), sum(r.status == "ok" for r in rb), len(rb),
+                [r.tracked_fraction for r in ra if r.tracked_fraction is not None],
+                [r.tracked_fraction for r in rb if r.tracked_fraction is not None],
+                alpha=config.alpha, system=system, dataset=point.name, param=param, value_a=value_a, value_b=value_b,
+            )  # fmt: skip
+            holds = (v.fisher_p < config.alpha and v.mannwhitney_p < config.alpha and v.ok_b > v.ok_a
+                     and v.median_tracked_b > v.median_tracked_a)  # fmt: skip
+            out.append(CellComparison(point.lighting, point.wind, point.name, v, bool(holds)))
+    return out
+
+
+def write_found_preset(
+    config: FailureMapConfig, points: list[GridPoint], comparisons: list[CellComparison], path: Path
+) -> Path | None:
+    """Where B beats A most clearly (smallest larger-of-the-two p, then the largest gain in ok runs): the preset
+    with that lighting and wind, and the evidence, as YAML at ``path``; None (and ``path`` removed) when no grid
+    point shows it."""
+    import yaml
+
+    from harness.experiments.sweepdir import atomic_write_text
+
+    held = [c for c in comparisons if c.holds]
+    if not held:
+        path.unlink(missing_ok=True)
+        return None
+    best = min(held, key=lambda c: (max(c.verdict.fisher_p, c.verdict.mannwhitney_p),
+                                    -(c.verdict.ok_b - c.verdict.ok_a)))  # fmt: skip
+    point = next(p for p in points if p.name == best.sequence)
+    v = best.verdict
+    doc = {
+        "name": f"{config.preset}_{v.param}_split",
+        "base_preset": config.preset,
+        "lighting": best.lighting,
+        "wind": best.wind,
+        "found_by": {
+            "system": v.system, "param": v.param, "a": v.value_a, "b": v.value_b, "ok_a": f"{v.ok_a}/{v.n_a}",
+            "ok_b": f"{v.ok_b}/{v.n_b}", "fisher_p": v.fisher_p, "mannwhitney_p": v.mannwhitney_p,
+            "median_tracked_a": v.median_tracked_a, "median_tracked_b": v.median_tracked_b, "alpha": config.alpha,
+        },
+        "generator_params": point.params.model_dump(mode="json"),
+    }  # fmt: skip
+    atomic_write_text(path, yaml.safe_dump(json_safe(doc), sort_keys=False))
+    return path
+
+
+def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
+    """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
+    out: dict[str, dict[str, Any]] = {}
+    for arm in config.arms():
+        system = arm.label
         tables = []
         for r in runs:
-            if r.system != system or not usable(r) or r.run_dir is None:
+            if r.arm != system or not usable(r) or r.run_dir is None:
                 continue
             try:
                 tables.append(lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name))

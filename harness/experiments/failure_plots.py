@@ -1,7 +1,9 @@
 """Figures of the failure map (matplotlib, Agg backend; the caller selects it before importing pyplot).
 
-- ``heatmap_controls.png``: median tracked fraction over repeats per (lighting, wind), one panel per system,
-  every cell annotated with the median and the number of usable runs;
+- ``heatmap_controls.png``: median tracked fraction over repeats per (lighting, wind), one panel per arm (a system,
+  or a system at one compared value), every cell annotated with the median and the number of usable runs;
+- ``heatmap_compare.png`` (maps that compare a parameter): per system, the ok rate of B minus that of A per
+  (lighting, wind), annotated with the ok counts and both p-values, framed where B beats A significantly on both;
 - ``tracked_vs_appearance.png``: tracked fraction of every run (dots) and the median per sequence (diamonds)
   against the sequence's median luminance change, KL divergence and Laplacian variance, one row per system;
 - ``appearance_plane.png``: the sequences placed by their measured median luminance change and KL divergence,
@@ -18,7 +20,15 @@ from typing import Any
 import numpy as np
 
 from harness.experiments.document import slug
-from harness.experiments.failure_grid import SEQUENCE_STATS, Cell, FailureMapConfig, RunSummary, SequenceSummary, usable
+from harness.experiments.failure_grid import (
+    SEQUENCE_STATS,
+    Cell,
+    CellComparison,
+    FailureMapConfig,
+    RunSummary,
+    SequenceSummary,
+    usable,
+)
 
 CMAP = "viridis"
 STAT_LABELS = {
@@ -35,11 +45,13 @@ def forest_plot_name(system: str) -> str:
 
 def draw_all(
     config: FailureMapConfig, sequences: list[SequenceSummary], runs: list[RunSummary], cells: list[Cell],
-    models: dict[str, dict[str, Any]], fig_dir: Path,
+    comparisons: list[CellComparison], models: dict[str, dict[str, Any]], fig_dir: Path,
 ) -> list[Path]:
     """Every figure into ``fig_dir``; returns their paths in document order."""
-    figures = [
-        heatmap_controls(config, cells, fig_dir / "heatmap_controls.png"),
+    figures = [heatmap_controls(config, cells, fig_dir / "heatmap_controls.png")]
+    if comparisons:
+        figures.append(heatmap_compare(config, comparisons, fig_dir / "heatmap_compare.png"))
+    figures += [
         tracked_vs_appearance(config, sequences, runs, cells, fig_dir / "tracked_vs_appearance.png"),
         appearance_plane(config, sequences, cells, fig_dir / "appearance_plane.png"),
     ]
@@ -53,15 +65,16 @@ def heatmap_controls(config: FailureMapConfig, cells: list[Cell], path: Path) ->
     import matplotlib.pyplot as plt
 
     lights, winds = list(config.lighting), list(config.wind)
-    n = len(config.systems)
+    labels = [arm.label for arm in config.arms()]
+    n = len(labels)
     fig, axes = plt.subplots(1, n, figsize=(1.2 + (0.9 * len(lights) + 1.2) * n, 1.6 + 0.75 * len(winds)), dpi=100,
                              squeeze=False)  # fmt: skip
     image = None
-    for ax, system in zip(axes[0], config.systems):
+    for ax, system in zip(axes[0], labels):
         grid = np.full((len(winds), len(lights)), np.nan)
         counts = np.zeros_like(grid, dtype=int)
         for c in cells:
-            if c.system == system:
+            if c.arm == system:
                 i, j = winds.index(c.wind), lights.index(c.lighting)
                 grid[i, j] = np.nan if c.median is None else c.median
                 counts[i, j] = len(c.tracked)
@@ -86,6 +99,45 @@ def heatmap_controls(config: FailureMapConfig, cells: list[Cell], path: Path) ->
     return path
 
 
+def heatmap_compare(config: FailureMapConfig, comparisons: list[CellComparison], path: Path) -> Path:
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    lights, winds = list(config.lighting), list(config.wind)
+    param = config.compare_param
+    value_a, value_b = config.compare[param] if param else (None, None)
+    n = len(config.systems)
+    fig, axes = plt.subplots(1, n, figsize=(1.2 + (1.1 * len(lights) + 1.2) * n, 1.8 + 0.85 * len(winds)), dpi=100,
+                             squeeze=False)  # fmt: skip
+    image = None
+    for ax, system in zip(axes[0], config.systems):
+        grid = np.full((len(winds), len(lights)), np.nan)
+        for c in comparisons:
+            v = c.verdict
+            if v.system != system:
+                continue
+            i, j = winds.index(c.wind), lights.index(c.lighting)
+            if v.n_a and v.n_b:
+                grid[i, j] = v.ok_b / v.n_b - v.ok_a / v.n_a
+            text = (f"ok {v.ok_a}/{v.n_a} vs {v.ok_b}/{v.n_b}\nFisher p {v.fisher_p:.3g}\nMW p {v.mannwhitney_p:.3g}")
+            ax.text(j, i, text, ha="center", va="center", fontsize=7)
+            if c.holds:
+                ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
+        image = ax.imshow(np.ma.masked_invalid(grid), origin="lower", cmap="RdBu", vmin=-1.0, vmax=1.0, aspect="auto")
+        ax.set_facecolor("#d9d9d9")
+        ax.set_xticks(range(len(lights)), [f"{v:g}" for v in lights])
+        ax.set_yticks(range(len(winds)), [f"{v:g}" for v in winds])
+        ax.set_xlabel("lighting (change of light, 0..1)")
+        ax.set_ylabel("wind (foliage motion, 0..1)")
+        ax.set_title(f"{system}: ok rate {param}={value_b} minus {param}={value_a}\nframed: both tests p < "
+                     f"{config.alpha:g} and B ahead", fontsize=9)  # fmt: skip
+    if image is not None:
+        fig.colorbar(image, ax=list(axes[0]), shrink=0.85, label="difference of ok rates (B - A)")
+    fig.savefig(path, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def tracked_vs_appearance(
     config: FailureMapConfig, sequences: list[SequenceSummary], runs: list[RunSummary], cells: list[Cell],
     path: Path,
@@ -93,23 +145,24 @@ def tracked_vs_appearance(
     import matplotlib.pyplot as plt
 
     by_name = {s.name: s for s in sequences}
-    n = len(config.systems)
+    labels = [arm.label for arm in config.arms()]
+    n = len(labels)
     fig, axes = plt.subplots(n, len(SEQUENCE_STATS), figsize=(4.0 * len(SEQUENCE_STATS), 3.2 * n), dpi=100,
                              squeeze=False)  # fmt: skip
     rng = np.random.default_rng(0)
-    for row, system in enumerate(config.systems):
+    for row, system in enumerate(labels):
         for col, stat in enumerate(SEQUENCE_STATS):
             ax = axes[row][col]
-            mine = [r for r in runs if r.system == system and usable(r) and r.tracked_fraction is not None]
+            mine = [r for r in runs if r.arm == system and usable(r) and r.tracked_fraction is not None]
             xs = np.array([by_name[r.sequence].median(stat) for r in mine])
             ys = np.array([r.tracked_fraction for r in mine], dtype=float)
             if len(xs):
                 span = np.nanmax(xs) - np.nanmin(xs) if np.isfinite(xs).any() else 0.0
                 jitter = rng.uniform(-0.01, 0.01, len(xs)) * (span or 1.0)
                 ax.scatter(xs + jitter, ys, s=12, color="#7f7f7f", alpha=0.6, label="run")
-            cx = [by_name[c.sequence].median(stat) for c in cells if c.system == system and c.median is not None]
-            cy = [c.median for c in cells if c.system == system and c.median is not None]
-            cc = [c.lighting for c in cells if c.system == system and c.median is not None]
+            cx = [by_name[c.sequence].median(stat) for c in cells if c.arm == system and c.median is not None]
+            cy = [c.median for c in cells if c.arm == system and c.median is not None]
+            cc = [c.lighting for c in cells if c.arm == system and c.median is not None]
             if cx:
                 sc = ax.scatter(cx, cy, s=48, marker="D", c=cc, cmap="plasma", vmin=0, vmax=1, edgecolors="black",
                                 linewidths=0.6, label="median per sequence", zorder=3)  # fmt: skip
@@ -137,11 +190,12 @@ def appearance_plane(
     import matplotlib.pyplot as plt
 
     by_name = {s.name: s for s in sequences}
-    n = len(config.systems)
+    labels = [arm.label for arm in config.arms()]
+    n = len(labels)
     fig, axes = plt.subplots(1, n, figsize=(5.0 * n + 1.0, 4.2), dpi=100, squeeze=False)
     image = None
-    for ax, system in zip(axes[0], config.systems):
-        mine = [c for c in cells if c.system == system]
+    for ax, system in zip(axes[0], labels):
+        mine = [c for c in cells if c.arm == system]
         x = [by_name[c.sequence].median("luminance_change") for c in mine]
         y = [by_name[c.sequence].median("kl_divergence") for c in mine]
         v = [np.nan if c.median is None else c.median for c in mine]

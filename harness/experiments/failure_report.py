@@ -1,5 +1,6 @@
-"""``failure_map.md`` and ``failure_map.html``: the grid table, the heat maps and the ranked loss-model table
-(built with the sweep report's table, figure and page helpers)."""
+"""``failure_map.md`` and ``failure_map.html``: the grid table, the heat maps, the per-cell comparison of a
+compared parameter and the ranked loss-model table (built with the sweep report's table, figure and page
+helpers)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
-from harness.experiments.failure_grid import Cell, FailureMapConfig, RunSummary, SequenceSummary
+from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
 from harness.experiments.failure_plots import forest_plot_name
 
 MD_FILE = "failure_map.md"
@@ -17,17 +18,20 @@ HTML_FILE = "failure_map.html"
 
 def write_documents(
     out: Path, config: FailureMapConfig, sequences: list[SequenceSummary], cells: list[Cell],
-    runs: list[RunSummary], models: dict[str, dict[str, Any]], figures: list[Path],
+    runs: list[RunSummary], comparisons: list[CellComparison], found: Path | None, models: dict[str, dict[str, Any]],
+    figures: list[Path],
 ) -> tuple[Path, Path]:
     """Write both documents into ``out`` (figures are under ``out/figures``); returns (markdown, html)."""
     sections = [
         _grid_section(sequences, cells, runs),
         _figure_section("Tracked fraction over the controls and over the measured statistics",
-                        [f for f in figures if not f.name.startswith("loss_model_")]),  # fmt: skip
-        _loss_section(config, models, figures),
-    ]
+                        [f for f in figures if not f.name.startswith(("loss_model_", "heatmap_compare"))]),
+    ]  # fmt: skip
+    if config.compare:
+        sections.append(_compare_section(config, comparisons, found, out, figures))
+    sections.append(_loss_section(config, models, figures))
     intro = (
-        f"Systems {', '.join(config.systems)} on the synthetic preset `{config.preset}` at lighting "
+        f"Arms {', '.join(a.label for a in config.arms())} on the synthetic preset `{config.preset}` at lighting "
         f"{', '.join(f'{v:g}' for v in config.lighting)} x wind {', '.join(f'{v:g}' for v in config.wind)}, "
         f"{config.repeats} repeat(s) each; sweep directory `{out}` (`harness report` draws the per-run "
         f"timelines and trajectories)."
@@ -45,17 +49,50 @@ def _grid_section(sequences: list[SequenceSummary], cells: list[Cell], runs: lis
                "repeats (crashed, timeout, oom and bad_output runs are counted in the statuses but not in the "
                "median). Sequence statistics: medians over the sequence's frames (every frame, no skip).")
     by_name = {s.name: s for s in sequences}
-    header = ["system", "lighting", "wind", "median lum. change", "median KL", "median Laplacian var",
+    header = ["arm", "lighting", "wind", "median lum. change", "median KL", "median Laplacian var",
               "runs", "statuses", "tracked fraction"]
     rows = []
     for c in cells:
         s = by_name[c.sequence]
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(c.statuses.items())) or "–"
         tracked = f"{fmt(c.median, 3)} [{fmt(c.q1, 3)}, {fmt(c.q3, 3)}] ({len(c.tracked)})" if c.tracked else "–"
-        rows.append([c.system, f"{c.lighting:g}", f"{c.wind:g}", fmt(s.median("luminance_change")),
+        rows.append([c.arm, f"{c.lighting:g}", f"{c.wind:g}", fmt(s.median("luminance_change")),
                      fmt(s.median("kl_divergence")), fmt(s.median("laplacian_var")),
                      f"{c.n_finished}/{c.n_planned}", statuses, tracked])  # fmt: skip
     sec.add_table(header, rows)
+    return sec
+
+
+def _compare_section(
+    config: FailureMapConfig, comparisons: list[CellComparison], found: Path | None, out: Path, figures: list[Path]
+) -> Section:
+    param = config.compare_param
+    value_a, value_b = config.compare[param] if param else (None, None)
+    sec = Section(f"Where {param}={value_b} beats {param}={value_a}")
+    sec.para(
+        f"Per system and grid point, over the usable runs: Fisher's exact test (two-sided) on the status-ok counts "
+        f"and the Mann-Whitney U test (two-sided) on tracked fraction, A = {param}={value_a}, B = {param}={value_b}. "
+        f"A grid point shows the effect when both p < {config.alpha:g} and B is ahead on both."
+    )
+    held = [c for c in comparisons if c.holds]
+    if found is not None:
+        sec.para(f"Shown at {len(held)} of {len(comparisons)} system x grid points; the clearest is saved as a preset "
+                 f"in `{found.relative_to(out).as_posix()}`.")  # fmt: skip
+    else:
+        sec.para(f"No grid point shows it ({len(comparisons)} system x grid points compared): no lighting and wind of "
+                 f"this grid give a significant difference; the map below shows where each arm stands.")  # fmt: skip
+    header = ["system", "lighting", "wind", "ok A", "ok B", "Fisher p", "median tracked A", "median tracked B",
+              "Mann-Whitney p", "shown"]  # fmt: skip
+    rows = [
+        [c.verdict.system, f"{c.lighting:g}", f"{c.wind:g}", f"{c.verdict.ok_a}/{c.verdict.n_a}",
+         f"{c.verdict.ok_b}/{c.verdict.n_b}", fmt(c.verdict.fisher_p, 3), fmt(c.verdict.median_tracked_a, 3),
+         fmt(c.verdict.median_tracked_b, 3), fmt(c.verdict.mannwhitney_p, 3), "yes" if c.holds else "no"]
+        for c in comparisons
+    ]  # fmt: skip
+    sec.add_table(header, rows)
+    for path in figures:
+        if path.name == "heatmap_compare.png":
+            sec.figure(path, f"ok rate of {param}={value_b} minus {param}={value_a}; framed where both tests agree")
     return sec
 
 

@@ -18,7 +18,7 @@ import math
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from scipy import stats as sps
@@ -272,6 +272,46 @@ def compare_success(
     significant = bool(math.isfinite(p) and p < alpha)
     return Comparison(arm_a, arm_b, "success_rate", int(xa.size), int(xb.size), ra, rb, rb - ra, low, high, u, p, p,
                       significant, _verdict(rb - ra, significant, True))
+
+
+@dataclass(frozen=True)
+class FeatureVerdict:
+    """Arm B (the larger value of ``param``) against arm A on one system and dataset."""
+
+    system: str
+    dataset: str
+    param: str
+    value_a: Any
+    value_b: Any
+    ok_a: int
+    n_a: int
+    ok_b: int
+    n_b: int
+    fisher_p: float
+    fisher_verdict: str
+    median_tracked_a: float
+    median_tracked_b: float
+    mannwhitney_p: float
+    mannwhitney_verdict: str
+
+
+def feature_verdict(
+    ok_a: int, n_a: int, ok_b: int, n_b: int, tracked_a: Sequence[float] = (), tracked_b: Sequence[float] = (),
+    *, alpha: float = 0.05, system: str = "", dataset: str = "", param: str = "", value_a: Any = None,
+    value_b: Any = None,
+) -> FeatureVerdict:
+    """Fisher's exact test (two-sided) on ok_a of n_a against ok_b of n_b, and the Mann-Whitney U test on the
+    tracked fractions; each verdict "significant" only at p < alpha."""
+    success = compare_success([True] * ok_a + [False] * (n_a - ok_a), [True] * ok_b + [False] * (n_b - ok_b),
+                              alpha=alpha)
+    mw = compare_samples(list(tracked_a), list(tracked_b), metric="tracked_fraction", alpha=alpha)
+    return FeatureVerdict(
+        system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
+        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b,
+        fisher_p=success.p_value, fisher_verdict=significance(success.p_value, alpha),
+        median_tracked_a=mw.median_a, median_tracked_b=mw.median_b,
+        mannwhitney_p=mw.p_value, mannwhitney_verdict=significance(mw.p_value, alpha),
+    )
 
 
 def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:

@@ -51,7 +51,7 @@ from harness.experiments.runframes import (
     load_reference,
     runs_by_dataset,
 )
-from harness.experiments.stats import compare_samples, compare_success, significance
+from harness.experiments.stats import FeatureVerdict, feature_verdict
 from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
 from harness.formats.run_frames import read_run_frames
 from harness.traj.align import Sim3
@@ -91,27 +91,6 @@ class Finding:
     n_ate: int
     claim: str
     agreement: str
-
-
-@dataclass(frozen=True)
-class FeatureVerdict:
-    """Arm B (the larger value of ``param``) against arm A on one system and dataset."""
-
-    system: str
-    dataset: str
-    param: str
-    value_a: Any
-    value_b: Any
-    ok_a: int
-    n_a: int
-    ok_b: int
-    n_b: int
-    fisher_p: float
-    fisher_verdict: str
-    median_tracked_a: float
-    median_tracked_b: float
-    mannwhitney_p: float
-    mannwhitney_verdict: str
 
 
 @dataclass(frozen=True)
@@ -212,25 +191,6 @@ def findings(runs: Sequence[SweepRun]) -> list[Finding]:
             median_ate_sim3_rmse=ate, n_ate=n_ate, claim=words, agreement=agreement(kind, statuses),
         ))
     return out
-
-
-def feature_verdict(
-    ok_a: int, n_a: int, ok_b: int, n_b: int, tracked_a: Sequence[float] = (), tracked_b: Sequence[float] = (),
-    *, alpha: float = 0.05, system: str = "", dataset: str = "", param: str = "", value_a: Any = None,
-    value_b: Any = None,
-) -> FeatureVerdict:
-    """Fisher's exact test (two-sided) on ok_a of n_a against ok_b of n_b, and the Mann-Whitney U test on the
-    tracked fractions; each verdict "significant" only at p < alpha."""
-    success = compare_success([True] * ok_a + [False] * (n_a - ok_a), [True] * ok_b + [False] * (n_b - ok_b),
-                              alpha=alpha)
-    mw = compare_samples(list(tracked_a), list(tracked_b), metric="tracked_fraction", alpha=alpha)
-    return FeatureVerdict(
-        system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
-        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b,
-        fisher_p=success.p_value, fisher_verdict=significance(success.p_value, alpha),
-        median_tracked_a=mw.median_a, median_tracked_b=mw.median_b,
-        mannwhitney_p=mw.p_value, mannwhitney_verdict=significance(mw.p_value, alpha),
-    )
 
 
 def feature_verdicts(runs: Sequence[SweepRun], param: str | None, alpha: float) -> list[FeatureVerdict]:
