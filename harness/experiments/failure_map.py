@@ -349,10 +349,9 @@ def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[st
     """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
     out: dict[str, dict[str, Any]] = {}
     for arm in config.arms():
-        system = arm.label
         tables = []
         for r in runs:
-            if r.arm != system or not usable(r) or r.run_dir is None:
+            if r.arm != arm.label or not usable(r) or r.run_dir is None:
                 continue
             try:
                 tables.append(lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name))
@@ -361,9 +360,9 @@ def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[st
         try:
             model = lm.loss_model_from_runs(tables, horizon=config.horizon, window=config.window,
                                             ridge=config.ridge, n_bootstrap=config.bootstrap)  # fmt: skip
-            out[system] = model.to_dict()
+            out[arm.label] = model.to_dict()
         except ExperimentError as exc:
-            out[system] = {"error": exc.message, "n_runs": len(tables)}
+            out[arm.label] = {"error": exc.message, "n_runs": len(tables)}
     return out
 
 
