@@ -8,6 +8,10 @@
 # trajectories over GPS and ground truth (Fig. 2b), point clouds (Fig. 2c), scale drift with 95 % intervals, the
 # 1000-vs-3000 verdicts and the appearance statistics of the presets and a real EuRoC clip (Fig. 3 and 4).
 #
+# pycolmap, the offline SfM reference, is left out because it does not fit in time: COLMAP took 100 s for 40
+# frames at 320x240 here (docs/running.md), so a 300-frame 640x480 sequence takes at least 750 s a run (75 runs'
+# worth of the others) and the 4320-frame trail hours; run it once per sequence with `harness run --system pycolmap`.
+#
 # Needs the orbslam2, dso, lsd_slam and svo images (`harness build --system S --source PATH`; every system runs on
 # its default backend: docker for those four, local for orbslam3).
 #
@@ -46,3 +50,11 @@ study:
   # The real EuRoC MAV sequence of the catalog (`harness dataset fetch euroc`, or prepare a local copy): skipped
   # with a note in the report until it is there.
   appearance_datasets: [synthetic_trail_long, synthetic_forest, synthetic_forest_calm, synthetic_trail, euroc]
+  # The search for the lighting and wind at which 3000 features beat 1000 for ORB-SLAM3 and on the forest preset
+  # (docs/experiments.md, "Failure map"): made by
+  #   harness failure-map --system orbslam3 --preset forest --lighting 0,0.35,0.7 --wind 0,0.7 --repeats 5 \
+  #       --frames 150 --size 320x240 --compare n_features=1000,3000 -j 2 --out runs/failure_map/orbslam3_forest
+  #   harness failure-map --system orbslam2 --preset forest --lighting 0,0.7 --wind 0 --repeats 5 --frames 150 \
+  #       --compare n_features=1000,3000 -j 1 --out runs/failure_map/orbslam2_forest
+  # and skipped with a note in the report until they are there.
+  failure_maps: [orbslam3_forest, orbslam2_forest]

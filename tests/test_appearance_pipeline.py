@@ -5,6 +5,8 @@ from __future__ import annotations
 import itertools
 import json
 import logging
+import threading
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -151,13 +153,43 @@ def test_cache_hit_does_not_recompute(moving, tmp_path: Path) -> None:
     assert counting.frames_read == 12
     key = cache_key(seq, settings)
     assert (tmp_path / "appearance" / key / "appearance.csv").is_file()
-    assert not [p for p in (tmp_path / "appearance").iterdir() if p.name.startswith(".")]  # no temp dir left
+    assert not [p for p in (tmp_path / "appearance").iterdir() if p.name.startswith(".") and p.is_dir()]  # no temp
     second = cached_statistics(seq, settings, cache_root=tmp_path)
     assert counting.frames_read == 12  # read from the cache: no frame decoded again
     for name in first.values:
         assert first.values[name].tobytes() == second.values[name].tobytes()
     assert cache_key(seq, AppearanceSettings(fps=None, skip=1)) != key
     assert cache_key(seq.head(11), settings) != key
+
+
+class _SlowSource(CountingSource):
+    """Decodes like CountingSource but takes 20 ms a frame, so two first uses surely overlap."""
+
+    def read(self, indices: np.ndarray):
+        for item in super().read(indices):
+            time.sleep(0.02)
+            yield item
+
+
+def test_concurrent_first_uses_compute_the_table_once(moving, tmp_path: Path) -> None:
+    settings = AppearanceSettings(fps=None, skip=0)
+    sources = [_SlowSource(moving.source) for _ in range(2)]
+    start = threading.Barrier(2)
+    tables: list[AppearanceTable] = []
+
+    def first_use(source: CountingSource) -> None:
+        start.wait()
+        tables.append(cached_statistics(replace(moving, source=source).head(12), settings, cache_root=tmp_path))
+
+    threads = [threading.Thread(target=first_use, args=(s,)) for s in sources]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=120)
+    assert len(tables) == 2
+    assert sorted(s.frames_read for s in sources) == [0, 12]  # one computed, the other waited and read it
+    for name in tables[0].values:
+        assert tables[0].values[name].tobytes() == tables[1].values[name].tobytes()
 
 
 def test_cache_entry_of_the_older_layout_is_replaced(moving, tmp_path: Path) -> None:

@@ -210,6 +210,7 @@ def test_shipped_paper_experiment() -> None:
     assert exp.repeats == 5 and len(exp.arms()) == 7 * 4
     assert exp.study is not None and exp.study.compare == "n_features"
     assert exp.study.appearance_datasets[-1] == "euroc"  # the catalog entry: skipped with a note until prepared
+    assert exp.study.failure_maps == ["orbslam3_forest", "orbslam2_forest"]  # names: under $HARNESS_RUNS
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
 

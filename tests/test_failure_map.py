@@ -172,7 +172,14 @@ def _outcomes(config, points, per_point: dict[str, tuple[list[float], list[float
 def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(tmp_path: Path) -> None:
     import yaml
 
-    from harness.experiments.failure_map import compare_cells, grid_points, parse_config, write_found_preset
+    from harness.experiments.failure_map import (
+        FoundPreset,
+        compare_cells,
+        grid_points,
+        parse_config,
+        read_found_preset,
+        write_found_preset,
+    )
     from harness.experiments.failure_plots import heatmap_compare
 
     config = parse_config({"systems": ["orbslam3"], "lighting": [0.0, 1.0], "wind": [0.5], "repeats": 5,
@@ -194,9 +201,20 @@ def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(t
     assert (doc["name"], doc["base_preset"], doc["lighting"], doc["wind"]) == ("forest_n_features_split", "forest",
                                                                                  1.0, 0.5)  # fmt: skip
     assert doc["found_by"]["ok_a"] == "0/5" and doc["generator_params"]["lighting"] == 1.0
+    assert read_found_preset(found) == FoundPreset("forest_n_features_split", 1.0, 0.5, "orbslam3", found)
     _image_is_a_figure(heatmap_compare(config, comparisons, tmp_path / "heatmap_compare.png"))
     none = compare_cells(config, points, _outcomes(config, points, {p.name: same for p in points}))
     assert write_found_preset(config, points, none, found) is None and not found.exists()
+
+
+def test_reading_a_directory_that_holds_no_failure_map_names_the_file(tmp_path: Path) -> None:
+    from harness.experiments.failure_map import read_failure_map
+
+    with pytest.raises(ExperimentError, match=r"failure_map\.json: no failure map here"):
+        read_failure_map(tmp_path)
+    (tmp_path / "failure_map.json").write_text('{"config": {"systems": ["orbslam3"]}}')
+    with pytest.raises(ExperimentError, match=r"failure_map\.json: not a failure map's summary: 'comparisons'"):
+        read_failure_map(tmp_path)
 
 
 # -- a small real grid: orbslam3 at 1000 and 3000 features on 2 lighting x 2 wind sequences --------------------
@@ -291,3 +309,32 @@ def test_rerun_through_the_cli_runs_nothing_new(real_map: tuple[Path, object]) -
         assert conn.execute("SELECT COUNT(*) FROM runs").fetchone()[0] == 8
     assert [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs] == stamps  # sequences reused
     assert json.loads((out / "failure_map.json").read_text())["sweep"]["executed"] == 0
+
+
+@pytest.mark.slow
+def test_the_study_report_shows_the_maps_search_and_says_when_no_cell_shows_it(
+    real_map: tuple[Path, object], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from harness.experiments.config import StudyConfig
+    from harness.experiments.document import markdown_page
+    from harness.experiments.failure_map import read_failure_map
+    from harness.experiments.study import failure_map_dir, failure_map_section
+
+    out, result = real_map
+    summary = read_failure_map(out)
+    assert summary.comparisons == result.comparisons  # the JSON reads back to what was computed
+    assert (summary.n_planned, summary.n_finished, summary.found) == (8, 8, None)
+    figures: list[Path] = []
+    notes: list[str] = []
+    study = StudyConfig(failure_maps=[str(out), str(tmp_path / "absent")])
+    md = markdown_page("study", [], [failure_map_section(study, tmp_path, tmp_path / "figures", figures, notes)])
+    assert ("| map | forest | 0, 1 | 0, 1 | 1 | 8/8 | orbslam3 | n_features=1000 | n_features=3000 | 0/4 | lighting "
+            in md)  # fmt: skip
+    assert "| none: no lighting and wind of this grid gives it |" in md
+    assert notes == [f"failure map absent skipped: no failure map here ({tmp_path / 'absent'})"]
+    (figure,) = figures
+    assert figure == tmp_path / "figures" / "failure_maps" / "map_heatmap_compare.png"
+    _image_is_a_figure(figure)
+    assert "(figures/failure_maps/map_heatmap_compare.png)" in md
+    monkeypatch.setenv("HARNESS_RUNS", str(tmp_path))
+    assert failure_map_dir("orbslam3_forest") == tmp_path / "failure_map" / "orbslam3_forest"

@@ -17,6 +17,7 @@ from harness.appearance.pipeline import APPEARANCE_CSV, run_appearance
 from harness.appearance.settings import CONVENTIONS_VERSION, AppearanceSettings
 from harness.appearance.table import AppearanceTable, read_appearance_csv
 from harness.datasets.sequence import Sequence
+from harness.filelock import exclusive_lock
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
@@ -80,29 +81,27 @@ def cached_statistics(
     harness.settings.cache_root()).
 
     The directory is written completely in a temporary sibling and renamed into place, so an interrupted run never
-    leaves a partial table behind. For per-frame joins to a SLAM run use ``AppearanceSettings(fps=None, skip=0)``.
+    leaves a partial table behind; concurrent first uses wait on a lock file beside it and compute it once. For
+    per-frame joins to a SLAM run use ``AppearanceSettings(fps=None, skip=0)``.
     """
     settings = settings or AppearanceSettings()
     final = cache_dir(seq, settings, cache_root)
     if (final / APPEARANCE_CSV).is_file():
         log.info("appearance cache hit: %s", final)
         return read_appearance_csv(final / APPEARANCE_CSV)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
-    try:
-        result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
-        (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
-        if final.is_dir() and not (final / APPEARANCE_CSV).is_file():  # an entry of the older layout (frames.csv)
-            shutil.rmtree(final, ignore_errors=True)
-        try:
-            os.rename(tmp, final)
-        except OSError:  # another process finished first: keep its table
-            if not (final / APPEARANCE_CSV).is_file():
-                raise
-            shutil.rmtree(tmp, ignore_errors=True)
+    with exclusive_lock(final.parent / f".{final.name}.lock"):  # concurrent first uses compute it once
+        if (final / APPEARANCE_CSV).is_file():
+            log.info("appearance cache hit after waiting: %s", final)
             return read_appearance_csv(final / APPEARANCE_CSV)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+        try:
+            result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
+            (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
+            if final.is_dir():  # an entry of the older layout (frames.csv), or one left without its table
+                shutil.rmtree(final, ignore_errors=True)
+            os.rename(tmp, final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
     log.info("appearance table cached: %s", final)
     return result.table

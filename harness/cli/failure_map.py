@@ -73,8 +73,7 @@ def failure_map(
     from harness.cli.experiments import RunsRaised
     from harness.cli.progress import ProgressDisplay
     from harness.cli.synth import _parse_size
-    from harness.experiments.failure_map import parse_config, run_failure_map
-    from harness.settings import runs_root
+    from harness.experiments.failure_map import default_out_dir, parse_config, run_failure_map
 
     config = parse_config({
         "systems": system, "preset": preset, "lighting": _floats(lighting, "--lighting"),
@@ -83,7 +82,7 @@ def failure_map(
         "horizon": horizon, "window": window, "bootstrap": bootstrap, "timeout_s": timeout,
         "compare": _compare(compare) if compare else {}, "params": _settings(param),
     }, source="harness failure-map")
-    out_dir = out or runs_root() / "failure_map" / preset
+    out_dir = out or default_out_dir(preset)
     with ProgressDisplay(enabled=not quiet) as display:  # one live display: stages, then the runs
         result = run_failure_map(config, out_dir, workers=workers, scheduler=dask, progress=display.callback)
     _print(result)

@@ -78,7 +78,8 @@ class RegressionConfig(BaseModel):
 class StudyConfig(BaseModel):
     """The paper-study section of ``harness report`` (harness.experiments.study): findings against the paper's
     claims, leg-coloured trajectories over GPS and ground truth, point clouds, scale drift, the verdict of the two
-    values of ``compare``, and the appearance statistics of ``appearance_datasets``."""
+    values of ``compare``, the appearance statistics of ``appearance_datasets`` and the feature-count search of
+    ``failure_maps``."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -90,6 +91,11 @@ class StudyConfig(BaseModel):
     appearance_datasets: list[str] = Field(
         default_factory=list, description="Catalog names or dataset paths (relative to the file) whose appearance "
         "statistics are compared (the paper's Fig. 3 and 4); a path that does not exist is skipped with a note."
+    )
+    failure_maps: list[str] = Field(
+        default_factory=list, description="Failure maps (`harness failure-map --compare ...`) whose search for the "
+        "lighting and wind where the compared values differ is shown: a name is $HARNESS_RUNS/failure_map/<name>, a "
+        "path is relative to the file; one that is not there is skipped with a note."
     )
 
 
@@ -376,9 +382,12 @@ def load_experiment(path: str | Path) -> Experiment:
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from exc
     experiment = parse_experiment(data, source=path)
-    if experiment.study is not None and experiment.study.appearance_datasets:
-        resolved = [resolve_dataset(d, path.resolve().parent) for d in experiment.study.appearance_datasets]
-        experiment.study = experiment.study.model_copy(update={"appearance_datasets": resolved})
+    if experiment.study is not None:
+        base = path.resolve().parent
+        experiment.study = experiment.study.model_copy(update={
+            "appearance_datasets": [resolve_dataset(d, base) for d in experiment.study.appearance_datasets],
+            "failure_maps": [resolve_dataset(d, base) for d in experiment.study.failure_maps],
+        })  # fmt: skip
     return experiment
 
 

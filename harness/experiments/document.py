@@ -1,5 +1,6 @@
 """Building blocks of the generated documents (the sweep report, its study section, the failure map): a section
-kept as markdown and HTML side by side, tables, figures, number formatting and the page around the sections."""
+kept as markdown and HTML side by side, tables, figures, number formatting, the page around the sections, and the
+values of their JSON files."""
 
 from __future__ import annotations
 
@@ -9,6 +10,9 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 PAGE_CSS = """body{font-family:system-ui,sans-serif;margin:2em;max-width:1400px}table{border-collapse:collapse;
 font-size:0.85em;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;text-align:left}th{background:#f3f3f3}
@@ -21,6 +25,22 @@ def fmt(v: float | None, digits: int = 4) -> str:
     if v is None or not math.isfinite(v):
         return "–"
     return f"{v:.{digits}g}"
+
+
+def json_safe(value: Any) -> Any:
+    """``value`` as strict JSON: NaN and infinities None, numpy scalars Python numbers, tuples lists, keys and
+    anything else unknown (a path) strings."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return str(value)
 
 
 def slug(text: str) -> str:

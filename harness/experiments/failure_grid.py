@@ -89,12 +89,18 @@ class FailureMapConfig(BaseModel):
         """The compared parameter, or None when the map compares nothing."""
         return next(iter(self.compare), None)
 
+    @property
+    def compare_values(self) -> tuple[Any, Any]:
+        """The compared values (A, B), or (None, None) when the map compares nothing."""
+        param = self.compare_param
+        return (None, None) if param is None else (self.compare[param][0], self.compare[param][1])
+
     def arms(self) -> list[Arm]:
         """What the map has one panel, cell and loss model of: each system, or each system at each compared value."""
         param = self.compare_param
         if param is None:
             return [Arm(system) for system in self.systems]
-        return [Arm(system, param, value) for system in self.systems for value in self.compare[param]]
+        return [Arm(system, param, value) for system in self.systems for value in self.compare_values]
 
 
 def parse_config(data: dict[str, Any], source: str | Path | None = None) -> FailureMapConfig:

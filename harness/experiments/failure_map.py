@@ -31,6 +31,7 @@ import numpy as np
 from harness.errors import ExperimentError
 from harness.experiments import failure_plots, failure_report
 from harness.experiments import loss_model as lm
+from harness.experiments.document import json_safe
 from harness.experiments.failure_grid import SEQUENCE_STATS as SEQUENCE_STATS  # re-exported: part of the API
 from harness.experiments.failure_grid import (
     Arm,
@@ -50,7 +51,7 @@ from harness.progress import ProgressFn
 log = logging.getLogger(__name__)
 
 EXPERIMENT_NAME = "failure_map"
-GRID_DIR = "failure_map"  # under the data root
+GRID_DIR = "failure_map"  # under the data root, and the maps' default home under the runs root
 JSON_FILE = "failure_map.json"
 LOSS_MODEL_FILE = "loss_model.json"
 FOUND_PRESET_FILE = "found_preset.yaml"
@@ -71,6 +72,38 @@ class FailureMapResult:
     html: Path
     markdown: Path
     figures: list[Path] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class FoundPreset:
+    """The preset a failure map saved where B beats A most clearly (``found_preset.yaml``)."""
+
+    name: str
+    lighting: float
+    wind: float
+    system: str  # the system that showed it there
+    path: Path
+
+
+@dataclass
+class FailureMapSummary:
+    """What a finished failure map says about its compared parameter, read back from ``failure_map.json``."""
+
+    out_dir: Path
+    config: FailureMapConfig
+    comparisons: list[CellComparison]
+    found_preset: Path | None
+    found: FoundPreset | None  # what found_preset.yaml says
+    n_planned: int
+    n_finished: int
+    compare_figure: Path | None  # figures/heatmap_compare.png, when drawn
+
+
+def default_out_dir(name: str) -> Path:
+    """Where a failure map called ``name`` is kept unless told otherwise: ``$HARNESS_RUNS/failure_map/<name>``."""
+    from harness.settings import runs_root
+
+    return runs_root() / GRID_DIR / name
 
 
 # -- grid ----------------------------------------------------------------------------------------------------
@@ -292,7 +325,7 @@ def compare_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[
     param = config.compare_param
     if param is None:
         return []
-    value_a, value_b = config.compare[param]
+    value_a, value_b = config.compare_values
     out = []
     for system in config.systems:
         label_a, label_b = Arm(system, param, value_a).label, Arm(system, param, value_b).label
@@ -345,6 +378,56 @@ def write_found_preset(
     return path
 
 
+def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
+    """Read the ``failure_map.json`` that :func:`write_failure_map` left in ``out_dir``; ExperimentError naming the
+    file when it is missing or is not one."""
+    from harness.experiments.stats import FeatureVerdict
+
+    path = Path(out_dir) / JSON_FILE
+    if not path.is_file():
+        raise ExperimentError("no failure map here", file=path,
+                              hint="run `harness failure-map ... --out DIR` to make it")  # fmt: skip
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        config = parse_config(data["config"], source=path)
+        comparisons = [
+            CellComparison(float(c["lighting"]), float(c["wind"]), str(c["sequence"]),
+                           FeatureVerdict(**{k: _nan(v) for k, v in c["verdict"].items()}), bool(c["holds"]))
+            for c in data["comparisons"]
+        ]  # fmt: skip
+        runs = data["runs"]
+        found_path = Path(data["found_preset"]) if data["found_preset"] else None
+        found = read_found_preset(found_path) if found_path is not None and found_path.is_file() else None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise ExperimentError(f"not a failure map's summary: {exc}", file=path,
+                              expected="the failure_map.json written by harness failure-map") from exc  # fmt: skip
+    figure = Path(out_dir) / "figures" / failure_plots.COMPARE_FIGURE
+    return FailureMapSummary(
+        out_dir=Path(out_dir), config=config, comparisons=comparisons,
+        found_preset=found_path, found=found, n_planned=len(runs),
+        n_finished=sum(r.get("status") is not None for r in runs), compare_figure=figure if figure.is_file() else None,
+    )  # fmt: skip
+
+
+def read_found_preset(path: Path) -> FoundPreset:
+    """Read a ``found_preset.yaml`` written by :func:`write_found_preset`."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        return FoundPreset(str(doc["name"]), float(doc["lighting"]), float(doc["wind"]),
+                           str(doc["found_by"]["system"]), path)  # fmt: skip
+    except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:
+        raise ExperimentError(f"not a found preset: {exc}", file=path,
+                              expected="name, lighting, wind and found_by.system, as harness failure-map writes them"
+                              ) from exc  # fmt: skip
+
+
+def _nan(value: Any) -> Any:
+    """json_safe wrote NaN as null; numbers come back as floats, everything else as it is."""
+    return math.nan if value is None else value
+
+
 def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
     """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
     out: dict[str, dict[str, Any]] = {}
@@ -364,18 +447,3 @@ def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[st
         except ExperimentError as exc:
             out[arm.label] = {"error": exc.message, "n_runs": len(tables)}
     return out
-
-
-def json_safe(o: Any) -> Any:
-    """``o`` with paths as strings, numpy scalars as Python numbers and NaN/inf as None (strict JSON)."""
-    if isinstance(o, dict):
-        return {str(k): json_safe(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [json_safe(v) for v in o]
-    if isinstance(o, np.generic):
-        o = o.item()
-    if isinstance(o, float):
-        return o if math.isfinite(o) else None
-    if isinstance(o, Path):
-        return str(o)
-    return o

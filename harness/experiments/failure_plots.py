@@ -31,6 +31,7 @@ from harness.experiments.failure_grid import (
 )
 
 CMAP = "viridis"
+COMPARE_FIGURE = "heatmap_compare.png"
 STAT_LABELS = {
     "luminance_change": "median |luminance change|",
     "kl_divergence": "median KL divergence (nats)",
@@ -50,7 +51,7 @@ def draw_all(
     """Every figure into ``fig_dir``; returns their paths in document order."""
     figures = [heatmap_controls(config, cells, fig_dir / "heatmap_controls.png")]
     if comparisons:
-        figures.append(heatmap_compare(config, comparisons, fig_dir / "heatmap_compare.png"))
+        figures.append(heatmap_compare(config, comparisons, fig_dir / COMPARE_FIGURE))
     figures += [
         tracked_vs_appearance(config, sequences, runs, cells, fig_dir / "tracked_vs_appearance.png"),
         appearance_plane(config, sequences, cells, fig_dir / "appearance_plane.png"),
@@ -105,7 +106,7 @@ def heatmap_compare(config: FailureMapConfig, comparisons: list[CellComparison],
 
     lights, winds = list(config.lighting), list(config.wind)
     param = config.compare_param
-    value_a, value_b = config.compare[param] if param else (None, None)
+    value_a, value_b = config.compare_values
     n = len(config.systems)
     fig, axes = plt.subplots(1, n, figsize=(1.2 + (1.1 * len(lights) + 1.2) * n, 1.8 + 0.85 * len(winds)), dpi=100,
                              squeeze=False)  # fmt: skip

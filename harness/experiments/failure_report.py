@@ -10,7 +10,7 @@ from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
 from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
-from harness.experiments.failure_plots import forest_plot_name
+from harness.experiments.failure_plots import COMPARE_FIGURE, forest_plot_name
 
 MD_FILE = "failure_map.md"
 HTML_FILE = "failure_map.html"
@@ -25,7 +25,7 @@ def write_documents(
     sections = [
         _grid_section(sequences, cells, runs),
         _figure_section("Tracked fraction over the controls and over the measured statistics",
-                        [f for f in figures if not f.name.startswith(("loss_model_", "heatmap_compare"))]),
+                        [f for f in figures if not f.name.startswith("loss_model_") and f.name != COMPARE_FIGURE]),
     ]  # fmt: skip
     if config.compare:
         sections.append(_compare_section(config, comparisons, found, out, figures))
@@ -67,7 +67,7 @@ def _compare_section(
     config: FailureMapConfig, comparisons: list[CellComparison], found: Path | None, out: Path, figures: list[Path]
 ) -> Section:
     param = config.compare_param
-    value_a, value_b = config.compare[param] if param else (None, None)
+    value_a, value_b = config.compare_values
     sec = Section(f"Where {param}={value_b} beats {param}={value_a}")
     sec.para(
         f"Per system and grid point, over the usable runs: Fisher's exact test (two-sided) on the status-ok counts "
@@ -91,7 +91,7 @@ def _compare_section(
     ]  # fmt: skip
     sec.add_table(header, rows)
     for path in figures:
-        if path.name == "heatmap_compare.png":
+        if path.name == COMPARE_FIGURE:
             sec.figure(path, f"ok rate of {param}={value_b} minus {param}={value_a}; framed where both tests agree")
     return sec
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import shutil
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -44,7 +45,9 @@ from harness.datasets import open_sequence
 from harness.errors import HarnessError
 from harness.experiments import plots
 from harness.experiments.config import Experiment, StudyConfig
-from harness.experiments.document import Section, fmt, slug
+from harness.experiments.document import Section, fmt, json_safe, slug
+from harness.experiments.failure_grid import CellComparison
+from harness.experiments.failure_map import FoundPreset, read_failure_map
 from harness.experiments.runframes import (
     align_segments,
     dataset_source,
@@ -509,6 +512,83 @@ def appearance_section(
     return sec
 
 
+def failure_map_dir(entry: str) -> Path:
+    """Where a ``study.failure_maps`` entry lives: a path as given, a name where ``harness failure-map`` keeps it."""
+    from harness.experiments.failure_map import default_out_dir
+
+    return Path(entry) if "/" in entry else default_out_dir(entry)
+
+
+def failure_map_section(
+    study: StudyConfig, out_dir: Path, fig_dir: Path, figures: list[Path], notes: list[str],
+) -> Section:
+    """The failure maps' search for the lighting and wind at which the compared values differ: per map and system
+    the grid points that show it, the preset saved where one does, and the map that shows where none does."""
+    sec = Section("Study: where the compared values differ over lighting and wind (failure maps)")
+    if not study.failure_maps:
+        sec.para("No failure map listed in study.failure_maps.")
+        return sec
+    sec.para("Each map runs every system at both values in every cell of a lighting x wind grid of one preset; a "
+             "cell shows the effect when Fisher's exact test on the ok counts and the Mann-Whitney U test on tracked "
+             "fraction are both significant and B is ahead on both. Where some cell shows it, the clearest is saved "
+             "as a named preset (found_preset.yaml); where none does, the map below says so.")
+    header = ["map", "preset", "lighting", "wind", "repeats", "runs", "system", "A", "B", "cells shown",
+              "closest cell (ok A, ok B, Fisher p, Mann-Whitney p)", "found preset"]
+    body: list[list[str]] = []
+    maps: list[tuple[str, Path, Path]] = []
+    for entry in study.failure_maps:
+        where = failure_map_dir(entry)
+        try:
+            fm = read_failure_map(where)
+        except HarnessError as exc:
+            notes.append(f"failure map {Path(entry).name} skipped: {exc.message} ({where})")
+            sec.para(notes[-1])
+            continue
+        name, cfg = where.name, fm.config
+        if cfg.compare_param is None:
+            notes.append(f"failure map {name} skipped: it compares no parameter (made without --compare)")
+            sec.para(notes[-1])
+            continue
+        value_a, value_b = cfg.compare_values
+        for system in cfg.systems:
+            cells = [c for c in fm.comparisons if c.verdict.system == system]
+            shown = [c for c in cells if c.holds]
+            closest = min(cells, key=lambda c: sorted((c.verdict.fisher_p, c.verdict.mannwhitney_p), reverse=True),
+                          default=None)  # fmt: skip
+            body.append([
+                name, cfg.preset, ", ".join(f"{v:g}" for v in cfg.lighting), ", ".join(f"{v:g}" for v in cfg.wind),
+                str(cfg.repeats), f"{fm.n_finished}/{fm.n_planned}", system, f"{cfg.compare_param}={value_a}",
+                f"{cfg.compare_param}={value_b}", f"{len(shown)}/{len(cells)}", _closest(closest),
+                _found(fm.found, system) if shown else "none: no lighting and wind of this grid gives it",
+            ])  # fmt: skip
+        if fm.compare_figure is not None:
+            copied = fig_dir / "failure_maps" / f"{slug(name)}_{fm.compare_figure.name}"
+            copied.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(fm.compare_figure, copied)
+            figures.append(copied)
+            maps.append((name, copied, where))
+    if body:
+        sec.add_table(header, body)
+    for name, figure, where in maps:
+        sec.figure(figure, f"{name}: ok rate of B minus A per lighting x wind cell; framed where both tests agree "
+                           f"(the whole map: {where / 'failure_map.html'})", out_dir)  # fmt: skip
+    return sec
+
+
+def _closest(cell: CellComparison | None) -> str:
+    if cell is None:
+        return "n/a"
+    v = cell.verdict
+    return (f"lighting {cell.lighting:g}, wind {cell.wind:g}: {v.ok_a}/{v.n_a}, {v.ok_b}/{v.n_b}, "
+            f"{_p(v.fisher_p)}, {_p(v.mannwhitney_p)}")
+
+
+def _found(found: FoundPreset | None, system: str) -> str:
+    if found is None or found.system != system:
+        return "shown, but the map's preset was found by another system"
+    return f"{found.name} (lighting {found.lighting:g}, wind {found.wind:g}; {found.path})"
+
+
 def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path) -> StudyResult:
     """Compute the study and its report sections (``experiment.study`` must be set); figures under ``fig_dir``,
     numbers in ``out_dir/study.json``."""
@@ -525,9 +605,10 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         cloud,
         drift_section(result.drift, out_dir, fig_dir, result.figures),
         appearance_section(study, out_dir, fig_dir, result.figures, result.notes, result.appearance_datasets),
+        failure_map_section(study, out_dir, fig_dir, result.figures, result.notes),
     ]
     result.json_path = out_dir / "study.json"
-    result.json_path.write_text(json.dumps(_clean({
+    result.json_path.write_text(json.dumps(json_safe({
         "findings": [asdict(f) for f in result.findings],
         "verdicts": [asdict(v) for v in result.verdicts],
         "scale_drift": [asdict(d) for d in result.drift],
@@ -536,16 +617,3 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
     }), indent=1, allow_nan=False) + "\n", encoding="utf-8")
     return result
-
-
-def _clean(value: Any) -> Any:
-    """JSON-ready: NaN and infinities become null, tuples lists, anything else unknown its string."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if value is None or isinstance(value, (bool, int, str)):
-        return value
-    return str(value)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import fcntl
 import json
 import logging
 import os
@@ -10,6 +9,7 @@ from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
 from harness.errors import DatasetError
+from harness.filelock import exclusive_lock
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
 from harness.synth.presets import SynthParams, make_params
@@ -67,9 +67,7 @@ def ensure_generated(
     out = Path(out)
     if _is_current(out, params):
         return out
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with open(out.parent / f".{out.name}.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with exclusive_lock(out.parent / f".{out.name}.lock"):
         if _is_current(out, params):
             return out
         if out.exists():

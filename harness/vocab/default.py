@@ -7,10 +7,10 @@ Concurrent first uses are serialised by a file lock; the file is written atomica
 
 from __future__ import annotations
 
-import fcntl
 import logging
 from pathlib import Path
 
+from harness.filelock import exclusive_lock
 from harness.progress import ProgressFn
 from harness.settings import cache_root, data_root
 from harness.vocab.build import build_vocabulary
@@ -36,9 +36,7 @@ def default_vocabulary(
     path = default_vocabulary_path()
     if path.is_file():
         return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.with_suffix(".lock"), "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with exclusive_lock(path.with_suffix(".lock")):
         if path.is_file():  # another process built it while we waited
             return path
         if images is None:
