@@ -318,7 +318,7 @@ def test_the_study_report_shows_the_maps_search_and_says_when_no_cell_shows_it(
     from harness.experiments.config import StudyConfig
     from harness.experiments.document import markdown_page
     from harness.experiments.failure_map import read_failure_map
-    from harness.experiments.study import failure_map_dir, failure_map_section
+    from harness.experiments.study import failure_map_dir, failure_map_section, map_searches
 
     out, result = real_map
     summary = read_failure_map(out)
@@ -327,14 +327,18 @@ def test_the_study_report_shows_the_maps_search_and_says_when_no_cell_shows_it(
     figures: list[Path] = []
     notes: list[str] = []
     study = StudyConfig(failure_maps=[str(out), str(tmp_path / "absent")])
-    md = markdown_page("study", [], [failure_map_section(study, tmp_path, tmp_path / "figures", figures, notes)])
-    assert ("| map | forest | 0, 1 | 0, 1 | 1 | 8/8 | orbslam3 | n_features=1000 | n_features=3000 | 0/4 | lighting "
-            in md)  # fmt: skip
-    assert "| none: no lighting and wind of this grid gives it |" in md
+    (row,) = map_searches(study, tmp_path / "figures", figures, notes)
+    assert (row.map, row.system, row.param, row.value_a, row.value_b) == ("map", "orbslam3", "n_features", 1000, 3000)
+    assert (row.n_cells, row.n_shown, row.found) == (4, 0, None)
+    assert row.closest is not None and row.closest.verdict.fisher_p == 1.0  # one run per arm: nothing is shown
     assert notes == [f"failure map absent skipped: no failure map here ({tmp_path / 'absent'})"]
     (figure,) = figures
-    assert figure == tmp_path / "figures" / "failure_maps" / "map_heatmap_compare.png"
+    assert figure == row.compare_figure == tmp_path / "figures" / "failure_maps" / "map_heatmap_compare.png"
     _image_is_a_figure(figure)
+    md = markdown_page("study", [], [failure_map_section([row], study.failure_maps, notes, tmp_path)])
+    assert ("| map | forest | 0, 1 | 0, 1 | 1 | 8/8 | orbslam3 | n_features=1000 | n_features=3000 | 0/4 | lighting "
+            in md)  # fmt: skip
+    assert "| none: no lighting and wind of this grid gives it |" in md and notes[0] in md
     assert "(figures/failure_maps/map_heatmap_compare.png)" in md
     monkeypatch.setenv("HARNESS_RUNS", str(tmp_path))
     assert failure_map_dir("orbslam3_forest") == tmp_path / "failure_map" / "orbslam3_forest"

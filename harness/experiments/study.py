@@ -47,7 +47,7 @@ from harness.experiments import plots
 from harness.experiments.config import Experiment, StudyConfig
 from harness.experiments.document import Section, fmt, json_safe, slug
 from harness.experiments.failure_grid import CellComparison
-from harness.experiments.failure_map import FoundPreset, read_failure_map
+from harness.experiments.failure_map import FoundPreset, default_out_dir, read_failure_map
 from harness.experiments.runframes import (
     align_segments,
     dataset_source,
@@ -110,6 +110,30 @@ class DriftRow:
     ratio_ci95: tuple[float, float] | None
 
 
+@dataclass(frozen=True)
+class MapSearch:
+    """One system of one failure map: how many lighting x wind cells show B beating A on both tests, the cell
+    closest to it (smallest larger-of-the-two p), and the preset the map saved from this system's cells."""
+
+    map: str
+    out_dir: Path
+    preset: str
+    lighting: list[float]
+    wind: list[float]
+    repeats: int
+    n_finished: int
+    n_planned: int
+    system: str
+    param: str
+    value_a: Any
+    value_b: Any
+    n_cells: int
+    n_shown: int
+    closest: CellComparison | None
+    found: FoundPreset | None
+    compare_figure: Path | None  # the copy under the report's figures
+
+
 @dataclass
 class StudyResult:
     """Everything the study section computed (also written to ``study.json``)."""
@@ -118,6 +142,7 @@ class StudyResult:
     verdicts: list[FeatureVerdict] = field(default_factory=list)
     drift: list[DriftRow] = field(default_factory=list)
     appearance_datasets: list[str] = field(default_factory=list)
+    map_searches: list[MapSearch] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     figures: list[Path] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
@@ -514,64 +539,72 @@ def appearance_section(
 
 def failure_map_dir(entry: str) -> Path:
     """Where a ``study.failure_maps`` entry lives: a path as given, a name where ``harness failure-map`` keeps it."""
-    from harness.experiments.failure_map import default_out_dir
-
     return Path(entry) if "/" in entry else default_out_dir(entry)
 
 
-def failure_map_section(
-    study: StudyConfig, out_dir: Path, fig_dir: Path, figures: list[Path], notes: list[str],
-) -> Section:
-    """The failure maps' search for the lighting and wind at which the compared values differ: per map and system
-    the grid points that show it, the preset saved where one does, and the map that shows where none does."""
+def map_searches(study: StudyConfig, fig_dir: Path, figures: list[Path], notes: list[str]) -> list[MapSearch]:
+    """Per failure map of ``study.failure_maps`` and system, its search over lighting and wind; each map's
+    comparison figure copied under ``fig_dir/failure_maps``. A map that is not there or compares nothing is a note."""
+    rows = []
+    for entry in study.failure_maps:
+        where = failure_map_dir(entry)
+        try:
+            fm = read_failure_map(where)
+        except HarnessError as exc:
+            notes.append(f"failure map {where.name} skipped: {exc.message} ({where})")
+            continue
+        cfg = fm.config
+        if cfg.compare_param is None:
+            notes.append(f"failure map {where.name} skipped: it compares no parameter (made without --compare)")
+            continue
+        copied = None
+        if fm.compare_figure is not None:
+            copied = fig_dir / "failure_maps" / f"{slug(where.name)}_{fm.compare_figure.name}"
+            copied.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(fm.compare_figure, copied)
+            figures.append(copied)
+        value_a, value_b = cfg.compare_values
+        for system in cfg.systems:
+            cells = [c for c in fm.comparisons if c.verdict.system == system]
+            closest = min(cells, key=lambda c: sorted((c.verdict.fisher_p, c.verdict.mannwhitney_p), reverse=True),
+                          default=None)  # fmt: skip
+            found = fm.found if fm.found is not None and fm.found.system == system else None
+            rows.append(MapSearch(
+                where.name, where, cfg.preset, list(cfg.lighting), list(cfg.wind), cfg.repeats, fm.n_finished,
+                fm.n_planned, system, cfg.compare_param, value_a, value_b, len(cells), sum(c.holds for c in cells),
+                closest, found, copied,
+            ))  # fmt: skip
+    return rows
+
+
+def failure_map_section(rows: list[MapSearch], entries: list[str], notes: list[str], out_dir: Path) -> Section:
+    """The table of :func:`map_searches` and each map's comparison figure; ``notes``: the maps skipped."""
     sec = Section("Study: where the compared values differ over lighting and wind (failure maps)")
-    if not study.failure_maps:
+    if not entries:
         sec.para("No failure map listed in study.failure_maps.")
         return sec
     sec.para("Each map runs every system at both values in every cell of a lighting x wind grid of one preset; a "
              "cell shows the effect when Fisher's exact test on the ok counts and the Mann-Whitney U test on tracked "
              "fraction are both significant and B is ahead on both. Where some cell shows it, the clearest is saved "
              "as a named preset (found_preset.yaml); where none does, the map below says so.")
+    for note in notes:
+        sec.para(note)
+    if not rows:
+        return sec
     header = ["map", "preset", "lighting", "wind", "repeats", "runs", "system", "A", "B", "cells shown",
               "closest cell (ok A, ok B, Fisher p, Mann-Whitney p)", "found preset"]
-    body: list[list[str]] = []
-    maps: list[tuple[str, Path, Path]] = []
-    for entry in study.failure_maps:
-        where = failure_map_dir(entry)
-        try:
-            fm = read_failure_map(where)
-        except HarnessError as exc:
-            notes.append(f"failure map {Path(entry).name} skipped: {exc.message} ({where})")
-            sec.para(notes[-1])
-            continue
-        name, cfg = where.name, fm.config
-        if cfg.compare_param is None:
-            notes.append(f"failure map {name} skipped: it compares no parameter (made without --compare)")
-            sec.para(notes[-1])
-            continue
-        value_a, value_b = cfg.compare_values
-        for system in cfg.systems:
-            cells = [c for c in fm.comparisons if c.verdict.system == system]
-            shown = [c for c in cells if c.holds]
-            closest = min(cells, key=lambda c: sorted((c.verdict.fisher_p, c.verdict.mannwhitney_p), reverse=True),
-                          default=None)  # fmt: skip
-            body.append([
-                name, cfg.preset, ", ".join(f"{v:g}" for v in cfg.lighting), ", ".join(f"{v:g}" for v in cfg.wind),
-                str(cfg.repeats), f"{fm.n_finished}/{fm.n_planned}", system, f"{cfg.compare_param}={value_a}",
-                f"{cfg.compare_param}={value_b}", f"{len(shown)}/{len(cells)}", _closest(closest),
-                _found(fm.found, system) if shown else "none: no lighting and wind of this grid gives it",
-            ])  # fmt: skip
-        if fm.compare_figure is not None:
-            copied = fig_dir / "failure_maps" / f"{slug(name)}_{fm.compare_figure.name}"
-            copied.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(fm.compare_figure, copied)
-            figures.append(copied)
-            maps.append((name, copied, where))
-    if body:
-        sec.add_table(header, body)
-    for name, figure, where in maps:
-        sec.figure(figure, f"{name}: ok rate of B minus A per lighting x wind cell; framed where both tests agree "
-                           f"(the whole map: {where / 'failure_map.html'})", out_dir)  # fmt: skip
+    sec.add_table(header, [[
+        r.map, r.preset, ", ".join(f"{v:g}" for v in r.lighting), ", ".join(f"{v:g}" for v in r.wind),
+        str(r.repeats), f"{r.n_finished}/{r.n_planned}", r.system, f"{r.param}={r.value_a}", f"{r.param}={r.value_b}",
+        f"{r.n_shown}/{r.n_cells}", _closest(r.closest), _found(r),
+    ] for r in rows])  # fmt: skip
+    drawn: dict[Path, MapSearch] = {}
+    for r in rows:
+        if r.compare_figure is not None:
+            drawn.setdefault(r.compare_figure, r)
+    for figure, r in drawn.items():
+        sec.figure(figure, f"{r.map}: ok rate of B minus A per lighting x wind cell; framed where both tests agree "
+                           f"(the whole map: {r.out_dir / 'failure_map.html'})", out_dir)  # fmt: skip
     return sec
 
 
@@ -583,10 +616,12 @@ def _closest(cell: CellComparison | None) -> str:
             f"{_p(v.fisher_p)}, {_p(v.mannwhitney_p)}")
 
 
-def _found(found: FoundPreset | None, system: str) -> str:
-    if found is None or found.system != system:
-        return "shown, but the map's preset was found by another system"
-    return f"{found.name} (lighting {found.lighting:g}, wind {found.wind:g}; {found.path})"
+def _found(row: MapSearch) -> str:
+    if row.n_shown == 0:
+        return "none: no lighting and wind of this grid gives it"
+    if row.found is None:
+        return f"shown in {row.n_shown} cell(s); the map's preset was found by another system"
+    return f"{row.found.name} (lighting {row.found.lighting:g}, wind {row.found.wind:g}; {row.found.path})"
 
 
 def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path) -> StudyResult:
@@ -605,14 +640,18 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         cloud,
         drift_section(result.drift, out_dir, fig_dir, result.figures),
         appearance_section(study, out_dir, fig_dir, result.figures, result.notes, result.appearance_datasets),
-        failure_map_section(study, out_dir, fig_dir, result.figures, result.notes),
     ]
+    map_notes: list[str] = []
+    result.map_searches = map_searches(study, fig_dir, result.figures, map_notes)
+    result.notes += map_notes
+    result.sections.append(failure_map_section(result.map_searches, study.failure_maps, map_notes, out_dir))
     result.json_path = out_dir / "study.json"
     result.json_path.write_text(json.dumps(json_safe({
         "findings": [asdict(f) for f in result.findings],
         "verdicts": [asdict(v) for v in result.verdicts],
         "scale_drift": [asdict(d) for d in result.drift],
         "appearance_datasets": result.appearance_datasets,
+        "failure_maps": [asdict(m) for m in result.map_searches],
         "notes": result.notes,
         "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
     }), indent=1, allow_nan=False) + "\n", encoding="utf-8")
