@@ -159,6 +159,43 @@ def test_ctrl_c_removes_the_container(docker_engine, dirs) -> None:
     assert _leftovers(docker_engine, work) == []
 
 
+_WORKER = """
+import os, sys
+from pathlib import Path
+from harness.backends.docker import DockerBackend
+from harness.docker_engine import BASE_IMAGE
+from harness.experiments.sweep import _pool_worker_init
+from harness.run.contract import ExecRequest
+
+_pool_worker_init(os.getppid())
+DockerBackend().execute(ExecRequest(argv=["sleep", "300"], workdir=Path(sys.argv[1]), ro_paths=[Path(sys.argv[2])],
+                                    image=BASE_IMAGE, timeout_s=120.0))
+"""
+
+
+def test_a_terminated_sweep_worker_removes_its_container(docker_engine, dirs) -> None:
+    """SIGTERM to a sweep's pool worker (what an interrupted sweep sends) exits it at once: the container it was
+    running must go too, although it belongs to the engine and not to the worker's process tree."""
+    import subprocess
+    import sys
+
+    data, work = dirs
+    proc = subprocess.Popen([sys.executable, "-c", _WORKER, str(work), str(data)], env=dict(os.environ))
+    try:
+        deadline = time.monotonic() + 60
+        while not _leftovers(docker_engine, work) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        assert _leftovers(docker_engine, work), "the container never started"
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 128 + signal.SIGTERM
+        assert _leftovers(docker_engine, work) == []
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for container in _leftovers(docker_engine, work):
+            container.remove(force=True)
+
+
 def test_missing_image_and_missing_input(docker_engine, dirs, tmp_path: Path) -> None:
     data, work = dirs
     backend = DockerBackend(client=docker_engine)

@@ -113,6 +113,26 @@ def test_findings_match_the_store(study_report) -> None:
     assert saved["findings"][0]["n_ok"] == f.n_ok
 
 
+def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report) -> None:
+    from harness.experiments.study import MIN_DRIFT_PATH_M, dataset_reference
+    from harness.traj.scale_drift import path_distance
+
+    sweep_dir, report = study_report
+    reference = dataset_reference(_clip()).reference
+    assert reference is not None
+    total = float(path_distance(reference.positions)[-1])
+    assert 3.5 < total < 4.5  # 2 m out and back
+    rows = report.study.drift
+    assert len(rows) == 4
+    md = report.markdown.read_text()
+    for r in rows:
+        assert 0.0 <= r.tracked_path_m <= total + 1e-9 < MIN_DRIFT_PATH_M
+        if math.isfinite(r.drift_pct_per_100m):  # a rate per 100 m from 4 m of path: said to be extrapolated
+            assert f"| {r.arm_id} | {r.repeat} | {r.status} |" in md and "(extrapolated)" in md
+    saved = json.loads((report.markdown.parent / "study.json").read_text())
+    assert [d["tracked_path_m"] for d in saved["scale_drift"]] == pytest.approx([r.tracked_path_m for r in rows])
+
+
 def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
     sweep_dir, report = study_report
     with sqlite3.connect(sweep_dir / "runs.sqlite") as conn:

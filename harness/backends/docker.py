@@ -36,6 +36,22 @@ FALLBACK_UID = 1000
 LABEL_PYTHON = "org.forest-slam-harness.python"
 STDOUT_LOG = "stdout.log"
 STDERR_LOG = "stderr.log"
+#: Containers this process is running now (id -> the low-level API client that made it), so that a process told to
+#: die (a sweep worker on SIGTERM) can remove them first: os._exit skips the ``finally`` that normally does.
+_RUNNING: dict[str, Any] = {}
+
+
+def remove_running_containers() -> int:
+    """Force-remove every container this process is running now (best effort); returns how many were removed."""
+    removed = 0
+    for cid, api in list(_RUNNING.items()):
+        try:
+            api.remove_container(cid, force=True)
+            removed += 1
+        except Exception as exc:  # already gone, or the engine went away: nothing more to do
+            log.debug("removing %s: %s", cid[:12], exc)
+        _RUNNING.pop(cid, None)
+    return removed
 
 
 def _check_readable(path: Path, uid: int) -> None:
@@ -203,6 +219,7 @@ class DockerBackend:
                 container = client.containers.create(**kwargs)
             except APIError as exc:
                 raise DockerError(f"cannot create a container of '{req.image}': {exc.explanation or exc}") from None
+            _RUNNING[container.id] = client.api
             sampler = _MemorySampler(client.api, container.id) if self.sample_memory else None
             start = time.monotonic()
             container.start()
@@ -232,6 +249,7 @@ class DockerBackend:
         finally:
             if container is not None:
                 self._remove(container)
+                _RUNNING.pop(container.id, None)
 
     def _container_kwargs(self, req: ExecRequest, workdir: Path) -> dict[str, Any]:
         """The ``containers.create`` arguments of ``req``: its image (which must be present), argv and env with

@@ -76,6 +76,8 @@ PAPER_CLAIMS: dict[str, tuple[str | None, str]] = {
     "orbslam3": (None, "not in the paper (2019)"),
 }
 MAX_CLOUD_POINTS = 20000
+#: A drift rate per 100 m is plotted only for runs that tracked at least this far (m); below, it is an extrapolation.
+MIN_DRIFT_PATH_M = 100.0
 
 
 @dataclass(frozen=True)
@@ -108,6 +110,7 @@ class DriftRow:
     method: str | None
     return_outbound_ratio: float
     ratio_ci95: tuple[float, float] | None
+    tracked_path_m: float  # the reference's path between the first and last tracked frame; NaN without one
 
 
 @dataclass(frozen=True)
@@ -244,8 +247,9 @@ def feature_verdicts(runs: Sequence[SweepRun], param: str | None, alpha: float) 
     return out
 
 
-def drift_rows(runs: Sequence[SweepRun]) -> list[DriftRow]:
-    """Every finished run's scale drift and return/outbound ratio (NaN where not reported)."""
+def drift_rows(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> list[DriftRow]:
+    """Every finished run's scale drift and return/outbound ratio (NaN where not reported), with the path it
+    tracked along its dataset's reference in ``refs``."""
     return [
         DriftRow(
             arm_id=r.plan.arm_id, repeat=r.plan.repeat, status=_status(r),
@@ -254,9 +258,26 @@ def drift_rows(runs: Sequence[SweepRun]) -> list[DriftRow]:
             method=r.record.metrics.get("scale_drift_method"),
             return_outbound_ratio=_metric(r, "return_outbound_scale_ratio"),
             ratio_ci95=_interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")),
+            tracked_path_m=tracked_path_m(r, refs[r.plan.dataset].reference if r.plan.dataset in refs else None),
         )
         for r in finished_runs(runs)
     ]
+
+
+def tracked_path_m(run: FinishedRun, reference: Trajectory | None) -> float:
+    """Distance (m) along ``reference`` between the run's first and last tracked frame; NaN without a reference
+    or readable frames."""
+    if reference is None or len(reference) < 2:
+        return math.nan
+    try:
+        frames = read_run_frames(Path(run.record.run_dir))
+    except HarnessError:
+        return math.nan
+    t = frames.timestamps_s[frames.valid]
+    if len(t) < 2:
+        return 0.0
+    dist = path_distance(reference.positions)
+    return float(np.interp(t[-1], reference.timestamps_s, dist) - np.interp(t[0], reference.timestamps_s, dist))
 
 
 # -- geometry ------------------------------------------------------------------------------------------------
@@ -284,6 +305,18 @@ class DatasetReference:
     gps_xyz: np.ndarray | None
     turn_s: float | None
     turn_note: str
+
+
+def references(runs: Sequence[SweepRun], notes: list[str]) -> dict[str, DatasetReference]:
+    """:func:`dataset_reference` of every dataset with finished runs; one that has none is a note."""
+    out = {}
+    for dataset, group in runs_by_dataset(finished_runs(runs)).items():
+        try:
+            out[dataset] = dataset_reference(dataset_source(dataset, group))
+        except HarnessError as exc:
+            notes.append(f"{dataset_name(dataset)}: no reference ({exc.message})")
+            out[dataset] = DatasetReference(None, "none", None, None, notes[-1])
+    return out
 
 
 def dataset_reference(dataset: str) -> DatasetReference:
@@ -427,18 +460,31 @@ def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: l
     sec = Section("Study: scale drift and the return/outbound scale ratio")
     sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
           "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
-          "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there).")
+          "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there). Tracked "
+          "path: the reference's distance between the run's first and last tracked frame; a rate per 100 m from "
+          f"less than {MIN_DRIFT_PATH_M:g} m is an extrapolation, marked in the table and left out of the figure.")
     path = fig_dir / "study_scale_drift.png"
     plots.scale_drift_figure(
-        [(r.arm_id, r.drift_pct_per_100m, r.drift_ci95, r.return_outbound_ratio, r.ratio_ci95) for r in rows], path)
+        [(r.arm_id, r.drift_pct_per_100m if _measured(r) else math.nan, r.drift_ci95, r.return_outbound_ratio,
+          r.ratio_ci95) for r in rows], path)  # fmt: skip
     figures.append(path)
-    sec.figure(path, "scale drift per run (95 % intervals) and return/outbound scale ratio", out_dir)
-    header = ["arm", "repeat", "status", "scale drift [%/100 m]", "95 % interval", "method", "return/outbound",
-              "95 % interval"]
-    body = [[r.arm_id, str(r.repeat), r.status, _na(r.drift_pct_per_100m), _ci(r.drift_ci95), r.method or "n/a",
-             _na(r.return_outbound_ratio), _ci(r.ratio_ci95)] for r in rows]
+    short = sum(1 for r in rows if math.isfinite(r.drift_pct_per_100m) and not _measured(r))
+    sec.figure(path, f"scale drift per run (95 % intervals; {short} run(s) tracked less than {MIN_DRIFT_PATH_M:g} m "
+                     "are left out) and return/outbound scale ratio", out_dir)  # fmt: skip
+    header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "method",
+              "return/outbound", "95 % interval"]
+    body = [[r.arm_id, str(r.repeat), r.status, _na(r.tracked_path_m, 3),
+             _na(r.drift_pct_per_100m) + ("" if _measured(r) or not math.isfinite(r.drift_pct_per_100m)
+                                          else " (extrapolated)"),
+             _ci(r.drift_ci95), r.method or "n/a", _na(r.return_outbound_ratio), _ci(r.ratio_ci95)]
+            for r in rows]  # fmt: skip
     sec.add_table(header, body)
     return sec
+
+
+def _measured(row: DriftRow) -> bool:
+    """The drift rate was measured over at least MIN_DRIFT_PATH_M (or the path is unknown)."""
+    return not row.tracked_path_m < MIN_DRIFT_PATH_M
 
 
 def _system_panels(
@@ -468,8 +514,8 @@ def _system_panels(
 
 
 def geometry_sections(
-    runs: Sequence[SweepRun], systems: Sequence[str], out_dir: Path, fig_dir: Path, figures: list[Path],
-    notes: list[str],
+    runs: Sequence[SweepRun], systems: Sequence[str], refs: dict[str, DatasetReference], out_dir: Path,
+    fig_dir: Path, figures: list[Path], notes: list[str],
 ) -> tuple[Section, Section]:
     traj = Section("Study: outbound and return legs, top-down (Fig. 2b)")
     cloud = Section("Study: point clouds, top-down (Fig. 2c)")
@@ -480,12 +526,9 @@ def geometry_sections(
                "its map segment; ground truth for scale.")
     for dataset, group in runs_by_dataset(finished_runs(runs)).items():
         name = dataset_name(dataset)
-        try:
-            ref = dataset_reference(dataset_source(dataset, group))
-        except HarnessError as exc:
-            notes.append(f"{name}: no reference ({exc.message})")
-            traj.para(notes[-1])
-            ref = DatasetReference(None, "none", None, None, "no reference")
+        ref = refs[dataset]
+        if ref.reference is None:
+            traj.para(ref.turn_note)
         panels, clouds = _system_panels(group, systems, ref, notes)
         if not panels:
             continue
@@ -631,8 +674,9 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result = StudyResult()
     result.findings = findings(runs)
     result.verdicts = feature_verdicts(runs, study.compare, experiment.alpha)
-    result.drift = drift_rows(runs)
-    traj, cloud = geometry_sections(runs, experiment.systems, out_dir, fig_dir, result.figures, result.notes)
+    refs = references(runs, result.notes)
+    result.drift = drift_rows(runs, refs)
+    traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
         findings_section(result.findings),
         verdict_section(result.verdicts, study.compare, experiment.alpha),

@@ -20,6 +20,7 @@ import logging
 import multiprocessing
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -104,7 +105,8 @@ def call_run_fn(run_fn: RunFn, spec: Any) -> Any:
 
 
 def _kill_descendants() -> None:
-    """SIGKILL every process below this one (a system started in its own session is still our descendant)."""
+    """SIGKILL every process below this one (a system started in its own session is still our descendant) and
+    remove the containers this process runs (they belong to the Docker engine, not to us)."""
     try:
         import psutil
 
@@ -114,7 +116,10 @@ def _kill_descendants() -> None:
             except psutil.Error:  # already gone
                 continue
     except Exception:  # best effort while dying: nothing to report to
-        return
+        pass
+    docker_backend = sys.modules.get("harness.backends.docker")  # imported only if this process ran a container
+    if docker_backend is not None:
+        docker_backend.remove_running_containers()
 
 
 def _pool_worker_init(parent_pid: int) -> None:
