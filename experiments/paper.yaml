@@ -9,21 +9,16 @@
 # 1000-vs-3000 verdicts and the appearance statistics of the presets and a real EuRoC clip (Fig. 3 and 4).
 #
 # pycolmap, the offline SfM reference, is left out because it does not fit in time: COLMAP took 100 s for 40
-# frames at 320x240 here (docs/running.md), so a 300-frame 640x480 sequence takes at least 750 s a run (75 runs'
-# worth of the others) and the 4320-frame trail hours; run it once per sequence with `harness run --system pycolmap`.
+# frames at 320x240 here (docs/running.md), so a 300-frame 640x480 sequence takes at least 750 s a run and the
+# 4320-frame trail hours; run it once per sequence with `harness run --system pycolmap`.
 #
 # Needs the orbslam2, dso, lsd_slam and svo images (`harness build --system S --source PATH`; every system runs on
 # its default backend: docker for those four, local for orbslam3).
 #
-# Duration: an ESTIMATE, not a measurement of the whole study (see docs/experiments.md, "The paper's study").
-# Runs are paced at the camera rate, so a run lasts at least its sequence: 20 s for the three 300-frame sequences,
-# 432 s for synthetic_trail_long. Measured: one orbslam3 run (1000 features) on synthetic_forest at 640x480 took
-# 139 s (339 ms per frame, tracked 3 %, lost) with the 2 cores shared at a load average of 25; the same kind of run
-# takes 22 s on a quiet machine (README). The classic systems' container runs were not measured here. Assuming
-# about 30 s per run on a quiet machine for the short sequences (20 s paced + start, vocabulary load, scoring) and
-# about 470 s for the long trail: 105 x 30 s + 35 x 470 s = 19 600 s of runs, about 2.7 h with -j 2, plus
-# generating synthetic_trail_long once (4320 frames, about 0.9 GB) and its appearance statistics; several times
-# that on a shared machine.
+# Duration (docs/experiments.md, "The paper's study"): about 5 h on a quiet 2-core machine, run in resumable
+# pieces (rerun the command: finished runs are skipped). Measured: the first piece, 2 h 7 min, finished all 40
+# ORB-SLAM2 runs (612-1314 s each on the long trail, which plays 432 s at 10 Hz; 37-97 s on the 300-frame
+# sequences); DSO took about 26 min on the long trail with the test suite running beside it. Generating synthetic_trail_long once takes 13.5 min more.
 name: paper
 description: >
   Garforth & Webb's comparison rerun on the synthetic forest: ORB-SLAM2, DSO, LSD-SLAM, SVO and ORB-SLAM3 on the

@@ -121,7 +121,7 @@ def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report
     reference = dataset_reference(_clip()).reference
     assert reference is not None
     total = float(path_distance(reference.positions)[-1])
-    assert 3.5 < total < 4.5  # 2 m out and back
+    assert 4.0 <= total < 10.0  # 2 m out and 2 m back, with the walk's sway and the turn
     rows = report.study.drift
     assert len(rows) == 4
     md = report.markdown.read_text()
