@@ -359,10 +359,15 @@ def default_direction(metric: str) -> Direction | None:
 # -- loading -------------------------------------------------------------------------------------------------
 
 
+def names_a_path(entry: str) -> bool:
+    """Whether an experiment file's dataset or failure-map entry is a path (contains '/', starts with '.' or '~')
+    rather than a name."""
+    return "/" in entry or entry.startswith((".", "~"))
+
+
 def resolve_dataset(dataset: str, base_dir: Path | None) -> str:
-    """A catalog name stays as is; a path (contains '/', starts with '.' or '~') is made absolute against
-    ``base_dir``."""
-    if "/" in dataset or dataset.startswith((".", "~")):
+    """A name stays as is; a path (:func:`names_a_path`) is made absolute against ``base_dir``."""
+    if names_a_path(dataset):
         path = Path(dataset).expanduser()
         if not path.is_absolute() and base_dir is not None:
             path = (base_dir / path).resolve()

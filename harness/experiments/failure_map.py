@@ -92,8 +92,7 @@ class FailureMapSummary:
     out_dir: Path
     config: FailureMapConfig
     comparisons: list[CellComparison]
-    found_preset: Path | None
-    found: FoundPreset | None  # what found_preset.yaml says
+    found: FoundPreset | None  # what found_preset.yaml says, when the map saved one
     n_planned: int
     n_finished: int
     compare_figure: Path | None  # figures/heatmap_compare.png, when drawn
@@ -404,7 +403,7 @@ def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
     figure = Path(out_dir) / "figures" / failure_plots.COMPARE_FIGURE
     return FailureMapSummary(
         out_dir=Path(out_dir), config=config, comparisons=comparisons,
-        found_preset=found_path, found=found, n_planned=len(runs),
+        found=found, n_planned=len(runs),
         n_finished=sum(r.get("status") is not None for r in runs), compare_figure=figure if figure.is_file() else None,
     )  # fmt: skip
 

@@ -44,7 +44,7 @@ from harness.appearance.settings import AppearanceSettings
 from harness.datasets import open_sequence
 from harness.errors import HarnessError
 from harness.experiments import plots
-from harness.experiments.config import Experiment, StudyConfig
+from harness.experiments.config import Experiment, StudyConfig, names_a_path
 from harness.experiments.document import Section, fmt, json_safe, slug
 from harness.experiments.failure_grid import CellComparison
 from harness.experiments.failure_map import FoundPreset, default_out_dir, read_failure_map
@@ -553,8 +553,7 @@ def appearance_section(
     settings = AppearanceSettings()  # the paper's conventions: skip 30 frames, 10 fps
     dirs: list[Path] = []
     for dataset in study.appearance_datasets:
-        looks_like_path = "/" in dataset or dataset.startswith((".", "~"))
-        if looks_like_path and not Path(dataset).expanduser().exists():
+        if names_a_path(dataset) and not Path(dataset).expanduser().exists():
             notes.append(f"appearance: {dataset_name(dataset)} skipped: {dataset} is not there")
             sec.para(notes[-1])
             continue
@@ -582,7 +581,7 @@ def appearance_section(
 
 def failure_map_dir(entry: str) -> Path:
     """Where a ``study.failure_maps`` entry lives: a path as given, a name where ``harness failure-map`` keeps it."""
-    return Path(entry) if "/" in entry else default_out_dir(entry)
+    return Path(entry).expanduser() if names_a_path(entry) else default_out_dir(entry)
 
 
 def map_searches(study: StudyConfig, fig_dir: Path, figures: list[Path], notes: list[str]) -> list[MapSearch]:
