@@ -6,8 +6,10 @@ from pathlib import Path
 
 import pytest
 
+from harness.datasets.catalog import looks_like_path
 from harness.errors import ConfigError
 from harness.experiments.config import Direction, load_experiment, parse_experiment
+from harness.settings import names_a_path
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -58,6 +60,27 @@ def test_relative_dataset_paths_resolve_against_the_file(tmp_path: Path) -> None
     plan = load_experiment(path).plan(tmp_path / "out", base_dir=path.parent)
     assert plan[0].spec.dataset == str((tmp_path / "clips" / "a").resolve())
     assert plan[-1].spec.dataset == "synthetic_trail"
+
+
+@pytest.mark.parametrize(
+    ("entry", "is_path"),
+    [("synthetic_forest", False), ("euroc:MH_01", False), ("./a", True), ("../a", True), ("~/a", True),
+     ("clips/a", True), ("clips\\a", True), (Path("a"), True)],
+)
+def test_one_rule_tells_a_path_from_a_name(tmp_path: Path, entry: str | Path, is_path: bool) -> None:
+    """The experiment file and the dataset catalog use the same rule; the catalog also takes a bare name that
+    exists as a file here."""
+    assert names_a_path(entry) is is_path
+    assert looks_like_path(entry) is is_path
+    (tmp_path / "clip.mp4").touch()
+    assert not names_a_path("clip.mp4")
+    assert looks_like_path(str(tmp_path / "clip.mp4"))
+
+
+def test_home_relative_dataset_paths_expand(tmp_path: Path) -> None:
+    text = BASE.replace("[synthetic_forest, synthetic_trail]", "[~/clips/b]")
+    plan = load_experiment(write(tmp_path, text)).plan(tmp_path / "out", base_dir=tmp_path)
+    assert plan[0].spec.dataset == str(Path.home() / "clips" / "b")
 
 
 @pytest.mark.parametrize(

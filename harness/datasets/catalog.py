@@ -21,7 +21,7 @@ from harness.calibration import Calibration
 from harness.datasets.formats import open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
-from harness.settings import data_root
+from harness.settings import data_root, names_a_path
 
 log = logging.getLogger(__name__)
 
@@ -366,10 +366,9 @@ def _not_prepared(entry: CatalogEntry, root: Path | None, sequence: str | None =
 
 
 def looks_like_path(value: str | Path) -> bool:
-    """Whether ``value`` names a path rather than a catalog entry (a Path, a separator, a leading '.', or exists)."""
-    if isinstance(value, Path):
-        return True
-    return "/" in value or "\\" in value or value.startswith(".") or Path(value).expanduser().exists()
+    """Whether ``value`` is a path rather than a catalog entry: :func:`~harness.settings.names_a_path`, or a bare
+    name that exists here."""
+    return names_a_path(value) or Path(value).expanduser().exists()
 
 
 def unknown_dataset(name_or_path: str | Path) -> DatasetError:

@@ -24,6 +24,7 @@ from pydantic_core import ErrorDetails
 
 from harness.errors import ConfigError, closest
 from harness.run.api import InputOptions, RunSpec
+from harness.settings import names_a_path
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
@@ -357,12 +358,6 @@ def default_direction(metric: str) -> Direction | None:
 
 
 # -- loading -------------------------------------------------------------------------------------------------
-
-
-def names_a_path(entry: str) -> bool:
-    """Whether an experiment file's dataset or failure-map entry is a path (contains '/', starts with '.' or '~')
-    rather than a name."""
-    return "/" in entry or entry.startswith((".", "~"))
 
 
 def resolve_dataset(dataset: str, base_dir: Path | None) -> str:

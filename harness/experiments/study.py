@@ -44,7 +44,7 @@ from harness.appearance.settings import AppearanceSettings
 from harness.datasets import open_sequence
 from harness.errors import HarnessError
 from harness.experiments import plots
-from harness.experiments.config import Experiment, StudyConfig, names_a_path
+from harness.experiments.config import Experiment, StudyConfig
 from harness.experiments.document import Section, fmt, json_safe, slug
 from harness.experiments.failure_grid import CellComparison
 from harness.experiments.failure_map import FoundPreset, default_out_dir, read_failure_map
@@ -57,6 +57,7 @@ from harness.experiments.runframes import (
 from harness.experiments.stats import FeatureVerdict, feature_verdict
 from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
 from harness.formats.run_frames import read_run_frames
+from harness.settings import names_a_path
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
