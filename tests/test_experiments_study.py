@@ -19,7 +19,7 @@ from scipy import stats as sps
 from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
 from harness.experiments.stats import feature_verdict
-from harness.experiments.study import agreement, farthest_interior_point
+from harness.experiments.study import agreement, farthest_interior_point, paper_analogue, paper_claim
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
@@ -91,26 +91,30 @@ def test_study_figures_are_real_pngs(study_report) -> None:
 def test_findings_match_the_store(study_report) -> None:
     sweep_dir, report = study_report
     with sqlite3.connect(sweep_dir / "runs.sqlite") as conn:
-        rows = conn.execute("SELECT system, dataset, status, metrics_json FROM runs").fetchall()
+        rows = conn.execute("SELECT status, params_json, metrics_json FROM runs").fetchall()
     assert len(rows) == 4
     findings = report.study.findings
-    assert [(f.system, f.dataset) for f in findings] == [("orbslam3", CLIP_NAME)]
-    f = findings[0]
-    statuses = [r[2] for r in rows]
-    metrics = [json.loads(r[3]) for r in rows]
-    assert f.n_runs == 4
-    assert f.n_ok == statuses.count("ok")
-    assert f.status_counts == {s: statuses.count(s) for s in set(statuses)}
-    assert f.n_initialised == sum(1 for m in metrics if (m.get("n_tracked") or 0) > 0)
-    tracked = [m["tracked_fraction"] for m in metrics if m.get("tracked_fraction") is not None]
-    assert f.median_tracked_fraction == pytest.approx(float(np.median(tracked)))
-    ate = [m["ate_sim3_rmse"] for m in metrics if m.get("ate_sim3_rmse") is not None]
-    assert f.n_ate == len(ate)
-    if ate:
-        assert f.median_ate_sim3_rmse == pytest.approx(float(np.median(ate)))
-    assert f.claim == "not in the paper (2019)" and f.agreement == "n/a (no claim)"
+    assert [(f.system, f.params, f.dataset) for f in findings] == [
+        ("orbslam3", "n_features=1000", CLIP_NAME), ("orbslam3", "n_features=3000", CLIP_NAME)]
     saved = json.loads((report.markdown.parent / "study.json").read_text())
-    assert saved["findings"][0]["n_ok"] == f.n_ok
+    for k, f in enumerate(findings):
+        n = int(f.params.split("=")[1])
+        arm = [r for r in rows if json.loads(r[1])["n_features"] == n]
+        statuses = [r[0] for r in arm]
+        metrics = [json.loads(r[2]) for r in arm]
+        assert f.n_runs == 2
+        assert f.n_ok == statuses.count("ok")
+        assert f.status_counts == {s: statuses.count(s) for s in set(statuses)}
+        assert f.n_initialised == sum(1 for m in metrics if (m.get("n_tracked") or 0) > 0)
+        tracked = [m["tracked_fraction"] for m in metrics if m.get("tracked_fraction") is not None]
+        assert f.median_tracked_fraction == pytest.approx(float(np.median(tracked)))
+        ate = [m["ate_sim3_rmse"] for m in metrics if m.get("ate_sim3_rmse") is not None]
+        assert f.n_ate == len(ate)
+        if ate:
+            assert f.median_ate_sim3_rmse == pytest.approx(float(np.median(ate)))
+        # a generated clip outside the catalog stands for none of the paper's datasets
+        assert f.analogue is None and f.claim == "no counterpart in the paper" and f.agreement == "n/a (no claim)"
+        assert saved["findings"][k]["n_ok"] == f.n_ok
 
 
 def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report) -> None:
@@ -184,7 +188,35 @@ def test_agreement_with_the_paper() -> None:
     assert agreement("fails", ["not_initialised"] * 5) == "agrees"
     assert agreement("fails", ["not_initialised", "ok"]) == "differs"
     assert agreement("fails", ["crashed"] * 5).startswith("n/a")
+    assert agreement("partial", ["lost"] * 5, n_initialised=5) == "agrees"
+    assert agreement("partial", ["not_initialised"] * 5, n_initialised=0) == "differs"
+    assert agreement("partial", ["lost", "ok"], n_initialised=2) == "differs"
     assert agreement(None, ["ok"]).startswith("n/a")
+
+
+@pytest.mark.parametrize(
+    ("system", "dataset", "params", "outcome"),
+    [
+        ("orbslam2", "synthetic_trail", {"n_features": 3000}, "tracks"),
+        ("orbslam2", "synthetic_trail_long", {"n_features": 1000}, "fails"),
+        ("orbslam2", "synthetic_trail", {}, "fails"),  # the default 1000 features
+        ("orbslam2", "synthetic_forest", {"n_features": 3000}, "partial"),
+        ("orbslam2", "synthetic_forest_calm", {"n_features": 1000}, "tracks"),
+        ("dso", "synthetic_trail_long", {}, "tracks"),
+        ("dso", "synthetic_forest", {}, "partial"),
+        ("lsd_slam", "synthetic_forest", {}, "fails"),
+        ("svo", "synthetic_trail", {}, "fails"),
+        ("svo", "synthetic_forest_calm", {}, None),
+        ("orbslam3", "synthetic_trail", {"n_features": 3000}, None),
+        ("orbslam2", "synthetic_survey", {"n_features": 3000}, None),  # no counterpart in the paper
+        ("dso", str(EUROC), {}, None),
+    ],
+)
+def test_the_paper_claim_follows_the_dataset_it_stands_for(system: str, dataset: str, params: dict,
+                                                           outcome: str | None) -> None:
+    kind, words = paper_claim(system, paper_analogue(dataset), params)
+    assert kind == outcome, words
+    assert words
 
 
 def test_farthest_interior_point() -> None:

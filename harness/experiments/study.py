@@ -58,6 +58,7 @@ from harness.experiments.stats import FeatureVerdict, feature_verdict
 from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
 from harness.formats.run_frames import read_run_frames
 from harness.settings import names_a_path
+from harness.synth.catalog import catalog_preset
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
@@ -68,14 +69,13 @@ log = logging.getLogger(__name__)
 
 #: Statuses that are outcomes of the system (the others are infrastructure failures).
 OUTCOMES = ("ok", "lost", "not_initialised")
-#: The paper's finding per system: (expected outcome, the paper's words). "tracks", "fails" or None (not tested).
-PAPER_CLAIMS: dict[str, tuple[str | None, str]] = {
-    "orbslam2": ("tracks", "tracked the forest (SFU Forest, with 3000 features)"),
-    "dso": ("tracks", "tracked the forest (SFU Forest)"),
-    "lsd_slam": ("fails", "failed to start tracking on every forest video"),
-    "svo": ("fails", "failed to start tracking on every forest video"),
-    "orbslam3": (None, "not in the paper (2019)"),
+#: The paper's dataset each synthetic preset stands for: the SFU Forest ground robot on a dirt path (the trails),
+#: the Hillwood UAV flights (the forest), the Unreal game-engine forest (the calm forest).
+PAPER_ANALOGUES: dict[str, str] = {
+    "trail": "SFU Forest", "trail_long": "SFU Forest", "forest": "Hillwood UAV", "forest_calm": "Unreal",
 }
+#: Below this many ORB features ORB-SLAM2 did not keep tracking in the paper (it used 3000, not the default 1000).
+PAPER_ORB_FEATURES = 3000
 MAX_CLOUD_POINTS = 20000
 #: A drift rate per 100 m is plotted only for runs that tracked at least this far (m); below, it is an extrapolation.
 MIN_DRIFT_PATH_M = 100.0
@@ -83,11 +83,13 @@ MIN_DRIFT_PATH_M = 100.0
 
 @dataclass(frozen=True)
 class Finding:
-    """One system on one dataset, its arms pooled: counts over the finished repeats, medians over those that
-    reported the metric (tracked fraction 0..1, ATE in metres)."""
+    """One arm (a system with its varied parameters) on one dataset: counts over the finished repeats, medians
+    over those that reported the metric (tracked fraction 0..1, ATE in metres), and what the paper saw on the
+    dataset it stands for."""
 
     system: str
     dataset: str
+    params: str  # the arm's varied parameters, "k=v,..." ("" for a system at its defaults)
     n_runs: int
     n_initialised: int
     n_ok: int
@@ -95,6 +97,7 @@ class Finding:
     median_tracked_fraction: float
     median_ate_sim3_rmse: float
     n_ate: int
+    analogue: str | None  # the paper's dataset this one stands for
     claim: str
     agreement: str
 
@@ -188,9 +191,39 @@ def initialised(run: FinishedRun) -> bool:
     return math.isfinite(n) and n > 0
 
 
-def agreement(claim: str | None, statuses: Sequence[str]) -> str:
-    """Whether the runs' outcomes agree with the paper's claim: "tracks" agrees when at least half of the runs
-    with a system outcome are ok, "fails" when none is; "n/a" without a claim or without a system outcome."""
+def paper_analogue(dataset: str) -> str | None:
+    """The paper's dataset that ``dataset`` (a synthetic catalog entry) stands for; None for any other."""
+    preset = catalog_preset(dataset_name(dataset))
+    return PAPER_ANALOGUES.get(preset) if preset else None
+
+
+def paper_claim(system: str, analogue: str | None, params: dict[str, Any]) -> tuple[str | None, str]:
+    """What the paper saw of ``system`` with ``params`` on ``analogue``: (outcome, the paper's words); outcome
+    "tracks", "partial" (tracked a small part, then lost), "fails" or None where the paper says nothing."""
+    if analogue is None:
+        return None, "no counterpart in the paper"
+    if system == "orbslam3":
+        return None, "not in the paper (2019)"
+    if system in ("lsd_slam", "svo"):
+        if analogue == "Unreal":
+            return None, "not reported on Unreal"
+        return "fails", f"failed to start tracking on {analogue} (every forest video)"
+    if system not in ("orbslam2", "dso"):
+        return None, "not in the paper"
+    if analogue == "Unreal":
+        return "tracks", "did not find tracking difficult on Unreal"
+    if system == "orbslam2" and int(params.get("n_features", 1000)) < PAPER_ORB_FEATURES:
+        return "fails", f"kept tracking only with {PAPER_ORB_FEATURES} features, not the default 1000"
+    if analogue == "SFU Forest":
+        features = f" with {PAPER_ORB_FEATURES} features" if system == "orbslam2" else ""
+        return "tracks", f"tracked SFU Forest fully{features}"
+    return "partial", f"tracked under a minute of the {analogue} videos"
+
+
+def agreement(claim: str | None, statuses: Sequence[str], n_initialised: int = 0) -> str:
+    """Whether the runs' outcomes agree with the paper's claim, judged on the runs with a system outcome:
+    "tracks" agrees when at least half are ok, "fails" when none is, "partial" when none is but one initialised
+    (``n_initialised`` runs tracked a frame); "n/a" without a claim or without a system outcome."""
     outcomes = [s for s in statuses if s in OUTCOMES]
     if claim is None:
         return "n/a (no claim)"
@@ -199,28 +232,35 @@ def agreement(claim: str | None, statuses: Sequence[str]) -> str:
     n_ok = sum(1 for s in outcomes if s == "ok")
     if claim == "tracks":
         return "agrees" if 2 * n_ok >= len(outcomes) else "differs"
+    if claim == "partial":
+        return "agrees" if n_ok == 0 and n_initialised > 0 else "differs"
     return "agrees" if n_ok == 0 else "differs"
 
 
 def findings(runs: Sequence[SweepRun]) -> list[Finding]:
-    """One :class:`Finding` per system x dataset of the finished runs, in plan order."""
+    """One :class:`Finding` per arm x dataset of the finished runs, in plan order."""
     groups: dict[tuple[str, str], list[FinishedRun]] = {}
     for r in finished_runs(runs):
-        groups.setdefault((r.plan.system, r.plan.dataset), []).append(r)
+        groups.setdefault((r.plan.arm_id, r.plan.dataset), []).append(r)
     out = []
-    for (system, dataset), group in groups.items():
+    for (_, dataset), group in groups.items():
+        plan = group[0].plan
+        shown = {k: plan.params[k] for k in sorted(plan.varied) if k in plan.params}
         statuses = [_status(r) for r in group]
         counts: dict[str, int] = {}
         for s in statuses:
             counts[s] = counts.get(s, 0) + 1
         tracked, _ = _median([_metric(r, "tracked_fraction") for r in group])
         ate, n_ate = _median([_metric(r, "ate_sim3_rmse") for r in group])
-        kind, words = PAPER_CLAIMS.get(system, (None, "not in the paper"))
+        analogue = paper_analogue(dataset)
+        kind, words = paper_claim(plan.system, analogue, plan.params)
+        n_init = sum(1 for r in group if initialised(r))
         out.append(Finding(
-            system=system, dataset=dataset_name(dataset), n_runs=len(group),
-            n_initialised=sum(1 for r in group if initialised(r)), n_ok=counts.get("ok", 0),
+            system=plan.system, dataset=dataset_name(dataset), params=",".join(f"{k}={v}" for k, v in shown.items()),
+            n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
-            median_ate_sim3_rmse=ate, n_ate=n_ate, claim=words, agreement=agreement(kind, statuses),
+            median_ate_sim3_rmse=ate, n_ate=n_ate, analogue=analogue, claim=words,
+            agreement=agreement(kind, statuses, n_init),
         ))
     return out
 
@@ -421,14 +461,17 @@ def _ci(ci: tuple[float, float] | None) -> str:
 
 def findings_section(rows: list[Finding]) -> Section:
     sec = Section("Study: findings against the paper")
-    sec.para("Per system and dataset, arms pooled. Initialised: at least one tracked frame; tracked: status ok. "
-          "Medians over the repeats that reported the metric (n). The agreement is judged on runs with a system "
-          "outcome (ok, lost, not_initialised): a claim that the system tracks agrees when at least half are ok, a "
-          "claim that it fails to start agrees when none is.")
-    header = ["system", "dataset", "runs", "initialised", "tracked (ok)", "statuses", "median tracked fraction",
-              "median ATE Sim(3) [m] (n)", "paper", "agreement"]
+    sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
+          "Medians over the repeats that reported the metric (n). Each synthetic preset stands for one of the "
+          "paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV flights, the calm forest for "
+          "Unreal). The agreement is judged on runs with a system outcome (ok, lost, not_initialised): a claim that "
+          "the system tracks agrees when at least half are ok, that it fails when none is, that it tracked a small "
+          "part when none is ok but one initialised.")
+    header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
+              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "paper", "agreement"]
     body = [
-        [f.system, f.dataset, str(f.n_runs), f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
+        [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_runs),
+         f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
          ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
          f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", f.claim, f.agreement]
         for f in rows

@@ -28,6 +28,12 @@ _CATALOG: dict[str, tuple[str, dict]] = {
 CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
 
 
+def catalog_preset(catalog_name: str) -> str | None:
+    """The generator preset a catalog entry is made from; None for a name that is not one."""
+    entry = _CATALOG.get(catalog_name)
+    return entry[0] if entry else None
+
+
 def catalog_params(catalog_name: str) -> SynthParams:
     """The generator parameters of a catalog entry; DatasetError listing the valid names for an unknown one."""
     if catalog_name not in _CATALOG:
