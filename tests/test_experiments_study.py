@@ -18,6 +18,7 @@ from scipy import stats as sps
 
 from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
+from harness.experiments.document import fmt
 from harness.experiments.stats import feature_verdict
 from harness.experiments.study import agreement, farthest_interior_point, paper_analogue, paper_claim
 
@@ -131,8 +132,12 @@ def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report
     md = report.markdown.read_text()
     for r in rows:
         assert 0.0 <= r.tracked_path_m <= total + 1e-9 < MIN_DRIFT_PATH_M
+        row = f"| {r.arm_id} | {r.repeat} | {r.status} |"
         if math.isfinite(r.drift_pct_per_100m):  # a rate per 100 m from 4 m of path: said to be extrapolated
-            assert f"| {r.arm_id} | {r.repeat} | {r.status} |" in md and "(extrapolated)" in md
+            line = next(line for line in md.splitlines() if line.startswith(row))
+            assert f"{fmt(r.drift_pct_per_100m)} (extrapolated) | - |" in line, line
+        elif not math.isfinite(r.return_outbound_ratio):  # nothing to show: not listed
+            assert row not in md
     saved = json.loads((report.markdown.parent / "study.json").read_text())
     assert [d["tracked_path_m"] for d in saved["scale_drift"]] == pytest.approx([r.tracked_path_m for r in rows])
 

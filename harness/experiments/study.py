@@ -515,13 +515,18 @@ def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: l
     short = sum(1 for r in rows if math.isfinite(r.drift_pct_per_100m) and not _measured(r))
     sec.figure(path, f"scale drift per run (95 % intervals; {short} run(s) tracked less than {MIN_DRIFT_PATH_M:g} m "
                      "are left out) and return/outbound scale ratio", out_dir)  # fmt: skip
+    listed = [r for r in rows if math.isfinite(r.drift_pct_per_100m) or math.isfinite(r.return_outbound_ratio)]
+    if len(listed) < len(rows):
+        sec.para(f"{len(rows) - len(listed)} run(s) reported neither value and are not listed. A rate from less than "
+                 f"{MIN_DRIFT_PATH_M:g} m of path is shown as an extrapolation without its interval (both are in "
+                 "study.json).")
     header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "method",
               "return/outbound", "95 % interval"]
     body = [[r.arm_id, str(r.repeat), r.status, _na(r.tracked_path_m, 3),
-             _na(r.drift_pct_per_100m) + ("" if _measured(r) or not math.isfinite(r.drift_pct_per_100m)
-                                          else " (extrapolated)"),
-             _ci(r.drift_ci95), r.method or "n/a", _na(r.return_outbound_ratio), _ci(r.ratio_ci95)]
-            for r in rows]  # fmt: skip
+             _na(r.drift_pct_per_100m) if _measured(r) else f"{_na(r.drift_pct_per_100m)} (extrapolated)",
+             _ci(r.drift_ci95) if _measured(r) else "-", r.method or "n/a", _na(r.return_outbound_ratio),
+             _ci(r.ratio_ci95)]
+            for r in listed]  # fmt: skip
     sec.add_table(header, body)
     return sec
 
