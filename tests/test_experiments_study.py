@@ -113,6 +113,7 @@ def test_findings_match_the_store(study_report) -> None:
         assert f.n_ate == len(ate)
         if ate:
             assert f.median_ate_sim3_rmse == pytest.approx(float(np.median(ate)))
+        assert 4.0 <= f.reference_path_m < 10.0  # the ground truth's length: 2 m out and back, with sway
         # a generated clip outside the catalog stands for none of the paper's datasets
         assert f.analogue is None and f.claim == "no counterpart in the paper" and f.agreement == "n/a (no claim)"
         assert saved["findings"][k]["n_ok"] == f.n_ok

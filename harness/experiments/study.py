@@ -97,6 +97,7 @@ class Finding:
     median_tracked_fraction: float
     median_ate_sim3_rmse: float
     n_ate: int
+    reference_path_m: float  # length of the dataset's reference trajectory (m); NaN without one
     analogue: str | None  # the paper's dataset this one stands for
     claim: str
     agreement: str
@@ -237,8 +238,8 @@ def agreement(claim: str | None, statuses: Sequence[str], n_initialised: int = 0
     return "agrees" if n_ok == 0 else "differs"
 
 
-def findings(runs: Sequence[SweepRun]) -> list[Finding]:
-    """One :class:`Finding` per arm x dataset of the finished runs, in plan order."""
+def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> list[Finding]:
+    """One :class:`Finding` per arm x dataset of the finished runs, in plan order; path lengths from ``refs``."""
     groups: dict[tuple[str, str], list[FinishedRun]] = {}
     for r in finished_runs(runs):
         groups.setdefault((r.plan.arm_id, r.plan.dataset), []).append(r)
@@ -255,11 +256,13 @@ def findings(runs: Sequence[SweepRun]) -> list[Finding]:
         analogue = paper_analogue(dataset)
         kind, words = paper_claim(plan.system, analogue, plan.params)
         n_init = sum(1 for r in group if initialised(r))
+        ref = refs[dataset].reference if dataset in refs else None
+        path_m = float(path_distance(ref.positions)[-1]) if ref is not None and len(ref) >= 2 else math.nan
         out.append(Finding(
             system=plan.system, dataset=dataset_name(dataset), params=",".join(f"{k}={v}" for k, v in shown.items()),
             n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
-            median_ate_sim3_rmse=ate, n_ate=n_ate, analogue=analogue, claim=words,
+            median_ate_sim3_rmse=ate, n_ate=n_ate, reference_path_m=path_m, analogue=analogue, claim=words,
             agreement=agreement(kind, statuses, n_init),
         ))
     return out
@@ -455,6 +458,10 @@ def _na(v: float, digits: int = 4) -> str:
     return "n/a" if v is None or not math.isfinite(v) else fmt(v, digits)
 
 
+def _percent(v: float) -> str:
+    return "n/a" if not math.isfinite(v) else f"{100 * v:.2g} %"
+
+
 def _ci(ci: tuple[float, float] | None) -> str:
     return "n/a" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]"
 
@@ -462,18 +469,20 @@ def _ci(ci: tuple[float, float] | None) -> str:
 def findings_section(rows: list[Finding]) -> Section:
     sec = Section("Study: findings against the paper")
     sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
-          "Medians over the repeats that reported the metric (n). Each synthetic preset stands for one of the "
-          "paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV flights, the calm forest for "
-          "Unreal). The agreement is judged on runs with a system outcome (ok, lost, not_initialised): a claim that "
-          "the system tracks agrees when at least half are ok, that it fails when none is, that it tracked a small "
-          "part when none is ok but one initialised.")
+          "Medians over the repeats that reported the metric (n); ATE / path: the median ATE over the length of "
+          "the reference (a map that tracks but has no recognisable structure shows here). Each synthetic preset "
+          "stands for one of the paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV "
+          "flights, the calm forest for Unreal). The agreement is judged on runs with a system outcome (ok, lost, "
+          "not_initialised): a claim that the system tracks agrees when at least half are ok, that it fails when "
+          "none is, that it tracked a small part when none is ok but one initialised.")
     header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
-              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "paper", "agreement"]
+              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / path", "paper", "agreement"]
     body = [
         [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_runs),
          f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
          ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
-         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", f.claim, f.agreement]
+         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", _percent(f.median_ate_sim3_rmse / f.reference_path_m),
+         f.claim, f.agreement]
         for f in rows
     ]
     sec.add_table(header, body)
@@ -720,9 +729,9 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     numbers in ``out_dir/study.json``."""
     study = experiment.study or StudyConfig()
     result = StudyResult()
-    result.findings = findings(runs)
-    result.verdicts = feature_verdicts(runs, study.compare, experiment.alpha)
     refs = references(runs, result.notes)
+    result.findings = findings(runs, refs)
+    result.verdicts = feature_verdicts(runs, study.compare, experiment.alpha)
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
