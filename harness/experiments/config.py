@@ -13,6 +13,7 @@ import hashlib
 import itertools
 import json
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -299,9 +300,7 @@ class Arm:
     @property
     def arm_id(self) -> str:
         """Readable and stable: ``system/dataset/key=value,...`` with only the grid parameters, sorted."""
-        shown = {k: self.params[k] for k in sorted(self.varied) if k in self.params}
-        tail = ",".join(f"{k}={_fmt(v)}" for k, v in shown.items()) or "default"
-        return f"{self.system}/{Path(self.dataset).name}/{tail}"
+        return f"{self.system}/{Path(self.dataset).name}/{varied_label(self.params, self.varied) or 'default'}"
 
     @property
     def params_hash(self) -> str:
@@ -437,6 +436,11 @@ def params_hash(params: dict[str, Any]) -> str:
     """12 hex digits of SHA-256 over the canonical JSON of ``params`` (sorted keys)."""
     blob = json.dumps(params, sort_keys=True, separators=(",", ":"), default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def varied_label(params: dict[str, Any], varied: Sequence[str]) -> str:
+    """``key=value,...`` of the varied parameters, sorted by key ("" when none is varied): an arm's label."""
+    return ",".join(f"{k}={_fmt(params[k])}" for k in sorted(varied) if k in params)
 
 
 def _fmt(value: Any) -> str:

@@ -44,7 +44,7 @@ from harness.appearance.settings import AppearanceSettings
 from harness.datasets import open_sequence
 from harness.errors import HarnessError
 from harness.experiments import plots
-from harness.experiments.config import Experiment, StudyConfig
+from harness.experiments.config import Experiment, StudyConfig, varied_label
 from harness.experiments.document import Section, fmt, json_safe, slug
 from harness.experiments.failure_grid import CellComparison
 from harness.experiments.failure_map import FoundPreset, default_out_dir, read_failure_map
@@ -246,7 +246,6 @@ def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> lis
     out = []
     for (_, dataset), group in groups.items():
         plan = group[0].plan
-        shown = {k: plan.params[k] for k in sorted(plan.varied) if k in plan.params}
         statuses = [_status(r) for r in group]
         counts: dict[str, int] = {}
         for s in statuses:
@@ -259,7 +258,7 @@ def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> lis
         ref = refs[dataset].reference if dataset in refs else None
         path_m = float(path_distance(ref.positions)[-1]) if ref is not None and len(ref) >= 2 else math.nan
         out.append(Finding(
-            system=plan.system, dataset=dataset_name(dataset), params=",".join(f"{k}={v}" for k, v in shown.items()),
+            system=plan.system, dataset=dataset_name(dataset), params=varied_label(plan.params, plan.varied),
             n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
             median_ate_sim3_rmse=ate, n_ate=n_ate, reference_path_m=path_m, analogue=analogue, claim=words,
