@@ -15,11 +15,11 @@
 # Needs the orbslam2, dso, lsd_slam and svo images (`harness build --system S --source PATH`; every system runs on
 # its default backend: docker for those four, local for orbslam3).
 #
-# Duration (docs/experiments.md, "The paper's study"): about 5 h 30 min on a quiet 2-core machine, run in
-# resumable pieces (rerun the command: finished runs are skipped). Measured so far: 4 h 40 min for 107 of the 140
-# runs (pieces of 2 h 7 min, 1 min, 2 h 32 min); on the long trail, which plays 432 s at 10 Hz, ORB-SLAM2 612-1314 s
-# a run, DSO 1025-1113 s, LSD-SLAM 560-1030 s, SVO 30 s, ORB-SLAM3 597-658 s at 1000 features and 1202-1242 s at
-# 3000; 3-162 s on the 300-frame sequences. Generating synthetic_trail_long once takes 13.5 min more.
+# Duration (docs/experiments.md, "The paper's study"): 5 h 26 min of sweep on a quiet 2-core machine for the 140
+# runs, measured in four resumable pieces (2 h 7 min, 1 min, 2 h 32 min, 46 min; rerun the command and finished
+# runs are skipped), then 4 min 20 s for the report. On the long trail, which plays 432 s at 10 Hz: ORB-SLAM2
+# 612-1314 s a run, DSO 1025-1113 s, LSD-SLAM 560-1030 s, SVO 30 s, ORB-SLAM3 597-658 s at 1000 features and
+# 1138-1246 s at 3000; 3-162 s on the 300-frame sequences. Generating synthetic_trail_long once takes 13.5 min more.
 name: paper
 description: >
   Garforth & Webb's comparison rerun on the synthetic forest: ORB-SLAM2, DSO, LSD-SLAM, SVO and ORB-SLAM3 on the

@@ -20,7 +20,13 @@ from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
 from harness.experiments.document import fmt
 from harness.experiments.stats import feature_verdict
-from harness.experiments.study import agreement, farthest_interior_point, paper_analogue, paper_claim
+from harness.experiments.study import (
+    agreement,
+    aligned_length_m,
+    farthest_interior_point,
+    paper_analogue,
+    paper_claim,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
@@ -113,7 +119,10 @@ def test_findings_match_the_store(study_report) -> None:
         assert f.n_ate == len(ate)
         if ate:
             assert f.median_ate_sim3_rmse == pytest.approx(float(np.median(ate)))
-        assert 4.0 <= f.reference_path_m < 10.0  # the ground truth's length: 2 m out and back, with sway
+        # ATE over the aligned length: at least the ATE over the whole reference (2 m out and back, under 10 m)
+        assert math.isfinite(f.median_ate_per_length) == bool(ate)
+        if ate:
+            assert f.median_ate_per_length > f.median_ate_sim3_rmse / 10.0
         # a generated clip outside the catalog stands for none of the paper's datasets
         assert f.analogue is None and f.claim == "no counterpart in the paper" and f.agreement == "n/a (no claim)"
         assert saved["findings"][k]["n_ok"] == f.n_ok
@@ -223,6 +232,27 @@ def test_the_paper_claim_follows_the_dataset_it_stands_for(system: str, dataset:
     kind, words = paper_claim(system, paper_analogue(dataset), params)
     assert kind == outcome, words
     assert words
+
+
+def test_aligned_length_weights_each_segment_by_its_frames() -> None:
+    from harness.traj.tracking import FrameTable
+    from harness.traj.trajectory import Trajectory
+
+    # the reference walks along x at 1 m/s for 40 s; the run tracks frames 0-9 in map 0 (9 m), frames 20-24 in
+    # map 1 (4 m) and frames 30-31 in map 2 (2 frames: too few to align, left out)
+    t = np.arange(41, dtype=np.float64)
+    flat = np.tile([0.0, 0.0, 0.0, 1.0], (41, 1))
+    reference = Trajectory(t, np.column_stack([t, np.zeros(41), np.zeros(41)]), flat)
+    positions = np.full((41, 3), np.nan)
+    segment = np.full(41, -1)
+    for first, last, sid in ((0, 9, 0), (20, 24, 1), (30, 31, 2)):
+        positions[first:last + 1] = 0.0
+        segment[first:last + 1] = sid
+    frames = FrameTable(index=np.arange(41), timestamps_s=t, state=np.full(41, "ok"), segment=segment,
+                        positions=positions, quat_xyzw=flat)
+    assert aligned_length_m(frames, reference) == pytest.approx((10 * 9.0 + 5 * 4.0) / 15)
+    positions[:] = np.nan  # nothing tracked: no length
+    assert math.isnan(aligned_length_m(frames, reference))
 
 
 def test_farthest_interior_point() -> None:

@@ -63,6 +63,7 @@ from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
 from harness.traj.scale_drift import path_distance
+from harness.traj.tracking import MIN_SEGMENT_POSES, FrameTable, split_segments
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -97,7 +98,7 @@ class Finding:
     median_tracked_fraction: float
     median_ate_sim3_rmse: float
     n_ate: int
-    reference_path_m: float  # length of the dataset's reference trajectory (m); NaN without one
+    median_ate_per_length: float  # median over runs of ATE / aligned length (see aligned_length_m); NaN if none
     analogue: str | None  # the paper's dataset this one stands for
     claim: str
     agreement: str
@@ -256,12 +257,12 @@ def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> lis
         kind, words = paper_claim(plan.system, analogue, plan.params)
         n_init = sum(1 for r in group if initialised(r))
         ref = refs[dataset].reference if dataset in refs else None
-        path_m = float(path_distance(ref.positions)[-1]) if ref is not None and len(ref) >= 2 else math.nan
+        per_length, _ = _median([ate_per_length(r, ref) for r in group])
         out.append(Finding(
             system=plan.system, dataset=dataset_name(dataset), params=varied_label(plan.params, plan.varied),
             n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
-            median_ate_sim3_rmse=ate, n_ate=n_ate, reference_path_m=path_m, analogue=analogue, claim=words,
+            median_ate_sim3_rmse=ate, n_ate=n_ate, median_ate_per_length=per_length, analogue=analogue, claim=words,
             agreement=agreement(kind, statuses, n_init),
         ))
     return out
@@ -321,6 +322,35 @@ def tracked_path_m(run: FinishedRun, reference: Trajectory | None) -> float:
         return 0.0
     dist = path_distance(reference.positions)
     return float(np.interp(t[-1], reference.timestamps_s, dist) - np.interp(t[0], reference.timestamps_s, dist))
+
+
+def ate_per_length(run: FinishedRun, reference: Trajectory | None) -> float:
+    """The run's Sim(3) ATE over its :func:`aligned_length_m` (a fraction); NaN without either."""
+    ate = _metric(run, "ate_sim3_rmse")
+    if not math.isfinite(ate) or reference is None or len(reference) < 2:
+        return math.nan
+    try:
+        frames = read_run_frames(Path(run.record.run_dir))
+    except HarnessError:
+        return math.nan
+    return ate / aligned_length_m(frames, reference)
+
+
+def aligned_length_m(frames: FrameTable, reference: Trajectory) -> float:
+    """Frame-weighted mean distance (m) along ``reference`` spanned by each of the run's segments that takes part
+    in the ATE (at least ``MIN_SEGMENT_POSES`` valid frames). Every segment is Sim(3)-aligned on its own, so its
+    error is to be read against the path it spans: a run that starts a new map every few frames aligns short
+    pieces and cannot look accurate by dividing by the whole trail. NaN when the segments span no distance."""
+    dist = path_distance(reference.positions)
+    n_frames, weighted = 0, 0.0
+    for idx in split_segments(frames.segment, frames.valid):
+        if len(idx) < MIN_SEGMENT_POSES:
+            continue
+        t = frames.timestamps_s[idx]
+        span = float(np.interp(t[-1], reference.timestamps_s, dist) - np.interp(t[0], reference.timestamps_s, dist))
+        n_frames += len(idx)
+        weighted += len(idx) * span
+    return weighted / n_frames if n_frames and weighted > 0 else math.nan
 
 
 # -- geometry ------------------------------------------------------------------------------------------------
@@ -468,19 +498,21 @@ def _ci(ci: tuple[float, float] | None) -> str:
 def findings_section(rows: list[Finding]) -> Section:
     sec = Section("Study: findings against the paper")
     sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
-          "Medians over the repeats that reported the metric (n); ATE / path: the median ATE over the length of "
-          "the reference (a map that tracks but has no recognisable structure shows here). Each synthetic preset "
+          "Medians over the repeats that reported the metric (n). ATE / length: per run, the ATE over the "
+          "distance of the reference each aligned segment spans (frame-weighted mean over segments: each is "
+          "aligned on its own, so a run that starts a new map every few frames is judged on those short pieces), "
+          "median over the runs; a map that tracks but has no recognisable structure shows here. Each synthetic preset "
           "stands for one of the paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV "
           "flights, the calm forest for Unreal). The agreement is judged on runs with a system outcome (ok, lost, "
           "not_initialised): a claim that the system tracks agrees when at least half are ok, that it fails when "
           "none is, that it tracked a small part when none is ok but one initialised.")
     header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
-              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / path", "paper", "agreement"]
+              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "agreement"]
     body = [
         [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_runs),
          f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
          ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
-         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", _percent(f.median_ate_sim3_rmse / f.reference_path_m),
+         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", _percent(f.median_ate_per_length),
          f.claim, f.agreement]
         for f in rows
     ]
@@ -495,7 +527,8 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float)
               else "No parameter to compare (study.compare is null).")
         return sec
     sec.para(f"A = the smaller value, B = the larger. Successes (status ok) by Fisher's exact test (two-sided); "
-          f"tracked fraction by the two-sided Mann-Whitney U test; \"significant\" only at p < {alpha}.")
+          f"tracked fraction by the two-sided Mann-Whitney U test; \"significant\" only at p < {alpha}. A "
+          "significant verdict says that the arms differ; which one is ahead is in the ok and median columns.")
     header = ["system", "dataset", "A", "B", "ok A", "ok B", "Fisher p", "verdict", "median tracked A",
               "median tracked B", "Mann-Whitney p", "verdict"]
     body = [
