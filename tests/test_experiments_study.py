@@ -311,6 +311,15 @@ def test_shipped_feature_count_finding(tmp_path: Path) -> None:
     assert len(plan) == 10 and {p.spec.backend for p in plan} == {"docker"}  # ORB-SLAM2's default backend
 
 
+def test_shipped_mapping_time_comparison(tmp_path: Path) -> None:
+    exp = load_experiment(REPO / "experiments" / "paper_mapping_time.yaml")
+    assert (exp.systems, exp.repeats, exp.grid["n_features"]) == (["orbslam3"], 5, [1000, 3000])
+    assert exp.study is not None and exp.study.compare == "n_features"
+    plan = exp.plan(tmp_path)
+    assert len(plan) == 30
+    assert {p.spec.params["idle_ratio"] for p in plan} == {4}  # every run leaves mapping four times its tracking
+
+
 def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:
     import matplotlib
 
