@@ -20,7 +20,7 @@ timeout_s: 900
 memory_limit_mb: 4096
 appearance: true
 lost_below: 0.5
-metrics: [tracked_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
+metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
           ms_per_frame_median]
 alpha: 0.05
 study:

@@ -1,12 +1,12 @@
-# The 1000-vs-3000 comparison of ORB-SLAM3 with time for its mapping thread. At the default pacing
-# (idle_ratio 1: after each frame the feed waits as long again as that frame's tracking took) 3000 features on 2
-# cores let tracking outrun local mapping, and ORB-SLAM3 starts a new map every few frames (docs/experiments.md,
-# "What the 40 ORB-SLAM3 runs show"). Here the feed waits four times each frame's tracking time, so the
-# comparison is of the features alone. The report's study section tests the arms against each other.
+# The 1000-vs-3000 comparison of ORB-SLAM3 fed in real time, with time for its mapping thread: the way this
+# comparison was made before lockstep pacing became the default, kept as the realtime control of the paper study.
+# Real-time playback alone (pacing: realtime, idle_ratio 0, what ORB-SLAM3's examples do) lets tracking at 3000
+# features outrun local mapping on 2 cores, and ORB-SLAM3 starts a new map every few frames; here the feed also
+# waits four times each frame's tracking time. At the default lockstep pacing (experiments/paper.yaml) the
+# comparison is of the features alone on any machine. The report's study section tests the arms against each other.
 #
 #   harness sweep experiments/paper_mapping_time.yaml -j 2 && harness report runs/sweeps/paper_mapping_time
 #
-# Duration: 30 runs in 37 min with -j 2 on a quiet 2-core machine, 87-206 s a run.
 name: paper_mapping_time
 description: >
   ORB-SLAM3 with 1000 against 3000 ORB features on the forest, the calm forest and the trail, with four times
@@ -14,6 +14,7 @@ description: >
 systems: [orbslam3]
 datasets: [synthetic_forest, synthetic_forest_calm, synthetic_trail]
 params:
+  pacing: realtime
   idle_ratio: 4
 grid:
   n_features: [1000, 3000]

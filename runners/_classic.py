@@ -22,7 +22,6 @@ from pathlib import Path
 from typing import ClassVar, TypeVar
 
 import numpy as np
-from pydantic import BaseModel
 
 from harness.run.contract import (
     DRIVER_FRAMES,
@@ -38,6 +37,7 @@ from harness.run.contract import (
     read_native_tum,
 )
 from harness.traj.trajectory import Trajectory
+from runners._pacing import PacedRunnerMixin, PacingParams
 
 log = logging.getLogger(__name__)
 
@@ -161,10 +161,10 @@ def frames_from_trajectory(traj: Trajectory, timestamps_s: np.ndarray | None = N
 # -- the runner base ---------------------------------------------------------------------------------------------
 
 
-P = TypeVar("P", bound=BaseModel)
+P = TypeVar("P", bound=PacingParams)
 
 
-class ClassicRunner(Runner[P]):
+class ClassicRunner(PacedRunnerMixin, Runner[P]):
     """Base of the four driver-based runners: backends docker (the image) and local (the driver on PATH)."""
 
     backends: ClassVar[tuple[str, ...]] = ("docker", "local")

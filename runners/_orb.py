@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import ConfigDict, Field
 
 from harness.errors import ConfigError, closest, validated
+from runners._pacing import PacingParams
 from runners._settings import yaml_float
 
 
-class OrbParams(BaseModel):
-    """The ORB extractor parameters, vocabulary and playback of ORB-SLAM2 and ORB-SLAM3 (defaults: their monocular
-    examples)."""
+class OrbParams(PacingParams):
+    """The ORB extractor parameters, vocabulary and pacing of ORB-SLAM2 and ORB-SLAM3 (defaults: their monocular
+    examples; pacing: lockstep)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -24,17 +25,6 @@ class OrbParams(BaseModel):
     min_th_fast: int = Field(7, ge=1, le=255, description="ORBextractor.minThFAST: FAST threshold fallback.")
     vocab: Path | None = Field(
         None, description="DBoW2 text vocabulary (e.g. the official ORBvoc.txt); None uses the harness default."
-    )
-    playback_speed: float = Field(
-        1.0, ge=0, le=100,
-        description="Feed frames at this multiple of their real rate (1 = real time, as ORB-SLAM's examples do, so "
-        "the mapping threads keep up); 0 feeds them as fast as tracking returns.",
-    )
-    idle_ratio: float = Field(
-        1.0, ge=0, le=20,
-        description="After each frame also wait at least this multiple of its tracking time, so local mapping gets "
-        "CPU even when tracking is slower than real time (measured on 2 cores: with 0, i.e. pure real-time "
-        "playback, ORB-SLAM3 lost synthetic_trail in 2 of 3 runs; with 1 it tracked 99.3 % in 3 of 3).",
     )
 
     def orb_settings(self) -> dict[str, float | int]:

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecRequest, image_tag
 from runners._classic import ClassicRunner, read_dso_result
+from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, yaml_float
 
 if TYPE_CHECKING:
@@ -25,14 +26,14 @@ if TYPE_CHECKING:
 CAMERA = "dso_camera.txt"
 
 
-class DsoParams(BaseModel):
+class DsoParams(PacingParams):
     """DSO parameters (defaults: upstream preset 0, mode 1)."""
 
     model_config = ConfigDict(extra="forbid")
 
     preset: int = Field(
-        0, ge=0, le=3, description="DSO preset: 0/1 2000 points, 5-7 KFs; 2/3 800 points at 424x320 (1/3 real-time "
-        "pacing is ignored: the driver never sleeps)."
+        0, ge=0, le=3, description="DSO preset: 0/1 2000 points, 5-7 KFs; 2/3 800 points at 424x320 (the real-time "
+        "playback of presets 1 and 3 is pacing: realtime here)."
     )  # fmt: skip
     photometric_mode: int = Field(1, ge=1, le=2, description="1: no photometric calibration (affine brightness "
                                   "optimised); 2: perfect images (affine fixed).")  # fmt: skip
@@ -81,6 +82,7 @@ class DsoRunner(ClassicRunner[DsoParams]):
         args = [
             f"input={input_dir}", f"calib={camera}", f"preset={params.preset}", f"mode={params.photometric_mode}",
             f"nomt={int(params.single_threaded)}",
+            *params.pacing_args(),
         ]  # fmt: skip
         if params.desired_point_density is not None:
             args.append(f"point_density={params.desired_point_density:g}")

@@ -18,6 +18,7 @@ from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 from harness.run.contract import ExecRequest, image_tag
 from runners._classic import ClassicRunner
+from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, relative_intrinsics, yaml_float
 
 if TYPE_CHECKING:
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
 CALIB = "lsd_calib.cfg"
 
 
-class LsdSlamParams(BaseModel):
+class LsdSlamParams(PacingParams):
     """LSD-SLAM parameters (defaults: upstream settings.cpp)."""
 
     model_config = ConfigDict(extra="forbid")
@@ -101,5 +102,6 @@ class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
             f"input={input_dir}", f"calib={calib}", f"kf_usage_weight={params.kf_usage_weight:g}",
             f"kf_dist_weight={params.kf_dist_weight:g}", f"min_use_grad={params.min_use_grad:g}",
             f"multithreading={int(params.multithreading)}",
+            *params.pacing_args(),
         ]  # fmt: skip
         return self.request(args, workdir, [input_dir])

@@ -67,8 +67,7 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
         settings = workdir / SETTINGS
         settings.write_text(to_orbslam2_settings(cal, params))
         return self.request(
-            [f"vocab={vocab}", f"settings={settings}", f"input={input_dir}", f"speed={params.playback_speed:g}",
-             f"idle_ratio={params.idle_ratio:g}"],
+            [f"vocab={vocab}", f"settings={settings}", f"input={input_dir}", *params.pacing_args()],
             workdir,
             [input_dir, vocab],
         )

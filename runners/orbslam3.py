@@ -12,6 +12,7 @@ from pydantic import BaseModel
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output, image_tag
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
+from runners._pacing import PacedRunnerMixin
 from runners._settings import radtan_or_none, require_fps, yaml_float
 
 if TYPE_CHECKING:
@@ -60,7 +61,7 @@ def to_orbslam3_settings(
     return "\n".join(lines + orb_block(p)) + "\n"
 
 
-class OrbSlam3Runner(OrbVocabularyMixin, Runner[OrbSlam3Params]):
+class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params]):
     """ORB-SLAM3 v1.0 monocular (pyorbslam3 wheel), headless."""
 
     name: ClassVar[str] = "orbslam3"
@@ -95,7 +96,8 @@ class OrbSlam3Runner(OrbVocabularyMixin, Runner[OrbSlam3Params]):
         argv = [
             sys.executable, "-u", "-m", "runners.orbslam3_child",
             "--input", str(input_dir), "--settings", str(settings), "--vocab", str(vocab), "--out", str(workdir),
-            "--speed", str(params.playback_speed), "--idle-ratio", str(params.idle_ratio),
+            "--pacing", params.pacing.value, "--speed", str(params.playback_speed),
+            "--idle-ratio", str(params.idle_ratio),
         ]  # fmt: skip
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=[input_dir, vocab], env={"OMP_NUM_THREADS": "1"})
 

@@ -28,6 +28,7 @@ from harness.formats.driver_frames import (
 )
 from harness.formats.ply import write_ply
 from harness.formats.times import read_times
+from runners._idle import ThreadIdleWaiter
 
 TIMING = "driver_timing.json"
 
@@ -44,17 +45,25 @@ def _state_name(state: object) -> FrameState:
 
 
 class _Prefetcher:
-    """Decodes the next images in a background thread (cv2 releases the GIL) so tracking never waits on PNGs."""
+    """Decodes the next images in a background thread (cv2 releases the GIL) so tracking never waits on PNGs;
+    ``native_id`` is that thread's id (not a thread of the system: lockstep never waits for it)."""
 
     def __init__(self, files: list[Path], depth: int = 8):
         import queue
         import threading
 
         self._q: queue.Queue[np.ndarray | None] = queue.Queue(maxsize=depth)
+        self._started = threading.Event()
+        self.native_id = 0
         self._thread = threading.Thread(target=self._run, args=(files,), daemon=True)
         self._thread.start()
+        self._started.wait()
 
     def _run(self, files: list[Path]) -> None:
+        import threading
+
+        self.native_id = threading.get_native_id()
+        self._started.set()
         for path in files:
             self._q.put(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE))
 
@@ -112,8 +121,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--settings", type=Path, required=True, help="ORB-SLAM3 v1.0 settings YAML")
     ap.add_argument("--vocab", type=Path, required=True, help="DBoW2 text vocabulary")
     ap.add_argument("--out", type=Path, required=True, help="directory for the driver output files")
-    ap.add_argument("--speed", type=float, default=1.0, help="playback speed (1 = real time, 0 = no waiting)")
-    ap.add_argument("--idle-ratio", type=float, default=0.0, help="wait at least this multiple of each frame's time")
+    ap.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep",
+                    help="lockstep: next frame when every ORB-SLAM3 thread is idle (runners._idle); realtime: clock")
+    ap.add_argument("--speed", type=float, default=1.0, help="realtime: playback speed (1 = real time, 0 = no waiting)")
+    ap.add_argument("--idle-ratio", type=float, default=0.0,
+                    help="realtime: wait at least this multiple of each frame's time")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -127,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     slam = pyorbslam3.Slam(str(args.vocab), str(args.settings), pyorbslam3.Sensor.MONOCULAR, use_viewer=False)
     timing["load_s"] = time.perf_counter() - t0
     segments = _Segments()
+    idle = ThreadIdleWaiter(exclude={images.native_id}) if args.pacing == "lockstep" else None
     with DriverFramesWriter(args.out / DRIVER_FRAMES) as writer:
         for index, (path, t) in enumerate(zip(files, times)):
             t0 = time.perf_counter()
@@ -145,7 +158,9 @@ def main(argv: list[str] | None = None) -> int:
             if state is FrameState.ok:
                 segments.add_points(slam.tracked_map_points())
             writer.write(index, t, state, segment, int(result.num_tracked_points), ms, pose)
-            if index + 1 < len(times):
+            if idle is not None:
+                timing["pace_s"] += idle.wait()
+            elif index + 1 < len(times):
                 # like ORB-SLAM's own examples: wait out the frame interval so the mapping threads keep up; on a
                 # slow or shared machine also leave them idle_ratio x this frame's time
                 spent = time.perf_counter() - t0
@@ -162,7 +177,10 @@ def main(argv: list[str] | None = None) -> int:
     seg, pts = segments.main_points()
     write_ply(args.out / POINTS, pts)
     timing["save_s"] = time.perf_counter() - t0
-    (args.out / TIMING).write_text(json.dumps({**timing, "points_segment": seg}, indent=2) + "\n")
+    pacing = {"pacing": args.pacing}
+    if idle is not None:
+        pacing.update(lockstep_waits=idle.stats.n_waits, lockstep_gave_up=idle.stats.gave_up)
+    (args.out / TIMING).write_text(json.dumps({**timing, **pacing, "points_segment": seg}, indent=2) + "\n")
     sys.stdout.flush()
     return 0
 

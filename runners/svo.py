@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecRequest, FrameRecord, image_tag
 from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
+from runners._pacing import PacingParams
 from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
 
 if TYPE_CHECKING:
@@ -25,7 +26,7 @@ CAMERA = "svo_camera.yaml"
 TRAJ = "traj_estimate.txt"
 
 
-class SvoParams(BaseModel):
+class SvoParams(PacingParams):
     """SVO parameters (defaults: svo/src/config.cpp)."""
 
     model_config = ConfigDict(extra="forbid")
@@ -69,6 +70,7 @@ class SvoRunner(ClassicRunner[SvoParams]):
             f"grid_size={params.grid_size}", f"quality_min_fts={params.quality_min_fts}",
             f"quality_max_drop_fts={params.quality_max_drop_fts}", f"n_pyr_levels={params.n_pyr_levels}",
             f"init_min_disparity={params.init_min_disparity:g}",
+            *params.pacing_args(),
         ]  # fmt: skip
         return self.request(args, workdir, [input_dir])
 

@@ -115,7 +115,7 @@ def test_orbslam2_prepare_writes_settings_and_argv(tmp_path: Path) -> None:
     assert settings == ORB2_SETTINGS
     assert req.argv == [
         "harness-orbslam2-driver", f"vocab={vocab.resolve()}", f"settings={tmp_path / 'work' / 'orbslam2_settings.yaml'}",
-        f"input={seq_dir.resolve()}", "speed=1", "idle_ratio=1", f"out={tmp_path / 'work'}",
+        f"input={seq_dir.resolve()}", "pacing=lockstep", f"out={tmp_path / 'work'}",
     ]  # fmt: skip
     assert set(req.ro_paths) == {seq_dir.resolve(), vocab.resolve()}
     assert req.image == runner.docker_image
@@ -130,7 +130,7 @@ def test_dso_camera_and_options(tmp_path: Path) -> None:
     assert (tmp_path / "w" / "dso_camera.txt").read_text() == "Pinhole 400.0 400.0 319.5 239.5 0\n640 480\nnone\n640 480\n"
     assert req.argv[1:] == [
         f"input={seq_dir.resolve()}", f"calib={tmp_path / 'w' / 'dso_camera.txt'}", "preset=0", "mode=1", "nomt=1",
-        "point_density=1200", "immature_density=900", f"out={tmp_path / 'w'}",
+        "pacing=lockstep", "point_density=1200", "immature_density=900", f"out={tmp_path / 'w'}",
     ]  # fmt: skip
 
 
@@ -336,3 +336,25 @@ def test_version_follows_the_backend(tmp_path: Path, monkeypatch: pytest.MonkeyP
     for name in CLASSIC:
         assert get_runner(name).version("local") in (f"{name}-driver-local", f"{name}-unbuilt")
         assert get_runner(name).version("docker") == f"{name}-image-missing"
+
+
+@pytest.mark.parametrize("system", ["orbslam2", "dso", "lsd_slam", "svo", "orbslam3"])
+def test_pacing_is_lockstep_by_default_and_realtime_on_request(system: str) -> None:
+    runner = get_runner(system)
+    assert runner.pacing(runner.parse_params({})) == {"mode": "lockstep"}
+    realtime = runner.parse_params({"pacing": "realtime", "playback_speed": 2, "idle_ratio": 1.5})
+    assert runner.pacing(realtime) == {"mode": "realtime", "playback_speed": 2.0, "idle_ratio": 1.5}
+    if system != "orbslam3":
+        assert realtime.pacing_args() == ["pacing=realtime", "speed=2", "idle_ratio=1.5"]
+    # the clock's settings mean nothing under lockstep: refused, naming the field, never silently ignored
+    with pytest.raises(ConfigError, match="idle_ratio applies to pacing: realtime only") as err:
+        runner.parse_params({"idle_ratio": 1})
+    assert err.value.field == "idle_ratio"
+    with pytest.raises(ConfigError, match="playback_speed"):
+        runner.parse_params({"playback_speed": 0})
+
+
+def test_offline_systems_record_no_pacing() -> None:
+    for system in ("pycolmap", "colmap"):
+        runner = get_runner(system)
+        assert runner.pacing(runner.parse_params({})) is None

@@ -16,31 +16,52 @@ from harness.run.api import RunSpec, execute_run
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
 
-# system, dataset, params, minimum tracked fraction, maximum Sim(3) ATE RMSE (m)
+# system, dataset, params, minimum tracked fraction, minimum correct fraction, maximum Sim(3) ATE RMSE (m); every
+# run at the default lockstep pacing, so the verdict does not depend on what else the machine is doing
 CONTROLS = [
-    ("dso", "synthetic_trail", {}, 0.9, 0.05),
-    # idle_ratio: local mapping gets CPU even when tracking 3000 features is slower than real time (2 cores)
-    ("orbslam2", "synthetic_trail", {"n_features": 3000, "idle_ratio": 1.0}, 0.8, 0.05),
-    ("svo", "synthetic_survey", {}, 0.8, 0.05),
-    ("lsd_slam", "synthetic_survey", {}, 0.8, 0.05),
+    ("dso", "synthetic_trail", {}, 0.9, 0.9, 0.05),
+    ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.8, 0.05),
+    ("svo", "synthetic_survey", {}, 0.8, 0.8, 0.05),
+    ("lsd_slam", "synthetic_survey", {}, 0.8, 0.8, 0.05),
+    ("lsd_slam", "synthetic_sideways", {}, 0.8, 0.8, 0.05),
 ]
 
 
-@pytest.mark.parametrize("system,dataset,params,min_tracked,max_ate", CONTROLS, ids=[c[0] for c in CONTROLS])
+@pytest.mark.parametrize("system,dataset,params,min_tracked,min_correct,max_ate", CONTROLS,
+                         ids=[f"{c[0]}-{c[1]}" for c in CONTROLS])  # fmt: skip
 def test_positive_control(
-    classic_image, tmp_path: Path, system: str, dataset: str, params: dict, min_tracked: float, max_ate: float
+    classic_image, tmp_path: Path, system: str, dataset: str, params: dict, min_tracked: float, min_correct: float,
+    max_ate: float,
 ) -> None:
     classic_image(system)
     spec = RunSpec(system=system, dataset=dataset, params=params, backend="docker", out_root=tmp_path / "runs",
                    timeout_s=1200.0, appearance=False)  # fmt: skip
     record = execute_run(spec)
     m = record.metrics
-    summary = f"{system} on {dataset}: {record.status}, tracked {m.get('tracked_fraction')}, ATE {m.get('ate_sim3_rmse')}"
+    summary = (f"{system} on {dataset}: {record.status}, tracked {m.get('tracked_fraction')}, correct "
+               f"{m.get('correct_fraction')}, ATE {m.get('ate_sim3_rmse')}")
     assert record.status == "ok", summary
     assert m["tracked_fraction"] >= min_tracked, summary
+    assert m["correct_fraction"] >= min_correct and m["correct_reference"] == "ground_truth", summary
     assert m["ate_sim3_rmse"] is not None and m["ate_sim3_rmse"] < max_ate, summary
+    assert m["pacing"] == {"mode": "lockstep"} and m["cpu_s"] is not None and m["cpu_s"] > 0, summary
     run_dir = Path(record.run_dir)
     assert (run_dir / "trajectory.tum").stat().st_size > 0 and (run_dir / "points.ply").is_file()
+    assert "harness: pacing lockstep" in (run_dir / "log.txt").read_text()  # the driver says how it fed the frames
+
+
+def test_lsd_slam_claims_the_trail_but_diverges(classic_image, tmp_path: Path) -> None:
+    """LSD-SLAM reports a pose for almost every frame of the forward-moving trail while its estimate is metres off;
+    with its two positive controls passing (the survey and the sideways sequence above), that is a finding about
+    LSD-SLAM, and the status must say so rather than take the system's word."""
+    classic_image("lsd_slam")
+    spec = RunSpec(system="lsd_slam", dataset="synthetic_trail", backend="docker", out_root=tmp_path / "runs",
+                   timeout_s=1200.0, appearance=False)  # fmt: skip
+    record = execute_run(spec)
+    m = record.metrics
+    summary = f"{record.status}, tracked {m.get('tracked_fraction')}, correct {m.get('correct_fraction')}"
+    assert record.status == "diverged", summary
+    assert m["correct_fraction"] < 0.5 and m["tracked_fraction"] > m["correct_fraction"], summary
 
 
 def test_every_system_is_ready_on_its_default_backend_once_the_images_exist(classic_image, built_image) -> None:

@@ -317,7 +317,8 @@ def test_shipped_mapping_time_comparison(tmp_path: Path) -> None:
     assert exp.study is not None and exp.study.compare == "n_features"
     plan = exp.plan(tmp_path)
     assert len(plan) == 30
-    assert {p.spec.params["idle_ratio"] for p in plan} == {4}  # every run leaves mapping four times its tracking
+    # every run fed in real time, leaving mapping four times its tracking: the realtime control of the study
+    assert {(p.spec.params["pacing"], p.spec.params["idle_ratio"]) for p in plan} == {("realtime", 4)}
 
 
 def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:

@@ -29,14 +29,12 @@ def vocab(seq_dir: Path) -> Path:
     return default_vocabulary(images=[seq_dir])
 
 
-# idle_ratio: on a shared 2-core machine tracking 3000 features is slower than real time and local mapping
-# starves (no keyframe is inserted and tracking is lost); leaving it that multiple of each frame's time keeps it fed
-@pytest.mark.parametrize(("n_features", "frames", "idle_ratio"), [(1000, 80, 1.0), (3000, 60, 2.0)])
-def test_orbslam3_tracks_synthetic(
-    seq_dir: Path, vocab: Path, tmp_path: Path, n_features: int, frames: int, idle_ratio: float
-) -> None:
-    spec = RunSpec(system="orbslam3", dataset=str(seq_dir), params={"n_features": n_features, "idle_ratio": idle_ratio},
-                   input=InputOptions(head=frames), out_root=tmp_path, appearance=False, timeout_s=300)  # fmt: skip
+# lockstep pacing (the default): each frame goes in when every ORB-SLAM3 thread is idle, so 3000 features track on
+# a shared 2-core machine as on a quiet one
+@pytest.mark.parametrize(("n_features", "frames"), [(1000, 80), (3000, 60)])
+def test_orbslam3_tracks_synthetic(seq_dir: Path, vocab: Path, tmp_path: Path, n_features: int, frames: int) -> None:
+    spec = RunSpec(system="orbslam3", dataset=str(seq_dir), params={"n_features": n_features},
+                   input=InputOptions(head=frames), out_root=tmp_path, appearance=False, timeout_s=600)  # fmt: skip
     rec = execute_run(spec)
     if rec.status == "ok" and (rec.metrics["ate_sim3_rmse"] or 1.0) >= 0.1:
         # ORB-SLAM3 is not deterministic: a poor monocular initialisation now and then gives 15-20 cm on this path
@@ -46,6 +44,8 @@ def test_orbslam3_tracks_synthetic(
     m = rec.metrics
     assert rec.status == "ok", m["failure"]
     assert m["tracked_fraction"] > 0.6 and m["init_frame"] < 20
+    assert m["correct_fraction"] > 0.6 and m["pacing"] == {"mode": "lockstep"}
+    assert m["system"]["driver_timing"]["lockstep_waits"] == frames and m["cpu_s"] > 0
     assert m["ate_sim3_rmse"] is not None and m["ate_sim3_rmse"] < 0.1  # metres, on a ~2 m path
     assert m["ate_coverage"] > 0.5 and m["n_keyframes"] >= 3 and m["n_map_points"] > 200
     assert 100 < m["peak_rss_mb"] < 2000 and m["ms_per_frame_median"] > 0

@@ -23,6 +23,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace harness {
@@ -311,6 +312,76 @@ inline size_t write_ply(const std::string& path, const std::vector<Point>& pts) 
 inline double ms_since(const std::chrono::steady_clock::time_point& start) {
     return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 }
+
+// --- pacing ----------------------------------------------------------------------------------------------------
+
+// How frames are fed. lockstep: the next frame goes in only when the system has finished with the previous one,
+// back end included (each driver says what "finished" means for its system), so a run's outcome does not depend
+// on the machine's speed or load. realtime: the frame interval of the sequence is waited out (times `speed`), as
+// the systems' own examples do, plus at least idle_ratio x the frame's processing time.
+enum class Pacing { lockstep, realtime };
+
+inline Pacing parse_pacing(const std::string& s) {
+    if (s == "lockstep") return Pacing::lockstep;
+    if (s == "realtime") return Pacing::realtime;
+    throw std::runtime_error("argument pacing=" + s + " must be lockstep or realtime");
+}
+
+inline const char* pacing_name(Pacing p) { return p == Pacing::lockstep ? "lockstep" : "realtime"; }
+
+// Lockstep waits: polls `idle()` every 0.5 ms until it holds, at most max_s seconds (a back end that never becomes
+// idle must not hang the run: the give-up is counted and reported). Accumulates the seconds waited.
+struct IdleWait {
+    double waited_s = 0.0;
+    int gave_up = 0;
+    template <class Idle>
+    void operator()(Idle idle, double max_s = 60.0) {
+        std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+        while (!idle()) {
+            if (ms_since(t0) > max_s * 1000.0) {
+                ++gave_up;
+                break;
+            }
+            std::this_thread::sleep_for(std::chrono::microseconds(500));
+        }
+        waited_s += ms_since(t0) / 1000.0;
+    }
+    // The driver's closing line about pacing (parsed by nothing; for the log).
+    std::string summary(Pacing p) const {
+        std::ostringstream o;
+        o << "harness: pacing " << pacing_name(p) << ", " << waited_s << " s waited between frames";
+        if (gave_up) o << ", " << gave_up << " lockstep waits gave up after 60 s";
+        return o.str();
+    }
+};
+
+// Realtime pacing after frame i (started at `frame_start`, processed in `process_ms`): sleep until the next frame
+// is due at `speed` x real time, and at least idle_ratio x process_ms. Returns the seconds slept.
+inline double wait_realtime(const Sequence& seq, size_t i, const std::chrono::steady_clock::time_point& frame_start,
+                            double process_ms, double speed, double idle_ratio) {
+    if (i + 1 >= seq.timestamps_s.size()) return 0.0;
+    double interval = speed > 0 ? (seq.timestamps_s[i + 1] - seq.timestamps_s[i]) / speed : 0.0;
+    double wait = std::max(interval - ms_since(frame_start) / 1000.0, idle_ratio * process_ms / 1000.0);
+    if (wait <= 0) return 0.0;
+    std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+    return wait;
+}
+
+// Reads pacing=, speed= and idle_ratio= (speed and idle_ratio only with realtime pacing).
+struct PacingOptions {
+    Pacing pacing;
+    double speed, idle_ratio;
+    explicit PacingOptions(const Options& opt)
+        : pacing(parse_pacing(opt.str("pacing", "lockstep"))), speed(1.0), idle_ratio(0.0) {
+        if (pacing == Pacing::realtime) {
+            speed = opt.num("speed", 1.0);
+            idle_ratio = opt.num("idle_ratio", 0.0);
+        } else if (opt.has("speed") || opt.has("idle_ratio")) {
+            throw std::runtime_error("speed= and idle_ratio= apply to pacing=realtime only");
+        }
+        if (speed < 0 || idle_ratio < 0) throw std::runtime_error("speed and idle_ratio must be >= 0");
+    }
+};
 
 // Tracks map resets: call with "initialised" after each frame; returns the segment id (0 for the first map,
 // incremented when the system starts a new map after having been initialised).

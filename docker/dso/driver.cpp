@@ -1,6 +1,12 @@
-// harness-dso-driver: DSO on a canonical sequence, headless, tracking and mapping in lock-step (no pacing).
+// harness-dso-driver: DSO on a canonical sequence, headless.
 //   harness-dso-driver input=DIR calib=camera.txt out=DIR [preset=0..3] [mode=1|2] [nomt=0|1]
-//                      [point_density=N] [immature_density=N]
+//                      [point_density=N] [immature_density=N] [pacing=lockstep|realtime] [speed=1] [idle_ratio=0]
+// pacing=lockstep (default): FullSystem::linearizeOperation, DSO's own sequential mode (main_dso_pangolin.cpp with
+// playbackSpeed 0): addActiveFrame returns after the frame's tracking and mapping. pacing=realtime: mapping in its
+// own thread (linearizeOperation false) and frames played at speed x their timestamps, skipping a frame that is
+// more than 0.5 s late (upstream's SKIPFRAME; recorded without a pose), as main_dso_pangolin.cpp with
+// playbackSpeed > 0; idle_ratio > 0 also leaves the mapping thread idle_ratio x each frame's tracking time (the
+// schedule moves on by as much, so that pause never makes a frame late).
 // Per-frame poses come from Output3DWrapper::publishCamPose, map points from publishKeyframes (marginalised
 // keyframes; the keyframes still active at the end are added from their last publication). Also writes DSO's
 // own result.txt (printResult).
@@ -109,6 +115,8 @@ int main(int argc, char** argv) {
         if (opt.has("point_density")) setting_desiredPointDensity = opt.num("point_density", 2000);
         if (opt.has("immature_density")) setting_desiredImmatureDensity = opt.num("immature_density", 1500);
         multiThreading = !opt.flag("nomt", false);
+        const harness::PacingOptions pacing(opt);
+        const bool linearize = pacing.pacing == harness::Pacing::lockstep;
         opt.check_all_used();
 
         disableAllDisplay = true;
@@ -132,12 +140,30 @@ int main(int argc, char** argv) {
         Recorder* rec = new Recorder();
         FullSystem* fs = new FullSystem();
         fs->setGammaFunction(0);
-        fs->linearizeOperation = true;
+        fs->linearizeOperation = linearize;
         fs->outputWrapper.push_back(rec);
 
         harness::FramesWriter frames(out + "/driver_frames.csv");
         int segment = 0;
+        double slept_s = 0.0;
+        int skipped = 0;
+        std::chrono::steady_clock::time_point play_start = std::chrono::steady_clock::now();
         for (size_t i = 0; i < seq.images.size(); ++i) {
+            if (!linearize && pacing.speed > 0) {  // main_dso_pangolin.cpp: play at the timestamps, skip when late
+                double play_at = (seq.timestamps_s[i] - seq.timestamps_s[0]) / pacing.speed;
+                double now = harness::ms_since(play_start) / 1000.0;
+                if (now < play_at) {
+                    std::this_thread::sleep_for(std::chrono::duration<double>(play_at - now));
+                    slept_s += play_at - now;
+                } else if (now > play_at + 0.5 + 0.1 * (i % 2)) {
+                    std::cout << "SKIPFRAME " << i << " (play at " << play_at << ", now it is " << now << ")!"
+                              << std::endl;
+                    ++skipped;
+                    harness::State st = fs->initialized ? harness::State::recently_lost : harness::State::not_initialised;
+                    frames.write(static_cast<int>(i), seq.timestamps_s[i], st, segment, 0, 0.0, 0);
+                    continue;
+                }
+            }
             cv::Mat im = cv::imread(seq.images[i], cv::IMREAD_GRAYSCALE);
             if (im.empty()) throw std::runtime_error("cannot read image " + seq.images[i]);
             MinimalImageB minimg(im.cols, im.rows, im.data);
@@ -147,13 +173,20 @@ int main(int argc, char** argv) {
             fs->addActiveFrame(img, static_cast<int>(i));
             double ms = harness::ms_since(t0);
             delete img;
+            if (!linearize && pacing.idle_ratio > 0) {
+                double pause = pacing.idle_ratio * ms / 1000.0;
+                std::this_thread::sleep_for(std::chrono::duration<double>(pause));
+                play_start += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                    std::chrono::duration<double>(pause));
+                slept_s += pause;
+            }
             if (fs->initFailed || setting_fullResetRequested) {  // as main_dso_pangolin.cpp: restart the system
                 std::cout << "RESETTING!" << std::endl;
                 std::vector<IOWrap::Output3DWrapper*> wraps = fs->outputWrapper;
                 delete fs;
                 fs = new FullSystem();
                 fs->setGammaFunction(0);
-                fs->linearizeOperation = true;
+                fs->linearizeOperation = linearize;
                 fs->outputWrapper = wraps;
                 setting_fullResetRequested = false;
                 ++segment;
@@ -173,6 +206,9 @@ int main(int argc, char** argv) {
             }
         }
         fs->blockUntilMappingIsFinished();
+        harness::IdleWait lockstep;  // nothing to wait for in lockstep: addActiveFrame mapped the frame
+        lockstep.waited_s = slept_s;
+        std::cout << lockstep.summary(pacing.pacing) << ", " << skipped << " frames skipped" << std::endl;
         fs->printResult(out + "/result.txt");
 
         std::vector<harness::StampedPose> kfs;

@@ -1,7 +1,10 @@
-// harness-lsd_slam-driver: LSD-SLAM on a canonical sequence, headless, every frame tracked with
-// blockUntilMapped (upstream's _hz:=0), real timestamps from times.txt.
+// harness-lsd_slam-driver: LSD-SLAM on a canonical sequence, headless, real timestamps from times.txt.
 //   harness-lsd_slam-driver input=DIR calib=calib.cfg out=DIR [kf_usage_weight=3] [kf_dist_weight=4]
-//                           [min_use_grad=5] [multithreading=1]
+//                           [min_use_grad=5] [multithreading=1] [pacing=lockstep|realtime] [speed=1] [idle_ratio=0]
+// pacing=lockstep (default): every frame tracked with blockUntilMapped (upstream's _hz:=0: mapping has taken the
+// tracked frames), then the driver waits until mapping has taken the keyframe request and the constraint search
+// has processed every new keyframe (SlamSystem::harnessBackEndIdle, added by patch.py). pacing=realtime: no
+// blocking, the frame interval waited out at speed x real time (upstream's _hz:=N playback).
 #include <iostream>
 #include <map>
 
@@ -90,6 +93,8 @@ int main(int argc, char** argv) {
         KFDistWeight = static_cast<float>(opt.num("kf_dist_weight", 4.0));
         minUseGrad = static_cast<float>(opt.num("min_use_grad", 5.0));
         multiThreading = opt.flag("multithreading", true);
+        const harness::PacingOptions pacing(opt);
+        const bool lockstep_pacing = pacing.pacing == harness::Pacing::lockstep;
         opt.check_all_used();
         displayDepthMap = false;  // both default to true and would call cv::imshow
         onSceenInfoDisplay = false;
@@ -115,6 +120,8 @@ int main(int argc, char** argv) {
         harness::FramesWriter frames(out + "/driver_frames.csv");
         cv::Mat undist = cv::Mat(h, w, CV_8U);
         bool initialised = false;
+        harness::IdleWait lockstep;
+        double slept_s = 0.0;
         for (size_t i = 0; i < seq.images.size(); ++i) {
             cv::Mat im = cv::imread(seq.images[i], cv::IMREAD_GRAYSCALE);
             if (im.empty()) throw std::runtime_error("cannot read image " + seq.images[i]);
@@ -128,7 +135,7 @@ int main(int argc, char** argv) {
                 slam->randomInit(undist.data, seq.timestamps_s[i], static_cast<int>(i));
                 initialised = true;
             } else {
-                slam->trackFrame(undist.data, static_cast<unsigned int>(i), true, seq.timestamps_s[i]);
+                slam->trackFrame(undist.data, static_cast<unsigned int>(i), lockstep_pacing, seq.timestamps_s[i]);
             }
             double ms = harness::ms_since(t0);
             if (fullResetRequested) {  // as main_on_images.cpp
@@ -150,7 +157,13 @@ int main(int argc, char** argv) {
             } else {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], harness::State::lost, rec->segment, 0, ms, 0);
             }
+            if (lockstep_pacing)
+                lockstep([slam]() { return slam->harnessBackEndIdle(); });
+            else
+                slept_s += harness::wait_realtime(seq, i, t0, ms, pacing.speed, pacing.idle_ratio);
         }
+        lockstep.waited_s += slept_s;
+        std::cout << lockstep.summary(pacing.pacing) << std::endl;
         slam->finalize();  // "Finalizing Graph ... Done Finalizing Graph.!!": final keyframe poses
 
         std::vector<harness::StampedPose> kfs;

@@ -44,4 +44,24 @@ everywhere(r"\bCV_GRAY2RGB\b", "cv::COLOR_GRAY2RGB")
 everywhere(r"\bCV_RGB2GRAY\b", "cv::COLOR_RGB2GRAY")
 everywhere(r"\bCV_FONT_HERSHEY_SIMPLEX\b", "cv::FONT_HERSHEY_SIMPLEX")
 everywhere(r"\bcvPoint\(", "cv::Point(")
+# 4. Lockstep pacing: trackFrame(blockUntilMapped) waits for the mapping queue only; the driver also waits until
+# the constraint search has taken and processed every new keyframe. A flag set while it searches one, and a public
+# query of both queues.
+p.sub("src/SlamSystem.h", r"(\n\tvoid trackFrame\(uchar\* image, unsigned int frameID, bool blockUntilMapped, double timestamp\);)",
+      r"\1\n\n\t// harness: true when mapping has taken the last tracked frame and its keyframe request, and the constraint\n"
+      r"\t// search has no new keyframe queued or in hand\n\tbool harnessBackEndIdle();\n\tbool harnessSearching = false;",
+      max_count=1)
+p.sub("src/SlamSystem.cpp", r"(\n(\s*)newKeyFrames\.pop_front\(\);)", r"\1\n\2harnessSearching = true;", max_count=1)
+p.sub("src/SlamSystem.cpp", r"(\n(\s*)FrameMemory::getInstance\(\)\.pruneActiveFrames\(\);\s*\n\s*lock\.lock\(\);)",
+      r"\1\n\2harnessSearching = false;", max_count=1)
+p.sub("src/SlamSystem.cpp", r"(\nvoid SlamSystem::trackFrame\()",
+      "\nbool SlamSystem::harnessBackEndIdle()\n{\n"
+      "\tif(trackingIsGood)\n\t{\n"
+      "\t\tif(createNewKeyFrame) return false;\n"
+      "\t\tboost::unique_lock<boost::mutex> lock(unmappedTrackedFramesMutex);\n"
+      "\t\tif(unmappedTrackedFrames.size() > 0) return false;\n"
+      "\t}\n"
+      "\tboost::unique_lock<boost::mutex> lock(newKeyFrameMutex);\n"
+      "\treturn newKeyFrames.size() == 0 && !harnessSearching;\n}\n\\1",
+      max_count=1)
 p.done("LSD-SLAM")

@@ -1,7 +1,11 @@
 // harness-orbslam2-driver: ORB-SLAM2 monocular on a canonical sequence, headless.
-//   harness-orbslam2-driver vocab=ORBvoc.txt settings=settings.yaml input=DIR out=DIR [speed=1] [idle_ratio=0]
-// Frames are fed at speed x their real rate (speed=0: as fast as tracking returns), as upstream's mono examples
-// do: local mapping and loop closing run in their own threads, and a tracker that outruns them loses the map.
+//   harness-orbslam2-driver vocab=ORBvoc.txt settings=settings.yaml input=DIR out=DIR
+//                           [pacing=lockstep|realtime] [speed=1] [idle_ratio=0]
+// Local mapping and loop closing run in their own threads. pacing=lockstep (default) feeds the next frame only when
+// local mapping has taken every queued keyframe and is idle again (LocalMapping::AcceptKeyFrames() with an empty
+// queue: the state Tracking::NeedNewKeyFrame reads), so the map a frame is tracked against never depends on the
+// machine's speed. pacing=realtime feeds frames at speed x their real rate (speed=0: as fast as tracking returns),
+// as upstream's mono examples do: a tracker that outruns local mapping loses the map.
 // Writes driver_frames.csv (every frame: TrackMonocular's pose, GetTrackingState, tracked map points),
 // keyframes.tum and points.ply from the final map, and ORB-SLAM2's own KeyFrameTrajectory.txt.
 #include <algorithm>
@@ -12,6 +16,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "KeyFrame.h"
+#include "LocalMapping.h"
 #include "Map.h"
 #include "MapPoint.h"
 #include "System.h"
@@ -34,13 +39,15 @@ int main(int argc, char** argv) {
         harness::Options opt(argc, argv);
         const std::string vocab = opt.str("vocab"), settings = opt.str("settings"), out = opt.str("out");
         harness::Sequence seq = harness::read_canonical(opt.str("input"));
-        const double speed = opt.num("speed", 1.0), idle_ratio = opt.num("idle_ratio", 0.0);
+        const harness::PacingOptions pacing(opt);
         opt.check_all_used();
-        if (speed < 0 || idle_ratio < 0) throw std::runtime_error("speed and idle_ratio must be >= 0");
 
         ORB_SLAM2::System slam(vocab, settings, ORB_SLAM2::System::MONOCULAR, false);
         harness::FramesWriter frames(out + "/driver_frames.csv");
         harness::SegmentCounter segments;
+        ORB_SLAM2::LocalMapping* mapper = slam.HarnessLocalMapper();
+        harness::IdleWait lockstep;
+        double slept_s = 0.0;
         for (size_t i = 0; i < seq.images.size(); ++i) {
             cv::Mat im = cv::imread(seq.images[i], cv::IMREAD_UNCHANGED);
             if (im.empty()) throw std::runtime_error("cannot read image " + seq.images[i]);
@@ -61,12 +68,13 @@ int main(int argc, char** argv) {
             } else {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], state, segment, n_tracked, ms, 0);
             }
-            if (i + 1 < seq.images.size()) {  // wait out the frame interval (mono_tum.cc), at least idle_ratio x ms
-                double interval = speed > 0 ? (seq.timestamps_s[i + 1] - seq.timestamps_s[i]) / speed : 0.0;
-                double wait = std::max(interval - harness::ms_since(t0) / 1000.0, idle_ratio * ms / 1000.0);
-                if (wait > 0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
-            }
+            if (pacing.pacing == harness::Pacing::lockstep)
+                lockstep([mapper]() { return mapper->AcceptKeyFrames() && mapper->KeyframesInQueue() == 0; });
+            else  // wait out the frame interval (mono_tum.cc), at least idle_ratio x ms
+                slept_s += harness::wait_realtime(seq, i, t0, ms, pacing.speed, pacing.idle_ratio);
         }
+        lockstep.waited_s += slept_s;
+        std::cout << lockstep.summary(pacing.pacing) << std::endl;
         slam.Shutdown();
         slam.SaveKeyFrameTrajectoryTUM(out + "/KeyFrameTrajectory.txt");
 

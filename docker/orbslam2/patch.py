@@ -47,6 +47,9 @@ for f in sorted((root / "src").glob("*.cc")) + sorted((root / "include").glob("*
         continue
     if "pangolin" in f.read_text(errors="replace"):
         p.sub(rel, r"^([^\n]*pangolin[^\n]*)$", r"#ifndef ORB_SLAM2_NO_VIEWER\n\1\n#endif")
-# The driver needs the map (System::mpMap is private): one public accessor.
-p.sub("include/System.h", r"^(\s*)public:\s*$", r"\1public:\n    Map* HarnessMap() { return mpMap; }", max_count=1)
+# The driver needs the map and, for lockstep pacing, the local mapper (both private members of System): public
+# accessors.
+p.sub("include/System.h", r"^(\s*)public:\s*$",
+      r"\1public:\n    Map* HarnessMap() { return mpMap; }\n    LocalMapping* HarnessLocalMapper() { return mpLocalMapper; }",
+      max_count=1)
 p.done("ORB-SLAM2")

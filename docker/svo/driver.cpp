@@ -1,6 +1,12 @@
-// harness-svo-driver: SVO 1.0 on a canonical sequence, headless, no pacing.
+// harness-svo-driver: SVO 1.0 on a canonical sequence, headless.
 //   harness-svo-driver input=DIR camera=camera.yaml out=DIR [max_fts=120] [grid_size=30] [quality_min_fts=50]
 //                      [quality_max_drop_fts=40] [n_pyr_levels=3] [init_min_disparity=50]
+//                      [pacing=lockstep|realtime] [speed=1] [idle_ratio=0]
+// SVO's depth filter runs in its own thread (DepthFilter::startThread in FrameHandlerMono::initialize) and drops
+// queued frames when it falls behind (addFrame keeps at most 3). pacing=lockstep (default) stops that thread right
+// after construction, so DepthFilter takes its own synchronous path (addFrame -> updateSeeds, addKeyframe ->
+// initializeSeeds in the caller's thread) and addImage returns with the frame fully processed. pacing=realtime
+// keeps the thread and waits out the frame interval at speed x real time.
 // Per frame: stage and tracking quality -> state; pose T_f_w.inverse() when the stage is STAGE_DEFAULT_FRAME and
 // the quality is not insufficient (as the benchmark node). Also writes SVO's benchmark traj_estimate.txt.
 #include <fstream>
@@ -79,10 +85,13 @@ int main(int argc, char** argv) {
         svo::Config::qualityMaxFtsDrop() = opt.integer("quality_max_drop_fts", 40);
         svo::Config::nPyrLevels() = opt.integer("n_pyr_levels", 3);
         svo::Config::initMinDisparity() = opt.num("init_min_disparity", 50);
+        const harness::PacingOptions pacing(opt);
         opt.check_all_used();
 
         svo::FrameHandlerMono* vo = new svo::FrameHandlerMono(cam);
+        if (pacing.pacing == harness::Pacing::lockstep) vo->depthFilter()->stopThread();
         vo->start();
+        double slept_s = 0.0;
         harness::FramesWriter frames(out + "/driver_frames.csv");
         std::FILE* traj = std::fopen((out + "/traj_estimate.txt").c_str(), "w");
         if (!traj) throw std::runtime_error("cannot write traj_estimate.txt");
@@ -116,8 +125,13 @@ int main(int argc, char** argv) {
             } else {
                 frames.write(static_cast<int>(i), seq.timestamps_s[i], state, segment, n_obs, ms, 0);
             }
+            if (pacing.pacing == harness::Pacing::realtime)
+                slept_s += harness::wait_realtime(seq, i, t0, ms, pacing.speed, pacing.idle_ratio);
         }
         std::fclose(traj);
+        harness::IdleWait lockstep;  // nothing to wait for in lockstep: the depth filter ran in addImage
+        lockstep.waited_s = slept_s;
+        std::cout << lockstep.summary(pacing.pacing) << std::endl;
 
         std::vector<harness::StampedPose> kfs;
         std::vector<harness::Point> pts;

@@ -129,13 +129,16 @@ def container_argv(argv: list[str], labels: dict[str, str]) -> list[str]:
 
 
 class _MemorySampler(threading.Thread):
-    """Samples the container's resident memory (cgroup rss, MiB) from the stats stream until it stops."""
+    """Samples the container's resident memory (cgroup rss, MiB) from the stats stream until it stops, and keeps
+    its CPU time (cgroup cpu usage, seconds) of the last sample: the stream samples about once a second, so the
+    last second before the container exits can be missing."""
 
     def __init__(self, api: docker.APIClient, container_id: str):
         super().__init__(daemon=True, name=f"stats-{container_id[:12]}")
         self._api = api
         self._id = container_id
         self.peak_mb: float | None = None
+        self.cpu_s: float | None = None
 
     def run(self) -> None:
         try:
@@ -145,6 +148,9 @@ class _MemorySampler(threading.Thread):
                 rss = st.get("total_rss", st.get("rss"))  # cgroup v1
                 if rss is None and "usage" in mem:  # cgroup v2: usage minus reclaimable file cache
                     rss = mem["usage"] - st.get("inactive_file", 0)
+                cpu = ((sample.get("cpu_stats") or {}).get("cpu_usage") or {}).get("total_usage")
+                if cpu:
+                    self.cpu_s = max(self.cpu_s or 0.0, cpu / 1e9)
                 if rss:
                     mb = rss / 2**20
                     self.peak_mb = mb if self.peak_mb is None else max(self.peak_mb, mb)
@@ -245,6 +251,7 @@ class DockerBackend:
                 peak_rss_mb=sampler.peak_mb if sampler is not None else None,
                 stdout_path=stdout_path,
                 stderr_path=stderr_path,
+                cpu_s=sampler.cpu_s if sampler is not None else None,
             )
         finally:
             if container is not None:

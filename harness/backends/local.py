@@ -100,7 +100,7 @@ class LocalBackend:
                 resource.prlimit(proc.pid, resource.RLIMIT_AS, (backstop, backstop))
             except (OSError, ValueError) as exc:  # the child may already have exited
                 log.debug("prlimit failed: %s", exc)
-            status, timed_out, killed_oom, peak = self._watch(proc, req.timeout_s, limit_bytes, start)
+            status, timed_out, killed_oom, peak, cpu_s = self._watch(proc, req.timeout_s, limit_bytes, start)
         wall = time.monotonic() - start
         exit_code = os.waitstatus_to_exitcode(status)
         sig = -exit_code if exit_code < 0 else None
@@ -115,13 +115,15 @@ class LocalBackend:
             peak_rss_mb=peak_mb,
             stdout_path=stdout_path,
             stderr_path=stderr_path,
+            cpu_s=cpu_s,
         )
 
     def _watch(
         self, proc: subprocess.Popen, timeout_s: float, limit_bytes: int, start: float
-    ) -> tuple[int, bool, bool, int]:
+    ) -> tuple[int, bool, bool, int, float]:
         """Poll until the child exits; kill its group on timeout or memory excess. Returns the wait status,
-        timed_out, killed for memory, and the peak resident bytes (sampled tree sum or the child's VmHWM)."""
+        timed_out, killed for memory, the peak resident bytes (sampled tree sum or the child's VmHWM) and the
+        child's CPU time in seconds (user + system of all its threads and reaped children, from wait4)."""
         pid = proc.pid
         try:
             root = psutil.Process(pid)
@@ -135,11 +137,11 @@ class LocalBackend:
         poll = 0.005  # start fast so short runs end promptly, back off to poll_s
         while True:
             hwm = _vm_hwm_bytes(pid)  # read before reaping: gone afterwards
-            wpid, status = os.waitpid(pid, os.WNOHANG)
+            wpid, status, usage = os.wait4(pid, os.WNOHANG)
             if wpid == pid:
                 proc.returncode = os.waitstatus_to_exitcode(status)
                 _kill_group(pid, signal.SIGKILL)  # leftover grandchildren of this run's group
-                return status, timed_out, killed_oom, max(peak, hwm)
+                return status, timed_out, killed_oom, max(peak, hwm), usage.ru_utime + usage.ru_stime
             now = time.monotonic()
             if root is not None and kill_deadline is None:
                 if now >= next_children:

@@ -20,7 +20,7 @@ from rich.text import Text
 
 from harness.progress import ProgressEvent
 
-_STATUS_COLOUR = {"ok": "green", "lost": "yellow", "not_initialised": "yellow"}
+_STATUS_COLOUR = {"ok": "green", "lost": "yellow", "not_initialised": "yellow", "diverged": "yellow"}
 
 
 class _SpinnerWhileUnknown(SpinnerColumn):

@@ -9,12 +9,12 @@ import typer
 
 # (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
 SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("status", "status"), ("tracked_fraction", "tracked"), ("ate_sim3_rmse", "ATE m"), ("ate_coverage", "cover"),
-    ("n_losses", "losses"), ("runtime_s", "time s"),
+    ("status", "status"), ("tracked_fraction", "tracked"), ("correct_fraction", "correct"), ("ate_sim3_rmse", "ATE m"),
+    ("ate_coverage", "cover"), ("n_losses", "losses"), ("runtime_s", "time s"),
 )  # fmt: skip
 WIDE_COLUMNS: tuple[tuple[str, str], ...] = (
     ("init_frame", "init frame"), ("scale_drift_pct_per_100m", "drift %/100m"),
-    ("ms_per_frame_median", "ms/frame"), ("peak_rss_mb", "rss MiB"),
+    ("ms_per_frame_median", "ms/frame"), ("peak_rss_mb", "rss MiB"), ("cpu_s", "cpu s"),
 )  # fmt: skip
 
 
@@ -220,7 +220,8 @@ def _summary(records: list[Any], title: str | None = None, wide: bool = False, s
     for col, header in columns:
         table.add_column(header, justify="left" if col == "status" else "right", no_wrap=True)
     for r in records:
-        colour = "green" if r.status == "ok" else "yellow" if r.status in ("lost", "not_initialised") else "red"
+        warn = ("lost", "not_initialised", "diverged")
+        colour = "green" if r.status == "ok" else "yellow" if r.status in warn else "red"
         cells = [_fmt(r.metrics.get(c)) for c, _ in columns]
         cells[0] = f"[{colour}]{r.status}[/{colour}]"
         table.add_row(r.run_id if wide else short_run_id(r.run_id), r.system, r.dataset, *cells)

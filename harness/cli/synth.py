@@ -6,6 +6,8 @@ from pathlib import Path
 
 import typer
 
+from harness.synth.presets import PRESET_NAMES
+
 
 def _parse_size(size: str) -> tuple[int, int]:
     from harness.errors import ConfigError
@@ -19,7 +21,7 @@ def _parse_size(size: str) -> tuple[int, int]:
 
 def synth(
     out: Path = typer.Option(..., "--out", help="Output directory (canonical layout); must not exist or be empty."),
-    preset: str = typer.Option("trail", "--preset", help="forest | forest_calm | trail | survey | trail_long."),
+    preset: str = typer.Option("trail", "--preset", help=" | ".join(PRESET_NAMES) + "."),
     frames: int | None = typer.Option(None, "--frames", help="Number of images [300]."),
     fps: float | None = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
     size: str | None = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
@@ -29,7 +31,7 @@ def synth(
     blur: float | None = typer.Option(None, "--blur", help="0..1 motion blur (exposure / frame interval)."),
     noise: float | None = typer.Option(None, "--noise", help="0..1 sensor noise."),
     ambient: float | None = typer.Option(None, "--ambient", help="0..1 shadow fill (1 = game-engine look)."),
-    motion: str | None = typer.Option(None, "--motion", help="trail | drone | survey."),
+    motion: str | None = typer.Option(None, "--motion", help="trail | drone | survey | sideways."),
     length_m: float | None = typer.Option(None, "--length-m", help="Outbound path length, metres."),
     return_leg: bool = typer.Option(False, "--return-leg", help="Come back along the same path."),
     distortion: bool = typer.Option(False, "--distortion", help="Apply radtan lens distortion."),

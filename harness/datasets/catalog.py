@@ -246,6 +246,16 @@ _ENTRIES = [
         gps=True,
     ),
     CatalogEntry(
+        name="synthetic_sideways",
+        description="Generated hand-held sideways walk past nearby trunks (harness.synth preset 'sideways')",
+        format="synthetic",
+        source="generated on first use",
+        fps=15,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
+    CatalogEntry(
         name="synthetic_trail_long",
         description="Generated 300 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
         format="synthetic",

@@ -325,6 +325,7 @@ class PlannedRun:
 # The run store's metric names (harness.run.store.METRIC_COLUMNS) first, then name tokens for anything else.
 _KNOWN: dict[str, Direction] = {
     "tracked_fraction": Direction.higher,
+    "correct_fraction": Direction.higher,
     "longest_tracked_fraction": Direction.higher,
     "n_tracked": Direction.higher,
     "ate_coverage": Direction.higher,

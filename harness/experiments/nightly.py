@@ -41,6 +41,7 @@ log = logging.getLogger(__name__)
 #: Metrics compared by default (the run store's metrics that describe tracking and accuracy, not speed).
 DEFAULT_METRICS: tuple[str, ...] = (
     "tracked_fraction",
+    "correct_fraction",
     "longest_tracked_fraction",
     "n_losses",
     "init_frame",
@@ -52,6 +53,7 @@ DEFAULT_METRICS: tuple[str, ...] = (
 #: Smallest sigma per metric when the file does not set one (units of the metric).
 DEFAULT_ABS_FLOORS: dict[str, float] = {
     "tracked_fraction": 0.01,
+    "correct_fraction": 0.01,
     "longest_tracked_fraction": 0.01,
     "ate_coverage": 0.01,
     "n_losses": 0.33,  # one more loss than the baseline median is a regression at k=3

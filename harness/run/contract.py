@@ -23,7 +23,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from enum import Enum
 from pathlib import Path
-from typing import TYPE_CHECKING, ClassVar, Generic, Protocol, TypeVar, cast
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, Protocol, TypeVar, cast
 
 import numpy as np
 from pydantic import BaseModel
@@ -68,6 +68,7 @@ class RunStatus(str, Enum):
     ok = "ok"
     not_initialised = "not_initialised"  # the system never produced a tracked frame
     lost = "lost"  # tracked fraction below the run's threshold
+    diverged = "diverged"  # tracked, but most tracked poses are off the reference (harness.traj.correct)
     crashed = "crashed"  # killed by a signal or non-zero exit code
     timeout = "timeout"  # wall-clock limit reached, process group killed
     oom = "oom"  # memory limit reached (allocation failure or watchdog kill)
@@ -94,7 +95,8 @@ class ExecRequest:
 class ExecOutcome:
     """How the process ended. ``signal`` is the terminating signal number (None for a normal exit); ``timed_out``
     and ``oom`` are set by the backend when it killed the process for that reason (``oom`` also for a detected
-    allocation failure); ``wall_s`` seconds; ``peak_rss_mb`` the peak resident memory in MiB where measured."""
+    allocation failure); ``wall_s`` seconds; ``peak_rss_mb`` the peak resident memory in MiB where measured;
+    ``cpu_s`` the CPU time (user + system, all threads) the system used, seconds, where measured."""
 
     exit_code: int | None
     signal: int | None
@@ -104,6 +106,7 @@ class ExecOutcome:
     peak_rss_mb: float | None
     stdout_path: Path
     stderr_path: Path
+    cpu_s: float | None = None
 
 
 class Backend(Protocol):
@@ -198,6 +201,11 @@ class Runner(ABC, Generic[P]):
         model = validated(self.Params, dict(values or {}), prefix=f"{self.name}: ",
                           expected=f"parameters among: {valid}")
         return cast(P, model)
+
+    def pacing(self, params: P) -> dict[str, Any] | None:
+        """How the system is fed frames (``mode``: lockstep or realtime, with its settings), recorded in every run's
+        config.yaml and metrics.json; None for a system that reads the whole sequence at once (COLMAP)."""
+        return None
 
     def unavailable_reason(self, backend: str = "local") -> str | None:
         """None when the system can run on ``backend`` here, else a one-line reason (missing wheel, binary, image)."""

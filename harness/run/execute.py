@@ -44,6 +44,7 @@ from harness.run.rundir import (
 )
 from harness.run.schema import WORK, RunMetrics
 from harness.run.status import classify
+from harness.traj.api import RunScore, score_run
 
 log = logging.getLogger(__name__)
 
@@ -140,7 +141,34 @@ def _appearance(
     return {name: joined.values[name] for name in STATISTICS}, info, joined.timestamp_s
 
 
+def _score(frames: FrameArrays, seq: Sequence) -> RunScore:
+    """Tracking, correctness, ATE and scale drift of the fed frames against the sequence's references."""
+    return score_run(
+        frames.timestamps_s, frames.valid, frames.state, np.where(frames.segment < 0, 0, frames.segment),
+        frames.positions, frames.quat_xyzw, ground_truth=seq.ground_truth, gps=seq.gps,
+    )  # fmt: skip
+
+
+def _pacing_notes(pacing: dict[str, Any] | None, seq: Sequence, wall_s: float, load: float | None) -> list[str]:
+    """Why a realtime run may have measured the machine: its wall time per frame above the frame interval (the
+    feed could not keep the clock), or a load average above the machine's cores while it ran."""
+    if not pacing or pacing.get("mode") != "realtime" or len(seq) < 2:
+        return []
+    notes = []
+    interval = seq.duration_s / (len(seq) - 1) / max(float(pacing.get("playback_speed") or 0.0), 1e-9)
+    per_frame = wall_s / len(seq)
+    if pacing.get("playback_speed") and per_frame > interval:
+        notes.append(f"realtime run short of CPU: {per_frame * 1000:.1f} ms of wall time per frame against a frame "
+                     f"interval of {interval * 1000:.1f} ms; the result measures this machine (use pacing: lockstep)")
+    cores = os.cpu_count() or 1
+    if load is not None and load > cores:
+        notes.append(f"realtime run on a loaded machine: load average {load:.2f} above its {cores} cores; the result "
+                     f"measures this machine (use pacing: lockstep)")
+    return notes
+
+
 def _metrics(
+    score: RunScore,
     frames: FrameArrays,
     output: SystemOutput | None,
     outcome: ExecOutcome | None,
@@ -148,16 +176,14 @@ def _metrics(
     status: RunStatus,
     failure: str | None,
     wall_s: float,
+    pacing: dict[str, Any] | None,
+    load: float | None,
 ) -> dict[str, Any]:
-    from harness.traj.api import score_run
-
-    score = score_run(
-        frames.timestamps_s, frames.valid, frames.state, np.where(frames.segment < 0, 0, frames.segment),
-        frames.positions, frames.quat_xyzw, ground_truth=seq.ground_truth, gps=seq.gps,
-    )  # fmt: skip
     t = score.tracking
     ms = frames.process_ms[np.isfinite(frames.process_ms)]
     has_gt = seq.ground_truth is not None
+    c = score.correctness
+    drift = score.to_metrics()
     metrics = RunMetrics(
         status=status,
         failure=failure,
@@ -183,6 +209,18 @@ def _metrics(
         return_outbound_scale_ratio_ci95=score.return_outbound_scale_ratio_ci95,
         scale_drift_source=score.scale_drift_source,
         gps_ape_sim3_rmse=score.gps_ape_sim3_rmse,
+        n_correct=c.n_correct if c else None,
+        correct_fraction=c.correct_fraction if c else None,
+        correct_of_tracked=c.correct_of_tracked if c else None,
+        correct_reference=c.reference if c else None,
+        correct_bound_m=[float(b) for b in c.bounds_m] if c else None,
+        scale_drift_gt_pct_per_100m=drift["scale_drift_gt_pct_per_100m"],
+        scale_drift_gt_ci95_pct_per_100m=drift["scale_drift_gt_ci95_pct_per_100m"],
+        scale_drift_gps_pct_per_100m=drift["scale_drift_gps_pct_per_100m"],
+        scale_drift_gps_ci95_pct_per_100m=drift["scale_drift_gps_ci95_pct_per_100m"],
+        pacing=pacing,
+        cpu_s=outcome.cpu_s if outcome else None,
+        load_average=load,
         runtime_s=outcome.wall_s if outcome else wall_s,
         ms_per_frame_median=float(np.median(ms)) if len(ms) else None,
         peak_rss_mb=outcome.peak_rss_mb if outcome else None,
@@ -190,7 +228,7 @@ def _metrics(
         signal=outcome.signal if outcome else None,
         n_keyframes=len(output.keyframes) if output and output.keyframes is not None else 0,
         n_map_points=len(output.points) if output and output.points is not None else 0,
-        score_notes=list(score.notes),
+        score_notes=[*score.notes, *_pacing_notes(pacing, seq, outcome.wall_s if outcome else wall_s, load)],
         system=dict(output.notes) if output else {},
     )
     return metrics.model_dump(mode="json")
@@ -330,10 +368,14 @@ def _execute_into(
             bad = problem
         elif n_reported < len(seq) and outcome.exit_code == 0:
             bad = f"the system reported {n_reported} of {len(seq)} frames"
-    status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below)
+    load = os.getloadavg()[0]
+    score = _score(frames, seq)
+    correct = score.correctness.correct_of_tracked if score.correctness else None
+    status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below, correct)
     write_run_frames(run_dir / "frames.csv", frames, appearance)
     write_outputs(run_dir, frames, output)
-    metrics = _metrics(frames, output, outcome, seq, status, failure, time.time() - run.started)
+    pacing = run.runner.pacing(run.params)
+    metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing, load)
     write_json(metrics_path(run_dir), metrics)
     finished = time.time()
     argv = [str(a).replace(str(run_dir), str(run.final_dir)) for a in req.argv]  # the paths as they will be
@@ -396,7 +438,7 @@ def _run_config(run: _Run, req: ExecRequest, argv: list[str], resolved: dict[str
         "run": {"run_id": run.run_id, "key": run.key, "repeat": spec.repeat, "started_utc": _utc(run.started),
                 "finished_utc": _utc(finished)},
         "system": {"name": spec.system, "version": run.version, "backend": spec.backend, "image": req.image,
-                   "argv": argv},
+                   "argv": argv, "pacing": run.runner.pacing(run.params)},
         "params": run.params.model_dump(mode="json"),
         "dataset": {
             "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),

@@ -68,6 +68,21 @@ class RunMetrics(BaseModel):
     return_outbound_scale_ratio_ci95: list[float] | None = None
     scale_drift_source: str | None = None
     gps_ape_sim3_rmse: float | None = None
+    n_correct: int | None = Field(None, ge=0, description="Tracked frames within the correctness bound.")
+    correct_fraction: float | None = Field(
+        None, ge=0, le=1, description="Correct frames / frames fed (harness.traj.correct), with GT or GPS.")
+    correct_of_tracked: float | None = Field(None, ge=0, le=1, description="Correct frames / tracked frames.")
+    correct_reference: str | None = Field(None, description="What judged correctness: ground_truth or gps.")
+    correct_bound_m: list[float] | None = Field(None, description="The bound of each aligned segment, metres.")
+    scale_drift_gt_pct_per_100m: float | None = Field(None, description="Joint scale drift against ground truth.")
+    scale_drift_gt_ci95_pct_per_100m: list[float] | None = None
+    scale_drift_gps_pct_per_100m: float | None = Field(None, description="Joint scale drift against GPS.")
+    scale_drift_gps_ci95_pct_per_100m: list[float] | None = None
+    pacing: dict[str, Any] | None = Field(
+        None, description="How frames were fed: mode lockstep or realtime (with playback_speed, idle_ratio); None for "
+        "an offline system.")
+    cpu_s: float | None = Field(None, ge=0, description="CPU time of the system (user + system), seconds.")
+    load_average: float | None = Field(None, ge=0, description="1-minute load average when the run ended.")
     runtime_s: float = Field(ge=0, description="Wall-clock time of the system process, seconds.")
     ms_per_frame_median: float | None = Field(None, description="Median of the system's own per-frame time, ms.")
     peak_rss_mb: float | None = Field(None, description="Peak resident memory of the system process, MiB.")
@@ -95,6 +110,7 @@ class SystemInfo(BaseModel):
     backend: str
     image: str | None = None
     argv: list[str]
+    pacing: dict[str, Any] | None = None
 
 
 class DatasetInfo(BaseModel):

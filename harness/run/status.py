@@ -7,12 +7,16 @@
    timestamps that were not fed.
 5. ``not_initialised``: no frame was tracked.
 6. ``lost``: the tracked fraction is below the run's threshold.
-7. ``ok``.
+7. ``diverged``: where ground truth or GPS can judge it, fewer than half of the tracked frames are correct (their
+   aligned position error is within the bound of :mod:`harness.traj.correct`): the system claims frames it has
+   wrong.
+8. ``ok``.
 """
 
 from __future__ import annotations
 
 from harness.run.contract import ExecOutcome, RunStatus
+from harness.traj.correct import DIVERGED_BELOW
 
 
 def classify(
@@ -21,8 +25,10 @@ def classify(
     n_tracked: int,
     n_frames: int,
     lost_below: float,
+    correct_of_tracked: float | None = None,
 ) -> tuple[RunStatus, str | None]:
-    """(status, reason) for a finished run; ``bad_output`` is the reason the output could not be read, if any."""
+    """(status, reason) for a finished run; ``bad_output`` is the reason the output could not be read, if any;
+    ``correct_of_tracked`` the share of tracked frames that are correct (None: no reference to judge them)."""
     if outcome.oom:
         return RunStatus.oom, "memory limit exceeded"
     if outcome.timed_out:
@@ -38,4 +44,7 @@ def classify(
     fraction = n_tracked / n_frames if n_frames else 0.0
     if fraction < lost_below:
         return RunStatus.lost, f"tracked {fraction:.1%} of frames, below the {lost_below:.0%} threshold"
+    if correct_of_tracked is not None and correct_of_tracked < DIVERGED_BELOW:
+        return RunStatus.diverged, (f"only {correct_of_tracked:.1%} of the tracked frames are within the correctness "
+                                    f"bound of the reference (fewer than {DIVERGED_BELOW:.0%})")
     return RunStatus.ok, None

@@ -42,6 +42,7 @@ def _writable(path: Path) -> bool:
 # Columns copied out of metrics.json so that queries can filter and sort on them; metrics_json keeps everything.
 METRIC_COLUMNS: tuple[str, ...] = (
     "tracked_fraction",
+    "correct_fraction",
     "n_frames",
     "n_tracked",
     "init_frame",
@@ -82,6 +83,10 @@ RUNS_MIGRATIONS: tuple[str, ...] = (
     # 2: the vocabulary a run used (path and sha256), NULL for systems without one
     """
     ALTER TABLE runs ADD COLUMN vocabulary_sha256 TEXT;
+    """,
+    # 3: correct_fraction (harness.traj.correct), NULL for runs without a reference and for older runs
+    """
+    ALTER TABLE runs ADD COLUMN correct_fraction REAL;
     """,
 )
 

@@ -22,6 +22,7 @@ _CATALOG: dict[str, tuple[str, dict]] = {
     "synthetic_forest": ("forest", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_forest_calm": ("forest_calm", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_survey": ("survey", {"frames": 300, "fps": 15.0, "seed": 0}),
+    "synthetic_sideways": ("sideways", {"frames": 300, "fps": 15.0, "seed": 0}),
     # 300 m out and back at 1.4 m/s: 4320 frames at 10 Hz (432 s, 602 m); about 0.9 GB of PNGs
     "synthetic_trail_long": ("trail_long", {"frames": 4320, "fps": 10.0, "seed": 0}),
 }

@@ -15,6 +15,9 @@ Profiles:
   path, the optical axis straight down (tilt within ~2 deg), the image top pointing along the path heading, yaw
   wobble of +-3 deg, height ``height_m`` +-1.2 m with slow changes (under 0.5 m/s), always within 2-10 m; the
   optional return leg is a slow U-turn of radius 1 m and the same path back 2 m to the side (footprints overlap).
+- ``sideways``: a hand-held camera carried slowly along a gently meandering path while it looks to the right, at
+  the trunks and undergrowth a few metres away (the lateral motion in front of nearby structure of LSD-SLAM's own
+  example sequences): height 1.5 m, pitch -12 deg, a walker's bob of about 1.5 cm and rotation wobble of 1-2 deg.
 """
 
 from __future__ import annotations
@@ -80,6 +83,13 @@ class CameraMotion:
                 2 * np.pi * t / 2.3 + ph[3])
             pitch = np.radians(-10.0) + np.radians(0.8) * np.sin(2 * np.pi * 1.3 * t + ph[4])
             roll = np.radians(0.8) * np.sin(2 * np.pi * 0.9 * t + ph[5])
+        elif self.profile == "sideways":
+            z = (self.height_m + 0.015 * np.sin(2 * np.pi * 1.6 * t + ph[0])
+                 + 0.006 * np.sin(2 * np.pi * 2.9 * t + ph[1]))
+            yaw = head - np.pi / 2 + np.radians(2.0) * np.sin(2 * np.pi * t / 6.0 + ph[2]) + np.radians(0.8) * np.sin(
+                2 * np.pi * t / 1.7 + ph[3])
+            pitch = np.radians(-12.0) + np.radians(1.2) * np.sin(2 * np.pi * 1.1 * t + ph[4])
+            roll = np.radians(1.5) * np.sin(2 * np.pi * 0.7 * t + ph[5])
         elif self.profile == "survey":
             z = self.height_m + 1.0 * np.sin(2 * np.pi * s / 17.0 + ph[0]) + 0.2 * np.sin(2 * np.pi * s / 6.1 + ph[1])
             z = np.clip(z, *SURVEY_HEIGHT_RANGE_M)
@@ -149,7 +159,7 @@ def build_motion(params: SynthParams, rng: np.random.Generator) -> CameraMotion:
     m = params.motion
     if m.profile == "trail":
         xy, heading = _trail_path(m.length_m, rng)
-    elif m.profile == "survey":
+    elif m.profile in ("survey", "sideways"):
         xy, heading = _survey_path(m.length_m, rng)
     else:
         xy, heading = _drone_path(m.length_m, rng)

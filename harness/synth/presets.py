@@ -69,17 +69,18 @@ class CameraParams(BaseModel):
 
 class MotionParams(BaseModel):
     """Camera trajectory. ``trail``: ground robot; ``drone``: winding flight with yaw, roll and revisits;
-    ``survey``: slow nadir (straight-down) flight over the forest floor at 2-10 m."""
+    ``survey``: slow nadir (straight-down) flight over the forest floor at 2-10 m; ``sideways``: hand-held, looking
+    to the side of the direction of travel."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    profile: Literal["trail", "drone", "survey"] = Field("trail", description="Motion profile.")
+    profile: Literal["trail", "drone", "survey", "sideways"] = Field("trail", description="Motion profile.")
     length_m: float = Field(20.0, gt=0.5, le=2000, description="Path length of the outbound leg, metres.")
     return_leg: bool = Field(False, description="Turn round and come back along the same path (loop closure).")
     camera_height_m: float | None = Field(
         None, gt=0.1, le=30,
         description="Mean camera height above the ground, m; default 0.75 (trail), 2.2 (drone), 4.5 (survey; the "
-        "survey height is kept within 2-10 m).",
+        "survey height is kept within 2-10 m), 1.5 (sideways).",
     )
 
 
@@ -157,7 +158,7 @@ class SynthParams(BaseModel):
     def camera_height_m(self) -> float:
         if self.motion.camera_height_m is not None:
             return self.motion.camera_height_m
-        return {"trail": 0.75, "drone": 2.2, "survey": 4.5}[self.motion.profile]
+        return {"trail": 0.75, "drone": 2.2, "survey": 4.5, "sideways": 1.5}[self.motion.profile]
 
 
 # Presets: partial dicts merged over the defaults. Each says what it is for.
@@ -186,6 +187,14 @@ PRESETS: dict[str, dict[str, Any]] = {
                   "texture_contrast": 1.0},
         "camera": {"exposure": 0.75},
         "motion": {"profile": "survey", "length_m": 15.0},
+    },
+    # Second positive control for LSD-SLAM, with the motion of its own example sequences: a hand-held camera moved
+    # sideways (looking at right angles to the walk) past trunks and undergrowth a few metres away, calm light and
+    # air, a clean sensor; 8 m at 0.4 m/s.
+    "sideways": {
+        "lighting": 0.1, "wind": 0.1, "blur": 0.1, "noise": 0.2, "ambient": 0.6,
+        "scene": {"trees_per_100m2": 16.0, "undergrowth_per_100m2": 35.0, "trail_clearance_m": 1.5},
+        "motion": {"profile": "sideways", "length_m": 8.0},
     },
     # A long walk (camera at 1.4 m, chest height) 300 m out along a trail and back along it (loop closure, scale
     # drift), trail light, and GNSS the way a canopy degrades it: 5 m correlated error (40 s), multipath jumps of

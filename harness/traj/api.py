@@ -21,6 +21,14 @@ import numpy as np
 from harness.errors import TrajectoryError
 from harness.traj.align import Sim3, umeyama
 from harness.traj.align import align as align_matched
+from harness.traj.correct import (
+    GPS_DEFAULT_FLOOR_M,
+    GT_FLOOR_M,
+    Correctness,
+    correct_frames,
+    gps_correctness,
+    gt_correctness,
+)
 from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
 from harness.traj.metrics import (
     KittiErrors,
@@ -59,6 +67,21 @@ MIN_MATCHED = 3
 #: Reference distance (metres) the estimate must cover for a scale drift per 100 m: below it the drift is an
 #: extrapolation of more than 5x (ORB-SLAM3 on a 3 m clip gave 4e4 to 5e6 %/100 m over repeats) and is not reported.
 MIN_DRIFT_DISTANCE_M = 20.0
+#: Seconds over which a reference is smoothed before the distance it covers is measured: 1 s for ground truth;
+#: 5 s for GPS, whose noise makes a track far longer than the path (a 15 m walk under the synthetic canopy GPS
+#: measured more than 20 m when smoothed over 1 s).
+GT_COVER_SMOOTH_S = 1.0
+GPS_COVER_SMOOTH_S = 5.0
+
+
+def covered_distance(ref_timestamps_s: np.ndarray, ref_positions: np.ndarray, t0: float, t1: float,
+                     smooth_s: float = GT_COVER_SMOOTH_S) -> float:
+    """Distance (m) the reference travels between ``t0`` and ``t1`` s, smoothed over ``smooth_s``."""
+    t = np.asarray(ref_timestamps_s, dtype=np.float64)
+    inside = (t >= t0) & (t <= t1)
+    if inside.sum() < 2:
+        return 0.0
+    return float(smoothed_path_distance(np.asarray(ref_positions)[inside], t[inside], smooth_s)[-1])
 
 
 @dataclass(frozen=True)
@@ -267,6 +290,7 @@ def joint_scale_scores(
     t_offset: float = 0.0,
     max_gap_s: float | None = None,
     horizontal_rotation: np.ndarray | None = None,
+    cover_smooth_s: float = GT_COVER_SMOOTH_S,
 ) -> JointScores:
     """Joint scale drift of ``est`` (world-from-camera; ``t_offset`` s added to its times) against reference
     positions (GPS ENU fixes or ground truth; (n,3) metres at (n,) s), and the return/outbound scale ratio when the
@@ -285,7 +309,7 @@ def joint_scale_scores(
     notes: list[str] = []
     drift = legs = turn = None
     inside = (t_ref >= t_est[0]) & (t_ref <= t_est[-1])
-    covered = float(smoothed_path_distance(p_ref[inside], t_ref[inside], 1.0)[-1]) if inside.sum() >= 2 else 0.0
+    covered = covered_distance(t_ref, p_ref, t_est[0], t_est[-1], cover_smooth_s)
     if covered < MIN_DRIFT_DISTANCE_M:
         notes.append(f"joint scale drift: the estimate covers {covered:.1f} m of the reference, fewer than the "
                      f"{MIN_DRIFT_DISTANCE_M:g} m a drift per 100 m needs")
@@ -394,7 +418,8 @@ def evaluate_gps(
         log.info("no scale drift: %s", exc)
     joint = joint_scale_scores(
         ref_traj.timestamps_s, ref_traj.positions, est, weights=accuracy_weights(acc) if weighted else None,
-        t_offset=t_offset, max_gap_s=max_gap_s, horizontal_rotation=tf.rotation if horizontal else None)
+        t_offset=t_offset, max_gap_s=max_gap_s, horizontal_rotation=tf.rotation if horizontal else None,
+        cover_smooth_s=GPS_COVER_SMOOTH_S)
     for n in joint.notes:
         log.info("%s", n)
     return GpsEvaluation(len(gps_fixes), n_rej, int(ok.sum()), horizontal, tf, stats(err), floor, drift, note,
@@ -445,6 +470,8 @@ class RunScore:
     scale_drift_windowed_pct_per_100m: float | None = None
     return_outbound_scale_ratio: float | None = None
     return_outbound_scale_ratio_ci95: tuple[float, float] | None = None
+    correctness: Correctness | None = None
+    drift_by_source: dict[str, JointScaleDrift] = field(default_factory=dict)
 
     def to_metrics(self) -> dict[str, Any]:
         """Flat metrics for a results store (tracking stats + ATE + scale drift; intervals as [lo, hi])."""
@@ -464,6 +491,13 @@ class RunScore:
             gps_ape_sim3_rmse=self.gps_ape_sim3_rmse,
             gps_error_floor_m=self.gps_error_floor_m,
         )
+        if self.correctness is not None:
+            out.update(self.correctness.to_metrics())
+        for source in ("ground_truth", "gps"):
+            d = self.drift_by_source.get(source)
+            tag = "gt" if source == "ground_truth" else "gps"
+            out[f"scale_drift_{tag}_pct_per_100m"] = None if d is None else _finite_or_none(d.drift_pct_per_100m)
+            out[f"scale_drift_{tag}_ci95_pct_per_100m"] = None if d is None else list(d.ci95_pct_per_100m)
         return out
 
 
@@ -513,14 +547,20 @@ def score_run(
     if ground_truth is not None and trk.n_tracked:
         ate = segmented_ate(ground_truth, t, p, q, seg, v, n, t_max_diff=t_max_diff)
         notes += [f"segment {s.segment}: {s.note}" for s in ate.segments if s.note]
+    correctness = _correctness(ground_truth, gps, ate, t, p, seg, v, trk.n_tracked, gps_t_offset)
     drift_pct = ratio = gps_rmse = floor = windowed = None
     source = None
     joint = JointScores()
+    by_source: dict[str, JointScaleDrift] = {}
     segs = split_segments(seg, v)
     if segs:
         main = max(segs, key=len)
         est_main = Trajectory(t[main], p[main], q[main])
         try:
+            if ground_truth is not None:
+                gt_joint = joint_scale_scores(ground_truth.timestamps_s, ground_truth.positions, est_main)
+                if gt_joint.drift is not None:
+                    by_source["ground_truth"] = gt_joint.drift
             if gps is not None:
                 g = evaluate_gps(gps, est_main, window_m, horizontal, t_offset=gps_t_offset)
                 gps_rmse, floor = g.ape_sim3.rmse, g.gps_error_floor_m
@@ -531,12 +571,20 @@ def score_run(
                     notes.append(f"scale drift: {g.note}")
             elif ground_truth is not None:
                 source = "ground_truth"
-                joint = joint_scale_scores(ground_truth.timestamps_s, ground_truth.positions, est_main)
+                joint = gt_joint
                 d = evaluate_scale_drift(ground_truth, est_main, window_m, t_max_diff=t_max_diff)
                 windowed, ratio = d.drift_pct_per_100m, d.ratio_last_first
         except TrajectoryError as exc:
             notes.append(f"scale drift: {exc}")
         notes += list(joint.notes)
+        if ground_truth is not None:  # the exact path decides what a noisy GPS track cannot: is it long enough?
+            covered = covered_distance(ground_truth.timestamps_s, ground_truth.positions, t[main][0], t[main][-1])
+            if covered < MIN_DRIFT_DISTANCE_M and (joint.drift is not None or windowed is not None):
+                notes.append(f"scale drift: the tracked segment covers {covered:.1f} m of the ground truth, fewer "
+                             f"than the {MIN_DRIFT_DISTANCE_M:g} m a drift per 100 m needs; none reported")
+                joint, windowed, ratio, by_source = JointScores(), None, None, {}
+        if joint.drift is not None and source is not None:
+            by_source.setdefault(source, joint.drift)
         drift_pct = joint.drift.drift_pct_per_100m if joint.drift is not None else None
     return RunScore(
         tracking=trk,
@@ -554,4 +602,26 @@ def score_run(
         scale_drift_windowed_pct_per_100m=_finite_or_none(windowed),
         return_outbound_scale_ratio=joint.legs.ratio if joint.legs is not None else None,
         return_outbound_scale_ratio_ci95=joint.legs.ci95 if joint.legs is not None else None,
+        correctness=correctness,
+        drift_by_source=by_source,
     )
+
+
+def _correctness(
+    ground_truth: Trajectory | None, gps: GpsFixes | None, ate: SegmentedAte | None, t: np.ndarray,
+    p: np.ndarray, seg: np.ndarray, v: np.ndarray, n_tracked: int, gps_t_offset: float,
+) -> Correctness | None:
+    """Which tracked frames are correct (:mod:`harness.traj.correct`): against ground truth where there is one,
+    else against GPS; None without either."""
+    if ground_truth is not None:
+        if ate is None:
+            return correct_frames((), len(t), n_tracked, reference="ground_truth", floor_m=GT_FLOOR_M)
+        return gt_correctness(ate, len(t), n_tracked)
+    if gps is None:
+        return None
+    try:
+        track, accuracy, _ = gps_reference(gps)
+    except TrajectoryError:
+        return correct_frames((), len(t), n_tracked, reference="gps", floor_m=GPS_DEFAULT_FLOOR_M)
+    return gps_correctness(track.timestamps_s - gps_t_offset, track.positions, np.asarray(accuracy, dtype=float),
+                           t, p, seg, v)

@@ -26,10 +26,14 @@ from harness.errors import TrajectoryError
 from harness.traj.align import Sim3, align
 from harness.traj.metrics import Stats, ape_translation, stats
 from harness.traj.modes import AlignMode
+from harness.traj.scale_drift import smoothed_path_distance
 from harness.traj.sync import associate
 from harness.traj.trajectory import Trajectory
 
 MIN_SEGMENT_POSES = 3
+#: Seconds over which a ground truth is smoothed before a segment's path length is taken: the distance travelled,
+#: not a hand-held camera's bob.
+PATH_SMOOTH_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -156,12 +160,19 @@ def split_segments(segment: np.ndarray, valid: np.ndarray) -> list[np.ndarray]:
 
 @dataclass(frozen=True)
 class SegmentAte:
+    """One segment's alignment: ``frame_index`` (M,) positions in the fed stream of its matched poses, with their
+    aligned translation errors ``errors_m`` (M,) and the reference's path length over them ``ref_length_m`` (m);
+    empty when the segment could not be aligned."""
+
     segment: int
     n_frames: int
     n_matched: int
     alignment: Sim3 | None
     ape: Stats | None
     note: str = ""
+    frame_index: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False)
+    errors_m: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    ref_length_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -216,7 +227,8 @@ def segmented_ate(
             continue
         err = ape_translation(r, tf.apply(e))
         errors.append(err)
-        results.append(SegmentAte(sid, len(idx), len(assoc), tf, stats(err)))
+        length = float(smoothed_path_distance(r.positions, r.timestamps_s, PATH_SMOOTH_S)[-1])
+        results.append(SegmentAte(sid, len(idx), len(assoc), tf, stats(err), "", idx[assoc.est_index], err, length))
     if not errors:
         return SegmentedAte(None, None, 0, 0.0, tuple(results))
     pooled = np.concatenate(errors)

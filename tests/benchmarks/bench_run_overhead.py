@@ -4,7 +4,7 @@ Overhead = everything outside the system's own work: the wall time of execute_ru
 imports, image decoding, collect, scoring, the appearance join with the cache warm, writing the run directory and
 the store row) minus the system's own time as its driver measured it (vocabulary load, the track calls, the
 real-time pacing it asked for, shutdown and saving). Run: python tests/benchmarks/bench_run_overhead.py
-[--dataset synthetic_trail] [--features 1000] [--speed 0]
+[--dataset synthetic_trail] [--features 1000] [--pacing realtime --speed 0]
 """
 
 from __future__ import annotations
@@ -19,7 +19,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--dataset", default="synthetic_trail")
     ap.add_argument("--features", type=int, default=1000)
-    ap.add_argument("--speed", type=float, default=1.0, help="playback speed (1: real time, 0: no pacing)")
+    ap.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep")
+    ap.add_argument("--speed", type=float, default=1.0, help="realtime playback speed (1: real time, 0: no waiting)")
     ap.add_argument("--vocab", type=Path, default=None)
     args = ap.parse_args()
 
@@ -42,7 +43,8 @@ def main() -> None:
     print(f"appearance cache ready in {time.perf_counter() - t0:.1f} s ({len(seq)} frames)")
     with tempfile.TemporaryDirectory() as out:
         spec = RunSpec(system="orbslam3", dataset=args.dataset, out_root=Path(out), vocab=vocab,
-                       params={"n_features": args.features, "playback_speed": args.speed})  # fmt: skip
+                       params={"n_features": args.features, "pacing": args.pacing,
+                               **({"playback_speed": args.speed} if args.pacing == "realtime" else {})})  # fmt: skip
         t0 = time.perf_counter()
         rec = execute_run(spec)
         total = time.perf_counter() - t0
