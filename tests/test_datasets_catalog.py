@@ -231,7 +231,7 @@ def test_fetch_dataset_downloads_and_prepares(data_root: Path, tmp_path: Path) -
         )
         out = fetch_dataset(entry, timeout_s=5)
         assert out == data_root / "tiny_euroc" and (out / "times.txt").read_text().count("\n") == 3
-        assert (data_root / "downloads" / "V1.zip").is_file()
+        assert (data_root / "downloads" / "tiny_euroc" / "V1.zip").is_file()
     finally:
         srv.close()
     with pytest.raises(DatasetError, match="no download URL"):

@@ -44,11 +44,13 @@ def info(
     json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
     topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
     calibration: Path | None = typer.Option(None, help="Calibration YAML overriding the dataset's."),
+    camera: str | None = typer.Option(None, help="Camera of a multi-camera dataset (default: the one it names)."),
+    fps: float | None = typer.Option(None, help="Frame rate of a layout without timestamps (TartanAir)."),
 ) -> None:
     """Format, frame count, duration, resolution, fps, calibration, ground truth / GPS of a dataset."""
     from harness.datasets.info import dataset_info
 
-    opts: dict = {}
+    opts: dict = {k: v for k, v in (("camera", camera), ("fps", fps)) if v is not None}
     if topic:
         opts["topic"] = topic
     if calibration:
@@ -88,9 +90,13 @@ def _format_info(inf) -> str:
         f"calibration:   {c['name']}: fx {c['fx']:g} fy {c['fy']:g} cx {c['cx']:g} cy {c['cy']:g}, {dist}"
         + (" [USER-SUPPLIED TEMPLATE/PLACEHOLDER]" if c["user_supplied"] else "")
         + (", T_body_cam" if c["T_body_cam"] else ""),
-        f"ground truth:  {inf.ground_truth_poses} poses" if inf.ground_truth_poses else "ground truth:  none",
+        (f"ground truth:  {inf.ground_truth_poses} poses, {inf.ground_truth_length_m:.2f} m"
+         + (" (positions only)" if inf.ground_truth_positions_only else "")) if inf.ground_truth_poses
+        else "ground truth:  none",
         f"gps:           {inf.gps_fixes} fixes" if inf.gps_fixes else "gps:           none",
     ]
+    if inf.cameras:
+        lines.append(f"camera:        {inf.camera} (of {', '.join(inf.cameras)}; choose with --camera)")
     if inf.sequences:
         lines.append("sequences:     " + ", ".join(f"{inf.name}:{q}" for q in inf.sequences))
     if inf.extras:
@@ -107,7 +113,8 @@ def prepare(
     topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
     fps: float | None = typer.Option(None, help="Image folder / video: assume t = index / fps."),
     times: Path | None = typer.Option(None, help="Image folder: times file (one line per image)."),
-    camera: str | None = typer.Option(None, help="Camera folder (EuRoC cam0, KITTI image_0, SFU folder name)."),
+    camera: str | None = typer.Option(None, help="Camera (EuRoC cam0, KITTI image_0, SFU folder, ROVER t265_left, "
+                                      "...; `dataset info` lists a layout's cameras)."),
     overwrite: bool = typer.Option(False, help="Replace an already prepared copy."),
     skip_unreadable: bool = typer.Option(False, help="Skip frames that fail to decode (counted) instead of failing."),
     sequence: str | None = typer.Option(None, help="Prepare one of several sequences (opened as NAME:SEQUENCE)."),

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from types import TracebackType
 
@@ -88,15 +89,26 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
         from harness.formats.tum import read_tum
 
         gt = read_tum(path / GROUND_TRUTH)
+        if _manifest(path).get("ground_truth_positions_only"):  # a 3-DoF reference kept as such
+            gt = replace(gt, positions_only=True)
     gps = None
     if (path / GPS).is_file():
         from harness.traj.gps_io import read_gps_csv
 
         gps = read_gps_csv(path / GPS)
     extras = {key: path / fname for key, fname in EXTRAS.items() if (path / fname).is_file()}
-    return Sequence(
-        ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps, extras=extras
-    )
+    camera = _manifest(path).get("camera")
+    return Sequence(ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps,
+                    extras=extras, camera=camera if isinstance(camera, str) else None)
+
+
+def _manifest(path: Path) -> dict:
+    """manifest.json of a canonical folder ({} when absent or not a JSON object)."""
+    try:
+        data = json.loads((path / MANIFEST).read_text())
+    except (OSError, json.JSONDecodeError):
+        return {}
+    return data if isinstance(data, dict) else {}
 
 
 class CanonicalWriter:

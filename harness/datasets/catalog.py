@@ -257,7 +257,15 @@ _ENTRIES = [
     ),
 ]
 
-CATALOG: dict[str, CatalogEntry] = {e.name: e for e in _ENTRIES}
+
+
+def _forest_entries() -> list[CatalogEntry]:
+    from harness.datasets.catalog_forest import FOREST_ENTRIES  # its entries are built from CatalogEntry above
+
+    return FOREST_ENTRIES
+
+
+CATALOG: dict[str, CatalogEntry] = {e.name: e for e in (*_ENTRIES, *_forest_entries())}
 
 
 def get_entry(name: str | CatalogEntry) -> CatalogEntry:

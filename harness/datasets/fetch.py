@@ -134,7 +134,8 @@ def fetch_dataset(
     """Download a catalog dataset (resumable, checksummed) and prepare it; return the prepared (or downloaded) path."""
     entry = name if isinstance(name, CatalogEntry) else get_entry(name)
     url = resolve_url(entry)
-    dest = (root or data_root()) / "downloads" / Path(urlparse(url).path).name
+    # one folder per entry: several datasets publish archives of the same name (TartanAir's image_left.zip)
+    dest = (root or data_root()) / "downloads" / entry.name / Path(urlparse(url).path).name
     download(url, dest, entry.sha256, progress, timeout_s)
     if not prepare:
         return dest

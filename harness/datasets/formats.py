@@ -11,7 +11,22 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from harness.datasets import canonical, euroc, image_folder, kitti, rosbag, sfu, tum_mono, tum_rgbd, video
+from harness.datasets import (
+    botanic_garden,
+    canonical,
+    euroc,
+    finnforest,
+    fomo,
+    image_folder,
+    kitti,
+    rosbag,
+    rover,
+    sfu,
+    tartanair,
+    tum_mono,
+    tum_rgbd,
+    video,
+)
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
@@ -75,6 +90,41 @@ FORMATS: dict[str, Format] = {
             "rgb.txt + rgb/ (+ groundtruth.txt)",
             tum_rgbd.detect,
             tum_rgbd.open_tum_rgbd,
+        ),
+        Format(
+            "rover",
+            "ROVER recording (D435i, Pi camera, T265)",
+            "intelrealsense_D435i/rgb.txt | picam/rgb.txt | intelrealsense_T265/cam_left.txt + groundtruth",
+            rover.detect,
+            rover.open_rover,
+        ),
+        Format(
+            "fomo",
+            "FoMo recording (ZED X pair)",
+            "zedx_left/<unix_us>.png + calib/zedx_left.json + gt.txt (EPSG:2949)",
+            fomo.detect,
+            fomo.open_fomo,
+        ),
+        Format(
+            "tartanair",
+            "TartanAir trajectory",
+            "P000/{image_left/000000_left.png, pose_left.txt} (NED, no timestamps)",
+            tartanair.detect,
+            tartanair.open_tartanair,
+        ),
+        Format(
+            "botanic_garden",
+            "BotanicGarden sequence (DALSA grey/RGB stereo)",
+            "<serial>/<index>.tiff + <seq>_time_gray.txt | _time_color.txt (+ TUM GT in the VLP16 frame)",
+            botanic_garden.detect,
+            botanic_garden.open_botanic_garden,
+        ),
+        Format(
+            "finnforest",
+            "FinnForest rectified sequence",
+            "images_cam2_sr<serial>/ + times_<seq>.txt + GT_<seq>.txt (3x4 by index)",
+            finnforest.detect,
+            finnforest.open_finnforest,
         ),
         Format("sfu", "SFU Mountain session", "<ns>.jpg folder + *navsat*.csv", sfu.detect, sfu.open_sfu),
         Format(

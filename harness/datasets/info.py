@@ -36,6 +36,10 @@ class DatasetInfo(BaseModel):
     fps: float | None = None
     calibration: dict[str, Any] | None = None
     ground_truth_poses: int | None = None
+    ground_truth_length_m: float | None = None
+    ground_truth_positions_only: bool = False
+    camera: str | None = None
+    cameras: list[str] = []
     gps_fixes: int | None = None
     extras: dict[str, str] = {}
     source: str | None = None
@@ -113,6 +117,10 @@ def _describe(seq: Sequence, fmt: str, path: str, entry: CatalogEntry | None, se
             "T_body_cam": cal.T_body_cam is not None,
         },
         ground_truth_poses=len(seq.ground_truth) if seq.ground_truth is not None else None,
+        ground_truth_length_m=seq.ground_truth.path_length_m() if seq.ground_truth is not None else None,
+        ground_truth_positions_only=seq.ground_truth is not None and seq.ground_truth.positions_only,
+        camera=seq.camera,
+        cameras=list(seq.cameras),
         gps_fixes=len(seq.gps) if seq.gps is not None else None,
         extras={k: str(v) for k, v in seq.extras.items()},
         source=entry.source if entry else None,

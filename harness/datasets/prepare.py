@@ -198,6 +198,9 @@ def _write_canonical(
                     "skipped_unreadable": stats.get("skipped", 0),
                     "catalog_options": catalog_options,
                     "calibration_user_supplied": seq.calibration.user_supplied,
+                    "camera": seq.camera,
+                    "ground_truth_positions_only": bool(seq.ground_truth is not None
+                                                        and seq.ground_truth.positions_only),
                     "prepared": datetime.now(UTC).isoformat(timespec="seconds"),
                 }
             )

@@ -112,6 +112,8 @@ class Sequence:
     calibration_after: Calibration | None = None  # calibration after transforms; None = source_calibration
     grey_output: bool = False
     skip_unreadable: bool = False
+    camera: str | None = None  # the camera read, for a multi-camera layout (its reader's ``camera`` option)
+    cameras: tuple[str, ...] = ()  # every camera that layout offers
 
     # -- selection ---------------------------------------------------------------------------------------------
 

@@ -33,6 +33,8 @@ class InputOptions(BaseModel):
     head: int | None = Field(None, gt=0, description="Keep at most this many frames.")
     crop: Crop = Field(Crop.none, description="Crop every image: none, top-half or bottom-half.")
     resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
+    camera: str | None = Field(None, description="Camera of a multi-camera dataset (see `harness dataset info`); "
+                               "None reads its default camera.")
 
     @field_validator("resize")
     @classmethod
@@ -88,7 +90,9 @@ class RunSpec(BaseModel):
 
     def params_hash(self) -> str:
         """sha256 (16 hex) of the canonical JSON of params and input options."""
-        blob = json.dumps({"params": self.params, "input": self.input.model_dump(mode="json")}, sort_keys=True)
+        # an unset camera is left out, so that the hashes of runs from before the option existed stay the same
+        inp = self.input.model_dump(mode="json", exclude={"camera"} if self.input.camera is None else None)
+        blob = json.dumps({"params": self.params, "input": inp}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def key(self, version: str | None = None) -> str:

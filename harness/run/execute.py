@@ -52,7 +52,9 @@ def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | 
     """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation)."""
     from harness.datasets import open_sequence
 
-    seq = open_sequence(spec_dataset, progress=progress) if progress else open_sequence(spec_dataset)
+    chosen = {"camera": options.camera} if options.camera is not None else {}
+    seq = open_sequence(spec_dataset, progress=progress, **chosen) if progress else open_sequence(spec_dataset,
+                                                                                                   **chosen)
     if options.skip:
         seq = seq.skip(options.skip)
     if options.start_s is not None or options.end_s is not None:
@@ -402,6 +404,8 @@ def _run_config(run: _Run, req: ExecRequest, argv: list[str], resolved: dict[str
             "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),
             "input": spec.input.model_dump(mode="json"), "n_frames": len(seq), "duration_s": seq.duration_s,
             "fps": seq.fps, "ground_truth": seq.ground_truth is not None, "gps": seq.gps is not None,
+            "camera": seq.camera, "ground_truth_positions_only": bool(seq.ground_truth is not None
+                                                                      and seq.ground_truth.positions_only),
             "materialised": (run.workdir / "input").exists(),
         },
         "calibration": seq.calibration.model_dump(mode="json"),

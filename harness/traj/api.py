@@ -22,6 +22,7 @@ from harness.errors import TrajectoryError
 from harness.traj.align import Sim3, umeyama
 from harness.traj.align import align as align_matched
 from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
+from harness.traj.local_frame import reference_notes
 from harness.traj.metrics import (
     KittiErrors,
     Stats,
@@ -508,7 +509,7 @@ def score_run(
     v &= np.isfinite(t)
     seg = np.zeros(n, dtype=np.int64) if segment is None else np.asarray(segment, dtype=np.int64).reshape(n)
     trk = tracking_stats(v, seg)
-    notes: list[str] = []
+    notes: list[str] = reference_notes(ground_truth)
     ate = None
     if ground_truth is not None and trk.n_tracked:
         ate = segmented_ate(ground_truth, t, p, q, seg, v, n, t_max_diff=t_max_diff)

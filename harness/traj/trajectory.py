@@ -18,12 +18,14 @@ class Trajectory:
     """Poses world-from-camera at ``timestamps_s`` (N,), ``positions`` (N,3) metres, ``quat_xyzw`` (N,4) unit.
 
     Instances are immutable: every operation returns a new Trajectory. Quaternions are stored as given (the file's
-    values); every rotation computed from them is normalised, as evo does.
+    values); every rotation computed from them is normalised, as evo does. ``positions_only``: a 3-DoF reference
+    (total station, GNSS) whose quaternions are identity placeholders: only its positions may be scored.
     """
 
     timestamps_s: np.ndarray
     positions: np.ndarray
     quat_xyzw: np.ndarray
+    positions_only: bool = False
 
     def __post_init__(self) -> None:
         t = np.array(self.timestamps_s, dtype=np.float64).reshape(-1)
@@ -47,12 +49,13 @@ class Trajectory:
         return cls(timestamps_s, poses[:, :3, 3], quat)
 
     @classmethod
-    def from_positions(cls, timestamps_s: np.ndarray, positions: np.ndarray) -> Trajectory:
-        """Position-only data (e.g. GPS in ENU): identity orientations."""
+    def from_positions(cls, timestamps_s: np.ndarray, positions: np.ndarray, *,
+                       positions_only: bool = False) -> Trajectory:
+        """Position-only data (e.g. GPS in ENU): identity orientations (``positions_only`` marks them as such)."""
         positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
         quat = np.zeros((len(positions), 4))
         quat[:, 3] = 1.0
-        return cls(timestamps_s, positions, quat)
+        return cls(timestamps_s, positions, quat, positions_only)
 
     def rotations(self) -> Rotation:
         """Orientations as one vectorised scipy Rotation (normalised)."""
@@ -75,11 +78,12 @@ class Trajectory:
     def subset(self, mask_or_index: np.ndarray | slice) -> Trajectory:
         """The poses selected by a boolean mask, an index array or a slice."""
         return Trajectory(
-            self.timestamps_s[mask_or_index], self.positions[mask_or_index], self.quat_xyzw[mask_or_index]
+            self.timestamps_s[mask_or_index], self.positions[mask_or_index], self.quat_xyzw[mask_or_index],
+            self.positions_only,
         )
 
     def with_timestamps(self, timestamps_s: np.ndarray) -> Trajectory:
-        return Trajectory(timestamps_s, self.positions, self.quat_xyzw)
+        return Trajectory(timestamps_s, self.positions, self.quat_xyzw, self.positions_only)
 
     def shifted(self, offset_s: float) -> Trajectory:
         """Timestamps plus ``offset_s`` seconds."""

@@ -1,0 +1,124 @@
+"""FoMo (Foret Montmorency, boreal forest, the same routes over a year): one folder per recording
+(``<route>_<YYYY-MM-DD-HH-MM>``) as the public bucket lays it out: ``zedx_left/<us>.png`` and ``zedx_right/``
+(ZED X pair, factory-rectified, PNGs named by the exposure time in Unix microseconds, stored with an alpha
+channel), ``calib/zedx_left.json`` (camera_info: ``k`` 9 numbers row-major, ``d``), ``gt.txt``.
+
+``gt.txt`` is TUM-style ``t x y z qx qy qz qw``: the PPK-GNSS antenna position in EPSG:2949 (NAD83(CSRS) / MTM
+zone 7) metres, the quaternion an identity placeholder. It is read as position-only ground truth, the grid
+coordinates minus the first position (a local metric frame, :mod:`harness.traj.local_frame`), sampled at the image
+times. ``gt_crs='geodetic'`` reads x y z as WGS84 latitude, longitude (degrees) and height (pymap3d ENU);
+``gt_crs='local'`` takes them as metres already. Coordinates that cannot be EPSG:2949 are refused rather than
+guessed. The antenna is not the camera: the ATE includes their lever arm.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from harness.calibration import Calibration
+from harness.datasets._common import ReaderOptions, list_images, parse_options, resolve_calibration
+from harness.datasets._layouts import choose_camera, numeric, positions_at, read_columns
+from harness.datasets.canonical import ImageListSource
+from harness.datasets.image_folder import image_size
+from harness.datasets.sequence import Sequence, check_timestamps
+from harness.errors import CalibrationError, DatasetError
+from harness.traj.local_frame import geodetic_to_local, projected_to_local
+from harness.traj.trajectory import Trajectory
+
+FORMAT = "fomo"
+CAMERAS = ("zedx_left", "zedx_right")
+#: EPSG:2949 (MTM zone 7, false easting 304 800 m, 3-degree zone) over Quebec: the plausible grid ranges, metres
+MTM7_EASTING_M = (150_000.0, 460_000.0)
+MTM7_NORTHING_M = (4_400_000.0, 7_000_000.0)
+
+
+class FomoOptions(ReaderOptions):
+    camera: str | None = None
+    """Camera folder: zedx_left (default) or zedx_right."""
+    gt_crs: Literal["epsg:2949", "geodetic", "local"] = "epsg:2949"
+    """Coordinates of gt.txt: EPSG:2949 metres (as published), WGS84 lat/lon/height, or local metres."""
+    ground_truth: Path | None = None
+    """Position file to use instead of gt.txt."""
+
+
+def _us_folder(folder: Path) -> bool:
+    files = list_images(folder) if folder.is_dir() else []
+    return bool(files) and all(p.stem.isdigit() and 15 <= len(p.stem) <= 17 for p in files[:20])
+
+
+def detect(path: Path) -> bool:
+    return path.is_dir() and any(_us_folder(path / c) for c in CAMERAS)
+
+
+def fomo_calibration(file: Path, width: int, height: int, fps: float | None, name: str) -> Calibration:
+    """A camera_info JSON (``k``: 3x3 row-major, ``d``: plumb-bob coefficients) for ``width`` x ``height``."""
+    if not file.is_file():
+        raise DatasetError("camera calibration not found", file=file, expected="camera_info JSON with k and d",
+                           hint="fetch the recording's calib/ folder, or pass calibration=FILE")
+    try:
+        info = json.loads(file.read_text())
+        k = np.asarray(info.get("k", info.get("K")), dtype=np.float64).reshape(3, 3)
+        d = [float(v) for v in info.get("d", info.get("D")) or []]
+    except (json.JSONDecodeError, TypeError, ValueError, AttributeError):
+        raise CalibrationError("not a camera_info JSON", file=file, field="k",
+                               expected="k: 9 numbers (3x3 row-major), d: distortion coefficients") from None
+    w, h = int(info.get("width") or width), int(info.get("height") or height)
+    cal = Calibration.from_dict(
+        {"name": name, "width": w, "height": h, "fx": k[0, 0], "fy": k[1, 1], "cx": k[0, 2], "cy": k[1, 2],
+         "distortion": "radtan" if any(d) else "none", "distortion_coeffs": (d[:5] if len(d) >= 5 and d[4]
+                                                                             else d[:4]) if any(d) else [],
+         "fps": fps}, source=file)
+    return cal.resized(width, height) if (w, h) != (width, height) else cal
+
+
+def read_fomo_ground_truth(file: Path, image_times_s: np.ndarray, crs: str) -> Trajectory:
+    """gt.txt positions in ``crs`` -> local metres about the first, sampled at the image times, position-only."""
+    rows = read_columns(file, 4, "'t x y z [qx qy qz qw]' a line (seconds, EPSG:2949 metres)")
+    arr = numeric(rows, slice(0, 4), file, "numbers: t x y z")
+    xyz = arr[:, 1:4]
+    if crs == "epsg:2949":
+        e, n = xyz[0, 0], xyz[0, 1]
+        if not (MTM7_EASTING_M[0] <= e <= MTM7_EASTING_M[1] and MTM7_NORTHING_M[0] <= n <= MTM7_NORTHING_M[1]):
+            raise DatasetError(
+                f"ground truth is in an unknown frame: first position ({e:.3f}, {n:.3f}) is not EPSG:2949",
+                file=file, field="x y",
+                expected=f"MTM zone 7 easting {MTM7_EASTING_M[0]:.0f}-{MTM7_EASTING_M[1]:.0f} m, northing "
+                f"{MTM7_NORTHING_M[0]:.0f}-{MTM7_NORTHING_M[1]:.0f} m",
+                hint="pass gt_crs='geodetic' (lat, lon, height) or gt_crs='local' (metres) if the file is so")
+        local = projected_to_local(xyz)
+    elif crs == "geodetic":
+        if np.any(np.abs(xyz[:, 0]) > 90) or np.any(np.abs(xyz[:, 1]) > 180):
+            raise DatasetError("ground truth is not geodetic: latitude or longitude out of range", file=file,
+                               field="x y", expected="latitude -90..90, longitude -180..180 degrees")
+        local = geodetic_to_local(xyz[:, 0], xyz[:, 1], xyz[:, 2])
+    else:
+        local = xyz
+    gt = positions_at(image_times_s, arr[:, 0], local)
+    if len(gt) < 2:
+        raise DatasetError(f"only {len(gt)} image times fall inside the ground truth", file=file,
+                           expected="positions on the camera clock (Unix seconds)")
+    return gt
+
+
+def open_fomo(path: Path, **options: Any) -> Sequence:
+    opts = parse_options(FomoOptions, options, FORMAT)
+    cams = {c: path / c for c in CAMERAS if _us_folder(path / c)}
+    if not cams:
+        raise DatasetError("no ZED X folder of PNGs named by microsecond timestamps", file=path / CAMERAS[0],
+                           expected="zedx_left/<unix_us>.png")
+    camera = choose_camera(cams, opts.camera, CAMERAS[0], path)
+    folder = cams[camera]
+    files = list_images(folder)
+    us = np.array([int(p.stem) for p in files], dtype=np.int64)
+    t = check_timestamps((us // 1_000_000).astype(np.float64) + (us % 1_000_000).astype(np.float64) * 1e-6, folder)
+    fps = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else None
+    cal = resolve_calibration(opts.calibration) or fomo_calibration(
+        path / "calib" / f"{camera}.json", *image_size(files[0]), fps, f"FoMo {path.name} {camera}")
+    gt_file = opts.ground_truth or (path / "gt.txt" if (path / "gt.txt").is_file() else None)
+    gt = read_fomo_ground_truth(gt_file, t, opts.gt_crs) if gt_file is not None else None
+    return Sequence(ImageListSource(folder, files, t), cal, name=path.name, ground_truth=gt, camera=camera,
+                    cameras=tuple(cams))
