@@ -12,6 +12,10 @@ from __future__ import annotations
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 
+#: what to do with a fisheye camera (ROVER's T265) for a system without a fisheye model
+FISHEYE_HINT = ("a fisheye (equidistant) camera: run a system with a fisheye model on it (orbslam3, dso, colmap), or "
+                "choose a pinhole camera of the dataset (input.camera=..., see `harness dataset info`)")
+
 
 def yaml_float(x: float) -> str:
     """A float as OpenCV's YAML parser reads back as a real (always a '.' or an exponent), shortest round trip."""
@@ -38,6 +42,7 @@ def radtan_or_none(cal: Calibration, system: str) -> list[float]:
         f"{system} supports pinhole with radial-tangential distortion only, not '{cal.distortion.value}'",
         field="distortion",
         expected="none or radtan; undistort the images first",
+        hint=FISHEYE_HINT if cal.distortion == DistortionModel.equidistant else None,
     )
 
 

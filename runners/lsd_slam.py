@@ -18,7 +18,7 @@ from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 from harness.run.contract import ExecRequest, image_tag
 from runners._classic import ClassicRunner
-from runners._settings import crop_line, refuse_k3, relative_intrinsics, yaml_float
+from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -75,7 +75,8 @@ def to_lsd_cfg(cal: Calibration, out_size: tuple[int, int] | None = None) -> str
         values = (cal.fx, cal.fy, cal.cx, cal.cy, *cal.distortion_coeffs[:4])
     else:
         raise CalibrationError(
-            "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan"
+            "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan",
+            hint=FISHEYE_HINT,
         )
     first = " ".join(yaml_float(v) for v in values)
     return f"{first}\n{cal.width} {cal.height}\n{crop_line(cal, (ow, oh))}\n{ow} {oh}\n"

@@ -70,7 +70,7 @@ def write_rover(seq: Path, frames: list[np.ndarray], times: np.ndarray, gt: Traj
         f"CamLeft_Intrinsics:\n  {k}\n  distortion_model: equidistant\n  distortion_coeffs: [1.0e-9, 0.0, 0.0, "
         f"0.0]\nCamRight_Intrinsics:\n  {k}\n  distortion_coeffs: [1.0e-9, 0.0, 0.0, 0.0]\n"
         f"IMU-To-CamLeft: {imu}\nIMU-To-CamRight: {imu}\n")
-    t_gt = np.arange(times[0] - 0.5, times[-1] + 0.5, 1.0 / gt_rate_hz)
+    t_gt = np.linspace(times[0], times[-1], int((times[-1] - times[0]) * gt_rate_hz) + 1)  # 2-5 Hz, both ends
     p = np.column_stack([np.interp(t_gt, gt.timestamps_s, gt.positions[:, j]) for j in range(3)])
     gt_file = seq / gt_name
     gt_file.parent.mkdir(parents=True, exist_ok=True)
@@ -96,7 +96,7 @@ def write_fomo(rec: Path, frames: list[np.ndarray], times: np.ndarray, gt: Traje
         (rec / "calib" / f"{cam}.json").write_text(
             '{"distortion_model": "plumb_bob", "d": [0.0, 0.0, 0.0, 0.0, 0.0], "k": [' + ", ".join(map(str, k)) + "]}")
     t_cam = UNIX_T0 + gt.timestamps_s - times[0]
-    t_gt = np.arange(t_cam[0], t_cam[-1], 1.0 / gt_rate_hz)
+    t_gt = np.linspace(t_cam[0], t_cam[-1], int((t_cam[-1] - t_cam[0]) * gt_rate_hz) + 1)
     p = np.column_stack([np.interp(t_gt, t_cam, gt.positions[:, j]) for j in range(3)]) + origin
     (rec / "gt.txt").write_text("".join(f"{ti:.9f} {x:.4f} {y:.4f} {z:.4f} 0 0 0 1\n"
                                         for ti, (x, y, z) in zip(t_gt, p, strict=True)))
