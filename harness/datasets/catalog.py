@@ -18,7 +18,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration
-from harness.datasets.formats import open_path
+from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
 from harness.settings import data_root, names_a_path
@@ -441,8 +441,10 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
         )
     split_s = split_s if split_s is not None else recorded.pop(SPLIT_OPTION, None)
     recorded.pop(SPLIT_OPTION, None)
-    fmt = options.pop("format", None) or fmt
-    reader_opts = {**entry.reader_options, **recorded, **options}
+    fmt = options.pop("format", None) or fmt or detect_format(path)
+    # the entry's reader options are for its own format, not for a converted (canonical) copy
+    base = entry.reader_options if fmt == entry.format else {}
+    reader_opts = {**base, **recorded, **options}
     seq = open_path(path, fmt, **reader_opts)
     if _is_placeholder(seq.source_calibration) and entry.calibration:
         cal = shipped_calibration(entry.calibration)
