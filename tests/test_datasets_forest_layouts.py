@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _forest_fixtures import (
-    MTM7_ORIGIN,
     write_botanic_garden,
     write_finnforest,
     write_fomo,
