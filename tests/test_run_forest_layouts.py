@@ -14,6 +14,7 @@ from _forest_fixtures import write_botanic_garden, write_finnforest, write_fomo,
 
 from harness.datasets import open_sequence
 from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.schema import validate_run_dir
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE
 from harness.vocab import default_vocabulary
 from tests._run_seq import clean_sequence
@@ -49,6 +50,7 @@ def _run(dataset: Path, vocab: Path, out: Path, camera: str | None = None) -> tu
     rec = execute_run(spec)
     if rec.status != "ok" or (rec.metrics["ate_sim3_rmse"] or 1.0) >= 0.1:
         rec = execute_run(spec.model_copy(update={"out_root": out / "second-run"}))  # ORB-SLAM3 is not deterministic
+    validate_run_dir(rec.run_dir)
     config = yaml.safe_load((rec.run_dir / "config.yaml").read_text())
     m = rec.metrics
     assert rec.status == "ok", m["failure"]

@@ -108,6 +108,8 @@ class DatasetInfo(BaseModel):
     ground_truth: bool
     gps: bool
     materialised: bool
+    camera: str | None = None  # the camera read from a multi-camera dataset
+    ground_truth_positions_only: bool = False  # a 3-DoF reference: no rotation error is scored
 
 
 class VocabularyInfo(BaseModel):
