@@ -234,6 +234,8 @@ def test_finnforest_index_matched(tmp_path: Path) -> None:
     assert inf.ground_truth_poses == N and inf.ground_truth_length_m == pytest.approx(0.7, abs=1e-6)
     assert "P2" in open_sequence(seq, camera="cam3").calibration.name
     assert np.allclose(open_sequence(seq).ground_truth.matrices(), _gt().matrices(), atol=1e-6)
+    inverted = open_sequence(seq, gt_camera_from_world=True).ground_truth.matrices()
+    assert np.allclose(inverted, np.linalg.inv(_gt().matrices()), atol=1e-6)
     gt_file = seq / "GT_S01.txt"
     gt_file.write_text("\n".join(gt_file.read_text().splitlines()[:-2]) + "\n")
     with pytest.raises(DatasetError) as exc:

@@ -9,6 +9,8 @@ The calibration's left/right intrinsics are read from the first key found of ``P
 projections), ``K1``/``K2``, ``M1``/``M2``, ``cameraMatrix1``/``cameraMatrix2``, ``IntrinsicMatrix1``/
 ``IntrinsicMatrix2`` (MATLAB's transposed form, recognised by its last row); the key used is in the calibration
 name. The images are rectified: no distortion. Exact ``sec nsec`` times are preferred over the seconds list.
+A loader published with a feature-matching study inverts the poses (reads them as camera-from-world):
+``gt_camera_from_world=True`` does the same.
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ class FinnForestOptions(ReaderOptions):
     """Camera: cam2 (left, default) or cam3 (right)."""
     ground_truth: Path | None = None
     """Index-matched 3x4 pose file to use instead of GT_*.txt."""
+    gt_camera_from_world: bool = False
+    """Read the 3x4 poses as camera-from-world and invert them (one published loader reads them so)."""
 
 
 def available(path: Path) -> dict[str, Path]:
@@ -85,8 +89,9 @@ def finnforest_calibration(file: Path, camera: str, width: int, height: int, fps
                                   "fps": fps}, source=file)
 
 
-def read_index_poses(file: Path, timestamps_s: np.ndarray) -> Trajectory:
-    """12 numbers a line, one pose per image in image order -> world-from-camera at the image times."""
+def read_index_poses(file: Path, timestamps_s: np.ndarray, inverse: bool = False) -> Trajectory:
+    """12 numbers a line, one pose per image in image order -> world-from-camera at the image times (the lines
+    inverted first when ``inverse``: camera-from-world)."""
     rows = read_columns(file, 12, "12 numbers a line (row-major 3x4 [R|t])")
     arr = numeric(rows, slice(0, 12), file, "12 numbers a line")
     if len(arr) != len(timestamps_s):
@@ -94,7 +99,7 @@ def read_index_poses(file: Path, timestamps_s: np.ndarray) -> Trajectory:
                            expected="one pose per image, matched by index")
     m = np.tile(np.eye(4), (len(arr), 1, 1))
     m[:, :3, :] = arr.reshape(-1, 3, 4)
-    return Trajectory.from_matrices(timestamps_s, m)
+    return Trajectory.from_matrices(timestamps_s, np.linalg.inv(m) if inverse else m)
 
 
 def open_finnforest(path: Path, **options: Any) -> Sequence:
@@ -120,6 +125,6 @@ def open_finnforest(path: Path, **options: Any) -> Sequence:
                                expected="the sequence's stereoParam_*.YAML", hint="or pass calibration=FILE")
         cal = finnforest_calibration(cal_file, camera, *image_size(files[0]), fps)
     gt_file = opts.ground_truth or _one(path, "GT_*.txt")
-    gt = read_index_poses(gt_file, t) if gt_file is not None else None
+    gt = read_index_poses(gt_file, t, opts.gt_camera_from_world) if gt_file is not None else None
     return Sequence(ImageListSource(folder, files, t, listed_in=listing), cal, name=path.name, ground_truth=gt,
                     camera=camera, cameras=tuple(cams))
