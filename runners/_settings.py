@@ -13,8 +13,9 @@ from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 
 #: what to do with a fisheye camera (ROVER's T265) for a system without a fisheye model
-FISHEYE_HINT = ("a fisheye (equidistant) camera: run a system with a fisheye model on it (orbslam3, dso, colmap), or "
-                "choose a pinhole camera of the dataset (input.camera=..., see `harness dataset info`)")
+FISHEYE_HINT = ("a fisheye (equidistant) camera: rectify it (input.rectify=true), run a system with a fisheye model "
+                "on it (orbslam3, dso, colmap), or choose a pinhole camera of the dataset (input.camera=..., see "
+                "`harness dataset info`)")
 
 
 def yaml_float(x: float) -> str:

@@ -44,9 +44,11 @@ def source(clean: Path) -> tuple[list[np.ndarray], np.ndarray, object, object]:
     return frames, t, gt.subset(nearest).with_timestamps(t), seq.calibration
 
 
-def _run(dataset: Path, vocab: Path, out: Path, camera: str | None = None) -> tuple[dict, dict]:
+def _run(dataset: Path, vocab: Path, out: Path, camera: str | None = None, rectify: bool = False
+         ) -> tuple[dict, dict]:
     spec = RunSpec(system="orbslam3", dataset=str(dataset), params={"n_features": 1000}, vocab=vocab,
-                   input=InputOptions(camera=camera), out_root=out, appearance=False, timeout_s=300)
+                   input=InputOptions(camera=camera, rectify=rectify), out_root=out, appearance=False,
+                   timeout_s=300)
     rec = execute_run(spec)
     if rec.status != "ok" or (rec.metrics["ate_sim3_rmse"] or 1.0) >= 0.1:
         rec = execute_run(spec.model_copy(update={"out_root": out / "second-run"}))  # ORB-SLAM3 is not deterministic
@@ -59,13 +61,17 @@ def _run(dataset: Path, vocab: Path, out: Path, camera: str | None = None) -> tu
     return m, config
 
 
-def test_run_rover_t265_fisheye(source, vocab: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("rectify", [False, True])
+def test_run_rover_t265_fisheye(source, vocab: Path, tmp_path: Path, rectify: bool) -> None:
     frames, t, gt, cal = source
     seq = write_rover(tmp_path / "garden_large_2024-05-29_1", frames, t, gt, cal)
-    m, config = _run(seq, vocab, tmp_path / "runs", camera="t265_left")
+    m, config = _run(seq, vocab, tmp_path / "runs", camera="t265_left", rectify=rectify)
     assert POSITIONS_ONLY_NOTE in m["score_notes"] and config["dataset"]["ground_truth_positions_only"]
-    assert config["dataset"]["camera"] == "t265_left" and config["calibration"]["distortion"] == "equidistant"
-    assert config["spec"]["input"]["camera"] == "t265_left"
+    assert config["dataset"]["camera"] == "t265_left" and config["spec"]["input"]["camera"] == "t265_left"
+    # the run records whether the fisheye went to the system as such (KannalaBrandt8) or rectified to a pinhole
+    assert config["spec"]["input"]["rectify"] is rectify
+    assert config["calibration"]["distortion"] == ("none" if rectify else "equidistant")
+    assert ("rectified from equidistant" in config["calibration"]["name"]) is rectify
 
 
 def test_run_fomo(source, vocab: Path, tmp_path: Path) -> None:

@@ -35,6 +35,8 @@ class InputOptions(BaseModel):
     resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
     camera: str | None = Field(None, description="Camera of a multi-camera dataset (see `harness dataset info`); "
                                "None reads its default camera.")
+    rectify: bool = Field(False, description="Undistort every image to a pinhole camera with the same intrinsics "
+                          "(a fisheye for a system without a fisheye model).")
 
     @field_validator("resize")
     @classmethod
@@ -90,8 +92,9 @@ class RunSpec(BaseModel):
 
     def params_hash(self) -> str:
         """sha256 (16 hex) of the canonical JSON of params and input options."""
-        # an unset camera is left out, so that the hashes of runs from before the option existed stay the same
-        inp = self.input.model_dump(mode="json", exclude={"camera"} if self.input.camera is None else None)
+        # options added later are left out while unset, so that the hashes of earlier runs stay the same
+        later = {k for k in ("camera", "rectify") if getattr(self.input, k) == InputOptions.model_fields[k].default}
+        inp = self.input.model_dump(mode="json", exclude=later)
         blob = json.dumps({"params": self.params, "input": inp}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

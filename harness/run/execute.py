@@ -55,6 +55,10 @@ def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | 
     chosen = {"camera": options.camera} if options.camera is not None else {}
     seq = open_sequence(spec_dataset, progress=progress, **chosen) if progress else open_sequence(spec_dataset,
                                                                                                    **chosen)
+    if options.rectify:
+        from harness.datasets.rectify import rectified
+
+        seq = rectified(seq)
     if options.skip:
         seq = seq.skip(options.skip)
     if options.start_s is not None or options.end_s is not None:
