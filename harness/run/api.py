@@ -33,6 +33,10 @@ class InputOptions(BaseModel):
     head: int | None = Field(None, gt=0, description="Keep at most this many frames.")
     crop: Crop = Field(Crop.none, description="Crop every image: none, top-half or bottom-half.")
     resize: tuple[int, int] | None = Field(None, description="Resize every image to (width, height) pixels.")
+    camera: str | None = Field(None, description="Camera of a multi-camera dataset (see `harness dataset info`); "
+                               "None reads its default camera.")
+    rectify: bool = Field(False, description="Undistort every image to a pinhole camera with the same intrinsics "
+                          "(a fisheye for a system without a fisheye model).")
 
     @field_validator("resize")
     @classmethod
@@ -88,7 +92,10 @@ class RunSpec(BaseModel):
 
     def params_hash(self) -> str:
         """sha256 (16 hex) of the canonical JSON of params and input options."""
-        blob = json.dumps({"params": self.params, "input": self.input.model_dump(mode="json")}, sort_keys=True)
+        # options added later are left out while unset, so that the hashes of earlier runs stay the same
+        later = {k for k in ("camera", "rectify") if getattr(self.input, k) == InputOptions.model_fields[k].default}
+        inp = self.input.model_dump(mode="json", exclude=later)
+        blob = json.dumps({"params": self.params, "input": inp}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def key(self, version: str | None = None) -> str:
