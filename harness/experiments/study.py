@@ -156,6 +156,7 @@ class StudyResult:
     figures: list[Path] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     json_path: Path | None = None
+    paper: Any = None  # the paper's remaining findings (harness.experiments.study_findings.PaperFindings)
 
 
 # -- numbers -------------------------------------------------------------------------------------------------
@@ -778,6 +779,12 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.map_searches = map_searches(study, fig_dir, result.figures, map_notes)
     result.notes += map_notes
     result.sections.append(failure_map_section(result.map_searches, study.failure_maps, map_notes, out_dir))
+    from harness.experiments.study_findings import paper_findings
+
+    result.paper = paper_findings(experiment, runs, refs, out_dir, fig_dir)
+    result.sections += result.paper.sections
+    result.figures += result.paper.figures
+    result.notes += result.paper.notes
     result.json_path = out_dir / "study.json"
     result.json_path.write_text(json.dumps(json_safe({
         "findings": [asdict(f) for f in result.findings],
@@ -785,6 +792,7 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "scale_drift": [asdict(d) for d in result.drift],
         "appearance_datasets": result.appearance_datasets,
         "failure_maps": [asdict(m) for m in result.map_searches],
+        "paper_findings": result.paper.rows,
         "notes": result.notes,
         "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
     }), indent=1, allow_nan=False) + "\n", encoding="utf-8")

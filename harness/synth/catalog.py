@@ -43,6 +43,16 @@ def catalog_params(catalog_name: str) -> SynthParams:
     return make_params(preset, **over)
 
 
+def read_generator_params(path: Path) -> SynthParams | None:
+    """The generator parameters recorded in the manifest.json of a dataset made by :func:`ensure_generated`; None
+    for a dataset that was not generated here (no manifest, or one without valid parameters)."""
+    try:
+        man = json.loads((Path(path) / MANIFEST).read_text())
+        return SynthParams.model_validate(man["params"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError):
+        return None
+
+
 def _is_current(path: Path, params: SynthParams) -> bool:
     if not is_canonical(path) or not (path / MANIFEST).is_file():
         return False

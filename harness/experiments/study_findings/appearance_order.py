@@ -1,0 +1,223 @@
+"""The paper's orderings of the appearance statistics (Fig. 3 and 4, Sec. IV-B) checked on the study's datasets.
+
+Each dataset plays the role of the paper's dataset it stands for: ``forest`` (the synthetic trails and forest,
+standing for SFU Forest and the Hillwood UAV videos, and the paper's own real forest videos), ``simulated`` (the
+calm forest, standing for the Unreal game-engine forest) or ``classic`` (the structured benchmarks: EuRoC MAV,
+TUM monoVO, KITTI, TUM RGB-D, Bebop indoor). An ordering "A above B" of one statistic is checked on every pair of a
+dataset in role A and one in role B: the per-frame-pair values (the paper's conventions: skip the first 30
+frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 % interval of the difference of the
+medians (:func:`harness.experiments.stats.compare_samples`). Consecutive pairs of one clip are correlated, so
+the p-values are optimistic; a pair agrees only when the test is significant and the interval excludes zero.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from harness.appearance.cache import cached_statistics
+from harness.appearance.settings import AppearanceSettings
+from harness.appearance.table import AppearanceTable
+from harness.datasets import open_sequence
+from harness.datasets.formats import detect_format
+from harness.errors import HarnessError
+from harness.experiments.document import Section
+from harness.experiments.stats import compare_samples
+from harness.experiments.study import dataset_name, paper_analogue
+from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_num
+from harness.settings import names_a_path
+
+FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
+FOREST_CATALOG = frozenset({"sfu_forest", "hillwood_ar", "hillwood_bebop"})
+CLASSIC_CATALOG = frozenset({"euroc", "tum_mono_indoor", "tum_mono_outdoor", "kitti", "tum_rgbd_fr1_xyz",
+                             "bebop_indoor"})
+CLASSIC_FORMATS = frozenset({"euroc", "tum_mono", "kitti", "tum_rgbd"})
+#: Fewer finite values than this in either dataset: the pair cannot tell.
+MIN_VALUES = 5
+
+
+@dataclass(frozen=True)
+class Ordering:
+    """The paper's claim that ``statistic`` is higher in datasets of role ``higher`` than of role ``lower``."""
+
+    figure: str
+    statistic: str
+    higher: str
+    lower: str
+    claim: str
+
+
+_UNREAL_LOWEST = "the Unreal forest has the lowest median and the tightest distribution"
+ORDERINGS: tuple[Ordering, ...] = (
+    Ordering("Fig. 3a", "luminance_change", FOREST, CLASSIC, "median luminance change higher in the forest videos "
+             "than in the classic ones (TUM)"),
+    Ordering("Fig. 3a", "luminance_change", FOREST, SIMULATED, _UNREAL_LOWEST),
+    Ordering("Fig. 3a", "luminance_change", CLASSIC, SIMULATED, _UNREAL_LOWEST),
+    Ordering("Fig. 3b", "contrast_change", FOREST, CLASSIC, "median contrast change higher in the forest videos "
+             "than in the classic ones (TUM)"),
+    Ordering("Fig. 3b", "contrast_change", FOREST, SIMULATED, _UNREAL_LOWEST),
+    Ordering("Fig. 3b", "contrast_change", CLASSIC, SIMULATED, _UNREAL_LOWEST),
+    Ordering("Fig. 3c", "kl_divergence", FOREST, CLASSIC, "forest datasets less predictable frame to frame (higher "
+             "KL divergence) than classic ones"),
+    Ordering("Fig. 3c", "kl_divergence", FOREST, SIMULATED, "very low KL divergence in the Unreal data"),
+    Ordering("Fig. 3d", "laplacian_var", FOREST, CLASSIC, "texture-heavy natural scenes at the high end of the "
+             "variance of the Laplacian, indoor scenes at the other"),
+    Ordering("Fig. 3d", "laplacian_var", FOREST, SIMULATED, "low variance of the Laplacian for the Unreal data"),
+    Ordering("Fig. 4a", "sift_matches", CLASSIC, FOREST, "forest datasets achieve fewer median SIFT matches"),
+    Ordering("Fig. 4b", "reprojected_mse", FOREST, SIMULATED, "the simulation has notably lower reprojected MSE"),
+)
+
+
+@dataclass(frozen=True)
+class PairCheck:
+    """One dataset of the higher role against one of the lower: medians, Mann-Whitney p, the interval of
+    median(higher) - median(lower), and the verdict."""
+
+    figure: str
+    statistic: str
+    higher: str
+    lower: str
+    n_higher: int
+    n_lower: int
+    median_higher: float
+    median_lower: float
+    p: float
+    ci_low: float
+    ci_high: float
+    verdict: str
+    why: str
+
+
+@dataclass(frozen=True)
+class OrderingCheck:
+    ordering: Ordering
+    pairs: list[PairCheck]
+    verdict: str
+    why: str
+
+
+def appearance_role(dataset: str) -> str | None:
+    """The role of ``dataset`` in the paper's comparison (module docstring); None for one it has no place for."""
+    analogue = paper_analogue(dataset)
+    name = dataset_name(dataset)
+    if analogue == "Unreal" or name == "unreal":
+        return SIMULATED
+    if analogue is not None or name in FOREST_CATALOG:
+        return FOREST
+    if name in CLASSIC_CATALOG:
+        return CLASSIC
+    if names_a_path(dataset) and Path(dataset).expanduser().exists():
+        try:
+            return CLASSIC if detect_format(Path(dataset)) in CLASSIC_FORMATS else None
+        except HarnessError:
+            return None
+    return None
+
+
+def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | np.ndarray,
+                 alpha: float = 0.05) -> tuple[Verdict, dict]:
+    """Whether ``higher``'s values lie above ``lower``'s: agrees when Mann-Whitney p < alpha and the bootstrap 95 %
+    interval of median(higher) - median(lower) is above zero, differs when significant with the interval below
+    zero, cannot tell otherwise or with fewer than :data:`MIN_VALUES` finite values on a side."""
+    a = [float(v) for v in higher if math.isfinite(v)]
+    b = [float(v) for v in lower if math.isfinite(v)]
+    cmp = compare_samples(b, a, alpha=alpha)
+    numbers = {"n_higher": len(a), "n_lower": len(b), "median_higher": cmp.median_b, "median_lower": cmp.median_a,
+               "p": cmp.p_value, "ci_low": cmp.ci_low, "ci_high": cmp.ci_high}
+    if min(len(a), len(b)) < MIN_VALUES:
+        return Verdict(CANNOT_TELL, f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
+    significant = math.isfinite(cmp.p_value) and cmp.p_value < alpha
+    if significant and cmp.ci_low > 0:
+        return Verdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
+    if significant and cmp.ci_high < 0:
+        return Verdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
+    return Verdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
+                                f"[{cmp.ci_low:.3g}, {cmp.ci_high:.3g}])"), numbers
+
+
+def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> Verdict:
+    """All pairs agree: agrees; any pair differs: differs; otherwise (or with a role missing) cannot tell."""
+    for role in (ordering.higher, ordering.lower):
+        if not present.get(role):
+            return Verdict(CANNOT_TELL, f"no {role} dataset among those computed")
+    verdicts = [p.verdict for p in pairs]
+    if any(v == DIFFERS for v in verdicts):
+        bad = [f"{p.higher} vs {p.lower}" for p in pairs if p.verdict == DIFFERS]
+        return Verdict(DIFFERS, f"reversed for {', '.join(bad)}")
+    if verdicts and all(v == AGREES for v in verdicts):
+        return Verdict(AGREES, f"all {len(verdicts)} pair(s) in the paper's order")
+    return Verdict(CANNOT_TELL, f"{verdicts.count(AGREES)} of {len(verdicts)} pair(s) in the paper's order, "
+                                "the others not resolved")
+
+
+def check_orderings(tables: dict[str, tuple[str, AppearanceTable]], alpha: float = 0.05) -> list[OrderingCheck]:
+    """Every ordering of :data:`ORDERINGS` on ``tables`` (dataset name -> (role, its appearance table))."""
+    present: dict[str, list[str]] = {}
+    for name, (role, _) in tables.items():
+        present.setdefault(role, []).append(name)
+    out = []
+    for o in ORDERINGS:
+        pairs = []
+        for hi in present.get(o.higher, []):
+            for lo in present.get(o.lower, []):
+                v, n = pair_verdict(tables[hi][1].values[o.statistic], tables[lo][1].values[o.statistic], alpha)
+                pairs.append(PairCheck(o.figure, o.statistic, hi, lo, verdict=v.verdict, why=v.why, **n))
+        v = ordering_verdict(pairs, o, present)
+        out.append(OrderingCheck(o, pairs, v.verdict, v.why))
+    return out
+
+
+def appearance_tables(datasets: Sequence[str], notes: list[str]) -> dict[str, tuple[str, AppearanceTable]]:
+    """The appearance table (paper conventions, through the cache) of each dataset that has a role; one that is
+    not there, cannot be read or has no role is a note."""
+    settings = AppearanceSettings()
+    out: dict[str, tuple[str, AppearanceTable]] = {}
+    for dataset in datasets:
+        name = dataset_name(dataset)
+        role = appearance_role(dataset)
+        if names_a_path(dataset) and not Path(dataset).expanduser().exists():
+            notes.append(f"appearance orderings: {name} left out: {dataset} is not there")
+            continue
+        if role is None:
+            notes.append(f"appearance orderings: {name} left out: none of the paper's roles (forest, simulated, "
+                         "classic) fits it")
+            continue
+        try:
+            out[name] = (role, cached_statistics(open_sequence(dataset), settings))
+        except HarnessError as exc:
+            notes.append(f"appearance orderings: {name} left out: {exc.message}")
+    return out
+
+
+def ordering_section(checks: list[OrderingCheck], tables: dict[str, tuple[str, AppearanceTable]]) -> Section:
+    sec = Section("Study: the paper's appearance orderings (Fig. 3 and 4)")
+    roles = ", ".join(f"{n} ({r})" for n, (r, _) in tables.items()) or "none"
+    sec.para("Each ordering of the paper checked on every pair of datasets in the two roles (" + roles + "): "
+             "median per frame pair (skip 30 frames, 10 fps), two-sided Mann-Whitney U test and a bootstrap 95 % "
+             "interval of the difference of the medians; a pair is in the paper's order when the test is "
+             "significant and the interval excludes zero (frame pairs of one clip are correlated, so the p-values "
+             "are optimistic). An ordering agrees when every pair is in order, differs when one pair is reversed. "
+             "A classic clip whose camera barely moves (the EuRoC clip moves about 2 cm) makes the forest-above-"
+             "classic orderings easy to meet: read them with that clip's reprojected MSE.")
+    header = ["figure", "statistic", "paper", "higher (median)", "lower (median)", "pairs in order", "verdict"]
+    body = []
+    for c in checks:
+        hi = sorted({(p.higher, p.median_higher) for p in c.pairs})
+        lo = sorted({(p.lower, p.median_lower) for p in c.pairs})
+        body.append([
+            c.ordering.figure, c.ordering.statistic, c.ordering.claim,
+            f"{c.ordering.higher}: " + (", ".join(f"{n} {fmt_num(m)}" for n, m in hi) or "none"),
+            f"{c.ordering.lower}: " + (", ".join(f"{n} {fmt_num(m)}" for n, m in lo) or "none"),
+            f"{sum(p.verdict == AGREES for p in c.pairs)}/{len(c.pairs)}", f"{c.verdict}: {c.why}",
+        ])
+    sec.add_table(header, body)
+    medians = {n: float(np.nanmedian(t.values["reprojected_mse"])) if np.isfinite(t.values["reprojected_mse"]).any()
+               else math.nan for n, (_, t) in tables.items()}
+    if medians:
+        sec.para("Median reprojected MSE per dataset (frame-to-frame overlap, Fig. 4b): "
+                 + ", ".join(f"{n} {fmt_num(m)}" for n, m in medians.items()) + ".")
+    return sec

@@ -1,0 +1,68 @@
+"""What every finding of :mod:`harness.experiments.study_findings` shares: the three verdicts, reading one run's
+status and metrics, and pooling per-run verdicts into one."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from harness.experiments.sweepdir import FinishedRun
+
+AGREES = "agrees"
+DIFFERS = "differs"
+CANNOT_TELL = "cannot tell"
+NO_CLAIM = "n/a"
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One of :data:`AGREES`, :data:`DIFFERS`, :data:`CANNOT_TELL` (or :data:`NO_CLAIM`), and why."""
+
+    verdict: str
+    why: str
+
+    def text(self) -> str:
+        return f"{self.verdict}: {self.why}" if self.why else self.verdict
+
+
+def status(run: FinishedRun) -> str:
+    return str(getattr(run.record.status, "value", run.record.status))
+
+
+def metric(run: FinishedRun, name: str) -> float:
+    """A numeric metric of the run; NaN when it is missing or not a number."""
+    value = run.record.metrics.get(name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return math.nan
+    return float(value)
+
+
+def interval(value: object) -> tuple[float, float] | None:
+    if isinstance(value, (list, tuple)) and len(value) == 2 and all(isinstance(v, (int, float)) for v in value):
+        return float(value[0]), float(value[1])
+    return None
+
+
+def majority(verdicts: Sequence[str], what: str) -> Verdict:
+    """The verdict more than half of ``verdicts`` (one per run) share; cannot tell without one (``what``: the runs,
+    e.g. "runs with a ratio")."""
+    if not verdicts:
+        return Verdict(CANNOT_TELL, f"no {what}")
+    counts = {v: verdicts.count(v) for v in (AGREES, DIFFERS, CANNOT_TELL)}
+    tally = (f"{counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[CANNOT_TELL]} cannot tell of "
+             f"{len(verdicts)} {what}")
+    for v in (AGREES, DIFFERS):
+        if 2 * counts[v] > len(verdicts):
+            return Verdict(v, tally)
+    return Verdict(CANNOT_TELL, f"no majority: {tally}")
+
+
+def fmt_ci(ci: tuple[float, float] | None, digits: int = 3) -> str:
+    if ci is None or not all(math.isfinite(v) for v in ci):
+        return "n/a"
+    return f"[{ci[0]:.{digits}g}, {ci[1]:.{digits}g}]"
+
+
+def fmt_num(v: float, digits: int = 3) -> str:
+    return "n/a" if not math.isfinite(v) else f"{v:.{digits}g}"

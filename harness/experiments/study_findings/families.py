@@ -1,0 +1,139 @@
+"""Feature-based against direct methods: tracked (status ok) rates and tracked fractions by family.
+
+The families follow the paper's Sec. III-C: ORB-SLAM2 and ORB-SLAM3 are feature-based, DSO and LSD-SLAM direct,
+SVO semi-direct (direct image alignment for tracking, features later in its pipeline). SVO is kept apart in the
+main comparison and counted as direct in a second one, since the rates measured here are of tracking, which SVO
+does directly. The paper's own pair is ORB-SLAM2 at its 3000 features against DSO.
+
+The paper saw "no specific advantage in this environment for feature-based vs. direct methods". A comparison
+differs when Fisher's exact test on the ok counts or the Mann-Whitney U test on tracked fractions is significant;
+it agrees when neither is and both bootstrap 95 % intervals (of the difference of ok rates, of the difference of
+median tracked fractions) lie within +-:data:`EQUIVALENCE_MARGIN`; otherwise it cannot tell. Only runs with a
+system outcome (ok, lost, not_initialised) count.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from harness.experiments.document import Section
+from harness.experiments.runframes import runs_by_dataset
+from harness.experiments.stats import Comparison, compare_samples, compare_success
+from harness.experiments.study import OUTCOMES, dataset_name, paper_analogue
+from harness.experiments.study_findings.common import (
+    AGREES,
+    CANNOT_TELL,
+    DIFFERS,
+    Verdict,
+    fmt_ci,
+    fmt_num,
+    metric,
+    status,
+)
+from harness.experiments.sweepdir import FinishedRun
+
+FAMILY = {"orbslam2": "feature-based", "orbslam3": "feature-based", "dso": "direct", "lsd_slam": "direct",
+          "svo": "semi-direct"}
+#: A difference of ok rate or of median tracked fraction within this is "no specific advantage".
+EQUIVALENCE_MARGIN = 0.2
+PAPER_ORB_FEATURES = 3000
+
+
+@dataclass(frozen=True)
+class FamilyRow:
+    dataset: str
+    analogue: str | None
+    comparison: str
+    group_a: str
+    group_b: str
+    ok_a: int
+    n_a: int
+    ok_b: int
+    n_b: int
+    ok_diff: float
+    ok_ci: tuple[float, float]
+    fisher_p: float
+    median_tracked_a: float
+    median_tracked_b: float
+    tracked_ci: tuple[float, float]
+    mannwhitney_p: float
+    verdict: str
+    why: str
+
+
+def family_verdict(ok: Comparison, tracked: Comparison, alpha: float = 0.05,
+                   margin: float = EQUIVALENCE_MARGIN) -> Verdict:
+    """The module docstring's rule on B - A (the ok-rate and tracked-fraction comparisons)."""
+    if not (ok.n_a and ok.n_b):
+        return Verdict(CANNOT_TELL, "a family has no run with a system outcome")
+    for c, what in ((ok, "ok rate"), (tracked, "tracked fraction")):
+        if math.isfinite(c.p_value) and c.p_value < alpha:
+            ahead = "B" if c.diff > 0 else "A"
+            return Verdict(DIFFERS, f"{what}: {ahead} ahead, p = {c.p_value:.2g}")
+    inside = all(math.isfinite(c.ci_low) and -margin <= c.ci_low and c.ci_high <= margin for c in (ok, tracked))
+    if inside:
+        return Verdict(AGREES, f"no significant difference, both intervals within +-{margin:g}")
+    return Verdict(CANNOT_TELL, f"no significant difference, but an interval reaches beyond +-{margin:g}")
+
+
+def _compare(dataset: str, label: str, a: Sequence[FinishedRun], b: Sequence[FinishedRun], names: tuple[str, str],
+             alpha: float) -> FamilyRow:
+    ok = compare_success([status(r) == "ok" for r in a], [status(r) == "ok" for r in b], alpha=alpha)
+    tracked = compare_samples([metric(r, "tracked_fraction") for r in a], [metric(r, "tracked_fraction") for r in b],
+                              alpha=alpha)
+    v = family_verdict(ok, tracked, alpha)
+    return FamilyRow(dataset_name(dataset), paper_analogue(dataset), label, names[0], names[1],
+                     sum(status(r) == "ok" for r in a), len(a), sum(status(r) == "ok" for r in b), len(b), ok.diff,
+                     (ok.ci_low, ok.ci_high), ok.p_value, tracked.median_a, tracked.median_b,
+                     (tracked.ci_low, tracked.ci_high), tracked.p_value, v.verdict, v.why)
+
+
+def family_rows(runs: Sequence[FinishedRun], alpha: float = 0.05) -> list[FamilyRow]:
+    """Per dataset: feature-based vs direct; feature-based vs direct with SVO; ORB-SLAM2 (3000 features) vs DSO."""
+    out = []
+    for dataset, group in runs_by_dataset(runs).items():
+        done = [r for r in group if status(r) in OUTCOMES and r.plan.system in FAMILY]
+        feature = [r for r in done if FAMILY[r.plan.system] == "feature-based"]
+        direct = [r for r in done if FAMILY[r.plan.system] == "direct"]
+        semi = [r for r in done if FAMILY[r.plan.system] == "semi-direct"]
+        if not feature and not direct:
+            continue
+        out.append(_compare(dataset, "feature-based vs direct", feature, direct,
+                            (_systems(feature), _systems(direct)), alpha))
+        if semi:
+            out.append(_compare(dataset, "feature-based vs direct and semi-direct (SVO)", feature, direct + semi,
+                                (_systems(feature), _systems(direct + semi)), alpha))
+        orb = [r for r in done if r.plan.system == "orbslam2"]
+        at_paper = [r for r in orb if r.plan.params.get("n_features") == PAPER_ORB_FEATURES] or orb
+        dso = [r for r in done if r.plan.system == "dso"]
+        if at_paper and dso:
+            label = "orbslam2" + (f" n_features={PAPER_ORB_FEATURES}" if at_paper is not orb else "")
+            out.append(_compare(dataset, "the paper's pair", at_paper, dso, (label, "dso"), alpha))
+    return out
+
+
+def _systems(runs: Sequence[FinishedRun]) -> str:
+    return ", ".join(dict.fromkeys(r.plan.system for r in runs)) or "none"
+
+
+def family_section(rows: list[FamilyRow]) -> Section:
+    sec = Section("Study: feature-based against direct methods")
+    sec.para("ORB-SLAM2 and ORB-SLAM3 feature-based; DSO and LSD-SLAM direct; SVO semi-direct (it tracks by direct "
+             "image alignment, so a second comparison counts it as direct). The paper: no specific advantage for "
+             "feature-based (ORB-SLAM2) vs. direct (DSO) in this environment. Differs when Fisher's exact test on "
+             "the ok counts or the Mann-Whitney U test on tracked fraction is significant; agrees when neither is "
+             f"and both 95 % bootstrap intervals of B - A lie within +-{EQUIVALENCE_MARGIN:g}; runs with a system "
+             "outcome only (ok, lost, not_initialised).")
+    if not rows:
+        sec.para("No dataset has runs of both families.")
+        return sec
+    header = ["dataset", "paper's dataset", "comparison", "A", "B", "ok A", "ok B", "ok B - A (95 %)", "Fisher p",
+              "median tracked A", "median tracked B", "tracked B - A (95 %)", "Mann-Whitney p", "verdict"]
+    sec.add_table(header, [[
+        r.dataset, r.analogue or "-", r.comparison, r.group_a, r.group_b, f"{r.ok_a}/{r.n_a}", f"{r.ok_b}/{r.n_b}",
+        f"{fmt_num(r.ok_diff)} {fmt_ci(r.ok_ci)}", fmt_num(r.fisher_p, 2), fmt_num(r.median_tracked_a),
+        fmt_num(r.median_tracked_b), fmt_ci(r.tracked_ci), fmt_num(r.mannwhitney_p, 2), f"{r.verdict}: {r.why}",
+    ] for r in rows])  # fmt: skip
+    return sec
