@@ -27,9 +27,10 @@ from harness.datasets.formats import detect_format
 from harness.errors import HarnessError
 from harness.experiments.document import Section
 from harness.experiments.stats import compare_samples
-from harness.experiments.study import dataset_name, paper_analogue
+from harness.experiments.study import PAPER_ANALOGUES, dataset_name, paper_analogue
 from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_num
 from harness.settings import names_a_path
+from harness.synth.catalog import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
 FOREST_CATALOG = frozenset({"sfu_forest", "hillwood_ar", "hillwood_bebop"})
@@ -111,6 +112,10 @@ def appearance_role(dataset: str) -> str | None:
     if name in CLASSIC_CATALOG:
         return CLASSIC
     if names_a_path(dataset) and Path(dataset).expanduser().exists():
+        params = read_generator_params(Path(dataset).expanduser())
+        if params is not None:  # a generated clip stands for what its preset stands for
+            stands_for = PAPER_ANALOGUES.get(params.preset)
+            return None if stands_for is None else SIMULATED if stands_for == "Unreal" else FOREST
         try:
             return CLASSIC if detect_format(Path(dataset)) in CLASSIC_FORMATS else None
         except HarnessError:

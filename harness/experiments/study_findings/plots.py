@@ -14,7 +14,8 @@ DENSITY_BINS = 60
 def density_figure(path_xyz: np.ndarray, panels: Sequence[tuple[str, np.ndarray, int]], title: str,
                    path: Path) -> None:
     """One panel per (title, aligned points (N,3) m, points in the map): a top-down histogram of map points per
-    m² (log colour; a sample of the map is weighted up to the map's size) over the reference path (M,3)."""
+    m² (one log colour scale for all panels; a sample of the map is weighted up to the map's size) over the
+    reference path (M,3)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,12 +29,17 @@ def density_figure(path_xyz: np.ndarray, panels: Sequence[tuple[str, np.ndarray,
     side = max(float((hi - lo).max()), 1.0) / DENSITY_BINS
     lo, hi = lo - 2 * side, hi + 2 * side
     edges = [np.arange(lo[k], hi[k] + side, side) for k in range(2)]
-    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.4 * len(panels)), 4.4), dpi=100, squeeze=False)
-    for ax, (label, pts, n) in zip(axes[0], panels):
-        weight = n / max(len(pts), 1)
+    grids = []
+    for _, pts, n in panels:
         grid, _, _ = np.histogram2d(pts[:, 0], pts[:, 1], bins=edges)
-        density = np.where(grid > 0, grid * weight / side**2, np.nan).T
-        im = ax.pcolormesh(edges[0], edges[1], density, norm=LogNorm(), cmap="magma", shading="flat")
+        grids.append(np.where(grid > 0, grid * n / max(len(pts), 1) / side**2, np.nan).T)
+    finite = np.concatenate([g[np.isfinite(g)] for g in grids])
+    norm = None
+    if len(finite):
+        norm = LogNorm(vmin=float(finite.min()), vmax=float(max(finite.max(), 1.01 * finite.min())))
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(5.0, 4.4 * len(panels)), 4.4), dpi=100, squeeze=False)
+    for ax, (label, _, _), density in zip(axes[0], panels, grids):
+        im = ax.pcolormesh(edges[0], edges[1], density, norm=norm, cmap="magma", shading="flat")
         fig.colorbar(im, ax=ax, fraction=0.046, pad=0.02).set_label("points per m²", fontsize=7)
         ax.plot(ref[:, 0], ref[:, 1], color="#1f77b4", lw=1.0)
         ax.set_title(label, fontsize=9)

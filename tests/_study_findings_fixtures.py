@@ -1,0 +1,134 @@
+"""A small fabricated-but-realistic paper sweep for the study's findings: real generator ground truth of a short
+out-and-back walk (the trail_long preset, 12 m out and back, camera at 1.4 m), and run folders written by the
+harness's own writers (frames.csv, trajectory.tum, points.ply, log.txt, metrics.json, config.yaml) with what the
+systems really print, stored in a real runs.sqlite.
+
+Each run's estimate is the ground truth in its own map frame (scale 0.3, shifted and turned about z); its map
+points are ground points (z = 0) and tree points (z 1.5-6 m) along the path, moved into the same map frame.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from harness.formats.ply import write_ply
+from harness.formats.run_frames import write_run_frames
+from harness.formats.tum import write_tum
+from harness.run.contract import ExecOutcome
+from harness.run.rundir import write_log
+from harness.traj.tracking import FrameTable
+from harness.traj.trajectory import Trajectory
+
+CLIP_NAME = "findings_out_back90"
+MAP_SCALE = 0.3
+
+
+def out_and_back_clip() -> str:
+    """90 frames at 5 Hz, 160x120, of the trail_long preset walking 12 m out and back (generated once)."""
+    from harness.settings import data_root
+    from harness.synth.catalog import ensure_generated
+    from harness.synth.presets import make_params
+
+    params = make_params("trail_long", frames=90, fps=5.0, seed=0, camera={"width": 160, "height": 120},
+                         motion={"length_m": 12.0})
+    return str(ensure_generated(params, data_root() / CLIP_NAME, progress=False, workers=1))
+
+
+@dataclass
+class FakeRun:
+    """What one fabricated run does: which frames it tracks, its status, its map (ground and tree points),
+    its return/outbound ratio with interval, and the lines its system prints."""
+
+    system: str
+    params: dict
+    repeat: int
+    status: str
+    tracked: slice | None
+    n_ground: int = 0
+    n_trees: int = 0
+    ratio: tuple[float, float, float] | None = None
+    stdout: list[str] = field(default_factory=list)
+
+
+def _map_frame(p: np.ndarray) -> np.ndarray:
+    """World (ground-truth) points into a run's map frame: turned 30 deg about z, scaled, shifted."""
+    c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    return MAP_SCALE * p @ rot.T + np.array([1.0, -2.0, 0.5])
+
+
+def _map_points(gt: Trajectory, run: FakeRun, rng: np.random.Generator) -> np.ndarray:
+    k = rng.integers(0, len(gt), run.n_ground + run.n_trees)
+    side = rng.choice([-1.0, 1.0], len(k)) * rng.uniform(0.3, 3.0, len(k))
+    xy = gt.positions[k, :2] + np.column_stack([side, rng.uniform(-0.5, 0.5, len(k))])
+    z = np.concatenate([rng.uniform(-0.1, 0.1, run.n_ground), rng.uniform(1.5, 6.0, run.n_trees)])
+    return _map_frame(np.column_stack([xy, z]))
+
+
+def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: np.random.Generator) -> dict:
+    """The run folder; returns its metrics."""
+    run_dir.mkdir(parents=True)
+    n = len(gt)
+    tracked = np.zeros(n, bool)
+    if run.tracked is not None:
+        tracked[run.tracked] = True
+    positions = np.where(tracked[:, None], _map_frame(gt.positions), np.nan)
+    quat = np.where(tracked[:, None], gt.quat_xyzw, np.nan)
+    state = np.where(tracked, "ok", "lost" if run.tracked is not None else "not_initialised").astype(object)
+    frames = FrameTable(index=np.arange(n), timestamps_s=gt.timestamps_s, state=state,
+                        segment=np.where(tracked, 0, -1), positions=positions, quat_xyzw=quat,
+                        n_tracked_points=np.where(tracked, 150, 0), process_ms=np.full(n, 20.0))
+    write_run_frames(run_dir / "frames.csv", frames, None)
+    write_tum(run_dir / "trajectory.tum", frames.trajectory(), header=False)
+    if run.n_ground + run.n_trees:
+        write_ply(run_dir / "points.ply", _map_points(gt, run, rng))
+    work = run_dir / "work"
+    work.mkdir()
+    (work / "stdout.log").write_text("\n".join(run.stdout) + "\n")
+    (work / "stderr.log").write_text("")
+    outcome = ExecOutcome(0, None, False, False, 10.0, 100.0, work / "stdout.log", work / "stderr.log")
+    write_log(run_dir, [f"harness: {run.system} on {clip}"], outcome, [f"status: {run.status}"])
+    (run_dir / "config.yaml").write_text(yaml.safe_dump({"dataset": {"path": clip}}))
+    metrics = {"status": run.status, "n_frames": n, "n_tracked": int(tracked.sum()),
+               "tracked_fraction": float(tracked.mean()), "n_map_points": run.n_ground + run.n_trees}
+    if run.ratio is not None:
+        metrics.update(return_outbound_scale_ratio=run.ratio[0], return_outbound_scale_ratio_ci95=list(run.ratio[1:]),
+                       scale_drift_source="ground truth")
+    (run_dir / "metrics.json").write_text(json.dumps(metrics))
+    return metrics
+
+
+def write_fake_sweep(root: Path, clip: str, runs: list[FakeRun]) -> Path:
+    """experiment.yaml, plan.json, runs.sqlite and a run folder per run of ``runs``, under ``root/sweep``."""
+    from harness.formats.tum import read_tum
+    from harness.run.api import RunRecord
+    from harness.run.store import ResultsStore
+
+    sweep = root / "sweep"
+    sweep.mkdir(parents=True)
+    gt = read_tum(Path(clip) / "groundtruth.tum")
+    systems = list(dict.fromkeys(r.system for r in runs))
+    exp = {"name": "findings", "systems": systems, "datasets": [clip], "repeats": max(r.repeat for r in runs) + 1,
+           "system_grid": {"orbslam2": {"n_features": [1000, 3000]}},
+           "study": {"compare": "n_features", "appearance_datasets": []}}
+    (sweep / "experiment.yaml").write_text(yaml.safe_dump(exp, sort_keys=False))
+    rng = np.random.default_rng(0)
+    plan = []
+    with ResultsStore(sweep / "runs.sqlite") as store:
+        for k, run in enumerate(runs):
+            label = ",".join(f"{a}={b}" for a, b in run.params.items()) or "default"
+            arm = f"{run.system}/{CLIP_NAME}/{label}"
+            key = f"key{k:03d}"
+            run_dir = sweep / "runs" / f"run{k:03d}"
+            metrics = write_fake_run(run_dir, clip, gt, run, rng)
+            plan.append({"key": key, "arm_id": arm, "repeat": run.repeat, "system": run.system, "dataset": clip,
+                         "params": run.params, "varied": list(run.params)})
+            store.add(RunRecord(run_id=f"run{k:03d}", key=key, run_dir=run_dir, status=run.status, metrics=metrics,
+                                params=run.params, system=run.system, dataset=clip, repeat=run.repeat))
+    (sweep / "plan.json").write_text(json.dumps({"runs": plan}, indent=1))
+    return sweep

@@ -1,0 +1,260 @@
+"""The paper's remaining findings (harness.experiments.study_findings): every verdict function on fixed inputs
+(agrees, differs, cannot tell), and the whole report on a fabricated sweep (tests/_study_findings_fixtures.py)
+checked against its store and run folders."""
+
+from __future__ import annotations
+
+import json
+import math
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.experiments.stats import compare_samples, compare_success
+from harness.experiments.study_findings.appearance_order import ORDERINGS, Ordering, ordering_verdict, pair_verdict
+from harness.experiments.study_findings.clouds import (
+    density_verdict,
+    ground_fractions,
+    ground_verdict,
+    height_above_ground,
+)
+from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
+from harness.experiments.study_findings.families import family_verdict
+from harness.experiments.study_findings.legs import leg_verdict, run_leg_verdict
+from harness.experiments.study_findings.loops import LoopRun, count_closures, loop_verdict, system_output
+from tests._study_findings_fixtures import CLIP_NAME, MAP_SCALE, FakeRun, out_and_back_clip, write_fake_sweep
+
+RNG = np.random.default_rng(1)
+
+
+# -- verdict functions ---------------------------------------------------------------------------------------
+
+
+def test_pair_verdict() -> None:
+    low = RNG.normal(1.0, 0.1, 40)
+    high = RNG.normal(2.0, 0.1, 40)
+    assert pair_verdict(high, low)[0].verdict == AGREES
+    assert pair_verdict(low, high)[0].verdict == DIFFERS
+    same = pair_verdict(RNG.normal(1.0, 0.1, 40), RNG.normal(1.0, 0.1, 40))[0]
+    assert same.verdict == CANNOT_TELL and "no clear difference" in same.why
+    few = pair_verdict(high[:4], low)[0]
+    assert few.verdict == CANNOT_TELL and "fewer than 5" in few.why
+    _, numbers = pair_verdict(high, low)
+    assert numbers["median_higher"] == pytest.approx(np.median(high))
+    assert numbers["median_lower"] == pytest.approx(np.median(low))
+
+
+def test_ordering_verdict_needs_both_roles() -> None:
+    o = Ordering("Fig. 3a", "luminance_change", "forest", "classic", "claim")
+    v = ordering_verdict([], o, {"forest": ["a"]})
+    assert v.verdict == CANNOT_TELL and "no classic dataset" in v.why
+    assert {x.statistic for x in ORDERINGS} == {"luminance_change", "contrast_change", "kl_divergence",
+                                                 "laplacian_var", "sift_matches", "reprojected_mse"}
+
+
+def test_density_verdict() -> None:
+    dso, orb = [30.0, 32.0, 35.0, 31.0], [8.0, 9.0, 7.5, 10.0]
+    assert density_verdict(dso, orb).verdict == AGREES
+    assert density_verdict(orb, dso).verdict == DIFFERS
+    assert density_verdict([9.0, 8.0, 10.0, 7.0], orb).verdict == CANNOT_TELL
+    v = density_verdict([30.0], orb)
+    assert v.verdict == CANNOT_TELL and "fewer than 2" in v.why
+
+
+def test_ground_verdict_and_height_above_ground() -> None:
+    assert ground_verdict([0.8, 0.7, 0.9]).verdict == AGREES
+    assert ground_verdict([0.2, 0.1]).verdict == DIFFERS
+    assert ground_verdict([0.8, 0.3]).verdict == CANNOT_TELL
+    assert ground_verdict([math.nan]).verdict == CANNOT_TELL
+    # the camera at 1.4 m above a ground that rises 1 m along x; points at 0.1 m above it, at 3 m, and 1 m below
+    cams = np.column_stack([np.arange(11.0), np.zeros(11), 1.4 + 0.1 * np.arange(11.0)])
+    pts = np.array([[2.0, 0.5, 0.3], [5.0, -1.0, 3.5], [8.0, 0.0, -0.2]])
+    h = height_above_ground(pts, cams, 1.4)
+    np.testing.assert_allclose(h, [0.1, 3.0, -1.0], atol=1e-12)
+    on, below = ground_fractions(h, 1.4)
+    assert (on, below) == pytest.approx((1 / 3, 1 / 3))
+    assert all(math.isnan(v) for v in ground_fractions(np.zeros(0), 1.4))
+
+
+def test_leg_verdicts() -> None:
+    assert run_leg_verdict(0.8, (0.75, 0.85), 0.9) == AGREES
+    assert run_leg_verdict(0.95, (0.93, 0.97), 0.5) == DIFFERS
+    assert run_leg_verdict(0.9, (0.85, 0.95), 0.9) == CANNOT_TELL
+    assert run_leg_verdict(0.8, None, 0.9) == CANNOT_TELL
+    assert leg_verdict("orbslam2", [0.8, 0.82, 0.95], [(0.75, 0.85), (0.8, 0.84), (0.9, 1.0)]).verdict == AGREES
+    assert leg_verdict("dso", [0.95, 0.96], [(0.93, 0.97), (0.94, 0.98)]).verdict == DIFFERS
+    assert leg_verdict("dso", [0.95, 0.3], [(0.93, 0.97), (0.2, 0.4)]).verdict == CANNOT_TELL
+    assert leg_verdict("dso", [], []).verdict == CANNOT_TELL
+    assert leg_verdict("svo", [0.5], [(0.4, 0.6)]).verdict == NO_CLAIM
+    assert majority([AGREES, AGREES, DIFFERS], "runs").verdict == AGREES
+
+
+def test_loop_closure_messages_and_verdicts() -> None:
+    text = "New Map created with 143 points\nLoop detected!\nStarting Global Bundle Adjustment\n"
+    assert count_closures("orbslam2", text) == (1, ["Loop detected!"])
+    assert count_closures("orbslam3", "PR: Loop detected with Reffine Sim3\n")[0] == 0  # not yet a closure
+    assert count_closures("orbslam3", "*Loop detected\n*Merge detected\nMerge finished!\n")[0] == 2
+    back = LoopRun("a", 0, "ok", 40, True, 0, [])
+    closed = LoopRun("a", 1, "ok", 40, True, 1, ["Loop detected!"])
+    short = LoopRun("a", 2, "lost", 0, False, 0, [])
+    closed_text, v = loop_verdict("orbslam2", [back, closed])
+    assert closed_text == "yes, in 1 of 2 run(s)" and v.verdict == DIFFERS and "Loop detected!" in v.why
+    assert loop_verdict("orbslam2", [back, short])[1].verdict == AGREES
+    assert loop_verdict("orbslam2", [short])[1].verdict == CANNOT_TELL  # never past the turn
+    unread = LoopRun("a", 3, "ok", 40, True, None, [])
+    assert loop_verdict("orbslam2", [unread]) == ("unknown", loop_verdict("orbslam2", [unread])[1])
+    assert loop_verdict("orbslam2", [unread])[1].verdict == CANNOT_TELL  # no system output to read
+    assert loop_verdict("lsd_slam", [back])[0] == "unknown"  # its output cannot say
+    assert loop_verdict("dso", [back])[0] == "no (cannot)" and loop_verdict("dso", [back])[1].verdict == AGREES
+    assert loop_verdict("orbslam3", [closed])[1].verdict == NO_CLAIM  # not in the paper
+
+
+def test_family_verdict() -> None:
+    ok_same = compare_success([True] * 4 + [False], [True] * 4 + [False])
+    tracked_same = compare_samples([0.9, 0.95, 0.92, 0.97, 0.1], [0.91, 0.94, 0.93, 0.96, 0.12])
+    assert family_verdict(ok_same, tracked_same).verdict in (AGREES, CANNOT_TELL)
+    flat_ok = compare_success([False] * 10, [False] * 10)
+    flat_tracked = compare_samples([0.0] * 10, [0.0] * 10)
+    assert family_verdict(flat_ok, flat_tracked).verdict == AGREES
+    split_ok = compare_success([False] * 5, [True] * 5)
+    v = family_verdict(split_ok, compare_samples([0.1] * 5, [1.0] * 5))
+    assert v.verdict == DIFFERS and "B ahead" in v.why
+    wide = family_verdict(compare_success([True, False], [False, True]), compare_samples([0.2, 0.9], [0.9, 0.2]))
+    assert wide.verdict == CANNOT_TELL
+    empty = family_verdict(compare_success([], [True]), compare_samples([], [1.0]))
+    assert empty.verdict == CANNOT_TELL
+
+
+# -- the report on a fabricated sweep ------------------------------------------------------------------------
+
+
+def _runs() -> list[FakeRun]:
+    whole, before_turn = slice(0, 90), slice(0, 30)
+    runs = []
+    for k in range(4):
+        runs.append(FakeRun("orbslam2", {"n_features": 1000}, k, "lost", before_turn,
+                            n_trees=(60 if k == 0 else 0), stdout=["New Map created with 90 points"]))
+        runs.append(FakeRun("orbslam2", {"n_features": 3000}, k, "ok", whole, n_ground=320, n_trees=80,
+                            ratio=(0.8 + 0.01 * k, 0.76 + 0.01 * k, 0.84 + 0.01 * k),
+                            stdout=["New Map created with 180 points", "Starting Global Bundle Adjustment"]))
+        runs.append(FakeRun("dso", {}, k, "ok", whole, n_ground=600, n_trees=2400 + 100 * k,
+                            ratio=(0.95, 0.93, 0.97), stdout=["INITIALIZE FROM INITIALIZER (2000 pts)!"]))
+        runs.append(FakeRun("lsd_slam", {}, k, "not_initialised", None, stdout=["Started mapping thread!"]))
+        runs.append(FakeRun("svo", {}, k, "lost", slice(0, 20), stdout=["Init: Selected first frame."]))
+        lines = ["*Loop detected"] if k == 0 else (["PR: Loop detected with Reffine Sim3"] if k == 1 else [])
+        runs.append(FakeRun("orbslam3", {}, k, "ok", whole, n_ground=100, n_trees=100, stdout=lines))
+    return runs
+
+
+@pytest.fixture(scope="module")
+def fabricated(tmp_path_factory: pytest.TempPathFactory):
+    from harness.experiments.report import write_report
+
+    root = tmp_path_factory.mktemp("findings")
+    sweep = write_fake_sweep(root, out_and_back_clip(), _runs())
+    report = write_report(sweep, sweep / "report")
+    return sweep, report
+
+
+def _store(sweep: Path) -> list[tuple]:
+    with sqlite3.connect(sweep / "runs.sqlite") as conn:
+        return conn.execute("SELECT system, params_json, status, metrics_json, run_dir FROM runs").fetchall()
+
+
+def test_report_has_every_finding(fabricated) -> None:
+    sweep, report = fabricated
+    md = report.markdown.read_text()
+    for title in ("the paper's appearance orderings", "point-cloud density and the ground",
+                  "the return leg against the outbound leg", "loop closure on the out-and-back",
+                  "feature-based against direct"):
+        assert f"## Study: {title}" in md, title
+    figure = report.markdown.parent / "figures" / f"study_density_{CLIP_NAME}.png"
+    assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure in report.study.figures
+    saved = json.loads((report.markdown.parent / "study.json").read_text())["paper_findings"]
+    assert set(saved) >= {"appearance_orderings", "point_clouds", "point_cloud_verdicts", "return_outbound",
+                          "loop_closure", "families"}
+    # no appearance dataset listed: every ordering cannot tell, saying which role is missing
+    assert all(o["verdict"] == CANNOT_TELL and "dataset among those computed" in o["why"]
+               for o in saved["appearance_orderings"])
+
+
+def test_point_clouds_match_the_run_folders(fabricated) -> None:
+    from harness.formats.ply import read_ply
+
+    sweep, report = fabricated
+    rows = report.study.paper.rows["point_clouds"]
+    with_points = [r for r in _store(sweep) if (Path(r[4]) / "points.ply").is_file()]
+    assert len(rows) == len(with_points) == 4 + 4 + 4 + 1
+    counts = sorted(len(read_ply(Path(r[4]) / "points.ply")[0]) for r in with_points)
+    assert sorted(row["n_points"] for row in rows) == counts
+    by_system = {}
+    for row in rows:
+        by_system.setdefault((row["system"], row["arm_id"].split("/")[-1]), []).append(row)
+    # the fabricated maps: ORB-SLAM2 (3000) 320 of 400 points on the ground, DSO 600 of 3000-3300
+    for row in by_system[("orbslam2", "n_features=3000")]:
+        assert row["ground_fraction"] == pytest.approx(0.8, abs=0.01)
+        assert row["below_ground_fraction"] == pytest.approx(0.0, abs=0.01)
+    for row in by_system[("dso", "default")]:
+        assert row["ground_fraction"] == pytest.approx(600 / row["n_points"], abs=0.01)
+    (lone,) = by_system[("orbslam2", "n_features=1000")]
+    assert lone["ground_fraction"] == pytest.approx(0.0, abs=0.01)
+    verdicts = {(v["subject"], v["claim"][:5]): v for v in report.study.paper.rows["point_cloud_verdicts"]}
+    assert verdicts[("dso vs orbslam2 n_features=3000", "DSO's")]["verdict"] == AGREES
+    assert verdicts[("dso vs orbslam2 n_features=1000", "DSO's")]["verdict"] == CANNOT_TELL  # one run with a map
+    assert verdicts[("orbslam2 n_features=3000", "ORB-S")]["verdict"] == AGREES
+    assert verdicts[("orbslam2 n_features=1000", "ORB-S")]["verdict"] == DIFFERS
+    assert MAP_SCALE != 1.0  # the maps were in their own frame and scale: the fractions above needed the Sim(3)
+
+
+def test_return_leg_verdicts_read_the_stored_ratios(fabricated) -> None:
+    sweep, report = fabricated
+    rows = {r["system"]: r for r in report.study.paper.rows["return_outbound"]}
+    stored = {}
+    for system, _, _, metrics, _ in _store(sweep):
+        m = json.loads(metrics)
+        if m.get("return_outbound_scale_ratio") is not None:
+            stored.setdefault(system, []).append(m["return_outbound_scale_ratio"])
+    assert set(rows) == set(stored) == {"orbslam2", "dso"}
+    for system, ratios in stored.items():
+        assert sorted(rows[system]["ratios"]) == pytest.approx(sorted(ratios))
+    assert rows["orbslam2"]["verdict"] == AGREES  # 0.80-0.83, intervals below 0.9: shorter
+    assert rows["dso"]["verdict"] == DIFFERS  # 0.95 [0.93, 0.97]: shorter, but no stacking
+    assert rows["dso"]["direction"].startswith("shorter in 4")
+
+
+def test_loop_closure_read_from_the_logs(fabricated) -> None:
+    sweep, report = fabricated
+    rows = {r["system"]: r for r in report.study.paper.rows["loop_closure"]}
+    assert rows["orbslam3"]["closed"] == "yes, in 1 of 4 run(s)"  # "*Loop detected" once; "PR: ..." is no closure
+    assert rows["orbslam2"]["closed"] == "no" and rows["orbslam2"]["verdict"] == AGREES
+    assert all(r["return_frames"] == 0 for r in rows["svo"]["runs"])
+    assert rows["dso"]["verdict"] == AGREES
+    assert rows["lsd_slam"]["closed"] == "unknown" and rows["lsd_slam"]["verdict"] == NO_CLAIM
+    arm_3000 = [r for r in rows["orbslam2"]["runs"] if r["arm_id"].endswith("3000")]
+    assert all(r["one_map_both_legs"] and r["return_frames"] > 0 for r in arm_3000)
+    for run_dir in (sweep / "runs").iterdir():  # the system output is read back from log.txt
+        assert system_output(run_dir) == (run_dir / "work" / "stdout.log").read_text() + "\n"
+    md = report.markdown.read_text()
+    assert "Closed a loop: orbslam3; cannot tell for lsd_slam." in md
+
+
+def test_families_count_the_stored_outcomes(fabricated) -> None:
+    sweep, report = fabricated
+    family = {"orbslam2": "f", "orbslam3": "f", "dso": "d", "lsd_slam": "d", "svo": "s"}
+    ok = {"f": 0, "d": 0, "s": 0}
+    n = {"f": 0, "d": 0, "s": 0}
+    for system, _, status, _, _ in _store(sweep):
+        n[family[system]] += 1
+        ok[family[system]] += status == "ok"
+    rows = {r["comparison"]: r for r in report.study.paper.rows["families"]}
+    main = rows["feature-based vs direct"]
+    assert (main["ok_a"], main["n_a"], main["ok_b"], main["n_b"]) == (ok["f"], n["f"], ok["d"], n["d"])
+    with_svo = rows["feature-based vs direct and semi-direct (SVO)"]
+    assert (with_svo["ok_b"], with_svo["n_b"]) == (ok["d"] + ok["s"], n["d"] + n["s"])
+    pair = rows["the paper's pair"]
+    assert (pair["group_a"], pair["ok_a"], pair["n_a"], pair["ok_b"], pair["n_b"]) == (
+        "orbslam2 n_features=3000", 4, 4, 4, 4)
+    assert pair["verdict"] == AGREES  # both track every frame of every run
+    assert with_svo["verdict"] == DIFFERS  # 12 of 16 against 4 of 12
