@@ -1,0 +1,104 @@
+"""The paper's appearance orderings (harness.experiments.study_findings.appearance_order) on real generated clips
+of the forest, calm-forest and trail presets (75 frames, 320x240, 15 Hz; generated once per session) and on the
+real EuRoC frames beside the project when they are there."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.experiments.study_findings.appearance_order import (
+    CLASSIC,
+    FOREST,
+    SIMULATED,
+    appearance_role,
+    appearance_tables,
+    check_orderings,
+    ordering_section,
+)
+from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS
+
+REPO = Path(__file__).resolve().parent.parent
+EUROC = REPO.parent / "shared" / "data" / "euroc_v101_micro"
+
+
+def _clip(preset: str) -> str:
+    from harness.settings import data_root
+    from harness.synth.catalog import ensure_generated
+    from harness.synth.presets import make_params
+
+    params = make_params(preset, frames=75, fps=15.0, seed=0, camera={"width": 320, "height": 240})
+    return str(ensure_generated(params, data_root() / f"findings_app_{preset}75", progress=False, workers=1))
+
+
+@pytest.fixture(scope="module")
+def clips() -> dict[str, str]:
+    return {preset: _clip(preset) for preset in ("forest", "forest_calm", "trail")}
+
+
+def test_roles_follow_the_paper(clips: dict[str, str], tmp_path: Path) -> None:
+    assert appearance_role(clips["forest"]) == FOREST  # a generated clip: by its preset
+    assert appearance_role(clips["trail"]) == FOREST
+    assert appearance_role(clips["forest_calm"]) == SIMULATED
+    assert appearance_role("synthetic_forest_calm") == SIMULATED and appearance_role("euroc") == CLASSIC
+    assert appearance_role("synthetic_survey") is None  # no counterpart in the paper
+    if EUROC.is_dir():
+        assert appearance_role(str(EUROC)) == CLASSIC  # by its layout (EuRoC ASL)
+    notes: list[str] = []
+    assert appearance_tables([str(tmp_path / "absent")], notes) == {}
+    assert notes and "is not there" in notes[0]
+
+
+def _check_pairs(checks, tables) -> None:
+    """Every pair's medians are those of the cached tables, and its verdict follows them."""
+    for c in checks:
+        for p in c.pairs:
+            hi = tables[p.higher][1].values[c.ordering.statistic]
+            lo = tables[p.lower][1].values[c.ordering.statistic]
+            assert p.median_higher == pytest.approx(float(np.nanmedian(hi)))
+            assert p.median_lower == pytest.approx(float(np.nanmedian(lo)))
+            if p.verdict == AGREES:
+                assert p.median_higher > p.median_lower and p.p < 0.05 and p.ci_low > 0
+            if p.verdict == DIFFERS:
+                assert p.median_higher < p.median_lower and p.p < 0.05 and p.ci_high < 0
+        if c.pairs and all(p.verdict == AGREES for p in c.pairs):
+            assert c.verdict == AGREES
+        if any(p.verdict == DIFFERS for p in c.pairs):
+            assert c.verdict == DIFFERS
+
+
+def test_orderings_on_the_presets(clips: dict[str, str]) -> None:
+    notes: list[str] = []
+    tables = appearance_tables(list(clips.values()), notes)
+    assert not notes and len(tables) == 3
+    checks = check_orderings(tables)
+    _check_pairs(checks, tables)
+    by = {(c.ordering.statistic, c.ordering.higher, c.ordering.lower): c for c in checks}
+    # the calm preset is blurred and still: both forest clips above it, as the paper found for Unreal
+    assert by[("laplacian_var", FOREST, SIMULATED)].verdict == AGREES
+    assert by[("reprojected_mse", FOREST, SIMULATED)].verdict == AGREES
+    # no classic dataset here: every ordering against one cannot tell, and says so
+    for key, c in by.items():
+        if CLASSIC in key:
+            assert c.verdict == CANNOT_TELL and "no classic dataset" in c.why
+    md = "\n".join(ordering_section(checks, tables).md)
+    assert "| Fig. 3d | laplacian_var |" in md and "findings_app_forest_calm75 (simulated)" in md
+
+
+def test_orderings_with_the_real_euroc_frames(clips: dict[str, str]) -> None:
+    if not EUROC.is_dir():
+        pytest.skip(f"the real EuRoC frames are not there ({EUROC}); a fresh clone has no ../shared/data")
+    notes: list[str] = []
+    tables = appearance_tables([*clips.values(), str(EUROC)], notes)
+    assert not notes and tables[EUROC.name][0] == CLASSIC
+    checks = check_orderings(tables)
+    _check_pairs(checks, tables)
+    by = {(c.ordering.statistic, c.ordering.higher, c.ordering.lower): c for c in checks}
+    assert len(by[("luminance_change", FOREST, CLASSIC)].pairs) == 2
+    # the EuRoC clip barely moves (about 2 cm): its frame-to-frame changes sit far below the forest clips'
+    assert by[("luminance_change", FOREST, CLASSIC)].verdict == AGREES
+    assert by[("kl_divergence", FOREST, CLASSIC)].verdict == AGREES
+    # ... and below the calm forest too, which the paper's Unreal undercut: the ordering is reversed
+    assert by[("luminance_change", CLASSIC, SIMULATED)].verdict == DIFFERS
