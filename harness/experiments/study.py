@@ -20,7 +20,9 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   (:mod:`harness.experiments.stats`), "significant" only at p < alpha;
 - **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
   over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
-  the appearance cache; a dataset path that does not exist is skipped with a note.
+  the appearance cache; a dataset path that does not exist is skipped with a note;
+- **the paper's remaining findings** (:mod:`harness.experiments.study_findings`): the appearance orderings, cloud
+  density and the ground, the return leg, loop closure, feature-based against direct, each with a verdict.
 
 Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the numbers to ``OUT/study.json``.
 """
