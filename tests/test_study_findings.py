@@ -13,7 +13,13 @@ import numpy as np
 import pytest
 
 from harness.experiments.stats import compare_samples, compare_success
-from harness.experiments.study_findings.appearance_order import ORDERINGS, Ordering, ordering_verdict, pair_verdict
+from harness.experiments.study_findings.appearance_order import (
+    ORDERINGS,
+    Ordering,
+    PairCheck,
+    ordering_verdict,
+    pair_verdict,
+)
 from harness.experiments.study_findings.clouds import (
     density_verdict,
     ground_fractions,
@@ -48,6 +54,14 @@ def test_pair_verdict() -> None:
 
 def test_ordering_verdict_needs_both_roles() -> None:
     o = Ordering("Fig. 3a", "luminance_change", "forest", "classic", "claim")
+
+    def pair(verdict: str) -> PairCheck:
+        return PairCheck("Fig. 3a", "luminance_change", "a", "b", 30, 30, 2.0, 1.0, 1e-6, 0.5, 1.5, verdict, "")
+
+    roles = {"forest": ["a", "c"], "classic": ["b"]}
+    assert ordering_verdict([pair(AGREES), pair(AGREES)], o, roles).verdict == AGREES
+    assert ordering_verdict([pair(AGREES), pair(DIFFERS)], o, roles).verdict == DIFFERS
+    assert ordering_verdict([pair(AGREES), pair(CANNOT_TELL)], o, roles).verdict == CANNOT_TELL
     v = ordering_verdict([], o, {"forest": ["a"]})
     assert v.verdict == CANNOT_TELL and "no classic dataset" in v.why
     assert {x.statistic for x in ORDERINGS} == {"luminance_change", "contrast_change", "kl_divergence",
@@ -114,7 +128,8 @@ def test_loop_closure_messages_and_verdicts() -> None:
 def test_family_verdict() -> None:
     ok_same = compare_success([True] * 4 + [False], [True] * 4 + [False])
     tracked_same = compare_samples([0.9, 0.95, 0.92, 0.97, 0.1], [0.91, 0.94, 0.93, 0.96, 0.12])
-    assert family_verdict(ok_same, tracked_same).verdict in (AGREES, CANNOT_TELL)
+    same = family_verdict(ok_same, tracked_same)  # 4/5 each: the ok-rate interval is far wider than +-0.2
+    assert same.verdict == CANNOT_TELL and "reaches beyond" in same.why
     flat_ok = compare_success([False] * 10, [False] * 10)
     flat_tracked = compare_samples([0.0] * 10, [0.0] * 10)
     assert family_verdict(flat_ok, flat_tracked).verdict == AGREES
@@ -257,4 +272,7 @@ def test_families_count_the_stored_outcomes(fabricated) -> None:
     assert (pair["group_a"], pair["ok_a"], pair["n_a"], pair["ok_b"], pair["n_b"]) == (
         "orbslam2 n_features=3000", 4, 4, 4, 4)
     assert pair["verdict"] == AGREES  # both track every frame of every run
-    assert with_svo["verdict"] == DIFFERS  # 12 of 16 against 4 of 12
+    assert with_svo["verdict"] == DIFFERS  # tracked fraction: 1.0 against a median of 0.22
+    summaries = {(f["family"]): f for f in report.study.paper.rows["family_summaries"]}
+    assert {k: (f["n_ok"], f["n_runs"]) for k, f in summaries.items()} == {
+        "feature-based": (ok["f"], n["f"]), "direct": (ok["d"], n["d"]), "semi-direct": (ok["s"], n["s"])}

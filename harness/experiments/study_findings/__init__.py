@@ -21,7 +21,7 @@ from harness.experiments.document import Section
 from harness.experiments.study import DatasetReference
 from harness.experiments.study_findings.appearance_order import appearance_tables, check_orderings, ordering_section
 from harness.experiments.study_findings.clouds import cloud_rows, cloud_section, cloud_verdicts
-from harness.experiments.study_findings.families import family_rows, family_section
+from harness.experiments.study_findings.families import family_rows, family_section, family_summaries
 from harness.experiments.study_findings.legs import leg_rows, leg_section
 from harness.experiments.study_findings.loops import loop_rows, loop_section
 from harness.experiments.sweepdir import SweepRun, finished_runs
@@ -51,12 +51,13 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     legs = leg_rows(done)
     loops = loop_rows(done, refs, experiment.systems)
     families = family_rows(done, experiment.alpha)
+    summaries = family_summaries(done)
     out.sections = [
         ordering_section(orderings, tables),
         cloud_section(clouds, verdicts, aligned, done, refs, out_dir, fig_dir, out.figures),
         leg_section(legs),
         loop_section(loops),
-        family_section(families),
+        family_section(families, summaries),
     ]
     out.rows = {
         "appearance_orderings": [{**asdict(c.ordering), "verdict": c.verdict, "why": c.why,
@@ -67,5 +68,6 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
         "return_outbound": [asdict(r) for r in legs],
         "loop_closure": [asdict(r) for r in loops],
         "families": [asdict(r) for r in families],
+        "family_summaries": [asdict(f) for f in summaries],
     }
     return out

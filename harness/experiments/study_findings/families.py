@@ -18,6 +18,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from harness.experiments.document import Section
 from harness.experiments.runframes import runs_by_dataset
 from harness.experiments.stats import Comparison, compare_samples, compare_success
@@ -90,6 +92,35 @@ def _compare(dataset: str, label: str, a: Sequence[FinishedRun], b: Sequence[Fin
                      (tracked.ci_low, tracked.ci_high), tracked.p_value, v.verdict, v.why)
 
 
+@dataclass(frozen=True)
+class FamilySummary:
+    """One family on one dataset: its systems, runs with a system outcome, how many ok, the median tracked
+    fraction."""
+
+    dataset: str
+    family: str
+    systems: str
+    n_runs: int
+    n_ok: int
+    ok_rate: float
+    median_tracked_fraction: float
+
+
+def family_summaries(runs: Sequence[FinishedRun]) -> list[FamilySummary]:
+    """Per dataset and family (feature-based, direct, semi-direct) with runs that have a system outcome."""
+    out = []
+    for dataset, group in runs_by_dataset(runs).items():
+        for family in dict.fromkeys(FAMILY.values()):
+            mine = [r for r in group if status(r) in OUTCOMES and FAMILY.get(r.plan.system) == family]
+            if not mine:
+                continue
+            n_ok = sum(status(r) == "ok" for r in mine)
+            tracked = [metric(r, "tracked_fraction") for r in mine if math.isfinite(metric(r, "tracked_fraction"))]
+            out.append(FamilySummary(dataset_name(dataset), family, _systems(mine), len(mine), n_ok, n_ok / len(mine),
+                                     float(np.median(tracked)) if tracked else math.nan))
+    return out
+
+
 def family_rows(runs: Sequence[FinishedRun], alpha: float = 0.05) -> list[FamilyRow]:
     """Per dataset: feature-based vs direct; feature-based vs direct with SVO; ORB-SLAM2 (3000 features) vs DSO."""
     out = []
@@ -118,7 +149,7 @@ def _systems(runs: Sequence[FinishedRun]) -> str:
     return ", ".join(dict.fromkeys(r.plan.system for r in runs)) or "none"
 
 
-def family_section(rows: list[FamilyRow]) -> Section:
+def family_section(rows: list[FamilyRow], summaries: list[FamilySummary]) -> Section:
     sec = Section("Study: feature-based against direct methods")
     sec.para("ORB-SLAM2 and ORB-SLAM3 feature-based; DSO and LSD-SLAM direct; SVO semi-direct (it tracks by direct "
              "image alignment, so a second comparison counts it as direct). The paper: no specific advantage for "
@@ -126,6 +157,9 @@ def family_section(rows: list[FamilyRow]) -> Section:
              "the ok counts or the Mann-Whitney U test on tracked fraction is significant; agrees when neither is "
              f"and both 95 % bootstrap intervals of B - A lie within +-{EQUIVALENCE_MARGIN:g}; runs with a system "
              "outcome only (ok, lost, not_initialised).")
+    sec.add_table(["dataset", "family", "systems", "runs", "ok", "ok rate", "median tracked fraction"], [
+        [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), fmt_num(f.ok_rate),
+         fmt_num(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
     if not rows:
         sec.para("No dataset has runs of both families.")
         return sec
