@@ -21,6 +21,7 @@ from harness.formats.run_frames import write_run_frames
 from harness.formats.tum import write_tum
 from harness.run.contract import ExecOutcome
 from harness.run.rundir import write_log
+from harness.synth.presets import SynthParams
 from harness.traj.tracking import FrameTable
 from harness.traj.trajectory import Trajectory
 
@@ -28,15 +29,20 @@ CLIP_NAME = "findings_out_back90"
 MAP_SCALE = 0.3
 
 
-def out_and_back_clip() -> str:
-    """90 frames at 5 Hz, 160x120, of the trail_long preset walking 12 m out and back (generated once)."""
+def generated_clip(params: SynthParams, name: str) -> str:
+    """The sequence of ``params`` under the data root as ``name`` (generated once per session)."""
     from harness.settings import data_root
     from harness.synth.catalog import ensure_generated
+
+    return str(ensure_generated(params, data_root() / name, progress=False, workers=1))
+
+
+def out_and_back_clip() -> str:
+    """90 frames at 5 Hz, 160x120, of the trail_long preset walking 12 m out and back."""
     from harness.synth.presets import make_params
 
-    params = make_params("trail_long", frames=90, fps=5.0, seed=0, camera={"width": 160, "height": 120},
-                         motion={"length_m": 12.0})
-    return str(ensure_generated(params, data_root() / CLIP_NAME, progress=False, workers=1))
+    return generated_clip(make_params("trail_long", frames=90, fps=5.0, seed=0, camera={"width": 160, "height": 120},
+                                      motion={"length_m": 12.0}), CLIP_NAME)
 
 
 @dataclass

@@ -276,3 +276,20 @@ def test_families_count_the_stored_outcomes(fabricated) -> None:
     summaries = {(f["family"]): f for f in report.study.paper.rows["family_summaries"]}
     assert {k: (f["n_ok"], f["n_runs"]) for k, f in summaries.items()} == {
         "feature-based": (ok["f"], n["f"]), "direct": (ok["d"], n["d"]), "semi-direct": (ok["s"], n["s"])}
+
+
+@pytest.mark.slow
+def test_a_real_orbslam3_run_leaves_its_own_output_to_read(tmp_path: Path) -> None:
+    """The closure messages are looked for where a real run keeps ORB-SLAM3's C++ stdout: log.txt."""
+    from harness.run import RunSpec, execute_run
+    from harness.synth.presets import make_params
+    from tests._study_findings_fixtures import generated_clip
+
+    clip = generated_clip(make_params("trail", frames=60, fps=15.0, seed=0, camera={"width": 320, "height": 240},
+                                      motion={"length_m": 2.0, "return_leg": True}), "study_trail_return60")
+    rec = execute_run(RunSpec(system="orbslam3", dataset=clip, out_root=tmp_path, appearance=False, timeout_s=240))
+    text = system_output(Path(rec.run_dir))
+    assert text is not None and "Creation of new map with id: 0" in text  # ORB-SLAM3's own line
+    assert "===== harness =====" not in text  # the harness's lines are not the system's
+    n, _ = count_closures("orbslam3", text)
+    assert n == text.count("*Loop detected") + text.count("*Merge detected")
