@@ -20,7 +20,9 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   (:mod:`harness.experiments.stats`), "significant" only at p < alpha;
 - **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
   over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
-  the appearance cache; a dataset path that does not exist is skipped with a note.
+  the appearance cache; a dataset path that does not exist is skipped with a note;
+- **the paper's remaining findings** (:mod:`harness.experiments.study_findings`): the appearance orderings, cloud
+  density and the ground, the return leg, loop closure, feature-based against direct, each with a verdict.
 
 Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the numbers to ``OUT/study.json``.
 """
@@ -156,6 +158,7 @@ class StudyResult:
     figures: list[Path] = field(default_factory=list)
     sections: list[Section] = field(default_factory=list)
     json_path: Path | None = None
+    paper: Any = None  # the paper's remaining findings (harness.experiments.study_findings.PaperFindings)
 
 
 # -- numbers -------------------------------------------------------------------------------------------------
@@ -778,6 +781,12 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.map_searches = map_searches(study, fig_dir, result.figures, map_notes)
     result.notes += map_notes
     result.sections.append(failure_map_section(result.map_searches, study.failure_maps, map_notes, out_dir))
+    from harness.experiments.study_findings import paper_findings
+
+    result.paper = paper_findings(experiment, runs, refs, out_dir, fig_dir)
+    result.sections += result.paper.sections
+    result.figures += result.paper.figures
+    result.notes += result.paper.notes
     result.json_path = out_dir / "study.json"
     result.json_path.write_text(json.dumps(json_safe({
         "findings": [asdict(f) for f in result.findings],
@@ -785,6 +794,7 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "scale_drift": [asdict(d) for d in result.drift],
         "appearance_datasets": result.appearance_datasets,
         "failure_maps": [asdict(m) for m in result.map_searches],
+        "paper_findings": result.paper.rows,
         "notes": result.notes,
         "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
     }), indent=1, allow_nan=False) + "\n", encoding="utf-8")
