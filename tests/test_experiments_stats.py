@@ -154,3 +154,102 @@ def test_success_rate_comparison_fisher() -> None:
     assert c.metric == "success_rate" and c.diff == pytest.approx(-7 / 8)
     assert c.p_value < 0.01 and c.verdict == "B worse" and c.ci_high < 0
     assert compare_success([True, False], [True, False]).verdict == "n.s."
+
+
+# -- exact tests against values computed by hand ----------------------------------------------------------------
+
+
+def test_zero_of_five_against_five_of_five_is_2_over_252_on_both_tests() -> None:
+    """The smallest two-sided p for 5 against 5: both extreme labellings of C(10, 5) = 252, on Fisher's test of
+    the ok counts and on the Mann-Whitney test of tracked fractions tied within each arm (scipy's default takes the
+    normal approximation there and says 0.0040)."""
+    from harness.experiments.pairtest import FISHER, MW_EXACT, pair_test
+
+    ok = pair_test([0.0] * 5, [1.0] * 5, binary=True, metric="success_rate")
+    assert (ok.test, ok.n_a, ok.n_b) == (FISHER, 5, 5) and ok.p == pytest.approx(2 / 252, rel=1e-12)
+    assert (ok.effect_name, ok.effect, ok.ci_low, ok.ci_high) == ("ok_rate_diff", 1.0, 1.0, 1.0)
+    tracked = pair_test([0.0] * 5, [1.0] * 5, binary=False, metric="tracked_fraction")
+    assert tracked.test == MW_EXACT and tracked.p == pytest.approx(2 / 252, rel=1e-12) and tracked.statistic == 25.0
+    assert (tracked.effect, tracked.cliffs_delta) == (1.0, 1.0)
+    lost_early = pair_test([0.02, 0.0, 0.05, 0.0, 0.01], [0.97, 1.0, 1.0, 0.99, 1.0], binary=False, metric="t")
+    assert lost_early.p == pytest.approx(2 / 252, rel=1e-12)  # ties in both arms: still the exact minimum
+
+
+def test_mann_whitney_with_ties_is_the_exact_conditional_p() -> None:
+    """A = 0.1, 0.2, 0.2; B = 0.2, 0.3, 0.4. Midranks of the pool: 1, 3, 3, 3, 5, 6; B's rank sum is 3 + 5 + 6 = 14.
+    Of the C(6, 3) = 20 ways to pick B's three ranks, sum >= 14 only for {5, 6, 3} (three ways, one per tied 3), and
+    every way has sum <= 14: p = 2 min(3/20, 1) = 0.3 (scipy's exact method ignores the ties and says 0.2)."""
+    from harness.experiments.pairtest import mann_whitney, rank_sum_distribution
+
+    test, u, p = mann_whitney([0.1, 0.2, 0.2], [0.2, 0.3, 0.4])
+    assert test == "mann_whitney_exact" and p == pytest.approx(0.3, rel=1e-12)
+    assert u == 14 - 3 * 4 / 2  # U_B = W_B - n_B (n_B + 1) / 2
+    # the whole null by hand (rank sums): 7 {1,3,3} x3; 9 {3,3,3}, {1,3,5} x3; 10 {1,3,6} x3; 11 {3,3,5} x3;
+    # 12 {1,5,6}, {3,3,6} x3; 14 {3,5,6} x3; the counts are indexed by the doubled sums
+    counts = rank_sum_distribution(np.array([2, 6, 6, 6, 10, 12]), 3)  # doubled midranks
+    assert {int(s): int(c) for s, c in enumerate(counts) if c} == {14: 3, 18: 4, 20: 3, 22: 3, 24: 4, 28: 3}
+
+
+def test_mann_whitney_equals_scipy_exact_without_ties_and_the_permutation_test_with_them() -> None:
+    from scipy import stats as sps
+
+    from harness.experiments.pairtest import mann_whitney
+
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        a, b = rng.normal(size=7), rng.normal(0.5, 1, size=9)
+        assert mann_whitney(a, b)[2] == pytest.approx(sps.mannwhitneyu(b, a, method="exact").pvalue, rel=1e-9)
+    a, b = rng.integers(0, 4, 8).astype(float), rng.integers(1, 5, 9).astype(float)  # many ties
+    rank_sum = lambda x, y: sps.rankdata(np.r_[x, y])[: len(x)].sum()
+    full = sps.permutation_test((b, a), rank_sum, permutation_type="independent", n_resamples=np.inf)
+    assert mann_whitney(a, b)[2] == pytest.approx(full.pvalue, rel=1e-9)  # every one of the C(17, 9) labellings
+    assert mann_whitney([1.0, 1.0], [1.0, 1.0, 1.0])[2] == 1.0 and math.isnan(mann_whitney([], [1.0])[2])
+    big = mann_whitney(rng.normal(size=150), rng.normal(0.6, 1, size=150))
+    assert big[0] == "mann_whitney_permutation" and 0 < big[2] < 1e-3
+
+
+def test_holm_on_a_small_family_by_hand() -> None:
+    """p = 0.02, 0.001, 0.04: sorted 0.001 x 3 = 0.003, 0.02 x 2 = 0.04, 0.04 x 1 = 0.04 (kept monotone)."""
+    from harness.experiments.pairtest import holm_family, pair_test
+
+    assert holm_adjust([0.02, 0.001, 0.04]) == pytest.approx([0.04, 0.003, 0.04])
+    assert holm_adjust([0.5, 0.01]) == pytest.approx([0.5, 0.02])
+    tests = holm_family([pair_test([0.0] * 5, [1.0] * 5, binary=True, metric="ok")] * 16)
+    assert all(t.p_holm == pytest.approx(16 * 2 / 252) for t in tests)  # 0.127: nothing of 16 survives
+
+
+def test_hodges_lehmann_and_cliffs_delta_by_hand() -> None:
+    """A = 1, 2, 3; B = 2, 4: differences b - a = 1, 0, -1, 3, 2, 1 -> median 1; signs + 0 - + + + -> 3/6."""
+    from harness.experiments.pairtest import cliffs_delta, hodges_lehmann
+
+    a, b = np.array([1.0, 2.0, 3.0]), np.array([2.0, 4.0])
+    assert float(hodges_lehmann(a, b)) == 1.0 and float(cliffs_delta(a, b)) == 0.5
+    assert float(hodges_lehmann(np.array([1.0, 2.0]), np.array([3.0, 5.0]))) == 2.5  # median of 2, 1, 4, 3
+    assert float(cliffs_delta(b, a)) == -0.5
+    batch = hodges_lehmann(np.stack([a, a + 1]), np.stack([b, b]), axis=-1)  # vectorised over resamples
+    assert batch.tolist() == [1.0, 0.0]
+
+
+def test_study_family_is_judged_after_holm() -> None:
+    """Two systems, each 0/5 against 5/5 on ok and on tracked fraction: alone each test is 0.0079 < 0.05; as one
+    family of four, Holm multiplies the smallest by 4 (0.032 < 0.05, still significant); with 16 tests nothing is."""
+    from harness.experiments.stats import adjust_verdicts, feature_verdict
+
+    one = feature_verdict(0, 5, 5, 5, {"tracked_fraction": ([0.0] * 5, [1.0] * 5)}, system="s")
+    assert one.fisher_p == pytest.approx(2 / 252) and one.fisher_p_holm == pytest.approx(2 * 2 / 252)
+    family = adjust_verdicts([one, one], alpha=0.05)
+    assert all(v.fisher_p_holm == pytest.approx(4 * 2 / 252) and v.fisher_verdict == "significant" for v in family)
+    big = adjust_verdicts([one] * 8, alpha=0.05)
+    assert all(v.fisher_verdict == v.mannwhitney_verdict == "not significant" for v in big)
+    raw = adjust_verdicts([one] * 8, alpha=0.05, holm=False)
+    assert raw[0].fisher_verdict == "p < 0.05 (unadjusted)" and "significant" not in raw[0].fisher_verdict
+    assert [t.metric for t in one.tests] == ["success_rate", "tracked_fraction"]
+    two = feature_verdict(1, 5, 4, 5, {"tracked_fraction": ([0.1, 0.2], [0.9, 0.8]),
+                                       "correct_fraction": ([0.1, 0.1], [0.7, 0.9])})  # fmt: skip
+    assert two.test("correct_fraction") is not None and two.test("correct_fraction").n_b == 2
+    from dataclasses import asdict
+
+    from harness.experiments.document import json_safe
+    from harness.experiments.stats import FeatureVerdict
+
+    assert FeatureVerdict.from_dict(json_safe(asdict(two))).tests[2].metric == "correct_fraction"

@@ -6,6 +6,7 @@ synthetic trail that goes out 2 m and comes back (return leg, simulated GPS), ge
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import sqlite3
@@ -167,6 +168,23 @@ def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
     expected = sps.fisher_exact([[ok[3000], 2 - ok[3000]], [ok[1000], 2 - ok[1000]]]).pvalue
     assert v.fisher_p == pytest.approx(expected, rel=1e-12)
     assert v.fisher_verdict == "not significant"  # 2 repeats per arm can never reach p < 0.05
+    # verdicts.csv beside the report: every test of the study's family and of the pairwise comparisons
+    with (report.markdown.parent / "verdicts.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert report.verdicts == report.markdown.parent / "verdicts.csv"
+    for column in ("test", "n_a", "n_b", "statistic", "p", "p_holm", "effect", "ci_low", "ci_high", "metric",
+                   "arm_a", "arm_b", "dataset"):
+        assert column in rows[0], column
+    study = [r for r in rows if r["family"] == "study"]
+    assert [r["metric"] for r in study][0] == "success_rate" and study[0]["test"] == "fisher_exact"
+    assert float(study[0]["p"]) == pytest.approx(expected, rel=1e-12)
+    assert (int(study[0]["n_a"]), int(study[0]["n_b"])) == (2, 2) and study[0]["adjusted"] == "holm"
+    finite = [float(r["p"]) for r in study if r["p"]]
+    from harness.experiments.pairtest import holm_adjust
+
+    assert [float(r["p_holm"]) for r in study if r["p"]] == pytest.approx(holm_adjust(finite))
+    assert {r["family"] for r in rows} == {"study", "pairwise"}
+    assert "significant" not in {r["verdict"] for r in study}  # 2 against 2: nothing can be
 
 
 def test_trajectory_legs_split_at_the_return(study_report) -> None:
@@ -187,12 +205,17 @@ def test_verdict_logic_on_fixed_counts() -> None:
     assert v.fisher_p == pytest.approx(0.0079365, abs=1e-6) and v.fisher_verdict == "significant"
     v = feature_verdict(2, 5, 3, 5)
     assert v.fisher_p == pytest.approx(1.0) and v.fisher_verdict == "not significant"
-    v = feature_verdict(1, 5, 5, 5, [0.1, 0.2, 0.15, 0.3, 0.25], [0.9, 0.95, 0.97, 0.99, 0.92])
+    v = feature_verdict(1, 5, 5, 5, {"tracked_fraction": ([0.1, 0.2, 0.15, 0.3, 0.25], [0.9, 0.95, 0.97, 0.99, 0.92])})
     assert v.fisher_p == pytest.approx(sps.fisher_exact([[5, 0], [1, 4]]).pvalue)
-    assert v.fisher_p == pytest.approx(0.047619, abs=1e-6) and v.fisher_verdict == "significant"
-    assert v.mannwhitney_p == pytest.approx(sps.mannwhitneyu([0.9, 0.95, 0.97, 0.99, 0.92],
-                                                             [0.1, 0.2, 0.15, 0.3, 0.25]).pvalue)
-    assert v.mannwhitney_verdict == "significant"
+    assert v.fisher_p == pytest.approx(0.047619, abs=1e-6)
+    assert v.mannwhitney_p == pytest.approx(2 / 252)  # no ties: scipy's exact p
+    # Holm over the verdict's two tests: 2 x 0.0079 = 0.016, then max(0.016, 1 x 0.0476) = 0.0476
+    assert v.mannwhitney_p_holm == pytest.approx(4 / 252) and v.fisher_p_holm == pytest.approx(0.047619, abs=1e-6)
+    assert v.fisher_verdict == v.mannwhitney_verdict == "significant"
+    ties = feature_verdict(0, 5, 5, 5, {"tracked_fraction": ([0.0] * 5, [1.0] * 5)})  # the trail's 0/5 against 5/5
+    assert ties.fisher_p == pytest.approx(2 / 252) and ties.mannwhitney_p == pytest.approx(2 / 252)
+    effect = ties.test("success_rate")
+    assert effect is not None and (effect.effect, effect.ci_low, effect.ci_high) == (1.0, 1.0, 1.0)
     v = feature_verdict(0, 0, 0, 0)
     assert math.isnan(v.fisher_p) and v.fisher_verdict == "n/a"
 

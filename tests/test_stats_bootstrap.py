@@ -69,3 +69,20 @@ def test_mean_statistic_for_rates() -> None:
     assert low < -0.5 < high
     c = compare_success([True] * 6 + [False] * 2, [True] * 2 + [False] * 6)
     assert (c.ci_low, c.ci_high) == (low, high)
+
+
+def test_effect_intervals_of_the_pair_test() -> None:
+    """The Hodges-Lehmann shift and Cliff's delta come with seeded bootstrap intervals that hold the estimate; a
+    clear shift of 0.5 is inside the shift's interval and the delta's interval sits near +1."""
+    from harness.experiments.pairtest import cliffs_delta, hodges_lehmann, pair_test
+
+    rng = np.random.default_rng(9)
+    a, b = rng.normal(0.0, 0.1, 8), rng.normal(0.5, 0.1, 8)
+    t = pair_test(a, b, binary=False, metric="tracked_fraction", seed=3)
+    assert t.effect == pytest.approx(float(hodges_lehmann(a, b))) and t.ci_low <= t.effect <= t.ci_high
+    assert t.ci_low < 0.5 < t.ci_high and t.ci_high - t.ci_low < 0.4
+    assert t.cliffs_delta == pytest.approx(float(cliffs_delta(a, b))) and t.cliffs_low > 0.5
+    assert (t.ci_low, t.ci_high) == bootstrap_ci(a, b, hodges_lehmann, seed=3)
+    assert pair_test(a, b, binary=False, metric="tracked_fraction", seed=3) == t  # seeded
+    c = compare_samples(a, b, metric="tracked_fraction")
+    assert c.test is not None and c.test.p == c.p_value and c.test.effect_name == "hodges_lehmann_shift"

@@ -86,7 +86,8 @@ def report(
     from harness.experiments.report import write_report
 
     result = write_report(sweep_dir, out or sweep_dir / "report")
-    typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures) and {result.markdown}")
+    typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures), {result.markdown} and "
+               f"{result.verdicts}")
 
 
 def nightly(

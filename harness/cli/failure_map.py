@@ -114,8 +114,9 @@ def _print(result: FailureMapResult) -> None:
     for cmp in result.comparisons:
         v = cmp.verdict
         console.print(f"{v.system} lighting {cmp.lighting:g} wind {cmp.wind:g}: {v.param}={v.value_a} ok "
-                      f"{v.ok_a}/{v.n_a}, {v.param}={v.value_b} ok {v.ok_b}/{v.n_b}; Fisher p {v.fisher_p:.3g}, "
-                      f"Mann-Whitney p {v.mannwhitney_p:.3g}{' (shown)' if cmp.holds else ''}",
+                      f"{v.ok_a}/{v.n_a}, {v.param}={v.value_b} ok {v.ok_b}/{v.n_b}; Fisher p {v.fisher_p:.3g} (Holm "
+                      f"{v.fisher_p_holm:.3g}), Mann-Whitney p {v.mannwhitney_p:.3g} (Holm {v.mannwhitney_p_holm:.3g})"
+                      f"{' (shown)' if cmp.holds else ''}",
                       highlight=False)  # fmt: skip
     if result.comparisons:
         console.print(f"found preset: {result.found_preset}" if result.found_preset else

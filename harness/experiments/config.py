@@ -88,7 +88,16 @@ class StudyConfig(BaseModel):
     compare: str | None = Field(
         default="n_features",
         description="Grid parameter whose two values are tested against each other per system and dataset"
-        " (Fisher's exact test on successes, Mann-Whitney U on tracked fraction); null: none."
+        " (Fisher's exact test on successes, the exact Mann-Whitney test on each of `metrics`); null: none."
+    )
+    metrics: list[str] = Field(
+        default_factory=lambda: ["tracked_fraction", "correct_fraction"], min_length=1,
+        description="Run metrics whose two values of `compare` are tested (those the runs report); the first is "
+        "the one shown beside the ok counts."
+    )
+    holm: bool = Field(
+        True, description="Judge the study's verdicts on Holm-adjusted p over all its tests (one family); false: "
+        "unadjusted, and the report says so."
     )
     appearance_datasets: list[str] = Field(
         default_factory=list, description="Catalog names or dataset paths (relative to the file) whose appearance "

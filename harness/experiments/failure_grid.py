@@ -56,6 +56,8 @@ class FailureMapConfig(BaseModel):
         "the map is made at both (arm A the first value, B the second) and every cell compares them.",
     )
     alpha: float = Field(0.05, gt=0, lt=1, description="Significance level of the per-cell comparison.")
+    holm: bool = Field(True, description="Judge the per-cell comparisons on Holm-adjusted p over every test of the "
+                       "map (one family); false: unadjusted, and the report says so.")
 
     @field_validator("lighting", "wind")
     @classmethod
@@ -189,8 +191,9 @@ class Cell:
 @dataclass
 class CellComparison:
     """Arm B against arm A of one system at one grid point (usable runs only): Fisher's exact test on the status-ok
-    counts and the Mann-Whitney U test on tracked fraction. ``holds``: both significant at alpha and B ahead on
-    both (more runs ok, higher median tracked fraction)."""
+    counts and the exact Mann-Whitney test on tracked fraction. ``holds``: both significant at alpha (Holm-adjusted
+    over the map unless the config says otherwise) and B ahead on both (more runs ok, higher median tracked
+    fraction)."""
 
     lighting: float
     wind: float

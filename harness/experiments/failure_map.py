@@ -8,10 +8,11 @@ convention the runs join into frames.csv: every frame, no skip; harness.appearan
 runs on it ``repeats`` times through :func:`harness.experiments.sweep.run_sweep` with the output directory as the
 sweep directory: resumable (finished keys are skipped), on a local process pool or a Dask cluster, every run a row
 of ``OUT/runs.sqlite``. With ``compare`` (one system parameter, two values) every run is made at both values and
-each system at each grid point gets Fisher's exact test on its ok counts and the Mann-Whitney U test on its tracked
-fractions; the grid points where B beats A significantly on both are listed, and the strongest is written to
-``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found. Then the
-grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
+each system at each grid point gets Fisher's exact test on its ok counts and the exact Mann-Whitney test on its
+tracked fractions, Holm-adjusted over every test of the map (``holm``, on by default: a search over many cells
+finds small p by chance); the grid points where B beats A significantly on both are listed, and the strongest
+is written to ``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found.
+Then the grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
 :mod:`harness.experiments.loss_model`) and the figures and documents are written
 (:mod:`harness.experiments.failure_plots`, :mod:`harness.experiments.failure_report`).
 """
@@ -21,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,7 +44,7 @@ from harness.experiments.failure_grid import (
     usable,
 )
 from harness.experiments.failure_grid import parse_config as parse_config  # re-exported: part of the API
-from harness.experiments.stats import feature_verdict
+from harness.experiments.stats import adjust_verdicts, feature_verdict
 from harness.experiments.sweep import SweepResult, run_sweep
 from harness.progress import ProgressFn
 
@@ -325,21 +325,26 @@ def compare_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[
     if param is None:
         return []
     value_a, value_b = config.compare_values
-    out = []
+    verdicts, where = [], []
     for system in config.systems:
         label_a, label_b = Arm(system, param, value_a).label, Arm(system, param, value_b).label
         for point in points:
             here = [r for r in runs if r.sequence == point.name and usable(r)]
             ra, rb = [r for r in here if r.arm == label_a], [r for r in here if r.arm == label_b]
-            v = feature_verdict(
+            tracked = ([r.tracked_fraction for r in ra if r.tracked_fraction is not None],
+                       [r.tracked_fraction for r in rb if r.tracked_fraction is not None])  # fmt: skip
+            verdicts.append(feature_verdict(
                 sum(r.status == "ok" for r in ra), len(ra), sum(r.status == "ok" for r in rb), len(rb),
-                [r.tracked_fraction for r in ra if r.tracked_fraction is not None],
-                [r.tracked_fraction for r in rb if r.tracked_fraction is not None],
-                alpha=config.alpha, system=system, dataset=point.name, param=param, value_a=value_a, value_b=value_b,
-            )  # fmt: skip
-            holds = (v.fisher_p < config.alpha and v.mannwhitney_p < config.alpha and v.ok_b > v.ok_a
-                     and v.median_tracked_b > v.median_tracked_a)  # fmt: skip
-            out.append(CellComparison(point.lighting, point.wind, point.name, v, bool(holds)))
+                {"tracked_fraction": tracked}, alpha=config.alpha, holm=config.holm, system=system,
+                dataset=point.name, param=param, value_a=value_a, value_b=value_b,
+            ))  # fmt: skip
+            where.append(point)
+    out = []
+    for v, point in zip(adjust_verdicts(verdicts, alpha=config.alpha, holm=config.holm), where):
+        p_ok, p_tracked = (v.fisher_p_holm, v.mannwhitney_p_holm) if config.holm else (v.fisher_p, v.mannwhitney_p)
+        holds = (p_ok < config.alpha and p_tracked < config.alpha and v.ok_b > v.ok_a
+                 and v.median_tracked_b > v.median_tracked_a)  # fmt: skip
+        out.append(CellComparison(point.lighting, point.wind, point.name, v, bool(holds)))
     return out
 
 
@@ -357,7 +362,7 @@ def write_found_preset(
     if not held:
         path.unlink(missing_ok=True)
         return None
-    best = min(held, key=lambda c: (max(c.verdict.fisher_p, c.verdict.mannwhitney_p),
+    best = min(held, key=lambda c: (max(c.verdict.fisher_p_holm, c.verdict.mannwhitney_p_holm),
                                     -(c.verdict.ok_b - c.verdict.ok_a)))  # fmt: skip
     point = next(p for p in points if p.name == best.sequence)
     v = best.verdict
@@ -369,6 +374,7 @@ def write_found_preset(
         "found_by": {
             "system": v.system, "param": v.param, "a": v.value_a, "b": v.value_b, "ok_a": f"{v.ok_a}/{v.n_a}",
             "ok_b": f"{v.ok_b}/{v.n_b}", "fisher_p": v.fisher_p, "mannwhitney_p": v.mannwhitney_p,
+            "fisher_p_holm": v.fisher_p_holm, "mannwhitney_p_holm": v.mannwhitney_p_holm, "holm": config.holm,
             "median_tracked_a": v.median_tracked_a, "median_tracked_b": v.median_tracked_b, "alpha": config.alpha,
         },
         "generator_params": point.params.model_dump(mode="json"),
@@ -391,7 +397,7 @@ def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
         config = parse_config(data["config"], source=path)
         comparisons = [
             CellComparison(float(c["lighting"]), float(c["wind"]), str(c["sequence"]),
-                           FeatureVerdict(**{k: _nan(v) for k, v in c["verdict"].items()}), bool(c["holds"]))
+                           FeatureVerdict.from_dict(c["verdict"]), bool(c["holds"]))
             for c in data["comparisons"]
         ]  # fmt: skip
         runs = data["runs"]
@@ -420,11 +426,6 @@ def read_found_preset(path: Path) -> FoundPreset:
         raise ExperimentError(f"not a found preset: {exc}", file=path,
                               expected="name, lighting, wind and found_by.system, as harness failure-map writes them"
                               ) from exc  # fmt: skip
-
-
-def _nan(value: Any) -> Any:
-    """json_safe wrote NaN as null; numbers come back as floats, everything else as it is."""
-    return math.nan if value is None else value
 
 
 def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:

@@ -120,7 +120,8 @@ def heatmap_compare(config: FailureMapConfig, comparisons: list[CellComparison],
             i, j = winds.index(c.wind), lights.index(c.lighting)
             if v.n_a and v.n_b:
                 grid[i, j] = v.ok_b / v.n_b - v.ok_a / v.n_a
-            text = (f"ok {v.ok_a}/{v.n_a} vs {v.ok_b}/{v.n_b}\nFisher p {v.fisher_p:.3g}\nMW p {v.mannwhitney_p:.3g}")
+            text = (f"ok {v.ok_a}/{v.n_a} vs {v.ok_b}/{v.n_b}\nFisher p {v.fisher_p:.3g} (Holm {v.fisher_p_holm:.2g})"
+                    f"\nMW p {v.mannwhitney_p:.3g} (Holm {v.mannwhitney_p_holm:.2g})")
             ax.text(j, i, text, ha="center", va="center", fontsize=7)
             if c.holds:
                 ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, edgecolor="black", lw=2.5))
@@ -130,7 +131,7 @@ def heatmap_compare(config: FailureMapConfig, comparisons: list[CellComparison],
         ax.set_yticks(range(len(winds)), [f"{v:g}" for v in winds])
         ax.set_xlabel("lighting (change of light, 0..1)")
         ax.set_ylabel("wind (foliage motion, 0..1)")
-        ax.set_title(f"{system}: ok rate {param}={value_b} minus {param}={value_a}\nframed: both tests p < "
+        ax.set_title(f"{system}: ok rate {param}={value_b} minus {param}={value_a}\nframed: both tests Holm p < "
                      f"{config.alpha:g} and B ahead", fontsize=9)  # fmt: skip
     if image is not None:
         fig.colorbar(image, ax=list(axes[0]), shrink=0.85, label="difference of ok rates (B - A)")

@@ -5,12 +5,14 @@ helpers)."""
 from __future__ import annotations
 
 import html
+import math
 from pathlib import Path
 from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
 from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
 from harness.experiments.failure_plots import COMPARE_FIGURE, forest_plot_name
+from harness.experiments.pairtest import PairTest
 
 MD_FILE = "failure_map.md"
 HTML_FILE = "failure_map.html"
@@ -71,8 +73,16 @@ def _compare_section(
     sec = Section(f"Where {param}={value_b} beats {param}={value_a}")
     sec.para(
         f"Per system and grid point, over the usable runs: Fisher's exact test (two-sided) on the status-ok counts "
-        f"and the Mann-Whitney U test (two-sided) on tracked fraction, A = {param}={value_a}, B = {param}={value_b}. "
-        f"A grid point shows the effect when both p < {config.alpha:g} and B is ahead on both."
+        f"and the exact Mann-Whitney test (two-sided) on tracked fraction, A = {param}={value_a}, B = "
+        f"{param}={value_b}. " + (
+            f"Holm's adjustment over all {2 * len(comparisons)} tests of the map (one family); a grid point shows "
+            f"the effect when both adjusted p < {config.alpha:g} and B is ahead on both. With {config.repeats} "
+            f"repeat(s) per arm the smallest attainable p of either test is {_min_p(config.repeats):.3g}, so the "
+            f"smallest adjusted p is {min(1.0, 2 * len(comparisons) * _min_p(config.repeats)):.3g}."
+            if config.holm else
+            f"No adjustment for the {2 * len(comparisons)} tests (holm: false): a grid point shows the effect when "
+            f"both p < {config.alpha:g} and B is ahead on both, and some will by chance."
+        )
     )
     held = [c for c in comparisons if c.holds]
     if found is not None:
@@ -81,12 +91,15 @@ def _compare_section(
     else:
         sec.para(f"No grid point shows it ({len(comparisons)} system x grid points compared): no lighting and wind of "
                  f"this grid give a significant difference; the map below shows where each arm stands.")  # fmt: skip
-    header = ["system", "lighting", "wind", "ok A", "ok B", "Fisher p", "median tracked A", "median tracked B",
-              "Mann-Whitney p", "shown"]  # fmt: skip
+    header = ["system", "lighting", "wind", "ok A", "ok B", "Fisher p (Holm)", "ok rate B - A [95 % CI]",
+              "median tracked A", "median tracked B", "Mann-Whitney p (Holm)", "HL shift [95 % CI]", "shown"]
     rows = [
         [c.verdict.system, f"{c.lighting:g}", f"{c.wind:g}", f"{c.verdict.ok_a}/{c.verdict.n_a}",
-         f"{c.verdict.ok_b}/{c.verdict.n_b}", fmt(c.verdict.fisher_p, 3), fmt(c.verdict.median_tracked_a, 3),
-         fmt(c.verdict.median_tracked_b, 3), fmt(c.verdict.mannwhitney_p, 3), "yes" if c.holds else "no"]
+         f"{c.verdict.ok_b}/{c.verdict.n_b}", f"{fmt(c.verdict.fisher_p, 3)} ({fmt(c.verdict.fisher_p_holm, 3)})",
+         _effect(c.verdict.test("success_rate")), fmt(c.verdict.median_tracked_a, 3),
+         fmt(c.verdict.median_tracked_b, 3),
+         f"{fmt(c.verdict.mannwhitney_p, 3)} ({fmt(c.verdict.mannwhitney_p_holm, 3)})",
+         _effect(c.verdict.test(c.verdict.metric)), "yes" if c.holds else "no"]
         for c in comparisons
     ]  # fmt: skip
     sec.add_table(header, rows)
@@ -94,6 +107,17 @@ def _compare_section(
         if path.name == COMPARE_FIGURE:
             sec.figure(path, f"ok rate of {param}={value_b} minus {param}={value_a}; framed where both tests agree")
     return sec
+
+
+def _min_p(repeats: int) -> float:
+    """The smallest two-sided p of Fisher's or the Mann-Whitney test with ``repeats`` runs per arm: 2 / C(2n, n)."""
+    return min(1.0, 2.0 / math.comb(2 * repeats, repeats))
+
+
+def _effect(test: PairTest | None) -> str:
+    if test is None or not math.isfinite(test.effect):
+        return "n/a"
+    return f"{fmt(test.effect, 3)} [{fmt(test.ci_low, 3)}, {fmt(test.ci_high, 3)}]"
 
 
 def _figure_section(title: str, figures: list[Path]) -> Section:

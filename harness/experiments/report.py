@@ -1,11 +1,13 @@
 """``harness report``: an HTML page and a markdown file for one sweep directory.
 
-Contents: the per-arm table (success rate, median [IQR] of each metric), the pairwise comparisons (Mann-Whitney U,
-bootstrap CI of the median difference, a verdict only where significant), box plots per metric and arm,
+Contents: the per-arm table (success rate, median [IQR] of each metric), the pairwise comparisons (the exact
+Mann-Whitney test, bootstrap CIs of the median difference and the Hodges-Lehmann shift; Fisher's exact test on
+success; a verdict only below alpha, on Holm-adjusted p with ``holm: true``), box plots per metric and arm,
 top-down trajectories of every finished run against the ground truth or the GPS track (each tracked segment
 Sim(3)-aligned on its own with harness.traj, as in the paper's Fig. 2), a tracking-state timeline per run with its
 appearance statistics beneath it (from the run's frames.csv), and the failed runs with their status and log tail.
-Figures are PNG files under ``OUT/figures/`` written with matplotlib's Agg backend.
+Figures are PNG files under ``OUT/figures/`` written with matplotlib's Agg backend; every test, with its p,
+Holm-adjusted p, effect and interval, is a row of ``OUT/verdicts.csv`` (:mod:`harness.experiments.verdicts`).
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from harness.experiments.sweepdir import (
     read_sweep_experiment,
     sweep_samples,
 )
+from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
 from harness.traj.trajectory import Trajectory
 
@@ -46,6 +49,7 @@ MAX_TIMELINE_STATS = 8
 class ReportResult:
     html: Path
     markdown: Path
+    verdicts: Path
     n_runs: int
     n_figures: int
     figures: list[Path] = field(default_factory=list)
@@ -89,7 +93,10 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
         sections[2:2] = study.sections
         figures += study.figures
     md_path, html_path = _write_documents(experiment, sweep_dir, out_dir, sections)
-    return ReportResult(html_path, md_path, len(finished), len(figures), figures, study)
+    csv_path = write_verdicts_csv(out_dir / CSV_FILE, verdict_rows(
+        comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
+        alpha=experiment.alpha, holm=experiment.holm))  # fmt: skip
+    return ReportResult(html_path, md_path, csv_path, len(finished), len(figures), figures, study)
 
 
 # -- data ----------------------------------------------------------------------------------------------------
@@ -144,22 +151,33 @@ def _summary_section(
 def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool) -> Section:
     sec = Section("Pairwise comparisons (arms differing in one factor)")
     sec.para(
-        f"Two-sided Mann-Whitney U test of B against A; diff = median(B) - median(A) with a 95 % percentile "
-        f"bootstrap CI; success_rate by Fisher's exact test; a verdict only where p < {alpha}"
-        + (" after Holm's adjustment over all comparisons." if holm else " (Holm-adjusted p shown for the family).")
+        "Two-sided Mann-Whitney test of B against A, exact given the ties; diff = median(B) - median(A) and the "
+        "Hodges-Lehmann shift (median of all B - A differences), each with a seeded 95 % bootstrap CI; "
+        f"success_rate by Fisher's exact test, effect the difference of rates; a verdict only where p < {alpha}"
+        + (f" after Holm's adjustment over all {len(comparisons)} comparisons." if holm else
+           f", unadjusted for the {len(comparisons)} comparisons (Holm-adjusted p shown beside it; `holm: true` "
+           "judges on it).")  # fmt: skip
     )
     if not comparisons:
         sec.para("No pair of arms differs in exactly one factor.")
         return sec
-    header = ["A", "B", "metric", "median A", "median B", "diff", "95% CI", "U", "p", "p (Holm)", "verdict"]
+    header = ["A", "B", "metric", "median A", "median B", "diff", "95% CI", "effect", "95% CI", "U", "p",
+              "p (Holm)", "verdict"]
     rows = [
         [c.arm_a, c.arm_b, c.metric, fmt(c.median_a), fmt(c.median_b), fmt(c.diff),
-         f"[{fmt(c.ci_low)}, {fmt(c.ci_high)}]", fmt(c.u_statistic), fmt(c.p_value, 3), fmt(c.p_holm, 3),
-         c.verdict]
+         f"[{fmt(c.ci_low)}, {fmt(c.ci_high)}]", *_effect_cells(c), fmt(c.u_statistic), fmt(c.p_value, 3),
+         fmt(c.p_holm, 3), c.verdict]
         for c in comparisons
     ]
     sec.add_table(header, rows)
     return sec
+
+
+def _effect_cells(c: Comparison) -> list[str]:
+    """The comparison's effect (Hodges-Lehmann shift, or the difference of rates) and its bootstrap CI."""
+    if c.test is None or c.metric == "success_rate":
+        return ["-", "-"]
+    return [f"HL {fmt(c.test.effect)}", f"[{fmt(c.test.ci_low)}, {fmt(c.test.ci_high)}]"]
 
 
 def _boxplot_section(

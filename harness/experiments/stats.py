@@ -3,11 +3,11 @@
 Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of repeats, never one number:
 - per arm and metric: median, quartiles (linear interpolation, numpy's default), IQR, n;
 - success rate: the fraction of repeats whose status is ok and whose tracked fraction reaches the threshold;
-- pairwise: the two-sided Mann-Whitney U test (scipy.stats.mannwhitneyu; exact p for small samples without ties)
-  and a seeded bootstrap confidence interval of the difference of medians (B - A) by scipy.stats.bootstrap: BCa
-  (bias-corrected and accelerated) where each arm has >= 3 values, percentile otherwise (see
-  :func:`bootstrap_ci`). A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha;
-  otherwise "n.s.".
+- pairwise: every p-value, effect size and interval comes from :func:`harness.experiments.pairtest.pair_test`
+  (Fisher's exact test and the difference of ok rates for successes; the exact Mann-Whitney test with the
+  Hodges-Lehmann shift and Cliff's delta for values), beside the difference of medians (B - A) with its bootstrap
+  CI. A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p
+  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "n.s.".
   With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
 """
 
@@ -15,13 +15,23 @@ from __future__ import annotations
 
 import functools
 import math
-import warnings
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
-from scipy import stats as sps
+
+from harness.experiments.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
+from harness.experiments.pairtest import (
+    BootstrapMethod,
+    PairTest,
+    holm_family,
+    median_diff,
+    pair_test,
+    significance,
+)
+from harness.experiments.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
+from harness.experiments.pairtest import holm_adjust as holm_adjust  # re-exported: part of the API
 
 
 @dataclass(frozen=True)
@@ -72,7 +82,8 @@ class ArmSummary:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Arm B against arm A on one metric; ``diff`` = median(B) - median(A) with its bootstrap CI."""
+    """Arm B against arm A on one metric; ``diff`` = median(B) - median(A) with its bootstrap CI; ``test`` the
+    p-value's test with its effect size and interval (:class:`harness.experiments.pairtest.PairTest`)."""
 
     arm_a: str
     arm_b: str
@@ -89,6 +100,7 @@ class Comparison:
     p_holm: float
     significant: bool
     verdict: str
+    test: PairTest | None = None
 
 
 @functools.lru_cache(maxsize=256)
@@ -146,55 +158,6 @@ def numeric_metric_names(samples: Iterable[Sample]) -> list[str]:
     return list(names)
 
 
-BootstrapMethod = Literal["BCa", "percentile"]
-
-BCA_MIN_N = 3
-"""Smallest sample (per group) given a BCa interval; smaller ones get the percentile interval."""
-
-
-def _median_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.median(b, axis=axis) - np.median(a, axis=axis)
-
-
-def _mean_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
-    return np.mean(b, axis=axis) - np.mean(a, axis=axis)
-
-
-def bootstrap_ci(
-    a: Sequence[float] | np.ndarray,
-    b: Sequence[float] | np.ndarray,
-    statistic: Callable[..., np.ndarray],
-    *,
-    n_boot: int = 2000,
-    confidence: float = 0.95,
-    seed: int = 0,
-    method: BootstrapMethod = "BCa",
-) -> tuple[float, float]:
-    """Two-sided CI of ``statistic(a, b, axis)`` by ``scipy.stats.bootstrap``, each group resampled with replacement
-    on its own, ``n_boot`` resamples from ``numpy.random.default_rng(seed)`` (the same inputs give the same CI).
-
-    ``method`` "BCa" is used where the sample allows it: each group has >= 3 values and the BCa interval is defined
-    (it is not when the resampled statistic is degenerate, e.g. all values equal); otherwise the percentile interval
-    of the same resamples. A group with one value is passed as two copies of it (its resamples are that value
-    either way; scipy needs two). (NaN, NaN) when a group is empty.
-    """
-    xa = np.asarray(a, dtype=np.float64)
-    xb = np.asarray(b, dtype=np.float64)
-    if xa.size == 0 or xb.size == 0:
-        return (math.nan, math.nan)
-    data = tuple(np.repeat(x, 2) if x.size == 1 else x for x in (xa, xb))
-    use = "BCa" if method == "BCa" and min(xa.size, xb.size) >= BCA_MIN_N else "percentile"
-    with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
-        warnings.simplefilter("ignore", sps.DegenerateDataWarning)  # undefined BCa: the percentile interval below
-        res = sps.bootstrap(data, statistic, n_resamples=n_boot, confidence_level=confidence, method=use,
-                            vectorized=True, rng=np.random.default_rng(seed))
-        ci = res.confidence_interval
-        if not (math.isfinite(ci.low) and math.isfinite(ci.high)):
-            ci = sps.bootstrap(data, statistic, n_resamples=0, confidence_level=confidence, method="percentile",
-                               vectorized=True, bootstrap_result=res).confidence_interval
-    return (float(ci.low), float(ci.high))
-
-
 def bootstrap_median_diff_ci(
     a: Sequence[float] | np.ndarray,
     b: Sequence[float] | np.ndarray,
@@ -206,7 +169,7 @@ def bootstrap_median_diff_ci(
 ) -> tuple[float, float]:
     """Seeded bootstrap CI of median(b) - median(a): BCa where the sample allows, else percentile
     (:func:`bootstrap_ci`)."""
-    return bootstrap_ci(a, b, _median_diff, n_boot=n_boot, confidence=confidence, seed=seed, method=method)
+    return bootstrap_ci(a, b, median_diff, n_boot=n_boot, confidence=confidence, seed=seed, method=method)
 
 
 def compare_samples(
@@ -221,18 +184,15 @@ def compare_samples(
     n_boot: int = 2000,
     seed: int = 0,
 ) -> Comparison:
-    """Mann-Whitney U (two-sided) and a bootstrap CI of the median difference B - A, with a verdict if p < alpha."""
+    """The exact Mann-Whitney test (:func:`pair_test`) and a bootstrap CI of the median difference B - A, with a
+    verdict if p < alpha (this comparison alone; :func:`compare_arms` judges a family)."""
     xa = [float(v) for v in a if math.isfinite(v)]
     xb = [float(v) for v in b if math.isfinite(v)]
     med_a = float(np.median(xa)) if xa else math.nan
     med_b = float(np.median(xb)) if xb else math.nan
-    if len(xa) >= 1 and len(xb) >= 1 and len(set(xa) | set(xb)) > 1:
-        res = sps.mannwhitneyu(xb, xa, alternative="two-sided", method="auto")
-        u, p = float(res.statistic), float(res.pvalue)
-    else:  # no data, or every value identical: no evidence of a difference
-        u, p = math.nan, 1.0 if xa and xb else math.nan
+    test = pair_test(xa, xb, binary=False, metric=metric, n_boot=n_boot, seed=seed)
     low, high = bootstrap_median_diff_ci(xa, xb, n_boot=n_boot, seed=seed)
-    significant = bool(math.isfinite(p) and p < alpha)
+    significant = bool(math.isfinite(test.p) and test.p < alpha)
     return Comparison(
         arm_a=arm_a,
         arm_b=arm_b,
@@ -244,11 +204,12 @@ def compare_samples(
         diff=med_b - med_a,
         ci_low=low,
         ci_high=high,
-        u_statistic=u,
-        p_value=p,
-        p_holm=p,
+        u_statistic=test.statistic,
+        p_value=test.p,
+        p_holm=test.p,
         significant=significant,
         verdict=_verdict(med_b - med_a, significant, higher_is_better),
+        test=test,
     )
 
 
@@ -257,26 +218,22 @@ def compare_success(
     n_boot: int = 2000, seed: int = 0,
 ) -> Comparison:
     """Success rates of two arms: Fisher's exact test on the 2x2 table and a 95 % bootstrap CI of rate(B) - rate(A)
-    (:func:`bootstrap_ci`)."""
-    xa = np.asarray(a, dtype=float)
-    xb = np.asarray(b, dtype=float)
-    ra = float(xa.mean()) if xa.size else math.nan
-    rb = float(xb.mean()) if xb.size else math.nan
-    if xa.size and xb.size:
-        table = [[int(xb.sum()), int(xb.size - xb.sum())], [int(xa.sum()), int(xa.size - xa.sum())]]
-        res = sps.fisher_exact(table, alternative="two-sided")
-        p, u = float(res.pvalue), math.nan
-        low, high = bootstrap_ci(xa, xb, _mean_diff, n_boot=n_boot, seed=seed)
-    else:
-        p = u = low = high = math.nan
-    significant = bool(math.isfinite(p) and p < alpha)
-    return Comparison(arm_a, arm_b, "success_rate", int(xa.size), int(xb.size), ra, rb, rb - ra, low, high, u, p, p,
-                      significant, _verdict(rb - ra, significant, True))
+    (:func:`pair_test`)."""
+    test = pair_test([float(v) for v in a], [float(v) for v in b], binary=True, metric="success_rate",
+                     n_boot=n_boot, seed=seed)  # fmt: skip
+    ra = float(np.mean(a)) if len(a) else math.nan
+    rb = float(np.mean(b)) if len(b) else math.nan
+    significant = bool(math.isfinite(test.p) and test.p < alpha)
+    return Comparison(arm_a, arm_b, "success_rate", test.n_a, test.n_b, ra, rb, rb - ra, test.ci_low, test.ci_high,
+                      math.nan, test.p, test.p, significant, _verdict(rb - ra, significant, True), test)  # fmt: skip
 
 
 @dataclass(frozen=True)
 class FeatureVerdict:
-    """Arm B (the larger value of ``param``) against arm A on one system and dataset."""
+    """Arm B (the larger value of ``param``) against arm A on one system and dataset: Fisher's exact test on the ok
+    counts and the Mann-Whitney test on each metric (``tests``, the first Fisher's); the flat fields repeat the ok
+    test and the first metric's (``metric``, by default tracked fraction). The verdicts are said from the
+    Holm-adjusted p over the family the verdict was judged in (``holm``; unadjusted only on request)."""
 
     system: str
     dataset: str
@@ -293,25 +250,73 @@ class FeatureVerdict:
     median_tracked_b: float
     mannwhitney_p: float
     mannwhitney_verdict: str
+    metric: str = "tracked_fraction"
+    fisher_p_holm: float = math.nan
+    mannwhitney_p_holm: float = math.nan
+    holm: bool = True
+    tests: tuple[PairTest, ...] = ()
+
+    def test(self, metric: str) -> PairTest | None:
+        """The test on ``metric`` ("success_rate" for Fisher's), None when it was not tested."""
+        return next((t for t in self.tests if t.metric == metric), None)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FeatureVerdict:
+        """Rebuild from :func:`dataclasses.asdict` output read back from JSON (null for NaN); files written before
+        the tests were kept give an empty ``tests``."""
+        def num(v: Any) -> Any:
+            return math.nan if v is None else v
+
+        tests = tuple(PairTest(**{k: num(v) for k, v in t.items()}) for t in data.get("tests") or ())
+        known = set(cls.__dataclass_fields__) - {"tests"}
+        return cls(**{k: num(v) for k, v in data.items() if k in known}, tests=tests)
 
 
 def feature_verdict(
-    ok_a: int, n_a: int, ok_b: int, n_b: int, tracked_a: Sequence[float] = (), tracked_b: Sequence[float] = (),
-    *, alpha: float = 0.05, system: str = "", dataset: str = "", param: str = "", value_a: Any = None,
-    value_b: Any = None,
+    ok_a: int, n_a: int, ok_b: int, n_b: int,
+    values: Mapping[str, tuple[Sequence[float], Sequence[float]]] | None = None,
+    *, alpha: float = 0.05, holm: bool = True, system: str = "", dataset: str = "", param: str = "",
+    value_a: Any = None, value_b: Any = None, n_boot: int = 2000, seed: int = 0,
 ) -> FeatureVerdict:
-    """Fisher's exact test (two-sided) on ok_a of n_a against ok_b of n_b, and the Mann-Whitney U test on the
-    tracked fractions; each verdict "significant" only at p < alpha."""
-    success = compare_success([True] * ok_a + [False] * (n_a - ok_a), [True] * ok_b + [False] * (n_b - ok_b),
-                              alpha=alpha)
-    mw = compare_samples(list(tracked_a), list(tracked_b), metric="tracked_fraction", alpha=alpha)
-    return FeatureVerdict(
+    """Fisher's exact test on ok_a of n_a against ok_b of n_b, and the exact Mann-Whitney test on each metric of
+    ``values`` (name -> (A's values, B's values); the first is the verdict's ``metric``), judged as a family of its
+    own (Holm over these tests; :func:`adjust_verdicts` judges several verdicts as one family)."""
+    values = dict(values or {"tracked_fraction": ((), ())})
+    tests = [pair_test([1.0] * ok_a + [0.0] * (n_a - ok_a), [1.0] * ok_b + [0.0] * (n_b - ok_b), binary=True,
+                       metric="success_rate", n_boot=n_boot, seed=seed)]  # fmt: skip
+    for metric, (va, vb) in values.items():
+        tests.append(pair_test([float(v) for v in va], [float(v) for v in vb], binary=False, metric=metric,
+                               n_boot=n_boot, seed=seed))  # fmt: skip
+    metric, (va, vb) = next(iter(values.items()))
+    fa = [float(v) for v in va if math.isfinite(float(v))]
+    fb = [float(v) for v in vb if math.isfinite(float(v))]
+    base = FeatureVerdict(
         system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
-        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b,
-        fisher_p=success.p_value, fisher_verdict=significance(success.p_value, alpha),
-        median_tracked_a=mw.median_a, median_tracked_b=mw.median_b,
-        mannwhitney_p=mw.p_value, mannwhitney_verdict=significance(mw.p_value, alpha),
+        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b, fisher_p=tests[0].p, fisher_verdict="",
+        median_tracked_a=float(np.median(fa)) if fa else math.nan,
+        median_tracked_b=float(np.median(fb)) if fb else math.nan,
+        mannwhitney_p=tests[1].p, mannwhitney_verdict="", metric=metric, holm=holm, tests=tuple(tests),
     )
+    return adjust_verdicts([base], alpha=alpha, holm=holm)[0]
+
+
+def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, holm: bool = True
+                    ) -> list[FeatureVerdict]:
+    """The verdicts judged as one family: Holm's adjustment over every test of every verdict, each verdict's
+    wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so)."""
+    flat = [t for v in verdicts for t in v.tests]
+    adjusted = holm_family(flat) if holm else flat
+    out, k = [], 0
+    for v in verdicts:
+        mine = tuple(adjusted[k : k + len(v.tests)])
+        k += len(v.tests)
+        fisher, first = mine[0], mine[1]
+        out.append(replace(
+            v, tests=mine, holm=holm, fisher_p_holm=fisher.p_holm, mannwhitney_p_holm=first.p_holm,
+            fisher_verdict=significance(fisher.p_holm, alpha, holm),
+            mannwhitney_verdict=significance(first.p_holm, alpha, holm),
+        ))  # fmt: skip
+    return out
 
 
 def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
@@ -321,19 +326,6 @@ def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> s
         return "B higher" if diff > 0 else "B lower"
     better = (diff > 0) == higher_is_better
     return "B better" if better else "B worse"
-
-
-def holm_adjust(p_values: Sequence[float]) -> list[float]:
-    """Holm-Bonferroni adjusted p-values (NaN stays NaN), controlling the family-wise error over all comparisons."""
-    idx = [i for i, p in enumerate(p_values) if math.isfinite(p)]
-    order = sorted(idx, key=lambda i: p_values[i])
-    m = len(order)
-    adjusted = [math.nan] * len(p_values)
-    running = 0.0
-    for rank, i in enumerate(order):
-        running = max(running, min(1.0, (m - rank) * p_values[i]))
-        adjusted[i] = running
-    return adjusted
 
 
 @dataclass(frozen=True)
@@ -395,15 +387,15 @@ def compare_arms(
                     higher_is_better=directions.get(metric), alpha=alpha, n_boot=n_boot, seed=seed,
                 )
             )
-    adjusted = holm_adjust([c.p_value for c in out])
+    adjusted = holm_adjust([c.p_value for c in out])  # the sweep's family: every comparison of the report
     final = []
     for c, p_adj in zip(out, adjusted):
         significant = bool(math.isfinite(p_adj) and p_adj < alpha) if holm else c.significant
         final.append(
-            Comparison(
-                **{**c.__dict__, "p_holm": p_adj, "significant": significant,
-                   "verdict": _verdict(c.diff, significant,
-                                       True if c.metric == "success_rate" else directions.get(c.metric))}
+            replace(
+                c, p_holm=p_adj, significant=significant,
+                test=replace(c.test, p_holm=p_adj) if c.test is not None else None,
+                verdict=_verdict(c.diff, significant, True if c.metric == "success_rate" else directions.get(c.metric)),
             )
         )
     return final
@@ -415,10 +407,3 @@ def _value(value: object) -> float | None:
     if isinstance(value, (int, float)):
         return float(value)
     return None
-
-
-def significance(p_value: float, alpha: float = 0.05) -> str:
-    """"significant" only when p < alpha, "not significant" otherwise, "n/a" for a p-value that is not finite."""
-    if p_value is None or not math.isfinite(p_value):
-        return "n/a"
-    return "significant" if p_value < alpha else "not significant"

@@ -16,8 +16,8 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
 - **scale drift** per run with its 95 % interval (``scale_drift_pct_per_100m``, ``scale_drift_ci95_pct_per_100m``)
   and the return/outbound scale ratio; a metric the runs did not report is "n/a";
 - **feature-count verdicts**: per system and dataset, the two values of ``study.compare`` (e.g. n_features 1000
-  and 3000): Fisher's exact test on the status-ok counts and the Mann-Whitney U test on tracked fraction
-  (:mod:`harness.experiments.stats`), "significant" only at p < alpha;
+  and 3000): Fisher's exact test on the ok counts, the exact Mann-Whitney test on tracked and correct fraction,
+  effects with bootstrap intervals, Holm over the family (:mod:`harness.experiments.verdicts`);
 - **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
   over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
   the appearance cache; a dataset path that does not exist is skipped with a note.
@@ -54,8 +54,9 @@ from harness.experiments.runframes import (
     load_reference,
     runs_by_dataset,
 )
-from harness.experiments.stats import FeatureVerdict, feature_verdict
+from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
+from harness.experiments.verdicts import study_verdicts, verdict_section
 from harness.formats.run_frames import read_run_frames
 from harness.settings import names_a_path
 from harness.synth.catalog import catalog_preset
@@ -264,29 +265,6 @@ def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> lis
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
             median_ate_sim3_rmse=ate, n_ate=n_ate, median_ate_per_length=per_length, analogue=analogue, claim=words,
             agreement=agreement(kind, statuses, n_init),
-        ))
-    return out
-
-
-def feature_verdicts(runs: Sequence[SweepRun], param: str | None, alpha: float) -> list[FeatureVerdict]:
-    """Per system and dataset whose arms differ only in ``param`` with exactly two values: the smaller value (A)
-    against the larger (B)."""
-    if not param:
-        return []
-    arms: dict[tuple[str, str], dict[Any, list[FinishedRun]]] = {}
-    for r in finished_runs(runs):
-        if param not in r.plan.varied or param not in r.plan.params:
-            continue
-        arms.setdefault((r.plan.system, r.plan.dataset), {}).setdefault(r.plan.params[param], []).append(r)
-    out = []
-    for (system, dataset), by_value in arms.items():
-        if len(by_value) != 2:
-            continue
-        (va, ra), (vb, rb) = sorted(by_value.items(), key=lambda kv: kv[0])
-        out.append(feature_verdict(
-            sum(_status(r) == "ok" for r in ra), len(ra), sum(_status(r) == "ok" for r in rb), len(rb),
-            [_metric(r, "tracked_fraction") for r in ra], [_metric(r, "tracked_fraction") for r in rb],
-            alpha=alpha, system=system, dataset=dataset_name(dataset), param=param, value_a=va, value_b=vb,
         ))
     return out
 
@@ -520,27 +498,6 @@ def findings_section(rows: list[Finding]) -> Section:
     return sec
 
 
-def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float) -> Section:
-    sec = Section(f"Study: {param or 'parameter'} verdicts")
-    if not rows:
-        sec.para(f"No system and dataset has exactly two values of {param!r} to compare." if param
-              else "No parameter to compare (study.compare is null).")
-        return sec
-    sec.para(f"A = the smaller value, B = the larger. Successes (status ok) by Fisher's exact test (two-sided); "
-          f"tracked fraction by the two-sided Mann-Whitney U test; \"significant\" only at p < {alpha}. A "
-          "significant verdict says that the arms differ; which one is ahead is in the ok and median columns.")
-    header = ["system", "dataset", "A", "B", "ok A", "ok B", "Fisher p", "verdict", "median tracked A",
-              "median tracked B", "Mann-Whitney p", "verdict"]
-    body = [
-        [v.system, v.dataset, f"{v.param}={v.value_a}", f"{v.param}={v.value_b}", f"{v.ok_a}/{v.n_a}",
-         f"{v.ok_b}/{v.n_b}", _p(v.fisher_p), v.fisher_verdict, _na(v.median_tracked_a, 3),
-         _na(v.median_tracked_b, 3), _p(v.mannwhitney_p), v.mannwhitney_verdict]
-        for v in rows
-    ]
-    sec.add_table(header, body)
-    return sec
-
-
 def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
     sec = Section("Study: scale drift and the return/outbound scale ratio")
     sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
@@ -716,15 +673,15 @@ def failure_map_section(rows: list[MapSearch], entries: list[str], notes: list[s
         sec.para("No failure map listed in study.failure_maps.")
         return sec
     sec.para("Each map runs every system at both values in every cell of a lighting x wind grid of one preset; a "
-             "cell shows the effect when Fisher's exact test on the ok counts and the Mann-Whitney U test on tracked "
-             "fraction are both significant and B is ahead on both. Where some cell shows it, the clearest is saved "
-             "as a named preset (found_preset.yaml); where none does, the map below says so.")
+             "cell shows the effect when Fisher's exact test on the ok counts and the exact Mann-Whitney test on "
+             "tracked fraction are both significant after Holm over the map's tests and B is ahead on both; the "
+             "clearest is saved as a named preset (found_preset.yaml); where none does, the map below says so.")
     for note in notes:
         sec.para(note)
     if not rows:
         return sec
     header = ["map", "preset", "lighting", "wind", "repeats", "runs", "system", "A", "B", "cells shown",
-              "closest cell (ok A, ok B, Fisher p, Mann-Whitney p)", "found preset"]
+              "closest cell (ok A, ok B, Fisher p, Mann-Whitney p; Holm-adjusted)", "found preset"]
     sec.add_table(header, [[
         r.map, r.preset, ", ".join(f"{v:g}" for v in r.lighting), ", ".join(f"{v:g}" for v in r.wind),
         str(r.repeats), f"{r.n_finished}/{r.n_planned}", r.system, f"{r.param}={r.value_a}", f"{r.param}={r.value_b}",
@@ -745,7 +702,7 @@ def _closest(cell: CellComparison | None) -> str:
         return "n/a"
     v = cell.verdict
     return (f"lighting {cell.lighting:g}, wind {cell.wind:g}: {v.ok_a}/{v.n_a}, {v.ok_b}/{v.n_b}, "
-            f"{_p(v.fisher_p)}, {_p(v.mannwhitney_p)}")
+            f"{_p(v.fisher_p)}, {_p(v.mannwhitney_p)}; {_p(v.fisher_p_holm)}, {_p(v.mannwhitney_p_holm)}")
 
 
 def _found(row: MapSearch) -> str:
@@ -763,12 +720,13 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result = StudyResult()
     refs = references(runs, result.notes)
     result.findings = findings(runs, refs)
-    result.verdicts = feature_verdicts(runs, study.compare, experiment.alpha)
+    result.verdicts = study_verdicts(runs, study.compare, study.metrics, alpha=experiment.alpha, holm=study.holm,
+                                     n_boot=experiment.bootstrap, seed=experiment.seed)  # fmt: skip
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
         findings_section(result.findings),
-        verdict_section(result.verdicts, study.compare, experiment.alpha),
+        verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
         traj,
         cloud,
         drift_section(result.drift, out_dir, fig_dir, result.figures),

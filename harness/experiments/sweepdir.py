@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterable
@@ -139,6 +140,19 @@ class FinishedRun:
 
     plan: PlanEntry
     record: RunRecord
+
+
+def run_status(run: FinishedRun) -> str:
+    """The run's status as a string ("ok", "lost", ...)."""
+    return str(getattr(run.record.status, "value", run.record.status))
+
+
+def run_metric(run: FinishedRun, name: str) -> float:
+    """The run's numeric metric ``name``; NaN when it did not report one (or reported a non-number)."""
+    value = run.record.metrics.get(name)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return math.nan
+    return float(value)
 
 
 def finished_runs(runs: Iterable[SweepRun]) -> list[FinishedRun]:

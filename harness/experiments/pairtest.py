@@ -1,0 +1,265 @@
+"""Two arms compared: the one place where a p-value, an effect size and its bootstrap interval are computed.
+
+Pure numpy/scipy. :func:`pair_test` takes the values of arm A and arm B and returns a :class:`PairTest`:
+
+- **binary outcomes** (a run is ok or not): Fisher's exact test on the 2x2 table (two-sided: the sum of the
+  probabilities of every table with the same margins that is no more likely than the observed one,
+  ``scipy.stats.fisher_exact``); the effect is the difference of ok rates, rate(B) - rate(A);
+- **values** (tracked fraction, correct fraction, ATE, ...): the two-sided Mann-Whitney U test, **exact** under the
+  permutation null that conditions on the observed ties (midranks): the distribution of B's rank sum over all
+  C(n_a + n_b, n_b) ways to label the pooled values, counted by dynamic programming over the doubled midranks
+  (integers), for up to :data:`EXACT_MAX_N` values in all; above that a seeded Monte Carlo permutation test.
+  Two-sided p = min(1, 2 min(P(W <= w), P(W >= w))), the convention of scipy's exact test, which it equals when
+  there are no ties (scipy's ``method="auto"`` takes the normal approximation whenever there are ties: 0/5 against
+  5/5 gives 0.0040 there, while the smallest attainable exact p for 5 against 5 is 2/252 = 0.0079). The effect is
+  the Hodges-Lehmann shift, median over all pairs of b_j - a_i (in the metric's unit), with Cliff's delta,
+  P(b > a) - P(b < a), beside it.
+
+Every effect has a seeded bootstrap interval (:func:`bootstrap_ci`: each arm resampled on its own, BCa where the
+sample allows, percentile otherwise). Multiplicity: :func:`holm_adjust` over a family of tests; "significant" is
+said of a test only from its Holm-adjusted p (:func:`significance`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from typing import Literal
+
+import numpy as np
+from scipy import stats as sps
+
+BootstrapMethod = Literal["BCa", "percentile"]
+
+BCA_MIN_N = 3
+"""Smallest sample (per group) given a BCa interval; smaller ones get the percentile interval."""
+EXACT_MAX_N = 200
+"""Most values (both arms) whose Mann-Whitney p is computed exactly; above, a Monte Carlo permutation test."""
+PERMUTATIONS = 20000
+"""Resamples of the Monte Carlo permutation test (p resolution 1/20001)."""
+
+FISHER = "fisher_exact"
+MW_EXACT = "mann_whitney_exact"
+MW_PERMUTATION = "mann_whitney_permutation"
+NO_TEST = "none"
+RATE_DIFF = "ok_rate_diff"
+HL_SHIFT = "hodges_lehmann_shift"
+
+
+@dataclass(frozen=True)
+class PairTest:
+    """One test of arm B against arm A on one metric.
+
+    ``statistic``: Fisher's sample odds ratio (ok/not ok of B over A) or B's Mann-Whitney U; ``p`` two-sided;
+    ``p_holm`` Holm-adjusted over the family it was judged in (equal to ``p`` until :func:`holm_family`);
+    ``effect`` (named by ``effect_name``) with its bootstrap interval ``[ci_low, ci_high]``; ``cliffs_delta`` with
+    its interval for value tests (NaN for Fisher)."""
+
+    test: str
+    metric: str
+    n_a: int
+    n_b: int
+    statistic: float
+    p: float
+    p_holm: float
+    effect_name: str
+    effect: float
+    ci_low: float
+    ci_high: float
+    cliffs_delta: float = math.nan
+    cliffs_low: float = math.nan
+    cliffs_high: float = math.nan
+
+
+# -- bootstrap -----------------------------------------------------------------------------------------------
+
+
+def bootstrap_ci(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    statistic: Callable[..., np.ndarray],
+    *,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+    method: BootstrapMethod = "BCa",
+) -> tuple[float, float]:
+    """Two-sided CI of ``statistic(a, b, axis)`` by ``scipy.stats.bootstrap``, each group resampled with replacement
+    on its own, ``n_boot`` resamples from ``numpy.random.default_rng(seed)`` (the same inputs give the same CI).
+
+    ``method`` "BCa" is used where the sample allows it: each group has >= 3 values and the BCa interval is defined
+    (it is not when the resampled statistic is degenerate, e.g. all values equal); otherwise the percentile interval
+    of the same resamples. A group with one value is passed as two copies of it (its resamples are that value
+    either way; scipy needs two). (NaN, NaN) when a group is empty.
+    """
+    xa = np.asarray(a, dtype=np.float64)
+    xb = np.asarray(b, dtype=np.float64)
+    if xa.size == 0 or xb.size == 0:
+        return (math.nan, math.nan)
+    data = tuple(np.repeat(x, 2) if x.size == 1 else x for x in (xa, xb))
+    use = "BCa" if method == "BCa" and min(xa.size, xb.size) >= BCA_MIN_N else "percentile"
+    with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+        warnings.simplefilter("ignore", sps.DegenerateDataWarning)  # undefined BCa: the percentile interval below
+        res = sps.bootstrap(data, statistic, n_resamples=n_boot, confidence_level=confidence, method=use,
+                            vectorized=True, rng=np.random.default_rng(seed))
+        ci = res.confidence_interval
+        if not (math.isfinite(ci.low) and math.isfinite(ci.high)):
+            ci = sps.bootstrap(data, statistic, n_resamples=0, confidence_level=confidence, method="percentile",
+                               vectorized=True, bootstrap_result=res).confidence_interval
+    return (float(ci.low), float(ci.high))
+
+
+def median_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """median(b) - median(a) along ``axis``."""
+    return np.median(b, axis=axis) - np.median(a, axis=axis)
+
+
+def mean_diff(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """mean(b) - mean(a) along ``axis`` (the difference of rates of 0/1 values)."""
+    return np.mean(b, axis=axis) - np.mean(a, axis=axis)
+
+
+def _pairwise(a: np.ndarray, b: np.ndarray, axis: int) -> np.ndarray:
+    """b_j - a_i for every pair, flattened into the last axis: (..., n_a * n_b)."""
+    a = np.moveaxis(np.asarray(a, dtype=np.float64), axis, -1)
+    b = np.moveaxis(np.asarray(b, dtype=np.float64), axis, -1)
+    d = b[..., None, :] - a[..., :, None]
+    return d.reshape(*d.shape[:-2], -1)
+
+
+def hodges_lehmann(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The Hodges-Lehmann shift of B against A: the median of b_j - a_i over all n_a n_b pairs (Hodges &
+    Lehmann 1963), the location shift the Mann-Whitney test is about; along ``axis`` (vectorised)."""
+    return np.median(_pairwise(a, b, axis), axis=-1)
+
+
+def cliffs_delta(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
+    """Cliff's delta of B against A: P(b > a) - P(b < a) over all pairs, in [-1, 1] (Cliff 1993); U_B / (n_a n_b)
+    = (delta + 1) / 2."""
+    return np.mean(np.sign(_pairwise(a, b, axis)), axis=-1)
+
+
+# -- tests ---------------------------------------------------------------------------------------------------
+
+
+def _doubled_midranks(pooled: np.ndarray) -> np.ndarray:
+    """2 x the midrank of every value (integers: a tie group over ranks i..j gets i + j)."""
+    return np.rint(2.0 * sps.rankdata(pooled, method="average")).astype(np.int64)
+
+
+def rank_sum_distribution(scores: np.ndarray, n_b: int) -> np.ndarray:
+    """counts[s] = how many of the C(N, n_b) subsets of ``scores`` (N non-negative integers) of size ``n_b`` sum
+    to s: the exact permutation null of a rank sum with these (doubled mid-)ranks. float64 counts (exact below
+    2^53, relative error ~1e-16 beyond)."""
+    top = int(np.sort(scores)[::-1][:n_b].sum())
+    dp = np.zeros((n_b + 1, top + 1))
+    dp[0, 0] = 1.0
+    for r in scores:
+        r = int(r)
+        if r > top:
+            continue
+        shifted = dp[:-1, : top + 1 - r].copy()  # subsets without this score, one element short
+        dp[1:, r:] += shifted
+    return dp[n_b]
+
+
+def mann_whitney(
+    a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, *, seed: int = 0
+) -> tuple[str, float, float]:
+    """(test name, U of B, two-sided p) of the Mann-Whitney test of B against A: exact conditional on the ties for
+    up to :data:`EXACT_MAX_N` values, else a seeded permutation test; p = 1 when every value is equal, NaN when an
+    arm is empty."""
+    xa, xb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    n_a, n_b = xa.size, xb.size
+    if n_a == 0 or n_b == 0:
+        return NO_TEST, math.nan, math.nan
+    pooled = np.concatenate([xa, xb])
+    scores = _doubled_midranks(pooled)
+    w_b = int(scores[n_a:].sum())
+    u_b = w_b / 2.0 - n_b * (n_b + 1) / 2.0
+    if np.all(pooled == pooled[0]):
+        return MW_EXACT, u_b, 1.0
+    if n_a + n_b <= EXACT_MAX_N:
+        counts = rank_sum_distribution(scores, n_b)
+        total = counts.sum()
+        lower, upper = counts[: w_b + 1].sum() / total, counts[w_b:].sum() / total
+        return MW_EXACT, u_b, float(min(1.0, 2.0 * min(lower, upper)))
+    rng = np.random.default_rng(seed)
+    perms = np.argsort(rng.random((PERMUTATIONS, n_a + n_b)), axis=1)[:, :n_b]
+    sums = scores[perms].sum(axis=1)
+    lower = (1 + np.count_nonzero(sums <= w_b)) / (PERMUTATIONS + 1)
+    upper = (1 + np.count_nonzero(sums >= w_b)) / (PERMUTATIONS + 1)
+    return MW_PERMUTATION, u_b, float(min(1.0, 2.0 * min(lower, upper)))
+
+
+def fisher(ok_a: int, n_a: int, ok_b: int, n_b: int) -> tuple[float, float]:
+    """(sample odds ratio, two-sided p) of Fisher's exact test on B's and A's ok / not-ok counts."""
+    res = sps.fisher_exact([[ok_b, n_b - ok_b], [ok_a, n_a - ok_a]], alternative="two-sided")
+    return float(res.statistic), float(res.pvalue)
+
+
+def pair_test(
+    a: Sequence[float] | Sequence[bool],
+    b: Sequence[float] | Sequence[bool],
+    *,
+    binary: bool,
+    metric: str,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> PairTest:
+    """Arm B against arm A: Fisher's exact test and the difference of ok rates when ``binary`` (values are
+    successes), else the exact Mann-Whitney test with the Hodges-Lehmann shift and Cliff's delta; every effect
+    with its bootstrap interval. Non-finite values are left out."""
+    xa = np.asarray([float(v) for v in a if math.isfinite(float(v))], dtype=np.float64)
+    xb = np.asarray([float(v) for v in b if math.isfinite(float(v))], dtype=np.float64)
+    if binary:
+        if not (xa.size and xb.size):
+            return PairTest(NO_TEST, metric, int(xa.size), int(xb.size), math.nan, math.nan, math.nan, RATE_DIFF,
+                            math.nan, math.nan, math.nan)  # fmt: skip
+        odds, p = fisher(int(xa.sum()), int(xa.size), int(xb.sum()), int(xb.size))
+        low, high = bootstrap_ci(xa, xb, mean_diff, n_boot=n_boot, confidence=confidence, seed=seed)
+        return PairTest(FISHER, metric, int(xa.size), int(xb.size), odds, p, p, RATE_DIFF,
+                        float(xb.mean() - xa.mean()), low, high)  # fmt: skip
+    name, u, p = mann_whitney(xa, xb, seed=seed)
+    if name == NO_TEST:
+        return PairTest(NO_TEST, metric, int(xa.size), int(xb.size), u, p, p, HL_SHIFT, math.nan, math.nan, math.nan)
+    low, high = bootstrap_ci(xa, xb, hodges_lehmann, n_boot=n_boot, confidence=confidence, seed=seed)
+    d_low, d_high = bootstrap_ci(xa, xb, cliffs_delta, n_boot=n_boot, confidence=confidence, seed=seed)
+    return PairTest(name, metric, int(xa.size), int(xb.size), u, p, p, HL_SHIFT, float(hodges_lehmann(xa, xb)),
+                    low, high, float(cliffs_delta(xa, xb)), d_low, d_high)  # fmt: skip
+
+
+# -- multiplicity --------------------------------------------------------------------------------------------
+
+
+def holm_adjust(p_values: Sequence[float]) -> list[float]:
+    """Holm-Bonferroni adjusted p-values (Holm 1979): the i-th smallest of m finite p's becomes
+    max_{k <= i} min(1, (m - k + 1) p_(k)); NaN stays NaN and does not count in m. Controls the family-wise error."""
+    idx = [i for i, p in enumerate(p_values) if p is not None and math.isfinite(p)]
+    order = sorted(idx, key=lambda i: p_values[i])
+    m = len(order)
+    adjusted = [math.nan] * len(p_values)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
+
+
+def holm_family(tests: Sequence[PairTest]) -> list[PairTest]:
+    """The tests with ``p_holm`` set by Holm's adjustment over all of them (one family)."""
+    adjusted = holm_adjust([t.p for t in tests])
+    return [replace(t, p_holm=p) for t, p in zip(tests, adjusted)]
+
+
+def significance(p_holm: float, alpha: float = 0.05, adjusted: bool = True) -> str:
+    """"significant" when the Holm-adjusted p is below alpha, "not significant" otherwise, "n/a" for a p that is
+    not finite. ``adjusted`` False (a family left unadjusted on request): "p < alpha (unadjusted)" or "n.s."."""
+    if p_holm is None or not math.isfinite(p_holm):
+        return "n/a"
+    if not adjusted:
+        return f"p < {alpha:g} (unadjusted)" if p_holm < alpha else "n.s. (unadjusted)"
+    return "significant" if p_holm < alpha else "not significant"
