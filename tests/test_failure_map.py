@@ -281,10 +281,16 @@ def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, obj
     for arm in ARMS:
         if "effects" in models[arm]:
             _image_is_a_figure(out / "figures" / forest_plot_name(arm))
-            assert sorted(e["rank"] for e in models[arm]["effects"]) == list(range(1, 7))
+            # six appearance statistics and the camera's rotation rate and speed from the grid's ground truth
+            names = [e["statistic"] for e in models[arm]["effects"]]
+            assert sorted(e["rank"] for e in models[arm]["effects"]) == list(range(1, 9))
+            assert {"rotation_rate_deg_s", "speed_m_s"} <= set(names) and not models[arm].get("note")
+            assert all(e["vif"] is None or e["vif"] >= 1.0 - 1e-9 for e in models[arm]["effects"])
+            assert sum(e["first_share"] for e in models[arm]["effects"]) == pytest.approx(1.0)
     md = (out / "failure_map.md").read_text()
     assert "figures/heatmap_controls.png" in md and "| orbslam3 n_features=3000 | 1 | 1 |" in md
     assert "figures/heatmap_compare.png" in md and "No grid point shows it" in md
+    assert "Holm's adjustment over all 8 tests of the map" in md and "Across arms" in md
     assert (out / "failure_map.html").read_text().count("<img") >= 4
 
 

@@ -111,6 +111,10 @@ def _print(result: FailureMapResult) -> None:
                            for e in model["effects"])  # fmt: skip
         console.print(f"{system} loss model ({model['n_events']} losses, {model['n_runs']} runs): {ranked}",
                       highlight=False)  # fmt: skip
+    from harness.experiments.loss_summary import across_arms
+
+    for statement in across_arms(result.loss_models):
+        console.print(statement, highlight=False)
     for cmp in result.comparisons:
         v = cmp.verdict
         console.print(f"{v.system} lighting {cmp.lighting:g} wind {cmp.wind:g}: {v.param}={v.value_a} ok "

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.errors import ExperimentError
+from harness.errors import ExperimentError, HarnessError
 from harness.experiments import failure_plots, failure_report
 from harness.experiments import loss_model as lm
 from harness.experiments.document import json_safe
@@ -243,7 +243,7 @@ def write_failure_map(
     runs = collect_runs(config, out, points)
     cells = grid_cells(config, points, runs)
     comparisons = compare_cells(config, points, runs)
-    models = fit_loss_models(config, runs)
+    models = fit_loss_models(config, runs, points)
     found = write_found_preset(config, points, comparisons, out / FOUND_PRESET_FILE)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -428,21 +428,52 @@ def read_found_preset(path: Path) -> FoundPreset:
                               ) from exc  # fmt: skip
 
 
-def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
-    """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
+def ground_truths(points: list[GridPoint]) -> dict[str, Any]:
+    """Sequence name -> its ground-truth trajectory (world-from-camera), None where it has none."""
+    from harness.datasets import open_sequence
+
+    out: dict[str, Any] = {}
+    for point in points:
+        try:
+            out[point.name] = open_sequence(str(point.path)).ground_truth
+        except HarnessError as exc:
+            log.warning("no ground truth for %s: %s", point.path, exc)
+            out[point.name] = None
+    return out
+
+
+def fit_loss_models(
+    config: FailureMapConfig, runs: list[RunSummary], points: list[GridPoint] | None = None
+) -> dict[str, dict[str, Any]]:
+    """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted), with the camera's
+    rotation rate and speed from each sequence's ground truth as covariates when every run of the arm has them."""
+    truths = ground_truths(points or [])
     out: dict[str, dict[str, Any]] = {}
     for arm in config.arms():
-        tables = []
+        tables, motion_missing = [], []
         for r in runs:
             if r.arm != arm.label or not usable(r) or r.run_dir is None:
                 continue
             try:
-                tables.append(lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name))
+                table = lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name)
             except ExperimentError as exc:
                 log.warning("run %s left out of the loss model: %s", r.run_dir, exc)
+                continue
+            truth = truths.get(r.sequence)
+            try:
+                table = lm.with_motion(table, truth) if truth is not None else table
+            except ExperimentError as exc:
+                log.warning("run %s: no camera motion: %s", r.run_dir, exc)
+            if truth is None or lm.MOTION_FEATURES[0] not in table.stats:
+                motion_missing.append(table.run_id)
+            tables.append(table)
+        features = lm.FEATURES + (lm.MOTION_FEATURES if tables and not motion_missing else ())
         try:
-            model = lm.loss_model_from_runs(tables, horizon=config.horizon, window=config.window,
+            model = lm.loss_model_from_runs(tables, features=features, horizon=config.horizon, window=config.window,
                                             ridge=config.ridge, n_bootstrap=config.bootstrap)  # fmt: skip
+            if motion_missing:
+                model.note = (f"no camera-motion covariates: {len(motion_missing)} run(s) without ground truth at "
+                              f"their frame times (e.g. {motion_missing[0]})")  # fmt: skip
             out[arm.label] = model.to_dict()
         except ExperimentError as exc:
             out[arm.label] = {"error": exc.message, "n_runs": len(tables)}

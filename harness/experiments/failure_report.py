@@ -1,6 +1,6 @@
 """``failure_map.md`` and ``failure_map.html``: the grid table, the heat maps, the per-cell comparison of a
-compared parameter and the ranked loss-model table (built with the sweep report's table, figure and page
-helpers)."""
+compared parameter, the ranked loss-model table with its collinearity and stability checks, and what holds across
+arms (built with the sweep report's table, figure and page helpers)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,8 @@ from typing import Any
 from harness.experiments.document import Section, fmt, html_page, markdown_page
 from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
 from harness.experiments.failure_plots import COMPARE_FIGURE, forest_plot_name
+from harness.experiments.loss_model import CORRELATION_FLAG, VIF_FLAG
+from harness.experiments.loss_summary import across_arms
 from harness.experiments.pairtest import PairTest
 
 MD_FILE = "failure_map.md"
@@ -140,25 +142,40 @@ def _loss_section(config: FailureMapConfig, models: dict[str, dict[str, Any]], f
         f"ridge-penalised (lambda {config.ridge:g}) logistic regression by Newton's method. Coefficient = change "
         "in log-odds of a loss per standard deviation, the other statistics held fixed; ranked by its magnitude. "
         "Frames within a run are correlated, so the 95 % interval is a cluster bootstrap over runs (the Wald "
-        "interval, which treats frames as independent, is shown for reference and is narrower)."
+        "interval, which treats frames as independent, is shown for reference and is narrower). The camera's "
+        "rotation rate (deg/s) and speed (m/s), from the ground-truth poses at every frame, enter as covariates "
+        "where the sequences have ground truth. Collinearity: variance inflation factor (VIF) per predictor and "
+        f"the condition number of the standardised design; VIF above {VIF_FLAG:g} or |r| above "
+        f"{CORRELATION_FLAG:g} flags a predictor. Stability: the share of bootstrap resamples in which each "
+        "statistic ranks first."
     )
+    sec.para("Across arms (a statement about the ranking is made only where it holds for every arm):")
+    for statement in across_arms(models):
+        sec.para(f"- {statement}")
     by_name = {p.name: p for p in figures}
     for system, model in models.items():
         if "effects" not in model:
             sec.para(f"{system}: no model ({model.get('error')}).")
             continue
+        cond = model.get("condition_number")
         sec.para(
             f"{system}: {model['n_events']} losses in {model['n_rows']} at-risk frames of {model['n_runs']} runs "
-            f"({model['n_dropped_nan']} frames dropped for empty statistics); interval: {model['interval']}."
+            f"({model['n_dropped_nan']} frames dropped for empty statistics); interval: {model['interval']}; "
+            f"condition number {'inf' if cond is None else fmt(cond, 3)}."
+            + (f" Note: {model['note']}." if model.get("note") else "")
         )
+        flagged = set(model.get("collinear") or [])
         header = ["rank", "statistic", "coef (per SD)", "95% CI", "Wald 95% CI", "odds ratio", "per unit",
-                  "CI excludes 0"]
+                  "CI excludes 0", "VIF", "ranks first (bootstrap)"]
         rows = [
             [str(e["rank"]), e["statistic"], fmt(e["coef"], 3), f"[{fmt(e['ci_low'], 3)}, {fmt(e['ci_high'], 3)}]",
              f"[{fmt(e['wald_low'], 3)}, {fmt(e['wald_high'], 3)}]", fmt(e["odds_ratio"], 3),
-             fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no"]
+             fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no",
+             ("inf" if e.get("vif") is None else fmt(e["vif"], 3)) + (" (collinear)" if e["statistic"] in flagged
+                                                                       else ""),
+             "n/a" if e.get("first_share") is None else f"{100 * e['first_share']:.0f} %"]
             for e in model["effects"]
-        ]
+        ]  # fmt: skip
         sec.add_table(header, rows)
         fig = by_name.get(forest_plot_name(system))
         if fig is not None:

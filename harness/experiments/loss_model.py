@@ -12,6 +12,17 @@ spares the intercept and keeps separable data finite). Frames within a run are s
 intervals that rank and plot the effects are a **cluster bootstrap over runs** (runs resampled with replacement,
 percentile intervals); the Wald interval from the inverse Hessian treats frames as independent and is given beside
 it for reference only (it is too narrow when frames are correlated).
+
+Two checks go with every fit. **Collinearity**: the variance inflation factor of every predictor (VIF_j, the j-th
+diagonal element of the inverse correlation matrix of the predictors: 1 / (1 - R^2_j) of predictor j regressed on
+the others) and the condition number of the standardised design (sqrt of the largest over the smallest eigenvalue
+of that correlation matrix; Belsley, Kuh & Welsch 1980); predictors with VIF above :data:`VIF_FLAG` or in a pair
+correlated beyond :data:`CORRELATION_FLAG` are flagged: their separate coefficients, and their order against each
+other, are not identified by the data. **Stability of the ranking**: in every bootstrap resample the statistic with
+the largest |coefficient| is counted; ``first_share`` is the fraction of resamples in which each ranks first.
+
+Camera motion (:data:`MOTION_FEATURES`, from the ground truth by :func:`harness.traj.motion.camera_motion`) enters
+as covariates beside the appearance statistics where a run's sequence has ground truth (:func:`with_motion`).
 """
 
 from __future__ import annotations
@@ -27,6 +38,8 @@ from scipy.special import expit
 from scipy.stats import norm
 
 from harness.errors import ExperimentError, TrajectoryError
+from harness.traj.motion import camera_motion
+from harness.traj.trajectory import Trajectory
 
 #: The statistics used as features by default (frames.csv columns written by harness.run).
 FEATURES: tuple[str, ...] = (
@@ -37,6 +50,14 @@ FEATURES: tuple[str, ...] = (
     "sift_matches",
     "reprojected_mse",
 )
+#: Camera-motion covariates per frame, from the ground-truth poses: rotation rate (deg/s) and speed (m/s).
+MOTION_FEATURES: tuple[str, ...] = ("rotation_rate_deg_s", "speed_m_s")
+#: A predictor whose variance inflation factor exceeds this is flagged as collinear (a common rule: 5; 10 is lax).
+VIF_FLAG = 5.0
+#: A pair of predictors correlated beyond this (|Pearson r| over the rows) is flagged.
+CORRELATION_FLAG = 0.8
+#: A condition number of the standardised design above this marks strong collinearity (Belsley et al.: 30).
+CONDITION_FLAG = 30.0
 DEFAULT_HORIZON = 5
 DEFAULT_WINDOW = 5
 DEFAULT_RIDGE = 1.0
@@ -53,6 +74,7 @@ class RunTable:
     run_id: str
     tracked: np.ndarray
     stats: dict[str, np.ndarray]
+    timestamps_s: np.ndarray | None = None  # (N,) seconds, the dataset's clock; None when not known
 
 
 @dataclass
@@ -99,6 +121,8 @@ class Effect:
     mean: float
     odds_ratio: float
     excludes_zero: bool
+    vif: float = math.nan  # variance inflation factor among the model's predictors
+    first_share: float = math.nan  # fraction of bootstrap resamples in which this statistic ranks first
 
 
 @dataclass
@@ -119,6 +143,9 @@ class LossModel:
     n_bootstrap_used: int
     converged: bool
     correlation: dict[str, dict[str, float]] = field(default_factory=dict)
+    condition_number: float = math.nan
+    collinear: list[str] = field(default_factory=list)  # predictors flagged (VIF or a correlated pair)
+    correlated_pairs: list[tuple[str, str, float]] = field(default_factory=list)  # |r| > CORRELATION_FLAG
     note: str = ""
 
     def ranking(self) -> list[str]:
@@ -221,7 +248,73 @@ def read_run_table(run_dir: Path, run_id: str | None = None) -> RunTable:
         raise ExperimentError("column 'pose_valid' is missing", file=path, field="pose_valid")
     tracked = table.reported_valid
     stats = {"n_tracked_points": table.n_tracked_points, "process_ms": table.process_ms, **table.extra}
-    return RunTable(run_id=run_id or Path(run_dir).name, tracked=tracked, stats=stats)
+    return RunTable(run_id=run_id or Path(run_dir).name, tracked=tracked, stats=stats, timestamps_s=table.timestamps_s)
+
+
+def with_motion(run: RunTable, reference: Trajectory) -> RunTable:
+    """``run`` with :data:`MOTION_FEATURES` added from ``reference`` (ground truth, world-from-camera) at its frame
+    times; ExperimentError when the run has no timestamps or none of its frames lies inside the reference."""
+    if run.timestamps_s is None:
+        raise ExperimentError(f"run {run.run_id} has no frame timestamps for the camera motion", field="timestamp")
+    motion = camera_motion(reference, run.timestamps_s)
+    if not np.isfinite(motion.speed_m_s).any():
+        raise ExperimentError(f"run {run.run_id}: no frame time lies inside the ground truth's "
+                              f"{reference.timestamps_s[0]:.3f}..{reference.timestamps_s[-1]:.3f} s",
+                              field="timestamp")  # fmt: skip
+    extra = {"rotation_rate_deg_s": motion.rotation_rate_deg_s, "speed_m_s": motion.speed_m_s}
+    return RunTable(run.run_id, run.tracked, {**run.stats, **extra}, run.timestamps_s)
+
+
+# -- collinearity --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Collinearity:
+    """VIF per predictor, the condition number of the standardised design, the correlated pairs, the flagged."""
+
+    vif: dict[str, float]
+    condition_number: float
+    correlated_pairs: list[tuple[str, str, float]]
+    flagged: list[str]
+    correlation: dict[str, dict[str, float]]
+
+
+def collinearity(x: np.ndarray, features: Sequence[str]) -> Collinearity:
+    """The collinearity of the columns of ``x`` (n, p): VIF_j = [R^-1]_jj of their correlation matrix R (inf when R
+    is singular), condition number sqrt(max/min eigenvalue of R), pairs with |r| > :data:`CORRELATION_FLAG`, and
+    the predictors flagged by either (in ``features`` order). A constant column has correlation 0 with the others."""
+    x = np.asarray(x, dtype=np.float64)
+    p = len(features)
+    if x.shape[0] > 1 and p > 1:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = np.corrcoef(x, rowvar=False)
+        corr = np.where(np.isfinite(corr), corr, 0.0)
+        np.fill_diagonal(corr, 1.0)
+    else:
+        corr = np.eye(p)
+    eig = np.linalg.eigvalsh(corr)
+    condition = float(math.sqrt(eig[-1] / eig[0])) if eig[0] > 1e-12 * max(eig[-1], 1.0) else math.inf
+    if math.isfinite(condition):
+        vif_values = np.diag(np.linalg.inv(corr))
+    else:
+        vif_values = np.full(p, math.inf)
+    vif = {f: float(v) for f, v in zip(features, vif_values)}
+    pairs = [(features[i], features[k], float(corr[i, k])) for i in range(p) for k in range(i + 1, p)
+             if abs(corr[i, k]) > CORRELATION_FLAG]  # fmt: skip
+    in_pair = {f for a, b, _ in pairs for f in (a, b)}
+    flagged = [f for f in features if vif[f] > VIF_FLAG or f in in_pair]
+    correlation = {a: {b: float(corr[i, k]) for k, b in enumerate(features)} for i, a in enumerate(features)}
+    return Collinearity(vif, condition, pairs, flagged, correlation)
+
+
+def first_shares(boot: np.ndarray, features: Sequence[str]) -> dict[str, float]:
+    """Per statistic, the fraction of bootstrap coefficient vectors ``boot`` (B, 1 + p; intercept first) in which
+    its |coefficient| is the largest; NaN for every statistic without resamples."""
+    if len(boot) == 0:
+        return {f: math.nan for f in features}
+    top = np.argmax(np.abs(boot[:, 1:]), axis=1)
+    counts = np.bincount(top, minlength=len(features))
+    return {f: float(c / len(boot)) for f, c in zip(features, counts)}
 
 
 # -- fitting -------------------------------------------------------------------------------------------------
@@ -321,6 +414,8 @@ def fit_loss_model(
     order = np.argsort(-np.abs(full.beta[1:]), kind="stable")
     ranks = np.empty(len(order), dtype=int)
     ranks[order] = np.arange(1, len(order) + 1)
+    check = collinearity(design.x, design.features)
+    shares = first_shares(boot, design.features)
     effects = []
     for j, name in enumerate(design.features):
         b = float(full.beta[j + 1])
@@ -328,16 +423,14 @@ def fit_loss_model(
             statistic=name, rank=int(ranks[j]), coef=b, ci_low=float(lo[j + 1]), ci_high=float(hi[j + 1]),
             wald_low=float(b - q * se[j + 1]), wald_high=float(b + q * se[j + 1]), se_wald=float(se[j + 1]),
             per_unit=float(b / sd[j]), sd=float(sd[j]), mean=float(mean[j]), odds_ratio=float(math.exp(b)),
-            excludes_zero=bool(lo[j + 1] > 0 or hi[j + 1] < 0),
+            excludes_zero=bool(lo[j + 1] > 0 or hi[j + 1] < 0), vif=check.vif[name], first_share=shares[name],
         ))
-    corr = np.corrcoef(design.x, rowvar=False) if design.n_rows > 1 else np.eye(len(design.features))
-    correlation = {a: {b: float(corr[i, k]) for k, b in enumerate(design.features)}
-                   for i, a in enumerate(design.features)}
     return LossModel(
         horizon=horizon, window=window, ridge=ridge, n_runs=n_clusters, n_rows=design.n_rows, n_events=n_events,
         n_dropped_nan=design.n_dropped_nan, intercept=float(full.beta[0]),
         effects=sorted(effects, key=lambda e: e.rank), interval=interval, n_bootstrap=n_bootstrap,
-        n_bootstrap_used=len(boot), converged=full.converged, correlation=correlation,
+        n_bootstrap_used=len(boot), converged=full.converged, correlation=check.correlation,
+        condition_number=check.condition_number, collinear=check.flagged, correlated_pairs=check.correlated_pairs,
     )
 
 
