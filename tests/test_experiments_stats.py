@@ -168,6 +168,7 @@ def test_zero_of_five_against_five_of_five_is_2_over_252_on_both_tests() -> None
     ok = pair_test([0.0] * 5, [1.0] * 5, binary=True, metric="success_rate")
     assert (ok.test, ok.n_a, ok.n_b) == (FISHER, 5, 5) and ok.p == pytest.approx(2 / 252, rel=1e-12)
     assert (ok.effect_name, ok.effect, ok.ci_low, ok.ci_high) == ("ok_rate_diff", 1.0, 1.0, 1.0)
+    assert ok.statistic == 5.0  # B's ok count: Fisher's statistic given the margins
     tracked = pair_test([0.0] * 5, [1.0] * 5, binary=False, metric="tracked_fraction")
     assert tracked.test == MW_EXACT and tracked.p == pytest.approx(2 / 252, rel=1e-12) and tracked.statistic == 25.0
     assert (tracked.effect, tracked.cliffs_delta) == (1.0, 1.0)
@@ -253,3 +254,8 @@ def test_study_family_is_judged_after_holm() -> None:
     from harness.experiments.stats import FeatureVerdict
 
     assert FeatureVerdict.from_dict(json_safe(asdict(two))).tests[2].metric == "correct_fraction"
+    # read back from JSON (NaN and infinities as null) it equals what was computed, undefined fields included
+    single = feature_verdict(0, 1, 0, 1, {"tracked_fraction": ([0.1], [0.3])})
+    assert math.isnan(single.test("success_rate").cliffs_delta)
+    assert FeatureVerdict.from_dict(json_safe(asdict(single))) == single
+    assert FeatureVerdict.from_dict(json_safe(asdict(two))) == two

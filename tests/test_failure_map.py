@@ -194,6 +194,9 @@ def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(t
     strong = by_light[1.0].verdict
     assert (strong.ok_a, strong.n_a, strong.ok_b, strong.n_b) == (0, 5, 5, 5)
     assert strong.fisher_p == pytest.approx(2 / 252) and strong.mannwhitney_p == pytest.approx(2 / 252)
+    # Holm over the map's four tests (two per cell): the two smallest become 4 x 2/252, then max(that, 3 x 2/252)
+    assert strong.fisher_p_holm == pytest.approx(8 / 252) and strong.mannwhitney_p_holm == pytest.approx(8 / 252)
+    assert strong.test("success_rate").effect == 1.0 and strong.test("tracked_fraction").cliffs_delta == 1.0
     assert by_light[1.0].holds and not by_light[0.0].holds and by_light[0.0].verdict.fisher_p == 1.0
     found = write_found_preset(config, points, comparisons, tmp_path / "found_preset.yaml")
     assert found is not None

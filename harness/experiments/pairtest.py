@@ -52,7 +52,8 @@ HL_SHIFT = "hodges_lehmann_shift"
 class PairTest:
     """One test of arm B against arm A on one metric.
 
-    ``statistic``: Fisher's sample odds ratio (ok/not ok of B over A) or B's Mann-Whitney U; ``p`` two-sided;
+    ``statistic``: Fisher's test statistic, B's ok count (hypergeometric given the margins), or B's Mann-Whitney U;
+    ``p`` two-sided;
     ``p_holm`` Holm-adjusted over the family it was judged in (equal to ``p`` until :func:`holm_family`);
     ``effect`` (named by ``effect_name``) with its bootstrap interval ``[ci_low, ci_high]``; ``cliffs_delta`` with
     its interval for value tests (NaN for Fisher)."""
@@ -71,6 +72,13 @@ class PairTest:
     cliffs_delta: float = math.nan
     cliffs_low: float = math.nan
     cliffs_high: float = math.nan
+
+    def __post_init__(self) -> None:
+        # one NaN object for "not defined", so that a test read back from JSON (null) equals the one computed
+        for name in ("statistic", "p", "p_holm", "effect", "ci_low", "ci_high", "cliffs_delta", "cliffs_low",
+                     "cliffs_high"):  # fmt: skip
+            value = getattr(self, name)
+            object.__setattr__(self, name, math.nan if value is None or math.isnan(value) else float(value))
 
 
 # -- bootstrap -----------------------------------------------------------------------------------------------
@@ -195,9 +203,10 @@ def mann_whitney(
 
 
 def fisher(ok_a: int, n_a: int, ok_b: int, n_b: int) -> tuple[float, float]:
-    """(sample odds ratio, two-sided p) of Fisher's exact test on B's and A's ok / not-ok counts."""
+    """(B's ok count, two-sided p) of Fisher's exact test on B's and A's ok / not-ok counts: the count is the test's
+    statistic, hypergeometric given the table's margins (the sample odds ratio is infinite at 0/5 against 5/5)."""
     res = sps.fisher_exact([[ok_b, n_b - ok_b], [ok_a, n_a - ok_a]], alternative="two-sided")
-    return float(res.statistic), float(res.pvalue)
+    return float(ok_b), float(res.pvalue)
 
 
 def pair_test(
@@ -219,9 +228,9 @@ def pair_test(
         if not (xa.size and xb.size):
             return PairTest(NO_TEST, metric, int(xa.size), int(xb.size), math.nan, math.nan, math.nan, RATE_DIFF,
                             math.nan, math.nan, math.nan)  # fmt: skip
-        odds, p = fisher(int(xa.sum()), int(xa.size), int(xb.sum()), int(xb.size))
+        count, p = fisher(int(xa.sum()), int(xa.size), int(xb.sum()), int(xb.size))
         low, high = bootstrap_ci(xa, xb, mean_diff, n_boot=n_boot, confidence=confidence, seed=seed)
-        return PairTest(FISHER, metric, int(xa.size), int(xb.size), odds, p, p, RATE_DIFF,
+        return PairTest(FISHER, metric, int(xa.size), int(xb.size), count, p, p, RATE_DIFF,
                         float(xb.mean() - xa.mean()), low, high)  # fmt: skip
     name, u, p = mann_whitney(xa, xb, seed=seed)
     if name == NO_TEST:

@@ -264,12 +264,12 @@ class FeatureVerdict:
     def from_dict(cls, data: Mapping[str, Any]) -> FeatureVerdict:
         """Rebuild from :func:`dataclasses.asdict` output read back from JSON (null for NaN); files written before
         the tests were kept give an empty ``tests``."""
-        def num(v: Any) -> Any:
-            return math.nan if v is None else v
-
-        tests = tuple(PairTest(**{k: num(v) for k, v in t.items()}) for t in data.get("tests") or ())
+        floats = {name for name, f in cls.__dataclass_fields__.items() if f.type in ("float", float)}
+        tests = tuple(PairTest(**t) for t in data.get("tests") or ())  # PairTest reads null as NaN
         known = set(cls.__dataclass_fields__) - {"tests"}
-        return cls(**{k: num(v) for k, v in data.items() if k in known}, tests=tests)
+        fields: dict[str, Any] = {k: math.nan if v is None and k in floats else v
+                                  for k, v in data.items() if k in known}
+        return cls(**fields, tests=tests)
 
 
 def feature_verdict(

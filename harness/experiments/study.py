@@ -674,8 +674,8 @@ def failure_map_section(rows: list[MapSearch], entries: list[str], notes: list[s
         return sec
     sec.para("Each map runs every system at both values in every cell of a lighting x wind grid of one preset; a "
              "cell shows the effect when Fisher's exact test on the ok counts and the exact Mann-Whitney test on "
-             "tracked fraction are both significant after Holm over the map's tests and B is ahead on both; the "
-             "clearest is saved as a named preset (found_preset.yaml); where none does, the map below says so.")
+             "tracked fraction are both significant after Holm over the map's tests and B is ahead on both. Where a "
+             "cell shows it, the clearest is saved as a preset (found_preset.yaml); where none does, the map says so.")
     for note in notes:
         sec.para(note)
     if not rows:

@@ -157,7 +157,7 @@ def verdict_rows(
 
 def _cell(value: Any) -> Any:
     if isinstance(value, float):
-        return "" if math.isnan(value) else repr(value)  # an odds ratio may be inf
+        return "" if not math.isfinite(value) else repr(value)
     return value
 
 
