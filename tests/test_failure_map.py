@@ -194,6 +194,9 @@ def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(t
     strong = by_light[1.0].verdict
     assert (strong.ok_a, strong.n_a, strong.ok_b, strong.n_b) == (0, 5, 5, 5)
     assert strong.fisher_p == pytest.approx(2 / 252) and strong.mannwhitney_p == pytest.approx(2 / 252)
+    # Holm over the map's four tests (two per cell): the two smallest become 4 x 2/252, then max(that, 3 x 2/252)
+    assert strong.fisher_p_holm == pytest.approx(8 / 252) and strong.mannwhitney_p_holm == pytest.approx(8 / 252)
+    assert strong.test("success_rate").effect == 1.0 and strong.test("tracked_fraction").cliffs_delta == 1.0
     assert by_light[1.0].holds and not by_light[0.0].holds and by_light[0.0].verdict.fisher_p == 1.0
     found = write_found_preset(config, points, comparisons, tmp_path / "found_preset.yaml")
     assert found is not None
@@ -281,10 +284,16 @@ def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, obj
     for arm in ARMS:
         if "effects" in models[arm]:
             _image_is_a_figure(out / "figures" / forest_plot_name(arm))
-            assert sorted(e["rank"] for e in models[arm]["effects"]) == list(range(1, 7))
+            # six appearance statistics and the camera's rotation rate and speed from the grid's ground truth
+            names = [e["statistic"] for e in models[arm]["effects"]]
+            assert sorted(e["rank"] for e in models[arm]["effects"]) == list(range(1, 9))
+            assert {"rotation_rate_deg_s", "speed_m_s"} <= set(names) and not models[arm].get("note")
+            assert all(e["vif"] is None or e["vif"] >= 1.0 - 1e-9 for e in models[arm]["effects"])
+            assert sum(e["first_share"] for e in models[arm]["effects"]) == pytest.approx(1.0)
     md = (out / "failure_map.md").read_text()
     assert "figures/heatmap_controls.png" in md and "| orbslam3 n_features=3000 | 1 | 1 |" in md
     assert "figures/heatmap_compare.png" in md and "No grid point shows it" in md
+    assert "Holm's adjustment over all 8 tests of the map" in md and "Across arms" in md
     assert (out / "failure_map.html").read_text().count("<img") >= 4
 
 

@@ -8,10 +8,11 @@ convention the runs join into frames.csv: every frame, no skip; harness.appearan
 runs on it ``repeats`` times through :func:`harness.experiments.sweep.run_sweep` with the output directory as the
 sweep directory: resumable (finished keys are skipped), on a local process pool or a Dask cluster, every run a row
 of ``OUT/runs.sqlite``. With ``compare`` (one system parameter, two values) every run is made at both values and
-each system at each grid point gets Fisher's exact test on its ok counts and the Mann-Whitney U test on its tracked
-fractions; the grid points where B beats A significantly on both are listed, and the strongest is written to
-``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found. Then the
-grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
+each system at each grid point gets Fisher's exact test on its ok counts and the exact Mann-Whitney test on its
+tracked fractions, Holm-adjusted over every test of the map (``holm``, on by default: a search over many cells
+finds small p by chance); the grid points where B beats A significantly on both are listed, and the strongest
+is written to ``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found.
+Then the grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
 :mod:`harness.experiments.loss_model`) and the figures and documents are written
 (:mod:`harness.experiments.failure_plots`, :mod:`harness.experiments.failure_report`).
 """
@@ -21,14 +22,13 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from harness.errors import ExperimentError
+from harness.errors import ExperimentError, HarnessError
 from harness.experiments import failure_plots, failure_report
 from harness.experiments import loss_model as lm
 from harness.experiments.document import json_safe
@@ -44,7 +44,7 @@ from harness.experiments.failure_grid import (
     usable,
 )
 from harness.experiments.failure_grid import parse_config as parse_config  # re-exported: part of the API
-from harness.experiments.stats import feature_verdict
+from harness.experiments.stats import adjust_verdicts, feature_verdict
 from harness.experiments.sweep import SweepResult, run_sweep
 from harness.progress import ProgressFn
 
@@ -243,7 +243,7 @@ def write_failure_map(
     runs = collect_runs(config, out, points)
     cells = grid_cells(config, points, runs)
     comparisons = compare_cells(config, points, runs)
-    models = fit_loss_models(config, runs)
+    models = fit_loss_models(config, runs, points)
     found = write_found_preset(config, points, comparisons, out / FOUND_PRESET_FILE)
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -325,21 +325,26 @@ def compare_cells(config: FailureMapConfig, points: list[GridPoint], runs: list[
     if param is None:
         return []
     value_a, value_b = config.compare_values
-    out = []
+    verdicts, where = [], []
     for system in config.systems:
         label_a, label_b = Arm(system, param, value_a).label, Arm(system, param, value_b).label
         for point in points:
             here = [r for r in runs if r.sequence == point.name and usable(r)]
             ra, rb = [r for r in here if r.arm == label_a], [r for r in here if r.arm == label_b]
-            v = feature_verdict(
+            tracked = ([r.tracked_fraction for r in ra if r.tracked_fraction is not None],
+                       [r.tracked_fraction for r in rb if r.tracked_fraction is not None])  # fmt: skip
+            verdicts.append(feature_verdict(
                 sum(r.status == "ok" for r in ra), len(ra), sum(r.status == "ok" for r in rb), len(rb),
-                [r.tracked_fraction for r in ra if r.tracked_fraction is not None],
-                [r.tracked_fraction for r in rb if r.tracked_fraction is not None],
-                alpha=config.alpha, system=system, dataset=point.name, param=param, value_a=value_a, value_b=value_b,
-            )  # fmt: skip
-            holds = (v.fisher_p < config.alpha and v.mannwhitney_p < config.alpha and v.ok_b > v.ok_a
-                     and v.median_tracked_b > v.median_tracked_a)  # fmt: skip
-            out.append(CellComparison(point.lighting, point.wind, point.name, v, bool(holds)))
+                {"tracked_fraction": tracked}, alpha=config.alpha, holm=config.holm, system=system,
+                dataset=point.name, param=param, value_a=value_a, value_b=value_b,
+            ))  # fmt: skip
+            where.append(point)
+    out = []
+    for v, point in zip(adjust_verdicts(verdicts, alpha=config.alpha, holm=config.holm), where):
+        p_ok, p_tracked = (v.fisher_p_holm, v.mannwhitney_p_holm) if config.holm else (v.fisher_p, v.mannwhitney_p)
+        holds = (p_ok < config.alpha and p_tracked < config.alpha and v.ok_b > v.ok_a
+                 and v.median_tracked_b > v.median_tracked_a)  # fmt: skip
+        out.append(CellComparison(point.lighting, point.wind, point.name, v, bool(holds)))
     return out
 
 
@@ -357,7 +362,7 @@ def write_found_preset(
     if not held:
         path.unlink(missing_ok=True)
         return None
-    best = min(held, key=lambda c: (max(c.verdict.fisher_p, c.verdict.mannwhitney_p),
+    best = min(held, key=lambda c: (max(c.verdict.fisher_p_holm, c.verdict.mannwhitney_p_holm),
                                     -(c.verdict.ok_b - c.verdict.ok_a)))  # fmt: skip
     point = next(p for p in points if p.name == best.sequence)
     v = best.verdict
@@ -369,6 +374,7 @@ def write_found_preset(
         "found_by": {
             "system": v.system, "param": v.param, "a": v.value_a, "b": v.value_b, "ok_a": f"{v.ok_a}/{v.n_a}",
             "ok_b": f"{v.ok_b}/{v.n_b}", "fisher_p": v.fisher_p, "mannwhitney_p": v.mannwhitney_p,
+            "fisher_p_holm": v.fisher_p_holm, "mannwhitney_p_holm": v.mannwhitney_p_holm, "holm": config.holm,
             "median_tracked_a": v.median_tracked_a, "median_tracked_b": v.median_tracked_b, "alpha": config.alpha,
         },
         "generator_params": point.params.model_dump(mode="json"),
@@ -391,7 +397,7 @@ def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
         config = parse_config(data["config"], source=path)
         comparisons = [
             CellComparison(float(c["lighting"]), float(c["wind"]), str(c["sequence"]),
-                           FeatureVerdict(**{k: _nan(v) for k, v in c["verdict"].items()}), bool(c["holds"]))
+                           FeatureVerdict.from_dict(c["verdict"]), bool(c["holds"]))
             for c in data["comparisons"]
         ]  # fmt: skip
         runs = data["runs"]
@@ -422,26 +428,52 @@ def read_found_preset(path: Path) -> FoundPreset:
                               ) from exc  # fmt: skip
 
 
-def _nan(value: Any) -> Any:
-    """json_safe wrote NaN as null; numbers come back as floats, everything else as it is."""
-    return math.nan if value is None else value
+def ground_truths(points: list[GridPoint]) -> dict[str, Any]:
+    """Sequence name -> its ground-truth trajectory (world-from-camera), None where it has none."""
+    from harness.datasets import open_sequence
+
+    out: dict[str, Any] = {}
+    for point in points:
+        try:
+            out[point.name] = open_sequence(str(point.path)).ground_truth
+        except HarnessError as exc:
+            log.warning("no ground truth for %s: %s", point.path, exc)
+            out[point.name] = None
+    return out
 
 
-def fit_loss_models(config: FailureMapConfig, runs: list[RunSummary]) -> dict[str, dict[str, Any]]:
-    """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted)."""
+def fit_loss_models(
+    config: FailureMapConfig, runs: list[RunSummary], points: list[GridPoint] | None = None
+) -> dict[str, dict[str, Any]]:
+    """Per arm, the loss model over its usable runs (``{"error": ...}`` when it cannot be fitted), with the camera's
+    rotation rate and speed from each sequence's ground truth as covariates when every run of the arm has them."""
+    truths = ground_truths(points or [])
     out: dict[str, dict[str, Any]] = {}
     for arm in config.arms():
-        tables = []
+        tables, motion_missing = [], []
         for r in runs:
             if r.arm != arm.label or not usable(r) or r.run_dir is None:
                 continue
             try:
-                tables.append(lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name))
+                table = lm.read_run_table(Path(r.run_dir), run_id=Path(r.run_dir).name)
             except ExperimentError as exc:
                 log.warning("run %s left out of the loss model: %s", r.run_dir, exc)
+                continue
+            truth = truths.get(r.sequence)
+            try:
+                table = lm.with_motion(table, truth) if truth is not None else table
+            except ExperimentError as exc:
+                log.warning("run %s: no camera motion: %s", r.run_dir, exc)
+            if truth is None or lm.MOTION_FEATURES[0] not in table.stats:
+                motion_missing.append(table.run_id)
+            tables.append(table)
+        features = lm.FEATURES + (lm.MOTION_FEATURES if tables and not motion_missing else ())
         try:
-            model = lm.loss_model_from_runs(tables, horizon=config.horizon, window=config.window,
+            model = lm.loss_model_from_runs(tables, features=features, horizon=config.horizon, window=config.window,
                                             ridge=config.ridge, n_bootstrap=config.bootstrap)  # fmt: skip
+            if motion_missing:
+                model.note = (f"no camera-motion covariates: {len(motion_missing)} run(s) without ground truth at "
+                              f"their frame times (e.g. {motion_missing[0]})")  # fmt: skip
             out[arm.label] = model.to_dict()
         except ExperimentError as exc:
             out[arm.label] = {"error": exc.message, "n_runs": len(tables)}

@@ -1,16 +1,20 @@
 """``failure_map.md`` and ``failure_map.html``: the grid table, the heat maps, the per-cell comparison of a
-compared parameter and the ranked loss-model table (built with the sweep report's table, figure and page
-helpers)."""
+compared parameter, the ranked loss-model table with its collinearity and stability checks, and what holds across
+arms (built with the sweep report's table, figure and page helpers)."""
 
 from __future__ import annotations
 
 import html
+import math
 from pathlib import Path
 from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
 from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
 from harness.experiments.failure_plots import COMPARE_FIGURE, forest_plot_name
+from harness.experiments.loss_model import CORRELATION_FLAG, VIF_FLAG
+from harness.experiments.loss_summary import across_arms
+from harness.experiments.pairtest import PairTest
 
 MD_FILE = "failure_map.md"
 HTML_FILE = "failure_map.html"
@@ -71,8 +75,16 @@ def _compare_section(
     sec = Section(f"Where {param}={value_b} beats {param}={value_a}")
     sec.para(
         f"Per system and grid point, over the usable runs: Fisher's exact test (two-sided) on the status-ok counts "
-        f"and the Mann-Whitney U test (two-sided) on tracked fraction, A = {param}={value_a}, B = {param}={value_b}. "
-        f"A grid point shows the effect when both p < {config.alpha:g} and B is ahead on both."
+        f"and the exact Mann-Whitney test (two-sided) on tracked fraction, A = {param}={value_a}, B = "
+        f"{param}={value_b}. " + (
+            f"Holm's adjustment over all {2 * len(comparisons)} tests of the map (one family); a grid point shows "
+            f"the effect when both adjusted p < {config.alpha:g} and B is ahead on both. With {config.repeats} "
+            f"repeat(s) per arm the smallest attainable p of either test is {_min_p(config.repeats):.3g}, so the "
+            f"smallest adjusted p is {min(1.0, 2 * len(comparisons) * _min_p(config.repeats)):.3g}."
+            if config.holm else
+            f"No adjustment for the {2 * len(comparisons)} tests (holm: false): a grid point shows the effect when "
+            f"both p < {config.alpha:g} and B is ahead on both, and some will by chance."
+        )
     )
     held = [c for c in comparisons if c.holds]
     if found is not None:
@@ -81,12 +93,15 @@ def _compare_section(
     else:
         sec.para(f"No grid point shows it ({len(comparisons)} system x grid points compared): no lighting and wind of "
                  f"this grid give a significant difference; the map below shows where each arm stands.")  # fmt: skip
-    header = ["system", "lighting", "wind", "ok A", "ok B", "Fisher p", "median tracked A", "median tracked B",
-              "Mann-Whitney p", "shown"]  # fmt: skip
+    header = ["system", "lighting", "wind", "ok A", "ok B", "Fisher p (Holm)", "ok rate B - A [95 % CI]",
+              "median tracked A", "median tracked B", "Mann-Whitney p (Holm)", "HL shift [95 % CI]", "shown"]
     rows = [
         [c.verdict.system, f"{c.lighting:g}", f"{c.wind:g}", f"{c.verdict.ok_a}/{c.verdict.n_a}",
-         f"{c.verdict.ok_b}/{c.verdict.n_b}", fmt(c.verdict.fisher_p, 3), fmt(c.verdict.median_tracked_a, 3),
-         fmt(c.verdict.median_tracked_b, 3), fmt(c.verdict.mannwhitney_p, 3), "yes" if c.holds else "no"]
+         f"{c.verdict.ok_b}/{c.verdict.n_b}", f"{fmt(c.verdict.fisher_p, 3)} ({fmt(c.verdict.fisher_p_holm, 3)})",
+         _effect(c.verdict.test("success_rate")), fmt(c.verdict.median_tracked_a, 3),
+         fmt(c.verdict.median_tracked_b, 3),
+         f"{fmt(c.verdict.mannwhitney_p, 3)} ({fmt(c.verdict.mannwhitney_p_holm, 3)})",
+         _effect(c.verdict.test(c.verdict.metric)), "yes" if c.holds else "no"]
         for c in comparisons
     ]  # fmt: skip
     sec.add_table(header, rows)
@@ -94,6 +109,17 @@ def _compare_section(
         if path.name == COMPARE_FIGURE:
             sec.figure(path, f"ok rate of {param}={value_b} minus {param}={value_a}; framed where both tests agree")
     return sec
+
+
+def _min_p(repeats: int) -> float:
+    """The smallest two-sided p of Fisher's or the Mann-Whitney test with ``repeats`` runs per arm: 2 / C(2n, n)."""
+    return min(1.0, 2.0 / math.comb(2 * repeats, repeats))
+
+
+def _effect(test: PairTest | None) -> str:
+    if test is None or not math.isfinite(test.effect):
+        return "n/a"
+    return f"{fmt(test.effect, 3)} [{fmt(test.ci_low, 3)}, {fmt(test.ci_high, 3)}]"
 
 
 def _figure_section(title: str, figures: list[Path]) -> Section:
@@ -116,25 +142,40 @@ def _loss_section(config: FailureMapConfig, models: dict[str, dict[str, Any]], f
         f"ridge-penalised (lambda {config.ridge:g}) logistic regression by Newton's method. Coefficient = change "
         "in log-odds of a loss per standard deviation, the other statistics held fixed; ranked by its magnitude. "
         "Frames within a run are correlated, so the 95 % interval is a cluster bootstrap over runs (the Wald "
-        "interval, which treats frames as independent, is shown for reference and is narrower)."
+        "interval, which treats frames as independent, is shown for reference and is narrower). The camera's "
+        "rotation rate (deg/s) and speed (m/s), from the ground-truth poses at every frame, enter as covariates "
+        "where the sequences have ground truth. Collinearity: variance inflation factor (VIF) per predictor and "
+        f"the condition number of the standardised design; VIF above {VIF_FLAG:g} or |r| above "
+        f"{CORRELATION_FLAG:g} flags a predictor. Stability: the share of bootstrap resamples in which each "
+        "statistic ranks first."
     )
+    sec.para("Across arms (a statement about the ranking is made only where it holds for every arm):")
+    for statement in across_arms(models):
+        sec.para(f"- {statement}")
     by_name = {p.name: p for p in figures}
     for system, model in models.items():
         if "effects" not in model:
             sec.para(f"{system}: no model ({model.get('error')}).")
             continue
+        cond = model.get("condition_number")
         sec.para(
             f"{system}: {model['n_events']} losses in {model['n_rows']} at-risk frames of {model['n_runs']} runs "
-            f"({model['n_dropped_nan']} frames dropped for empty statistics); interval: {model['interval']}."
+            f"({model['n_dropped_nan']} frames dropped for empty statistics); interval: {model['interval']}; "
+            f"condition number {'inf' if cond is None else fmt(cond, 3)}."
+            + (f" Note: {model['note']}." if model.get("note") else "")
         )
+        flagged = set(model.get("collinear") or [])
         header = ["rank", "statistic", "coef (per SD)", "95% CI", "Wald 95% CI", "odds ratio", "per unit",
-                  "CI excludes 0"]
+                  "CI excludes 0", "VIF", "ranks first (bootstrap)"]
         rows = [
             [str(e["rank"]), e["statistic"], fmt(e["coef"], 3), f"[{fmt(e['ci_low'], 3)}, {fmt(e['ci_high'], 3)}]",
              f"[{fmt(e['wald_low'], 3)}, {fmt(e['wald_high'], 3)}]", fmt(e["odds_ratio"], 3),
-             fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no"]
+             fmt(e["per_unit"], 3), "yes" if e["excludes_zero"] else "no",
+             ("inf" if e.get("vif") is None else fmt(e["vif"], 3)) + (" (collinear)" if e["statistic"] in flagged
+                                                                       else ""),
+             "n/a" if e.get("first_share") is None else f"{100 * e['first_share']:.0f} %"]
             for e in model["effects"]
-        ]
+        ]  # fmt: skip
         sec.add_table(header, rows)
         fig = by_name.get(forest_plot_name(system))
         if fig is not None:
