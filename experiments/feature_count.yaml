@@ -16,6 +16,6 @@ timeout_s: 3600
 memory_limit_mb: 8192
 appearance: true
 lost_below: 0.5
-metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
-          scale_drift_pct_per_100m, ms_per_frame_median]
+metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse,
+          ate_coverage, scale_drift_pct_per_100m, ms_per_frame_median]
 alpha: 0.05

@@ -16,5 +16,5 @@ input:
 timeout_s: 600
 memory_limit_mb: 4096
 appearance: true
-metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
-          ms_per_frame_median]
+metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse,
+          ate_coverage, ms_per_frame_median]

@@ -38,8 +38,8 @@ timeout_s: 1800  # the long trail plays 432 s in real time
 memory_limit_mb: 6144
 appearance: true
 lost_below: 0.5
-metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
-          scale_drift_pct_per_100m, return_outbound_scale_ratio, gps_ape_sim3_rmse, ms_per_frame_median]
+metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse,
+          ate_coverage, scale_drift_pct_per_100m, return_outbound_scale_ratio, gps_ape_sim3_rmse, ms_per_frame_median]
 alpha: 0.05
 study:
   compare: n_features

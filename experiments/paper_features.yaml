@@ -5,8 +5,7 @@
 #
 #   harness sweep experiments/paper_features.yaml && harness report runs/sweeps/paper_features
 #
-# One run at a time: ORB-SLAM2 is paced at the camera rate, and two 3000-feature runs on 2 cores slow each other's
-# tracking below the frame rate.
+# Frames are fed in lockstep (the default pacing), so running two at a time (-j 2) changes the time, not the result.
 name: paper_features
 description: >
   ORB-SLAM2 with 1000 against 3000 ORB features per image on the synthetic forest trail, five repeats per arm:
@@ -20,8 +19,8 @@ timeout_s: 900
 memory_limit_mb: 4096
 appearance: true
 lost_below: 0.5
-metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse, ate_coverage,
-          ms_per_frame_median]
+metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse,
+          ate_coverage, ms_per_frame_median]
 alpha: 0.05
 study:
   compare: n_features

@@ -33,10 +33,12 @@ from harness.experiments.sweepdir import (
     finished_runs,
     load_sweep_runs,
     read_sweep_experiment,
+    run_status,
     sweep_samples,
 )
 from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
+from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -57,7 +59,9 @@ class ReportResult:
 
 
 def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
-    """Write ``out_dir/report.html``, ``out_dir/report.md`` and ``out_dir/figures/*.png`` for ``sweep_dir``."""
+    """Write ``out_dir/report.html``, ``out_dir/report.md``, ``out_dir/figures/*.png``, ``out_dir/verdicts.csv`` and
+    ``out_dir/runs.csv`` (one row per finished run, :mod:`harness.formats.run_table`) with its markdown table
+    ``out_dir/runs.md`` for ``sweep_dir``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -93,6 +97,11 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
         sections[2:2] = study.sections
         figures += study.figures
     md_path, html_path = _write_documents(experiment, sweep_dir, out_dir, sections)
+    run_rows = [run_row(r.plan.arm_id, r.plan.system, r.plan.dataset, r.plan.repeat,
+                        {k: r.plan.params.get(k) for k in r.plan.varied}, run_status(r), r.record.metrics)
+                for r in finished]  # fmt: skip
+    write_run_table(out_dir / RUN_TABLE, run_rows)
+    (out_dir / RUN_TABLE_MD).write_text(run_table_markdown(run_rows))
     csv_path = write_verdicts_csv(out_dir / CSV_FILE, verdict_rows(
         comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
         alpha=experiment.alpha, holm=experiment.holm))  # fmt: skip
