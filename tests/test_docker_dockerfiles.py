@@ -116,8 +116,11 @@ def test_classic_image_files(system: str) -> None:
     driver = next(p for p in (d / "driver.cc", d / "driver.cpp") if p.exists())
     code = driver.read_text()
     assert '#include "harness_driver.h"' in code and "FramesWriter" in code and "write_ply" in code
-    # no real-time pacing, except ORB-SLAM2's optional one (its examples wait out each frame interval)
-    assert "usleep" not in code and ("sleep_for" not in code) == (system != "orbslam2")
+    # every driver takes the shared pacing options (lockstep by default, realtime on request) and reports how it fed
+    # the frames; only DSO sleeps on its own, on main_dso_pangolin's realtime schedule
+    assert "harness::PacingOptions pacing(opt)" in code and "usleep" not in code
+    assert ("sleep_for" in code) == (system == "dso")
+    assert "lockstep.summary(pacing.pacing)" in code
     assert f"harness-{system}-driver" in (d / "build.sh").read_text() + (d / "CMakeLists.txt").read_text() \
         if (d / "CMakeLists.txt").exists() else f"harness-{system}-driver" in (d / "build.sh").read_text()
     # patch scripts are valid python and import only the shared patch library

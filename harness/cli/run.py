@@ -10,10 +10,10 @@ import typer
 # (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
 SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("status", "status"), ("tracked_fraction", "tracked"), ("correct_fraction", "correct"), ("ate_sim3_rmse", "ATE m"),
-    ("ate_coverage", "cover"), ("n_losses", "losses"), ("runtime_s", "time s"),
+    ("n_losses", "losses"), ("runtime_s", "time s"),
 )  # fmt: skip
 WIDE_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("init_frame", "init frame"), ("scale_drift_pct_per_100m", "drift %/100m"),
+    ("ate_coverage", "cover"), ("init_frame", "init frame"), ("scale_drift_pct_per_100m", "drift %/100m"),
     ("ms_per_frame_median", "ms/frame"), ("peak_rss_mb", "rss MiB"), ("cpu_s", "cpu s"),
 )  # fmt: skip
 
