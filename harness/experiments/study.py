@@ -120,6 +120,9 @@ class DriftRow:
     return_outbound_ratio: float
     ratio_ci95: tuple[float, float] | None
     tracked_path_m: float  # the reference's path between the first and last tracked frame; NaN without one
+    source: str | None = None  # what the headline drift was measured against: gps or ground_truth
+    drift_gt_pct_per_100m: float = math.nan  # the joint drift against ground truth where the run has both
+    drift_gt_ci95: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -284,6 +287,9 @@ def drift_rows(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> l
             return_outbound_ratio=_metric(r, "return_outbound_scale_ratio"),
             ratio_ci95=_interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")),
             tracked_path_m=tracked_path_m(r, refs[r.plan.dataset].reference if r.plan.dataset in refs else None),
+            source=r.record.metrics.get("scale_drift_source"),
+            drift_gt_pct_per_100m=_metric(r, "scale_drift_gt_pct_per_100m"),
+            drift_gt_ci95=_interval(r.record.metrics.get("scale_drift_gt_ci95_pct_per_100m")),
         )
         for r in finished_runs(runs)
     ]
@@ -503,7 +509,9 @@ def findings_section(rows: list[Finding]) -> Section:
 
 def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
     sec = Section("Study: scale drift and the return/outbound scale ratio")
-    sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run, and the ratio of the return "
+    sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run and what it was measured against "
+          "(the GPS where the dataset has it), the joint drift against the exact ground truth beside it, and the "
+          "ratio of the return "
           "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
           "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there). Tracked "
           "path: the reference's distance between the run's first and last tracked frame; a rate per 100 m from "
@@ -521,12 +529,12 @@ def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: l
         sec.para(f"{len(rows) - len(listed)} run(s) reported neither value and are not listed. A rate from less than "
                  f"{MIN_DRIFT_PATH_M:g} m of path is shown as an extrapolation without its interval (both are in "
                  "study.json).")
-    header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "method",
-              "return/outbound", "95 % interval"]
+    header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "against",
+              "vs ground truth [%/100 m]", "95 % interval", "return/outbound", "95 % interval"]
     body = [[r.arm_id, str(r.repeat), r.status, _na(r.tracked_path_m, 3),
              _na(r.drift_pct_per_100m) if _measured(r) else f"{_na(r.drift_pct_per_100m)} (extrapolated)",
-             _ci(r.drift_ci95) if _measured(r) else "-", r.method or "n/a", _na(r.return_outbound_ratio),
-             _ci(r.ratio_ci95)]
+             _ci(r.drift_ci95) if _measured(r) else "-", r.source or "n/a", _na(r.drift_gt_pct_per_100m),
+             _ci(r.drift_gt_ci95), _na(r.return_outbound_ratio), _ci(r.ratio_ci95)]
             for r in listed]  # fmt: skip
     sec.add_table(header, body)
     return sec
