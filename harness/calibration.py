@@ -46,10 +46,14 @@ class PrincipalPointError(ValueError):
         )
 
 
+#: The largest |R R^T - I| accepted in a rigid transform read from a file (6 significant digits give about 1e-6).
+RIGID_TOL = 1e-4
+
+
 class Calibration(BaseModel):
     """A pinhole camera with optional distortion, for images of ``width`` x ``height`` pixels."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # every number finite
 
     name: str = Field("", description="Free-text name, e.g. 'EuRoC cam0'.")
     width: int = Field(gt=0, description="Image width in pixels.")
@@ -76,6 +80,12 @@ class Calibration(BaseModel):
             raise ValueError(f"T_body_cam must be 4x4, got shape {arr.shape}")
         if not np.allclose(arr[3], [0, 0, 0, 1]):
             raise ValueError("T_body_cam last row must be [0, 0, 0, 1]")
+        rot = arr[:3, :3]
+        err = float(np.abs(rot @ rot.T - np.eye(3)).max())
+        if err > RIGID_TOL or np.linalg.det(rot) < 0:
+            what = "a reflection (det < 0)" if err <= RIGID_TOL else f"not orthonormal (max |R R^T - I| = {err:.3g})"
+            raise ValueError(f"T_body_cam is not a rigid transform: its rotation is {what}; expected an orthonormal "
+                             f"rotation, max |R R^T - I| <= {RIGID_TOL:g} (it is not normalised silently)")
         return value
 
     @model_validator(mode="after")
@@ -173,12 +183,8 @@ def read_yaml_text(path: Path) -> str:
 
 
 def parse_yaml(text: str, source: Path) -> Any:
-    """``yaml.safe_load`` of a calibration file's text; :class:`CalibrationError` naming the file, the line and the
-    column when it is not valid YAML."""
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise CalibrationError(f"not valid YAML{where}: {problem}", file=source) from None
+    """The YAML of a calibration file (a key given twice refused); :class:`CalibrationError` naming the file, the
+    line and the column when it is not valid YAML."""
+    from harness.formats.yamlio import load_yaml_text
+
+    return load_yaml_text(text, source, CalibrationError)

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import os
+import signal
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
 from tests._docker_fixtures import built_image, classic_image, docker_engine  # noqa: F401 - fixtures for every test
+from tests._orphans import left_running, session_processes, session_token
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
@@ -34,3 +37,19 @@ def harness_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     os.environ["HARNESS_CACHE"] = str(root)
     os.environ.pop("HARNESS_DATA", None)
     return root
+
+
+@pytest.fixture(autouse=True)
+def no_orphan_processes() -> Iterator[None]:
+    """Fail a test that leaves a process it started running (a system, a pool worker, a guard), even one
+    re-parented to init; what is left is killed so that the next test starts clean."""
+    token = session_token()
+    before = set(session_processes(token))
+    yield
+    extra = left_running(token, before)
+    for pid in extra:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    assert not extra, f"processes left running by this test: {extra}"

@@ -93,6 +93,7 @@ def cached_statistics(
         if (final / APPEARANCE_CSV).is_file():
             log.info("appearance cache hit after waiting: %s", final)
             return read_appearance_csv(final / APPEARANCE_CSV)
+        _remove_stale_temporaries(final)
         tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
         try:
             result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
@@ -105,3 +106,12 @@ def cached_statistics(
             raise
     log.info("appearance table cached: %s", final)
     return result.table
+
+
+def _remove_stale_temporaries(final: Path) -> None:
+    """Delete the temporary siblings of ``final`` left by a process killed while computing it (called under its
+    lock: no live process is writing one)."""
+    for stale in final.parent.glob(f".{final.name}.*"):
+        if stale.is_dir():
+            log.warning("removing %s, left by a process killed while computing it", stale)
+            shutil.rmtree(stale, ignore_errors=True)

@@ -24,6 +24,7 @@ import time
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
 
+from harness.backends.guard import DeathGuard
 from harness.errors import DockerError, RunnerError
 from harness.run.contract import ExecOutcome, ExecRequest
 
@@ -214,12 +215,14 @@ class DockerBackend:
         kwargs = self._container_kwargs(req, workdir)
         client = self.client
         container = None
+        guard = DeathGuard()  # removes the container should this process be killed (SIGKILL skips the finally)
         try:
             try:
                 container = client.containers.create(**kwargs)
             except APIError as exc:
                 raise DockerError(f"cannot create a container of '{req.image}': {exc.explanation or exc}") from None
             _RUNNING[container.id] = client.api
+            guard.watch_container(container.id)
             sampler = _MemorySampler(client.api, container.id) if self.sample_memory else None
             start = time.monotonic()
             container.start()
@@ -250,6 +253,7 @@ class DockerBackend:
             if container is not None:
                 self._remove(container)
                 _RUNNING.pop(container.id, None)
+            guard.disarm()
 
     def _container_kwargs(self, req: ExecRequest, workdir: Path) -> dict[str, Any]:
         """The ``containers.create`` arguments of ``req``: its image (which must be present), argv and env with

@@ -6,6 +6,10 @@ when the sum exceeds the limit), with ``RLIMIT_AS`` as a generous backstop (virt
 for multi-threaded C++ systems, so it cannot be the limit itself). An allocation failure reported by the child
 (Python ``MemoryError``, C++ ``std::bad_alloc``) also counts as out of memory. A crash or a hang of the child never
 raises here: the outcome records it.
+
+The run dies with the harness: the child gets a parent-death signal and a guard process ends its group should the
+harness be killed (:mod:`harness.backends.guard`); an exception in the harness while it waits (Ctrl-C, SIGTERM
+turned into KeyboardInterrupt) kills the group before it propagates.
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ from pathlib import Path
 
 import psutil
 
+from harness.backends.guard import DeathGuard, die_with_parent
 from harness.errors import RunnerError
 from harness.run.contract import ExecOutcome, ExecRequest
 
@@ -87,20 +92,26 @@ class LocalBackend:
             env.setdefault("OMP_NUM_THREADS", str(max(1, int(req.cpus))))
         limit_bytes = int(req.memory_limit_mb) * 1024 * 1024
         start = time.monotonic()
-        with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
+        with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err, DeathGuard() as guard:
             try:
                 proc = subprocess.Popen(
                     req.argv, cwd=workdir, env=env, stdout=out, stderr=err, stdin=subprocess.DEVNULL,
-                    start_new_session=True,
+                    start_new_session=True, preexec_fn=die_with_parent(),
                 )  # fmt: skip
             except (FileNotFoundError, PermissionError) as exc:
                 raise RunnerError(f"cannot start '{req.argv[0]}': {exc}", field="argv") from None
+            guard.watch_group(proc.pid)
             try:
                 backstop = int(max(limit_bytes * self.backstop_factor, limit_bytes + 4 * 1024**3))
                 resource.prlimit(proc.pid, resource.RLIMIT_AS, (backstop, backstop))
             except (OSError, ValueError) as exc:  # the child may already have exited
                 log.debug("prlimit failed: %s", exc)
-            status, timed_out, killed_oom, peak = self._watch(proc, req.timeout_s, limit_bytes, start)
+            try:
+                status, timed_out, killed_oom, peak = self._watch(proc, req.timeout_s, limit_bytes, start)
+            except BaseException:  # interrupted: the system must not outlive the run
+                _kill_group(proc.pid, signal.SIGKILL)
+                proc.wait()
+                raise
         wall = time.monotonic() - start
         exit_code = os.waitstatus_to_exitcode(status)
         sig = -exit_code if exit_code < 0 else None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import signal
 import sys
 
 import typer
@@ -43,10 +44,47 @@ for module in (datasets, synth, evaluate, appearance, run, build, experiments, f
     module.register(app)
 
 
+#: The signals that stopped this command (SIGINT, SIGTERM), as their handler saw them.
+_STOPPED_BY: list[int] = []
+
+INTERRUPTED_LINE = ("interrupted by {name}: the system was stopped and its unfinished run folder removed; finished "
+                    "runs are stored (rerun the same command to continue)")  # fmt: skip
+
+
+def _stop(signum: int, frame: object) -> None:
+    """SIGINT and SIGTERM (what `timeout` and schedulers send) unwind the command as KeyboardInterrupt, so that
+    every ``finally`` runs (the system is killed, temporary folders removed); later signals are ignored while it
+    cleans up."""
+    _STOPPED_BY.append(signum)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _interrupted(signum: int | None) -> None:
+    """One line for an interrupted command; exit 128 + the signal."""
+    signum = signum or signal.SIGINT
+    err_console.print(INTERRUPTED_LINE.format(name=signal.Signals(signum).name), highlight=False, soft_wrap=True)
+    sys.exit(128 + signum)
+
+
 def main() -> None:
-    """Run the CLI; a HarnessError becomes one line on stderr and its exit code, never a traceback."""
+    """Run the CLI; a HarnessError becomes one line on stderr and its exit code, never a traceback; SIGINT and
+    SIGTERM stop it cleanly with one line (the handlers before it are restored afterwards)."""
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    _STOPPED_BY.clear()
+    try:
+        _main()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _main() -> None:
     try:
         code = app(standalone_mode=False)  # a typer.Exit(n) inside a command comes back as n here
+        if _STOPPED_BY:  # typer turns KeyboardInterrupt into a silent exit code 130
+            _interrupted(_STOPPED_BY[0])
     except HarnessError as exc:
         text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())  # always one line
         err_console.print(f"[red]error:[/red] {escape(text)}", highlight=False, soft_wrap=True)
@@ -63,8 +101,7 @@ def main() -> None:
         err_console.print("aborted")
         sys.exit(130)
     except KeyboardInterrupt:
-        err_console.print("interrupted")
-        sys.exit(130)
+        _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
         import click
 

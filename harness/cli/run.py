@@ -192,9 +192,12 @@ def _rebuild(root: Path) -> None:
     if result.moved_aside:
         typer.echo(f"the corrupt store was moved to {result.moved_aside}")
     typer.echo(f"{result.store}: {len(result.added)} run(s) added, {result.present} already stored, "
-               f"{len(result.skipped)} unreadable run directory(ies)")  # fmt: skip
+               f"{len(result.skipped)} unreadable run directory(ies) skipped, {len(result.reclaimed)} unfinished run "
+               f"folder(s) of killed runs removed")  # fmt: skip
     for run_dir, reason in result.skipped:
         typer.echo(f"  skipped {run_dir}: {reason}")
+    for path in result.reclaimed:
+        typer.echo(f"  removed {path}")
 
 
 def short_run_id(run_id: str) -> str:

@@ -19,7 +19,6 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
@@ -374,12 +373,9 @@ def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("experiment file not found", file=path, hint="pass the path of an experiments/*.yaml file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from exc
+    from harness.formats.yamlio import load_yaml_text
+
+    data = load_yaml_text(path.read_text(encoding="utf-8"), path, ConfigError)
     experiment = parse_experiment(data, source=path)
     if experiment.study is not None:
         base = path.resolve().parent

@@ -413,7 +413,9 @@ def read_found_preset(path: Path) -> FoundPreset:
     import yaml
 
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        from harness.formats.yamlio import load_yaml
+
+        doc = load_yaml(path.read_text(encoding="utf-8"))
         return FoundPreset(str(doc["name"]), float(doc["lighting"]), float(doc["wind"]),
                            str(doc["found_by"]["system"]), path)  # fmt: skip
     except (OSError, yaml.YAMLError, KeyError, TypeError, ValueError) as exc:

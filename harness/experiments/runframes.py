@@ -38,7 +38,9 @@ def run_dataset_path(run_dir: Path) -> str | None:
     if not path.is_file():
         return None
     try:
-        data = yaml.safe_load(path.read_text())
+        from harness.formats.yamlio import load_yaml
+
+        data = load_yaml(path.read_text())
         return str(data["dataset"]["path"])
     except (yaml.YAMLError, KeyError, TypeError):
         return None

@@ -43,6 +43,8 @@ from harness.progress import ProgressEvent, ProgressFn
 log = logging.getLogger(__name__)
 
 RUNS_DIR = "runs"  # run directories (and execute_run's own index runs/runs.sqlite) under the sweep dir
+RUNNING_DIR = ".running"  # one marker per run on a pool worker (its pid), to tell which run a dead worker had
+LOCK_FILE = ".sweep.lock"  # held by the one sweep running in the folder
 RETRYABLE_STATUSES = frozenset({"crashed", "timeout", "oom", "bad_output"})
 
 RunFn = Callable[[Any], Any]  # RunSpec -> RunRecord
@@ -96,6 +98,7 @@ class _Executor(Protocol):
     def completed(self, futures: list[Any]) -> Iterator[Any]: ...
     def result(self, future: Any) -> Any: ...
     def stop(self, futures: list[Any]) -> None: ...
+    def rebuild(self) -> None: ...
     def close(self) -> None: ...
 
 
@@ -150,26 +153,85 @@ def default_run_fn() -> RunFn:
     return execute_run
 
 
-class _PoolExecutor:
-    """concurrent.futures process pool with the spawn start method (no inherited locks or CUDA/threads state)."""
+class WorkerDied(Exception):
+    """A pool worker died (killed by the OOM killer or a signal) while the pool had this run: ``started`` says
+    whether the run was on the worker that died (else it was queued or on a worker the broken pool ended)."""
 
-    def __init__(self, workers: int, run_fn: RunFn) -> None:
-        self.run_fn = run_fn
-        self.pool = cf.ProcessPoolExecutor(
-            max_workers=workers,
+    def __init__(self, reason: str, started: bool) -> None:
+        super().__init__(reason)
+        self.reason, self.started = reason, started
+
+
+def _pool_task(run_fn: RunFn, spec: Any, marker: str) -> Any:
+    """The task body on a pool worker: ``marker`` (a file) names this worker's pid while the run is on it."""
+    Path(marker).write_text(str(os.getpid()))
+    try:
+        return call_run_fn(run_fn, spec)
+    finally:
+        Path(marker).unlink(missing_ok=True)
+
+
+#: The exit code of a worker the broken pool ended itself (SIGTERM, turned into os._exit(128 + 15) by the worker).
+_ENDED_BY_POOL = (128 + signal.SIGTERM, -signal.SIGTERM)
+
+
+class _PoolExecutor:
+    """concurrent.futures process pool with the spawn start method (no inherited locks or CUDA/threads state).
+
+    A worker that dies breaks the pool: the run it had is reported as :class:`WorkerDied` with ``started`` (its
+    marker names the dead pid), the others as not started, and :meth:`rebuild` starts a new pool for them."""
+
+    def __init__(self, workers: int, run_fn: RunFn, marker_dir: Path) -> None:
+        self.run_fn, self.workers, self.marker_dir = run_fn, workers, marker_dir
+        marker_dir.mkdir(parents=True, exist_ok=True)
+        self.pool = self._new_pool()
+        self._seen: dict[int, Any] = {}  # pid -> multiprocessing.Process of every worker of this pool
+        self._markers: dict[int, Path] = {}
+
+    def _new_pool(self) -> cf.ProcessPoolExecutor:
+        return cf.ProcessPoolExecutor(
+            max_workers=self.workers,
             mp_context=multiprocessing.get_context("spawn"),
             initializer=_pool_worker_init,
             initargs=(os.getpid(),),
         )
 
     def submit(self, run: PlannedRun) -> cf.Future:
-        return self.pool.submit(call_run_fn, self.run_fn, run.spec)
+        marker = self.marker_dir / run.key
+        marker.unlink(missing_ok=True)
+        fut = self.pool.submit(_pool_task, self.run_fn, run.spec, str(marker))
+        self._markers[id(fut)] = marker
+        self._seen.update(getattr(self.pool, "_processes", {}) or {})
+        return fut
 
     def completed(self, futures: list[Any]) -> Iterator[Any]:
         return cf.as_completed(futures)
 
     def result(self, future: Any) -> Any:
-        return future.result()
+        marker = self._markers.pop(id(future), None)
+        try:
+            return future.result()
+        except cf.process.BrokenProcessPool:
+            raise self._died(marker) from None
+
+    def _died(self, marker: Path | None) -> WorkerDied:
+        """Which worker died and how, and whether ``marker``'s run was on it."""
+        self._seen.update(getattr(self.pool, "_processes", {}) or {})
+        dead = {pid: proc for pid, proc in self._seen.items() if proc.exitcode not in (None, *_ENDED_BY_POOL)}
+        how = ", ".join(_exit_text(proc.exitcode) for proc in dead.values()) or "it exited"
+        reason = f"the sweep's pool worker running it died ({how}: the out-of-memory killer, or a kill from outside)"
+        try:
+            pid = int(marker.read_text()) if marker is not None and marker.is_file() else None
+        except (OSError, ValueError):
+            pid = None
+        if marker is not None:
+            marker.unlink(missing_ok=True)
+        return WorkerDied(reason, started=pid is not None and pid in dead)
+
+    def rebuild(self) -> None:
+        """A new pool in place of a broken one (its workers are gone: the broken pool ended them)."""
+        self.pool.shutdown(wait=True, cancel_futures=True)
+        self.pool, self._seen = self._new_pool(), {}
 
     def stop(self, futures: list[Any]) -> None:
         for fut in futures:
@@ -182,6 +244,12 @@ class _PoolExecutor:
 
     def close(self) -> None:
         self.pool.shutdown(wait=True)
+
+
+def _exit_text(code: int | None) -> str:
+    if code is not None and code < 0:
+        return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
 
 
 class _DaskExecutor:
@@ -217,6 +285,9 @@ class _DaskExecutor:
     def result(self, future: Any) -> Any:
         return future.result()
 
+    def rebuild(self) -> None:
+        return None
+
     def stop(self, futures: list[Any]) -> None:
         try:
             self.client.cancel(futures, force=True)
@@ -243,6 +314,9 @@ class _InProcessExecutor:
         return future.get()
 
     def stop(self, futures: list[Any]) -> None:
+        return None
+
+    def rebuild(self) -> None:
         return None
 
     def close(self) -> None:
@@ -420,7 +494,15 @@ def run_sweep(
     from harness.run.safety import check_output_root
 
     check_output_root(sweep_dir)  # creates it: every check that needs no directory has passed
-    store = open_store(store_path(sweep_dir), check=True)
+    lock = _lock_sweep_dir(sweep_dir)
+    from harness.run.partial import reclaim_partials
+
+    reclaim_partials(sweep_dir / RUNS_DIR)  # unfinished folders of runs whose harness or worker was killed
+    try:
+        store = open_store(store_path(sweep_dir), check=True)
+    except BaseException:
+        os.close(lock)
+        raise
     try:
         todo, skipped = select_todo(plan, store, retry_failed)
         if not resume and skipped:
@@ -431,7 +513,7 @@ def run_sweep(
             )
         write_sweep_files(sweep_dir, experiment, plan)
         result = SweepResult(sweep_dir=sweep_dir, planned=len(plan), skipped=skipped)
-        executor = _make_executor(workers, scheduler, run_fn or default_run_fn())  # fails fast: no scheduler
+        executor = _make_executor(workers, scheduler, run_fn or default_run_fn(), sweep_dir)  # fails fast
         report: ProgressFn = progress or (lambda event: None)
         report(_event("start", len(plan), skipped, dict(result.counts)))
         _execute(todo, store, executor, result, report)
@@ -439,63 +521,131 @@ def run_sweep(
         close = getattr(store, "close", None)
         if close:
             close()
+        os.close(lock)
     return result
 
 
-def _make_executor(workers: int, scheduler: Any | None, run_fn: RunFn) -> _Executor:
+def _lock_sweep_dir(sweep_dir: Path) -> int:
+    """Hold the sweep folder's lock (a descriptor; released when closed or when this process dies); a folder another
+    sweep is running in is refused in one line."""
+    from harness.filelock import lock_now
+
+    path = sweep_dir / LOCK_FILE
+    path.touch()
+    fd = lock_now(path)
+    if fd is None:
+        try:
+            holder = f" (pid {int(path.read_text())})"
+        except (OSError, ValueError):
+            holder = ""
+        raise ExperimentError(f"another sweep is running in this folder{holder}", file=sweep_dir,
+                              hint="wait for it to finish, or choose another --out directory")  # fmt: skip
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, str(os.getpid()).encode(), 0)
+    return fd
+
+
+def _make_executor(workers: int, scheduler: Any | None, run_fn: RunFn, sweep_dir: Path) -> _Executor:
     if scheduler is not None:
         return _DaskExecutor(scheduler, run_fn)
     if workers == 0:
         return _InProcessExecutor(run_fn)
-    return _PoolExecutor(workers, run_fn)
+    return _PoolExecutor(workers, run_fn, sweep_dir / RUNNING_DIR)
 
 
 def _execute(todo: list[PlannedRun], store: Any, executor: _Executor, result: SweepResult, report: ProgressFn) -> None:
-    """Submit everything, commit each record as it arrives; on interrupt stop the rest and re-raise."""
-    total = result.planned
+    """Submit everything, commit each record as it arrives; on interrupt stop the rest and re-raise. A dead pool
+    worker's run is recorded ``crashed`` and the runs it took down with the pool are submitted again to a new one."""
     futures: list[Any] = []
-    by_future: dict[int, PlannedRun] = {}
     try:
         with _sigterm_as_interrupt():
-            for run in todo:
-                fut = executor.submit(run)
-                futures.append(fut)
-                by_future[id(fut)] = run
-            for fut in executor.completed(futures):
-                run = by_future[id(fut)]
-                try:
-                    record = executor.result(fut)
-                except Exception as exc:
-                    message = f"{type(exc).__name__}: {exc}"
-                    log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message,
-                              exc_info=exc)
-                    result.errors.append((run.key, message))
-                    report(_event("error", total, result.skipped + result.executed, dict(result.counts),
-                                      run.key, run.arm.arm_id, "error", message))
-                    continue
-                try:
-                    store.add(record)  # one transaction: the run is durable from here on
-                except HarnessError as exc:
-                    from harness.run.store import rebuild_hint
-
-                    raise ExperimentError(
-                        f"run {getattr(record, 'run_id', run.key)} finished and its directory "
-                        f"{getattr(record, 'run_dir', '?')} is complete, but the sweep store refused its row: "
-                        f"{exc.message}", file=store_path(result.sweep_dir), hint=rebuild_hint(result.sweep_dir),
-                    ) from None
-                status = _status(record)
-                result.executed += 1
-                result.counts[status] = result.counts.get(status, 0) + 1
-                report(_event("done", total, result.skipped + result.executed, dict(result.counts),
-                                  run.key, run.arm.arm_id, status))
+            queue = list(todo)
+            while queue:
+                by_future: dict[int, PlannedRun] = {}
+                futures = []
+                for run in queue:
+                    fut = executor.submit(run)
+                    futures.append(fut)
+                    by_future[id(fut)] = run
+                queue = []
+                for fut in executor.completed(futures):
+                    run = by_future[id(fut)]
+                    try:
+                        record = executor.result(fut)
+                    except WorkerDied as exc:
+                        if not exc.started:
+                            queue.append(run)
+                            continue
+                        log.warning("run %s (%s, repeat %d): %s", run.key, run.arm.arm_id, run.repeat, exc.reason)
+                        record = _dead_worker_record(run, exc.reason, result.sweep_dir)
+                    except Exception as exc:
+                        _report_error(run, exc, result, report)
+                        continue
+                    _store_record(store, run, record, result, report)
+                if queue:
+                    log.info("a pool worker died: %d run(s) submitted again to a new pool", len(queue))
+                    executor.rebuild()
     except BaseException as exc:
         if isinstance(exc, KeyboardInterrupt):
             result.interrupted = True
-            log.warning("sweep interrupted: %d run(s) finished, %d not run", result.executed, result.remaining)
+            log.info("sweep interrupted: %d run(s) finished, %d not run", result.executed, result.remaining)
         executor.stop(futures)
         raise
     executor.close()
-    report(_event("end", total, result.skipped + result.executed, dict(result.counts)))
+    report(_event("end", result.planned, result.skipped + result.executed, dict(result.counts)))
+
+
+def _report_error(run: PlannedRun, exc: Exception, result: SweepResult, report: ProgressFn) -> None:
+    message = f"{type(exc).__name__}: {exc}"
+    log.error("run %s (%s, repeat %d) raised %s", run.key, run.arm.arm_id, run.repeat, message, exc_info=exc)
+    result.errors.append((run.key, message))
+    report(_event("error", result.planned, result.skipped + result.executed, dict(result.counts), run.key,
+                  run.arm.arm_id, "error", message))  # fmt: skip
+
+
+def _store_record(store: Any, run: PlannedRun, record: Any, result: SweepResult, report: ProgressFn) -> None:
+    """Commit one finished run's row (durable from here on) and count it."""
+    try:
+        store.add(record)
+    except HarnessError as exc:
+        from harness.run.store import rebuild_hint
+
+        raise ExperimentError(
+            f"run {getattr(record, 'run_id', run.key)} finished and its directory "
+            f"{getattr(record, 'run_dir', '?')} is complete, but the sweep store refused its row: "
+            f"{exc.message}", file=store_path(result.sweep_dir), hint=rebuild_hint(result.sweep_dir),
+        ) from None
+    status = _status(record)
+    result.executed += 1
+    result.counts[status] = result.counts.get(status, 0) + 1
+    report(_event("done", result.planned, result.skipped + result.executed, dict(result.counts), run.key,
+                  run.arm.arm_id, status))  # fmt: skip
+
+
+def _dead_worker_record(run: PlannedRun, reason: str, sweep_dir: Path) -> Any:
+    """The ``crashed`` record of a run whose pool worker died, with a run folder holding its metrics.json and a
+    log.txt that says why (the system's own output died with the worker's unfinished folder)."""
+    from harness.run.api import RunRecord
+    from harness.run.contract import RunStatus
+    from harness.run.execute import dataset_label, new_run_id
+    from harness.run.rundir import metrics_path, write_json
+    from harness.run.schema import LOG, RunMetrics
+    from harness.run.systems import get_runner
+
+    now = time.time()
+    spec = run.spec
+    run_id = new_run_id(run.key, run.repeat, now)
+    run_dir = Path(spec.out_root) / spec.system / dataset_label(spec.dataset) / run_id
+    metrics = RunMetrics(status=RunStatus.crashed, failure=reason, n_frames=0, n_tracked=0, tracked_fraction=0.0,
+                         n_losses=0, longest_tracked_run=0, longest_tracked_fraction=0.0, n_reinits=0,
+                         n_relocalisations=0, n_segments=0, runtime_s=0.0).model_dump(mode="json")  # fmt: skip
+    run_dir.mkdir(parents=True)
+    write_json(metrics_path(run_dir), metrics)
+    (run_dir / LOG).write_text(f"run {run_id}\nsystem {spec.system} on {spec.dataset}\nstatus crashed: {reason}\n")
+    return RunRecord(run_id=run_id, key=run.key, run_dir=run_dir, status=RunStatus.crashed.value, metrics=metrics,
+                     params=dict(spec.params), system=spec.system, dataset=dataset_label(spec.dataset),
+                     repeat=run.repeat, version=get_runner(spec.system).version(spec.backend), backend=spec.backend,
+                     params_hash=spec.params_hash(), created_at=now)  # fmt: skip
 
 
 def _status(record: Any) -> str:

@@ -105,7 +105,9 @@ def read_sweep_experiment(sweep_dir: Path) -> Experiment:
             "not a sweep directory: experiment.yaml is missing", file=sweep_dir,
             hint="run `harness sweep FILE --out DIR`",
         )
-    return parse_experiment(yaml.safe_load(path.read_text(encoding="utf-8")), source=path)
+    from harness.formats.yamlio import load_yaml_text
+
+    return parse_experiment(load_yaml_text(path.read_text(encoding="utf-8"), path, ExperimentError), source=path)
 
 
 def read_plan(sweep_dir: Path) -> list[PlanEntry]:

@@ -237,6 +237,7 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     the complete run directory and raises one line naming it, with the command that re-imports it.
     """
     from harness.run.backends import get_backend
+    from harness.run.partial import claimed_partial, partial_name, reclaim_partials
     from harness.run.safety import OutputError, output_error, preflight, remove_tree
     from harness.run.store import ResultsStore, StoreError, rebuild_hint
     from harness.run.systems import canonical_system, get_runner
@@ -253,6 +254,7 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
         raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
     backend = get_backend(spec.backend)
     preflight(spec.out_root)  # before a synthetic dataset is generated or a vocabulary built
+    reclaim_partials(spec.out_root)  # the unfinished folders of runs whose harness was killed
     seq = open_input(spec.dataset, spec.input, progress)
     _check_first_frame(seq)
     appearance, appearance_info = _checked_appearance(seq) if spec.appearance else (None, None)
@@ -265,11 +267,12 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     started = time.time()
     run_id = new_run_id(key, spec.repeat, started)
     final_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
-    run_dir = final_dir.with_name(f".{run_id}.partial")  # renamed to final_dir when complete
+    run_dir = final_dir.with_name(partial_name(run_id))  # renamed to final_dir when complete
     run = _Run(spec, runner, params, seq, run_dir, final_dir, run_id, key, version, started)
     try:
-        record = _execute_into(run, backend, appearance, appearance_info, progress)
-        os.rename(run_dir, final_dir)
+        with claimed_partial(run_dir):  # held while written: a folder left by a killed harness is told apart
+            record = _execute_into(run, backend, appearance, appearance_info, progress)
+            os.rename(run_dir, final_dir)
     except OSError as exc:
         remove_tree(run_dir)
         raise output_error(exc, "the run stopped on a file error (its temporary directory was removed)") from None

@@ -13,8 +13,6 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-import yaml
-
 from harness.errors import HarnessError, validated
 from harness.run.api import RunRecord, RunSpec
 from harness.run.schema import CONFIG, METRICS, RunConfig, RunDirError, RunMetrics
@@ -96,39 +94,59 @@ class RebuildResult:
     present: int = 0
     skipped: list[tuple[Path, str]] = field(default_factory=list)
     moved_aside: Path | None = None
+    reclaimed: list[Path] = field(default_factory=list)  # unfinished folders of killed runs, removed
 
 
 def record_from_run_dir(run_dir: Path) -> RunRecord:
-    """The store row of a finished run directory, read back from its config.yaml and metrics.json."""
+    """The store row of a finished run directory, read back from its config.yaml and metrics.json; RunDirError
+    naming the file and the field for anything missing or invalid."""
+    from harness.formats.yamlio import load_yaml_text
+
     run_dir = Path(run_dir)
+    for name in (CONFIG, METRICS):
+        if not (run_dir / name).is_file():
+            raise RunDirError(f"{name} is missing (the run did not finish writing its folder)", file=run_dir / name)
     try:
-        config_data = yaml.safe_load((run_dir / CONFIG).read_text())
+        config_data = load_yaml_text((run_dir / CONFIG).read_text(), run_dir / CONFIG, RunDirError)
         metrics_data = json.loads((run_dir / METRICS).read_text())
-    except (OSError, yaml.YAMLError, ValueError) as exc:
-        raise RunDirError(f"unreadable: {exc}", file=run_dir) from None
+    except OSError as exc:
+        raise RunDirError(f"unreadable: {os_error_line(exc)}", file=exc.filename or run_dir) from None
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise RunDirError(f"unreadable: {exc}", file=run_dir / METRICS) from None
     config = validated(RunConfig, config_data, RunDirError, file=run_dir / CONFIG)
     metrics = validated(RunMetrics, metrics_data, RunDirError, file=run_dir / METRICS)
-    spec = RunSpec.model_validate(config.spec)
+    spec = validated(RunSpec, config.spec, RunDirError, file=run_dir / CONFIG, prefix="spec: ")
     vocab = config.vocabulary
-    finished = datetime.strptime(config.run.finished_utc, "%Y-%m-%dT%H:%M:%S.%fZ").replace(tzinfo=UTC).timestamp()
     return RunRecord(
         run_id=config.run.run_id, key=config.run.key, run_dir=run_dir.resolve(), status=metrics.status.value,
         metrics=metrics_data, params=config.params, system=config.system.name, dataset=config.dataset.name,
         repeat=config.run.repeat, version=config.system.version, backend=config.system.backend,
-        params_hash=spec.params_hash(), created_at=finished, vocabulary_sha256=vocab.sha256 if vocab else None,
+        params_hash=spec.params_hash(), created_at=_utc_seconds(config.run.finished_utc, run_dir / CONFIG),
+        vocabulary_sha256=vocab.sha256 if vocab else None,
     )  # fmt: skip
 
 
+def _utc_seconds(text: str, file: Path) -> float:
+    """Unix time of an ISO 8601 UTC time stamp (``2026-12-18T13:03:07.123456Z``, fraction optional)."""
+    try:
+        stamp = datetime.fromisoformat(text)
+    except (TypeError, ValueError):
+        raise RunDirError(f"not an ISO 8601 time: {text!r}", file=file, field="run.finished_utc",
+                          expected="e.g. 2026-12-18T13:03:07.000000Z") from None  # fmt: skip
+    return (stamp if stamp.tzinfo else stamp.replace(tzinfo=UTC)).timestamp()
+
+
 def find_run_dirs(root: Path) -> list[Path]:
-    """Every finished run directory under ``root`` (holding metrics.json and config.yaml), skipping hidden
-    (temporary, half-written) directories, sorted."""
-    out = []
-    for metrics in Path(root).rglob(METRICS):
-        rel = metrics.relative_to(root).parts
-        if any(part.startswith(".") for part in rel[:-1]):
-            continue
-        if (metrics.parent / CONFIG).is_file():
-            out.append(metrics.parent)
+    """Every run directory under ``root`` (holding metrics.json or config.yaml: one lacking the other is returned
+    too, so that it is reported), skipping hidden (temporary, half-written) directories, sorted."""
+    out: set[Path] = set()
+    root = Path(root)
+    for name in (METRICS, CONFIG):
+        for path in root.rglob(name):
+            rel = path.relative_to(root).parts
+            if len(rel) < 2 or any(part.startswith(".") for part in rel[:-1]):
+                continue
+            out.add(path.parent)
     return sorted(out)
 
 
@@ -142,6 +160,9 @@ def rebuild_store(root: Path) -> RebuildResult:
     check_output_root(root)  # the store and maybe its corrupt predecessor are written here
     path = root / STORE_NAME
     result = RebuildResult(store=path)
+    from harness.run.partial import reclaim_partials
+
+    result.reclaimed = reclaim_partials(root)
     try:
         store = ResultsStore(path, check=True)
     except StoreError as exc:
@@ -165,7 +186,7 @@ def rebuild_store(root: Path) -> RebuildResult:
             try:
                 record = record_from_run_dir(run_dir)
             except HarnessError as exc:
-                result.skipped.append((run_dir, str(exc)))
+                result.skipped.append((run_dir, exc.message if exc.file == run_dir else str(exc)))
                 continue
             if record.run_id in have:
                 result.present += 1

@@ -11,7 +11,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.errors import HarnessError, validated
@@ -181,7 +180,10 @@ def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
     for name in REQUIRED_FILES:
         if not (run_dir / name).is_file():
             raise RunDirError("required file missing", file=run_dir / name)
-    config = validated(RunConfig, yaml.safe_load((run_dir / CONFIG).read_text()), RunDirError, file=run_dir / CONFIG)
+    from harness.formats.yamlio import load_yaml_text
+
+    config_data = load_yaml_text((run_dir / CONFIG).read_text(), run_dir / CONFIG, RunDirError)
+    config = validated(RunConfig, config_data, RunDirError, file=run_dir / CONFIG)
     metrics = validated(RunMetrics, json.loads((run_dir / METRICS).read_text()), RunDirError, file=run_dir / METRICS)
     with open(run_dir / FRAMES, newline="") as fh:
         rows = list(csv.reader(fh))

@@ -31,16 +31,16 @@ def load_mapping(path: Path, what: str) -> dict[str, Any]:
     missing, not YAML/JSON (with line and column) or not a mapping. ``what`` names the file's role."""
     import yaml
 
+    from harness.formats.yamlio import load_yaml, yaml_problem
+
     try:
-        data = yaml.safe_load(Path(path).read_text())
+        data = load_yaml(Path(path).read_text())
     except FileNotFoundError:
         raise ConfigError(f"{what} file not found", file=path) from None
     except IsADirectoryError:
         raise ConfigError(f"{what} file is a directory", file=path) from None
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ConfigError(f"not valid YAML/JSON{where}: {getattr(exc, 'problem', None) or exc}", file=path) from None
+        raise ConfigError(yaml_problem(exc).replace("valid YAML", "valid YAML/JSON"), file=path) from None
     if not isinstance(data, dict):
         raise ConfigError("expected a mapping", file=path, expected=f"a {what} mapping of key: value")
     return data

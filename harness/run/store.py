@@ -13,7 +13,7 @@ import json
 import os
 import sqlite3
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -55,7 +55,44 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "peak_rss_mb",
 )
 
-RUNS_MIGRATIONS: tuple[str, ...] = (
+def locate_run_dir(root: Path, stored: str) -> Path:
+    """The run directory a stored ``run_dir`` names: relative to the store's folder ``root``; an absolute path of
+    an older store that no longer exists is looked for under ``root`` by its last components
+    (``[runs/]SYSTEM/DATASET/RUN_ID``: the store's folder was moved or copied)."""
+    path = Path(stored)
+    if not path.is_absolute():
+        return root / path
+    if path.exists():
+        return path
+    for depth in (4, 3):
+        if len(path.parts) > depth:
+            candidate = root.joinpath(*path.parts[-depth:])
+            if candidate.is_dir():
+                return candidate
+    return path
+
+
+def stored_run_dir(root: Path, run_dir: Path) -> str:
+    """``run_dir`` as the store records it: relative to ``root`` when inside it, else absolute."""
+    try:
+        return str(Path(run_dir).resolve().relative_to(root.resolve()))
+    except ValueError:
+        return str(Path(run_dir).resolve())
+
+
+def _relative_run_dirs(conn: sqlite3.Connection, root: Path) -> None:
+    """Migration 3: every absolute run_dir inside (or found again under) the store's folder made relative."""
+    rows = conn.execute("SELECT run_id, run_dir FROM runs").fetchall()
+    for run_id, stored in rows:
+        new = stored_run_dir(root, locate_run_dir(root, stored))
+        if new != stored:
+            conn.execute("UPDATE runs SET run_dir = ? WHERE run_id = ?", (new, run_id))
+
+
+Migration = str | Callable[[sqlite3.Connection, Path], None]
+
+
+RUNS_MIGRATIONS: tuple[Migration, ...] = (
     # 1: the runs table
     """
     CREATE TABLE runs (
@@ -83,6 +120,8 @@ RUNS_MIGRATIONS: tuple[str, ...] = (
     """
     ALTER TABLE runs ADD COLUMN vocabulary_sha256 TEXT;
     """,
+    # 3: run directories relative to the store's folder, so that a moved or copied folder finds its own runs
+    _relative_run_dirs,
 )
 
 
@@ -137,6 +176,11 @@ class ResultsStore:
                     pass
             raise (exc if isinstance(exc, StoreError) else _store_error(self.path, exc)) from None
 
+    @property
+    def root(self) -> Path:
+        """The store's folder: run directories are stored relative to it."""
+        return self.path.parent.resolve()
+
     def quick_check(self) -> None:
         """``PRAGMA quick_check``; raise :class:`StoreError` unless it answers ok."""
         try:
@@ -189,9 +233,10 @@ class ResultsStore:
         row = self._conn.execute("SELECT version FROM schema_versions WHERE component = ?", (component,)).fetchone()
         return int(row[0]) if row else 0
 
-    def apply_migrations(self, component: str, migrations: Sequence[str]) -> int:
-        """Apply the migrations of ``component`` not yet applied (each an SQL script), in order, in one exclusive
-        transaction; returns the resulting version. A database newer than the code raises ExperimentError."""
+    def apply_migrations(self, component: str, migrations: Sequence[Migration]) -> int:
+        """Apply the migrations of ``component`` not yet applied (each an SQL script, or a function of the
+        connection and the store's folder), in order, in one exclusive transaction; returns the resulting version.
+        A database newer than the code raises ExperimentError."""
         with self.transaction("EXCLUSIVE") as conn:
             conn.execute("CREATE TABLE IF NOT EXISTS schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
             row = conn.execute("SELECT version FROM schema_versions WHERE component = ?", (component,)).fetchone()
@@ -202,8 +247,11 @@ class ResultsStore:
                     file=self.path,
                     hint="upgrade the harness or use another output root",
                 )
-            for sql in migrations[current:]:
-                for statement in _split_sql(sql):
+            for migration in migrations[current:]:
+                if callable(migration):
+                    migration(conn, self.root)
+                    continue
+                for statement in _split_sql(migration):
                     conn.execute(statement)
             conn.execute(
                 "INSERT INTO schema_versions(component, version) VALUES(?, ?) "
@@ -229,7 +277,7 @@ class ResultsStore:
             "params_json": json.dumps(record.params, sort_keys=True, default=str),
             "status": record.status,
             "metrics_json": json.dumps(m, sort_keys=True, default=str),
-            "run_dir": str(record.run_dir),
+            "run_dir": stored_run_dir(self.root, record.run_dir),
             "created_at": record.created_at,
             "vocabulary_sha256": record.vocabulary_sha256,
         }
@@ -259,7 +307,7 @@ class ResultsStore:
             row = self._conn.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
         except sqlite3.Error as exc:
             raise _store_error(self.path, exc) from None
-        return _record(row) if row else None
+        return _record(row, self.root) if row else None
 
     def get_by_key(self, key: str) -> RunRecord | None:
         """The most recent run with idempotency ``key``, or None."""
@@ -269,7 +317,7 @@ class ResultsStore:
             ).fetchone()
         except sqlite3.Error as exc:
             raise _store_error(self.path, exc) from None
-        return _record(row) if row else None
+        return _record(row, self.root) if row else None
 
     def query(
         self, system: str | None = None, dataset: str | None = None, status: str | None = None
@@ -282,7 +330,7 @@ class ResultsStore:
                 args.append(value)
         sql = "SELECT * FROM runs" + (" WHERE " + " AND ".join(where) if where else "") + " ORDER BY created_at"
         try:
-            return [_record(row) for row in self._conn.execute(sql, args).fetchall()]
+            return [_record(row, self.root) for row in self._conn.execute(sql, args).fetchall()]
         except sqlite3.Error as exc:
             raise _store_error(self.path, exc) from None
 
@@ -340,11 +388,11 @@ def _split_sql(script: str) -> list[str]:
     return [s.strip() for s in script.split(";") if s.strip()]
 
 
-def _record(row: sqlite3.Row) -> RunRecord:
+def _record(row: sqlite3.Row, root: Path) -> RunRecord:
     return RunRecord(
         run_id=row["run_id"],
         key=row["key"],
-        run_dir=Path(row["run_dir"]),
+        run_dir=locate_run_dir(root, row["run_dir"]),
         status=row["status"],
         metrics=json.loads(row["metrics_json"]),
         params=json.loads(row["params_json"]),
