@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run import RunSpec, execute_run
 from harness.run.partial import stale_partials
 from runners import registry
 from tests._orphans import session_processes, session_token

@@ -132,6 +132,8 @@ def _pool_worker_init(parent_pid: int) -> None:
 
     def die(signum: int, frame: Any) -> None:
         _kill_descendants()
+        if _CURRENT_MARKER:  # ended by the sweep or its broken pool: this run was not the cause
+            Path(_CURRENT_MARKER[0]).unlink(missing_ok=True)
         os._exit(128 + signum)
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -162,17 +164,20 @@ class WorkerDied(Exception):
         self.reason, self.started = reason, started
 
 
+#: The marker of the run on this pool worker (empty between runs): removed when the worker is told to die.
+_CURRENT_MARKER: list[str] = []
+
+
 def _pool_task(run_fn: RunFn, spec: Any, marker: str) -> Any:
-    """The task body on a pool worker: ``marker`` (a file) names this worker's pid while the run is on it."""
+    """The task body on a pool worker: ``marker`` (a file) names this worker's pid while the run is on it; it is
+    left behind only by a worker that died of something else than the sweep's SIGTERM."""
     Path(marker).write_text(str(os.getpid()))
+    _CURRENT_MARKER[:] = [marker]
     try:
         return call_run_fn(run_fn, spec)
     finally:
+        _CURRENT_MARKER.clear()
         Path(marker).unlink(missing_ok=True)
-
-
-#: The exit code of a worker the broken pool ended itself (SIGTERM, turned into os._exit(128 + 15) by the worker).
-_ENDED_BY_POOL = (128 + signal.SIGTERM, -signal.SIGTERM)
 
 
 class _PoolExecutor:
@@ -215,18 +220,21 @@ class _PoolExecutor:
             raise self._died(marker) from None
 
     def _died(self, marker: Path | None) -> WorkerDied:
-        """Which worker died and how, and whether ``marker``'s run was on it."""
+        """Whether ``marker``'s run was on the worker that died (its marker is still there once every worker of
+        the broken pool has exited: the others remove theirs when the pool ends them), and how it died."""
         self._seen.update(getattr(self.pool, "_processes", {}) or {})
-        dead = {pid: proc for pid, proc in self._seen.items() if proc.exitcode not in (None, *_ENDED_BY_POOL)}
-        how = ", ".join(_exit_text(proc.exitcode) for proc in dead.values()) or "it exited"
-        reason = f"the sweep's pool worker running it died ({how}: the out-of-memory killer, or a kill from outside)"
+        for proc in self._seen.values():
+            proc.join(timeout=10)
         try:
             pid = int(marker.read_text()) if marker is not None and marker.is_file() else None
         except (OSError, ValueError):
             pid = None
         if marker is not None:
             marker.unlink(missing_ok=True)
-        return WorkerDied(reason, started=pid is not None and pid in dead)
+        proc = self._seen.get(pid) if pid is not None else None
+        how = _exit_text(proc.exitcode) if proc is not None and proc.exitcode is not None else "it vanished"
+        reason = f"the sweep's pool worker running it died ({how}: the out-of-memory killer, or a kill from outside)"
+        return WorkerDied(reason, started=proc is not None)
 
     def rebuild(self) -> None:
         """A new pool in place of a broken one (its workers are gone: the broken pool ended them)."""
