@@ -163,6 +163,15 @@ def field_hint(model: type[BaseModel], loc: tuple[Any, ...], list_valid: bool = 
 M = TypeVar("M", bound=BaseModel)
 
 
+class FieldValueError(ValueError):
+    """A validator's refusal that names the field below the validated one (e.g. ``n_features`` of ``grid``), so
+    that :func:`validated` reports ``grid.n_features``."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
+
+
 def validated(
     model: type[M],
     data: Any,

@@ -7,22 +7,35 @@ import os
 from pathlib import Path
 
 
+def _env_dir(variable: str) -> Path | None:
+    """The folder environment variable ``variable`` names (None when unset or empty); ConfigError naming the
+    variable when it names something that is not a folder."""
+    env = os.environ.get(variable)
+    if not env:
+        return None
+    path = Path(env).expanduser()
+    if path.exists() and not path.is_dir():
+        from harness.errors import ConfigError
+
+        raise ConfigError(f"the environment variable {variable} names {path}, which is not a folder",
+                          field=variable, expected="a folder",
+                          hint=f"unset {variable} or point it at a folder")  # fmt: skip
+    return path
+
+
 def cache_root() -> Path:
     """Cache for generated data and vocabularies: ``$HARNESS_CACHE`` or ``~/.cache/harness``."""
-    env = os.environ.get("HARNESS_CACHE")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "harness"
+    return _env_dir("HARNESS_CACHE") or Path.home() / ".cache" / "harness"
 
 
 def data_root() -> Path:
     """Root of prepared datasets: ``$HARNESS_DATA`` or ``<cache_root>/datasets``."""
-    env = os.environ.get("HARNESS_DATA")
-    return Path(env).expanduser() if env else cache_root() / "datasets"
+    return _env_dir("HARNESS_DATA") or cache_root() / "datasets"
 
 
 def runs_root() -> Path:
     """Default output root for runs and sweeps: ``$HARNESS_RUNS`` or ``./runs``."""
-    env = os.environ.get("HARNESS_RUNS")
-    return Path(env).expanduser() if env else Path.cwd() / "runs"
+    return _env_dir("HARNESS_RUNS") or Path.cwd() / "runs"
 
 
 def names_a_path(value: str | Path) -> bool:

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import logging
+import math
 import signal
 import sys
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -80,9 +82,38 @@ def main() -> None:
             signal.signal(sig, handler)
 
 
+def _finite_floats(command: Any) -> Any:
+    """``command`` with every float option of it and its sub-commands refusing nan and inf (they parse as floats):
+    ``--t-offset nan`` is a usage error naming the option, not a failure further on."""
+    for param in getattr(command, "params", []):
+        descriptor = getattr(param, "type_descriptor", None)
+        annotation = getattr(descriptor, "annotation", None)
+        if annotation is not float and annotation != (float | None):
+            continue
+
+        def check(ctx: Any, prm: Any, value: Any, _then: Any = param.callback) -> Any:
+            if isinstance(value, float) and not math.isfinite(value):
+                from harness.errors import ConfigError
+
+                option = (prm.opts or [prm.name])[0]
+                raise ConfigError(f"{option} {value} is not allowed", field=option, expected="a finite number")
+            return _then(ctx, prm, value) if _then is not None else value
+
+        param.callback = check
+    for sub in getattr(command, "commands", {}).values():
+        _finite_floats(sub)
+    return command
+
+
+def _is_usage_error(exc: Exception) -> bool:
+    """A click exception (usage error, bad parameter) of click or of the click copy typer carries."""
+    return callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int)
+
+
 def _main() -> None:
     try:
-        code = app(standalone_mode=False)  # a typer.Exit(n) inside a command comes back as n here
+        # a typer.Exit(n) inside a command comes back as n here
+        code = _finite_floats(typer.main.get_command(app))(standalone_mode=False)
         if _STOPPED_BY:  # typer turns KeyboardInterrupt into a silent exit code 130
             _interrupted(_STOPPED_BY[0])
     except HarnessError as exc:
@@ -103,11 +134,10 @@ def _main() -> None:
     except KeyboardInterrupt:
         _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
+        if _is_usage_error(exc):
+            usage: Any = exc
+            usage.show()
+            sys.exit(usage.exit_code)
         raise
     sys.exit(code if isinstance(code, int) else 0)
 

@@ -4,7 +4,11 @@ placeholders."""
 from __future__ import annotations
 
 import logging
+import os
 import re
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypeVar, overload
 
@@ -96,6 +100,21 @@ def timestamps_from_ns_names(files: list[Path]) -> np.ndarray:
 def ns_to_s(ns: np.ndarray) -> np.ndarray:
     ns = np.asarray(ns, dtype=np.int64)
     return (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
+
+
+@contextmanager
+def quiet_native_stderr() -> Iterator[None]:
+    """Send what native libraries write to file descriptor 2 to /dev/null for the block (Python's own stderr
+    objects are flushed first and keep working)."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
 
 
 def load_yaml_tolerant(path: Path) -> Any:

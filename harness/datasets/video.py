@@ -19,7 +19,13 @@ import cv2
 import numpy as np
 from pydantic import Field
 
-from harness.datasets._common import ReaderOptions, parse_options, placeholder_calibration, resolve_calibration
+from harness.datasets._common import (
+    ReaderOptions,
+    parse_options,
+    placeholder_calibration,
+    quiet_native_stderr,
+    resolve_calibration,
+)
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
 from harness.settings import cache_root
@@ -45,7 +51,8 @@ def detect(path: Path) -> bool:
 def _open_capture(path: Path) -> cv2.VideoCapture:
     if not path.is_file():
         raise DatasetError("video file not found", file=path)
-    cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
+    with quiet_native_stderr():  # FFmpeg and OpenCV print their own noise for a bad file: the error says it
+        cap = cv2.VideoCapture(str(path), cv2.CAP_FFMPEG)
     if not cap.isOpened():
         cap.release()
         raise DatasetError(

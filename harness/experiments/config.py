@@ -22,7 +22,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
-from harness.errors import ConfigError, closest
+from harness.errors import ConfigError, FieldValueError, closest
 from harness.run.api import InputOptions, RunSpec
 from harness.settings import names_a_path
 
@@ -98,6 +98,15 @@ class StudyConfig(BaseModel):
         "lighting and wind where the compared values differ is shown: a name is $HARNESS_RUNS/failure_map/<name>, a "
         "path is relative to the file; one that is not there is skipped with a note."
     )
+
+
+def _refuse_repeated(key: str, values: list[Any]) -> None:
+    """A grid list giving one value twice would plan the same arm twice: refused, naming the key and the value."""
+    seen: list[Any] = []
+    for v in values:
+        if v in seen:
+            raise FieldValueError(key, f"grid parameter {key.split('.')[-1]!r} lists the value {v!r} twice")
+        seen.append(v)
 
 
 class Experiment(BaseModel):
@@ -178,6 +187,7 @@ class Experiment(BaseModel):
         for key, values in value.items():
             if not values:
                 raise ValueError(f"grid parameter {key!r} has no values")
+            _refuse_repeated(key, values)
         return value
 
     @field_validator("system_grid")
@@ -190,6 +200,8 @@ class Experiment(BaseModel):
             empty = [k for k, values in grid.items() if not values]
             if empty:
                 raise ValueError(f"system_grid.{system}: grid parameter {empty[0]!r} has no values")
+            for key, values in grid.items():
+                _refuse_repeated(f"{system}.{key}", values)
             out[normalise_system(system)] = grid
         return out
 
@@ -396,7 +408,9 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
         return experiment
     except ValidationError as exc:
         err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or None
+        cause = err.get("ctx", {}).get("error")
+        loc = (*err["loc"], cause.field) if isinstance(cause, FieldValueError) else err["loc"]
+        field = ".".join(str(p) for p in loc) or None
         message = _message(err)
         expected = hint = None
         if err["type"] == "extra_forbidden":
