@@ -7,6 +7,7 @@ place that turns them into a one-line message and an exit code; anything else is
 from __future__ import annotations
 
 import difflib
+import errno
 import types
 from collections.abc import Iterable
 from pathlib import Path
@@ -161,6 +162,13 @@ def field_hint(model: type[BaseModel], loc: tuple[Any, ...], list_valid: bool = 
 
 
 M = TypeVar("M", bound=BaseModel)
+
+
+def os_error_line(exc: OSError) -> str:
+    """``strerror`` of an OSError with its errno name, e.g. ``No space left on device (ENOSPC)``."""
+    name = errno.errorcode.get(exc.errno or 0, "")
+    text = exc.strerror or str(exc)
+    return f"{text} ({name})" if name else text
 
 
 class FieldValueError(ValueError):

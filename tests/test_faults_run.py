@@ -174,3 +174,46 @@ def test_a_live_run_folder_is_never_reclaimed(tiny: Path, tmp_path: Path) -> Non
     finally:
         proc.kill()
         proc.wait()
+
+
+DOCKER_DRIVER = textwrap.dedent(
+    """
+    import sys
+    from pathlib import Path
+    from harness.backends.docker import DockerBackend
+    from harness.run.contract import ExecRequest
+    DockerBackend().execute(ExecRequest(argv=["sleep", "600"], workdir=Path(sys.argv[1]), image=sys.argv[2],
+                                        timeout_s=600, memory_limit_mb=256))
+    """
+)
+
+
+def _containers(client: object, workdir: Path) -> list[object]:
+    label = f"org.forest-slam-harness.run={workdir.resolve()}"
+    return client.containers.list(all=True, filters={"label": label})  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=lambda s: s.name)
+def test_harness_death_removes_its_container(docker_engine: object, tmp_path: Path, sig: signal.Signals) -> None:
+    """A harness process killed (SIGKILL: no `finally` runs; SIGTERM without a handler: the same) while its
+    system runs in a container: the guard process removes the container within 2 s (it belongs to the engine,
+    so no parent-death signal reaches it)."""
+    from tests._docker_fixtures import BASE_IMAGE
+
+    workdir = tmp_path / "work"
+    proc = subprocess.Popen([sys.executable, "-c", DOCKER_DRIVER, str(workdir), BASE_IMAGE], cwd=REPO)
+    try:
+        deadline = time.monotonic() + 60
+        while not [c for c in _containers(docker_engine, workdir) if c.status == "running"]:  # type: ignore[attr-defined]
+            assert time.monotonic() < deadline and proc.poll() is None, "the container did not start"
+            time.sleep(0.1)
+        t0 = time.monotonic()
+        proc.send_signal(sig)
+        while _containers(docker_engine, workdir) and time.monotonic() - t0 < 10:
+            time.sleep(0.05)
+        assert not _containers(docker_engine, workdir) and time.monotonic() - t0 < GONE_WITHIN_S
+    finally:
+        proc.kill()
+        proc.wait()
+        for c in _containers(docker_engine, workdir):
+            c.remove(force=True)  # type: ignore[attr-defined]

@@ -25,6 +25,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 log = logging.getLogger(__name__)
 
@@ -122,26 +123,30 @@ class DeathGuard:
         self.disarm()
 
 
-def _end(groups: list[int], containers: list[str]) -> None:
+def _engine() -> object | None:
+    """A low-level client of the engine the docker backend uses (made when a container is announced, so that
+    removing it on the harness's death takes no import time), or None when none can be made."""
+    try:
+        import docker
+
+        from harness.docker_engine import docker_host
+
+        return docker.APIClient(base_url=docker_host())
+    except Exception:  # no engine to reach: nothing this process could remove
+        return None
+
+
+def _end(groups: list[int], containers: list[str], api: Any) -> None:
     for pgid in groups:
         try:
             os.killpg(pgid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
-    if containers:
+    for cid in containers if api is not None else []:
         try:
-            import docker
-
-            from harness.docker_engine import docker_host
-
-            api = docker.APIClient(base_url=docker_host())
-            for cid in containers:
-                try:
-                    api.remove_container(cid, force=True)
-                except Exception:  # already gone
-                    continue
-        except Exception:  # no engine to reach: nothing more this process can do
-            pass
+            api.remove_container(cid, force=True)
+        except Exception:  # already gone, or the engine went away
+            continue
 
 
 def main() -> None:
@@ -150,6 +155,7 @@ def main() -> None:
     signal.signal(signal.SIGHUP, signal.SIG_IGN)
     groups: list[int] = []
     containers: list[str] = []
+    api: Any = None
     for raw in sys.stdin.buffer:
         word, _, arg = raw.decode(errors="replace").strip().partition(" ")
         if word == "done":
@@ -158,7 +164,8 @@ def main() -> None:
             groups.append(int(arg))
         elif word == "container" and arg:
             containers.append(arg)
-    _end(groups, containers)
+            api = api or _engine()
+    _end(groups, containers, api)
 
 
 if __name__ == "__main__":

@@ -123,7 +123,7 @@ def _main() -> None:
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except OSError as exc:  # the machine (read-only, full, permissions), not the harness: one line, exit 2
-        from harness.run.safety import os_error_line
+        from harness.errors import os_error_line
 
         where = f"{exc.filename}: " if exc.filename else ""
         err_console.print(f"[red]error:[/red] {escape(where + os_error_line(exc))}", highlight=False, soft_wrap=True)

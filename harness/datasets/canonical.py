@@ -23,7 +23,7 @@ import numpy as np
 from harness.calibration import Calibration
 from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
-from harness.errors import DatasetError, FrameReadError
+from harness.errors import DatasetError, FrameReadError, os_error_line
 from harness.formats.times import read_times, write_times
 
 IMAGES = "images"
@@ -117,8 +117,13 @@ class CanonicalWriter:
         if image.shape[1] != self.calibration.width or image.shape[0] != self.calibration.height:
             self.calibration.check_image_size(image.shape[1], image.shape[0], self.path / IMAGES)
         name = self.path / IMAGES / f"{len(self._times):06d}.png"
-        if not cv2.imwrite(str(name), image, self._params):
-            raise DatasetError("cannot write image", file=name)
+        ok, png = cv2.imencode(".png", image, self._params)
+        if not ok:
+            raise DatasetError("cannot encode the image as PNG", file=name)
+        try:
+            name.write_bytes(png.tobytes())  # by Python, so that a full disk is named (ENOSPC), not just "failed"
+        except OSError as exc:
+            raise DatasetError(f"cannot write image: {os_error_line(exc)}", file=name) from None
         self._times.append(float(timestamp_s))
 
     def write_manifest(self, manifest: dict) -> None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from harness.errors import HarnessError, validated
+from harness.errors import HarnessError, os_error_line, validated
 from harness.run.api import RunRecord, RunSpec
 from harness.run.schema import CONFIG, METRICS, RunConfig, RunDirError, RunMetrics
 from harness.run.store import STORE_NAME, ResultsStore, StoreError
@@ -26,13 +26,6 @@ PROBE_BYTES = 64 * 1024
 
 class OutputError(HarnessError):
     """The output root cannot be created or written (read-only file system, no space, no permission)."""
-
-
-def os_error_line(exc: OSError) -> str:
-    """``strerror`` of an OSError with its errno name, e.g. ``Read-only file system (EROFS)``."""
-    name = errno.errorcode.get(exc.errno or 0, "")
-    text = exc.strerror or str(exc)
-    return f"{text} ({name})" if name else text
 
 
 def output_error(exc: OSError, what: str, path: Path | str | None = None) -> OutputError:
