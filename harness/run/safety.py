@@ -108,7 +108,11 @@ def record_from_run_dir(run_dir: Path) -> RunRecord:
         raise RunDirError(f"unreadable: {exc}", file=run_dir / METRICS) from None
     config = validated(RunConfig, config_data, RunDirError, file=run_dir / CONFIG)
     metrics = validated(RunMetrics, metrics_data, RunDirError, file=run_dir / METRICS)
-    spec = validated(RunSpec, config.spec, RunDirError, file=run_dir / CONFIG, prefix="spec: ")
+    try:
+        spec = validated(RunSpec, config.spec, RunDirError, file=run_dir / CONFIG)
+    except RunDirError as exc:
+        raise RunDirError(exc.message, file=exc.file, field=f"spec.{exc.field}" if exc.field else "spec",
+                          expected=exc.expected, hint=exc.hint) from None  # fmt: skip
     vocab = config.vocabulary
     return RunRecord(
         run_id=config.run.run_id, key=config.run.key, run_dir=run_dir.resolve(), status=metrics.status.value,
