@@ -82,6 +82,17 @@ def from_euroc_sensor_yaml(path: str | Path, name: str = "") -> Calibration:
     coeffs = (_numbers(data.get("distortion_coefficients", []), path, "distortion_coefficients").tolist()
               if dist != DistortionModel.none else [])
     T = _matrix(data["T_BS"], path, "T_BS", (4, 4)).tolist() if "T_BS" in data else None
+    try:
+        return _euroc_calibration(data, path, name, intr, res, dist, coeffs, T)
+    except CalibrationError as exc:  # name the file's own key
+        if exc.field != "T_body_cam":
+            raise
+        raise CalibrationError(exc.message.replace("T_body_cam", "T_BS"), file=path, field="T_BS",
+                               expected=exc.expected, hint=exc.hint) from None  # fmt: skip
+
+
+def _euroc_calibration(data: dict, path: Path, name: str, intr: np.ndarray, res: np.ndarray,
+                       dist: DistortionModel, coeffs: list[float], T: list[list[float]] | None) -> Calibration:
     return Calibration.from_dict(
         {
             "name": name or str(data.get("comment", "")) or path.parent.name,

@@ -1,0 +1,184 @@
+"""Fault matrix, values read: each bad value is refused in one line that names the file and the field (or the
+option, or the environment variable) before any system starts; a full disk is named ENOSPC; a SIGKILL while the
+appearance statistics are computed leaves no temporary folder in the cache after the next use."""
+
+from __future__ import annotations
+
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from harness.calibration_io import from_euroc_sensor_yaml
+from harness.errors import CalibrationError
+from tests._orphans import session_processes, session_token
+from tests._run_fixtures import write_tiny_sequence
+from tests._run_seq import clean_sequence
+from tests.test_run_safety import cli, one_line_error
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_tiny_sequence(tmp_path_factory.mktemp("tiny") / "tiny", n=20, width=160, height=120)
+
+
+def _with_calibration(tiny: Path, tmp_path: Path, edit: str) -> Path:
+    """A copy of the tiny dataset whose calibration.yaml has ``edit`` applied (a text substitution 'old=>new')."""
+    data = tmp_path / "data"
+    shutil.copytree(tiny, data)
+    old, new = edit.split("=>")
+    text = (data / "calibration.yaml").read_text()
+    assert old in text
+    (data / "calibration.yaml").write_text(text.replace(old, new))
+    return data
+
+
+RIGID_NOT = "user_supplied: false=>user_supplied: false\nT_body_cam: [[2,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]"
+
+
+@pytest.mark.parametrize(("edit", "field", "words"), [
+    ("fx: 50.0=>fx: .inf", "fx", "finite number"),
+    ("fy: 50.0=>fy: .nan", "fy", "finite number"),
+    ("distortion: none\ndistortion_coeffs: []=>distortion: radtan\ndistortion_coeffs: [.nan, 0, 0, 0]",
+     "distortion_coeffs.0", "finite number"),
+    ("fy: 50.0=>fy: 50.0\nfy: 60.0", "fy", "given twice"),
+    (RIGID_NOT, "T_body_cam", "not a rigid transform"),
+], ids=["fx_inf", "fy_nan", "distortion_nan", "duplicate_key", "T_not_rigid"])  # fmt: skip
+def test_bad_calibration_is_exit_2_before_the_system_starts(tiny: Path, tmp_path: Path, capsys, monkeypatch,
+                                                            edit: str, field: str, words: str) -> None:
+    """A calibration with a non-finite number, a key given twice or a body-from-camera transform that is not rigid:
+    `harness run` of ORB-SLAM3 ends with exit 2 and one line naming the file and the field; no run folder, no row,
+    no system process (never a `crashed` run that --retry-failed would retry)."""
+    data = _with_calibration(tiny, tmp_path, edit)
+    out = tmp_path / "out"
+    code, _, err = cli(["run", "-s", "orbslam3", "-d", str(data), "--out", str(out), "--no-appearance"], capsys,
+                       monkeypatch)  # fmt: skip
+    line = one_line_error(err)
+    assert code == 2 and str(data / "calibration.yaml") in line and f"field '{field}'" in line and words in line
+    assert not list(out.glob("orbslam3/*/*")) and not list(out.glob("orbslam3/*/.*"))
+    assert not [c for c in session_processes(session_token()).values() if "orbslam3_child" in c]
+
+
+def test_euroc_T_BS_must_be_rigid(tmp_path: Path) -> None:
+    """EuRoC's sensor.yaml T_BS with a scaled rotation is refused, not replaced by the nearest rotation."""
+    sensor = {"sensor_type": "camera", "rate_hz": 20, "resolution": [752, 480], "camera_model": "pinhole",
+              "intrinsics": [458.654, 457.296, 367.215, 248.375], "distortion_model": "radial-tangential",
+              "distortion_coefficients": [-0.28, 0.07, 0.0002, 1.8e-05],
+              "T_BS": {"cols": 4, "rows": 4, "data": [1.1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]}}  # fmt: skip
+    path = tmp_path / "sensor.yaml"
+    path.write_text(yaml.safe_dump(sensor))
+    with pytest.raises(CalibrationError, match="not a rigid transform") as info:
+        from_euroc_sensor_yaml(path)
+    assert info.value.field == "T_BS" and str(path) in str(info.value)
+    sensor["T_BS"]["data"][0] = 1.0
+    path.write_text(yaml.safe_dump(sensor))
+    assert from_euroc_sensor_yaml(path).T_body_cam is not None
+
+
+def test_duplicate_key_in_an_experiment(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(f"name: dup\nsystems: [orbslam3]\ndatasets: [{tiny}]\nrepeats: 1\nrepeats: 3\n")
+    code, _, err = cli(["sweep", str(exp), "--out", str(tmp_path / "sweep")], capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and str(exp) in line and "field 'repeats'" in line and "given twice" in line
+
+
+def test_a_grid_value_listed_twice_names_its_key(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(yaml.safe_dump({"name": "grid", "systems": ["orbslam3"], "datasets": [str(tiny)],
+                                   "grid": {"n_features": [1000, 2000, 1000]}}))  # fmt: skip
+    code, _, err = cli(["sweep", str(exp), "--out", str(tmp_path / "sweep")], capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and "field 'grid.n_features'" in line and "1000 twice" in line and "datasets" not in line
+
+
+@pytest.mark.parametrize("option", ["--t-offset", "--t-max-diff", "--delta"])
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_non_finite_option_blames_the_option(tmp_path: Path, capsys, monkeypatch, option: str, value: str) -> None:
+    traj = tmp_path / "t.tum"
+    traj.write_text("".join(f"{i}.0 {i} 0 0 0 0 0 1\n" for i in range(10)))
+    code, _, err = cli(["eval", "traj", str(traj), str(traj), option, value], capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and f"field '{option}'" in line and "finite" in line and str(traj) not in line
+
+
+@pytest.mark.parametrize("variable", ["HARNESS_DATA", "HARNESS_CACHE", "HARNESS_RUNS"])
+def test_folder_variable_naming_a_file(tmp_path: Path, capsys, monkeypatch, variable: str) -> None:
+    a_file = tmp_path / "not-a-folder"
+    a_file.write_text("x")
+    monkeypatch.setenv(variable, str(a_file))
+    code, _, err = cli(["run", "-s", "orbslam3", "-d", "euroc"], capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and variable in line and str(a_file) in line and "not a folder" in line
+
+
+def test_unreadable_video_is_one_line_without_ffmpeg_noise(tmp_path: Path) -> None:
+    video = tmp_path / "clip.mp4"
+    video.write_bytes(b"\x00\x00\x00\x18ftypmp42" + bytes(range(256)) * 64)  # a header, then no movie
+    proc = subprocess.run([sys.executable, "-m", "harness", "run", "-s", "orbslam3", "-d", str(video), "--out",
+                           str(tmp_path / "out"), "--no-appearance"], cwd=REPO, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr
+    assert str(video) in lines[0] and "video cannot be opened" in lines[0]
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path: Path) -> Path:
+    """A real 2 MiB file system (tmpfs), mounted for the test; skips when this process may not mount."""
+    mnt = tmp_path / "small"
+    mnt.mkdir()
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=2m", "tmpfs", str(mnt)], capture_output=True,
+                          text=True)  # fmt: skip
+    if proc.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here to fill a real disk: {proc.stderr.strip()}")
+    yield mnt
+    subprocess.run(["umount", "-l", str(mnt)], check=False)
+
+
+def test_full_disk_while_writing_the_prepared_input(harness_cache: Path, small_tmpfs: Path, capsys,
+                                                    monkeypatch) -> None:
+    """A run whose output root fills up while the resized input frames are written: exit 2, one line naming the
+    file and ENOSPC, and the unfinished run folder removed."""
+    seq = clean_sequence(harness_cache)
+    out = small_tmpfs / "out"
+    code, _, err = cli(["run", "-s", "orbslam3", "-d", str(seq), "--set", "input.resize=[320,240]",
+                        "--no-appearance", "--out", str(out)], capsys, monkeypatch)  # fmt: skip
+    line = one_line_error(err)
+    assert code == 2 and "No space left on device (ENOSPC)" in line and ".png" in line
+    assert not list(out.glob("orbslam3/*/.*.partial")) and not list(out.glob("orbslam3/*/*"))
+
+
+def test_sigkill_while_computing_appearance_leaves_no_temporary(harness_cache: Path, tmp_path: Path) -> None:
+    """SIGKILL of `harness run` while it computes the appearance statistics leaves a temporary folder in the
+    appearance cache; the next computation of that entry removes it and the cache holds only complete entries."""
+    from harness.appearance import AppearanceSettings, cached_statistics
+    from harness.datasets import open_sequence
+
+    seq_dir = clean_sequence(harness_cache)
+    cache = tmp_path / "cache"
+    env = {**__import__("os").environ, "HARNESS_CACHE": str(cache)}
+    proc = subprocess.Popen([sys.executable, "-m", "harness", "run", "-s", "orbslam3", "-d", str(seq_dir),
+                             "--out", str(tmp_path / "out")], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        deadline = time.monotonic() + 120
+        while not [p for p in (cache / "appearance").glob(".*") if p.is_dir()]:
+            assert time.monotonic() < deadline and proc.poll() is None, "the appearance stage was not reached"
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+        proc.wait()
+    (stale,) = [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
+    table = cached_statistics(open_sequence(str(seq_dir)), AppearanceSettings(fps=None, skip=0), cache_root=cache)
+    assert len(table) == 100 and not stale.exists()
+    assert not [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
