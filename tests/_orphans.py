@@ -10,8 +10,9 @@ from pathlib import Path
 
 #: The environment variable carrying this session's token (set once, inherited by every child).
 TOKEN_VAR = "HARNESS_TEST_SESSION"
-#: Processes that may outlive a test by design: the Docker engine a fixture starts for the whole session.
-LONG_LIVED = ("dockerd", "containerd")
+#: Processes that may outlive a test by design: the Docker engine a fixture starts for the whole session, and the
+#: helper multiprocessing starts once per session (it ends with the session).
+LONG_LIVED = ("dockerd", "containerd", "multiprocessing.resource_tracker", "multiprocessing.forkserver")
 
 
 def session_token() -> str:
