@@ -15,6 +15,7 @@ import yaml
 
 from harness.errors import ExperimentError
 from harness.experiments.sweep import run_sweep
+from harness.run.safety import rebuild_store
 from tests._orphans import session_processes, session_token
 from tests._run_seq import clean_sequence
 
@@ -99,6 +100,11 @@ def test_sweep_survives_a_killed_pool_worker(seq_dir: Path, vocab: Path, tmp_pat
     assert len(crashed) == 1 and "pool worker running it died (killed by SIGKILL" in crashed[0][2], (rows, stderr)
     assert "3 run" in stdout and not list(out.glob("runs/*/*/.*.partial"))
     assert not list((out / ".running").iterdir())
+    for name in ("runs.sqlite", "runs.sqlite-wal", "runs.sqlite-shm"):  # the crashed run's folder reads back
+        (out / name).unlink(missing_ok=True)
+    rebuilt = rebuild_store(out)
+    assert len(rebuilt.added) == 3 and not rebuilt.skipped
+    assert sorted(status for _, status, _ in _rows(out / "runs.sqlite")) == sorted(s for _, s, _ in rows)
 
 
 def test_killed_sweep_leaves_nothing_running_and_the_next_reclaims(seq_dir: Path, vocab: Path,
