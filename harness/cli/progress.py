@@ -60,13 +60,19 @@ class ProgressDisplay:
             self._progress.console.print(f"[red]run {getattr(event, 'arm_id', '?')} failed to execute:[/red] "
                                          f"{message}", highlight=False)  # fmt: skip
 
+    @property
+    def _drawn(self) -> bool:
+        """Whether the bars are drawn: on a terminal; elsewhere only bars that stay (a transient display on a
+        pipe would leave nothing but a blank line before the command's own output)."""
+        return self.enabled and (self.console.is_terminal or not self._progress.live.transient)
+
     def __enter__(self) -> ProgressDisplay:
-        if self.enabled:
+        if self._drawn:
             self._progress.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if self.enabled:
+        if self._drawn:
             self._progress.stop()
 
     @property
