@@ -182,3 +182,18 @@ def test_sigkill_while_computing_appearance_leaves_no_temporary(harness_cache: P
     table = cached_statistics(open_sequence(str(seq_dir)), AppearanceSettings(fps=None, skip=0), cache_root=cache)
     assert len(table) == 100 and not stale.exists()
     assert not [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
+
+
+@pytest.mark.parametrize("value", [".nan", ".inf"])
+def test_non_finite_system_parameter(tiny: Path, tmp_path: Path, capsys, monkeypatch, value: str) -> None:
+    """A float parameter with no bounds of its own (the oracle's ``scale``) given nan or inf: refused in one line
+    naming the parameter before the system starts."""
+    from runners import registry
+    from tests._run_fixtures import OracleRunner
+
+    monkeypatch.setitem(registry.SYSTEMS, OracleRunner.name, OracleRunner)
+    out = tmp_path / "out"
+    code, _, err = cli(["run", "-s", "test_oracle", "-d", str(tiny), "--set", f"scale={value}", "--out", str(out),
+                        "--no-appearance"], capsys, monkeypatch)  # fmt: skip
+    line = one_line_error(err)
+    assert code == 2 and "field 'scale'" in line and "finite" in line and not list(out.glob("test_oracle/*/*"))

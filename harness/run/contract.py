@@ -19,6 +19,7 @@ so that a crash keeps everything up to the crash:
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from enum import Enum
@@ -28,7 +29,7 @@ from typing import TYPE_CHECKING, ClassVar, Generic, Protocol, TypeVar, cast
 import numpy as np
 from pydantic import BaseModel
 
-from harness.errors import BadOutputError, RunnerError, TrajectoryError, validated
+from harness.errors import BadOutputError, ConfigError, RunnerError, TrajectoryError, validated
 from harness.formats.driver_frames import (
     DRIVER_FRAMES,
     KEYFRAMES,
@@ -197,6 +198,10 @@ class Runner(ABC, Generic[P]):
         valid = ", ".join(self.Params.model_fields)
         model = validated(self.Params, dict(values or {}), prefix=f"{self.name}: ",
                           expected=f"parameters among: {valid}")
+        for name, value in model.model_dump().items():  # a system fed nan or inf would crash or run meaningless
+            if isinstance(value, float) and not math.isfinite(value):
+                raise ConfigError(f"{self.name}: {name} = {value} is not allowed", field=name,
+                                  expected="a finite number")  # fmt: skip
         return cast(P, model)
 
     def unavailable_reason(self, backend: str = "local") -> str | None:
