@@ -3,6 +3,7 @@ out-of-memory killer does), a sweep SIGKILLed mid-run, and two sweeps started on
 
 from __future__ import annotations
 
+import os
 import signal
 import sqlite3
 import subprocess
@@ -109,9 +110,36 @@ def test_sweep_survives_a_killed_pool_worker(seq_dir: Path, vocab: Path, tmp_pat
 
 def test_killed_sweep_leaves_nothing_running_and_the_next_reclaims(seq_dir: Path, vocab: Path,
                                                                     tmp_path: Path) -> None:
-    """SIGKILL of the sweep process alone: its worker's ORB-SLAM3 is gone within 2 s, the unfinished `.partial`
+    """SIGKILL of the sweep and its pool worker at once (`kill -9 -PGID`, no process left to clean up): the
+    worker's ORB-SLAM3 is gone within 2 s (its parent-death signal and its guard), and the unfinished `.partial`
     folder (with its copy of the input) is reclaimed by the next sweep, which runs the run once."""
     exp = _experiment(tmp_path / "exp.yaml", "killed_sweep", seq_dir, repeats=1)
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "harness", "sweep", str(exp), "--out", str(out), "-j", "1", "-q"]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
+    try:
+        system = _first_system()
+        t0 = time.monotonic()
+        os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker (the system has a session of its own)
+        while system in _systems() and time.monotonic() - t0 < 5:
+            time.sleep(0.02)
+        assert system not in _systems() and time.monotonic() - t0 < 2.0
+    finally:
+        proc.kill()
+        proc.wait()
+    partials = list(out.glob("runs/*/*/.*.partial"))
+    assert len(partials) == 1
+    time.sleep(1.0)
+    result = run_sweep(exp, out, workers=0)
+    assert result.executed == 1 and not partials[0].exists()
+    assert len(_rows(out / "runs.sqlite")) == 1
+
+
+def test_killed_sweep_worker_cleans_up_after_its_sweep(seq_dir: Path, vocab: Path, tmp_path: Path) -> None:
+    """SIGKILL of the sweep process alone: its pool worker notices, kills its ORB-SLAM3 and removes the run's
+    unfinished folder before it exits."""
+    exp = _experiment(tmp_path / "exp.yaml", "killed_sweep_only", seq_dir, repeats=1)
     out = tmp_path / "sweep"
     proc = _sweep(exp, out, workers=1)
     try:
@@ -124,12 +152,10 @@ def test_killed_sweep_leaves_nothing_running_and_the_next_reclaims(seq_dir: Path
     finally:
         proc.kill()
         proc.communicate()
-    partials = list(out.glob("runs/*/*/.*.partial"))
-    assert len(partials) == 1
-    time.sleep(1.0)
-    result = run_sweep(exp, out, workers=0)
-    assert result.executed == 1 and not partials[0].exists()
-    assert len(_rows(out / "runs.sqlite")) == 1
+    deadline = time.monotonic() + 5
+    while list(out.glob("runs/*/*/.*.partial")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not list(out.glob("runs/*/*/.*.partial"))
 
 
 def test_second_sweep_on_one_folder_is_refused(seq_dir: Path, vocab: Path, tmp_path: Path) -> None:
@@ -156,3 +182,28 @@ def test_second_sweep_on_one_folder_is_refused(seq_dir: Path, vocab: Path, tmp_p
     assert len(rows) == 1
     again = run_sweep(exp, out, workers=0)  # the lock is released with its sweep
     assert again.skipped == 1 and again.executed == 0
+
+
+def test_ctrl_c_of_a_sweep(seq_dir: Path, vocab: Path, tmp_path: Path) -> None:
+    """SIGINT to `harness sweep` (a terminal's Ctrl-C) while a run is on a pool worker: the system is gone within
+    2 s, one line is printed, exit 130, no unfinished run folder and no row of an unfinished run."""
+    exp = _experiment(tmp_path / "exp.yaml", "ctrl_c", seq_dir, repeats=2)
+    out = tmp_path / "sweep"
+    cmd = [sys.executable, "-m", "harness", "sweep", str(exp), "--out", str(out), "-j", "1", "-q"]
+    proc = subprocess.Popen(cmd, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
+    try:
+        system = _first_system()
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        while system in _systems() and time.monotonic() - t0 < 5:
+            time.sleep(0.02)
+        assert system not in _systems() and time.monotonic() - t0 < 2.0
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert proc.returncode == 130 and len(lines) == 1 and lines[0].startswith("interrupted by SIGINT"), stderr
+    assert not list(out.glob("runs/*/*/.*.partial")) and not list(out.glob("runs/*/*/*"))

@@ -123,6 +123,9 @@ def _kill_descendants() -> None:
     docker_backend = sys.modules.get("harness.backends.docker")  # imported only if this process ran a container
     if docker_backend is not None:
         docker_backend.remove_running_containers()
+    partial = sys.modules.get("harness.run.partial")  # the unfinished run folder of the run it was stopped in
+    if partial is not None:
+        partial.remove_held()
 
 
 def _pool_worker_init(parent_pid: int) -> None:

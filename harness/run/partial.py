@@ -29,17 +29,30 @@ def partial_name(run_id: str) -> str:
     return f".{run_id}{PARTIAL_SUFFIX}"
 
 
+#: The unfinished run folders this process is writing now (for :func:`remove_held`).
+_HELD: set[Path] = set()
+
+
 @contextmanager
 def claimed_partial(path: Path) -> Iterator[Path]:
     """Create the folder ``path`` (parents too) and hold its lock for the block (the folder may be renamed inside
     it: the lock follows the folder)."""
     path.mkdir(parents=True)
     fd = lock_now(path)
+    _HELD.add(path)
     try:
         yield path
     finally:
+        _HELD.discard(path)
         if fd is not None:
             os.close(fd)
+
+
+def remove_held() -> None:
+    """Delete the unfinished run folders this process is writing (a process told to die, which skips the
+    ``finally`` that normally does it; best effort)."""
+    for path in list(_HELD):
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def stale_partials(root: Path) -> list[Path]:
