@@ -10,6 +10,7 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -188,13 +189,14 @@ DOCKER_DRIVER = textwrap.dedent(
 )
 
 
-def _containers(client: object, workdir: Path) -> list[object]:
+def _containers(client: Any, workdir: Path) -> list[dict[str, Any]]:
+    """The containers of the run in ``workdir`` (one listing call: a container removed meanwhile is not an error)."""
     label = f"org.forest-slam-harness.run={workdir.resolve()}"
-    return client.containers.list(all=True, filters={"label": label})  # type: ignore[attr-defined]
+    return client.api.containers(all=True, filters={"label": label})
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGKILL], ids=lambda s: s.name)
-def test_harness_death_removes_its_container(docker_engine: object, tmp_path: Path, sig: signal.Signals) -> None:
+def test_harness_death_removes_its_container(docker_engine: Any, tmp_path: Path, sig: signal.Signals) -> None:
     """A harness process killed (SIGKILL: no `finally` runs; SIGTERM without a handler: the same) while its
     system runs in a container: the guard process removes the container within 2 s (it belongs to the engine,
     so no parent-death signal reaches it)."""
@@ -204,7 +206,7 @@ def test_harness_death_removes_its_container(docker_engine: object, tmp_path: Pa
     proc = subprocess.Popen([sys.executable, "-c", DOCKER_DRIVER, str(workdir), BASE_IMAGE], cwd=REPO)
     try:
         deadline = time.monotonic() + 60
-        while not [c for c in _containers(docker_engine, workdir) if c.status == "running"]:  # type: ignore[attr-defined]
+        while not [c for c in _containers(docker_engine, workdir) if c["State"] == "running"]:
             assert time.monotonic() < deadline and proc.poll() is None, "the container did not start"
             time.sleep(0.1)
         t0 = time.monotonic()
@@ -216,4 +218,4 @@ def test_harness_death_removes_its_container(docker_engine: object, tmp_path: Pa
         proc.kill()
         proc.wait()
         for c in _containers(docker_engine, workdir):
-            c.remove(force=True)  # type: ignore[attr-defined]
+            docker_engine.api.remove_container(c["Id"], force=True)
