@@ -179,8 +179,11 @@ def test_sigkill_while_computing_appearance_leaves_no_temporary(harness_cache: P
         proc.kill()
         proc.wait()
     (stale,) = [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
+    other = cache / "appearance" / ".0123456789abcdef.k1ll3d"  # another entry's, its computing process gone
+    other.mkdir()
+    (cache / "appearance" / ".0123456789abcdef.lock").touch()
     table = cached_statistics(open_sequence(str(seq_dir)), AppearanceSettings(fps=None, skip=0), cache_root=cache)
-    assert len(table) == 100 and not stale.exists()
+    assert len(table) == 100 and not stale.exists() and not other.exists()
     assert not [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
 
 

@@ -109,9 +109,21 @@ def cached_statistics(
 
 
 def _remove_stale_temporaries(final: Path) -> None:
-    """Delete the temporary siblings of ``final`` left by a process killed while computing it (called under its
-    lock: no live process is writing one)."""
-    for stale in final.parent.glob(f".{final.name}.*"):
-        if stale.is_dir():
+    """Delete the temporary folders in ``final``'s cache directory left by processes killed while computing an
+    entry: those of ``final`` itself (called under its lock: no live process writes one) and those of any other
+    entry whose lock nobody holds."""
+    from harness.filelock import lock_now
+
+    for stale in final.parent.glob(".*.*"):
+        if not stale.is_dir():
+            continue
+        key = stale.name[1:].split(".", 1)[0]
+        fd = None if key == final.name else lock_now(final.parent / f".{key}.lock")
+        if key != final.name and fd is None:
+            continue  # being computed now by another process (or its lock is gone with its entry)
+        try:
             log.warning("removing %s, left by a process killed while computing it", stale)
             shutil.rmtree(stale, ignore_errors=True)
+        finally:
+            if fd is not None:
+                os.close(fd)
