@@ -7,6 +7,7 @@ place that turns them into a one-line message and an exit code; anything else is
 from __future__ import annotations
 
 import difflib
+import errno
 import types
 from collections.abc import Iterable
 from pathlib import Path
@@ -161,6 +162,22 @@ def field_hint(model: type[BaseModel], loc: tuple[Any, ...], list_valid: bool = 
 
 
 M = TypeVar("M", bound=BaseModel)
+
+
+def os_error_line(exc: OSError) -> str:
+    """``strerror`` of an OSError with its errno name, e.g. ``No space left on device (ENOSPC)``."""
+    name = errno.errorcode.get(exc.errno or 0, "")
+    text = exc.strerror or str(exc)
+    return f"{text} ({name})" if name else text
+
+
+class FieldValueError(ValueError):
+    """A validator's refusal that names the field below the validated one (e.g. ``n_features`` of ``grid``), so
+    that :func:`validated` reports ``grid.n_features``."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 def validated(

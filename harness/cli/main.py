@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import logging
+import math
+import signal
 import sys
+from typing import Any
 
 import typer
 from rich.console import Console
@@ -43,10 +46,76 @@ for module in (datasets, synth, evaluate, appearance, run, build, experiments, f
     module.register(app)
 
 
+#: The signals that stopped this command (SIGINT, SIGTERM), as their handler saw them.
+_STOPPED_BY: list[int] = []
+
+INTERRUPTED_LINE = ("interrupted by {name}: the system was stopped and its unfinished run folder removed; finished "
+                    "runs are stored (rerun the same command to continue)")  # fmt: skip
+
+
+def _stop(signum: int, frame: object) -> None:
+    """SIGINT and SIGTERM (what `timeout` and schedulers send) unwind the command as KeyboardInterrupt, so that
+    every ``finally`` runs (the system is killed, temporary folders removed); later signals are ignored while it
+    cleans up."""
+    _STOPPED_BY.append(signum)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def _interrupted(signum: int | None) -> None:
+    """One line for an interrupted command; exit 128 + the signal."""
+    signum = signum or signal.SIGINT
+    err_console.print(INTERRUPTED_LINE.format(name=signal.Signals(signum).name), highlight=False, soft_wrap=True)
+    sys.exit(128 + signum)
+
+
 def main() -> None:
-    """Run the CLI; a HarnessError becomes one line on stderr and its exit code, never a traceback."""
+    """Run the CLI; a HarnessError becomes one line on stderr and its exit code, never a traceback; SIGINT and
+    SIGTERM stop it cleanly with one line (the handlers before it are restored afterwards)."""
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    _STOPPED_BY.clear()
     try:
-        code = app(standalone_mode=False)  # a typer.Exit(n) inside a command comes back as n here
+        _main()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _finite_floats(command: Any) -> Any:
+    """``command`` with every float option of it and its sub-commands refusing nan and inf (they parse as floats):
+    ``--t-offset nan`` is a usage error naming the option, not a failure further on."""
+    for param in getattr(command, "params", []):
+        descriptor = getattr(param, "type_descriptor", None)
+        annotation = getattr(descriptor, "annotation", None)
+        if annotation is not float and annotation != (float | None):
+            continue
+
+        def check(ctx: Any, prm: Any, value: Any, _then: Any = param.callback) -> Any:
+            if isinstance(value, float) and not math.isfinite(value):
+                from harness.errors import ConfigError
+
+                option = (prm.opts or [prm.name])[0]
+                raise ConfigError(f"{option} {value} is not allowed", field=option, expected="a finite number")
+            return _then(ctx, prm, value) if _then is not None else value
+
+        param.callback = check
+    for sub in getattr(command, "commands", {}).values():
+        _finite_floats(sub)
+    return command
+
+
+def _is_usage_error(exc: Exception) -> bool:
+    """A click exception (usage error, bad parameter) of click or of the click copy typer carries."""
+    return callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int)
+
+
+def _main() -> None:
+    try:
+        # a typer.Exit(n) inside a command comes back as n here
+        code = _finite_floats(typer.main.get_command(app))(standalone_mode=False)
+        if _STOPPED_BY:  # typer turns KeyboardInterrupt into a silent exit code 130
+            _interrupted(_STOPPED_BY[0])
     except HarnessError as exc:
         text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())  # always one line
         err_console.print(f"[red]error:[/red] {escape(text)}", highlight=False, soft_wrap=True)
@@ -54,7 +123,7 @@ def main() -> None:
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
     except OSError as exc:  # the machine (read-only, full, permissions), not the harness: one line, exit 2
-        from harness.run.safety import os_error_line
+        from harness.errors import os_error_line
 
         where = f"{exc.filename}: " if exc.filename else ""
         err_console.print(f"[red]error:[/red] {escape(where + os_error_line(exc))}", highlight=False, soft_wrap=True)
@@ -63,14 +132,12 @@ def main() -> None:
         err_console.print("aborted")
         sys.exit(130)
     except KeyboardInterrupt:
-        err_console.print("interrupted")
-        sys.exit(130)
+        _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
-        import click
-
-        if isinstance(exc, click.ClickException):
-            exc.show()
-            sys.exit(exc.exit_code)
+        if _is_usage_error(exc):
+            usage: Any = exc
+            usage.show()
+            sys.exit(usage.exit_code)
         raise
     sys.exit(code if isinstance(code, int) else 0)
 

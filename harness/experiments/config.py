@@ -19,11 +19,10 @@ from enum import Enum
 from pathlib import Path
 from typing import Any, Literal
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
-from harness.errors import ConfigError, closest
+from harness.errors import ConfigError, FieldValueError, closest
 from harness.run.api import InputOptions, RunSpec
 from harness.settings import names_a_path
 
@@ -110,6 +109,15 @@ class StudyConfig(BaseModel):
     )
 
 
+def _refuse_repeated(key: str, values: list[Any]) -> None:
+    """A grid list giving one value twice would plan the same arm twice: refused, naming the key and the value."""
+    seen: list[Any] = []
+    for v in values:
+        if v in seen:
+            raise FieldValueError(key, f"grid parameter {key.split('.')[-1]!r} lists the value {v!r} twice")
+        seen.append(v)
+
+
 class Experiment(BaseModel):
     """One experiment: every field is a key of the YAML file."""
 
@@ -188,6 +196,7 @@ class Experiment(BaseModel):
         for key, values in value.items():
             if not values:
                 raise ValueError(f"grid parameter {key!r} has no values")
+            _refuse_repeated(key, values)
         return value
 
     @field_validator("system_grid")
@@ -200,6 +209,8 @@ class Experiment(BaseModel):
             empty = [k for k, values in grid.items() if not values]
             if empty:
                 raise ValueError(f"system_grid.{system}: grid parameter {empty[0]!r} has no values")
+            for key, values in grid.items():
+                _refuse_repeated(f"{system}.{key}", values)
             out[normalise_system(system)] = grid
         return out
 
@@ -384,12 +395,9 @@ def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("experiment file not found", file=path, hint="pass the path of an experiments/*.yaml file")
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise ConfigError(f"not valid YAML{where}: {getattr(exc, 'problem', exc)}", file=path) from exc
+    from harness.formats.yamlio import load_yaml_text
+
+    data = load_yaml_text(path.read_text(encoding="utf-8"), path, ConfigError)
     experiment = parse_experiment(data, source=path)
     if experiment.study is not None:
         base = path.resolve().parent
@@ -410,7 +418,9 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
         return experiment
     except ValidationError as exc:
         err = exc.errors()[0]
-        field = ".".join(str(p) for p in err["loc"]) or None
+        cause = err.get("ctx", {}).get("error")
+        loc = (*err["loc"], cause.field) if isinstance(cause, FieldValueError) else err["loc"]
+        field = ".".join(str(p) for p in loc) or None
         message = _message(err)
         expected = hint = None
         if err["type"] == "extra_forbidden":
