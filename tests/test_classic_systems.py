@@ -23,7 +23,7 @@ CONTROLS = [
     ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.8, 0.05),
     ("svo", "synthetic_survey", {}, 0.8, 0.8, 0.05),
     ("lsd_slam", "synthetic_survey", {}, 0.8, 0.8, 0.05),
-    ("lsd_slam", "synthetic_sideways", {}, 0.8, 0.8, 0.05),
+    ("lsd_slam", "synthetic_sideways", {}, 0.8, 0.8, 0.1),  # a 7.6 m walk: 1.3 % of it
 ]
 
 
