@@ -60,21 +60,24 @@ class LightField:
     cloud: tuple[np.ndarray, np.ndarray]
     expo: tuple[np.ndarray, np.ndarray]
 
-    def offsets(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Canopy layer displacements (m) at time ``t``."""
+    def offsets(self, t: float, shimmer_t: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Canopy layer displacements (m): drift and sway at time ``t``, the wind's shimmer at ``shimmer_t``
+        (default ``t``; another time freezes one of them, to measure the other's share of the change)."""
         L = self.lighting
         ph = self.phases
         sway = 0.3 * L * np.array([np.sin(2 * np.pi * 0.45 * t + ph[0]), np.sin(2 * np.pi * 0.37 * t + ph[1])])
         sway_b = 0.3 * L * np.array([np.sin(2 * np.pi * 0.52 * t + ph[2]), np.sin(2 * np.pi * 0.41 * t + ph[3])])
         # wind shakes the canopy leaves: fast small shimmer of the sun flecks (0.25 * wind m at 1.5-2.6 Hz)
         W = self.wind
-        shimmer = 0.25 * W * np.array([np.sin(2 * np.pi * 1.9 * t + ph[1]) + 0.5 * np.sin(2 * np.pi * 2.6 * t + ph[2]),
-                                       np.sin(2 * np.pi * 1.5 * t + ph[3]) + 0.5 * np.sin(2 * np.pi * 2.3 * t + ph[0])])
+        ts = t if shimmer_t is None else shimmer_t
+        shimmer = 0.25 * W * np.array([np.sin(2 * np.pi * 1.9 * ts + ph[1]) + 0.5 * np.sin(2 * np.pi * 2.6 * ts + ph[2]),
+                                       np.sin(2 * np.pi * 1.5 * ts + ph[3]) + 0.5 * np.sin(2 * np.pi * 2.3 * ts + ph[0])])
         return self.drift_a * 0.35 * L * t + sway, self.drift_b * 0.35 * L * t + sway_b + shimmer
 
-    def gap(self, qx: np.ndarray, qy: np.ndarray, t: float) -> np.ndarray:
-        """Canopy openness in [0,1] at canopy-plane points (qx, qy) (metres), time ``t``."""
-        (ax, ay), (bx, by) = self.offsets(t)
+    def gap(self, qx: np.ndarray, qy: np.ndarray, t: float, shimmer_t: float | None = None) -> np.ndarray:
+        """Canopy openness in [0,1] at canopy-plane points (qx, qy) (metres), time ``t`` (``shimmer_t`` as in
+        :meth:`offsets`)."""
+        (ax, ay), (bx, by) = self.offsets(t, shimmer_t)
         k = np.float32(CANOPY_PX / CANOPY_TILE_M)
         shape = qx.shape
         a = remap_points(self.layer_a, (qx + np.float32(ax)) * k, (qy + np.float32(ay)) * k, cv2.BORDER_WRAP)
@@ -83,11 +86,12 @@ class LightField:
         x = np.clip((o - np.float32(self.threshold - self.softness)) / np.float32(2 * self.softness), 0, 1)
         return (x * x * (3 - 2 * x)).reshape(shape)
 
-    def sun_visibility(self, px: np.ndarray, py: np.ndarray, pz: np.ndarray, t: float) -> np.ndarray:
+    def sun_visibility(self, px: np.ndarray, py: np.ndarray, pz: np.ndarray, t: float,
+                       shimmer_t: float | None = None) -> np.ndarray:
         """Fraction of the sun's disc visible from points (px, py, pz) through the canopy, in [0,1]."""
         h = np.float32(self.canopy_height_m) - pz
         sx, sy = np.float32(self.sun_dir[0] / self.sun_dir[2]), np.float32(self.sun_dir[1] / self.sun_dir[2])
-        return self.gap(px + h * sx, py + h * sy, t)
+        return self.gap(px + h * sx, py + h * sy, t, shimmer_t)
 
     def sun_strength(self, t: float) -> float:
         """Direct sun relative to a clear sky (clouds), in (0, 1]."""

@@ -50,6 +50,40 @@ HitPoints = tuple[np.ndarray, np.ndarray, np.ndarray]  # world x, y, z of the hi
 
 
 @dataclass(frozen=True)
+class Effects:
+    """Which effects the renderer applies; all on for every dataset. A change effect turned off is frozen at its
+    state at t = 0 s (the scene stays as lit and as displaced, it just stops changing); a camera effect turned off
+    is skipped. The switches exist to measure each effect's share of the frame-to-frame change
+    (:mod:`harness.synth.realism`)."""
+
+    sensor_noise: bool = True  # read and shot noise (``noise``)
+    exposure_swing: bool = True  # the auto-exposure's swings (``lighting``)
+    clouds: bool = True  # clouds dimming the sun (``lighting``)
+    canopy_drift: bool = True  # the canopy layers' drift and sway: sun patches move (``lighting``)
+    canopy_shimmer: bool = True  # shaking canopy leaves move the sun flecks (``wind``)
+    foliage_sway: bool = True  # shrubs and branch sprays bend and flutter (``wind``)
+    leaf_flicker: bool = True  # turning leaves flicker in brightness (``wind``)
+    motion_blur: bool = True  # the shutter's integration along the image motion (``blur``)
+    lens_softness: bool = True  # the Gaussian lens / anti-aliasing softness (``blur``)
+
+
+@dataclass(frozen=True)
+class _Clock:
+    """The time (s) each change effect of one frame sees: the frame's time, or 0 where the effect is frozen."""
+
+    drift: float
+    shimmer: float
+    cloud: float
+    sway: float
+    flicker: float
+
+    @classmethod
+    def at(cls, t: float, fx: Effects) -> _Clock:
+        return cls(t if fx.canopy_drift else 0.0, t if fx.canopy_shimmer else 0.0, t if fx.clouds else 0.0,
+                   t if fx.foliage_sway else 0.0, t if fx.leaf_flicker else 0.0)
+
+
+@dataclass(frozen=True)
 class _Rays:
     """The rays of one frame: world-from-camera rotation ``R`` and centre ``o`` (float64, and ``ox, oy, oz`` as
     float32), and the world direction components per ideal pixel, scaled so the camera z component is 1."""
@@ -96,9 +130,10 @@ def _levels(footprint_texels: np.ndarray, n_levels: int) -> np.ndarray:
 class Renderer:
     """Renders frame ``i`` of a world through a camera. Holds only read-only state after construction."""
 
-    def __init__(self, world: World, camera: SynthCamera):
+    def __init__(self, world: World, camera: SynthCamera, effects: Effects | None = None):
         self.world = world
         self.cam = camera
+        self.effects = effects or Effects()
         p = world.params
         self.fps = p.fps
         rays = camera.ray_grid()
@@ -188,19 +223,20 @@ class Renderer:
 
     def radiance(self, pose: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, HitPoints]:
         """Linear radiance on the ideal grid, camera depth, hit kind, and the world hit points (Px, Py, Pz)."""
+        clock = _Clock.at(t, self.effects)
         rays = self._rays(pose)
         depth, kind = self._hit_planes(rays)
         tid = self._hit_trunks(rays, depth, kind)
-        albedo = self._hit_foliage(rays, depth, kind, t)
+        albedo = self._hit_foliage(rays, depth, kind, clock)
         P = (rays.ox + depth * rays.Dx, rays.oy + depth * rays.Dy, rays.oz + depth * rays.Dz)
         dist = depth * self.ray_len
         ndl = np.zeros(depth.shape, F32)  # cosine of the sun on the surface over that of the flat floor
         self._shade_ground(rays, kind, P, dist, albedo, ndl)
         self._shade_trunks(rays, kind, tid, P, dist, albedo, ndl)
         ndl[kind == FOLIAGE] = 0.8
-        rad = self._direct_light(kind, P, albedo, ndl, t)
-        self._shade_canopy(kind, P, dist, rad, t)
-        return self._haze(kind, dist, rad, t), depth, kind, P
+        rad = self._direct_light(kind, P, albedo, ndl, clock)
+        self._shade_canopy(kind, P, dist, rad, clock)
+        return self._haze(kind, dist, rad, clock), depth, kind, P
 
     # -- ray casting ---------------------------------------------------------------------------------------------
 
@@ -265,7 +301,7 @@ class Renderer:
                 tid[sl][mm] = j
         return tid
 
-    def _hit_foliage(self, rays: _Rays, depth: np.ndarray, kind: np.ndarray, t: float) -> np.ndarray:
+    def _hit_foliage(self, rays: _Rays, depth: np.ndarray, kind: np.ndarray, clock: _Clock) -> np.ndarray:
         """Intersect the foliage billboards (alpha-tested) in place into ``depth``/``kind``; their albedo per pixel."""
         b = self.world.billboards
         albedo = np.zeros(depth.shape, F32)
@@ -274,11 +310,11 @@ class Renderer:
         near = np.flatnonzero(dxy < F32(0.75) * self.vis)
         boxes, vis = self._boxes(self.bill_corners[near], _QUAD_EDGES, rays.R, rays.o)
         for j, (x0, y0, x1, y1) in zip(near[vis], boxes[vis]):
-            self._hit_billboard(rays, int(j), (slice(y0, y1), slice(x0, x1)), depth, kind, albedo, t)
+            self._hit_billboard(rays, int(j), (slice(y0, y1), slice(x0, x1)), depth, kind, albedo, clock)
         return albedo
 
     def _hit_billboard(self, rays: _Rays, j: int, sl: tuple[slice, slice], depth: np.ndarray, kind: np.ndarray,
-                       albedo: np.ndarray, t: float) -> None:
+                       albedo: np.ndarray, clock: _Clock) -> None:
         """Billboard ``j`` over the pixel box ``sl``: sway, texture lookup, alpha test, nearer-hit write."""
         w = self.world
         b = w.billboards
@@ -301,10 +337,10 @@ class Renderer:
         s = F32(self.b_e[j, 0]) * px + F32(self.b_e[j, 1]) * py
         hgt = F32(b.height[j])
         f = np.clip(hz / hgt, 0, 1)
-        om = ph = 0.0
+        ph = b.sway_phase[j]
+        om = 2 * np.pi * b.sway_freq[j] * clock.sway
+        om_flicker = 2 * np.pi * b.sway_freq[j] * clock.flicker
         if wind > 0:  # sway grows with height on the plant (cantilever), gusts plus leaf flutter
-            ph = b.sway_phase[j]
-            om = 2 * np.pi * b.sway_freq[j] * t
             amp = F32(0.3 * wind * b.stiffness[j] * b.width[j])
             gust = np.sin(om + ph) * 0.65 + 0.35 * np.sin(2.3 * om + 1.7 * ph)
             flutter = F32(0.25) * np.sin(F32(2.9 * om + ph) + F32(9.0) * hz + F32(5.0) * s)
@@ -327,7 +363,7 @@ class Renderer:
             return
         alb = val[keep, 0]
         if wind > 0:  # fluttering leaves turn their paler undersides: ripples of brightness across the spray
-            alb = alb * (F32(1) + F32(0.45 * wind) * np.sin(F32(3.7 * om + 2 * ph) + F32(11.0) * hz[keep]
+            alb = alb * (F32(1) + F32(0.45 * wind) * np.sin(F32(3.7 * om_flicker + 2 * ph) + F32(11.0) * hz[keep]
                                                              + F32(7.0) * s[keep]))
         iy, ix = iy[keep], ix[keep]
         db[iy, ix] = tq[keep]
@@ -380,7 +416,7 @@ class Renderer:
         ndl.ravel()[ti] = np.maximum(nx * ldx + ny * ldy, 0) / F32(light.sun_dir[2])
 
     def _direct_light(self, kind: np.ndarray, P: HitPoints, albedo: np.ndarray, ndl: np.ndarray,
-                      t: float) -> np.ndarray:
+                      clock: _Clock) -> np.ndarray:
         """Radiance of the lit surfaces (floor, trunks, foliage): albedo times shadow fill plus the visible sun."""
         light = self.world.light
         amb = F32(light.ambient_fill)
@@ -388,21 +424,23 @@ class Renderer:
         li = np.flatnonzero(lit)
         vis_sun = np.zeros(kind.shape, F32)
         if len(li):
-            vis_sun.ravel()[li] = light.sun_visibility(P[0].ravel()[li], P[1].ravel()[li], P[2].ravel()[li], t)
-        irr = amb + (F32(1) - amb) * F32(light.sun_strength(t)) * vis_sun * ndl
+            vis_sun.ravel()[li] = light.sun_visibility(P[0].ravel()[li], P[1].ravel()[li], P[2].ravel()[li],
+                                                       clock.drift, clock.shimmer)
+        irr = amb + (F32(1) - amb) * F32(light.sun_strength(clock.cloud)) * vis_sun * ndl
         return albedo * irr
 
-    def _shade_canopy(self, kind: np.ndarray, P: HitPoints, dist: np.ndarray, rad: np.ndarray, t: float) -> None:
+    def _shade_canopy(self, kind: np.ndarray, P: HitPoints, dist: np.ndarray, rad: np.ndarray,
+                      clock: _Clock) -> None:
         """Radiance of the canopy pixels in place: sky (or closed canopy) through the gaps, lit leaves elsewhere."""
         ci = np.flatnonzero(kind == CANOPY)
         if not len(ci):
             return
         w = self.world
         light = w.light
-        sun = light.sun_strength(t)
+        sun = light.sun_strength(clock.cloud)
         amb = F32(light.ambient_fill)
         cx, cy = P[0].ravel()[ci], P[1].ravel()[ci]
-        gap = light.gap(cx, cy, t)
+        gap = light.gap(cx, cy, clock.drift, clock.shimmer)
         k = F32(GROUND_PX / GROUND_TILE_M * 2.0)
         fp = dist.ravel()[ci] / F32(self.cam.fx) * k
         leaf = _sample(w.ground, cx * k, cy * k, _levels(fp, len(w.ground)), wrap=True)
@@ -413,11 +451,11 @@ class Renderer:
             sky_rad = F32(0.4) * leaf_rad / F32(0.45) + F32(0.1)
         rad.ravel()[ci] = gap * sky_rad + (F32(1) - gap) * leaf_rad
 
-    def _haze(self, kind: np.ndarray, dist: np.ndarray, rad: np.ndarray, t: float) -> np.ndarray:
+    def _haze(self, kind: np.ndarray, dist: np.ndarray, rad: np.ndarray, clock: _Clock) -> np.ndarray:
         """Blend towards the haze radiance with distance (full at the visibility); the background is all haze."""
         light = self.world.light
         amb = F32(light.ambient_fill)
-        fog_rad = F32(0.28) * (amb + (F32(1) - amb) * F32(0.6 * light.sun_strength(t)))
+        fog_rad = F32(0.28) * (amb + (F32(1) - amb) * F32(0.6 * light.sun_strength(clock.cloud)))
         fd = np.where(kind == CANOPY, dist * F32(0.9), dist)
         fog = np.clip((fd - F32(0.3) * self.vis) / (F32(0.7) * self.vis), 0, 1)
         rad = rad + fog * (fog_rad - rad)
@@ -438,7 +476,7 @@ class Renderer:
     def _motion_blur(self, rad: np.ndarray, P: HitPoints, t: float) -> np.ndarray:
         p = self.world.params
         expo = 0.5 * p.blur / p.fps  # shutter open for half the frame interval at blur = 1
-        if expo <= 0:
+        if expo <= 0 or not self.effects.motion_blur:
             return rad
         poses = self.world.motion.poses_world_from_cam(np.array([t - expo / 2, t + expo / 2]))
         u0, v0 = self._project(poses[0], P)
@@ -465,14 +503,14 @@ class Renderer:
         pose = w.motion.poses_world_from_cam(np.array([t]))[0]
         rad, depth, kind, P = self.radiance(pose, t)
         rad = self._motion_blur(rad, P, t)
-        if p.blur > 0:
+        if p.blur > 0 and self.effects.lens_softness:
             sigma = 1.5 * p.blur  # lens / anti-aliasing softness, pixels
             rad = cv2.GaussianBlur(rad, (0, 0), sigma, borderType=cv2.BORDER_REPLICATE)
         if self.dist_maps is not None:
             rad = cv2.remap(rad, self.dist_maps[0], self.dist_maps[1], cv2.INTER_LINEAR,
                             borderMode=cv2.BORDER_REPLICATE)
-        dn = rad * F32(self.gain * w.light.exposure(t))
-        if p.noise > 0:
+        dn = rad * F32(self.gain * w.light.exposure(t if self.effects.exposure_swing else 0.0))
+        if p.noise > 0 and self.effects.sensor_noise:
             rng = np.random.default_rng([p.seed, 0xF4A3E, index])
             read = 4.0 * p.noise
             shot = 0.25 * p.noise
