@@ -69,9 +69,9 @@ class LightField:
         sway_b = 0.3 * L * np.array([np.sin(2 * np.pi * 0.52 * t + ph[2]), np.sin(2 * np.pi * 0.41 * t + ph[3])])
         # wind shakes the canopy leaves: fast small shimmer of the sun flecks (0.25 * wind m at 1.5-2.6 Hz)
         W = self.wind
-        ts = t if shimmer_t is None else shimmer_t
-        shimmer = 0.25 * W * np.array([np.sin(2 * np.pi * 1.9 * ts + ph[1]) + 0.5 * np.sin(2 * np.pi * 2.6 * ts + ph[2]),
-                                       np.sin(2 * np.pi * 1.5 * ts + ph[3]) + 0.5 * np.sin(2 * np.pi * 2.3 * ts + ph[0])])
+        w = 2 * np.pi * (t if shimmer_t is None else shimmer_t)
+        shimmer = 0.25 * W * np.array([np.sin(1.9 * w + ph[1]) + 0.5 * np.sin(2.6 * w + ph[2]),
+                                       np.sin(1.5 * w + ph[3]) + 0.5 * np.sin(2.3 * w + ph[0])])
         return self.drift_a * 0.35 * L * t + sway, self.drift_b * 0.35 * L * t + sway_b + shimmer
 
     def gap(self, qx: np.ndarray, qy: np.ndarray, t: float, shimmer_t: float | None = None) -> np.ndarray:

@@ -495,12 +495,16 @@ class Renderer:
             acc += cv2.remap(rad, gx + f * du, gy + f * dv, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
         return acc * F32(1.0 / n)
 
-    def render(self, index: int, with_depth: bool = False) -> RenderOutput:
-        """Frame ``index`` (time index / fps) as the camera records it."""
+    def render(self, index: int, with_depth: bool = False, *, time_s: float | None = None,
+               pose: np.ndarray | None = None) -> RenderOutput:
+        """Frame ``index`` (time index / fps) as the camera records it. ``time_s`` and ``pose`` (4x4
+        world-from-camera, metres) replace the frame's time and ground-truth pose (the noise stays that of
+        ``index``), for measurements of what the camera's motion contributes."""
         w = self.world
         p = w.params
-        t = index / p.fps
-        pose = w.motion.poses_world_from_cam(np.array([t]))[0]
+        t = index / p.fps if time_s is None else time_s
+        if pose is None:
+            pose = w.motion.poses_world_from_cam(np.array([t]))[0]
         rad, depth, kind, P = self.radiance(pose, t)
         rad = self._motion_blur(rad, P, t)
         if p.blur > 0 and self.effects.lens_softness:

@@ -1,0 +1,178 @@
+"""How far the synthetic forest's frame-to-frame change sits from real footage, and what each effect contributes.
+
+The paper's change statistics (reprojected MSE, luminance, contrast and KL change; :mod:`harness.appearance.stats`)
+are measured on pairs of consecutive frames of a catalog sequence at its native rate, at ``n_pairs`` times spread
+evenly over the sequence (after the first ``skip`` frames, as ``harness appearance run`` skips them). Every row of
+:func:`ablation_rows` changes one thing: one effect of the renderer frozen or skipped (:class:`Effects`), the camera's
+rotation or translation between the two frames removed, the pair taken half a frame interval apart, or the frames
+rendered at twice the resolution and area-averaged (what texture aliasing adds). The medians of each row, beside
+the unchanged sequence, are each cause's share.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from harness.appearance.stats import frame_features, make_sift, pair_statistics
+from harness.synth.camera import make_camera
+from harness.synth.catalog import catalog_params
+from harness.synth.presets import SynthParams
+from harness.synth.render import Effects, Renderer
+from harness.synth.scene import build_world
+
+#: Median reprojected MSE of real footage at its native rate (``harness appearance run --fps none``): the bound the
+#: synthetic forest is held to (within REAL_FACTOR of these).
+REAL_MSE: dict[str, float] = {"park under trees (30 fps)": 0.0023, "city street (30 fps)": 0.0081}
+REAL_FACTOR = 3.0
+STATISTICS = ("reprojected_mse", "luminance_change", "contrast_change", "kl_divergence")
+
+
+def real_mse_bounds() -> tuple[float, float]:
+    """The range (low, high) of median reprojected MSE within REAL_FACTOR of the real figures."""
+    return min(REAL_MSE.values()) / REAL_FACTOR, max(REAL_MSE.values()) * REAL_FACTOR
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One row of the ablation: what is changed against the sequence as generated."""
+
+    name: str
+    effects: Effects = Effects()
+    camera: str = "full"  # "full", "rotation only" (no translation in the pair), "translation only", "half step"
+    supersample: int = 1  # render at this multiple of the resolution and area-average back
+
+
+def _pair_poses(renderer: Renderer, t0: float, t1: float, camera: str) -> tuple[np.ndarray, np.ndarray]:
+    """World-from-camera poses of the two frames of a pair, with the rotation or translation between them removed."""
+    a, b = renderer.world.motion.poses_world_from_cam(np.array([t0, t1]))
+    if camera == "rotation only":
+        b[:3, 3] = a[:3, 3]
+    elif camera == "translation only":
+        b[:3, :3] = a[:3, :3]
+    return a, b
+
+
+def _render(renderer: Renderer, index: int, time_s: float, pose: np.ndarray, supersample: int) -> np.ndarray:
+    image = renderer.render(index, time_s=time_s, pose=pose).image
+    if supersample > 1:
+        h, w = image.shape[0] // supersample, image.shape[1] // supersample
+        image = cv2.resize(image, (w, h), interpolation=cv2.INTER_AREA)
+    return image
+
+
+def pair_medians(params: SynthParams, variant: Variant = Variant("as generated"), n_pairs: int = 30,
+                 skip: int = 30) -> dict[str, float]:
+    """Median change statistics of ``n_pairs`` frame pairs of ``params`` (evenly spread after ``skip`` frames)."""
+    p = params
+    if variant.supersample > 1:
+        cam = p.camera.model_copy(update={"width": p.camera.width * variant.supersample,
+                                          "height": p.camera.height * variant.supersample})
+        p = p.model_copy(update={"camera": cam})
+    renderer = Renderer(build_world(p), make_camera(p.camera), variant.effects)
+    step = 0.5 if variant.camera == "half step" else 1.0
+    starts = np.linspace(min(skip, p.frames - 2), p.frames - 2, n_pairs).round()
+    sift = make_sift()
+    rows: dict[str, list[float]] = {k: [] for k in STATISTICS}
+    for i in starts.astype(int):
+        times = (i / p.fps, (i + step) / p.fps)
+        poses = _pair_poses(renderer, *times, variant.camera)
+        f0, f1 = (frame_features(_render(renderer, int(i + k), times[k], poses[k], variant.supersample), sift)
+                  for k in (0, 1))
+        pair = pair_statistics(f0, f1)
+        for key in STATISTICS:
+            value = getattr(pair, key)
+            if value is not None:
+                rows[key].append(float(value))
+    return {k: float(np.median(v)) if v else float("nan") for k, v in rows.items()}
+
+
+def camera_motion_per_frame(params: SynthParams) -> dict[str, float]:
+    """Median and 90th percentile of the camera's translation (m) and rotation (deg) between consecutive frames."""
+    from harness.synth.generate import ground_truth
+
+    T = ground_truth(params).matrices()
+    step = np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1)
+    rel = np.einsum("nji,njk->nik", T[:-1, :3, :3], T[1:, :3, :3])
+    ang = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    return {"translation_m_median": float(np.median(step)), "translation_m_p90": float(np.percentile(step, 90)),
+            "rotation_deg_median": float(np.median(ang)), "rotation_deg_p90": float(np.percentile(ang, 90))}
+
+
+def ablation_variants() -> list[Variant]:
+    """The rows: the sequence as generated, then one cause switched off at a time, then everything still."""
+    off = Effects
+    still = off(sensor_noise=False, exposure_swing=False, clouds=False, canopy_drift=False, canopy_shimmer=False,
+                foliage_sway=False, leaf_flicker=False, motion_blur=False, lens_softness=False)
+    return [
+        Variant("as generated"),
+        Variant("sensor noise off", off(sensor_noise=False)),
+        Variant("exposure swing off", off(exposure_swing=False)),
+        Variant("clouds off", off(clouds=False)),
+        Variant("canopy drift off (sun patches still)", off(canopy_drift=False)),
+        Variant("canopy shimmer off (wind)", off(canopy_shimmer=False)),
+        Variant("foliage sway off (wind)", off(foliage_sway=False)),
+        Variant("leaf flicker off (wind)", off(leaf_flicker=False)),
+        Variant("motion blur and lens softness off", off(motion_blur=False, lens_softness=False)),
+        Variant("camera: no rotation within the pair", camera="translation only"),
+        Variant("camera: no translation within the pair", camera="rotation only"),
+        Variant("camera: half the step (pair 1/(2 fps) apart)", camera="half step"),
+        Variant("sensor noise off, 2x supersampled (no aliasing)", off(sensor_noise=False), supersample=2),
+        Variant("everything still but the camera", still),
+    ]
+
+
+def measure(catalog_names: Iterable[str] = ("synthetic_forest",), references: Iterable[str] = (
+        "synthetic_forest_calm", "synthetic_trail"), n_pairs: int = 30,
+        progress: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """The ablation of each of ``catalog_names`` and the as-generated medians of ``references``, as one document."""
+    doc: dict[str, Any] = {
+        "method": f"median over {n_pairs} consecutive-frame pairs spread evenly after the first 30 frames, native "
+                  "frame rate; statistics as harness.appearance (SIFT 100, RANSAC homography, 3 px)",
+        "real_reprojected_mse": REAL_MSE,
+        "real_factor": REAL_FACTOR,
+        "sequences": {},
+    }
+    for name in [*catalog_names, *references]:
+        params = catalog_params(name)
+        variants = ablation_variants() if name in catalog_names else [Variant("as generated")]
+        rows = []
+        for v in variants:
+            t0 = time.perf_counter()
+            rows.append({"variant": v.name, **pair_medians(params, v, n_pairs)})
+            if progress:
+                progress(f"{name}: {v.name} ({time.perf_counter() - t0:.0f} s)")
+        doc["sequences"][name] = {"params": params.model_dump(mode="json"),
+                                  "camera_motion_per_frame": camera_motion_per_frame(params), "rows": rows}
+    return doc
+
+
+def write_measurement(doc: dict[str, Any], path: Path, label: str, commit: str | None = None) -> Path:
+    """Store ``doc`` under ``label`` (e.g. ``before``, ``after``) in the JSON file ``path``, keeping other labels."""
+    path = Path(path)
+    data = json.loads(path.read_text()) if path.is_file() else {}
+    data[label] = {**doc, "commit": commit} if commit else doc
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+    return path
+
+
+def format_table(doc: dict[str, Any]) -> str:
+    """The measurement as plain text rows (sequence, variant, the four medians)."""
+    lines = [f"{'sequence / variant':72s} {'repr. MSE':>10s} {'lum chg':>9s} {'contr chg':>9s} {'KL':>9s}"]
+    for name, seq in doc["sequences"].items():
+        for row in seq["rows"]:
+            label = f"{name}: {row['variant']}"
+            lines.append(f"{label:72s} " + " ".join(f"{row[k]:9.5f}" for k in STATISTICS))
+    return "\n".join(lines)
+
+
+__all__ = ["REAL_FACTOR", "REAL_MSE", "Variant", "ablation_variants", "camera_motion_per_frame", "format_table",
+           "measure", "pair_medians", "real_mse_bounds", "write_measurement"]
