@@ -8,11 +8,11 @@ import os
 from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
-from harness.errors import DatasetError
+from harness.errors import ConfigError, DatasetError
 from harness.filelock import exclusive_lock
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
-from harness.synth.presets import SynthParams, make_params
+from harness.synth.presets import SynthParams, make_params, validate_params
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +50,14 @@ def _is_current(path: Path, params: SynthParams) -> bool:
         man = json.loads((path / MANIFEST).read_text())
     except (OSError, json.JSONDecodeError):
         return False
-    return man.get("generator_version") == GENERATOR_VERSION and man.get("params") == params.model_dump(mode="json")
+    if man.get("generator_version") != GENERATOR_VERSION or not isinstance(man.get("params"), dict):
+        return False
+    # compared as validated parameters: a field added since (at its default, which renders the same bytes) keeps
+    # an older dataset current
+    try:
+        return validate_params(man["params"]) == params
+    except ConfigError:
+        return False
 
 
 def ensure_dataset(catalog_name: str, root: Path, progress: ProgressFn | None = None,

@@ -99,7 +99,8 @@ def manifest(params: SynthParams, extra: dict | None = None) -> dict:
         "world_frame": WORLD_FRAME,
         "camera_frame": CAMERA_FRAME,
         "intrinsics": {"fx": cam.fx, "fy": cam.fy, "cx": cam.cx, "cy": cam.cy, "distortion": list(cam.dist_coeffs)},
-        "images": "8-bit grey PNG, linear sensor response",
+        "images": f"8-bit grey PNG, {'sRGB-encoded' if params.camera.response == 'srgb' else 'linear'} "
+                  "sensor response",
         "frames": params.frames,
         "fps": params.fps,
     }

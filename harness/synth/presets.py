@@ -61,6 +61,11 @@ class CameraParams(BaseModel):
         1.0, gt=0.1, le=4.0, description="Multiplier on the nominal exposure (about 115 DN for a typical shaded "
         "forward view); below 1 for scenes brighter than that, e.g. a sunlit floor filling a downward view."
     )
+    response: Literal["linear", "srgb"] = Field(
+        "linear", description="Tone curve from the sensor's linear signal to the 8-bit image: 'linear', or 'srgb' "
+        "(the sRGB transfer curve video cameras encode with; the nominal exposure then still puts a typical shaded "
+        "view at about 115 DN, and the sensor noise is added to the linear signal before the curve)."
+    )
     distortion: bool = Field(False, description="Apply radtan distortion (coefficients below) to the images.")
     radtan: tuple[float, float, float, float] = Field(
         (-0.22, 0.05, 0.0008, -0.0005), description="k1 k2 p1 p2 used when distortion is on."
@@ -162,15 +167,20 @@ class SynthParams(BaseModel):
 
 # Presets: partial dicts merged over the defaults. Each says what it is for.
 PRESETS: dict[str, dict[str, Any]] = {
-    # The hard case: dappled light that changes, wind in the undergrowth, a noisy sensor, winding drone motion.
+    # The hard case: dappled light that changes, wind in the undergrowth, a noisy sensor, winding drone motion at
+    # 0.75 m/s (15 m in the catalog's 20 s: 5 cm a frame at 15 Hz, as a walking camera at 30 Hz), sRGB-encoded
+    # like the video it is compared with.
     "forest": {
         "lighting": 0.7, "wind": 0.7, "blur": 0.05, "noise": 0.6, "ambient": 0.15,
-        "motion": {"profile": "drone", "length_m": 30.0},
+        "camera": {"response": "srgb"},
+        "motion": {"profile": "drone", "length_m": 15.0},
     },
-    # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free (same flight as forest).
+    # The game-engine look the paper warns about: ambient-lit, still air, blurred, noise-free (same flight and
+    # camera as forest).
     "forest_calm": {
         "lighting": 0.0, "wind": 0.0, "blur": 0.4, "noise": 0.0, "ambient": 0.85,
-        "motion": {"profile": "drone", "length_m": 30.0},
+        "camera": {"response": "srgb"},
+        "motion": {"profile": "drone", "length_m": 15.0},
     },
     # Forest light (dappled, moderate change and wind) on slow ground-robot motion along a trail.
     "trail": {

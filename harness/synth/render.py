@@ -3,7 +3,8 @@
 Per frame: one world ray per ideal pixel; nearest hit of the ground plane, the canopy plane, every trunk (vertical
 cylinder) and every foliage billboard (alpha-tested quad) in its screen bounding box; then texturing (mip-mapped,
 fixed to the world surfaces), sun patches and shadow fill, haze, motion blur along the per-pixel image motion
-implied by the ground-truth poses, lens softness, distortion, exposure, sensor noise and 8-bit quantisation.
+implied by the ground-truth poses, lens softness, distortion, exposure, sensor noise, the tone curve and 8-bit
+quantisation.
 
 The result of ``render(i)`` depends only on the world and ``i`` (random draws come from ``(seed, i)``), so frames
 can be rendered in any order or in several processes and the bytes stay the same.
@@ -98,6 +99,17 @@ class _Rays:
     Dz: np.ndarray
 
 
+def srgb_encode(x: np.ndarray) -> np.ndarray:
+    """The sRGB transfer curve: linear signal (0..1, clipped) to encoded value (0..1)."""
+    x = np.clip(x, 0, 1)
+    return np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055).astype(F32)
+
+
+def srgb_decode(v: float) -> float:
+    """Inverse of :func:`srgb_encode` for one value in 0..1."""
+    return v / 12.92 if v <= 0.04045 else float(((v + 0.055) / 1.055) ** 2.4)
+
+
 def _sample(pyr: list[np.ndarray], u0: np.ndarray, v0: np.ndarray, level: np.ndarray, wrap: bool) -> np.ndarray:
     """Bilinear samples of a mip pyramid at level-0 texel coordinates, each at its own integer level."""
     ch = pyr[0].shape[2] if pyr[0].ndim == 3 else 1
@@ -169,7 +181,9 @@ class Renderer:
         light = world.light
         a = light.ambient_fill
         typical = 0.33 * (a + (1 - a) * 0.9 * p.scene.canopy_openness * (1 - 0.3 * p.lighting))
-        self.gain = 115.0 / typical * p.camera.exposure
+        # the nominal exposure maps a typical shaded view to about 115 DN after the tone curve
+        target = 115.0 if p.camera.response == "linear" else 255.0 * srgb_decode(115.0 / 255.0)
+        self.gain = target / typical * p.camera.exposure
 
     # -- geometry ---------------------------------------------------------------------------------------------
 
@@ -520,6 +534,8 @@ class Renderer:
             shot = 0.25 * p.noise
             sigma = np.sqrt(F32(read * read) + F32(shot) * np.clip(dn, 0, 255))
             dn = dn + sigma * rng.standard_normal(dn.shape, dtype=F32)
+        if p.camera.response == "srgb":
+            dn = F32(255) * srgb_encode(dn * F32(1 / 255))
         image = np.clip(dn + F32(0.5), 0, 255).astype(np.uint8)
         if not with_depth:
             return RenderOutput(image, np.empty(0, F32), np.empty(0, np.uint8))
