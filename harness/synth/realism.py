@@ -48,6 +48,20 @@ class Variant:
     effects: Effects = Effects()
     camera: str = "full"  # "full", "rotation only" (no translation in the pair), "translation only", "half step"
     supersample: int = 1  # render at this multiple of the resolution and area-average back
+    response: str | None = None  # another tone curve (CameraParams.response)
+    length_m: float | None = None  # another outbound path length over the same frames (another speed)
+
+    def params(self, base: SynthParams) -> SynthParams:
+        """``base`` with this variant's camera and motion changes."""
+        cam: dict[str, Any] = {}
+        if self.supersample > 1:
+            cam = {"width": base.camera.width * self.supersample, "height": base.camera.height * self.supersample}
+        if self.response is not None:
+            cam["response"] = self.response
+        update: dict[str, Any] = {"camera": base.camera.model_copy(update=cam)}
+        if self.length_m is not None:
+            update["motion"] = base.motion.model_copy(update={"length_m": self.length_m})
+        return base.model_copy(update=update)
 
 
 def _pair_poses(renderer: Renderer, t0: float, t1: float, camera: str) -> tuple[np.ndarray, np.ndarray]:
@@ -71,11 +85,7 @@ def _render(renderer: Renderer, index: int, time_s: float, pose: np.ndarray, sup
 def pair_medians(params: SynthParams, variant: Variant = Variant("as generated"), n_pairs: int = 30,
                  skip: int = 30) -> dict[str, float]:
     """Median change statistics of ``n_pairs`` frame pairs of ``params`` (evenly spread after ``skip`` frames)."""
-    p = params
-    if variant.supersample > 1:
-        cam = p.camera.model_copy(update={"width": p.camera.width * variant.supersample,
-                                          "height": p.camera.height * variant.supersample})
-        p = p.model_copy(update={"camera": cam})
+    p = variant.params(params)
     renderer = Renderer(build_world(p), make_camera(p.camera), variant.effects)
     step = 0.5 if variant.camera == "half step" else 1.0
     starts = np.linspace(min(skip, p.frames - 2), p.frames - 2, n_pairs).round()
@@ -106,12 +116,13 @@ def camera_motion_per_frame(params: SynthParams) -> dict[str, float]:
             "rotation_deg_median": float(np.median(ang)), "rotation_deg_p90": float(np.percentile(ang, 90))}
 
 
-def ablation_variants() -> list[Variant]:
-    """The rows: the sequence as generated, then one cause switched off at a time, then everything still."""
+def ablation_variants(params: SynthParams) -> list[Variant]:
+    """The rows for ``params``: as generated, one cause switched off at a time, everything still; for an sRGB camera
+    also the linear response, and the flight at twice the speed (the forest as it was before both)."""
     off = Effects
     still = off(sensor_noise=False, exposure_swing=False, clouds=False, canopy_drift=False, canopy_shimmer=False,
                 foliage_sway=False, leaf_flicker=False, motion_blur=False, lens_softness=False)
-    return [
+    out = [
         Variant("as generated"),
         Variant("sensor noise off", off(sensor_noise=False)),
         Variant("exposure swing off", off(exposure_swing=False)),
@@ -127,6 +138,14 @@ def ablation_variants() -> list[Variant]:
         Variant("sensor noise off, 2x supersampled (no aliasing)", off(sensor_noise=False), supersample=2),
         Variant("everything still but the camera", still),
     ]
+    if params.camera.response != "linear":
+        out.append(Variant("linear response instead of sRGB", response="linear"))
+    if params.motion.profile == "drone":
+        out.append(Variant("flight at twice the speed (10 cm a frame)", length_m=2 * params.motion.length_m))
+        if params.camera.response != "linear":
+            out.append(Variant("both: linear response, twice the speed", response="linear",
+                               length_m=2 * params.motion.length_m))
+    return out
 
 
 def measure(catalog_names: Iterable[str] = ("synthetic_forest",), references: Iterable[str] = (
@@ -142,7 +161,7 @@ def measure(catalog_names: Iterable[str] = ("synthetic_forest",), references: It
     }
     for name in [*catalog_names, *references]:
         params = catalog_params(name)
-        variants = ablation_variants() if name in catalog_names else [Variant("as generated")]
+        variants = ablation_variants(params) if name in catalog_names else [Variant("as generated")]
         rows = []
         for v in variants:
             t0 = time.perf_counter()
@@ -174,5 +193,36 @@ def format_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _fmt(value: float) -> str:
+    return f"{value:.2g}" if value < 1e-3 else f"{value:.4f}"
+
+
+def markdown_tables(data: dict[str, Any]) -> str:
+    """The doc's tables from the results file ``data`` (labels ``before`` and ``after``): the catalog sequences
+    before and after, then every variant of the forest after (and before where it was measured)."""
+    before, after = data["before"]["sequences"], data["after"]["sequences"]
+    lines = ["| sequence | | reprojected MSE | luminance change | contrast change | KL divergence |",
+             "|---|---|---|---|---|---|"]
+    for name in after:
+        for label, seqs in (("before", before), ("after", after)):
+            if name in seqs:
+                row = seqs[name]["rows"][0]
+                lines.append(f"| `{name}` | {label} | " + " | ".join(_fmt(row[k]) for k in STATISTICS) + " |")
+    lines += ["", "| `synthetic_forest`, one change at a time | reprojected MSE (before) | reprojected MSE | "
+              "luminance change | contrast change | KL divergence |", "|---|---|---|---|---|---|"]
+    old = {r["variant"]: r for r in before.get("synthetic_forest", {}).get("rows", [])}
+    for row in after["synthetic_forest"]["rows"]:
+        was = _fmt(old[row["variant"]]["reprojected_mse"]) if row["variant"] in old else "-"
+        lines.append(f"| {row['variant']} | {was} | " + " | ".join(_fmt(row[k]) for k in STATISTICS) + " |")
+    motion = [("before", before["synthetic_forest"]), ("after", after["synthetic_forest"])]
+    lines += ["", "| `synthetic_forest` camera per frame | translation median (p90), m | rotation median (p90), deg |",
+              "|---|---|---|"]
+    for label, seq in motion:
+        m = seq["camera_motion_per_frame"]
+        lines.append(f"| {label} | {m['translation_m_median']:.3f} ({m['translation_m_p90']:.3f}) | "
+                     f"{m['rotation_deg_median']:.2f} ({m['rotation_deg_p90']:.2f}) |")
+    return "\n".join(lines)
+
+
 __all__ = ["REAL_FACTOR", "REAL_MSE", "Variant", "ablation_variants", "camera_motion_per_frame", "format_table",
-           "measure", "pair_medians", "real_mse_bounds", "write_measurement"]
+           "markdown_tables", "measure", "pair_medians", "real_mse_bounds", "write_measurement"]

@@ -9,13 +9,14 @@ on one core at 30 pairs.
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 from pathlib import Path
 
 import cv2
 
-from harness.synth.realism import format_table, measure, write_measurement
+from harness.synth.realism import format_table, markdown_tables, measure, write_measurement
 
 RESULTS = Path(__file__).resolve().parents[2] / "experiments" / "results" / "synthetic_realism.json"
 
@@ -38,7 +39,11 @@ def main() -> None:
     cv2.setNumThreads(1)
     doc = measure(n_pairs=args.pairs, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
     print(format_table(doc))
-    print(f"written to {write_measurement(doc, args.out, args.label, _commit())}")
+    out = write_measurement(doc, args.out, args.label, _commit())
+    print(f"written to {out}")
+    data = json.loads(out.read_text())
+    if {"before", "after"} <= set(data):
+        print("\ndocs/synthetic.md tables:\n" + markdown_tables(data))
 
 
 if __name__ == "__main__":
