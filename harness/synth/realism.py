@@ -203,6 +203,7 @@ def markdown_tables(data: dict[str, Any]) -> str:
     before, after = data["before"]["sequences"], data["after"]["sequences"]
     lines = ["| sequence | | reprojected MSE | luminance change | contrast change | KL divergence |",
              "|---|---|---|---|---|---|"]
+    lines += [f"| {name} | real | {_fmt(mse)} | | | |" for name, mse in data["after"]["real_reprojected_mse"].items()]
     for name in after:
         for label, seqs in (("before", before), ("after", after)):
             if name in seqs:

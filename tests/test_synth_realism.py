@@ -1,0 +1,93 @@
+"""The synthetic forest against real footage: its reprojected MSE within 3x of real video, the paper's orderings
+kept (forest above calm on luminance, contrast and KL change; calm lowest), the effect switches the measurement
+relies on, the sRGB camera, and docs/synthetic.md quoting the measurement file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.synth import catalog_params, make_params, make_renderer
+from harness.synth.camera import make_camera
+from harness.synth.catalog import ensure_generated
+from harness.synth.realism import markdown_tables, pair_medians, real_mse_bounds
+from harness.synth.render import Effects, Renderer
+from harness.synth.scene import build_world
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "experiments" / "results" / "synthetic_realism.json"
+SEQUENCES = ("synthetic_forest", "synthetic_forest_calm", "synthetic_trail")
+CHANGE = ("luminance_change", "contrast_change", "kl_divergence")
+
+
+@pytest.fixture(scope="module")
+def medians() -> dict[str, dict[str, float]]:
+    # 30 frame pairs spread over each catalog sequence (640x480, native rate), as the measurement the docs quote:
+    # with 10, the median contrast change of forest and calm, 1.6x apart over 30 pairs, can swap
+    return {name: pair_medians(catalog_params(name), n_pairs=30) for name in SEQUENCES}
+
+
+def test_forest_reprojected_mse_within_three_times_real_footage(medians: dict[str, dict[str, float]]) -> None:
+    low, high = real_mse_bounds()
+    mse = medians["synthetic_forest"]["reprojected_mse"]
+    assert low <= mse <= high, f"synthetic_forest median reprojected MSE {mse:.5f} outside [{low:.5f}, {high:.5f}]"
+
+
+def test_forest_above_calm_and_calm_lowest(medians: dict[str, dict[str, float]]) -> None:
+    forest, calm, trail = (medians[name] for name in SEQUENCES)
+    for key in CHANGE:
+        assert forest[key] > calm[key], (key, forest, calm)
+        assert calm[key] < trail[key], (key, calm, trail)
+
+
+CHANGE_EFFECTS = ("exposure_swing", "clouds", "canopy_drift", "canopy_shimmer", "foliage_sway", "leaf_flicker")
+
+
+@pytest.fixture(scope="module")
+def tiny_forest() -> Renderer:
+    params = make_params("forest", frames=40, noise=0.0, camera={"width": 96, "height": 72})
+    return Renderer(build_world(params), make_camera(params.camera))
+
+
+@pytest.mark.parametrize("effect", CHANGE_EFFECTS)
+def test_an_effect_switched_off_is_frozen_at_time_zero(tiny_forest: Renderer, effect: str) -> None:
+    frozen = Renderer(tiny_forest.world, tiny_forest.cam, Effects(**{effect: False}))
+    assert np.array_equal(frozen.render(0).image, tiny_forest.render(0).image)
+    assert not np.array_equal(frozen.render(30).image, tiny_forest.render(30).image), effect
+
+
+def test_srgb_response_lifts_the_shade_and_keeps_the_exposure() -> None:
+    common = {"frames": 4, "noise": 0.0, "lighting": 0.0, "wind": 0.0}
+    linear = make_renderer(make_params("forest", **common, camera={"width": 160, "height": 120,
+                                                                    "response": "linear"})).render(2).image
+    srgb = make_renderer(make_params("forest", **common, camera={"width": 160, "height": 120,
+                                                                  "response": "srgb"})).render(2).image
+    assert abs(float(np.median(srgb)) - float(np.median(linear))) < 0.25 * float(np.median(linear))
+    lo_l, hi_l = np.percentile(linear, [10, 90])
+    lo_s, hi_s = np.percentile(srgb, [10, 90])
+    assert lo_s > lo_l and hi_s / lo_s < hi_l / lo_l, ((lo_l, hi_l), (lo_s, hi_s))
+
+
+def test_a_dataset_without_a_newer_default_field_stays_current(tmp_path: Path) -> None:
+    params = make_params("trail", frames=3, camera={"width": 64, "height": 48}, gps={"enabled": False})
+    out = ensure_generated(params, tmp_path / "seq", workers=1)
+    manifest = out / "manifest.json"
+    man = json.loads(manifest.read_text())
+    del man["params"]["camera"]["response"]  # written before the field existed; its default renders the same
+    manifest.write_text(json.dumps(man))
+    first = (out / "images" / "000000.png").stat().st_mtime_ns
+    assert ensure_generated(params, out, workers=1) == out
+    assert (out / "images" / "000000.png").stat().st_mtime_ns == first
+    srgb = params.model_copy(update={"camera": params.camera.model_copy(update={"response": "srgb"})})
+    ensure_generated(srgb, out, workers=1)
+    assert json.loads(manifest.read_text())["params"]["camera"]["response"] == "srgb"
+
+
+def test_docs_quote_the_measurement_of_the_current_presets() -> None:
+    data = json.loads(RESULTS.read_text())
+    for name in SEQUENCES:
+        assert data["after"]["sequences"][name]["params"] == catalog_params(name).model_dump(mode="json"), name
+    assert markdown_tables(data) in (ROOT / "docs" / "synthetic.md").read_text()
