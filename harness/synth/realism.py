@@ -2,11 +2,11 @@
 
 The paper's change statistics (reprojected MSE, luminance, contrast and KL change; :mod:`harness.appearance.stats`)
 are measured on pairs of consecutive frames of a catalog sequence at its native rate, at ``n_pairs`` times spread
-evenly over the sequence (after the first ``skip`` frames, as ``harness appearance run`` skips them). Every row of
-:func:`ablation_rows` changes one thing: one effect of the renderer frozen or skipped (:class:`Effects`), the camera's
-rotation or translation between the two frames removed, the pair taken half a frame interval apart, or the frames
-rendered at twice the resolution and area-averaged (what texture aliasing adds). The medians of each row, beside
-the unchanged sequence, are each cause's share.
+evenly over the sequence (after the first ``skip`` frames, as ``harness appearance run`` skips them). Every row
+of :func:`ablation_variants` changes one thing: one effect of the renderer frozen or skipped (:class:`Effects`),
+the camera's rotation or translation between the two frames removed, the pair taken half a frame interval apart,
+the frames rendered at twice the resolution and area-averaged (what texture aliasing adds), or a fix put back. The
+medians of each row, beside the unchanged sequence, are each cause's share.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import cv2
 import numpy as np
@@ -28,7 +28,7 @@ from harness.synth.presets import SynthParams
 from harness.synth.render import Effects, Renderer
 from harness.synth.scene import build_world
 
-#: Median reprojected MSE of real footage at its native rate (``harness appearance run --fps none``): the bound the
+#: Median reprojected MSE of real footage at its native rate (``harness appearance run --fps 0``): the bound the
 #: synthetic forest is held to (within REAL_FACTOR of these).
 REAL_MSE: dict[str, float] = {"park under trees (30 fps)": 0.0023, "city street (30 fps)": 0.0081}
 REAL_FACTOR = 3.0
@@ -46,9 +46,10 @@ class Variant:
 
     name: str
     effects: Effects = Effects()
-    camera: str = "full"  # "full", "rotation only" (no translation in the pair), "translation only", "half step"
+    # "full"; "rotation only" / "translation only": the other removed within the pair; "half step": 1/(2 fps) apart
+    camera: Literal["full", "rotation only", "translation only", "half step"] = "full"
     supersample: int = 1  # render at this multiple of the resolution and area-average back
-    response: str | None = None  # another tone curve (CameraParams.response)
+    response: Literal["linear", "srgb"] | None = None  # another tone curve (CameraParams.response)
     length_m: float | None = None  # another outbound path length over the same frames (another speed)
 
     def params(self, base: SynthParams) -> SynthParams:
