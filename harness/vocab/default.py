@@ -17,7 +17,8 @@ from harness.vocab.build import build_vocabulary
 
 log = logging.getLogger(__name__)
 
-DEFAULT_NAME = "harness-forest-k10-L5-v1.txt"
+# v2: trained on the sRGB forest of generator presets with a camera response (v1: the linear one)
+DEFAULT_NAME = "harness-forest-k10-L5-v2.txt"
 DEFAULT_SOURCE = "synthetic_forest"
 DEFAULT_IMAGES = 200
 
