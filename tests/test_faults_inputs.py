@@ -179,7 +179,7 @@ def test_sigkill_while_computing_appearance_leaves_no_temporary(harness_cache: P
         proc.kill()
         proc.wait()
     (stale,) = [p for p in (cache / "appearance").glob(".*") if p.is_dir()]
-    other = cache / "appearance" / ".0123456789abcdef.k1ll3d"  # another entry's, its computing process gone
+    other = cache / "appearance" / ".0123456789abcdef.tmp-k1ll3d"  # another entry's, its computing process gone
     other.mkdir()
     (cache / "appearance" / ".0123456789abcdef.lock").touch()
     table = cached_statistics(open_sequence(str(seq_dir)), AppearanceSettings(fps=None, skip=0), cache_root=cache)

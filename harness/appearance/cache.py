@@ -17,7 +17,7 @@ from harness.appearance.pipeline import APPEARANCE_CSV, run_appearance
 from harness.appearance.settings import CONVENTIONS_VERSION, AppearanceSettings
 from harness.appearance.table import AppearanceTable, read_appearance_csv
 from harness.datasets.sequence import Sequence
-from harness.filelock import exclusive_lock
+from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
@@ -89,12 +89,12 @@ def cached_statistics(
     if (final / APPEARANCE_CSV).is_file():
         log.info("appearance cache hit: %s", final)
         return read_appearance_csv(final / APPEARANCE_CSV)
-    with exclusive_lock(final.parent / f".{final.name}.lock"):  # concurrent first uses compute it once
+    with exclusive_lock(lock_file(final)):  # concurrent first uses compute it once
         if (final / APPEARANCE_CSV).is_file():
             log.info("appearance cache hit after waiting: %s", final)
             return read_appearance_csv(final / APPEARANCE_CSV)
-        _remove_stale_temporaries(final)
-        tmp = Path(tempfile.mkdtemp(prefix=f".{final.name}.", dir=final.parent))
+        remove_stale_temporaries(final)  # of this entry, and of others whose writer died
+        tmp = Path(tempfile.mkdtemp(prefix=temporary_prefix(final) + "-", dir=final.parent))
         try:
             result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
             (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
@@ -107,23 +107,3 @@ def cached_statistics(
     log.info("appearance table cached: %s", final)
     return result.table
 
-
-def _remove_stale_temporaries(final: Path) -> None:
-    """Delete the temporary folders in ``final``'s cache directory left by processes killed while computing an
-    entry: those of ``final`` itself (called under its lock: no live process writes one) and those of any other
-    entry whose lock nobody holds."""
-    from harness.filelock import lock_now
-
-    for stale in final.parent.glob(".*.*"):
-        if not stale.is_dir():
-            continue
-        key = stale.name[1:].split(".", 1)[0]
-        fd = None if key == final.name else lock_now(final.parent / f".{key}.lock")
-        if key != final.name and fd is None:
-            continue  # being computed now by another process (or its lock is gone with its entry)
-        try:
-            log.warning("removing %s, left by a process killed while computing it", stale)
-            shutil.rmtree(stale, ignore_errors=True)
-        finally:
-            if fd is not None:
-                os.close(fd)

@@ -45,6 +45,7 @@ def synth(
     """Render a procedural forest sequence with ground truth, simulated GPS and a manifest."""
     from harness.cli.progress import ProgressDisplay
     from harness.errors import ConfigError
+    from harness.filelock import exclusive_lock, lock_file
     from harness.synth import generate, make_params
 
     camera: dict = {}
@@ -79,7 +80,7 @@ def synth(
         ambient=ambient, camera=camera or None, motion=mot or None, gps=gps or None,
         scene={"sky": False} if no_sky else None,
     )
-    with ProgressDisplay(transient=False) as display:
+    with ProgressDisplay(transient=False) as display, exclusive_lock(lock_file(Path(out))):  # as every writer
         path = generate(params, out, workers=workers, overwrite=overwrite, progress=display)
     m = params.motion
     typer.echo(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import shutil
 import tarfile
 import zipfile
@@ -27,6 +28,7 @@ from harness.datasets.catalog import (
 from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
+from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
 from harness.settings import data_root
@@ -85,8 +87,9 @@ def prepare_dataset(
     Archives (.zip, .tar, .tgz) are extracted first. ``split_s`` records the SFU canopy-entry time (seconds from
     the first frame). ``skip_unreadable`` drops frames that fail to decode (counted in manifest.json) instead of
     failing. ``sequence`` prepares one of several sequences of the entry (opened as ``NAME:SEQUENCE``).
-    ``progress`` receives the archive members extracted (task ``extract <archive>``), then the frames written
-    (task ``prepare <folder>``; ``generate <name>`` for a synthetic entry).
+    One process prepares a dataset at a time (a lock file beside it); the temporaries of one that was killed are
+    removed first. ``progress`` receives the archive members extracted (task ``extract <archive>``), then the
+    frames written (task ``prepare <folder>``; ``generate <name>`` for a synthetic entry).
     """
     entry = get_entry(name)
     if entry.format == "synthetic":
@@ -98,20 +101,22 @@ def prepare_dataset(
     src = Path(from_path).expanduser().resolve()
     if not src.exists():
         raise DatasetError("path not found", file=src, hint=entry.how_to_get)
-    out = _target_dir(entry, root, sequence, overwrite)
-    if is_archive(src):  # (no video suffix is an archive suffix)
-        src = extract_archive(src, out.parent / f".{out.name}.source", progress)
-    fmt = entry.format if entry.format is not None else detect_format(src)
-    options = {**entry.reader_options, **reader_options}
-    cal = resolve_calibration(Path(calibration) if isinstance(calibration, str) else calibration)
-    if cal is not None:
-        options["calibration"] = cal
-    seq = open_path(src, fmt, **options)
-    seq = _with_template_calibration(seq, entry).allow_unreadable(skip_unreadable)
-    catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
-    if link:
-        return _write_pointer(out, src, fmt, options, catalog_options, seq)
-    return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
+    with exclusive_lock(lock_file(dataset_dir(entry, root, sequence))):  # one writer of a dataset at a time
+        out = _target_dir(entry, root, sequence, overwrite)
+        remove_stale_temporaries(out)  # of this dataset, and of others whose writer died
+        if is_archive(src):  # (no video suffix is an archive suffix)
+            src = extract_archive(src, out.parent / f".{out.name}.source", progress)
+        fmt = entry.format if entry.format is not None else detect_format(src)
+        options = {**entry.reader_options, **reader_options}
+        cal = resolve_calibration(Path(calibration) if isinstance(calibration, str) else calibration)
+        if cal is not None:
+            options["calibration"] = cal
+        seq = open_path(src, fmt, **options)
+        seq = _with_template_calibration(seq, entry).allow_unreadable(skip_unreadable)
+        catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
+        if link:
+            return _write_pointer(out, src, fmt, options, catalog_options, seq)
+        return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
 
 
 def _target_dir(entry: CatalogEntry, root: Path | None, sequence: str | None, overwrite: bool) -> Path:
@@ -177,10 +182,9 @@ def _write_canonical(
     catalog_options: dict[str, Any],
     progress: ProgressFn | None,
 ) -> Path:
-    """Write every frame to a temporary folder, then rename it into place (no half dataset on a crash)."""
-    tmp = out.parent / f".{out.name}.tmp"
-    if tmp.exists():
-        shutil.rmtree(tmp)
+    """Write every frame to a temporary folder, then rename it into place (no half dataset on a crash); called
+    holding the dataset's lock."""
+    tmp = out.parent / f"{temporary_prefix(out)}{os.getpid()}"
     stats: dict[str, int] = {}
     total = len(seq)
     try:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
 from harness.errors import DatasetError
-from harness.filelock import exclusive_lock
+from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
 from harness.synth.presets import SynthParams, make_params
@@ -69,7 +69,8 @@ def ensure_dataset(catalog_name: str, root: Path, progress: ProgressFn | None = 
     """Return ``root/<catalog_name>``, generating it first if absent or made by other parameters.
 
     Generation writes to a temporary directory and renames it into place, under a lock file, so concurrent callers
-    and crashes never see a half dataset. ``progress`` receives the frames generated (task ``generate <name>``).
+    and crashes never see a half dataset; the temporaries of writers that were killed are removed first.
+    ``progress`` receives the frames generated (task ``generate <name>``).
     """
     return ensure_generated(catalog_params(catalog_name), Path(root) / catalog_name, progress=progress,
                             workers=workers)
@@ -84,9 +85,10 @@ def ensure_generated(
     out = Path(out)
     if _is_current(out, params):
         return out
-    with exclusive_lock(out.parent / f".{out.name}.lock"):
+    with exclusive_lock(lock_file(out)):
         if _is_current(out, params):
             return out
+        remove_stale_temporaries(out)  # of this dataset, and of others whose writer died
         if out.exists():
             log.warning("regenerating %s: it was made by other generator parameters", out)
         n_workers = workers if workers is not None else min(2, _cpu_count())

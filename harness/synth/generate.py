@@ -21,6 +21,7 @@ import numpy as np
 
 from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
 from harness.errors import DatasetError
+from harness.filelock import temporary_prefix
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
 from harness.synth.camera import make_camera
@@ -121,7 +122,7 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
                            hint="choose another --out or remove it first")
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+        tmp = Path(tempfile.mkdtemp(prefix=temporary_prefix(out) + "-", dir=out.parent))
         os.chmod(tmp, 0o755)  # mkdtemp makes it 0700: a dataset must stay readable by other users (containers)
     except OSError as exc:
         raise DatasetError(f"cannot create output directory: {exc}", file=out.parent) from None

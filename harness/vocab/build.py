@@ -19,6 +19,7 @@ import cv2
 import numpy as np
 
 from harness.errors import ConfigError, RunnerError
+from harness.filelock import temporary_prefix
 from harness.progress import ProgressFn, report
 from harness.vocab.kmeans import VocabTree, build_tree
 
@@ -100,20 +101,31 @@ def orb_descriptors(
     return np.concatenate(chunks), np.concatenate(ids), n_images
 
 
-def write_vocabulary(tree: VocabTree, out: Path) -> Path:
-    """Write ``tree`` in DBoW2 text format atomically (tmp file, then rename)."""
+def write_vocabulary(tree: VocabTree, out: Path, progress: ProgressFn | None = None) -> Path:
+    """Write ``tree`` in DBoW2 text format atomically (a temporary sibling, then rename); ``progress`` receives the
+    nodes written (task 'vocabulary: writing')."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    desc_txt = [" ".join(map(str, row)) for row in tree.descriptor.tolist()]
-    lines = [f"{tree.k} {tree.levels} 0 0"]
-    for node in range(1, len(tree.parent)):
-        w = tree.weight[node]
-        lines.append(f"{tree.parent[node]} {int(tree.is_leaf[node])} {desc_txt[node]} {w:.6g}" if w else
-                     f"{tree.parent[node]} {int(tree.is_leaf[node])} {desc_txt[node]} 0")  # fmt: skip
-    tmp = out.with_name(out.name + f".tmp{os.getpid()}")
-    tmp.write_text("\n".join(lines))  # no trailing newline
-    tmp.replace(out)
+    n_nodes = len(tree.parent) - 1
+    tmp = out.parent / f"{temporary_prefix(out)}{os.getpid()}"
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(f"{tree.k} {tree.levels} 0 0")  # each node on a line of its own, no trailing newline
+            for node in range(1, n_nodes + 1):
+                w = tree.weight[node]
+                desc = " ".join(map(str, tree.descriptor[node].tolist()))
+                fh.write(f"\n{tree.parent[node]} {int(tree.is_leaf[node])} {desc} {f'{w:.6g}' if w else '0'}")
+                if node % _WRITE_REPORT_EVERY == 0 or node == n_nodes:
+                    report(progress, "vocabulary: writing", node, n_nodes)
+        tmp.replace(out)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return out
+
+
+#: Nodes written between two progress events of :func:`write_vocabulary`.
+_WRITE_REPORT_EVERY = 1000
 
 
 def read_vocabulary(path: Path) -> VocabTree:
@@ -203,8 +215,8 @@ def build_vocabulary(
     """Train a k-ary, L-level vocabulary on ORB descriptors of the images in ``image_sources`` (image files,
     directories, canonical dataset dirs, or catalog names) and write it in DBoW2 text format to ``out``.
 
-    ``progress`` receives the tasks 'vocabulary: images' (training images read) and 'vocabulary:
-    clustering' (descriptors placed)."""
+    ``progress`` receives the tasks 'vocabulary: images' (training images read), 'vocabulary:
+    clustering' (descriptors placed) and 'vocabulary: writing' (nodes written)."""
     if levels < MIN_LEVELS:
         raise ConfigError(
             f"levels={levels}: ORB-SLAM needs a vocabulary at least {MIN_LEVELS} levels deep",
@@ -222,5 +234,5 @@ def build_vocabulary(
     desc, ids, n_images = orb_descriptors(images(), n_features=n_features)
     log.info("clustering %d descriptors from %d images into k=%d L=%d", len(desc), n_images, k, levels)
     tree = build_tree(desc, ids, k=k, levels=levels, seed=seed, progress=progress)
-    path = write_vocabulary(tree, Path(out))
+    path = write_vocabulary(tree, Path(out), progress=progress)
     return VocabularyBuild(path, file_sha256(path), k, levels, tree.n_words, len(tree.parent) - 1, n_images, len(desc))

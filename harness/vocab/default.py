@@ -2,7 +2,8 @@
 
 No package ships ORBvoc.txt and the official download is not reachable everywhere, so the harness trains its own
 k=10, L=5 vocabulary (about 50k words) on frames of the ``synthetic_forest`` dataset the first time a run needs it.
-Concurrent first uses are serialised by a file lock; the file is written atomically.
+Concurrent first uses are serialised by a file lock; the file is written atomically (the temporary of a build
+that was killed is removed by the next one).
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-from harness.filelock import exclusive_lock
+from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
 from harness.progress import ProgressFn
 from harness.settings import cache_root, data_root
 from harness.vocab.build import build_vocabulary
@@ -36,9 +37,10 @@ def default_vocabulary(
     path = default_vocabulary_path()
     if path.is_file():
         return path
-    with exclusive_lock(path.with_suffix(".lock")):
+    with exclusive_lock(lock_file(path)):
         if path.is_file():  # another process built it while we waited
             return path
+        remove_stale_temporaries(path)  # of a build that was killed
         if images is None:
             from harness.synth import ensure_dataset
 
