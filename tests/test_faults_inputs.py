@@ -1,6 +1,7 @@
 """Fault matrix, values read: each bad value is refused in one line that names the file and the field (or the
 option, or the environment variable) before any system starts; a full disk is named ENOSPC; a SIGKILL while the
-appearance statistics are computed leaves no temporary folder in the cache after the next use."""
+appearance statistics are computed leaves no temporary folder in the cache after the next use; a table cut short
+in its last line is an error naming the file and the line, never a shorter table."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from harness.calibration_io import from_euroc_sensor_yaml
-from harness.errors import CalibrationError
+from harness.errors import CalibrationError, HarnessError
 from tests._orphans import session_processes, session_token
 from tests._run_fixtures import write_tiny_sequence
 from tests._run_seq import clean_sequence
@@ -200,3 +202,79 @@ def test_non_finite_system_parameter(tiny: Path, tmp_path: Path, capsys, monkeyp
                         "--no-appearance"], capsys, monkeypatch)  # fmt: skip
     line = one_line_error(err)
     assert code == 2 and "field 'scale'" in line and "finite" in line and not list(out.glob("test_oracle/*/*"))
+
+
+def _table_files() -> dict[str, tuple]:
+    """Reader name -> (write a valid file of 10 rows into a folder and return its path, read it back)."""
+    from harness.formats.driver_frames import read_frames_table, write_frames_table
+    from harness.formats.ply import read_ply, write_ply
+    from harness.formats.run_frames import read_run_frames, write_run_frames
+    from harness.formats.run_table import RunRow, read_run_table, write_run_table
+    from harness.formats.times import read_times
+    from harness.formats.tum import read_tum, write_tum
+    from harness.traj.gps import GpsFixes
+    from harness.traj.gps_io import read_gps_csv, read_navsat_csv, write_gps_csv
+    from harness.traj.io import read_euroc_csv, read_kitti, write_euroc_csv, write_kitti
+    from harness.traj.tracking import FrameTable
+    from harness.traj.trajectory import Trajectory
+
+    n = 10
+    t = 1.0 + 0.1 * np.arange(n)
+    pos = np.cumsum(np.full((n, 3), 0.1), axis=0)
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    traj = Trajectory(t, pos, quat)
+    fixes = GpsFixes(t, 49.0 + 1e-5 * np.arange(n), np.full(n, -122.0), np.full(n, 300.0), np.full(n, 2.5))
+    frames = FrameTable(index=np.arange(n), timestamps_s=t, state=np.array(["ok"] * n, dtype=object),
+                        segment=np.zeros(n, dtype=np.int64), positions=pos, quat_xyzw=quat,
+                        n_tracked_points=np.full(n, 100.0), process_ms=np.full(n, 5.0))  # fmt: skip
+    row = RunRow(arm="orbslam3", system="orbslam3", dataset="synthetic_forest", repeat=0, params="", status="ok",
+                 failure="", tracked_fraction=0.9, correct_fraction=0.8, ate_sim3_rmse=0.05,
+                 scale_drift_pct_per_100m=1.0, runtime_s=12.0, cpu_s=20.0, load_average=1.5, pacing="realtime")
+
+    def navsat(d: Path) -> Path:
+        path = d / "navsat_fix.csv"
+        path.write_text("%time,field.latitude,field.longitude,field.altitude,field.status.status\n" + "".join(
+            f"{int(x * 1e9)},{49 + 1e-5 * i:.9f},-122.000000000,300.125,0\n" for i, x in enumerate(t)))
+        return path
+
+    def times(d: Path) -> Path:  # TUM monoVO: id t exposure_ms (a one-column file cut short is a shorter number)
+        path = d / "times.txt"
+        path.write_text("".join(f"{i} {x:.9f} 10.500\n" for i, x in enumerate(t)))
+        return path
+
+    def run_dir(d: Path) -> Path:
+        write_run_frames(d / "frames.csv", frames, {"brightness": np.full(n, 0.5)})
+        return d / "frames.csv"
+
+    return {
+        "tum": (lambda d: write_tum(d / "t.tum", traj), read_tum),
+        "tum_system_output": (lambda d: write_tum(d / "t.tum", traj), lambda p: read_tum(p, lenient=True)),
+        "times": (times, read_times),
+        "kitti": (lambda d: (write_kitti(d / "poses.txt", traj), d / "poses.txt")[1], read_kitti),
+        "euroc": (lambda d: (write_euroc_csv(d / "data.csv", traj), d / "data.csv")[1], read_euroc_csv),
+        "gps_csv": (lambda d: (write_gps_csv(d / "gps.csv", fixes), d / "gps.csv")[1], read_gps_csv),
+        "navsat_csv": (navsat, read_navsat_csv),
+        "run_frames": (run_dir, lambda p: read_run_frames(p.parent, poses=False)),
+        "driver_frames": (lambda d: write_frames_table(d / "driver_frames.csv", frames), read_frames_table),
+        "run_table": (lambda d: write_run_table(d / "runs.csv", [row] * n), read_run_table),
+        "ply_text": (lambda d: write_ply(d / "map.ply", pos, text=True), read_ply),
+    }
+
+
+@pytest.mark.parametrize("reader", list(_table_files()))
+def test_a_table_cut_in_its_last_line_is_an_error(tmp_path: Path, reader: str) -> None:
+    """Each shared reader of a text table: the valid file reads whole; the same file cut mid-way through its last
+    line raises one line naming the file and that line (never a table one row shorter, nor a traceback)."""
+    write, read = _table_files()[reader]
+    path = write(tmp_path)
+    whole = read(path)
+    assert len(whole[0] if isinstance(whole, tuple) else whole) == 10
+    data = path.read_bytes().rstrip(b"\n")
+    start = data.rfind(b"\n") + 1
+    path.write_bytes(data[: start + (len(data) - start) // 2])
+    last = data.count(b"\n") + 1
+    with pytest.raises(HarnessError) as info:
+        read(path)
+    message = str(info.value)
+    assert str(path) in message and "\n" not in message
+    assert f"line {last}:" in message or (reader == "ply_text" and "row 9" in message), message

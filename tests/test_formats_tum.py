@@ -34,7 +34,7 @@ def test_round_trip_is_bit_exact_with_and_without_header(tmp_path: Path) -> None
 def test_strict_errors_name_the_file(tmp_path: Path) -> None:
     with pytest.raises(TrajectoryError, match=r"seven\.txt.*rows have 7 values.*8 values per line"):
         read_tum(_write(tmp_path / "seven.txt", ["0 0 0 0 0 0 1"]))
-    with pytest.raises(TrajectoryError, match=r"junk\.txt.*cannot parse numbers"):
+    with pytest.raises(TrajectoryError, match=r"junk\.txt.*line 2: 'x' is not a number"):
         read_tum(_write(tmp_path / "junk.txt", [ROW, "x y z 0 0 0 0 1"]))
     with pytest.raises(TrajectoryError, match="file does not exist"):
         read_tum(tmp_path / "missing.txt")
@@ -56,7 +56,7 @@ def test_strict_errors_name_the_file(tmp_path: Path) -> None:
 
 def test_commas_and_frame_id_options(tmp_path: Path) -> None:
     comma = _write(tmp_path / "gt.csv", ["0,1,2,3,0,0,0,1", "1, 2, 3, 4, 0, 0, 0, 1"])
-    with pytest.raises(TrajectoryError, match="cannot parse numbers"):
+    with pytest.raises(TrajectoryError, match="line 1: '0,1,2,3,0,0,0,1' is not a number"):
         read_tum(comma)
     assert read_tum(comma, commas=True).positions.tolist() == [[1, 2, 3], [2, 3, 4]]
     ids = _write(tmp_path / "ids.txt", ["7 0 1 2 3 0 0 0 1", "8 1 2 3 4 0 0 0 1"])

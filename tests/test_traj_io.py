@@ -104,7 +104,7 @@ def test_duplicate_timestamps_strict_error_lenient_evo_behaviour(tmp_path: Path)
 def test_wrong_column_count_and_garbage(tmp_path: Path) -> None:
     with pytest.raises(TrajectoryError, match=r"bad\.txt.*7 values.*--ref-format"):
         read_tum(_write(tmp_path / "bad.txt", ["0 0 0 0 0 0 1", "1 0 0 0 0 0 1"]))
-    with pytest.raises(TrajectoryError, match=r"junk\.txt.*cannot parse"):
+    with pytest.raises(TrajectoryError, match=r"junk\.txt.*line 2: 'x' is not a number"):
         read_tum(_write(tmp_path / "junk.txt", ["0 0 0 0 0 0 0 1", "x y z 0 0 0 0 1"]))
     with pytest.raises(TrajectoryError, match="does not exist"):
         read_tum(tmp_path / "missing.txt")

@@ -175,9 +175,10 @@ def _float_or_nan(text: str) -> float:
     return float(text) if text.strip() else math.nan
 
 
-def read_driver_frames(path: Path) -> list[FrameRecord]:
+def read_driver_frames(path: Path, *, whole: bool = False) -> list[FrameRecord]:
     """Parse ``driver_frames.csv`` (quaternions normalised; ``n_tracked_points`` 0 when empty). A truncated last
-    line (the process died mid-write) is dropped; any other malformed row raises
+    line (the system died mid-write) is dropped, unless ``whole`` (a file that must be complete: a line without its
+    newline is read, and one cut short is an error); any other malformed row raises
     :class:`~harness.errors.BadOutputError` naming the line."""
     from harness.errors import BadOutputError
 
@@ -189,8 +190,8 @@ def read_driver_frames(path: Path) -> list[FrameRecord]:
         raise BadOutputError("wrong header", file=path, field="header", expected=DRIVER_HEADER)
     states = {s.value: s for s in FrameState}
     records: list[FrameRecord] = []
-    # the last piece is empty after a final newline, or a row cut short by a crash: drop it either way
-    for lineno, line in enumerate(lines[1:-1], 2):
+    # the last piece is empty after a final newline, or a row cut short by a crash: drop it unless whole
+    for lineno, line in enumerate(lines[1:] if whole else lines[1:-1], 2):
         if not line.strip():
             continue
         cols = line.split(",")
@@ -250,15 +251,15 @@ def frames_table(records: list[FrameRecord]) -> FrameTable:
 
 
 def read_frames_table(path: Path) -> FrameTable:
-    """:func:`read_driver_frames` as a :class:`~harness.traj.tracking.FrameTable`, for scoring a driver's file:
-    errors are :class:`~harness.errors.TrajectoryError` (a binary file is refused before parsing)."""
+    """:func:`read_driver_frames` of a whole file as a :class:`~harness.traj.tracking.FrameTable`, for scoring a
+    driver's file: errors are :class:`~harness.errors.TrajectoryError` (a binary file is refused before parsing)."""
     from harness.errors import BadOutputError, TrajectoryError
     from harness.formats.text import check_text_file
 
     path = Path(path)
     check_text_file(path, expected=DRIVER_HEADER)
     try:
-        return frames_table(read_driver_frames(path))
+        return frames_table(read_driver_frames(path, whole=True))
     except BadOutputError as exc:
         raise TrajectoryError(exc.message, file=path, field=exc.field, expected=exc.expected) from None
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import TrajectoryError
+from harness.formats.text import check_row_lengths
 from harness.run.schema import FRAME_COLUMNS, FRAMES, TRAJECTORY
 from harness.traj.tracking import FrameTable
 from harness.traj.trajectory import Trajectory
@@ -51,14 +52,22 @@ def write_run_frames(path: Path, frames: FrameTable, appearance: dict[str, np.nd
 
 
 def _columns(path: Path) -> tuple[list[str], dict[str, list[str]]]:
-    """Header and raw string columns (cells stripped)."""
+    """Header and raw string columns (cells stripped; blank lines skipped); TrajectoryError naming the line of a
+    row cut short."""
+    rows: list[list[str]] = []
+    line_numbers: list[int] = []
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
-        header = [h.strip() for h in next(reader, [])]
-        cols: dict[str, list[str]] = {h: [] for h in header}
         for row in reader:
-            for h, cell in zip(header, row):
-                cols[h].append(cell.strip())
+            if row or not rows:
+                rows.append(row)
+                line_numbers.append(reader.line_num)
+    header = [h.strip() for h in rows[0]] if rows else []
+    check_row_lengths(rows, line_numbers, path)
+    cols: dict[str, list[str]] = {h: [] for h in header}
+    for row in rows[1:]:
+        for h, cell in zip(header, row):
+            cols[h].append(cell.strip())
     return header, cols
 
 

@@ -51,11 +51,40 @@ def load_matrix(path: Path, delimiter: str | None, n_cols: int, exact: bool, wha
     try:
         mat = np.loadtxt([ln for _, ln in numbered], delimiter=delimiter, ndmin=2, dtype=np.float64)
     except ValueError as exc:
-        raise TrajectoryError(f"cannot parse numbers: {exc}", file=path, expected=what) from exc
+        raise TrajectoryError(_first_bad_line(numbered, delimiter) or f"cannot parse numbers: {exc}", file=path,
+                              expected=what) from None  # fmt: skip
     if (exact and mat.shape[1] != n_cols) or mat.shape[1] < n_cols:
         raise TrajectoryError(f"rows have {mat.shape[1]} values", file=path, expected=what,
                               hint="check the format option (--ref-format / --est-format)")
     return mat, np.array([k for k, _ in numbered], dtype=np.int64)
+
+
+def _first_bad_line(numbered: list[tuple[int, str]], delimiter: str | None) -> str | None:
+    """What is wrong with the first line that has a value that is not a number, or another number of values than
+    the first data line (a line cut short); None when none is found."""
+    n_first = len(numbered[0][1].split(delimiter))
+    for lineno, line in numbered:
+        cells = line.split(delimiter)
+        for cell in cells:
+            try:
+                float(cell)
+            except ValueError:
+                return f"line {lineno}: '{cell.strip()}' is not a number"
+        if len(cells) != n_first:
+            return f"line {lineno}: {len(cells)} values, the first data line has {n_first} (a line cut short?)"
+    return None
+
+
+def check_row_lengths(rows: list[list[str]], line_numbers: list[int], path: Path) -> None:
+    """Refuse a data row of a CSV table (``rows[0]`` the header) with fewer cells than the header and the longest
+    data row have (a file cut mid-row), naming its line."""
+    if len(rows) < 2:
+        return
+    need = min(len(rows[0]), max(len(r) for r in rows[1:]))
+    for row, lineno in zip(rows[1:], line_numbers[1:]):
+        if len(row) < need:
+            raise TrajectoryError(f"line {lineno}: {len(row)} cells, the header has {len(rows[0])} (a line cut short?)",
+                                  file=path, expected=f"{need} cells a row")  # fmt: skip
 
 
 def check_unit_quaternions(quat: np.ndarray, line_numbers: np.ndarray, path: Path, tol: float = QUAT_NORM_TOL) -> None:

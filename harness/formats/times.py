@@ -29,12 +29,18 @@ def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
     if not path.is_file():
         raise _error("times file not found", path, expected=EXPECTED)
     rows: list[list[str]] = []
-    for line in path.read_text().splitlines():
+    line_numbers: list[int] = []
+    for lineno, line in enumerate(path.read_text().splitlines(), 1):
         line = line.strip()
         if line and not line.startswith("#"):
             rows.append(line.replace(",", " ").split())
+            line_numbers.append(lineno)
     if not rows:
         raise _error("times file is empty", path, expected=EXPECTED)
+    for r, lineno in zip(rows, line_numbers):
+        if len(r) < len(rows[0]):  # a line cut short (the first one's layout holds for every line)
+            raise _error(f"line {lineno}: {len(r)} values, the first data line has {len(rows[0])} (a line cut short?)",
+                         path, expected=f"{len(rows[0])} values a line, as the first")  # fmt: skip
     col = 0
     if len(rows[0]) >= 2:
         try:

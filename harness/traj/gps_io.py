@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from harness.errors import TrajectoryError
+from harness.formats.text import check_row_lengths
 from harness.traj.gps import GpsFixes
 
 log = logging.getLogger(__name__)
@@ -61,6 +62,7 @@ def read_gps_csv(path: str | Path) -> GpsFixes:
     if missing:
         raise TrajectoryError(f"missing column(s) {', '.join(missing)}", file=path, field=missing[0],
                               expected="header " + ",".join(GPS_CSV_HEADER))
+    check_row_lengths(rows, line_no, path)
     cols = [header.index(c) if c in header else None for c in GPS_CSV_HEADER]
     data = np.full((len(rows) - 1, 5), np.nan)
     for k, row in enumerate(rows[1:]):
@@ -234,6 +236,7 @@ def read_navsat_csv(path: str | Path) -> GpsFixes:
     for name, idx in (("timestamp", i_t), ("latitude", i_lat), ("longitude", i_lon)):
         if idx is None:
             raise TrajectoryError("column not found", file=path, field=name, expected=f"a header naming {name}")
+    check_row_lengths(rows, line_no, path)
     need = [i for i in (i_t, i_lat, i_lon, i_alt, i_st, i_acc, i_c0, i_c4) if i is not None]
     data = np.full((len(rows) - 1, len(header)), np.nan)
     for k, row in enumerate(rows[1:]):
