@@ -16,6 +16,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <svo/config.h>
+#include <svo/depth_filter.h>
 #include <svo/feature.h>
 #include <svo/frame.h>
 #include <svo/frame_handler_mono.h>
