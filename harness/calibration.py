@@ -182,9 +182,9 @@ def read_yaml_text(path: Path) -> str:
         raise CalibrationError(what, file=path, expected="a YAML calibration file") from None
 
 
-def parse_yaml(text: str, source: Path) -> Any:
-    """The YAML of a calibration file (a key given twice refused); :class:`CalibrationError` naming the file, the
-    line and the column when it is not valid YAML."""
+def parse_yaml(text: str, source: Path, may_repeat: frozenset[str] = frozenset()) -> Any:
+    """The YAML of a calibration file (a key given twice refused, except ``may_repeat``); :class:`CalibrationError`
+    naming the file, the line and the column when it is not valid YAML."""
     from harness.formats.yamlio import load_yaml_text
 
-    return load_yaml_text(text, source, CalibrationError)
+    return load_yaml_text(text, source, CalibrationError, may_repeat)

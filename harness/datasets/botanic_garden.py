@@ -114,9 +114,18 @@ def find_intrinsics(path: Path, cam: _Cam, width: int) -> Path | None:
     return find_first([d / sub / n for d in _calib_dirs(path) for sub in ("camera_intrinsics", "") for n in names])
 
 
+#: the key the published calib_chain.yaml gives twice (the second is RGB1); never read, so its repeat is allowed
+REPEATED_KEY = frozenset({"T_xsens_rgb0"})
+
+
+def read_chain(chain: Path) -> Any:
+    """``calib_chain.yaml``, its one known repeated key allowed (any other key given twice is refused)."""
+    return load_yaml_tolerant(chain, REPEATED_KEY)
+
+
 def vlp16_from_camera(chain: Path, camera: str) -> np.ndarray:
     """4x4 VLP16-from-camera transform from ``calib_chain.yaml`` (module docstring)."""
-    data = load_yaml_tolerant(chain)
+    data = read_chain(chain)
     if not isinstance(data, dict):
         raise DatasetError("not a mapping of transforms", file=chain, expected="T_a_b: 4x4 OpenCV matrices")
     if camera.startswith("gray"):
@@ -137,7 +146,7 @@ def ground_truth_in_camera(gt: Trajectory, gt_file: Path, path: Path, camera: st
                            "gt_frame='camera' for camera poses")
     t_cam = vlp16_from_camera(chain, camera)
     if frame == "xsens":
-        t_cam = matrix4(load_yaml_tolerant(chain), "T_xsens_vlp16", chain) @ t_cam
+        t_cam = matrix4(read_chain(chain), "T_xsens_vlp16", chain) @ t_cam
     return Trajectory.from_matrices(gt.timestamps_s, gt.matrices() @ t_cam)
 
 

@@ -21,7 +21,10 @@ class DuplicateKeyError(yaml.constructor.ConstructorError):
 
 
 class UniqueKeyLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` whose mappings refuse a repeated key (merge keys ``<<`` are left to PyYAML)."""
+    """``yaml.SafeLoader`` whose mappings refuse a repeated key (merge keys ``<<`` are left to PyYAML), except the
+    keys in ``may_repeat`` (a published file's known quirk that its reader never uses)."""
+
+    may_repeat: frozenset[Any] = frozenset()
 
     def construct_mapping(self, node: MappingNode, deep: bool = False) -> dict[Any, Any]:
         seen: dict[Any, int] = {}
@@ -33,14 +36,17 @@ class UniqueKeyLoader(yaml.SafeLoader):
                 first = seen.setdefault(key, key_node.start_mark.line + 1)
             except TypeError:  # an unhashable key: PyYAML's own construct_mapping reports it
                 continue
-            if first != key_node.start_mark.line + 1:
+            if first != key_node.start_mark.line + 1 and key not in self.may_repeat:
                 raise DuplicateKeyError(key, first, key_node)
         return super().construct_mapping(node, deep=deep)
 
 
-def load_yaml(text: str) -> Any:
-    """``yaml.safe_load`` of ``text`` refusing duplicate keys (raises ``yaml.YAMLError``)."""
-    return yaml.load(text, Loader=UniqueKeyLoader)
+def load_yaml(text: str, may_repeat: frozenset[str] = frozenset()) -> Any:
+    """``yaml.safe_load`` of ``text`` refusing duplicate keys other than ``may_repeat`` (raises ``yaml.YAMLError``)."""
+    if not may_repeat:
+        return yaml.load(text, Loader=UniqueKeyLoader)
+    loader = type("TolerantLoader", (UniqueKeyLoader,), {"may_repeat": frozenset(may_repeat)})
+    return yaml.load(text, Loader=loader)
 
 
 def yaml_problem(exc: yaml.YAMLError) -> str:
@@ -53,10 +59,11 @@ def yaml_problem(exc: yaml.YAMLError) -> str:
     return f"not valid YAML{where}: {problem}"
 
 
-def load_yaml_text(text: str, source: str | Path | None, error: type[HarnessError] = ConfigError) -> Any:
+def load_yaml_text(text: str, source: str | Path | None, error: type[HarnessError] = ConfigError,
+                   may_repeat: frozenset[str] = frozenset()) -> Any:  # fmt: skip
     """:func:`load_yaml`, with a bad document raised as ``error`` naming ``source`` and the line."""
     try:
-        return load_yaml(text)
+        return load_yaml(text, may_repeat)
     except yaml.YAMLError as exc:
         field = str(exc.key) if isinstance(exc, DuplicateKeyError) else None
         raise error(yaml_problem(exc), file=source, field=field) from None
