@@ -1,6 +1,6 @@
 # The README's systems table: every SLAM system once on each of the four short synthetic sequences (the forest
 # flight, the trail, and the positive controls: the nadir survey and the hand-held sideways walk), 640x480,
-# default parameters (ORB-SLAM2 and ORB-SLAM3 at 1000 and 3000 features), lockstep pacing. The results the README
+# default parameters (ORB-SLAM2 at 1000 and 3000 features), lockstep pacing. The results the README
 # quotes are the report's runs.csv, kept in experiments/results/systems_table/ (a test checks every number).
 #
 #   harness sweep experiments/systems_table.yaml -j 2 -o runs/sweeps/systems_table
@@ -8,13 +8,11 @@
 name: systems_table
 description: >
   Each SLAM system once on the synthetic forest flight, trail, nadir survey and sideways walk, at its default
-  parameters (ORB at 1000 and 3000 features) and the default lockstep pacing.
+  parameters (ORB-SLAM2 at 1000 and 3000 features) and the default lockstep pacing.
 systems: [orbslam2, orbslam3, dso, lsd_slam, svo]
 datasets: [synthetic_trail, synthetic_forest, synthetic_survey, synthetic_sideways]
 system_grid:
   orbslam2:
-    n_features: [1000, 3000]
-  orbslam3:
     n_features: [1000, 3000]
 repeats: 1
 timeout_s: 1800

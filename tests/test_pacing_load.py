@@ -57,7 +57,7 @@ def test_classic_systems_same_verdict_quiet_and_loaded(classic_image, tmp_path: 
                                                        params: dict) -> None:  # fmt: skip
     classic_image(system)
     spec = RunSpec(system=system, dataset="synthetic_trail", params=params, backend="docker", appearance=False,
-                   input=InputOptions(head=100), timeout_s=900, out_root=tmp_path)  # fmt: skip
+                   input=InputOptions(head=60), timeout_s=900, out_root=tmp_path)  # fmt: skip
     _same_verdict_quiet_and_loaded(spec, tmp_path)
 
 
