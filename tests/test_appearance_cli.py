@@ -1,4 +1,4 @@
-"""`harness appearance SOURCE...`, `harness appearance run ...` and `harness appearance compare ...` end to end."""
+"""`harness appearance run SOURCE...` and `harness appearance compare DIR...` end to end."""
 
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ def sources(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     return slow.source.path, fast.source.path
 
 
-def test_default_form_and_run_subcommand_write_the_same_tables(sources: tuple[Path, Path], tmp_path: Path) -> None:
+def test_one_and_two_workers_write_the_same_tables(sources: tuple[Path, Path], tmp_path: Path) -> None:
     slow, fast = sources
-    res = runner.invoke(app, ["appearance", str(slow), str(fast), "--skip", "2", "--out", str(tmp_path / "a")])
+    res = runner.invoke(app, ["appearance", "run", str(slow), str(fast), "--skip", "2", "--out", str(tmp_path / "a")])
     assert res.exit_code == 0, res.output
     assert "slow_pan: 12 frames" in res.output and "kl_divergence" in res.output
     res2 = runner.invoke(app, ["appearance", "run", str(slow), "--skip", "2", "--workers", "2", "--out", str(tmp_path / "b")])
@@ -39,7 +39,7 @@ def test_default_form_and_run_subcommand_write_the_same_tables(sources: tuple[Pa
 
 def test_fps_zero_keeps_every_frame_and_crop_is_applied(sources: tuple[Path, Path], tmp_path: Path) -> None:
     slow, _ = sources
-    res = runner.invoke(app, ["appearance", str(slow), "--fps", "0", "--skip", "0", "--crop", "bottom-half",
+    res = runner.invoke(app, ["appearance", "run", str(slow), "--fps", "0", "--skip", "0", "--crop", "bottom-half",
                               "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "slow_pan" / "summary.json").read_text())
@@ -47,14 +47,14 @@ def test_fps_zero_keeps_every_frame_and_crop_is_applied(sources: tuple[Path, Pat
 
 
 def test_bad_option_is_refused(sources: tuple[Path, Path], tmp_path: Path) -> None:
-    res = runner.invoke(app, ["appearance", str(sources[0]), "--crop", "left-half", "--out", str(tmp_path)])
+    res = runner.invoke(app, ["appearance", "run", str(sources[0]), "--crop", "left-half", "--out", str(tmp_path)])
     assert res.exit_code != 0 and "left-half" in res.output
 
 
 def test_compare_draws_figures_tables_and_distances(sources: tuple[Path, Path], tmp_path: Path) -> None:
     slow, fast = sources
     out = tmp_path / "runs"
-    assert runner.invoke(app, ["appearance", str(slow), str(fast), "--skip", "0", "--out", str(out)]).exit_code == 0
+    assert runner.invoke(app, ["appearance", "run", str(slow), str(fast), "--skip", "0", "--out", str(out)]).exit_code == 0
     report = tmp_path / "report"
     res = runner.invoke(app, ["appearance", "compare", str(out / "slow_pan"), str(out / "fast_pan"), str(out / "slow_pan"),
                               "--out", str(report)])
@@ -76,7 +76,7 @@ def test_compare_draws_figures_tables_and_distances(sources: tuple[Path, Path], 
 def test_compare_a_parent_directory_and_a_missing_one(sources: tuple[Path, Path], tmp_path: Path) -> None:
     slow, fast = sources
     out = tmp_path / "runs"
-    assert runner.invoke(app, ["appearance", str(slow), str(fast), "--skip", "0", "--out", str(out)]).exit_code == 0
+    assert runner.invoke(app, ["appearance", "run", str(slow), str(fast), "--skip", "0", "--out", str(out)]).exit_code == 0
     from harness.appearance.compare import compare_datasets
     from harness.errors import DatasetError
 

@@ -69,7 +69,7 @@ def find_tables(dirs: list[Path]) -> list[tuple[str, Path]]:
         if not subs:
             raise DatasetError(
                 "no appearance table here", file=d,
-                expected=f"a directory with {APPEARANCE_CSV} (from `harness appearance`)",
+                expected=f"a directory with {APPEARANCE_CSV} (from `harness appearance run`)",
             )
         found.extend((_name(p), p / APPEARANCE_CSV) for p in subs)
     names = [n for n, _ in found]

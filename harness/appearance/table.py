@@ -104,7 +104,8 @@ def read_appearance_csv(path: Path) -> AppearanceTable:
     """Read an appearance.csv written by :func:`write_appearance_csv` (exact round trip of every value)."""
     path = Path(path)
     if not path.is_file():
-        raise DatasetError("appearance table not found", file=path, expected="appearance.csv from `harness appearance`")
+        raise DatasetError("appearance table not found", file=path,
+                           expected="appearance.csv from `harness appearance run`")
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)

@@ -1,5 +1,5 @@
-"""``harness appearance SOURCE...`` (same as ``harness appearance run SOURCE...``) and
-``harness appearance compare DIR... --out REPORT_DIR``: thin commands over harness.appearance."""
+"""``harness appearance run SOURCE...`` and ``harness appearance compare DIR... --out REPORT_DIR``: thin commands
+over harness.appearance."""
 
 from __future__ import annotations
 
@@ -12,19 +12,19 @@ from typer.core import TyperGroup
 from harness.appearance.settings import Crop
 
 
-class _RunByDefault(TyperGroup):
-    """A group whose default subcommand is ``run``: ``harness appearance SRC`` == ``harness appearance run SRC``."""
+class _NamesRun(TyperGroup):
+    """A group that, given a source where a subcommand belongs, says to use ``run``."""
 
-    def parse_args(self, ctx: Any, args: list[str]) -> list[str]:  # typer's own click Context
-        if args and args[0] not in self.commands and args[0] not in ("--help", "-h"):
-            args = ["run", *args]
-        return super().parse_args(ctx, args)
+    def resolve_command(self, ctx: Any, args: list[str]) -> Any:  # typer's own click Context
+        if args and args[0] not in self.commands and not args[0].startswith("-"):
+            ctx.fail(f"no command '{args[0]}'; the statistics of a source are `harness appearance run {args[0]}`")
+        return super().resolve_command(ctx, args)
 
 
 appearance_app = typer.Typer(
-    cls=_RunByDefault,
+    cls=_NamesRun,
     no_args_is_help=True,
-    help="The paper's appearance statistics per frame (`harness appearance SOURCE...`) and their comparison "
+    help="The paper's appearance statistics per frame (`harness appearance run SOURCE...`) and their comparison "
     "across datasets (`harness appearance compare DIR... --out REPORT_DIR`).",
 )
 
@@ -82,7 +82,7 @@ def run(
 
 @appearance_app.command("compare")
 def compare(
-    dirs: list[Path] = typer.Argument(..., help="Output directories of `harness appearance` (or their parent)."),
+    dirs: list[Path] = typer.Argument(..., help="Output directories of `harness appearance run` (or their parent)."),
     out: Path = typer.Option(..., "--out", help="Report directory."),
 ) -> None:
     """Fig. 3 / Fig. 4 box plots, a median and quartile table and KS / Wasserstein distances between datasets."""

@@ -54,8 +54,7 @@ def register(app: typer.Typer) -> None:
     def systems() -> None:
         """List every system, whether it can run now on its default backend (the first listed; otherwise the
         other backend that can, or no), and whether its binary/wheel or image is present."""
-        from rich.console import Console
-        from rich.table import Table
+        from rich.markup import escape
 
         from harness.backends.docker_build import system_statuses
 
@@ -69,30 +68,29 @@ def register(app: typer.Typer) -> None:
                     return f"[yellow]{text}[/yellow]" if text != "-" else "-"
             return f"[yellow]{reason[:40]}[/yellow]"
 
-        from rich import box
+        from harness.cli.tables import Col, print_table, table_console
 
         rows = system_statuses()
-        # one line per system: short cells never wrap, long ones (image tag, upstream ref) end in an ellipsis
-        table = Table(title="systems", box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
-        for col, width in (("system", 8), ("ready", 7), ("backends", 12), ("local", 9), ("docker", 13)):
-            table.add_column(col, no_wrap=True, min_width=width)
-        for col, width in (("image", 18), ("upstream", 24)):
-            table.add_column(col, no_wrap=True, overflow="ellipsis", max_width=width)
+        # one line per system: the name, whether it runs here and its backends are never cut; the image tag and the
+        # upstream ref end in an ellipsis first, then the other columns are hidden from the right to fit
+        cols = [Col("system", key=True), Col("ready", key=True), Col("backends", key=True), Col("local"), Col("docker"),
+                Col("image", shrink=True, max_width=18), Col("upstream", shrink=True, max_width=24)]  # fmt: skip
 
         def ref(text: str | None) -> str:  # the first component's pinned ref, "+N" for the others
             parts = (text or "-").split(",")
             return parts[0] + (f" +{len(parts) - 1}" if len(parts) > 1 else "")
 
+        cells = []
         for row in rows:
             image = (row.image or "-").split("/")[-1]
             if row.ready:
                 ready = "[green]yes[/green]"
             else:
                 ready = f"[yellow]{row.usable_backends[0]}[/yellow]" if row.usable_backends else "[red]no[/red]"
-            table.add_row(row.system, ready, ",".join(row.backends), short(row.local, "ready"),
-                          short(row.docker, "image present"), image, ref(row.image_ref))  # fmt: skip
-        console = Console()
-        console.print(table)
+            cells.append([row.system, ready, ",".join(row.backends), short(row.local, "ready"),
+                          short(row.docker, "image present"), escape(image), escape(ref(row.image_ref))])  # fmt: skip
+        console = table_console()
+        print_table(console, cols, cells, title="systems")
         for row in rows:
             for backend, reason in (("local", row.local), ("docker", row.docker)):
                 if reason and not reason.startswith("no ") and backend in row.backends:

@@ -11,32 +11,26 @@ dataset_app = typer.Typer(help="Inspect, prepare and download datasets.", no_arg
 
 
 def _catalog() -> None:
-    """List the catalog with what is available locally."""
-    from rich.console import Console
-    from rich.table import Table
+    """List the catalog with what is available locally and how to get the rest (``fetch``: `harness dataset
+    fetch`; ``manual``: by hand, as `harness dataset info NAME` says)."""
+    from rich.markup import escape
 
+    from harness.cli.tables import Col, print_table, table_console
     from harness.datasets.info import catalog_status
     from harness.settings import data_root
 
-    table = Table(title=f"Datasets (data root {data_root()})")
-    for col in ("name", "format", "fps", "resolution", "ground truth", "gps", "status", "get it"):
-        table.add_column(col, overflow="fold", no_wrap=col == "name")
+    # status beside the name, hidden last; the ground truth is cut first (`dataset info` has it whole)
+    cols = [Col("name", key=True), Col("status", shrink=True, min_width=13, max_width=32), Col("format"),
+            Col("fps", justify="right"), Col("size"), Col("ground truth", shrink=True, min_width=16),
+            Col("get it")]  # fmt: skip
+    rows = []
     for r in catalog_status():
-        get = "generated" if r.format == "synthetic" else ("fetch" if r.url else "bring your own")
-        table.add_row(
-            r.name,
-            r.format,
-            f"{r.fps:g}",
-            r.resolution,
-            r.ground_truth.split(" (")[0],
-            "yes" if r.gps else "no",
-            r.status,
-            get,
-        )
-    console = Console()
-    if not console.is_terminal:  # piped: do not squeeze the table into 80 columns
-        console = Console(width=120)
-    console.print(table)
+        truth = r.ground_truth.split(" (")[0]
+        if r.gps and "GPS" not in truth:
+            truth += " + GPS"
+        get = "generated" if r.format == "synthetic" else ("fetch" if r.url else "manual")
+        rows.append([escape(x) for x in (r.name, r.status, r.format, f"{r.fps:g}", r.resolution, truth, get)])
+    print_table(table_console(), cols, rows, title=f"Datasets (data root {escape(str(data_root()))})")
 
 
 def info(

@@ -204,28 +204,22 @@ def short_run_id(run_id: str) -> str:
 
 
 def _summary(records: list[Any], title: str | None = None, wide: bool = False, show_dir: bool = False) -> None:
-    """The run/results table: fits a 100-column terminal (``wide`` adds the full id and more metrics)."""
-    import os
-    import sys
+    """The run/results table: fits a 100-column pipe and any terminal without cutting the run, system, dataset or
+    status (``wide`` adds the full id and more metrics)."""
+    from rich.markup import escape
 
-    from rich import box
-    from rich.console import Console
-    from rich.table import Table
+    from harness.cli.tables import Col, print_table, table_console
 
     columns = SUMMARY_COLUMNS + (WIDE_COLUMNS if wide else ())
-    table = Table(title=title, box=box.SIMPLE_HEAD, title_justify="left", pad_edge=False)
-    table.add_column("run", no_wrap=True)
-    table.add_column("system", no_wrap=True)
-    table.add_column("dataset", no_wrap=not wide, overflow="ellipsis" if not wide else "fold", max_width=24)
-    for col, header in columns:
-        table.add_column(header, justify="left" if col == "status" else "right", no_wrap=True)
+    cols = [Col("run", key=True), Col("system", key=True), Col("dataset", key=True)]
+    cols += [Col(header, key=c == "status", justify="left" if c == "status" else "right") for c, header in columns]
+    rows = []
     for r in records:
         colour = "green" if r.status == "ok" else "yellow" if r.status in ("lost", "not_initialised") else "red"
         cells = [_fmt(r.metrics.get(c)) for c, _ in columns]
         cells[0] = f"[{colour}]{r.status}[/{colour}]"
-        table.add_row(r.run_id if wide else short_run_id(r.run_id), r.system, r.dataset, *cells)
-    width = None if sys.stdout.isatty() or os.environ.get("COLUMNS") else (220 if wide else 100)
-    console = Console(width=width)
-    console.print(table)
+        rows.append([r.run_id if wide else short_run_id(r.run_id), escape(r.system), escape(r.dataset), *cells])
+    console = table_console(220 if wide else 100)
+    print_table(console, cols, rows, title=title)
     if show_dir and len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)

@@ -135,12 +135,13 @@ class CatalogRow(BaseModel):
 
 
 def catalog_status() -> list[CatalogRow]:
-    """Every catalog entry with its local availability (prepared / linked / not prepared / generated on use)."""
+    """Every catalog entry with its local availability (prepared / linked / not prepared / generated / not
+    generated: a synthetic entry is generated on first use)."""
     rows = []
     for e in CATALOG.values():
         d = dataset_dir(e)
         if e.format == "synthetic":
-            status = "generated" if (d / "times.txt").is_file() else "generated on first use"
+            status = "generated" if (d / "times.txt").is_file() else "not generated"
         else:
             seqs = prepared_sequences(e)
             found = locate(e) if len(seqs) < 2 else (d, None, {})
