@@ -135,7 +135,7 @@ def test_source_checkouts_go_into_the_context(tmp_path: Path) -> None:
         (src / name / "CMakeLists.txt").write_text("project(x)\n")
     ctx, refs = build_context("svo", src)
     names = context_names(ctx)
-    assert "upstream/fast/CMakeLists.txt" in names and refs["source"] == "local:unverified"
+    assert "upstream/fast/CMakeLists.txt" in names and refs["source"].startswith("local:unverified(content=")
     (src / "fast" / "CMakeLists.txt").unlink()
     (src / "fast").rmdir()
     with pytest.raises(DockerError, match="no checkout of fast"):
@@ -161,7 +161,7 @@ def test_source_archive_is_unpacked_and_its_provenance_recorded(tmp_path: Path) 
     ctx, refs = build_context("lsd_slam", archive)
     names = context_names(ctx)
     assert {"upstream/lsd_slam/CMakeLists.txt", "upstream/g2o/CMakeLists.txt"} <= names
-    assert refs["source"].startswith("local:unverified(sha256=")  # not a known archive of the pinned commits
+    assert refs["source"].startswith("local:unverified(content=")  # not the content of the pinned commits
     broken = tmp_path / "broken.tar.gz"
     broken.write_bytes(archive.read_bytes()[:100])
     from harness.errors import DockerError

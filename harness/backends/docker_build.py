@@ -44,16 +44,16 @@ class Component:
 
 @dataclass(frozen=True)
 class ImageSpec:
-    """One image: its upstream ``components``; ``archive_sha256`` the digests of source archives known to hold
-    exactly the pinned commits (``git archive`` of each component, one folder per component), so that a build from
-    such an archive is recorded as matching the pinned refs."""
+    """One image: its upstream ``components``; ``source_sha256`` the :func:`source_digest` of sources known to be
+    exactly the pinned commits (the shipped archive of one ``git archive`` folder per component), so that a build
+    from that content, as the archive anywhere or as its extracted tree, is recorded as matching the pinned refs."""
 
     system: str
     components: tuple[Component, ...] = ()
     needs_harness: bool = False
     build_args: dict[str, str] = field(default_factory=dict)
     note: str = ""
-    archive_sha256: tuple[str, ...] = ()
+    source_sha256: tuple[str, ...] = ()
 
     @property
     def upstream_ref(self) -> str:
@@ -69,12 +69,12 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
         "orbslam2",
         (Component("ORB_SLAM2", "https://github.com/raulmur/ORB_SLAM2.git",
                    "f2e6f51cdc8d067655d90a78c06261378e07e8f3", "ORBSLAM2"),),
-        archive_sha256=("81e6378fb8f1296b8f3f29391a0c1021424ab39dacd00a2965759c664b7fa643",),
+        source_sha256=("e276cfdc5fe0b5be560cd98d01da43906bd8506747a5462b827a8724527433f4",),
     ),
     "dso": ImageSpec(
         "dso",
         (Component("dso", "https://github.com/JakobEngel/dso.git", "7b0c99f01d238f801c625beaff90240bcb007198", "DSO"),),
-        archive_sha256=("beda499d4ef7d6539a5cc3eee7dee33f1a9b6414d90a8bb377c903b25162b95b",),
+        source_sha256=("2108b629bf37e678dc58414bdf95e140b569c5b4a1bba1ae8e96c9ea09166244",),
     ),
     "lsd_slam": ImageSpec(
         "lsd_slam",
@@ -84,7 +84,7 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
             Component("g2o", "https://github.com/RainerKuemmerle/g2o.git",
                       "21b7ce45c9c129879f800a7047d3e4be7251444f", "G2O"),
         ),
-        archive_sha256=("aa7f9d117611ab7514450b773c6bdd9253ce228eba69d38bbc4698ee5b2c3d1b",),
+        source_sha256=("ff6178c3a24bffa57f34325edf79d5a066b43320ca1aae587d703cc6c59e8859",),
     ),
     "svo": ImageSpec(
         "svo",
@@ -98,7 +98,7 @@ IMAGE_SPECS: dict[str, ImageSpec] = {
             Component("Sophus", "https://github.com/strasdat/Sophus.git",
                       "a621ff2e56c56c839a6c40418d42c3c254424b5c", "SOPHUS"),
         ),
-        archive_sha256=("03eedbf693b90856eef1fc407c73c1dfc9707c8ebaa24ab6d9044a72eb54ba69",),
+        source_sha256=("a0e5cccfc077ce17e7eb3a67859edf6470aa80f2ba7ff112420fbb1caf520599",),
     ),
 }  # fmt: skip
 
@@ -163,12 +163,24 @@ def host_constraints() -> list[str]:
     return [pins[k] for k in sorted(pins)]
 
 
+def normal_mode(info: tarfile.TarInfo) -> int:
+    """The mode a context entry gets, whatever tree it came from: 0o755 for directories and executables, 0o644 for
+    other files (symbolic links keep theirs). The engine's build cache keys on modes, and the same sources come
+    with 0o664 from root's ``tar -x`` of the shipped archives, 0o644 from an unpack here or a git checkout."""
+    if info.isdir():
+        return 0o755
+    if info.isreg():
+        return 0o755 if info.mode & 0o111 else 0o644
+    return info.mode
+
+
 def _add_tree(tar: tarfile.TarFile, src: Path, arcname: str) -> None:
     def _filter(info: tarfile.TarInfo) -> tarfile.TarInfo | None:
         if any(part in _EXCLUDE_PARTS for part in Path(info.name).parts[1:]):
             return None
         info.uid = info.gid = 0
         info.uname = info.gname = "root"
+        info.mode = normal_mode(info)
         return info
 
     tar.add(str(src), arcname=arcname, filter=_filter)
@@ -222,11 +234,17 @@ def build_ca_certificates() -> list[Path]:
 
 
 def git_head(path: Path) -> str | None:
+    """The commit checked out in ``path`` when ``path`` is the top of its own git checkout (not a folder inside
+    some other repository), else None."""
     try:
-        out = subprocess.run(["git", "-C", str(path), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
+        out = subprocess.run(["git", "-C", str(path), "rev-parse", "--show-toplevel", "HEAD"], capture_output=True,
+                             text=True, timeout=10)  # fmt: skip
     except (OSError, subprocess.TimeoutExpired):
         return None
-    return out.stdout.strip() if out.returncode == 0 else None
+    lines = out.stdout.split()
+    if out.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != Path(path).resolve():
+        return None
+    return lines[1]
 
 
 ARCHIVE_SUFFIXES = (".tar.gz", ".tgz", ".tar", ".tar.xz", ".tar.bz2")
@@ -236,13 +254,20 @@ def is_archive(path: Path) -> bool:
     return path.is_file() and path.name.lower().endswith(ARCHIVE_SUFFIXES)
 
 
-def _sha256(path: Path) -> str:
+def source_digest(context: bytes) -> str:
+    """sha256 of the upstream sources in a gzipped build context: every entry under ``upstream/`` (path, type,
+    mode, link target, content) in path order. It depends on the content only: an archive anywhere and its
+    extracted tree give one digest (modes are normalised when the context is made, :func:`normal_mode`)."""
     import hashlib
 
     h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            h.update(block)
+    with tarfile.open(fileobj=io.BytesIO(context)) as tar:
+        members = sorted((m for m in tar.getmembers() if m.name.startswith("upstream/")), key=lambda m: m.name)
+        for m in members:
+            h.update(f"{m.name}\0{m.type.decode()}\0{m.mode:o}\0{m.linkname}\0{m.size}\0".encode())
+            data = tar.extractfile(m) if m.isreg() else None
+            if data is not None:
+                h.update(data.read())
     return h.hexdigest()
 
 
@@ -260,19 +285,22 @@ def unpack_archive(archive: Path, dest: Path) -> Path:
         and not (entries[0] / "CMakeLists.txt").exists() else dest  # fmt: skip
 
 
-def source_provenance(spec: ImageSpec, source: Path, dirs: dict[str, Path]) -> str:
-    """How a local source relates to the pinned refs, for the image's source label: ``local-archive:pinned``
-    (an archive whose sha256 is a known archive of the pinned commits), ``local-git:pinned`` (every checkout's HEAD
-    is its pinned commit), ``local-git:differs(...)`` naming the components whose HEAD is not, or
-    ``local:unverified`` (a folder without git metadata, or an unknown archive, with its sha256)."""
-    if is_archive(source):
-        digest = _sha256(source)
-        return "local-archive:pinned" if digest in spec.archive_sha256 else f"local:unverified(sha256={digest[:16]})"
-    heads = {c.name: git_head(dirs[c.name]) for c in spec.components}
-    if any(h is None for h in heads.values()):
-        return "local:unverified"
-    differs = [f"{c.name}@{heads[c.name][:12]}" for c in spec.components if heads[c.name] != c.ref]  # type: ignore[index]
-    return "local-git:pinned" if not differs else f"local-git:differs({','.join(differs)})"
+PINNED_SOURCE = "local-archive:pinned"
+
+
+def source_provenance(spec: ImageSpec, dirs: dict[str, Path] | None, digest: str) -> str:
+    """How local sources relate to the pinned refs, for the image's source label. Checkouts with git metadata
+    (``dirs``, each the top of its own checkout): ``local-git:pinned`` (every HEAD is its pinned commit) or
+    ``local-git:differs(...)`` naming the components whose HEAD is not. Otherwise by content (``digest``,
+    :func:`source_digest`): ``local-archive:pinned`` when it is the content of the shipped archive of the pinned
+    commits (that archive at any path, or its extracted tree), else ``local:unverified(content=<digest>)``. The
+    label is a build arg of every build step, so it depends on the sources' content, never on their path or form:
+    the same sources hit the engine's cache."""
+    heads = {c.name: git_head(dirs[c.name]) for c in spec.components} if dirs is not None else {}
+    if heads and all(h is not None for h in heads.values()):
+        differs = [f"{c.name}@{heads[c.name][:12]}" for c in spec.components if heads[c.name] != c.ref]  # type: ignore[index]
+        return "local-git:pinned" if not differs else f"local-git:differs({','.join(differs)})"
+    return PINNED_SOURCE if digest in spec.source_sha256 else f"local:unverified(content={digest[:16]})"
 
 
 def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[str, str]]:
@@ -285,15 +313,24 @@ def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[
         import tempfile
 
         with tempfile.TemporaryDirectory(prefix="harness-src-") as tmp:
-            ctx, refs = build_context(system, unpack_archive(Path(source), Path(tmp)))
-            dirs = {c.name: Path(tmp) for c in image_spec(system).components}
-            refs["source"] = source_provenance(image_spec(system), Path(source), dirs)
+            tree = unpack_archive(Path(source), Path(tmp))
+            ctx, refs, _dirs = _context(system, tree)
+            refs["source"] = source_provenance(image_spec(system), None, source_digest(ctx))
             return ctx, refs
+    ctx, refs, dirs = _context(system, source)
+    if source is not None:
+        refs["source"] = source_provenance(image_spec(system), dirs, source_digest(ctx))
+    return ctx, refs
+
+
+def _context(system: str, source: Path | None) -> tuple[bytes, dict[str, str], dict[str, Path]]:
+    """The gzipped build context, the pinned refs and the component folders found under ``source``."""
     spec = image_spec(system)
     sysdir = DOCKER_DIR / system
     if not (sysdir / "Dockerfile").is_file():
         raise DockerError("Dockerfile not found", file=sysdir / "Dockerfile")
     refs = {c.name: c.ref for c in spec.components}
+    dirs: dict[str, Path] = {}
     buf = io.BytesIO()
     with tarfile.open(fileobj=buf, mode="w:gz", compresslevel=1) as tar:
         for entry in sorted(sysdir.iterdir()):
@@ -319,8 +356,7 @@ def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[
             dirs = component_dirs(spec, source)
             for name, path in dirs.items():
                 _add_tree(tar, path, f"upstream/{name}")
-            refs["source"] = source_provenance(spec, Path(source), dirs)
-    return buf.getvalue(), refs
+    return buf.getvalue(), refs, dirs
 
 
 @dataclass
