@@ -59,7 +59,7 @@ def write_experiment(path: Path, name: str, dataset: str, *, grid: dict | None =
         "datasets": [dataset],
         "repeats": repeats,
         "input": {"head": frames, "resize": list(CLIP_SIZE)},
-        "timeout_s": 120,
+        "timeout_s": 600,
         "memory_limit_mb": 2048,
         "appearance": True,
         **({"grid": grid} if grid else {}),

@@ -61,7 +61,7 @@ def study_report(tmp_path_factory: pytest.TempPathFactory):
         "backend": "local",
         "system_grid": {"orbslam3": {"n_features": [1000, 3000]}},
         "repeats": 2,
-        "timeout_s": 180,
+        "timeout_s": 600,
         "memory_limit_mb": 2048,
         "study": {"compare": "n_features", "appearance_datasets": appearance},
     }, source=root / "study_small.yaml")

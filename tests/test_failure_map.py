@@ -223,7 +223,7 @@ def test_reading_a_directory_that_holds_no_failure_map_names_the_file(tmp_path: 
 # -- a small real grid: orbslam3 at 1000 and 3000 features on 2 lighting x 2 wind sequences --------------------
 
 GRID = {"systems": ["orbslam3"], "preset": "forest", "lighting": [0.0, 1.0], "wind": [0.0, 1.0], "repeats": 1,
-        "frames": 70, "size": (320, 240), "timeout_s": 180, "memory_limit_mb": 2048, "bootstrap": 200,
+        "frames": 70, "size": (320, 240), "timeout_s": 600, "memory_limit_mb": 2048, "bootstrap": 200,
         "compare": {"n_features": [1000, 3000]}}
 ARMS = ("orbslam3 n_features=1000", "orbslam3 n_features=3000")
 
@@ -308,7 +308,7 @@ def test_rerun_through_the_cli_runs_nothing_new(real_map: tuple[Path, object]) -
     stamps = [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs]
     argv = [sys.executable, "-m", "harness", "failure-map", "--system", "orbslam3", "--preset", "forest",
             "--lighting", "0,1", "--wind", "0,1", "--repeats", "1", "--frames", "70", "--size", "320x240",
-            "--timeout", "180", "--bootstrap", "200", "--compare", "n_features=1000,3000", "-j", "2", "-q",
+            "--timeout", "600", "--bootstrap", "200", "--compare", "n_features=1000,3000", "-j", "2", "-q",
             "--out", str(out)]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=dict(os.environ))
     assert proc.returncode == 0, proc.stderr

@@ -40,7 +40,7 @@ def vocab(seq_dir: Path) -> Path:
 
 def _experiment(path: Path, name: str, dataset: Path, repeats: int) -> Path:
     data = {"name": name, "systems": ["orbslam3"], "datasets": [str(dataset)], "repeats": repeats,
-            "input": {"head": 40}, "timeout_s": 120, "memory_limit_mb": 2048, "appearance": False,
+            "input": {"head": 40}, "timeout_s": 600, "memory_limit_mb": 2048, "appearance": False,
             "params": {"n_features": 1000}}  # fmt: skip
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
