@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecRequest, image_tag
+from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput, image_tag
 from runners._classic import ClassicRunner, read_dso_result
 from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, yaml_float
@@ -89,6 +89,13 @@ class DsoRunner(ClassicRunner[DsoParams]):
         if params.desired_immature_density is not None:
             args.append(f"immature_density={params.desired_immature_density:g}")
         return self.request(args, workdir, [input_dir])
+
+    def collect(self, workdir: Path, outcome: ExecOutcome) -> SystemOutput:
+        out = super().collect(workdir, outcome)
+        if "lost" in out.notes.get("log_events", {}):  # type: ignore[operator]
+            out.gave_up = "DSO declared itself lost (LOST!!) and stopped, as its own example does"
+            out.notes["gave_up"] = out.gave_up
+        return out
 
     def read_native_keyframes(self, path: Path) -> Trajectory | None:
         return read_dso_result(path)

@@ -126,7 +126,9 @@ class SystemOutput:
     ``frames`` one record per frame the system reported (time order); ``keyframes`` world-from-camera keyframe
     poses or None; ``points`` (N,3) float64 map points in metres (world frame of the estimate) or None;
     ``colours`` (N,3) uint8 RGB or None; ``notes`` free-form facts for config/metrics (e.g. registered fraction,
-    number of sub-models).
+    number of sub-models); ``gave_up`` why the system stopped before the last frame by its own decision (DSO ends
+    its loop on ``LOST!!``, as its own example does), None when it saw every frame: the frames it never saw then
+    count as not tracked instead of making the output bad.
     """
 
     frames: list[FrameRecord]
@@ -134,6 +136,7 @@ class SystemOutput:
     points: np.ndarray | None = None
     colours: np.ndarray | None = None
     notes: dict[str, object] = field(default_factory=dict)
+    gave_up: str | None = None
 
     @property
     def n_tracked(self) -> int:

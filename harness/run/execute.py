@@ -375,7 +375,7 @@ def _execute_into(
         n_reported = int((frames.state != "not_processed").sum())
         if problem:
             bad = problem
-        elif n_reported < len(seq) and outcome.exit_code == 0:
+        elif n_reported < len(seq) and outcome.exit_code == 0 and output.gave_up is None:
             bad = f"the system reported {n_reported} of {len(seq)} frames"
     load = os.getloadavg()[0]
     score = _score(frames, seq)
