@@ -174,8 +174,10 @@ def fabricated(tmp_path_factory: pytest.TempPathFactory):
 
 
 def _store(sweep: Path) -> list[tuple]:
+    """The stored rows, run_dir resolved against the store's folder (the store keeps it relative)."""
     with sqlite3.connect(sweep / "runs.sqlite") as conn:
-        return conn.execute("SELECT system, params_json, status, metrics_json, run_dir FROM runs").fetchall()
+        rows = conn.execute("SELECT system, params_json, status, metrics_json, run_dir FROM runs").fetchall()
+    return [(*r[:4], str(sweep / r[4])) for r in rows]
 
 
 def test_report_has_every_finding(fabricated) -> None:
