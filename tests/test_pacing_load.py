@@ -17,6 +17,9 @@ from harness.run import InputOptions, RunSpec, execute_run
 
 pytestmark = pytest.mark.slow
 
+#: 60 frames at 320x240: the 3000-feature runs do all their mapping in lockstep, which at 640x480 costs minutes
+SIZE = (320, 240)
+
 
 @contextmanager
 def cpu_hogs(n: int = 2) -> Iterator[None]:
@@ -46,8 +49,8 @@ def _same_verdict_quiet_and_loaded(spec: RunSpec, tmp_path: Path) -> None:
 
 
 def test_orbslam3_at_3000_features_same_verdict_quiet_and_loaded(tmp_path: Path) -> None:
-    spec = RunSpec(system="orbslam3", dataset="synthetic_trail", params={"n_features": 3000},
-                   input=InputOptions(head=80), appearance=False, timeout_s=900, out_root=tmp_path)  # fmt: skip
+    spec = RunSpec(system="orbslam3", dataset="synthetic_trail", params={"n_features": 3000}, appearance=False,
+                   input=InputOptions(head=60, resize=SIZE), timeout_s=900, out_root=tmp_path)  # fmt: skip
     _same_verdict_quiet_and_loaded(spec, tmp_path)
 
 
@@ -57,7 +60,7 @@ def test_classic_systems_same_verdict_quiet_and_loaded(classic_image, tmp_path: 
                                                        params: dict) -> None:  # fmt: skip
     classic_image(system)
     spec = RunSpec(system=system, dataset="synthetic_trail", params=params, backend="docker", appearance=False,
-                   input=InputOptions(head=60), timeout_s=900, out_root=tmp_path)  # fmt: skip
+                   input=InputOptions(head=60, resize=SIZE), timeout_s=900, out_root=tmp_path)  # fmt: skip
     _same_verdict_quiet_and_loaded(spec, tmp_path)
 
 

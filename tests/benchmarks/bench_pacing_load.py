@@ -6,7 +6,7 @@ ok counts and median tracked fractions within 0.03. One realtime run per system 
 speed baseline: a lockstep run should be no slower (ratio lockstep / realtime wall time printed).
 
 Run: python tests/benchmarks/bench_pacing_load.py [--systems orbslam3,orbslam2,dso] [--repeats 3] [--frames 300]
-[--features 3000] [--load 2] [--json FILE]. The classic systems need their images (``harness build``) and the
+[--features 3000] [--load 2] [--size 320x240] [--json FILE]. The classic systems need their images (``harness build``) and the
 engine (DOCKER_HOST).
 """
 
@@ -26,11 +26,12 @@ from typing import Any
 BUSY = "while True:\n    pass\n"
 
 
-def _run(system: str, dataset: str, frames: int, params: dict[str, Any], out: Path) -> dict[str, Any]:
+def _run(system: str, dataset: str, frames: int, params: dict[str, Any], out: Path,
+         size: tuple[int, int] | None = None) -> dict[str, Any]:  # fmt: skip
     from harness.run import InputOptions, RunSpec, execute_run
 
-    spec = RunSpec(system=system, dataset=dataset, params=params, out_root=out, input=InputOptions(head=frames),
-                   appearance=False, timeout_s=3600)  # fmt: skip
+    spec = RunSpec(system=system, dataset=dataset, params=params, out_root=out, appearance=False, timeout_s=3600,
+                   input=InputOptions(head=frames, resize=size))  # fmt: skip
     rec = execute_run(spec)
     m = rec.metrics
     return {"status": rec.status, "tracked": m["tracked_fraction"], "correct": m.get("correct_fraction"),
@@ -41,7 +42,7 @@ def _run(system: str, dataset: str, frames: int, params: dict[str, Any], out: Pa
 def _series(system: str, args: argparse.Namespace, params: dict[str, Any], out: Path, label: str) -> list[dict]:
     runs = []
     for i in range(args.repeats):
-        r = _run(system, args.dataset, args.frames, params, out / f"{system}-{label}-{i}")
+        r = _run(system, args.dataset, args.frames, params, out / f"{system}-{label}-{i}", args.size)
         print(f"  {system:9s} {label:7s} #{i}: {r['status']:15s} tracked {r['tracked']:.3f} correct "
               f"{r['correct'] if r['correct'] is None else round(r['correct'], 3)} wall {r['wall_s']:.1f} s "
               f"cpu {r['cpu_s'] or 0:.1f} s load {r['load'] or 0:.2f}", flush=True)
@@ -62,10 +63,12 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--features", type=int, default=3000, help="ORB features for the ORB systems")
     ap.add_argument("--load", type=int, default=2, help="CPU-bound processes beside the loaded runs")
+    ap.add_argument("--size", default=None, help="resize the frames first, WIDTHxHEIGHT (e.g. 320x240)")
     ap.add_argument("--json", type=Path, default=None, help="write the measurements here")
     args = ap.parse_args()
+    args.size = tuple(int(v) for v in args.size.lower().split("x")) if args.size else None
 
-    result: dict[str, Any] = {"dataset": args.dataset, "frames": args.frames, "repeats": args.repeats,
+    result: dict[str, Any] = {"dataset": args.dataset, "frames": args.frames, "size": args.size, "repeats": args.repeats,
                               "load_processes": args.load, "cpu_count": os.cpu_count(), "systems": {}}  # fmt: skip
     ok = True
     with tempfile.TemporaryDirectory() as tmp:
@@ -84,7 +87,8 @@ def main() -> None:
                     h.kill()
                     h.wait()
             time.sleep(5.0)
-            realtime = _run(system, args.dataset, args.frames, {**params, "pacing": "realtime"}, out / f"{system}-rt")
+            realtime = _run(system, args.dataset, args.frames, {**params, "pacing": "realtime"}, out / f"{system}-rt",
+                            args.size)
             q, lo = _summary(quiet), _summary(loaded)
             same = q["n_ok"] == lo["n_ok"] and abs(q["median_tracked"] - lo["median_tracked"]) <= 0.03
             ok &= same
