@@ -29,9 +29,11 @@ BUSY = "while True:\n    pass\n"
 def _run(system: str, dataset: str, frames: int, params: dict[str, Any], out: Path,
          size: tuple[int, int] | None = None) -> dict[str, Any]:  # fmt: skip
     from harness.run import InputOptions, RunSpec, execute_run
+    from harness.run.systems import get_runner
 
+    backend = get_runner(system).backends[0]  # each system's default: docker for the classic four
     spec = RunSpec(system=system, dataset=dataset, params=params, out_root=out, appearance=False, timeout_s=3600,
-                   input=InputOptions(head=frames, resize=size))  # fmt: skip
+                   backend=backend, input=InputOptions(head=frames, resize=size))  # fmt: skip
     rec = execute_run(spec)
     m = rec.metrics
     return {"status": rec.status, "tracked": m["tracked_fraction"], "correct": m.get("correct_fraction"),
@@ -100,8 +102,8 @@ def main() -> None:
                   f"{'same verdict' if same else 'DIFFERENT VERDICT'}; realtime (quiet) {realtime['status']}, "
                   f"tracked {realtime['tracked']:.3f}, {realtime['wall_s']:.1f} s; lockstep / realtime wall time "
                   f"{ratio:.2f}x", flush=True)
-    if args.json:
-        args.json.write_text(json.dumps(result, indent=2) + "\n")
+            if args.json:  # after every system, so an interrupted benchmark keeps what it measured
+                args.json.write_text(json.dumps(result, indent=2) + "\n")
     print("target met: the same verdict quiet and loaded for every system" if ok else "TARGET MISSED")
 
 
