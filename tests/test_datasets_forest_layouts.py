@@ -254,7 +254,7 @@ def test_catalog_entries_and_prepared_camera(tmp_path: Path, monkeypatch: pytest
     monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
     from harness.datasets import CATALOG, prepare_dataset
 
-    for name in ("rover", "fomo", "tartanair_seasonsforest", "tartanair_seasonsforest_winter", "tartanair_gascola",
+    for name in ("rover", "fomo", "tartanair_seasonsforest", "tartanair_winter", "tartanair_gascola",
                  "botanic_garden", "finnforest"):
         e = CATALOG[name]
         assert e.how_to_get and e.format == name.split("_")[0] if name.startswith("tartanair") else e.format

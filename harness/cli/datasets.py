@@ -21,14 +21,14 @@ def _catalog() -> None:
 
     # status beside the name, hidden last; the ground truth is cut first (`dataset info` has it whole)
     cols = [Col("name", key=True), Col("status", shrink=True, min_width=13, max_width=32), Col("format"),
-            Col("fps", justify="right"), Col("size"), Col("ground truth", shrink=True, min_width=16),
+            Col("fps", justify="right"), Col("size"), Col("ground truth", shrink=True, min_width=12),
             Col("get it")]  # fmt: skip
     rows = []
     for r in catalog_status():
         truth = r.ground_truth.split(" (")[0]
         if r.gps and "GPS" not in truth:
             truth += " + GPS"
-        get = "generated" if r.format == "synthetic" else ("fetch" if r.url else "manual")
+        get = "synth" if r.format == "synthetic" else ("fetch" if r.url else "manual")
         rows.append([escape(x) for x in (r.name, r.status, r.format, f"{r.fps:g}", r.resolution, truth, get)])
     print_table(table_console(), cols, rows, title=f"Datasets (data root {escape(str(data_root()))})")
 

@@ -38,8 +38,8 @@ _FINN_HOW = (
 )
 
 
-def _tartanair(env: str, description: str) -> CatalogEntry:
-    name = f"tartanair_{env}"
+def _tartanair(env: str, description: str, name: str | None = None) -> CatalogEntry:
+    name = name or f"tartanair_{env}"
     return CatalogEntry(
         name=name, description=description, format="tartanair",
         source="https://theairlab.org/tartanair-dataset/", url=f"{TARTANAIR_BUCKET}/{env}/Easy/image_left.zip",
@@ -60,7 +60,9 @@ FOREST_ENTRIES: list[CatalogEntry] = [
         resolution=(1920, 1200), ground_truth="PPK-GNSS, positions only (EPSG:2949)",
     ),
     _tartanair("seasonsforest", "TartanAir seasonsforest (simulated forest), Easy P000"),
-    _tartanair("seasonsforest_winter", "TartanAir seasonsforest_winter (simulated snowy forest), Easy P000"),
+    # a shorter name than tartanair_<env>: it keeps `harness datasets` within 100 columns
+    _tartanair("seasonsforest_winter", "TartanAir seasonsforest_winter (simulated snowy forest), Easy P000",
+               "tartanair_winter"),
     _tartanair("gascola", "TartanAir gascola (simulated forest trail), Easy P000"),
     CatalogEntry(
         name="botanic_garden", description="BotanicGarden, woods and riversides, DALSA grey/RGB stereo",
