@@ -15,6 +15,7 @@ derives from a thread id, nanoseconds); the run state from ``/proc/self/task/<ti
 from __future__ import annotations
 
 import os
+import threading
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -57,7 +58,7 @@ class ThreadIdleWaiter:
         self.stats = IdleWaitStats()
 
     def _sample(self) -> tuple[dict[int, int], bool]:
-        own = self.exclude | {_native_id()}
+        own = self.exclude | {threading.get_native_id()}
         cpu: dict[int, int] = {}
         running = False
         for name in os.listdir(_TASKS):
@@ -92,9 +93,3 @@ class ThreadIdleWaiter:
         self.stats.waited_s += waited
         self.stats.n_waits += 1
         return waited
-
-
-def _native_id() -> int:
-    import threading
-
-    return threading.get_native_id()

@@ -92,7 +92,8 @@ class DsoRunner(ClassicRunner[DsoParams]):
 
     def collect(self, workdir: Path, outcome: ExecOutcome) -> SystemOutput:
         out = super().collect(workdir, outcome)
-        if "lost" in out.notes.get("log_events", {}):  # type: ignore[operator]
+        events = out.notes.get("log_events")
+        if isinstance(events, dict) and "lost" in events:
             out.gave_up = "DSO declared itself lost (LOST!!) and stopped, as its own example does"
             out.notes["gave_up"] = out.gave_up
         return out

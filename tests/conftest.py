@@ -53,3 +53,19 @@ def no_orphan_processes() -> Iterator[None]:
         except OSError:
             pass
     assert not extra, f"processes left running by this test: {extra}"
+
+
+@pytest.fixture(scope="session")
+def seq_dir(harness_cache: Path) -> Path:
+    """The short clean synthetic trail the ORB-SLAM3 run tests track (tests/_run_seq.py), rendered once."""
+    from tests._run_seq import clean_sequence
+
+    return clean_sequence(harness_cache)
+
+
+@pytest.fixture(scope="session")
+def vocab(seq_dir: Path) -> Path:
+    """The default vocabulary, trained here on the clean frames when the session has not built it yet."""
+    from harness.vocab import default_vocabulary
+
+    return default_vocabulary(images=[seq_dir])

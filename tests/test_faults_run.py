@@ -19,23 +19,10 @@ from harness.run.partial import stale_partials
 from runners import registry
 from tests._orphans import session_processes, session_token
 from tests._run_fixtures import OracleRunner, write_tiny_sequence
-from tests._run_seq import clean_sequence
 
 REPO = Path(__file__).resolve().parents[1]
 #: How long the system may outlive its harness (seconds).
 GONE_WITHIN_S = 2.0
-
-
-@pytest.fixture(scope="module")
-def seq_dir(harness_cache: Path) -> Path:
-    return clean_sequence(harness_cache)
-
-
-@pytest.fixture(scope="module")
-def vocab(seq_dir: Path) -> Path:
-    from harness.vocab import default_vocabulary
-
-    return default_vocabulary(images=[seq_dir])
 
 
 @pytest.fixture(scope="module")

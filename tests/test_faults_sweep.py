@@ -18,24 +18,11 @@ from harness.errors import ExperimentError
 from harness.experiments.sweep import run_sweep
 from harness.run.safety import rebuild_store
 from tests._orphans import session_processes, session_token
-from tests._run_seq import clean_sequence
 
 pytestmark = pytest.mark.slow
 
 REPO = Path(__file__).resolve().parents[1]
 SYSTEM = "runners.orbslam3_child"
-
-
-@pytest.fixture(scope="module")
-def seq_dir(harness_cache: Path) -> Path:
-    return clean_sequence(harness_cache)
-
-
-@pytest.fixture(scope="module")
-def vocab(seq_dir: Path) -> Path:
-    from harness.vocab import default_vocabulary
-
-    return default_vocabulary(images=[seq_dir])
 
 
 def _experiment(path: Path, name: str, dataset: Path, repeats: int) -> Path:

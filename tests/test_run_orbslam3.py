@@ -12,21 +12,9 @@ from harness.formats.ply import read_ply
 from harness.run import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.run.store import ResultsStore
-from harness.vocab import default_vocabulary, file_sha256
-from tests._run_seq import clean_sequence
+from harness.vocab import file_sha256
 
 pytestmark = pytest.mark.slow
-
-
-@pytest.fixture(scope="module")
-def seq_dir(harness_cache: Path) -> Path:
-    return clean_sequence(harness_cache)
-
-
-@pytest.fixture(scope="module")
-def vocab(seq_dir: Path) -> Path:
-    # the default vocabulary, trained here on the test frames when the session has not built it yet
-    return default_vocabulary(images=[seq_dir])
 
 
 # lockstep pacing (the default): each frame goes in when every ORB-SLAM3 thread is idle, so 3000 features track on

@@ -161,9 +161,10 @@ def _pacing_notes(pacing: dict[str, Any] | None, seq: Sequence, wall_s: float, l
     if not pacing or pacing.get("mode") != "realtime" or len(seq) < 2:
         return []
     notes = []
-    interval = seq.duration_s / (len(seq) - 1) / max(float(pacing.get("playback_speed") or 0.0), 1e-9)
+    speed = float(pacing.get("playback_speed") or 0.0)  # 0: as fast as tracking returns, no clock to keep
+    interval = seq.duration_s / (len(seq) - 1) / speed if speed > 0 else None
     per_frame = wall_s / len(seq)
-    if pacing.get("playback_speed") and per_frame > interval:
+    if interval is not None and per_frame > interval:
         notes.append(f"realtime run short of CPU: {per_frame * 1000:.1f} ms of wall time per frame against a frame "
                      f"interval of {interval * 1000:.1f} ms; the result measures this machine (use pacing: lockstep)")
     cores = os.cpu_count() or 1

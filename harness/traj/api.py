@@ -583,7 +583,7 @@ def score_run(
             if covered < MIN_DRIFT_DISTANCE_M and (joint.drift is not None or windowed is not None):
                 notes.append(f"scale drift: the tracked segment covers {covered:.1f} m of the ground truth, fewer "
                              f"than the {MIN_DRIFT_DISTANCE_M:g} m a drift per 100 m needs; none reported")
-                joint, windowed, ratio, by_source = JointScores(), None, None, {}
+                joint, windowed, ratio = JointScores(), None, None  # the ground-truth drift refused it already
         if joint.drift is not None and source is not None:
             by_source.setdefault(source, joint.drift)
         drift_pct = joint.drift.drift_pct_per_100m if joint.drift is not None else None
