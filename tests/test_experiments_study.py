@@ -228,6 +228,9 @@ def test_agreement_with_the_paper() -> None:
     assert agreement("fails", ["crashed"] * 5).startswith("n/a")
     assert agreement("partial", ["lost"] * 5, n_initialised=5) == "agrees"
     assert agreement("partial", ["not_initialised"] * 5, n_initialised=0) == "differs"
+    # a diverged run is the system's outcome (tracked, but off the reference): it counts, and it is not ok
+    assert agreement("fails", ["diverged"] * 5) == "agrees"
+    assert agreement("tracks", ["diverged", "diverged", "ok"]) == "differs"
     assert agreement("partial", ["lost", "ok"], n_initialised=2) == "differs"
     assert agreement(None, ["ok"]).startswith("n/a")
 
@@ -314,14 +317,15 @@ def test_system_grid_arms_and_errors(tmp_path: Path) -> None:
     assert err.value.field == "system_grid.dso.n_features"
 
 
-def test_shipped_paper_experiment() -> None:
+def test_shipped_paper_experiment(tmp_path: Path) -> None:
     exp = load_experiment(REPO / "experiments" / "paper.yaml")
     assert exp.systems == ["orbslam2", "dso", "lsd_slam", "svo", "orbslam3"]
-    assert exp.datasets == ["synthetic_trail_long", "synthetic_forest", "synthetic_forest_calm", "synthetic_trail"]
-    assert exp.repeats == 5 and len(exp.arms()) == 7 * 4
+    assert exp.datasets == ["synthetic_trail_return", "synthetic_forest", "synthetic_forest_calm"]
+    assert exp.repeats == 3 and len(exp.arms()) == 6 * 3
+    plan = exp.plan(tmp_path)
+    assert len(plan) == 54 and not any("pacing" in p.spec.params for p in plan)  # every system's default: lockstep
     assert exp.study is not None and exp.study.compare == "n_features"
     assert exp.study.appearance_datasets[-1] == "euroc"  # the catalog entry: skipped with a note until prepared
-    assert exp.study.failure_maps == ["orbslam3_forest", "orbslam2_forest"]  # names: under $HARNESS_RUNS
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
 

@@ -265,6 +265,16 @@ _ENTRIES = [
         ground_truth="exact (rendered)",
         gps=True,
     ),
+    CatalogEntry(
+        name="synthetic_trail_return",
+        description="Generated 25 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
+        format="synthetic",
+        source="generated on first use",
+        fps=10,
+        resolution=(640, 480),
+        ground_truth="exact (rendered)",
+        gps=True,
+    ),
 ]
 
 

@@ -60,6 +60,7 @@ from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
 from harness.experiments.verdicts import study_verdicts, verdict_section
 from harness.formats.run_frames import read_run_frames
+from harness.run.contract import SYSTEM_OUTCOMES
 from harness.settings import names_a_path
 from harness.synth.catalog import catalog_preset
 from harness.traj.align import Sim3
@@ -72,7 +73,7 @@ from harness.traj.trajectory import Trajectory
 log = logging.getLogger(__name__)
 
 #: Statuses that are outcomes of the system (the others are infrastructure failures).
-OUTCOMES = ("ok", "lost", "not_initialised")
+OUTCOMES = SYSTEM_OUTCOMES
 #: The paper's dataset each synthetic preset stands for: the SFU Forest ground robot on a dirt path (the trails),
 #: the Hillwood UAV flights (the forest), the Unreal game-engine forest (the calm forest).
 PAPER_ANALOGUES: dict[str, str] = {

@@ -54,6 +54,7 @@ __all__ = [
     "FrameRecord",
     "FrameState",
     "RunStatus",
+    "SYSTEM_OUTCOMES",
     "Runner",
     "SystemOutput",
     "collect_driver_output",
@@ -74,6 +75,12 @@ class RunStatus(str, Enum):
     timeout = "timeout"  # wall-clock limit reached, process group killed
     oom = "oom"  # memory limit reached (allocation failure or watchdog kill)
     bad_output = "bad_output"  # the system exited but its output is missing or malformed
+
+
+#: The statuses that are outcomes of the system itself; the others are failures of the run (infrastructure, limits,
+#: output).
+SYSTEM_OUTCOMES: tuple[str, ...] = (RunStatus.ok.value, RunStatus.not_initialised.value, RunStatus.lost.value,
+                                    RunStatus.diverged.value)
 
 
 @dataclass

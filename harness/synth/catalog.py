@@ -25,6 +25,9 @@ _CATALOG: dict[str, tuple[str, dict]] = {
     "synthetic_sideways": ("sideways", {"frames": 300, "fps": 15.0, "seed": 0}),
     # 300 m out and back at 1.4 m/s: 4320 frames at 10 Hz (432 s, 602 m); about 0.9 GB of PNGs
     "synthetic_trail_long": ("trail_long", {"frames": 4320, "fps": 10.0, "seed": 0}),
+    # the long trail's walk, light and canopy GNSS at a length a lockstep study can afford: 25 m out and back,
+    # 360 frames at 10 Hz (36 s)
+    "synthetic_trail_return": ("trail_long", {"frames": 360, "fps": 10.0, "seed": 0, "motion": {"length_m": 25.0}}),
 }
 CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
 
