@@ -129,6 +129,51 @@ def test_findings_match_the_store(study_report) -> None:
         assert saved["findings"][k]["n_ok"] == f.n_ok
 
 
+def test_the_sweep_records_its_wall_time_and_the_study_its_cost(study_report) -> None:
+    from harness.experiments.sweepdir import read_sessions
+
+    sweep_dir, report = study_report
+    sessions = read_sessions(sweep_dir)
+    assert len(sessions) == 1 and sessions[0].n_run == 4 and sessions[0].workers == 2
+    runs = json.loads((report.markdown.parent / "study.json").read_text())
+    cost = runs["cost"]
+    assert cost["wall_s"] == pytest.approx(sessions[0].wall_s) and cost["wall_s"] > 0
+    with sqlite3.connect(sweep_dir / "runs.sqlite") as conn:
+        rows = conn.execute("SELECT status, params_json, metrics_json FROM runs").fetchall()
+    cpu = [json.loads(m).get("cpu_s") for _, _, m in rows]
+    (system,) = cost["systems"]
+    assert system["n_runs"] == 4 and system["cpu_s_total"] == pytest.approx(sum(c for c in cpu if c is not None))
+    # each arm's two repeats are identical exactly when their statuses, tracked and correct fractions agree
+    assert len(runs["repeats"]) == 2
+    for rep in runs["repeats"]:
+        n = int(rep["arm_id"].split("n_features=")[1].split(",")[0]) if "n_features=" in rep["arm_id"] else None
+        arm = [(st, json.loads(m)) for st, p, m in rows if n is None or json.loads(p)["n_features"] == n]
+        same = (len({st for st, _ in arm}) == 1 and len({m.get("tracked_fraction") for _, m in arm}) == 1
+                and len({m.get("correct_fraction") for _, m in arm}) == 1)
+        assert rep["n_runs"] == 2 and rep["identical"] == same
+    findings = (report.markdown.parent / "findings.md").read_text()
+    assert findings.startswith("# The study: study_small") and "## Study: cost and repeatability" in findings
+    assert "## Study: findings against the paper" in findings and "## Study: scale drift" in findings
+    # a second sweep over the finished folder runs nothing and records no session
+    from harness.experiments.sweep import run_sweep
+
+    assert run_sweep(sweep_dir / "experiment.yaml", sweep_dir, workers=0, progress=False).executed == 0
+    assert len(read_sessions(sweep_dir)) == 1
+
+
+def test_a_malformed_session_line_names_the_file_and_line(tmp_path: Path) -> None:
+    from harness.errors import ExperimentError
+    from harness.experiments.sweepdir import SweepSession, read_sessions, record_session
+
+    record_session(tmp_path, SweepSession(10.0, 70.5, 3, 1, 2, 2))
+    assert read_sessions(tmp_path) == [SweepSession(10.0, 70.5, 3, 1, 2, 2)] and read_sessions(tmp_path)[0].wall_s == 60.5
+    with open(tmp_path / "sessions.jsonl", "a") as fh:
+        fh.write('{"started": 1}\n')
+    with pytest.raises(ExperimentError) as err:
+        read_sessions(tmp_path)
+    assert "line 2" in err.value.message and str(err.value.file).endswith("sessions.jsonl")
+
+
 def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report) -> None:
     from harness.experiments.study import MIN_DRIFT_PATH_M, dataset_reference
     from harness.traj.scale_drift import path_distance

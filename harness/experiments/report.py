@@ -32,6 +32,7 @@ from harness.experiments.sweepdir import (
     SweepRun,
     finished_runs,
     load_sweep_runs,
+    read_sessions,
     read_sweep_experiment,
     run_status,
     sweep_samples,
@@ -93,7 +94,7 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     ]
     study = None
     if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
-        study = build_study(experiment, runs, out_dir, fig_dir)
+        study = build_study(experiment, runs, out_dir, fig_dir, read_sessions(sweep_dir))
         sections[2:2] = study.sections
         figures += study.figures
     md_path, html_path = _write_documents(experiment, sweep_dir, out_dir, sections)

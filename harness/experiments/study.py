@@ -47,7 +47,7 @@ from harness.datasets import open_sequence
 from harness.errors import HarnessError
 from harness.experiments import plots
 from harness.experiments.config import Experiment, StudyConfig, varied_label
-from harness.experiments.document import Section, fmt, json_safe, slug
+from harness.experiments.document import Section, fmt, json_safe, markdown_page, slug
 from harness.experiments.failure_grid import CellComparison
 from harness.experiments.failure_map import FoundPreset, default_out_dir, read_failure_map
 from harness.experiments.runframes import (
@@ -57,7 +57,8 @@ from harness.experiments.runframes import (
     runs_by_dataset,
 )
 from harness.experiments.stats import FeatureVerdict
-from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs
+from harness.experiments.study_cost import cost_section, repeatability, study_cost
+from harness.experiments.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.experiments.verdicts import study_verdicts, verdict_section
 from harness.formats.run_frames import read_run_frames
 from harness.run.contract import SYSTEM_OUTCOMES
@@ -82,6 +83,8 @@ PAPER_ANALOGUES: dict[str, str] = {
 #: Below this many ORB features ORB-SLAM2 did not keep tracking in the paper (it used 3000, not the default 1000).
 PAPER_ORB_FEATURES = 3000
 MAX_CLOUD_POINTS = 20000
+#: The study's sections on their own, beside the report.
+FINDINGS_FILE = "findings.md"
 #: A drift rate per 100 m is plotted only for runs that tracked at least this far (m); below, it is an extrapolation.
 MIN_DRIFT_PATH_M = 100.0
 
@@ -725,9 +728,11 @@ def _found(row: MapSearch) -> str:
     return f"{row.found.name} (lighting {row.found.lighting:g}, wind {row.found.wind:g}; {row.found.path})"
 
 
-def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path) -> StudyResult:
+def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path,
+                sessions: Sequence[SweepSession] = ()) -> StudyResult:
     """Compute the study and its report sections (``experiment.study`` must be set); figures under ``fig_dir``,
-    numbers in ``out_dir/study.json``."""
+    numbers in ``out_dir/study.json``, the sections alone in ``out_dir/findings.md``; ``sessions`` are the sweep's
+    (its wall time)."""
     study = experiment.study or StudyConfig()
     result = StudyResult()
     refs = references(runs, result.notes)
@@ -754,6 +759,12 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.sections += result.paper.sections
     result.figures += result.paper.figures
     result.notes += result.paper.notes
+    done = finished_runs(runs)
+    cost, repeats = study_cost(done, sessions), repeatability(done)
+    result.sections.append(cost_section(cost, repeats, {r.plan.dataset: dataset_name(r.plan.dataset) for r in done}))
+    (out_dir / FINDINGS_FILE).write_text(markdown_page(f"The study: {experiment.name}", [
+        f"The study section of the report of `{experiment.name}` ({len(done)} finished runs); numbers in study.json, "
+        "tests in verdicts.csv, one row per run in runs.csv."], result.sections), encoding="utf-8")
     result.json_path = out_dir / "study.json"
     result.json_path.write_text(json.dumps(json_safe({
         "findings": [asdict(f) for f in result.findings],
@@ -762,6 +773,8 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "appearance_datasets": result.appearance_datasets,
         "failure_maps": [asdict(m) for m in result.map_searches],
         "paper_findings": result.paper.rows,
+        "cost": asdict(cost),
+        "repeats": [asdict(r) for r in repeats],
         "notes": result.notes,
         "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
     }), indent=1, allow_nan=False) + "\n", encoding="utf-8")

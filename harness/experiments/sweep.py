@@ -33,8 +33,10 @@ from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Experiment, PlannedRun, load_experiment
 from harness.experiments.sweepdir import (
     EXPERIMENT_FILE,
+    SweepSession,
     open_store,
     read_sweep_experiment,
+    record_session,
     store_path,
     write_sweep_files,
 )
@@ -527,7 +529,13 @@ def run_sweep(
         executor = _make_executor(workers, scheduler, run_fn or default_run_fn(), sweep_dir)  # fails fast
         report: ProgressFn = progress or (lambda event: None)
         report(_event("start", len(plan), skipped, dict(result.counts)))
-        _execute(todo, store, executor, result, report)
+        started = time.time()
+        try:
+            _execute(todo, store, executor, result, report)
+        finally:
+            if result.executed:
+                record_session(sweep_dir, SweepSession(started, time.time(), result.executed, skipped, workers,
+                                                       os.cpu_count() or 1))
     finally:
         close = getattr(store, "close", None)
         if close:

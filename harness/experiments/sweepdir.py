@@ -3,6 +3,7 @@
     SWEEP_DIR/experiment.yaml   the resolved experiment (dataset paths absolute), rerunnable as is
     SWEEP_DIR/plan.json         every planned run: key, arm, repeat, system, dataset, params (written before runs)
     SWEEP_DIR/runs.sqlite       the results store (harness.run.store.ResultsStore), one row per finished run
+    SWEEP_DIR/sessions.jsonl    one line per `harness sweep` that ran runs here: its wall-clock start and end
     SWEEP_DIR/runs/<run_id>/    each run's directory (written by harness.run.api.execute_run)
 """
 
@@ -13,7 +14,7 @@ import math
 import os
 import tempfile
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +29,7 @@ if TYPE_CHECKING:
 EXPERIMENT_FILE = "experiment.yaml"
 PLAN_FILE = "plan.json"
 STORE_FILE = "runs.sqlite"
+SESSIONS_FILE = "sessions.jsonl"
 
 
 @dataclass(frozen=True)
@@ -41,6 +43,50 @@ class PlanEntry:
     dataset: str
     params: dict[str, Any]
     varied: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class SweepSession:
+    """One sweep invocation that ran runs in the folder: wall-clock start and end (Unix time, seconds), the runs
+    it ran and found finished, its worker processes (0: in the sweep's own process) and the machine's CPUs."""
+
+    started: float
+    ended: float
+    n_run: int
+    n_skipped: int
+    workers: int
+    cpu_count: int
+
+    @property
+    def wall_s(self) -> float:
+        return self.ended - self.started
+
+
+def record_session(sweep_dir: Path, session: SweepSession) -> None:
+    """Append ``session`` to the folder's sessions.jsonl (one JSON object a line, flushed to disk)."""
+    with open(Path(sweep_dir) / SESSIONS_FILE, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(asdict(session)) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def read_sessions(sweep_dir: Path) -> list[SweepSession]:
+    """The sessions recorded in the folder, oldest first ([] for a sweep made before they were recorded); a line
+    that is not a session raises ExperimentError naming the file and the line."""
+    path = Path(sweep_dir) / SESSIONS_FILE
+    if not path.is_file():
+        return []
+    out = []
+    for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            out.append(SweepSession(**json.loads(line)))
+        except (json.JSONDecodeError, TypeError) as exc:
+            fields = ", ".join(SweepSession.__dataclass_fields__)
+            raise ExperimentError(f"line {n} is not a sweep session ({exc})", file=path,
+                                  expected=f"a JSON object with {fields}") from exc
+    return out
 
 
 def store_path(sweep_dir: Path) -> Path:
