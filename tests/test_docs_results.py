@@ -1,6 +1,7 @@
 """Numbers in the docs come from files in the repository: every block a document marks as a copy of a results file
-(``<!-- NAME: PATH -->`` ... ``<!-- /NAME -->``) equals that file, and each results table equals what its runs.csv
-renders to, so nobody can type a measured number by hand."""
+(``<!-- NAME: PATH -->`` ... ``<!-- /NAME -->``) equals that file, or with ``PATH#TITLE`` the file's ``## TITLE``
+section (its body, up to the next ``## `` heading), and each results table equals what its runs.csv renders to, so
+nobody can type a measured number by hand."""
 
 from __future__ import annotations
 
@@ -13,21 +14,47 @@ from harness.formats.run_table import RUN_TABLE, read_run_table, run_table_markd
 
 REPO = Path(__file__).resolve().parents[1]
 DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
-BLOCK = re.compile(r"<!-- (?P<name>[\w-]+): (?P<path>\S+) -->\n(?P<body>.*?)<!-- /(?P=name) -->", re.S)
+BLOCK = re.compile(r"<!-- (?P<name>[\w-]+): (?P<path>[^#\s]+)(?:#(?P<section>[^>]+?))? -->\n(?P<body>.*?)"
+                   r"<!-- /(?P=name) -->", re.S)
 
 
-def _blocks() -> list[tuple[Path, str, str, str]]:
-    return [(doc, m["name"], m["path"], m["body"]) for doc in DOCS for m in BLOCK.finditer(doc.read_text())]
+def _blocks() -> list[tuple[Path, str, str, str | None, str]]:
+    return [(doc, m["name"], m["path"], m["section"], m["body"]) for doc in DOCS
+            for m in BLOCK.finditer(doc.read_text())]
+
+
+def section_body(text: str, title: str) -> str | None:
+    """The body of ``## title`` in a markdown text (after its blank line, up to the next ``## ``); None if absent."""
+    m = re.search(rf"^## {re.escape(title)}\n\n(?P<body>.*?)(?=^## |\Z)", text, re.S | re.M)
+    return m["body"] if m else None
+
+
+def test_a_section_is_cut_at_the_next_heading() -> None:
+    text = "# T\n\n## A\n\nline 1\n\n| x |\n\n## B\n\nother\n"
+    assert section_body(text, "A") == "line 1\n\n| x |\n\n" and section_body(text, "B") == "other\n"
+    assert section_body(text, "C") is None
 
 
 def test_the_readme_quotes_the_systems_table() -> None:
-    assert any(name == "systems-table" for doc, name, _, _ in _blocks() if doc.name == "README.md")
+    assert any(name == "systems-table" for doc, name, *_ in _blocks() if doc.name == "README.md")
 
 
-@pytest.mark.parametrize(("doc", "name", "path", "body"), _blocks(), ids=lambda v: getattr(v, "name", str(v)))
-def test_each_quoted_block_equals_its_file(doc: Path, name: str, path: str, body: str) -> None:
+def test_the_docs_quote_the_papers_study() -> None:
+    quoted = {(path, section) for _, _, path, section, _ in _blocks()}
+    assert ("experiments/results/paper/findings.md", "Study: findings against the paper") in quoted
+    assert ("experiments/results/paper/findings.md", "Study: cost and repeatability") in quoted
+
+
+@pytest.mark.parametrize(("doc", "name", "path", "section", "body"), _blocks(),
+                         ids=lambda v: getattr(v, "name", str(v)))
+def test_each_quoted_block_equals_its_file(doc: Path, name: str, path: str, section: str | None, body: str) -> None:
     source = REPO / path
     assert source.is_file(), f"{doc.name} quotes {path}, which is not in the repository"
+    if section is not None:
+        quoted = section_body(source.read_text(), section)
+        assert quoted is not None, f"{doc.name}'s {name} block quotes section {section!r}, which {path} lacks"
+        assert body == quoted, f"{doc.name}'s {name} block differs from {path}#{section}: copy it in again"
+        return
     assert body == source.read_text(), f"{doc.name}'s {name} block differs from {path}: copy the file in again"
     if source.name == "runs.md":  # and the table is what its runs.csv renders to
         assert source.read_text() == run_table_markdown(read_run_table(source.with_name(RUN_TABLE)))
