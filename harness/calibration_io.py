@@ -274,7 +274,7 @@ def from_opencv_yaml(path: str | Path, name: str = "") -> Calibration:
 
 
 def load_calibration(path: str | Path, fmt: str | None = None, **kwargs: Any) -> Calibration:
-    """Read a calibration in ``fmt`` (harness, euroc, kitti, dso, opencv) or detected from its content."""
+    """Read a calibration in ``fmt`` (harness, euroc, kitti, dso_camera, opencv) or detected from its content."""
     path = Path(path)
     if fmt is None:
         fmt = _sniff(path)
@@ -282,7 +282,7 @@ def load_calibration(path: str | Path, fmt: str | None = None, **kwargs: Any) ->
         "harness": lambda: Calibration.load(path),
         "euroc": lambda: from_euroc_sensor_yaml(path, **kwargs),
         "kitti": lambda: from_kitti_calib(path, **kwargs),
-        "dso": lambda: from_dso_camera_txt(path, **kwargs),
+        "dso_camera": lambda: from_dso_camera_txt(path, **kwargs),
         "opencv": lambda: from_opencv_yaml(path, **kwargs),
     }
     if fmt not in readers:
@@ -302,4 +302,4 @@ def _sniff(path: Path) -> str:
         return "opencv"
     if "fx:" in head and "width:" in head:
         return "harness"
-    return "dso"
+    return "dso_camera"

@@ -8,7 +8,8 @@ where it has one (ORB-SLAM2 ``KeyFrameTrajectory.txt``, DSO ``result.txt``, SVO 
 The same driver built natively and put on PATH makes the ``local`` backend available.
 
 :func:`detect_log_events` counts each system's known failure and progress messages (the lines its upstream code
-prints on initialisation failure, loss, reset, relocalisation) in the run's stdout/stderr.
+prints on initialisation failure, loss, reset, relocalisation: the ``log_patterns`` of its declaration) in the run's
+stdout/stderr; its native keyframe and per-frame files are the ``native`` outputs of its declaration.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import logging
 import math
 import re
 import shutil
-from dataclasses import dataclass
+from collections.abc import Iterable
 from pathlib import Path
 from typing import ClassVar, TypeVar
 
@@ -36,64 +37,27 @@ from harness.run.contract import (
     collect_driver_output,
     read_native_tum,
 )
+from harness.run.declaration import LogPattern as LogPattern  # the pattern type the declarations use
 from harness.traj.trajectory import Trajectory
 from runners._pacing import PacedRunnerMixin, PacingParams
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
-class LogPattern:
-    """One failure/progress message: ``name`` of the event, ``regex`` (multiline), ``kind`` 'failure' or 'info'."""
-
-    name: str
-    regex: str
-    kind: str = "failure"
-
-
-# One pattern per event so each can be counted; the texts are those the upstream sources print.
-LOG_PATTERNS: dict[str, tuple[LogPattern, ...]] = {
-    "orbslam2": (
-        LogPattern("wrong_initialization", r"Wrong initialization, reseting"),
-        LogPattern("lost_after_init", r"Track lost soon after initialisation"),
-        LogPattern("system_reset", r"System Reseting"),
-        LogPattern("new_map", r"New [Mm]ap created with (\d+) points", "info"),
-        LogPattern("loop_detected", r"Loop detected!", "info"),
-    ),
-    "dso": (
-        LogPattern("init_failed", r"INITIALIZATINO FAILED"),
-        LogPattern("resetting", r"RESETTING!"),
-        LogPattern("initial_tracking_lost", r"Initial Tracking failed: LOST!"),
-        LogPattern("lost", r"^LOST!!"),
-        LogPattern("tracking_failed_entirely", r"BIG ERROR! tracking failed entirely"),
-        LogPattern("initialized", r"INITIALIZE FROM INITIALIZER", "info"),
-        LogPattern("skipframe", r"SKIPFRAME"),
-    ),
-    "lsd_slam": (
-        LogPattern("tracking_lost", r"TRACKING LOST for frame (\d+)"),
-        LogPattern("relocalized", r"RELOCALIZED! frame (\d+)", "info"),
-        LogPattern("relocalization_failed", r"RELOCALIZATION FAILED BADLY"),
-        LogPattern("full_reset", r"FULL RESET!"),
-        LogPattern("graph_finalized", r"Done Finalizing Graph", "info"),
-        LogPattern("bad_size", r"image dimensions must be multiples of 16"),
-    ),
-    "svo": (
-        LogPattern("init_selected", r"Init: Selected (first|second) frame", "info"),
-        LogPattern("relocalizing", r"Relocalizing frame"),
-        LogPattern("relocalized", r"Relocalization successful", "info"),
-        LogPattern("not_enough_matches", r"Not enough matched features"),
-        LogPattern("lost_features", r"Lost \d+ features"),
-        LogPattern("few_features", r"Tracking less than \d+ features"),
-        LogPattern("reset", r"RESET"),
-    ),
-}
-
-
 def detect_log_events(system: str, text: str, max_examples: int = 5) -> dict[str, dict[str, object]]:
-    """Count every pattern of ``system`` in ``text``: ``{name: {"count", "kind", "examples", "groups"}}`` for the
-    patterns that occur (examples: the first matching lines; groups: the captured values, e.g. frame numbers)."""
+    """The events of the log patterns the system registered as ``system`` declares, in ``text``
+    (:func:`match_log_patterns`)."""
+    from harness.run.systems import declaration
+
+    return match_log_patterns(declaration(system).log_patterns, text, max_examples)
+
+
+def match_log_patterns(patterns: Iterable[LogPattern], text: str, max_examples: int = 5
+                       ) -> dict[str, dict[str, object]]:
+    """Count every pattern in ``text``: ``{name: {"count", "kind", "examples", "groups"}}`` for the patterns that
+    occur (examples: the first matching lines; groups: the captured values, e.g. frame numbers)."""
     events: dict[str, dict[str, object]] = {}
-    for pat in LOG_PATTERNS[system]:
+    for pat in patterns:
         rx = re.compile(pat.regex, re.MULTILINE)
         matches = list(rx.finditer(text))
         if not matches:
@@ -169,7 +133,6 @@ class ClassicRunner(PacedRunnerMixin, Runner[P]):
 
     backends: ClassVar[tuple[str, ...]] = ("docker", "local")
     driver: ClassVar[str]  # executable name, on PATH in the image
-    native_keyframes: ClassVar[str | None] = None  # the system's own keyframe file, if any
 
     def local_version(self) -> str:
         return f"{self.name}-driver-local" if shutil.which(self.driver) else f"{self.name}-unbuilt"
@@ -211,17 +174,18 @@ class ClassicRunner(PacedRunnerMixin, Runner[P]):
                 raise BadOutputError("the driver wrote no per-frame output", file=workdir / DRIVER_FRAMES)
             out = SystemOutput(frames=frames)
             out.notes["frames_from"] = "native"
-        if self.native_keyframes:
-            native = self.read_native_keyframes(workdir / self.native_keyframes)
+        native_keyframes = self.declaration.native.keyframes
+        if native_keyframes:
+            native = self.read_native_keyframes(workdir / native_keyframes)
             if native is not None:
                 out.notes["native_keyframes"] = len(native.timestamps_s)
                 if out.keyframes is None or not (workdir / KEYFRAMES).is_file():
                     out.keyframes = native
-        events = detect_log_events(self.name, read_logs(outcome, workdir))
+        events = match_log_patterns(self.declaration.log_patterns, read_logs(outcome, workdir))
         if events:
             out.notes["log_events"] = events
         return out
 
     def read_native_keyframes(self, path: Path) -> Trajectory | None:
-        return read_native_tum(path, self.native_keyframes or path.name)
+        return read_native_tum(path, self.declaration.native.keyframes or path.name)
 

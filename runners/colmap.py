@@ -11,8 +11,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel
 
-from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output, image_tag
-from runners.pycolmap import ColmapParams, read_colmap_summary, write_colmap_options
+from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from harness.run.declaration import Image, SystemDeclaration
+from runners.pycolmap import CAPABILITIES, ColmapParams, read_colmap_summary, write_colmap_options
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -34,8 +35,10 @@ class ColmapRunner(Runner[ColmapParams]):
     name: ClassVar[str] = "colmap"
     Params: ClassVar[type[BaseModel]] = ColmapParams
     backends: ClassVar[tuple[str, ...]] = ("local", "docker")
-    docker_image: ClassVar[str | None] = image_tag("colmap")
     description: ClassVar[str] = "COLMAP incremental SfM through the colmap CLI (CPU)"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=Image(needs_harness=True, build_args={"COLMAP": "debian-bookworm-3.8"}), capabilities=CAPABILITIES
+    )
 
     def local_version(self) -> str:
         binary = colmap_binary()

@@ -1,4 +1,4 @@
-"""DSO (JakobEngel/dso 7b0c99f) through our headless driver in the ``dso`` image.
+"""DSO (JakobEngel/dso at the commit ``IMAGE`` pins) through our headless driver in the ``dso`` image.
 
 Calibration: DSO ``camera.txt`` (:func:`to_dso_camera`); no photometric calibration (mode 1:
 affine brightness optimised, or mode 2: perfect images). The point densities are options of our driver that set
@@ -14,7 +14,8 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput, image_tag
+from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput
+from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
 from runners._classic import ClassicRunner, read_dso_result
 from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, yaml_float
@@ -24,6 +25,20 @@ if TYPE_CHECKING:
     from harness.traj.trajectory import Trajectory
 
 CAMERA = "dso_camera.txt"
+IMAGE = Image(
+    (Component("dso", "https://github.com/JakobEngel/dso.git", "7b0c99f01d238f801c625beaff90240bcb007198", "DSO"),),
+    source_sha256=("2108b629bf37e678dc58414bdf95e140b569c5b4a1bba1ae8e96c9ea09166244",),
+)
+# the texts upstream prints, one pattern per event so that each is counted
+LOG_PATTERNS = (
+    LogPattern("init_failed", r"INITIALIZATINO FAILED"),
+    LogPattern("resetting", r"RESETTING!"),
+    LogPattern("initial_tracking_lost", r"Initial Tracking failed: LOST!"),
+    LogPattern("lost", r"^LOST!!"),
+    LogPattern("tracking_failed_entirely", r"BIG ERROR! tracking failed entirely"),
+    LogPattern("initialized", r"INITIALIZE FROM INITIALIZER", "info"),
+    LogPattern("skipframe", r"SKIPFRAME"),
+)
 
 
 class DsoParams(PacingParams):
@@ -71,10 +86,12 @@ class DsoRunner(ClassicRunner[DsoParams]):
 
     name: ClassVar[str] = "dso"
     Params: ClassVar[type[BaseModel]] = DsoParams
-    docker_image: ClassVar[str | None] = image_tag("dso")
     driver: ClassVar[str] = "harness-dso-driver"
-    native_keyframes: ClassVar[str | None] = "result.txt"
-    description: ClassVar[str] = "DSO monocular (7b0c99f, Debian 12 build), headless C++ driver"
+    description: ClassVar[str] = f"DSO monocular ({IMAGE.short_ref}, Debian 12 build), headless C++ driver"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(keyframes="result.txt"),
+        capabilities=Capabilities(pacing=("lockstep", "realtime"), camera_models=tuple(DistortionModel)),
+    )
 
     def build_request(self, seq: Sequence, params: DsoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA

@@ -1,4 +1,5 @@
-"""LSD-SLAM (tum-vision/lsd_slam d1e6f0e, core built without ROS) through our headless driver in its image.
+"""LSD-SLAM (tum-vision/lsd_slam at the commit ``IMAGE`` pins, core built without ROS) through our headless driver in
+its image.
 
 LSD-SLAM needs output images whose width and height are multiples of 16. Without distortion, :meth:`adapt_sequence`
 crops (centred; default) or resizes the sequence to the largest such size and updates the calibration; with
@@ -16,7 +17,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
-from harness.run.contract import ExecRequest, image_tag
+from harness.run.contract import ExecRequest
+from harness.run.declaration import Capabilities, Component, Image, LogPattern, SystemDeclaration
 from runners._classic import ClassicRunner
 from runners._pacing import PacingParams
 from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics, yaml_float
@@ -25,6 +27,24 @@ if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
 
 CALIB = "lsd_calib.cfg"
+IMAGE = Image(
+    (
+        Component("lsd_slam", "https://github.com/tum-vision/lsd_slam.git", "d1e6f0e1a027889985d2e6b4c0fe7a90b0c75067",
+                  "LSD"),
+        Component("g2o", "https://github.com/RainerKuemmerle/g2o.git", "21b7ce45c9c129879f800a7047d3e4be7251444f",
+                  "G2O"),
+    ),
+    source_sha256=("ff6178c3a24bffa57f34325edf79d5a066b43320ca1aae587d703cc6c59e8859",),
+)
+# the texts upstream prints, one pattern per event so that each is counted
+LOG_PATTERNS = (
+    LogPattern("tracking_lost", r"TRACKING LOST for frame (\d+)"),
+    LogPattern("relocalized", r"RELOCALIZED! frame (\d+)", "info"),
+    LogPattern("relocalization_failed", r"RELOCALIZATION FAILED BADLY"),
+    LogPattern("full_reset", r"FULL RESET!"),
+    LogPattern("graph_finalized", r"Done Finalizing Graph", "info"),
+    LogPattern("bad_size", r"image dimensions must be multiples of 16"),
+)
 
 
 class LsdSlamParams(PacingParams):
@@ -88,9 +108,14 @@ class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
 
     name: ClassVar[str] = "lsd_slam"
     Params: ClassVar[type[BaseModel]] = LsdSlamParams
-    docker_image: ClassVar[str | None] = image_tag("lsd_slam")
     driver: ClassVar[str] = "harness-lsd_slam-driver"
-    description: ClassVar[str] = "LSD-SLAM monocular (d1e6f0e core, no ROS, Debian 12 build), headless C++ driver"
+    description: ClassVar[str] = (f"LSD-SLAM monocular ({IMAGE.short_ref} core, no ROS, Debian 12 build), headless "
+                                  "C++ driver")  # fmt: skip
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=IMAGE, log_patterns=LOG_PATTERNS,
+        capabilities=Capabilities(pacing=("lockstep", "realtime"),
+                                  camera_models=(DistortionModel.none, DistortionModel.fov, DistortionModel.radtan)),
+    )  # fmt: skip
 
     def adapt_sequence(self, seq: Sequence, params: LsdSlamParams) -> Sequence:
         return fit_to_16(seq, params.fit_16)

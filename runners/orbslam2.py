@@ -1,4 +1,4 @@
-"""ORB-SLAM2 (monocular, raulmur/ORB_SLAM2 f2e6f51) through our headless driver in the ``orbslam2`` image.
+"""ORB-SLAM2 (monocular, raulmur/ORB_SLAM2 at the commit ``IMAGE`` pins) through our headless driver in its image.
 
 Settings: the ORB-SLAM2 ``%YAML:1.0`` file (camera, fps, ``ORBextractor.*``) written by
 :func:`to_orbslam2_settings`. Vocabulary: the same handling as ORB-SLAM3 (the harness's built DBoW2 text
@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel
 
-from harness.calibration import Calibration
-from harness.run.contract import ExecRequest, image_tag
+from harness.calibration import Calibration, DistortionModel
+from harness.run.contract import ExecRequest
+from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -23,6 +24,19 @@ if TYPE_CHECKING:
     from harness.traj.trajectory import Trajectory
 
 SETTINGS = "orbslam2_settings.yaml"
+IMAGE = Image(
+    (Component("ORB_SLAM2", "https://github.com/raulmur/ORB_SLAM2.git", "f2e6f51cdc8d067655d90a78c06261378e07e8f3",
+               "ORBSLAM2"),),
+    source_sha256=("e276cfdc5fe0b5be560cd98d01da43906bd8506747a5462b827a8724527433f4",),
+)
+# the texts upstream prints, one pattern per event so that each is counted
+LOG_PATTERNS = (
+    LogPattern("wrong_initialization", r"Wrong initialization, reseting"),
+    LogPattern("lost_after_init", r"Track lost soon after initialisation"),
+    LogPattern("system_reset", r"System Reseting"),
+    LogPattern("new_map", r"New [Mm]ap created with (\d+) points", "info"),
+    LogPattern("loop_detected", r"Loop detected!", "info"),
+)
 
 
 class OrbSlam2Params(OrbParams):
@@ -54,10 +68,13 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
 
     name: ClassVar[str] = "orbslam2"
     Params: ClassVar[type[BaseModel]] = OrbSlam2Params
-    docker_image: ClassVar[str | None] = image_tag("orbslam2")
     driver: ClassVar[str] = "harness-orbslam2-driver"
-    native_keyframes: ClassVar[str | None] = "KeyFrameTrajectory.txt"
-    description: ClassVar[str] = "ORB-SLAM2 monocular (f2e6f51, Debian 12 build), headless C++ driver"
+    description: ClassVar[str] = f"ORB-SLAM2 monocular ({IMAGE.short_ref}, Debian 12 build), headless C++ driver"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(keyframes="KeyFrameTrajectory.txt"),
+        capabilities=Capabilities(pacing=("lockstep", "realtime"),
+                                  camera_models=(DistortionModel.none, DistortionModel.radtan)),
+    )  # fmt: skip
 
     def build_request(self, seq: Sequence, params: OrbSlam2Params, workdir: Path, input_dir: Path) -> ExecRequest:
         vocab = self.vocabulary(params)

@@ -10,7 +10,8 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output, image_tag
+from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from harness.run.declaration import Capabilities, Image, SystemDeclaration
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._pacing import PacedRunnerMixin
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -67,8 +68,12 @@ class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params
     name: ClassVar[str] = "orbslam3"
     Params: ClassVar[type[BaseModel]] = OrbSlam3Params
     backends: ClassVar[tuple[str, ...]] = ("local", "docker")
-    docker_image: ClassVar[str | None] = image_tag("orbslam3")
     description: ClassVar[str] = "ORB-SLAM3 v1.0 monocular (pyorbslam3 wheel), headless child process"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=Image(needs_harness=True, build_args={"PYORBSLAM3_VERSION": "0.1.1"}),
+        capabilities=Capabilities(pacing=("lockstep", "realtime"), camera_models=(
+            DistortionModel.none, DistortionModel.radtan, DistortionModel.equidistant)),
+    )  # fmt: skip
 
     def local_version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version

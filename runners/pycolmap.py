@@ -12,6 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import RunnerError
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
+from harness.run.declaration import Capabilities, SystemDeclaration
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -42,6 +43,10 @@ class ColmapParams(BaseModel):
         if self.loop_detection and self.vocab_tree_path is None:
             raise ValueError("loop_detection needs vocab_tree_path (a COLMAP vocabulary tree file)")
         return self
+
+
+#: both COLMAP runners: every camera model (:func:`to_colmap`), the whole sequence at once (no pacing)
+CAPABILITIES = Capabilities(camera_models=tuple(DistortionModel))
 
 
 def to_colmap(cal: Calibration) -> tuple[str, list[float]]:
@@ -87,6 +92,7 @@ class PycolmapRunner(Runner[ColmapParams]):
     Params: ClassVar[type[BaseModel]] = ColmapParams
     backends: ClassVar[tuple[str, ...]] = ("local",)
     description: ClassVar[str] = "COLMAP incremental SfM via pycolmap (CPU), offline reference"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(capabilities=CAPABILITIES)
 
     def local_version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version

@@ -1,4 +1,5 @@
-"""SVO 1.0 (uzh-rpg/rpg_svo d616106 + vikit_common + fast + Sophus a621ff, no ROS) through our headless driver.
+"""SVO 1.0 (uzh-rpg/rpg_svo + vikit_common + fast + Sophus at the commits ``IMAGE`` pins, no ROS) through our
+headless driver.
 
 Camera: the vikit camera parameters (:func:`to_svo_yaml`). The driver sets ``svo::Config``
 (max features, grid size, the tracking-quality thresholds, pyramid levels, initial disparity) and reports every
@@ -14,7 +15,8 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecRequest, FrameRecord, image_tag
+from harness.run.contract import ExecRequest, FrameRecord
+from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
 from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
 from runners._pacing import PacingParams
 from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
@@ -23,7 +25,28 @@ if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
 
 CAMERA = "svo_camera.yaml"
-TRAJ = "traj_estimate.txt"
+IMAGE = Image(
+    (
+        Component("rpg_svo", "https://github.com/uzh-rpg/rpg_svo.git", "d6161063b47f36ce78252ee4c4fedf3f6d8f2898",
+                  "SVO"),
+        Component("rpg_vikit", "https://github.com/uzh-rpg/rpg_vikit.git", "10871da6d84c8324212053c40f468c6ab4862ee0",
+                  "VIKIT"),
+        Component("fast", "https://github.com/uzh-rpg/fast.git", "1153981a7d0263909e998789a5b5029412c28f5a", "FAST"),
+        Component("Sophus", "https://github.com/strasdat/Sophus.git", "a621ff2e56c56c839a6c40418d42c3c254424b5c",
+                  "SOPHUS"),
+    ),
+    source_sha256=("a0e5cccfc077ce17e7eb3a67859edf6470aa80f2ba7ff112420fbb1caf520599",),
+)
+# the texts upstream prints, one pattern per event so that each is counted
+LOG_PATTERNS = (
+    LogPattern("init_selected", r"Init: Selected (first|second) frame", "info"),
+    LogPattern("relocalizing", r"Relocalizing frame"),
+    LogPattern("relocalized", r"Relocalization successful", "info"),
+    LogPattern("not_enough_matches", r"Not enough matched features"),
+    LogPattern("lost_features", r"Lost \d+ features"),
+    LogPattern("few_features", r"Tracking less than \d+ features"),
+    LogPattern("reset", r"RESET"),
+)
 
 
 class SvoParams(PacingParams):
@@ -58,9 +81,13 @@ class SvoRunner(ClassicRunner[SvoParams]):
 
     name: ClassVar[str] = "svo"
     Params: ClassVar[type[BaseModel]] = SvoParams
-    docker_image: ClassVar[str | None] = image_tag("svo")
     driver: ClassVar[str] = "harness-svo-driver"
-    description: ClassVar[str] = "SVO 1.0 monocular (d616106, no ROS, Debian 12 build), headless C++ driver"
+    description: ClassVar[str] = f"SVO 1.0 monocular ({IMAGE.short_ref}, no ROS, Debian 12 build), headless C++ driver"
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
+        image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(frames="traj_estimate.txt"),
+        capabilities=Capabilities(pacing=("lockstep", "realtime"),
+                                  camera_models=(DistortionModel.none, DistortionModel.radtan, DistortionModel.fov)),
+    )  # fmt: skip
 
     def build_request(self, seq: Sequence, params: SvoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA
@@ -75,7 +102,8 @@ class SvoRunner(ClassicRunner[SvoParams]):
         return self.request(args, workdir, [input_dir])
 
     def native_frames(self, workdir: Path) -> list[FrameRecord] | None:
-        traj = read_svo_traj_estimate(Path(workdir) / TRAJ)
+        native = self.declaration.native.frames
+        traj = read_svo_traj_estimate(Path(workdir) / native) if native else None
         if traj is None:
             return None
         times = None

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import DOCKER_DIR, IMAGE_SPECS, build_context
+from harness.backends.docker_build import DOCKER_DIR, build_context, image_specs
 from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
 
+IMAGE_SPECS = image_specs()  # from the runners' declarations
 SYSTEMS = sorted(IMAGE_SPECS)
 
 

@@ -23,6 +23,7 @@ from pathlib import Path
 from harness import __version__
 from harness.docker_engine import LABEL_REF, LABEL_SYSTEM, LABEL_VERSION, client
 from harness.errors import DockerError
+from harness.run.declaration import Component as Component  # one definition, in the systems' declarations
 
 log = logging.getLogger(__name__)
 
@@ -32,21 +33,12 @@ _EXCLUDE_PARTS = {"__pycache__", ".git", ".pytest_cache", ".mypy_cache", "build"
 
 
 @dataclass(frozen=True)
-class Component:
-    """One upstream repository an image is built from: ``name`` is its directory under ``upstream/`` (and under
-    ``--source PATH``), ``arg`` the prefix of its build args ``<arg>_URL`` / ``<arg>_REF``."""
-
-    name: str
-    url: str
-    ref: str
-    arg: str
-
-
-@dataclass(frozen=True)
 class ImageSpec:
-    """One image: its upstream ``components``; ``source_sha256`` the :func:`source_digest` of sources known to be
-    exactly the pinned commits (the shipped archive of one ``git archive`` folder per component), so that a build
-    from that content, as the archive anywhere or as its extracted tree, is recorded as matching the pinned refs."""
+    """One image, as the builder uses it: a system's declared :class:`~harness.run.declaration.Image` with the
+    system's name. ``source_sha256`` the :func:`source_digest` of sources known to be exactly the pinned commits
+    (the shipped archive of one ``git archive`` folder per component), so that a build from that content, as the
+    archive anywhere or as its extracted tree, is recorded as matching the pinned refs; ``folder`` the build folder
+    (None: ``docker/<system>/``; relative: under ``docker/``)."""
 
     system: str
     components: tuple[Component, ...] = ()
@@ -54,6 +46,7 @@ class ImageSpec:
     build_args: dict[str, str] = field(default_factory=dict)
     note: str = ""
     source_sha256: tuple[str, ...] = ()
+    folder: Path | None = None
 
     @property
     def upstream_ref(self) -> str:
@@ -61,46 +54,23 @@ class ImageSpec:
             return ",".join(f"{k}={v}" for k, v in self.build_args.items()) or "debian"
         return ",".join(f"{c.name}@{c.ref[:12]}" for c in self.components)
 
+    @property
+    def context_dir(self) -> Path:
+        """The folder holding the Dockerfile and the files it copies."""
+        return DOCKER_DIR / (self.folder if self.folder is not None else self.system)
 
-IMAGE_SPECS: dict[str, ImageSpec] = {
-    "orbslam3": ImageSpec("orbslam3", needs_harness=True, build_args={"PYORBSLAM3_VERSION": "0.1.1"}),
-    "colmap": ImageSpec("colmap", needs_harness=True, build_args={"COLMAP": "debian-bookworm-3.8"}),
-    "orbslam2": ImageSpec(
-        "orbslam2",
-        (Component("ORB_SLAM2", "https://github.com/raulmur/ORB_SLAM2.git",
-                   "f2e6f51cdc8d067655d90a78c06261378e07e8f3", "ORBSLAM2"),),
-        source_sha256=("e276cfdc5fe0b5be560cd98d01da43906bd8506747a5462b827a8724527433f4",),
-    ),
-    "dso": ImageSpec(
-        "dso",
-        (Component("dso", "https://github.com/JakobEngel/dso.git", "7b0c99f01d238f801c625beaff90240bcb007198", "DSO"),),
-        source_sha256=("2108b629bf37e678dc58414bdf95e140b569c5b4a1bba1ae8e96c9ea09166244",),
-    ),
-    "lsd_slam": ImageSpec(
-        "lsd_slam",
-        (
-            Component("lsd_slam", "https://github.com/tum-vision/lsd_slam.git",
-                      "d1e6f0e1a027889985d2e6b4c0fe7a90b0c75067", "LSD"),
-            Component("g2o", "https://github.com/RainerKuemmerle/g2o.git",
-                      "21b7ce45c9c129879f800a7047d3e4be7251444f", "G2O"),
-        ),
-        source_sha256=("ff6178c3a24bffa57f34325edf79d5a066b43320ca1aae587d703cc6c59e8859",),
-    ),
-    "svo": ImageSpec(
-        "svo",
-        (
-            Component("rpg_svo", "https://github.com/uzh-rpg/rpg_svo.git",
-                      "d6161063b47f36ce78252ee4c4fedf3f6d8f2898", "SVO"),
-            Component("rpg_vikit", "https://github.com/uzh-rpg/rpg_vikit.git",
-                      "10871da6d84c8324212053c40f468c6ab4862ee0", "VIKIT"),
-            Component("fast", "https://github.com/uzh-rpg/fast.git", "1153981a7d0263909e998789a5b5029412c28f5a",
-                      "FAST"),
-            Component("Sophus", "https://github.com/strasdat/Sophus.git",
-                      "a621ff2e56c56c839a6c40418d42c3c254424b5c", "SOPHUS"),
-        ),
-        source_sha256=("a0e5cccfc077ce17e7eb3a67859edf6470aa80f2ba7ff112420fbb1caf520599",),
-    ),
-}  # fmt: skip
+
+def image_specs() -> dict[str, ImageSpec]:
+    """The image of every registered system that declares one (registry order), from its runner's declaration."""
+    from harness.run.systems import registry
+
+    specs = {}
+    for name, cls in registry().items():
+        image = cls.declaration.image
+        if image is not None:
+            specs[name] = ImageSpec(name, image.components, image.needs_harness, dict(image.build_args),
+                                    source_sha256=image.source_sha256, folder=image.folder)  # fmt: skip
+    return specs
 
 
 # The portable instruction-set baseline of the classic images, per host architecture (never -march=native).
@@ -124,11 +94,13 @@ def portable_march(machine: str | None = None) -> str:
 
 
 def image_spec(system: str) -> ImageSpec:
+    """The image of the registered system ``system``; a system without one raises DockerError naming those with."""
+    specs = image_specs()
     try:
-        return IMAGE_SPECS[system]
+        return specs[system]
     except KeyError:
         raise DockerError(
-            f"no image definition for system '{system}'", field="system", expected=", ".join(sorted(IMAGE_SPECS))
+            f"no image definition for system '{system}'", field="system", expected=", ".join(sorted(specs))
         ) from None
 
 
@@ -326,7 +298,7 @@ def build_context(system: str, source: Path | None = None) -> tuple[bytes, dict[
 def _context(system: str, source: Path | None) -> tuple[bytes, dict[str, str], dict[str, Path]]:
     """The gzipped build context, the pinned refs and the component folders found under ``source``."""
     spec = image_spec(system)
-    sysdir = DOCKER_DIR / system
+    sysdir = spec.context_dir
     if not (sysdir / "Dockerfile").is_file():
         raise DockerError("Dockerfile not found", file=sysdir / "Dockerfile")
     refs = {c.name: c.ref for c in spec.components}
@@ -401,7 +373,7 @@ def build_image(
     if labels.get(LABEL_SYSTEM) != system or labels.get(LABEL_VERSION) != __version__:
         raise DockerError(
             f"built {tag} lacks the harness labels (got {labels})",
-            file=DOCKER_DIR / system / "Dockerfile",
+            file=spec.context_dir / "Dockerfile",
             expected="ARG HARNESS_SYSTEM/HARNESS_UPSTREAM_REF/HARNESS_VERSION/HARNESS_SOURCE and a LABEL using them",
         )
     return BuildResult(system, tag, image_id or img.id, time.monotonic() - start, labels)
@@ -426,6 +398,12 @@ def _build_args(system: str, spec: ImageSpec, provenance: str | None, extra: dic
     return args
 
 
+def _dockerfile(system: str) -> Path:
+    """The Dockerfile of ``system`` (``docker/<system>/Dockerfile`` for a name without a declared image)."""
+    spec = image_specs().get(system)
+    return (spec.context_dir if spec is not None else DOCKER_DIR / system) / "Dockerfile"
+
+
 def _stream_build(system: str, tag: str, context: bytes, args: dict[str, str], nocache: bool,
                   on_log: Callable[[str], None] | None) -> str | None:
     """Run the engine's build of ``context`` as ``tag``, passing each log line to ``on_log``; the built image id
@@ -442,7 +420,7 @@ def _stream_build(system: str, tag: str, context: bytes, args: dict[str, str], n
                 detail = chunk.get("errorDetail", {}).get("message", chunk["error"])
                 raise DockerError(
                     f"building {tag} failed: {detail.strip()}",
-                    file=DOCKER_DIR / system / "Dockerfile",
+                    file=_dockerfile(system),
                     hint="last log lines: " + " | ".join(tail[-8:]),
                 )
             text = chunk.get("stream")
@@ -457,7 +435,7 @@ def _stream_build(system: str, tag: str, context: bytes, args: dict[str, str], n
     except DockerError:
         raise
     except Exception as exc:
-        raise DockerError(f"building {tag} failed: {exc}", file=DOCKER_DIR / system / "Dockerfile") from None
+        raise DockerError(f"building {tag} failed: {exc}", file=_dockerfile(system)) from None
     return image_id
 
 @dataclass

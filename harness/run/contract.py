@@ -4,7 +4,9 @@ A run has three steps. :meth:`Runner.prepare` writes the system's native input (
 file) into a work directory and returns an :class:`ExecRequest`; a :class:`Backend` (``local`` child process or
 ``docker`` container) executes it and returns an :class:`ExecOutcome`; :meth:`Runner.collect` parses what the
 system wrote into one :class:`SystemOutput`. Adapters import this module; the core never imports an adapter (it
-reaches the registry through :mod:`harness.run.systems`).
+reaches the registry through :mod:`harness.run.systems`). What the core needs to know of a system besides its code
+(image, log messages, native files, capabilities) is the runner's ``declaration``, plain data of
+:mod:`harness.run.declaration`.
 
 Driver output contract (shared by the python children of ``orbslam3``/``pycolmap``/``colmap`` and the C++ drivers
 of the container systems), written INSIDE the work directory by the system process and flushed after every frame
@@ -38,6 +40,7 @@ from harness.formats.driver_frames import (
     FrameState,
     read_driver_frames,
 )
+from harness.run.declaration import SystemDeclaration
 from harness.traj.trajectory import Trajectory
 
 if TYPE_CHECKING:
@@ -55,6 +58,7 @@ __all__ = [
     "FrameState",
     "RunStatus",
     "Runner",
+    "SystemDeclaration",
     "SystemOutput",
     "collect_driver_output",
     "image_tag",
@@ -164,9 +168,11 @@ class Runner(ABC, Generic[P]):
     """One SLAM system, generic over its parameter model ``P``.
 
     Subclasses set the class variables and implement :meth:`build_request` (and :meth:`collect` when the system
-    does not follow the driver output contract). :meth:`prepare` is the one template every run goes through:
-    validate the parameters, make the work directory, adapt the sequence (:meth:`adapt_sequence`), write it in the
-    canonical layout and let the adapter write its settings and command line.
+    does not follow the driver output contract). ``declaration`` holds the system's image, log messages, native
+    files and capabilities; a runner that declares an image gets ``docker_image`` = :func:`image_tag` of its name.
+    :meth:`prepare` is the one template every run goes through: validate the parameters, make the work directory,
+    adapt the sequence (:meth:`adapt_sequence`), write it in the canonical layout and let the adapter write its
+    settings and command line.
     """
 
     name: ClassVar[str]
@@ -174,6 +180,12 @@ class Runner(ABC, Generic[P]):
     backends: ClassVar[tuple[str, ...]] = ("local",)
     docker_image: ClassVar[str | None] = None
     description: ClassVar[str] = ""
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.declaration.image is not None and "name" in vars(cls) and "docker_image" not in vars(cls):
+            cls.docker_image = image_tag(cls.name)
 
     def version(self, backend: str = "local") -> str:
         """The version of the system as ``backend`` runs it: the image's pinned upstream ref for docker, the
