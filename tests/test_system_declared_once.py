@@ -7,6 +7,7 @@ import ast
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harness.backends.docker_build import image_specs
@@ -98,3 +99,31 @@ def test_declared_capabilities_match_the_parameters(name: str) -> None:
     offered = tuple(m.value for m in field.annotation) if field is not None else ()  # type: ignore[union-attr]
     assert caps.pacing == offered, name
     assert DistortionModel.none in caps.camera_models and len(set(caps.camera_models)) == len(caps.camera_models)
+
+
+COEFFS = {DistortionModel.none: [], DistortionModel.radtan: [0.01, -0.002, 0.0, 0.0],
+          DistortionModel.equidistant: [0.01, 0.002, 0.0, 0.0], DistortionModel.fov: [0.9]}  # fmt: skip
+
+
+@pytest.mark.parametrize("model", list(DistortionModel))
+def test_declared_camera_models_are_those_the_settings_take(model: DistortionModel, vocab: Path,
+                                                            tmp_path: Path) -> None:  # fmt: skip
+    """Every system prepares a run on a camera it declares and refuses one it does not (its settings exporter)."""
+    from harness.calibration import Calibration
+    from harness.datasets.canonical import CanonicalWriter, read_canonical
+    from harness.errors import CalibrationError
+    from harness.run.systems import get_runner
+
+    cal = Calibration(width=64, height=48, fx=50.0, fy=50.0, cx=31.5, cy=23.5, fps=10.0, distortion=model,
+                      distortion_coeffs=COEFFS[model])  # fmt: skip
+    with CanonicalWriter(tmp_path / "seq", cal) as writer:
+        for i in range(2):
+            writer.write(10.0 + 0.1 * i, np.full((48, 64), 40 * i, np.uint8))
+    seq = read_canonical(tmp_path / "seq")
+    for name, cls in registry().items():
+        runner = get_runner(name)
+        if model in cls.declaration.capabilities.camera_models:
+            runner.prepare(seq, {}, tmp_path / name)
+        else:
+            with pytest.raises(CalibrationError):
+                runner.prepare(seq, {}, tmp_path / name)
