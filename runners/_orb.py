@@ -8,6 +8,8 @@ from pathlib import Path
 from pydantic import ConfigDict, Field
 
 from harness.errors import ConfigError, closest, validated
+from harness.progress import ProgressFn
+from harness.run.resolved import ResolvedInput
 from runners._pacing import PacingParams
 from runners._settings import yaml_float
 
@@ -59,8 +61,9 @@ def orb_from_settings_keys(orb: dict | OrbParams | None) -> tuple[OrbParams, boo
 
 
 class OrbVocabularyMixin:
-    """For runners whose parameters are :class:`OrbParams`: which DBoW2 vocabulary a run uses, recorded (path and
-    sha256) in its config.yaml."""
+    """For runners whose parameters are :class:`OrbParams`: which DBoW2 vocabulary a run uses (the parameter
+    ``vocab``, else the harness-built default), recorded as the run's resolved input ``vocabulary`` (path, sha256,
+    k, levels) in its config.yaml and store row."""
 
     def vocabulary(self, params: OrbParams) -> Path:
         """params.vocab (e.g. the official ORBvoc.txt), else the harness default (built once on first use)."""
@@ -68,10 +71,16 @@ class OrbVocabularyMixin:
 
         return resolve_vocabulary(params.vocab)
 
-    def resolved_inputs(self, params: OrbParams) -> dict[str, object]:
-        from harness.vocab import vocabulary_info
+    def resolved_inputs(self, params: OrbParams, progress: ProgressFn | None = None) -> dict[str, ResolvedInput]:
+        """``vocabulary``: the file :meth:`vocabulary` resolves, its sha256, branching factor ``k`` and depth
+        ``levels`` (the default is built now, reporting to ``progress``, when it does not exist yet)."""
+        from harness.vocab import default_vocabulary, vocabulary_info
 
-        return {"vocabulary": vocabulary_info(self.vocabulary(params))}
+        if params.vocab is None and progress is not None:
+            default_vocabulary(progress=progress)  # built once, with its progress, before the system starts
+        info = vocabulary_info(self.vocabulary(params))
+        return {"vocabulary": ResolvedInput.of_file(Path(str(info["path"])), str(info["sha256"]), k=info["k"],
+                                                    levels=info["levels"])}
 
 
 _VIEWER = (

@@ -18,7 +18,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.run import RunSpec, execute_run
+from harness.run.api import RunSpec, execute_run
 from harness.run.store import STORE_NAME
 from runners import registry
 from tests._run_fixtures import OracleRunner, write_tiny_sequence

@@ -149,7 +149,7 @@ def test_shipped_experiments_validate(name: str, tmp_path: Path) -> None:
 def test_vocab_relative_to_file_and_arm_clash(tmp_path: Path) -> None:
     path = write(tmp_path, BASE + "vocab: voc/ORBvoc.txt\n")
     plan = load_experiment(path).plan(tmp_path / "out", base_dir=tmp_path)
-    assert plan[0].spec.vocab == (tmp_path / "voc" / "ORBvoc.txt").resolve()
+    assert plan[0].spec.params["vocab"] == str((tmp_path / "voc" / "ORBvoc.txt").resolve())
     clash = write(tmp_path, BASE.replace("[synthetic_forest, synthetic_trail]", "[./a/clip, ./b/clip]"))
     with pytest.raises(ConfigError, match="same arm"):
         load_experiment(clash).plan(tmp_path / "out", base_dir=tmp_path)

@@ -14,7 +14,7 @@ from typing import Any
 
 import pytest
 
-from harness.run import RunSpec, execute_run
+from harness.run.api import RunSpec, execute_run
 from harness.run.partial import stale_partials
 from runners import registry
 from tests._orphans import session_processes, session_token
@@ -109,7 +109,7 @@ DRIVER = textwrap.dedent(
     """
     import sys
     from pathlib import Path
-    from harness.run import RunSpec, execute_run
+    from harness.run.api import RunSpec, execute_run
     from runners import registry
     from tests._run_fixtures import OracleRunner
     FamilyRunner = type("Runner_family", (OracleRunner,), {"name": "test_family", "code": sys.argv[3]})

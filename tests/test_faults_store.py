@@ -12,7 +12,7 @@ import yaml
 
 from harness.experiments.sweep import run_sweep
 from harness.experiments.sweepdir import load_sweep_runs
-from harness.run import RunSpec, execute_run
+from harness.run.api import RunSpec, execute_run
 from harness.run.safety import rebuild_store
 from harness.run.store import RUNS_MIGRATIONS, STORE_NAME, ResultsStore
 from runners import registry

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.api import InputOptions, RunSpec, execute_run
 
 pytestmark = pytest.mark.slow
 

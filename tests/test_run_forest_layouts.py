@@ -13,7 +13,7 @@ import yaml
 from _forest_fixtures import write_botanic_garden, write_finnforest, write_fomo, write_rover, write_tartanair
 
 from harness.datasets import open_sequence
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE
 from harness.vocab import default_vocabulary

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from harness.formats.ply import read_ply
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.run.store import ResultsStore
 from harness.vocab import file_sha256
@@ -40,14 +40,15 @@ def test_orbslam3_tracks_synthetic(seq_dir: Path, vocab: Path, tmp_path: Path, n
     config, _ = validate_run_dir(rec.run_dir)
     assert config.params["n_features"] == n_features
     assert f"Features per image: {n_features}" in (rec.run_dir / "log.txt").read_text()  # the setting is honoured
-    assert config.vocabulary is not None and config.vocabulary.sha256 == file_sha256(vocab)
-    assert config.vocabulary.levels >= 5
+    vocabulary = config.resolved_inputs["vocabulary"]
+    assert vocabulary.sha256 == file_sha256(vocab) and vocabulary.path == str(vocab.resolve())
+    assert vocabulary.details["levels"] >= 5
     points, _ = read_ply(rec.run_dir / "points.ply")
     assert len(points) == m["n_map_points"]
     assert (rec.run_dir / "keyframes.tum").read_text().count("\n") == m["n_keyframes"]
     with ResultsStore.under(tmp_path) as store:
         (row,) = store.query(system="orbslam3")
-    assert row.vocabulary_sha256 == config.vocabulary.sha256 and row.params["n_features"] == n_features
+    assert row.input_sha256 == {"vocabulary": vocabulary.sha256} and row.params["n_features"] == n_features
 
 
 def test_euroc_micro_does_not_initialise(shared_dir: Path, vocab: Path, tmp_path: Path) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.safety import find_run_dirs, rebuild_store
 from harness.run.schema import validate_run_dir
 from harness.run.store import STORE_NAME, ResultsStore, StoreError

@@ -71,10 +71,10 @@ def test_precedence_config_then_params_file_then_set_then_flags(tmp_path: Path) 
 def test_flags_switch_rerun_and_appearance(tmp_path: Path) -> None:
     config = write(tmp_path / "spec.yaml", {"system": SYSTEM, "dataset": "d", "rerun": False, "appearance": True,
                                             "backend": "local"})  # fmt: skip
-    spec = resolve_run_spec(config=config, rerun=True, appearance=False, vocab=tmp_path / "v.txt")
-    assert spec.rerun and not spec.appearance and spec.vocab == (tmp_path / "v.txt").resolve()
+    spec = resolve_run_spec(config=config, rerun=True, appearance=False)
+    assert spec.rerun and not spec.appearance
     same = resolve_run_spec(config=config)  # the flags' defaults change nothing
-    assert not same.rerun and same.appearance and same.vocab is None
+    assert not same.rerun and same.appearance
 
 
 def test_a_run_directory_config_reruns_its_spec_with_a_new_repeat(tmp_path: Path) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from harness.errors import ConfigError, RunnerError
-from harness.run import InputOptions, RunSpec, execute_run
+from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from runners import registry
 from tests._run_fixtures import TEST_RUNNERS, write_tiny_sequence

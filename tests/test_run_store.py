@@ -18,7 +18,7 @@ def _record(i: int, system: str = "orbslam3", status: str = "ok") -> RunRecord:
         run_id=f"run-{i:04d}", key=f"key-{i % 7}", run_dir=Path(f"/tmp/runs/{i}"), status=status,
         metrics={"tracked_fraction": i / 1000, "ate_sim3_rmse": None, "n_frames": 100, "system": {"n_models": 2}},
         params={"n_features": 1000 + i}, system=system, dataset="synthetic_trail", repeat=i % 3,
-        created_at=1000.0 + i, vocabulary_sha256="ab" * 32,
+        created_at=1000.0 + i, input_sha256={"vocabulary": "ab" * 32},
     )  # fmt: skip
 
 

@@ -283,7 +283,7 @@ def test_families_count_the_stored_outcomes(fabricated) -> None:
 @pytest.mark.slow
 def test_a_real_orbslam3_run_leaves_its_own_output_to_read(tmp_path: Path) -> None:
     """The closure messages are looked for where a real run keeps ORB-SLAM3's C++ stdout: log.txt."""
-    from harness.run import RunSpec, execute_run
+    from harness.run.api import RunSpec, execute_run
     from harness.synth.presets import make_params
     from tests._study_findings_fixtures import generated_clip
 

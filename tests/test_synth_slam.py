@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.run import RunSpec, execute_run
+from harness.run.api import RunSpec, execute_run
 from harness.vocab import default_vocabulary
 
 pytestmark = pytest.mark.slow

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import typer
+
+if TYPE_CHECKING:
+    from harness.run.model import RunSpec
 
 # (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
 SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -42,7 +45,8 @@ def register(app: typer.Typer) -> None:
         memory_mb: int | None = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
         repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
         out: Path | None = typer.Option(None, "--out", "-o", help="Output root (default $HARNESS_RUNS or ./runs)."),
-        vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
+        vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt): "
+                                          "short for --set vocab=PATH."),
         rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
         no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
         as_json: bool = typer.Option(False, "--json", help="Print metrics.json and the run directory as JSON."),
@@ -57,9 +61,10 @@ def register(app: typer.Typer) -> None:
 
         spec = resolve_run_spec(
             config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
-            backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, vocab=vocab, rerun=rerun,
+            backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
             appearance=not no_appearance,
         )
+        spec = vocab_option(spec, vocab)
         with ProgressDisplay() as display:
             records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
         if as_json:
@@ -227,3 +232,14 @@ def _summary(records: list[Any], title: str | None = None, wide: bool = False, s
     print_table(console, cols, rows, title=title)
     if show_dir and len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)
+
+
+def vocab_option(spec: RunSpec, vocab: Path | None) -> RunSpec:
+    """The RunSpec ``spec`` with ``--vocab PATH`` applied: short for ``--set vocab=PATH`` with the path made
+    absolute, over any vocab the config, params file or ``--set`` gave; refused for a system without that
+    parameter, naming the option."""
+    if vocab is None:
+        return spec
+    from harness.run.spec import with_params
+
+    return with_params(spec, {"vocab": str(vocab.expanduser().resolve())}, option="--vocab")

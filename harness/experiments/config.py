@@ -147,7 +147,8 @@ class Experiment(BaseModel):
     )
     appearance: bool = Field(True, description="Compute the appearance statistics of every run's frames.")
     rerun: bool = Field(False, description="Write a rerun .rrd recording per run.")
-    vocab: Path | None = Field(None, description="ORB vocabulary file (default: the harness builds/caches one).")
+    vocab: Path | None = Field(None, description="ORB vocabulary file, the systems' parameter vocab of every arm "
+                               "(default: the harness builds/caches one).")
     lost_below: float = Field(
         0.5, ge=0, le=1, description="A run's status is 'lost' when its tracked fraction is below this."
     )
@@ -276,6 +277,14 @@ class Experiment(BaseModel):
                 runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec))
         return runs
 
+    def _arm_params(self, arm: Arm, base_dir: Path | None) -> dict[str, Any]:
+        """The arm's system parameters, with the experiment's ``vocab`` (relative to the file, made absolute) over
+        the arm's own."""
+        if self.vocab is None:
+            return dict(arm.params)
+        vocab = self.vocab.expanduser() if base_dir is None else base_dir / self.vocab.expanduser()
+        return {**arm.params, "vocab": str(vocab.resolve())}
+
     def _spec(self, arm: Arm, dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
         from harness.run.api import default_backend
 
@@ -283,13 +292,12 @@ class Experiment(BaseModel):
             return RunSpec(
                 system=arm.system,
                 dataset=dataset,
-                params=dict(arm.params),
+                params=self._arm_params(arm, base_dir),
                 backend=self.backend or default_backend(arm.system),
                 timeout_s=self.timeout_s,
                 memory_limit_mb=self.memory_limit_mb,
                 repeat=repeat,
                 out_root=out_root,
-                vocab=self.vocab if self.vocab is None or base_dir is None else base_dir / self.vocab.expanduser(),
                 appearance=self.appearance,
                 rerun=self.rerun,
                 lost_below=self.lost_below,

@@ -664,7 +664,7 @@ def _dead_worker_record(run: PlannedRun, reason: str, sweep_dir: Path) -> Any:
         "dataset": {"name": dataset_label(spec.dataset), "path": str(spec.dataset),
                     "input": spec.input.model_dump(mode="json"), "n_frames": 0, "duration_s": 0.0, "fps": None,
                     "ground_truth": False, "gps": False, "materialised": False},
-        "calibration": {}, "vocabulary": None, "appearance": None,
+        "calibration": {}, "resolved_inputs": {}, "appearance": None,
         "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": spec.cpus,
                    "lost_below": spec.lost_below},
         "harness": harness_info(), "host": host_info(), "spec": spec.model_dump(mode="json"),

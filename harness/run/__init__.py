@@ -1,5 +1,6 @@
-"""Running systems: specs, execution, run directories, scoring, the SQLite results store and Rerun recordings."""
+"""Running systems: specs, execution, run directories, scoring, the SQLite results store and Rerun recordings.
 
-from harness.run.api import InputOptions, RunRecord, RunSpec, execute_run
-
-__all__ = ["InputOptions", "RunRecord", "RunSpec", "execute_run"]
+The library API is :mod:`harness.run.api` (``RunSpec``, ``InputOptions``, ``execute_run``, ``RunRecord``). This
+package's ``__init__`` imports nothing: the adapters and backends import :mod:`harness.run.contract`, which runs it,
+and the API sits above them.
+"""

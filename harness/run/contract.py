@@ -42,6 +42,8 @@ from harness.traj.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
+    from harness.progress import ProgressFn
+    from harness.run.resolved import ResolvedInput
 
 __all__ = [
     "DRIVER_FRAMES",
@@ -235,8 +237,10 @@ class Runner(ABC, Generic[P]):
                     "`--source PATH` to build from a local upstream source tree)")
         return None
 
-    def resolved_inputs(self, params: P) -> dict[str, object]:
-        """Extra facts to record in the run's config.yaml (e.g. which vocabulary file and its sha256)."""
+    def resolved_inputs(self, params: P, progress: ProgressFn | None = None) -> dict[str, ResolvedInput]:
+        """The files the system will read beyond its dataset, by name, resolved from ``params`` (a default made on
+        first use is made now, its making reported to ``progress``); recorded in the run's config.yaml
+        (``resolved_inputs``) and store row. None by default."""
         return {}
 
     def prepare(self, seq: Sequence, params: P | dict | None, workdir: Path) -> ExecRequest:

@@ -20,7 +20,6 @@ from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError, RunnerError
 from harness.formats.run_frames import write_run_frames
 from harness.progress import ProgressFn, report
-from harness.run.api import InputOptions, RunRecord, RunSpec
 from harness.run.contract import (
     DRIVER_FRAMES,
     Backend,
@@ -31,6 +30,8 @@ from harness.run.contract import (
     RunStatus,
     SystemOutput,
 )
+from harness.run.model import InputOptions, RunRecord, RunSpec
+from harness.run.resolved import ResolvedInput
 from harness.run.rundir import (
     FrameArrays,
     frame_arrays,
@@ -275,8 +276,9 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     """See :func:`harness.run.api.execute_run`.
 
     Everything that can be checked is checked before the system starts: parameters, backend, dataset (its first
-    frame against the calibration), output root (takes data), results store (opens, quick_check) and the
-    appearance statistics (computed now, or a bad cache entry recomputed). The run directory is written under a
+    frame against the calibration), output root (takes data), results store (opens, quick_check), the
+    appearance statistics (computed now, or a bad cache entry recomputed) and the files the runner reads beyond the
+    dataset (its resolved inputs, a default one built now). The run directory is written under a
     hidden temporary name and renamed into place only when complete; on any failure before that the temporary
     directory, and the input frames copied into it, are deleted. A failure to store the row after the rename keeps
     the complete run directory and raises one line naming it, with the command that re-imports it.
@@ -288,32 +290,24 @@ def run_once(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     from harness.run.systems import canonical_system, get_runner
 
     runner: Runner = get_runner(canonical_system(spec.system))
-    params_in = dict(spec.params)
-    if spec.vocab is not None:
-        if "vocab" not in runner.Params.model_fields:
-            raise RunnerError(f"{spec.system} takes no vocabulary", field="vocab")
-        params_in["vocab"] = spec.vocab
-    params = runner.parse_params(params_in)
+    params = runner.parse_params(dict(spec.params))
     reason = runner.unavailable_reason(spec.backend)
     if reason:
         raise RunnerError(reason, field="backend" if spec.backend not in runner.backends else "system")
     backend = get_backend(spec.backend)
-    preflight(spec.out_root)  # before a synthetic dataset is generated or a vocabulary built
+    preflight(spec.out_root)  # before a synthetic dataset is generated or a runner's input file built
     reclaim_partials(spec.out_root)  # the unfinished folders of runs whose harness was killed
     seq = open_input(spec.dataset, spec.input, progress)
     _check_first_frame(seq)
     appearance, appearance_info = _checked_appearance(seq) if spec.appearance else (None, None)
-    if progress and "vocab" in runner.Params.model_fields and getattr(params, "vocab", None) is None:
-        from harness.vocab import default_vocabulary
-
-        default_vocabulary(progress=progress)  # built once, with its progress, before the system starts
+    resolved = runner.resolved_inputs(params, progress)  # a default input made once, before the system starts
     version = runner.version(spec.backend)
     key = spec.key(version)
     started = time.time()
     run_id = new_run_id(key, spec.repeat, started)
     final_dir = spec.out_root / spec.system / dataset_label(spec.dataset) / run_id
     run_dir = final_dir.with_name(partial_name(run_id))  # renamed to final_dir when complete
-    run = _Run(spec, runner, params, seq, run_dir, final_dir, run_id, key, version, started)
+    run = _Run(spec, runner, params, seq, run_dir, final_dir, run_id, key, version, started, resolved)
     try:
         with claimed_partial(run_dir):  # held while written: a folder left by a killed harness is told apart
             record = _execute_into(run, backend, appearance, appearance_info, progress)
@@ -352,6 +346,7 @@ class _Run:
     key: str
     version: str
     started: float
+    resolved: dict[str, ResolvedInput]
 
     @property
     def workdir(self) -> Path:
@@ -369,7 +364,6 @@ def _execute_into(
     ``run.final_dir``."""
     spec, seq, run_dir = run.spec, run.seq, run.run_dir
     run.workdir.mkdir(parents=True)
-    resolved = run.runner.resolved_inputs(run.params)
     req, outcome, output, bad = _execute_system(run, backend, progress)
     frames, problem = frame_arrays(seq.source_indices, seq.timestamps_s, output.frames if output else [])
     if output is not None and bad is None:
@@ -389,7 +383,7 @@ def _execute_into(
     write_json(metrics_path(run_dir), metrics)
     finished = time.time()
     argv = [str(a).replace(str(run_dir), str(run.final_dir)) for a in req.argv]  # the paths as they will be
-    write_config(run_dir, _run_config(run, req, argv, resolved, appearance_info, finished))
+    write_config(run_dir, _run_config(run, req, argv, appearance_info, finished))
     from harness.run.recording import make_recorder
 
     try:
@@ -407,12 +401,11 @@ def _execute_into(
     )  # fmt: skip
     if (run.workdir / "input").exists() and not spec.keep_input:
         shutil.rmtree(run.workdir / "input", ignore_errors=True)
-    vocab = resolved.get("vocabulary")
     return RunRecord(
         run_id=run.run_id, key=run.key, run_dir=run.final_dir, status=status.value, metrics=metrics,
         params=run.params.model_dump(mode="json"), system=spec.system, dataset=dataset_label(spec.dataset),
         repeat=spec.repeat, version=run.version, backend=spec.backend, params_hash=spec.params_hash(),
-        created_at=finished, vocabulary_sha256=vocab["sha256"] if isinstance(vocab, dict) else None,
+        created_at=finished, input_sha256={name: item.sha256 for name, item in run.resolved.items()},
     )  # fmt: skip
 
 
@@ -440,8 +433,8 @@ def _execute_system(
         return req, outcome, None, f"output could not be read: {exc}"
 
 
-def _run_config(run: _Run, req: ExecRequest, argv: list[str], resolved: dict[str, object],
-                appearance_info: dict | None, finished: float) -> dict[str, Any]:
+def _run_config(run: _Run, req: ExecRequest, argv: list[str], appearance_info: dict | None,
+                finished: float) -> dict[str, Any]:
     """The resolved configuration saved as the run's config.yaml (enough to rerun it as is)."""
     spec, seq = run.spec, run.seq
     return {
@@ -459,7 +452,7 @@ def _run_config(run: _Run, req: ExecRequest, argv: list[str], resolved: dict[str
             "materialised": (run.workdir / "input").exists(),
         },
         "calibration": seq.calibration.model_dump(mode="json"),
-        "vocabulary": resolved.get("vocabulary"),
+        "resolved_inputs": {name: item.model_dump(mode="json") for name, item in run.resolved.items()},
         "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": req.cpus,
                    "lost_below": spec.lost_below},
         "appearance": appearance_info,

@@ -14,7 +14,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from harness.errors import HarnessError, os_error_line, validated
-from harness.run.api import RunRecord, RunSpec
+from harness.run.model import RunRecord, RunSpec
 from harness.run.schema import CONFIG, METRICS, RunConfig, RunDirError, RunMetrics
 from harness.run.store import STORE_NAME, ResultsStore, StoreError
 
@@ -113,13 +113,12 @@ def record_from_run_dir(run_dir: Path) -> RunRecord:
     except RunDirError as exc:
         raise RunDirError(exc.message, file=exc.file, field=f"spec.{exc.field}" if exc.field else "spec",
                           expected=exc.expected, hint=exc.hint) from None  # fmt: skip
-    vocab = config.vocabulary
     return RunRecord(
         run_id=config.run.run_id, key=config.run.key, run_dir=run_dir.resolve(), status=metrics.status.value,
         metrics=metrics_data, params=config.params, system=config.system.name, dataset=config.dataset.name,
         repeat=config.run.repeat, version=config.system.version, backend=config.system.backend,
         params_hash=spec.params_hash(), created_at=_utc_seconds(config.run.finished_utc, run_dir / CONFIG),
-        vocabulary_sha256=vocab.sha256 if vocab else None,
+        input_sha256={name: item.sha256 for name, item in config.resolved_inputs.items()},
     )  # fmt: skip
 
 

@@ -11,10 +11,12 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.errors import HarnessError, validated
 from harness.run.contract import FrameState, RunStatus
+from harness.run.legacy import upgrade_config
+from harness.run.resolved import ResolvedInput
 
 CONFIG = "config.yaml"
 FRAMES = "frames.csv"
@@ -127,14 +129,6 @@ class DatasetInfo(BaseModel):
     ground_truth_positions_only: bool = False  # a 3-DoF reference: no rotation error is scored
 
 
-class VocabularyInfo(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    path: str
-    sha256: str
-    k: int
-    levels: int
-
-
 class HarnessInfo(BaseModel):
     model_config = ConfigDict(extra="forbid")
     version: str
@@ -152,7 +146,8 @@ class HostInfo(BaseModel):
 
 
 class RunConfig(BaseModel):
-    """``config.yaml``: everything resolved; ``spec`` reruns the run as is (``harness run --config``)."""
+    """``config.yaml``: everything resolved; ``spec`` reruns the run as is (``harness run --config``). A config
+    written by an earlier version reads as the current one (:func:`harness.run.legacy.upgrade_config`)."""
 
     model_config = ConfigDict(extra="forbid")
 
@@ -161,12 +156,18 @@ class RunConfig(BaseModel):
     params: dict[str, Any]
     dataset: DatasetInfo
     calibration: dict[str, Any]
-    vocabulary: VocabularyInfo | None
+    resolved_inputs: dict[str, ResolvedInput] = Field(
+        default_factory=dict, description="The files the system read beyond its dataset, by name (the runner's).")
     limits: dict[str, Any]
     appearance: dict[str, Any] | None
     harness: HarnessInfo
     host: HostInfo
     spec: dict[str, Any]
+
+    @model_validator(mode="before")
+    @classmethod
+    def _earlier_version(cls, data: Any) -> Any:
+        return upgrade_config(data)
 
 
 def run_dir_schema() -> dict[str, Any]:

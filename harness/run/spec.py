@@ -5,8 +5,8 @@ flags, in increasing precedence.
 - ``params_file``: a mapping of system parameters (YAML or JSON); its keys update the config's ``params``.
 - ``sets``: ``key=value`` items, values parsed as YAML scalars; ``input.KEY=value`` goes to the input options,
   every other key updates the system parameters.
-- flags: ``system``, ``dataset``, ``backend``, ``timeout_s``, ``memory_limit_mb``, ``out_root``, ``vocab`` replace
-  the config's values when given; ``rerun=True`` and ``appearance=False`` switch those on or off.
+- flags: ``system``, ``dataset``, ``backend``, ``timeout_s``, ``memory_limit_mb``, ``out_root`` replace the
+  config's values when given; ``rerun=True`` and ``appearance=False`` switch those on or off.
 
 An unknown key is refused naming the file (or ``--set``) and the field it came from. Parameter values are
 checked by the system's runner when the run starts (:func:`harness.run.api.execute_run`).
@@ -19,7 +19,8 @@ from pathlib import Path
 from typing import Any
 
 from harness.errors import ConfigError, HarnessError, closest
-from harness.run.api import RunSpec, default_backend
+from harness.run.legacy import upgrade_spec
+from harness.run.model import RunSpec, default_backend
 from harness.run.systems import canonical_system, get_runner
 
 SET_OPTION = "--set"
@@ -85,7 +86,7 @@ def _config_spec(path: Path) -> tuple[dict[str, Any], str]:
         spec = data["spec"]
         if not isinstance(spec, dict):
             raise ConfigError("'spec' is not a mapping", file=path, field="spec", expected="a RunSpec mapping")
-        base, prefix = dict(spec), "spec."
+        base, prefix = dict(upgrade_spec(spec)), "spec."
     else:
         if not known & set(data):
             keys = ", ".join(sorted(map(str, data))[:8])
@@ -95,7 +96,7 @@ def _config_spec(path: Path) -> tuple[dict[str, Any], str]:
                 expected="a run directory's config.yaml or a mapping with system, dataset, params, ...",
                 hint=near or "see `harness run --help`",
             )  # fmt: skip
-        base = dict(data)
+        base = dict(upgrade_spec(data))
     unknown = [str(k) for k in base if k not in known]
     if unknown:
         hint = closest(unknown[0], known) or "valid keys: " + ", ".join(RunSpec.model_fields)
@@ -128,7 +129,6 @@ def resolve_run_spec(
     timeout_s: float | None = None,
     memory_limit_mb: int | None = None,
     out_root: Path | None = None,
-    vocab: Path | None = None,
     rerun: bool = False,
     appearance: bool = True,
     repeat: int = 0,
@@ -141,7 +141,7 @@ def resolve_run_spec(
     origin: dict[str, Path | None] = {key: config for key in base}  # top-level key -> the file it came from
     input_origin: dict[str, Path | None] = {str(k): config for k in base.get("input", {})}
     flags = {"system": system, "dataset": dataset, "backend": backend, "timeout_s": timeout_s,
-             "memory_limit_mb": memory_limit_mb, "out_root": out_root, "vocab": vocab}  # fmt: skip
+             "memory_limit_mb": memory_limit_mb, "out_root": out_root}  # fmt: skip
     for key, value in flags.items():
         if value is not None:
             base[key], origin[key] = value, None
@@ -185,3 +185,14 @@ def resolve_run_spec(
         if source is None:
             raise
         raise type(exc)(exc.message, file=source, field=field, expected=exc.expected, hint=exc.hint) from None
+
+
+def with_params(spec: RunSpec, params: dict[str, Any], option: str) -> RunSpec:
+    """``spec`` with the system parameters ``params`` set (over any value it has), given by the command-line
+    ``option`` (one that is short for ``--set``); a parameter the system does not have is refused naming it."""
+    fields = get_runner(spec.system).Params.model_fields
+    for key in params:
+        if key not in fields:
+            raise ConfigError(f"{spec.system} has no parameter '{key}' (what {option} sets)", field=option,
+                              hint=f"drop {option} for {spec.system}")  # fmt: skip
+    return spec.model_copy(update={"params": {**spec.params, **params}})

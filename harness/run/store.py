@@ -18,7 +18,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from harness.errors import ExperimentError
-from harness.run.api import RunRecord
+from harness.run.model import RunRecord
 
 STORE_NAME = "runs.sqlite"
 
@@ -97,6 +97,25 @@ def _relative_run_dirs(conn: sqlite3.Connection, root: Path) -> None:
             conn.execute("UPDATE runs SET run_dir = ? WHERE run_id = ?", (new, run_id))
 
 
+def _input_checksums(conn: sqlite3.Connection, root: Path) -> None:
+    """Migration 5: the checksums of a run's resolved inputs in one JSON column ``input_sha256_json`` (name ->
+    sha256, the names of config.yaml's ``resolved_inputs``); the single column of migration 2 is copied into it
+    under its input's name (``vocabulary``) and dropped."""
+    columns = {row[1] for row in conn.execute("PRAGMA table_info(runs)")}
+    if "input_sha256_json" not in columns:
+        conn.execute("ALTER TABLE runs ADD COLUMN input_sha256_json TEXT NOT NULL DEFAULT '{}'")
+    if "vocabulary_sha256" not in columns:
+        return
+    rows = conn.execute("SELECT run_id, vocabulary_sha256 FROM runs WHERE vocabulary_sha256 IS NOT NULL").fetchall()
+    for run_id, sha256 in rows:
+        conn.execute("UPDATE runs SET input_sha256_json = ? WHERE run_id = ?",
+                     (json.dumps({"vocabulary": sha256}), run_id))
+    try:
+        conn.execute("ALTER TABLE runs DROP COLUMN vocabulary_sha256")
+    except sqlite3.OperationalError:  # SQLite before 3.35 cannot drop a column: it stays, NULL in new rows, unread
+        pass
+
+
 Migration = str | Callable[[sqlite3.Connection, Path], None]
 
 
@@ -124,7 +143,7 @@ RUNS_MIGRATIONS: tuple[Migration, ...] = (
     CREATE INDEX runs_key ON runs(key);
     CREATE INDEX runs_system_dataset ON runs(system, dataset);
     """,
-    # 2: the vocabulary a run used (path and sha256), NULL for systems without one
+    # 2: the sha256 of the vocabulary a run used, NULL for systems without one (moved by migration 5)
     """
     ALTER TABLE runs ADD COLUMN vocabulary_sha256 TEXT;
     """,
@@ -132,6 +151,8 @@ RUNS_MIGRATIONS: tuple[Migration, ...] = (
     _add_correct_fraction,
     # 4: run directories relative to the store's folder, so that a moved or copied folder finds its own runs
     _relative_run_dirs,
+    # 5: the checksums of every resolved input of a run, by name, in one JSON column
+    _input_checksums,
 )
 
 
@@ -289,7 +310,7 @@ class ResultsStore:
             "metrics_json": json.dumps(m, sort_keys=True, default=str),
             "run_dir": stored_run_dir(self.root, record.run_dir),
             "created_at": record.created_at,
-            "vocabulary_sha256": record.vocabulary_sha256,
+            "input_sha256_json": json.dumps(record.input_sha256, sort_keys=True),
         }
         for name in METRIC_COLUMNS:
             value = m.get(name)
@@ -413,7 +434,7 @@ def _record(row: sqlite3.Row, root: Path) -> RunRecord:
         repeat=row["repeat"],
         params_hash=row["params_hash"],
         created_at=row["created_at"],
-        vocabulary_sha256=row["vocabulary_sha256"],
+        input_sha256=json.loads(row["input_sha256_json"]),
     )
 
 

@@ -28,7 +28,7 @@ BUSY = "while True:\n    pass\n"
 
 def _run(system: str, dataset: str, frames: int, params: dict[str, Any], out: Path,
          size: tuple[int, int] | None = None) -> dict[str, Any]:  # fmt: skip
-    from harness.run import InputOptions, RunSpec, execute_run
+    from harness.run.api import InputOptions, RunSpec, execute_run
     from harness.run.systems import get_runner
 
     backend = get_runner(system).backends[0]  # each system's default: docker for the classic four

@@ -26,7 +26,7 @@ def main() -> None:
 
     from harness.appearance import AppearanceSettings, cached_statistics
     from harness.datasets import open_sequence
-    from harness.run import RunSpec, execute_run
+    from harness.run.api import RunSpec, execute_run
     from harness.vocab import default_vocabulary
 
     t0 = time.perf_counter()
