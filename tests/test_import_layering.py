@@ -1,9 +1,12 @@
-"""The ``harness`` and ``runners`` packages import each other without cycles (module-level imports only).
+"""The ``harness`` and ``runners`` packages import each other without cycles, at import time and in function bodies.
 
 The graph is built from the source with ``ast``: every import a module runs when it is imported (module body,
-class bodies, ``if``/``try``/``with`` blocks; not function bodies, not ``if TYPE_CHECKING:``). Importing
-``a.b.c`` also runs the ``__init__`` of ``a`` and ``a.b``, so those packages are edges too, except the packages
-the importing module itself lives in (a package's ``__init__`` importing its own submodules is not a cycle).
+class bodies, ``if``/``try``/``with`` blocks), and, in the full graph the cycle test checks, the imports in its
+function bodies too (a lazy import is still a dependency); never ``if TYPE_CHECKING:`` blocks. Importing ``a.b.c``
+also runs the ``__init__`` of ``a`` and ``a.b``, so those packages are edges too, except the packages the importing
+module itself lives in (a package's ``__init__`` importing its own submodules is not a cycle). The core's one
+import of the registry (``harness.run.systems`` -> ``runners.registry``, in a function) is an edge like any other:
+the runners import only modules below it.
 """
 
 from __future__ import annotations
@@ -36,8 +39,9 @@ def _is_type_checking(test: ast.expr) -> bool:
     )
 
 
-def _import_time_nodes(body: list[ast.stmt]) -> list[ast.Import | ast.ImportFrom]:
-    """The import statements that run when a module with this body is imported."""
+def _import_nodes(body: list[ast.stmt], function_bodies: bool = False) -> list[ast.Import | ast.ImportFrom]:
+    """The import statements that run when a module with this body is imported; with ``function_bodies``, also
+    those of its functions and methods (at any depth). Never those under ``if TYPE_CHECKING:``."""
     found: list[ast.Import | ast.ImportFrom] = []
     stack = list(body)
     while stack:
@@ -45,7 +49,8 @@ def _import_time_nodes(body: list[ast.stmt]) -> list[ast.Import | ast.ImportFrom
         if isinstance(node, ast.Import | ast.ImportFrom):
             found.append(node)
         elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
-            continue
+            if function_bodies:
+                stack.extend(node.body)
         elif isinstance(node, ast.If):
             stack.extend(node.orelse)
             if not _is_type_checking(node.test):
@@ -83,15 +88,16 @@ def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom, m
     return {m for m in (known(n) for n in names) if m is not None}
 
 
-def import_graph() -> dict[str, set[str]]:
-    """Module -> the project modules (and their parent packages) it imports at import time."""
+def import_graph(function_bodies: bool = False) -> dict[str, set[str]]:
+    """Module -> the project modules (and their parent packages) it imports at import time (with
+    ``function_bodies``: or when one of its functions runs)."""
     mods = _modules()
     graph: dict[str, set[str]] = {}
     for module, path in mods.items():
         is_package = path.name == "__init__.py"
         own_packages = {".".join(module.split(".")[:i]) for i in range(1, module.count(".") + 1)}
         deps: set[str] = set()
-        for node in _import_time_nodes(ast.parse(path.read_text(), filename=str(path)).body):
+        for node in _import_nodes(ast.parse(path.read_text(), filename=str(path)).body, function_bodies):
             for target in _targets(module, is_package, node, mods):
                 deps.add(target)
                 parts = target.split(".")
@@ -170,6 +176,25 @@ def test_graph_sees_known_edges() -> None:
     assert "harness.datasets" in graph["harness.synth.catalog"]  # a parent package's __init__ runs too
     assert "harness.datasets" not in graph["harness.datasets.prepare"]  # ... but not the importer's own package
     assert "harness.synth" not in graph["harness.datasets.catalog"]  # the synthetic generator is imported lazily
+    full = import_graph(function_bodies=True)
+    assert graph.keys() == full.keys() and all(graph[m] <= full[m] for m in graph)
+    assert "harness.synth" in full["harness.datasets.catalog"]  # ... which the full graph follows
+    assert "runners.registry" in full["harness.run.systems"]  # the core's one entry into the registry, in a function
+    assert "runners.registry" not in graph["harness.run.systems"]
+
+
+def test_function_bodies_are_followed_but_not_type_checking_blocks() -> None:
+    source = (
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    import harness.errors\n"
+        "def f():\n    import harness.settings\n"
+        "    if TYPE_CHECKING:\n        import harness.progress\n"
+        "class C:\n    def m(self):\n        def inner():\n            from harness import filelock\n"
+    )
+    body = ast.parse(source).body
+    names = {getattr(n, "module", None) or n.names[0].name for n in _import_nodes(body, function_bodies=True)}
+    assert names == {"typing", "harness.settings", "harness"}
+    assert {getattr(n, "module", None) for n in _import_nodes(body)} == {"typing"}
 
 
 def test_cycle_detection_reports_a_cycle() -> None:
@@ -181,7 +206,7 @@ def test_cycle_detection_reports_a_cycle() -> None:
 
 @pytest.mark.parametrize("package", PACKAGES)
 def test_no_import_cycles(package: str) -> None:
-    graph = import_graph()
+    graph = import_graph(function_bodies=True)
     components = [c for c in strongly_connected(graph) if any(m.split(".")[0] == package for m in c)]
     report = [f"{' -> '.join(one_cycle(graph, c))}  (tangle of {len(c)}: {', '.join(c)})" for c in components]
     assert not report, "import cycles:\n" + "\n".join(report)

@@ -381,6 +381,35 @@ def test_rebuild_is_idempotent_and_skips_half_written(tiny: Path, tmp_path: Path
     assert rebuild_store(out).added == []
 
 
+def test_a_run_directory_of_an_earlier_version_still_reads(tiny: Path, tmp_path: Path) -> None:
+    """A config.yaml as earlier versions wrote it (the vocabulary at its top level, the spec's vocab beside its
+    params): the folder validates, the vocabulary is its resolved input, and the store rebuilt from it has the row
+    the run stored, with the checksum."""
+    import yaml
+
+    out = tmp_path / "out"
+    run_dir = finished_run(tiny, out)
+    with ResultsStore.under(out) as store:
+        stored = store.get(run_dir.name)
+    data = yaml.safe_load((run_dir / "config.yaml").read_text())
+    assert "resolved_inputs" in data and "vocabulary" not in data
+    vocabulary = {"path": "/data/ORBvoc.txt", "sha256": "ef" * 32, "k": 10, "levels": 6}
+    earlier = {k: v for k, v in data.items() if k != "resolved_inputs"} | {"vocabulary": vocabulary}
+    earlier["spec"] = {**data["spec"], "vocab": None}
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(earlier, sort_keys=False))
+    config, _ = validate_run_dir(run_dir)
+    item = config.resolved_inputs["vocabulary"]
+    assert (item.path, item.sha256, item.details) == ("/data/ORBvoc.txt", "ef" * 32, {"k": 10, "levels": 6})
+    (out / STORE_NAME).unlink()
+    assert rebuild_store(out).added == [run_dir.name]
+    with ResultsStore.under(out) as store:
+        rebuilt = store.get(run_dir.name)
+    assert stored is not None and rebuilt is not None
+    assert rebuilt.input_sha256 == {"vocabulary": "ef" * 32}
+    assert rebuilt.model_dump(exclude={"input_sha256", "created_at"}) == stored.model_dump(
+        exclude={"input_sha256", "created_at"})
+
+
 @pytest.mark.slow
 def test_orbslam3_run_kept_when_the_store_breaks(tmp_path: Path, harness_cache: Path, capsys, monkeypatch) -> None:
     """A real ORB-SLAM3 run whose store is broken while it runs (by a concurrent writer of garbage): the run's

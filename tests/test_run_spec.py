@@ -232,3 +232,36 @@ def test_load_mapping_is_the_one_reader(tmp_path: Path) -> None:
     assert load_mapping(write(tmp_path / "a.json", {"x": 1}, as_json=True), "params") == {"x": 1}
     with pytest.raises(ConfigError, match="is a directory"):
         load_mapping(tmp_path, "params")
+
+
+def test_a_spec_of_an_earlier_version_keeps_its_key(tmp_path: Path) -> None:
+    """A spec with the vocabulary at its top level (as earlier versions wrote it into config.yaml) reads with the
+    vocabulary as the system's parameter, and has the key the earlier version gave it: the keys below were computed
+    by that version (a run with a vocabulary, one without, and a system without one)."""
+    earlier = {"system": "orbslam3", "dataset": "synthetic_trail", "params": {"n_features": 2000},
+               "vocab": "/data/ORBvoc.txt", "backend": "local", "repeat": 2}  # fmt: skip
+    spec = RunSpec.model_validate(earlier)
+    assert spec.params == {"n_features": 2000, "vocab": "/data/ORBvoc.txt"}
+    assert spec.key("v1") == "4dac10244c2413e492c8af77" and spec.params_hash() == "9fcfae019e5901f6"
+    now = RunSpec(system="orbslam3", dataset="synthetic_trail", params={"n_features": 2000, "vocab": "/data/ORBvoc.txt"},
+                  backend="local", repeat=2)  # fmt: skip
+    assert now == spec
+    without = RunSpec.model_validate({**earlier, "vocab": None})
+    assert without.params == {"n_features": 2000} and without.key("v1") == "232bc901d5084276f23f81f4"
+    assert RunSpec(system="dso", dataset="synthetic_trail", backend="docker").key("v1") == "8b6007e7fe8f6c1fb0362246"
+    config = write(tmp_path / "config.yaml", {"run": {"run_id": "x"}, "spec": earlier})
+    assert resolve_run_spec(config=config, repeat=2).key("v1") == spec.key("v1")  # rerun of an earlier run directory
+
+
+def test_vocab_option_sets_the_parameter_of_a_system_that_has_it(tmp_path: Path) -> None:
+    """``--vocab PATH`` is short for ``--set vocab=PATH`` with the path made absolute, over a vocab from --set; a
+    system without that parameter is refused naming the option."""
+    from harness.cli.run import vocab_option
+
+    spec = resolve_run_spec(system="orbslam3", dataset="d", sets=["vocab=elsewhere.txt"])
+    assert vocab_option(spec, None) is spec
+    given = vocab_option(spec, tmp_path / "sub" / ".." / "v.txt")
+    assert given.params["vocab"] == str((tmp_path / "v.txt").resolve())
+    with pytest.raises(ConfigError, match=f"{SYSTEM} has no parameter 'vocab'") as info:
+        vocab_option(resolve_run_spec(system=SYSTEM, dataset="d"), tmp_path / "v.txt")
+    assert info.value.field == "--vocab"

@@ -78,3 +78,35 @@ def test_migrations_upgrade_and_other_components(tmp_path: Path) -> None:
         store._conn.execute("INSERT INTO sweeps VALUES ('a', 'b', 3)")
     with ResultsStore(path) as store, pytest.raises(ExperimentError, match="version 2"):
         store.apply_migrations("experiments", extra[:1])  # a database newer than the code is refused
+
+
+def test_a_store_made_before_resolved_inputs_keeps_its_vocabulary_checksum(tmp_path: Path) -> None:
+    """A database of the schema before migration 5 (migrations 1-4 applied, one ORB row with a vocabulary_sha256 and
+    one row without) opens with the current code: both rows read, the checksum is now the resolved input
+    ``vocabulary`` of its row, and the old column is gone."""
+    path = tmp_path / "runs.sqlite"
+    conn = sqlite3.connect(path, isolation_level=None)
+    conn.execute("CREATE TABLE schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
+    for migration in RUNS_MIGRATIONS[:4]:
+        if callable(migration):
+            migration(conn, tmp_path)
+        else:
+            conn.executescript(migration)
+    conn.execute("INSERT INTO schema_versions VALUES ('runs', 4)")
+    columns = "run_id, key, system, version, dataset, backend, repeat, params_hash, params_json, status, " \
+              "metrics_json, run_dir, created_at, tracked_fraction, vocabulary_sha256"
+    for run_id, system, sha256 in (("orb", "orbslam3", "cd" * 32), ("dso", "dso", None)):
+        conn.execute(f"INSERT INTO runs ({columns}) VALUES (?, ?, ?, 'v', 'synthetic_trail', 'local', 0, 'h', ?, "
+                     "'ok', ?, ?, 1000.0, 0.75, ?)",
+                     (run_id, f"key-{run_id}", system, '{"n_features": 1000}', '{"tracked_fraction": 0.75}',
+                      f"{system}/synthetic_trail/{run_id}", sha256))  # fmt: skip
+    conn.close()
+    with ResultsStore(path) as store:
+        assert store.schema_version("runs") == len(RUNS_MIGRATIONS)
+        orb, dso = store.get("orb"), store.get("dso")
+    assert orb is not None and dso is not None
+    assert orb.input_sha256 == {"vocabulary": "cd" * 32} and dso.input_sha256 == {}
+    assert orb.params == {"n_features": 1000} and orb.metrics == {"tracked_fraction": 0.75}
+    assert orb.run_dir == tmp_path / "orbslam3" / "synthetic_trail" / "orb" and orb.key == "key-orb"
+    columns_now = {row[1] for row in sqlite3.connect(path).execute("PRAGMA table_info(runs)")}
+    assert "vocabulary_sha256" not in columns_now and "input_sha256_json" in columns_now
