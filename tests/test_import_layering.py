@@ -181,6 +181,8 @@ def test_graph_sees_known_edges() -> None:
     assert "harness.synth" in full["harness.datasets.catalog"]  # ... which the full graph follows
     assert "runners.registry" in full["harness.run.systems"]  # the core's one entry into the registry, in a function
     assert "runners.registry" not in graph["harness.run.systems"]
+    assert full["harness.run"] == set()  # every adapter and backend runs this __init__: the API sits above them
+    assert "harness.run.api" not in set().union(*(full[m] for m in full if m.startswith("harness.run.")))
 
 
 def test_function_bodies_are_followed_but_not_type_checking_blocks() -> None:

@@ -17,8 +17,8 @@ __all__ = ["InputOptions", "RunRecord", "RunSpec", "default_backend", "execute_r
 
 def execute_run(spec: RunSpec, progress: ProgressFn | None = None) -> RunRecord:
     """Run ``spec`` once, write its run directory and store row, and return the record (never raises for a
-    failing system; ``progress`` receives the generation of a synthetic dataset and the build of the inputs the
-    system reads beyond its dataset (e.g. a default vocabulary) when they happen, then the frames the system has
-    processed, task ``<system> on <dataset> (repeat N)``; raises HarnessError for an unusable spec: unknown
+    failing system; ``progress`` receives the generation of a synthetic dataset and the build of a default file
+    the system reads beyond its dataset (its runner's resolved inputs) when they happen, then the frames the system
+    has processed, task ``<system> on <dataset> (repeat N)``; raises HarnessError for an unusable spec: unknown
     system/dataset, bad parameters, missing backend)."""
     return run_once(spec, progress)

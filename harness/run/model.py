@@ -1,6 +1,7 @@
 """The data types of a run: the run specification in (:class:`RunSpec`, with its :class:`InputOptions`) and the
-stored run record out (:class:`RunRecord`). Below everything else of the run core: they import only settings,
-errors and the registry's access (:mod:`harness.run.systems`)."""
+stored run record out (:class:`RunRecord`). Below everything else of the run core: besides settings, errors and
+the crop names they import only the readers of earlier versions' specs (:mod:`harness.run.legacy`) and the
+registry's access (:mod:`harness.run.systems`), whose one import of the registry is made when first asked."""
 
 from __future__ import annotations
 
