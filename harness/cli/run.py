@@ -45,8 +45,7 @@ def register(app: typer.Typer) -> None:
         memory_mb: int | None = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
         repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
         out: Path | None = typer.Option(None, "--out", "-o", help="Output root (default $HARNESS_RUNS or ./runs)."),
-        vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt): "
-                                          "short for --set vocab=PATH."),
+        vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
         rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
         no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
         as_json: bool = typer.Option(False, "--json", help="Print metrics.json and the run directory as JSON."),

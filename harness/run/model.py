@@ -54,7 +54,7 @@ class RunSpec(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    system: str = Field(description="Registered system name, e.g. 'orbslam3'.")
+    system: str = Field(description="Registered system name (`harness systems` lists them).")
     dataset: str = Field(description="Catalog name (e.g. 'synthetic_trail') or a dataset directory.")
     params: dict[str, Any] = Field(default_factory=dict, description="System parameters (see `harness systems`).")
     input: InputOptions = Field(default_factory=InputOptions, description="Cut/transform of the dataset.")
