@@ -26,15 +26,16 @@ def upgrade_spec(data: Any) -> Any:
     returned as is."""
     if not isinstance(data, dict) or not any(name in data for name in SPEC_FIELDS_NOW_PARAMS):
         return data
-    data = dict(data)
-    params = data.get("params")
-    moved = dict(params) if isinstance(params, dict) else {}
+    params = data.get("params", {})
+    if not isinstance(params, dict):
+        return data  # refused by the validation, naming params
+    data, params = dict(data), dict(params)
     for name in SPEC_FIELDS_NOW_PARAMS:
         value = data.pop(name, None)
         if value is not None:
-            moved[name] = str(Path(value).expanduser().resolve())
-    if moved or isinstance(params, dict):
-        data["params"] = moved
+            params[name] = str(Path(value).expanduser().resolve())
+    if params or "params" in data:
+        data["params"] = params
     return data
 
 
