@@ -7,18 +7,17 @@ per frame, flushed; ``keyframes.tum``; ``points.ply``) into the work directory, 
 where it has one (ORB-SLAM2 ``KeyFrameTrajectory.txt``, DSO ``result.txt``, SVO ``traj_estimate.txt``).
 The same driver built natively and put on PATH makes the ``local`` backend available.
 
-:func:`detect_log_events` counts each system's known failure and progress messages (the lines its upstream code
-prints on initialisation failure, loss, reset, relocalisation: the ``log_patterns`` of its declaration) in the run's
-stdout/stderr; its native keyframe and per-frame files are the ``native`` outputs of its declaration.
+:func:`harness.run.declaration.match_log_patterns` counts each system's known failure and progress messages (the
+lines its upstream code prints on initialisation failure, loss, reset, relocalisation: the ``log_patterns`` of its
+declaration) in the run's stdout/stderr; its native keyframe and per-frame files are the ``native`` outputs of its
+declaration.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-import re
 import shutil
-from collections.abc import Iterable
 from pathlib import Path
 from typing import ClassVar, TypeVar
 
@@ -38,38 +37,11 @@ from harness.run.contract import (
     read_native_tum,
 )
 from harness.run.declaration import LogPattern as LogPattern  # the pattern type the declarations use
+from harness.run.declaration import match_log_patterns
 from harness.traj.trajectory import Trajectory
 from runners._pacing import PacedRunnerMixin, PacingParams
 
 log = logging.getLogger(__name__)
-
-
-def detect_log_events(system: str, text: str, max_examples: int = 5) -> dict[str, dict[str, object]]:
-    """The events of the log patterns the system registered as ``system`` declares, in ``text``
-    (:func:`match_log_patterns`)."""
-    from harness.run.systems import declaration
-
-    return match_log_patterns(declaration(system).log_patterns, text, max_examples)
-
-
-def match_log_patterns(patterns: Iterable[LogPattern], text: str, max_examples: int = 5
-                       ) -> dict[str, dict[str, object]]:
-    """Count every pattern in ``text``: ``{name: {"count", "kind", "examples", "groups"}}`` for the patterns that
-    occur (examples: the first matching lines; groups: the captured values, e.g. frame numbers)."""
-    events: dict[str, dict[str, object]] = {}
-    for pat in patterns:
-        rx = re.compile(pat.regex, re.MULTILINE)
-        matches = list(rx.finditer(text))
-        if not matches:
-            continue
-        lines = []
-        for m in matches[:max_examples]:
-            start = text.rfind("\n", 0, m.start()) + 1
-            end = text.find("\n", m.end())
-            lines.append(text[start : end if end >= 0 else len(text)].strip())
-        groups = [m.group(1) for m in matches if m.groups()]
-        events[pat.name] = {"count": len(matches), "kind": pat.kind, "examples": lines, "groups": groups[:1000]}
-    return events
 
 
 def read_logs(outcome: ExecOutcome | None, workdir: Path) -> str:

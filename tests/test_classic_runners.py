@@ -14,9 +14,8 @@ from harness.datasets.canonical import CanonicalWriter, read_canonical
 from harness.errors import BadOutputError, ConfigError
 from harness.formats.driver_frames import DRIVER_HEADER
 from harness.run.contract import ExecOutcome, FrameState
-from harness.run.systems import get_runner
+from harness.run.systems import detect_log_events, get_runner
 from runners._classic import (
-    detect_log_events,
     read_dso_result,
     read_orbslam2_keyframes,
     read_svo_traj_estimate,

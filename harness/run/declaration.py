@@ -9,6 +9,8 @@ Each pinned upstream commit and checksum of a system stands in its declaration o
 
 from __future__ import annotations
 
+import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -89,3 +91,23 @@ class SystemDeclaration:
     log_patterns: tuple[LogPattern, ...] = ()
     native: NativeOutputs = NativeOutputs()
     capabilities: Capabilities = Capabilities()
+
+
+def match_log_patterns(patterns: Iterable[LogPattern], text: str, max_examples: int = 5
+                       ) -> dict[str, dict[str, object]]:
+    """Count every pattern in ``text``: ``{name: {"count", "kind", "examples", "groups"}}`` for the patterns that
+    occur (examples: the first matching lines; groups: the captured values, e.g. frame numbers)."""
+    events: dict[str, dict[str, object]] = {}
+    for pat in patterns:
+        rx = re.compile(pat.regex, re.MULTILINE)
+        matches = list(rx.finditer(text))
+        if not matches:
+            continue
+        lines = []
+        for m in matches[:max_examples]:
+            start = text.rfind("\n", 0, m.start()) + 1
+            end = text.find("\n", m.end())
+            lines.append(text[start : end if end >= 0 else len(text)].strip())
+        groups = [m.group(1) for m in matches if m.groups()]
+        events[pat.name] = {"count": len(matches), "kind": pat.kind, "examples": lines, "groups": groups[:1000]}
+    return events

@@ -100,3 +100,11 @@ def canonical_system(name: str, field: str = "system") -> str:
     near = closest(str(name), names)
     raise RunnerError(f"unknown system '{name}'", field=field, expected="one of: " + ", ".join(names),
                       hint=near or None)  # fmt: skip
+
+
+def detect_log_events(system: str, text: str, max_examples: int = 5) -> dict[str, dict[str, object]]:
+    """The events of the log patterns the system registered as ``system`` declares, in ``text``
+    (:func:`harness.run.declaration.match_log_patterns`)."""
+    from harness.run.declaration import match_log_patterns
+
+    return match_log_patterns(declaration(system).log_patterns, text, max_examples)
