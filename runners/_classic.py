@@ -36,7 +36,7 @@ from harness.run.contract import (
     collect_driver_output,
     read_native_tum,
 )
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 from runners._pacing import PacedRunnerMixin, PacingParams
 
 log = logging.getLogger(__name__)

@@ -84,6 +84,6 @@ def write_sfm_output(out: Path, names: list[str], times: list[float], poses: dic
                 kf_t.append(t)
                 kf_m.append(pose)
     if kf_t:
-        from harness.traj.trajectory import Trajectory
+        from harness.types.trajectory import Trajectory
 
         write_tum(out / KEYFRAMES, Trajectory.from_matrices(np.array(kf_t), np.stack(kf_m)), header=False)

@@ -21,7 +21,7 @@ from runners._settings import crop_line, refuse_k3, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
-    from harness.traj.trajectory import Trajectory
+    from harness.types.trajectory import Trajectory
 
 CAMERA = "dso_camera.txt"
 

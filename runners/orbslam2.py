@@ -20,7 +20,7 @@ from runners._settings import radtan_or_none, require_fps, yaml_float
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
-    from harness.traj.trajectory import Trajectory
+    from harness.types.trajectory import Trajectory
 
 SETTINGS = "orbslam2_settings.yaml"
 

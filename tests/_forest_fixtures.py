@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 
 from harness.calibration import Calibration
 from harness.datasets.tartanair import CAM_FROM_NED
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 MTM7_ORIGIN = np.array([321_456.25, 5_245_678.5, 812.0])  # an EPSG:2949 easting, northing, height near Montmorency
 UNIX_T0 = 1_732_203_252.0

@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
 from harness.run.contract import ExecRequest, Runner
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 def write_tiny_sequence(path: Path, n: int = 30, width: int = 64, height: int = 48, fps: float = 10.0) -> Path:

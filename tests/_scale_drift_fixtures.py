@@ -12,8 +12,8 @@ from scipy.spatial.transform import Rotation
 from harness.synth.gps import simulate_gps
 from harness.synth.motion import build_motion
 from harness.synth.presets import GpsParams, make_params
-from harness.traj.gps import GpsFixes
-from harness.traj.trajectory import Trajectory
+from harness.types.gps import GpsFixes
+from harness.types.trajectory import Trajectory
 
 EST_ROTATION = Rotation.from_euler("xyz", [20.0, -35.0, 110.0], degrees=True).as_matrix()
 EST_SCALE = 0.37  # est -> metres at the start

@@ -22,8 +22,8 @@ from harness.formats.tum import write_tum
 from harness.run.contract import ExecOutcome
 from harness.run.rundir import write_log
 from harness.synth.presets import SynthParams
-from harness.traj.tracking import FrameTable
-from harness.traj.trajectory import Trajectory
+from harness.types.frames import FrameTable
+from harness.types.trajectory import Trajectory
 
 CLIP_NAME = "findings_out_back90"
 MAP_SCALE = 0.3

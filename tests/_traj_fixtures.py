@@ -7,7 +7,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from harness.traj.align import Sim3
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 def trail(n: int = 6000, length_m: float = 600.0, rate_hz: float = 10.0, t0: float = 1000.0, seed: int = 0) -> Trajectory:

@@ -142,7 +142,7 @@ def test_gps_csv_without_latitude(tmp_path: Path) -> None:
     (root / "navsat_fix-dry-a.csv").write_text("timestamp,foo,bar\n1,2,3\n")
     from harness.errors import TrajectoryError
 
-    with pytest.raises(TrajectoryError, match="column not found") as exc:  # the GPS reader of harness.traj.gps_io
+    with pytest.raises(TrajectoryError, match="column not found") as exc:  # the GPS reader of harness.formats.navsat_csv
         open_sequence(root)
     assert exc.value.field == "latitude" and "navsat_fix-dry-a.csv" in str(exc.value)
 

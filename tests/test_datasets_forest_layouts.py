@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 from harness.calibration import Calibration, DistortionModel
 from harness.datasets import dataset_info, detect_format, open_sequence
 from harness.errors import CalibrationError, ConfigError, DatasetError, HarnessError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 N = 8
 TIMES = 1000.0 + np.arange(N) / 10.0  # 10 Hz, 0.7 s

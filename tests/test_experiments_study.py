@@ -258,8 +258,8 @@ def test_the_paper_claim_follows_the_dataset_it_stands_for(system: str, dataset:
 
 
 def test_aligned_length_weights_each_segment_by_its_frames() -> None:
-    from harness.traj.tracking import FrameTable
-    from harness.traj.trajectory import Trajectory
+    from harness.types.frames import FrameTable
+    from harness.types.trajectory import Trajectory
 
     # the reference walks along x at 1 m/s for 40 s; the run tracks frames 0-9 in map 0 (9 m), frames 20-24 in
     # map 1 (4 m) and frames 30-31 in map 2 (2 frames: too few to align, left out)

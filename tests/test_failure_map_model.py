@@ -14,7 +14,7 @@ from scipy.special import expit
 from harness.experiments import loss_model as lm
 from harness.experiments.loss_summary import across_arms, ranking_statements
 from harness.traj.motion import camera_motion
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 def _ar1(rng: np.random.Generator, n: int, phi: float = 0.8) -> np.ndarray:

@@ -207,16 +207,18 @@ def test_non_finite_system_parameter(tiny: Path, tmp_path: Path, capsys, monkeyp
 def _table_files() -> dict[str, tuple]:
     """Reader name -> (write a valid file of 10 rows into a folder and return its path, read it back)."""
     from harness.formats.driver_frames import read_frames_table, write_frames_table
+    from harness.formats.euroc import read_euroc_csv, write_euroc_csv
+    from harness.formats.gps_csv import read_gps_csv, write_gps_csv
+    from harness.formats.kitti import read_kitti, write_kitti
+    from harness.formats.navsat_csv import read_navsat_csv
     from harness.formats.ply import read_ply, write_ply
     from harness.formats.run_frames import read_run_frames, write_run_frames
     from harness.formats.run_table import RunRow, read_run_table, write_run_table
     from harness.formats.times import read_times
     from harness.formats.tum import read_tum, write_tum
-    from harness.traj.gps import GpsFixes
-    from harness.traj.gps_io import read_gps_csv, read_navsat_csv, write_gps_csv
-    from harness.traj.io import read_euroc_csv, read_kitti, write_euroc_csv, write_kitti
-    from harness.traj.tracking import FrameTable
-    from harness.traj.trajectory import Trajectory
+    from harness.types.frames import FrameTable
+    from harness.types.gps import GpsFixes
+    from harness.types.trajectory import Trajectory
 
     n = 10
     t = 1.0 + 0.1 * np.arange(n)

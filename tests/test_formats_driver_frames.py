@@ -21,7 +21,7 @@ from harness.formats.driver_frames import (
     read_frames_table,
     write_frames_table,
 )
-from harness.traj.tracking import FrameTable
+from harness.types.frames import FrameTable
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -13,7 +13,7 @@ from harness.errors import ExperimentError, TrajectoryError
 from harness.formats.run_frames import read_run_frames, write_run_frames
 from harness.formats.tum import write_tum
 from harness.run.schema import FRAME_COLUMNS, FRAMES, TRAJECTORY
-from harness.traj.tracking import FrameTable
+from harness.types.frames import FrameTable
 
 N = 8
 

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 
 from harness.errors import TrajectoryError
-from harness.traj.gps_io import read_gps, read_nmea
+from harness.formats.gps import read_gps
+from harness.formats.nmea import read_nmea
 
 
 def _nmea(body: str) -> str:
@@ -73,7 +74,7 @@ def test_bad_lines_are_skipped_and_counted(tmp_path: Path, caplog: pytest.LogCap
         "garbage without a dollar",
         _nmea("GPGGA,120006,4916.692,N,12255.200,W,1,08,0.9,1.0,M,0.0,M,,"),
     ])
-    with caplog.at_level(logging.WARNING, logger="harness.traj.gps_io"):
+    with caplog.at_level(logging.WARNING, logger="harness.formats.nmea"):
         fixes = read_nmea(p)
     assert [t % 86400 for t in fixes.timestamps_s] == [43200, 43201, 43206]  # no RMC: seconds of the day
     assert "skipped 3 malformed or bad-checksum NMEA sentences" in caplog.text

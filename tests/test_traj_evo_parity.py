@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.formats.euroc import read_euroc_csv
+from harness.formats.kitti import read_kitti
 from harness.formats.tum import read_tum
 from harness.traj.api import evaluate_trajectory
-from harness.traj.io import read_euroc_csv, read_kitti
 
 STATS = ("rmse", "mean", "median", "std", "min", "max", "sse")
 

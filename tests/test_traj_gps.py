@@ -10,24 +10,15 @@ import pytest
 from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
+from harness.formats.gps import read_gps
+from harness.formats.gps_bag import read_bag_navsatfix
+from harness.formats.gps_csv import read_gps_csv, write_gps_csv
+from harness.formats.navsat_csv import read_navsat_csv
+from harness.formats.nmea import read_nmea
 from harness.formats.tum import write_tum
 from harness.traj.api import evaluate_gps
-from harness.traj.gps import (
-    EnuOrigin,
-    GpsFixes,
-    accuracy_weights,
-    from_enu,
-    reject_outliers,
-    to_enu,
-)
-from harness.traj.gps_io import (
-    read_bag_navsatfix,
-    read_gps,
-    read_gps_csv,
-    read_navsat_csv,
-    read_nmea,
-    write_gps_csv,
-)
+from harness.traj.gps import EnuOrigin, accuracy_weights, from_enu, reject_outliers, to_enu
+from harness.types.gps import GpsFixes
 
 ORIGIN = EnuOrigin(49.2781, -122.9199, 350.0)  # Burnaby Mountain
 

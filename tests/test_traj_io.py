@@ -10,17 +10,12 @@ from _traj_fixtures import monocular_estimate, trail
 
 from harness.errors import TrajectoryError
 from harness.formats.driver_frames import read_frames_table, write_frames_table
+from harness.formats.euroc import read_euroc_csv, write_euroc_csv
+from harness.formats.kitti import read_kitti, write_kitti
+from harness.formats.trajectory import detect_format, read_trajectory
 from harness.formats.tum import read_tum, write_tum
 from harness.traj.api import evaluate_trajectory
-from harness.traj.io import (
-    detect_format,
-    read_euroc_csv,
-    read_kitti,
-    read_trajectory,
-    write_euroc_csv,
-    write_kitti,
-)
-from harness.traj.tracking import FrameTable
+from harness.types.frames import FrameTable
 
 
 def test_tum_round_trip_is_bit_exact(tmp_path: Path) -> None:

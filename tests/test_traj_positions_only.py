@@ -18,7 +18,7 @@ from harness.errors import NetworkError
 from harness.run.api import InputOptions, RunSpec
 from harness.traj.api import score_run
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE, geodetic_to_local, projected_to_local
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 def _walk(n: int = 400, step_m: float = 0.25) -> tuple[np.ndarray, np.ndarray]:

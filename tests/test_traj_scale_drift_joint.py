@@ -163,8 +163,8 @@ def test_eval_gps_json_and_table(tmp_path: Path, back_walk) -> None:
     from typer.testing import CliRunner
 
     from harness.cli.main import app
+    from harness.formats.gps_csv import write_gps_csv
     from harness.formats.tum import write_tum
-    from harness.traj.gps_io import write_gps_csv
 
     est = drifting_estimate(back_walk, constant_drift(DRIFT), seed=9)
     write_gps_csv(tmp_path / "gps.csv", gps_fixes(back_walk, 3.0, 20.0, seed=4))

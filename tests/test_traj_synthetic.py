@@ -12,8 +12,9 @@ from harness.traj.align import Sim3, align, align_posyaw, umeyama
 from harness.traj.api import evaluate_scale_drift, evaluate_trajectory
 from harness.traj.metrics import rpe_pairs, stats
 from harness.traj.scale_drift import scale_drift
-from harness.traj.sync import associate, interpolate, matching_time_indices
-from harness.traj.trajectory import Trajectory
+from harness.traj.sync import associate, interpolate
+from harness.types.timestamps import matching_time_indices
+from harness.types.trajectory import Trajectory
 
 
 @pytest.fixture(scope="module")

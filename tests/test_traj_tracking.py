@@ -10,8 +10,9 @@ from scipy.spatial.transform import Rotation
 
 from harness.traj.align import Sim3
 from harness.traj.api import score_run
-from harness.traj.gps import EnuOrigin, GpsFixes, from_enu
+from harness.traj.gps import EnuOrigin, from_enu
 from harness.traj.tracking import tracking_stats
+from harness.types.gps import GpsFixes
 
 # 100 frames: 0-9 not initialised, 10-49 segment 0, 50-59 lost, 60-79 segment 1 (reset), 80-84 lost,
 # 85-99 segment 1 again (relocalised in the same map)
@@ -112,7 +113,7 @@ def test_score_run_with_gps_scale_drift() -> None:
 def test_score_frames_from_driver_csv(tmp_path, ref) -> None:
     from harness.formats.driver_frames import read_frames_table, write_frames_table
     from harness.traj.api import score_frames
-    from harness.traj.tracking import FrameTable
+    from harness.types.frames import FrameTable
 
     tf0 = Sim3(np.eye(3), np.zeros(3), 0.37)
     tf1 = Sim3(np.eye(3), np.array([5.0, 0, 0]), 1.5)

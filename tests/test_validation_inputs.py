@@ -280,7 +280,7 @@ def test_scaled_rotations_and_quaternions_are_refused(tmp_path: Path, capsys: py
     one_error_line(code, err, str(tum_bad), "field 'quaternion'", "43 of 50 quaternions are not unit",
                    "first: line 8, norm 2", "|norm - 1| <= 0.001")
     # rounding of the written digits is normalised as before (7 digits: |norm - 1| about 1e-7)
-    from harness.traj.io import read_trajectory
+    from harness.formats.trajectory import read_trajectory
 
     rounded = _write(tmp_path / "rounded.tum", [f"{0.1 * i:.6f} 0 0 0 0.7071068 0 0 0.7071068" for i in range(3)])
     assert len(read_trajectory(rounded)) == 3

@@ -76,8 +76,8 @@ def traj(
     from rich.console import Console
 
     from harness.errors import ConfigError
+    from harness.formats.trajectory import check_index_pairing, is_untimed, read_trajectory
     from harness.traj.api import evaluate_trajectory
-    from harness.traj.io import check_index_pairing, is_untimed, read_trajectory
 
     if n_align is not None and n_align < 1:
         raise ConfigError(f"--n-align {n_align} aligns on no pose", field="--n-align",
@@ -132,9 +132,9 @@ def gps(
     from rich.console import Console
     from rich.table import Table
 
+    from harness.formats.gps import read_gps
+    from harness.formats.trajectory import read_trajectory
     from harness.traj.api import evaluate_gps
-    from harness.traj.gps_io import read_gps
-    from harness.traj.io import read_trajectory
 
     _positive(window_m, "--window-m")
     if stride_m is not None:

@@ -17,7 +17,8 @@ from pydantic import BaseModel, ConfigDict
 
 from harness.calibration import Calibration, parse_yaml, read_yaml_text
 from harness.errors import DatasetError, TrajectoryError, validated
-from harness.traj.trajectory import Trajectory
+from harness.formats.times import ns_to_s
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
@@ -93,13 +94,7 @@ def ns_names(files: list[Path]) -> bool:
 
 def timestamps_from_ns_names(files: list[Path]) -> np.ndarray:
     """Seconds from nanosecond file names, exact to the nanosecond before the float conversion."""
-    ns = np.array([int(p.stem) for p in files], dtype=np.int64)
-    return (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
-
-
-def ns_to_s(ns: np.ndarray) -> np.ndarray:
-    ns = np.asarray(ns, dtype=np.int64)
-    return (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9
+    return ns_to_s(np.array([int(p.stem) for p in files], dtype=np.int64))
 
 
 @contextmanager

@@ -12,7 +12,7 @@ import numpy as np
 
 from harness.datasets._common import IMAGE_SUFFIXES
 from harness.errors import DatasetError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 #: ground-truth positions are interpolated at an image time only between two fixes at most this far apart (s)
 MAX_GT_GAP_S = 1.0

@@ -93,7 +93,7 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
             gt = replace(gt, positions_only=True)
     gps = None
     if (path / GPS).is_file():
-        from harness.traj.gps_io import read_gps_csv
+        from harness.formats.gps_csv import read_gps_csv
 
         gps = read_gps_csv(path / GPS)
     extras = {key: path / fname for key, fname in EXTRAS.items() if (path / fname).is_file()}

@@ -20,7 +20,7 @@ from harness.datasets._common import ReaderOptions, ns_to_s, parse_options, read
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import DatasetError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "euroc"
 

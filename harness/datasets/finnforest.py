@@ -28,7 +28,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "finnforest"
 CAMERA_DIR = re.compile(r"^images_cam(\d)(_sr\w+)?$")

@@ -27,7 +27,7 @@ from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
 from harness.traj.local_frame import geodetic_to_local, projected_to_local
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "fomo"
 CAMERAS = ("zedx_left", "zedx_right")

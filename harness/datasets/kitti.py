@@ -18,7 +18,7 @@ from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.formats.times import read_times
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "kitti"
 

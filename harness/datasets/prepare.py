@@ -29,10 +29,10 @@ from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
+from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
 from harness.settings import data_root
-from harness.traj.gps_io import write_gps_csv
 
 log = logging.getLogger(__name__)
 

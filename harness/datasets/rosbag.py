@@ -22,7 +22,7 @@ from harness.datasets._common import ReaderOptions, parse_options, placeholder_c
 from harness.datasets.decode import truncation
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError
-from harness.traj.gps import GpsFixes
+from harness.types.gps import GpsFixes
 
 if TYPE_CHECKING:
     from rosbags.highlevel import AnyReader

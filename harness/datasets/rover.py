@@ -42,7 +42,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "rover"
 DEFAULT_CAMERA = "d435i"

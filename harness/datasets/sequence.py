@@ -20,8 +20,8 @@ from harness.calibration import Calibration
 from harness.datasets.decode import MissingFrameError
 from harness.errors import DatasetError, FrameReadError
 from harness.formats.times import check_timestamps  # noqa: F401 - re-exported for the readers
-from harness.traj.gps import GpsFixes
-from harness.traj.trajectory import Trajectory
+from harness.types.gps import GpsFixes
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 

@@ -23,7 +23,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
-from harness.traj.gps_io import read_navsat_csv
+from harness.formats.navsat_csv import read_navsat_csv
 
 FORMAT = "sfu"
 DEFAULT_CAMERA = "camera_stereo_left"

@@ -23,7 +23,7 @@ from harness.datasets._layouts import images_in, numeric, read_columns
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 FORMAT = "tartanair"
 #: camera axes (x right, y down, z forward) from NED body axes (x forward, y right, z down)

@@ -39,7 +39,7 @@ from scipy.stats import norm
 
 from harness.errors import ExperimentError, TrajectoryError
 from harness.traj.motion import camera_motion
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 #: The statistics used as features by default (frames.csv columns written by harness.run).
 FEATURES: tuple[str, ...] = (

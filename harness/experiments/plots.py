@@ -18,8 +18,8 @@ import numpy as np
 
 from harness.errors import HarnessError
 from harness.experiments.runframes import align_segments
-from harness.traj.tracking import FrameTable
-from harness.traj.trajectory import Trajectory
+from harness.types.frames import FrameTable
+from harness.types.trajectory import Trajectory
 
 STATE_COLOURS = {"ok": "#2ca02c", "recently_lost": "#ff7f0e", "lost": "#d62728", "not_initialised": "#9e9e9e",
                  "not_processed": "#000000"}

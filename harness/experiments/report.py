@@ -39,7 +39,7 @@ from harness.experiments.sweepdir import (
 from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 

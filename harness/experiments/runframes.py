@@ -18,8 +18,9 @@ from harness.datasets import open_sequence
 from harness.experiments.sweepdir import FinishedRun
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
-from harness.traj.tracking import FrameTable, segmented_ate
-from harness.traj.trajectory import Trajectory
+from harness.traj.tracking import segmented_ate
+from harness.types.frames import FrameTable
+from harness.types.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

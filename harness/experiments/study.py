@@ -66,8 +66,9 @@ from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
 from harness.traj.scale_drift import path_distance
-from harness.traj.tracking import MIN_SEGMENT_POSES, FrameTable, split_segments
-from harness.traj.trajectory import Trajectory
+from harness.traj.tracking import MIN_SEGMENT_POSES, split_segments
+from harness.types.frames import FrameTable
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from harness.traj.tracking import FrameTable
+    from harness.types.frames import FrameTable
 
 DRIVER_FRAMES = "driver_frames.csv"
 KEYFRAMES = "keyframes.tum"
@@ -158,7 +158,7 @@ class DriverFramesWriter:
 
 
 def write_frames_table(path: Path, table: FrameTable) -> Path:
-    """Write a whole :class:`~harness.traj.tracking.FrameTable` as ``driver_frames.csv`` (empty pose fields where
+    """Write a whole :class:`~harness.types.frames.FrameTable` as ``driver_frames.csv`` (empty pose fields where
     there is no valid pose, an empty ``n_tracked_points`` where it is NaN)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -229,8 +229,8 @@ def read_driver_frames(path: Path, *, whole: bool = False) -> list[FrameRecord]:
 
 
 def frames_table(records: list[FrameRecord]) -> FrameTable:
-    """The records as a :class:`~harness.traj.tracking.FrameTable` (NaN pose where there is none)."""
-    from harness.traj.tracking import FrameTable
+    """The records as a :class:`~harness.types.frames.FrameTable` (NaN pose where there is none)."""
+    from harness.types.frames import FrameTable
 
     n = len(records)
     pose = np.full((n, 7), np.nan)
@@ -251,7 +251,7 @@ def frames_table(records: list[FrameRecord]) -> FrameTable:
 
 
 def read_frames_table(path: Path) -> FrameTable:
-    """:func:`read_driver_frames` of a whole file as a :class:`~harness.traj.tracking.FrameTable`, for scoring a
+    """:func:`read_driver_frames` of a whole file as a :class:`~harness.types.frames.FrameTable`, for scoring a
     driver's file: errors are :class:`~harness.errors.TrajectoryError` (a binary file is refused before parsing)."""
     from harness.errors import BadOutputError, TrajectoryError
     from harness.formats.text import check_text_file

@@ -1,5 +1,5 @@
 """A run directory's ``frames.csv``: one row per frame fed to the system, the leading columns
-:data:`harness.run.schema.FRAME_COLUMNS` (``index,timestamp,state,pose_valid,n_tracked_points,process_ms,segment``)
+:data:`FRAME_COLUMNS` (``index,timestamp,state,pose_valid,n_tracked_points,process_ms,segment``)
 then one column per appearance statistic, empty cells where a value is unknown. The poses are not in it: they are
 the run's ``trajectory.tum`` (world-from-camera), joined back by timestamp when reading.
 """
@@ -14,10 +14,14 @@ import numpy as np
 
 from harness.errors import TrajectoryError
 from harness.formats.text import check_row_lengths
-from harness.run.schema import FRAME_COLUMNS, FRAMES, TRAJECTORY
-from harness.traj.tracking import FrameTable
-from harness.traj.trajectory import Trajectory
+from harness.formats.tum import read_tum
+from harness.types.frames import FrameTable
+from harness.types.timestamps import matching_time_indices
+from harness.types.trajectory import Trajectory
 
+FRAMES = "frames.csv"
+TRAJECTORY = "trajectory.tum"
+FRAME_COLUMNS = ("index", "timestamp", "state", "pose_valid", "n_tracked_points", "process_ms", "segment")
 #: columns that are not appearance statistics (the leading ones, and pose columns of hand-made files)
 NOT_STATISTICS = frozenset(FRAME_COLUMNS) | {"tx", "ty", "tz", "qx", "qy", "qz", "qw"}
 POSE_MATCH_S = 1e-4  # a trajectory.tum pose belongs to the frame whose timestamp is this close (seconds)
@@ -83,8 +87,6 @@ def _numeric(values: list[str]) -> np.ndarray:
 
 
 def _read_trajectory(path: Path) -> Trajectory | None:
-    from harness.formats.tum import read_tum
-
     if not path.is_file() or not path.read_text().strip():
         return None
     try:
@@ -94,13 +96,11 @@ def _read_trajectory(path: Path) -> Trajectory | None:
 
 
 def read_run_frames(run_dir: Path, *, poses: bool = True) -> FrameTable:
-    """A run directory's ``frames.csv`` as a :class:`~harness.traj.tracking.FrameTable`: the tracking columns,
+    """A run directory's ``frames.csv`` as a :class:`~harness.types.frames.FrameTable`: the tracking columns,
     ``reported_valid`` from ``pose_valid`` (None without the column), every other column in ``extra`` (the
     appearance statistics). With ``poses`` the positions and quaternions come from ``trajectory.tum`` by timestamp
     (within :data:`POSE_MATCH_S`), kept only where the frame's own ``pose_valid`` is 1; without, they are NaN.
     :class:`~harness.errors.TrajectoryError` when ``frames.csv`` is absent or has no timestamp or state column."""
-    from harness.traj.sync import matching_time_indices
-
     run_dir = Path(run_dir)
     path = run_dir / FRAMES
     if not path.is_file():

@@ -87,3 +87,9 @@ def write_times(path: str | Path, timestamps_s: np.ndarray | list[float], fmt: s
     tmp.write_text("".join(fmt % t + "\n" for t in np.asarray(timestamps_s, dtype=np.float64).tolist()))
     tmp.replace(path)
     return path
+
+
+def ns_to_s(ns: np.ndarray) -> np.ndarray:
+    """Seconds (float64) of integer nanoseconds, exact to the nanosecond before the float conversion."""
+    ns = np.asarray(ns, dtype=np.int64)
+    return (ns // 1_000_000_000).astype(np.float64) + (ns % 1_000_000_000).astype(np.float64) * 1e-9

@@ -18,7 +18,7 @@ import numpy as np
 
 from harness.errors import TrajectoryError
 from harness.formats.text import check_unit_quaternions, data_lines, load_matrix
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 COLUMNS = ("timestamp", "tx", "ty", "tz", "qx", "qy", "qz", "qw")
 EXPECTED = "8 values per line: timestamp tx ty tz qx qy qz qw"

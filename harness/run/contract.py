@@ -38,7 +38,7 @@ from harness.formats.driver_frames import (
     FrameState,
     read_driver_frames,
 )
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence

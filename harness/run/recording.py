@@ -66,7 +66,7 @@ def aligned_segments(frames: FrameArrays, seq: Sequence) -> tuple[np.ndarray, np
     elif seq.gps is not None and valid.any():
         from harness.errors import TrajectoryError
         from harness.traj.api import evaluate_gps, gps_reference
-        from harness.traj.trajectory import Trajectory
+        from harness.types.trajectory import Trajectory
 
         main = int(np.bincount(seg[valid]).argmax())
         idx = np.flatnonzero(valid & (seg == main))

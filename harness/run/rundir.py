@@ -27,7 +27,7 @@ from harness.run.schema import (
     POINTS,
     TRAJECTORY,
 )
-from harness.traj.tracking import FrameTable
+from harness.types.frames import FrameTable
 
 #: The run's per-frame arrays over the N frames fed (the run's input order): a FrameTable whose ``state`` is
 #: ``not_processed`` for frames the system never reported and ``segment`` -1 where unknown.

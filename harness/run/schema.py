@@ -14,11 +14,12 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.errors import HarnessError, validated
+from harness.formats.run_frames import FRAME_COLUMNS as FRAME_COLUMNS
+from harness.formats.run_frames import FRAMES as FRAMES
+from harness.formats.run_frames import TRAJECTORY as TRAJECTORY
 from harness.run.contract import FrameState, RunStatus
 
 CONFIG = "config.yaml"
-FRAMES = "frames.csv"
-TRAJECTORY = "trajectory.tum"
 KEYFRAMES = "keyframes.tum"
 POINTS = "points.ply"
 LOG = "log.txt"
@@ -26,7 +27,6 @@ METRICS = "metrics.json"
 RECORDING = "recording.rrd"
 WORK = "work"
 
-FRAME_COLUMNS = ("index", "timestamp", "state", "pose_valid", "n_tracked_points", "process_ms", "segment")
 #: frames.csv state: a driver state, or not_processed for frames the system never reported (crash, timeout)
 FRAME_STATES = tuple(s.value for s in FrameState) + ("not_processed",)
 

@@ -22,6 +22,7 @@ import numpy as np
 from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
 from harness.errors import DatasetError
 from harness.filelock import temporary_prefix
+from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
 from harness.synth.camera import make_camera
@@ -30,8 +31,7 @@ from harness.synth.motion import build_motion
 from harness.synth.presets import SynthParams, validate_params
 from harness.synth.render import Renderer
 from harness.synth.scene import build_world
-from harness.traj.gps_io import write_gps_csv
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 

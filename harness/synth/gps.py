@@ -23,7 +23,7 @@ import numpy as np
 import pymap3d
 
 from harness.synth.presets import GpsParams
-from harness.traj.gps import GpsFixes
+from harness.types.gps import GpsFixes
 
 WHITE_NOISE_M = 0.3
 GPS_ERRORS = "gps_errors.csv"  # per-fix truth beside gps.csv when multipath is simulated

@@ -15,7 +15,7 @@ from scipy.spatial.transform import Rotation
 from harness.errors import TrajectoryError
 from harness.traj import quat
 from harness.traj.modes import AlignMode
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

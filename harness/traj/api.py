@@ -29,7 +29,7 @@ from harness.traj.correct import (
     gps_correctness,
     gt_correctness,
 )
-from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
+from harness.traj.gps import accuracy_weights, reject_outliers, to_enu
 from harness.traj.local_frame import reference_notes
 from harness.traj.metrics import (
     KittiErrors,
@@ -51,16 +51,10 @@ from harness.traj.scale_drift_joint import (
     return_outbound_ratio,
 )
 from harness.traj.sync import associate, interpolate
-from harness.traj.tracking import (
-    FrameTable,
-    SegmentedAte,
-    TrackingStats,
-    pose_valid,
-    segmented_ate,
-    split_segments,
-    tracking_stats,
-)
-from harness.traj.trajectory import Trajectory
+from harness.traj.tracking import SegmentedAte, TrackingStats, segmented_ate, split_segments, tracking_stats
+from harness.types.frames import FrameTable, pose_valid
+from harness.types.gps import GpsFixes
+from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 

@@ -31,7 +31,7 @@ from harness.traj.metrics import stats
 from harness.traj.scale_drift import smoothed_path_distance
 from harness.traj.sync import interpolate
 from harness.traj.tracking import SegmentAte, SegmentedAte, split_segments
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 CORRECT_REL = 0.05
 GT_FLOOR_M = 0.05

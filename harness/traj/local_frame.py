@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 #: every note a run's scores carry when its ground truth has positions only
 POSITIONS_ONLY_NOTE = ("ground truth is position-only (3-DoF): ATE, tracked fraction and scale drift are scored on "
@@ -27,7 +27,8 @@ def projected_to_local(xyz: np.ndarray) -> np.ndarray:
 
 def geodetic_to_local(lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray) -> np.ndarray:
     """(N,) WGS84 latitude, longitude (degrees), height (metres) -> (N,3) east, north, up metres about the first."""
-    from harness.traj.gps import GpsFixes, to_enu
+    from harness.traj.gps import to_enu
+    from harness.types.gps import GpsFixes
 
     lat = np.asarray(lat_deg, dtype=np.float64)
     fixes = GpsFixes(np.arange(len(lat), dtype=np.float64), lat, np.asarray(lon_deg, dtype=np.float64),

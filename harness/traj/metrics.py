@@ -15,7 +15,7 @@ import numpy as np
 from harness.errors import TrajectoryError
 from harness.traj import quat
 from harness.traj.modes import DeltaUnit
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,7 @@ import numpy as np
 
 from harness.traj import quat
 from harness.traj.sync import interpolate
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
