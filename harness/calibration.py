@@ -1,18 +1,17 @@
 """The camera calibration schema shared by every dataset and system.
 
 Intrinsics are in pixels for the stored ``width`` x ``height``. ``T_body_cam`` maps camera coordinates into the
-body (IMU / robot) frame, row-major 4x4. Importers from other formats and exporters to each wrapped system's own
-format live in :mod:`harness.calibration_io`.
+body (IMU / robot) frame, row-major 4x4. The schema does no I/O: calibration files are read and written in
+:mod:`harness.formats` (:mod:`harness.formats.calibration` for every format), each wrapped system's own settings file
+beside its runner in ``runners/``.
 """
 
 from __future__ import annotations
 
 from enum import Enum
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from harness.errors import CalibrationError, validated
@@ -151,40 +150,5 @@ class Calibration(BaseModel):
             )
 
     @classmethod
-    def load(cls, path: str | Path) -> Calibration:
-        """Read our YAML schema (``calibrations/*.yaml``)."""
-        path = Path(path)
-        data = parse_yaml(read_yaml_text(path), path)
-        if not isinstance(data, dict):
-            raise CalibrationError("expected a mapping of calibration fields", file=path)
-        return cls.from_dict(data, source=path)
-
-    @classmethod
     def from_dict(cls, data: dict, source: str | Path | None = None) -> Calibration:
         return validated(cls, data, CalibrationError, file=source)
-
-    def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(yaml.safe_dump(self.model_dump(mode="json", exclude_none=True), sort_keys=False))
-        return path
-
-
-def read_yaml_text(path: Path) -> str:
-    """The UTF-8 text of a calibration file; :class:`CalibrationError` naming it when it is missing, a directory or
-    not text."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CalibrationError("calibration file not found", file=path) from None
-    except (IsADirectoryError, UnicodeDecodeError) as exc:
-        what = "is a directory" if isinstance(exc, IsADirectoryError) else f"is not a text file ({exc.reason})"
-        raise CalibrationError(what, file=path, expected="a YAML calibration file") from None
-
-
-def parse_yaml(text: str, source: Path, may_repeat: frozenset[str] = frozenset()) -> Any:
-    """The YAML of a calibration file (a key given twice refused, except ``may_repeat``); :class:`CalibrationError`
-    naming the file, the line and the column when it is not valid YAML."""
-    from harness.formats.yamlio import load_yaml_text
-
-    return load_yaml_text(text, source, CalibrationError, may_repeat)

@@ -11,14 +11,13 @@ import numpy as np
 import pytest
 
 from harness.calibration import Calibration, DistortionModel
-from harness.calibration_io import (
-    from_dso_camera_txt,
-    from_euroc_sensor_yaml,
-    from_kitti_calib,
-    from_opencv_yaml,
-    load_calibration,
-)
 from harness.errors import CalibrationError, ConfigError
+from harness.formats.calibration import load_calibration
+from harness.formats.calibration_yaml import read_calibration_yaml
+from harness.formats.dso_camera import from_dso_camera_txt
+from harness.formats.euroc_sensor import from_euroc_sensor_yaml
+from harness.formats.kitti_calib import from_kitti_calib
+from harness.formats.opencv_calib import from_opencv_yaml
 from runners.dso import to_dso_camera
 from runners.lsd_slam import to_lsd_cfg
 from runners.orbslam2 import to_orbslam2_settings
@@ -32,12 +31,12 @@ CALS = REPO / "calibrations"
 
 @pytest.fixture()
 def euroc() -> Calibration:
-    return Calibration.load(CALS / "euroc_cam0.yaml")
+    return read_calibration_yaml(CALS / "euroc_cam0.yaml")
 
 
 @pytest.fixture()
 def kitti() -> Calibration:
-    return Calibration.load(CALS / "kitti_00-02.yaml")
+    return read_calibration_yaml(CALS / "kitti_00-02.yaml")
 
 
 def fov_cal() -> Calibration:
@@ -81,7 +80,7 @@ def test_euroc_sensor_yaml_real(shared_dir: Path) -> None:
     T = cal.T_body_cam_matrix
     assert T[0, 3] == pytest.approx(-0.0216401454975) and np.allclose(T[3], [0, 0, 0, 1])
     assert np.allclose(T[:3, :3] @ T[:3, :3].T, np.eye(3), atol=1e-6)
-    shipped = Calibration.load(CALS / "euroc_cam0.yaml")
+    shipped = read_calibration_yaml(CALS / "euroc_cam0.yaml")
     assert shipped.model_dump(exclude={"name"}) == cal.model_dump(exclude={"name"})
 
 
@@ -92,7 +91,7 @@ def test_kitti_calib(tmp_path: Path) -> None:
         "P2: 7.188560e+02 0 6.071928e+02 4.538225e+01 0 7.188560e+02 1.852157e+02 -1.130887e-01 0 0 1 3.779761e-03\n"
     )
     cal = from_kitti_calib(p, 1241, 376)
-    shipped = Calibration.load(CALS / "kitti_00-02.yaml")
+    shipped = read_calibration_yaml(CALS / "kitti_00-02.yaml")
     assert (cal.fx, cal.fy, cal.cx, cal.cy) == (shipped.fx, shipped.fy, shipped.cx, shipped.cy)
     assert cal.distortion == DistortionModel.none and cal.fps == 10.0
     with pytest.raises(CalibrationError, match="P3"):
@@ -171,10 +170,10 @@ def test_schema_refuses_unknown_keys_and_bad_coeffs(tmp_path: Path) -> None:
     p = tmp_path / "c.yaml"
     p.write_text("width: 10\nheight: 10\nfx: 1\nfy: 1\ncx: 5\ncy: 5\nfocal: 3\n")
     with pytest.raises(CalibrationError, match="focal"):
-        Calibration.load(p)
+        read_calibration_yaml(p)
     p.write_text("width: 10\nheight: 10\nfx: 1\nfy: 1\ncx: 5\ncy: 5\ndistortion: radtan\ndistortion_coeffs: [1, 2]\n")
     with pytest.raises(CalibrationError, match="4 or 5"):
-        Calibration.load(p)
+        read_calibration_yaml(p)
 
 
 def test_shipped_calibrations_load() -> None:
@@ -202,7 +201,7 @@ def test_shipped_calibrations_load() -> None:
         "unreal": (640, 480, 30),
     }
     for f in files:
-        cal = Calibration.load(f)
+        cal = read_calibration_yaml(f)
         if f.stem in table1:
             assert cal.user_supplied and (cal.width, cal.height, cal.fps) == table1[f.stem]
         else:
@@ -225,7 +224,7 @@ def test_orbslam2_settings_exact(euroc: Calibration) -> None:
 
 
 def test_orbslam2_k3_and_refusals() -> None:
-    fr1 = Calibration.load(CALS / "tum_rgbd_fr1.yaml")
+    fr1 = read_calibration_yaml(CALS / "tum_rgbd_fr1.yaml")
     text = to_orbslam2_settings(fr1)
     assert "Camera.p2: 0.002628\nCamera.k3: 1.163314\n\nCamera.fps: 30.0\n" in text
     with pytest.raises(CalibrationError, match="radial-tangential"):
@@ -295,7 +294,7 @@ def test_dso_camera_exact(euroc: Calibration, kitti: Calibration) -> None:
     assert to_dso_camera(kitti) == "Pinhole 718.856 718.856 607.1928 185.2157 0\n1241 376\nnone\n1241 376\n"
     assert to_dso_camera(fov_cal(), out_size=(640, 480)) == "FOV 320.0 320.0 319.5 239.5 0.9\n640 480\ncrop\n640 480\n"
     with pytest.raises(CalibrationError, match="k3"):
-        to_dso_camera(Calibration.load(CALS / "tum_rgbd_fr1.yaml"))
+        to_dso_camera(read_calibration_yaml(CALS / "tum_rgbd_fr1.yaml"))
 
 
 def test_dso_round_trip(euroc: Calibration, tmp_path: Path) -> None:
@@ -341,7 +340,7 @@ def test_colmap_exact(euroc: Calibration, kitti: Calibration) -> None:
         [458.654, 457.296, 367.715, 248.875, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05],
     )
     assert to_colmap(kitti) == ("PINHOLE", [718.856, 718.856, 607.6928, 185.7157])
-    fr1 = Calibration.load(CALS / "tum_rgbd_fr1.yaml")
+    fr1 = read_calibration_yaml(CALS / "tum_rgbd_fr1.yaml")
     model, params = to_colmap(fr1)
     assert model == "FULL_OPENCV" and params[8:] == [1.163314, 0.0, 0.0, 0.0]
     assert to_colmap(fov_cal()) == ("FOV", [320.0, 320.0, 320.0, 240.0, 0.9])
@@ -361,10 +360,10 @@ def test_colmap_models_accepted_by_pycolmap(euroc: Calibration) -> None:
     )
     for cal in (
         euroc,
-        Calibration.load(CALS / "tum_rgbd_fr1.yaml"),
+        read_calibration_yaml(CALS / "tum_rgbd_fr1.yaml"),
         fov_cal(),
         fish,
-        Calibration.load(CALS / "kitti_04-12.yaml"),
+        read_calibration_yaml(CALS / "kitti_04-12.yaml"),
     ):
         model, params = to_colmap(cal)
         cam = pycolmap.Camera(model=model, width=cal.width, height=cal.height, params=params)

@@ -8,10 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from harness.calibration import Calibration, DistortionModel
-from harness.calibration_io import from_euroc_sensor_yaml, from_opencv_yaml, load_calibration
-from harness.datasets._common import load_yaml_tolerant
+from harness.calibration import DistortionModel
 from harness.errors import CalibrationError
+from harness.formats.calibration import load_calibration
+from harness.formats.calibration_yaml import read_calibration_yaml
+from harness.formats.euroc_sensor import from_euroc_sensor_yaml
+from harness.formats.opencv_calib import from_opencv_yaml
+from harness.formats.opencv_yaml import load_yaml_tolerant
 
 # as OpenCV's camera_calibration tutorial program writes it (saveCameraParams)
 OPENCV_SAMPLE = """\
@@ -98,11 +101,11 @@ def test_malformed_opencv_yaml(tmp_path: Path, text: str, match: str) -> None:
 def test_not_text_and_directories(tmp_path: Path) -> None:
     png = tmp_path / "calib.yaml"
     png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
-    for read in (from_opencv_yaml, from_euroc_sensor_yaml, Calibration.load):
+    for read in (from_opencv_yaml, from_euroc_sensor_yaml, read_calibration_yaml):
         with pytest.raises(CalibrationError, match=r"calib\.yaml: is not a text file .*expected a YAML calibration"):
             read(png)
     with pytest.raises(CalibrationError, match="is a directory"):
-        Calibration.load(tmp_path)
+        read_calibration_yaml(tmp_path)
 
 
 def test_euroc_sensor_yaml_errors(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ from harness.datasets.catalog import CatalogEntry
 from harness.datasets.fetch import download, fetch_dataset
 from harness.datasets.info import catalog_status, dataset_info
 from harness.errors import DatasetError, NetworkError
+from harness.formats.calibration_yaml import write_calibration_yaml
 
 
 @pytest.fixture()
@@ -105,7 +106,7 @@ def test_sfu_split(data_root: Path, tmp_path: Path) -> None:
     from harness.calibration import Calibration
 
     cal = Calibration(name="sfu mine", width=64, height=48, fx=50, fy=50, cx=31.5, cy=23.5, fps=30)
-    cal_file = cal.save(tmp_path / "sfu.yaml")
+    cal_file = write_calibration_yaml(tmp_path / "sfu.yaml", cal)
     prepare_dataset("sfu_forest", src, split_s=0.07, calibration=cal_file)
     road, forest = open_sequence("sfu_road"), open_sequence("sfu_forest")
     assert list(road.source_indices) == [0, 1, 2] and list(forest.source_indices) == [3, 4, 5]

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import yaml
 
-from harness.calibration_io import from_euroc_sensor_yaml
 from harness.errors import CalibrationError, HarnessError
+from harness.formats.euroc_sensor import from_euroc_sensor_yaml
 from tests._orphans import session_processes, session_token
 from tests._run_fixtures import write_tiny_sequence
 from tests._run_seq import clean_sequence

@@ -1,4 +1,4 @@
-"""Helpers shared by the format readers: option validation, ns file names, TUM ground truth, tolerant YAML,
+"""Helpers shared by the dataset layouts: option validation, ns file names, ground-truth errors as dataset errors,
 placeholders."""
 
 from __future__ import annotations
@@ -15,9 +15,11 @@ from typing import Any, TypeVar, overload
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from harness.calibration import Calibration, parse_yaml, read_yaml_text
-from harness.errors import DatasetError, TrajectoryError, validated
+from harness.calibration import Calibration
+from harness.errors import DatasetError, HarnessError, TrajectoryError, validated
+from harness.formats.calibration_yaml import read_calibration_yaml
 from harness.formats.times import ns_to_s
+from harness.formats.tum import read_tum
 from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -51,7 +53,7 @@ def resolve_calibration(value: Path | Calibration | None) -> Calibration | None:
     """A calibration given as itself or as the path of a calibration file (loaded); None stays None."""
     if value is None or isinstance(value, Calibration):
         return value
-    return Calibration.load(value)
+    return read_calibration_yaml(value)
 
 
 def placeholder_calibration(width: int, height: int, source: Path, fps: float | None = None) -> Calibration:
@@ -112,27 +114,15 @@ def quiet_native_stderr() -> Iterator[None]:
         os.close(saved)
 
 
-def load_yaml_tolerant(path: Path, may_repeat: frozenset[str] = frozenset()) -> Any:
-    """Parse YAML, including OpenCV FileStorage files (``%YAML:1.0`` directive, ``!!opencv-matrix`` tags: the
-    matrix is read as its mapping ``{rows, cols, dt, data}`` with the numbers as written).
-
-    PyYAML rather than ``cv2.FileStorage``: the latter reads ``dt: f`` matrices as float32, has no anchors and
-    raises on an empty file. A key given twice is refused unless it is in ``may_repeat`` (a published file's
-    known quirk). Missing file: :class:`DatasetError`; not text or not valid YAML: :class:`CalibrationError` naming
-    the file (and the line and column)."""
-    if not path.exists():
-        raise DatasetError("file not found", file=path)
-    text = read_yaml_text(path)
-    text = re.sub(r"^%YAML[: ]\s*1\.\d+\s*$", "", text, count=1, flags=re.M)
-    return parse_yaml(text.replace("!!opencv-matrix", ""), path, may_repeat)
+def as_dataset_error(exc: HarnessError, path: Path) -> DatasetError:
+    """A format reader's error (its message, field, expected and hint) as a :class:`DatasetError` naming ``path``."""
+    return DatasetError(exc.message, file=path, field=exc.field, expected=exc.expected, hint=exc.hint)
 
 
 def read_tum_ground_truth(path: Path) -> Trajectory:
     """A dataset's TUM ground truth (:func:`harness.formats.tum.read_tum`, commas accepted, repeated timestamps
     kept as evo does), errors as :class:`DatasetError` naming the file."""
-    from harness.formats.tum import read_tum
-
     try:
         return read_tum(path, commas=True, allow_duplicates=True)
     except TrajectoryError as exc:
-        raise DatasetError(exc.message, file=path, field=exc.field, expected=exc.expected, hint=exc.hint) from None
+        raise as_dataset_error(exc, path) from None

@@ -25,6 +25,7 @@ from harness.calibration import Calibration
 from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError, os_error_line
+from harness.formats.calibration_yaml import read_calibration_yaml, write_calibration_yaml
 from harness.formats.times import read_times, write_times
 
 IMAGES = "images"
@@ -83,7 +84,7 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
     files = sorted((path / IMAGES).glob("*.png")) + sorted((path / IMAGES).glob("*.jpg"))
     files.sort()
     t = read_times(path / TIMES)
-    cal = Calibration.load(path / CALIBRATION)
+    cal = read_calibration_yaml(path / CALIBRATION)
     gt = None
     if (path / GROUND_TRUTH).is_file():
         from harness.formats.tum import read_tum
@@ -143,7 +144,7 @@ class CanonicalWriter:
 
     def close(self) -> None:
         check_timestamps(np.asarray(self._times), self.path / TIMES)
-        self.calibration.save(self.path / CALIBRATION)
+        write_calibration_yaml(self.path / CALIBRATION, self.calibration)
         write_times(self.path / TIMES, self._times)
 
     def __enter__(self) -> CanonicalWriter:

@@ -21,6 +21,7 @@ from harness.calibration import Calibration
 from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
+from harness.formats.calibration_yaml import read_calibration_yaml
 from harness.settings import data_root, names_a_path
 
 log = logging.getLogger(__name__)
@@ -290,7 +291,7 @@ def get_entry(name: str | CatalogEntry) -> CatalogEntry:
 
 def shipped_calibration(stem: str) -> Calibration:
     """A calibration shipped in ``calibrations/<stem>.yaml``."""
-    return Calibration.load(CALIBRATIONS_DIR / f"{stem}.yaml")
+    return read_calibration_yaml(CALIBRATIONS_DIR / f"{stem}.yaml")
 
 
 SEQUENCE_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")

@@ -8,18 +8,25 @@ it is converted to world-from-camera with ``T_BS`` (body-from-camera) from senso
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from harness.calibration import Calibration
-from harness.calibration_io import from_euroc_sensor_yaml
-from harness.datasets._common import ReaderOptions, ns_to_s, parse_options, read_tum_ground_truth, resolve_calibration
+from harness.datasets._common import (
+    ReaderOptions,
+    as_dataset_error,
+    parse_options,
+    read_tum_ground_truth,
+    resolve_calibration,
+)
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence, check_timestamps
-from harness.errors import DatasetError
+from harness.errors import DatasetError, TrajectoryError
+from harness.formats.euroc import read_camera_csv, read_euroc_csv
+from harness.formats.euroc_sensor import from_euroc_sensor_yaml
+from harness.formats.times import ns_to_s
 from harness.types.trajectory import Trajectory
 
 FORMAT = "euroc"
@@ -44,55 +51,13 @@ def detect(path: Path) -> bool:
     return path.is_dir() and find_mav0(path) is not None
 
 
-def read_data_csv(path: Path) -> tuple[np.ndarray, list[str]]:
-    """``#timestamp [ns],filename`` rows -> (ns int64, file names)."""
-    if not path.is_file():
-        raise DatasetError("camera index not found", file=path, expected="data.csv with '#timestamp [ns],filename'")
-    ns, names = [], []
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), 1):
-            if not row or row[0].lstrip().startswith("#"):
-                continue
-            if len(row) < 2:
-                raise DatasetError(f"line {lineno} has {len(row)} columns", file=path, expected="timestamp_ns,filename")
-            try:
-                ns.append(int(row[0].strip()))
-            except ValueError:
-                raise DatasetError(
-                    f"line {lineno}: '{row[0]}' is not an integer",
-                    file=path,
-                    field="timestamp [ns]",
-                    expected="nanoseconds",
-                ) from None
-            names.append(row[1].strip())
-    if not ns:
-        raise DatasetError("no frames listed", file=path)
-    return np.asarray(ns, dtype=np.int64), names
-
-
-def read_euroc_groundtruth(path: Path) -> Trajectory:
-    """``state_groundtruth_estimate0/data.csv`` (ns, p xyz, q wxyz, ...) -> world-from-body Trajectory (seconds)."""
-    rows = []
-    with path.open(newline="") as fh:
-        for lineno, row in enumerate(csv.reader(fh), 1):
-            if not row or row[0].lstrip().startswith("#"):
-                continue
-            if len(row) < 8:
-                raise DatasetError(
-                    f"line {lineno} has {len(row)} columns",
-                    file=path,
-                    expected="timestamp_ns, p_RS_R x y z, q_RS w x y z, ...",
-                )
-            try:
-                rows.append([int(row[0])] + [float(v) for v in row[1:8]])
-            except ValueError:
-                raise DatasetError(f"line {lineno} is not numeric", file=path) from None
-    if not rows:
-        raise DatasetError("no ground-truth poses", file=path)
-    t = ns_to_s(np.array([r[0] for r in rows], dtype=np.int64))
-    arr = np.asarray([r[1:] for r in rows], dtype=float)
-    quat_xyzw = arr[:, [4, 5, 6, 3]]
-    return Trajectory(t, arr[:, 0:3], quat_xyzw)
+def read_euroc_ground_truth(path: Path) -> Trajectory:
+    """``state_groundtruth_estimate0/data.csv`` (:func:`harness.formats.euroc.read_euroc_csv`, repeated timestamps
+    kept as evo does): world-from-body poses, errors as :class:`DatasetError` naming the file."""
+    try:
+        return read_euroc_csv(path, allow_duplicates=True)
+    except TrajectoryError as exc:
+        raise as_dataset_error(exc, path) from None
 
 
 def body_to_camera(traj_world_body: Trajectory, T_body_cam: np.ndarray) -> Trajectory:
@@ -113,7 +78,7 @@ def open_euroc(path: Path, **options: Any) -> Sequence:
     if mav0 is None:
         raise DatasetError("not an EuRoC/ASL sequence", file=path, expected="mav0/cam0/data.csv")
     cam_dir = mav0 / opts.camera
-    ns, names = read_data_csv(cam_dir / "data.csv")
+    ns, names = read_camera_csv(cam_dir / "data.csv")
     files = [cam_dir / "data" / n for n in names]
     sensor = cam_dir / "sensor.yaml"
     cal = resolve_calibration(opts.calibration)
@@ -134,7 +99,7 @@ def _ground_truth(mav0: Path, given: Path | None, cal: Calibration, sensor: Path
     if given is not None:
         body = read_tum_ground_truth(given)
     elif gt_csv.is_file():
-        body = read_euroc_groundtruth(gt_csv)
+        body = read_euroc_ground_truth(gt_csv)
     elif (tum := _find_tum_gt(mav0)) is not None:
         body = read_tum_ground_truth(tum)
     else:

@@ -22,12 +22,13 @@ from typing import Any
 import numpy as np
 
 from harness.calibration import Calibration
-from harness.datasets._common import ReaderOptions, load_yaml_tolerant, parse_options, resolve_calibration
+from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
 from harness.datasets._layouts import choose_camera, images_in, match_count, numeric, read_columns, read_time_list
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
+from harness.formats.opencv_yaml import load_yaml_tolerant
 from harness.types.trajectory import Trajectory
 
 FORMAT = "finnforest"

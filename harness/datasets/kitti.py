@@ -11,12 +11,13 @@ from typing import Any, Literal
 
 import numpy as np
 
-from harness.calibration_io import from_kitti_calib
-from harness.datasets._common import ReaderOptions, list_images, parse_options, resolve_calibration
+from harness.datasets._common import ReaderOptions, as_dataset_error, list_images, parse_options, resolve_calibration
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
-from harness.errors import DatasetError
+from harness.errors import DatasetError, TrajectoryError
+from harness.formats.kitti import read_kitti
+from harness.formats.kitti_calib import from_kitti_calib
 from harness.formats.times import read_times
 from harness.types.trajectory import Trajectory
 
@@ -39,21 +40,18 @@ def detect(path: Path) -> bool:
     )
 
 
-def read_kitti_poses(path: Path, timestamps_s: np.ndarray) -> Trajectory:
-    """12 floats a line -> Trajectory at the sequence's timestamps (one pose per frame)."""
+def read_kitti_ground_truth(path: Path, timestamps_s: np.ndarray) -> Trajectory:
+    """The sequence's poses file (:func:`harness.formats.kitti.read_kitti`) at its frames' timestamps (one pose per
+    frame), errors as :class:`DatasetError` naming the file."""
     try:
-        arr = np.loadtxt(path, ndmin=2)
-    except ValueError as exc:
-        raise DatasetError(f"not numeric: {exc}", file=path, expected="12 numbers a line") from None
-    if arr.shape[1] != 12:
-        raise DatasetError(f"lines have {arr.shape[1]} numbers", file=path, expected="12 (row-major 3x4 [R|t])")
-    if len(arr) != len(timestamps_s):
+        traj = read_kitti(path)
+    except TrajectoryError as exc:
+        raise as_dataset_error(exc, path) from None
+    if len(traj) != len(timestamps_s):
         raise DatasetError(
-            f"{len(arr)} poses but {len(timestamps_s)} frames in times.txt", file=path, expected="one pose per frame"
+            f"{len(traj)} poses but {len(timestamps_s)} frames in times.txt", file=path, expected="one pose per frame"
         )
-    m = np.tile(np.eye(4), (len(arr), 1, 1))
-    m[:, :3, :] = arr.reshape(-1, 3, 4)
-    return Trajectory.from_matrices(timestamps_s, m)
+    return traj.with_timestamps(timestamps_s)
 
 
 def _find_poses(path: Path) -> Path | None:
@@ -83,5 +81,5 @@ def open_kitti(path: Path, **options: Any) -> Sequence:
             path / "calib.txt", w, h, camera="P" + opts.camera[-1], name=f"KITTI {path.name} {opts.camera}"
         )
     poses = opts.poses or _find_poses(path)
-    gt = read_kitti_poses(poses, t) if poses is not None else None
+    gt = read_kitti_ground_truth(poses, t) if poses is not None else None
     return Sequence(ImageListSource(img_dir, files, t), cal, name=f"kitti_{path.name}", ground_truth=gt)

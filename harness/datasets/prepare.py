@@ -29,6 +29,7 @@ from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
+from harness.formats.calibration_yaml import write_calibration_yaml
 from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
@@ -159,7 +160,7 @@ def _write_pointer(
     out.mkdir(parents=True, exist_ok=True)
     opts = {k: (str(v) if isinstance(v, Path) else v) for k, v in options.items() if k != "calibration"}
     if "calibration" in options:
-        seq.source_calibration.save(out / canonical.CALIBRATION)
+        write_calibration_yaml(out / canonical.CALIBRATION, seq.source_calibration)
         opts["calibration"] = str(out / canonical.CALIBRATION)
     opts.update(catalog_options)
     record = {

@@ -21,6 +21,7 @@ from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import DatasetError
+from harness.formats.calibration_yaml import read_calibration_yaml
 
 FORMAT = "tum_rgbd"
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
@@ -64,7 +65,7 @@ def public_calibration(name: str) -> Calibration | None:
         return None
     n = m.group(1) or m.group(2)
     f = CALIBRATIONS_DIR / f"tum_rgbd_fr{n}.yaml"
-    return Calibration.load(f) if f.is_file() else None
+    return read_calibration_yaml(f) if f.is_file() else None
 
 
 def open_tum_rgbd(path: Path, **options: Any) -> Sequence:

@@ -1,0 +1,49 @@
+"""The harness's calibration YAML (``calibrations/*.yaml``): the fields of :class:`harness.calibration.Calibration`
+(pixels, ``T_body_cam`` body-from-camera row-major 4x4). Errors are :class:`~harness.errors.CalibrationError` naming
+the file, the field and what was expected."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from harness.calibration import Calibration
+from harness.errors import CalibrationError
+from harness.formats.yamlio import load_yaml_text
+
+
+def read_calibration_yaml(path: str | Path) -> Calibration:
+    """Read a calibration in our YAML schema."""
+    path = Path(path)
+    data = parse_yaml(read_yaml_text(path), path)
+    if not isinstance(data, dict):
+        raise CalibrationError("expected a mapping of calibration fields", file=path)
+    return Calibration.from_dict(data, source=path)
+
+
+def write_calibration_yaml(path: str | Path, calibration: Calibration) -> Path:
+    """Write ``calibration`` in our YAML schema (fields in schema order, unset ones left out)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(calibration.model_dump(mode="json", exclude_none=True), sort_keys=False))
+    return path
+
+
+def read_yaml_text(path: Path) -> str:
+    """The UTF-8 text of a calibration file; :class:`CalibrationError` naming it when it is missing, a directory or
+    not text."""
+    try:
+        return path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise CalibrationError("calibration file not found", file=path) from None
+    except (IsADirectoryError, UnicodeDecodeError) as exc:
+        what = "is a directory" if isinstance(exc, IsADirectoryError) else f"is not a text file ({exc.reason})"
+        raise CalibrationError(what, file=path, expected="a YAML calibration file") from None
+
+
+def parse_yaml(text: str, source: Path, may_repeat: frozenset[str] = frozenset()) -> Any:
+    """The YAML of a calibration file (a key given twice refused, except ``may_repeat``); :class:`CalibrationError`
+    naming the file, the line and the column when it is not valid YAML."""
+    return load_yaml_text(text, source, CalibrationError, may_repeat)

@@ -1,0 +1,70 @@
+"""DSO / TUM-mono ``camera.txt``: line 1 the model and intrinsics, line 2 the input size ``w h``, read into
+:class:`harness.calibration.Calibration`, whose pixel convention puts the centre of the top-left pixel at (0, 0):
+relative intrinsics (cx, cy < 1) are ``fx = fx_rel * width``, ``cx = cx_rel * width - 0.5`` (Undistort.cpp in
+DSO)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from harness.calibration import Calibration, DistortionModel
+from harness.errors import CalibrationError
+
+
+def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = "") -> Calibration:
+    """DSO / TUM-mono ``camera.txt`` (line 1 model + intrinsics, relative if cx, cy < 1; line 2 ``w h``).
+
+    Models: ``[Pinhole] fx fy cx cy 0``, ``[FOV] fx fy cx cy omega``, ``[RadTan] fx fy cx cy k1 k2 p1 p2``,
+    ``EquiDistant|KannalaBrandt fx fy cx cy k1 k2 k3 k4``. The calibration is for the input (distorted) images.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CalibrationError("camera file not found", file=path)
+    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    if len(lines) < 2:
+        raise CalibrationError(f"has {len(lines)} lines", file=path, expected="4 lines (model, in size, out, out size)")
+    parts = lines[0].split()
+    prefix = None
+    if parts and not _is_number(parts[0]):
+        prefix, parts = parts[0], parts[1:]
+    try:
+        vals = [float(v) for v in parts]
+        w, h = (int(float(v)) for v in lines[1].split()[:2])
+    except ValueError:
+        raise CalibrationError("intrinsics or size line is not numeric", file=path, field="line 1/2") from None
+    n = len(vals)
+    if prefix is None:
+        prefix = {5: "FOV" if n == 5 and vals[4] != 0 else "Pinhole", 8: "RadTan"}.get(n)
+        if n == 5 and vals[4] == 0:
+            prefix = "Pinhole"
+    expected_n = {"Pinhole": 5, "FOV": 5, "RadTan": 8, "EquiDistant": 8, "KannalaBrandt": 8}
+    if prefix not in expected_n or n != expected_n[prefix]:
+        raise CalibrationError(
+            f"line 1 '{lines[0]}' is not a supported camera model",
+            file=path,
+            field="line 1",
+            expected="Pinhole/FOV fx fy cx cy x, RadTan/EquiDistant/KannalaBrandt fx fy cx cy + 4 coefficients",
+        )
+    fx, fy, cx, cy = vals[:4]
+    if cx < 1 and cy < 1:  # relative intrinsics (Undistort.cpp)
+        fx, fy, cx, cy = fx * w, fy * h, cx * w - 0.5, cy * h - 0.5
+    dist, coeffs = {
+        "Pinhole": (DistortionModel.none, []),
+        "FOV": (DistortionModel.fov, vals[4:5]),
+        "RadTan": (DistortionModel.radtan, vals[4:8]),
+        "EquiDistant": (DistortionModel.equidistant, vals[4:8]),
+        "KannalaBrandt": (DistortionModel.equidistant, vals[4:8]),
+    }[prefix]
+    return Calibration.from_dict(
+        dict(name=name or path.parent.name, width=w, height=h, fx=fx, fy=fy, cx=cx, cy=cy, distortion=dist,
+             distortion_coeffs=coeffs, fps=fps),
+        source=path,
+    )
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
