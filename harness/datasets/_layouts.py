@@ -1,6 +1,6 @@
-"""Helpers the readers of the published multi-camera layouts share (ROVER, FoMo, TartanAir, BotanicGarden,
-FinnForest): choosing a camera, per-camera timestamp lists checked against their folders, position files,
-4x4 extrinsics from YAML, ground-truth positions sampled at the image times."""
+"""Helpers the published multi-camera layouts share (ROVER, FoMo, TartanAir, BotanicGarden, FinnForest): choosing a
+camera, image folders checked against their lists, 4x4 extrinsics from parsed YAML, ground-truth positions sampled at
+the image times. Their files are parsed in :mod:`harness.formats`."""
 
 from __future__ import annotations
 
@@ -43,59 +43,6 @@ def images_in(folder: Path) -> list[Path]:
     if not files:
         raise DatasetError("camera folder holds no images", file=folder, expected="*.png / *.tiff / *.jpg")
     return files
-
-
-def read_columns(path: Path, min_cols: int, expected: str) -> list[list[str]]:
-    """Non-comment rows of a text table (spaces, tabs or commas); a first line that is not numeric is a header."""
-    if not path.is_file():
-        raise DatasetError("file not found", file=path, expected=expected)
-    rows: list[list[str]] = []
-    for lineno, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith(("#", "%")):
-            continue
-        parts = [v for v in re.split(r"[\s,;]+", line) if v]
-        if not rows and not _is_float(parts[0]):
-            continue  # header row
-        if len(parts) < min_cols:
-            raise DatasetError(f"line {lineno} has {len(parts)} columns", file=path, expected=expected)
-        rows.append(parts)
-    if not rows:
-        raise DatasetError("no rows", file=path, expected=expected)
-    return rows
-
-
-def _is_float(s: str) -> bool:
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return False
-
-
-def numeric(rows: list[list[str]], cols: slice, path: Path, expected: str) -> np.ndarray:
-    """The ``cols`` of ``rows`` as floats; DatasetError naming the first bad line."""
-    try:
-        return np.asarray([[float(v) for v in r[cols]] for r in rows], dtype=np.float64)
-    except ValueError:
-        raise DatasetError("not numeric", file=path, expected=expected) from None
-
-
-def read_stamped_list(path: Path) -> tuple[np.ndarray, list[str]]:
-    """A TUM-style image list (``t path`` a line, seconds) -> (timestamps, file names relative to the list)."""
-    rows = read_columns(path, 2, "'timestamp_s path' on every line")
-    t = numeric(rows, slice(0, 1), path, "timestamps in seconds")[:, 0]
-    return t, [r[1] for r in rows]
-
-
-def read_time_list(path: Path) -> np.ndarray:
-    """One timestamp a line: seconds (``t``) or seconds and nanoseconds (``sec nsec``)."""
-    rows = read_columns(path, 1, "one timestamp (seconds, or 'sec nsec') a line")
-    if all(len(r) >= 2 and r[0].isdigit() and r[1].isdigit() for r in rows):
-        sec = np.array([int(r[0]) for r in rows], dtype=np.int64)
-        nsec = np.array([int(r[1]) for r in rows], dtype=np.int64)
-        return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
-    return numeric(rows, slice(0, 1), path, "seconds")[:, 0]
 
 
 def files_for_list(folder: Path, names: list[str], listed_in: Path) -> list[Path]:

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
@@ -26,14 +25,16 @@ from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
 from harness.errors import DatasetError, FrameReadError, os_error_line
 from harness.formats.calibration_yaml import read_calibration_yaml, write_calibration_yaml
+from harness.formats.gps_csv import read_gps_csv
+from harness.formats.manifest import read_manifest, write_manifest
 from harness.formats.times import read_times, write_times
+from harness.formats.tum import read_tum
 
 IMAGES = "images"
 TIMES = "times.txt"
 CALIBRATION = "calibration.yaml"
 GROUND_TRUTH = "groundtruth.tum"
 GPS = "gps.csv"
-MANIFEST = "manifest.json"
 EXTRAS = {  # kept from TUM monoVO for DSO (photometric calibration, per-frame exposures: id t exposure_ms)
     "camera_txt": "camera.txt",
     "pcalib": "pcalib.txt",
@@ -87,29 +88,16 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
     cal = read_calibration_yaml(path / CALIBRATION)
     gt = None
     if (path / GROUND_TRUTH).is_file():
-        from harness.formats.tum import read_tum
-
         gt = read_tum(path / GROUND_TRUTH)
-        if _manifest(path).get("ground_truth_positions_only"):  # a 3-DoF reference kept as such
+        if read_manifest(path).get("ground_truth_positions_only"):  # a 3-DoF reference kept as such
             gt = replace(gt, positions_only=True)
     gps = None
     if (path / GPS).is_file():
-        from harness.formats.gps_csv import read_gps_csv
-
         gps = read_gps_csv(path / GPS)
     extras = {key: path / fname for key, fname in EXTRAS.items() if (path / fname).is_file()}
-    camera = _manifest(path).get("camera")
+    camera = read_manifest(path).get("camera")
     return Sequence(ImageListSource(path, files, t), cal, name=name or path.name, ground_truth=gt, gps=gps,
                     extras=extras, camera=camera if isinstance(camera, str) else None)
-
-
-def _manifest(path: Path) -> dict:
-    """manifest.json of a canonical folder ({} when absent or not a JSON object)."""
-    try:
-        data = json.loads((path / MANIFEST).read_text())
-    except (OSError, json.JSONDecodeError):
-        return {}
-    return data if isinstance(data, dict) else {}
 
 
 class CanonicalWriter:
@@ -140,7 +128,7 @@ class CanonicalWriter:
         self._times.append(float(timestamp_s))
 
     def write_manifest(self, manifest: dict) -> None:
-        (self.path / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+        write_manifest(self.path, manifest)
 
     def close(self) -> None:
         check_timestamps(np.asarray(self._times), self.path / TIMES)

@@ -8,7 +8,6 @@ first use by ``harness.synth.ensure_dataset``.
 
 from __future__ import annotations
 
-import json
 import logging
 import re
 from dataclasses import replace
@@ -22,12 +21,13 @@ from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
 from harness.formats.calibration_yaml import read_calibration_yaml
+from harness.formats.dataset_pointer import POINTER, read_pointer
+from harness.formats.manifest import MANIFEST, read_manifest
 from harness.settings import data_root, names_a_path
 
 log = logging.getLogger(__name__)
 
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
-POINTER = "pointer.json"
 SPLIT_OPTION = "canopy_entry_s"
 
 
@@ -318,7 +318,7 @@ def parse_name(value: str) -> tuple[CatalogEntry, str | None] | None:
 
 
 def _is_prepared_dir(d: Path) -> bool:
-    return (d / POINTER).is_file() or (d / "times.txt").is_file() or (d / "manifest.json").is_file()
+    return (d / POINTER).is_file() or (d / "times.txt").is_file() or (d / MANIFEST).is_file()
 
 
 def prepared_sequences(entry: CatalogEntry, root: Path | None = None) -> list[str]:
@@ -353,22 +353,9 @@ def locate(
                 expected=", ".join(f"{entry.name}:{q}" for q in seqs),
             )
     if (d / POINTER).is_file():
-        try:
-            rec = json.loads((d / POINTER).read_text())
-            return Path(rec["path"]), rec.get("format"), dict(rec.get("options", {}))
-        except (json.JSONDecodeError, KeyError) as exc:
-            raise DatasetError(
-                f"invalid pointer: {exc}", file=d / POINTER, expected='{"path": ..., "format": ...}'
-            ) from None
+        return read_pointer(d)
     if d.is_dir() and any(d.iterdir()):
-        opts = {}
-        manifest = d / "manifest.json"
-        if manifest.is_file():
-            try:
-                opts = dict(json.loads(manifest.read_text()).get("catalog_options", {}))
-            except (json.JSONDecodeError, AttributeError) as exc:
-                raise DatasetError(f"invalid manifest: {exc}", file=manifest, expected="a JSON object") from None
-        return d, None, opts
+        return d, None, dict(read_manifest(d, strict=True).get("catalog_options", {}))
     return None
 
 

@@ -23,12 +23,14 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
-from harness.datasets._layouts import choose_camera, images_in, match_count, numeric, read_columns, read_time_list
+from harness.datasets._layouts import choose_camera, images_in, match_count
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
+from harness.formats.index_poses import read_index_poses
 from harness.formats.opencv_yaml import load_yaml_tolerant
+from harness.formats.times import read_time_list
 from harness.types.trajectory import Trajectory
 
 FORMAT = "finnforest"
@@ -90,16 +92,13 @@ def finnforest_calibration(file: Path, camera: str, width: int, height: int, fps
                                   "fps": fps}, source=file)
 
 
-def read_index_poses(file: Path, timestamps_s: np.ndarray, inverse: bool = False) -> Trajectory:
+def read_ground_truth(file: Path, timestamps_s: np.ndarray, inverse: bool = False) -> Trajectory:
     """12 numbers a line, one pose per image in image order -> world-from-camera at the image times (the lines
     inverted first when ``inverse``: camera-from-world)."""
-    rows = read_columns(file, 12, "12 numbers a line (row-major 3x4 [R|t])")
-    arr = numeric(rows, slice(0, 12), file, "12 numbers a line")
-    if len(arr) != len(timestamps_s):
-        raise DatasetError(f"{len(arr)} poses but {len(timestamps_s)} images", file=file,
+    m = read_index_poses(file)
+    if len(m) != len(timestamps_s):
+        raise DatasetError(f"{len(m)} poses but {len(timestamps_s)} images", file=file,
                            expected="one pose per image, matched by index")
-    m = np.tile(np.eye(4), (len(arr), 1, 1))
-    m[:, :3, :] = arr.reshape(-1, 3, 4)
     return Trajectory.from_matrices(timestamps_s, np.linalg.inv(m) if inverse else m)
 
 
@@ -126,6 +125,6 @@ def open_finnforest(path: Path, **options: Any) -> Sequence:
                                expected="the sequence's stereoParam_*.YAML", hint="or pass calibration=FILE")
         cal = finnforest_calibration(cal_file, camera, *image_size(files[0]), fps)
     gt_file = opts.ground_truth or _one(path, "GT_*.txt")
-    gt = read_index_poses(gt_file, t, opts.gt_camera_from_world) if gt_file is not None else None
+    gt = read_ground_truth(gt_file, t, opts.gt_camera_from_world) if gt_file is not None else None
     return Sequence(ImageListSource(folder, files, t, listed_in=listing), cal, name=path.name, ground_truth=gt,
                     camera=camera, cameras=tuple(cams))

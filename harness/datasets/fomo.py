@@ -13,19 +13,19 @@ guessed. The antenna is not the camera: the ATE includes their lever arm.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 
-from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, list_images, parse_options, resolve_calibration
-from harness.datasets._layouts import choose_camera, numeric, positions_at, read_columns
+from harness.datasets._layouts import choose_camera, positions_at
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
-from harness.errors import CalibrationError, DatasetError
+from harness.errors import DatasetError
+from harness.formats.camera_info_json import read_camera_info_json
+from harness.formats.stamped_positions import read_stamped_positions
 from harness.traj.local_frame import geodetic_to_local, projected_to_local
 from harness.types.trajectory import Trajectory
 
@@ -54,32 +54,9 @@ def detect(path: Path) -> bool:
     return path.is_dir() and any(_us_folder(path / c) for c in CAMERAS)
 
 
-def fomo_calibration(file: Path, width: int, height: int, fps: float | None, name: str) -> Calibration:
-    """A camera_info JSON (``k``: 3x3 row-major, ``d``: plumb-bob coefficients) for ``width`` x ``height``."""
-    if not file.is_file():
-        raise DatasetError("camera calibration not found", file=file, expected="camera_info JSON with k and d",
-                           hint="fetch the recording's calib/ folder, or pass calibration=FILE")
-    try:
-        info = json.loads(file.read_text())
-        k = np.asarray(info.get("k", info.get("K")), dtype=np.float64).reshape(3, 3)
-        d = [float(v) for v in info.get("d", info.get("D")) or []]
-    except (json.JSONDecodeError, TypeError, ValueError, AttributeError):
-        raise CalibrationError("not a camera_info JSON", file=file, field="k",
-                               expected="k: 9 numbers (3x3 row-major), d: distortion coefficients") from None
-    w, h = int(info.get("width") or width), int(info.get("height") or height)
-    cal = Calibration.from_dict(
-        {"name": name, "width": w, "height": h, "fx": k[0, 0], "fy": k[1, 1], "cx": k[0, 2], "cy": k[1, 2],
-         "distortion": "radtan" if any(d) else "none", "distortion_coeffs": (d[:5] if len(d) >= 5 and d[4]
-                                                                             else d[:4]) if any(d) else [],
-         "fps": fps}, source=file)
-    return cal.resized(width, height) if (w, h) != (width, height) else cal
-
-
 def read_fomo_ground_truth(file: Path, image_times_s: np.ndarray, crs: str) -> Trajectory:
     """gt.txt positions in ``crs`` -> local metres about the first, sampled at the image times, position-only."""
-    rows = read_columns(file, 4, "'t x y z [qx qy qz qw]' a line (seconds, EPSG:2949 metres)")
-    arr = numeric(rows, slice(0, 4), file, "numbers: t x y z")
-    xyz = arr[:, 1:4]
+    pos_t, xyz = read_stamped_positions(file, "'t x y z [qx qy qz qw]' a line (seconds, EPSG:2949 metres)")
     if crs == "epsg:2949":
         e, n = xyz[0, 0], xyz[0, 1]
         if not (MTM7_EASTING_M[0] <= e <= MTM7_EASTING_M[1] and MTM7_NORTHING_M[0] <= n <= MTM7_NORTHING_M[1]):
@@ -97,7 +74,7 @@ def read_fomo_ground_truth(file: Path, image_times_s: np.ndarray, crs: str) -> T
         local = geodetic_to_local(xyz[:, 0], xyz[:, 1], xyz[:, 2])
     else:
         local = xyz
-    gt = positions_at(image_times_s, arr[:, 0], local)
+    gt = positions_at(image_times_s, pos_t, local)
     if len(gt) < 2:
         raise DatasetError(f"only {len(gt)} image times fall inside the ground truth", file=file,
                            expected="positions on the camera clock (Unix seconds)")
@@ -116,7 +93,7 @@ def open_fomo(path: Path, **options: Any) -> Sequence:
     us = np.array([int(p.stem) for p in files], dtype=np.int64)
     t = check_timestamps((us // 1_000_000).astype(np.float64) + (us % 1_000_000).astype(np.float64) * 1e-6, folder)
     fps = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else None
-    cal = resolve_calibration(opts.calibration) or fomo_calibration(
+    cal = resolve_calibration(opts.calibration) or read_camera_info_json(
         path / "calib" / f"{camera}.json", *image_size(files[0]), fps, f"FoMo {path.name} {camera}")
     gt_file = opts.ground_truth or (path / "gt.txt" if (path / "gt.txt").is_file() else None)
     gt = read_fomo_ground_truth(gt_file, t, opts.gt_crs) if gt_file is not None else None

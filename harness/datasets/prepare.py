@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 import shutil
@@ -17,7 +16,6 @@ from harness.calibration import Calibration
 from harness.datasets import canonical
 from harness.datasets._common import resolve_calibration
 from harness.datasets.catalog import (
-    POINTER,
     SPLIT_OPTION,
     CatalogEntry,
     dataset_dir,
@@ -30,6 +28,7 @@ from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
 from harness.formats.calibration_yaml import write_calibration_yaml
+from harness.formats.dataset_pointer import write_pointer
 from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
@@ -170,7 +169,7 @@ def _write_pointer(
         "frames": len(seq),
         "prepared": datetime.now(UTC).isoformat(timespec="seconds"),
     }
-    (out / POINTER).write_text(json.dumps(record, indent=2) + "\n")
+    write_pointer(out, record)
     return out
 
 

@@ -33,16 +33,15 @@ from harness.datasets._layouts import (
     files_for_list,
     find_first,
     matrix4,
-    numeric,
     positions_at,
-    read_columns,
-    read_stamped_list,
 )
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
 from harness.errors import CalibrationError, DatasetError
+from harness.formats.image_list import read_image_list
 from harness.formats.opencv_yaml import load_yaml_tolerant
+from harness.formats.stamped_positions import read_stamped_positions
 from harness.types.trajectory import Trajectory
 
 FORMAT = "rover"
@@ -138,12 +137,11 @@ def rover_calibration(file: Path, camera: str, width: int, height: int, fps: flo
 
 def read_rover_ground_truth(file: Path, image_times_s: np.ndarray) -> Trajectory:
     """Prism positions (``t x y z ...``, metres) sampled at the image times, marked position-only."""
-    rows = read_columns(file, 4, "'t x y z [qx qy qz qw]' a line (seconds, metres)")
-    arr = numeric(rows, slice(0, 4), file, "numbers: t x y z")
-    gt = positions_at(image_times_s, arr[:, 0], arr[:, 1:4])
+    pos_t, xyz = read_stamped_positions(file)
+    gt = positions_at(image_times_s, pos_t, xyz)
     if len(gt) < 2:
-        raise DatasetError(f"only {len(gt)} image times fall inside the ground truth ({arr[0, 0]:.3f}.."
-                           f"{arr[-1, 0]:.3f} s)", file=file, expected="positions on the cameras' clock (seconds)")
+        raise DatasetError(f"only {len(gt)} image times fall inside the ground truth ({pos_t[0]:.3f}.."
+                           f"{pos_t[-1]:.3f} s)", file=file, expected="positions on the cameras' clock (seconds)")
     return gt
 
 
@@ -156,7 +154,7 @@ def open_rover(path: Path, **options: Any) -> Sequence:
     camera = choose_camera(cams, opts.camera, DEFAULT_CAMERA, path)
     cam, sensor = CAMERAS[camera], cams[camera]
     listing = sensor / cam.listing
-    t, names = read_stamped_list(listing)
+    t, names = read_image_list(listing)
     t = check_timestamps(t, listing)
     files = files_for_list(sensor / cam.images, names, listing)
     fps = float(1.0 / np.median(np.diff(t))) if len(t) > 1 else None

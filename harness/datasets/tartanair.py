@@ -19,10 +19,11 @@ from pydantic import Field
 
 from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
-from harness.datasets._layouts import images_in, numeric, read_columns
+from harness.datasets._layouts import images_in
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
+from harness.formats.tartanair_poses import read_tartanair_poses
 from harness.types.trajectory import Trajectory
 
 FORMAT = "tartanair"
@@ -67,12 +68,11 @@ def tartanair_calibration(fps: float) -> Calibration:
 
 def read_ned_poses(file: Path, timestamps_s: np.ndarray) -> Trajectory:
     """``pose_*.txt`` (NED, one pose per image) -> world-from-camera in camera axes, at the image times."""
-    rows = read_columns(file, 7, "'tx ty tz qx qy qz qw' a line (NED, metres)")
-    arr = numeric(rows, slice(0, 7), file, "7 numbers a line")
-    if len(arr) != len(timestamps_s):
-        raise DatasetError(f"{len(arr)} poses but {len(timestamps_s)} images", file=file,
+    positions, quat_xyzw = read_tartanair_poses(file)
+    if len(positions) != len(timestamps_s):
+        raise DatasetError(f"{len(positions)} poses but {len(timestamps_s)} images", file=file,
                            expected="one pose per image, in image order")
-    ned = Trajectory(timestamps_s, arr[:, :3], arr[:, 3:7]).matrices()
+    ned = Trajectory(timestamps_s, positions, quat_xyzw).matrices()
     c = np.eye(4)
     c[:3, :3] = CAM_FROM_NED
     return Trajectory.from_matrices(timestamps_s, c @ ned @ c.T)

@@ -7,8 +7,6 @@ import re
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from harness.calibration import Calibration
 from harness.datasets._common import (
     ReaderOptions,
@@ -20,8 +18,8 @@ from harness.datasets._common import (
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence, check_timestamps
-from harness.errors import DatasetError
 from harness.formats.calibration_yaml import read_calibration_yaml
+from harness.formats.image_list import read_image_list
 
 FORMAT = "tum_rgbd"
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
@@ -34,28 +32,6 @@ class TumRgbdOptions(ReaderOptions):
 
 def detect(path: Path) -> bool:
     return path.is_dir() and (path / "rgb.txt").is_file() and (path / "rgb").is_dir()
-
-
-def read_image_list(path: Path) -> tuple[np.ndarray, list[str]]:
-    """``timestamp filename`` lines (``#`` comments skipped) -> (seconds, relative names)."""
-    if not path.is_file():
-        raise DatasetError("image list not found", file=path, expected="lines 'timestamp rgb/<t>.png'")
-    t, names = [], []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = line.split()
-        if len(parts) < 2:
-            raise DatasetError(f"line {lineno} has {len(parts)} columns", file=path, expected="timestamp filename")
-        try:
-            t.append(float(parts[0]))
-        except ValueError:
-            raise DatasetError(
-                f"line {lineno}: '{parts[0]}' is not a timestamp", file=path, field="timestamp", expected="seconds"
-            ) from None
-        names.append(parts[1])
-    return np.asarray(t), names
 
 
 def public_calibration(name: str) -> Calibration | None:

@@ -4,6 +4,7 @@ Accepted layouts: ``t`` (KITTI, the canonical layout), ``id t [exposure_ms]`` (T
 counter) and ``t filename`` (TUM RGB-D lists); commas count as separators. Errors are
 :class:`~harness.errors.DatasetError` naming the file. Light to import (numpy only at import time): system child
 processes read their input's times with it. :func:`check_timestamps` is the one check of a sequence's frame times.
+:func:`read_time_list` reads the published multi-camera layouts' lists (``t`` or ``sec nsec`` a line).
 """
 
 from __future__ import annotations
@@ -60,6 +61,20 @@ def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
                          field="timestamp", expected="seconds") from None
     t = np.asarray(values, dtype=np.float64)
     return check_timestamps(t, path) if increasing else t
+
+
+def read_time_list(path: Path) -> np.ndarray:
+    """One timestamp a line as BotanicGarden and FinnForest list them: seconds (``t``) or seconds and nanoseconds
+    (``sec nsec``, two integers); the table conventions are :mod:`harness.formats.text_table`'s. Not checked for
+    order (:func:`check_timestamps`)."""
+    from harness.formats.text_table import numeric, read_columns
+
+    rows = read_columns(path, 1, "one timestamp (seconds, or 'sec nsec') a line")
+    if all(len(r) >= 2 and r[0].isdigit() and r[1].isdigit() for r in rows):
+        sec = np.array([int(r[0]) for r in rows], dtype=np.int64)
+        nsec = np.array([int(r[1]) for r in rows], dtype=np.int64)
+        return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
+    return numeric(rows, slice(0, 1), path, "seconds")[:, 0]
 
 
 def check_timestamps(timestamps_s: np.ndarray, source: str | Path, field_name: str = "timestamp") -> np.ndarray:

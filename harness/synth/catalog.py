@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 from pathlib import Path
 
-from harness.datasets.canonical import MANIFEST, is_canonical
+from harness.datasets.canonical import is_canonical
 from harness.errors import ConfigError, DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
+from harness.formats.manifest import MANIFEST, read_manifest
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
 from harness.synth.presets import SynthParams, make_params, validate_params
@@ -48,19 +48,15 @@ def read_generator_params(path: Path) -> SynthParams | None:
     """The generator parameters recorded in the manifest.json of a dataset made by :func:`ensure_generated`; None
     for a dataset that was not generated here (no manifest, or one without valid parameters)."""
     try:
-        man = json.loads((Path(path) / MANIFEST).read_text())
-        return SynthParams.model_validate(man["params"])
-    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError):
+        return SynthParams.model_validate(read_manifest(Path(path))["params"])
+    except (KeyError, TypeError, ValueError):
         return None
 
 
 def _is_current(path: Path, params: SynthParams) -> bool:
     if not is_canonical(path) or not (path / MANIFEST).is_file():
         return False
-    try:
-        man = json.loads((path / MANIFEST).read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
+    man = read_manifest(path)
     if man.get("generator_version") != GENERATOR_VERSION or not isinstance(man.get("params"), dict):
         return False
     # compared as validated parameters: a field added since (at its default, which renders the same bytes) keeps
