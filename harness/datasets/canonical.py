@@ -22,12 +22,12 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.datasets.decode import read_image_file
-from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
+from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError, os_error_line
 from harness.formats.calibration_yaml import read_calibration_yaml, write_calibration_yaml
 from harness.formats.gps_csv import read_gps_csv
 from harness.formats.manifest import read_manifest, write_manifest
-from harness.formats.times import read_times, write_times
+from harness.formats.times import check_timestamps, read_times, write_times
 from harness.formats.tum import read_tum
 
 IMAGES = "images"

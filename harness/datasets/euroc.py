@@ -22,11 +22,11 @@ from harness.datasets._common import (
     resolve_calibration,
 )
 from harness.datasets.canonical import ImageListSource
-from harness.datasets.sequence import Sequence, check_timestamps
+from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, TrajectoryError
 from harness.formats.euroc import read_camera_csv, read_euroc_csv
 from harness.formats.euroc_sensor import from_euroc_sensor_yaml
-from harness.formats.times import ns_to_s
+from harness.formats.times import check_timestamps, ns_to_s
 from harness.types.trajectory import Trajectory
 
 FORMAT = "euroc"

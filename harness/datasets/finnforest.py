@@ -26,11 +26,11 @@ from harness.datasets._common import ReaderOptions, parse_options, resolve_calib
 from harness.datasets._layouts import choose_camera, images_in, match_count
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
-from harness.datasets.sequence import Sequence, check_timestamps
+from harness.datasets.sequence import Sequence
 from harness.errors import CalibrationError, DatasetError
 from harness.formats.index_poses import read_index_poses
 from harness.formats.opencv_yaml import load_yaml_tolerant
-from harness.formats.times import read_time_list
+from harness.formats.times import check_timestamps, read_time_list
 from harness.types.trajectory import Trajectory
 
 FORMAT = "finnforest"

@@ -22,10 +22,11 @@ from harness.datasets._common import ReaderOptions, list_images, parse_options, 
 from harness.datasets._layouts import choose_camera, positions_at
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
-from harness.datasets.sequence import Sequence, check_timestamps
+from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.formats.camera_info_json import read_camera_info_json
 from harness.formats.stamped_positions import read_stamped_positions
+from harness.formats.times import check_timestamps
 from harness.traj.local_frame import geodetic_to_local, projected_to_local
 from harness.types.trajectory import Trajectory
 

@@ -20,8 +20,9 @@ import numpy as np
 from harness.calibration import Calibration, DistortionModel
 from harness.datasets._common import ReaderOptions, parse_options, placeholder_calibration, resolve_calibration
 from harness.datasets.decode import truncation
-from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
+from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import check_timestamps
 from harness.types.gps import GpsFixes
 
 if TYPE_CHECKING:

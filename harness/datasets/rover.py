@@ -37,11 +37,12 @@ from harness.datasets._layouts import (
 )
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
-from harness.datasets.sequence import Sequence, check_timestamps
+from harness.datasets.sequence import Sequence
 from harness.errors import CalibrationError, DatasetError
 from harness.formats.image_list import read_image_list
 from harness.formats.opencv_yaml import load_yaml_tolerant
 from harness.formats.stamped_positions import read_stamped_positions
+from harness.formats.times import check_timestamps
 from harness.types.trajectory import Trajectory
 
 FORMAT = "rover"

@@ -19,7 +19,6 @@ import numpy as np
 from harness.calibration import Calibration
 from harness.datasets.decode import MissingFrameError
 from harness.errors import DatasetError, FrameReadError
-from harness.formats.times import check_timestamps  # noqa: F401 - re-exported for the readers
 from harness.types.gps import GpsFixes
 from harness.types.trajectory import Trajectory
 

@@ -14,10 +14,10 @@ import numpy as np
 from harness.datasets._common import IMAGE_SUFFIXES, ReaderOptions, list_images, parse_options, resolve_calibration
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.decode import decode_bytes
-from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
+from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError
 from harness.formats.dso_camera import from_dso_camera_txt
-from harness.formats.times import read_times
+from harness.formats.times import check_timestamps, read_times
 
 FORMAT = "tum_mono"
 

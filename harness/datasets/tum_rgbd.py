@@ -17,9 +17,10 @@ from harness.datasets._common import (
 )
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
-from harness.datasets.sequence import Sequence, check_timestamps
+from harness.datasets.sequence import Sequence
 from harness.formats.calibration_yaml import read_calibration_yaml
 from harness.formats.image_list import read_image_list
+from harness.formats.times import check_timestamps
 
 FORMAT = "tum_rgbd"
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"

@@ -26,8 +26,9 @@ from harness.datasets._common import (
     quiet_native_stderr,
     resolve_calibration,
 )
-from harness.datasets.sequence import FrameSource, Sequence, check_timestamps
+from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.times import check_timestamps
 from harness.settings import cache_root
 
 log = logging.getLogger(__name__)
