@@ -1,4 +1,4 @@
-"""GPS fixes (geodetic) as the datasets provide them, and their conversion to a local ENU frame.
+"""GPS fixes (:class:`harness.types.gps.GpsFixes`, geodetic) converted to a local ENU frame.
 
 ENU (east, north, up; metres) is about the first kept fix unless an origin is given; conversions use pymap3d
 (WGS84), not hand-written geodesy. Outlier rejection and accuracy weights prepare fixes as a position-only

@@ -4,7 +4,8 @@
 vectorised: it starts from the trajectory with fewer poses (so none of its poses is lost), finds for each of its
 timestamps the nearest one of the other trajectory (binary search; on a tie the earlier pose wins, as in evo), and
 keeps the pair if ``|dt| <= t_max_diff``. ``t_offset_s`` is added to the estimate's timestamps for the matching only.
-A pose of the longer trajectory may be matched more than once, as in evo.
+A pose of the longer trajectory may be matched more than once, as in evo. The nearest-time matching itself is
+:func:`harness.types.timestamps.matching_time_indices`.
 """
 
 from __future__ import annotations
