@@ -22,13 +22,13 @@ from typing import Any, Literal, NamedTuple
 
 import numpy as np
 
-from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, read_tum_ground_truth, resolve_calibration
 from harness.datasets._layouts import choose_camera, find_first, images_in, match_count, matrix4
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence
-from harness.errors import CalibrationError, DatasetError
+from harness.errors import DatasetError
+from harness.formats.camodocal_yaml import camodocal_pinhole
 from harness.formats.opencv_yaml import load_yaml_tolerant
 from harness.formats.times import check_timestamps, read_time_list
 from harness.types.trajectory import Trajectory
@@ -81,26 +81,6 @@ def detect(path: Path) -> bool:
 
 def _calib_dirs(path: Path) -> list[Path]:
     return [b / "calib" for b in (path, path.parent, path.parent.parent)] + [path, path.parent]
-
-
-def camodocal_pinhole(file: Path, width: int, height: int, fps: float | None, name: str) -> Calibration:
-    """A camodocal/VINS ``PINHOLE`` YAML scaled to ``width`` x ``height``."""
-    data = load_yaml_tolerant(file)
-    if not isinstance(data, dict) or str(data.get("model_type", "")).upper() != "PINHOLE":
-        raise CalibrationError("not a camodocal PINHOLE calibration", file=file, field="model_type",
-                               expected="PINHOLE")
-    try:
-        d, p = data["distortion_parameters"], data["projection_parameters"]
-        k = [float(d[c]) for c in ("k1", "k2", "p1", "p2")]
-        fx, fy, cx, cy = (float(p[c]) for c in ("fx", "fy", "cx", "cy"))
-        w, h = int(data["image_width"]), int(data["image_height"])
-    except (KeyError, TypeError, ValueError):
-        raise CalibrationError("incomplete", file=file, field="projection_parameters/distortion_parameters",
-                               expected="fx fy cx cy, k1 k2 p1 p2, image_width, image_height") from None
-    cal = Calibration.from_dict({"name": name, "width": w, "height": h, "fx": fx, "fy": fy, "cx": cx, "cy": cy,
-                                 "distortion": "radtan" if any(k) else "none",
-                                 "distortion_coeffs": k if any(k) else [], "fps": fps}, source=file)
-    return cal.resized(width, height) if (w, h) != (width, height) else cal
 
 
 def find_intrinsics(path: Path, cam: _Cam, width: int) -> Path | None:
