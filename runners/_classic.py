@@ -38,7 +38,7 @@ from harness.run.contract import (
 )
 from harness.run.declaration import LogPattern as LogPattern  # the pattern type the declarations use
 from harness.run.declaration import match_log_patterns
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 from runners._pacing import PacedRunnerMixin, PacingParams
 
 log = logging.getLogger(__name__)

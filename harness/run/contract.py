@@ -41,7 +41,7 @@ from harness.formats.driver_frames import (
     read_driver_frames,
 )
 from harness.run.declaration import SystemDeclaration
-from harness.traj.trajectory import Trajectory
+from harness.types.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence

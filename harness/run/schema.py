@@ -14,13 +14,14 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.errors import HarnessError, validated
+from harness.formats.run_frames import FRAME_COLUMNS as FRAME_COLUMNS
+from harness.formats.run_frames import FRAMES as FRAMES
+from harness.formats.run_frames import TRAJECTORY as TRAJECTORY
 from harness.run.contract import FrameState, RunStatus
 from harness.run.legacy import upgrade_config
 from harness.run.resolved import ResolvedInput
 
 CONFIG = "config.yaml"
-FRAMES = "frames.csv"
-TRAJECTORY = "trajectory.tum"
 KEYFRAMES = "keyframes.tum"
 POINTS = "points.ply"
 LOG = "log.txt"
@@ -28,7 +29,6 @@ METRICS = "metrics.json"
 RECORDING = "recording.rrd"
 WORK = "work"
 
-FRAME_COLUMNS = ("index", "timestamp", "state", "pose_valid", "n_tracked_points", "process_ms", "segment")
 #: frames.csv state: a driver state, or not_processed for frames the system never reported (crash, timeout)
 FRAME_STATES = tuple(s.value for s in FrameState) + ("not_processed",)
 
