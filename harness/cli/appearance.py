@@ -10,6 +10,7 @@ import typer
 from typer.core import TyperGroup
 
 from harness.appearance.settings import Crop
+from harness.cli.options import out_option
 
 
 class _NamesRun(TyperGroup):
@@ -83,7 +84,7 @@ def run(
 @appearance_app.command("compare")
 def compare(
     dirs: list[Path] = typer.Argument(..., help="Output directories of `harness appearance run` (or their parent)."),
-    out: Path = typer.Option(..., "--out", help="Report directory."),
+    out: Path = out_option(..., "Report directory.", short=False),
 ) -> None:
     """Fig. 3 / Fig. 4 box plots, a median and quartile table and KS / Wasserstein distances between datasets."""
     from harness.appearance.compare import compare_datasets

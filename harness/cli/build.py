@@ -6,49 +6,53 @@ from pathlib import Path
 
 import typer
 
+from harness.cli.options import quiet_option, system_option
+
+
+def build(
+    system: str = system_option(..., "System whose docker/<system>/ image to build."),
+    source: Path | None = typer.Option(
+        None, "--source", help="Local upstream checkout(s): builds offline (only Debian packages are fetched)."
+    ),
+    tag: str | None = typer.Option(None, "--tag", "-t", help="Image tag (default: the tag the runner uses)."),
+    no_cache: bool = typer.Option(False, "--no-cache", help="Rebuild every layer."),
+    quiet: bool = quiet_option("Show only the build steps, not every log line."),
+) -> None:
+    """Build a system's container image, streaming the build log."""
+    import re
+
+    from rich.console import Console
+    from rich.markup import escape
+
+    from harness.backends.docker_build import build_image, default_tag
+    from harness.cli.progress import ProgressDisplay
+    from harness.progress import ProgressEvent
+
+    console = Console()
+    task = f"building {tag or default_tag(system)}"
+    with ProgressDisplay(console) as display:
+        display(ProgressEvent(task, 0))
+
+        def on_log(line: str) -> None:
+            step = re.match(r"Step (\d+)/(\d+)", line)
+            if step:
+                display(ProgressEvent(task, int(step[1]) - 1, int(step[2]), detail=escape(line[:60])))
+                display.print(f"[cyan]{escape(line)}[/cyan]", highlight=False)
+            elif not quiet and line.strip():
+                display.print(line, highlight=False, markup=False, style="dim")
+
+        result = build_image(system, source=source, tag=tag, on_log=on_log, nocache=no_cache)
+    console.print(
+        f"built [bold]{result.tag}[/bold] ({result.image_id[:19]}) in {result.seconds:.0f} s; "
+        f"upstream {result.labels.get('org.forest-slam-harness.upstream-ref', '?')}",
+        highlight=False,
+    )
+
 
 def register(app: typer.Typer) -> None:
     """Add `build` and `systems` to the root app."""
 
-    @app.command("build")
-    def build(
-        system: str = typer.Option(..., "--system", "-s", help="System whose docker/<system>/ image to build."),
-        source: Path | None = typer.Option(
-            None, "--source", help="Local upstream checkout(s): builds offline (only Debian packages are fetched)."
-        ),
-        tag: str | None = typer.Option(None, "--tag", "-t", help="Image tag (default: the tag the runner uses)."),
-        no_cache: bool = typer.Option(False, "--no-cache", help="Rebuild every layer."),
-        quiet: bool = typer.Option(False, "--quiet", "-q", help="Show only the build steps, not every log line."),
-    ) -> None:
-        """Build a system's container image, streaming the build log."""
-        import re
-
-        from rich.console import Console
-        from rich.markup import escape
-
-        from harness.backends.docker_build import build_image, default_tag
-        from harness.cli.progress import ProgressDisplay
-        from harness.progress import ProgressEvent
-
-        console = Console()
-        task = f"building {tag or default_tag(system)}"
-        with ProgressDisplay(console) as display:
-            display(ProgressEvent(task, 0))
-
-            def on_log(line: str) -> None:
-                step = re.match(r"Step (\d+)/(\d+)", line)
-                if step:
-                    display(ProgressEvent(task, int(step[1]) - 1, int(step[2]), detail=escape(line[:60])))
-                    display.print(f"[cyan]{escape(line)}[/cyan]", highlight=False)
-                elif not quiet and line.strip():
-                    display.print(line, highlight=False, markup=False, style="dim")
-
-            result = build_image(system, source=source, tag=tag, on_log=on_log, nocache=no_cache)
-        console.print(
-            f"built [bold]{result.tag}[/bold] ({result.image_id[:19]}) in {result.seconds:.0f} s; "
-            f"upstream {result.labels.get('org.forest-slam-harness.upstream-ref', '?')}",
-            highlight=False,
-        )
+    app.command("build")(build)
 
     @app.command("systems")
     def systems() -> None:

@@ -7,6 +7,8 @@ from typing import Any
 
 import typer
 
+from harness.cli.options import RosbagTopic, json_option
+
 dataset_app = typer.Typer(help="Inspect, prepare and download datasets.", no_args_is_help=True)
 
 
@@ -35,8 +37,8 @@ def _catalog() -> None:
 
 def info(
     dataset: str = typer.Argument(..., help="Catalog name (NAME or NAME:SEQUENCE) or a path in any supported layout."),
-    json_out: bool = typer.Option(False, "--json", help="Print JSON instead of a table."),
-    topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
+    json_out: bool = json_option("Print JSON instead of a table."),
+    topic: RosbagTopic = None,
     calibration: Path | None = typer.Option(None, help="Calibration YAML overriding the dataset's."),
     camera: str | None = typer.Option(None, help="Camera of a multi-camera dataset (default: the one it names)."),
     fps: float | None = typer.Option(None, help="Frame rate of a layout without timestamps (TartanAir)."),
@@ -104,7 +106,7 @@ def prepare(
     link: bool = typer.Option(False, "--link", help="Record a pointer to the data instead of converting it."),
     calibration: Path | None = typer.Option(None, help="Calibration YAML (our schema) for the camera."),
     split_s: float | None = typer.Option(None, "--split-s", help="SFU: seconds from start where the canopy begins."),
-    topic: str | None = typer.Option(None, help="Image topic of a rosbag."),
+    topic: RosbagTopic = None,
     fps: float | None = typer.Option(None, help="Image folder / video: assume t = index / fps."),
     times: Path | None = typer.Option(None, help="Image folder: times file (one line per image)."),
     camera: str | None = typer.Option(None, help="Camera (EuRoC cam0, KITTI image_0, SFU folder, ROVER t265_left, "

@@ -10,13 +10,8 @@ from typing import Any
 
 import typer
 
+from harness.cli.options import EstFormat, EstTimes, JsonContract, TOffset, TrajFormat
 from harness.traj.modes import AlignMode, DeltaUnit
-
-
-class _Fmt(str, Enum):
-    tum = "tum"
-    kitti = "kitti"
-    euroc = "euroc"
 
 
 class _GpsFmt(str, Enum):
@@ -53,14 +48,14 @@ def _stats_table(title: str) -> Any:
 def traj(
     ref: Path = typer.Argument(..., help="Reference trajectory file (world-from-camera)."),
     est: Path = typer.Argument(..., help="Estimated trajectory file."),
-    ref_format: _Fmt | None = typer.Option(None, "--ref-format", help="Reference format (default: detected)."),
-    est_format: _Fmt | None = typer.Option(None, "--est-format", help="Estimate format (default: detected)."),
+    ref_format: TrajFormat | None = typer.Option(None, "--ref-format", help="Reference format (default: detected)."),
+    est_format: EstFormat = None,
     ref_times: Path | None = typer.Option(None, "--ref-times", help="Times file for a KITTI reference."),
-    est_times: Path | None = typer.Option(None, "--est-times", help="Times file for a KITTI estimate."),
+    est_times: EstTimes = None,
     align: AlignMode = typer.Option(AlignMode.sim3, "--align", help="Alignment of the estimate onto the reference."),
     n_align: int | None = typer.Option(None, "--n-align", help="Align on the first N matched poses only."),
     t_max_diff: float = typer.Option(0.01, "--t-max-diff", help="Max |dt| (s) to associate two poses."),
-    t_offset: float = typer.Option(0.0, "--t-offset", help="Seconds added to the estimate's timestamps."),
+    t_offset: TOffset = 0.0,
     delta: float = typer.Option(1.0, "--delta", help="RPE delta, in --delta-unit."),
     delta_unit: DeltaUnit = typer.Option(DeltaUnit.frames, "--delta-unit", help="RPE delta unit."),
     all_pairs: bool = typer.Option(False, "--all-pairs", help="RPE over all pairs instead of consecutive ones."),
@@ -70,7 +65,7 @@ def traj(
                                    "(matching picks one pose per time) instead of refusing the file."),
     kitti: bool = typer.Option(False, "--kitti", help="Also KITTI 100-800 m relative errors (with --extended)."),
     extended: bool = typer.Option(False, "--extended", help="Add rotation errors and pair counts to the JSON."),
-    as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
+    as_json: JsonContract = False,
 ) -> None:
     """APE and RPE of EST against REF, evo-identical (APE/RPE translation in metres)."""
     from rich.console import Console
@@ -117,15 +112,15 @@ def gps(
     est: Path = typer.Argument(..., help="Estimated trajectory file."),
     gps_format: _GpsFmt | None = typer.Option(None, "--gps-format", help="GPS format (default: detected)."),
     topic: str | None = typer.Option(None, "--topic", help="NavSatFix topic when the bag has several."),
-    est_format: _Fmt | None = typer.Option(None, "--est-format", help="Estimate format (default: detected)."),
-    est_times: Path | None = typer.Option(None, "--est-times", help="Times file for a KITTI estimate."),
+    est_format: EstFormat = None,
+    est_times: EstTimes = None,
     window_m: float = typer.Option(50.0, "--window-m", help="Scale window length, metres of GPS path."),
     stride_m: float | None = typer.Option(None, "--stride-m", help="Window stride in metres (default: half)."),
     horizontal: bool = typer.Option(False, "--horizontal", help="Score east/north only (ignore altitude)."),
-    t_offset: float = typer.Option(0.0, "--t-offset", help="Seconds added to the estimate's timestamps."),
+    t_offset: TOffset = 0.0,
     max_gap_s: float = typer.Option(2.0, "--max-gap-s", help="Do not interpolate GPS across longer gaps."),
     unweighted: bool = typer.Option(False, "--unweighted", help="Ignore the fixes' reported accuracy."),
-    as_json: bool = typer.Option(False, "--json", help="Print the JSON contract instead of a table."),
+    as_json: JsonContract = False,
 ) -> None:
     """Global Sim(3) ATE, scale drift (joint fit, with its interval; windowed beside it) and, for an out-and-back
     track, the return/outbound scale ratio of EST against GPS fixes."""

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from harness.cli.options import Quiet, Workers, out_option, workers_option
 from harness.errors import ExperimentError
 
 if TYPE_CHECKING:
@@ -41,8 +42,8 @@ def register(app: typer.Typer) -> None:
 
 def sweep(
     file: Path = typer.Argument(..., help="Experiment YAML (experiments/*.yaml)."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Sweep directory (default: $HARNESS_RUNS/sweeps/NAME)."),
-    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes (0: in this process)."),
+    out: Path | None = out_option(None, "Sweep directory (default: $HARNESS_RUNS/sweeps/NAME)."),
+    workers: Workers = 1,
     scheduler: str | None = typer.Option(
         None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT (instead of local workers)."
     ),
@@ -50,7 +51,7 @@ def sweep(
     retry_failed: bool = typer.Option(
         False, "--retry-failed", help="Redo runs that crashed, timed out, ran out of memory or wrote bad output."
     ),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    quiet: Quiet = False,
 ) -> None:
     """Run every system x dataset x parameter x repeat of an experiment, skipping finished runs."""
     from harness.cli.progress import ProgressDisplay
@@ -80,7 +81,7 @@ def sweep(
 
 def report(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory written by `harness sweep`."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Report directory (default: SWEEP_DIR/report)."),
+    out: Path | None = out_option(None, "Report directory (default: SWEEP_DIR/report)."),
 ) -> None:
     """Write report.html and report.md: comparison table, box plots, trajectories, timelines, failed runs."""
     from harness.experiments.report import write_report
@@ -101,9 +102,9 @@ def nightly(
         "(default: $HARNESS_RUNS/nightly/NAME)."
     ),
     junit: Path | None = typer.Option(None, "--junit", help="Write JUnit XML here for CI systems."),
-    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes."),
+    workers: int = workers_option("Local worker processes."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+    quiet: Quiet = False,
 ) -> None:
     """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression."""
     from harness.cli.progress import ProgressDisplay

@@ -7,6 +7,18 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from harness.cli.options import (
+    Fps,
+    Size,
+    Workers,
+    backend_option,
+    out_option,
+    quiet_option,
+    set_option,
+    system_option,
+    timeout_option,
+)
+
 if TYPE_CHECKING:
     from harness.experiments.failure_map import FailureMapResult
 
@@ -45,28 +57,27 @@ def _settings(items: list[str]) -> dict[str, object]:
 
 
 def failure_map(
-    system: list[str] = typer.Option(..., "--system", "-s", help="System to map (repeatable)."),
-    out: Path | None = typer.Option(None, "--out", "-o", help="Output and sweep directory "
-                                    "(default: $HARNESS_RUNS/failure_map/PRESET)."),
+    system: list[str] = system_option(..., "System to map (repeatable)."),
+    out: Path | None = out_option(None, "Output and sweep directory (default: $HARNESS_RUNS/failure_map/PRESET)."),
     preset: str = typer.Option("forest", "--preset", help="Synthetic preset giving everything but lighting and wind."),
     lighting: str = typer.Option("0,0.25,0.5,0.75,1", "--lighting", help="Lighting-change values, comma-separated."),
     wind: str = typer.Option("0,0.5,1", "--wind", help="Wind values, comma-separated."),
     repeats: int = typer.Option(3, "--repeats", "-r", help="Runs of every system on every sequence."),
     frames: int | None = typer.Option(None, "--frames", help="Frames per sequence [300]."),
-    size: str | None = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
-    fps: float | None = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
+    size: Size = None,
+    fps: Fps = None,
     seed: int = typer.Option(0, "--seed", help="World seed (the same scene at every grid point)."),
-    backend: str = typer.Option("auto", "--backend", help="auto | local | docker."),
-    workers: int = typer.Option(1, "--workers", "-j", min=0, help="Local worker processes (0: in this process)."),
+    backend: str = backend_option("auto", "auto | local | docker.", short=False),
+    workers: Workers = 1,
     dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address tcp://HOST:PORT (instead of -j)."),
     horizon: int = typer.Option(5, "--horizon", help="Loss model: a loss within this many frames."),
     window: int = typer.Option(5, "--window", help="Loss model: statistics averaged over frames t-window..t."),
     bootstrap: int = typer.Option(1000, "--bootstrap", help="Loss model: cluster-bootstrap resamples over runs."),
-    timeout: float = typer.Option(600.0, "--timeout", help="Wall-clock limit of one run, seconds."),
+    timeout: float = timeout_option(600.0, "Wall-clock limit of one run, seconds."),
     compare: str | None = typer.Option(None, "--compare", help="PARAM=A,B: run every cell at both values of one "
                                        "system parameter and test B against A, e.g. n_features=1000,3000."),
-    param: list[str] = typer.Option([], "--set", help="System parameter common to every run, KEY=VALUE (repeatable)."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
+    param: list[str] = set_option("System parameter common to every run, KEY=VALUE (repeatable)."),
+    quiet: bool = quiet_option("No progress bars."),
 ) -> None:
     """Map tracked fraction over the synthetic forest's lighting and wind, and rank the appearance statistics by
     how well they predict the next loss of track."""

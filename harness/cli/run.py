@@ -7,6 +7,17 @@ from typing import Any
 
 import typer
 
+from harness.cli.options import (
+    Wide,
+    backend_option,
+    dataset_option,
+    json_option,
+    out_option,
+    set_option,
+    system_option,
+    timeout_option,
+)
+
 # (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
 SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("status", "status"), ("tracked_fraction", "tracked"), ("correct_fraction", "correct"), ("ate_sim3_rmse", "ATE m"),
@@ -26,138 +37,142 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+def run(
+    system: str | None = system_option(None, "System name (see `harness systems`)."),
+    dataset: str | None = dataset_option(None, "Catalog name or dataset directory."),
+    sets: list[str] = set_option("System parameter key=value (input.KEY=... for the input)."),
+    params_file: Path | None = typer.Option(None, "--params", help="YAML/JSON file of system parameters."),
+    config: Path | None = typer.Option(None, "--config", help="Rerun a run's config.yaml (or a RunSpec YAML)."),
+    backend: str | None = backend_option(None, "local or docker (default: the system's first backend, docker for "
+                                          "the four classic systems)."),
+    timeout: float | None = timeout_option(None, "Wall-clock limit of the system, seconds."),
+    memory_mb: int | None = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
+    repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
+    out: Path | None = out_option(None, "Output root (default $HARNESS_RUNS or ./runs)."),
+    vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
+    rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
+    no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
+    as_json: bool = json_option("Print metrics.json and the run directory as JSON."),
+    wide: Wide = False,
+) -> None:
+    """Run a system on a dataset: run directory, metrics and a row in runs.sqlite."""
+    import json
+
+    from harness.cli.progress import ProgressDisplay
+    from harness.run.api import execute_run
+    from harness.run.spec import resolve_run_spec
+
+    spec = resolve_run_spec(
+        config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
+        backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, vocab=vocab, rerun=rerun,
+        appearance=not no_appearance,
+    )
+    with ProgressDisplay() as display:
+        records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
+    if as_json:
+        payload = [{"run_dir": str(r.run_dir), "metrics": r.metrics} for r in records]
+        typer.echo(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
+    else:
+        _summary(records, wide=wide, show_dir=True)
+
+
+def results(
+    system: str | None = system_option(None, "Only this system."),
+    dataset: str | None = dataset_option(None, "Only this dataset."),
+    status: str | None = typer.Option(None, "--status", help="Only this status."),
+    out: Path | None = out_option(None, "Output root holding runs.sqlite."),
+    as_json: bool = json_option("JSON records."),
+    as_csv: bool = typer.Option(False, "--csv", help="CSV with one column per metric."),
+    wide: Wide = False,
+    rebuild: bool = typer.Option(
+        False, "--rebuild", help="Re-insert every run directory under --out missing from runs.sqlite (a corrupt "
+        "store is moved aside and built again)."
+    ),
+) -> None:
+    """Query the results store (runs.sqlite under the output root); a read-only store is opened read-only."""
+    import json
+
+    from harness.errors import ExperimentError
+    from harness.run.store import STORE_NAME, ResultsStore, records_csv
+    from harness.settings import runs_root
+
+    root = (out or runs_root()).expanduser()
+    if rebuild:
+        _rebuild(root)
+        return
+    if not (root / STORE_NAME).is_file():
+        raise ExperimentError("no results store", file=root / STORE_NAME,
+                              hint="run `harness run` first or pass --out")
+    with ResultsStore(root / STORE_NAME, readonly=None, check=True) as store:
+        system = _check_filter(store, "system", system, "--system")
+        status = _check_filter(store, "status", status, "--status")
+        rows = store.query(system=system, dataset=dataset, status=status)
+    if as_json:
+        typer.echo(json.dumps([r.model_dump(mode="json") for r in rows], indent=2))
+    elif as_csv:
+        typer.echo(records_csv(rows), nl=False)
+    else:
+        _summary(rows, title=f"{len(rows)} runs in {root / STORE_NAME}", wide=wide)
+
+
+def params_cmd(system: str = system_option(..., "System name.")) -> None:
+    """List a system's parameters with their defaults and meaning (for --set / --params)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from harness.run.systems import canonical_system, get_runner
+
+    system = canonical_system(system, field="--system")
+    runner = get_runner(system)
+    table = Table(title=f"{system} parameters")
+    for col in ("name", "default", "description"):
+        table.add_column(col, overflow="fold")
+    for name, field in runner.Params.model_fields.items():
+        table.add_row(name, _fmt(field.default), field.description or "")
+    Console().print(table)
+
+
+def vocab_build(
+    images: list[str] = typer.Option(..., "--images", help="Image files, directories, datasets (repeatable)."),
+    k: int = typer.Option(10, "--k", help="Branching factor."),
+    levels: int = typer.Option(5, "--levels", help="Depth L (ORB-SLAM needs L >= 5)."),
+    out: Path = out_option(..., "Output vocabulary file (.txt)."),
+    max_images: int = typer.Option(300, "--max-images", help="Sub-sample to at most this many images."),
+    features: int = typer.Option(1000, "--features", help="ORB features per training image."),
+) -> None:
+    """Train a DBoW2 text vocabulary on ORB descriptors (hierarchical k-means, Hamming distance)."""
+    from harness.cli.progress import ProgressDisplay
+    from harness.vocab import build_vocabulary
+
+    with ProgressDisplay() as display:
+        result = build_vocabulary(images, k=k, levels=levels, out=out, max_images=max_images,
+                                  n_features=features, progress=display)  # fmt: skip
+    typer.echo(
+        f"wrote {result.path}: k={result.k} L={result.levels}, {result.n_words} words ({result.n_nodes} nodes) "
+        f"from {result.n_descriptors} descriptors of {result.n_images} images; sha256 {result.sha256}"
+    )
+
+
+def vocab_default() -> None:
+    """Print the default vocabulary's path and sha256, building it on first use."""
+    from harness.cli.progress import ProgressDisplay
+    from harness.vocab import default_vocabulary, vocabulary_info
+
+    with ProgressDisplay() as display:
+        path = default_vocabulary(progress=display)
+    info = vocabulary_info(path)
+    typer.echo(f"{info['path']} k={info['k']} L={info['levels']} sha256 {info['sha256']}")
+
+
 def register(app: typer.Typer) -> None:
     """Add this area's commands to the root app."""
-
-    @app.command("run")
-    def run(
-        system: str | None = typer.Option(None, "--system", "-s", help="System name (see `harness systems`)."),
-        dataset: str | None = typer.Option(None, "--dataset", "-d", help="Catalog name or dataset directory."),
-        sets: list[str] = typer.Option([], "--set", help="System parameter key=value (input.KEY=... for the input)."),
-        params_file: Path | None = typer.Option(None, "--params", help="YAML/JSON file of system parameters."),
-        config: Path | None = typer.Option(None, "--config", help="Rerun a run's config.yaml (or a RunSpec YAML)."),
-        backend: str | None = typer.Option(None, "--backend", "-b", help="local or docker (default: the system's first "
-                                    "backend, docker for the four classic systems)."),
-        timeout: float | None = typer.Option(None, "--timeout", help="Wall-clock limit of the system, seconds."),
-        memory_mb: int | None = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
-        repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
-        out: Path | None = typer.Option(None, "--out", "-o", help="Output root (default $HARNESS_RUNS or ./runs)."),
-        vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
-        rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
-        no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
-        as_json: bool = typer.Option(False, "--json", help="Print metrics.json and the run directory as JSON."),
-        wide: bool = typer.Option(False, "--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS."),
-    ) -> None:
-        """Run a system on a dataset: run directory, metrics and a row in runs.sqlite."""
-        import json
-
-        from harness.cli.progress import ProgressDisplay
-        from harness.run.api import execute_run
-        from harness.run.spec import resolve_run_spec
-
-        spec = resolve_run_spec(
-            config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
-            backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, vocab=vocab, rerun=rerun,
-            appearance=not no_appearance,
-        )
-        with ProgressDisplay() as display:
-            records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
-        if as_json:
-            payload = [{"run_dir": str(r.run_dir), "metrics": r.metrics} for r in records]
-            typer.echo(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
-        else:
-            _summary(records, wide=wide, show_dir=True)
-
-    @app.command("results")
-    def results(
-        system: str | None = typer.Option(None, "--system", "-s", help="Only this system."),
-        dataset: str | None = typer.Option(None, "--dataset", "-d", help="Only this dataset."),
-        status: str | None = typer.Option(None, "--status", help="Only this status."),
-        out: Path | None = typer.Option(None, "--out", "-o", help="Output root holding runs.sqlite."),
-        as_json: bool = typer.Option(False, "--json", help="JSON records."),
-        as_csv: bool = typer.Option(False, "--csv", help="CSV with one column per metric."),
-        wide: bool = typer.Option(False, "--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS."),
-        rebuild: bool = typer.Option(
-            False, "--rebuild", help="Re-insert every run directory under --out missing from runs.sqlite (a corrupt "
-            "store is moved aside and built again)."
-        ),
-    ) -> None:
-        """Query the results store (runs.sqlite under the output root); a read-only store is opened read-only."""
-        import json
-
-        from harness.errors import ExperimentError
-        from harness.run.store import STORE_NAME, ResultsStore, records_csv
-        from harness.settings import runs_root
-
-        root = (out or runs_root()).expanduser()
-        if rebuild:
-            _rebuild(root)
-            return
-        if not (root / STORE_NAME).is_file():
-            raise ExperimentError("no results store", file=root / STORE_NAME,
-                                  hint="run `harness run` first or pass --out")
-        with ResultsStore(root / STORE_NAME, readonly=None, check=True) as store:
-            system = _check_filter(store, "system", system, "--system")
-            status = _check_filter(store, "status", status, "--status")
-            rows = store.query(system=system, dataset=dataset, status=status)
-        if as_json:
-            typer.echo(json.dumps([r.model_dump(mode="json") for r in rows], indent=2))
-        elif as_csv:
-            typer.echo(records_csv(rows), nl=False)
-        else:
-            _summary(rows, title=f"{len(rows)} runs in {root / STORE_NAME}", wide=wide)
-
-    @app.command("params")
-    def params_cmd(system: str = typer.Option(..., "--system", "-s", help="System name.")) -> None:
-        """List a system's parameters with their defaults and meaning (for --set / --params)."""
-        from rich.console import Console
-        from rich.table import Table
-
-        from harness.run.systems import canonical_system, get_runner
-
-        system = canonical_system(system, field="--system")
-        runner = get_runner(system)
-        table = Table(title=f"{system} parameters")
-        for col in ("name", "default", "description"):
-            table.add_column(col, overflow="fold")
-        for name, field in runner.Params.model_fields.items():
-            table.add_row(name, _fmt(field.default), field.description or "")
-        Console().print(table)
-
+    app.command("run")(run)
+    app.command("results")(results)
+    app.command("params")(params_cmd)
     vocab_app = typer.Typer(help="ORB vocabularies (DBoW2 text) for ORB-SLAM.", no_args_is_help=True)
+    vocab_app.command("build")(vocab_build)
+    vocab_app.command("default")(vocab_default)
     app.add_typer(vocab_app, name="vocab")
-
-    @vocab_app.command("build")
-    def vocab_build(
-        images: list[str] = typer.Option(..., "--images", help="Image files, directories, datasets (repeatable)."),
-        k: int = typer.Option(10, "--k", help="Branching factor."),
-        levels: int = typer.Option(5, "--levels", help="Depth L (ORB-SLAM needs L >= 5)."),
-        out: Path = typer.Option(..., "--out", "-o", help="Output vocabulary file (.txt)."),
-        max_images: int = typer.Option(300, "--max-images", help="Sub-sample to at most this many images."),
-        features: int = typer.Option(1000, "--features", help="ORB features per training image."),
-    ) -> None:
-        """Train a DBoW2 text vocabulary on ORB descriptors (hierarchical k-means, Hamming distance)."""
-        from harness.cli.progress import ProgressDisplay
-        from harness.vocab import build_vocabulary
-
-        with ProgressDisplay() as display:
-            result = build_vocabulary(images, k=k, levels=levels, out=out, max_images=max_images,
-                                      n_features=features, progress=display)  # fmt: skip
-        typer.echo(
-            f"wrote {result.path}: k={result.k} L={result.levels}, {result.n_words} words ({result.n_nodes} nodes) "
-            f"from {result.n_descriptors} descriptors of {result.n_images} images; sha256 {result.sha256}"
-        )
-
-    @vocab_app.command("default")
-    def vocab_default() -> None:
-        """Print the default vocabulary's path and sha256, building it on first use."""
-        from harness.cli.progress import ProgressDisplay
-        from harness.vocab import default_vocabulary, vocabulary_info
-
-        with ProgressDisplay() as display:
-            path = default_vocabulary(progress=display)
-        info = vocabulary_info(path)
-        typer.echo(f"{info['path']} k={info['k']} L={info['levels']} sha256 {info['sha256']}")
 
 
 def _check_filter(store: Any, column: str, value: str | None, option: str) -> str | None:

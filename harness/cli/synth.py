@@ -6,6 +6,7 @@ from pathlib import Path
 
 import typer
 
+from harness.cli.options import Fps, Size, out_option
 from harness.synth.presets import PRESET_NAMES
 
 
@@ -20,11 +21,11 @@ def _parse_size(size: str) -> tuple[int, int]:
 
 
 def synth(
-    out: Path = typer.Option(..., "--out", help="Output directory (canonical layout); must not exist or be empty."),
+    out: Path = out_option(..., "Output directory (canonical layout); must not exist or be empty.", short=False),
     preset: str = typer.Option("trail", "--preset", help=" | ".join(PRESET_NAMES) + "."),
     frames: int | None = typer.Option(None, "--frames", help="Number of images [300]."),
-    fps: float | None = typer.Option(None, "--fps", help="Frame rate, Hz [15]."),
-    size: str | None = typer.Option(None, "--size", help="Image size WIDTHxHEIGHT [640x480]."),
+    fps: Fps = None,
+    size: Size = None,
     seed: int | None = typer.Option(None, "--seed", help="World and noise seed [0]; same seed, same bytes."),
     lighting: float | None = typer.Option(None, "--lighting", help="0..1 sun-patch change and exposure swings."),
     wind: float | None = typer.Option(None, "--wind", help="0..1 foliage sway."),

@@ -1,0 +1,80 @@
+"""The options that several commands take, each declared once.
+
+An option that means the same to every command taking it is a typed ``Annotated`` alias (``Wide``, ``EstFormat``);
+its default stays in the command's signature. An option whose default or help differs by command (``--out`` is an
+output root to one command, a report directory to another) is a function of them, so that its names, its short form
+and its checks are still written once.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+
+class TrajFormat(str, Enum):
+    """Trajectory file formats ``harness eval`` reads."""
+
+    tum = "tum"
+    kitti = "kitti"
+    euroc = "euroc"
+
+
+def out_option(default: Any, help: str, short: bool = True) -> Any:
+    """``--out`` (``-o`` unless ``short`` is False): where the command writes or reads its output."""
+    return typer.Option(default, "--out", *(("-o",) if short else ()), help=help)
+
+
+def system_option(default: Any, help: str) -> Any:
+    """``--system`` / ``-s``: a system name (see `harness systems`)."""
+    return typer.Option(default, "--system", "-s", help=help)
+
+
+def dataset_option(default: Any, help: str) -> Any:
+    """``--dataset`` / ``-d``: a catalog name or a dataset directory."""
+    return typer.Option(default, "--dataset", "-d", help=help)
+
+
+def backend_option(default: Any, help: str, short: bool = True) -> Any:
+    """``--backend`` (``-b`` unless ``short`` is False): where a system runs."""
+    return typer.Option(default, "--backend", *(("-b",) if short else ()), help=help)
+
+
+def timeout_option(default: Any, help: str) -> Any:
+    """``--timeout``: a wall-clock limit, seconds."""
+    return typer.Option(default, "--timeout", help=help)
+
+
+def set_option(help: str) -> Any:
+    """``--set KEY=VALUE`` (repeatable, none by default): a system parameter."""
+    return typer.Option([], "--set", help=help)
+
+
+def json_option(help: str) -> Any:
+    """``--json`` (off by default): print JSON instead of a table."""
+    return typer.Option(False, "--json", help=help)
+
+
+def quiet_option(help: str) -> Any:
+    """``--quiet`` / ``-q`` (off by default): less output."""
+    return typer.Option(False, "--quiet", "-q", help=help)
+
+
+def workers_option(help: str) -> Any:
+    """``--workers`` / ``-j`` (default 1): local worker processes (0: in this process)."""
+    return typer.Option(1, "--workers", "-j", min=0, help=help)
+
+
+Wide = Annotated[bool, typer.Option("--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS.")]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
+Workers = Annotated[int, typer.Option("--workers", "-j", min=0, help="Local worker processes (0: in this process).")]
+Fps = Annotated[float | None, typer.Option("--fps", help="Frame rate, Hz [15].")]
+Size = Annotated[str | None, typer.Option("--size", help="Image size WIDTHxHEIGHT [640x480].")]
+EstFormat = Annotated[TrajFormat | None, typer.Option("--est-format", help="Estimate format (default: detected).")]
+EstTimes = Annotated[Path | None, typer.Option("--est-times", help="Times file for a KITTI estimate.")]
+TOffset = Annotated[float, typer.Option("--t-offset", help="Seconds added to the estimate's timestamps.")]
+JsonContract = Annotated[bool, typer.Option("--json", help="Print the JSON contract instead of a table.")]
+RosbagTopic = Annotated[str | None, typer.Option(help="Image topic of a rosbag.")]
