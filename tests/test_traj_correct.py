@@ -8,8 +8,8 @@ import pytest
 
 from harness.run.contract import ExecOutcome, RunStatus
 from harness.run.status import classify
-from harness.traj.api import score_run
 from harness.traj.correct import CORRECT_REL, GT_FLOOR_M
+from harness.traj.run_score import score_run
 from harness.traj.trajectory import Trajectory
 from tests._scale_drift_fixtures import constant_drift, drifting_estimate, gps_fixes, walk
 

@@ -16,8 +16,8 @@ from scipy.spatial.transform import Rotation
 
 from harness.errors import NetworkError
 from harness.run.api import InputOptions, RunSpec
-from harness.traj.api import score_run
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE, geodetic_to_local, projected_to_local
+from harness.traj.run_score import score_run
 from harness.traj.trajectory import Trajectory
 
 

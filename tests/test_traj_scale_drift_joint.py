@@ -11,8 +11,9 @@ import pytest
 from _scale_drift_fixtures import EST_SCALE, constant_drift, drifting_estimate, gps_fixes, walk
 
 from harness.errors import TrajectoryError
-from harness.traj.api import evaluate_gps, gps_reference, score_run
+from harness.traj.api import evaluate_gps, gps_reference
 from harness.traj.out_and_back import find_turn
+from harness.traj.run_score import score_run
 from harness.traj.scale_drift import path_distance
 from harness.traj.scale_drift_joint import (
     _prepare,

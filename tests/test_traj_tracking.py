@@ -9,8 +9,8 @@ from _traj_fixtures import monocular_estimate, trail
 from scipy.spatial.transform import Rotation
 
 from harness.traj.align import Sim3
-from harness.traj.api import score_run
 from harness.traj.gps import EnuOrigin, GpsFixes, from_enu
+from harness.traj.run_score import score_run
 from harness.traj.tracking import tracking_stats
 
 # 100 frames: 0-9 not initialised, 10-49 segment 0, 50-59 lost, 60-79 segment 1 (reset), 80-84 lost,
@@ -111,7 +111,7 @@ def test_score_run_with_gps_scale_drift() -> None:
 
 def test_score_frames_from_driver_csv(tmp_path, ref) -> None:
     from harness.formats.driver_frames import read_frames_table, write_frames_table
-    from harness.traj.api import score_frames
+    from harness.traj.run_score import score_frames
     from harness.traj.tracking import FrameTable
 
     tf0 = Sim3(np.eye(3), np.zeros(3), 0.37)

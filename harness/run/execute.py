@@ -34,6 +34,7 @@ from harness.run.contract import (
 from harness.run.rundir import (
     FrameArrays,
     frame_arrays,
+    frames_path,
     harness_info,
     host_info,
     metrics_path,
@@ -44,7 +45,7 @@ from harness.run.rundir import (
 )
 from harness.run.schema import WORK, RunMetrics
 from harness.run.status import classify
-from harness.traj.api import RunScore, score_run
+from harness.traj.run_score import RunScore, score_run
 
 log = logging.getLogger(__name__)
 
@@ -382,7 +383,7 @@ def _execute_into(
     score = _score(frames, seq)
     correct = score.correctness.correct_of_tracked if score.correctness else None
     status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below, correct)
-    write_run_frames(run_dir / "frames.csv", frames, appearance)
+    write_run_frames(frames_path(run_dir), frames, appearance)
     write_outputs(run_dir, frames, output)
     pacing = run.runner.pacing(run.params)
     metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing, load)

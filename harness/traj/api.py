@@ -6,14 +6,14 @@
   weighted): global Sim(3) ATE with the GPS error floor, the joint scale drift (all fixes at once, with a 95 %
   interval; the headline), the windowed per-window scale and drift, and the return/outbound scale ratio of an
   out-and-back track.
-- :func:`score_run`: tracking statistics, per-segment Sim(3) ATE with coverage, and scale drift of one run from its
-  per-frame arrays.
+
+The scores of one run from its per-frame arrays are :func:`harness.traj.run_score.score_run`.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -21,16 +21,7 @@ import numpy as np
 from harness.errors import TrajectoryError
 from harness.traj.align import Sim3, umeyama
 from harness.traj.align import align as align_matched
-from harness.traj.correct import (
-    GPS_DEFAULT_FLOOR_M,
-    GT_FLOOR_M,
-    Correctness,
-    correct_frames,
-    gps_correctness,
-    gt_correctness,
-)
 from harness.traj.gps import GpsFixes, accuracy_weights, reject_outliers, to_enu
-from harness.traj.local_frame import reference_notes
 from harness.traj.metrics import (
     KittiErrors,
     Stats,
@@ -51,15 +42,6 @@ from harness.traj.scale_drift_joint import (
     return_outbound_ratio,
 )
 from harness.traj.sync import associate, interpolate
-from harness.traj.tracking import (
-    FrameTable,
-    SegmentedAte,
-    TrackingStats,
-    pose_valid,
-    segmented_ate,
-    split_segments,
-    tracking_stats,
-)
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -252,8 +234,8 @@ class GpsEvaluation:
         }
         out.update((self.joint or JointScores()).to_json())
         out.update(
-            scale_drift_windowed_pct_per_100m=None if d is None else _finite_or_none(d.drift_pct_per_100m),
-            scale_ratio_last_first=None if d is None else _finite_or_none(d.ratio_last_first),
+            scale_drift_windowed_pct_per_100m=None if d is None else finite_or_none(d.drift_pct_per_100m),
+            scale_ratio_last_first=None if d is None else finite_or_none(d.ratio_last_first),
             ape_sim3=self.ape_sim3.to_dict(),
             gps_error_floor_m=self.gps_error_floor_m,
         )
@@ -436,193 +418,6 @@ def evaluate_scale_drift(
     return scale_drift(r.positions, e.positions, window_m, stride_m)
 
 
-# ---------------------------------------------------------------- run scores
-
-
-def score_frames(
-    table: FrameTable,
-    ground_truth: Trajectory | None = None,
-    gps: GpsFixes | None = None,
-    **kwargs: Any,
-) -> RunScore:
-    """:func:`score_run` on a :class:`~harness.traj.tracking.FrameTable` (e.g. from
-    :func:`harness.formats.run_frames.read_run_frames` or :func:`harness.formats.driver_frames.read_frames_table`)."""
-    return score_run(table.timestamps_s, None, table.state, table.segment, table.positions, table.quat_xyzw,
-                     ground_truth, gps, **kwargs)
-
-
-@dataclass(frozen=True)
-class RunScore:
-    """Scores of one run. Fractions are of the frames fed; ATE in metres with its coverage; None = not computable
-    (no reference, nothing tracked, too short)."""
-
-    tracking: TrackingStats
-    ate: SegmentedAte | None
-    ate_sim3_rmse: float | None
-    ate_coverage: float
-    scale_drift_pct_per_100m: float | None
-    scale_ratio_last_first: float | None
-    scale_drift_source: str | None
-    gps_ape_sim3_rmse: float | None
-    gps_error_floor_m: float | None
-    notes: tuple[str, ...] = ()
-    scale_drift_ci95_pct_per_100m: tuple[float, float] | None = None
-    scale_drift_method: str | None = None
-    scale_drift_windowed_pct_per_100m: float | None = None
-    return_outbound_scale_ratio: float | None = None
-    return_outbound_scale_ratio_ci95: tuple[float, float] | None = None
-    correctness: Correctness | None = None
-    drift_by_source: dict[str, JointScaleDrift] = field(default_factory=dict)
-
-    def to_metrics(self) -> dict[str, Any]:
-        """Flat metrics for a results store (tracking stats + ATE + scale drift; intervals as [lo, hi])."""
-        out: dict[str, Any] = {k: v for k, v in asdict(self.tracking).items()}
-        out.update(
-            ate_sim3_rmse=self.ate_sim3_rmse,
-            ate_coverage=self.ate_coverage,
-            ate_n_matched=self.ate.n_matched if self.ate else 0,
-            ate_n_segments_aligned=sum(1 for s in self.ate.segments if s.ape is not None) if self.ate else 0,
-            scale_drift_pct_per_100m=self.scale_drift_pct_per_100m,
-            scale_drift_ci95_pct_per_100m=_interval(self.scale_drift_ci95_pct_per_100m),
-            scale_drift_method=self.scale_drift_method,
-            scale_drift_windowed_pct_per_100m=self.scale_drift_windowed_pct_per_100m,
-            scale_ratio_last_first=self.scale_ratio_last_first,
-            return_outbound_scale_ratio=self.return_outbound_scale_ratio,
-            return_outbound_scale_ratio_ci95=_interval(self.return_outbound_scale_ratio_ci95),
-            gps_ape_sim3_rmse=self.gps_ape_sim3_rmse,
-            gps_error_floor_m=self.gps_error_floor_m,
-        )
-        if self.correctness is not None:
-            out.update(self.correctness.to_metrics())
-        for source in ("ground_truth", "gps"):
-            d = self.drift_by_source.get(source)
-            tag = "gt" if source == "ground_truth" else "gps"
-            out[f"scale_drift_{tag}_pct_per_100m"] = None if d is None else _finite_or_none(d.drift_pct_per_100m)
-            out[f"scale_drift_{tag}_ci95_pct_per_100m"] = None if d is None else list(d.ci95_pct_per_100m)
-        return out
-
-
-def _interval(ci: tuple[float, float] | None) -> list[float] | None:
-    return None if ci is None else [float(ci[0]), float(ci[1])]
-
-
-def _finite_or_none(x: float | None) -> float | None:
+def finite_or_none(x: float | None) -> float | None:
+    """``x`` as a float, None when it is None, NaN or infinite (JSON has no NaN)."""
     return None if x is None or not np.isfinite(x) else float(x)
-
-
-def score_run(
-    timestamps_s: np.ndarray,
-    valid: np.ndarray | None,
-    state: np.ndarray | None,
-    segment: np.ndarray | None,
-    positions: np.ndarray,
-    quat_xyzw: np.ndarray,
-    ground_truth: Trajectory | None = None,
-    gps: GpsFixes | None = None,
-    *,
-    t_max_diff: float = 0.01,
-    window_m: float = 50.0,
-    horizontal: bool = False,
-    gps_t_offset: float = 0.0,
-) -> RunScore:
-    """Score one run from per-frame arrays over the N frames fed (never raises for a failed system).
-
-    ``positions`` (N,3) / ``quat_xyzw`` (N,4) world-from-camera, NaN where no pose; ``valid`` (N,) bool (default:
-    finite pose); ``state`` (N,) str is kept for the caller, validity decides; ``segment`` (N,) int (default: one
-    segment). With ``ground_truth``: per-segment Sim(3) ATE + coverage, and scale drift against it when there is
-    no GPS. With ``gps``: scale drift (on the segment with most tracked frames) and global Sim(3) ATE vs GPS
-    (``gps_t_offset`` s added to the frame times to reach the GPS clock). The headline scale drift is the joint
-    estimate (``scale_drift_method`` "joint", with its 95 % interval), the windowed one is kept beside it; an
-    out-and-back reference adds the return/outbound scale ratio.
-    """
-    t = np.asarray(timestamps_s, dtype=np.float64).reshape(-1)
-    n = len(t)
-    p = np.asarray(positions, dtype=np.float64).reshape(n, 3)
-    q = np.asarray(quat_xyzw, dtype=np.float64).reshape(n, 4)
-    v = pose_valid(p, q) if valid is None else (np.asarray(valid, dtype=bool).reshape(n) & pose_valid(p, q))
-    v &= np.isfinite(t)
-    seg = np.zeros(n, dtype=np.int64) if segment is None else np.asarray(segment, dtype=np.int64).reshape(n)
-    trk = tracking_stats(v, seg)
-    notes: list[str] = reference_notes(ground_truth)
-    ate = None
-    if ground_truth is not None and trk.n_tracked:
-        ate = segmented_ate(ground_truth, t, p, q, seg, v, n, t_max_diff=t_max_diff)
-        notes += [f"segment {s.segment}: {s.note}" for s in ate.segments if s.note]
-    correctness = _correctness(ground_truth, gps, ate, t, p, seg, v, trk.n_tracked, gps_t_offset)
-    drift_pct = ratio = gps_rmse = floor = windowed = None
-    source = None
-    joint = JointScores()
-    by_source: dict[str, JointScaleDrift] = {}
-    segs = split_segments(seg, v)
-    if segs:
-        main = max(segs, key=len)
-        est_main = Trajectory(t[main], p[main], q[main])
-        try:
-            if ground_truth is not None:
-                gt_joint = joint_scale_scores(ground_truth.timestamps_s, ground_truth.positions, est_main)
-                if gt_joint.drift is not None:
-                    by_source["ground_truth"] = gt_joint.drift
-            if gps is not None:
-                g = evaluate_gps(gps, est_main, window_m, horizontal, t_offset=gps_t_offset)
-                gps_rmse, floor = g.ape_sim3.rmse, g.gps_error_floor_m
-                joint, source = g.joint or JointScores(), "gps"
-                if g.drift is not None:
-                    windowed, ratio = g.drift.drift_pct_per_100m, g.drift.ratio_last_first
-                elif g.note:
-                    notes.append(f"scale drift: {g.note}")
-            elif ground_truth is not None:
-                source = "ground_truth"
-                joint = gt_joint
-                d = evaluate_scale_drift(ground_truth, est_main, window_m, t_max_diff=t_max_diff)
-                windowed, ratio = d.drift_pct_per_100m, d.ratio_last_first
-        except TrajectoryError as exc:
-            notes.append(f"scale drift: {exc}")
-        notes += list(joint.notes)
-        if ground_truth is not None:  # the exact path decides what a noisy GPS track cannot: is it long enough?
-            covered = covered_distance(ground_truth.timestamps_s, ground_truth.positions, t[main][0], t[main][-1])
-            if covered < MIN_DRIFT_DISTANCE_M and (joint.drift is not None or windowed is not None):
-                notes.append(f"scale drift: the tracked segment covers {covered:.1f} m of the ground truth, fewer "
-                             f"than the {MIN_DRIFT_DISTANCE_M:g} m a drift per 100 m needs; none reported")
-                joint, windowed, ratio = JointScores(), None, None  # the ground-truth drift refused it already
-        if joint.drift is not None and source is not None:
-            by_source.setdefault(source, joint.drift)
-        drift_pct = joint.drift.drift_pct_per_100m if joint.drift is not None else None
-    return RunScore(
-        tracking=trk,
-        ate=ate,
-        ate_sim3_rmse=ate.rmse_m if ate else None,
-        ate_coverage=ate.coverage if ate else 0.0,
-        scale_drift_pct_per_100m=_finite_or_none(drift_pct),
-        scale_ratio_last_first=_finite_or_none(ratio),
-        scale_drift_source=source if _finite_or_none(drift_pct) is not None else None,
-        gps_ape_sim3_rmse=_finite_or_none(gps_rmse),
-        gps_error_floor_m=floor,
-        notes=tuple(notes),
-        scale_drift_ci95_pct_per_100m=joint.drift.ci95_pct_per_100m if joint.drift is not None else None,
-        scale_drift_method=joint.drift.method if joint.drift is not None else None,
-        scale_drift_windowed_pct_per_100m=_finite_or_none(windowed),
-        return_outbound_scale_ratio=joint.legs.ratio if joint.legs is not None else None,
-        return_outbound_scale_ratio_ci95=joint.legs.ci95 if joint.legs is not None else None,
-        correctness=correctness,
-        drift_by_source=by_source,
-    )
-
-
-def _correctness(
-    ground_truth: Trajectory | None, gps: GpsFixes | None, ate: SegmentedAte | None, t: np.ndarray,
-    p: np.ndarray, seg: np.ndarray, v: np.ndarray, n_tracked: int, gps_t_offset: float,
-) -> Correctness | None:
-    """Which tracked frames are correct (:mod:`harness.traj.correct`): against ground truth where there is one,
-    else against GPS; None without either."""
-    if ground_truth is not None:
-        if ate is None:
-            return correct_frames((), len(t), n_tracked, reference="ground_truth", floor_m=GT_FLOOR_M)
-        return gt_correctness(ate, len(t), n_tracked)
-    if gps is None:
-        return None
-    try:
-        track, accuracy, _ = gps_reference(gps)
-    except TrajectoryError:
-        return correct_frames((), len(t), n_tracked, reference="gps", floor_m=GPS_DEFAULT_FLOOR_M)
-    return gps_correctness(track.timestamps_s - gps_t_offset, track.positions, np.asarray(accuracy, dtype=float),
-                           t, p, seg, v)
