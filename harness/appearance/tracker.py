@@ -66,10 +66,6 @@ class AppearanceTracker:
         self._sift = make_sift(n_features)
         self._prev: FrameFeatures | None = None
 
-    def reset(self) -> None:
-        """Forget the previous frame: the next row has empty change statistics."""
-        self._prev = None
-
     def update(self, index: int, timestamp_s: float, image: np.ndarray) -> FrameStats:
         if image.ndim == 3:
             image = cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -275,11 +275,3 @@ class Sequence:
             for fn in self.transforms:
                 image = fn(image)
             yield Frame(int(i), float(all_t[i]), np.ascontiguousarray(image))
-
-
-def iter_ordered(indices: Iterable[int]) -> np.ndarray:
-    """Validate that ``indices`` increase strictly (what :meth:`FrameSource.read` expects)."""
-    idx = np.asarray(list(indices) if not isinstance(indices, np.ndarray) else indices, dtype=np.int64)
-    if len(idx) > 1 and np.any(np.diff(idx) <= 0):
-        raise DatasetError("frame indices must increase strictly")
-    return idx

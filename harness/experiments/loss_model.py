@@ -56,8 +56,6 @@ MOTION_FEATURES: tuple[str, ...] = ("rotation_rate_deg_s", "speed_m_s")
 VIF_FLAG = 5.0
 #: A pair of predictors correlated beyond this (|Pearson r| over the rows) is flagged.
 CORRELATION_FLAG = 0.8
-#: A condition number of the standardised design above this marks strong collinearity (Belsley et al.: 30).
-CONDITION_FLAG = 30.0
 DEFAULT_HORIZON = 5
 DEFAULT_WINDOW = 5
 DEFAULT_RIDGE = 1.0
@@ -238,8 +236,9 @@ def read_run_table(run_dir: Path, run_id: str | None = None) -> RunTable:
     """A run directory's frames.csv as a :class:`RunTable` (tracked = ``pose_valid`` 1; every other numeric
     column as a statistic). ExperimentError when the file or its ``pose_valid`` column is missing."""
     from harness.formats.run_frames import read_run_frames
+    from harness.run.rundir import frames_path
 
-    path = Path(run_dir) / "frames.csv"
+    path = frames_path(Path(run_dir))
     try:
         table = read_run_frames(Path(run_dir), poses=False)
     except TrajectoryError as exc:

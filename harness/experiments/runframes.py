@@ -34,7 +34,9 @@ class AlignedSegment:
 
 def run_dataset_path(run_dir: Path) -> str | None:
     """The dataset directory a run read (config.yaml ``dataset.path``), or None."""
-    path = run_dir / "config.yaml"
+    from harness.run.schema import CONFIG
+
+    path = run_dir / CONFIG
     if not path.is_file():
         return None
     try:

@@ -46,9 +46,6 @@ class InputOptions(BaseModel):
                              "a whole number of pixels from 1 to 32768, e.g. input.resize=[640,480]")
         return value
 
-    def is_identity(self) -> bool:
-        return self == InputOptions()
-
 
 class RunSpec(BaseModel):
     """Everything that defines one run. ``params`` are the system's own parameters (validated by its runner)."""

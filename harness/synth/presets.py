@@ -13,8 +13,6 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.errors import ConfigError, validated
 
-Unit = Field(ge=0.0, le=1.0)
-
 
 class SceneParams(BaseModel):
     """The procedural world: a flat forest floor (z = 0) with trunks, undergrowth, a canopy and its gaps."""

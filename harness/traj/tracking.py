@@ -100,13 +100,6 @@ class TrackingStats:
         return asdict(self)
 
 
-def _runs(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Start and end (exclusive) indices of the runs of True in ``mask``."""
-    m = np.concatenate(([False], mask.astype(bool), [False]))
-    d = np.diff(m.astype(np.int8))
-    return np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-
-
 def tracking_stats(valid: np.ndarray, segment: np.ndarray | None = None) -> TrackingStats:
     """Tracking statistics (module docstring) from (N,) pose validity and optional (N,) segment ids."""
     v = np.asarray(valid, dtype=bool).reshape(-1)

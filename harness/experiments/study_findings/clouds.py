@@ -42,6 +42,7 @@ from harness.experiments.study_findings.common import (
 from harness.experiments.study_findings.plots import density_figure
 from harness.experiments.sweepdir import FinishedRun
 from harness.formats.ply import read_ply
+from harness.run.schema import POINTS
 from harness.synth.catalog import read_generator_params
 
 #: A point is on the ground within this fraction of the camera height above or below the ground.
@@ -104,7 +105,7 @@ def cloud_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference]) -
         params = read_generator_params(Path(dataset_source(dataset, group)))
         height = params.camera_height_m if params is not None else None
         for r in group:
-            path = Path(r.record.run_dir) / "points.ply"
+            path = Path(r.record.run_dir) / POINTS
             if not path.is_file():
                 continue
             try:

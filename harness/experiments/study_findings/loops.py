@@ -90,10 +90,12 @@ class LoopRow:
 def system_output(run_dir: Path) -> str | None:
     """The system's stdout and stderr: the sections of log.txt, else work/stdout.log and work/stderr.log; None
     when neither is there."""
-    log = run_dir / "log.txt"
+    from harness.run.schema import LOG, WORK
+
+    log = run_dir / LOG
     if log.is_file():
         return "\n".join(_SYSTEM_LOG.findall(log.read_text(errors="replace")))
-    parts = [p.read_text(errors="replace") for p in (run_dir / "work" / "stdout.log", run_dir / "work" / "stderr.log")
+    parts = [p.read_text(errors="replace") for p in (run_dir / WORK / "stdout.log", run_dir / WORK / "stderr.log")
              if p.is_file()]
     return "\n".join(parts) if parts else None
 
