@@ -39,6 +39,7 @@ from harness.experiments.sweepdir import (
 from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
+from harness.run.schema import LOG, WORK
 from harness.traj.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -289,7 +290,7 @@ def _failure_section(finished: list[FinishedRun]) -> Section:
 def log_tail(run_dir: Path, n_lines: int = LOG_TAIL_LINES) -> tuple[Path | None, str]:
     """The last lines of the run's log (``log.txt``, ``*.log``, ``stderr*`` or ``stdout*``), newest first found."""
     candidates: list[Path] = []
-    for pattern in ("log.txt", "*.log", "stderr*", "stdout*", "work/*.log", "work/std*"):
+    for pattern in (LOG, "*.log", "stderr*", "stdout*", f"{WORK}/*.log", f"{WORK}/std*"):
         candidates += [p for p in sorted(run_dir.glob(pattern)) if p.is_file() and p not in candidates]
     for path in candidates:
         try:
