@@ -53,6 +53,16 @@ def set_option(help: str) -> Any:
     return typer.Option([], "--set", help=help)
 
 
+def frames_option(help: str) -> Any:
+    """``--frames`` (default: the preset's): the number of frames of a synthetic sequence."""
+    return typer.Option(None, "--frames", help=help)
+
+
+def seed_option(default: Any, help: str) -> Any:
+    """``--seed``: the seed of a synthetic world."""
+    return typer.Option(default, "--seed", help=help)
+
+
 def json_option(help: str) -> Any:
     """``--json`` (off by default): print JSON instead of a table."""
     return typer.Option(False, "--json", help=help)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from harness.cli.options import Fps, Size, out_option
+from harness.cli.options import Fps, Size, frames_option, out_option, seed_option
 from harness.synth.presets import PRESET_NAMES
 
 
@@ -23,10 +23,10 @@ def _parse_size(size: str) -> tuple[int, int]:
 def synth(
     out: Path = out_option(..., "Output directory (canonical layout); must not exist or be empty.", short=False),
     preset: str = typer.Option("trail", "--preset", help=" | ".join(PRESET_NAMES) + "."),
-    frames: int | None = typer.Option(None, "--frames", help="Number of images [300]."),
+    frames: int | None = frames_option("Number of images [300]."),
     fps: Fps = None,
     size: Size = None,
-    seed: int | None = typer.Option(None, "--seed", help="World and noise seed [0]; same seed, same bytes."),
+    seed: int | None = seed_option(None, "World and noise seed [0]; same seed, same bytes."),
     lighting: float | None = typer.Option(None, "--lighting", help="0..1 sun-patch change and exposure swings."),
     wind: float | None = typer.Option(None, "--wind", help="0..1 foliage sway."),
     blur: float | None = typer.Option(None, "--blur", help="0..1 motion blur (exposure / frame interval)."),
