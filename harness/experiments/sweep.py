@@ -33,8 +33,10 @@ from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Experiment, PlannedRun, load_experiment
 from harness.experiments.sweepdir import (
     EXPERIMENT_FILE,
+    SweepSession,
     open_store,
     read_sweep_experiment,
+    record_session,
     store_path,
     write_sweep_files,
 )
@@ -527,7 +529,13 @@ def run_sweep(
         executor = _make_executor(workers, scheduler, run_fn or default_run_fn(), sweep_dir)  # fails fast
         report: ProgressFn = progress or (lambda event: None)
         report(_event("start", len(plan), skipped, dict(result.counts)))
-        _execute(todo, store, executor, result, report)
+        started = time.time()
+        try:
+            _execute(todo, store, executor, result, report)
+        finally:
+            if result.executed:
+                record_session(sweep_dir, SweepSession(started, time.time(), result.executed, skipped, workers,
+                                                       os.cpu_count() or 1))
     finally:
         close = getattr(store, "close", None)
         if close:
@@ -664,7 +672,7 @@ def _dead_worker_record(run: PlannedRun, reason: str, sweep_dir: Path) -> Any:
         "dataset": {"name": dataset_label(spec.dataset), "path": str(spec.dataset),
                     "input": spec.input.model_dump(mode="json"), "n_frames": 0, "duration_s": 0.0, "fps": None,
                     "ground_truth": False, "gps": False, "materialised": False},
-        "calibration": {}, "vocabulary": None, "appearance": None,
+        "calibration": {}, "resolved_inputs": {}, "appearance": None,
         "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": spec.cpus,
                    "lost_below": spec.lost_below},
         "harness": harness_info(), "host": host_info(), "spec": spec.model_dump(mode="json"),

@@ -4,7 +4,9 @@ A run has three steps. :meth:`Runner.prepare` writes the system's native input (
 file) into a work directory and returns an :class:`ExecRequest`; a :class:`Backend` (``local`` child process or
 ``docker`` container) executes it and returns an :class:`ExecOutcome`; :meth:`Runner.collect` parses what the
 system wrote into one :class:`SystemOutput`. Adapters import this module; the core never imports an adapter (it
-reaches the registry through :mod:`harness.run.systems`).
+reaches the registry through :mod:`harness.run.systems`). What the core needs to know of a system besides its code
+(image, log messages, native files, capabilities) is the runner's ``declaration``, plain data of
+:mod:`harness.run.declaration`.
 
 Driver output contract (shared by the python children of ``orbslam3``/``pycolmap``/``colmap`` and the C++ drivers
 of the container systems), written INSIDE the work directory by the system process and flushed after every frame
@@ -38,10 +40,13 @@ from harness.formats.driver_frames import (
     FrameState,
     read_driver_frames,
 )
+from harness.run.declaration import SystemDeclaration
 from harness.traj.trajectory import Trajectory
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
+    from harness.progress import ProgressFn
+    from harness.run.resolved import ResolvedInput
 
 __all__ = [
     "DRIVER_FRAMES",
@@ -54,7 +59,9 @@ __all__ = [
     "FrameRecord",
     "FrameState",
     "RunStatus",
+    "SYSTEM_OUTCOMES",
     "Runner",
+    "SystemDeclaration",
     "SystemOutput",
     "collect_driver_output",
     "image_tag",
@@ -74,6 +81,12 @@ class RunStatus(str, Enum):
     timeout = "timeout"  # wall-clock limit reached, process group killed
     oom = "oom"  # memory limit reached (allocation failure or watchdog kill)
     bad_output = "bad_output"  # the system exited but its output is missing or malformed
+
+
+#: The statuses that are outcomes of the system itself; the others are failures of the run (infrastructure, limits,
+#: output).
+SYSTEM_OUTCOMES: tuple[str, ...] = (RunStatus.ok.value, RunStatus.not_initialised.value, RunStatus.lost.value,
+                                    RunStatus.diverged.value)
 
 
 @dataclass
@@ -164,9 +177,11 @@ class Runner(ABC, Generic[P]):
     """One SLAM system, generic over its parameter model ``P``.
 
     Subclasses set the class variables and implement :meth:`build_request` (and :meth:`collect` when the system
-    does not follow the driver output contract). :meth:`prepare` is the one template every run goes through:
-    validate the parameters, make the work directory, adapt the sequence (:meth:`adapt_sequence`), write it in the
-    canonical layout and let the adapter write its settings and command line.
+    does not follow the driver output contract). ``declaration`` holds the system's image, log messages, native
+    files and capabilities; a runner that declares an image gets ``docker_image`` = :func:`image_tag` of its name.
+    :meth:`prepare` is the one template every run goes through: validate the parameters, make the work directory,
+    adapt the sequence (:meth:`adapt_sequence`), write it in the canonical layout and let the adapter write its
+    settings and command line.
     """
 
     name: ClassVar[str]
@@ -174,6 +189,12 @@ class Runner(ABC, Generic[P]):
     backends: ClassVar[tuple[str, ...]] = ("local",)
     docker_image: ClassVar[str | None] = None
     description: ClassVar[str] = ""
+    declaration: ClassVar[SystemDeclaration] = SystemDeclaration()
+
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if cls.declaration.image is not None and "name" in vars(cls) and "docker_image" not in vars(cls):
+            cls.docker_image = image_tag(cls.name)
 
     def version(self, backend: str = "local") -> str:
         """The version of the system as ``backend`` runs it: the image's pinned upstream ref for docker, the
@@ -235,8 +256,10 @@ class Runner(ABC, Generic[P]):
                     "`--source PATH` to build from a local upstream source tree)")
         return None
 
-    def resolved_inputs(self, params: P) -> dict[str, object]:
-        """Extra facts to record in the run's config.yaml (e.g. which vocabulary file and its sha256)."""
+    def resolved_inputs(self, params: P, progress: ProgressFn | None = None) -> dict[str, ResolvedInput]:
+        """The files the system will read beyond its dataset, by name, resolved from ``params`` (a default made on
+        first use is made now, its making reported to ``progress``); recorded in the run's config.yaml
+        (``resolved_inputs``) and store row. None by default."""
         return {}
 
     def prepare(self, seq: Sequence, params: P | dict | None, workdir: Path) -> ExecRequest:
