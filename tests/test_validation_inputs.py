@@ -13,7 +13,7 @@ import pytest
 from _datasets_fixtures import H, W, frame, write_euroc, write_image_folder
 
 from harness.cli.main import main
-from harness.datasets import open_sequence
+from harness.datasets.catalog import open_sequence
 from harness.errors import CalibrationError, DatasetError, FrameReadError, HarnessError, closest
 
 

@@ -51,7 +51,7 @@ def run(
 
     from harness.appearance import STATISTICS, AppearanceSettings, run_appearance
     from harness.cli.progress import ProgressDisplay
-    from harness.datasets import open_sequence
+    from harness.datasets.catalog import open_sequence
     from harness.settings import runs_root
 
     settings = AppearanceSettings.from_options(fps=fps or None, skip=skip, crop=crop.value)

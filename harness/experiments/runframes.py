@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from harness.datasets import open_sequence
+from harness.datasets.catalog import open_sequence
 from harness.experiments.sweepdir import FinishedRun
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu

@@ -53,7 +53,7 @@ log = logging.getLogger(__name__)
 
 def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | None = None) -> Sequence:
     """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation)."""
-    from harness.datasets import open_sequence
+    from harness.datasets.catalog import open_sequence
 
     chosen = {"camera": options.camera} if options.camera is not None else {}
     seq = open_sequence(spec_dataset, progress=progress, **chosen) if progress else open_sequence(spec_dataset,

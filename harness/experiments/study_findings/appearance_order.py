@@ -22,7 +22,7 @@ import numpy as np
 from harness.appearance.cache import cached_statistics
 from harness.appearance.settings import AppearanceSettings
 from harness.appearance.table import AppearanceTable
-from harness.datasets import open_sequence
+from harness.datasets.catalog import open_sequence
 from harness.datasets.formats import detect_format
 from harness.errors import HarnessError
 from harness.experiments.document import Section
