@@ -51,3 +51,65 @@ study:
   # The real EuRoC MAV sequence of the catalog (`harness dataset fetch euroc`, or prepare a local copy): skipped
   # with a note in the report until it is there.
   appearance_datasets: [synthetic_trail_return, synthetic_forest, synthetic_forest_calm, synthetic_trail, euroc]
+  # The paper's claims, in its words (Results, Fig. 2): what each system's runs are judged against.
+  names: {orbslam2: ORB-SLAM2, orbslam3: ORB-SLAM3, dso: DSO, lsd_slam: LSD-SLAM, svo: SVO}
+  # The paper's dataset each synthetic preset stands for: the SFU Forest ground robot on a dirt path (the trails),
+  # the Hillwood UAV flights (the forest), the Unreal game-engine forest (the calm forest).
+  analogues: {trail: SFU Forest, trail_long: SFU Forest, forest: Hillwood UAV, forest_calm: Unreal}
+  # The first claim that matches an arm is its claim; one without an outcome says why the paper says nothing.
+  claims:
+    - system: orbslam3
+      outcome: null
+      quote: not in the paper (2019)
+    - system: [lsd_slam, svo]
+      analogue: Unreal
+      outcome: null
+      quote: not reported on Unreal
+    - system: [lsd_slam, svo]
+      outcome: fails
+      quote: LSD-SLAM and SVO fail to start tracking on any of the forest videos
+    - system: [orbslam2, dso]
+      analogue: Unreal
+      outcome: tracks
+      quote: ORBSLAM2 and DSO also did not appear to find tracking difficult on Unreal data
+    - system: orbslam2
+      params: {n_features: {below: 3000}}
+      outcome: fails
+      quote: the two systems that were able to maintain tracking only did so ... if we substantially increased the
+        number of features extracted per image (on ORBSLAM2 we use 3000 vs. the default 1000)
+    - system: [orbslam2, dso]
+      analogue: SFU Forest
+      outcome: tracks
+      quote: full sequences were obtained using either ORBSLAM2 [at 3000 features] or DSO on the SFU "dry" video
+    - system: [orbslam2, dso]
+      analogue: Hillwood UAV
+      outcome: partial
+      quote: on Hillwood data, ORBSLAM2 and DSO achieved tracking for a small portion of the video (less than 1
+        minute)
+  # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
+  # together"; the ratio below which the words hold.
+  return_leg:
+    - system: orbslam2
+      ratio_below: 0.9
+      reading: 10 % shorter, visible in a top-down plot
+      quote: the return route appears shorter
+    - system: dso
+      ratio_below: 0.5
+      reading: the return folded onto half its length or less
+      quote: the return route stacks frames together
+  loop_closure:
+    systems: [orbslam2, dso]
+    quote: neither system manages to recognise previously visited locations and correct the drift
+  density:
+    denser: dso
+    than: orbslam2
+    quote: DSO's denser map recovers notably more structure
+  ground:
+    systems: [orbslam2]
+    quote: "ORB-SLAM2's points (Fig. 2b): the ground here is providing the majority of the tracked features"
+  # Sec. III-C: "a sparse feature-based method, ... both direct methods and ... semi-direct, using direct methods
+  # for tracking and then using features later in its pipeline"; ORB-SLAM3 (later) is feature-based too.
+  families:
+    systems: {orbslam2: feature-based, orbslam3: feature-based, dso: direct, lsd_slam: direct, svo: semi-direct}
+    pair: [{system: orbslam2, params: {n_features: 3000}}, {system: dso}]
+    quote: no specific advantage in this environment for feature-based (ORBSLAM2) vs. direct (DSO) methods

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput, image_tag
+from harness.run.contract import ExecOutcome, ExecRequest, LoopClosureOutput, SystemOutput, image_tag
 from runners._classic import ClassicRunner, read_dso_result
 from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, yaml_float
@@ -75,6 +75,8 @@ class DsoRunner(ClassicRunner[DsoParams]):
     driver: ClassVar[str] = "harness-dso-driver"
     native_keyframes: ClassVar[str | None] = "result.txt"
     description: ClassVar[str] = "DSO monocular (7b0c99f, Debian 12 build), headless C++ driver"
+    loop_closure: ClassVar[LoopClosureOutput | None] = LoopClosureOutput(
+        False, (), "visual odometry: no loop closure in the system")
 
     def build_request(self, seq: Sequence, params: DsoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
-from harness.run.contract import ExecRequest, image_tag
+from harness.run.contract import ExecRequest, LoopClosureOutput, image_tag
 from runners._classic import ClassicRunner
 from runners._pacing import PacingParams
 from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics, yaml_float
@@ -91,6 +91,8 @@ class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
     docker_image: ClassVar[str | None] = image_tag("lsd_slam")
     driver: ClassVar[str] = "harness-lsd_slam-driver"
     description: ClassVar[str] = "LSD-SLAM monocular (d1e6f0e core, no ROS, Debian 12 build), headless C++ driver"
+    loop_closure: ClassVar[LoopClosureOutput | None] = LoopClosureOutput(
+        None, (), "loop constraints are not printed one by one and no keyframe graph is written")
 
     def adapt_sequence(self, seq: Sequence, params: LsdSlamParams) -> Sequence:
         return fit_to_16(seq, params.fit_16)

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel
 
 from harness.calibration import Calibration
-from harness.run.contract import ExecRequest, image_tag
+from harness.run.contract import ExecRequest, LoopClosureOutput, image_tag
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -58,6 +58,8 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
     driver: ClassVar[str] = "harness-orbslam2-driver"
     native_keyframes: ClassVar[str | None] = "KeyFrameTrajectory.txt"
     description: ClassVar[str] = "ORB-SLAM2 monocular (f2e6f51, Debian 12 build), headless C++ driver"
+    loop_closure: ClassVar[LoopClosureOutput | None] = LoopClosureOutput(
+        True, (r"Loop detected!",), "prints 'Loop detected!' (LoopClosing::CorrectLoop)")
 
     def build_request(self, seq: Sequence, params: OrbSlam2Params, workdir: Path, input_dir: Path) -> ExecRequest:
         vocab = self.vocabulary(params)

@@ -10,7 +10,15 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output, image_tag
+from harness.run.contract import (
+    ExecOutcome,
+    ExecRequest,
+    LoopClosureOutput,
+    Runner,
+    SystemOutput,
+    collect_driver_output,
+    image_tag,
+)
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._pacing import PacedRunnerMixin
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -69,6 +77,9 @@ class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params
     backends: ClassVar[tuple[str, ...]] = ("local", "docker")
     docker_image: ClassVar[str | None] = image_tag("orbslam3")
     description: ClassVar[str] = "ORB-SLAM3 v1.0 monocular (pyorbslam3 wheel), headless child process"
+    loop_closure: ClassVar[LoopClosureOutput | None] = LoopClosureOutput(
+        True, (r"\*Loop detected", r"\*Merge detected"),
+        "prints '*Loop detected' or '*Merge detected' (LoopClosing::Run)")
 
     def local_version(self) -> str:
         from importlib.metadata import PackageNotFoundError, version

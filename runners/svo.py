@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
-from harness.run.contract import ExecRequest, FrameRecord, image_tag
+from harness.run.contract import ExecRequest, FrameRecord, LoopClosureOutput, image_tag
 from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
 from runners._pacing import PacingParams
 from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
@@ -61,6 +61,8 @@ class SvoRunner(ClassicRunner[SvoParams]):
     docker_image: ClassVar[str | None] = image_tag("svo")
     driver: ClassVar[str] = "harness-svo-driver"
     description: ClassVar[str] = "SVO 1.0 monocular (d616106, no ROS, Debian 12 build), headless C++ driver"
+    loop_closure: ClassVar[LoopClosureOutput | None] = LoopClosureOutput(
+        False, (), "visual odometry: no loop closure in the system")
 
     def build_request(self, seq: Sequence, params: SvoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA

@@ -109,6 +109,23 @@ def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: 
     return metrics
 
 
+PAPER_YAML = Path(__file__).resolve().parent.parent / "experiments" / "paper.yaml"
+CLAIM_KEYS = ("names", "analogues", "claims", "return_leg", "loop_closure", "density", "ground", "families")
+
+
+def paper_claim_fields() -> dict:
+    """The claims of the shipped experiments/paper.yaml (its ``study:`` keys that state the paper's claims)."""
+    study = yaml.safe_load(PAPER_YAML.read_text())["study"]
+    return {k: study[k] for k in CLAIM_KEYS if k in study}
+
+
+def paper_study():
+    """The ``study:`` of the shipped experiments/paper.yaml, validated."""
+    from harness.experiments.config import load_experiment
+
+    return load_experiment(PAPER_YAML).study
+
+
 def write_fake_sweep(root: Path, clip: str, runs: list[FakeRun]) -> Path:
     """experiment.yaml, plan.json, runs.sqlite and a run folder per run of ``runs``, under ``root/sweep``."""
     from harness.formats.tum import read_tum
@@ -121,7 +138,7 @@ def write_fake_sweep(root: Path, clip: str, runs: list[FakeRun]) -> Path:
     systems = list(dict.fromkeys(r.system for r in runs))
     exp = {"name": "findings", "systems": systems, "datasets": [clip], "repeats": max(r.repeat for r in runs) + 1,
            "system_grid": {"orbslam2": {"n_features": [1000, 3000]}},
-           "study": {"compare": "n_features", "appearance_datasets": []}}
+           "study": {"compare": "n_features", "appearance_datasets": [], **paper_claim_fields()}}
     (sweep / "experiment.yaml").write_text(yaml.safe_dump(exp, sort_keys=False))
     rng = np.random.default_rng(0)
     plan = []

@@ -164,7 +164,7 @@ import os, sys
 from pathlib import Path
 from harness.backends.docker import DockerBackend
 from harness.docker_engine import BASE_IMAGE
-from harness.experiments.sweep import _pool_worker_init
+from harness.experiments.sweep.executors import _pool_worker_init
 from harness.run.contract import ExecRequest
 
 _pool_worker_init(os.getppid())

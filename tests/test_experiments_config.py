@@ -157,7 +157,7 @@ def test_vocab_relative_to_file_and_arm_clash(tmp_path: Path) -> None:
 
 def test_unknown_system_is_refused_before_running(tmp_path: Path) -> None:
     from harness.errors import ExperimentError
-    from harness.experiments.sweep import run_sweep
+    from harness.experiments.sweep.run import run_sweep
 
     path = write(tmp_path, BASE.replace("[orbslam3]", "[orbslam9]"))
     with pytest.raises(ExperimentError) as info:
@@ -168,7 +168,7 @@ def test_unknown_system_is_refused_before_running(tmp_path: Path) -> None:
 
 def test_unknown_dataset_is_refused_before_running(tmp_path: Path) -> None:
     from harness.errors import ExperimentError
-    from harness.experiments.sweep import run_sweep
+    from harness.experiments.sweep.run import run_sweep
 
     for datasets, fragment in (("[synthetic_forst]", "unknown dataset 'synthetic_forst'"),
                                ("[./missing/clip]", "does not exist")):

@@ -12,9 +12,9 @@ import pytest
 from _experiments_fixtures import clip_dataset, harness_env, write_experiment
 
 from harness.errors import ExperimentError
-from harness.experiments.baselines import list_baselines, load_baseline
-from harness.experiments.nightly import run_nightly
-from harness.experiments.sweepdir import open_store
+from harness.experiments.nightly.baselines import list_baselines, load_baseline
+from harness.experiments.nightly.run import run_nightly
+from harness.experiments.sweep.sweepdir import open_store
 
 pytestmark = pytest.mark.slow
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from harness.experiments.config import Direction, parse_experiment
-from harness.experiments.nightly import check_arms, judge, metric_band, success_band
+from harness.experiments.nightly.run import check_arms, judge, metric_band, success_band
 from harness.experiments.stats import (
     ArmKey,
     Sample,

@@ -1,4 +1,4 @@
-"""The paper-study report (harness.experiments.study) on a small real sweep, the per-system grid, the verdicts.
+"""The paper-study report (harness.experiments.study.build) on a small real sweep, the per-system grid, the verdicts.
 
 The sweep: real orbslam3 (local backend), n_features 1000 against 3000, 2 repeats, on a 60-frame 320x240
 synthetic trail that goes out 2 m and comes back (return leg, simulated GPS), generated once per session.
@@ -21,13 +21,9 @@ from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
 from harness.experiments.document import fmt
 from harness.experiments.stats import feature_verdict
-from harness.experiments.study import (
-    agreement,
-    aligned_length_m,
-    farthest_interior_point,
-    paper_analogue,
-    paper_claim,
-)
+from harness.experiments.study.claims import NO_CLAIM_STATED, agreement, paper_analogue, paper_claim
+from harness.experiments.study.geometry import aligned_length_m, farthest_interior_point
+from tests._study_findings_fixtures import paper_claim_fields, paper_study
 
 REPO = Path(__file__).resolve().parent.parent
 SHARED = REPO.parent / "shared"
@@ -48,8 +44,8 @@ def _clip() -> str:
 
 @pytest.fixture(scope="module")
 def study_report(tmp_path_factory: pytest.TempPathFactory):
-    from harness.experiments.report import write_report
-    from harness.experiments.sweep import run_sweep
+    from harness.experiments.report.build import write_report
+    from harness.experiments.sweep.run import run_sweep
 
     root = tmp_path_factory.mktemp("study")
     clip = _clip()
@@ -63,7 +59,7 @@ def study_report(tmp_path_factory: pytest.TempPathFactory):
         "repeats": 2,
         "timeout_s": 600,
         "memory_limit_mb": 2048,
-        "study": {"compare": "n_features", "appearance_datasets": appearance},
+        "study": {"compare": "n_features", "appearance_datasets": appearance, **paper_claim_fields()},
     }, source=root / "study_small.yaml")
     sweep_dir = root / "sweep"
     result = run_sweep(exp, sweep_dir, workers=2, progress=False)
@@ -130,7 +126,8 @@ def test_findings_match_the_store(study_report) -> None:
 
 
 def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report) -> None:
-    from harness.experiments.study import MIN_DRIFT_PATH_M, dataset_reference
+    from harness.experiments.study.build import MIN_DRIFT_PATH_M
+    from harness.experiments.study.geometry import dataset_reference
     from harness.traj.scale_drift import path_distance
 
     sweep_dir, report = study_report
@@ -188,7 +185,7 @@ def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
 
 
 def test_trajectory_legs_split_at_the_return(study_report) -> None:
-    from harness.experiments.study import dataset_reference
+    from harness.experiments.study.geometry import dataset_reference
 
     ref = dataset_reference(_clip())
     assert ref.kind == "ground truth" and ref.gps_xyz is not None and len(ref.gps_xyz) > 3
@@ -255,9 +252,26 @@ def test_agreement_with_the_paper() -> None:
 )
 def test_the_paper_claim_follows_the_dataset_it_stands_for(system: str, dataset: str, params: dict,
                                                            outcome: str | None) -> None:
-    kind, words = paper_claim(system, paper_analogue(dataset), params)
+    study = paper_study()
+    kind, words = paper_claim(study, system, paper_analogue(dataset, study), params)
     assert kind == outcome, words
     assert words
+
+
+def test_an_experiment_without_claims_states_none() -> None:
+    study = parse_experiment({"name": "old", "systems": ["orbslam2"], "datasets": ["synthetic_trail"],
+                              "study": {"compare": "n_features"}}).study
+    assert study is not None and paper_analogue("synthetic_trail", study) is None
+    assert paper_claim(study, "orbslam2", None, {"n_features": 3000}) == (None, NO_CLAIM_STATED)
+
+
+def test_a_claim_field_is_validated() -> None:
+    with pytest.raises(ConfigError, match="outcome"):
+        parse_experiment({"name": "bad", "systems": ["dso"], "datasets": ["synthetic_trail"],
+                          "study": {"claims": [{"system": "dso", "outcome": "maybe", "quote": "x"}]}})
+    with pytest.raises(ConfigError, match="unknown key"):
+        parse_experiment({"name": "bad", "systems": ["dso"], "datasets": ["synthetic_trail"],
+                          "study": {"claims": [{"system": "dso", "quote": "x", "words": "y"}]}})
 
 
 def test_aligned_length_weights_each_segment_by_its_frames() -> None:
@@ -309,7 +323,7 @@ def test_system_grid_arms_and_errors(tmp_path: Path) -> None:
     with pytest.raises(ConfigError):
         parse_experiment({**base, "system_grid": {"orbslam3": {"n_features": []}}}, source="x.yaml")
     from harness.errors import ExperimentError
-    from harness.experiments.sweep import check_grid_params
+    from harness.experiments.sweep.run import check_grid_params
 
     bad = parse_experiment({**base, "system_grid": {"dso": {"n_features": [1000]}}}, source="x.yaml")
     with pytest.raises(ExperimentError) as err:
@@ -352,7 +366,7 @@ def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    from harness.experiments.plots import scale_drift_figure
+    from harness.experiments.report.plots import scale_drift_figure
 
     rows = [("a", 4.0, (2.5, 6.0), 0.93, (0.9, 0.97)), ("a", 5.5, None, math.nan, None),
             ("b", -1.0, (-3.0, 0.5), 1.02, (0.98, 1.06))]

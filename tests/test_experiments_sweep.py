@@ -16,8 +16,8 @@ import pytest
 from _experiments_fixtures import clip_dataset, harness_env, stored_rows, write_experiment
 
 from harness.errors import ExperimentError
-from harness.experiments.sweep import SweepEvent, run_sweep
-from harness.experiments.sweepdir import load_sweep_runs, read_plan
+from harness.experiments.sweep.run import SweepEvent, run_sweep
+from harness.experiments.sweep.sweepdir import load_sweep_runs, read_plan
 
 pytestmark = pytest.mark.slow
 
@@ -72,7 +72,7 @@ def test_rerun_skips_finished_runs(dask_sweep: tuple[Path, Path, list[SweepEvent
 
 
 def test_report_of_the_sweep(dask_sweep: tuple[Path, Path, list[SweepEvent]], tmp_path: Path) -> None:
-    from harness.experiments.report import write_report
+    from harness.experiments.report.build import write_report
 
     _, sweep_dir, _ = dask_sweep
     result = write_report(sweep_dir, tmp_path / "report")

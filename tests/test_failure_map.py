@@ -14,7 +14,7 @@ from scipy.optimize import minimize
 from scipy.special import expit
 
 from harness.errors import ConfigError, ExperimentError
-from harness.experiments import loss_model as lm
+from harness.experiments.failure_map import loss_model as lm
 
 # -- per-frame loss model on generated data -------------------------------------------------------------------
 
@@ -128,7 +128,7 @@ def test_design_rows_and_no_events_is_an_error() -> None:
 
 
 def test_config_errors_name_the_field() -> None:
-    from harness.experiments.failure_map import choose_backend, parse_config
+    from harness.experiments.failure_map.run import choose_backend, parse_config
 
     with pytest.raises(ConfigError) as err:
         parse_config({"systems": ["orbslam3"], "lighting": [0.0, 1.5]})
@@ -156,7 +156,7 @@ def test_config_errors_name_the_field() -> None:
 
 def _outcomes(config, points, per_point: dict[str, tuple[list[float], list[float]]]):
     """RunSummary rows: per grid point name, the tracked fractions of arm A's and arm B's runs (ok at >= 0.5)."""
-    from harness.experiments.failure_grid import Arm, RunSummary
+    from harness.experiments.failure_map.grid import Arm, RunSummary
 
     (param, (a, b)), = config.compare.items()
     rows = []
@@ -172,7 +172,8 @@ def _outcomes(config, points, per_point: dict[str, tuple[list[float], list[float
 def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(tmp_path: Path) -> None:
     import yaml
 
-    from harness.experiments.failure_map import (
+    from harness.experiments.failure_map.plots import heatmap_compare
+    from harness.experiments.failure_map.run import (
         FoundPreset,
         compare_cells,
         grid_points,
@@ -180,7 +181,6 @@ def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(t
         read_found_preset,
         write_found_preset,
     )
-    from harness.experiments.failure_plots import heatmap_compare
 
     config = parse_config({"systems": ["orbslam3"], "lighting": [0.0, 1.0], "wind": [0.5], "repeats": 5,
                            "compare": {"n_features": [1000, 3000]}})  # fmt: skip
@@ -211,7 +211,7 @@ def test_cells_compare_b_against_a_and_the_clearest_point_is_saved_as_a_preset(t
 
 
 def test_reading_a_directory_that_holds_no_failure_map_names_the_file(tmp_path: Path) -> None:
-    from harness.experiments.failure_map import read_failure_map
+    from harness.experiments.failure_map.run import read_failure_map
 
     with pytest.raises(ExperimentError, match=r"failure_map\.json: no failure map here"):
         read_failure_map(tmp_path)
@@ -241,7 +241,7 @@ def _image_is_a_figure(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def real_map(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
-    from harness.experiments.failure_map import parse_config, run_failure_map
+    from harness.experiments.failure_map.run import parse_config, run_failure_map
 
     out = tmp_path_factory.mktemp("failure-map") / "map"
     result = run_failure_map(parse_config(GRID), out, workers=2)
@@ -279,7 +279,7 @@ def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, obj
         _image_is_a_figure(out / "figures" / name)
     models = json.loads((out / "loss_model.json").read_text())
     assert set(models) == set(ARMS)
-    from harness.experiments.failure_plots import forest_plot_name
+    from harness.experiments.failure_map.plots import forest_plot_name
 
     for arm in ARMS:
         if "effects" in models[arm]:
@@ -326,8 +326,8 @@ def test_the_study_report_shows_the_maps_search_and_says_when_no_cell_shows_it(
 ) -> None:
     from harness.experiments.config import StudyConfig
     from harness.experiments.document import markdown_page
-    from harness.experiments.failure_map import read_failure_map
-    from harness.experiments.study import failure_map_dir, failure_map_section, map_searches
+    from harness.experiments.failure_map.run import read_failure_map
+    from harness.experiments.study.maps import failure_map_dir, failure_map_section, map_searches
 
     out, result = real_map
     summary = read_failure_map(out)

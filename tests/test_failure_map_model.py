@@ -11,8 +11,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 from scipy.special import expit
 
-from harness.experiments import loss_model as lm
-from harness.experiments.loss_summary import across_arms, ranking_statements
+from harness.experiments.failure_map import loss_model as lm
+from harness.experiments.failure_map.loss_summary import across_arms, ranking_statements
 from harness.traj.motion import camera_motion
 from harness.traj.trajectory import Trajectory
 

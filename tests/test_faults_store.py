@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from harness.experiments.sweep import run_sweep
-from harness.experiments.sweepdir import load_sweep_runs
+from harness.experiments.sweep.run import run_sweep
+from harness.experiments.sweep.sweepdir import load_sweep_runs
 from harness.run import RunSpec, execute_run
 from harness.run.safety import rebuild_store
 from harness.run.store import RUNS_MIGRATIONS, STORE_NAME, ResultsStore
@@ -91,7 +91,7 @@ def test_a_moved_sweep_folder_reports_its_own_runs(tiny: Path, tmp_path: Path) -
     for run in runs:
         assert run.record is not None and run.record.run_dir.is_relative_to(moved)
         assert (run.record.run_dir / "frames.csv").is_file()
-    from harness.experiments.report import write_report
+    from harness.experiments.report.build import write_report
 
     report = write_report(moved, tmp_path / "report")
     assert "frames.csv is missing" not in report.markdown.read_text()

@@ -15,7 +15,7 @@ import pytest
 import yaml
 
 from harness.errors import ExperimentError
-from harness.experiments.sweep import run_sweep
+from harness.experiments.sweep.run import run_sweep
 from harness.run.safety import rebuild_store
 from tests._orphans import session_processes, session_token
 

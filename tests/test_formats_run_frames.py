@@ -78,7 +78,7 @@ def test_errors_name_the_file_and_column(tmp_path: Path) -> None:
 
 
 def test_loss_model_reads_through_it(tmp_path: Path) -> None:
-    from harness.experiments.loss_model import read_run_table
+    from harness.experiments.failure_map.loss_model import read_run_table
 
     run, table, _ = _run_dir(tmp_path)
     rt = read_run_table(run)

@@ -1,4 +1,4 @@
-"""The paper's remaining findings (harness.experiments.study_findings): every verdict function on fixed inputs
+"""The paper's remaining findings (harness.experiments.study.paper_findings): every verdict function on fixed inputs
 (agrees, differs, cannot tell), and the whole report on a fabricated sweep (tests/_study_findings_fixtures.py)
 checked against its store and run folders."""
 
@@ -13,26 +13,34 @@ import numpy as np
 import pytest
 
 from harness.experiments.stats import compare_samples, compare_success
-from harness.experiments.study_findings.appearance_order import (
+from harness.experiments.study.appearance_order import (
     ORDERINGS,
     Ordering,
     PairCheck,
     ordering_verdict,
     pair_verdict,
 )
-from harness.experiments.study_findings.clouds import (
+from harness.experiments.study.clouds import (
     density_verdict,
     ground_fractions,
     ground_verdict,
     height_above_ground,
 )
-from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
-from harness.experiments.study_findings.families import family_verdict
-from harness.experiments.study_findings.legs import leg_verdict, run_leg_verdict
-from harness.experiments.study_findings.loops import LoopRun, count_closures, loop_verdict, system_output
-from tests._study_findings_fixtures import CLIP_NAME, MAP_SCALE, FakeRun, out_and_back_clip, write_fake_sweep
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
+from harness.experiments.study.families import family_verdict
+from harness.experiments.study.legs import leg_verdict, run_leg_verdict
+from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
+from tests._study_findings_fixtures import (
+    CLIP_NAME,
+    MAP_SCALE,
+    FakeRun,
+    out_and_back_clip,
+    paper_study,
+    write_fake_sweep,
+)
 
 RNG = np.random.default_rng(1)
+PAPER = paper_study()
 
 
 # -- verdict functions ---------------------------------------------------------------------------------------
@@ -97,11 +105,11 @@ def test_leg_verdicts() -> None:
     assert run_leg_verdict(0.95, (0.93, 0.97), 0.5) == DIFFERS
     assert run_leg_verdict(0.9, (0.85, 0.95), 0.9) == CANNOT_TELL
     assert run_leg_verdict(0.8, None, 0.9) == CANNOT_TELL
-    assert leg_verdict("orbslam2", [0.8, 0.82, 0.95], [(0.75, 0.85), (0.8, 0.84), (0.9, 1.0)]).verdict == AGREES
-    assert leg_verdict("dso", [0.95, 0.96], [(0.93, 0.97), (0.94, 0.98)]).verdict == DIFFERS
-    assert leg_verdict("dso", [0.95, 0.3], [(0.93, 0.97), (0.2, 0.4)]).verdict == CANNOT_TELL
-    assert leg_verdict("dso", [], []).verdict == CANNOT_TELL
-    assert leg_verdict("svo", [0.5], [(0.4, 0.6)]).verdict == NO_CLAIM
+    assert leg_verdict("orbslam2", [0.8, 0.82, 0.95], [(0.75, 0.85), (0.8, 0.84), (0.9, 1.0)], PAPER.return_leg).verdict == AGREES
+    assert leg_verdict("dso", [0.95, 0.96], [(0.93, 0.97), (0.94, 0.98)], PAPER.return_leg).verdict == DIFFERS
+    assert leg_verdict("dso", [0.95, 0.3], [(0.93, 0.97), (0.2, 0.4)], PAPER.return_leg).verdict == CANNOT_TELL
+    assert leg_verdict("dso", [], [], PAPER.return_leg).verdict == CANNOT_TELL
+    assert leg_verdict("svo", [0.5], [(0.4, 0.6)], PAPER.return_leg).verdict == NO_CLAIM
     assert majority([AGREES, AGREES, DIFFERS], "runs").verdict == AGREES
 
 
@@ -113,16 +121,16 @@ def test_loop_closure_messages_and_verdicts() -> None:
     back = LoopRun("a", 0, "ok", 40, True, 0, [])
     closed = LoopRun("a", 1, "ok", 40, True, 1, ["Loop detected!"])
     short = LoopRun("a", 2, "lost", 0, False, 0, [])
-    closed_text, v = loop_verdict("orbslam2", [back, closed])
+    closed_text, v = loop_verdict("orbslam2", [back, closed], PAPER.loop_closure)
     assert closed_text == "yes, in 1 of 2 run(s)" and v.verdict == DIFFERS and "Loop detected!" in v.why
-    assert loop_verdict("orbslam2", [back, short])[1].verdict == AGREES
-    assert loop_verdict("orbslam2", [short])[1].verdict == CANNOT_TELL  # never past the turn
+    assert loop_verdict("orbslam2", [back, short], PAPER.loop_closure)[1].verdict == AGREES
+    assert loop_verdict("orbslam2", [short], PAPER.loop_closure)[1].verdict == CANNOT_TELL  # never past the turn
     unread = LoopRun("a", 3, "ok", 40, True, None, [])
-    assert loop_verdict("orbslam2", [unread]) == ("unknown", loop_verdict("orbslam2", [unread])[1])
-    assert loop_verdict("orbslam2", [unread])[1].verdict == CANNOT_TELL  # no system output to read
-    assert loop_verdict("lsd_slam", [back])[0] == "unknown"  # its output cannot say
-    assert loop_verdict("dso", [back])[0] == "no (cannot)" and loop_verdict("dso", [back])[1].verdict == AGREES
-    assert loop_verdict("orbslam3", [closed])[1].verdict == NO_CLAIM  # not in the paper
+    assert loop_verdict("orbslam2", [unread], PAPER.loop_closure) == ("unknown", loop_verdict("orbslam2", [unread], PAPER.loop_closure)[1])
+    assert loop_verdict("orbslam2", [unread], PAPER.loop_closure)[1].verdict == CANNOT_TELL  # no system output to read
+    assert loop_verdict("lsd_slam", [back], PAPER.loop_closure)[0] == "unknown"  # its output cannot say
+    assert loop_verdict("dso", [back], PAPER.loop_closure)[0] == "no (cannot)" and loop_verdict("dso", [back], PAPER.loop_closure)[1].verdict == AGREES
+    assert loop_verdict("orbslam3", [closed], PAPER.loop_closure)[1].verdict == NO_CLAIM  # not in the paper
 
 
 def test_family_verdict() -> None:
@@ -165,7 +173,7 @@ def _runs() -> list[FakeRun]:
 
 @pytest.fixture(scope="module")
 def fabricated(tmp_path_factory: pytest.TempPathFactory):
-    from harness.experiments.report import write_report
+    from harness.experiments.report.build import write_report
 
     root = tmp_path_factory.mktemp("findings")
     sweep = write_fake_sweep(root, out_and_back_clip(), _runs())

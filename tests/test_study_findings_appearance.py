@@ -1,4 +1,4 @@
-"""The paper's appearance orderings (harness.experiments.study_findings.appearance_order) on real generated clips
+"""The paper's appearance orderings (harness.experiments.study.appearance_order) on real generated clips
 of the forest, calm-forest and trail presets (75 frames, 320x240, 15 Hz; generated once per session) and on the
 real EuRoC frames beside the project when they are there."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.experiments.study_findings.appearance_order import (
+from harness.experiments.study.appearance_order import (
     CLASSIC,
     FOREST,
     SIMULATED,
@@ -18,10 +18,12 @@ from harness.experiments.study_findings.appearance_order import (
     check_orderings,
     ordering_section,
 )
-from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS
+from tests._study_findings_fixtures import paper_study
 
 REPO = Path(__file__).resolve().parent.parent
 EUROC = REPO.parent / "shared" / "data" / "euroc_v101_micro"
+PAPER = paper_study()
 
 
 def _clip(preset: str) -> str:
@@ -39,15 +41,15 @@ def clips() -> dict[str, str]:
 
 
 def test_roles_follow_the_paper(clips: dict[str, str], tmp_path: Path) -> None:
-    assert appearance_role(clips["forest"]) == FOREST  # a generated clip: by its preset
-    assert appearance_role(clips["trail"]) == FOREST
-    assert appearance_role(clips["forest_calm"]) == SIMULATED
-    assert appearance_role("synthetic_forest_calm") == SIMULATED and appearance_role("euroc") == CLASSIC
-    assert appearance_role("synthetic_survey") is None  # no counterpart in the paper
+    assert appearance_role(clips["forest"], PAPER) == FOREST  # a generated clip: by its preset
+    assert appearance_role(clips["trail"], PAPER) == FOREST
+    assert appearance_role(clips["forest_calm"], PAPER) == SIMULATED
+    assert appearance_role("synthetic_forest_calm", PAPER) == SIMULATED and appearance_role("euroc", PAPER) == CLASSIC
+    assert appearance_role("synthetic_survey", PAPER) is None  # no counterpart in the paper
     if EUROC.is_dir():
-        assert appearance_role(str(EUROC)) == CLASSIC  # by its layout (EuRoC ASL)
+        assert appearance_role(str(EUROC), PAPER) == CLASSIC  # by its layout (EuRoC ASL)
     notes: list[str] = []
-    assert appearance_tables([str(tmp_path / "absent")], notes) == {}
+    assert appearance_tables([str(tmp_path / "absent")], notes, PAPER) == {}
     assert notes and "is not there" in notes[0]
 
 
@@ -91,7 +93,7 @@ def test_orderings_with_the_real_euroc_frames(clips: dict[str, str]) -> None:
     if not EUROC.is_dir():
         pytest.skip(f"the real EuRoC frames are not there ({EUROC}); a fresh clone has no ../shared/data")
     notes: list[str] = []
-    tables = appearance_tables([*clips.values(), str(EUROC)], notes)
+    tables = appearance_tables([*clips.values(), str(EUROC)], notes, PAPER)
     assert not notes and tables[EUROC.name][0] == CLASSIC
     checks = check_orderings(tables)
     _check_pairs(checks, tables)

@@ -11,7 +11,7 @@ import typer
 from harness.errors import ExperimentError
 
 if TYPE_CHECKING:
-    from harness.experiments.nightly import NightlyResult
+    from harness.experiments.nightly.run import NightlyResult
 
 
 class RegressionDetected(ExperimentError):
@@ -55,7 +55,7 @@ def sweep(
     """Run every system x dataset x parameter x repeat of an experiment, skipping finished runs."""
     from harness.cli.progress import ProgressDisplay
     from harness.experiments.config import load_experiment
-    from harness.experiments.sweep import run_sweep
+    from harness.experiments.sweep.run import run_sweep
     from harness.settings import runs_root
 
     experiment = load_experiment(file)
@@ -83,7 +83,7 @@ def report(
     out: Path | None = typer.Option(None, "--out", "-o", help="Report directory (default: SWEEP_DIR/report)."),
 ) -> None:
     """Write report.html and report.md: comparison table, box plots, trajectories, timelines, failed runs."""
-    from harness.experiments.report import write_report
+    from harness.experiments.report.build import write_report
 
     result = write_report(sweep_dir, out or sweep_dir / "report")
     typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures), {result.markdown} and "
@@ -107,7 +107,7 @@ def nightly(
 ) -> None:
     """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression."""
     from harness.cli.progress import ProgressDisplay
-    from harness.experiments.nightly import run_nightly
+    from harness.experiments.nightly.run import run_nightly
 
     with ProgressDisplay(transient=False, enabled=not quiet) as display:
         result = run_nightly(

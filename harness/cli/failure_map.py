@@ -1,4 +1,4 @@
-"""``harness failure-map``: thin command over :func:`harness.experiments.failure_map.run_failure_map`."""
+"""``harness failure-map``: thin command over :func:`harness.experiments.failure_map.run.run_failure_map`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import typer
 
 if TYPE_CHECKING:
-    from harness.experiments.failure_map import FailureMapResult
+    from harness.experiments.failure_map.run import FailureMapResult
 
 
 def _floats(text: str, option: str) -> list[float]:
@@ -73,7 +73,7 @@ def failure_map(
     from harness.cli.experiments import RunsRaised
     from harness.cli.progress import ProgressDisplay
     from harness.cli.synth import _parse_size
-    from harness.experiments.failure_map import default_out_dir, parse_config, run_failure_map
+    from harness.experiments.failure_map.run import default_out_dir, parse_config, run_failure_map
 
     config = parse_config({
         "systems": system, "preset": preset, "lighting": _floats(lighting, "--lighting"),
@@ -111,7 +111,7 @@ def _print(result: FailureMapResult) -> None:
                            for e in model["effects"])  # fmt: skip
         console.print(f"{system} loss model ({model['n_events']} losses, {model['n_runs']} runs): {ranked}",
                       highlight=False)  # fmt: skip
-    from harness.experiments.loss_summary import across_arms
+    from harness.experiments.failure_map.loss_summary import across_arms
 
     for statement in across_arms(result.loss_models):
         console.print(statement, highlight=False)

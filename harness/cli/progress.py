@@ -34,7 +34,7 @@ class ProgressDisplay:
     """A context manager whose instance is a :data:`~harness.progress.ProgressFn`.
 
     ``transient`` removes the bars when done (run, generation, vocabulary); sweeps keep theirs. A sweep's events
-    (:class:`~harness.experiments.sweep.SweepEvent`) show the status counts beside the bar and print a line for
+    (:class:`~harness.experiments.sweep.run.SweepEvent`) show the status counts beside the bar and print a line for
     each run that raised.
     """
 

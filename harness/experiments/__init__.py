@@ -1,17 +1,23 @@
 """Experiments: sweeps over systems x datasets x parameters x repeats, statistics, reports, nightly regression.
 
-Layering: ``pairtest`` (every p-value, effect size and interval: pure numpy/scipy) -> ``stats`` (summaries and
-comparisons), ``loss_model`` and the band math in ``nightly`` -> ``config`` (experiment files) ->
-``sweepdir``/``baselines`` (files and tables) -> ``sweep``/``report``/``nightly`` (library API) ->
-harness.cli.experiments. The reports: ``runframes`` (one run's frames, reference and aligned segments) ->
-``plots``/``failure_plots`` (figures) and ``document`` (sections, tables, pages) -> ``verdicts`` (the study's
-verdicts, ``verdicts.csv``) -> ``study`` -> ``report``; ``loss_summary`` and ``failure_report`` beside them for
-``failure_map``.
+One sub-package per product, over a shared part:
+
+- shared: ``pairtest`` (every p-value, effect size and interval: pure numpy/scipy) -> ``stats`` (summaries and
+  comparisons) -> ``config`` (experiment files, the study's claims among them); ``document`` (sections, tables,
+  pages);
+- :mod:`.sweep`: ``sweepdir`` (the sweep directory) -> ``checks`` (what is refused before a run starts) -> ``run``;
+- :mod:`.report`: ``runframes`` (one run's frames, reference and aligned segments) -> ``plots`` (figures) ->
+  ``verdicts`` (the study's verdicts, ``verdicts.csv``) -> ``build`` (``harness report``, which adds the study);
+- :mod:`.study`: the paper study of a report, the paper's claims read from the experiment;
+- :mod:`.failure_map`: the lighting x wind map, its loss model, figures and documents;
+- :mod:`.nightly`: ``baselines`` -> ``run`` (the regression against the baseline).
+
+harness.cli.experiments and harness.cli.failure_map sit on top.
 """
 
 from harness.experiments.config import Experiment, load_experiment, parse_experiment
-from harness.experiments.nightly import NightlyResult, run_nightly
-from harness.experiments.sweep import SweepEvent, SweepResult, run_sweep
+from harness.experiments.nightly.run import NightlyResult, run_nightly
+from harness.experiments.sweep.run import SweepEvent, SweepResult, run_sweep
 
 __all__ = [
     "Experiment",
@@ -20,6 +26,6 @@ __all__ = [
     "SweepResult",
     "load_experiment",
     "parse_experiment",
-    "run_nightly",
     "run_sweep",
+    "run_nightly",
 ]

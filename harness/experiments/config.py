@@ -23,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 from pydantic_core import ErrorDetails
 
 from harness.errors import ConfigError, FieldValueError, closest
+from harness.experiments.paper_claims import DensityClaim, FamilyClaim, LegClaim, PaperClaim, SystemsClaim
 from harness.run.api import InputOptions, RunSpec
 from harness.settings import names_a_path
 
@@ -77,7 +78,7 @@ class RegressionConfig(BaseModel):
 
 
 class StudyConfig(BaseModel):
-    """The paper-study section of ``harness report`` (harness.experiments.study): findings against the paper's
+    """The paper-study section of ``harness report`` (harness.experiments.study.build): findings against the paper's
     claims, leg-coloured trajectories over GPS and ground truth, point clouds, scale drift, the verdict of the two
     values of ``compare``, the appearance statistics of ``appearance_datasets`` and the feature-count search of
     ``failure_maps``."""
@@ -107,6 +108,26 @@ class StudyConfig(BaseModel):
         "lighting and wind where the compared values differ is shown: a name is $HARNESS_RUNS/failure_map/<name>, a "
         "path is relative to the file; one that is not there is skipped with a note."
     )
+    names: dict[str, str] = Field(
+        default_factory=dict, description="Registered system name -> how the paper names it (in labels)."
+    )
+    analogues: dict[str, str] = Field(
+        default_factory=dict, description="Synthetic preset -> the paper's dataset it stands for (its claims are "
+        "judged on the runs of the catalog entries made from that preset)."
+    )
+    claims: list[PaperClaim] = Field(
+        default_factory=list, description="What the paper saw of each system on its datasets; the first claim "
+        "matching an arm is its claim; without claims the findings say none is stated."
+    )
+    return_leg: list[LegClaim] = Field(default_factory=list, description="The paper's words on the return legs.")
+    loop_closure: SystemsClaim | None = Field(
+        None, description="The systems the paper says did not recognise previously visited places."
+    )
+    density: DensityClaim | None = Field(None, description="Which system's map the paper found denser.")
+    ground: SystemsClaim | None = Field(
+        None, description="The systems whose tracked features the paper found mostly on the ground."
+    )
+    families: FamilyClaim | None = Field(None, description="Feature-based against direct methods.")
 
 
 def _refuse_repeated(key: str, values: list[Any]) -> None:
@@ -167,7 +188,7 @@ class Experiment(BaseModel):
     seed: int = Field(0, description="Seed of the bootstrap.")
     regression: RegressionConfig = Field(default_factory=RegressionConfig, description="Nightly tolerance bands.")
     study: StudyConfig | None = Field(
-        None, description="Add the paper-study section to `harness report` (harness.experiments.study)."
+        None, description="Add the paper-study section to `harness report` (harness.experiments.study.build)."
     )
     _source: str | None = PrivateAttr(None)  # the file it was read from (named in errors)
 

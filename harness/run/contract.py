@@ -126,6 +126,16 @@ class Backend(Protocol):
     def execute(self, req: ExecRequest) -> ExecOutcome: ...
 
 
+@dataclass(frozen=True)
+class LoopClosureOutput:
+    """What a system prints when it closes a loop (regular expressions over its stdout and stderr), from its
+    sources: ``closes`` False for a system without loop closure, None when its output cannot say."""
+
+    closes: bool | None
+    patterns: tuple[str, ...] = ()
+    source: str = ""
+
+
 @dataclass
 class SystemOutput:
     """Everything a system produced, in one form for every system.
@@ -181,6 +191,7 @@ class Runner(ABC, Generic[P]):
     backends: ClassVar[tuple[str, ...]] = ("local",)
     docker_image: ClassVar[str | None] = None
     description: ClassVar[str] = ""
+    loop_closure: ClassVar[LoopClosureOutput | None] = None  # None: what it prints on a closure is not known
 
     def version(self, backend: str = "local") -> str:
         """The version of the system as ``backend`` runs it: the image's pinned upstream ref for docker, the

@@ -29,7 +29,7 @@ def main() -> None:
     args = ap.parse_args()
     os.environ.setdefault("HARNESS_CACHE", str(Path(tempfile.gettempdir()) / "harness-bench-cache"))
 
-    from harness.experiments.sweep import run_sweep
+    from harness.experiments.sweep.run import run_sweep
     from harness.settings import data_root
     from harness.synth import ensure_dataset
 

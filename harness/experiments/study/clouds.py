@@ -2,7 +2,7 @@
 of it lies on the ground.
 
 **On the ground.** The map points are moved into the ground-truth frame (x east, y north, z up, metres) by the
-Sim(3) of the map segment they belong to (:func:`harness.experiments.study.aligned_points`). The ground under a
+Sim(3) of the map segment they belong to (:func:`harness.experiments.study.build.aligned_points`). The ground under a
 point is the ground-truth camera position nearest to it horizontally, lowered by the camera's height above the
 ground (the generator's ``camera_height_m``, from the dataset's manifest). A point is on the ground when its height
 above that ground lies within half the camera height either way: nearer the ground than the height the camera
@@ -20,27 +20,23 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from harness.errors import HarnessError
+from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
-from harness.experiments.runframes import dataset_source, runs_by_dataset
+from harness.experiments.report.runframes import dataset_source, runs_by_dataset
 from harness.experiments.stats import compare_samples
-from harness.experiments.study import (
-    DatasetReference,
-    aligned_points,
-    dataset_name,
-    paper_analogue,
-    run_geometry,
-    tracked_path_m,
-)
-from harness.experiments.study_findings.common import (
+from harness.experiments.study.claims import paper_analogue
+from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
     DIFFERS,
     Verdict,
+    dataset_name,
     fmt_num,
     status,
 )
-from harness.experiments.study_findings.plots import density_figure
-from harness.experiments.sweepdir import FinishedRun
+from harness.experiments.study.density_plot import density_figure
+from harness.experiments.study.geometry import DatasetReference, aligned_points, run_geometry, tracked_path_m
+from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.ply import read_ply
 from harness.synth.catalog import read_generator_params
 
@@ -125,20 +121,23 @@ def cloud_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference]) -
     return rows, aligned
 
 
-def density_verdict(dso: Sequence[float], orb: Sequence[float], alpha: float = 0.05) -> Verdict:
-    """DSO's points per metre of tracked path against ORB-SLAM2's (one value per run): agrees when DSO's are higher
-    (Mann-Whitney p < alpha, bootstrap interval of the median difference above zero), differs when lower, cannot
-    tell otherwise or with fewer than :data:`MIN_RUNS` runs on a side."""
-    a = [v for v in dso if math.isfinite(v)]
-    b = [v for v in orb if math.isfinite(v)]
+def density_verdict(denser: Sequence[float], other: Sequence[float], alpha: float = 0.05,
+                    names: tuple[str, str] = ("A", "B")) -> Verdict:
+    """The points per metre of tracked path of the system the paper found denser (``denser``, one value per run)
+    against another's (``other``; ``names``: the two systems): agrees when the first's are higher (Mann-Whitney
+    p < alpha, bootstrap interval of the median difference above zero), differs when lower, cannot tell otherwise
+    or with fewer than :data:`MIN_RUNS` runs on a side."""
+    a = [v for v in denser if math.isfinite(v)]
+    b = [v for v in other if math.isfinite(v)]
     if min(len(a), len(b)) < MIN_RUNS:
-        return Verdict(CANNOT_TELL, f"{len(a)} DSO and {len(b)} ORB-SLAM2 run(s) with a cloud, fewer than {MIN_RUNS}")
+        return Verdict(CANNOT_TELL, f"{len(a)} {names[0]} and {len(b)} {names[1]} run(s) with a cloud, fewer than "
+                       f"{MIN_RUNS}")
     c = compare_samples(b, a, alpha=alpha)
     text = f"median {c.median_b:.3g} vs {c.median_a:.3g} points/m, p = {c.p_value:.2g}"
     if c.p_value < alpha and c.ci_low > 0:
-        return Verdict(AGREES, f"DSO denser: {text}")
+        return Verdict(AGREES, f"{names[0]} denser: {text}")
     if c.p_value < alpha and c.ci_high < 0:
-        return Verdict(DIFFERS, f"ORB-SLAM2 denser: {text}")
+        return Verdict(DIFFERS, f"{names[1]} denser: {text}")
     return Verdict(CANNOT_TELL, f"no clear difference: {text}")
 
 
@@ -157,24 +156,30 @@ def ground_verdict(fractions: Sequence[float]) -> Verdict:
     return Verdict(CANNOT_TELL, text)
 
 
-def cloud_verdicts(rows: Sequence[CloudRow], datasets: Sequence[str], alpha: float) -> list[CloudVerdict]:
-    """Per dataset: DSO's density against each ORB-SLAM2 arm's, and each ORB-SLAM2 arm's ground fraction."""
+def cloud_verdicts(rows: Sequence[CloudRow], datasets: Sequence[str], alpha: float,
+                   study: StudyConfig) -> list[CloudVerdict]:
+    """Per dataset and arm of the systems the study's claims name: the denser system's density against the arm's
+    (``study.density``), and the arm's ground fraction (``study.ground``)."""
+    density, ground = study.density, study.ground
+    named = ({density.than} if density is not None else set()) | (set(ground.systems) if ground is not None else set())
     out = []
     for dataset in datasets:
         name = dataset_name(dataset)
+        analogue = paper_analogue(dataset, study)
         here = [r for r in rows if r.dataset == name]
-        dso = [r.points_per_m for r in here if r.system == "dso"]
-        for arm in sorted({r.arm_id for r in here if r.system == "orbslam2"}):
+        for arm in sorted({r.arm_id for r in here if r.system in named}):
             mine = [r for r in here if r.arm_id == arm]
-            label = arm.split("/")[-1]
-            v = density_verdict(dso, [r.points_per_m for r in mine], alpha)
-            out.append(CloudVerdict(name, paper_analogue(dataset), "DSO's denser map recovers notably more structure",
-                                    f"dso vs orbslam2 {label}", f"points/m dso {_list(dso)}; orbslam2 "
-                                    f"{_list([r.points_per_m for r in mine])}", v.verdict, v.why))
-            v = ground_verdict([r.ground_fraction for r in mine])
-            out.append(CloudVerdict(name, paper_analogue(dataset), "ORB-SLAM2's points: the ground provides the "
-                                    "majority of the tracked features", f"orbslam2 {label}", "on the ground "
-                                    f"{_list([r.ground_fraction for r in mine])}", v.verdict, v.why))
+            system, label = mine[0].system, arm.split("/")[-1]
+            if density is not None and system == density.than:
+                denser = [r.points_per_m for r in here if r.system == density.denser]
+                v = density_verdict(denser, [r.points_per_m for r in mine], alpha, (density.denser, system))
+                out.append(CloudVerdict(name, analogue, density.quote, f"{density.denser} vs {system} {label}",
+                                        f"points/m {density.denser} {_list(denser)}; {system} "
+                                        f"{_list([r.points_per_m for r in mine])}", v.verdict, v.why))
+            if ground is not None and system in ground.systems:
+                v = ground_verdict([r.ground_fraction for r in mine])
+                out.append(CloudVerdict(name, analogue, ground.quote, f"{system} {label}", "on the ground "
+                                        f"{_list([r.ground_fraction for r in mine])}", v.verdict, v.why))
     return out
 
 

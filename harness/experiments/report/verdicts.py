@@ -23,7 +23,7 @@ from typing import Any
 from harness.experiments.document import Section, fmt
 from harness.experiments.pairtest import FISHER, MW_PERMUTATION, PairTest, significance
 from harness.experiments.stats import ArmKey, Comparison, FeatureVerdict, adjust_verdicts, feature_verdict
-from harness.experiments.sweepdir import FinishedRun, SweepRun, finished_runs, run_metric, run_status
+from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs, run_metric, run_status
 
 CSV_FILE = "verdicts.csv"
 CSV_COLUMNS = (

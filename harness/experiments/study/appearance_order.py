@@ -25,10 +25,11 @@ from harness.appearance.table import AppearanceTable
 from harness.datasets import open_sequence
 from harness.datasets.formats import detect_format
 from harness.errors import HarnessError
+from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.stats import compare_samples
-from harness.experiments.study import PAPER_ANALOGUES, dataset_name, paper_analogue
-from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_num
+from harness.experiments.study.claims import paper_analogue, preset_analogue
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, dataset_name, fmt_num
 from harness.settings import names_a_path
 from harness.synth.catalog import read_generator_params
 
@@ -101,9 +102,10 @@ class OrderingCheck:
     why: str
 
 
-def appearance_role(dataset: str) -> str | None:
-    """The role of ``dataset`` in the paper's comparison (module docstring); None for one it has no place for."""
-    analogue = paper_analogue(dataset)
+def appearance_role(dataset: str, study: StudyConfig) -> str | None:
+    """The role of ``dataset`` in the paper's comparison (module docstring; a synthetic one by the paper's dataset
+    its preset stands for in ``study.analogues``); None for one it has no place for."""
+    analogue = paper_analogue(dataset, study)
     name = dataset_name(dataset)
     if analogue == "Unreal" or name == "unreal":
         return SIMULATED
@@ -114,7 +116,7 @@ def appearance_role(dataset: str) -> str | None:
     if names_a_path(dataset) and Path(dataset).expanduser().exists():
         params = read_generator_params(Path(dataset).expanduser())
         if params is not None:  # a generated clip stands for what its preset stands for
-            stands_for = PAPER_ANALOGUES.get(params.preset)
+            stands_for = preset_analogue(params.preset, study)
             return None if stands_for is None else SIMULATED if stands_for == "Unreal" else FOREST
         try:
             return CLASSIC if detect_format(Path(dataset)) in CLASSIC_FORMATS else None
@@ -176,14 +178,15 @@ def check_orderings(tables: dict[str, tuple[str, AppearanceTable]], alpha: float
     return out
 
 
-def appearance_tables(datasets: Sequence[str], notes: list[str]) -> dict[str, tuple[str, AppearanceTable]]:
+def appearance_tables(datasets: Sequence[str], notes: list[str], study: StudyConfig
+                      ) -> dict[str, tuple[str, AppearanceTable]]:
     """The appearance table (paper conventions, through the cache) of each dataset that has a role; one that is
     not there, cannot be read or has no role is a note."""
     settings = AppearanceSettings()
     out: dict[str, tuple[str, AppearanceTable]] = {}
     for dataset in datasets:
         name = dataset_name(dataset)
-        role = appearance_role(dataset)
+        role = appearance_role(dataset, study)
         if names_a_path(dataset) and not Path(dataset).expanduser().exists():
             notes.append(f"appearance orderings: {name} left out: {dataset} is not there")
             continue

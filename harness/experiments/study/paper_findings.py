@@ -3,7 +3,7 @@ verdict (agrees / differs / cannot tell, with why), computed from the sweep's ru
 
 - :mod:`.appearance_order`: the orderings of the appearance statistics across the datasets (Fig. 3 and 4);
 - :mod:`.clouds`: points per map, density along the tracked path, and the share on the ground (Fig. 2c);
-- :mod:`.legs`: the return/outbound scale ratios of ORB-SLAM2 and DSO against the paper's words (Fig. 2b);
+- :mod:`.legs`: the return/outbound scale ratios against the paper's words on each system (Fig. 2b);
 - :mod:`.loops`: whether any system closed the loop on an out-and-back dataset, from its own output;
 - :mod:`.families`: feature-based against direct methods.
 
@@ -18,13 +18,13 @@ from typing import Any
 
 from harness.experiments.config import Experiment, StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.study import DatasetReference
-from harness.experiments.study_findings.appearance_order import appearance_tables, check_orderings, ordering_section
-from harness.experiments.study_findings.clouds import cloud_rows, cloud_section, cloud_verdicts
-from harness.experiments.study_findings.families import family_rows, family_section, family_summaries
-from harness.experiments.study_findings.legs import leg_rows, leg_section
-from harness.experiments.study_findings.loops import loop_rows, loop_section
-from harness.experiments.sweepdir import SweepRun, finished_runs
+from harness.experiments.study.appearance_order import appearance_tables, check_orderings, ordering_section
+from harness.experiments.study.clouds import cloud_rows, cloud_section, cloud_verdicts
+from harness.experiments.study.families import family_rows, family_section, family_summaries
+from harness.experiments.study.geometry import DatasetReference
+from harness.experiments.study.legs import leg_rows, leg_section
+from harness.experiments.study.loops import loop_rows, loop_section
+from harness.experiments.sweep.sweepdir import SweepRun, finished_runs
 
 
 @dataclass
@@ -44,20 +44,20 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     study = experiment.study or StudyConfig()
     done = finished_runs(runs)
     out = PaperFindings()
-    tables = appearance_tables(study.appearance_datasets, out.notes)
+    tables = appearance_tables(study.appearance_datasets, out.notes, study)
     orderings = check_orderings(tables, experiment.alpha)
     clouds, aligned = cloud_rows(done, refs)
-    verdicts = cloud_verdicts(clouds, list(dict.fromkeys(r.plan.dataset for r in done)), experiment.alpha)
-    legs = leg_rows(done)
-    loops = loop_rows(done, refs, experiment.systems)
-    families = family_rows(done, experiment.alpha)
-    summaries = family_summaries(done)
+    verdicts = cloud_verdicts(clouds, list(dict.fromkeys(r.plan.dataset for r in done)), experiment.alpha, study)
+    legs = leg_rows(done, study)
+    loops = loop_rows(done, refs, experiment.systems, study)
+    families = family_rows(done, study, experiment.alpha)
+    summaries = family_summaries(done, study)
     out.sections = [
         ordering_section(orderings, tables),
         cloud_section(clouds, verdicts, aligned, done, refs, out_dir, fig_dir, out.figures),
-        leg_section(legs),
-        loop_section(loops),
-        family_section(families, summaries),
+        leg_section(legs, study),
+        loop_section(loops, study),
+        family_section(families, summaries, study),
     ]
     out.rows = {
         "appearance_orderings": [{**asdict(c.ordering), "verdict": c.verdict, "why": c.why,

@@ -1,7 +1,8 @@
 """What the per-arm loss models say together: a ranking statement is made only where it holds for every arm.
 
-Input: the failure map's loss models, arm label -> :meth:`harness.experiments.loss_model.LossModel.to_dict` (or
-``{"error": ...}`` for an arm without a model). :func:`across_arms` returns sentences, each true of the arms it
+Input: the failure map's loss models, arm label ->
+:meth:`harness.experiments.failure_map.loss_model.LossModel.to_dict` (or ``{"error": ...}`` for an arm without a
+model). :func:`across_arms` returns sentences, each true of the arms it
 names:
 
 - which statistic ranks first: "in every arm" only when it is first in each arm's fit; otherwise per arm;

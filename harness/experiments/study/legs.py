@@ -1,12 +1,12 @@
 """The return leg against the outbound one (Fig. 2b): each run's ``return_outbound_scale_ratio`` (the return
 leg's scale over the outbound leg's, with its 95 % interval) read against the paper's words.
 
-The paper describes the top-down tracks by eye: ORB-SLAM2's return route "appears shorter", DSO's "stacks frames
-together". In numbers: a return leg that appears shorter in a top-down plot is at least :data:`SHORTER_RATIO` of
-the outbound one's scale below it (10 % shorter, 30 m of a 300 m leg); frames stacked together are placed at most
-:data:`STACKED_RATIO` as far apart as on the outbound leg (the return folded onto half its length or less). A run
-agrees when its whole interval lies below the threshold, differs when it lies above, cannot tell when it straddles
-it; an arm's verdict is its runs' majority (:func:`harness.experiments.study_findings.common.majority`).
+The paper describes the top-down tracks by eye (ORB-SLAM2's return route "appears shorter", DSO's "stacks frames
+together"); the experiment states each system's words with the ratio below which they hold (``study.return_leg``):
+a return leg that appears shorter in a top-down plot is at least 10 % below the outbound one's scale (ratio 0.9,
+30 m of a 300 m leg); frames stacked together are placed at most half as far apart as on the outbound leg (0.5).
+A run agrees when its whole interval lies below the threshold, differs when it lies above, cannot tell when it straddles
+it; an arm's verdict is its runs' majority (:func:`harness.experiments.study.common.majority`).
 """
 
 from __future__ import annotations
@@ -17,29 +17,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.study import dataset_name, paper_analogue
-from harness.experiments.study_findings.common import (
+from harness.experiments.paper_claims import LegClaim
+from harness.experiments.study.claims import paper_analogue
+from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
     DIFFERS,
     NO_CLAIM,
     Verdict,
+    dataset_name,
     fmt_ci,
     fmt_num,
     interval,
     majority,
     metric,
 )
-from harness.experiments.sweepdir import FinishedRun
-
-SHORTER_RATIO = 0.9
-STACKED_RATIO = 0.5
-#: system -> (the ratio below which the paper's words hold, the words)
-LEG_CLAIMS: dict[str, tuple[float, str]] = {
-    "orbslam2": (SHORTER_RATIO, "the return route appears shorter"),
-    "dso": (STACKED_RATIO, "the return route stacks frames together"),
-}
+from harness.experiments.sweep.sweepdir import FinishedRun
 
 
 @dataclass(frozen=True)
@@ -81,17 +76,25 @@ def direction(intervals: Sequence[tuple[float, float] | None]) -> str:
     return f"shorter in {shorter}, longer in {longer}, 1 inside the interval in {n - shorter - longer} of {n}"
 
 
-def leg_verdict(system: str, ratios: Sequence[float], intervals: Sequence[tuple[float, float] | None]) -> Verdict:
-    """The arm's verdict on the paper's words for ``system`` (:data:`LEG_CLAIMS`); n/a for a system without."""
-    if system not in LEG_CLAIMS:
-        return Verdict(NO_CLAIM, "the paper says nothing of this system's return leg")
-    threshold = LEG_CLAIMS[system][0]
+def leg_claim(system: str, claims: Sequence[LegClaim]) -> LegClaim | None:
+    """The claim of ``claims`` on ``system``'s return leg; None when the experiment states none."""
+    return next((c for c in claims if c.system == system), None)
+
+
+def leg_verdict(system: str, ratios: Sequence[float], intervals: Sequence[tuple[float, float] | None],
+                claims: Sequence[LegClaim]) -> Verdict:
+    """The arm's verdict on the paper's words for ``system`` (its claim in ``claims``); n/a for a system
+    without."""
+    claim = leg_claim(system, claims)
+    if claim is None:
+        return Verdict(NO_CLAIM, "no claim on this system's return leg stated in the experiment")
+    threshold = claim.ratio_below
     runs = [run_leg_verdict(r, c, threshold) for r, c in zip(ratios, intervals) if math.isfinite(r)]
     v = majority(runs, "runs with a ratio")
     return Verdict(v.verdict, f"ratio below {threshold:g}? {v.why}")
 
 
-def leg_rows(runs: Sequence[FinishedRun]) -> list[LegRow]:
+def leg_rows(runs: Sequence[FinishedRun], study: StudyConfig) -> list[LegRow]:
     """Per arm and dataset with at least one run that reported a return/outbound ratio, in plan order."""
     groups: dict[tuple[str, str], list[FinishedRun]] = {}
     for r in runs:
@@ -102,20 +105,21 @@ def leg_rows(runs: Sequence[FinishedRun]) -> list[LegRow]:
         system = group[0].plan.system
         ratios = [metric(r, "return_outbound_scale_ratio") for r in group]
         cis = [interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")) for r in group]
-        v = leg_verdict(system, ratios, cis)
-        threshold, words = LEG_CLAIMS.get(system, (math.nan, "-"))
-        out.append(LegRow(system, arm, dataset_name(dataset), paper_analogue(dataset), ratios, cis,
+        v = leg_verdict(system, ratios, cis, study.return_leg)
+        claim = leg_claim(system, study.return_leg)
+        threshold, words = (claim.ratio_below, claim.quote) if claim is not None else (math.nan, "-")
+        out.append(LegRow(system, arm, dataset_name(dataset), paper_analogue(dataset, study), ratios, cis,
                           [str(r.record.metrics.get("scale_drift_source") or "n/a") for r in group],
                           float(np.median(ratios)), direction(cis), words, threshold, v.verdict, v.why))
     return out
 
 
-def leg_section(rows: list[LegRow]) -> Section:
+def leg_section(rows: list[LegRow], study: StudyConfig) -> Section:
     sec = Section("Study: the return leg against the outbound leg (Fig. 2b)")
-    sec.para(f"return_outbound_scale_ratio per run with its 95 % interval (the return leg's scale over the outbound "
-             f"leg's; 1 = the same). The paper's words in numbers: ORB-SLAM2's return 'appears shorter' = ratio "
-             f"below {SHORTER_RATIO:g} (10 % shorter, visible in a top-down plot); DSO 'stacks frames together' = "
-             f"ratio below {STACKED_RATIO:g} (the return folded onto half its length or less). A run agrees when its "
+    words = "; ".join(f"{c.system}: '{c.quote}' = ratio below {c.ratio_below:g} ({c.reading})"
+                      for c in study.return_leg) or "none stated in the experiment"
+    sec.para("return_outbound_scale_ratio per run with its 95 % interval (the return leg's scale over the outbound "
+             f"leg's; 1 = the same). The paper's words in numbers: {words}. A run agrees when its "
              "interval lies below the threshold, differs when above it; the arm takes its runs' majority. The "
              "direction column says only whether the return is shorter at all.")
     if not rows:

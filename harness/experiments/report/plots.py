@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from harness.errors import HarnessError
-from harness.experiments.runframes import align_segments
+from harness.experiments.report.runframes import align_segments
 from harness.traj.tracking import FrameTable
 from harness.traj.trajectory import Trajectory
 
@@ -168,7 +168,7 @@ def _edges(time_s: np.ndarray) -> np.ndarray:
     return np.concatenate([[2 * time_s[0] - mid[0]], mid, [2 * time_s[-1] - mid[-1]]])
 
 
-# -- study figures (harness.experiments.study) ----------------------------------------------------------------
+# -- study figures (harness.experiments.study.build) ----------------------------------------------------------------
 
 LEG_COLOURS = {"outbound": "#1f77b4", "return": "#ff7f0e"}
 

@@ -10,10 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from harness.experiments.document import Section, fmt, html_page, markdown_page
-from harness.experiments.failure_grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
-from harness.experiments.failure_plots import COMPARE_FIGURE, forest_plot_name
-from harness.experiments.loss_model import CORRELATION_FLAG, VIF_FLAG
-from harness.experiments.loss_summary import across_arms
+from harness.experiments.failure_map.grid import Cell, CellComparison, FailureMapConfig, RunSummary, SequenceSummary
+from harness.experiments.failure_map.loss_model import CORRELATION_FLAG, VIF_FLAG
+from harness.experiments.failure_map.loss_summary import across_arms
+from harness.experiments.failure_map.plots import COMPARE_FIGURE, forest_plot_name
 from harness.experiments.pairtest import PairTest
 
 MD_FILE = "failure_map.md"

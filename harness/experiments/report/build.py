@@ -7,7 +7,7 @@ top-down trajectories of every finished run against the ground truth or the GPS 
 Sim(3)-aligned on its own with harness.traj, as in the paper's Fig. 2), a tracking-state timeline per run with its
 appearance statistics beneath it (from the run's frames.csv), and the failed runs with their status and log tail.
 Figures are PNG files under ``OUT/figures/`` written with matplotlib's Agg backend; every test, with its p,
-Holm-adjusted p, effect and interval, is a row of ``OUT/verdicts.csv`` (:mod:`harness.experiments.verdicts`).
+Holm-adjusted p, effect and interval, is a row of ``OUT/verdicts.csv`` (:mod:`harness.experiments.report.verdicts`).
 """
 
 from __future__ import annotations
@@ -21,13 +21,14 @@ from typing import Any
 import numpy as np
 
 from harness.errors import ExperimentError, HarnessError
-from harness.experiments import plots
 from harness.experiments.config import Experiment
 from harness.experiments.document import Section, fmt, html_page, markdown_page, slug
-from harness.experiments.runframes import dataset_source, load_reference, runs_by_dataset
+from harness.experiments.report import plots
+from harness.experiments.report.runframes import dataset_source, load_reference, runs_by_dataset
+from harness.experiments.report.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.experiments.stats import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
-from harness.experiments.study import StudyResult, build_study
-from harness.experiments.sweepdir import (
+from harness.experiments.study.build import StudyResult, build_study
+from harness.experiments.sweep.sweepdir import (
     FinishedRun,
     SweepRun,
     finished_runs,
@@ -36,7 +37,6 @@ from harness.experiments.sweepdir import (
     run_status,
     sweep_samples,
 )
-from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
 from harness.traj.trajectory import Trajectory

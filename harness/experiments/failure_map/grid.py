@@ -1,7 +1,7 @@
 """The failure map's grid and what is read back from it: the configuration (systems x lighting x wind, repeats,
 run limits, the loss model's horizon and window, an optional two-valued parameter to compare), the grid's
 sequences, every planned run's outcome, the cells of the grid table and the per-cell comparisons. Shared by
-:mod:`harness.experiments.failure_map` (which runs it) and its figures and documents."""
+:mod:`harness.experiments.failure_map.run` (which runs it) and its figures and documents."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from harness.errors import validated
-from harness.experiments import loss_model as lm
+from harness.experiments.failure_map import loss_model as lm
 from harness.experiments.stats import FeatureVerdict
-from harness.experiments.sweep import RETRYABLE_STATUSES
+from harness.experiments.sweep.run import RETRYABLE_STATUSES
 from harness.synth.presets import SynthParams
 
 #: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames).

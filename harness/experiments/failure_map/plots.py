@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from harness.experiments.document import slug
-from harness.experiments.failure_grid import (
+from harness.experiments.failure_map.grid import (
     SEQUENCE_STATS,
     Cell,
     CellComparison,

@@ -1,4 +1,4 @@
-"""What every finding of :mod:`harness.experiments.study_findings` shares: the three verdicts, reading one run's
+"""What every finding of :mod:`harness.experiments.study.paper_findings` shares: the three verdicts, reading one run's
 status and metrics, and pooling per-run verdicts into one."""
 
 from __future__ import annotations
@@ -6,13 +6,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
-from harness.experiments.sweepdir import FinishedRun
+from harness.experiments.sweep.sweepdir import FinishedRun
+from harness.run.contract import SYSTEM_OUTCOMES
 
 AGREES = "agrees"
 DIFFERS = "differs"
 CANNOT_TELL = "cannot tell"
 NO_CLAIM = "n/a"
+#: Statuses that are outcomes of the system (the others are infrastructure failures).
+OUTCOMES = SYSTEM_OUTCOMES
 
 
 @dataclass(frozen=True)
@@ -66,3 +70,14 @@ def fmt_ci(ci: tuple[float, float] | None, digits: int = 3) -> str:
 
 def fmt_num(v: float, digits: int = 3) -> str:
     return "n/a" if not math.isfinite(v) else f"{v:.{digits}g}"
+
+
+def dataset_name(dataset: str) -> str:
+    """A dataset's name: a catalog name as is, a path's last part."""
+    return Path(dataset).name
+
+
+def initialised(run: FinishedRun) -> bool:
+    """The system produced at least one tracked pose."""
+    n = metric(run, "n_tracked")
+    return math.isfinite(n) and n > 0

@@ -1,19 +1,9 @@
 """Loop closure on an out-and-back dataset, read from each system's own output.
 
-What each wrapped system prints or records when it closes a loop, from its pinned sources:
-
-- ORB-SLAM2 (``src/LoopClosing.cc``): ``LoopClosing::CorrectLoop`` prints ``Loop detected!`` before it fuses the
-  matched map points and optimises the essential graph; it runs only after ``DetectLoop`` and ``ComputeSim3``
-  accepted a candidate.
-- ORB-SLAM3 (the pyorbslam3 wheel, ORB-SLAM3 v1.0 ``LoopClosing::Run``): ``*Loop detected`` once a candidate has
-  held over three keyframes (then ``CorrectLoop``; an inertial map may reject it with ``BAD LOOP!!!``), and
-  ``*Merge detected`` when the current map is merged with an earlier one at a place seen before.
-  ``PR: Loop detected with Reffine Sim3`` is an intermediate check, not a closure.
-- DSO and SVO are visual odometry: their sources have no place recognition and no loop closure (DSO's README:
-  "a pure visual odometry"), so they cannot close a loop.
-- LSD-SLAM adds loop closures as keyframe-graph constraints; it prints them one by one only with
-  ``printConstraintSearchInfo`` (off in the build), its final ``Added N constraints`` counts near and far
-  constraints alike, and the driver writes no keyframe graph: its output cannot say whether it closed a loop.
+What each wrapped system prints or records when it closes a loop is declared on its runner
+(:attr:`harness.run.contract.Runner.loop_closure`, from its pinned sources): the messages of a system that closes
+loops, that a visual odometry system cannot, or that its output cannot say. The systems the paper says did not
+recognise previously visited places are the experiment's (``study.loop_closure``).
 
 A loop on an out-and-back path can only close once the run tracks past the turn onto the return leg.
 """
@@ -28,35 +18,27 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import HarnessError
+from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.runframes import runs_by_dataset
-from harness.experiments.study import DatasetReference, dataset_name, paper_analogue
-from harness.experiments.study_findings.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict
-from harness.experiments.sweepdir import FinishedRun
+from harness.experiments.paper_claims import SystemsClaim
+from harness.experiments.report.runframes import runs_by_dataset
+from harness.experiments.study.claims import paper_analogue
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name
+from harness.experiments.study.geometry import DatasetReference
+from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames
+from harness.run.contract import LoopClosureOutput
 from harness.traj.tracking import split_segments
 
 
-@dataclass(frozen=True)
-class LoopOutput:
-    """What a system prints when it recognises a place it has mapped (``closes`` None: its output cannot say)."""
+def loop_output(system: str) -> LoopClosureOutput | None:
+    """What ``system``'s runner declares it prints on a loop closure; None for one not known."""
+    from harness.run.systems import registry
 
-    closes: bool | None
-    patterns: tuple[str, ...]
-    source: str
+    runner = registry().get(system)
+    return runner.loop_closure if runner is not None else None
 
 
-LOOP_OUTPUT: dict[str, LoopOutput] = {
-    "orbslam2": LoopOutput(True, (r"Loop detected!",), "prints 'Loop detected!' (LoopClosing::CorrectLoop)"),
-    "orbslam3": LoopOutput(True, (r"\*Loop detected", r"\*Merge detected"),
-                           "prints '*Loop detected' or '*Merge detected' (LoopClosing::Run)"),
-    "dso": LoopOutput(False, (), "visual odometry: no loop closure in the system"),
-    "svo": LoopOutput(False, (), "visual odometry: no loop closure in the system"),
-    "lsd_slam": LoopOutput(None, (), "loop constraints are not printed one by one and no keyframe graph is "
-                                     "written"),
-}
-#: The systems the paper says did not recognise previously visited places.
-PAPER_SYSTEMS = ("orbslam2", "dso")
 _SYSTEM_LOG = re.compile(r"===== system (?:stdout|stderr) =====\n(.*?)(?=\n===== |\Z)", re.S)
 
 
@@ -100,7 +82,7 @@ def system_output(run_dir: Path) -> str | None:
 
 def count_closures(system: str, text: str) -> tuple[int, list[str]]:
     """Closure messages of ``system`` in ``text`` and the first few lines that hold one."""
-    out = LOOP_OUTPUT.get(system)
+    out = loop_output(system)
     if out is None or not out.patterns:
         return 0, []
     lines = [ln.strip() for ln in text.splitlines() if any(re.search(p, ln) for p in out.patterns)]
@@ -123,11 +105,11 @@ def loop_run(run: FinishedRun, turn_s: float) -> LoopRun:
     return LoopRun(run.plan.arm_id, run.plan.repeat, status, back, spans, n if text is not None else None, examples)
 
 
-def loop_verdict(system: str, runs: Sequence[LoopRun]) -> tuple[str, Verdict]:
-    """(whether the system closed the loop: yes / no / unknown, the verdict on the paper's "neither recognised a
-    previously visited location"; n/a for a system the paper does not name)."""
-    out = LOOP_OUTPUT.get(system)
-    claim = system in PAPER_SYSTEMS
+def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | None) -> tuple[str, Verdict]:
+    """(whether the system closed the loop: yes / no / unknown, the verdict on the paper's claim ``paper`` that
+    its systems did not recognise a previously visited location; n/a for a system the claim does not name)."""
+    out = loop_output(system)
+    claim = paper is not None and system in paper.systems
     if out is None or out.closes is None:
         why = out.source if out is not None else "what it prints on a loop closure is not known"
         return "unknown", Verdict(CANNOT_TELL if claim else NO_CLAIM, why)
@@ -149,7 +131,8 @@ def loop_verdict(system: str, runs: Sequence[LoopRun]) -> tuple[str, Verdict]:
                          f"tracked the return leg, {sum(r.one_map_both_legs for r in back)} in one map")
 
 
-def loop_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference], systems: Sequence[str]) -> list[LoopRow]:
+def loop_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference], systems: Sequence[str],
+              study: StudyConfig) -> list[LoopRow]:
     """Per out-and-back dataset (a turn time in ``refs``) and system with finished runs there."""
     out = []
     for dataset, group in runs_by_dataset(runs).items():
@@ -160,18 +143,22 @@ def loop_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference], sy
             mine = [loop_run(r, ref.turn_s) for r in group if r.plan.system == system]
             if not mine:
                 continue
-            closed, v = loop_verdict(system, mine)
-            source = LOOP_OUTPUT[system].source if system in LOOP_OUTPUT else "unknown"
-            out.append(LoopRow(system, dataset_name(dataset), paper_analogue(dataset), ref.turn_s, mine, source,
+            closed, v = loop_verdict(system, mine, study.loop_closure)
+            declared = loop_output(system)
+            source = declared.source if declared is not None else "unknown"
+            out.append(LoopRow(system, dataset_name(dataset), paper_analogue(dataset, study), ref.turn_s, mine, source,
                                closed, v.verdict, v.why))
     return out
 
 
-def loop_section(rows: list[LoopRow]) -> Section:
+def loop_section(rows: list[LoopRow], study: StudyConfig) -> Section:
     sec = Section("Study: loop closure on the out-and-back datasets")
+    paper = study.loop_closure
+    words = (f"{', '.join(paper.systems)}: {paper.quote}" if paper is not None
+             else "no claim on loop closure stated in the experiment")
     sec.para("Whether each system closed the loop, read from its own output (the system stdout and stderr kept in "
-             "log.txt): the message each system's source prints when it closes a loop. The paper: neither "
-             "ORB-SLAM2 nor DSO recognised previously visited locations. A forward-looking camera on an "
+             "log.txt): the message each system's source prints when it closes a loop. The paper: "
+             f"{words}. A forward-looking camera on an "
              "out-and-back path sees the return leg from the other side, so most places look new; the turn is "
              "where views overlap.")
     if not rows:

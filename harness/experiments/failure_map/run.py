@@ -5,7 +5,7 @@ preset) the sequence is generated once into ``data_root()/failure_map/<preset>_l
 (digest: the full generator parameters and the generator version, so other frames, sizes or a new generator get
 their own directory and their own run keys), its appearance statistics are computed once (the per-frame
 convention the runs join into frames.csv: every frame, no skip; harness.appearance's cache), and every system
-runs on it ``repeats`` times through :func:`harness.experiments.sweep.run_sweep` with the output directory as the
+runs on it ``repeats`` times through :func:`harness.experiments.sweep.run.run_sweep` with the output directory as the
 sweep directory: resumable (finished keys are skipped), on a local process pool or a Dask cluster, every run a row
 of ``OUT/runs.sqlite``. With ``compare`` (one system parameter, two values) every run is made at both values and
 each system at each grid point gets Fisher's exact test on its ok counts and the exact Mann-Whitney test on its
@@ -13,8 +13,8 @@ tracked fractions, Holm-adjusted over every test of the map (``holm``, on by def
 finds small p by chance); the grid points where B beats A significantly on both are listed, and the strongest
 is written to ``found_preset.yaml`` (the preset's lighting and wind there), or the report says that none was found.
 Then the grid is summarised (``failure_map.json``), the per-frame loss model is fitted per arm (``loss_model.json``,
-:mod:`harness.experiments.loss_model`) and the figures and documents are written
-(:mod:`harness.experiments.failure_plots`, :mod:`harness.experiments.failure_report`).
+:mod:`harness.experiments.failure_map.loss_model`) and the figures and documents are written
+(:mod:`harness.experiments.failure_map.plots`, :mod:`harness.experiments.failure_map.document`).
 """
 
 from __future__ import annotations
@@ -29,11 +29,12 @@ from typing import Any
 import numpy as np
 
 from harness.errors import ExperimentError, HarnessError
-from harness.experiments import failure_plots, failure_report
-from harness.experiments import loss_model as lm
 from harness.experiments.document import json_safe
-from harness.experiments.failure_grid import SEQUENCE_STATS as SEQUENCE_STATS  # re-exported: part of the API
-from harness.experiments.failure_grid import (
+from harness.experiments.failure_map import document as failure_report
+from harness.experiments.failure_map import loss_model as lm
+from harness.experiments.failure_map import plots as failure_plots
+from harness.experiments.failure_map.grid import SEQUENCE_STATS as SEQUENCE_STATS  # re-exported: part of the API
+from harness.experiments.failure_map.grid import (
     Arm,
     Cell,
     CellComparison,
@@ -43,9 +44,9 @@ from harness.experiments.failure_grid import (
     SequenceSummary,
     usable,
 )
-from harness.experiments.failure_grid import parse_config as parse_config  # re-exported: part of the API
+from harness.experiments.failure_map.grid import parse_config as parse_config  # re-exported: part of the API
 from harness.experiments.stats import adjust_verdicts, feature_verdict
-from harness.experiments.sweep import SweepResult, run_sweep
+from harness.experiments.sweep.run import SweepResult, run_sweep
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
@@ -238,7 +239,7 @@ def write_failure_map(
     import matplotlib
 
     matplotlib.use("Agg")
-    from harness.experiments.sweepdir import atomic_write_text
+    from harness.experiments.sweep.sweepdir import atomic_write_text
 
     runs = collect_runs(config, out, points)
     cells = grid_cells(config, points, runs)
@@ -274,7 +275,7 @@ def write_failure_map(
 def collect_runs(config: FailureMapConfig, sweep_dir: Path, points: list[GridPoint]) -> list[RunSummary]:
     """Every planned run of the sweep directory on one of ``points`` and one of the config's arms, with its record
     when finished."""
-    from harness.experiments.sweepdir import load_sweep_runs
+    from harness.experiments.sweep.sweepdir import load_sweep_runs
 
     by_name = {p.name: p for p in points}
     param = config.compare_param
@@ -356,7 +357,7 @@ def write_found_preset(
     point shows it."""
     import yaml
 
-    from harness.experiments.sweepdir import atomic_write_text
+    from harness.experiments.sweep.sweepdir import atomic_write_text
 
     held = [c for c in comparisons if c.holds]
     if not held:

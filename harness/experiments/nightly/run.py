@@ -29,11 +29,12 @@ from typing import Any
 import numpy as np
 
 from harness.errors import ExperimentError
-from harness.experiments.baselines import BaselineRun, load_baseline, save_baseline
 from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
+from harness.experiments.nightly.baselines import BaselineRun, load_baseline, save_baseline
 from harness.experiments.stats import Sample, summarise_metric
-from harness.experiments.sweep import RunFn, run_sweep
-from harness.experiments.sweepdir import SweepRun, finished_runs, load_sweep_runs, open_store, sweep_samples
+from harness.experiments.sweep.executors import RunFn
+from harness.experiments.sweep.run import run_sweep
+from harness.experiments.sweep.sweepdir import SweepRun, finished_runs, load_sweep_runs, open_store, sweep_samples
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)

@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from harness.datasets import open_sequence
-from harness.experiments.sweepdir import FinishedRun
+from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.tracking import FrameTable, segmented_ate

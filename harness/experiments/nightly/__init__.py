@@ -1,0 +1,1 @@
+"""The nightly regression: a small sweep against a saved baseline (:mod:`.run`, :mod:`.baselines`)."""

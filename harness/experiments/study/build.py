@@ -1,0 +1,397 @@
+"""The paper-study section of ``harness report``: the sweep read as Garforth & Webb's study (ICRA 2019).
+
+Written for a sweep whose experiment has a ``study:`` block (:class:`harness.experiments.config.StudyConfig`):
+
+- **findings**: per system x dataset (arms pooled), how many repeats initialised (at least one tracked frame) and
+  tracked (status ok), the status counts, the median tracked fraction and median Sim(3) ATE (m), beside the
+  paper's claim for that system (only ORB-SLAM2 and DSO tracked the forest; LSD-SLAM and SVO failed to start)
+  and whether the runs agree with it (judged on runs with a system outcome: ok, lost, not_initialised; runs that
+  crashed, timed out, ran out of memory or wrote bad output say nothing about the system);
+- **out/back trajectories** (the paper's Fig. 2b): per dataset one panel per system, ground truth and GPS with
+  every run's tracked segments, each Sim(3)-aligned on its own onto the reference
+  (:func:`harness.traj.tracking.segmented_ate`), coloured by leg: outbound before the reference's turning point
+  (:func:`harness.traj.out_and_back.find_turn`), return after it, on the ground plane (x east, y north);
+- **point clouds** (Fig. 2c): per dataset and system the ``points.ply`` of the run with most tracked frames, moved
+  by the Sim(3) of the map segment the points belong to, top-down over the ground truth;
+- **scale drift** per run with its 95 % interval (``scale_drift_pct_per_100m``, ``scale_drift_ci95_pct_per_100m``)
+  and the return/outbound scale ratio; a metric the runs did not report is "n/a";
+- **feature-count verdicts**: per system and dataset, the two values of ``study.compare`` (e.g. n_features 1000
+  and 3000): Fisher's exact test on the ok counts, the exact Mann-Whitney test on tracked and correct fraction,
+  effects with bootstrap intervals, Holm over the family (:mod:`harness.experiments.report.verdicts`);
+- **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
+  over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
+  the appearance cache; a dataset path that does not exist is skipped with a note;
+- **the paper's remaining findings** (:mod:`harness.experiments.study.paper_findings`): the appearance orderings, cloud
+  density and the ground, the return leg, loop closure, feature-based against direct, each with a verdict.
+
+Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the numbers to ``OUT/study.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from harness.appearance.cache import cache_dir, cached_statistics
+from harness.appearance.compare import compare_datasets
+from harness.appearance.settings import AppearanceSettings
+from harness.datasets import open_sequence
+from harness.errors import HarnessError
+from harness.experiments.config import Experiment, StudyConfig, varied_label
+from harness.experiments.document import Section, fmt, json_safe, slug
+from harness.experiments.report import plots
+from harness.experiments.report.runframes import runs_by_dataset
+from harness.experiments.report.verdicts import study_verdicts, verdict_section
+from harness.experiments.stats import FeatureVerdict
+from harness.experiments.study.claims import agreement, paper_analogue, paper_claim
+from harness.experiments.study.common import dataset_name, initialised, interval, metric, status
+from harness.experiments.study.geometry import (
+    DatasetReference,
+    aligned_points,
+    ate_per_length,
+    references,
+    run_geometry,
+    tracked_path_m,
+)
+from harness.experiments.study.maps import MapSearch, failure_map_section, map_searches
+from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs
+from harness.settings import names_a_path
+
+log = logging.getLogger(__name__)
+
+#: A drift rate per 100 m is plotted only for runs that tracked at least this far (m); below, it is an extrapolation.
+MIN_DRIFT_PATH_M = 100.0
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One arm (a system with its varied parameters) on one dataset: counts over the finished repeats, medians
+    over those that reported the metric (tracked fraction 0..1, ATE in metres), and what the paper saw on the
+    dataset it stands for."""
+
+    system: str
+    dataset: str
+    params: str  # the arm's varied parameters, "k=v,..." ("" for a system at its defaults)
+    n_runs: int
+    n_initialised: int
+    n_ok: int
+    status_counts: dict[str, int]
+    median_tracked_fraction: float
+    median_ate_sim3_rmse: float
+    n_ate: int
+    median_ate_per_length: float  # median over runs of ATE / aligned length (see aligned_length_m); NaN if none
+    analogue: str | None  # the paper's dataset this one stands for
+    claim: str
+    agreement: str
+
+
+@dataclass(frozen=True)
+class DriftRow:
+    """Scale drift of one run (% per 100 m, with its 95 % interval) and its return/outbound scale ratio."""
+
+    arm_id: str
+    repeat: int
+    status: str
+    drift_pct_per_100m: float
+    drift_ci95: tuple[float, float] | None
+    method: str | None
+    return_outbound_ratio: float
+    ratio_ci95: tuple[float, float] | None
+    tracked_path_m: float  # the reference's path between the first and last tracked frame; NaN without one
+    source: str | None = None  # what the headline drift was measured against: gps or ground_truth
+    drift_gt_pct_per_100m: float = math.nan  # the joint drift against ground truth where the run has both
+    drift_gt_ci95: tuple[float, float] | None = None
+
+
+@dataclass
+class StudyResult:
+    """Everything the study section computed (also written to ``study.json``)."""
+
+    findings: list[Finding] = field(default_factory=list)
+    verdicts: list[FeatureVerdict] = field(default_factory=list)
+    drift: list[DriftRow] = field(default_factory=list)
+    appearance_datasets: list[str] = field(default_factory=list)
+    map_searches: list[MapSearch] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    figures: list[Path] = field(default_factory=list)
+    sections: list[Section] = field(default_factory=list)
+    json_path: Path | None = None
+    paper: Any = None  # the paper's remaining findings (harness.experiments.study.paper_findings.PaperFindings)
+
+
+# -- numbers -------------------------------------------------------------------------------------------------
+
+
+def _median(values: Sequence[float]) -> tuple[float, int]:
+    finite = [v for v in values if math.isfinite(v)]
+    return (float(np.median(finite)) if finite else math.nan), len(finite)
+
+
+def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference], study: StudyConfig) -> list[Finding]:
+    """One :class:`Finding` per arm x dataset of the finished runs, in plan order, beside the claims of
+    ``study``; path lengths from ``refs``."""
+    groups: dict[tuple[str, str], list[FinishedRun]] = {}
+    for r in finished_runs(runs):
+        groups.setdefault((r.plan.arm_id, r.plan.dataset), []).append(r)
+    out = []
+    for (_, dataset), group in groups.items():
+        plan = group[0].plan
+        statuses = [status(r) for r in group]
+        counts: dict[str, int] = {}
+        for s in statuses:
+            counts[s] = counts.get(s, 0) + 1
+        tracked, _ = _median([metric(r, "tracked_fraction") for r in group])
+        ate, n_ate = _median([metric(r, "ate_sim3_rmse") for r in group])
+        analogue = paper_analogue(dataset, study)
+        kind, words = paper_claim(study, plan.system, analogue, plan.params)
+        n_init = sum(1 for r in group if initialised(r))
+        ref = refs[dataset].reference if dataset in refs else None
+        per_length, _ = _median([ate_per_length(r, ref) for r in group])
+        out.append(Finding(
+            system=plan.system, dataset=dataset_name(dataset), params=varied_label(plan.params, plan.varied),
+            n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
+            status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
+            median_ate_sim3_rmse=ate, n_ate=n_ate, median_ate_per_length=per_length, analogue=analogue, claim=words,
+            agreement=agreement(kind, statuses, n_init),
+        ))
+    return out
+
+
+def drift_rows(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> list[DriftRow]:
+    """Every finished run's scale drift and return/outbound ratio (NaN where not reported), with the path it
+    tracked along its dataset's reference in ``refs``."""
+    return [
+        DriftRow(
+            arm_id=r.plan.arm_id, repeat=r.plan.repeat, status=status(r),
+            drift_pct_per_100m=metric(r, "scale_drift_pct_per_100m"),
+            drift_ci95=interval(r.record.metrics.get("scale_drift_ci95_pct_per_100m")),
+            method=r.record.metrics.get("scale_drift_method"),
+            return_outbound_ratio=metric(r, "return_outbound_scale_ratio"),
+            ratio_ci95=interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")),
+            tracked_path_m=tracked_path_m(r, refs[r.plan.dataset].reference if r.plan.dataset in refs else None),
+            source=r.record.metrics.get("scale_drift_source"),
+            drift_gt_pct_per_100m=metric(r, "scale_drift_gt_pct_per_100m"),
+            drift_gt_ci95=interval(r.record.metrics.get("scale_drift_gt_ci95_pct_per_100m")),
+        )
+        for r in finished_runs(runs)
+    ]
+
+
+# -- sections ------------------------------------------------------------------------------------------------
+
+
+def _na(v: float, digits: int = 4) -> str:
+    return "n/a" if v is None or not math.isfinite(v) else fmt(v, digits)
+
+
+def _percent(v: float) -> str:
+    return "n/a" if not math.isfinite(v) else f"{100 * v:.2g} %"
+
+
+def _ci(ci: tuple[float, float] | None) -> str:
+    return "n/a" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]"
+
+
+def findings_section(rows: list[Finding]) -> Section:
+    sec = Section("Study: findings against the paper")
+    sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
+          "Medians over the repeats that reported the metric (n). ATE / length: per run, the ATE over the "
+          "distance of the reference each aligned segment spans (frame-weighted mean over segments: each is "
+          "aligned on its own, so a run that starts a new map every few frames is judged on those short pieces), "
+          "median over the runs; a map that tracks but has no recognisable structure shows here. Each synthetic preset "
+          "stands for one of the paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV "
+          "flights, the calm forest for Unreal). The agreement is judged on runs with a system outcome (ok, lost, "
+          "not_initialised): a claim that the system tracks agrees when at least half are ok, that it fails when "
+          "none is, that it tracked a small part when none is ok but one initialised.")
+    header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
+              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "agreement"]
+    body = [
+        [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_runs),
+         f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
+         ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
+         f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", _percent(f.median_ate_per_length),
+         f.claim, f.agreement]
+        for f in rows
+    ]
+    sec.add_table(header, body)
+    return sec
+
+
+def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
+    sec = Section("Study: scale drift and the return/outbound scale ratio")
+    sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run and what it was measured against "
+          "(the GPS where the dataset has it), the joint drift against the exact ground truth beside it, and the "
+          "ratio of the return "
+          "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
+          "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there). Tracked "
+          "path: the reference's distance between the run's first and last tracked frame; a rate per 100 m from "
+          f"less than {MIN_DRIFT_PATH_M:g} m is an extrapolation, marked in the table and left out of the figure.")
+    path = fig_dir / "study_scale_drift.png"
+    plots.scale_drift_figure(
+        [(r.arm_id, r.drift_pct_per_100m if _measured(r) else math.nan, r.drift_ci95, r.return_outbound_ratio,
+          r.ratio_ci95) for r in rows], path)  # fmt: skip
+    figures.append(path)
+    short = sum(1 for r in rows if math.isfinite(r.drift_pct_per_100m) and not _measured(r))
+    sec.figure(path, f"scale drift per run (95 % intervals; {short} run(s) tracked less than {MIN_DRIFT_PATH_M:g} m "
+                     "are left out) and return/outbound scale ratio", out_dir)  # fmt: skip
+    listed = [r for r in rows if math.isfinite(r.drift_pct_per_100m) or math.isfinite(r.return_outbound_ratio)]
+    if len(listed) < len(rows):
+        sec.para(f"{len(rows) - len(listed)} run(s) reported neither value and are not listed. A rate from less than "
+                 f"{MIN_DRIFT_PATH_M:g} m of path is shown as an extrapolation without its interval (both are in "
+                 "study.json).")
+    header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "against",
+              "vs ground truth [%/100 m]", "95 % interval", "return/outbound", "95 % interval"]
+    body = [[r.arm_id, str(r.repeat), r.status, _na(r.tracked_path_m, 3),
+             _na(r.drift_pct_per_100m) if _measured(r) else f"{_na(r.drift_pct_per_100m)} (extrapolated)",
+             _ci(r.drift_ci95) if _measured(r) else "-", r.source or "n/a", _na(r.drift_gt_pct_per_100m),
+             _ci(r.drift_gt_ci95), _na(r.return_outbound_ratio), _ci(r.ratio_ci95)]
+            for r in listed]  # fmt: skip
+    sec.add_table(header, body)
+    return sec
+
+
+def _measured(row: DriftRow) -> bool:
+    """The drift rate was measured over at least MIN_DRIFT_PATH_M (or the path is unknown)."""
+    return not row.tracked_path_m < MIN_DRIFT_PATH_M
+
+
+def _system_panels(
+    group: list[FinishedRun], systems: Sequence[str], ref: DatasetReference, notes: list[str]
+) -> tuple[list[plots.LegPanel], list[plots.CloudPanel]]:
+    """Per system with runs in ``group``: its legs panel (segments split at the turn) and its cloud panel (the
+    run with the most tracked frames)."""
+    panels, clouds = [], []
+    for system in systems:
+        geos = [run_geometry(r, ref.reference) for r in group if r.plan.system == system]
+        if not geos:
+            continue
+        legs = []
+        for g in geos:
+            if g.note:
+                notes.append(g.note)
+            for t, xyz in g.segments:
+                out = t <= ref.turn_s if ref.turn_s is not None else np.ones(len(t), bool)
+                legs.append((xyz[out], xyz[~out]))
+        n_ok = sum(1 for g in geos if status(g.run) == "ok")
+        panels.append(plots.LegPanel(f"{system} ({n_ok}/{len(geos)} ok)", legs))
+        best = max(geos, key=lambda g: g.n_tracked)
+        pts = aligned_points(best) if best.n_tracked else None
+        label = f"{system}: {best.run.plan.arm_id.split('/')[-1]} #{best.run.plan.repeat}"
+        clouds.append(plots.CloudPanel(label if pts is not None else f"{system}: no map", pts))
+    return panels, clouds
+
+
+def geometry_sections(
+    runs: Sequence[SweepRun], systems: Sequence[str], refs: dict[str, DatasetReference], out_dir: Path,
+    fig_dir: Path, figures: list[Path], notes: list[str],
+) -> tuple[Section, Section]:
+    traj = Section("Study: outbound and return legs, top-down (Fig. 2b)")
+    cloud = Section("Study: point clouds, top-down (Fig. 2c)")
+    traj.para("Each run's tracked segments Sim(3)-aligned on their own onto the ground truth, coloured by leg "
+              "(outbound before the reference's turning point, return after it); GPS fixes shifted onto the ground "
+              "truth by their median offset (both east-north-up).")
+    cloud.para("points.ply of the run with the most tracked frames per system, moved by the Sim(3) alignment of "
+               "its map segment; ground truth for scale.")
+    for dataset, group in runs_by_dataset(finished_runs(runs)).items():
+        name = dataset_name(dataset)
+        ref = refs[dataset]
+        if ref.reference is None:
+            traj.para(ref.turn_note)
+        panels, clouds = _system_panels(group, systems, ref, notes)
+        if not panels:
+            continue
+        path = fig_dir / f"study_traj_{slug(name)}.png"
+        plots.legs_top_down(ref.reference, ref.kind, ref.gps_xyz, panels, f"{name} ({ref.turn_note})", path)
+        figures.append(path)
+        traj.figure(path, f"{name}: outbound and return legs per system against {ref.kind} and GPS", out_dir)
+        path = fig_dir / f"study_points_{slug(name)}.png"
+        plots.clouds_top_down(ref.reference, clouds, name, path)
+        figures.append(path)
+        cloud.figure(path, f"{name}: map points per system, top-down, aligned", out_dir)
+    return traj, cloud
+
+
+def appearance_section(
+    study: StudyConfig, out_dir: Path, fig_dir: Path, figures: list[Path], notes: list[str], used: list[str],
+) -> Section:
+    sec = Section("Study: appearance statistics across datasets (Fig. 3 and 4)")
+    if not study.appearance_datasets:
+        sec.para("No dataset listed in study.appearance_datasets.")
+        return sec
+    settings = AppearanceSettings()  # the paper's conventions: skip 30 frames, 10 fps
+    dirs: list[Path] = []
+    for dataset in study.appearance_datasets:
+        if names_a_path(dataset) and not Path(dataset).expanduser().exists():
+            notes.append(f"appearance: {dataset_name(dataset)} skipped: {dataset} is not there")
+            sec.para(notes[-1])
+            continue
+        try:
+            seq = open_sequence(dataset)
+            cached_statistics(seq, settings)
+        except HarnessError as exc:
+            notes.append(f"appearance: {dataset_name(dataset)} skipped: {exc.message}")
+            sec.para(notes[-1])
+            continue
+        dirs.append(cache_dir(seq, settings))
+        used.append(dataset_name(dataset))
+    if not dirs:
+        sec.para("No appearance table could be computed.")
+        return sec
+    compared = compare_datasets(dirs, fig_dir / "appearance")
+    sec.para("harness appearance compare over the datasets above (paper conventions: skip the first 30 frames, "
+          "10 fps); medians, quartiles and KS / Wasserstein distances in "
+          f"{compared.markdown.relative_to(out_dir).as_posix()}.")
+    for path in compared.figures:
+        figures.append(path)
+        sec.figure(path, f"{path.stem.replace('_', ' ')}: {', '.join(compared.datasets)}", out_dir)
+    return sec
+
+
+def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig_dir: Path) -> StudyResult:
+    """Compute the study and its report sections (``experiment.study`` must be set); figures under ``fig_dir``,
+    numbers in ``out_dir/study.json``."""
+    study = experiment.study or StudyConfig()
+    result = StudyResult()
+    refs = references(runs, result.notes)
+    result.findings = findings(runs, refs, study)
+    result.verdicts = study_verdicts(runs, study.compare, study.metrics, alpha=experiment.alpha, holm=study.holm,
+                                     n_boot=experiment.bootstrap, seed=experiment.seed)  # fmt: skip
+    result.drift = drift_rows(runs, refs)
+    traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
+    result.sections = [
+        findings_section(result.findings),
+        verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
+        traj,
+        cloud,
+        drift_section(result.drift, out_dir, fig_dir, result.figures),
+        appearance_section(study, out_dir, fig_dir, result.figures, result.notes, result.appearance_datasets),
+    ]
+    map_notes: list[str] = []
+    result.map_searches = map_searches(study, fig_dir, result.figures, map_notes)
+    result.notes += map_notes
+    result.sections.append(failure_map_section(result.map_searches, study.failure_maps, map_notes, out_dir))
+    from harness.experiments.study.paper_findings import paper_findings
+
+    result.paper = paper_findings(experiment, runs, refs, out_dir, fig_dir)
+    result.sections += result.paper.sections
+    result.figures += result.paper.figures
+    result.notes += result.paper.notes
+    result.json_path = out_dir / "study.json"
+    result.json_path.write_text(json.dumps(json_safe({
+        "findings": [asdict(f) for f in result.findings],
+        "verdicts": [asdict(v) for v in result.verdicts],
+        "scale_drift": [asdict(d) for d in result.drift],
+        "appearance_datasets": result.appearance_datasets,
+        "failure_maps": [asdict(m) for m in result.map_searches],
+        "paper_findings": result.paper.rows,
+        "notes": result.notes,
+        "figures": [p.relative_to(out_dir).as_posix() for p in result.figures],
+    }), indent=1, allow_nan=False) + "\n", encoding="utf-8")
+    return result
