@@ -13,13 +13,14 @@ if TYPE_CHECKING:
     from harness.appearance.cache import cache_key, cached_statistics
     from harness.appearance.pipeline import AppearanceResult, run_appearance, stream_statistics
     from harness.appearance.settings import CONVENTIONS, AppearanceSettings, Crop, kept_frames
+    from harness.appearance.statistics import COLUMNS, STATISTICS
     from harness.appearance.table import (
         AppearanceTable,
         join_by_timestamp,
         read_appearance_csv,
         write_appearance_csv,
     )
-    from harness.appearance.tracker import COLUMNS, STATISTICS, AppearanceTracker, FrameStats
+    from harness.appearance.tracker import AppearanceTracker, FrameStats
 
 _HOME = {
     "cache_key": "cache",
@@ -35,8 +36,8 @@ _HOME = {
     "join_by_timestamp": "table",
     "read_appearance_csv": "table",
     "write_appearance_csv": "table",
-    "COLUMNS": "tracker",
-    "STATISTICS": "tracker",
+    "COLUMNS": "statistics",
+    "STATISTICS": "statistics",
     "AppearanceTracker": "tracker",
     "FrameStats": "tracker",
 }

@@ -13,26 +13,11 @@ from pathlib import Path
 import numpy as np
 
 from harness.appearance.pipeline import APPEARANCE_CSV, SUMMARY_JSON
+from harness.appearance.statistics import FIG3, FIG4, LABELS, STATISTICS
 from harness.appearance.table import AppearanceTable, describe, read_appearance_csv
-from harness.appearance.tracker import STATISTICS
 from harness.errors import DatasetError, HarnessError
 
 log = logging.getLogger(__name__)
-
-#: Paper Fig. 3 (primary statistics) and Fig. 4 (secondary statistics).
-FIG3 = ("luminance_change", "contrast_change", "kl_divergence", "laplacian_var")
-FIG4 = ("sift_matches", "reprojected_mse")
-LABELS = {
-    "luminance": "luminance",
-    "luminance_change": "luminance change",
-    "contrast": "RMS contrast",
-    "contrast_change": "contrast change",
-    "kl_divergence": "KL divergence (nats)",
-    "laplacian_var": "variance of the Laplacian",
-    "sift_matches": "SIFT matches (of 100)",
-    "reprojected_mse": "reprojected MSE",
-}
-
 
 @dataclass(frozen=True)
 class Distance:

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.appearance.tracker import COLUMNS, STATISTICS, FrameStats
+from harness.appearance.statistics import COLUMNS, STATISTICS
+from harness.appearance.tracker import FrameStats
 from harness.errors import DatasetError
 
 SUMMARY_FIELDS = ("n", "median", "q1", "q3", "p5", "p95", "min", "max", "mean")

@@ -9,27 +9,10 @@ import cv2
 import numpy as np
 
 from harness.appearance.settings import SIFT_FEATURES
+from harness.appearance.statistics import COLUMNS
 from harness.appearance.stats import FrameFeatures, frame_features, make_sift, pair_statistics
 
 log = logging.getLogger(__name__)
-
-#: Columns of appearance.csv, in order.
-COLUMNS: tuple[str, ...] = (
-    "index",
-    "timestamp",
-    "luminance",
-    "luminance_change",
-    "contrast",
-    "contrast_change",
-    "kl_divergence",
-    "laplacian_var",
-    "sift_matches",
-    "reprojected_mse",
-)
-
-#: The statistics (every column but index and timestamp).
-STATISTICS: tuple[str, ...] = COLUMNS[2:]
-
 
 @dataclass(frozen=True)
 class FrameStats:

@@ -12,14 +12,16 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from harness.appearance.statistics import FIG3
 from harness.errors import validated
 from harness.experiments.failure_map import loss_model as lm
 from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweep.run import RETRYABLE_STATUSES
 from harness.synth.presets import SynthParams
 
-#: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames).
-SEQUENCE_STATS: tuple[str, ...] = ("luminance_change", "kl_divergence", "laplacian_var")
+#: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames): the paper's
+#: primary ones that lighting and wind move (contrast change follows luminance change).
+SEQUENCE_STATS: tuple[str, ...] = tuple(s for s in FIG3 if s != "contrast_change")
 
 
 class FailureMapConfig(BaseModel):

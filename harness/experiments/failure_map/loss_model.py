@@ -37,19 +37,13 @@ import numpy as np
 from scipy.special import expit
 from scipy.stats import norm
 
+from harness.appearance.statistics import PAPER_STATISTICS
 from harness.errors import ExperimentError, TrajectoryError
 from harness.traj.motion import camera_motion
 from harness.traj.trajectory import Trajectory
 
-#: The statistics used as features by default (frames.csv columns written by harness.run).
-FEATURES: tuple[str, ...] = (
-    "luminance_change",
-    "contrast_change",
-    "kl_divergence",
-    "laplacian_var",
-    "sift_matches",
-    "reprojected_mse",
-)
+#: The statistics used as features by default (frames.csv columns written by harness.run): the paper's.
+FEATURES: tuple[str, ...] = PAPER_STATISTICS
 #: Camera-motion covariates per frame, from the ground-truth poses: rotation rate (deg/s) and speed (m/s).
 MOTION_FEATURES: tuple[str, ...] = ("rotation_rate_deg_s", "speed_m_s")
 #: A predictor whose variance inflation factor exceeds this is flagged as collinear (a common rule: 5; 10 is lax).

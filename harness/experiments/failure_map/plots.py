@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from harness.appearance.statistics import LABELS
 from harness.experiments.document import slug
 from harness.experiments.failure_map.grid import (
     SEQUENCE_STATS,
@@ -32,11 +33,7 @@ from harness.experiments.failure_map.grid import (
 
 CMAP = "viridis"
 COMPARE_FIGURE = "heatmap_compare.png"
-STAT_LABELS = {
-    "luminance_change": "median |luminance change|",
-    "kl_divergence": "median KL divergence (nats)",
-    "laplacian_var": "median Laplacian variance",
-}
+STAT_LABELS = {name: f"median {label}" for name, label in LABELS.items()}
 
 
 def forest_plot_name(system: str) -> str:
