@@ -2,15 +2,17 @@
 
 A catalog dataset lives under ``harness.settings.data_root()/<storage>``: either in the canonical layout (what
 ``prepare_dataset`` writes by default), in any other supported layout, or as a recorded pointer
-(``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are generated on
-first use by ``harness.synth.ensure_dataset``.
+(``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are declared by
+the generator (``harness.synth.catalog``) and generated on first use by ``harness.synth.ensure_dataset``.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import re
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any, Literal
@@ -205,76 +207,6 @@ _ENTRIES = [
         fps=30,
         resolution=(640, 480),
     ),
-    CatalogEntry(
-        name="synthetic_forest",
-        description="Generated forest (harness.synth preset 'forest')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_forest_calm",
-        description="Generated forest without wind or light flicker",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail",
-        description="Generated forest trail (harness.synth preset 'trail')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_survey",
-        description="Generated nadir survey flight over the forest floor (harness.synth preset 'survey')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_sideways",
-        description="Generated hand-held sideways walk past nearby trunks (harness.synth preset 'sideways')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail_long",
-        description="Generated 300 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
-        format="synthetic",
-        source="generated on first use",
-        fps=10,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail_return",
-        description="Generated 25 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
-        format="synthetic",
-        source="generated on first use",
-        fps=10,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
 ]
 
 
@@ -285,7 +217,29 @@ def _forest_entries() -> list[CatalogEntry]:
     return FOREST_ENTRIES
 
 
-CATALOG: dict[str, CatalogEntry] = {e.name: e for e in (*_ENTRIES, *_forest_entries())}
+class _Catalog(Mapping[str, CatalogEntry]):
+    """Every entry by name, in listing order: the datasets above, the embedded synthetic ones, the forest datasets
+    in their published layouts. The synthetic entries are those of the generator's catalog
+    (:func:`harness.synth.catalog.catalog_entries`, declared once there), read on the first look-up: the generator
+    sits above this package."""
+
+    @functools.cached_property
+    def _entries(self) -> dict[str, CatalogEntry]:
+        from harness.synth.catalog import catalog_entries
+
+        return {e.name: e for e in (*_ENTRIES, *catalog_entries(), *_forest_entries())}
+
+    def __getitem__(self, name: str) -> CatalogEntry:
+        return self._entries[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+CATALOG: Mapping[str, CatalogEntry] = _Catalog()
 
 
 def get_entry(name: str | CatalogEntry) -> CatalogEntry:

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 
 from harness.datasets.canonical import MANIFEST, is_canonical
+from harness.datasets.catalog import CatalogEntry
 from harness.errors import ConfigError, DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
 from harness.progress import ProgressFn
@@ -16,11 +17,12 @@ from harness.synth.presets import SynthParams, make_params, validate_params
 
 log = logging.getLogger(__name__)
 
-# catalog name -> (preset, overrides). 640x480, seed 0; 300 frames at 15 Hz (20 s) except the long trail.
+# The embedded datasets, declared once: catalog name -> (preset, overrides); the datasets catalog lists them from
+# here (catalog_entries). 640x480, seed 0; 300 frames at 15 Hz (20 s) except the long trails.
 _CATALOG: dict[str, tuple[str, dict]] = {
-    "synthetic_trail": ("trail", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_forest": ("forest", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_forest_calm": ("forest_calm", {"frames": 300, "fps": 15.0, "seed": 0}),
+    "synthetic_trail": ("trail", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_survey": ("survey", {"frames": 300, "fps": 15.0, "seed": 0}),
     "synthetic_sideways": ("sideways", {"frames": 300, "fps": 15.0, "seed": 0}),
     # 300 m out and back at 1.4 m/s: 4320 frames at 10 Hz (432 s, 602 m); about 0.9 GB of PNGs
@@ -30,6 +32,41 @@ _CATALOG: dict[str, tuple[str, dict]] = {
     "synthetic_trail_return": ("trail_long", {"frames": 360, "fps": 10.0, "seed": 0, "motion": {"length_m": 25.0}}),
 }
 CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
+
+
+#: What each motion profile films, in a catalog entry's description.
+_PROFILE_WORDS = {
+    "trail": "forest-trail walk",
+    "drone": "forest flight",
+    "survey": "nadir survey flight over the forest floor",
+    "sideways": "hand-held sideways walk past nearby trunks",
+}
+
+
+def describe(params: SynthParams) -> str:
+    """One line on what the generator makes of ``params``: the motion, its length, the weather, the GPS, the
+    frames and the preset."""
+    m = params.motion
+    parts = [f"Generated {_PROFILE_WORDS[m.profile]}" + (" without wind or light flicker"
+                                                          if params.wind == 0 and params.lighting == 0 else ""),
+             f"{m.length_m:g} m" + (" out and back" if m.return_leg else "")]
+    if params.gps.enabled and params.gps.multipath_per_min > 0:
+        parts.append("canopy-degraded GPS")
+    parts.append(f"{params.frames} frames at {params.fps:g} Hz (harness.synth preset '{params.preset}')")
+    return ", ".join(parts)
+
+
+def catalog_entries() -> list[CatalogEntry]:
+    """The datasets catalog's entries of the embedded datasets, each described from its generator parameters."""
+    out = []
+    for name in _CATALOG:
+        params = catalog_params(name)
+        out.append(CatalogEntry(
+            name=name, description=describe(params), format="synthetic", source="generated on first use",
+            fps=params.fps, resolution=(params.camera.width, params.camera.height), ground_truth="exact (rendered)",
+            gps=params.gps.enabled,
+        ))  # fmt: skip
+    return out
 
 
 def catalog_preset(catalog_name: str) -> str | None:
