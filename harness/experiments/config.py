@@ -163,8 +163,8 @@ class Experiment(BaseModel):
     timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
     memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
     backend: Literal["local", "docker"] | None = Field(
-        None, description="Where the systems run; unset: each system's first backend (docker for ORB-SLAM2, DSO, "
-        "LSD-SLAM and SVO; local for ORB-SLAM3, pycolmap and COLMAP)."
+        None, description="Where the systems run; unset: each system's first backend (`harness systems` lists "
+        "them)."
     )
     appearance: bool = Field(True, description="Compute the appearance statistics of every run's frames.")
     rerun: bool = Field(False, description="Write a rerun .rrd recording per run.")

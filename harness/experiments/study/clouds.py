@@ -188,12 +188,15 @@ def _list(values: Sequence[float]) -> str:
 
 
 def cloud_section(rows: list[CloudRow], verdicts: list[CloudVerdict], aligned: dict, runs: Sequence[FinishedRun],
-                  refs: dict[str, DatasetReference], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
+                  refs: dict[str, DatasetReference], out_dir: Path, fig_dir: Path, figures: list[Path],
+                  study: StudyConfig) -> Section:
     sec = Section("Study: point-cloud density and the ground (Fig. 2c)")
     sec.para("Points: the vertices of each run's points.ply; points/m: over the reference path between the run's "
              "first and last tracked frame. On the ground: the map points moved onto the ground truth by the "
              "Sim(3) of their map segment, within half the camera height (the generator's camera_height_m) of "
              "the ground, the ground being the nearest ground-truth camera position lowered by that height.")
+    if study.density is None and study.ground is None:
+        sec.para("No claim on the maps (study.density, study.ground) stated in the experiment.")
     header = ["dataset", "paper's dataset", "claim", "runs", "values", "verdict"]
     sec.add_table(header, [[v.dataset, v.analogue or "-", v.claim, v.subject, v.values, f"{v.verdict}: {v.why}"]
                            for v in verdicts])

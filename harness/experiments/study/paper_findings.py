@@ -54,7 +54,7 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     summaries = family_summaries(done, study)
     out.sections = [
         ordering_section(orderings, tables),
-        cloud_section(clouds, verdicts, aligned, done, refs, out_dir, fig_dir, out.figures),
+        cloud_section(clouds, verdicts, aligned, done, refs, out_dir, fig_dir, out.figures, study),
         leg_section(legs, study),
         loop_section(loops, study),
         family_section(families, summaries, study),
