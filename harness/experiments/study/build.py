@@ -4,9 +4,10 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
 
 - **findings**: per system x dataset (arms pooled), how many repeats initialised (at least one tracked frame) and
   tracked (status ok), the status counts, the median tracked fraction and median Sim(3) ATE (m), beside the
-  paper's claim for that system (only ORB-SLAM2 and DSO tracked the forest; LSD-SLAM and SVO failed to start)
-  and whether the runs agree with it (judged on runs with a system outcome: ok, lost, not_initialised; runs that
-  crashed, timed out, ran out of memory or wrote bad output say nothing about the system);
+  paper's claim for that arm as the experiment states it (``study.claims`` on the paper's dataset the preset
+  stands for, ``study.analogues``; :mod:`harness.experiments.study.claims`) and whether the runs agree with it
+  (judged on runs with a system outcome: ok, lost, not_initialised; runs that crashed, timed out, ran out of
+  memory or wrote bad output say nothing about the system);
 - **out/back trajectories** (the paper's Fig. 2b): per dataset one panel per system, ground truth and GPS with
   every run's tracked segments, each Sim(3)-aligned on its own onto the reference
   (:func:`harness.traj.tracking.segmented_ate`), coloured by leg: outbound before the reference's turning point
@@ -199,17 +200,19 @@ def _ci(ci: tuple[float, float] | None) -> str:
     return "n/a" if ci is None else f"[{fmt(ci[0])}, {fmt(ci[1])}]"
 
 
-def findings_section(rows: list[Finding]) -> Section:
+def findings_section(rows: list[Finding], study: StudyConfig) -> Section:
     sec = Section("Study: findings against the paper")
+    stands_for = ", ".join(f"{preset} for {paper}" for preset, paper in study.analogues.items()) or (
+        "none stated in the experiment")
     sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
           "Medians over the repeats that reported the metric (n). ATE / length: per run, the ATE over the "
           "distance of the reference each aligned segment spans (frame-weighted mean over segments: each is "
           "aligned on its own, so a run that starts a new map every few frames is judged on those short pieces), "
-          "median over the runs; a map that tracks but has no recognisable structure shows here. Each synthetic preset "
-          "stands for one of the paper's datasets (the trails for SFU Forest, the forest for the Hillwood UAV "
-          "flights, the calm forest for Unreal). The agreement is judged on runs with a system outcome (ok, lost, "
-          "not_initialised): a claim that the system tracks agrees when at least half are ok, that it fails when "
-          "none is, that it tracked a small part when none is ok but one initialised.")
+          "median over the runs; a map that tracks but has no recognisable structure shows here. The paper's "
+          f"dataset each synthetic preset stands for (study.analogues): {stands_for}. The agreement is judged on "
+          "runs with a system outcome (ok, lost, not_initialised): a claim that the system tracks agrees when at "
+          "least half are ok, that it fails when none is, that it tracked a small part when none is ok but one "
+          "initialised.")
     header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
               "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "agreement"]
     body = [
@@ -366,7 +369,7 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
-        findings_section(result.findings),
+        findings_section(result.findings, study),
         verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
         traj,
         cloud,
