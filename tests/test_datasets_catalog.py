@@ -53,6 +53,18 @@ def test_catalog_entries_cover_table1() -> None:
     assert {n for n, e in CATALOG.items() if e.format == "synthetic"} == set(synth.CATALOG_NAMES)
 
 
+def test_synthetic_entries_are_described_from_their_generator_parameters() -> None:
+    from harness.synth.catalog import catalog_params
+
+    for name in ("synthetic_forest_calm", "synthetic_trail_return"):
+        e, params = CATALOG[name], catalog_params(name)
+        assert e.fps == params.fps and e.resolution == (params.camera.width, params.camera.height)
+        assert f"preset '{params.preset}'" in e.description and f"{params.frames} frames" in e.description
+    assert "25 m out and back, canopy-degraded GPS" in CATALOG["synthetic_trail_return"].description
+    assert "without wind or light flicker" in CATALOG["synthetic_forest_calm"].description
+    assert "without wind" not in CATALOG["synthetic_forest"].description
+
+
 def test_unprepared_entry_says_how_to_get(data_root: Path) -> None:
     with pytest.raises(DatasetError, match="'sfu_forest' is not prepared") as exc:
         open_sequence("sfu_forest")

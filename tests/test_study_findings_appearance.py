@@ -73,7 +73,7 @@ def _check_pairs(checks, tables) -> None:
 
 def test_orderings_on_the_presets(clips: dict[str, str]) -> None:
     notes: list[str] = []
-    tables = appearance_tables(list(clips.values()), notes)
+    tables = appearance_tables(list(clips.values()), notes, PAPER)
     assert not notes and len(tables) == 3
     checks = check_orderings(tables)
     _check_pairs(checks, tables)
