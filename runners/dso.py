@@ -15,7 +15,15 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput
-from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
+from harness.run.declaration import (
+    Capabilities,
+    Component,
+    Image,
+    LogPattern,
+    LoopClosureOutput,
+    NativeOutputs,
+    SystemDeclaration,
+)
 from runners._classic import ClassicRunner, read_dso_result
 from runners._pacing import PacingParams
 from runners._settings import crop_line, refuse_k3, yaml_float
@@ -91,6 +99,7 @@ class DsoRunner(ClassicRunner[DsoParams]):
     declaration: ClassVar[SystemDeclaration] = SystemDeclaration(
         image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(keyframes="result.txt"),
         capabilities=Capabilities(pacing=("lockstep", "realtime"), camera_models=tuple(DistortionModel)),
+        loop_closure=LoopClosureOutput(False, (), "visual odometry: no loop closure in the system"),
     )
 
     def build_request(self, seq: Sequence, params: DsoParams, workdir: Path, input_dir: Path) -> ExecRequest:

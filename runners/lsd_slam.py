@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 from harness.run.contract import ExecRequest
-from harness.run.declaration import Capabilities, Component, Image, LogPattern, SystemDeclaration
+from harness.run.declaration import Capabilities, Component, Image, LogPattern, LoopClosureOutput, SystemDeclaration
 from runners._classic import ClassicRunner
 from runners._pacing import PacingParams
 from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics, yaml_float
@@ -115,6 +115,8 @@ class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
         image=IMAGE, log_patterns=LOG_PATTERNS,
         capabilities=Capabilities(pacing=("lockstep", "realtime"),
                                   camera_models=(DistortionModel.none, DistortionModel.fov, DistortionModel.radtan)),
+        loop_closure=LoopClosureOutput(
+            None, (), "loop constraints are not printed one by one and no keyframe graph is written"),
     )  # fmt: skip
 
     def adapt_sequence(self, seq: Sequence, params: LsdSlamParams) -> Sequence:

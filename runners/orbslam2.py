@@ -14,7 +14,15 @@ from pydantic import BaseModel
 
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecRequest
-from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
+from harness.run.declaration import (
+    Capabilities,
+    Component,
+    Image,
+    LogPattern,
+    LoopClosureOutput,
+    NativeOutputs,
+    SystemDeclaration,
+)
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -74,6 +82,8 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
         image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(keyframes="KeyFrameTrajectory.txt"),
         capabilities=Capabilities(pacing=("lockstep", "realtime"),
                                   camera_models=(DistortionModel.none, DistortionModel.radtan)),
+        loop_closure=LoopClosureOutput(
+            True, (r"Loop detected!",), "prints 'Loop detected!' (LoopClosing::CorrectLoop)"),
     )  # fmt: skip
 
     def build_request(self, seq: Sequence, params: OrbSlam2Params, workdir: Path, input_dir: Path) -> ExecRequest:

@@ -11,7 +11,7 @@ from pydantic import BaseModel
 
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
-from harness.run.declaration import Capabilities, Image, SystemDeclaration
+from harness.run.declaration import Capabilities, Image, LoopClosureOutput, SystemDeclaration
 from runners._orb import OrbParams, OrbVocabularyMixin, orb_block, orb_from_settings_keys
 from runners._pacing import PacedRunnerMixin
 from runners._settings import radtan_or_none, require_fps, yaml_float
@@ -73,6 +73,8 @@ class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params
         image=Image(needs_harness=True, build_args={"PYORBSLAM3_VERSION": "0.1.1"}),
         capabilities=Capabilities(pacing=("lockstep", "realtime"), camera_models=(
             DistortionModel.none, DistortionModel.radtan, DistortionModel.equidistant)),
+        loop_closure=LoopClosureOutput(True, (r"\*Loop detected", r"\*Merge detected"),
+                                       "prints '*Loop detected' or '*Merge detected' (LoopClosing::Run)"),
     )  # fmt: skip
 
     def local_version(self) -> str:

@@ -16,7 +16,15 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
 from harness.run.contract import ExecRequest, FrameRecord
-from harness.run.declaration import Capabilities, Component, Image, LogPattern, NativeOutputs, SystemDeclaration
+from harness.run.declaration import (
+    Capabilities,
+    Component,
+    Image,
+    LogPattern,
+    LoopClosureOutput,
+    NativeOutputs,
+    SystemDeclaration,
+)
 from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
 from runners._pacing import PacingParams
 from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
@@ -87,6 +95,7 @@ class SvoRunner(ClassicRunner[SvoParams]):
         image=IMAGE, log_patterns=LOG_PATTERNS, native=NativeOutputs(frames="traj_estimate.txt"),
         capabilities=Capabilities(pacing=("lockstep", "realtime"),
                                   camera_models=(DistortionModel.none, DistortionModel.radtan, DistortionModel.fov)),
+        loop_closure=LoopClosureOutput(False, (), "visual odometry: no loop closure in the system"),
     )  # fmt: skip
 
     def build_request(self, seq: Sequence, params: SvoParams, workdir: Path, input_dir: Path) -> ExecRequest:

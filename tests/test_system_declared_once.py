@@ -16,7 +16,7 @@ from harness.run.systems import registry
 
 ROOT = Path(__file__).resolve().parents[1]
 #: being reworked on their own: the study and its findings still name the systems they study
-EXCLUDED = ("harness/experiments/study*.py", "harness/experiments/study_findings/**/*.py")
+EXCLUDED: tuple[str, ...] = ()  # the study reads the paper's systems from its experiment file
 ALLOWED = {"harness/run/systems.py"}  # the core's one entry point to the registry
 TOKEN = re.compile(r"[A-Za-z0-9_]+")
 

@@ -2,21 +2,22 @@
 
 A catalog dataset lives under ``harness.settings.data_root()/<storage>``: either in the canonical layout (what
 ``prepare_dataset`` writes by default), in any other supported layout, or as a recorded pointer
-(``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are generated on
-first use by ``harness.synth.ensure_dataset``.
+(``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are declared by
+the generator (``harness.synth.catalog``) and generated on first use by ``harness.synth.ensure_dataset``.
 """
 
 from __future__ import annotations
 
+import functools
 import logging
 import re
+from collections.abc import Iterator, Mapping
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Literal
-
-from pydantic import BaseModel, ConfigDict, Field
+from typing import Any
 
 from harness.calibration import Calibration
+from harness.datasets.catalog_entry import CatalogEntry as CatalogEntry  # the entry type, defined below the catalog
 from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
@@ -29,39 +30,6 @@ log = logging.getLogger(__name__)
 
 CALIBRATIONS_DIR = Path(__file__).resolve().parents[2] / "calibrations"
 SPLIT_OPTION = "canopy_entry_s"
-
-
-class CatalogEntry(BaseModel):
-    """One named dataset: where it comes from, how it is read, what it provides."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str
-    description: str
-    format: str | None = Field(description="Reader format (see FORMATS), 'synthetic', or None = detected.")
-    source: str = Field(description="Home page or 'bring your own'.")
-    url: str | None = Field(None, description="Direct download URL used by fetch_dataset.")
-    sha256: str | None = Field(None, description="Published checksum of the download, when known.")
-    how_to_get: str = Field("", description="What to download and how to prepare it.")
-    calibration: str | None = Field(None, description="Stem of a calibrations/*.yaml file used when the data has none.")
-    fps: float = Field(gt=0, description="Nominal frame rate, Hz (paper Table I).")
-    resolution: tuple[int, int] = Field(description="Width, height in pixels (paper Table I).")
-    ground_truth: str = Field("none", description="What ground truth exists (none, mocap, GPS, ...).")
-    gps: bool = False
-    default_crop: str = Field("none", description="Crop applied by open_sequence unless crop= is given.")
-    storage: str | None = Field(None, description="Folder under the data root (default: the name).")
-    split: Literal["before", "after"] | None = Field(
-        None, description="Keep frames before / after the canopy-entry time (canopy_entry_s, seconds from start)."
-    )
-    reader_options: dict[str, Any] = Field(default_factory=dict)
-
-    @property
-    def folder(self) -> str:
-        return self.storage or self.name
-
-    @property
-    def bring_your_own(self) -> bool:
-        return self.url is None and self.format != "synthetic"
 
 
 _SFU_HOW = (
@@ -206,76 +174,6 @@ _ENTRIES = [
         fps=30,
         resolution=(640, 480),
     ),
-    CatalogEntry(
-        name="synthetic_forest",
-        description="Generated forest (harness.synth preset 'forest')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_forest_calm",
-        description="Generated forest without wind or light flicker",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail",
-        description="Generated forest trail (harness.synth preset 'trail')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_survey",
-        description="Generated nadir survey flight over the forest floor (harness.synth preset 'survey')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_sideways",
-        description="Generated hand-held sideways walk past nearby trunks (harness.synth preset 'sideways')",
-        format="synthetic",
-        source="generated on first use",
-        fps=15,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail_long",
-        description="Generated 300 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
-        format="synthetic",
-        source="generated on first use",
-        fps=10,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
-    CatalogEntry(
-        name="synthetic_trail_return",
-        description="Generated 25 m forest-trail walk and return, canopy-degraded GPS (harness.synth 'trail_long')",
-        format="synthetic",
-        source="generated on first use",
-        fps=10,
-        resolution=(640, 480),
-        ground_truth="exact (rendered)",
-        gps=True,
-    ),
 ]
 
 
@@ -286,7 +184,29 @@ def _forest_entries() -> list[CatalogEntry]:
     return FOREST_ENTRIES
 
 
-CATALOG: dict[str, CatalogEntry] = {e.name: e for e in (*_ENTRIES, *_forest_entries())}
+class _Catalog(Mapping[str, CatalogEntry]):
+    """Every entry by name, in listing order: the datasets above, the embedded synthetic ones, the forest datasets
+    in their published layouts. The synthetic entries are those of the generator's catalog
+    (:func:`harness.synth.catalog.catalog_entries`, declared once there), read on the first look-up: the generator
+    sits above this package."""
+
+    @functools.cached_property
+    def _entries(self) -> dict[str, CatalogEntry]:
+        from harness.synth.catalog import catalog_entries
+
+        return {e.name: e for e in (*_ENTRIES, *catalog_entries(), *_forest_entries())}
+
+    def __getitem__(self, name: str) -> CatalogEntry:
+        return self._entries[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._entries)
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+
+CATALOG: Mapping[str, CatalogEntry] = _Catalog()
 
 
 def get_entry(name: str | CatalogEntry) -> CatalogEntry:

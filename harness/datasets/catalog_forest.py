@@ -3,7 +3,7 @@ environments, BotanicGarden, FinnForest (see docs/datasets.md for each layout)."
 
 from __future__ import annotations
 
-from harness.datasets.catalog import CatalogEntry
+from harness.datasets.catalog_entry import CatalogEntry
 
 #: TartanAir v1 archives, one per environment and difficulty (the AirLab bucket the dataset's tools download from)
 TARTANAIR_BUCKET = ("https://airlab-cloud.andrew.cmu.edu:8080/swift/v1/AUTH_ac8533a83cff4d48bc8c608ad222d330/"

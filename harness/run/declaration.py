@@ -83,14 +83,26 @@ class Capabilities:
 
 
 @dataclass(frozen=True)
+class LoopClosureOutput:
+    """What a system prints when it closes a loop (regular expressions over its stdout and stderr), from its
+    sources: ``closes`` False for a system without loop closure, None when its output cannot say."""
+
+    closes: bool | None
+    patterns: tuple[str, ...] = ()
+    source: str = ""
+
+
+@dataclass(frozen=True)
 class SystemDeclaration:
     """Everything the core needs to know of a system besides its code: its ``image`` (None: no docker backend),
-    the ``log_patterns`` a run counts in its output, its ``native`` output files and its ``capabilities``."""
+    the ``log_patterns`` a run counts in its output, its ``native`` output files, its ``capabilities`` and what it
+    prints on a ``loop_closure`` (None: not known)."""
 
     image: Image | None = None
     log_patterns: tuple[LogPattern, ...] = ()
     native: NativeOutputs = NativeOutputs()
     capabilities: Capabilities = Capabilities()
+    loop_closure: LoopClosureOutput | None = None
 
 
 def match_log_patterns(patterns: Iterable[LogPattern], text: str, max_examples: int = 5

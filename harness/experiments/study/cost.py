@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from harness.experiments.document import Section, fmt
-from harness.experiments.sweepdir import FinishedRun, SweepSession, run_metric, run_status
+from harness.experiments.sweep.sweepdir import FinishedRun, SweepSession, run_metric, run_status
 
 #: Fractions that differ by less than this are the same (they are counts of frames over the same frame count).
 SAME_FRACTION = 1e-9

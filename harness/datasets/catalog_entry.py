@@ -1,0 +1,42 @@
+"""One named dataset of the catalog (:mod:`harness.datasets.catalog`): where it comes from, how it is read, what
+it provides. Its own module, so the modules that declare entries (the forest datasets, the synthetic ones) import
+it without loading the catalog."""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class CatalogEntry(BaseModel):
+    """One named dataset: where it comes from, how it is read, what it provides."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str
+    description: str
+    format: str | None = Field(description="Reader format (see FORMATS), 'synthetic', or None = detected.")
+    source: str = Field(description="Home page or 'bring your own'.")
+    url: str | None = Field(None, description="Direct download URL used by fetch_dataset.")
+    sha256: str | None = Field(None, description="Published checksum of the download, when known.")
+    how_to_get: str = Field("", description="What to download and how to prepare it.")
+    calibration: str | None = Field(None, description="Stem of a calibrations/*.yaml file used when the data has none.")
+    fps: float = Field(gt=0, description="Nominal frame rate, Hz (paper Table I).")
+    resolution: tuple[int, int] = Field(description="Width, height in pixels (paper Table I).")
+    ground_truth: str = Field("none", description="What ground truth exists (none, mocap, GPS, ...).")
+    gps: bool = False
+    default_crop: str = Field("none", description="Crop applied by open_sequence unless crop= is given.")
+    storage: str | None = Field(None, description="Folder under the data root (default: the name).")
+    split: Literal["before", "after"] | None = Field(
+        None, description="Keep frames before / after the canopy-entry time (canopy_entry_s, seconds from start)."
+    )
+    reader_options: dict[str, Any] = Field(default_factory=dict)
+
+    @property
+    def folder(self) -> str:
+        return self.storage or self.name
+
+    @property
+    def bring_your_own(self) -> bool:
+        return self.url is None and self.format != "synthetic"
