@@ -1,5 +1,6 @@
 """Every function of the ``harness`` and ``runners`` packages is at most :data:`MAX_FUNCTION_LINES` lines long
-(counted with ``ast`` from its ``def`` line to its last line: the docstring counts, decorators do not)."""
+(counted with ``ast`` from its ``def`` line to its last line: the docstring counts, decorators do not), and no module of
+``harness/experiments`` is over :data:`MAX_EXPERIMENT_MODULE_LINES` lines."""
 
 from __future__ import annotations
 
@@ -44,3 +45,15 @@ def test_every_function_is_at_most_80_lines() -> None:
     too_long = [f"{path.relative_to(ROOT)}:{line} {name} ({length} lines)"
                 for path in files for name, line, length in long_functions(path.read_text())]  # fmt: skip
     assert not too_long, f"functions over {MAX_FUNCTION_LINES} lines (split them): " + "; ".join(too_long)
+
+
+#: A module of the experiments package (sweeps, reports, the study, the failure map, nightly) is at most this long.
+MAX_EXPERIMENT_MODULE_LINES = 600
+
+
+def test_no_experiments_module_is_over_600_lines() -> None:
+    files = sorted((ROOT / "harness" / "experiments").rglob("*.py"))
+    assert len(files) > 20  # the package's sub-packages are there
+    too_long = [f"{p.relative_to(ROOT)} ({n} lines)" for p in files
+                if (n := len(p.read_text().splitlines())) > MAX_EXPERIMENT_MODULE_LINES]
+    assert not too_long, "split these modules: " + "; ".join(too_long)

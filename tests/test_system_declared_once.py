@@ -15,8 +15,6 @@ from harness.calibration import DistortionModel
 from harness.run.systems import registry
 
 ROOT = Path(__file__).resolve().parents[1]
-#: being reworked on their own: the study and its findings still name the systems they study
-EXCLUDED: tuple[str, ...] = ()  # the study reads the paper's systems from its experiment file
 ALLOWED = {"harness/run/systems.py"}  # the core's one entry point to the registry
 TOKEN = re.compile(r"[A-Za-z0-9_]+")
 
@@ -34,12 +32,11 @@ def _docstrings(tree: ast.Module) -> set[int]:
 
 def system_literals(root: Path, names: set[str]) -> list[str]:
     """``path:line: 'literal'`` for every string constant under ``root/harness`` (docstrings aside) with a word
-    that is a system name, outside the excluded and allowed files."""
-    excluded = {p for pattern in EXCLUDED for p in root.glob(pattern)}
+    that is a system name, outside the allowed files."""
     found = []
     for path in sorted((root / "harness").rglob("*.py")):
         rel = path.relative_to(root).as_posix()
-        if path in excluded or rel in ALLOWED:
+        if rel in ALLOWED:
             continue
         tree = ast.parse(path.read_text(), filename=rel)
         docs = _docstrings(tree)
@@ -60,7 +57,8 @@ def test_the_count_sees_a_system_name(tmp_path: Path) -> None:
     (tmp_path / "harness" / "experiments").mkdir(parents=True)
     (tmp_path / "harness" / "table.py").write_text('"""Names dso in prose."""\nSPEC = {"dso": 1, "x": f"run {1} on svo"}\n')
     (tmp_path / "harness" / "experiments" / "study.py").write_text('A = "dso"\n')
-    assert system_literals(tmp_path, {"dso", "svo"}) == ["harness/table.py:2: 'dso'", "harness/table.py:2: ' on svo'"]
+    assert system_literals(tmp_path, {"dso", "svo"}) == [
+        "harness/experiments/study.py:1: 'dso'", "harness/table.py:2: 'dso'", "harness/table.py:2: ' on svo'"]
 
 
 def _pins(text: str) -> list[str]:
