@@ -150,6 +150,8 @@ def test_the_sweep_records_its_wall_time_and_the_study_its_cost(study_report) ->
     findings = (report.markdown.parent / "findings.md").read_text()
     assert findings.startswith("# The study: study_small") and "## Study: cost and repeatability" in findings
     assert "## Study: findings against the paper" in findings and "## Study: scale drift" in findings
+    # what 2 repeats per arm allow, said from the runs: 2/C(4, 2)
+    assert "2 against 2 runs: 2/6 = 0.33" in findings
     # a second sweep over the finished folder runs nothing and records no session
     from harness.experiments.sweep.run import run_sweep
 

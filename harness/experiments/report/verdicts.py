@@ -86,8 +86,7 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float,
     sec.para(f"A = the smaller value, B = the larger. Ok runs by Fisher's exact test (two-sided), effect the "
              "difference of ok rates B - A; each metric by the two-sided Mann-Whitney test, exact given the ties, "
              "effect the Hodges-Lehmann shift (median of all B - A differences) with Cliff's delta; intervals are "
-             f"seeded 95 % bootstrap intervals. {family}. With 5 repeats per arm the smallest attainable p of either "
-             "test is 2/252 = 0.0079.")  # fmt: skip
+             f"seeded 95 % bootstrap intervals. {family}. {_smallest_p_text(rows)}")  # fmt: skip
     header = ["system", "dataset", "A", "B", "test", "A (ok or median)", "B (ok or median)", "p", "p (Holm)",
               "verdict", "effect", "95 % CI", "Cliff's delta [95 % CI]"]
     body = []
@@ -117,6 +116,15 @@ def _median_text(v: FeatureVerdict, t: PairTest, arm: str) -> str:
         med = v.median_tracked_a if arm == "a" else v.median_tracked_b
         return f"{fmt(med, 3)} (n {t.n_a if arm == 'a' else t.n_b})"
     return f"n {t.n_a if arm == 'a' else t.n_b}"
+
+
+def _smallest_p_text(rows: list[FeatureVerdict]) -> str:
+    """What the repeats allow: with n_a and n_b runs the smallest two-sided p either test can give is
+    2 / C(n_a + n_b, n_a) (every run of one arm above every run of the other)."""
+    sizes = sorted({(min(t.n_a, t.n_b), max(t.n_a, t.n_b)) for v in rows for t in v.tests if t.n_a and t.n_b})
+    parts = [f"{a} against {b} runs: 2/{math.comb(a + b, a)} = {2 / math.comb(a + b, a):.2g}" for a, b in sizes]
+    return ("The smallest p either test can give, whatever the data (every run of one arm above every run of the "
+            f"other): {'; '.join(parts)}.") if parts else ""
 
 
 def _wording(t: PairTest, alpha: float, holm: bool) -> str:

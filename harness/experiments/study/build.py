@@ -6,7 +6,7 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   tracked (status ok), the status counts, the median tracked fraction and median Sim(3) ATE (m), beside the
   paper's claim for that arm as the experiment states it (``study.claims`` on the paper's dataset the preset
   stands for, ``study.analogues``; :mod:`harness.experiments.study.claims`) and whether the runs agree with it
-  (judged on runs with a system outcome: ok, lost, not_initialised; runs that crashed, timed out, ran out of
+  (judged on runs with a system outcome: ok, lost, not_initialised, diverged; runs that crashed, timed out, ran out of
   memory or wrote bad output say nothing about the system);
 - **out/back trajectories** (the paper's Fig. 2b): per dataset one panel per system, ground truth and GPS with
   every run's tracked segments, each Sim(3)-aligned on its own onto the reference
@@ -213,9 +213,9 @@ def findings_section(rows: list[Finding], study: StudyConfig) -> Section:
           "aligned on its own, so a run that starts a new map every few frames is judged on those short pieces), "
           "median over the runs; a map that tracks but has no recognisable structure shows here. The paper's "
           f"dataset each synthetic preset stands for (study.analogues): {stands_for}. The agreement is judged on "
-          "runs with a system outcome (ok, lost, not_initialised): a claim that the system tracks agrees when at "
-          "least half are ok, that it fails when none is, that it tracked a small part when none is ok but one "
-          "initialised.")
+          "runs with a system outcome (ok, lost, not_initialised, diverged): a claim that the system tracks agrees "
+          "when at least half are ok, that it fails when none is, that it tracked a small part when none is ok but "
+          "one initialised.")
     header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
               "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "agreement"]
     body = [

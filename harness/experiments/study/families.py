@@ -9,7 +9,7 @@ The paper saw "no specific advantage in this environment for feature-based vs. d
 differs when Fisher's exact test on the ok counts or the Mann-Whitney U test on tracked fractions is significant;
 it agrees when neither is and both bootstrap 95 % intervals (of the difference of ok rates, of the difference of
 median tracked fractions) lie within +-:data:`EQUIVALENCE_MARGIN`; otherwise it cannot tell. Only runs with a
-system outcome (ok, lost, not_initialised) count.
+system outcome (ok, lost, not_initialised, diverged) count.
 """
 
 from __future__ import annotations
@@ -180,7 +180,7 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
              f"direct). The paper: {study.families.quote}. Differs when Fisher's exact test on the ok counts or the "
              "Mann-Whitney U test on tracked fraction is significant; agrees when neither is and both 95 % "
              f"bootstrap intervals of B - A lie within +-{EQUIVALENCE_MARGIN:g}; runs with a system outcome only "
-             "(ok, lost, not_initialised).")
+             "(ok, lost, not_initialised, diverged).")
     sec.add_table(["dataset", "family", "systems", "runs", "ok", "ok rate", "median tracked fraction"], [
         [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), fmt_num(f.ok_rate),
          fmt_num(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
