@@ -58,3 +58,23 @@ def test_each_quoted_block_equals_its_file(doc: Path, name: str, path: str, sect
     assert body == source.read_text(), f"{doc.name}'s {name} block differs from {path}: copy the file in again"
     if source.name == "runs.md":  # and the table is what its runs.csv renders to
         assert source.read_text() == run_table_markdown(read_run_table(source.with_name(RUN_TABLE)))
+
+
+def test_the_papers_results_are_of_the_shipped_experiment() -> None:
+    """experiments/results/paper/ holds the report of a sweep of experiments/paper.yaml as it is now: one finding
+    per arm and dataset of its plan, every planned run finished, the sweep's wall time recorded."""
+    import json
+
+    from harness.experiments.config import load_experiment
+
+    exp = load_experiment(REPO / "experiments" / "paper.yaml")
+    study = json.loads((REPO / "experiments" / "results" / "paper" / "study.json").read_text())
+    arms = {(f["system"], f["params"] or "defaults", f["dataset"]) for f in study["findings"]}
+    assert len(arms) == len(study["findings"]) == len(exp.arms())
+    assert {f["dataset"] for f in study["findings"]} == set(exp.datasets)
+    assert sum(f["n_runs"] for f in study["findings"]) == len(exp.arms()) * exp.repeats
+    assert study["cost"]["wall_s"] > 0 and study["cost"]["cpu_count"] >= 1
+    rows = read_run_table(REPO / "experiments" / "results" / "paper" / RUN_TABLE)
+    assert len(rows) == len(exp.arms()) * exp.repeats and {r.pacing for r in rows} == {"lockstep"}
+    for fig in study["figures"]:
+        assert (REPO / "experiments" / "results" / "paper" / fig).is_file(), fig
