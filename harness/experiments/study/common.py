@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from harness.experiments.sweep.sweepdir import FinishedRun
+from harness.experiments.sweep.sweepdir import run_metric as metric
+from harness.experiments.sweep.sweepdir import run_status as status  # noqa: F401 - the study's name for it
 from harness.run.contract import SYSTEM_OUTCOMES
 
 AGREES = "agrees"
@@ -28,18 +30,6 @@ class Verdict:
 
     def text(self) -> str:
         return f"{self.verdict}: {self.why}" if self.why else self.verdict
-
-
-def status(run: FinishedRun) -> str:
-    return str(getattr(run.record.status, "value", run.record.status))
-
-
-def metric(run: FinishedRun, name: str) -> float:
-    """A numeric metric of the run; NaN when it is missing or not a number."""
-    value = run.record.metrics.get(name)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        return math.nan
-    return float(value)
 
 
 def interval(value: object) -> tuple[float, float] | None:
