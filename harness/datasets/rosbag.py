@@ -22,6 +22,7 @@ from harness.datasets._common import ReaderOptions, parse_options, placeholder_c
 from harness.datasets.decode import truncation
 from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.gps_bag import navsat_fix_row
 from harness.formats.times import check_timestamps
 from harness.types.gps import GpsFixes
 
@@ -265,6 +266,8 @@ def calibration_from_camera_info(msg: Any, name: str) -> Calibration | None:
 
 
 def read_navsat(paths: list[Path], path: Path, topic: str | None) -> GpsFixes | None:
+    """Every ``sensor_msgs/NavSatFix`` of the bag's first such topic (or of ``topic``) as it was recorded, fixes
+    without a fix included (:func:`harness.formats.gps_bag.navsat_fix_row`); None for a bag without one."""
     rows = []
     with _reader(paths) as reader:
         conns = [c for c in reader.connections if c.msgtype == NAVSAT and (topic is None or c.topic == topic)]
@@ -274,10 +277,7 @@ def read_navsat(paths: list[Path], path: Path, topic: str | None) -> GpsFixes | 
         if not conns:
             return None
         for conn, _, raw in reader.messages(connections=conns):
-            m: Any = reader.deserialize(raw, conn.msgtype)
-            cov = np.asarray(m.position_covariance, dtype=float)
-            acc = float(np.sqrt((cov[0] + cov[4]) / 2.0)) if m.position_covariance_type > 0 else np.nan
-            rows.append((_stamp_s(m), m.latitude, m.longitude, m.altitude, acc))
+            rows.append(navsat_fix_row(reader.deserialize(raw, conn.msgtype)))
     if not rows:
         return None
     a = np.asarray(rows, dtype=float)

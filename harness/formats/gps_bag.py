@@ -12,6 +12,18 @@ import numpy as np
 from harness.errors import TrajectoryError
 from harness.types.gps import GpsFixes
 
+#: The message type of a GNSS fix, as ROS 1 and ROS 2 name it.
+NAVSAT_TYPES = ("sensor_msgs/msg/NavSatFix", "sensor_msgs/NavSatFix")
+
+
+def navsat_fix_row(msg: Any) -> tuple[float, float, float, float, float]:
+    """One deserialised ``sensor_msgs/NavSatFix``: (header stamp s, latitude deg, longitude deg, altitude m,
+    horizontal accuracy m from the covariance; NaN when its type is unknown)."""
+    stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+    cov = np.asarray(msg.position_covariance, dtype=np.float64)
+    acc = math.sqrt(max((cov[0] + cov[4]) / 2.0, 0.0)) if msg.position_covariance_type > 0 else math.nan
+    return (float(stamp), float(msg.latitude), float(msg.longitude), float(msg.altitude), acc)
+
 
 def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
     """``sensor_msgs/NavSatFix`` messages of a ROS 1 ``.bag`` or ROS 2 bag directory (rosbags AnyReader).
@@ -28,8 +40,7 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
     n_no_fix = 0
     try:
         with AnyReader([path]) as reader:
-            conns = [c for c in reader.connections if c.msgtype in ("sensor_msgs/msg/NavSatFix",
-                                                                     "sensor_msgs/NavSatFix")]
+            conns = [c for c in reader.connections if c.msgtype in NAVSAT_TYPES]
             topics = sorted({c.topic for c in conns})
             if topic is not None:
                 conns = [c for c in conns if c.topic == topic]
@@ -44,11 +55,7 @@ def read_bag_navsatfix(path: str | Path, topic: str | None = None) -> GpsFixes:
                 if msg.status.status < 0:
                     n_no_fix += 1
                     continue
-                stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-                cov = np.asarray(msg.position_covariance, dtype=np.float64)
-                acc = (math.sqrt(max((cov[0] + cov[4]) / 2.0, 0.0)) if msg.position_covariance_type > 0
-                       else math.nan)
-                rows.append((stamp, msg.latitude, msg.longitude, msg.altitude, acc))
+                rows.append(navsat_fix_row(msg))
     except TrajectoryError:
         raise
     except Exception as exc:  # rosbags raises its own hierarchy for corrupt or unsupported bags
