@@ -65,13 +65,17 @@ def study_cost(runs: Sequence[FinishedRun], sessions: Sequence[SweepSession]) ->
         cpu = np.array([run_metric(r, "cpu_s") for r in group])
         wall = np.array([run_metric(r, "runtime_s") for r in group])
         cpu, wall = cpu[np.isfinite(cpu)], wall[np.isfinite(wall)]
-        systems.append(SystemCost(system, len(group), float(cpu.sum()), float(np.median(cpu)) if cpu.size else math.nan,
-                                  float(wall.sum()), float(np.median(wall)) if wall.size else math.nan))
+        systems.append(SystemCost(system, len(group), float(cpu.sum()), _median(cpu), float(wall.sum()),
+                                  _median(wall)))
     return StudyCost(
         wall_s=float(sum(s.wall_s for s in sessions)) if sessions else None, n_sessions=len(sessions),
         workers=sorted({s.workers for s in sessions}), cpu_count=max((s.cpu_count for s in sessions), default=None),
         systems=systems,
     )
+
+
+def _median(values: np.ndarray) -> float:
+    return float(np.median(values)) if values.size else math.nan
 
 
 def repeatability(runs: Sequence[FinishedRun]) -> list[Repeats]:
