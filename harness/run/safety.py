@@ -4,7 +4,6 @@ run directories it indexes (``harness results --rebuild``)."""
 from __future__ import annotations
 
 import errno
-import json
 import logging
 import os
 import shutil
@@ -15,7 +14,7 @@ from pathlib import Path
 
 from harness.errors import HarnessError, os_error_line, validated
 from harness.run.model import RunRecord, RunSpec
-from harness.run.schema import CONFIG, METRICS, RunConfig, RunDirError, RunMetrics
+from harness.run.schema import CONFIG, METRICS, RunDirError, read_config, read_metrics
 from harness.run.store import STORE_NAME, ResultsStore, StoreError
 
 log = logging.getLogger(__name__)
@@ -93,21 +92,12 @@ class RebuildResult:
 def record_from_run_dir(run_dir: Path) -> RunRecord:
     """The store row of a finished run directory, read back from its config.yaml and metrics.json; RunDirError
     naming the file and the field for anything missing or invalid."""
-    from harness.formats.yamlio import load_yaml_text
-
     run_dir = Path(run_dir)
     for name in (CONFIG, METRICS):
         if not (run_dir / name).is_file():
             raise RunDirError(f"{name} is missing (the run did not finish writing its folder)", file=run_dir / name)
-    try:
-        config_data = load_yaml_text((run_dir / CONFIG).read_text(), run_dir / CONFIG, RunDirError)
-        metrics_data = json.loads((run_dir / METRICS).read_text())
-    except OSError as exc:
-        raise RunDirError(f"unreadable: {os_error_line(exc)}", file=exc.filename or run_dir) from None
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise RunDirError(f"unreadable: {exc}", file=run_dir / METRICS) from None
-    config = validated(RunConfig, config_data, RunDirError, file=run_dir / CONFIG)
-    metrics = validated(RunMetrics, metrics_data, RunDirError, file=run_dir / METRICS)
+    config, _ = read_config(run_dir)
+    metrics, metrics_data = read_metrics(run_dir)
     try:
         spec = validated(RunSpec, config.spec, RunDirError, file=run_dir / CONFIG)
     except RunDirError as exc:

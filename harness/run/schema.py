@@ -13,7 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from harness.errors import HarnessError, validated
+from harness.errors import HarnessError, os_error_line, validated
 from harness.formats.run_frames import FRAME_COLUMNS as FRAME_COLUMNS
 from harness.formats.run_frames import FRAMES as FRAMES
 from harness.formats.run_frames import TRAJECTORY as TRAJECTORY
@@ -193,17 +193,44 @@ def run_dir_schema() -> dict[str, Any]:
     }
 
 
+def read_config(run_dir: Path) -> tuple[RunConfig, dict[str, Any]]:
+    """A run directory's config.yaml, validated, with the mapping it was read from; RunDirError naming the file
+    (and the field) when it is missing, unreadable or invalid."""
+    from harness.formats.yamlio import load_yaml_text
+
+    path = Path(run_dir) / CONFIG
+    data = load_yaml_text(_read_text(path), path, RunDirError)
+    return validated(RunConfig, data, RunDirError, file=path), data
+
+
+def read_metrics(run_dir: Path) -> tuple[RunMetrics, dict[str, Any]]:
+    """A run directory's metrics.json, validated, with the mapping it was read from; RunDirError naming the file
+    (and the field) when it is missing, unreadable or invalid."""
+    path = Path(run_dir) / METRICS
+    try:
+        data = json.loads(_read_text(path))
+    except ValueError as exc:
+        raise RunDirError(f"unreadable: {exc}", file=path) from None
+    return validated(RunMetrics, data, RunDirError, file=path), data
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise RunDirError(f"unreadable: {os_error_line(exc)}", file=exc.filename or path) from None
+    except UnicodeDecodeError as exc:
+        raise RunDirError(f"unreadable: {exc}", file=path) from None
+
+
 def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
     """Check ``run_dir`` against the schema; raise :class:`RunDirError` naming the file and field on a violation."""
     run_dir = Path(run_dir)
     for name in REQUIRED_FILES:
         if not (run_dir / name).is_file():
             raise RunDirError("required file missing", file=run_dir / name)
-    from harness.formats.yamlio import load_yaml_text
-
-    config_data = load_yaml_text((run_dir / CONFIG).read_text(), run_dir / CONFIG, RunDirError)
-    config = validated(RunConfig, config_data, RunDirError, file=run_dir / CONFIG)
-    metrics = validated(RunMetrics, json.loads((run_dir / METRICS).read_text()), RunDirError, file=run_dir / METRICS)
+    config, _ = read_config(run_dir)
+    metrics, _ = read_metrics(run_dir)
     with open(run_dir / FRAMES, newline="") as fh:
         rows = list(csv.reader(fh))
     header = rows[0] if rows else []
