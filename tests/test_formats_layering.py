@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from tests._imports import from_module
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: modules of harness/traj allowed to read or write files through harness.formats (thin orchestration); none today:
@@ -42,12 +44,7 @@ def imported_modules(source: str, module: str, is_package: bool = False) -> set[
         if isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = module.split(".") if is_package else module.split(".")[:-1]
-                base = base[: len(base) - (node.level - 1)]
-                name = ".".join(base + ([node.module] if node.module else []))
-            else:
-                name = node.module or ""
+            name = from_module(node, module, is_package)
             found.add(name)
             found.update(f"{name}.{alias.name}" for alias in node.names)
     return found

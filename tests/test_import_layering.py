@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests._imports import from_module
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("harness", "runners")
 
@@ -76,12 +78,7 @@ def _targets(module: str, is_package: bool, node: ast.Import | ast.ImportFrom, m
     if isinstance(node, ast.Import):
         names = [alias.name for alias in node.names]
     else:
-        if node.level:
-            base = module.split(".") if is_package else module.split(".")[:-1]
-            base = base[: len(base) - (node.level - 1)]
-            source = ".".join(base + ([node.module] if node.module else []))
-        else:
-            source = node.module or ""
+        source = from_module(node, module, is_package)
         for alias in node.names:
             sub = f"{source}.{alias.name}"
             names.append(sub if sub in mods else source)
