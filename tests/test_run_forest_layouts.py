@@ -16,26 +16,15 @@ from harness.datasets.catalog import open_sequence
 from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE
-from harness.vocab import default_vocabulary
-from tests._run_seq import clean_sequence
 
 pytestmark = pytest.mark.slow
 FRAMES = 60  # 2 m of the clean trail at 15 Hz
 
 
 @pytest.fixture(scope="module")
-def clean(harness_cache: Path) -> Path:
-    return clean_sequence(harness_cache)
-
-
-@pytest.fixture(scope="module")
-def vocab(clean: Path) -> Path:
-    return default_vocabulary(images=[clean])
-
-
-@pytest.fixture(scope="module")
-def source(clean: Path) -> tuple[list[np.ndarray], np.ndarray, object, object]:
-    seq = open_sequence(clean).head(FRAMES)
+def source(seq_dir: Path) -> tuple[list[np.ndarray], np.ndarray, object, object]:
+    """The first frames of the clean trail (conftest's ``seq_dir``; ``vocab`` is conftest's too)."""
+    seq = open_sequence(seq_dir).head(FRAMES)
     frames = [f.image for f in seq]
     gt = seq.ground_truth
     t = seq.timestamps_s

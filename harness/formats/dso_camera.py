@@ -9,6 +9,7 @@ from pathlib import Path
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
+from harness.formats.text_table import is_float
 
 
 def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = "") -> Calibration:
@@ -25,7 +26,7 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
         raise CalibrationError(f"has {len(lines)} lines", file=path, expected="4 lines (model, in size, out, out size)")
     parts = lines[0].split()
     prefix = None
-    if parts and not _is_number(parts[0]):
+    if parts and not is_float(parts[0]):
         prefix, parts = parts[0], parts[1:]
     try:
         vals = [float(v) for v in parts]
@@ -60,11 +61,3 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
              distortion_coeffs=coeffs, fps=fps),
         source=path,
     )
-
-
-def _is_number(s: str) -> bool:
-    try:
-        float(s)
-        return True
-    except ValueError:
-        return False

@@ -25,7 +25,7 @@ def read_rows(path: Path, min_cols: int, expected: str) -> tuple[list[list[str]]
         if not line or line.startswith(("#", "%")):
             continue
         parts = [v for v in re.split(r"[\s,;]+", line) if v]
-        if not rows and not _is_float(parts[0]):
+        if not rows and not is_float(parts[0]):
             continue  # header row
         if len(parts) < min_cols:
             raise DatasetError(f"line {lineno} has {len(parts)} columns", file=path, expected=expected)
@@ -41,7 +41,8 @@ def read_columns(path: Path, min_cols: int, expected: str) -> list[list[str]]:
     return read_rows(path, min_cols, expected)[0]
 
 
-def _is_float(s: str) -> bool:
+def is_float(s: str) -> bool:
+    """Whether ``s`` parses as a number (a header cell does not)."""
     try:
         float(s)
         return True
