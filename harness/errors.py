@@ -84,6 +84,12 @@ class RunnerError(HarnessError):
     """A system cannot be prepared or run (unknown system, missing binary or image, bad parameters)."""
 
 
+class SettingsError(RunnerError):
+    """A value cannot be written into a system's settings, camera or argument file without changing what the file
+    says (a control character, a quote, a number that is not finite or out of range); raised before the system
+    starts."""
+
+
 class BadOutputError(RunnerError):
     """A system's output files are missing or malformed (the run's status becomes ``bad_output``)."""
 

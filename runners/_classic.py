@@ -18,11 +18,14 @@ from __future__ import annotations
 import logging
 import math
 import shutil
+from collections.abc import Mapping
 from pathlib import Path
 from typing import ClassVar, TypeVar
 
 import numpy as np
 
+from harness.errors import SettingsError
+from harness.formats.driver_args import ArgValue, key_value_args
 from harness.run.contract import (
     DRIVER_FRAMES,
     KEYFRAMES,
@@ -120,11 +123,14 @@ class ClassicRunner(PacedRunnerMixin, Runner[P]):
             )
         return None
 
-    def request(self, argv_tail: list[str], workdir: Path, ro_paths: list[Path], timeout_s: float = 3600.0
-                ) -> ExecRequest:
-        """The driver's command line: ``argv_tail`` (``key=value`` options) plus ``out=workdir``."""
+    def request(self, options: Mapping[str, ArgValue], workdir: Path, ro_paths: list[Path],
+                timeout_s: float = 3600.0) -> ExecRequest:
+        """The driver's command line: ``options`` then ``out=workdir``, as ``key=value`` words written by
+        :func:`harness.formats.driver_args.key_value_args` (a value it cannot pass is a SettingsError)."""
+        if "out" in options:
+            raise SettingsError("is set by the runner", field="out", expected="options without 'out'")
         return ExecRequest(
-            argv=[self.driver, *argv_tail, f"out={workdir}"],
+            argv=[self.driver, *key_value_args({**options, "out": workdir})],
             workdir=workdir,
             ro_paths=ro_paths,
             env={"OMP_NUM_THREADS": "1"},

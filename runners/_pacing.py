@@ -16,6 +16,8 @@ from typing import Any
 
 from pydantic import BaseModel, Field, model_validator
 
+from harness.formats.driver_args import ArgValue, key_value_args
+
 
 class RealtimeOnlyError(ValueError):
     """A realtime-only field set under lockstep pacing (raised inside pydantic validation; ``field`` names it)."""
@@ -57,11 +59,15 @@ class PacingParams(BaseModel):
                     raise RealtimeOnlyError(name)
         return self
 
-    def pacing_args(self) -> list[str]:
-        """The C++ drivers' ``key=value`` pacing options."""
+    def pacing_options(self) -> dict[str, ArgValue]:
+        """The C++ drivers' pacing options by key (``pacing``, and ``speed`` and ``idle_ratio`` when realtime)."""
         if self.pacing is Pacing.lockstep:
-            return ["pacing=lockstep"]
-        return ["pacing=realtime", f"speed={self.playback_speed:g}", f"idle_ratio={self.idle_ratio:g}"]
+            return {"pacing": "lockstep"}
+        return {"pacing": "realtime", "speed": self.playback_speed, "idle_ratio": self.idle_ratio}
+
+    def pacing_args(self) -> list[str]:
+        """The pacing options as the C++ drivers' ``key=value`` words."""
+        return key_value_args(self.pacing_options())
 
     def pacing_record(self) -> dict[str, Any]:
         """What a run records of its pacing (``metrics.json`` ``pacing``)."""

@@ -18,12 +18,6 @@ FISHEYE_HINT = ("a fisheye (equidistant) camera: rectify it (input.rectify=true)
                 "`harness dataset info`)")
 
 
-def yaml_float(x: float) -> str:
-    """A float as OpenCV's YAML parser reads back as a real (always a '.' or an exponent), shortest round trip."""
-    s = repr(float(x))
-    return s if any(c in s for c in ".en") else s + ".0"
-
-
 def require_fps(cal: Calibration, system: str) -> float:
     """The calibration's frame rate (Hz); a CalibrationError naming ``system`` when it has none."""
     if cal.fps is None:

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 from pydantic import BaseModel
 
+from harness.formats.driver_args import long_option_args
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
 from harness.run.declaration import Image, SystemDeclaration
 from runners.pycolmap import CAPABILITIES, ColmapParams, read_colmap_summary, write_colmap_options
@@ -63,10 +64,8 @@ class ColmapRunner(Runner[ColmapParams]):
 
     def build_request(self, seq: Sequence, params: ColmapParams, workdir: Path, input_dir: Path) -> ExecRequest:
         options = write_colmap_options(seq, params, workdir / "colmap_options.json")
-        argv = [
-            sys.executable, "-u", "-m", "runners.colmap_child", "--colmap", colmap_binary() or "colmap",
-            "--input", str(input_dir), "--out", str(workdir), "--options", str(options),
-        ]  # fmt: skip
+        argv = [sys.executable, "-u", "-m", "runners.colmap_child", *long_option_args(
+            {"colmap": colmap_binary() or "colmap", "input": input_dir, "out": workdir, "options": options})]
         # Debian's colmap links Qt: run it without a display
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=[input_dir], env={"QT_QPA_PLATFORM": "offscreen"})
 

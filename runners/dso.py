@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
+from harness.formats.driver_args import ArgValue
+from harness.formats.dso_camera import dso_camera_text
 from harness.run.contract import ExecOutcome, ExecRequest, SystemOutput
 from harness.run.declaration import (
     Capabilities,
@@ -26,7 +28,7 @@ from harness.run.declaration import (
 )
 from runners._classic import ClassicRunner, read_dso_result
 from runners._pacing import PacingParams
-from runners._settings import crop_line, refuse_k3, yaml_float
+from runners._settings import crop_line, refuse_k3
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -74,19 +76,18 @@ def to_dso_camera(cal: Calibration, out_size: tuple[int, int] | None = None) -> 
 
     DSO's RadTan has no k3: a non-zero k3 is refused. ``out_size`` defaults to the input size.
     """
-    k = " ".join(yaml_float(v) for v in (cal.fx, cal.fy, cal.cx, cal.cy))
-    c = [yaml_float(v) for v in cal.distortion_coeffs]
+    k, c = [cal.fx, cal.fy, cal.cx, cal.cy], list(cal.distortion_coeffs)
     if cal.distortion == DistortionModel.none:
-        first = f"Pinhole {k} 0"
+        model, values = "Pinhole", [*k, 0]
     elif cal.distortion == DistortionModel.fov:
-        first = f"FOV {k} {c[0]}"
+        model, values = "FOV", [*k, c[0]]
     elif cal.distortion == DistortionModel.equidistant:
-        first = f"EquiDistant {k} {' '.join(c)}"
+        model, values = "EquiDistant", k + c
     else:
         refuse_k3(cal, "DSO's RadTan model")
-        first = f"RadTan {k} {' '.join(c[:4])}"
+        model, values = "RadTan", k + c[:4]
     ow, oh = out_size or (cal.width, cal.height)
-    return f"{first}\n{cal.width} {cal.height}\n{crop_line(cal, (ow, oh))}\n{ow} {oh}\n"
+    return dso_camera_text(model, values, (cal.width, cal.height), crop_line(cal, (ow, oh)), (ow, oh))
 
 
 class DsoRunner(ClassicRunner[DsoParams]):
@@ -105,16 +106,15 @@ class DsoRunner(ClassicRunner[DsoParams]):
     def build_request(self, seq: Sequence, params: DsoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA
         camera.write_text(to_dso_camera(seq.calibration))
-        args = [
-            f"input={input_dir}", f"calib={camera}", f"preset={params.preset}", f"mode={params.photometric_mode}",
-            f"nomt={int(params.single_threaded)}",
-            *params.pacing_args(),
-        ]  # fmt: skip
+        options: dict[str, ArgValue] = {
+            "input": input_dir, "calib": camera, "preset": params.preset, "mode": params.photometric_mode,
+            "nomt": params.single_threaded, **params.pacing_options(),
+        }  # fmt: skip
         if params.desired_point_density is not None:
-            args.append(f"point_density={params.desired_point_density:g}")
+            options["point_density"] = params.desired_point_density
         if params.desired_immature_density is not None:
-            args.append(f"immature_density={params.desired_immature_density:g}")
-        return self.request(args, workdir, [input_dir])
+            options["immature_density"] = params.desired_immature_density
+        return self.request(options, workdir, [input_dir])
 
     def collect(self, workdir: Path, outcome: ExecOutcome) -> SystemOutput:
         out = super().collect(workdir, outcome)

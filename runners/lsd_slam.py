@@ -17,11 +17,12 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
+from harness.formats.dso_camera import dso_camera_text
 from harness.run.contract import ExecRequest
 from harness.run.declaration import Capabilities, Component, Image, LogPattern, LoopClosureOutput, SystemDeclaration
 from runners._classic import ClassicRunner
 from runners._pacing import PacingParams
-from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics, yaml_float
+from runners._settings import FISHEYE_HINT, crop_line, refuse_k3, relative_intrinsics
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -99,8 +100,7 @@ def to_lsd_cfg(cal: Calibration, out_size: tuple[int, int] | None = None) -> str
             "LSD-SLAM has no equidistant (fisheye) model", field="distortion", expected="none, fov or radtan",
             hint=FISHEYE_HINT,
         )
-    first = " ".join(yaml_float(v) for v in values)
-    return f"{first}\n{cal.width} {cal.height}\n{crop_line(cal, (ow, oh))}\n{ow} {oh}\n"
+    return dso_camera_text(None, values, (cal.width, cal.height), crop_line(cal, (ow, oh)), (ow, oh))
 
 
 class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
@@ -126,10 +126,9 @@ class LsdSlamRunner(ClassicRunner[LsdSlamParams]):
         calib = workdir / CALIB
         cal = seq.calibration
         calib.write_text(to_lsd_cfg(cal, size_16(cal.width, cal.height)))
-        args = [
-            f"input={input_dir}", f"calib={calib}", f"kf_usage_weight={params.kf_usage_weight:g}",
-            f"kf_dist_weight={params.kf_dist_weight:g}", f"min_use_grad={params.min_use_grad:g}",
-            f"multithreading={int(params.multithreading)}",
-            *params.pacing_args(),
-        ]  # fmt: skip
-        return self.request(args, workdir, [input_dir])
+        options = {
+            "input": input_dir, "calib": calib, "kf_usage_weight": params.kf_usage_weight,
+            "kf_dist_weight": params.kf_dist_weight, "min_use_grad": params.min_use_grad,
+            "multithreading": params.multithreading, **params.pacing_options(),
+        }  # fmt: skip
+        return self.request(options, workdir, [input_dir])

@@ -11,6 +11,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import RunnerError
+from harness.formats.driver_args import arg_text, long_option_args, write_options_json
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
 from harness.run.declaration import Capabilities, SystemDeclaration
 
@@ -71,7 +72,9 @@ def write_colmap_options(seq: Sequence, params: ColmapParams, path: Path) -> Pat
     """The options file the colmap/pycolmap children read: the parameters plus the camera model of ``seq``."""
     model, cam_params = to_colmap(seq.calibration)
     options = params.model_dump(mode="json") | {"camera_model": model, "camera_params": cam_params}
-    path.write_text(json.dumps(options, indent=2) + "\n")
+    if params.vocab_tree_path is not None:  # absolute: the child runs in the work dir
+        options["vocab_tree_path"] = arg_text("vocab_tree_path", params.vocab_tree_path.resolve())
+    write_options_json(path, options)
     return path
 
 
@@ -117,10 +120,8 @@ class PycolmapRunner(Runner[ColmapParams]):
         if reason:
             raise RunnerError(reason, field="system")
         options = write_colmap_options(seq, params, workdir / "pycolmap_options.json")
-        argv = [
-            sys.executable, "-u", "-m", "runners.pycolmap_child",
-            "--input", str(input_dir), "--out", str(workdir), "--options", str(options),
-        ]  # fmt: skip
+        argv = [sys.executable, "-u", "-m", "runners.pycolmap_child",
+                *long_option_args({"input": input_dir, "out": workdir, "options": options})]
         ro = [input_dir] + ([params.vocab_tree_path.resolve()] if params.vocab_tree_path else [])
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=ro)
 

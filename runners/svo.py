@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, ClassVar
 from pydantic import BaseModel, ConfigDict, Field
 
 from harness.calibration import Calibration, DistortionModel
+from harness.formats.svo_camera import svo_camera_text
 from harness.run.contract import ExecRequest, FrameRecord
 from harness.run.declaration import (
     Capabilities,
@@ -27,7 +28,7 @@ from harness.run.declaration import (
 )
 from runners._classic import ClassicRunner, frames_from_trajectory, read_svo_traj_estimate
 from runners._pacing import PacingParams
-from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics, yaml_float
+from runners._settings import radtan_or_none, refuse_k3, relative_intrinsics
 
 if TYPE_CHECKING:
     from harness.datasets.sequence import Sequence
@@ -78,10 +79,8 @@ def to_svo_yaml(cal: Calibration) -> str:
         d = radtan_or_none(cal, "SVO 1.0")
         refuse_k3(cal, "SVO 1.0's pinhole model")
         model, (fx, fy, cx, cy), d = "Pinhole", (cal.fx, cal.fy, cal.cx, cal.cy), d[:4]
-    lines = [f"cam_model: {model}", f"cam_width: {cal.width}", f"cam_height: {cal.height}"]
-    lines += [f"cam_{k}: {yaml_float(v)}" for k, v in (("fx", fx), ("fy", fy), ("cx", cx), ("cy", cy))]
-    lines += [f"cam_d{i}: {yaml_float(v)}" for i, v in enumerate(d)]
-    return "\n".join(lines) + "\n"
+    values = {"cam_fx": fx, "cam_fy": fy, "cam_cx": cx, "cam_cy": cy} | {f"cam_d{i}": v for i, v in enumerate(d)}
+    return svo_camera_text(model, (cal.width, cal.height), values)
 
 
 class SvoRunner(ClassicRunner[SvoParams]):
@@ -101,14 +100,13 @@ class SvoRunner(ClassicRunner[SvoParams]):
     def build_request(self, seq: Sequence, params: SvoParams, workdir: Path, input_dir: Path) -> ExecRequest:
         camera = workdir / CAMERA
         camera.write_text(to_svo_yaml(seq.calibration))
-        args = [
-            f"input={input_dir}", f"camera={camera}", f"max_fts={params.max_features}",
-            f"grid_size={params.grid_size}", f"quality_min_fts={params.quality_min_fts}",
-            f"quality_max_drop_fts={params.quality_max_drop_fts}", f"n_pyr_levels={params.n_pyr_levels}",
-            f"init_min_disparity={params.init_min_disparity:g}",
-            *params.pacing_args(),
-        ]  # fmt: skip
-        return self.request(args, workdir, [input_dir])
+        options = {
+            "input": input_dir, "camera": camera, "max_fts": params.max_features, "grid_size": params.grid_size,
+            "quality_min_fts": params.quality_min_fts, "quality_max_drop_fts": params.quality_max_drop_fts,
+            "n_pyr_levels": params.n_pyr_levels, "init_min_disparity": params.init_min_disparity,
+            **params.pacing_options(),
+        }  # fmt: skip
+        return self.request(options, workdir, [input_dir])
 
     def native_frames(self, workdir: Path) -> list[FrameRecord] | None:
         native = self.declaration.native.frames

@@ -58,7 +58,7 @@ RUNNER = textwrap.dedent(
         )
 
         def build_request(self, seq, params: ThrowawayParams, workdir: Path, input_dir: Path) -> ExecRequest:
-            return self.request([f"input={input_dir}", f"points={params.points}", *params.pacing_args()], workdir,
+            return self.request({"input": input_dir, "points": params.points, **params.pacing_options()}, workdir,
                                 [input_dir])
     '''
 )

@@ -1,15 +1,40 @@
 """DSO / TUM-mono ``camera.txt``: line 1 the model and intrinsics, line 2 the input size ``w h``, read into
 :class:`harness.calibration.Calibration`, whose pixel convention puts the centre of the top-left pixel at (0, 0):
 relative intrinsics (cx, cy < 1) are ``fx = fx_rel * width``, ``cx = cx_rel * width - 0.5`` (Undistort.cpp in
-DSO)."""
+DSO). LSD-SLAM's calibration file is the same four lines without the model word.
+
+The writer (:func:`dso_camera_text`) writes nothing but numbers and the format's own words, so nothing is escaped:
+a word that is not one of the format's and a number that is not finite or not a positive size is refused
+(:mod:`harness.formats.settings_values`); the calibration's name is not written (the format has no comment).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
+from harness.formats.settings_values import int_text, real_text, word_text
 from harness.formats.text_table import is_float
+
+#: the model words of line 1 (DSO's Undistort.cpp); LSD-SLAM's file has none (its model follows from the count)
+MODELS = ("Pinhole", "FOV", "RadTan", "EquiDistant", "KannalaBrandt")
+#: line 3: how the output image is made (DSO and LSD-SLAM ``Undistort``)
+CROPS = ("none", "crop", "full")
+
+
+def dso_camera_text(model: str | None, values: Sequence[float], size: tuple[int, int], crop: str,
+                    out_size: tuple[int, int]) -> str:
+    """The four lines: ``[model] values...`` (an int value is written as an int, a real with a ``.``), the input
+    ``w h``, ``crop`` (one of :data:`CROPS`) and the output ``w h``; ``model`` None for LSD-SLAM's file. A word not
+    of the format, a non-finite value or a size below 1 is a :class:`~harness.errors.SettingsError`."""
+    nums = [int_text(f"line 1 value {i + 1}", v) if isinstance(v, int) else real_text(f"line 1 value {i + 1}", v)
+            for i, v in enumerate(values)]  # fmt: skip
+    first = " ".join(([word_text("line 1 model", model, MODELS)] if model is not None else []) + nums)
+    w, h = (int_text(f"line 2 {n}", v, 1) for n, v in zip(("width", "height"), size))
+    ow, oh = (int_text(f"line 4 {n}", v, 1) for n, v in zip(("width", "height"), out_size))
+    return f"{first}\n{w} {h}\n{word_text('line 3', crop, CROPS)}\n{ow} {oh}\n"
 
 
 def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = "") -> Calibration:

@@ -1,0 +1,87 @@
+"""The command lines the runners write for a system's process: the classic C++ drivers' ``key=value`` arguments
+(docker/common/harness_driver.h ``Options``: split at the first ``=``, the last of a repeated key kept) and the
+python children's ``--name=value`` options (argparse), and the JSON options file the COLMAP children read
+(:func:`write_options_json`: JSON escapes every string, so only a non-finite number is refused).
+
+A command line is a list handed to ``execve`` (the local backend) or to the Docker API (the docker backend), never
+to a shell, so a value reaches the system byte for byte: paths and words are written as they are, not escaped,
+quotes and newlines included. What cannot be represented is refused (a
+:class:`~harness.errors.SettingsError` naming the option): a NUL character (it ends a C string), a key that is
+not an identifier, a number that is not finite. A python child's option is written as one
+``--name=value`` word so that a value starting with ``-`` is not read as another option.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Mapping
+from pathlib import Path
+
+from harness.errors import SettingsError
+from harness.formats.settings_values import int_text, real_text
+
+#: a value of a command-line option: a bool is written 1/0, a real in its shortest round-trip digits
+ArgValue = str | Path | int | float | bool
+KEY = re.compile(r"[a-z][a-z0-9_]*")
+LONG = re.compile(r"[a-z][a-z0-9-]*")
+
+
+def arg_text(field: str, value: ArgValue) -> str:
+    """One option's value as the system reads it back (``3.0`` as ``3``); NUL and non-finite reals refused."""
+    if isinstance(value, bool):
+        return "1" if value else "0"
+    if isinstance(value, int):
+        return int_text(field, value, -(2**63), 2**63 - 1)
+    if isinstance(value, float):
+        return real_text(field, value, point=False)
+    text = str(value)
+    if "\0" in text:
+        raise SettingsError(f"{text!r} holds a NUL character, which a command line cannot pass", field=field,
+                            expected="a value without NUL")  # fmt: skip
+    return text
+
+
+def key_value_args(options: Mapping[str, ArgValue]) -> list[str]:
+    """``key=value`` words in the order given (keys: lower-case identifiers)."""
+    out = []
+    for key, value in options.items():
+        if not KEY.fullmatch(key):
+            raise SettingsError(f"{key!r} is not an option name", field=key, expected="a lower-case identifier")
+        out.append(f"{key}={arg_text(key, value)}")
+    return out
+
+
+def long_option_args(options: Mapping[str, ArgValue]) -> list[str]:
+    """``--name=value`` words in the order given (names: lower-case words joined by ``-``)."""
+    out = []
+    for name, value in options.items():
+        if not LONG.fullmatch(name):
+            raise SettingsError(f"{name!r} is not an option name", field=name, expected="lower-case words and -")
+        out.append(f"--{name}={arg_text(name, value)}")
+    return out
+
+
+def parse_key_value_args(argv: list[str]) -> dict[str, str]:
+    """The options of a driver's command line as harness_driver.h's ``Options`` reads them (first ``=`` splits,
+    the last of a repeated key wins); a word that is not ``key=value`` is refused."""
+    out: dict[str, str] = {}
+    for word in argv:
+        key, eq, value = word.partition("=")
+        if not eq or not key:
+            raise SettingsError(f"argument {word!r} is not key=value", field="argv", expected="key=value")
+        out[key] = value
+    return out
+
+
+def write_options_json(path: Path, options: Mapping[str, object]) -> Path:
+    """An options file a python child reads with ``json.loads``: JSON escapes every string; a real that is not
+    finite (which JSON cannot hold) is refused."""
+    try:
+        text = json.dumps(options, indent=2, allow_nan=False)
+    except ValueError:
+        bad = next((k for k, v in options.items() if "nan" in repr(v) or "inf" in repr(v)), "options")
+        raise SettingsError("holds a number that is not finite", file=path, field=bad,
+                            expected="finite real numbers") from None  # fmt: skip
+    path.write_text(text + "\n")
+    return path
