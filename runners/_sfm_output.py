@@ -41,18 +41,23 @@ def parse_job(description: str | None, argv: list[str] | None, *, colmap_binary:
               ) -> tuple[SfmJob, argparse.Namespace]:
     """The command line ``[--colmap BIN] --input DIR --out DIR --options JSON`` as a job (the stale database of an
     earlier attempt removed); ValueError when the input's images and timestamps differ in number."""
+    args = job_parser(description, colmap_binary=colmap_binary).parse_args(argv)
+    image_dir, names, times = read_input(args.input)
+    db, sparse = args.out / "colmap.db", args.out / "sparse"
+    db.unlink(missing_ok=True)
+    sparse.mkdir(exist_ok=True)
+    return SfmJob(json.loads(args.options.read_text()), image_dir, names, times, args.out, db, sparse), args
+
+
+def job_parser(description: str | None, *, colmap_binary: bool = False) -> argparse.ArgumentParser:
+    """The children's command line as the runners write it (``--name=value`` options)."""
     ap = argparse.ArgumentParser(description=description)
     if colmap_binary:
         ap.add_argument("--colmap", required=True)
     ap.add_argument("--input", type=Path, required=True)
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--options", type=Path, required=True, help="JSON of ColmapParams plus camera_model/params")
-    args = ap.parse_args(argv)
-    image_dir, names, times = read_input(args.input)
-    db, sparse = args.out / "colmap.db", args.out / "sparse"
-    db.unlink(missing_ok=True)
-    sparse.mkdir(exist_ok=True)
-    return SfmJob(json.loads(args.options.read_text()), image_dir, names, times, args.out, db, sparse), args
+    return ap
 
 
 def read_input(input_dir: Path) -> tuple[Path, list[str], list[float]]:

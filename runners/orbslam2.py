@@ -88,7 +88,9 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
             cal = cal.model_copy(update={"fps": float(seq.fps)})
         settings = workdir / SETTINGS
         settings.write_text(to_orbslam2_settings(cal, params))
-        options = {"vocab": vocab, "settings": settings, "input": input_dir, **params.pacing_options()}
+        # the settings by name, relative to the work dir the driver runs in: OpenCV's FileStorage cannot open a
+        # path holding a newline, and reads a '?' in it as the start of its own options
+        options = {"vocab": vocab, "settings": settings.name, "input": input_dir, **params.pacing_options()}
         return self.request(options, workdir, [input_dir, vocab])
 
     def read_native_keyframes(self, path: Path) -> Trajectory | None:

@@ -94,9 +94,11 @@ class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params
         cal = seq.calibration.model_copy(update={"fps": float(seq.fps)}) if seq.fps else seq.calibration
         settings = workdir / SETTINGS
         settings.write_text(to_orbslam3_settings(cal, params))
+        # the settings by name, relative to the work dir the process runs in: OpenCV's FileStorage cannot open a
+        # path holding a newline, and reads a '?' in it as the start of its own options
         argv = [sys.executable, "-u", "-m", "runners.orbslam3_child", *long_option_args({
-            "input": input_dir, "settings": settings, "vocab": vocab, "out": workdir, "pacing": params.pacing.value,
-            "speed": params.playback_speed, "idle-ratio": params.idle_ratio,
+            "input": input_dir, "settings": settings.name, "vocab": vocab, "out": workdir,
+            "pacing": params.pacing.value, "speed": params.playback_speed, "idle-ratio": params.idle_ratio,
         })]  # fmt: skip
         return ExecRequest(argv=argv, workdir=workdir, ro_paths=[input_dir, vocab], env={"OMP_NUM_THREADS": "1"})
 

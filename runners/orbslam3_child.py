@@ -115,7 +115,8 @@ class _Segments:
         return seg, np.unique(pts, axis=0)  # the same map point seen in many frames appears once
 
 
-def main(argv: list[str] | None = None) -> int:
+def arg_parser() -> argparse.ArgumentParser:
+    """The command line :class:`runners.orbslam3.OrbSlam3Runner` writes (``--name=value`` options)."""
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--input", type=Path, required=True, help="canonical dir (images/, times.txt)")
     ap.add_argument("--settings", type=Path, required=True, help="ORB-SLAM3 v1.0 settings YAML")
@@ -126,7 +127,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--speed", type=float, default=1.0, help="realtime: playback speed (1 = real time, 0 = no waiting)")
     ap.add_argument("--idle-ratio", type=float, default=0.0,
                     help="realtime: wait at least this multiple of each frame's time")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = arg_parser().parse_args(argv)
 
     t0 = time.perf_counter()
     import pyorbslam3  # loads the ORB-SLAM3, DBoW2, g2o and OpenCV shared libraries: the system's own start-up

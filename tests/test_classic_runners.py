@@ -113,7 +113,7 @@ def test_orbslam2_prepare_writes_settings_and_argv(tmp_path: Path) -> None:
     settings = (tmp_path / "work" / "orbslam2_settings.yaml").read_text()
     assert settings == ORB2_SETTINGS
     assert req.argv == [
-        "harness-orbslam2-driver", f"vocab={vocab.resolve()}", f"settings={tmp_path / 'work' / 'orbslam2_settings.yaml'}",
+        "harness-orbslam2-driver", f"vocab={vocab.resolve()}", "settings=orbslam2_settings.yaml",
         f"input={seq_dir.resolve()}", "pacing=lockstep", f"out={tmp_path / 'work'}",
     ]  # fmt: skip
     assert set(req.ro_paths) == {seq_dir.resolve(), vocab.resolve()}

@@ -14,6 +14,7 @@ not an identifier, a number that is not finite. A python child's option is writt
 from __future__ import annotations
 
 import json
+import math
 import re
 from collections.abc import Mapping
 from pathlib import Path
@@ -77,11 +78,9 @@ def parse_key_value_args(argv: list[str]) -> dict[str, str]:
 def write_options_json(path: Path, options: Mapping[str, object]) -> Path:
     """An options file a python child reads with ``json.loads``: JSON escapes every string; a real that is not
     finite (which JSON cannot hold) is refused."""
-    try:
-        text = json.dumps(options, indent=2, allow_nan=False)
-    except ValueError:
-        bad = next((k for k, v in options.items() if "nan" in repr(v) or "inf" in repr(v)), "options")
-        raise SettingsError("holds a number that is not finite", file=path, field=bad,
-                            expected="finite real numbers") from None  # fmt: skip
-    path.write_text(text + "\n")
+    for key, value in options.items():
+        for v in value if isinstance(value, list | tuple) else [value]:
+            if isinstance(v, float) and not math.isfinite(v):
+                raise SettingsError(f"{v!r} is not finite", file=path, field=key, expected="a finite real number")
+    path.write_text(json.dumps(options, indent=2, allow_nan=False) + "\n")
     return path
