@@ -239,3 +239,29 @@ def test_each_writer_refuses_what_it_cannot_hold() -> None:
     escaped = escape_text(text)
     assert len(escaped.splitlines()) == 1 and escaped.isprintable()
     assert _unescape(escaped) == text  # unambiguous: the escapes read back to the text
+
+
+@pytest.mark.slow
+def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path, vocab: Path, tmp_path: Path
+                                                                    ) -> None:
+    """The case from the field, on the real system: ORB-SLAM3 (pyorbslam3) on 12 frames of an image folder without
+    a calibration whose name holds a newline and ``System.SaveAtlasToFile``, written into a run folder whose path
+    holds one too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
+    a status of its tracking, not ``crashed``, and no atlas is written."""
+    from harness.run.api import InputOptions, RunSpec, execute_run
+
+    folder = tmp_path / f"clip\n{ATLAS}\n#"
+    folder.mkdir()
+    for image in sorted((seq_dir / "images").iterdir())[:12]:
+        shutil.copy(image, folder / image.name)
+    (folder / "times.txt").write_text("\n".join((seq_dir / "times.txt").read_text().split()[:12]) + "\n")
+    out = tmp_path / f"runs\n{ATLAS}"
+    spec = RunSpec(system="orbslam3", dataset=str(folder), params={"vocab": vocab}, input=InputOptions(fps=15.0),
+                   out_root=out, appearance=False, timeout_s=300)  # fmt: skip
+    rec = execute_run(spec)
+    assert rec.status in ("ok", "not_initialised", "lost"), rec.metrics["failure"]
+    assert rec.metrics["exit_code"] == 0 and rec.metrics["n_frames"] == 12
+    assert "Features per image: 1000" in (rec.run_dir / "log.txt").read_text()
+    # ORB-SLAM3 saves an atlas as NAME.osa, relative to its working directory (the run's work dir)
+    written = [*out.rglob("*"), *Path.cwd().iterdir()]
+    assert not [p for p in written if p.suffix == ".osa" or p.name.startswith("atlas")]
