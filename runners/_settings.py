@@ -3,8 +3,10 @@
 Our calibration schema (:class:`harness.calibration.Calibration`) uses the OpenCV pixel convention: the centre of
 the top-left pixel is (0, 0). Formats with relative intrinsics (DSO/TUM-mono camera.txt, LSD-SLAM FOV, SVO ATAN)
 use ``fx = fx_rel * width``, ``cx = cx_rel * width - 0.5``; COLMAP puts the centre of the top-left pixel at
-(0.5, 0.5), so its principal point is ours + 0.5. Every exporter returns the file text and raises
-:class:`CalibrationError` when the target system cannot represent the distortion model.
+(0.5, 0.5), so its principal point is ours + 0.5. Every exporter returns the file text, built by the one writer
+of its format in :mod:`harness.formats` (which escapes user text in comments and raises
+:class:`~harness.errors.SettingsError` for what the file cannot hold), and raises :class:`CalibrationError` when
+the target system cannot represent the distortion model.
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ escaped settings of an image folder whose name holds a newline and a settings ke
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 from pathlib import Path
@@ -145,19 +146,23 @@ def test_calibration_name_and_folder_names_inject_nothing(system: str, evil: str
         assert not any(line.startswith(("System.", "Camera.fps: 99")) for line in lines)
 
 
+@pytest.mark.parametrize("name", [f"clip\n{ATLAS}\n#", os.fsdecode(b"clip\xff\r" + ATLAS.encode())],
+                         ids=["newline_key", "not_utf8"])
 @pytest.mark.parametrize("system", SYSTEMS)
-def test_image_folder_name_reaches_the_placeholder_name_escaped(system: str, tmp_path: Path, fake_vocab: Path
-                                                                ) -> None:
+def test_image_folder_name_reaches_the_placeholder_name_escaped(system: str, name: str, tmp_path: Path,
+                                                                fake_vocab: Path) -> None:
     """An image folder without a calibration gets a placeholder named after the folder: a folder named with a
-    newline and a settings key writes the same settings as a folder with a plain name."""
-    files = {}
-    for name in ("plain", f"clip\n{ATLAS}\n#"):
-        folder = tmp_path / name
-        folder.mkdir()
-        for i in range(3):
-            cv2.imwrite(str(folder / f"{i:04d}.png"), np.full((48, 64), 30 * i, np.uint8))
-        files[name] = _written(system, folder, tmp_path / f"work-{len(files)}", _params(system, fake_vocab), fps=10.0)
-    clean, evil = files.values()
+    newline (or a byte that is not UTF-8, which Python reads as a lone surrogate) and a settings key writes the
+    same settings as a folder with a plain name."""
+    files = []
+    for folder in (tmp_path / "plain", tmp_path / name):
+        made = tmp_path / "images"
+        made.mkdir()
+        for i in range(3):  # written under a plain name: cv2.imwrite cannot take a lone surrogate in a path
+            cv2.imwrite(str(made / f"{i:04d}.png"), np.full((48, 64), 30 * i, np.uint8))
+        made.rename(folder)
+        files.append(_written(system, folder, tmp_path / f"work-{len(files)}", _params(system, fake_vocab), fps=10.0))
+    clean, evil = files
     assert evil[0] == clean[0]
 
 
