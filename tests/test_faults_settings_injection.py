@@ -252,7 +252,7 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     """The case from the field, on the real system: ORB-SLAM3 (pyorbslam3) on 12 frames of an image folder without
     a calibration whose name holds a newline and ``System.SaveAtlasToFile``, written into a run folder whose path
     holds one too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
-    a status of its tracking, not ``crashed``, and no atlas is written."""
+    a status of its tracking, not ``crashed``, no atlas is written, and the run's log.txt gains no line."""
     from harness.run.api import InputOptions, RunSpec, execute_run
 
     folder = tmp_path / f"clip\n{ATLAS}\n#"
@@ -266,7 +266,14 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     rec = execute_run(spec)
     assert rec.status in ("ok", "not_initialised", "lost"), rec.metrics["failure"]
     assert rec.metrics["exit_code"] == 0 and rec.metrics["n_frames"] == 12
-    assert "Features per image: 1000" in (rec.run_dir / "log.txt").read_text()
+    log = (rec.run_dir / "log.txt").read_text()
+    # ORB-SLAM3 read the settings, and looked for the key and did not find it
+    assert "Features per image: 1000" in log and "System.SaveAtlasToFile optional parameter does not exist" in log
+    # the harness's lines of the log (argv, dataset; the status) hold the paths escaped: no added line, no extra
+    # section (the system's own stdout, which echoes the paths it saves to, is the system's)
+    header, footer = log.split("\n===== system stdout =====\n")[0], log.split("\n===== harness =====\n")[1]
+    assert f"\\n{ATLAS}" in header and log.count("===== system stdout =====") == 1
+    assert not [line for line in (header + footer).splitlines() if line.startswith("System.")]
     # ORB-SLAM3 saves an atlas as NAME.osa, relative to its working directory (the run's work dir)
     written = [*out.rglob("*"), *Path.cwd().iterdir()]
     assert not [p for p in written if p.suffix == ".osa" or p.name.startswith("atlas")]

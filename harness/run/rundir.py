@@ -16,6 +16,7 @@ import yaml
 
 from harness import __version__
 from harness.formats.ply import write_ply
+from harness.formats.settings_values import escape_text
 from harness.formats.tum import write_tum
 from harness.run.contract import ExecOutcome, FrameRecord, SystemOutput
 from harness.run.schema import (
@@ -93,8 +94,11 @@ def write_outputs(run_dir: Path, frames: FrameArrays, output: SystemOutput | Non
 
 
 def write_log(run_dir: Path, header: list[str], outcome: ExecOutcome | None, footer: list[str]) -> Path:
-    """``log.txt``: what the harness did, the system's stdout and stderr, and the status."""
+    """``log.txt``: what the harness did, the system's stdout and stderr, and the status. The harness's own lines
+    are escaped (:func:`~harness.formats.settings_values.escape_text`): a path or name holding a line break cannot
+    add a line or a section marker that a reader of the log (the study's loop count) would take for the system's."""
     path = run_dir / LOG
+    header, footer = [escape_text(line) for line in header], [escape_text(line) for line in footer]
     with open(path, "w", errors="replace") as fh:
         fh.write("\n".join(header) + "\n")
         if outcome is not None:
