@@ -4,7 +4,7 @@ systems. Each file is parsed back with the reader the system uses (OpenCV's File
 driver's own ``key=value`` and ``key: value`` rules, the children's argparse, ``json.loads``) or the project's reader
 of the format, and compared with the file written from a clean input; what cannot be written is refused with a
 SettingsError naming the field before the system starts. One real ORB-SLAM3 run shows the system accepting the
-escaped settings of an image folder whose name holds a newline and a settings key."""
+escaped settings of an image folder whose name holds a newline and a settings key, and of a name that breaks YAML."""
 
 from __future__ import annotations
 
@@ -249,13 +249,13 @@ def test_each_writer_refuses_what_it_cannot_hold() -> None:
 @pytest.mark.slow
 def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path, vocab: Path, tmp_path: Path
                                                                     ) -> None:
-    """The case from the field, on the real system: ORB-SLAM3 (pyorbslam3) on 12 frames of an image folder without
-    a calibration whose name holds a newline and ``System.SaveAtlasToFile``, written into a run folder whose path
-    holds one too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
+    """The cases from the field, on the real system: ORB-SLAM3 (pyorbslam3) on 12 frames of an image folder without
+    a calibration whose name holds a newline and ``System.SaveAtlasToFile``, then text that breaks YAML (which made
+    such a run ``crashed``, signal 6), written into a run folder whose path holds a newline and the key too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
     a status of its tracking, not ``crashed``, no atlas is written, and the run's log.txt gains no line."""
     from harness.run.api import InputOptions, RunSpec, execute_run
 
-    folder = tmp_path / f"clip\n{ATLAS}\n#"
+    folder = tmp_path / f"clip\n{ATLAS}\n# {EVIL['breaks_yaml']}"
     folder.mkdir()
     for image in sorted((seq_dir / "images").iterdir())[:12]:
         shutil.copy(image, folder / image.name)
