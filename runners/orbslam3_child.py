@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -178,7 +179,9 @@ def main(argv: list[str] | None = None) -> int:
     slam.shutdown()
     timing["shutdown_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    slam.save_keyframe_trajectory_tum(str(args.out / KEYFRAMES))
+    # relative to the working directory (the run's work dir): ORB-SLAM3 prints the path into its output, where a
+    # line break or a system message in the run folder's name would read as the system's own
+    slam.save_keyframe_trajectory_tum(os.path.relpath(args.out / KEYFRAMES))
     seg, pts = segments.main_points()
     write_ply(args.out / POINTS, pts)
     timing["save_s"] = time.perf_counter() - t0

@@ -251,8 +251,11 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
                                                                     ) -> None:
     """The cases from the field, on the real system: ORB-SLAM3 (pyorbslam3) on 12 frames of an image folder without
     a calibration whose name holds a newline and ``System.SaveAtlasToFile``, then text that breaks YAML (which made
-    such a run ``crashed``, signal 6), written into a run folder whose path holds a newline and the key too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
-    a status of its tracking, not ``crashed``, no atlas is written, and the run's log.txt gains no line."""
+    such a run ``crashed``, signal 6), written into a run folder whose path holds a newline, the key and a loop
+    closure message too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
+    a status of its tracking, not ``crashed``, no atlas is written, the run's log.txt gains no line and the study
+    counts no loop closure from the folder's name (the system prints the keyframe file's path, relative)."""
+    from harness.experiments.study.loops import count_closures, system_output
     from harness.run.api import InputOptions, RunSpec, execute_run
 
     folder = tmp_path / f"clip\n{ATLAS}\n# {EVIL['breaks_yaml']}"
@@ -260,7 +263,7 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     for image in sorted((seq_dir / "images").iterdir())[:12]:
         shutil.copy(image, folder / image.name)
     (folder / "times.txt").write_text("\n".join((seq_dir / "times.txt").read_text().split()[:12]) + "\n")
-    out = tmp_path / f"runs\n{ATLAS}"
+    out = tmp_path / f"runs\n{ATLAS}\n*Loop detected"  # and a line the study counts as a loop closure
     spec = RunSpec(system="orbslam3", dataset=str(folder), params={"vocab": vocab}, input=InputOptions(fps=15.0),
                    out_root=out, appearance=False, timeout_s=300)  # fmt: skip
     rec = execute_run(spec)
@@ -274,6 +277,7 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     header, footer = log.split("\n===== system stdout =====\n")[0], log.split("\n===== harness =====\n")[1]
     assert f"\\n{ATLAS}" in header and log.count("===== system stdout =====") == 1
     assert not [line for line in (header + footer).splitlines() if line.startswith("System.")]
+    assert count_closures("orbslam3", system_output(rec.run_dir) or "") == (0, [])  # as the study reads it
     # ORB-SLAM3 saves an atlas as NAME.osa, relative to its working directory (the run's work dir)
     written = [*out.rglob("*"), *Path.cwd().iterdir()]
     assert not [p for p in written if p.suffix == ".osa" or p.name.startswith("atlas")]
