@@ -102,7 +102,7 @@ def test_not_text_and_directories(tmp_path: Path) -> None:
     png = tmp_path / "calib.yaml"
     png.write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR")
     for read in (from_opencv_yaml, from_euroc_sensor_yaml, read_calibration_yaml):
-        with pytest.raises(CalibrationError, match=r"calib\.yaml: is not a text file .*expected a YAML calibration"):
+        with pytest.raises(CalibrationError, match=r"calib\.yaml: not UTF-8 text \(byte 0x89 at offset 0\) \(expected a YAML calibration"):
             read(png)
     with pytest.raises(CalibrationError, match="is a directory"):
         read_calibration_yaml(tmp_path)

@@ -110,6 +110,19 @@ def _is_usage_error(exc: Exception) -> bool:
     return callable(getattr(exc, "show", None)) and isinstance(getattr(exc, "exit_code", None), int)
 
 
+def _is_bad_value(exc: Exception) -> bool:
+    """A click ``BadParameter`` (a value typer could not convert or that is outside the option's min..max)."""
+    return _is_usage_error(exc) and callable(getattr(exc, "format_message", None)) and getattr(exc, "param", None) \
+        is not None and type(exc).__name__ == "BadParameter"
+
+
+def _bad_value_line(exc: Any) -> str:
+    """``field '--memory-mb': Input should be less than or equal to 1073741824`` for a BadParameter."""
+    opts = getattr(exc.param, "opts", None) or [getattr(exc.param, "name", "?")]
+    text = " ".join(str(exc.message).split())
+    return f"field '{opts[0]}': {text}"
+
+
 def _main() -> None:
     try:
         # a typer.Exit(n) inside a command comes back as n here
@@ -134,6 +147,9 @@ def _main() -> None:
     except KeyboardInterrupt:
         _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
+        if _is_bad_value(exc):  # an option's value out of its range or not of its type: one line naming it
+            err_console.print(f"[red]error:[/red] {escape(_bad_value_line(exc))}", highlight=False, soft_wrap=True)
+            sys.exit(2)
         if _is_usage_error(exc):
             usage: Any = exc
             usage.show()

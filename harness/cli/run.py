@@ -40,6 +40,10 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+#: RunSpec's limits and the options of `harness run` that set them
+_LIMIT_OPTIONS = {"timeout_s": "--timeout", "memory_limit_mb": "--memory-mb"}
+
+
 def run(
     system: str | None = system_option(None, "System name (see `harness systems`)."),
     dataset: str | None = dataset_option(None, "Catalog name or dataset directory."),
@@ -62,14 +66,21 @@ def run(
     import json
 
     from harness.cli.progress import ProgressDisplay
+    from harness.errors import ConfigError
     from harness.run.api import execute_run
     from harness.run.spec import resolve_run_spec
 
-    spec = resolve_run_spec(
-        config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
-        backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
-        appearance=not no_appearance,
-    )
+    try:
+        spec = resolve_run_spec(
+            config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
+            backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
+            appearance=not no_appearance,
+        )
+    except ConfigError as exc:  # a limit given on the command line is named as the user typed it
+        option = _LIMIT_OPTIONS.get(exc.field or "") if exc.file is None else None
+        if option is None:
+            raise
+        raise ConfigError(exc.message, field=option, expected=exc.expected, hint=exc.hint) from None
     spec = vocab_option(spec, vocab)
     with ProgressDisplay() as display:
         records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]

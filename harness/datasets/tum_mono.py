@@ -96,7 +96,8 @@ def open_tum_mono(path: Path, **options: Any) -> Sequence:
         path / "camera.txt", fps=fps, name=f"TUM monoVO {path.name}"
     )
     extras = {"camera_txt": path / "camera.txt", "times": path / "times.txt"}
-    if any(len(line.split()) >= 3 for line in (path / "times.txt").read_text().splitlines()[:1]):
+    first = (path / "times.txt").read_bytes().decode("utf-8-sig", "replace").splitlines()[:1]
+    if any(len(line.split()) >= 3 for line in first):
         extras["exposure_times"] = path / "times.txt"  # id t exposure_ms, as DSO reads it
     for key, name in (("pcalib", "pcalib.txt"), ("vignette", "vignette.png")):
         if (path / name).is_file():

@@ -25,6 +25,7 @@ from pydantic_core import ErrorDetails
 from harness.errors import ConfigError, FieldValueError, closest
 from harness.experiments.paper_claims import DensityClaim, FamilyClaim, LegClaim, PaperClaim, SystemsClaim
 from harness.run.api import InputOptions, RunSpec
+from harness.run.model import MAX_MEMORY_MB
 from harness.settings import names_a_path
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
@@ -161,7 +162,7 @@ class Experiment(BaseModel):
     mode: GridMode = Field(GridMode.cartesian, description="cartesian: every combination; zipped: element-wise.")
     repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm (SLAM is nondeterministic).")
     timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
-    memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
+    memory_limit_mb: int = Field(4096, gt=0, le=MAX_MEMORY_MB, description="Memory limit of one run, MiB.")
     backend: Literal["local", "docker"] | None = Field(
         None, description="Where the systems run; unset: each system's first backend (the first of its backends in "
         "`harness systems`)."
@@ -424,9 +425,10 @@ def load_experiment(path: str | Path) -> Experiment:
     path = Path(path)
     if not path.is_file():
         raise ConfigError("experiment file not found", file=path, hint="pass the path of an experiments/*.yaml file")
+    from harness.formats.textfile import read_text_file
     from harness.formats.yamlio import load_yaml_text
 
-    data = load_yaml_text(path.read_text(encoding="utf-8"), path, ConfigError)
+    data = load_yaml_text(read_text_file(path, "experiment", ConfigError), path, ConfigError)
     experiment = parse_experiment(data, source=path)
     if experiment.study is not None:
         base = path.resolve().parent

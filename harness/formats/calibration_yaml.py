@@ -11,6 +11,7 @@ import yaml
 
 from harness.calibration import Calibration
 from harness.errors import CalibrationError
+from harness.formats.textfile import read_text_file
 from harness.formats.yamlio import load_yaml_text
 
 
@@ -33,14 +34,8 @@ def write_calibration_yaml(path: str | Path, calibration: Calibration) -> Path:
 
 def read_yaml_text(path: Path) -> str:
     """The UTF-8 text of a calibration file; :class:`CalibrationError` naming it when it is missing, a directory or
-    not text."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise CalibrationError("calibration file not found", file=path) from None
-    except (IsADirectoryError, UnicodeDecodeError) as exc:
-        what = "is a directory" if isinstance(exc, IsADirectoryError) else f"is not a text file ({exc.reason})"
-        raise CalibrationError(what, file=path, expected="a YAML calibration file") from None
+    not UTF-8 text (the first bad byte and its offset)."""
+    return read_text_file(path, "calibration", CalibrationError, expected="a YAML calibration file")
 
 
 def parse_yaml(text: str, source: Path, may_repeat: frozenset[str] = frozenset()) -> Any:

@@ -4,13 +4,14 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from harness.calibration import Calibration
 from harness.errors import CalibrationError, DatasetError
+from harness.formats.jsonio import load_json_text
+from harness.formats.textfile import read_text_file
 
 
 def read_camera_info_json(file: Path, width: int, height: int, fps: float | None, name: str) -> Calibration:
@@ -18,11 +19,12 @@ def read_camera_info_json(file: Path, width: int, height: int, fps: float | None
     if not file.is_file():
         raise DatasetError("camera calibration not found", file=file, expected="camera_info JSON with k and d",
                            hint="fetch the recording's calib/ folder, or pass calibration=FILE")
+    text = read_text_file(file, "calibration", CalibrationError, "a camera_info JSON")
+    info = load_json_text(text, file, CalibrationError)
     try:
-        info = json.loads(file.read_text())
         k = np.asarray(info.get("k", info.get("K")), dtype=np.float64).reshape(3, 3)
         d = [float(v) for v in info.get("d", info.get("D")) or []]
-    except (json.JSONDecodeError, TypeError, ValueError, AttributeError):
+    except (TypeError, ValueError, AttributeError):
         raise CalibrationError("not a camera_info JSON", file=file, field="k",
                                expected="k: 9 numbers (3x3 row-major), d: distortion coefficients") from None
     w, h = int(info.get("width") or width), int(info.get("height") or height)

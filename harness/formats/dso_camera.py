@@ -10,6 +10,7 @@ from pathlib import Path
 from harness.calibration import Calibration, DistortionModel
 from harness.errors import CalibrationError
 from harness.formats.text_table import is_float
+from harness.formats.textfile import read_text_file
 
 
 def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = "") -> Calibration:
@@ -21,7 +22,8 @@ def from_dso_camera_txt(path: str | Path, fps: float | None = None, name: str = 
     path = Path(path)
     if not path.is_file():
         raise CalibrationError("camera file not found", file=path)
-    lines = [ln.strip() for ln in path.read_text().splitlines() if ln.strip()]
+    text = read_text_file(path, "calibration", CalibrationError, "a DSO camera.txt")
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if len(lines) < 2:
         raise CalibrationError(f"has {len(lines)} lines", file=path, expected="4 lines (model, in size, out, out size)")
     parts = lines[0].split()

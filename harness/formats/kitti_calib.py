@@ -10,6 +10,7 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.errors import CalibrationError
+from harness.formats.textfile import read_text_file
 
 
 def read_kitti_projections(path: str | Path) -> dict[str, np.ndarray]:
@@ -18,7 +19,8 @@ def read_kitti_projections(path: str | Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise CalibrationError("calibration file not found", file=path, expected="KITTI calib.txt with P0..P3")
     out: dict[str, np.ndarray] = {}
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    text = read_text_file(path, "calibration", CalibrationError, "KITTI calib.txt with P0..P3")
+    for lineno, line in enumerate(text.splitlines(), 1):
         if ":" not in line:
             continue
         key, _, rest = line.partition(":")

@@ -23,6 +23,20 @@ def _error(message: str, path: str | Path, **kw: str) -> Exception:
     return DatasetError(message, file=path, **kw)
 
 
+def _read_text(path: Path) -> str:
+    """The text of a times file; a leading UTF-8 byte-order mark is dropped (editors on Windows write one: it is
+    the encoding's, not the first timestamp's, and every text reader of the harness reads it so); bytes that are not
+    UTF-8 are an error naming the first and its offset."""
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        from harness.errors import DatasetError
+        from harness.formats.textfile import decode_utf8
+
+        return decode_utf8(data, path, DatasetError, EXPECTED)
+
+
 def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
     """Timestamps (seconds, float64) of a times file in any accepted layout (module docstring); with
     ``increasing`` (the default) NaN, duplicate or decreasing times are an error."""
@@ -31,7 +45,7 @@ def read_times(path: str | Path, *, increasing: bool = True) -> np.ndarray:
         raise _error("times file not found", path, expected=EXPECTED)
     rows: list[list[str]] = []
     line_numbers: list[int] = []
-    for lineno, line in enumerate(path.read_text().splitlines(), 1):
+    for lineno, line in enumerate(_read_text(path).splitlines(), 1):
         line = line.strip()
         if line and not line.startswith("#"):
             rows.append(line.replace(",", " ").split())

@@ -19,6 +19,10 @@ from harness.run.legacy import key_slots, upgrade_spec
 from harness.run.systems import get_runner, normalise_system
 from harness.settings import runs_root
 
+#: The largest memory limit, MiB (1 PiB): far above any machine, and its bytes (times the local backend's backstop
+#: factor) still fit the signed 64-bit number setrlimit and docker take.
+MAX_MEMORY_MB = 1 << 30
+
 
 class InputOptions(BaseModel):
     """How the dataset is cut and transformed before the system sees it (applied in this order)."""
@@ -60,7 +64,8 @@ class RunSpec(BaseModel):
     input: InputOptions = Field(default_factory=InputOptions, description="Cut/transform of the dataset.")
     backend: Literal["local", "docker"] = Field("local", description="Where the system runs.")
     timeout_s: float = Field(3600.0, gt=0, description="Wall-clock limit of the system process, seconds.")
-    memory_limit_mb: int = Field(8192, gt=0, description="Resident memory limit of the system process, MiB.")
+    memory_limit_mb: int = Field(8192, gt=0, le=MAX_MEMORY_MB,
+                                 description="Resident memory limit of the system process, MiB (at most 1 PiB).")
     cpus: float | None = Field(None, gt=0, description="CPU limit (docker) / thread hint (local).")
     repeat: int = Field(0, ge=0, description="Repetition index (results vary run to run: threads, RANSAC).")
     out_root: Path = Field(default_factory=runs_root, description="Output root holding runs and runs.sqlite.")

@@ -29,19 +29,19 @@ INPUT_PREFIX = "input."
 
 def load_mapping(path: Path, what: str) -> dict[str, Any]:
     """The mapping in the YAML or JSON file ``path`` (JSON is YAML); ConfigError naming the file when it is
-    missing, not YAML/JSON (with line and column) or not a mapping. ``what`` names the file's role."""
+    missing, not UTF-8, not YAML/JSON (with line and column), gives a key twice, holds an integer too long to read or
+    is not a mapping. ``what`` names the file's role."""
     import yaml
 
-    from harness.formats.yamlio import load_yaml, yaml_problem
+    from harness.formats.textfile import read_text_file
+    from harness.formats.yamlio import load_yaml, yaml_error_key, yaml_problem
 
+    text = read_text_file(path, what, ConfigError, expected=f"a YAML or JSON {what} file")
     try:
-        data = load_yaml(Path(path).read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"{what} file not found", file=path) from None
-    except IsADirectoryError:
-        raise ConfigError(f"{what} file is a directory", file=path) from None
+        data = load_yaml(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(yaml_problem(exc).replace("valid YAML", "valid YAML/JSON"), file=path) from None
+        raise ConfigError(yaml_problem(exc).replace("valid YAML", "valid YAML/JSON"), file=path,
+                          field=yaml_error_key(exc)) from None  # fmt: skip
     if not isinstance(data, dict):
         raise ConfigError("expected a mapping", file=path, expected=f"a {what} mapping of key: value")
     return data
@@ -50,8 +50,10 @@ def load_mapping(path: Path, what: str) -> dict[str, Any]:
 def parse_sets(items: Iterable[str]) -> tuple[dict[str, Any], dict[str, Any]]:
     """``key=value`` items -> (system params, input options); ``input.KEY=...`` goes to the input options. Values
     are parsed as YAML scalars (``3000`` int, ``1.2`` float, ``true`` bool, ``[320,240]`` list); text that is not
-    YAML stays text; an empty value is None."""
+    YAML stays text; an empty value is None; an integer too long to convert is refused naming the key."""
     import yaml
+
+    from harness.formats.yamlio import NumberTooLongError, load_yaml
 
     params: dict[str, Any] = {}
     inputs: dict[str, Any] = {}
@@ -61,7 +63,9 @@ def parse_sets(items: Iterable[str]) -> tuple[dict[str, Any], dict[str, Any]]:
         if not sep or not key:
             raise ConfigError(f"'{item}' is not key=value", field=SET_OPTION, expected="e.g. --set n_features=3000")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else None
+            value = load_yaml(raw) if raw.strip() else None
+        except NumberTooLongError as exc:
+            raise ConfigError(str(exc.problem), field=f"{SET_OPTION} {key}", expected="a shorter number") from None
         except yaml.YAMLError:
             value = raw
         if key.startswith(INPUT_PREFIX):

@@ -17,6 +17,7 @@ from harness.errors import validated
 from harness.experiments.failure_map import loss_model as lm
 from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweep.run import RETRYABLE_STATUSES
+from harness.run.model import MAX_MEMORY_MB
 from harness.synth.presets import SynthParams
 
 #: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames): the paper's
@@ -46,7 +47,7 @@ class FailureMapConfig(BaseModel):
     )
     params: dict[str, Any] = Field(default_factory=dict, description="System parameters common to every run.")
     timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
-    memory_limit_mb: int = Field(4096, gt=0, description="Memory limit of one run, MiB.")
+    memory_limit_mb: int = Field(4096, gt=0, le=MAX_MEMORY_MB, description="Memory limit of one run, MiB.")
     lost_below: float = Field(0.5, ge=0, le=1, description="Run status 'lost' below this tracked fraction.")
     horizon: int = Field(lm.DEFAULT_HORIZON, ge=1, description="Loss model: a loss within this many frames.")
     window: int = Field(lm.DEFAULT_WINDOW, ge=0, description="Loss model: statistics averaged over t-window..t.")

@@ -152,9 +152,11 @@ def read_sweep_experiment(sweep_dir: Path) -> Experiment:
             "not a sweep directory: experiment.yaml is missing", file=sweep_dir,
             hint="run `harness sweep FILE --out DIR`",
         )
+    from harness.formats.textfile import read_text_file
     from harness.formats.yamlio import load_yaml_text
 
-    return parse_experiment(load_yaml_text(path.read_text(encoding="utf-8"), path, ExperimentError), source=path)
+    text = read_text_file(path, "experiment", ExperimentError)
+    return parse_experiment(load_yaml_text(text, path, ExperimentError), source=path)
 
 
 def read_plan(sweep_dir: Path) -> list[PlanEntry]:
