@@ -5,8 +5,6 @@ from __future__ import annotations
 import logging
 import os
 import shutil
-import tarfile
-import zipfile
 from dataclasses import replace
 from datetime import UTC, datetime
 from pathlib import Path
@@ -15,6 +13,7 @@ from typing import Any
 from harness.calibration import Calibration
 from harness.datasets import canonical
 from harness.datasets._common import resolve_calibration
+from harness.datasets.archive import extract_archive, is_archive
 from harness.datasets.catalog import (
     SPLIT_OPTION,
     CatalogEntry,
@@ -35,36 +34,6 @@ from harness.progress import ProgressFn, report
 from harness.settings import data_root
 
 log = logging.getLogger(__name__)
-
-ARCHIVE_SUFFIXES = (".zip", ".tar", ".tgz", ".tar.gz", ".tar.bz2", ".tar.xz")
-
-
-def is_archive(path: Path) -> bool:
-    name = path.name.lower()
-    return path.is_file() and any(name.endswith(s) for s in ARCHIVE_SUFFIXES)
-
-
-def extract_archive(archive: Path, dest: Path, progress: ProgressFn | None = None) -> Path:
-    """Extract a zip or tar archive into ``dest``; return the single top-level folder if there is one."""
-    dest.mkdir(parents=True, exist_ok=True)
-    try:
-        if archive.name.lower().endswith(".zip"):
-            with zipfile.ZipFile(archive) as zf:
-                entries = zf.infolist()
-                for i, entry in enumerate(entries, 1):
-                    zf.extract(entry, dest)
-                    report(progress, f"extract {archive.name}", i, len(entries))
-        else:
-            with tarfile.open(archive) as tf:
-                members = tf.getmembers()
-                for i, m in enumerate(members, 1):
-                    tf.extract(m, dest, filter="data")
-                    report(progress, f"extract {archive.name}", i, len(members))
-    except (zipfile.BadZipFile, tarfile.TarError, OSError) as exc:
-        raise DatasetError(f"cannot extract archive: {exc}", file=archive) from None
-    tops = [p for p in dest.iterdir() if not p.name.startswith(".")]
-    return tops[0] if len(tops) == 1 and tops[0].is_dir() else dest
-
 
 def prepare_dataset(
     name: str | CatalogEntry,
@@ -104,19 +73,24 @@ def prepare_dataset(
     with exclusive_lock(lock_file(dataset_dir(entry, root, sequence))):  # one writer of a dataset at a time
         out = _target_dir(entry, root, sequence, overwrite)
         remove_stale_temporaries(out)  # of this dataset, and of others whose writer died
-        if is_archive(src):  # (no video suffix is an archive suffix)
-            src = extract_archive(src, out.parent / f".{out.name}.source", progress)
-        fmt = entry.format if entry.format is not None else detect_format(src)
-        options = {**entry.reader_options, **reader_options}
-        cal = resolve_calibration(Path(calibration) if isinstance(calibration, str) else calibration)
-        if cal is not None:
-            options["calibration"] = cal
-        seq = open_path(src, fmt, **options)
-        seq = _with_template_calibration(seq, entry).allow_unreadable(skip_unreadable)
-        catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
-        if link:
-            return _write_pointer(out, src, fmt, options, catalog_options, seq)
-        return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
+        source = out.parent / f".{out.name}.source"  # an archive's extraction (a retry starts from an empty one)
+        try:
+            if is_archive(src):  # (no video suffix is an archive suffix)
+                src = extract_archive(src, source, progress)
+            fmt = entry.format if entry.format is not None else detect_format(src)
+            options = {**entry.reader_options, **reader_options}
+            cal = resolve_calibration(Path(calibration) if isinstance(calibration, str) else calibration)
+            if cal is not None:
+                options["calibration"] = cal
+            seq = open_path(src, fmt, **options)
+            seq = _with_template_calibration(seq, entry).allow_unreadable(skip_unreadable)
+            catalog_options = {SPLIT_OPTION: split_s} if split_s is not None else {}
+            if link:
+                return _write_pointer(out, src, fmt, options, catalog_options, seq)
+            return _write_canonical(out, seq, entry, src, fmt, catalog_options, progress)
+        except BaseException:  # nothing half-done is left: the extraction goes with the failed preparation
+            shutil.rmtree(source, ignore_errors=True)
+            raise
 
 
 def _target_dir(entry: CatalogEntry, root: Path | None, sequence: str | None, overwrite: bool) -> Path:

@@ -1,0 +1,261 @@
+"""Fault matrix, inputs (continued): numbers out of range or too long for their field, files that are not UTF-8,
+a key given twice in JSON as in YAML, a times file with a byte-order mark, and archives fetched from a loopback
+HTTP server that hold links or paths outside their folder. Each refusal is exit 2 and one line naming the file or
+the option and the field, never a traceback; a failed fetch leaves nothing behind and a retry starts clean."""
+
+from __future__ import annotations
+
+import codecs
+import io
+import json
+import shutil
+import stat
+import tarfile
+import zipfile
+from pathlib import Path
+
+import pytest
+
+from harness.formats.times import read_times
+from tests._datasets_fixtures import RangeServer, write_euroc, zip_tree
+from tests._run_fixtures import write_tiny_sequence
+from tests.test_run_safety import cli, one_line_error
+
+LONG = "1" + "0" * 5000  # beyond Python's 4300-digit limit of int(str)
+NOT_UTF8 = b"\xff\xfe"
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return write_tiny_sequence(tmp_path_factory.mktemp("tiny") / "tiny", n=12, width=64, height=48)
+
+
+def _run(tiny: Path, tmp_path: Path, *extra: str) -> list[str]:
+    return ["run", "-s", "orbslam3", "-d", str(tiny), "--out", str(tmp_path / "out"), "--no-appearance", *extra]
+
+
+def _refused(argv: list[str], capsys, monkeypatch, *fragments: str) -> str:
+    code, _, err = cli(argv, capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2, err
+    for fragment in fragments:
+        assert fragment in line, (fragment, line)
+    return line
+
+
+# -- numbers out of range or too long ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("option", "value", "words"), [
+    ("--memory-mb", "99999999999999999999", "less than or equal to 1073741824"),
+    ("--memory-mb", "9999999999999", "less than or equal to 1073741824"),  # fits an int64, not in bytes
+    ("--memory-mb", "0", "greater than 0"),
+    ("--memory-mb", LONG, "integer"),
+    ("--timeout", "-5", "greater than 0"),
+    ("--repeat", "0", "greater than or equal to 1"),
+])  # fmt: skip
+def test_option_out_of_range_names_the_option(tiny: Path, tmp_path: Path, capsys, monkeypatch, option: str,
+                                              value: str, words: str) -> None:  # fmt: skip
+    line = _refused(_run(tiny, tmp_path, option, value), capsys, monkeypatch, f"field '{option}'", words)
+    assert "memory_limit_mb" not in line and "timeout_s" not in line and not (tmp_path / "out").exists()
+
+
+def test_a_5000_digit_number_in_set(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    _refused(_run(tiny, tmp_path, "--set", f"n_features={LONG}"), capsys, monkeypatch,
+             "field '--set n_features'", "5001 digits", "at most 4300")  # fmt: skip
+
+
+@pytest.mark.parametrize("option", ["--params", "--config"])
+def test_a_5000_digit_number_in_a_file(tiny: Path, tmp_path: Path, capsys, monkeypatch, option: str) -> None:
+    path = tmp_path / "f.yaml"
+    path.write_text(f"n_features: {LONG}\n" if option == "--params" else
+                    f"system: orbslam3\ndataset: {tiny}\nmemory_limit_mb: {LONG}\n")  # fmt: skip
+    field = "n_features" if option == "--params" else "memory_limit_mb"
+    _refused(_run(tiny, tmp_path, option, str(path)), capsys, monkeypatch, str(path), f"field '{field}'",
+             "5001 digits", "line ")  # fmt: skip
+
+
+def test_a_5000_digit_number_in_a_calibration(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    data = tmp_path / "data"
+    shutil.copytree(tiny, data)
+    cal = data / "calibration.yaml"
+    cal.write_text(cal.read_text().replace("width: 64", f"width: {LONG}"))
+    _refused(["dataset", "info", str(data)], capsys, monkeypatch, str(cal), "field 'width'", "5001 digits")
+    cal.write_text(cal.read_text().replace(f"width: {LONG}", "width: 64").replace("distortion_coeffs: []",
+                                                                                  f"distortion_coeffs: [{LONG}]"))
+    _refused(["dataset", "info", str(data)], capsys, monkeypatch, str(cal), "5001 digits", "line ")
+
+
+# -- files that are not UTF-8 ------------------------------------------------------------------------------------
+
+
+def _not_utf8(path: Path, text: str) -> Path:
+    """``text`` with two bytes that are not UTF-8 after its first 7 characters."""
+    path.write_bytes(text[:7].encode() + NOT_UTF8 + text[7:].encode())
+    return path
+
+
+@pytest.mark.parametrize("option", ["--params", "--config"])
+def test_run_file_not_utf8(tiny: Path, tmp_path: Path, capsys, monkeypatch, option: str) -> None:
+    path = _not_utf8(tmp_path / "f.yaml", "n_features: 1000\n" if option == "--params" else
+                     f"system: orbslam3\ndataset: {tiny}\n")  # fmt: skip
+    _refused(_run(tiny, tmp_path, option, str(path)), capsys, monkeypatch, str(path),
+             "not UTF-8 text (byte 0xff at offset 7)")  # fmt: skip
+
+
+def test_calibration_not_utf8(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    data = tmp_path / "data"
+    shutil.copytree(tiny, data)
+    cal = data / "calibration.yaml"
+    _not_utf8(cal, cal.read_text())
+    _refused(["dataset", "info", str(data)], capsys, monkeypatch, str(cal), "not UTF-8 text (byte 0xff at offset 7)")
+
+
+def test_experiment_not_utf8(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    exp = _not_utf8(tmp_path / "exp.yaml", f"name: x\nsystems: [orbslam3]\ndatasets: [{tiny}]\n")
+    _refused(["sweep", str(exp), "--out", str(tmp_path / "sweep")], capsys, monkeypatch, str(exp),
+             "not UTF-8 text (byte 0xff at offset 7)")  # fmt: skip
+    assert not (tmp_path / "sweep").exists()
+
+
+# -- a key given twice -------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("text", ['{"n_features": 1000, "n_features": 2000}',
+                                  '{\n  "n_features": 1000,\n  "n_features": 2000\n}', "{n_features: 1, n_features: 2}"],
+                         ids=["json_one_line", "json_lines", "yaml_flow"])  # fmt: skip
+def test_a_params_file_with_a_key_twice(tiny: Path, tmp_path: Path, capsys, monkeypatch, text: str) -> None:
+    path = tmp_path / "p.json"
+    path.write_text(text)
+    _refused(_run(tiny, tmp_path, "--params", str(path)), capsys, monkeypatch, str(path), "field 'n_features'",
+             "given twice")  # fmt: skip
+
+
+def test_a_camera_info_json_with_a_key_twice(tmp_path: Path) -> None:
+    from harness.errors import CalibrationError
+    from harness.formats.camera_info_json import read_camera_info_json
+
+    path = tmp_path / "cam.json"
+    k = "[50, 0, 31.5, 0, 50, 23.5, 0, 0, 1]"
+    path.write_text(f'{{"k": {k}, "d": [0, 0, 0, 0], "k": {k}}}')
+    with pytest.raises(CalibrationError) as info:
+        read_camera_info_json(path, 64, 48, None, "cam")
+    assert info.value.field == "k" and "given twice" in str(info.value) and str(path) in str(info.value)
+    path.write_text(f'{{"k": {k}, "d": [0, 0, 0, 0]}}')
+    assert read_camera_info_json(path, 64, 48, None, "cam").fx == 50
+
+
+# -- times.txt with a byte-order mark ----------------------------------------------------------------------------
+
+
+def test_times_with_a_byte_order_mark_reads(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    """The mark is the encoding's, not the first timestamp's: the file reads as without it (as every text reader
+    of the harness does); bytes that are not UTF-8 are named with their offset."""
+    data = tmp_path / "data"
+    shutil.copytree(tiny, data)
+    times = data / "times.txt"
+    plain = read_times(times)
+    times.write_bytes(codecs.BOM_UTF8 + times.read_bytes())
+    assert (read_times(times) == plain).all()
+    code, out, err = cli(["dataset", "info", str(data), "--json"], capsys, monkeypatch)
+    assert code == 0 and json.loads(out)["frames"] == 12, err
+    times.write_bytes(b"100.0\n\xff100.1\n")
+    _refused(["dataset", "info", str(data)], capsys, monkeypatch, str(times), "not UTF-8 text (byte 0xff at offset 6)")
+
+
+# -- fetch: archives with links or paths outside, failures that leave nothing -----------------------------------
+
+
+@pytest.fixture
+def data(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    root = tmp_path / "data"
+    monkeypatch.setenv("HARNESS_DATA", str(root))
+    return root
+
+
+def _zip_with(tree: Path, archive: Path, name: str, link: bool) -> Path:
+    """``tree`` zipped (as the EuRoC archive), plus an entry ``name``: a symbolic link to /etc when ``link``."""
+    zip_tree(tree, archive)
+    with zipfile.ZipFile(archive, "a") as zf:
+        info = zipfile.ZipInfo(name)
+        if link:
+            info.external_attr = (stat.S_IFLNK | 0o777) << 16
+        zf.writestr(info, "/etc" if link else "x")
+    return archive
+
+
+def _fetch(archive: Path, data: Path, capsys, monkeypatch) -> tuple[int, str, str]:
+    srv = RangeServer(archive.read_bytes(), "V1_01_easy.zip")
+    monkeypatch.setenv("HARNESS_DATASET_MIRROR", srv.base + "/mirror")
+    try:
+        return cli(["dataset", "fetch", "euroc", "--timeout", "5"], capsys, monkeypatch)
+    finally:
+        srv.close()
+        shutil.rmtree(data / "downloads", ignore_errors=True)  # the next fetch downloads its own archive
+
+
+def _leftovers(data: Path) -> list[Path]:
+    return [p for p in data.iterdir() if p.name != "downloads" and not p.name.endswith(".lock")] \
+        if data.exists() else []  # fmt: skip
+
+
+@pytest.mark.parametrize(("name", "link", "words"), [
+    ("V1_01_easy/mav0/cam0/data/link", True, "is a symbolic link"),
+    ("V1_01_easy/../../escaped.txt", False, "would land outside the extraction folder"),
+    ("/tmp/absolute.txt", False, "would land outside the extraction folder"),
+], ids=["symlink", "dotdot", "absolute"])  # fmt: skip
+def test_fetch_refuses_a_zip_entry_by_name(data: Path, tmp_path: Path, capsys, monkeypatch, name: str,
+                                           link: bool, words: str) -> None:  # fmt: skip
+    archive = _zip_with(write_euroc(tmp_path / "src" / "V1_01_easy", n=3), tmp_path / "V1_01_easy.zip", name, link)
+    code, _, err = _fetch(archive, data, capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and f"archive entry '{name}'" in line and words in line and "V1_01_easy.zip" in line
+    assert _leftovers(data) == [] and not (tmp_path / "escaped.txt").exists()
+
+
+def _tar_with(tree: Path, archive: Path, kind: bytes, name: str) -> Path:
+    with tarfile.open(archive, "w:gz") as tf:
+        tf.add(tree, arcname=tree.name)
+        info = tarfile.TarInfo(name)
+        info.type, info.linkname = kind, "/etc/passwd" if kind == tarfile.SYMTYPE else f"{tree.name}/mav0"
+        if kind == tarfile.REGTYPE:
+            info.size = 1
+            tf.addfile(info, io.BytesIO(b"x"))
+        else:
+            tf.addfile(info)
+    return archive
+
+
+@pytest.mark.parametrize(("kind", "name", "words"), [
+    (tarfile.SYMTYPE, "V1_01_easy/inside_link", "is a symbolic link (to '/etc/passwd')"),
+    (tarfile.LNKTYPE, "V1_01_easy/hard", "is a hard link"),
+    (tarfile.REGTYPE, "../escaped.txt", "would land outside the extraction folder"),
+    (tarfile.FIFOTYPE, "V1_01_easy/pipe", "not a regular file or folder"),
+], ids=["symlink", "hardlink", "dotdot", "fifo"])  # fmt: skip
+def test_prepare_refuses_a_tar_entry_by_name(data: Path, tmp_path: Path, capsys, monkeypatch, kind: bytes,
+                                             name: str, words: str) -> None:  # fmt: skip
+    archive = _tar_with(write_euroc(tmp_path / "src" / "V1_01_easy", n=3), tmp_path / "V1.tar.gz", kind, name)
+    code, _, err = cli(["dataset", "prepare", "euroc", "--from", str(archive)], capsys, monkeypatch)
+    line = one_line_error(err)
+    assert code == 2 and f"archive entry '{name}'" in line and words in line and str(archive) in line
+    assert _leftovers(data) == []
+
+
+def test_failed_fetch_removes_its_extraction_and_a_retry_starts_clean(data: Path, tmp_path: Path, capsys,
+                                                                      monkeypatch) -> None:  # fmt: skip
+    """An archive that is no dataset: exit 2, no `.euroc.source` left. A folder a killed fetch left behind holds
+    a file of an earlier archive: the next fetch extracts into an empty folder, and succeeds."""
+    junk = tmp_path / "junk" / "V1_01_easy"
+    junk.mkdir(parents=True)
+    (junk / "readme.txt").write_text("not a dataset\n")
+    code, _, err = _fetch(zip_tree(junk, tmp_path / "junk.zip"), data, capsys, monkeypatch)
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert _leftovers(data) == []
+    stale = data / ".euroc.source" / "earlier_archive"
+    stale.mkdir(parents=True)
+    (stale / "survivor.txt").write_text("from an earlier fetch\n")
+    good = zip_tree(write_euroc(tmp_path / "src" / "V1_01_easy", n=3), tmp_path / "V1_01_easy.zip")
+    code, _, err = _fetch(good, data, capsys, monkeypatch)
+    assert code == 0, err
+    assert (data / "euroc" / "times.txt").read_text().count("\n") == 3
+    assert not (data / ".euroc.source").exists() and not list(data.rglob("survivor.txt"))
