@@ -41,7 +41,10 @@ class HarnessError(Exception):
         self.hint = hint
         super().__init__(self.format())
 
-    def format(self) -> str:
+    def format(self, hint: bool = True) -> str:
+        """The one line: file, field, message, what was expected and (unless ``hint`` is False) the hint. A note
+        kept in a result (``score_notes``) goes without its hint: the hint names options of the command that raised
+        it, which the command reading the note may not have."""
         parts = []
         if self.file:
             parts.append(self.file)
@@ -51,7 +54,7 @@ class HarnessError(Exception):
         text = f"{head}: {self.message}" if head else self.message
         if self.expected:
             text += f" (expected {self.expected})"
-        if self.hint:
+        if self.hint and hint:
             text += f"; {self.hint}"
         return text
 

@@ -259,3 +259,79 @@ def test_failed_fetch_removes_its_extraction_and_a_retry_starts_clean(data: Path
     assert code == 0, err
     assert (data / "euroc" / "times.txt").read_text().count("\n") == 3
     assert not (data / ".euroc.source").exists() and not list(data.rglob("survivor.txt"))
+
+
+# -- hints that name what exists; values that could not be computed ---------------------------------------------
+
+
+def _gps_walk(d: Path, n: int) -> tuple[Path, Path]:
+    """GPS fixes (1 Hz, 0.3 m noise) of a 1 m/s walk that curves, and an estimate of it at half scale."""
+    import numpy as np
+
+    from harness.formats.gps_csv import write_gps_csv
+    from harness.formats.tum import write_tum
+    from harness.types.gps import GpsFixes
+    from harness.types.trajectory import Trajectory
+
+    t = np.arange(n, dtype=float)
+    rng = np.random.default_rng(0)
+    north, east = 10 * np.sin(t / 20) + rng.normal(0, 0.3, n), t + rng.normal(0, 0.3, n)
+    fixes = GpsFixes(t, 49.0 + north / 111111.0, -122.0 + east / (111111.0 * np.cos(np.radians(49.0))),
+                     np.full(n, 100.0), np.full(n, 1.0))  # fmt: skip
+    write_gps_csv(d / "gps.csv", fixes)
+    te = np.arange(0.0, max(n - 1, 1) + 1e-9, 0.1)
+    pos = np.stack([0.5 * te, 5 * np.sin(te / 20), np.zeros_like(te)], axis=1)
+    write_tum(d / "est.tum", Trajectory(te, pos, np.tile([0.0, 0.0, 0.0, 1.0], (len(te), 1))))
+    return d / "gps.csv", d / "est.tum"
+
+
+def test_one_gps_fix_says_so(tmp_path: Path, capsys, monkeypatch) -> None:
+    """Nothing was rejected and no option sets an accuracy limit: the message says how many fixes there are."""
+    gps, est = _gps_walk(tmp_path, 1)
+    line = _refused(["eval", "gps", str(gps), str(est)], capsys, monkeypatch, str(gps), "has 1 GPS fix",
+                    "at least 2")  # fmt: skip
+    assert "max_accuracy_m" not in line and "rejection" not in line
+
+
+@pytest.mark.parametrize(("argv", "hint"), [
+    (["--window-m", "5", "--stride-m", "1000"], "pass a smaller --stride-m (now 1000)"),
+    (["--window-m", "500"], "pass a smaller --window-m (now 500)"),
+], ids=["one_window", "no_window"])  # fmt: skip
+def test_a_drift_that_cannot_be_computed_reads_na_with_its_reason(tmp_path: Path, capsys, monkeypatch,
+                                                                  argv: list[str], hint: str) -> None:  # fmt: skip
+    """Text and JSON give the same reason; the text never prints nan and its hint is an option of eval gps."""
+    gps, est = _gps_walk(tmp_path, 101)
+    code, out, err = cli(["eval", "gps", str(gps), str(est), *argv, "--json"], capsys, monkeypatch)
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["scale_drift_windowed_pct_per_100m"] is None and data["scale_ratio_last_first"] is None
+    reason = data["scale_drift_windowed_reason"]
+    assert reason and data["scale_ratio_last_first_reason"] == reason and "field '" not in reason
+    assert data["scale_drift_pct_per_100m"] is not None and data["scale_drift_reason"] is None
+    code, out, err = cli(["eval", "gps", str(gps), str(est), *argv], capsys, monkeypatch)
+    text = " ".join(out.split())
+    assert code == 0 and "nan" not in text.lower(), out
+    assert f"windowed scale drift n/a: {reason}; {hint}" in text
+
+
+def test_a_short_run_names_the_command_with_a_window_option(tiny: Path, tmp_path: Path, monkeypatch) -> None:
+    """`harness run` has no --window-m: no score note of a run tells the user to pass one to it."""
+    from harness.run.api import RunSpec, execute_run
+    from runners import registry
+    from tests._run_fixtures import OracleRunner
+
+    monkeypatch.setitem(registry.SYSTEMS, OracleRunner.name, OracleRunner)
+    rec = execute_run(RunSpec(system="test_oracle", dataset=str(tiny), out_root=tmp_path / "out", appearance=False))
+    notes = rec.metrics["score_notes"]
+    assert any("window" in n for n in notes), notes  # the 1.2 m clip is shorter than one 50 m window
+    assert not [n for n in notes if "--window-m" in n and "harness eval gps" not in n], notes
+
+
+def test_unreadable_image_hint_names_a_command_that_exists(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    """From a folder the hint says what to do with the file; the prepare command it names is written out whole."""
+    data = tmp_path / "folder"
+    shutil.copytree(tiny, data)
+    first = sorted((data / "images").iterdir())[0]
+    first.write_bytes(first.read_bytes()[:40])
+    line = _refused(_run(data, tmp_path), capsys, monkeypatch, first.name, "re-copy or re-extract the file")
+    assert "prepare ..." not in line and "`harness dataset prepare NAME --from PATH --skip-unreadable`" in line

@@ -76,7 +76,9 @@ def test_hang_is_timeout(tiny: Path, tmp_path: Path) -> None:
     rec = _run("test_hang", tiny, tmp_path, timeout_s=1.5)
     assert rec.status == "timeout"
     assert 1.5 <= rec.metrics["runtime_s"] < 6
-    assert "wall-clock" in rec.metrics["failure"]
+    # the limit and the time the stop took are told apart (the kill grace is not part of the limit)
+    assert rec.metrics["failure"].startswith("wall-clock limit of 1.5 s reached; stopping the system took ")
+    assert f"(it ended at {rec.metrics['runtime_s']:.1f} s)" in rec.metrics["failure"]
     validate_run_dir(rec.run_dir)
 
 

@@ -178,7 +178,9 @@ def test_evaluate_gps_errors(gps_case) -> None:
     with pytest.raises(TrajectoryError, match="--t-offset"):
         evaluate_gps(fixes, est.shifted(1e5), est_name="est.tum")
     res = evaluate_gps(fixes, est, window_m=5000.0)
-    assert res.drift is None and "--window-m" in res.note
+    # the library names the argument; the command that called it names its own option (eval gps: --window-m)
+    assert res.drift is None and res.note_field == "window_m" and "shorter than one 5000 m window" in res.note
+    assert res.windowed_reason() == res.note and "--window-m" not in res.note
 
 
 def test_cli_gps_json(tmp_path: Path, gps_case) -> None:

@@ -125,7 +125,6 @@ def gps(
     """Global Sim(3) ATE, scale drift (joint fit, with its interval; windowed beside it) and, for an out-and-back
     track, the return/outbound scale ratio of EST against GPS fixes."""
     from rich.console import Console
-    from rich.table import Table
 
     from harness.formats.gps import read_gps
     from harness.formats.trajectory import read_trajectory
@@ -153,20 +152,10 @@ def gps(
     floor = res.gps_error_floor_m
     floor_text = "unknown" if floor is None else f"{floor:.3f} m"
     console.print(f"GPS error floor (RMS of reported 1-sigma accuracy): {floor_text}")
-    d = res.drift
-    if d is None:
-        console.print(f"no windowed scale drift: {res.note}")
-    else:
-        wt = Table(title=f"scale per {d.window_m:g} m window (stride {d.stride_m:g} m)")
-        for c in ("start m", "poses", "scale"):
-            wt.add_column(c, justify="right")
-        for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
-            wt.add_row(f"{s0:.1f}", str(int(n)), f"{sc:.5f}" if math.isfinite(sc) else "-")
-        console.print(wt)
-        console.print(f"windowed scale drift {d.drift_pct_per_100m:+.3f} %/100 m (Theil-Sen 95 % CI "
-                      f"{d.drift_pct_per_100m_low:+.3f}..{d.drift_pct_per_100m_high:+.3f}), last/first window "
-                      f"{d.ratio_last_first:.4f}")
+    _print_windowed(console, res, window_m, stride_m)
     j = res.joint
+    if j is not None and j.drift is None:
+        console.print(f"scale drift n/a: {j.drift_reason()}", highlight=False)
     if j is not None and j.drift is not None:
         lo, hi = j.drift.ci95_pct_per_100m
         console.print(f"scale drift {j.drift.drift_pct_per_100m:+.3f} %/100 m (joint fit of {j.drift.n_fixes} fixes, "
@@ -177,6 +166,35 @@ def gps(
                       f"{j.turn.path_distance_m:.0f} m of {j.turn.path_length_m:.0f} m of GPS path)")
     for n in () if j is None else j.notes:
         console.print(f"note: {n}")
+
+
+def _print_windowed(console: Any, res: Any, window_m: float, stride_m: float | None) -> None:
+    """The per-window scales and the windowed drift of a GpsEvaluation, or ``n/a: REASON`` (the reason its JSON
+    gives) with what to change in the command that was run."""
+    from rich.table import Table
+
+    d = res.drift
+    if d is not None:
+        wt = Table(title=f"scale per {d.window_m:g} m window (stride {d.stride_m:g} m)")
+        for c in ("start m", "poses", "scale"):
+            wt.add_column(c, justify="right")
+        for s0, n, sc in zip(d.window_start_m, d.n_poses, d.scale):
+            wt.add_row(f"{s0:.1f}", str(int(n)), f"{sc:.5f}" if math.isfinite(sc) else "-")
+        console.print(wt)
+    reason = res.windowed_reason()
+    if reason is None:
+        console.print(f"windowed scale drift {d.drift_pct_per_100m:+.3f} %/100 m (Theil-Sen 95 % CI "
+                      f"{d.drift_pct_per_100m_low:+.3f}..{d.drift_pct_per_100m_high:+.3f}), last/first window "
+                      f"{d.ratio_last_first:.4f}")
+        return
+    if d is None and res.note_field == "window_m":
+        hint = f"; pass a smaller --window-m (now {window_m:g})"
+    elif d is not None:
+        hint = (f"; pass a smaller --stride-m (now {d.stride_m:g})" if stride_m is not None and stride_m > window_m / 2
+                else f"; pass a smaller --window-m (now {window_m:g}) for more windows")
+    else:
+        hint = ""
+    console.print(f"windowed scale drift n/a: {reason}{hint}", highlight=False)
 
 
 def register(app: typer.Typer) -> None:

@@ -118,8 +118,8 @@ def ground_truth_in_camera(gt: Trajectory, gt_file: Path, path: Path, camera: st
     if chain is None:
         raise DatasetError(f"ground truth tracks the {frame} frame but the camera extrinsics are not found",
                            file=gt_file, field="gt_frame", expected="calib/extrinsics/calib_chain.yaml beside or "
-                           "above the sequence", hint="copy the dataset repository's calib/ folder, or pass "
-                           "gt_frame='camera' for camera poses")
+                           "above the sequence", hint="copy the dataset repository's calib/ folder, or, for camera "
+                           "poses, open it from Python with open_sequence(path, gt_frame='camera')")
     t_cam = vlp16_from_camera(chain, camera)
     if frame == "xsens":
         t_cam = matrix4(read_chain(chain), "T_xsens_vlp16", chain) @ t_cam

@@ -396,7 +396,8 @@ def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequenc
             "but no split time is set",
             field=SPLIT_OPTION,
             expected="seconds from the first frame",
-            hint=f"pass {SPLIT_OPTION}=S or prepare with --split-s S",
+            hint=f"prepare it with the split: `harness dataset prepare {entry.name} --from PATH --split-s S` (from "
+            f"Python: open_sequence('{entry.name}', {SPLIT_OPTION}=S))",
         )
     split_s = float(split_s)
     if entry.split == "before":

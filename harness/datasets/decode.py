@@ -49,8 +49,9 @@ def decode_bytes(data: bytes, name: str | Path, flags: int = cv2.IMREAD_UNCHANGE
     problem = truncation(data)
     if problem is not None:
         return FrameReadError(problem, file=name, expected="a complete image file",
-                              hint="re-copy or re-extract the file (`harness dataset prepare ... --skip-unreadable` "
-                                   "drops such frames)")
+                              hint="re-copy or re-extract the file (of a catalog dataset, `harness dataset prepare "
+                                   "NAME --from PATH --skip-unreadable` drops such frames; NAME is a name `harness "
+                                   "datasets` lists)")
     img = cv2.imdecode(np.frombuffer(data, np.uint8), flags) if data else None
     if img is None:
         what = f"an image ({len(data)} bytes could not be decoded)" if data else "a non-empty image file"

@@ -66,7 +66,9 @@ def read_fomo_ground_truth(file: Path, image_times_s: np.ndarray, crs: str) -> T
                 file=file, field="x y",
                 expected=f"MTM zone 7 easting {MTM7_EASTING_M[0]:.0f}-{MTM7_EASTING_M[1]:.0f} m, northing "
                 f"{MTM7_NORTHING_M[0]:.0f}-{MTM7_NORTHING_M[1]:.0f} m",
-                hint="pass gt_crs='geodetic' (lat, lon, height) or gt_crs='local' (metres) if the file is so")
+                hint="if the file is so, open it from Python with the reader option gt_crs='geodetic' (lat, lon, "
+                     "height) or gt_crs='local' (metres): open_sequence(path, gt_crs=...) or prepare_dataset(...); "
+                     "no command-line option sets it")
         local = projected_to_local(xyz)
     elif crs == "geodetic":
         if np.any(np.abs(xyz[:, 0]) > 90) or np.any(np.abs(xyz[:, 1]) > 180):

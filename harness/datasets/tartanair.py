@@ -94,7 +94,7 @@ def open_tartanair(path: Path, **options: Any) -> Sequence:
     if opts.fps is None:
         raise DatasetError("TartanAir publishes no timestamps or frame rate", file=traj / "pose_left.txt",
                            field="fps", expected="a frame rate in Hz",
-                           hint="pass fps=N (`harness dataset info/prepare ... --fps N`); to run on it, prepare "
+                           hint="pass fps=N (`harness dataset info PATH --fps N`); to run on it, prepare "
                            "it as a catalog entry (`harness dataset prepare tartanair_gascola --from PATH --fps N "
                            "--link`), whose TartanAir entries assume 10 Hz")
     folder = traj / opts.camera

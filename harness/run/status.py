@@ -26,13 +26,20 @@ def classify(
     n_frames: int,
     lost_below: float,
     correct_of_tracked: float | None = None,
+    timeout_s: float | None = None,
 ) -> tuple[RunStatus, str | None]:
     """(status, reason) for a finished run; ``bad_output`` is the reason the output could not be read, if any;
-    ``correct_of_tracked`` the share of tracked frames that are correct (None: no reference to judge them)."""
+    ``correct_of_tracked`` the share of tracked frames that are correct (None: no reference to judge them);
+    ``timeout_s`` the wall-clock limit the run had (its reason names the limit and, apart, when the stopped system
+    ended: stopping takes a grace period beyond the limit)."""
     if outcome.oom:
         return RunStatus.oom, "memory limit exceeded"
     if outcome.timed_out:
-        return RunStatus.timeout, f"wall-clock limit reached after {outcome.wall_s:.1f} s"
+        if timeout_s is None:
+            return RunStatus.timeout, f"wall-clock limit reached; the system was stopped at {outcome.wall_s:.1f} s"
+        stopping = max(0.0, outcome.wall_s - timeout_s)
+        return RunStatus.timeout, (f"wall-clock limit of {timeout_s:g} s reached; stopping the system took "
+                                   f"{stopping:.1f} s more (it ended at {outcome.wall_s:.1f} s)")
     if outcome.signal is not None:
         return RunStatus.crashed, f"killed by signal {outcome.signal}"
     if outcome.exit_code not in (0, None):

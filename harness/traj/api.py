@@ -13,6 +13,7 @@ The scores of one run from its per-frame arrays are :func:`harness.traj.run_scor
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -221,22 +222,39 @@ class GpsEvaluation:
     ape_sim3: Stats
     gps_error_floor_m: float | None
     drift: ScaleDrift | None
-    note: str = ""
+    note: str = ""  # why there is no windowed drift (``drift`` None)
     joint: JointScores | None = None
+    note_field: str | None = None  # the argument ``note`` is about (``window_m``, ``stride_m``), if any
+
+    def windowed_reason(self) -> str | None:
+        """Why the windowed drift (and the last/first ratio) could not be computed; None when it was."""
+        d = self.drift
+        if d is None:
+            return self.note or "not computed"
+        if math.isfinite(d.drift_pct_per_100m):
+            return None
+        return d.reason or "not computed"
 
     def to_json(self) -> dict[str, Any]:
         """The ``harness eval gps --json`` contract: ``scale_drift_pct_per_100m`` is the joint estimate (with
         ``scale_drift_ci95_pct_per_100m`` and ``scale_drift_method``), the windowed one is
-        ``scale_drift_windowed_pct_per_100m`` beside ``scale_per_window``."""
+        ``scale_drift_windowed_pct_per_100m`` beside ``scale_per_window``. A value that could not be computed is
+        null with the reason in the ``*_reason`` field beside it (null when the value is there)."""
         d = self.drift
+        joint = self.joint or JointScores()
         out: dict[str, Any] = {
             "n_matched": self.n_matched,
             "scale_per_window": [] if d is None else d.to_dict()["scale"],
         }
-        out.update((self.joint or JointScores()).to_json())
+        out.update(joint.to_json())
+        reason = self.windowed_reason()
         out.update(
+            scale_drift_reason=joint.drift_reason(),
+            return_outbound_scale_ratio_reason=joint.ratio_reason(),
             scale_drift_windowed_pct_per_100m=None if d is None else finite_or_none(d.drift_pct_per_100m),
+            scale_drift_windowed_reason=reason,
             scale_ratio_last_first=None if d is None else finite_or_none(d.ratio_last_first),
+            scale_ratio_last_first_reason=reason,
             ape_sim3=self.ape_sim3.to_dict(),
             gps_error_floor_m=self.gps_error_floor_m,
         )
@@ -252,6 +270,23 @@ class JointScores:
     legs: LegScaleRatio | None = None
     turn: Turn | None = None
     notes: tuple[str, ...] = ()
+
+    def _note(self, head: str) -> str | None:
+        return next((n.removeprefix(head) for n in self.notes if n.startswith(head)), None)
+
+    def drift_reason(self) -> str | None:
+        """Why the joint drift could not be computed (from ``notes``); None when it was."""
+        return None if self.drift is not None else self._note("joint scale drift: ") or "not computed"
+
+    def ratio_reason(self) -> str | None:
+        """Why there is no return/outbound ratio: its failure, a drift that failed first, or no turn found."""
+        if self.legs is not None:
+            return None
+        covered = self._note("joint scale drift: the estimate covers")
+        if covered is not None and self.turn is None:
+            return "the estimate covers" + covered
+        failed = self._note("return/outbound scale ratio: ")
+        return failed or "no turn found: the track is not out-and-back"
 
     def to_json(self) -> dict[str, Any]:
         d, g = self.drift, self.legs
@@ -301,14 +336,14 @@ def joint_scale_scores(
     try:
         drift = joint_scale_drift(t_ref, p_ref, t_est, p_est, **kw)
     except TrajectoryError as exc:
-        notes.append(f"joint scale drift: {exc}")
+        notes.append(f"joint scale drift: {exc.format(hint=False)}")
     if inside.sum() >= 10:
         turn = find_turn(t_ref[inside], p_ref[inside])
     if turn is not None:
         try:
             legs = return_outbound_ratio(t_ref, p_ref, t_est, p_est, turn.time_s, **kw)
         except TrajectoryError as exc:
-            notes.append(f"return/outbound scale ratio: {exc}")
+            notes.append(f"return/outbound scale ratio: {exc.format(hint=False)}")
     return JointScores(drift, legs, turn, tuple(notes))
 
 
@@ -321,8 +356,14 @@ def gps_reference(
     enu, _ = to_enu(fixes)
     keep = reject_outliers(enu, fixes.timestamps_s, fixes.horizontal_accuracy_m, max_accuracy_m=max_accuracy_m)
     if keep.sum() < 2:
-        raise TrajectoryError(f"only {int(keep.sum())} GPS fixes left after outlier rejection", file=source,
-                              hint="raise max_accuracy_m")
+        n, n_kept = len(keep), int(keep.sum())
+        if n_kept == n:
+            raise TrajectoryError(f"has {n} GPS fix{'' if n == 1 else 'es'}", file=source,
+                                  expected="at least 2 fixes to score against")  # fmt: skip
+        limit = f"reported accuracy worse than {max_accuracy_m:g} m or " if max_accuracy_m is not None else ""
+        raise TrajectoryError(f"only {n_kept} of {n} GPS fixes left after outlier rejection ({n - n_kept} rejected "
+                              f"for {limit}a jump away from their neighbours)", file=source,
+                              expected="at least 2 fixes that agree with their neighbours")  # fmt: skip
     return (Trajectory.from_positions(fixes.timestamps_s[keep], enu[keep]),
             np.asarray(fixes.horizontal_accuracy_m)[keep], int((~keep).sum()))
 
@@ -388,7 +429,7 @@ def evaluate_gps(
         err = np.linalg.norm(tf.apply_points(est_xyz) - ref_xyz, axis=1)
     floor = float(np.sqrt(np.nanmean(acc_i ** 2))) if np.isfinite(acc_i).any() else None
     drift: ScaleDrift | None = None
-    note = ""
+    note, note_field = "", None
     try:
         if horizontal:
             rotated = est_xyz @ tf.rotation.T
@@ -398,7 +439,7 @@ def evaluate_gps(
             dist = smoothed_path_distance(ref_xyz, sampled.timestamps_s, smooth_s)
             drift = scale_drift(ref_xyz, est_xyz, window_m, stride_m, w, distance_m=dist)
     except TrajectoryError as exc:
-        note = str(exc)
+        note, note_field = exc.message, exc.field
         log.info("no scale drift: %s", exc)
     joint = joint_scale_scores(
         ref_traj.timestamps_s, ref_traj.positions, est, weights=accuracy_weights(acc) if weighted else None,
@@ -407,7 +448,7 @@ def evaluate_gps(
     for n in joint.notes:
         log.info("%s", n)
     return GpsEvaluation(len(gps_fixes), n_rej, int(ok.sum()), horizontal, tf, stats(err), floor, drift, note,
-                         joint)
+                         joint, note_field)
 
 
 def evaluate_scale_drift(

@@ -214,7 +214,7 @@ def _scale_drift(
     try:
         _fit_drift(out, est, ground_truth, gps, t_max_diff, window_m, horizontal, gps_t_offset)
     except TrajectoryError as exc:
-        out.notes.append(f"scale drift: {exc}")
+        out.notes.append(f"scale drift: {exc.format(hint=False)}")
     out.notes += list(out.joint.notes)
     if ground_truth is not None:  # the exact path decides what a noisy GPS track cannot: is it long enough?
         covered = covered_distance(ground_truth.timestamps_s, ground_truth.positions, est.timestamps_s[0],
@@ -245,8 +245,11 @@ def _fit_drift(
         out.joint, out.source = g.joint or JointScores(), "gps"
         if g.drift is not None:
             out.windowed, out.ratio = g.drift.drift_pct_per_100m, g.drift.ratio_last_first
-        elif g.note:
-            out.notes.append(f"scale drift: {g.note}")
+        elif g.note:  # a run has no window option: name the command that has one
+            how = "" if g.note_field != "window_m" else (
+                f" (a run scores {window_m:g} m windows; `harness eval gps GPS_FILE RUN_DIR/trajectory.tum "
+                "--window-m W`, W below the path's length, scores shorter ones)")  # fmt: skip
+            out.notes.append(f"scale drift: {g.note}{how}")
     elif ground_truth is not None:
         out.source, out.joint = "ground_truth", gt_joint
         d = evaluate_scale_drift(ground_truth, est, window_m, t_max_diff=t_max_diff)

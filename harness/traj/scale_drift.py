@@ -34,6 +34,7 @@ class ScaleDrift:
     drift_pct_per_100m_low: float  # 95 % confidence bounds of the Theil-Sen slope
     drift_pct_per_100m_high: float
     ratio_last_first: float
+    reason: str = ""  # why the drift and the ratio are NaN ("" when they are numbers)
 
     def to_dict(self) -> dict[str, object]:
         d = asdict(self)
@@ -152,7 +153,7 @@ def scale_drift(
     if total < window_m:
         raise TrajectoryError(
             f"the reference path is {total:.1f} m long, shorter than one {window_m:g} m window",
-            field="window_m", hint="use a smaller --window-m",
+            field="window_m",
         )
     starts = np.arange(0.0, total - window_m + 1e-9, stride)
     scale, count = window_scales(ref, est, starts, window_m, dist, weights, min_poses)
@@ -166,4 +167,8 @@ def scale_drift(
         ratio = float(last / first)
     else:
         drift = drift_lo = drift_hi = ratio = float("nan")
-    return ScaleDrift(float(window_m), stride, starts, centers, count, scale, drift, drift_lo, drift_hi, ratio)
+    reason = "" if good.sum() >= 2 else (
+        f"{int(good.sum())} of {len(starts)} window(s) of {window_m:g} m (stride {stride:g} m, over {total:.1f} m "
+        f"of path) with a scale; a drift needs 2")  # fmt: skip
+    return ScaleDrift(float(window_m), stride, starts, centers, count, scale, drift, drift_lo, drift_hi, ratio,
+                      reason)  # fmt: skip
