@@ -24,19 +24,20 @@ class ColmapParams(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     max_features: int = Field(2048, ge=64, le=65536, description="SIFT features per image.")
-    max_image_size: int = Field(-1, ge=-1, description="Downscale images larger than this (pixels); -1 keeps size.")
+    max_image_size: int = Field(-1, ge=-1, le=32768,
+                                description="Downscale images larger than this (pixels); -1 keeps size.")
     overlap: int = Field(10, ge=1, le=200, description="Sequential matching: match each image with the next N.")
     loop_detection: bool = Field(False, description="Sequential matching with loop detection (needs vocab_tree_path).")
     vocab_tree_path: Path | None = Field(None, description="COLMAP vocabulary tree for loop detection.")
     init_min_tri_angle: float = Field(
-        4.0, gt=0, description="Mapper.init_min_tri_angle (degrees); COLMAP's 16 rejects forward motion."
+        4.0, gt=0, lt=180, description="Mapper.init_min_tri_angle (degrees); COLMAP's 16 rejects forward motion."
     )
     init_max_forward_motion: float = Field(
         0.999, gt=0, le=1, description="Mapper.init_max_forward_motion; COLMAP's 0.95 rejects forward motion."
     )
     refine_intrinsics: bool = Field(False, description="Refine focal length and distortion in bundle adjustment.")
-    num_threads: int = Field(-1, description="Threads (-1: all cores, or the run's cpus limit).")
-    random_seed: int = Field(0, ge=0, description="Mapper random seed.")
+    num_threads: int = Field(-1, ge=-1, le=1024, description="Threads (-1: all cores, or the run's cpus limit).")
+    random_seed: int = Field(0, ge=0, le=2**31 - 1, description="Mapper random seed (COLMAP takes a C int).")
 
     @model_validator(mode="after")
     def _loop_needs_tree(self) -> ColmapParams:

@@ -67,7 +67,8 @@ class SvoParams(PacingParams):
     quality_min_fts: int = Field(50, ge=1, le=5000, description="quality_min_fts: fewer tracked = insufficient.")
     quality_max_drop_fts: int = Field(40, ge=1, le=5000, description="quality_max_drop_fts: larger drop = bad.")
     n_pyr_levels: int = Field(3, ge=1, le=8, description="n_pyr_levels: image pyramid levels.")
-    init_min_disparity: float = Field(50.0, gt=0, description="init_min_disparity: pixels before initialising.")
+    init_min_disparity: float = Field(50.0, gt=0, le=10_000,
+                                      description="init_min_disparity: pixels before initialising.")
 
 
 def to_svo_yaml(cal: Calibration) -> str:

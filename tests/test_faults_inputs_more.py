@@ -60,6 +60,31 @@ def test_option_out_of_range_names_the_option(tiny: Path, tmp_path: Path, capsys
     assert "memory_limit_mb" not in line and "timeout_s" not in line and not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize(("option", "value", "words"), [
+    ("--levels", "99999999999999999999", "5 <= L <= 10"),  # a DBoW2 header ORB-SLAM reads as an int
+    ("--features", "99999999999999999999", "1 <= n_features <= 100000"),  # OverflowError in OpenCV before
+    ("--max-images", "-1", "at least 1 image"),  # ValueError in the sampler before
+    ("--k", "1", "2 <= k <= 20"),
+])  # fmt: skip
+def test_vocab_build_option_out_of_range(tiny: Path, tmp_path: Path, capsys, monkeypatch, option: str, value: str,
+                                         words: str) -> None:  # fmt: skip
+    out = tmp_path / "voc.txt"
+    _refused(["vocab", "build", "--images", str(tiny / "images"), "-o", str(out), option, value], capsys,
+             monkeypatch, f"field '{option}'", words)  # fmt: skip
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(("param", "value"), [("random_seed", "99999999999"), ("num_threads", "99999999999"),
+                                              ("max_image_size", "99999999999")])  # fmt: skip
+def test_system_parameter_beyond_what_the_system_takes(tiny: Path, tmp_path: Path, capsys, monkeypatch, param: str,
+                                                       value: str) -> None:  # fmt: skip
+    """pycolmap's integers go to C ints: a value beyond them is refused naming the parameter, before the system."""
+    argv = ["run", "-s", "pycolmap", "-d", str(tiny), "--out", str(tmp_path / "out"), "--no-appearance",
+            "--set", f"{param}={value}"]  # fmt: skip
+    _refused(argv, capsys, monkeypatch, f"field '{param}'", "less than or equal to")
+    assert not list((tmp_path / "out").glob("pycolmap/*/*"))
+
+
 def test_a_5000_digit_number_in_set(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
     _refused(_run(tiny, tmp_path, "--set", f"n_features={LONG}"), capsys, monkeypatch,
              "field '--set n_features'", "5001 digits", "at most 4300")  # fmt: skip
@@ -296,7 +321,8 @@ def test_one_gps_fix_says_so(tmp_path: Path, capsys, monkeypatch) -> None:
 @pytest.mark.parametrize(("argv", "hint"), [
     (["--window-m", "5", "--stride-m", "1000"], "pass a smaller --stride-m (now 1000)"),
     (["--window-m", "500"], "pass a smaller --window-m (now 500)"),
-], ids=["one_window", "no_window"])  # fmt: skip
+    (["--stride-m", "1e-300"], "pass a larger --stride-m (now 1e-300)"),  # an array no machine holds, before
+], ids=["one_window", "no_window", "tiny_stride"])  # fmt: skip
 def test_a_drift_that_cannot_be_computed_reads_na_with_its_reason(tmp_path: Path, capsys, monkeypatch,
                                                                   argv: list[str], hint: str) -> None:  # fmt: skip
     """Text and JSON give the same reason; the text never prints nan and its hint is an option of eval gps."""

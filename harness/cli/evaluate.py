@@ -189,6 +189,8 @@ def _print_windowed(console: Any, res: Any, window_m: float, stride_m: float | N
         return
     if d is None and res.note_field == "window_m":
         hint = f"; pass a smaller --window-m (now {window_m:g})"
+    elif d is None and res.note_field == "stride_m":
+        hint = f"; pass a larger --stride-m (now {window_m / 2 if stride_m is None else stride_m:g})"
     elif d is not None:
         hint = (f"; pass a smaller --stride-m (now {d.stride_m:g})" if stride_m is not None and stride_m > window_m / 2
                 else f"; pass a smaller --window-m (now {window_m:g}) for more windows")

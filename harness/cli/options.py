@@ -8,6 +8,8 @@ and its checks are still written once.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
 from typing import Annotated, Any
@@ -21,6 +23,22 @@ class TrajFormat(str, Enum):
     tum = "tum"
     kitti = "kitti"
     euroc = "euroc"
+
+
+@contextmanager
+def options_named(options: dict[str, str]) -> Iterator[None]:
+    """Inside it, a ConfigError about a library argument that came from the command line (no file; its field a key
+    of ``options``, e.g. ``memory_limit_mb``) is raised again naming the option as the user typed it
+    (``--memory-mb``)."""
+    from harness.errors import ConfigError
+
+    try:
+        yield
+    except ConfigError as exc:
+        option = options.get(exc.field or "") if exc.file is None else None
+        if option is None:
+            raise
+        raise ConfigError(exc.message, field=option, expected=exc.expected, hint=exc.hint) from None
 
 
 def out_option(default: Any, help: str, short: bool = True) -> Any:

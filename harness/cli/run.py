@@ -12,6 +12,7 @@ from harness.cli.options import (
     backend_option,
     dataset_option,
     json_option,
+    options_named,
     out_option,
     set_option,
     system_option,
@@ -40,10 +41,6 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-#: RunSpec's limits and the options of `harness run` that set them
-_LIMIT_OPTIONS = {"timeout_s": "--timeout", "memory_limit_mb": "--memory-mb"}
-
-
 def run(
     system: str | None = system_option(None, "System name (see `harness systems`)."),
     dataset: str | None = dataset_option(None, "Catalog name or dataset directory."),
@@ -66,21 +63,15 @@ def run(
     import json
 
     from harness.cli.progress import ProgressDisplay
-    from harness.errors import ConfigError
     from harness.run.api import execute_run
     from harness.run.spec import resolve_run_spec
 
-    try:
+    with options_named({"timeout_s": "--timeout", "memory_limit_mb": "--memory-mb"}):
         spec = resolve_run_spec(
             config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
             backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
             appearance=not no_appearance,
         )
-    except ConfigError as exc:  # a limit given on the command line is named as the user typed it
-        option = _LIMIT_OPTIONS.get(exc.field or "") if exc.file is None else None
-        if option is None:
-            raise
-        raise ConfigError(exc.message, field=option, expected=exc.expected, hint=exc.hint) from None
     spec = vocab_option(spec, vocab)
     with ProgressDisplay() as display:
         records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
@@ -159,7 +150,8 @@ def vocab_build(
     from harness.cli.progress import ProgressDisplay
     from harness.vocab import build_vocabulary
 
-    with ProgressDisplay() as display:
+    named = {"k": "--k", "levels": "--levels", "max_images": "--max-images", "n_features": "--features"}
+    with options_named(named), ProgressDisplay() as display:
         result = build_vocabulary(images, k=k, levels=levels, out=out, max_images=max_images,
                                   n_features=features, progress=display)  # fmt: skip
     typer.echo(

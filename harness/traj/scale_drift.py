@@ -22,6 +22,9 @@ from harness.errors import TrajectoryError
 MIN_WINDOW_POSES = 5
 
 
+#: The most windows one drift is fitted over (a stride far below the path length asks for an array it cannot hold)
+MAX_WINDOWS = 100_000
+
 @dataclass(frozen=True)
 class ScaleDrift:
     window_m: float
@@ -155,6 +158,12 @@ def scale_drift(
             f"the reference path is {total:.1f} m long, shorter than one {window_m:g} m window",
             field="window_m",
         )
+    n_windows = (total - window_m) / stride + 1
+    if n_windows > MAX_WINDOWS:
+        raise TrajectoryError(
+            f"{n_windows:.3g} windows of {window_m:g} m every {stride:g} m over {total:.1f} m of path is more than "
+            f"{MAX_WINDOWS}", field="stride_m",
+            expected=f"a stride of at least {(total - window_m) / MAX_WINDOWS:.3g} m")
     starts = np.arange(0.0, total - window_m + 1e-9, stride)
     scale, count = window_scales(ref, est, starts, window_m, dist, weights, min_poses)
     centers = starts + window_m / 2.0

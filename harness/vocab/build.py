@@ -26,6 +26,8 @@ from harness.vocab.kmeans import VocabTree, build_tree
 log = logging.getLogger(__name__)
 
 MIN_LEVELS = 5  # ORB-SLAM computes BoW feature vectors 4 levels above the leaves; L=4 loses track
+MAX_LEVELS = 10  # DBoW2's text header (read_header) takes no deeper tree
+MAX_FEATURES = 100_000  # ORB features per image: OpenCV's nfeatures is a C int; no image holds more corners
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".pgm", ".ppm", ".bmp", ".tif", ".tiff")
 
 
@@ -161,7 +163,7 @@ def read_header(path: Path) -> tuple[int, int]:
         raise RunnerError(
             f"first line '{' '.join(head)}' is not a DBoW2 text header", file=path, expected="'k L scoring weighting'"
         ) from None
-    if not (1 < k <= 20 and 1 <= levels <= 10 and 0 <= scoring <= 5 and 0 <= weighting <= 3):
+    if not (1 < k <= 20 and 1 <= levels <= MAX_LEVELS and 0 <= scoring <= 5 and 0 <= weighting <= 3):
         raise RunnerError(f"header values k={k} L={levels} out of range", file=path)
     return k, levels
 
@@ -225,6 +227,14 @@ def build_vocabulary(
         )
     if not 2 <= k <= 20:
         raise ConfigError(f"k={k} out of range", field="k", expected="2 <= k <= 20")
+    if levels > MAX_LEVELS:
+        raise ConfigError(f"levels={levels} out of range", field="levels",
+                          expected=f"{MIN_LEVELS} <= L <= {MAX_LEVELS}")  # fmt: skip
+    if max_images < 1:
+        raise ConfigError(f"max_images={max_images} out of range", field="max_images", expected="at least 1 image")
+    if not 1 <= n_features <= MAX_FEATURES:
+        raise ConfigError(f"n_features={n_features} out of range", field="n_features",
+                          expected=f"1 <= n_features <= {MAX_FEATURES}")  # fmt: skip
 
     def images() -> Iterator[np.ndarray]:
         for i, img in enumerate(_source_images(image_sources, max_images)):
