@@ -361,3 +361,25 @@ def test_unreadable_image_hint_names_a_command_that_exists(tiny: Path, tmp_path:
     first.write_bytes(first.read_bytes()[:40])
     line = _refused(_run(data, tmp_path), capsys, monkeypatch, first.name, "re-copy or re-extract the file")
     assert "prepare ..." not in line and "`harness dataset prepare NAME --from PATH --skip-unreadable`" in line
+
+
+def test_duplicate_ground_truth_hint_names_no_eval_option(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    """A canonical folder's ground truth with a repeated time reaches `harness dataset info` and `harness run`,
+    which have no --allow-duplicate-timestamps: the hint says what to do with the file."""
+    data = tmp_path / "data"
+    shutil.copytree(tiny, data)
+    gt = data / "groundtruth.tum"
+    lines = gt.read_text().splitlines(keepends=True)
+    gt.write_text("".join(lines[:4] + [lines[3]] + lines[4:]))
+    line = _refused(["dataset", "info", str(data)], capsys, monkeypatch, str(gt), "duplicate timestamps",
+                    "sort the file by time")  # fmt: skip
+    assert "--allow-duplicate-timestamps" not in line
+
+
+def test_eval_gps_times_hint_names_its_own_options(tmp_path: Path, capsys, monkeypatch) -> None:
+    gps, est = _gps_walk(tmp_path, 101)
+    times = tmp_path / "times.txt"
+    times.write_text("0.0\n")
+    line = _refused(["eval", "gps", str(gps), str(est), "--est-times", str(times)], capsys, monkeypatch,
+                    "--est-times", "--est-format kitti")  # fmt: skip
+    assert "drop --ref-times" not in line

@@ -89,7 +89,8 @@ def portable_march(machine: str | None = None) -> str:
             f"no portable -march baseline known for the architecture '{machine}'",
             field="HARNESS_MARCH",
             expected=", ".join(sorted(MARCH_BY_MACHINE)),
-            hint="pass --build-arg HARNESS_MARCH=<value> for this architecture",
+            hint="`harness build` has no option for it: from Python, build_image(SYSTEM, build_args={'HARNESS_MARCH': "
+                 "'<value>'}) for this architecture",
         ) from None
 
 
@@ -387,8 +388,8 @@ def _build_args(system: str, spec: ImageSpec, provenance: str | None, extra: dic
     for comp in spec.components:
         args.setdefault(f"{comp.arg}_URL", comp.url)
         args.setdefault(f"{comp.arg}_REF", comp.ref)
-    if spec.components:
-        args.setdefault("HARNESS_MARCH", portable_march())
+    if spec.components and "HARNESS_MARCH" not in args:  # a given baseline is used as is (never looked up)
+        args["HARNESS_MARCH"] = portable_march()
     args.update(
         HARNESS_SYSTEM=system,
         HARNESS_UPSTREAM_REF=spec.upstream_ref,

@@ -23,12 +23,13 @@ import numpy as np
 from harness.calibration import Calibration
 from harness.datasets.decode import read_image_file
 from harness.datasets.sequence import FrameSource, Sequence
-from harness.errors import DatasetError, FrameReadError, os_error_line
+from harness.errors import DatasetError, FrameReadError, TrajectoryError, os_error_line
 from harness.formats.calibration_yaml import read_calibration_yaml, write_calibration_yaml
 from harness.formats.gps_csv import read_gps_csv
 from harness.formats.manifest import read_manifest, write_manifest
 from harness.formats.times import check_timestamps, read_times, write_times
 from harness.formats.tum import read_tum
+from harness.types.trajectory import Trajectory
 
 IMAGES = "images"
 TIMES = "times.txt"
@@ -79,6 +80,16 @@ class ImageListSource(FrameSource):
             yield int(i), read_image_file(self.files[int(i)], self._flags, self.listed_in)
 
 
+def _read_ground_truth(file: Path) -> Trajectory:
+    """The strict TUM ground truth of a canonical folder; its refusals keep no hint naming an option of `harness
+    eval` (they reach `harness run` and `harness dataset info` too, which have none)."""
+    try:
+        return read_tum(file)
+    except TrajectoryError as exc:
+        hint = "sort the file by time and remove repeated poses" if exc.field == "timestamp" else None
+        raise TrajectoryError(exc.message, file=exc.file, field=exc.field, expected=exc.expected, hint=hint) from None
+
+
 def read_canonical(path: Path, name: str = "") -> Sequence:
     """Open a directory in the canonical layout."""
     path = Path(path)
@@ -88,7 +99,7 @@ def read_canonical(path: Path, name: str = "") -> Sequence:
     cal = read_calibration_yaml(path / CALIBRATION)
     gt = None
     if (path / GROUND_TRUTH).is_file():
-        gt = read_tum(path / GROUND_TRUTH)
+        gt = _read_ground_truth(path / GROUND_TRUTH)
         if read_manifest(path).get("ground_truth_positions_only"):  # a 3-DoF reference kept as such
             gt = replace(gt, positions_only=True)
     gps = None

@@ -55,7 +55,7 @@ def load_matrix(path: Path, delimiter: str | None, n_cols: int, exact: bool, wha
                               expected=what) from None  # fmt: skip
     if (exact and mat.shape[1] != n_cols) or mat.shape[1] < n_cols:
         raise TrajectoryError(f"rows have {mat.shape[1]} values", file=path, expected=what,
-                              hint="check the format option (--ref-format / --est-format)")
+                              hint="check the format option (--est-format; --ref-format of eval traj)")
     return mat, np.array([k for k, _ in numbered], dtype=np.int64)
 
 

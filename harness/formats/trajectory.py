@@ -60,7 +60,8 @@ def read_trajectory(
     if times_path is not None and fmt != "kitti":
         raise TrajectoryError(f"a times file ({times_path}) is given for a {fmt} trajectory, which has its own "
                               "timestamps", file=path, field="times", expected="a times file only for KITTI poses",
-                              hint="drop --ref-times / --est-times for this file, or pass the format kitti")
+                              hint="drop the times option of this file (--est-times; --ref-times of eval traj), or "
+                                   "pass its format as kitti (--est-format kitti; --ref-format of eval traj)")
     if fmt == "tum":
         return read_tum(path, allow_duplicates=allow_duplicates)
     if fmt == "kitti":

@@ -48,7 +48,7 @@ def read_tum(path: str | Path, *, allow_duplicates: bool = False, commas: bool =
     mat, lines = load_matrix(path, None, 8, not frame_id, EXPECTED, numbered)
     if mat.shape[1] not in (8, 9):
         raise TrajectoryError(f"rows have {mat.shape[1]} values", file=path, expected=EXPECTED,
-                              hint="check the format option (--ref-format / --est-format)")
+                              hint="check the format option (--est-format; --ref-format of eval traj)")
     mat = mat[:, -8:]
     check_unit_quaternions(mat[:, 4:8], lines, path)
     return Trajectory(mat[:, 0], mat[:, 1:4], mat[:, 4:8]).validate(str(path), allow_duplicates=allow_duplicates)
