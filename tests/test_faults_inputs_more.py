@@ -85,9 +85,19 @@ def test_system_parameter_beyond_what_the_system_takes(tiny: Path, tmp_path: Pat
     assert not list((tmp_path / "out").glob("pycolmap/*/*"))
 
 
-def test_a_5000_digit_number_in_set(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
-    _refused(_run(tiny, tmp_path, "--set", f"n_features={LONG}"), capsys, monkeypatch,
-             "field '--set n_features'", "5001 digits", "at most 4300")  # fmt: skip
+@pytest.mark.parametrize(("item", "field"), [(f"n_features={LONG}", "--set n_features"),
+                                           (f"input.resize=[{LONG},240]", "--set input.resize")])  # fmt: skip
+def test_a_5000_digit_number_in_set(tiny: Path, tmp_path: Path, capsys, monkeypatch, item: str, field: str) -> None:
+    _refused(_run(tiny, tmp_path, "--set", item), capsys, monkeypatch, f"field '{field}'", "5001 digits",
+             "at most 4300")  # fmt: skip
+
+
+def test_a_5000_digit_number_in_an_experiment(tiny: Path, tmp_path: Path, capsys, monkeypatch) -> None:
+    exp = tmp_path / "exp.yaml"
+    exp.write_text(f"name: x\nsystems: [orbslam3]\ndatasets: [{tiny}]\nrepeats: {LONG}\n")
+    _refused(["sweep", str(exp), "--out", str(tmp_path / "sweep")], capsys, monkeypatch, str(exp),
+             "field 'repeats'", "5001 digits")  # fmt: skip
+    assert not (tmp_path / "sweep").exists()
 
 
 @pytest.mark.parametrize("option", ["--params", "--config"])
