@@ -393,3 +393,11 @@ def test_eval_gps_times_hint_names_its_own_options(tmp_path: Path, capsys, monke
     line = _refused(["eval", "gps", str(gps), str(est), "--est-times", str(times)], capsys, monkeypatch,
                     "--est-times", "--est-format kitti")  # fmt: skip
     assert "drop --ref-times" not in line
+
+
+def test_kitti_errors_on_a_short_path_name_no_missing_option(tmp_path: Path, capsys, monkeypatch) -> None:
+    """`eval traj --kitti` on a 50 m path: the KITTI lengths are not an option of eval traj, and the hint says so."""
+    _, est = _gps_walk(tmp_path, 101)
+    line = _refused(["eval", "traj", str(est), str(est), "--kitti"], capsys, monkeypatch, "shortest KITTI length",
+                    "100..800 m")  # fmt: skip
+    assert "lengths_m" not in line.split(";", 1)[1]

@@ -228,7 +228,8 @@ def kitti_relative_errors(
     if not all_t:
         raise TrajectoryError(
             f"the reference path ({dist[-1]:.1f} m) is shorter than the shortest KITTI length {min(lengths_m)} m",
-            hint="use shorter lengths_m",
+            hint="the KITTI lengths are the benchmark's (100..800 m): score a longer path, or leave the KITTI errors "
+                 "out",
         )
     t_all, r_all = np.concatenate(all_t), np.concatenate(all_r)
     return KittiErrors(tuple(float(x) for x in lengths_m), tuple(counts), tuple(per_t), tuple(per_r),
