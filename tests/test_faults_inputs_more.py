@@ -401,3 +401,11 @@ def test_kitti_errors_on_a_short_path_name_no_missing_option(tmp_path: Path, cap
     line = _refused(["eval", "traj", str(est), str(est), "--kitti"], capsys, monkeypatch, "shortest KITTI length",
                     "100..800 m")  # fmt: skip
     assert "lengths_m" not in line.split(";", 1)[1]
+
+
+def test_a_trajectory_not_utf8_names_the_byte_and_offset(tmp_path: Path, capsys, monkeypatch) -> None:
+    _, est = _gps_walk(tmp_path, 101)
+    bad = tmp_path / "bad.tum"
+    bad.write_bytes(b"0 0 0 0 0 0 0 1\n\xff1 0 0 0 0 0 0 1\n")
+    _refused(["eval", "traj", str(bad), str(est)], capsys, monkeypatch, str(bad),
+             "is not UTF-8 text (byte 0xff at offset 16)")  # fmt: skip

@@ -28,7 +28,9 @@ def check_text_file(path: Path, expected: str = TEXT_EXPECTED) -> None:
         head.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         if exc.start < len(head) - 4:  # not just a multi-byte character cut at the end of the block
-            raise TrajectoryError(f"is not UTF-8 text (byte {exc.start})", file=path, expected=expected) from None
+            offset = exc.start + (3 if head.startswith(b"\xef\xbb\xbf") else 0)  # past a byte-order mark
+            raise TrajectoryError(f"is not UTF-8 text (byte 0x{head[offset]:02x} at offset {offset})", file=path,
+                                  expected=expected) from None  # fmt: skip
 
 
 def data_lines(path: Path) -> list[tuple[int, str]]:
