@@ -12,6 +12,7 @@ from harness.cli.options import (
     backend_option,
     dataset_option,
     json_option,
+    options_named,
     out_option,
     set_option,
     system_option,
@@ -65,11 +66,12 @@ def run(
     from harness.run.api import execute_run
     from harness.run.spec import resolve_run_spec
 
-    spec = resolve_run_spec(
-        config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
-        backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
-        appearance=not no_appearance,
-    )
+    with options_named({"timeout_s": "--timeout", "memory_limit_mb": "--memory-mb"}):
+        spec = resolve_run_spec(
+            config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
+            backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
+            appearance=not no_appearance,
+        )
     spec = vocab_option(spec, vocab)
     with ProgressDisplay() as display:
         records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
@@ -148,7 +150,8 @@ def vocab_build(
     from harness.cli.progress import ProgressDisplay
     from harness.vocab import build_vocabulary
 
-    with ProgressDisplay() as display:
+    named = {"k": "--k", "levels": "--levels", "max_images": "--max-images", "n_features": "--features"}
+    with options_named(named), ProgressDisplay() as display:
         result = build_vocabulary(images, k=k, levels=levels, out=out, max_images=max_images,
                                   n_features=features, progress=display)  # fmt: skip
     typer.echo(
