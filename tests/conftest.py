@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tests._browser import screenshots  # noqa: F401 - fixture: a test's browser screenshot folder
 from tests._docker_fixtures import built_image, classic_image, docker_engine  # noqa: F401 - fixtures for every test
 from tests._orphans import left_running, session_processes, session_token
 
