@@ -12,7 +12,7 @@ import pytest
 from _experiments_fixtures import clip_dataset, harness_env, write_experiment
 
 from harness.errors import ExperimentError
-from harness.experiments.nightly.baselines import list_baselines, load_baseline
+from harness.experiments.nightly.baselines import MIGRATIONS, list_baselines, load_baseline
 from harness.experiments.nightly.run import run_nightly
 from harness.experiments.sweep.sweepdir import open_store
 
@@ -47,7 +47,7 @@ def test_regression_detected_and_baseline_rerun_passes(tmp_path: Path, dataset: 
         assert baseline.system_versions["orbslam3"].startswith("pyorbslam3-")
         assert baseline.harness_version
         assert [name for name, _, n in list_baselines(store)] == ["main"]
-        assert store.schema_version("experiments") == 1 and store.count() == 3
+        assert store.schema_version("experiments") == len(MIGRATIONS) and store.count() == 3
 
     rerun = run_nightly(good, "main", root=root, workers=2, junit_path=tmp_path / "pass.xml")
     verdicts = {(c.arm_id, c.metric): c.verdict for c in rerun.checks}

@@ -104,16 +104,21 @@ def nightly(
     junit: Path | None = typer.Option(None, "--junit", help="Write JUnit XML here for CI systems."),
     workers: int = workers_option("Local worker processes."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write the night's report (RUNS/report/)."),
+    history: bool = typer.Option(
+        True, "--history/--no-history", help="Write the history page of every night (ROOT/history/index.html)."
+    ),
     quiet: Quiet = False,
 ) -> None:
-    """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression."""
+    """Run a regression suite and compare it with a stored baseline; exit code 1 on a regression. Writes the
+    night's report and the history page of every night."""
     from harness.cli.progress import ProgressDisplay
     from harness.experiments.nightly.run import run_nightly
 
     with ProgressDisplay(transient=False, enabled=not quiet) as display:
         result = run_nightly(
             file, baseline, root=root, update_baseline=update_baseline, workers=workers, scheduler=scheduler,
-            junit_path=junit, progress=display.callback,
+            junit_path=junit, progress=display.callback, report=report, history=history,
         )
     _print_nightly(result)
     if result.regressed and not update_baseline:
@@ -154,3 +159,7 @@ def _print_nightly(result: NightlyResult) -> None:
     if result.junit_path:
         console.print(f"JUnit XML: {result.junit_path}", highlight=False)
     console.print(f"runs: {result.sweep_dir}", highlight=False)
+    if result.report_path:
+        console.print(f"report: {result.report_path}", highlight=False)
+    if result.history_path:
+        console.print(f"history: {result.history_path}", highlight=False)

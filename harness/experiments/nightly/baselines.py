@@ -7,6 +7,9 @@ Tables, created through ``ResultsStore.apply_migrations("experiments", MIGRATION
   may be saved several times, the newest row is the baseline of that name, older ones stay as history.
 - ``baseline_runs``: the repeats a baseline was made of (arm, repeat, run id, status, metrics as JSON), so that
   its bands can be recomputed with other settings later.
+- ``nights``, ``night_runs``, ``night_checks``: every night the nightly ran (its sweep folder's name, the baseline
+  it was compared with, its report), the runs it was made of by arm, and each band check exactly as judged that
+  night: the history page's data (:mod:`.history`).
 """
 
 from __future__ import annotations
@@ -40,6 +43,40 @@ MIGRATIONS: tuple[str, ...] = (
         metrics_json TEXT NOT NULL
     );
     CREATE INDEX baseline_runs_id ON baseline_runs(baseline_id, arm_id);
+    """,
+    # 2: the nights, their runs by arm and their band checks (the nightly history)
+    """
+    CREATE TABLE nights (
+        night TEXT PRIMARY KEY,
+        experiment TEXT NOT NULL,
+        baseline TEXT NOT NULL,
+        created_at REAL NOT NULL,
+        compared_with INTEGER REFERENCES baselines(baseline_id),
+        saved_as INTEGER REFERENCES baselines(baseline_id),
+        report TEXT,
+        n_errors INTEGER NOT NULL
+    );
+    CREATE TABLE night_runs (
+        night TEXT NOT NULL REFERENCES nights(night),
+        arm_id TEXT NOT NULL,
+        repeat INTEGER NOT NULL,
+        run_id TEXT NOT NULL
+    );
+    CREATE INDEX night_runs_night ON night_runs(night);
+    CREATE TABLE night_checks (
+        night TEXT NOT NULL REFERENCES nights(night),
+        arm_id TEXT NOT NULL,
+        metric TEXT NOT NULL,
+        direction TEXT NOT NULL,
+        n_baseline INTEGER NOT NULL,
+        n_current INTEGER NOT NULL,
+        baseline_median REAL,
+        current_median REAL,
+        low REAL,
+        high REAL,
+        verdict TEXT NOT NULL
+    );
+    CREATE INDEX night_checks_night ON night_checks(night);
     """,
 )
 

@@ -28,9 +28,11 @@ from typing import Any
 
 import numpy as np
 
-from harness.errors import ExperimentError
+from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
 from harness.experiments.nightly.baselines import BaselineRun, load_baseline, save_baseline
+from harness.experiments.nightly.history import record_night
+from harness.experiments.nightly.page import write_history
 from harness.experiments.stats import Sample, summarise_metric
 from harness.experiments.sweep.executors import RunFn
 from harness.experiments.sweep.run import run_sweep
@@ -121,6 +123,8 @@ class NightlyResult:
     compared: bool = True
     junit_path: Path | None = None
     errors: list[tuple[str, str]] = field(default_factory=list)
+    report_path: Path | None = None  # this night's report (None when not asked for or no run finished)
+    history_path: Path | None = None  # the history page of every night (None when not asked for)
 
     @property
     def regressed(self) -> bool:
@@ -233,9 +237,9 @@ def _new_sweep_dir(root: Path) -> Path:
 
 def _save_as_baseline(
     store: Any, baseline: str, experiment: str, runs: list[SweepRun], versions: dict[str, str], sweep_dir: Path
-) -> None:
-    """Save the finished runs of this night as baseline ``baseline``."""
-    save_baseline(
+) -> int:
+    """Save the finished runs of this night as baseline ``baseline``; returns its id."""
+    return save_baseline(
         store, baseline, experiment,
         [BaselineRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
          for r in finished_runs(runs)],
@@ -254,16 +258,20 @@ def run_nightly(
     junit_path: str | Path | None = None,
     progress: ProgressFn | None = None,
     run_fn: RunFn | None = None,
+    report: bool = True,
+    history: bool = True,
 ) -> NightlyResult:
     """Run the suite into a fresh sweep directory, compare with baseline ``baseline`` and (with
-    ``update_baseline``) save this night's runs as the new baseline of that name.
+    ``update_baseline``) save this night's runs as the new baseline of that name. The night is recorded in the
+    results database with its checks; with ``report`` its report is written to ``<sweep dir>/report/``, with
+    ``history`` the history page of every night to ``ROOT/history/`` (:mod:`.page`).
 
     Without ``update_baseline`` a missing baseline is an ExperimentError raised before anything runs. The result's
     ``regressed`` says whether any arm regressed (the CLI maps it to exit code 1); nothing here exits.
     """
     path = Path(experiment_path)
     experiment = load_experiment(path)
-    root = Path(root) if root is not None else default_nightly_root(experiment)
+    root = (Path(root) if root is not None else default_nightly_root(experiment)).resolve()
     database = root / "runs.sqlite"
     store = open_store(database)
     try:
@@ -294,14 +302,37 @@ def run_nightly(
             metrics = list(experiment.regression.metrics or experiment.metrics or DEFAULT_METRICS)
             result.checks = check_arms(base_samples, current, metrics, experiment)
             result.baseline_versions = stored.system_versions
+        saved_as = None
         if update_baseline:
-            _save_as_baseline(store, baseline, experiment.name, runs, versions, sweep_dir)
+            saved_as = _save_as_baseline(store, baseline, experiment.name, runs, versions, sweep_dir)
             result.baseline_updated = True
+        result.report_path = _night_report(sweep_dir) if report else None
+        record_night(
+            store, sweep_dir.name, experiment=experiment.name, baseline=baseline,
+            runs=[(r.plan.arm_id, r.plan.repeat, r.record.run_id) for r in finished_runs(runs)],
+            checks=result.checks, compared_with=stored.baseline_id if stored is not None else None,
+            saved_as=saved_as, n_errors=len(result.errors),
+            report=result.report_path.relative_to(root).as_posix() if result.report_path is not None else None,
+        )
     finally:
         store.close()
     if junit_path is not None:
         result.junit_path = write_junit(result, Path(junit_path))
+    if history:
+        result.history_path = write_history(root).html
     return result
+
+
+def _night_report(sweep_dir: Path) -> Path | None:
+    """Write the night's report into ``sweep_dir/report``; None (with a warning) when it cannot be written, e.g.
+    because no run finished: the regression's verdict does not depend on it."""
+    from harness.experiments.report.build import write_report
+
+    try:
+        return write_report(sweep_dir, sweep_dir / "report").html.resolve()
+    except HarnessError as exc:
+        log.warning("no report for %s: %s", sweep_dir, exc)
+        return None
 
 
 def _versions(runs: list[Any]) -> dict[str, str]:

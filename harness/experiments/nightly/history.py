@@ -1,0 +1,160 @@
+"""The nightly history in the results database: each night the nightly ran, its runs by arm and its band checks as
+judged that night (tables ``nights``, ``night_runs``, ``night_checks`` of the ``experiments`` schema component,
+:mod:`.baselines`), written by :func:`record_night` and read back by :func:`load_history`.
+
+A night is named by its sweep folder under the nightly root (``20261224T021700Z``); its runs' metrics are read
+from the store's ``runs`` table by run id, so the history needs only ``runs.sqlite``, not the nights' folders.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from harness.experiments.nightly.baselines import ensure_schema
+
+
+@dataclass(frozen=True)
+class NightRun:
+    """One run of a night: its arm, repeat, status and metrics (from the store's ``runs`` table)."""
+
+    arm_id: str
+    repeat: int
+    run_id: str
+    status: str
+    metrics: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class NightCheck:
+    """One band check of a night (a row of its nightly table); NaN where the night or the baseline had no value."""
+
+    arm_id: str
+    metric: str
+    direction: str
+    n_baseline: int
+    n_current: int
+    baseline_median: float
+    current_median: float
+    low: float
+    high: float
+    verdict: str
+
+
+@dataclass(frozen=True)
+class Night:
+    """One night: ``name`` (its sweep folder), Unix time, the baseline ids it was compared with (None on the first
+    night) and saved as (None unless ``--update-baseline``), its report relative to the nightly root (or None)."""
+
+    name: str
+    experiment: str
+    baseline: str
+    created_at: float
+    compared_with: int | None
+    saved_as: int | None
+    report: str | None
+    n_errors: int
+    runs: tuple[NightRun, ...] = ()
+    checks: tuple[NightCheck, ...] = ()
+
+    def verdicts(self, verdict: str) -> list[NightCheck]:
+        return [c for c in self.checks if c.verdict == verdict]
+
+
+@dataclass
+class History:
+    """Every recorded night of one nightly root, oldest first."""
+
+    nights: list[Night] = field(default_factory=list)
+
+    def arms(self) -> list[str]:
+        """Every arm any night ran or checked, in order of first appearance."""
+        seen: dict[str, None] = {}
+        for night in self.nights:
+            for arm in [r.arm_id for r in night.runs] + [c.arm_id for c in night.checks]:
+                seen.setdefault(arm, None)
+        return list(seen)
+
+    def metrics(self, arm_id: str) -> list[str]:
+        """The metrics checked for ``arm_id`` on any night, in the order the nightly checks them."""
+        seen: dict[str, None] = {}
+        for night in self.nights:
+            for c in night.checks:
+                if c.arm_id == arm_id and c.metric != "*":
+                    seen.setdefault(c.metric, None)
+        return list(seen)
+
+
+def _null(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def _nan(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def record_night(
+    store: Any,
+    night: str,
+    *,
+    experiment: str,
+    baseline: str,
+    runs: list[tuple[str, int, str]],
+    checks: list[Any],
+    compared_with: int | None,
+    saved_as: int | None,
+    report: str | None,
+    n_errors: int,
+) -> None:
+    """Save one night (replacing a night of the same name): ``runs`` as (arm id, repeat, run id), ``checks`` the
+    nightly's BandChecks (:class:`harness.experiments.nightly.run.BandCheck`)."""
+    ensure_schema(store)
+    with store.transaction() as conn:
+        for table in ("night_checks", "night_runs", "nights"):
+            conn.execute(f"DELETE FROM {table} WHERE night = ?", (night,))
+        conn.execute(
+            "INSERT INTO nights(night, experiment, baseline, created_at, compared_with, saved_as, report, n_errors) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            (night, experiment, baseline, time.time(), compared_with, saved_as, report, n_errors),
+        )
+        conn.executemany("INSERT INTO night_runs(night, arm_id, repeat, run_id) VALUES (?, ?, ?, ?)",
+                         [(night, arm, repeat, run_id) for arm, repeat, run_id in runs])  # fmt: skip
+        conn.executemany(
+            "INSERT INTO night_checks(night, arm_id, metric, direction, n_baseline, n_current, baseline_median, "
+            "current_median, low, high, verdict) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            [(night, c.arm_id, c.metric, c.direction, c.n_baseline, c.n_current, _null(c.baseline_median),
+              _null(c.current_median), _null(c.low), _null(c.high), c.verdict) for c in checks],
+        )  # fmt: skip
+
+
+def load_history(store: Any) -> History:
+    """Every recorded night in ``store`` (a ResultsStore), oldest first, with its runs (those still in the store's
+    ``runs`` table) and checks."""
+    ensure_schema(store)
+    with store.transaction("DEFERRED") as conn:
+        rows = conn.execute("SELECT * FROM nights ORDER BY created_at, night").fetchall()
+        run_rows = conn.execute("SELECT * FROM night_runs ORDER BY arm_id, repeat").fetchall()
+        check_rows = conn.execute("SELECT * FROM night_checks ORDER BY rowid").fetchall()
+    runs_by: dict[str, list[NightRun]] = {}
+    for r in run_rows:
+        record = store.get(r["run_id"])
+        if record is None:
+            continue
+        status = str(getattr(record.status, "value", record.status))
+        runs_by.setdefault(r["night"], []).append(
+            NightRun(r["arm_id"], int(r["repeat"]), r["run_id"], status, dict(record.metrics)))
+    checks_by: dict[str, list[NightCheck]] = {}
+    for c in check_rows:
+        checks_by.setdefault(c["night"], []).append(NightCheck(
+            c["arm_id"], c["metric"], c["direction"], int(c["n_baseline"]), int(c["n_current"]),
+            _nan(c["baseline_median"]), _nan(c["current_median"]), _nan(c["low"]), _nan(c["high"]), c["verdict"]))
+    nights = [
+        Night(name=r["night"], experiment=r["experiment"], baseline=r["baseline"], created_at=float(r["created_at"]),
+              compared_with=r["compared_with"], saved_as=r["saved_as"], report=r["report"],
+              n_errors=int(r["n_errors"]), runs=tuple(runs_by.get(r["night"], ())),
+              checks=tuple(checks_by.get(r["night"], ())))
+        for r in rows
+    ]  # fmt: skip
+    return History(nights)
