@@ -66,11 +66,12 @@ def test_a_good_page_passes_at_both_widths_with_a_screenshot_each(tmp_path: Path
         ('<a href="runs/nowhere.html">a run</a>', r"dead link <a> 'runs/nowhere.html'"),
         ('<a href="#no-such-id">jump</a>', r"dead link <a> '#no-such-id': no element"),
         ('<script src="https://cdn.example.org/lib.js"></script>', r"loads 'https://cdn.example.org/lib.js' from the network"),
+        ('<link rel="stylesheet" href="https://fonts.example.org/a.css">', r"<link> loads 'https://fonts.example.org/a.css' from the network"),
         ('<script>console.error("something broke")</script>', r"console error at 1280 px: .*something broke"),
         ("<script>undefinedFunction()</script>", r"console error at 1280 px: .*undefinedFunction"),
     ],
     ids=["too-wide", "too-wide-on-a-phone", "missing-image", "undecodable-image", "dead-link", "dead-fragment",
-         "network-script", "console-error", "uncaught-exception"],  # fmt: skip
+         "network-script", "network-style-sheet", "console-error", "uncaught-exception"],  # fmt: skip
 )
 def test_a_broken_page_fails_naming_the_problem(tmp_path: Path, screenshots: Path, body: str, problem: str) -> None:
     (tmp_path / "not-an-image.png").write_text("this is not a PNG")
