@@ -11,6 +11,7 @@ import pytest
 
 from tests._browser import screenshots  # noqa: F401 - fixture: a test's browser screenshot folder
 from tests._docker_fixtures import built_image, classic_image, docker_engine  # noqa: F401 - fixtures for every test
+from tests._nightly_fixtures import three_nights  # noqa: F401 - three real nights, shared by the nightly tests
 from tests._orphans import left_running, session_processes, session_token
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,50 +1,35 @@
-"""The nightly history page from real nightly runs (orbslam3 on the 70-frame trail clip, 3 repeats a night): the
-baseline night at 1000 ORB features, a rerun of it, and a third night with 150 features, the injected regression
-(through the CLI). The page marks the regression where it happened, shows the band each night was judged by,
+"""The nightly history page from real nightly runs (the three nights of tests/_nightly_fixtures.py, orbslam3 on the
+70-frame trail clip, 3 repeats a night): the baseline night at 1000 ORB features, a rerun of it, and a third night
+with 150 features, the injected regression (through the CLI). The page marks the regression where it happened, shows the band each night was judged by,
 links every night to its report, and passes the browser check at 1280 and 390 px."""
 
 from __future__ import annotations
 
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-from _experiments_fixtures import clip_dataset, harness_env, write_experiment
 
 from harness.errors import ExperimentError
 from harness.experiments.nightly.history import load_history
 from harness.experiments.nightly.page import write_history
-from harness.experiments.nightly.run import NightlyResult, run_nightly
+from harness.experiments.nightly.run import NightlyResult
 from harness.experiments.sweep.sweepdir import open_store
 from tests._browser import check_page
+from tests._nightly_fixtures import NIGHTLY_ARM, NIGHTLY_REPEATS, ThreeNights
 
 pytestmark = pytest.mark.slow
 
-FRAMES = 70  # the clip of test_experiments_nightly.py: 1000 features track it, 150 never initialise
-REPEATS = 3
-
 
 @pytest.fixture(scope="module")
-def nights(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[NightlyResult]]:
-    """Three real nights under one nightly root; the third (150 features) through the CLI."""
-    tmp = tmp_path_factory.mktemp("nightly-history")
-    dataset, root = clip_dataset(), tmp / "nightly"
-    good = write_experiment(tmp / "nightly.yaml", "nightly_history", dataset, params={"n_features": 1000},
-                            repeats=REPEATS, frames=FRAMES)  # fmt: skip
-    first = run_nightly(good, "main", root=root, update_baseline=True, workers=2)
-    second = run_nightly(good, "main", root=root, workers=2)
-    degraded = write_experiment(tmp / "nightly150.yaml", "nightly_history", dataset, params={"n_features": 150},
-                                repeats=REPEATS, frames=FRAMES)  # fmt: skip
-    cmd = [sys.executable, "-m", "harness", "nightly", str(degraded), "--baseline", "main", "--root", str(root),
-           "--workers", "2", "-q"]  # fmt: skip
-    proc = subprocess.run(cmd, env=harness_env(), capture_output=True, text=True, timeout=600, check=False)
+def nights(three_nights: ThreeNights) -> tuple[Path, list[NightlyResult]]:
+    """The nightly root of the three shared nights and the results of the first two (the third ran in the CLI)."""
+    proc = three_nights.degraded
     assert proc.returncode == 1, proc.stdout + proc.stderr
     history_line = re.search(r"^history: (.+)$", proc.stdout, re.M)
-    assert history_line and Path(history_line.group(1)) == root / "history" / "index.html", proc.stdout
-    return root, [first, second]
+    assert history_line and Path(history_line.group(1)) == three_nights.root / "history" / "index.html", proc.stdout
+    return three_nights.root, [three_nights.created, three_nights.rerun]
 
 
 def test_the_store_holds_every_night_with_the_checks_it_was_judged_by(nights: tuple[Path, list[NightlyResult]]) -> None:
@@ -56,7 +41,7 @@ def test_the_store_holds_every_night_with_the_checks_it_was_judged_by(nights: tu
     base, rerun, bad = history.nights
     assert base.compared_with is None and base.saved_as is not None and not base.checks
     assert rerun.compared_with == base.saved_as and rerun.saved_as is None
-    assert all(len(n.runs) == REPEATS for n in history.nights)
+    assert all(len(n.runs) == NIGHTLY_REPEATS for n in history.nights)
     # the rerun's checks are those the nightly printed, band for band
     stored = {(c.arm_id, c.metric): (c.low, c.high, c.current_median, c.verdict) for c in rerun.checks}
     judged = {(c.arm_id, c.metric): (c.low, c.high, c.current_median, c.verdict) for c in second.checks}
@@ -86,7 +71,7 @@ def test_the_page_marks_the_regression_and_links_every_night_to_its_report(
         bad = load_history(store).nights[-1]
     page = root / "history" / "index.html"
     text = page.read_text()
-    arm = "orbslam3/trail_clip80/default"
+    arm = NIGHTLY_ARM
     # the figures mark the third night only, on the metrics it regressed
     result = write_history(root)
     assert result.html == page and result.n_nights == 3

@@ -1,6 +1,7 @@
 # Nightly SLAM regression: run experiments/nightly.yaml, compare every (system, dataset) arm with the stored
 # baseline 'main' (bands from the baseline's spread over repeats, see docs/experiments.md), publish JUnit XML,
-# and fail the job on a regression (`harness nightly` exits 1).
+# publish tonight's report and the history page of every night, and fail the job on a regression (`harness
+# nightly` exits 1).
 #
 # The results database (runs.sqlite with the runs and the baselines) must survive between nights: it is kept in
 # the actions cache here; on a self-hosted runner point --root at a persistent directory instead.
@@ -56,12 +57,6 @@ jobs:
           harness nightly experiments/nightly.yaml --baseline main $UPDATE \
             --root "$NIGHTLY_ROOT" --junit nightly-junit.xml --workers 2 --quiet
 
-      - name: Report of tonight's sweep
-        if: always()
-        run: |
-          LAST=$(ls -d "$NIGHTLY_ROOT"/*/ | sort | tail -n 1)
-          harness report "$LAST" --out nightly-report || true
-
       - name: Save the results database
         if: always()
         uses: actions/cache/save@v4
@@ -82,6 +77,9 @@ jobs:
         if: always()
         with:
           name: nightly-report
+          # `harness nightly` wrote tonight's report (NIGHT/report/) and the history of every night (history/),
+          # whose links to the reports are relative: both are uploaded under their common folder
           path: |
             nightly-junit.xml
-            nightly-report/
+            .nightly/history/
+            .nightly/*/report/

@@ -10,7 +10,8 @@ One sub-package per product, over a shared part:
   ``verdicts`` (the study's verdicts, ``verdicts.csv``) -> ``build`` (``harness report``, which adds the study);
 - :mod:`.study`: the paper study of a report, the paper's claims read from the experiment;
 - :mod:`.failure_map`: the lighting x wind map, its loss model, figures and documents;
-- :mod:`.nightly`: ``baselines`` -> ``run`` (the regression against the baseline).
+- :mod:`.nightly`: ``baselines`` -> ``history`` -> ``figures`` -> ``page`` -> ``run`` (the regression against the
+  baseline, and the history page of every night).
 
 harness.cli.experiments and harness.cli.failure_map sit on top.
 """

@@ -306,7 +306,8 @@ def run_nightly(
         if update_baseline:
             saved_as = _save_as_baseline(store, baseline, experiment.name, runs, versions, sweep_dir)
             result.baseline_updated = True
-        result.report_path = _night_report(sweep_dir) if report else None
+        documents = _can_draw() if report or history else False
+        result.report_path = _night_report(sweep_dir) if report and documents else None
         record_night(
             store, sweep_dir.name, experiment=experiment.name, baseline=baseline,
             runs=[(r.plan.arm_id, r.plan.repeat, r.record.run_id) for r in finished_runs(runs)],
@@ -318,9 +319,20 @@ def run_nightly(
         store.close()
     if junit_path is not None:
         result.junit_path = write_junit(result, Path(junit_path))
-    if history:
+    if history and documents:
         result.history_path = write_history(root).html
     return result
+
+
+def _can_draw() -> bool:
+    """Whether matplotlib (the ``[viz]`` extra) is there for the report and the history; a warning when not: the
+    regression's verdict does not depend on them."""
+    import importlib.util
+
+    if importlib.util.find_spec("matplotlib") is not None:
+        return True
+    log.warning("no report or history page: they need matplotlib (pip install 'forest-slam-harness[viz]')")
+    return False
 
 
 def _night_report(sweep_dir: Path) -> Path | None:
