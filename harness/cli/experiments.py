@@ -104,7 +104,7 @@ def nightly(
     junit: Path | None = typer.Option(None, "--junit", help="Write JUnit XML here for CI systems."),
     workers: int = workers_option("Local worker processes."),
     scheduler: str | None = typer.Option(None, "--scheduler", help="Dask scheduler address tcp://HOST:PORT."),
-    report: bool = typer.Option(True, "--report/--no-report", help="Write the night's report (RUNS/report/)."),
+    report: bool = typer.Option(True, "--report/--no-report", help="Write the night's report (ROOT/NIGHT/report/)."),
     history: bool = typer.Option(
         True, "--history/--no-history", help="Write the history page of every night (ROOT/history/index.html)."
     ),
