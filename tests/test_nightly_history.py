@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from harness.errors import ExperimentError
-from harness.experiments.nightly.history import load_history
+from harness.experiments.nightly.history import NightCheck, load_history
 from harness.experiments.nightly.page import write_history
 from harness.experiments.nightly.run import NightlyResult
 from harness.experiments.sweep.sweepdir import open_store
@@ -106,3 +106,64 @@ def test_no_history_without_a_night(tmp_path: Path) -> None:
         pass
     with pytest.raises(ExperimentError, match="no recorded night"):
         write_history(tmp_path)
+
+
+def _store_nights(root: Path, n_nights: int) -> list[str]:
+    """``n_nights`` nights of one arm in a real results database, as ``run_nightly`` records them: night 0 the
+    baseline (tracked 0.9 in its 2 runs), then reruns with the nightly's own band check; night 5 regresses
+    (tracked 0.5), night 9 improves its ATE, night 11 misses it. Only night 3's report is still on disk."""
+    from harness.experiments.config import Direction, RegressionConfig
+    from harness.experiments.nightly.history import record_night
+    from harness.experiments.nightly.run import judge, metric_band
+    from harness.run.model import RunRecord
+
+    cfg, names = RegressionConfig(), []
+    base_tracked, base_ate = [0.9, 0.9], [0.02, 0.021]
+    with open_store(root / "runs.sqlite") as store:
+        for i in range(n_nights):
+            name = f"202612{i + 1:02d}T021700Z"
+            names.append(name)
+            tracked = 0.5 if i == 5 else 0.9
+            ate = 0.002 if i == 9 else math.nan if i == 11 else 0.02
+            runs = []
+            for repeat in range(2):
+                metrics = {"tracked_fraction": tracked} | ({} if math.isnan(ate) else {"ate_sim3_rmse": ate})
+                record = RunRecord(run_id=f"{name}-{repeat}", key=f"{name}-{repeat}", run_dir=root / name / str(repeat),
+                                   status="ok", metrics=metrics, params={}, system="orbslam3", dataset="clip",
+                                   repeat=repeat, created_at=float(i))  # fmt: skip
+                store.add(record)
+                runs.append((NIGHTLY_ARM, repeat, record.run_id))
+            checks = []
+            if i > 0:
+                for metric, base, value, direction in (("tracked_fraction", base_tracked, tracked, Direction.higher),
+                                                       ("ate_sim3_rmse", base_ate, ate, Direction.lower)):  # fmt: skip
+                    band = metric_band(base, metric, cfg)
+                    assert band is not None
+                    checks.append(NightCheck(NIGHTLY_ARM, metric, direction.value, 2, 2, band.centre, value, band.low,
+                                             band.high, judge(value, band, direction)))  # fmt: skip
+            report = f"{name}/report/report.html"
+            if i == 3:
+                (root / report).parent.mkdir(parents=True)
+                (root / report).write_text("<!doctype html><title>report</title>")
+            record_night(store, name, experiment="nightly_test", baseline="main", runs=runs, checks=checks,
+                         compared_with=1 if i else None, saved_as=None if i else 1, report=report, n_errors=0)  # fmt: skip
+    return names
+
+
+def test_many_nights_from_the_store_alone_mark_each_verdict_and_link_only_kept_reports(
+    tmp_path: Path, screenshots: Path
+) -> None:
+    names = _store_nights(tmp_path, 14)
+    result = write_history(tmp_path)
+    assert result.n_nights == 14
+    assert result.regressions[(NIGHTLY_ARM, "tracked_fraction")] == [names[5]]
+    assert result.regressions[(NIGHTLY_ARM, "ate_sim3_rmse")] == [names[11]]  # missing counts as a regression
+    with open_store(tmp_path / "runs.sqlite") as store:
+        history = load_history(store)
+    assert [c.verdict for c in history.nights[9].checks] == ["pass", "improved"]
+    text = result.html.read_text()
+    assert text.count('class="regressed"') == 2  # nights 5 and 11
+    assert text.count("<a href=") == 1 and f'href="../{names[3]}/report/report.html"' in text
+    assert text.count("<td>not kept</td>") == 13
+    check = check_page(result.html, screenshot_dir=screenshots)  # 14 nights still fit both widths
+    assert check.n_images == len(result.figures) == 3  # success rate, tracked fraction, ATE
