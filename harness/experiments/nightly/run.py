@@ -13,7 +13,8 @@ banded binomially: ``p_baseline +- max(k * sqrt(p (1 - p) / n_baseline), 1 / n_b
 
 Layout under the nightly root (default ``$HARNESS_RUNS/nightly/<experiment>``):
 ``runs.sqlite`` (every nightly run plus the baselines tables) and one sweep directory per night
-``<UTC time>/`` (experiment.yaml, plan.json, its own runs.sqlite, runs/).
+``<UTC time>/`` (experiment.yaml, plan.json, its own runs.sqlite, runs/, and the night's report in report/);
+``history/`` the history page of every night (:mod:`.page`), rewritten after each night.
 """
 
 from __future__ import annotations
