@@ -80,3 +80,39 @@ def harness_env() -> dict[str, str]:
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
     return env
+
+
+#: The blackout clip: the test clip with these fed frames covered by a flat grey image (the lens covered), so that
+#: a tracking system loses track there and has to start again after it.
+BLACKOUT_FRAMES = range(30, 42)
+BLACKOUT_NAME = "trail_blackout80"
+
+
+def blackout_dataset() -> str:
+    """:func:`clip_dataset` with the frames :data:`BLACKOUT_FRAMES` flat grey (value 128), made once per session
+    beside it; the ground truth and times are the clip's."""
+    import shutil
+    import tempfile
+
+    import cv2
+    import numpy as np
+
+    from harness.settings import data_root
+
+    out = data_root() / BLACKOUT_NAME
+    if (out / "groundtruth.tum").is_file():
+        return str(out)
+    clip = Path(clip_dataset())
+    tmp = Path(tempfile.mkdtemp(prefix=f".{BLACKOUT_NAME}.", dir=out.parent)) / BLACKOUT_NAME
+    shutil.copytree(clip, tmp)
+    for i in BLACKOUT_FRAMES:
+        path = tmp / "images" / f"{i:06d}.png"
+        image = cv2.imread(str(path))
+        cv2.imwrite(str(path), np.full_like(image, 128))
+    manifest = tmp / "manifest.json"
+    manifest.write_text(manifest.read_text().replace(f'"name": "{CLIP_NAME}"', f'"name": "{BLACKOUT_NAME}"'))
+    if out.exists():
+        shutil.rmtree(out)
+    tmp.rename(out)
+    shutil.rmtree(tmp.parent, ignore_errors=True)
+    return str(out)

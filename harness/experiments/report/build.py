@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import html
 import logging
+import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -22,9 +24,10 @@ import numpy as np
 
 from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Experiment
-from harness.experiments.document import Section, fmt, html_page, markdown_page, slug
-from harness.experiments.report import plots
-from harness.experiments.report.runframes import dataset_source, load_reference, runs_by_dataset
+from harness.experiments.document import Rich, Section, fmt, html_page, link, markdown_page, slug
+from harness.experiments.report import plots, summary
+from harness.experiments.report.runframes import dataset_source, load_reference, log_tail, runs_by_dataset
+from harness.experiments.report.runpage import RunPage, write_run_pages
 from harness.experiments.report.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.experiments.stats import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
 from harness.experiments.study.build import StudyResult, build_study
@@ -40,12 +43,10 @@ from harness.experiments.sweep.sweepdir import (
 )
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
-from harness.run.schema import LOG, WORK
 from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
 
-LOG_TAIL_LINES = 20
 MAX_TIMELINE_STATS = 8
 
 
@@ -58,6 +59,14 @@ class ReportResult:
     n_figures: int
     figures: list[Path] = field(default_factory=list)
     study: StudyResult | None = None  # when the experiment has a `study:` block
+    pages: list[RunPage] = field(default_factory=list)  # the run browser, one page per finished run
+    write_s: float = math.nan  # wall time to write the whole folder, seconds
+    folder_bytes: int = 0  # size of every file of the report folder, bytes
+
+
+def folder_size(path: Path) -> int:
+    """Bytes of every file under ``path``."""
+    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
 
 
 def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
@@ -67,6 +76,7 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     import matplotlib
 
     matplotlib.use("Agg")
+    started = time.perf_counter()
     sweep_dir, out_dir = Path(sweep_dir).resolve(), Path(out_dir)
     experiment = read_sweep_experiment(sweep_dir)
     runs = load_sweep_runs(sweep_dir)
@@ -85,29 +95,35 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
         seed=experiment.seed, holm=experiment.holm,
     )
     figures: list[Path] = []
-    sections = [
-        _summary_section(experiment, runs, summaries, metrics),
-        _comparison_section(comparisons, experiment.alpha, experiment.holm),
-        _boxplot_section(summaries, metrics, fig_dir, figures),
-        _trajectory_section(finished, fig_dir, figures),
-        _timeline_section(finished, fig_dir, figures),
-        _failure_section(finished),
-    ]
+    pages = write_run_pages(finished, out_dir, fig_dir, experiment.name, figures)
     study = None
     if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
         study = build_study(experiment, runs, out_dir, fig_dir, read_sessions(sweep_dir))
-        sections[2:2] = study.sections
+    rows = verdict_rows(comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
+                        alpha=experiment.alpha, holm=experiment.holm)  # fmt: skip
+    sections = [
+        summary.verdicts_section(rows, experiment.alpha),
+        summary.flags_section(finished, pages),
+        _arms_section(experiment, runs, summaries, metrics, finished, pages),
+        _comparison_section(comparisons, experiment.alpha, experiment.holm),
+        *(study.sections if study is not None else []),
+        _boxplot_section(summaries, metrics, fig_dir, figures),
+        _trajectory_section(finished, fig_dir, figures, pages),
+        _timeline_section(finished, pages),
+        _failure_section(finished, pages),
+    ]
+    if study is not None:
         figures += study.figures
-    md_path, html_path = _write_documents(experiment, sweep_dir, out_dir, sections)
+    md_path, html_path = _write_documents(experiment, sweep_dir, out_dir, sections, runs)
     run_rows = [run_row(r.plan.arm_id, r.plan.system, r.plan.dataset, r.plan.repeat,
                         {k: r.plan.params.get(k) for k in r.plan.varied}, run_status(r), r.record.metrics)
                 for r in finished]  # fmt: skip
     write_run_table(out_dir / RUN_TABLE, run_rows)
     (out_dir / RUN_TABLE_MD).write_text(run_table_markdown(run_rows))
-    csv_path = write_verdicts_csv(out_dir / CSV_FILE, verdict_rows(
-        comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
-        alpha=experiment.alpha, holm=experiment.holm))  # fmt: skip
-    return ReportResult(html_path, md_path, csv_path, len(finished), len(figures), figures, study)
+    csv_path = write_verdicts_csv(out_dir / CSV_FILE, rows)
+    return ReportResult(html_path, md_path, csv_path, len(finished), len(figures), figures, study,
+                        pages=list(pages.values()), write_s=time.perf_counter() - started,
+                        folder_bytes=folder_size(out_dir))
 
 
 # -- data ----------------------------------------------------------------------------------------------------
@@ -140,14 +156,21 @@ def _arm_keys(runs: list[SweepRun]) -> list[ArmKey]:
 # -- sections ------------------------------------------------------------------------------------------------
 
 
-def _summary_section(
-    experiment: Experiment, runs: list[SweepRun], summaries: dict[str, ArmSummary], metrics: list[str]
+def _arms_section(
+    experiment: Experiment, runs: list[SweepRun], summaries: dict[str, ArmSummary], metrics: list[str],
+    finished: list[FinishedRun], pages: dict[str, RunPage],
 ) -> Section:
-    sec = Section("Arms: median [IQR] over repeats")
+    """The arms table with the columns that matter (:func:`summary.arms_table`), then every metric's median [IQR]
+    behind a click."""
+    sec = Section("Arms")
     n_done = sum(1 for r in runs if r.record is not None)
-    sec.para(f"{n_done} of {len(runs)} planned runs finished; success = status ok. Cells: median [q1, q3] (n).")
+    sec.para(f"{n_done} of {len(runs)} planned runs finished; success = status ok. Tracked and correct: fractions "
+             "of the frames fed; ATE: Sim(3)-aligned RMSE per tracked segment (m); drift: scale drift in % per "
+             "100 m. Cells: the median, then every repeat's value in repeat order; each run links to its page.")
+    sec.add_table(*summary.arms_table(summaries, finished, pages))
+    sec.raw_html("<details><summary>Every metric: median [q1, q3] (n) per arm</summary>")
     header = ["arm", "runs", "success", "statuses"] + metrics
-    rows = []
+    rows: list[list[str | Rich]] = []
     for arm_id, s in summaries.items():
         statuses = ", ".join(f"{k} {v}" for k, v in sorted(s.status_counts.items()))
         cells = [
@@ -156,6 +179,7 @@ def _summary_section(
         ]
         rows.append([arm_id, str(s.n_runs), f"{s.success_rate:.0%}", statuses, *cells])
     sec.add_table(header, rows)
+    sec.raw_html("</details>")
     return sec
 
 
@@ -180,7 +204,9 @@ def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool)
          fmt(c.p_holm, 3), c.verdict]
         for c in comparisons
     ]
+    sec.raw_html(f"<details><summary>All {len(comparisons)} comparisons</summary>")
     sec.add_table(header, rows)
+    sec.raw_html("</details>")
     return sec
 
 
@@ -194,15 +220,24 @@ def _effect_cells(c: Comparison) -> list[str]:
 def _boxplot_section(
     summaries: dict[str, ArmSummary], metrics: list[str], fig_dir: Path, figures: list[Path]
 ) -> Section:
+    """One box plot per metric; the headline metrics first, the rest behind a click."""
     sec = Section("Box plots per metric and arm")
-    for metric in metrics:
-        data = {arm: list(s.metrics[metric].values) for arm, s in summaries.items()}
-        if not any(data.values()):
-            continue
-        path = fig_dir / f"box_{slug(metric)}.png"
-        plots.box_plot(data, metric, path)
-        figures.append(path)
-        sec.figure(path, f"{metric} per arm (each dot one repeat)")
+    headline = [m for m in summary.HEADLINE_METRICS + ("scale_drift_pct_per_100m",) if m in metrics]
+    rest = [m for m in metrics if m not in headline]
+    for group in (headline, rest):
+        if group is rest and rest:
+            sec.raw_html(f"<details><summary>The other {len(rest)} metrics</summary>")
+        for metric in group:
+            data = {arm: list(s.metrics[metric].values) for arm, s in summaries.items()}
+            if not any(data.values()):
+                continue
+            path = fig_dir / f"box_{slug(metric)}.png"
+            plots.box_plot(data, metric, path)
+            figures.append(path)
+            sec.figure(path, f"{metric} per arm: each dot one repeat, the box its quartiles, the line the median "
+                       "(each run's page is linked from the arms table)", links=[link("arms table", "#arms")])
+        if group is rest and rest:
+            sec.raw_html("</details>")
     return sec
 
 
@@ -229,7 +264,19 @@ def _dataset_tracks(
     return tracks, reference
 
 
-def _trajectory_section(finished: list[FinishedRun], fig_dir: Path, figures: list[Path]) -> Section:
+def _page_links(group: list[FinishedRun], pages: dict[str, RunPage]) -> list[Rich]:
+    """Links to the run pages of ``group``, each named by its arm's varied parameters (or system) and repeat."""
+    out = []
+    for r in group:
+        page = pages.get(r.record.run_id)
+        if page is not None:
+            name = r.plan.arm_id.split("/", 2)[-1] if r.plan.varied else r.plan.system
+            out.append(link(f"{name} r{r.plan.repeat}", page.href))
+    return out
+
+
+def _trajectory_section(finished: list[FinishedRun], fig_dir: Path, figures: list[Path],
+                        pages: dict[str, RunPage]) -> Section:
     sec = Section("Trajectories, top-down (Sim(3)-aligned per tracked segment)")
     for dataset, group in runs_by_dataset(finished).items():
         reference: Trajectory | None
@@ -246,27 +293,29 @@ def _trajectory_section(finished: list[FinishedRun], fig_dir: Path, figures: lis
         plots.top_down(reference, ref_kind, tracks, name, path)
         figures.append(path)
         notes = "; ".join(t.note for t in tracks if t.note)
-        sec.figure(path, f"{name}: runs against {ref_kind}" + (f" ({notes})" if notes else ""))
+        sec.figure(path, f"{name}: black line the {ref_kind} (dot its start), one colour per arm, each line a "
+                   "run's tracked segment Sim(3)-aligned on its own" + (f" ({notes})" if notes else "")
+                   + "; runs:", links=_page_links(group, pages))
     return sec
 
 
-def _timeline_section(finished: list[FinishedRun], fig_dir: Path, figures: list[Path]) -> Section:
+def _timeline_section(finished: list[FinishedRun], pages: dict[str, RunPage]) -> Section:
+    """Every run's timeline (drawn with its page) in one grid behind a click, each linked to its page."""
     sec = Section("Tracking state per frame, with the appearance statistics beneath")
-    for r in finished:
-        try:
-            frames = read_run_frames(Path(r.record.run_dir))
-        except HarnessError as exc:
-            sec.para(f"{r.plan.arm_id} repeat {r.plan.repeat}: no frames.csv ({exc})")
-            continue
-        path = fig_dir / f"timeline_{slug(r.record.run_id)}.png"
+    shown = [(r, p) for r in finished if (p := pages.get(r.record.run_id)) is not None and p.timeline is not None]
+    sec.para(f"{len(shown)} runs; each strip: the state of every frame fed (green ok, orange recently lost, "
+             "vermillion lost, grey not initialised), then its correctness, tracked points and appearance statistics "
+             "against the same time axis; dotted lines at losses of track. Each links to its run page.")
+    sec.raw_html(f"<details><summary>Every run's timeline ({len(shown)})</summary>")
+    for r, page in shown:
+        assert page.timeline is not None
         title = f"{r.plan.arm_id} · repeat {r.plan.repeat} · {r.record.status}"
-        plots.timeline(frames, title, path, MAX_TIMELINE_STATS)
-        figures.append(path)
-        sec.figure(path, title)
+        sec.figure(page.timeline, title, links=[link("run page", page.href)])
+    sec.raw_html("</details>")
     return sec
 
 
-def _failure_section(finished: list[FinishedRun]) -> Section:
+def _failure_section(finished: list[FinishedRun], pages: dict[str, RunPage]) -> Section:
     sec = Section("Failed runs")
     failed = [r for r in finished if str(r.record.status) != "ok"]
     if not failed:
@@ -283,46 +332,32 @@ def _failure_section(finished: list[FinishedRun]) -> Section:
                       + (f" ({reason})" if reason else ""))
         sec.md.append(f"Run directory `{run_dir}`; log `{log_path.name if log_path else '-'}` (last lines):")
         sec.md.append("```\n" + (tail or "(no log)") + "\n```")
-        sec.html.append(f"<h4>{html.escape(head.replace('**', ''))}</h4>")
-        sec.html.append(f"<pre>{html.escape(tail or '(no log)')}</pre>")
+        page = pages.get(r.record.run_id)
+        more = f" · {link('run page', page.href).html}" if page is not None else ""
+        sec.html.append(f"<details><summary>{html.escape(head.replace('**', ''))}{more}</summary>"
+                        f"<pre>{html.escape(tail or '(no log)')}</pre></details>")
     return sec
-
-
-def log_tail(run_dir: Path, n_lines: int = LOG_TAIL_LINES) -> tuple[Path | None, str]:
-    """The last lines of the run's log (``log.txt``, ``*.log``, ``stderr*`` or ``stdout*``), newest first found."""
-    candidates: list[Path] = []
-    for pattern in (LOG, "*.log", "stderr*", "stdout*", f"{WORK}/*.log", f"{WORK}/std*"):
-        candidates += [p for p in sorted(run_dir.glob(pattern)) if p.is_file() and p not in candidates]
-    for path in candidates:
-        try:
-            lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-        except OSError:
-            continue
-        if lines:
-            return path, "\n".join(lines[-n_lines:])
-    return (candidates[0] if candidates else None), ""
 
 
 # -- documents -----------------------------------------------------------------------------------------------
 
 
-def _intro(experiment: Experiment, sweep_dir: Path) -> tuple[list[str], list[str]]:
-    """The paragraphs above the sections, as (markdown, HTML)."""
-    md, h = [], []
+def _intro(experiment: Experiment, sweep_dir: Path, runs: list[SweepRun]) -> tuple[list[str], list[str]]:
+    """The paragraphs above the sections, as (markdown, HTML): what was compared, then the sweep folder."""
+    md, h = summary.overview(experiment, runs, finished_runs(runs))
     if experiment.description:
         md.append(experiment.description.strip())
         h.append(f"<p>{html.escape(experiment.description.strip())}</p>")
-    systems = ", ".join(experiment.systems)
-    md.append(f"Sweep directory `{sweep_dir}`; systems {systems}; {experiment.repeats} repeats per arm.")
-    h.append(f"<p>Sweep directory <code>{html.escape(str(sweep_dir))}</code>; systems {html.escape(systems)}; "
-             f"{experiment.repeats} repeats per arm.</p>")
+    md.append(f"Sweep directory `{sweep_dir}`.")
+    h.append(f"<p>Sweep directory <code>{html.escape(str(sweep_dir))}</code>; each run's page holds copies of "
+             "its small files, so this folder stands on its own.</p>")
     return md, h
 
 
 def _write_documents(
-    experiment: Experiment, sweep_dir: Path, out_dir: Path, sections: list[Section]
+    experiment: Experiment, sweep_dir: Path, out_dir: Path, sections: list[Section], runs: list[SweepRun]
 ) -> tuple[Path, Path]:
-    intro_md, intro_html = _intro(experiment, sweep_dir)
+    intro_md, intro_html = _intro(experiment, sweep_dir, runs)
     heading = f"Sweep report: {experiment.name}"
     md_path, html_path = out_dir / "report.md", out_dir / "report.html"
     md_path.write_text(markdown_page(heading, intro_md, sections), encoding="utf-8")

@@ -21,8 +21,16 @@ from harness.experiments.report.runframes import align_segments
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
 
-STATE_COLOURS = {"ok": "#2ca02c", "recently_lost": "#ff7f0e", "lost": "#d62728", "not_initialised": "#9e9e9e",
+#: Okabe & Ito's colour-blind-safe palette (Color Universal Design), in their order.
+OKABE_ITO = ("#E69F00", "#56B4E9", "#009E73", "#F0E442", "#0072B2", "#D55E00", "#CC79A7", "#000000")
+#: Per-frame tracking states, one colour each from :data:`OKABE_ITO` (grey for "not yet"), the same on every
+#: figure and page: ok bluish green, recently_lost orange, lost vermillion.
+STATE_COLOURS = {"ok": "#009E73", "recently_lost": "#E69F00", "lost": "#D55E00", "not_initialised": "#999999",
                  "not_processed": "#000000"}
+#: A tracked frame whose aligned position is off the path (not correct): reddish purple.
+INCORRECT_COLOUR = "#CC79A7"
+#: Arm colours of the multi-run figures: Okabe-Ito from blue on.
+ARM_COLOURS = ("#0072B2", "#E69F00", "#56B4E9", "#009E73", "#D55E00", "#CC79A7", "#F0E442", "#000000")
 STATE_ORDER = ("not_initialised", "ok", "recently_lost", "lost", "not_processed")
 
 
@@ -57,7 +65,7 @@ def aligned_track(arm_id: str, repeat: int, frames: FrameTable, reference: Traje
     return track
 
 
-def _plane_axes(points: np.ndarray, kind: str) -> tuple[int, int]:
+def plane_axes(points: np.ndarray, kind: str) -> tuple[int, int]:
     if kind.startswith("GPS") or len(points) < 2:
         return 0, 1
     extent = np.ptp(points, axis=0)
@@ -71,14 +79,13 @@ def top_down(reference: Trajectory | None, kind: str, tracks: list[Track], title
     fig, ax = plt.subplots(figsize=(6.4, 5.6), dpi=100)
     all_pts = [s for t in tracks for s in t.segments]
     basis = reference.positions if reference is not None else (np.vstack(all_pts) if all_pts else np.zeros((0, 3)))
-    i, j = _plane_axes(basis, kind)
+    i, j = plane_axes(basis, kind)
     if reference is not None:
         ax.plot(reference.positions[:, i], reference.positions[:, j], color="black", lw=2.2, label=kind, zorder=1)
         ax.plot(*reference.positions[0, [i, j]], marker="o", color="black", ms=6)
     arms = list(dict.fromkeys(t.arm_id for t in tracks))
-    cmap = plt.get_cmap("tab10")
     for t in tracks:
-        colour = cmap(arms.index(t.arm_id) % 10)
+        colour = ARM_COLOURS[arms.index(t.arm_id) % len(ARM_COLOURS)]
         for k, seg in enumerate(t.segments):
             label = t.arm_id if (t is next(x for x in tracks if x.arm_id == t.arm_id) and k == 0) else None
             ax.plot(seg[:, i], seg[:, j], color=colour, lw=1.0, alpha=0.8, label=label, zorder=2)
@@ -104,7 +111,7 @@ def box_plot(data: dict[str, list[float]], metric: str, path: Path) -> None:
     rng = np.random.default_rng(0)
     for x, vals in enumerate(values, start=1):
         v = np.asarray(vals, dtype=float)
-        ax.scatter(x + rng.uniform(-0.12, 0.12, len(v)), v, s=14, color="#1f77b4", alpha=0.8, zorder=3)
+        ax.scatter(x + rng.uniform(-0.12, 0.12, len(v)), v, s=14, color=ARM_COLOURS[0], alpha=0.8, zorder=3)
     ax.set_ylabel(metric)
     ax.set_title(f"{metric} per arm", fontsize=10)
     ax.tick_params(axis="x", labelsize=7)
@@ -118,42 +125,65 @@ def _wrap(label: str) -> str:
     return label.replace("/", "/\n")
 
 
-def timeline(frames: FrameTable, title: str, path: Path, max_stats: int = 6) -> None:
-    """State per frame as a colour strip, tracked points and the appearance statistics beneath, against time."""
-    import matplotlib.pyplot as plt
+def loss_indices(frames: FrameTable) -> np.ndarray:
+    """Positions of the frames where the run lost track: a frame without a valid pose right after one with."""
+    v = np.asarray(frames.valid, dtype=bool)
+    return np.flatnonzero(v[:-1] & ~v[1:]) + 1 if len(v) > 1 else np.zeros(0, dtype=np.int64)
+
+
+def _strip(ax: Any, edges: np.ndarray, codes: np.ndarray, colours: list[str], label: str) -> None:
+    """One row of coloured cells over time, ``codes`` (N,) indexing ``colours``."""
     from matplotlib.colors import ListedColormap
+
+    ax.pcolormesh(edges, [0.0, 1.0], codes[None, :].astype(float), cmap=ListedColormap(colours), vmin=-0.5,
+                  vmax=len(colours) - 0.5, shading="flat")
+    ax.set_yticks([])
+    ax.set_ylabel(label, rotation=0, ha="right", va="center", fontsize=8)
+
+
+def timeline(frames: FrameTable, title: str, path: Path, max_stats: int = 6,
+             correct: np.ndarray | None = None) -> None:
+    """State per frame as a colour strip, with ``correct`` (N,) bool a correctness strip beneath it (correct,
+    tracked but not correct, not tracked), tracked points and the appearance statistics beneath, against one time
+    axis (s from the first frame fed); dashed lines at map resets, dotted vermillion lines at every loss of track
+    through every panel."""
+    import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
     t = frames
     time_s = t.timestamps_s - (t.timestamps_s[0] if len(t) else 0.0)
     stats = [(k, v) for k, v in frames.extra.items() if np.isfinite(v).any()][:max_stats]
-    rows = 2 + len(stats)
-    heights = [0.6, 1.0] + [1.0] * len(stats)
-    fig, axes = plt.subplots(rows, 1, figsize=(8.0, 0.9 + 0.85 * sum(heights)), dpi=100, sharex=True,
+    strips = 1 if correct is None else 2
+    heights = [0.6] * strips + [1.0] * (1 + len(stats))
+    fig, axes = plt.subplots(len(heights), 1, figsize=(8.0, 1.1 + 0.85 * sum(heights)), dpi=100, sharex=True,
                              gridspec_kw={"height_ratios": heights})
-    ax = axes[0]
     edges = _edges(time_s)
     codes = np.array([STATE_ORDER.index(x) if x in STATE_ORDER else len(STATE_ORDER) for x in t.state.astype(str)])
-    cmap = ListedColormap([STATE_COLOURS[s] for s in STATE_ORDER] + ["#e377c2"])
-    ax.pcolormesh(edges, [0.0, 1.0], codes[None, :].astype(float), cmap=cmap, vmin=-0.5,
-                  vmax=len(STATE_ORDER) + 0.5, shading="flat")
-    resets = np.flatnonzero(np.diff(t.segment) > 0) + 1 if len(t) > 1 else np.zeros(0, dtype=np.int64)
-    for k in resets:
-        ax.axvline(time_s[k], color="black", lw=1.2, ls="--")
-    ax.set_yticks([])
-    ax.set_ylabel("state", rotation=0, ha="right", va="center", fontsize=8)
-    ax.set_title(title, fontsize=10)
+    _strip(axes[0], edges, codes, [STATE_COLOURS[s] for s in STATE_ORDER] + ["#F0E442"], "state")
     handles = [Patch(color=STATE_COLOURS[s], label=s) for s in STATE_ORDER]
-    ax.legend(handles=handles, ncol=5, fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.05), frameon=False)
-    axes[1].plot(time_s, t.n_tracked_points, color="#333333", lw=0.9)
-    axes[1].set_ylabel("tracked\npoints", rotation=0, ha="right", va="center", fontsize=8)
-    for ax, (name, values) in zip(axes[2:], stats):
-        ax.plot(time_s, values, lw=0.9, color="#1f77b4")
+    if correct is not None:
+        kind = np.where(np.asarray(correct, dtype=bool), 0, np.where(t.valid, 1, 2))
+        _strip(axes[1], edges, kind, [STATE_COLOURS["ok"], INCORRECT_COLOUR, "#FFFFFF"], "correct")
+        handles.append(Patch(color=INCORRECT_COLOUR, label="tracked, not correct"))
+    axes[0].set_title(title, fontsize=10, pad=16)
+    axes[0].legend(handles=handles, ncol=6, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0),
+                   frameon=False, handlelength=1.2, columnspacing=1.0)
+    resets = np.flatnonzero(np.diff(t.segment) > 0) + 1 if len(t) > 1 else np.zeros(0, dtype=np.int64)
+    first = strips
+    axes[first].plot(time_s, t.n_tracked_points, color="#333333", lw=0.9)
+    axes[first].set_ylabel("tracked\npoints", rotation=0, ha="right", va="center", fontsize=8)
+    for ax, (name, values) in zip(axes[first + 1:], stats):
+        ax.plot(time_s, values, lw=0.9, color=ARM_COLOURS[0])
         ax.set_ylabel(name.replace("_", "\n", 1), rotation=0, ha="right", va="center", fontsize=8)
-    for ax in axes[1:]:
+    for ax in axes:
+        for k in resets:
+            ax.axvline(time_s[k], color="black", lw=1.0, ls="--")
+        for k in loss_indices(frames):
+            ax.axvline(time_s[k], color=STATE_COLOURS["lost"], lw=1.2, ls=":")
+    for ax in axes[first:]:
         ax.grid(True, alpha=0.3)
         ax.tick_params(labelsize=7)
-    axes[-1].set_xlabel("time from first frame [s]")
+    axes[-1].set_xlabel("time from first frame fed [s]")
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -170,7 +200,7 @@ def _edges(time_s: np.ndarray) -> np.ndarray:
 
 # -- study figures (harness.experiments.study.build) ----------------------------------------------------------------
 
-LEG_COLOURS = {"outbound": "#1f77b4", "return": "#ff7f0e"}
+LEG_COLOURS = {"outbound": "#0072B2", "return": "#E69F00"}
 
 
 @dataclass
@@ -222,7 +252,7 @@ def legs_top_down(reference: Trajectory | None, kind: str, gps_xyz: np.ndarray |
                         label=None if leg in labelled else leg)
                 labelled.add(leg)
         if not panel.legs:
-            ax.text(0.5, 0.5, "nothing tracked", transform=ax.transAxes, ha="center", va="center", color="#d62728")
+            ax.text(0.5, 0.5, "nothing tracked", transform=ax.transAxes, ha="center", va="center", color="#D55E00")
         ax.set_title(panel.title, fontsize=9)
         ax.set_xlabel("x (east) [m]", fontsize=8)
         ax.set_ylabel("y (north) [m]", fontsize=8)
@@ -255,7 +285,7 @@ def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], titl
             extent.append(np.percentile(p[:, :2], [1, 99], axis=0))
             ax.set_title(f"{panel.title} ({len(p)} points)", fontsize=9)
         else:
-            ax.text(0.5, 0.5, "no aligned map", transform=ax.transAxes, ha="center", va="center", color="#d62728")
+            ax.text(0.5, 0.5, "no aligned map", transform=ax.transAxes, ha="center", va="center", color="#D55E00")
             ax.set_title(panel.title, fontsize=9)
         if reference is not None:
             ax.plot(reference.positions[:, 0], reference.positions[:, 1], color="black", lw=1.2, zorder=2)
@@ -292,13 +322,13 @@ def _interval_panel(
         per_arm[arm] = k + 1
         x = arms.index(arm) + (k - 2) * 0.06
         err = None if ci is None else [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
-        ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#1f77b4", alpha=0.85)
+        ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#0072B2", alpha=0.85)
         seen += 1
     if line_at_one:
         ax.axhline(1.0, color="black", lw=0.8, ls="--")
     if not seen:
         ax.text(0.5, 0.5, "n/a: no run reported it", transform=ax.transAxes, ha="center", va="center",
-                color="#d62728")
+                color="#D55E00")
     ax.set_xticks(range(len(arms)), [_wrap(a) for a in arms], fontsize=6)
     ax.set_xlim(-0.6, max(len(arms) - 0.4, 0.6))
     ax.set_ylabel(label, fontsize=8)

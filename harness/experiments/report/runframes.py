@@ -15,9 +15,12 @@ import numpy as np
 import yaml
 
 from harness.datasets.catalog import open_sequence
+from harness.datasets.sequence import Sequence
 from harness.experiments.sweep.sweepdir import FinishedRun
+from harness.run.schema import LOG, WORK
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
+from harness.traj.run_score import score_run
 from harness.traj.tracking import segmented_ate
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
@@ -64,7 +67,11 @@ def dataset_source(dataset: str, runs: Iterable[FinishedRun]) -> str:
 
 def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
     """The dataset's ground truth, else its GPS fixes in local ENU metres; (None, 'none') when it has neither."""
-    seq = open_sequence(dataset)
+    return sequence_reference(open_sequence(dataset))
+
+
+def sequence_reference(seq: Sequence) -> tuple[Trajectory | None, str]:
+    """:func:`load_reference` of an open sequence."""
     if seq.ground_truth is not None and len(seq.ground_truth):
         return seq.ground_truth, "ground truth"
     if seq.gps is not None and len(seq.gps):
@@ -72,6 +79,15 @@ def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
         quat = np.tile([0.0, 0.0, 0.0, 1.0], (len(enu), 1))
         return Trajectory(seq.gps.timestamps_s, enu, quat), "GPS (ENU)"
     return None, "none"
+
+
+def frame_correctness(frames: FrameTable, seq: Sequence) -> np.ndarray | None:
+    """(N,) bool: which fed frames are correct (:mod:`harness.traj.correct`), scored against the sequence's
+    ground truth or GPS as the run itself was (:func:`harness.traj.run_score.score_run`); None without either."""
+    seg = np.asarray(frames.segment)
+    score = score_run(frames.timestamps_s, frames.valid, frames.state, np.where(seg < 0, 0, seg), frames.positions,
+                      frames.quat_xyzw, ground_truth=seq.ground_truth, gps=seq.gps)
+    return None if score.correctness is None else score.correctness.correct
 
 
 def align_segments(frames: FrameTable, reference: Trajectory) -> list[AlignedSegment]:
@@ -91,3 +107,19 @@ def align_segments(frames: FrameTable, reference: Trajectory) -> list[AlignedSeg
         mask = valid & (segment_ids == seg.segment)
         out.append(AlignedSegment(seg.segment, mask, seg.alignment, seg.alignment.apply_points(t.positions[mask])))
     return out
+
+
+def log_tail(run_dir: Path, n_lines: int = 20) -> tuple[Path | None, str]:
+    """The last ``n_lines`` lines of the run's log (``log.txt``, ``*.log``, ``stderr*`` or ``stdout*``), newest
+    first found."""
+    candidates: list[Path] = []
+    for pattern in (LOG, "*.log", "stderr*", "stdout*", f"{WORK}/*.log", f"{WORK}/std*"):
+        candidates += [p for p in sorted(run_dir.glob(pattern)) if p.is_file() and p not in candidates]
+    for path in candidates:
+        try:
+            lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+        except OSError:
+            continue
+        if lines:
+            return path, "\n".join(lines[-n_lines:])
+    return (candidates[0] if candidates else None), ""
