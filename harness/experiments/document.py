@@ -20,12 +20,15 @@ max-width:1400px;line-height:1.4;overflow-wrap:anywhere}table{border-collapse:co
 .tbl{overflow-x:auto;max-width:100%;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;text-align:left;
 vertical-align:top;overflow-wrap:normal}th{background:#f3f3f3}img{max-width:100%;height:auto;border:1px solid #ddd}
 figure{margin:0;min-width:0}figure img{width:100%}
-.thumbs figure img{width:auto}figcaption{font-size:0.85em;color:#333}.figs{display:grid;gap:1em;margin:1em 0;
-grid-template-columns:repeat(auto-fit,minmax(min(100%,360px),1fr))}pre{background:#f7f7f7;padding:0.6em;
+figcaption{font-size:0.85em;color:#333}.figs{display:grid;gap:1em;margin:1em 0;
+grid-template-columns:repeat(auto-fill,minmax(min(100%,360px),1fr))}
+.figs:has(>figure:only-child){grid-template-columns:minmax(0,760px)}
+.figs:has(>figure:nth-child(2):last-child){grid-template-columns:repeat(auto-fit,minmax(min(100%,360px),1fr))}
+pre{background:#f7f7f7;padding:0.6em;
 overflow-x:auto;font-size:0.8em;max-width:100%}code{overflow-wrap:anywhere}details{margin:1em 0}
 summary{cursor:pointer;font-weight:600}.flag{border-left:4px solid #D55E00;background:#fff4ec;padding:0.4em 0.8em;
 margin:0.6em 0}.badge{display:inline-block;padding:0 0.4em;border-radius:3px;color:#fff;font-size:0.85em}
-.badge.dark{color:#000}.thumbs{display:flex;flex-wrap:wrap;gap:0.5em}.thumbs figure{width:168px}"""
+.badge.dark{color:#000}.thumbs{display:flex;flex-wrap:wrap;gap:0.5em}.thumbs figure{width:150px}"""
 
 
 def fmt(v: float | None, digits: int = 4) -> str:
@@ -167,7 +170,7 @@ def html_page(heading: str, intro_html: Iterable[str], sections: Iterable[Sectio
     (already HTML), then every section."""
     body = [f"<h1>{html.escape(heading)}</h1>", *intro_html]
     for sec in sections:
-        body.append(f'<h2 id="{slug(sec.title)}">{html.escape(sec.title)}</h2>')
+        body.append(f'<h2 id="{slug(sec.title).lower()}">{html.escape(sec.title)}</h2>')
         body += grid_figures(sec.html)
     return (
         "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"

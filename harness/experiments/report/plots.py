@@ -107,7 +107,8 @@ def box_plot(data: dict[str, list[float]], metric: str, path: Path) -> None:
     labels = list(data)
     fig, ax = plt.subplots(figsize=(max(4.0, 1.3 * len(labels) + 1.5), 4.2), dpi=100)
     values = [data[k] if data[k] else [math.nan] for k in labels]
-    ax.boxplot(values, tick_labels=[_wrap(k) for k in labels], showfliers=False, widths=0.5)
+    ax.boxplot(values, tick_labels=[_wrap(k) for k in labels], showfliers=False, widths=0.5,
+               medianprops={"color": "black"})
     rng = np.random.default_rng(0)
     for x, vals in enumerate(values, start=1):
         v = np.asarray(vals, dtype=float)
