@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import html
+import json
 import re
 import shutil
 from dataclasses import replace
@@ -20,7 +21,7 @@ from _experiments_fixtures import BLACKOUT_FRAMES, blackout_dataset, write_exper
 
 from harness.experiments.document import fmt
 from harness.experiments.report import summary, thumbs
-from harness.experiments.report.build import ReportResult, write_report
+from harness.experiments.report.build import COST_FILE, COST_FILES, ReportResult, cost_markdown, write_report
 from harness.experiments.report.runpage import run_href
 from harness.experiments.sweep.sweepdir import finished_runs, load_sweep_runs
 from tests._browser import check_page, screenshots  # noqa: F401 - fixture: a test's screenshot folder
@@ -155,8 +156,16 @@ def test_folder_stands_on_its_own(report: tuple[Path, ReportResult], tmp_path: P
             target = (page.parent / ref).resolve()
             assert target.is_file() and moved.resolve() in target.parents, (page.name, ref)
         assert "<script" not in page.read_text() and "@import" not in page.read_text()
-    assert result.folder_bytes == sum(p.stat().st_size for p in moved.rglob("*") if p.is_file())
-    assert 0 < result.write_s < 600
+    cost = json.loads((moved / COST_FILE).read_text())
+    files = [p for p in moved.rglob("*") if p.is_file() and p.name not in COST_FILES]
+    assert cost["bytes"] == result.folder_bytes == sum(p.stat().st_size for p in files)
+    assert cost["files"] == len(files) and cost["runs"] == 4 and sum(cost["bytes_by_part"].values()) == cost["bytes"]
+    parts = cost["bytes_by_part"]
+    assert parts["recordings"] == sum(p.stat().st_size for p in moved.rglob("recording.rrd")) > 0
+    assert parts["runs"] + parts["recordings"] == sum(p.stat().st_size for p in (moved / "runs").rglob("*")
+                                                      if p.is_file())
+    assert (moved / "report_cost.md").read_text() == cost_markdown(cost)
+    assert 0 < cost["write_s"] == result.write_s < 600
 
 
 def test_report_and_run_page_in_the_browser(report: tuple[Path, ReportResult], screenshots: Path) -> None:  # noqa: F811

@@ -83,12 +83,13 @@ def report(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory written by `harness sweep`."),
     out: Path | None = out_option(None, "Report directory (default: SWEEP_DIR/report)."),
 ) -> None:
-    """Write report.html and report.md: comparison table, box plots, trajectories, timelines, failed runs."""
+    """Write report.html and report.md (summary, verdicts, arms, comparisons, figures) and one page per run."""
     from harness.experiments.report.build import write_report
 
     result = write_report(sweep_dir, out or sweep_dir / "report")
-    typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures), {result.markdown} and "
-               f"{result.verdicts}")
+    typer.echo(f"report: {result.html} ({result.n_runs} runs, {result.n_figures} figures, a page per run under "
+               f"runs/), {result.markdown} and {result.verdicts}; {result.folder_bytes / 1e6:.1f} MB written in "
+               f"{result.write_s:.1f} s")
 
 
 def nightly(

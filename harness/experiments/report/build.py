@@ -13,8 +13,10 @@ Holm-adjusted p, effect and interval, is a row of ``OUT/verdicts.csv`` (:mod:`ha
 from __future__ import annotations
 
 import html
+import json
 import logging
 import math
+import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +45,7 @@ from harness.experiments.sweep.sweepdir import (
 )
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
+from harness.run.schema import RECORDING
 from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -60,13 +63,47 @@ class ReportResult:
     figures: list[Path] = field(default_factory=list)
     study: StudyResult | None = None  # when the experiment has a `study:` block
     pages: list[RunPage] = field(default_factory=list)  # the run browser, one page per finished run
-    write_s: float = math.nan  # wall time to write the whole folder, seconds
-    folder_bytes: int = 0  # size of every file of the report folder, bytes
+    write_s: float = math.nan  # wall time to write the whole folder, seconds (report_cost.json)
+    folder_bytes: int = 0  # size of the folder's files but report_cost.json, bytes
 
 
-def folder_size(path: Path) -> int:
-    """Bytes of every file under ``path``."""
-    return sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+#: The report folder's own measure of itself (:func:`write_cost`), and its sentence.
+COST_FILE = "report_cost.json"
+COST_MD = "report_cost.md"
+COST_FILES = (COST_FILE, COST_MD)
+
+
+def write_cost(out_dir: Path, sweep_dir: Path, n_runs: int, write_s: float) -> dict[str, Any]:
+    """Write ``out_dir/report_cost.json`` and its sentence ``report_cost.md`` (:func:`cost_markdown`): the
+    folder's files and bytes (all of them, then the figures, the Rerun recordings copied beside the run pages, the
+    rest of the run pages with their copies and thumbnails, the rest), the runs it shows and the seconds it took to
+    write, measured before these two files were added; returns what it wrote."""
+    files = [p for p in out_dir.rglob("*") if p.is_file() and p.name not in COST_FILES]
+    parts = {"figures": 0, "recordings": 0, "runs": 0, "other": 0}
+    for f in files:
+        rel = f.relative_to(out_dir).parts
+        part = "recordings" if f.name == RECORDING else rel[0] if rel[0] in parts and len(rel) > 1 else "other"
+        parts[part] += f.stat().st_size
+    cost = {"sweep": sweep_dir.name, "experiment": read_sweep_experiment(sweep_dir).name, "runs": n_runs,
+            "files": len(files), "bytes": sum(parts.values()), "bytes_by_part": parts, "write_s": round(write_s, 2),
+            "cpu_count": os.cpu_count()}  # fmt: skip
+    (out_dir / COST_FILE).write_text(json.dumps(cost, indent=1) + "\n", encoding="utf-8")
+    (out_dir / COST_MD).write_text(cost_markdown(cost), encoding="utf-8")
+    return cost
+
+
+def cost_markdown(cost: dict[str, Any]) -> str:
+    """The report folder's cost (``report_cost.json``) as one markdown sentence."""
+    parts = cost["bytes_by_part"]
+
+    def mb(n: float) -> str:
+        return f"{n / 1e6:.1f} MB"
+
+    return (f"The report of the `{cost['experiment']}` sweep ({cost['runs']} runs) is {mb(cost['bytes'])} in "
+            f"{cost['files']} files: figures {mb(parts['figures'])}, the Rerun recordings copied beside the run pages "
+            f"{mb(parts['recordings'])}, the rest of the run pages (copies of config.yaml, metrics.json and the log's "
+            f"tail, top-down figures, thumbnails) {mb(parts['runs'])}, the rest {mb(parts['other'])}; writing it "
+            f"took {cost['write_s']:.1f} s on a machine with {cost['cpu_count']} CPUs.\n")
 
 
 def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
@@ -121,9 +158,9 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     write_run_table(out_dir / RUN_TABLE, run_rows)
     (out_dir / RUN_TABLE_MD).write_text(run_table_markdown(run_rows))
     csv_path = write_verdicts_csv(out_dir / CSV_FILE, rows)
+    cost = write_cost(out_dir, sweep_dir, len(finished), time.perf_counter() - started)
     return ReportResult(html_path, md_path, csv_path, len(finished), len(figures), figures, study,
-                        pages=list(pages.values()), write_s=time.perf_counter() - started,
-                        folder_bytes=folder_size(out_dir))
+                        pages=list(pages.values()), write_s=cost["write_s"], folder_bytes=cost["bytes"])
 
 
 # -- data ----------------------------------------------------------------------------------------------------
