@@ -1,13 +1,17 @@
-"""``harness report``: an HTML page and a markdown file for one sweep directory.
+"""``harness report``: an HTML page, a markdown file and one page per run for one sweep directory, in one folder
+that opens from disk and publishes as static files (no network at view time).
 
-Contents: the per-arm table (success rate, median [IQR] of each metric), the pairwise comparisons (the exact
-Mann-Whitney test, bootstrap CIs of the median difference and the Hodges-Lehmann shift; Fisher's exact test on
-success; a verdict only below alpha, on Holm-adjusted p with ``holm: true``), box plots per metric and arm,
-top-down trajectories of every finished run against the ground truth or the GPS track (each tracked segment
-Sim(3)-aligned on its own with harness.traj, as in the paper's Fig. 2), a tracking-state timeline per run with its
-appearance statistics beneath it (from the run's frames.csv), and the failed runs with their status and log tail.
-Figures are PNG files under ``OUT/figures/`` written with matplotlib's Agg backend; every test, with its p,
-Holm-adjusted p, effect and interval, is a row of ``OUT/verdicts.csv`` (:mod:`harness.experiments.report.verdicts`).
+Contents, in reading order: what was compared on what, the verdicts in words with their numbers and what the
+design allows, the outliers (arms whose repeats disagree) and failures linked to their run pages
+(:mod:`harness.experiments.report.summary`); the per-arm table (the columns that matter, every metric's median
+[IQR] one click away); the pairwise comparisons (the exact Mann-Whitney test, bootstrap CIs of the median
+difference and the Hodges-Lehmann shift; Fisher's exact test on success; a verdict only below alpha, on
+Holm-adjusted p with ``holm: true``); the study's sections; box plots per metric and arm; top-down trajectories
+of every finished run against the ground truth or the GPS track (each tracked segment Sim(3)-aligned on its own
+with harness.traj, as in the paper's Fig. 2); every run's timeline; the failed runs with their log tail. Each run
+has its page (:mod:`harness.experiments.report.runpage`). Figures are PNG files under ``OUT/figures/`` written with
+matplotlib's Agg backend; every test, with its p, Holm-adjusted p, effect and interval, is a row of
+``OUT/verdicts.csv`` (:mod:`harness.experiments.report.verdicts`); ``OUT/report_cost.json`` measures the folder.
 """
 
 from __future__ import annotations

@@ -121,6 +121,9 @@ def _write_run_page(r: FinishedRun, data: _Dataset, out_dir: Path, fig_dir: Path
     except HarnessError as exc:
         frames = None
         sections.append(_note_section("Tracking", f"no frames to draw: {exc.message}"))
+    if frames is not None and not len(frames):
+        frames = None
+        sections.append(_note_section("Tracking", "no frames to draw: frames.csv has no frame"))
     if frames is not None:
         timeline = fig_dir / f"timeline_{slug(run_id)}.png"
         sec, n_losses = _figures_section(r, frames, data, assets, timeline, page.parent)
