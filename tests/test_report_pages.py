@@ -176,3 +176,18 @@ def test_report_and_run_page_in_the_browser(report: tuple[Path, ReportResult], s
         assert [w.width for w in checked.widths] == [1280, 390]
         assert all(w.scroll_width <= w.client_width for w in checked.widths)
         assert checked.n_images >= 2 and all(s.is_file() for s in checked.screenshots)
+
+
+def test_the_shipped_report_cost_is_of_the_shipped_experiment(tmp_path: Path) -> None:
+    """experiments/results/report_size/ holds the measure of the report of a whole sweep of
+    experiments/report_size.yaml as it is now (every planned run in it), and its sentence renders from its numbers
+    (the docs quote the sentence; tests/test_docs_results.py checks the copy)."""
+    from harness.experiments.config import load_experiment
+
+    repo = Path(__file__).resolve().parents[1]
+    results = repo / "experiments" / "results" / "report_size"
+    cost = json.loads((results / COST_FILE).read_text())
+    exp = load_experiment(repo / "experiments" / "report_size.yaml")
+    assert cost["experiment"] == exp.name and cost["runs"] == len(exp.plan(tmp_path)) == 12
+    assert sum(cost["bytes_by_part"].values()) == cost["bytes"] > 0 and cost["write_s"] > 0
+    assert (results / "report_cost.md").read_text() == cost_markdown(cost)
