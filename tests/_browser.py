@@ -177,7 +177,8 @@ def _check_refs(driver: Any, page: Path) -> list[Path]:
     for ref in driver.execute_script(_REFS_JS):
         url, raw, tag = ref["url"], ref["raw"], ref["tag"]
         scheme = urlsplit(url).scheme
-        is_resource = tag != "a" and tag != "area" and not (tag == "link" and "stylesheet" not in ref["rel"])
+        loaded_rels = {"stylesheet", "icon", "preload", "modulepreload", "manifest"}
+        is_resource = tag not in ("a", "area", "link") or bool(loaded_rels & set(ref["rel"].split()))
         if scheme in ("http", "https") and is_resource:
             raise AssertionError(f"{page}: <{tag}> loads {raw!r} from the network; the page must be self-contained")
         target = _local_file(url)
