@@ -1,16 +1,20 @@
-"""Status classification on real child processes: ok, lost, crashed (signal, exit code), timeout, oom, bad_output,
-plus the run directory schema on every outcome."""
+"""Status classification on real child processes: ok, lost, late_init, crashed (signal, exit code), timeout, oom,
+bad_output, plus the run directory schema on every outcome; the lost / late_init rule on generated frame tables."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harness.errors import ConfigError, RunnerError
 from harness.run.api import InputOptions, RunSpec, execute_run
+from harness.run.contract import SYSTEM_OUTCOMES, ExecOutcome, RunStatus
 from harness.run.schema import validate_run_dir
+from harness.run.status import classify
+from harness.traj.tracking import tracking_stats
 from runners import registry
 from tests._run_fixtures import TEST_RUNNERS, write_tiny_sequence
 
@@ -50,6 +54,43 @@ def test_lost_below_threshold(tiny: Path, tmp_path: Path) -> None:
     assert rec.metrics["n_losses"] == 1
     rec2 = _run("test_oracle", tiny, tmp_path, params={"tracked_from": 0.0, "tracked_until": 0.3}, lost_below=0.2)
     assert rec2.status == "ok"
+
+
+def test_late_start_that_tracks_to_the_end_is_late_init(tiny: Path, tmp_path: Path) -> None:
+    rec = _run("test_oracle", tiny, tmp_path, params={"tracked_from": 0.6})
+    m = rec.metrics
+    assert rec.status == "late_init" and m["init_frame"] == 18 and m["n_losses"] == 0
+    assert m["failure"] == ("initialised late, at frame 18 of 30, then tracked every frame to the end: 40.0% of "
+                            "frames, below the 50% threshold")
+    _, metrics = validate_run_dir(rec.run_dir)
+    assert metrics.status is RunStatus.late_init
+    # the same start, then tracking stops before the end: lost
+    lost = _run("test_oracle", tiny, tmp_path, params={"tracked_from": 0.6, "tracked_until": 0.9})
+    assert lost.status == "lost" and lost.metrics["n_losses"] == 1
+
+
+_CLEAN_EXIT = ExecOutcome(exit_code=0, signal=None, timed_out=False, oom=False, wall_s=1.0, peak_rss_mb=10.0,
+                          stdout_path=Path("stdout.txt"), stderr_path=Path("stderr.txt"))
+
+
+def _classify_table(valid: list[int], segment: list[int] | None = None, lost_below: float = 0.5) -> RunStatus:
+    """The status of a clean exit whose frame table has these pose validity flags (and segment ids)."""
+    t = tracking_stats(np.asarray(valid, dtype=bool), None if segment is None else np.asarray(segment))
+    return classify(_CLEAN_EXIT, None, t.n_tracked, t.n_frames, lost_below, n_losses=t.n_losses)[0]
+
+
+def test_lost_and_late_init_on_frame_tables() -> None:
+    park = [0] * 28 + [1] * 21  # the park clip: initialised at frame 28 of 49, never lost track
+    assert _classify_table(park) is RunStatus.late_init
+    assert _classify_table(park, lost_below=0.4) is RunStatus.ok  # above the threshold the start does not matter
+    assert _classify_table([1] * 21 + [0] * 28) is RunStatus.lost  # tracked from the start, lost for good
+    assert _classify_table([0] * 28 + [1] * 10 + [0] + [1] * 10) is RunStatus.lost  # late, and one gap
+    # late, then a reset into a new map without a visible gap: tracking stopped, so lost
+    assert _classify_table(park, [0] * 38 + [1] * 11) is RunStatus.lost
+    assert _classify_table([0] * 49) is RunStatus.not_initialised
+    # without the loss count (an older caller) a short run stays lost
+    assert classify(_CLEAN_EXIT, None, 21, 49, 0.5)[0] is RunStatus.lost
+    assert "late_init" in SYSTEM_OUTCOMES  # an outcome of the system, never retried as a harness failure
 
 
 def test_not_initialised(tiny: Path, tmp_path: Path) -> None:

@@ -20,7 +20,8 @@ from rich.text import Text
 
 from harness.progress import ProgressEvent
 
-_STATUS_COLOUR = {"ok": "green", "lost": "yellow", "not_initialised": "yellow", "diverged": "yellow"}
+_STATUS_COLOUR = {"ok": "green", "lost": "yellow", "late_init": "yellow", "not_initialised": "yellow",
+                  "diverged": "yellow"}
 
 
 class _SpinnerWhileUnknown(SpinnerColumn):

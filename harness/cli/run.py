@@ -237,7 +237,7 @@ def _summary(records: list[Any], title: str | None = None, wide: bool = False, s
     cols += [Col(header, key=c == "status", justify="left" if c == "status" else "right") for c, header in columns]
     rows = []
     for r in records:
-        warn = ("lost", "not_initialised", "diverged")
+        warn = ("lost", "late_init", "not_initialised", "diverged")
         colour = "green" if r.status == "ok" else "yellow" if r.status in warn else "red"
         cells = [_fmt(r.metrics.get(c)) for c, _ in columns]
         cells[0] = f"[{colour}]{r.status}[/{colour}]"

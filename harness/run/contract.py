@@ -75,7 +75,9 @@ class RunStatus(str, Enum):
 
     ok = "ok"
     not_initialised = "not_initialised"  # the system never produced a tracked frame
-    lost = "lost"  # tracked fraction below the run's threshold
+    lost = "lost"  # tracked fraction below the run's threshold, and tracking stopped at least once
+    late_init = "late_init"  # tracked fraction below the threshold, but only because it initialised late: every
+    # frame from its first tracked one to the end was tracked, in one map
     diverged = "diverged"  # tracked, but most tracked poses are off the reference (harness.traj.correct)
     crashed = "crashed"  # killed by a signal or non-zero exit code
     timeout = "timeout"  # wall-clock limit reached, process group killed
@@ -86,7 +88,7 @@ class RunStatus(str, Enum):
 #: The statuses that are outcomes of the system itself; the others are failures of the run (infrastructure, limits,
 #: output).
 SYSTEM_OUTCOMES: tuple[str, ...] = (RunStatus.ok.value, RunStatus.not_initialised.value, RunStatus.lost.value,
-                                    RunStatus.diverged.value)
+                                    RunStatus.late_init.value, RunStatus.diverged.value)
 
 
 @dataclass

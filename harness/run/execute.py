@@ -376,7 +376,8 @@ def _execute_into(
     load = os.getloadavg()[0]
     score = _score(frames, seq)
     correct = score.correctness.correct_of_tracked if score.correctness else None
-    status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below, correct)
+    status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below, correct,
+                               n_losses=score.tracking.n_losses)
     write_run_frames(frames_path(run_dir), frames, appearance)
     write_outputs(run_dir, frames, output)
     pacing = run.runner.pacing(run.params)

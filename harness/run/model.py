@@ -67,7 +67,8 @@ class RunSpec(BaseModel):
     appearance: bool = Field(True, description="Join the dataset's appearance statistics into frames.csv.")
     rerun: bool = Field(False, description="Write recording.rrd (Rerun) into the run directory.")
     lost_below: float = Field(
-        0.5, ge=0, le=1, description="Status 'lost' when the tracked fraction of frames is below this."
+        0.5, ge=0, le=1, description="Status 'lost' (or 'late_init', docs/running.md) when the tracked fraction "
+        "of frames is below this."
     )
     keep_input: bool = Field(False, description="Keep the materialised input images in the run's work/ dir.")
 

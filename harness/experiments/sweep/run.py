@@ -2,9 +2,9 @@
 
 - Idempotent: each run has a key (``RunSpec.key()``: system, system/image version, dataset, parameter hash,
   repeat). Keys already in the sweep's store are skipped; with ``retry_failed`` the runs whose status is an
-  infrastructure failure (crashed, timeout, oom, bad_output) are redone. ``lost`` and ``not_initialised`` are
-  outcomes of the SLAM system, not failures of the harness, and are never retried (retrying them would bias the
-  statistics towards lucky repeats).
+  infrastructure failure (crashed, timeout, oom, bad_output) are redone. ``lost``, ``late_init`` and
+  ``not_initialised`` are outcomes of the SLAM system, not failures of the harness, and are never retried
+  (retrying them would bias the statistics towards lucky repeats).
 - Interrupt-safe: only this (the sweep) process writes the store, one transaction per finished run, as soon as it
   finishes. Ctrl-C or SIGTERM cancels the queued runs and stops the running ones; SIGKILL loses at most the runs
   in flight. No finished run is lost and no row is half written; rerunning continues where it stopped.
