@@ -32,6 +32,20 @@ _N_COEFFS: dict[DistortionModel, tuple[int, ...]] = {
 }
 
 
+class CalibrationSource(str, Enum):
+    """Where a run's calibration came from (``calibration`` in metrics.json, the results store and runs.csv)."""
+
+    supplied = "supplied"  # given for the run: `harness run --calibration FILE`, input.calibration
+    dataset = "dataset"  # the dataset's own files, or the public values the catalog ships for it
+    template = "template"  # a catalog template (user_supplied: true) whose intrinsics the user should replace
+    placeholder = "placeholder"  # the harness's guess for a dataset without one: fx = fy = width, centred
+
+
+#: The name every placeholder calibration starts with (an older harness marked one only by this name and
+#: ``user_supplied: true``).
+PLACEHOLDER_NAME = "placeholder for "
+
+
 class PrincipalPointError(ValueError):
     """The principal point lies outside the image (raised inside pydantic validation; ``field`` names the axis)."""
 
@@ -68,6 +82,20 @@ class Calibration(BaseModel):
     user_supplied: bool = Field(
         False, description="True for templates whose intrinsics the user must fill in from their own calibration."
     )
+    placeholder: bool = Field(
+        False, description="True for the harness's guess (fx = fy = width, centred) when a dataset has none: not a "
+        "calibration at all."
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _older_placeholder(cls, data: object) -> object:
+        """A placeholder written by an older harness (``user_supplied: true``, its name, no ``placeholder`` key)
+        reads as a placeholder, not as a template."""
+        if (isinstance(data, dict) and "placeholder" not in data and data.get("user_supplied") is True
+                and str(data.get("name", "")).startswith(PLACEHOLDER_NAME)):
+            return {**data, "user_supplied": False, "placeholder": True}
+        return data
 
     @field_validator("T_body_cam")
     @classmethod
@@ -103,6 +131,22 @@ class Calibration(BaseModel):
             if not -0.5 <= value <= size - 0.5:
                 raise PrincipalPointError(axis, value, size)
         return self
+
+    def source(self, supplied: bool) -> CalibrationSource:
+        """Where this calibration came from; ``supplied``: it was given for the run."""
+        if supplied:
+            return CalibrationSource.supplied
+        if self.placeholder:
+            return CalibrationSource.placeholder
+        return CalibrationSource.template if self.user_supplied else CalibrationSource.dataset
+
+    def to_dict(self) -> dict:
+        """The fields as JSON values, ``placeholder`` only when set (so that a real calibration dumps, and hashes,
+        as it did before the field existed)."""
+        data = self.model_dump(mode="json")
+        if not self.placeholder:
+            data.pop("placeholder")
+        return data
 
     @property
     def K(self) -> np.ndarray:

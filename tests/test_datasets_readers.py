@@ -89,7 +89,8 @@ def test_video_container_times(tmp_path: Path, fourcc: str, ext: str) -> None:
     seq = open_sequence(path)
     assert len(seq) == 12
     assert np.allclose(seq.timestamps_s, np.arange(12) / 7.5, atol=1e-3)
-    assert seq.calibration.user_supplied and (seq.calibration.width, seq.calibration.height) == (W, H)
+    assert seq.calibration.placeholder and not seq.calibration.user_supplied  # a guess, not a template
+    assert (seq.calibration.width, seq.calibration.height) == (W, H)
     picked = [(f.index, mean_index(f.image)) for f in seq.skip(3).head(4)]
     assert picked == [(3, 3), (4, 4), (5, 5), (6, 6)]
     assert [mean_index(f.image) for f in seq.resample(2.5)] == [0, 3, 6, 9]

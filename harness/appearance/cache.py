@@ -48,7 +48,7 @@ def dataset_identity(seq: Sequence) -> dict[str, object]:
         "content": _content_stamp(seq),
         "n_frames": len(t),
         "timestamps_sha256": hashlib.sha256(t.tobytes()).hexdigest(),
-        "calibration": seq.calibration.model_dump(mode="json"),
+        "calibration": seq.calibration.to_dict(),
         "n_transforms": len(seq.transforms),
         "grey": seq.grey_output,
     }

@@ -84,7 +84,8 @@ def _format_info(inf) -> str:
         f"resolution:    {inf.width}x{inf.height}",
         f"fps:           {inf.fps:.3f}" if inf.fps else "fps:           -",
         f"calibration:   {c['name']}: fx {c['fx']:g} fy {c['fy']:g} cx {c['cx']:g} cy {c['cy']:g}, {dist}"
-        + (" [USER-SUPPLIED TEMPLATE/PLACEHOLDER]" if c["user_supplied"] else "")
+        + (" [PLACEHOLDER: pass --calibration FILE]" if c.get("placeholder") else "")
+        + (" [USER-SUPPLIED TEMPLATE]" if c["user_supplied"] else "")
         + (", T_body_cam" if c["T_body_cam"] else ""),
         (f"ground truth:  {inf.ground_truth_poses} poses, {inf.ground_truth_length_m:.2f} m"
          + (" (positions only)" if inf.ground_truth_positions_only else "")) if inf.ground_truth_poses

@@ -32,6 +32,16 @@ WIDE_COLUMNS: tuple[tuple[str, str], ...] = (
 )  # fmt: skip
 
 
+#: The mark after the status of a run on a placeholder calibration, and the note under the table that explains it.
+PLACEHOLDER_MARK = " (placeholder calibration)"
+PLACEHOLDER_NOTE = ("placeholder calibration: the dataset has none, so fx = fy = image width, centred, was guessed; "
+                    "its numbers are not a result. Rerun with --calibration FILE.")
+
+
+def _on_placeholder(record: Any) -> bool:
+    return record.metrics.get("calibration") == "placeholder"
+
+
 def _fmt(value: Any) -> str:
     if value is None:
         return "-"
@@ -53,6 +63,10 @@ def run(
     repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
     out: Path | None = out_option(None, "Output root (default $HARNESS_RUNS or ./runs)."),
     vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
+    calibration: Path | None = typer.Option(
+        None, "--calibration", help="Calibration YAML (docs/datasets.md) used instead of the dataset's own, for any "
+        "dataset (short for --set input.calibration=FILE)."
+    ),
     rerun: bool = typer.Option(False, "--rerun", help="Write recording.rrd (Rerun) into the run directory."),
     no_appearance: bool = typer.Option(False, "--no-appearance", help="Skip the appearance statistics join."),
     as_json: bool = json_option("Print metrics.json and the run directory as JSON."),
@@ -68,7 +82,7 @@ def run(
     spec = resolve_run_spec(
         config=config, params_file=params_file, sets=sets, system=system or None, dataset=dataset or None,
         backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
-        appearance=not no_appearance,
+        appearance=not no_appearance, calibration=calibration,
     )
     spec = vocab_option(spec, vocab)
     with ProgressDisplay() as display:
@@ -240,10 +254,12 @@ def _summary(records: list[Any], title: str | None = None, wide: bool = False, s
         warn = ("lost", "late_init", "not_initialised", "diverged")
         colour = "green" if r.status == "ok" else "yellow" if r.status in warn else "red"
         cells = [_fmt(r.metrics.get(c)) for c, _ in columns]
-        cells[0] = f"[{colour}]{r.status}[/{colour}]"
+        cells[0] = f"[{colour}]{r.status}[/{colour}]" + (PLACEHOLDER_MARK if _on_placeholder(r) else "")
         rows.append([r.run_id if wide else short_run_id(r.run_id), escape(r.system), escape(r.dataset), *cells])
     console = table_console(220 if wide else 100)
     print_table(console, cols, rows, title=title)
+    if any(_on_placeholder(r) for r in records):
+        console.print(PLACEHOLDER_NOTE, highlight=False, soft_wrap=True)
     if show_dir and len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)
 

@@ -15,7 +15,7 @@ from typing import Any, TypeVar, overload
 import numpy as np
 from pydantic import BaseModel, ConfigDict
 
-from harness.calibration import Calibration
+from harness.calibration import PLACEHOLDER_NAME, Calibration
 from harness.errors import DatasetError, HarnessError, TrajectoryError, validated
 from harness.formats.calibration_yaml import read_calibration_yaml
 from harness.formats.times import ns_to_s
@@ -59,14 +59,15 @@ def resolve_calibration(value: Path | Calibration | None) -> Calibration | None:
 def placeholder_calibration(width: int, height: int, source: Path, fps: float | None = None) -> Calibration:
     """A clearly marked guess (focal length = image width, centred principal point) when no calibration exists.
 
-    It keeps appearance statistics and format conversion usable; it is flagged ``user_supplied`` so that runners
-    and reports can tell it is not a real calibration.
+    It keeps appearance statistics and format conversion usable; it is flagged ``placeholder`` so that runs, the
+    store, sweeps and reports say so (``calibration: placeholder``) and an experiment can refuse it.
     """
     log.warning(
-        "%s: no calibration given; using a placeholder (fx = fy = width, centred). Pass calibration=...", source
-    )
+        "%s: no calibration given; using a placeholder (fx = fy = width, centred): pass --calibration FILE "
+        "(harness run, harness dataset prepare)", source,
+    )  # fmt: skip
     return Calibration(
-        name=f"placeholder for {source.name} (no calibration given)",
+        name=f"{PLACEHOLDER_NAME}{source.name} (no calibration given)",
         width=width,
         height=height,
         fx=float(width),
@@ -74,7 +75,7 @@ def placeholder_calibration(width: int, height: int, source: Path, fps: float | 
         cx=(width - 1) / 2.0,
         cy=(height - 1) / 2.0,
         fps=fps,
-        user_supplied=True,
+        placeholder=True,
     )
 
 

@@ -259,10 +259,6 @@ def prepared_sequences(entry: CatalogEntry, root: Path | None = None) -> list[st
     return sorted(p.name for p in d.iterdir() if p.is_dir() and not p.name.startswith(".") and _is_prepared_dir(p))
 
 
-def _is_placeholder(cal: Calibration) -> bool:
-    return cal.user_supplied and cal.name.startswith("placeholder")
-
-
 def locate(
     entry: CatalogEntry, root: Path | None = None, sequence: str | None = None
 ) -> tuple[Path, str | None, dict[str, Any]] | None:
@@ -374,7 +370,7 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
     base = entry.reader_options if fmt == entry.format else {}
     reader_opts = {**base, **recorded, **options}
     seq = open_path(path, fmt, **reader_opts)
-    if _is_placeholder(seq.source_calibration) and entry.calibration:
+    if seq.source_calibration.placeholder and entry.calibration:
         cal = shipped_calibration(entry.calibration)
         log.warning(
             "%s: using the calibration template calibrations/%s.yaml%s",

@@ -114,6 +114,7 @@ def _describe(seq: Sequence, fmt: str, path: str, entry: CatalogEntry | None, se
             "distortion": cal.distortion.value,
             "distortion_coeffs": list(cal.distortion_coeffs),
             "user_supplied": cal.user_supplied,
+            "placeholder": cal.placeholder,
             "T_body_cam": cal.T_body_cam is not None,
         },
         ground_truth_poses=len(seq.ground_truth) if seq.ground_truth is not None else None,

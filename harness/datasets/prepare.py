@@ -139,7 +139,7 @@ def _target_dir(entry: CatalogEntry, root: Path | None, sequence: str | None, ov
 
 def _with_template_calibration(seq: Sequence, entry: CatalogEntry) -> Sequence:
     cal = seq.source_calibration
-    if cal.user_supplied and cal.name.startswith("placeholder") and entry.calibration:
+    if cal.placeholder and entry.calibration:
         template = shipped_calibration(entry.calibration)
         log.warning(
             "%s: no calibration given; using calibrations/%s.yaml%s",

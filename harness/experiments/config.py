@@ -174,7 +174,14 @@ class Experiment(BaseModel):
         0.5, ge=0, le=1, description="A run's status is 'lost' when its tracked fraction is below this."
     )
     input: InputOptions = Field(
-        default_factory=InputOptions, description="Cut/transform of every dataset (skip, head, fps, crop, resize)."
+        default_factory=InputOptions, description="Cut/transform of every dataset (skip, head, fps, crop, resize; "
+        "calibration: a calibration YAML, relative to the file, used instead of every dataset's own)."
+    )
+    # refused by default: a sweep or nightly exists to produce numbers that are compared, and a guessed focal
+    # length makes tracking, ATE and drift depend on the guess; a single `harness run` still may (it says so)
+    allow_placeholder_calibration: bool = Field(
+        False, description="Run datasets that have no calibration on the placeholder (fx = fy = width, centred); "
+        "false refuses them before any run starts (give input.calibration instead)."
     )
     cpus: float | None = Field(None, gt=0, description="CPU limit (docker) / thread hint (local) of one run.")
     metrics: list[str] | None = Field(
@@ -427,6 +434,9 @@ def load_experiment(path: str | Path) -> Experiment:
     from harness.formats.yamlio import load_yaml_text
 
     data = load_yaml_text(path.read_text(encoding="utf-8"), path, ConfigError)
+    inp = data.get("input") if isinstance(data, dict) else None
+    if isinstance(inp, dict) and isinstance(inp.get("calibration"), str):  # relative to the file, as datasets are
+        data = {**data, "input": {**inp, "calibration": str(path.resolve().parent / Path(inp["calibration"]))}}
     experiment = parse_experiment(data, source=path)
     if experiment.study is not None:
         base = path.resolve().parent

@@ -24,10 +24,12 @@ def read_calibration_yaml(path: str | Path) -> Calibration:
 
 
 def write_calibration_yaml(path: str | Path, calibration: Calibration) -> Path:
-    """Write ``calibration`` in our YAML schema (fields in schema order, unset ones left out)."""
+    """Write ``calibration`` in our YAML schema (fields in schema order, unset ones and a false ``placeholder``
+    left out)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(calibration.model_dump(mode="json", exclude_none=True), sort_keys=False))
+    data = {k: v for k, v in calibration.to_dict().items() if v is not None}
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
 
 

@@ -22,8 +22,10 @@ RUN_TABLE = "runs.csv"
 RUN_TABLE_MD = "runs.md"
 RUN_TABLE_COLUMNS = (
     "arm", "system", "dataset", "repeat", "params", "status", "failure", "tracked_fraction", "correct_fraction",
-    "ate_sim3_rmse", "scale_drift_pct_per_100m", "runtime_s", "cpu_s", "load_average", "pacing",
+    "ate_sim3_rmse", "scale_drift_pct_per_100m", "runtime_s", "cpu_s", "load_average", "pacing", "calibration",
 )  # fmt: skip
+#: The header of a table written before the calibration column (read with it empty).
+_OLDER_COLUMNS = RUN_TABLE_COLUMNS[:-1]
 _FLOATS = ("tracked_fraction", "correct_fraction", "ate_sim3_rmse", "scale_drift_pct_per_100m", "runtime_s", "cpu_s",
            "load_average")  # fmt: skip
 
@@ -47,6 +49,7 @@ class RunRow:
     cpu_s: float | None
     load_average: float | None
     pacing: str
+    calibration: str = ""
 
 
 def run_row(arm: str, system: str, dataset: str, repeat: int, params: dict[str, Any], status: str,
@@ -56,7 +59,8 @@ def run_row(arm: str, system: str, dataset: str, repeat: int, params: dict[str, 
     values = {k: _number(metrics.get(k)) for k in _FLOATS}
     return RunRow(arm=arm, system=system, dataset=dataset, repeat=repeat,
                   params=";".join(f"{k}={v}" for k, v in sorted(params.items())), status=status,
-                  failure=str(metrics.get("failure") or ""), pacing=str(pacing.get("mode", "")), **values)  # fmt: skip
+                  failure=str(metrics.get("failure") or ""), pacing=str(pacing.get("mode", "")),
+                  calibration=str(metrics.get("calibration") or ""), **values)  # fmt: skip
 
 
 def _number(value: Any) -> float | None:
@@ -80,13 +84,14 @@ def read_run_table(path: Path) -> list[RunRow]:
     """Read ``runs.csv``; HarnessError naming the file and line on a wrong header or cell."""
     with open(path, newline="") as fh:
         rows = list(csv.reader(fh))
-    if not rows or tuple(rows[0]) != RUN_TABLE_COLUMNS:
+    if not rows or tuple(rows[0]) not in (RUN_TABLE_COLUMNS, _OLDER_COLUMNS):
         raise HarnessError("not a run table: wrong header", file=path, expected=",".join(RUN_TABLE_COLUMNS))
+    header = tuple(rows[0])
     out = []
     for lineno, row in enumerate(rows[1:], 2):
-        if len(row) != len(RUN_TABLE_COLUMNS):
-            raise HarnessError(f"line {lineno}: {len(row)} cells", file=path, expected=str(len(RUN_TABLE_COLUMNS)))
-        cell = dict(zip(RUN_TABLE_COLUMNS, row))
+        if len(row) != len(header):
+            raise HarnessError(f"line {lineno}: {len(row)} cells", file=path, expected=str(len(header)))
+        cell = {"calibration": "", **dict(zip(header, row))}
         try:
             values: dict[str, Any] = {k: (float(cell[k]) if cell[k] else None) for k in _FLOATS}
             repeat = int(cell["repeat"])
@@ -94,7 +99,7 @@ def read_run_table(path: Path) -> list[RunRow]:
             raise HarnessError(f"line {lineno}: a number column holds text", file=path) from None
         out.append(RunRow(arm=cell["arm"], system=cell["system"], dataset=cell["dataset"], repeat=repeat,
                           params=cell["params"], status=cell["status"], failure=cell["failure"],
-                          pacing=cell["pacing"], **values))  # fmt: skip
+                          pacing=cell["pacing"], calibration=cell["calibration"], **values))  # fmt: skip
     return out
 
 
@@ -109,12 +114,14 @@ def _cell(r: RunRow) -> str:
         return "-" if v is None else f"{v:.3f}"
 
     fractions = f"tracked {frac(r.tracked_fraction)}, correct {frac(r.correct_fraction)}"
-    return f"{r.status}, {fractions}, ATE {_ate(r.ate_sim3_rmse)}"
+    guessed = " (placeholder calibration)" if r.calibration == "placeholder" else ""
+    return f"{r.status}{guessed}, {fractions}, ATE {_ate(r.ate_sim3_rmse)}"
 
 
 def run_table_markdown(rows: list[RunRow]) -> str:
-    """A markdown table of runs by arm (system and varied parameters) and dataset: one cell per run with its status,
-    tracked and correct fractions and ATE (repeats of one cell: one line each)."""
+    """A markdown table of runs by arm (system and varied parameters) and dataset: one cell per run with its status
+    (marked when its calibration was a placeholder), tracked and correct fractions and ATE (repeats of one cell: one
+    line each)."""
     arms = list(dict.fromkeys((r.system, r.params) for r in rows))
     datasets = list(dict.fromkeys(r.dataset for r in rows))
     lines = ["| system | " + " | ".join(f"`{d}`" for d in datasets) + " |", "|---" * (len(datasets) + 1) + "|"]

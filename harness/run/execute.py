@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel
 
+from harness.calibration import CalibrationSource
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError, RunnerError
 from harness.formats.run_frames import write_run_frames
@@ -52,10 +53,13 @@ log = logging.getLogger(__name__)
 
 
 def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | None = None) -> Sequence:
-    """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation)."""
+    """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation), with
+    ``options.calibration`` over the dataset's own calibration when given."""
     from harness.datasets.catalog import open_sequence
 
-    chosen = {"camera": options.camera} if options.camera is not None else {}
+    chosen: dict[str, Any] = {"camera": options.camera} if options.camera is not None else {}
+    if options.calibration is not None:
+        chosen["calibration"] = options.calibration
     seq = open_sequence(spec_dataset, progress=progress, **chosen) if progress else open_sequence(spec_dataset,
                                                                                                    **chosen)
     if options.rectify:
@@ -187,6 +191,7 @@ def _metrics(
     wall_s: float,
     pacing: dict[str, Any] | None,
     load: float | None,
+    calibration: CalibrationSource | None = None,
 ) -> dict[str, Any]:
     t = score.tracking
     ms = frames.process_ms[np.isfinite(frames.process_ms)]
@@ -196,6 +201,7 @@ def _metrics(
     metrics = RunMetrics(
         status=status,
         failure=failure,
+        calibration=calibration,
         n_frames=t.n_frames,
         n_tracked=t.n_tracked,
         tracked_fraction=t.tracked_fraction,
@@ -381,7 +387,9 @@ def _execute_into(
     write_run_frames(frames_path(run_dir), frames, appearance)
     write_outputs(run_dir, frames, output)
     pacing = run.runner.pacing(run.params)
-    metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing, load)
+    source = seq.calibration.source(supplied=spec.input.calibration is not None)
+    metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing, load,
+                       source)
     write_json(metrics_path(run_dir), metrics)
     finished = time.time()
     argv = [str(a).replace(str(run_dir), str(run.final_dir)) for a in req.argv]  # the paths as they will be
@@ -453,7 +461,7 @@ def _run_config(run: _Run, req: ExecRequest, argv: list[str], appearance_info: d
                                                                       and seq.ground_truth.positions_only),
             "materialised": (run.workdir / "input").exists(),
         },
-        "calibration": seq.calibration.model_dump(mode="json"),
+        "calibration": seq.calibration.to_dict(),
         "resolved_inputs": {name: item.model_dump(mode="json") for name, item in run.resolved.items()},
         "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": req.cpus,
                    "lost_below": spec.lost_below},

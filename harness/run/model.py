@@ -36,6 +36,13 @@ class InputOptions(BaseModel):
                                "None reads its default camera.")
     rectify: bool = Field(False, description="Undistort every image to a pinhole camera with the same intrinsics "
                           "(a fisheye for a system without a fisheye model).")
+    calibration: Path | None = Field(None, description="Calibration YAML (docs/datasets.md) used instead of the "
+                                     "dataset's own, for any dataset (`harness run --calibration FILE`).")
+
+    @field_validator("calibration")
+    @classmethod
+    def _absolute_calibration(cls, value: Path | None) -> Path | None:
+        return None if value is None else Path(value).expanduser().resolve()
 
     @field_validator("resize")
     @classmethod
@@ -94,10 +101,13 @@ class RunSpec(BaseModel):
 
     def params_hash(self) -> str:
         """sha256 (16 hex) of the canonical JSON of params and input options (the parameters with a key slot of
-        their own, :func:`harness.run.legacy.key_slots`, left out)."""
+        their own, :func:`harness.run.legacy.key_slots`, left out; a calibration file by the sha256 of its bytes)."""
         # options added later are left out while unset, so that the hashes of earlier runs stay the same
-        later = {k for k in ("camera", "rectify") if getattr(self.input, k) == InputOptions.model_fields[k].default}
+        later = {k for k in ("camera", "rectify", "calibration")
+                 if getattr(self.input, k) == InputOptions.model_fields[k].default}
         inp = self.input.model_dump(mode="json", exclude=later)
+        if self.input.calibration is not None:  # its content, not its name: an edited file is another run
+            inp["calibration"] = _file_sha256(self.input.calibration)
         params, _ = key_slots(self.params)
         blob = json.dumps({"params": params, "input": inp}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
@@ -119,6 +129,14 @@ class RunSpec(BaseModel):
             "repeat": self.repeat,
         }
         return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()[:24]
+
+
+def _file_sha256(path: Path) -> str:
+    """sha256 (hex) of the file's bytes; its path when it cannot be read (the run refuses it when it opens)."""
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return str(path)
 
 
 def default_backend(system: str) -> Literal["local", "docker"]:

@@ -13,6 +13,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from harness.calibration import CalibrationSource
 from harness.errors import HarnessError, os_error_line, validated
 from harness.formats.run_frames import FRAME_COLUMNS as FRAME_COLUMNS
 from harness.formats.run_frames import FRAMES as FRAMES
@@ -47,6 +48,9 @@ class RunMetrics(BaseModel):
 
     status: RunStatus
     failure: str | None = Field(None, description="Why the status is not ok (one line).")
+    calibration: CalibrationSource | None = Field(
+        None, description="Where the calibration came from: supplied, dataset, template or placeholder (a guess: "
+        "fx = fy = width, centred); None in runs of an older harness.")
     n_frames: int = Field(ge=0, description="Frames fed to the system.")
     n_tracked: int = Field(ge=0, description="Frames with a valid pose.")
     tracked_fraction: float = Field(ge=0, le=1)

@@ -6,7 +6,8 @@ flags, in increasing precedence.
 - ``sets``: ``key=value`` items, values parsed as YAML scalars; ``input.KEY=value`` goes to the input options,
   every other key updates the system parameters.
 - flags: ``system``, ``dataset``, ``backend``, ``timeout_s``, ``memory_limit_mb``, ``out_root`` replace the
-  config's values when given; ``rerun=True`` and ``appearance=False`` switch those on or off.
+  config's values when given, ``calibration`` its ``input.calibration``; ``rerun=True`` and ``appearance=False``
+  switch those on or off.
 
 An unknown key is refused naming the file (or ``--set``) and the field it came from. Parameter values are
 checked by the system's runner when the run starts (:func:`harness.run.api.execute_run`).
@@ -132,6 +133,7 @@ def resolve_run_spec(
     rerun: bool = False,
     appearance: bool = True,
     repeat: int = 0,
+    calibration: Path | None = None,
 ) -> RunSpec:
     """The :class:`RunSpec` of a config file, a params file, ``key=value`` settings and flags (see the module).
 
@@ -174,6 +176,8 @@ def resolve_run_spec(
     base["params"] = params
     base["input"] = {**(base.get("input") or {}), **set_inputs}
     input_origin.update(dict.fromkeys(set_inputs))
+    if calibration is not None:  # --calibration FILE: short for --set input.calibration=FILE, over both
+        base["input"]["calibration"], input_origin["calibration"] = str(calibration), None
     base.setdefault("backend", default_backend(name))
     base["repeat"] = repeat
     try:

@@ -116,6 +116,21 @@ def _input_checksums(conn: sqlite3.Connection, root: Path) -> None:
         pass
 
 
+def _calibration_column(conn: sqlite3.Connection, root: Path) -> None:
+    """Migration 6: the ``calibration`` column (supplied, dataset, template or placeholder), filled from each row's
+    metrics_json; NULL for runs of a harness that did not record it."""
+    columns = {row[1] for row in conn.execute("PRAGMA table_info(runs)")}
+    if "calibration" not in columns:
+        conn.execute("ALTER TABLE runs ADD COLUMN calibration TEXT")
+    for run_id, metrics_json in conn.execute("SELECT run_id, metrics_json FROM runs").fetchall():
+        try:
+            source = json.loads(metrics_json).get("calibration")
+        except (json.JSONDecodeError, AttributeError):
+            continue
+        if isinstance(source, str):
+            conn.execute("UPDATE runs SET calibration = ? WHERE run_id = ?", (source, run_id))
+
+
 Migration = str | Callable[[sqlite3.Connection, Path], None]
 
 
@@ -153,6 +168,8 @@ RUNS_MIGRATIONS: tuple[Migration, ...] = (
     _relative_run_dirs,
     # 5: the checksums of every resolved input of a run, by name, in one JSON column
     _input_checksums,
+    # 6: where each run's calibration came from, so that runs on a placeholder can be found and left out
+    _calibration_column,
 )
 
 
@@ -311,6 +328,7 @@ class ResultsStore:
             "run_dir": stored_run_dir(self.root, record.run_dir),
             "created_at": record.created_at,
             "input_sha256_json": json.dumps(record.input_sha256, sort_keys=True),
+            "calibration": m.get("calibration") if isinstance(m.get("calibration"), str) else None,
         }
         for name in METRIC_COLUMNS:
             value = m.get(name)

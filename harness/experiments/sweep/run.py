@@ -96,8 +96,8 @@ class SweepResult:
 def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = None) -> list[PlannedRun]:
     """Expand the experiment for this sweep directory (run dirs under it) and refuse, before anything is written
     or run: unknown systems, parameters of any grid point that the system's Params model refuses (unknown name,
-    wrong type; with did-you-mean suggestions), and datasets that do not exist or whose first frame does not
-    match their calibration."""
+    wrong type; with did-you-mean suggestions), datasets that do not exist or whose first frame does not match
+    their calibration, and datasets without a calibration unless ``allow_placeholder_calibration``."""
     from harness.run.systems import canonical_system
 
     for system in experiment.systems:
@@ -175,6 +175,13 @@ def _check_dataset_opens(experiment: Experiment, dataset: str) -> None:
             break
     except HarnessError as exc:
         raise ExperimentError(f"dataset '{dataset}': {exc}", file=experiment.source, field="datasets") from None
+    if seq.calibration.placeholder and not experiment.allow_placeholder_calibration:
+        raise ExperimentError(
+            f"dataset '{dataset}' has no calibration: its runs would use a placeholder (fx = fy = width, centred)",
+            file=experiment.source, field="allow_placeholder_calibration",
+            expected="a dataset with a calibration", hint="give input.calibration: FILE (or prepare the dataset "
+            "with --calibration FILE), or set allow_placeholder_calibration: true to run on the guess",
+        )  # fmt: skip
 
 
 def _catalog_data_present(name: str) -> bool:
