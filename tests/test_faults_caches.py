@@ -147,7 +147,8 @@ def test_killed_vocabulary_build_is_reclaimed_by_the_next(frames: Path, tmp_path
         _kill(proc)
     assert tmp.is_file() and not path.exists()
     assert default_vocabulary(images=[frames]) == path and not tmp.exists()
-    assert sorted(p.name for p in path.parent.iterdir()) == [f".{path.name}.lock", path.name]
+    assert sorted(p.name for p in path.parent.iterdir()) == [f".{path.name}.checksum", f".{path.name}.lock",
+                                                             path.name]
 
 
 def test_live_vocabulary_build_is_waited_for(frames: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -18,6 +18,7 @@ from harness.appearance.settings import CONVENTIONS_VERSION, AppearanceSettings
 from harness.appearance.table import AppearanceTable, read_appearance_csv
 from harness.datasets.sequence import Sequence
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
+from harness.formats.entry_checksum import verify_entry, write_checksum
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
@@ -81,16 +82,18 @@ def cached_statistics(
     harness.settings.cache_root()).
 
     The directory is written completely in a temporary sibling and renamed into place, so an interrupted run never
-    leaves a partial table behind; concurrent first uses wait on a lock file beside it and compute it once. For
-    per-frame joins to a SLAM run use ``AppearanceSettings(fps=None, skip=0)``.
+    leaves a partial table behind; concurrent first uses wait on a lock file beside it and compute it once. The
+    entry carries a checksum (:mod:`harness.formats.entry_checksum`): one changed or damaged on disk since (a value
+    edited in appearance.csv, a file cut short) is computed again, with a warning. For per-frame joins to a SLAM
+    run use ``AppearanceSettings(fps=None, skip=0)``.
     """
     settings = settings or AppearanceSettings()
     final = cache_dir(seq, settings, cache_root)
-    if (final / APPEARANCE_CSV).is_file():
+    if _sound_entry(final, warn=False):  # a changed entry is reported once, below, when it is replaced
         log.info("appearance cache hit: %s", final)
         return read_appearance_csv(final / APPEARANCE_CSV)
     with exclusive_lock(lock_file(final)):  # concurrent first uses compute it once
-        if (final / APPEARANCE_CSV).is_file():
+        if _sound_entry(final):
             log.info("appearance cache hit after waiting: %s", final)
             return read_appearance_csv(final / APPEARANCE_CSV)
         remove_stale_temporaries(final)  # of this entry, and of others whose writer died
@@ -98,6 +101,7 @@ def cached_statistics(
         try:
             result = run_appearance(seq, settings, tmp, workers=workers, progress=progress)
             (tmp / "identity.json").write_text(json.dumps(dataset_identity(seq), indent=2) + "\n")
+            write_checksum(tmp)
             if final.is_dir():  # an entry of the older layout (frames.csv), or one left without its table
                 shutil.rmtree(final, ignore_errors=True)
             os.rename(tmp, final)
@@ -107,3 +111,15 @@ def cached_statistics(
     log.info("appearance table cached: %s", final)
     return result.table
 
+
+
+def _sound_entry(entry: Path, warn: bool = True) -> bool:
+    """Whether the cache entry ``entry`` holds its table and matches its checksum; a changed or damaged one is
+    reported with ``warn`` (it is then computed again)."""
+    if not (entry / APPEARANCE_CSV).is_file():
+        return False
+    problem = verify_entry(entry)
+    if problem is not None and warn:
+        log.warning("appearance cache entry %s changed on disk since it was written (%s): computing it again",
+                    entry, problem)
+    return problem is None

@@ -23,6 +23,7 @@ from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
 from harness.formats.calibration_yaml import read_calibration_yaml
 from harness.formats.dataset_pointer import POINTER, read_pointer
+from harness.formats.entry_checksum import verify_entry
 from harness.formats.manifest import MANIFEST, read_manifest
 from harness.settings import data_root, names_a_path
 
@@ -363,6 +364,7 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
             file=path,
             hint=f"prepare it again: harness dataset prepare {entry.name} --from PATH",
         )
+    _check_prepared_copy(entry, path)
     split_s = split_s if split_s is not None else recorded.pop(SPLIT_OPTION, None)
     recorded.pop(SPLIT_OPTION, None)
     fmt = options.pop("format", None) or fmt or detect_format(path)
@@ -383,6 +385,24 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
     if entry.split is not None:
         seq = _split(seq, entry, split_s)
     return seq
+
+
+def _check_prepared_copy(entry: CatalogEntry, path: Path) -> None:
+    """Refuse a copy made by `harness dataset prepare` that changed on disk since (its checksum,
+    :mod:`harness.formats.entry_checksum`); a dataset linked in place (a pointer) is the user's own and not checked.
+    It is refused rather than made again: the copy may be all that is left of the source, and the calibration it
+    was prepared with is one of its files."""
+    manifest = read_manifest(path)
+    if manifest.get("dataset") != entry.name:
+        return
+    problem = verify_entry(path)
+    if problem is not None:
+        source = manifest.get("source") if Path(str(manifest.get("source"))).exists() else "PATH"
+        sequence = f" --sequence {path.name}" if manifest.get("sequence") else ""
+        raise DatasetError(
+            f"the prepared copy of '{entry.name}' changed on disk since it was prepared ({problem})", file=path,
+            hint=f"prepare it again: harness dataset prepare {entry.name} --from {source}{sequence} --overwrite",
+        )  # fmt: skip
 
 
 def _split(seq: Sequence, entry: CatalogEntry, split_s: float | None) -> Sequence:

@@ -29,6 +29,7 @@ from harness.errors import DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix
 from harness.formats.calibration_yaml import write_calibration_yaml
 from harness.formats.dataset_pointer import write_pointer
+from harness.formats.entry_checksum import write_checksum
 from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
@@ -220,6 +221,7 @@ def _write_canonical(
                 log.warning("%s: %d frames skipped; per-frame exposures not kept", entry.name, stats["skipped"])
                 continue
             shutil.copy2(path, tmp / name)
+        write_checksum(tmp)  # published with the copy: a later change on disk is refused when it is opened
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

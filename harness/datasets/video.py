@@ -28,6 +28,7 @@ from harness.datasets._common import (
 )
 from harness.datasets.sequence import FrameSource, Sequence
 from harness.errors import DatasetError, FrameReadError
+from harness.formats.entry_checksum import verify_entry, write_checksum
 from harness.formats.times import check_timestamps
 from harness.settings import cache_root
 
@@ -91,9 +92,18 @@ def _scan_cache_file(path: Path) -> Path:
 
 
 def _load_scan(path: Path) -> dict[str, Any] | None:
+    """The cached timestamp pass of ``path``; None when there is none, or when it changed on disk since it was
+    written (its checksum, :mod:`harness.formats.entry_checksum`; then it is scanned again, with a warning)."""
     try:
         f = _scan_cache_file(path)
-        return json.loads(f.read_text()) if f.is_file() else None
+        if not f.is_file():
+            return None
+        problem = verify_entry(f)
+        if problem is not None:
+            log.warning("the cached timestamp pass %s of %s changed on disk (%s): scanning the video again", f,
+                        path, problem)
+            return None
+        return json.loads(f.read_text())
     except (OSError, ValueError):
         return None
 
@@ -108,6 +118,7 @@ def _save_scan(path: Path, scan: dict[str, Any]) -> None:
         tmp = f.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(json.dumps({**scan, "source": str(path)}))
         tmp.replace(f)
+        write_checksum(f)
     except OSError as exc:
         log.info("cannot cache the timestamp pass of %s: %s", path, exc)
 

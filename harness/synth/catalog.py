@@ -10,6 +10,7 @@ from harness.datasets.canonical import is_canonical
 from harness.datasets.catalog_entry import CatalogEntry
 from harness.errors import ConfigError, DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
+from harness.formats.entry_checksum import verify_entry
 from harness.formats.manifest import MANIFEST, read_manifest
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
@@ -123,16 +124,21 @@ def ensure_generated(
     params: SynthParams, out: Path, progress: ProgressFn | None = None, workers: int | None = None
 ) -> Path:
     """Return ``out``, generating the sequence of ``params`` there first unless it holds exactly that sequence
-    (same parameters and generator version, read from its manifest). Atomic and locked as :func:`ensure_dataset`;
-    ``progress`` as there."""
+    (same parameters and generator version, read from its manifest) unchanged since (its checksum,
+    :mod:`harness.formats.entry_checksum`: a frame cut short or a ground truth edited is generated again, with a
+    warning). Atomic and locked as :func:`ensure_dataset`; ``progress`` as there."""
     out = Path(out)
-    if _is_current(out, params):
+    if _is_current(out, params) and verify_entry(out) is None:
         return out
     with exclusive_lock(lock_file(out)):
-        if _is_current(out, params):
+        current = _is_current(out, params)
+        problem = verify_entry(out) if current else None
+        if current and problem is None:
             return out
         remove_stale_temporaries(out)  # of this dataset, and of others whose writer died
-        if out.exists():
+        if problem is not None:
+            log.warning("regenerating %s: it changed on disk since it was generated (%s)", out, problem)
+        elif out.exists():
             log.warning("regenerating %s: it was made by other generator parameters", out)
         n_workers = workers if workers is not None else min(2, _cpu_count())
         generate(params, out, workers=n_workers, overwrite=True, name=out.name, progress=progress or None)

@@ -22,6 +22,7 @@ import numpy as np
 from harness.datasets.canonical import GPS, GROUND_TRUTH, CanonicalWriter
 from harness.errors import DatasetError
 from harness.filelock import temporary_prefix
+from harness.formats.entry_checksum import write_checksum
 from harness.formats.gps_csv import write_gps_csv
 from harness.formats.tum import write_tum
 from harness.progress import ProgressFn, report
@@ -146,6 +147,7 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
                     write_gps_errors(tmp / GPS_ERRORS, track)
                     extra["gps_errors"] = {"file": GPS_ERRORS, "multipath_fixes": int(track.multipath.sum())}
             writer.write_manifest(manifest(params, extra))
+        write_checksum(tmp)  # published with the dataset: a later change on disk is noticed (synth.catalog)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)

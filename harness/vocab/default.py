@@ -3,7 +3,8 @@
 No package ships ORBvoc.txt and the official download is not reachable everywhere, so the harness trains its own
 k=10, L=5 vocabulary (about 50k words) on frames of the ``synthetic_forest`` dataset the first time a run needs it.
 Concurrent first uses are serialised by a file lock; the file is written atomically (the temporary of a build
-that was killed is removed by the next one).
+that was killed is removed by the next one) with a checksum beside it (:mod:`harness.formats.entry_checksum`): a
+vocabulary changed or damaged on disk since is built again, with a warning.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import logging
 from pathlib import Path
 
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries
+from harness.formats.entry_checksum import verify_entry, write_checksum
 from harness.progress import ProgressFn
 from harness.settings import cache_root, data_root
 from harness.vocab.build import build_vocabulary
@@ -36,11 +38,16 @@ def default_vocabulary(
 
     ``images`` replaces the training frames of a first build (default: the ``synthetic_forest`` dataset)."""
     path = default_vocabulary_path()
-    if path.is_file():
+    if path.is_file() and verify_entry(path) is None:
         return path
     with exclusive_lock(lock_file(path)):
-        if path.is_file():  # another process built it while we waited
+        problem = verify_entry(path) if path.is_file() else None
+        if path.is_file() and problem is None:  # another process built it while we waited
             return path
+        if problem is not None:
+            log.warning("the default vocabulary %s changed on disk since it was built (%s): building it again",
+                        path, problem)
+            path.unlink()
         remove_stale_temporaries(path)  # of a build that was killed
         if images is None:
             from harness.synth import ensure_dataset
@@ -49,6 +56,7 @@ def default_vocabulary(
             images = [ensure_dataset(DEFAULT_SOURCE, data_root(), progress=progress, workers=1)]
         log.info("building the default ORB vocabulary from %s into %s", images, path)
         build_vocabulary(images, k=10, levels=5, out=path, max_images=DEFAULT_IMAGES, progress=progress)
+        write_checksum(path)
     return path
 
 
