@@ -203,3 +203,10 @@ def test_an_experiment_file_names_its_calibration_relative_to_itself(guessed: Pa
     (folder / "e.yaml").write_text("name: e\nsystems: [test_oracle]\ndatasets: [./park]\n"
                                    "input: {calibration: cam.yaml}\n")
     assert load_experiment(folder / "e.yaml").input.calibration == (folder / "cam.yaml").resolve()
+
+
+def test_dataset_info_names_the_option_for_a_placeholder(guessed: Path) -> None:
+    res = CliRunner().invoke(app, ["dataset", "info", str(guessed)])
+    assert res.exit_code == 0, res.output
+    (line,) = [x for x in res.output.splitlines() if x.startswith("calibration:")]
+    assert line.endswith("[PLACEHOLDER: pass --calibration FILE]") and "TEMPLATE" not in line
