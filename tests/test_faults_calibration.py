@@ -60,7 +60,8 @@ def _run(*args: str) -> tuple[int, str]:
 def test_a_run_on_a_placeholder_says_so_everywhere(guessed: Path, tmp_path: Path) -> None:
     code, out = _run("--dataset", str(guessed), "--out", str(tmp_path))
     assert code == 0, out
-    assert "ok (placeholder calibration)" in out and "Rerun with --calibration FILE" in out
+    assert " ok* " in out and "* placeholder calibration:" in out and "Rerun with --calibration FILE" in out
+    assert "hidden to fit" not in out  # the mark keeps the table within 100 columns
     (run_dir,) = tmp_path.glob("test_oracle/park/*")
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert metrics["status"] == "ok" and metrics["calibration"] == "placeholder"
@@ -69,14 +70,14 @@ def test_a_run_on_a_placeholder_says_so_everywhere(guessed: Path, tmp_path: Path
     with sqlite3.connect(tmp_path / "runs.sqlite") as conn:
         assert conn.execute("SELECT calibration FROM runs").fetchall() == [("placeholder",)]
     res = CliRunner().invoke(app, ["results", "--out", str(tmp_path)])
-    assert "(placeholder calibration)" in res.output and "--calibration FILE" in res.output
+    assert " ok* " in res.output and "--calibration FILE" in res.output
 
 
 def test_calibration_option_replaces_the_dataset_calibration(guessed: Path, tmp_path: Path) -> None:
     mine = _own_calibration(tmp_path / "mine.yaml")
     code, out = _run("--dataset", str(guessed), "--out", str(tmp_path / "runs"), "--calibration", str(mine))
     assert code == 0, out
-    assert "placeholder" not in out
+    assert "placeholder" not in out and " ok " in out
     (run_dir,) = (tmp_path / "runs").glob("test_oracle/park/*")
     assert json.loads((run_dir / "metrics.json").read_text())["calibration"] == "supplied"
     config = yaml.safe_load((run_dir / "config.yaml").read_text())

@@ -33,9 +33,10 @@ WIDE_COLUMNS: tuple[tuple[str, str], ...] = (
 
 
 #: The mark after the status of a run on a placeholder calibration, and the note under the table that explains it.
-PLACEHOLDER_MARK = " (placeholder calibration)"
-PLACEHOLDER_NOTE = ("placeholder calibration: the dataset has none, so fx = fy = image width, centred, was guessed; "
-                    "its numbers are not a result. Rerun with --calibration FILE.")
+#: One character, so that the table keeps its columns in 100 of them.
+PLACEHOLDER_MARK = "*"
+PLACEHOLDER_NOTE = ("* placeholder calibration: the dataset has none, so fx = fy = image width, centred, was guessed, "
+                    "and the run's numbers are not a result. Rerun with --calibration FILE.")
 
 
 def _on_placeholder(record: Any) -> bool:
