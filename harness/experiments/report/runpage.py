@@ -47,9 +47,10 @@ PAGE_LOG_LINES = 40
 #: A Rerun recording up to this size is copied beside the page; a larger one is named by its path only.
 MAX_RECORDING_BYTES = 20_000_000
 MAX_TIMELINE_STATS = 8
-#: Run statuses, one Okabe-Ito colour each (the frame states' colours where they mean the same).
+#: Run statuses, one Okabe-Ito colour each (the frame states' colours where they mean the same; sky blue for a
+#: late start that then tracked to the end).
 STATUS_COLOURS = {"ok": plots.STATE_COLOURS["ok"], "lost": plots.STATE_COLOURS["lost"],
-                  "diverged": plots.INCORRECT_COLOUR, "not_initialised": "#999999"}
+                  "late_init": "#56B4E9", "diverged": plots.INCORRECT_COLOUR, "not_initialised": "#999999"}
 #: The metrics a page and the arms table show first (the rest one click away).
 KEY_METRICS = ("tracked_fraction", "correct_fraction", "ate_sim3_rmse", "scale_drift_pct_per_100m", "n_losses",
                "init_frame", "runtime_s")
