@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from harness.errors import ExperimentError
-from harness.experiments.nightly.history import NightCheck, load_history
+from harness.experiments.nightly.baselines import BandCheck
+from harness.experiments.nightly.history import load_history
 from harness.experiments.nightly.page import write_history
 from harness.experiments.nightly.run import NightlyResult
 from harness.experiments.sweep.sweepdir import open_store
@@ -139,7 +140,7 @@ def _store_nights(root: Path, n_nights: int) -> list[str]:
                                                        ("ate_sim3_rmse", base_ate, ate, Direction.lower)):  # fmt: skip
                     band = metric_band(base, metric, cfg)
                     assert band is not None
-                    checks.append(NightCheck(NIGHTLY_ARM, metric, direction.value, 2, 2, band.centre, value, band.low,
+                    checks.append(BandCheck(NIGHTLY_ARM, metric, direction.value, 2, 2, band.centre, value, band.low,
                                              band.high, judge(value, band, direction)))  # fmt: skip
             report = f"{name}/report/report.html"
             if i == 3:

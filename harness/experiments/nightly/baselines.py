@@ -82,12 +82,30 @@ MIGRATIONS: tuple[str, ...] = (
 
 
 @dataclass(frozen=True)
-class BaselineRun:
+class NightlyRun:
+    """One run of a baseline or of a night: its arm, repeat, status and metrics."""
+
     arm_id: str
     repeat: int
     run_id: str
     status: str
     metrics: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class BandCheck:
+    """One band check of a night (a row of its nightly table); NaN where the night or the baseline had no value."""
+
+    arm_id: str
+    metric: str
+    direction: str
+    n_baseline: int
+    n_current: int
+    baseline_median: float
+    current_median: float
+    low: float
+    high: float
+    verdict: str
 
 
 @dataclass(frozen=True)
@@ -99,7 +117,7 @@ class Baseline:
     harness_version: str
     system_versions: dict[str, str]
     sweep_dir: str
-    runs: tuple[BaselineRun, ...]
+    runs: tuple[NightlyRun, ...]
 
 
 def ensure_schema(store: Any) -> None:
@@ -111,7 +129,7 @@ def save_baseline(
     store: Any,
     name: str,
     experiment: str,
-    runs: list[BaselineRun],
+    runs: list[NightlyRun],
     system_versions: dict[str, str],
     sweep_dir: str,
 ) -> int:
@@ -154,7 +172,7 @@ def _load(conn: Any, name: str) -> Baseline | None:
     if row is None:
         return None
     runs = tuple(
-        BaselineRun(r["arm_id"], int(r["repeat"]), r["run_id"], r["status"], json.loads(r["metrics_json"]))
+        NightlyRun(r["arm_id"], int(r["repeat"]), r["run_id"], r["status"], json.loads(r["metrics_json"]))
         for r in conn.execute(
             "SELECT * FROM baseline_runs WHERE baseline_id = ? ORDER BY arm_id, repeat", (row["baseline_id"],)
         )

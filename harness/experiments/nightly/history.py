@@ -13,34 +13,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
-from harness.experiments.nightly.baselines import ensure_schema
-
-
-@dataclass(frozen=True)
-class NightRun:
-    """One run of a night: its arm, repeat, status and metrics (from the store's ``runs`` table)."""
-
-    arm_id: str
-    repeat: int
-    run_id: str
-    status: str
-    metrics: dict[str, Any]
-
-
-@dataclass(frozen=True)
-class NightCheck:
-    """One band check of a night (a row of its nightly table); NaN where the night or the baseline had no value."""
-
-    arm_id: str
-    metric: str
-    direction: str
-    n_baseline: int
-    n_current: int
-    baseline_median: float
-    current_median: float
-    low: float
-    high: float
-    verdict: str
+from harness.experiments.nightly.baselines import BandCheck, NightlyRun, ensure_schema
 
 
 @dataclass(frozen=True)
@@ -56,10 +29,10 @@ class Night:
     saved_as: int | None
     report: str | None
     n_errors: int
-    runs: tuple[NightRun, ...] = ()
-    checks: tuple[NightCheck, ...] = ()
+    runs: tuple[NightlyRun, ...] = ()
+    checks: tuple[BandCheck, ...] = ()
 
-    def verdicts(self, verdict: str) -> list[NightCheck]:
+    def verdicts(self, verdict: str) -> list[BandCheck]:
         return [c for c in self.checks if c.verdict == verdict]
 
 
@@ -109,7 +82,7 @@ def record_night(
     n_errors: int,
 ) -> None:
     """Save one night (replacing a night of the same name): ``runs`` as (arm id, repeat, run id), ``checks`` the
-    nightly's BandChecks (:class:`harness.experiments.nightly.run.BandCheck`)."""
+    nightly's BandChecks (:class:`harness.experiments.nightly.baselines.BandCheck`)."""
     ensure_schema(store)
     with store.transaction() as conn:
         for table in ("night_checks", "night_runs", "nights"):
@@ -137,17 +110,17 @@ def load_history(store: Any) -> History:
         rows = conn.execute("SELECT * FROM nights ORDER BY created_at, night").fetchall()
         run_rows = conn.execute("SELECT * FROM night_runs ORDER BY arm_id, repeat").fetchall()
         check_rows = conn.execute("SELECT * FROM night_checks ORDER BY rowid").fetchall()
-    runs_by: dict[str, list[NightRun]] = {}
+    runs_by: dict[str, list[NightlyRun]] = {}
     for r in run_rows:
         record = store.get(r["run_id"])
         if record is None:
             continue
         status = str(getattr(record.status, "value", record.status))
         runs_by.setdefault(r["night"], []).append(
-            NightRun(r["arm_id"], int(r["repeat"]), r["run_id"], status, dict(record.metrics)))
-    checks_by: dict[str, list[NightCheck]] = {}
+            NightlyRun(r["arm_id"], int(r["repeat"]), r["run_id"], status, dict(record.metrics)))
+    checks_by: dict[str, list[BandCheck]] = {}
     for c in check_rows:
-        checks_by.setdefault(c["night"], []).append(NightCheck(
+        checks_by.setdefault(c["night"], []).append(BandCheck(
             c["arm_id"], c["metric"], c["direction"], int(c["n_baseline"]), int(c["n_current"]),
             _nan(c["baseline_median"]), _nan(c["current_median"]), _nan(c["low"]), _nan(c["high"]), c["verdict"]))
     nights = [

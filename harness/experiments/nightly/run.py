@@ -31,7 +31,7 @@ import numpy as np
 
 from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
-from harness.experiments.nightly.baselines import BaselineRun, load_baseline, save_baseline
+from harness.experiments.nightly.baselines import BandCheck, NightlyRun, load_baseline, save_baseline
 from harness.experiments.nightly.history import record_night
 from harness.experiments.nightly.page import write_history
 from harness.experiments.stats import Sample, summarise_metric
@@ -93,22 +93,6 @@ class Band:
     @property
     def high(self) -> float:
         return self.centre + self.k * self.sigma
-
-
-@dataclass(frozen=True)
-class BandCheck:
-    """One row of the nightly table."""
-
-    arm_id: str
-    metric: str
-    direction: str
-    n_baseline: int
-    n_current: int
-    baseline_median: float
-    current_median: float
-    low: float
-    high: float
-    verdict: str
 
 
 @dataclass
@@ -242,7 +226,7 @@ def _save_as_baseline(
     """Save the finished runs of this night as baseline ``baseline``; returns its id."""
     return save_baseline(
         store, baseline, experiment,
-        [BaselineRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
+        [NightlyRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
          for r in finished_runs(runs)],
         versions, str(sweep_dir),
     )
