@@ -89,10 +89,19 @@ def top_down(reference: Trajectory | None, kind: str, tracks: list[Track], title
         for k, seg in enumerate(t.segments):
             label = t.arm_id if (t is next(x for x in tracks if x.arm_id == t.arm_id) and k == 0) else None
             ax.plot(seg[:, i], seg[:, j], color=colour, lw=1.0, alpha=0.8, label=label, zorder=2)
+    finish_top_down(fig, ax, kind, (i, j), f"{title}: top-down, each segment Sim(3)-aligned", path, fontsize=10)
+
+
+def finish_top_down(fig: Any, ax: Any, kind: str, plane: tuple[int, int], title: str, path: Path,
+                    fontsize: int = 9) -> None:
+    """Label a top-down figure's axes (x, y, z in metres; E, N, U against GPS), keep metres equal on both, add the
+    grid and legend, save it to ``path`` and close it."""
+    import matplotlib.pyplot as plt
+
     names = "xyz" if not kind.startswith("GPS") else "ENU"
-    ax.set_xlabel(f"{names[i]} [m]")
-    ax.set_ylabel(f"{names[j]} [m]")
-    ax.set_title(f"{title}: top-down, each segment Sim(3)-aligned", fontsize=10)
+    ax.set_xlabel(f"{names[plane[0]]} [m]")
+    ax.set_ylabel(f"{names[plane[1]]} [m]")
+    ax.set_title(title, fontsize=fontsize)
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7, loc="best")

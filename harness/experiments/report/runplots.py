@@ -10,7 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import HarnessError
-from harness.experiments.report.plots import ARM_COLOURS, INCORRECT_COLOUR, STATE_COLOURS, plane_axes
+from harness.experiments.report.plots import (
+    ARM_COLOURS,
+    INCORRECT_COLOUR,
+    STATE_COLOURS,
+    finish_top_down,
+    plane_axes,
+)
 from harness.experiments.report.runframes import align_segments
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
@@ -65,14 +71,5 @@ def run_top_down(frames: FrameTable, reference: Trajectory | None, kind: str, co
     if not segments:
         note = note or "no tracked segment to draw"
         ax.text(0.5, 0.92, note, transform=ax.transAxes, ha="center", color=STATE_COLOURS["lost"], fontsize=8)
-    names = "xyz" if not kind.startswith("GPS") else "ENU"
-    ax.set_xlabel(f"{names[i]} [m]")
-    ax.set_ylabel(f"{names[j]} [m]")
-    ax.set_title(title, fontsize=9)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    finish_top_down(fig, ax, kind, (i, j), title, path)
     return note
