@@ -194,14 +194,16 @@ def test_a_path_parameter_injects_nothing(tmp_path: Path, fake_vocab: Path) -> N
 ])  # fmt: skip
 def test_a_parameter_that_cannot_be_written_is_refused_by_name(system: str, params: dict, field: str,
                                                                tmp_path: Path) -> None:
-    """A parameter value the system would read as something else (an infinite density, disparity or angle, which
-    the bounds ``> 0`` let through) is refused by the parameter check (ConfigError naming the parameter) and, if
+    """A parameter value the system would read as something else (an infinite density, disparity or angle) is
+    refused by the parameter check (ConfigError naming the parameter) and, if
     a runner built it past that check, by the writer of the file or command line (SettingsError naming the
     option), before any process starts."""
     runner = get_runner(system)
     with pytest.raises(ConfigError) as refused:
         runner.parse_params(params)
-    assert refused.value.field == next(iter(params)) and "finite" in str(refused.value)
+    # refused as not finite, or by the parameter's upper bound where it has one
+    assert refused.value.field == next(iter(params))
+    assert any(word in str(refused.value) for word in ("finite", "less than")), refused.value
     unchecked = runner.Params.model_construct(**params)  # past the parameter check
     with pytest.raises(SettingsError) as err:
         runner.prepare(read_canonical(_canonical(tmp_path / "seq", "cam")), unchecked, tmp_path / "w")

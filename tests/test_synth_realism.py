@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.formats.entry_checksum import checksum_path
 from harness.synth import catalog_params, make_params, make_renderer
 from harness.synth.camera import make_camera
 from harness.synth.catalog import ensure_generated
@@ -78,6 +79,7 @@ def test_a_dataset_without_a_newer_default_field_stays_current(tmp_path: Path) -
     man = json.loads(manifest.read_text())
     del man["params"]["camera"]["response"]  # written before the field existed; its default renders the same
     manifest.write_text(json.dumps(man))
+    checksum_path(out).unlink()  # and before checksums: an older dataset is adopted as it is found
     first = (out / "images" / "000000.png").stat().st_mtime_ns
     assert ensure_generated(params, out, workers=1) == out
     assert (out / "images" / "000000.png").stat().st_mtime_ns == first

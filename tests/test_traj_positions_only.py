@@ -64,7 +64,7 @@ def test_local_frames() -> None:
 def test_camera_option_keeps_old_hashes() -> None:
     spec = RunSpec(system="orbslam3", dataset="x")
     old = json.dumps({"params": {}, "input": {k: v for k, v in InputOptions().model_dump(mode="json").items()
-                                              if k not in ("camera", "rectify")}}, sort_keys=True)
+                                              if k not in ("camera", "rectify", "calibration")}}, sort_keys=True)
     assert spec.params_hash() == hashlib.sha256(old.encode()).hexdigest()[:16]
     chosen = spec.model_copy(update={"input": InputOptions(camera="t265_left")})
     assert chosen.params_hash() != spec.params_hash()

@@ -76,7 +76,7 @@ def test_scale_drift_batched_windows_match_per_window_umeyama(ref: Trajectory) -
 
 
 def test_scale_drift_window_longer_than_path(ref: Trajectory) -> None:
-    with pytest.raises(TrajectoryError, match="--window-m"):
+    with pytest.raises(TrajectoryError, match="window_m"):
         scale_drift(ref.positions[:100], ref.positions[:100], window_m=50.0)
 
 
