@@ -3,6 +3,7 @@ processes succeed, crash, hang, exhaust memory or write malformed output (each a
 
 from __future__ import annotations
 
+import sqlite3
 import sys
 import textwrap
 from pathlib import Path
@@ -14,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
 from harness.run.contract import ExecRequest, Runner
+from harness.run.store import RUNS_MIGRATIONS
 from harness.types.trajectory import Trajectory
 
 
@@ -108,3 +110,17 @@ SilentRunner = _failing("silent", "print('did nothing')\n")
 
 TEST_RUNNERS = (OracleRunner, SegfaultRunner, HangRunner, MemoryHogRunner, AllocFailRunner, ExitCodeRunner,
                 MalformedRunner, SilentRunner)  # fmt: skip
+
+
+def store_at_version(path: Path, version: int, work_dir: Path) -> sqlite3.Connection:
+    """A results database at ``path`` with the ``runs`` schema as its first ``version`` migrations left it (an
+    older harness's store), open in autocommit mode for the caller to fill."""
+    conn = sqlite3.connect(path, isolation_level=None)
+    conn.execute("CREATE TABLE schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
+    for migration in RUNS_MIGRATIONS[:version]:
+        if callable(migration):
+            migration(conn, work_dir)
+        else:
+            conn.executescript(migration)
+    conn.execute("INSERT INTO schema_versions VALUES ('runs', ?)", (version,))
+    return conn

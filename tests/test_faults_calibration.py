@@ -27,7 +27,7 @@ from harness.run.api import InputOptions, RunSpec
 from harness.run.execute import open_input
 from harness.run.store import RUNS_MIGRATIONS, ResultsStore
 from runners import registry
-from tests._run_fixtures import OracleRunner, write_tiny_sequence
+from tests._run_fixtures import OracleRunner, store_at_version, write_tiny_sequence
 from tests.test_run_safety import cli, one_line_error
 
 W, H = 160, 120
@@ -146,14 +146,7 @@ def test_an_older_store_gains_the_calibration_column(tmp_path: Path) -> None:
     """A database of the schema before migration 6: the new column is filled from each row's metrics.json, NULL
     where an older run did not record it."""
     path = tmp_path / "runs.sqlite"
-    conn = sqlite3.connect(path, isolation_level=None)
-    conn.execute("CREATE TABLE schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
-    for migration in RUNS_MIGRATIONS[:5]:
-        if callable(migration):
-            migration(conn, tmp_path)
-        else:
-            conn.executescript(migration)
-    conn.execute("INSERT INTO schema_versions VALUES ('runs', 5)")
+    conn = store_at_version(path, 5, tmp_path)
     columns = "run_id, key, system, version, dataset, backend, repeat, params_hash, params_json, status, " \
               "metrics_json, run_dir, created_at"
     for run_id, metrics in (("guess", {"calibration": "placeholder"}), ("old", {"tracked_fraction": 0.5})):

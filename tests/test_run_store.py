@@ -11,6 +11,7 @@ import pytest
 from harness.errors import ExperimentError
 from harness.run.api import RunRecord
 from harness.run.store import RUNS_MIGRATIONS, ResultsStore
+from tests._run_fixtures import store_at_version
 
 
 def _record(i: int, system: str = "orbslam3", status: str = "ok") -> RunRecord:
@@ -85,14 +86,7 @@ def test_a_store_made_before_resolved_inputs_keeps_its_vocabulary_checksum(tmp_p
     one row without) opens with the current code: both rows read, the checksum is now the resolved input
     ``vocabulary`` of its row, and the old column is gone."""
     path = tmp_path / "runs.sqlite"
-    conn = sqlite3.connect(path, isolation_level=None)
-    conn.execute("CREATE TABLE schema_versions (component TEXT PRIMARY KEY, version INTEGER)")
-    for migration in RUNS_MIGRATIONS[:4]:
-        if callable(migration):
-            migration(conn, tmp_path)
-        else:
-            conn.executescript(migration)
-    conn.execute("INSERT INTO schema_versions VALUES ('runs', 4)")
+    conn = store_at_version(path, 4, tmp_path)
     columns = "run_id, key, system, version, dataset, backend, repeat, params_hash, params_json, status, " \
               "metrics_json, run_dir, created_at, tracked_fraction, vocabulary_sha256"
     for run_id, system, sha256 in (("orb", "orbslam3", "cd" * 32), ("dso", "dso", None)):

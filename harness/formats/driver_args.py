@@ -45,21 +45,22 @@ def arg_text(field: str, value: ArgValue) -> str:
 
 def key_value_args(options: Mapping[str, ArgValue]) -> list[str]:
     """``key=value`` words in the order given (keys: lower-case identifiers)."""
-    out = []
-    for key, value in options.items():
-        if not KEY.fullmatch(key):
-            raise SettingsError(f"{key!r} is not an option name", field=key, expected="a lower-case identifier")
-        out.append(f"{key}={arg_text(key, value)}")
-    return out
+    return _option_words(options, KEY, "a lower-case identifier", "{}={}")
 
 
 def long_option_args(options: Mapping[str, ArgValue]) -> list[str]:
     """``--name=value`` words in the order given (names: lower-case words joined by ``-``)."""
+    return _option_words(options, LONG, "lower-case words and -", "--{}={}")
+
+
+def _option_words(options: Mapping[str, ArgValue], name: re.Pattern[str], expected: str, form: str) -> list[str]:
+    """One word ``form.format(name, value)`` per option, in the order given; a name ``name`` does not match fully
+    is refused."""
     out = []
-    for name, value in options.items():
-        if not LONG.fullmatch(name):
-            raise SettingsError(f"{name!r} is not an option name", field=name, expected="lower-case words and -")
-        out.append(f"--{name}={arg_text(name, value)}")
+    for key, value in options.items():
+        if not name.fullmatch(key):
+            raise SettingsError(f"{key!r} is not an option name", field=key, expected=expected)
+        out.append(form.format(key, arg_text(key, value)))
     return out
 
 
