@@ -1,25 +1,29 @@
 # The paper's study as one experiment (Garforth & Webb, ICRA 2019, Methods and Results), at the default lockstep
 # pacing: ORB-SLAM2 at 1000 and 3000 ORB features, DSO, LSD-SLAM and SVO at their defaults, and ORB-SLAM3 (later
-# than the paper) at its default, on three synthetic forest sequences that stand for the paper's data: the
-# out-and-back trail with canopy GPS (SFU Forest), the forest flight (the Hillwood UAV videos) and the calm forest
-# (the Unreal forest). 6 arms x 3 datasets x 3 repeats = 54 runs.
+# than the paper) at its default, on three synthetic scene families that stand for the paper's data: the forest
+# trail (SFU Forest), the forest flight (the Hillwood UAV videos) and the calm forest (the Unreal forest).
 #
-#   harness dataset prepare euroc --from PATH/TO/V1_01_easy --link     # optional: the real clip of Fig. 3/4
+#   harness dataset prepare euroc --from PATH/TO/V1_01_easy --link     # optional: real classic sequences
 #   harness sweep experiments/paper.yaml -j 2 -o runs/sweeps/paper
 #   harness report runs/sweeps/paper -o experiments/results/paper
 #
 # What the study's results are, the wall time it took on 2 cores and what every number in the docs is read from:
 # experiments/results/paper/ (study.json, verdicts.csv, findings.md, runs.csv and the study's figures) and
-# docs/experiments.md, "The paper's study".
+# docs/experiments.md, "The paper's study". The out-and-back of the paper's Fig. 2b is its own experiment,
+# experiments/paper_return.yaml.
 #
-# The design follows from lockstep. Each frame waits for the system's mapping, so a run costs what the system's
-# processing costs, not the sequence's duration: ORB-SLAM2 at 3000 features maps about every frame and takes 1-2 s
-# of CPU a frame at 640x480. The paper's 432-s long trail would take hours a run, so the out-and-back is 25 m each
-# way (synthetic_trail_return, 360 frames); the 300-frame trail, which the out-and-back stands in for, is left to
-# experiments/systems_table.yaml. Lockstep also takes away most of the run-to-run variation the repeats sample
-# (the report shows how many arms repeated exactly): 3 repeats, whose smallest attainable two-sided p is 0.1, so no
-# verdict of this study can be significant; the difference between arms is reported as counts, medians and
-# effect sizes with intervals.
+# The replicate is a scene. Each family is one preset (the same statistics of trees, light, wind and motion) with
+# a different world and trajectory per seed, generated once; every arm runs on every scene, and arms are compared
+# paired by scene (exact sign and Wilcoxon signed-rank tests, exact McNemar on ok / not ok, Holm over each family).
+# Ten scenes give a smallest two-sided p of 2/1024 = 0.002 for a paired test, so a difference every scene shows
+# survives Holm over a family of 20 tests. The first scene of the trail and the flight also runs 3 times: those
+# reruns measure each system's own nondeterminism (its spread within a scene), never the replicates of a test.
+#
+# Clip lengths follow from lockstep: each frame waits for the system's mapping, so a run costs what the system's
+# processing costs. ORB-SLAM2 at 3000 features maps about every frame at about 1.2 s of CPU a frame at 640x480 on
+# the trail; 100 frames (6.7 s at 15 Hz, 5 m at the catalog's 5 cm a frame) of 25 scenes keep the whole study near
+# 1.5 hours on 2 cores while leaving every system time to initialise (the slowest, ORB-SLAM3, within about 60
+# frames). The claims about minutes of tracking cannot be judged on such clips, and the study says so.
 #
 # pycolmap, the offline SfM reference, is left out because it does not fit in time (COLMAP took 100 s for 40
 # frames at 320x240 here, docs/running.md); run it once per sequence with `harness run --system pycolmap`.
@@ -28,23 +32,25 @@
 # its default backend: docker for those four, local for orbslam3.
 name: paper
 description: >
-  Garforth & Webb's comparison rerun on the synthetic forest at lockstep pacing: ORB-SLAM2 (1000 and 3000 ORB
-  features), DSO, LSD-SLAM, SVO and ORB-SLAM3 on the out-and-back trail (canopy GPS), the forest flight and the calm
-  forest. The paper found that only ORB-SLAM2 with 3000 features and DSO tracked the forest and that LSD-SLAM and
-  SVO failed to start.
-systems: [orbslam2, dso, lsd_slam, svo, orbslam3]
-datasets: [synthetic_trail_return, synthetic_forest, synthetic_forest_calm]
+  Garforth & Webb's comparison rerun on synthetic forest scenes at lockstep pacing: ORB-SLAM2 (1000 and 3000 ORB
+  features), DSO, LSD-SLAM, SVO and ORB-SLAM3 on ten forest trails, ten forest flights and five calm forests, one
+  world and path per scene, compared paired by scene. The paper found that only ORB-SLAM2 with 3000 features and
+  DSO tracked the forest and that LSD-SLAM and SVO failed to start.
+systems: [orbslam2, dso, orbslam3, lsd_slam, svo]
+datasets:
+  - {name: synthetic_trail, scenes: 10, repeat_scenes: 1, synth: {frames: 100, motion: {length_m: 5.0}}}
+  - {name: synthetic_forest, scenes: 10, repeat_scenes: 1, synth: {frames: 100, motion: {length_m: 5.0}}}
+  - {name: synthetic_forest_calm, scenes: 5, repeat_scenes: 0, synth: {frames: 100, motion: {length_m: 5.0}}}
 system_grid:
   orbslam2:
     n_features: [1000, 3000]
 repeats: 3
-timeout_s: 3600  # ORB-SLAM2 at 3000 features maps every frame in lockstep
+timeout_s: 1800
 memory_limit_mb: 6144
 appearance: true
 lost_below: 0.5
 metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses, init_frame, ate_sim3_rmse,
-          ate_coverage, scale_drift_pct_per_100m, return_outbound_scale_ratio, gps_ape_sim3_rmse, ms_per_frame_median,
-          cpu_s]
+          ate_coverage, ms_per_frame_median, cpu_s]
 alpha: 0.05
 study:
   compare: n_features

@@ -24,9 +24,16 @@ from pydantic_core import ErrorDetails
 
 from harness.errors import ConfigError, FieldValueError, closest
 from harness.experiments.paper_claims import DensityClaim, FamilyClaim, LegClaim, PaperClaim, SystemsClaim
+from harness.experiments.scenes import (
+    DatasetEntry,
+    Scene,
+    entry_scenes,
+    family_name,
+    resolve_dataset,
+    scene_repeats,
+)
 from harness.run.api import InputOptions, RunSpec
 from harness.run.model import MAX_MEMORY_MB
-from harness.settings import names_a_path
 
 NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9_.-]*$"
 
@@ -148,8 +155,9 @@ class Experiment(BaseModel):
     name: str = Field(..., pattern=NAME_PATTERN, description="Identifier used for the sweep directory and baselines.")
     description: str = Field("", description="Free text shown in reports.")
     systems: list[str] = Field(..., min_length=1, description="Registered system names (`harness systems`).")
-    datasets: list[str] = Field(
-        ..., min_length=1, description="Catalog names (e.g. synthetic_forest) or dataset paths (relative to the file)."
+    datasets: list[DatasetEntry] = Field(
+        ..., min_length=1, description="Catalog names (e.g. synthetic_forest) or dataset paths (relative to the "
+        "file), each one scene, or scene families ({name, scenes, synth}: harness.experiments.scenes)."
     )
     params: dict[str, Any] = Field(default_factory=dict, description="System parameters common to every arm.")
     grid: dict[str, list[Any]] = Field(
@@ -160,7 +168,8 @@ class Experiment(BaseModel):
         "feature counts for the ORB systems only; the other systems run `grid`)."
     )
     mode: GridMode = Field(GridMode.cartesian, description="cartesian: every combination; zipped: element-wise.")
-    repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm (SLAM is nondeterministic).")
+    repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm on every scene (they measure a system's "
+                         "own nondeterminism; the replicates of a comparison are scenes).")
     timeout_s: float = Field(600.0, gt=0, description="Wall-clock limit of one run, seconds.")
     memory_limit_mb: int = Field(4096, gt=0, le=MAX_MEMORY_MB, description="Memory limit of one run, MiB.")
     backend: Literal["local", "docker"] | None = Field(
@@ -214,8 +223,9 @@ class Experiment(BaseModel):
 
     @field_validator("systems", "datasets")
     @classmethod
-    def _unique(cls, value: list[str]) -> list[str]:
-        dupes = sorted({v for v in value if value.count(v) > 1})
+    def _unique(cls, value: list[Any]) -> list[Any]:
+        names = [family_name(v) for v in value]
+        dupes = sorted({v for v in names if names.count(v) > 1})
         if dupes:
             raise ValueError(f"duplicate entries {dupes}")
         return value
@@ -283,15 +293,16 @@ class Experiment(BaseModel):
     def arms(self) -> list[Arm]:
         """Every (system, dataset, params) arm, systems outermost."""
         return [
-            Arm(system=s, dataset=d, params=p, varied=tuple(self.grid_for(s)))
+            Arm(system=s, dataset=family_name(d), params=p, varied=tuple(self.grid_for(s)))
             for s in self.systems
             for d in self.datasets
             for p in self.grid_points(s)
         ]
 
     def plan(self, out_root: Path, base_dir: Path | None = None) -> list[PlannedRun]:
-        """Expand into one :class:`PlannedRun` per arm and repeat (repeats innermost, so that an interrupted sweep
-        has touched every arm early). Dataset paths are resolved against ``base_dir`` (the file's directory)."""
+        """Expand into one :class:`PlannedRun` per arm, scene and repeat (scenes, then repeats innermost). Dataset
+        paths are resolved against ``base_dir`` (the file's directory); generated scenes are not made here
+        (:func:`harness.experiments.scenes.ensure_scenes`)."""
         runs: list[PlannedRun] = []
         arms = self.arms()
         ids = [a.arm_id for a in arms]
@@ -299,12 +310,18 @@ class Experiment(BaseModel):
         if clash:
             raise ConfigError(f"two datasets give the same arm {clash[0]}", file=self.source, field="datasets",
                               hint="give dataset directories distinct names")
+        scenes = self.scenes(base_dir)
+        entries = {family_name(d): d for d in self.datasets}
         for arm in arms:
-            dataset = resolve_dataset(arm.dataset, base_dir)
-            for repeat in range(self.repeats):
-                spec = self._spec(arm, dataset, repeat, out_root, base_dir)
-                runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec))
+            for index, scene in enumerate(scenes[arm.dataset]):
+                for repeat in range(scene_repeats(entries[arm.dataset], index, self.repeats)):
+                    spec = self._spec(arm, scene.dataset, repeat, out_root, base_dir)
+                    runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec, scene=scene.label))
         return runs
+
+    def scenes(self, base_dir: Path | None = None) -> dict[str, list[Scene]]:
+        """Family name -> its scenes, in file order (a plain dataset entry is a family of one scene)."""
+        return {family_name(d): entry_scenes(d, base_dir) for d in self.datasets}
 
     def _arm_params(self, arm: Arm, base_dir: Path | None) -> dict[str, Any]:
         """The arm's system parameters, with the experiment's ``vocab`` (relative to the file, made absolute) over
@@ -347,7 +364,8 @@ class Experiment(BaseModel):
 
 @dataclass(frozen=True)
 class Arm:
-    """One cell of the experiment: a system on a dataset with one parameter set (repeats are its samples)."""
+    """One cell of the experiment: a system on a dataset or scene family with one parameter set (its runs are one
+    per scene and repeat)."""
 
     system: str
     dataset: str
@@ -371,6 +389,7 @@ class PlannedRun:
     arm: Arm
     repeat: int
     spec: RunSpec
+    scene: str = ""  # the scene's label within the arm's family (harness.experiments.scenes.Scene.label)
 
     @property
     def key(self) -> str:
@@ -415,16 +434,6 @@ def default_direction(metric: str) -> Direction | None:
 
 
 # -- loading -------------------------------------------------------------------------------------------------
-
-
-def resolve_dataset(dataset: str, base_dir: Path | None) -> str:
-    """A name stays as is; a path (:func:`names_a_path`) is made absolute against ``base_dir``."""
-    if names_a_path(dataset):
-        path = Path(dataset).expanduser()
-        if not path.is_absolute() and base_dir is not None:
-            path = (base_dir / path).resolve()
-        return str(path)
-    return dataset
 
 
 def load_experiment(path: str | Path) -> Experiment:

@@ -14,7 +14,7 @@ from harness.formats.entry_checksum import verify_entry
 from harness.formats.manifest import MANIFEST, read_manifest
 from harness.progress import ProgressFn
 from harness.synth.generate import GENERATOR_VERSION, generate
-from harness.synth.presets import SynthParams, make_params, validate_params
+from harness.synth.presets import SynthParams, make_params, merge_overrides, validate_params
 
 log = logging.getLogger(__name__)
 
@@ -76,13 +76,14 @@ def catalog_preset(catalog_name: str) -> str | None:
     return entry[0] if entry else None
 
 
-def catalog_params(catalog_name: str) -> SynthParams:
-    """The generator parameters of a catalog entry; DatasetError listing the valid names for an unknown one."""
+def catalog_params(catalog_name: str, overrides: dict | None = None) -> SynthParams:
+    """The generator parameters of a catalog entry, with ``overrides`` (nested as :func:`make_params` takes them)
+    merged over the entry's own; DatasetError listing the valid names for an unknown one."""
     if catalog_name not in _CATALOG:
         raise DatasetError(f"unknown synthetic dataset '{catalog_name}'", field="name",
                            expected=", ".join(CATALOG_NAMES))
     preset, over = _CATALOG[catalog_name]
-    return make_params(preset, **over)
+    return make_params(preset, **merge_overrides(over, overrides or {}))
 
 
 def read_generator_params(path: Path) -> SynthParams | None:

@@ -168,9 +168,11 @@ class SynthParams(BaseModel):
 PRESETS: dict[str, dict[str, Any]] = {
     # The hard case: dappled light that changes, wind in the undergrowth, a noisy sensor, winding drone motion at
     # 0.75 m/s (15 m in the catalog's 20 s: 5 cm a frame at 15 Hz, as a walking camera at 30 Hz), sRGB-encoded
-    # like the video it is compared with.
+    # like the video it is compared with; full texture contrast, a structured floor and little blur keep its
+    # variance of the Laplacian within 2x of real footage under trees (experiments/results/synthetic_realism.json).
     "forest": {
-        "lighting": 0.7, "wind": 0.7, "blur": 0.05, "noise": 0.6, "ambient": 0.15,
+        "lighting": 0.7, "wind": 0.7, "blur": 0.02, "noise": 0.6, "ambient": 0.15,
+        "scene": {"texture_contrast": 2.0, "floor_detail": 1.0},
         "camera": {"response": "srgb"},
         "motion": {"profile": "drone", "length_m": 15.0},
     },
@@ -219,11 +221,12 @@ PRESETS: dict[str, dict[str, Any]] = {
 PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+def merge_overrides(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over`` merged in, nested dicts key by key (``over`` wins)."""
     out = dict(base)
     for key, value in over.items():
         if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value)
+            out[key] = merge_overrides(out[key], value)
         else:
             out[key] = value
     return out
@@ -237,9 +240,9 @@ def make_params(preset: str = "trail", **overrides: Any) -> SynthParams:
     """
     if preset not in PRESETS:
         raise ConfigError(f"unknown preset '{preset}'", field="preset", expected=", ".join(PRESET_NAMES))
-    data = _merge(PRESETS[preset], {"preset": preset})
+    data = merge_overrides(PRESETS[preset], {"preset": preset})
     clean = {k: v for k, v in overrides.items() if v is not None}
-    data = _merge(data, clean)
+    data = merge_overrides(data, clean)
     return validate_params(data)
 
 

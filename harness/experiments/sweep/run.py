@@ -97,7 +97,8 @@ def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = 
     """Expand the experiment for this sweep directory (run dirs under it) and refuse, before anything is written
     or run: unknown systems, parameters of any grid point that the system's Params model refuses (unknown name,
     wrong type; with did-you-mean suggestions), datasets that do not exist or whose first frame does not match
-    their calibration, and datasets without a calibration unless ``allow_placeholder_calibration``."""
+    their calibration, and datasets without a calibration unless ``allow_placeholder_calibration``. The generated
+    scenes of synthetic scene families are made first (each once, then reused)."""
     from harness.run.systems import canonical_system
 
     for system in experiment.systems:
@@ -108,6 +109,9 @@ def plan_sweep(experiment: Experiment, sweep_dir: Path, base_dir: Path | None = 
                                   hint=exc.hint) from None  # fmt: skip
     check_grid_params(experiment)
     plan = experiment.plan(sweep_dir, base_dir=base_dir)
+    from harness.experiments.scenes import ensure_scenes
+
+    ensure_scenes([scene for scenes in experiment.scenes(base_dir).values() for scene in scenes])
     datasets = sorted({str(run.spec.dataset) for run in plan})
     _check_datasets(experiment, datasets)
     for dataset in datasets:

@@ -43,6 +43,8 @@ class PlanEntry:
     dataset: str
     params: dict[str, Any]
     varied: tuple[str, ...]
+    family: str = ""  # the experiment's dataset entry (a scene family's name; the dataset for a plain entry)
+    scene: str = ""  # the scene's label in its family (seed3, or the sequence's folder name)
 
 
 @dataclass(frozen=True)
@@ -119,10 +121,18 @@ def atomic_write_text(path: Path, text: str) -> None:
 def resolved_experiment_data(experiment: Experiment, plan: list[PlannedRun]) -> dict[str, Any]:
     """The experiment as a mapping with its datasets as the runs will see them (absolute paths)."""
     data = experiment.model_dump(mode="json", exclude_none=True)
-    seen: dict[str, str] = {}
+    seen: dict[tuple[str, str], str] = {}
     for run in plan:
-        seen.setdefault(run.arm.dataset, str(run.spec.dataset))
-    data["datasets"] = [seen.get(d, d) for d in experiment.datasets]
+        seen.setdefault((run.arm.dataset, run.scene), str(run.spec.dataset))
+    out: list[Any] = []
+    for entry in data["datasets"]:
+        if isinstance(entry, str):
+            out.append(seen.get((entry, Path(entry).name), entry))
+        elif isinstance(entry["scenes"], list):
+            out.append({**entry, "scenes": [seen.get((entry["name"], Path(d).name), d) for d in entry["scenes"]]})
+        else:
+            out.append(entry)
+    data["datasets"] = out
     return data
 
 
@@ -137,6 +147,8 @@ def write_sweep_files(sweep_dir: Path, experiment: Experiment, plan: list[Planne
             "repeat": run.repeat,
             "system": run.arm.system,
             "dataset": str(run.spec.dataset),
+            "family": run.arm.dataset,
+            "scene": run.scene,
             "params": run.arm.params,
             "varied": list(run.arm.varied),
         }
@@ -169,6 +181,8 @@ def read_plan(sweep_dir: Path) -> list[PlanEntry]:
             PlanEntry(
                 key=r["key"], arm_id=r["arm_id"], repeat=int(r["repeat"]), system=r["system"], dataset=r["dataset"],
                 params=dict(r["params"]), varied=tuple(r.get("varied", ())),
+                # a plan written before scene families: every dataset is a family of one scene
+                family=r.get("family", r["dataset"]), scene=r.get("scene", Path(r["dataset"]).name),
             )
             for r in runs
         ]
