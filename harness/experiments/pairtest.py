@@ -15,6 +15,11 @@ Pure numpy/scipy. :func:`pair_test` takes the values of arm A and arm B and retu
   the Hodges-Lehmann shift, median over all pairs of b_j - a_i (in the metric's unit), with Cliff's delta,
   P(b > a) - P(b < a), beside it.
 
+Arms run on the same scenes are compared **paired by scene** (:func:`paired_test`): the exact McNemar test on
+ok / not ok and the exact Wilcoxon signed-rank test on values, each with its attainable floor (the smallest p the
+number of scenes allows) and an interval bootstrapped over scenes; :func:`equivalent` judges "no difference" by an
+interval inside a margin.
+
 Every effect has a seeded bootstrap interval (:func:`bootstrap_ci`: each arm resampled on its own, BCa where the
 sample allows, percentile otherwise). Multiplicity: :func:`holm_adjust` over a family of tests; "significant" is
 said of a test only from its Holm-adjusted p (:func:`significance`).
@@ -40,7 +45,13 @@ EXACT_MAX_N = 200
 PERMUTATIONS = 20000
 """Resamples of the Monte Carlo permutation test (p resolution 1/20001)."""
 
+INDEPENDENT = "independent"
+PAIRED = "paired"
 FISHER = "fisher_exact"
+MCNEMAR = "mcnemar_exact"
+WILCOXON = "wilcoxon_signed_rank_exact"
+PAIRED_RATE_DIFF = "paired_ok_rate_diff"
+PAIRED_MEDIAN = "median_paired_diff"
 MW_EXACT = "mann_whitney_exact"
 MW_PERMUTATION = "mann_whitney_permutation"
 NO_TEST = "none"
@@ -72,11 +83,14 @@ class PairTest:
     cliffs_delta: float = math.nan
     cliffs_low: float = math.nan
     cliffs_high: float = math.nan
+    design: str = INDEPENDENT  # "paired" (by scene: n_a = n_b = n_pairs) or "independent"
+    n_pairs: int = 0  # scenes in a paired test (0 for an independent one)
+    floor: float = math.nan  # the smallest two-sided p this test could give on these data (its attainable floor)
 
     def __post_init__(self) -> None:
         # one NaN object for "not defined", so that a test read back from JSON (null) equals the one computed
         for name in ("statistic", "p", "p_holm", "effect", "ci_low", "ci_high", "cliffs_delta", "cliffs_low",
-                     "cliffs_high"):  # fmt: skip
+                     "cliffs_high", "floor"):  # fmt: skip
             value = getattr(self, name)
             object.__setattr__(self, name, math.nan if value is None or math.isnan(value) else float(value))
 
@@ -239,6 +253,115 @@ def pair_test(
     d_low, d_high = bootstrap_ci(xa, xb, cliffs_delta, n_boot=n_boot, confidence=confidence, seed=seed)
     return PairTest(name, metric, int(xa.size), int(xb.size), u, p, p, HL_SHIFT, float(hodges_lehmann(xa, xb)),
                     low, high, float(cliffs_delta(xa, xb)), d_low, d_high)  # fmt: skip
+
+
+# -- paired by scene -----------------------------------------------------------------------------------------
+
+
+def signed_rank_distribution(scores: np.ndarray) -> np.ndarray:
+    """counts[s] = how many of the 2^n sign assignments of ``scores`` (n non-negative integers, the doubled midranks
+    of |d|) give a positive-rank sum of s: the exact null of Wilcoxon's W+ conditional on the ties."""
+    top = int(scores.sum())
+    counts = np.zeros(top + 1)
+    counts[0] = 1.0
+    for r in scores:
+        r = int(r)
+        shifted = counts[: top + 1 - r].copy()
+        counts[r:] += shifted
+    return counts
+
+
+def wilcoxon_exact(d: Sequence[float] | np.ndarray) -> tuple[float, float, float]:
+    """(W+, two-sided p, attainable floor) of Wilcoxon's signed-rank test on the paired differences ``d``: zero
+    differences are left out (Wilcoxon's convention), tied |d| get midranks, and the null distribution is exact
+    over the 2^n sign flips (conditional on the ties). p = min(1, 2 min(P(W+ <= w), P(W+ >= w))); the floor is
+    2 / 2^n, the p of n differences all of one sign (1 without a non-zero difference)."""
+    x = np.asarray(d, dtype=np.float64)
+    x = x[np.isfinite(x) & (x != 0)]
+    if x.size == 0:
+        return 0.0, 1.0, 1.0
+    scores = np.rint(2.0 * sps.rankdata(np.abs(x), method="average")).astype(np.int64)
+    w = int(scores[x > 0].sum())
+    counts = signed_rank_distribution(scores)
+    total = counts.sum()
+    lower, upper = counts[: w + 1].sum() / total, counts[w:].sum() / total
+    return w / 2.0, float(min(1.0, 2.0 * min(lower, upper))), float(min(1.0, 2.0 ** (1 - x.size)))
+
+
+def mcnemar_exact(ok_a: Sequence[bool], ok_b: Sequence[bool]) -> tuple[float, float, float]:
+    """(scenes where only B is ok, two-sided p, attainable floor) of the exact McNemar test: the binomial test
+    (p = 1/2) of the discordant scenes, those where one arm is ok and the other not; floor 2 / 2^n_discordant."""
+    a, b = np.asarray(ok_a, dtype=bool), np.asarray(ok_b, dtype=bool)
+    only_b, only_a = int(np.sum(b & ~a)), int(np.sum(a & ~b))
+    n = only_a + only_b
+    if n == 0:
+        return 0.0, 1.0, 1.0
+    p = float(sps.binomtest(only_b, n, 0.5, alternative="two-sided").pvalue)
+    return float(only_b), min(1.0, p), float(min(1.0, 2.0 ** (1 - n)))
+
+
+def paired_bootstrap_ci(
+    d: np.ndarray, statistic: Callable[..., np.ndarray], *, n_boot: int = 2000, confidence: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile interval of ``statistic(d, axis)`` over ``n_boot`` resamples of the scenes (the pairs) with
+    replacement, seeded; (NaN, NaN) without a pair. The percentile interval, not BCa: with ten scenes and many
+    equal differences the BCa acceleration is undefined as often as not, and one method for every row reads
+    the same."""
+    if d.size == 0:
+        return (math.nan, math.nan)
+    rng = np.random.default_rng(seed)
+    resampled = d[rng.integers(0, d.size, size=(n_boot, d.size))]
+    values = statistic(resampled, axis=1)
+    tail = (1.0 - confidence) / 2.0
+    return float(np.quantile(values, tail)), float(np.quantile(values, 1.0 - tail))
+
+
+def paired_test(
+    a: Sequence[float] | Sequence[bool],
+    b: Sequence[float] | Sequence[bool],
+    *,
+    binary: bool,
+    metric: str,
+    n_boot: int = 2000,
+    confidence: float = 0.95,
+    seed: int = 0,
+) -> PairTest:
+    """Arm B against arm A paired by scene: ``a[i]`` and ``b[i]`` are the two arms' values on scene i (one value
+    a scene: the median of its reruns, or whether most of them were ok). ``binary``: the exact McNemar test with
+    the difference of ok rates; else the exact Wilcoxon signed-rank test with the median of the paired
+    differences b - a. Every effect has a bootstrap interval over scenes; scenes where either value is not finite
+    are left out (n_pairs counts those kept)."""
+    xa = np.asarray([float(v) for v in a], dtype=np.float64)
+    xb = np.asarray([float(v) for v in b], dtype=np.float64)
+    if xa.shape != xb.shape:
+        raise ValueError(f"paired values need one value a scene in each arm, got {xa.size} and {xb.size}")
+    keep = np.isfinite(xa) & np.isfinite(xb)
+    xa, xb = xa[keep], xb[keep]
+    n = int(xa.size)
+    effect_name = PAIRED_RATE_DIFF if binary else PAIRED_MEDIAN
+    if n == 0:
+        return PairTest(NO_TEST, metric, 0, 0, math.nan, math.nan, math.nan, effect_name, math.nan, math.nan,
+                        math.nan, design=PAIRED)  # fmt: skip
+    d = xb - xa
+    if binary:
+        statistic, p, floor = mcnemar_exact(xa > 0.5, xb > 0.5)
+        name, effect, stat_fn = MCNEMAR, float(d.mean()), np.mean
+    else:
+        statistic, p, floor = wilcoxon_exact(d)
+        name, effect, stat_fn = WILCOXON, float(np.median(d)), np.median
+    low, high = paired_bootstrap_ci(d, stat_fn, n_boot=n_boot, confidence=confidence, seed=seed)
+    return PairTest(name, metric, n, n, statistic, p, p, effect_name, effect, low, high, design=PAIRED,
+                    n_pairs=n, floor=floor)  # fmt: skip
+
+
+def equivalent(test: PairTest, margin: float) -> bool | None:
+    """Whether the test shows the two arms equivalent within +-``margin`` (the effect's unit): its interval lies
+    inside the margin; None when the test has no interval. "No difference" is said only from this, never from a
+    p above alpha."""
+    if not (math.isfinite(test.ci_low) and math.isfinite(test.ci_high)):
+        return None
+    return -margin <= test.ci_low and test.ci_high <= margin
 
 
 # -- multiplicity --------------------------------------------------------------------------------------------
