@@ -27,6 +27,7 @@ from harness.experiments.paper_claims import DensityClaim, FamilyClaim, LegClaim
 from harness.experiments.scenes import (
     DatasetEntry,
     Scene,
+    SceneFamily,
     entry_scenes,
     family_name,
     resolve_dataset,
@@ -469,6 +470,8 @@ def parse_experiment(data: Any, source: str | Path = "<experiment>") -> Experime
     except ValidationError as exc:
         err = exc.errors()[0]
         cause = err.get("ctx", {}).get("error")
+        # a dataset entry's union branch (its discriminator tag) is not a key of the file
+        err["loc"] = tuple(p for i, p in enumerate(err["loc"]) if not (i == 2 and err["loc"][0] == "datasets"))
         loc = (*err["loc"], cause.field) if isinstance(cause, FieldValueError) else err["loc"]
         field = ".".join(str(p) for p in loc) or None
         message = _message(err)
@@ -492,6 +495,8 @@ def _message(err: ErrorDetails) -> str:
 
 def _known_fields(loc: tuple[Any, ...]) -> list[str]:
     model: type[BaseModel] = Experiment
+    if loc[0] == "datasets":
+        return list(SceneFamily.model_fields)
     for part in loc[:-1]:
         field = model.model_fields.get(str(part))
         annotation = getattr(field, "annotation", None) if field else None

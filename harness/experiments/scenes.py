@@ -17,10 +17,11 @@ import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
+from harness.errors import FieldValueError, HarnessError
 from harness.settings import names_a_path
 
 #: The folder under the data root that holds the generated scenes of synthetic families.
@@ -71,7 +72,11 @@ class SceneFamily(BaseModel):
                                  f"{', '.join(CATALOG_NAMES)}; list the datasets of a real family instead)")
             if "seed" in self.synth:
                 raise ValueError("synth.seed is the scene's (seeds 0..N-1); leave it out")
-            self.scene_params(0)  # refuses an override the generator does not know, naming it
+            try:
+                self.scene_params(0)
+            except HarnessError as exc:  # an override the generator refuses: named below synth
+                words = "; ".join(w for w in (exc.message, exc.hint) if w)
+                raise FieldValueError(f"synth.{exc.field}" if exc.field else "synth", words) from None
         elif self.synth:
             raise ValueError("synth applies to a synthetic family (scenes: a number) only")
         return self
@@ -83,7 +88,19 @@ class SceneFamily(BaseModel):
         return catalog_params(self.name, {**self.synth, "seed": seed})
 
 
-DatasetEntry = str | SceneFamily
+def _entry_kind(value: Any) -> str | None:
+    if isinstance(value, (dict, SceneFamily)):
+        return "family"
+    return "name" if isinstance(value, str) else None
+
+
+#: An experiment's dataset entry: one scene (a name or a path) or a family (a mapping); errors name the entry's
+#: fields (datasets.0.scenes), not the union's branches.
+DatasetEntry = Annotated[
+    Annotated[str, Tag("name")] | Annotated[SceneFamily, Tag("family")],
+    Discriminator(_entry_kind, custom_error_type="dataset_entry",
+                  custom_error_message="expected a dataset name or path, or a scene family {name, scenes, synth}"),
+]
 
 
 def scene_repeats(entry: DatasetEntry, index: int, repeats: int) -> int:
