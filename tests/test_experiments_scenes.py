@@ -57,6 +57,16 @@ def test_every_arm_runs_on_every_scene_and_reruns_only_where_asked(tmp_path: Pat
     assert scenes[2].params.lighting == catalog_params("synthetic_forest").lighting  # the preset's statistics
 
 
+def test_a_costly_system_runs_on_the_first_scenes_only(tmp_path: Path) -> None:
+    text = FAMILY.replace("systems: [orbslam3]", "systems: [orbslam3, orbslam2]\nsystem_scenes: {ORB-SLAM2: 2}")
+    plan = load_experiment(_write(tmp_path, text)).plan(tmp_path / "out")
+    scenes = {s: sorted({r.scene for r in plan if r.arm.system == s and r.arm.dataset == "synthetic_forest"})
+              for s in ("orbslam3", "orbslam2")}
+    assert scenes == {"orbslam3": ["seed0", "seed1", "seed2"], "orbslam2": ["seed0", "seed1"]}
+    with pytest.raises(ConfigError, match="system_scenes names"):
+        load_experiment(_write(tmp_path, FAMILY + "system_scenes: {dso: 1}\n"))
+
+
 @pytest.mark.parametrize(("entry", "words"), [
     ("{name: synthetic_forest, scenes: 0}", "scenes must be 1..200"),
     ("{name: my_forest, scenes: 3}", "needs a synthetic catalog name"),

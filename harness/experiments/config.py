@@ -168,6 +168,10 @@ class Experiment(BaseModel):
         default_factory=dict, description="System -> its own grid, used instead of `grid` for that system (e.g. "
         "feature counts for the ORB systems only; the other systems run `grid`)."
     )
+    system_scenes: dict[str, int] = Field(
+        default_factory=dict, description="System -> the most scenes of each family it runs on (the first ones), "
+        "for a system too costly to run on every scene; the others run on all."
+    )
     mode: GridMode = Field(GridMode.cartesian, description="cartesian: every combination; zipped: element-wise.")
     repeats: int = Field(1, ge=1, le=1000, description="Runs of every arm on every scene (they measure a system's "
                          "own nondeterminism; the replicates of a comparison are scenes).")
@@ -240,6 +244,13 @@ class Experiment(BaseModel):
             _refuse_repeated(key, values)
         return value
 
+    @field_validator("system_scenes")
+    @classmethod
+    def _system_scenes(cls, value: dict[str, int]) -> dict[str, int]:
+        from harness.run.systems import normalise_system
+
+        return {normalise_system(system): n for system, n in value.items()}
+
     @field_validator("system_grid")
     @classmethod
     def _system_grids(cls, value: dict[str, dict[str, list[Any]]]) -> dict[str, dict[str, list[Any]]]:
@@ -266,9 +277,13 @@ class Experiment(BaseModel):
             overlap = sorted(set(self.params) & set(grid))
             if overlap:
                 raise ValueError(f"parameters {overlap} are both in 'params' and in '{where}'")
-        stray = sorted(set(self.system_grid) - set(self.systems))
-        if stray:
-            raise ValueError(f"system_grid names {stray}, which are not in 'systems' {self.systems}")
+        for where, named in (("system_grid", self.system_grid), ("system_scenes", self.system_scenes)):
+            stray = sorted(set(named) - set(self.systems))
+            if stray:
+                raise ValueError(f"{where} names {stray}, which are not in 'systems' {self.systems}")
+        low = {s: n for s, n in self.system_scenes.items() if n < 1}
+        if low:
+            raise ValueError(f"system_scenes must be at least 1 scene, got {low}")
         return self
 
     # -- expansion -------------------------------------------------------------------------------------------
@@ -314,7 +329,7 @@ class Experiment(BaseModel):
         scenes = self.scenes(base_dir)
         entries = {family_name(d): d for d in self.datasets}
         for arm in arms:
-            for index, scene in enumerate(scenes[arm.dataset]):
+            for index, scene in enumerate(scenes[arm.dataset][: self.system_scenes.get(arm.system)]):
                 for repeat in range(scene_repeats(entries[arm.dataset], index, self.repeats)):
                     spec = self._spec(arm, scene.dataset, repeat, out_root, base_dir)
                     runs.append(PlannedRun(arm=arm, repeat=repeat, spec=spec, scene=scene.label))
