@@ -58,7 +58,7 @@ def test_every_arm_runs_on_every_scene_and_reruns_only_where_asked(tmp_path: Pat
 
 
 def test_a_costly_system_runs_on_the_first_scenes_only(tmp_path: Path) -> None:
-    text = FAMILY.replace("systems: [orbslam3]", "systems: [orbslam3, orbslam2]\nsystem_scenes: {ORB-SLAM2: 2}")
+    text = FAMILY.replace("systems: [orbslam3]", "systems: [orbslam3, orbslam2]\nsystem_scenes: {ORBSLAM2: 2}")
     plan = load_experiment(_write(tmp_path, text)).plan(tmp_path / "out")
     scenes = {s: sorted({r.scene for r in plan if r.arm.system == s and r.arm.dataset == "synthetic_forest"})
               for s in ("orbslam3", "orbslam2")}
