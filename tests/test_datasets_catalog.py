@@ -13,6 +13,7 @@ import pytest
 from _datasets_fixtures import RangeServer, mean_index, write_euroc, write_sfu, write_video, zip_tree
 
 from harness.datasets.catalog import CATALOG, CatalogEntry, open_sequence
+from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.datasets.fetch import download, fetch_dataset
 from harness.datasets.info import catalog_status, dataset_info
 from harness.datasets.prepare import prepare_dataset
@@ -52,6 +53,20 @@ def test_catalog_entries_cover_table1() -> None:
     from harness import synth
 
     assert {n for n, e in CATALOG.items() if e.format == "synthetic"} == set(synth.CATALOG_NAMES)
+
+
+def test_every_entry_states_its_environment() -> None:
+    assert all(e.environment for e in CATALOG.values())
+    forests = {n for n, e in CATALOG.items() if e.environment == "forest"}
+    assert {"sfu_forest", "hillwood_ar", "synthetic_forest", "synthetic_trail", "fomo"} <= forests
+    structured = {n for n, e in CATALOG.items() if e.environment in STRUCTURED_ENVIRONMENTS}
+    assert {"euroc", "tum_mono_indoor", "kitti", "tum_rgbd_fr1_xyz", "sfu_road", "synthetic_street"} <= structured
+    assert not forests & structured
+    assert CATALOG["unreal"].environment == "simulated_forest"
+    assert "street walk between brick and plaster facades" in CATALOG["synthetic_street"].description
+    with pytest.raises(ValueError, match="environment"):
+        CatalogEntry(name="x", description="x", environment="jungle", format=None, source="x", fps=1,
+                     resolution=(1, 1))
 
 
 def test_synthetic_entries_are_described_from_their_generator_parameters() -> None:
@@ -235,6 +250,7 @@ def test_fetch_dataset_downloads_and_prepares(data_root: Path, tmp_path: Path) -
         entry = CatalogEntry(
             name="tiny_euroc",
             description="test",
+            environment="structured_indoor",
             format="euroc",
             source="loopback",
             url=srv.url,

@@ -51,6 +51,7 @@ _TUM_MONO_HOW = (
 _ENTRIES = [
     CatalogEntry(
         name="sfu_forest",
+        environment="forest",
         description="SFU Mountain, dry, after the trail enters the canopy",
         format="sfu",
         source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
@@ -65,6 +66,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="sfu_road",
+        environment="structured_outdoor",
         description="SFU Mountain, dry, open road before the canopy",
         format="sfu",
         source="https://autonomy.cs.sfu.ca/sfu-mountain-dataset/ (bring your own)",
@@ -79,6 +81,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="hillwood_ar",
+        environment="forest",
         description="Hillwood forest, Parrot AR.Drone (3 videos)",
         format=None,
         source="bring your own",
@@ -89,6 +92,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="hillwood_bebop",
+        environment="forest",
         description="Hillwood forest, Parrot Bebop",
         format=None,
         source="bring your own",
@@ -99,6 +103,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="bebop_indoor",
+        environment="structured_indoor",
         description="Office video from the Bebop used for Hillwood",
         format=None,
         source="bring your own",
@@ -109,6 +114,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="tum_mono_indoor",
+        environment="structured_indoor",
         description="TUM monoVO, an indoor (office) sequence",
         format="tum_mono",
         source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
@@ -119,6 +125,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="tum_mono_outdoor",
+        environment="structured_outdoor",
         description="TUM monoVO, an outdoor (urban) sequence",
         format="tum_mono",
         source="https://cvg.cit.tum.de/data/datasets/mono-dataset (bring your own)",
@@ -129,6 +136,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="kitti",
+        environment="structured_outdoor",
         description="KITTI odometry, a sequence with ground truth (00-10)",
         format="kitti",
         source="https://www.cvlibs.net/datasets/kitti/eval_odometry.php (registration; bring your own)",
@@ -141,6 +149,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="euroc",
+        environment="structured_indoor",
         description="EuRoC MAV V1_01_easy, cam0",
         format="euroc",
         source="https://projects.asl.ethz.ch/datasets/euroc-mav/",
@@ -154,6 +163,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="tum_rgbd_fr1_xyz",
+        environment="structured_indoor",
         description="TUM RGB-D freiburg1_xyz (colour camera)",
         format="tum_rgbd",
         source="https://cvg.cit.tum.de/data/datasets/rgbd-dataset",
@@ -166,6 +176,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="unreal",
+        environment="simulated_forest",
         description="Unreal Engine forest flythrough (paper's simulated data)",
         format=None,
         source="bring your own",

@@ -8,6 +8,12 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+#: What a dataset films: ``forest`` (under or among trees), ``simulated_forest`` (a forest rendered by a game
+#: engine, the paper's Unreal data), ``structured_outdoor`` (roads, streets, buildings), ``structured_indoor``
+#: (rooms, offices, halls), ``mixed`` (recordings of several of these, e.g. garden, park and campus).
+Environment = Literal["forest", "simulated_forest", "structured_outdoor", "structured_indoor", "mixed"]
+STRUCTURED_ENVIRONMENTS: frozenset[str] = frozenset({"structured_outdoor", "structured_indoor"})
+
 
 class CatalogEntry(BaseModel):
     """One named dataset: where it comes from, how it is read, what it provides."""
@@ -16,6 +22,7 @@ class CatalogEntry(BaseModel):
 
     name: str
     description: str
+    environment: Environment = Field(description="What the dataset films (:data:`Environment`).")
     format: str | None = Field(description="Reader format (see FORMATS), 'synthetic', or None = detected.")
     source: str = Field(description="Home page or 'bring your own'.")
     url: str | None = Field(None, description="Direct download URL used by fetch_dataset.")

@@ -3,7 +3,7 @@ environments, BotanicGarden, FinnForest (see docs/datasets.md for each layout)."
 
 from __future__ import annotations
 
-from harness.datasets.catalog_entry import CatalogEntry
+from harness.datasets.catalog_entry import CatalogEntry, Environment
 
 #: TartanAir v1 archives, one per environment and difficulty (the AirLab bucket the dataset's tools download from)
 TARTANAIR_BUCKET = ("https://airlab-cloud.andrew.cmu.edu:8080/swift/v1/AUTH_ac8533a83cff4d48bc8c608ad222d330/"
@@ -38,10 +38,11 @@ _FINN_HOW = (
 )
 
 
-def _tartanair(env: str, description: str, name: str | None = None) -> CatalogEntry:
+def _tartanair(env: str, description: str, name: str | None = None,
+               environment: Environment = "simulated_forest") -> CatalogEntry:
     name = name or f"tartanair_{env}"
     return CatalogEntry(
-        name=name, description=description, format="tartanair",
+        name=name, description=description, environment=environment, format="tartanair",
         source="https://theairlab.org/tartanair-dataset/", url=f"{TARTANAIR_BUCKET}/{env}/Easy/image_left.zip",
         how_to_get=_TARTANAIR_HOW.format(name=name, env=env), fps=TARTANAIR_FPS, resolution=(640, 480),
         ground_truth="exact (simulated, NED converted)", reader_options={"fps": TARTANAIR_FPS},
@@ -50,12 +51,16 @@ def _tartanair(env: str, description: str, name: str | None = None) -> CatalogEn
 
 FOREST_ENTRIES: list[CatalogEntry] = [
     CatalogEntry(
-        name="rover", description="ROVER garden/park/campus recordings, every season, day to night", format="rover",
+        name="rover",
+        environment="mixed",
+        description="ROVER garden/park/campus recordings, every season, day to night", format="rover",
         source="https://iis-esslingen.github.io/rover/ (bring your own)", how_to_get=_ROVER_HOW, fps=30,
         resolution=(640, 480), ground_truth="total station, positions only",
     ),
     CatalogEntry(
-        name="fomo", description="FoMo, Foret Montmorency boreal forest, the same routes over a year", format="fomo",
+        name="fomo",
+        environment="forest",
+        description="FoMo, Foret Montmorency boreal forest, the same routes over a year", format="fomo",
         source="https://fomo.norlab.ulaval.ca/ (bring your own)", how_to_get=_FOMO_HOW, fps=10,
         resolution=(1920, 1200), ground_truth="PPK-GNSS, positions only (EPSG:2949)",
     ),
@@ -65,13 +70,17 @@ FOREST_ENTRIES: list[CatalogEntry] = [
                "tartanair_winter"),
     _tartanair("gascola", "TartanAir gascola (simulated forest trail), Easy P000"),
     CatalogEntry(
-        name="botanic_garden", description="BotanicGarden, woods and riversides, DALSA grey/RGB stereo",
+        name="botanic_garden",
+        environment="mixed",
+        description="BotanicGarden, woods and riversides, DALSA grey/RGB stereo",
         format="botanic_garden", source="https://github.com/robot-pesg/BotanicGarden (bring your own)",
         how_to_get=_BOTANIC_HOW, fps=40, resolution=(1920, 1200),
         ground_truth="lidar map localisation (VLP16 frame; extrinsics applied)",
     ),
     CatalogEntry(
-        name="finnforest", description="FinnForest, boreal forest loops, rectified stereo", format="finnforest",
+        name="finnforest",
+        environment="forest",
+        description="FinnForest, boreal forest loops, rectified stereo", format="finnforest",
         source="https://etsin.fairdata.fi/dataset/06926f4b-b36a-4d6e-873c-aa3e7d84ab49 (bring your own)",
         how_to_get=_FINN_HOW, fps=13, resolution=(1920, 1200), ground_truth="GNSS-INS poses by index",
     ),

@@ -1,8 +1,8 @@
 """Synthetic forest generator: procedural world, camera motion, CPU ray-cast rendering, simulated GPS, writer.
 
 Public API: :func:`make_params` / :class:`SynthParams` (presets ``forest``, ``forest_calm``, ``trail``, ``survey``,
-``trail_long``), :func:`generate` (canonical layout), :func:`ensure_dataset` and :data:`CATALOG_NAMES` (the
-embedded datasets).
+``sideways``, ``trail_long``; ``street``, a structured scene of facades), :func:`generate` (canonical layout),
+:func:`ensure_dataset` and :data:`CATALOG_NAMES` (the embedded datasets).
 """
 
 from harness.synth.catalog import CATALOG_NAMES, catalog_params, ensure_dataset

@@ -31,6 +31,8 @@ _CATALOG: dict[str, tuple[str, dict]] = {
     # the long trail's walk, light and canopy GNSS at a length a lockstep study can afford: 25 m out and back,
     # 360 frames at 10 Hz (36 s)
     "synthetic_trail_return": ("trail_long", {"frames": 360, "fps": 10.0, "seed": 0, "motion": {"length_m": 25.0}}),
+    # the structured reference: a street of facades on the trail's walk (5 cm a frame at 15 Hz, as the forests)
+    "synthetic_street": ("street", {"frames": 300, "fps": 15.0, "seed": 0}),
 }
 CATALOG_NAMES: tuple[str, ...] = tuple(_CATALOG)
 
@@ -48,8 +50,10 @@ def describe(params: SynthParams) -> str:
     """One line on what the generator makes of ``params``: the motion, its length, the weather, the GPS, the
     frames and the preset."""
     m = params.motion
-    parts = [f"Generated {_PROFILE_WORDS[m.profile]}" + (" without wind or light flicker"
-                                                          if params.wind == 0 and params.lighting == 0 else ""),
+    what = ("street walk between brick and plaster facades" if params.scene.kind == "street"
+            else _PROFILE_WORDS[m.profile])
+    parts = [f"Generated {what}" + (" without wind or light flicker"
+                                     if params.wind == 0 and params.lighting == 0 else ""),
              f"{m.length_m:g} m" + (" out and back" if m.return_leg else "")]
     if params.gps.enabled and params.gps.multipath_per_min > 0:
         parts.append("canopy-degraded GPS")
@@ -64,6 +68,7 @@ def catalog_entries() -> list[CatalogEntry]:
         params = catalog_params(name)
         out.append(CatalogEntry(
             name=name, description=describe(params), format="synthetic", source="generated on first use",
+            environment="structured_outdoor" if params.scene.kind == "street" else "forest",
             fps=params.fps, resolution=(params.camera.width, params.camera.height), ground_truth="exact (rendered)",
             gps=params.gps.enabled,
         ))  # fmt: skip

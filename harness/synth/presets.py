@@ -9,16 +9,22 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, SerializerFunctionWrapHandler, model_serializer, model_validator
 
 from harness.errors import ConfigError, validated
 
 
 class SceneParams(BaseModel):
-    """The procedural world: a flat forest floor (z = 0) with trunks, undergrowth, a canopy and its gaps."""
+    """The procedural world: a flat forest floor (z = 0) with trunks, undergrowth, a canopy and its gaps; or (kind
+    ``street``) a paved road between building facades under an open sky (:mod:`harness.synth.street`)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    kind: Literal["forest", "street"] = Field(
+        "forest", description="What the world is: 'forest' (trunks, undergrowth, canopy), or 'street' (a paved road "
+        "between kerbs and rows of brick and plaster facades with windows and doors, open sky; the trunk, "
+        "undergrowth and canopy fields are then unused)."
+    )
     trees_per_100m2: float = Field(10.0, gt=0, le=60, description="Trunk density, trees per 100 m^2.")
     trunk_radius_m: tuple[float, float] = Field((0.08, 0.35), description="Trunk radius range (log-uniform), m.")
     undergrowth_per_100m2: float = Field(25.0, ge=0, le=80, description="Shrub/fern billboards per 100 m^2.")
@@ -45,6 +51,15 @@ class SceneParams(BaseModel):
         description="Extra floor structure drawn into the ground texture (fallen branches, roots, moss carpets, "
         "low plants seen from above), 0..1; 0 = leaf litter, twigs and blobs only.",
     )
+
+    @model_serializer(mode="wrap")
+    def _forest_without_kind(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """A forest is written without ``kind``, as it was before streets existed: its manifests and the hashes of
+        its scenes stay the same."""
+        data = handler(self)
+        if self.kind == "forest":
+            data.pop("kind", None)
+        return data
 
 
 class CameraParams(BaseModel):
@@ -215,6 +230,16 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gps": {"rate_hz": 1.0, "sigma_horizontal_m": 5.0, "sigma_vertical_m": 8.0, "correlation_s": 40.0,
                 "dropout_fraction": 0.15, "dropout_mean_s": 12.0, "multipath_per_min": 1.0,
                 "multipath_jump_m": (15.0, 50.0), "multipath_fixes": (1, 4)},
+    },
+    # The structured reference the study compares the forests with (the paper's SFU Road and KITTI): a street of
+    # brick and plaster facades, kerbs and paving on the forest trail's motion, camera and speed (15 m, 5 cm a frame
+    # at 15 Hz), trail light without canopy or wind.
+    "street": {
+        "lighting": 0.25, "wind": 0.0, "blur": 0.1, "noise": 0.3, "ambient": 0.3,
+        "scene": {"kind": "street", "visibility_m": 60.0, "canopy_height_m": 40.0, "canopy_openness": 0.95,
+                  "texture_contrast": 1.0},
+        "camera": {"exposure": 0.75},
+        "motion": {"profile": "trail", "length_m": 15.0},
     },
 }
 

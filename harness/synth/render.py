@@ -28,6 +28,7 @@ from harness.synth.scene import (
     MACRO_TILE_M,
     World,
 )
+from harness.synth.street import WALL, hit_walls, wall_albedo
 from harness.synth.textures import remap_points
 
 FAR, GROUND, CANOPY, TRUNK, FOLIAGE = 0, 1, 2, 3, 4
@@ -178,6 +179,7 @@ class Renderer:
             q[:, k, 1] = b.y + sgn * half * self.b_e[:, 1]
             q[:, k, 2] = b.z0 + (0 if k < 2 else b.height)
         self.bill_corners = q
+        self.wall_corners = world.walls.corners() if world.walls is not None else None
         light = world.light
         a = light.ambient_fill
         typical = 0.33 * (a + (1 - a) * 0.9 * p.scene.canopy_openness * (1 - 0.3 * p.lighting))
@@ -242,11 +244,17 @@ class Renderer:
         depth, kind = self._hit_planes(rays)
         tid = self._hit_trunks(rays, depth, kind)
         albedo = self._hit_foliage(rays, depth, kind, clock)
+        walls = self.world.walls
+        wid = None if walls is None or self.wall_corners is None else hit_walls(
+            walls, self.wall_corners, self._boxes, (rays.R, rays.o, rays.Dx, rays.Dy, rays.Dz), depth, kind,
+            float(self.vis))
         P = (rays.ox + depth * rays.Dx, rays.oy + depth * rays.Dy, rays.oz + depth * rays.Dz)
         dist = depth * self.ray_len
         ndl = np.zeros(depth.shape, F32)  # cosine of the sun on the surface over that of the flat floor
         self._shade_ground(rays, kind, P, dist, albedo, ndl)
         self._shade_trunks(rays, kind, tid, P, dist, albedo, ndl)
+        if wid is not None:
+            self._shade_walls(rays, kind, wid, P, dist, albedo, ndl)
         ndl[kind == FOLIAGE] = 0.8
         rad = self._direct_light(kind, P, albedo, ndl, clock)
         self._shade_canopy(kind, P, dist, rad, clock)
@@ -429,15 +437,33 @@ class Renderer:
         ldx, ldy = F32(light.sun_dir[0]), F32(light.sun_dir[1])
         ndl.ravel()[ti] = np.maximum(nx * ldx + ny * ldy, 0) / F32(light.sun_dir[2])
 
+    def _shade_walls(self, rays: _Rays, kind: np.ndarray, wid: np.ndarray, P: HitPoints, dist: np.ndarray,
+                     albedo: np.ndarray, ndl: np.ndarray) -> None:
+        """Albedo (facade or kerb texture, fixed to the wall) and sun cosine of the street's wall pixels."""
+        wi = np.flatnonzero(kind == WALL)
+        walls = self.world.walls
+        if not len(wi) or walls is None:
+            return
+        sun = self.world.light.sun_dir
+        sel_nx, sel_ny = walls.nx[wid.ravel()[wi]].astype(F32), walls.ny[wid.ravel()[wi]].astype(F32)
+        cos_i = np.maximum(np.abs(sel_nx * rays.Dx.ravel()[wi] + sel_ny * rays.Dy.ravel()[wi])
+                           / self.ray_len.ravel()[wi], 0.15)
+        footprint_m = dist.ravel()[wi] / F32(self.cam.fx) / np.sqrt(cos_i)
+        alb, (nx, ny) = wall_albedo(walls, self.world.ground, wid, wi, P, footprint_m, _sample_trilinear)
+        albedo.ravel()[wi] = alb
+        ndl.ravel()[wi] = np.maximum(nx * F32(sun[0]) + ny * F32(sun[1]), 0) / F32(sun[2])
+
     def _direct_light(self, kind: np.ndarray, P: HitPoints, albedo: np.ndarray, ndl: np.ndarray,
                       clock: _Clock) -> np.ndarray:
         """Radiance of the lit surfaces (floor, trunks, foliage): albedo times shadow fill plus the visible sun."""
         light = self.world.light
         amb = F32(light.ambient_fill)
-        lit = (kind == GROUND) | (kind == TRUNK) | (kind == FOLIAGE)
+        lit = (kind == GROUND) | (kind == TRUNK) | (kind == FOLIAGE) | (kind == WALL)
         li = np.flatnonzero(lit)
         vis_sun = np.zeros(kind.shape, F32)
-        if len(li):
+        if self.world.open_sky:
+            vis_sun.ravel()[li] = 1.0
+        elif len(li):
             vis_sun.ravel()[li] = light.sun_visibility(P[0].ravel()[li], P[1].ravel()[li], P[2].ravel()[li],
                                                        clock.drift, clock.shimmer)
         irr = amb + (F32(1) - amb) * F32(light.sun_strength(clock.cloud)) * vis_sun * ndl
@@ -454,6 +480,9 @@ class Renderer:
         sun = light.sun_strength(clock.cloud)
         amb = F32(light.ambient_fill)
         cx, cy = P[0].ravel()[ci], P[1].ravel()[ci]
+        if w.open_sky:
+            rad.ravel()[ci] = F32(1.25 * (0.7 + 0.3 * sun))
+            return
         gap = light.gap(cx, cy, clock.drift, clock.shimmer)
         k = F32(GROUND_PX / GROUND_TILE_M * 2.0)
         fp = dist.ravel()[ci] / F32(self.cam.fx) * k

@@ -17,6 +17,8 @@ from harness.synth import textures
 from harness.synth.light import LightField, build_light
 from harness.synth.motion import CameraMotion, build_motion
 from harness.synth.presets import SceneParams, SynthParams
+from harness.synth.street import Walls, build_walls
+from harness.synth.street_textures import PAVING_TILE_M
 
 GROUND_TILE_M = 8.0
 GROUND_PX = 2048
@@ -66,6 +68,12 @@ class World:
     foliage: list[list[np.ndarray]]  # per texture: mip pyramid of (H,W,2) albedo+alpha
     ground_tile_m: float = GROUND_TILE_M  # side of the ground texture tile, m (GROUND_PX texels)
     relief: np.ndarray | None = None  # (RELIEF_PX, RELIEF_PX) floor height over RELIEF_TILE_M, m; None = flat
+    walls: Walls | None = None  # the street's facades and kerbs; None in a forest
+
+    @property
+    def open_sky(self) -> bool:
+        """No canopy: the sky fills every gap and the sun reaches every surface (the street)."""
+        return self.params.scene.kind == "street"
 
     def ground_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Floor height (m, z up) at world points (x, y); zeros on the flat floor."""
@@ -106,6 +114,8 @@ def build_world(params: SynthParams) -> World:
     sc = params.scene
     motion = build_motion(params, np.random.default_rng([params.seed, 0x3071]))
     light = build_light(params, np.random.default_rng([params.seed, 0x119]))
+    if sc.kind == "street":
+        return _street_world(params, motion, light)
     path = motion.path_xy(0.1)
     path_tree = cKDTree(path)
     margin = sc.visibility_m + 5.0
@@ -141,6 +151,17 @@ def build_world(params: SynthParams) -> World:
         ground_tile_m=sc.ground_tile_m,
         relief=relief,
     )
+
+
+def _street_world(params: SynthParams, motion: CameraMotion, light: LightField) -> World:
+    """The street: walls and paving, no trunks or foliage (the forest's random streams untouched)."""
+    walls, ground = build_walls(params, motion)
+    none = np.zeros(0)
+    bill = Billboards(none, none, none, none, none, none, np.zeros(0, np.int64), none, none, none)
+    macro = np.ones((8, 8), np.float32)
+    return World(params=params, motion=motion, light=light, tree_xy=np.zeros((0, 2)), tree_r=none, tree_u0=none,
+                 tree_v0=none, tree_wraps=np.zeros(0, np.int64), tree_tone=none, billboards=bill, ground=ground,
+                 macro=macro, bark=[], foliage=[], ground_tile_m=PAVING_TILE_M, walls=walls)
 
 
 def _place_trunks(rng: np.random.Generator, sc: SceneParams, path_tree: cKDTree, lo: np.ndarray,
