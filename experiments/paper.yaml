@@ -54,9 +54,13 @@ metrics: [tracked_fraction, correct_fraction, longest_tracked_fraction, n_losses
 alpha: 0.05
 study:
   compare: n_features
-  # The real EuRoC MAV sequence of the catalog (`harness dataset fetch euroc`, or prepare a local copy): skipped
-  # with a note in the report until it is there.
-  appearance_datasets: [synthetic_trail_return, synthetic_forest, synthetic_forest_calm, synthetic_trail, euroc]
+  # The classic (structured) reference of the appearance orderings (Fig. 3 and 4): the synthetic street, on the
+  # trail's camera and speed, and the real classic sequences of the catalog (KITTI, TUM monoVO, TUM RGB-D, the
+  # EuRoC MAV sequence: `harness dataset fetch euroc`, or prepare a local copy) whenever they are prepared; one
+  # that is not there, or whose camera barely moves (median step under a quarter of the forests'), is skipped with
+  # a note in the report.
+  appearance_datasets: [synthetic_trail_return, synthetic_forest, synthetic_forest_calm, synthetic_trail,
+                        synthetic_street, kitti, tum_mono_indoor, tum_mono_outdoor, tum_rgbd_fr1_xyz, euroc]
   # The paper's claims, in its words (Results, Fig. 2): what each system's runs are judged against.
   names: {orbslam2: ORB-SLAM2, orbslam3: ORB-SLAM3, dso: DSO, lsd_slam: LSD-SLAM, svo: SVO}
   # The paper's dataset each synthetic preset stands for: the SFU Forest ground robot on a dirt path (the trails),

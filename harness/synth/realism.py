@@ -33,11 +33,20 @@ from harness.synth.scene import build_world
 REAL_MSE: dict[str, float] = {"park under trees (30 fps)": 0.0023, "city street (30 fps)": 0.0081}
 REAL_FACTOR = 3.0
 STATISTICS = ("reprojected_mse", "luminance_change", "contrast_change", "kl_divergence")
+#: Median variance of the Laplacian (:func:`harness.appearance.stats.laplacian_variance`, the paper's 320x240
+#: convention) of real footage: the bound the synthetic forests are held to (within LAPLACIAN_FACTOR of it).
+REAL_LAPLACIAN: dict[str, float] = {"park under trees (720x480 grey, 30 fps)": 3632.0}
+LAPLACIAN_FACTOR = 2.0
 
 
 def real_mse_bounds() -> tuple[float, float]:
     """The range (low, high) of median reprojected MSE within REAL_FACTOR of the real figures."""
     return min(REAL_MSE.values()) / REAL_FACTOR, max(REAL_MSE.values()) * REAL_FACTOR
+
+
+def real_laplacian_bounds() -> tuple[float, float]:
+    """The range (low, high) of median variance of the Laplacian within LAPLACIAN_FACTOR of the real figure."""
+    return min(REAL_LAPLACIAN.values()) / LAPLACIAN_FACTOR, max(REAL_LAPLACIAN.values()) * LAPLACIAN_FACTOR
 
 
 @dataclass(frozen=True)
@@ -85,18 +94,20 @@ def _render(renderer: Renderer, index: int, time_s: float, pose: np.ndarray, sup
 
 def pair_medians(params: SynthParams, variant: Variant = Variant("as generated"), n_pairs: int = 30,
                  skip: int = 30) -> dict[str, float]:
-    """Median change statistics of ``n_pairs`` frame pairs of ``params`` (evenly spread after ``skip`` frames)."""
+    """Median change statistics of ``n_pairs`` frame pairs of ``params`` (evenly spread after ``skip`` frames), and
+    the median variance of the Laplacian (``laplacian_var``) of the pairs' frames."""
     p = variant.params(params)
     renderer = Renderer(build_world(p), make_camera(p.camera), variant.effects)
     step = 0.5 if variant.camera == "half step" else 1.0
     starts = np.linspace(min(skip, p.frames - 2), p.frames - 2, n_pairs).round()
     sift = make_sift()
-    rows: dict[str, list[float]] = {k: [] for k in STATISTICS}
+    rows: dict[str, list[float]] = {k: [] for k in (*STATISTICS, "laplacian_var")}
     for i in starts.astype(int):
         times = (i / p.fps, (i + step) / p.fps)
         poses = _pair_poses(renderer, *times, variant.camera)
         f0, f1 = (frame_features(_render(renderer, int(i + k), times[k], poses[k], variant.supersample), sift)
                   for k in (0, 1))
+        rows["laplacian_var"] += [f0.laplacian_var, f1.laplacian_var]
         pair = pair_statistics(f0, f1)
         for key in STATISTICS:
             value = getattr(pair, key)
@@ -226,5 +237,6 @@ def markdown_tables(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["REAL_FACTOR", "REAL_MSE", "Variant", "ablation_variants", "camera_motion_per_frame", "format_table",
-           "markdown_tables", "measure", "pair_medians", "real_mse_bounds", "write_measurement"]
+__all__ = ["LAPLACIAN_FACTOR", "REAL_FACTOR", "REAL_LAPLACIAN", "REAL_MSE", "Variant", "ablation_variants",
+           "camera_motion_per_frame", "format_table", "markdown_tables", "measure", "pair_medians",
+           "real_laplacian_bounds", "real_mse_bounds", "write_measurement"]

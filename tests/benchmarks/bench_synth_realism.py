@@ -1,9 +1,14 @@
 """What makes the synthetic forest's frame-to-frame change differ from real footage: each cause switched off in turn.
 
 Run: ``python tests/benchmarks/bench_synth_realism.py [--pairs N] [--label after]``. Prints the table (median
-reprojected MSE, luminance, contrast and KL change of each variant, see :mod:`harness.synth.realism`) and stores it
-under ``--label`` in ``experiments/results/synthetic_realism.json``, the file docs/synthetic.md quotes. About 5 min
-on one core at 30 pairs.
+reprojected MSE, luminance, contrast and KL change and variance of the Laplacian of each variant, see
+:mod:`harness.synth.realism`) and stores it under ``--label`` in ``experiments/results/synthetic_realism.json``, the
+file docs/synthetic.md quotes. About 5 min on one core at 30 pairs.
+
+``--families`` measures instead every scene family of the study (the synthetic families of
+``experiments/paper.yaml`` and ``experiments/paper_return.yaml`` and the structured synthetic references of their
+appearance study, :func:`harness.experiments.study.realism_scope.study_families`) over seeds 0-4
+(:mod:`harness.synth.realism_families`) and stores it under ``families``. About 15 min on one core at 30 pairs.
 """
 
 from __future__ import annotations
@@ -16,9 +21,13 @@ from pathlib import Path
 
 import cv2
 
+from harness.experiments.study.realism_scope import study_families
 from harness.synth.realism import format_table, markdown_tables, measure, write_measurement
+from harness.synth.realism_families import family_table, measure_families
 
-RESULTS = Path(__file__).resolve().parents[2] / "experiments" / "results" / "synthetic_realism.json"
+ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "experiments" / "results" / "synthetic_realism.json"
+STUDY_EXPERIMENTS = (ROOT / "experiments" / "paper.yaml", ROOT / "experiments" / "paper_return.yaml")
 
 
 def _commit() -> str | None:
@@ -35,9 +44,16 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=30, help="frame pairs per variant")
     ap.add_argument("--label", default="after", help="key of this measurement in the results file")
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--families", action="store_true", help="measure the study's scene families over seeds 0-4")
     args = ap.parse_args()
     cv2.setNumThreads(1)
-    doc = measure(n_pairs=args.pairs, progress=lambda msg: print(msg, file=sys.stderr, flush=True))
+    log = lambda msg: print(msg, file=sys.stderr, flush=True)
+    if args.families:
+        fam = measure_families(study_families(STUDY_EXPERIMENTS), range(5), args.pairs, progress=log)
+        out = write_measurement(fam, args.out, "families", _commit())
+        print(family_table(fam) + f"\nwritten to {out}")
+        return
+    doc = measure(n_pairs=args.pairs, progress=log)
     print(format_table(doc))
     out = write_measurement(doc, args.out, args.label, _commit())
     print(f"written to {out}")
