@@ -1,6 +1,7 @@
 """The paper's appearance orderings (harness.experiments.study.appearance_order) on real generated clips
-of the forest, calm-forest and trail presets (75 frames, 320x240, 15 Hz; generated once per session) and on the
-real EuRoC frames beside the project when they are there."""
+of the forest, calm-forest, trail and street presets (75 frames, 320x240, 15 Hz; generated once per session), the
+roles read from the catalog's environments, and the rule that a clip that does not move is no classic reference
+(the real EuRoC frames beside the project, when they are there, are refused by it)."""
 
 from __future__ import annotations
 
@@ -19,6 +20,7 @@ from harness.experiments.study.appearance_order import (
     ordering_section,
 )
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS
+from harness.experiments.study.reference_motion import MIN_STEP_FRACTION, camera_step_m, check_reference
 from tests._study_findings_fixtures import paper_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -40,6 +42,11 @@ def clips() -> dict[str, str]:
     return {preset: _clip(preset) for preset in ("forest", "forest_calm", "trail")}
 
 
+@pytest.fixture(scope="module")
+def street() -> str:
+    return _clip("street")
+
+
 def test_roles_follow_the_paper(clips: dict[str, str], tmp_path: Path) -> None:
     assert appearance_role(clips["forest"], PAPER) == FOREST  # a generated clip: by its preset
     assert appearance_role(clips["trail"], PAPER) == FOREST
@@ -48,6 +55,11 @@ def test_roles_follow_the_paper(clips: dict[str, str], tmp_path: Path) -> None:
     assert appearance_role("synthetic_survey", PAPER) is None  # no counterpart in the paper
     if EUROC.is_dir():
         assert appearance_role(str(EUROC), PAPER) == CLASSIC  # by its layout (EuRoC ASL)
+    # by the catalog entry's environment, not by its name
+    for name, role in (("synthetic_street", CLASSIC), ("kitti", CLASSIC), ("tum_mono_outdoor", CLASSIC),
+                       ("sfu_road", CLASSIC), ("fomo", FOREST), ("sfu_forest", FOREST), ("unreal", SIMULATED),
+                       ("tartanair_gascola", SIMULATED), ("rover", None)):
+        assert appearance_role(name, PAPER) == role, name
     notes: list[str] = []
     assert appearance_tables([str(tmp_path / "absent")], notes, PAPER) == {}
     assert notes and "is not there" in notes[0]
@@ -89,18 +101,42 @@ def test_orderings_on_the_presets(clips: dict[str, str]) -> None:
     assert "| Fig. 3d | laplacian_var |" in md and "findings_app_forest_calm75 (simulated)" in md
 
 
-def test_orderings_with_the_real_euroc_frames(clips: dict[str, str]) -> None:
-    if not EUROC.is_dir():
-        pytest.skip(f"the real EuRoC frames are not there ({EUROC}); a fresh clone has no ../shared/data")
+def test_the_street_is_a_moving_classic_reference(clips: dict[str, str], street: str) -> None:
+    assert appearance_role(street, PAPER) == CLASSIC  # a generated clip of a street: by its scene kind
     notes: list[str] = []
-    tables = appearance_tables([*clips.values(), str(EUROC)], notes, PAPER)
-    assert not notes and tables[EUROC.name][0] == CLASSIC
+    tables = appearance_tables([*clips.values(), street], notes, PAPER)
+    assert not notes and tables[Path(street).name][0] == CLASSIC
+    from harness.datasets.catalog import open_sequence
+
+    steps = {k: camera_step_m(open_sequence(v)) for k, v in {**clips, "street": street}.items()}
+    assert steps["street"] == pytest.approx(steps["trail"], rel=0.05)  # the trail's walk and speed
     checks = check_orderings(tables)
     _check_pairs(checks, tables)
     by = {(c.ordering.statistic, c.ordering.higher, c.ordering.lower): c for c in checks}
-    assert len(by[("luminance_change", FOREST, CLASSIC)].pairs) == 2
-    # the EuRoC clip barely moves (about 2 cm): its frame-to-frame changes sit far below the forest clips'
-    assert by[("luminance_change", FOREST, CLASSIC)].verdict == AGREES
-    assert by[("kl_divergence", FOREST, CLASSIC)].verdict == AGREES
-    # ... and below the calm forest too, which the paper's Unreal undercut: the ordering is reversed
-    assert by[("luminance_change", CLASSIC, SIMULATED)].verdict == DIFFERS
+    # facades and paving: smoother than either forest clip (Fig. 3d), as the paper's structured scenes are
+    assert by[("laplacian_var", FOREST, CLASSIC)].verdict == AGREES
+
+
+def test_a_reference_that_does_not_move_is_refused() -> None:
+    forest = [0.05, 0.06, 0.04]
+    assert check_reference("street", 0.05, forest).moving
+    still = check_reference("still", 0.2 * 0.05, forest)
+    assert not still.moving and still.note.startswith("appearance orderings: still left out as a classic reference")
+    assert f"under {MIN_STEP_FRACTION:g} of the forests' 5 cm" in still.note
+    blind = check_reference("blind", None, forest)
+    assert not blind.moving and "no ground truth" in blind.note
+    assert check_reference("alone", 0.01, []).moving and not check_reference("frozen", 0.0, []).moving
+
+
+def test_the_still_euroc_clip_is_no_reference(clips: dict[str, str], street: str) -> None:
+    if not EUROC.is_dir():
+        pytest.skip(f"the real EuRoC frames are not there ({EUROC}); a fresh clone has no ../shared/data")
+    from harness.datasets.catalog import open_sequence
+
+    step = camera_step_m(open_sequence(str(EUROC)))
+    assert step is not None and step < 0.002  # the 95-frame clip: the camera moves under 2 mm between pairs
+    notes: list[str] = []
+    tables = appearance_tables([*clips.values(), street, str(EUROC)], notes, PAPER)
+    assert EUROC.name not in tables and Path(street).name in tables
+    assert len(notes) == 1 and notes[0].startswith(f"appearance orderings: {EUROC.name} left out as a classic "
+                                                   "reference: its camera moves")

@@ -1,13 +1,16 @@
 """The paper's orderings of the appearance statistics (Fig. 3 and 4, Sec. IV-B) checked on the study's datasets.
 
-Each dataset plays the role of the paper's dataset it stands for: ``forest`` (the synthetic trails and forest,
-standing for SFU Forest and the Hillwood UAV videos, and the paper's own real forest videos), ``simulated`` (the
-calm forest, standing for the Unreal game-engine forest) or ``classic`` (the structured benchmarks: EuRoC MAV,
-TUM monoVO, KITTI, TUM RGB-D, Bebop indoor). An ordering "A above B" of one statistic is checked on every pair of a
-dataset in role A and one in role B: the per-frame-pair values (the paper's conventions: skip the first 30
-frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 % interval of the difference of the
-medians (:func:`harness.experiments.stats.compare_samples`). Consecutive pairs of one clip are correlated, so
-the p-values are optimistic; a pair agrees only when the test is significant and the interval excludes zero.
+Each dataset plays the role of the paper's dataset it stands for, read from its catalog entry's ``environment``:
+``forest`` (the synthetic trails and forest, standing for SFU Forest and the Hillwood UAV videos, and the real
+forest videos), ``simulated`` (a game-engine forest: the calm forest, standing for the paper's Unreal forest, by
+``study.analogues``) or ``classic`` (structured scenes: the synthetic street, and EuRoC MAV, TUM monoVO, KITTI,
+TUM RGB-D, the Bebop office when prepared). A classic clip whose camera barely moves is not a reference
+(:mod:`~harness.experiments.study.reference_motion`): it is left out with a note. An ordering "A above B" of one
+statistic is checked on every pair of a dataset in role A and one in role B: the per-frame-pair values (the
+paper's conventions: skip the first 30 frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 %
+interval of the difference of the medians (:func:`harness.experiments.stats.compare_samples`). Consecutive pairs
+of one clip are correlated, so the p-values are optimistic; a pair agrees only when the test is significant and
+the interval excludes zero.
 """
 
 from __future__ import annotations
@@ -22,22 +25,21 @@ import numpy as np
 from harness.appearance.cache import cached_statistics
 from harness.appearance.settings import AppearanceSettings
 from harness.appearance.table import AppearanceTable
-from harness.datasets.catalog import open_sequence
+from harness.datasets.catalog import CATALOG, open_sequence
+from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.datasets.formats import detect_format
+from harness.datasets.sequence import Sequence as SequenceOfFrames
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.stats import compare_samples
 from harness.experiments.study.claims import paper_analogue, preset_analogue
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, dataset_name, fmt_num
+from harness.experiments.study.reference_motion import camera_step_m, check_reference
 from harness.settings import names_a_path
 from harness.synth.catalog import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
-FOREST_CATALOG = frozenset({"sfu_forest", "hillwood_ar", "hillwood_bebop"})
-CLASSIC_CATALOG = frozenset({"euroc", "tum_mono_indoor", "tum_mono_outdoor", "kitti", "tum_rgbd_fr1_xyz",
-                             "bebop_indoor"})
-CLASSIC_FORMATS = frozenset({"euroc", "tum_mono", "kitti", "tum_rgbd"})
 #: Fewer finite values than this in either dataset: the pair cannot tell.
 MIN_VALUES = 5
 
@@ -102,24 +104,48 @@ class OrderingCheck:
     why: str
 
 
-def appearance_role(dataset: str, study: StudyConfig) -> str | None:
-    """The role of ``dataset`` in the paper's comparison (module docstring; a synthetic one by the paper's dataset
-    its preset stands for in ``study.analogues``); None for one it has no place for."""
-    analogue = paper_analogue(dataset, study)
-    name = dataset_name(dataset)
-    if analogue == "Unreal" or name == "unreal":
-        return SIMULATED
-    if analogue is not None or name in FOREST_CATALOG:
+def environment_role(environment: str) -> str | None:
+    """The role of a catalog environment: forest, simulated (a game-engine forest), classic (structured); None
+    for a mixed one."""
+    if environment == "forest":
         return FOREST
-    if name in CLASSIC_CATALOG:
-        return CLASSIC
-    if names_a_path(dataset) and Path(dataset).expanduser().exists():
+    if environment == "simulated_forest":
+        return SIMULATED
+    return CLASSIC if environment in STRUCTURED_ENVIRONMENTS else None
+
+
+def format_role(fmt: str) -> str | None:
+    """The role of a dataset read by reader format ``fmt``: the role every catalog entry of that format shares,
+    None when they differ (SFU's forest and road) or none has it."""
+    roles = {environment_role(e.environment) for e in CATALOG.values() if e.format == fmt}
+    return roles.pop() if len(roles) == 1 else None
+
+
+def appearance_role(dataset: str, study: StudyConfig) -> str | None:
+    """The role of ``dataset`` in the paper's comparison (module docstring): a synthetic forest by the paper's
+    dataset its preset stands for in ``study.analogues`` (None without one), the synthetic street and every other
+    catalog entry by its environment; a generated clip by its preset's analogue or its scene kind; another path by
+    its reader format. None for one it has no place for."""
+    analogue = paper_analogue(dataset, study)
+    if analogue is not None:
+        return SIMULATED if analogue == "Unreal" else FOREST
+    name = dataset_name(dataset)
+    if not names_a_path(dataset):
+        entry = CATALOG.get(name.split(":")[0])
+        if entry is None:
+            return None
+        role = environment_role(entry.environment)
+        # a synthetic forest stands only for what study.analogues maps it to; a synthetic street is structured
+        return role if entry.format != "synthetic" or role == CLASSIC else None
+    if Path(dataset).expanduser().exists():
         params = read_generator_params(Path(dataset).expanduser())
         if params is not None:  # a generated clip stands for what its preset stands for
+            if params.scene.kind == "street":
+                return CLASSIC
             stands_for = preset_analogue(params.preset, study)
             return None if stands_for is None else SIMULATED if stands_for == "Unreal" else FOREST
         try:
-            return CLASSIC if detect_format(Path(dataset)) in CLASSIC_FORMATS else None
+            return format_role(detect_format(Path(dataset)))
         except HarnessError:
             return None
     return None
@@ -181,9 +207,10 @@ def check_orderings(tables: dict[str, tuple[str, AppearanceTable]], alpha: float
 def appearance_tables(datasets: Sequence[str], notes: list[str], study: StudyConfig
                       ) -> dict[str, tuple[str, AppearanceTable]]:
     """The appearance table (paper conventions, through the cache) of each dataset that has a role; one that is
-    not there, cannot be read or has no role is a note."""
+    not there, cannot be read or has no role is a note, and so is a classic one whose camera does not move as the
+    forests' (:func:`~harness.experiments.study.reference_motion.check_reference`)."""
     settings = AppearanceSettings()
-    out: dict[str, tuple[str, AppearanceTable]] = {}
+    opened: dict[str, tuple[str, SequenceOfFrames, float | None]] = {}
     for dataset in datasets:
         name = dataset_name(dataset)
         role = appearance_role(dataset, study)
@@ -195,7 +222,21 @@ def appearance_tables(datasets: Sequence[str], notes: list[str], study: StudyCon
                          "classic) fits it")
             continue
         try:
-            out[name] = (role, cached_statistics(open_sequence(dataset), settings))
+            seq = open_sequence(dataset)
+        except HarnessError as exc:
+            notes.append(f"appearance orderings: {name} left out: {exc.message}")
+            continue
+        opened[name] = (role, seq, camera_step_m(seq, settings) if role in (FOREST, CLASSIC) else None)
+    forest_steps = [step for role, _, step in opened.values() if role == FOREST and step is not None]
+    out: dict[str, tuple[str, AppearanceTable]] = {}
+    for name, (role, seq, step) in opened.items():
+        if role == CLASSIC:
+            motion = check_reference(name, step, forest_steps)
+            if not motion.moving:
+                notes.append(motion.note)
+                continue
+        try:
+            out[name] = (role, cached_statistics(seq, settings))
         except HarnessError as exc:
             notes.append(f"appearance orderings: {name} left out: {exc.message}")
     return out
@@ -209,8 +250,9 @@ def ordering_section(checks: list[OrderingCheck], tables: dict[str, tuple[str, A
              "interval of the difference of the medians; a pair is in the paper's order when the test is "
              "significant and the interval excludes zero (frame pairs of one clip are correlated, so the p-values "
              "are optimistic). An ordering agrees when every pair is in order, differs when one pair is reversed. "
-             "A classic clip whose camera barely moves (the EuRoC clip moves about 2 cm) makes the forest-above-"
-             "classic orderings easy to meet: read them with that clip's reprojected MSE.")
+             "A classic clip whose camera moves less than a quarter of the forests' step between the frames "
+             "compared (or has no ground truth to show it moves) is no reference and is left out with a note: "
+             "it would meet the forest-above-classic orderings by standing still.")
     header = ["figure", "statistic", "paper", "higher (median)", "lower (median)", "pairs in order", "verdict"]
     body = []
     for c in checks:
