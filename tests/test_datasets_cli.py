@@ -57,6 +57,9 @@ def test_prepare_with_progress_then_info(tmp_path: Path) -> None:
     assert f"prepared bebop_indoor: {data / 'bebop_indoor'}" in out.stdout
     info = json.loads(run(["dataset", "info", "bebop_indoor", "--json"], data).stdout)
     assert info["frames"] == 5 and info["format"] == "canonical" and info["calibration"]["name"] == "mine"
+    assert info["environment"] == "structured_indoor"  # the catalog entry's: an office
+    text = run(["dataset", "info", "synthetic_street"], data).stdout
+    assert "environment:   structured_outdoor" in text and "prepared:      no" in text
 
 
 def test_fetch_from_loopback_mirror_and_unreachable(tmp_path: Path) -> None:

@@ -60,6 +60,8 @@ def info(
 
 def _format_info(inf) -> str:
     lines = [f"name:          {inf.name}", f"format:        {inf.format}", f"path:          {inf.path}"]
+    if inf.environment:
+        lines.insert(2, f"environment:   {inf.environment}")
     if not inf.prepared:
         lines += [
             "prepared:      no",

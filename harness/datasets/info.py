@@ -29,6 +29,7 @@ class DatasetInfo(BaseModel):
     format: str
     path: str | None
     prepared: bool
+    environment: str | None = None  # what a catalog entry films (CatalogEntry.environment); None for a path
     frames: int | None = None
     duration_s: float | None = None
     width: int | None = None
@@ -83,6 +84,7 @@ def _from_catalog(entry: CatalogEntry, sequence: str | None, *, prepared: bool, 
         format=entry.format or "detected",
         path=str(dataset_dir(entry, None, sequence)),
         prepared=prepared,
+        environment=entry.environment,
         width=entry.resolution[0],
         height=entry.resolution[1],
         fps=entry.fps,
@@ -100,6 +102,7 @@ def _describe(seq: Sequence, fmt: str, path: str, entry: CatalogEntry | None, se
         format=fmt,
         path=path,
         prepared=True,
+        environment=entry.environment if entry else None,
         frames=len(seq),
         duration_s=seq.duration_s,
         width=cal.width,
@@ -132,6 +135,7 @@ def _describe(seq: Sequence, fmt: str, path: str, entry: CatalogEntry | None, se
 class CatalogRow(BaseModel):
     name: str
     description: str
+    environment: str
     format: str
     fps: float
     resolution: str
@@ -163,6 +167,7 @@ def catalog_status() -> list[CatalogRow]:
             CatalogRow(
                 name=e.name,
                 description=e.description,
+                environment=e.environment,
                 format=e.format or "detected",
                 fps=e.fps,
                 resolution=f"{e.resolution[0]}x{e.resolution[1]}",
