@@ -10,17 +10,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.experiments.study.realism_scope import study_families
 from harness.formats.entry_checksum import checksum_path
 from harness.synth import catalog_params, make_params, make_renderer
 from harness.synth.camera import make_camera
 from harness.synth.catalog import ensure_generated
-from harness.synth.realism import markdown_tables, pair_medians, real_mse_bounds
+from harness.synth.realism import markdown_tables, pair_medians, real_laplacian_bounds, real_mse_bounds
+from harness.synth.realism_families import JUDGED, REAL, STRUCTURED, UNREAL, family_table, judge
 from harness.synth.render import Effects, Renderer
 from harness.synth.scene import build_world
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "experiments" / "results" / "synthetic_realism.json"
 SEQUENCES = ("synthetic_forest", "synthetic_forest_calm", "synthetic_trail")
+STUDY_EXPERIMENTS = (ROOT / "experiments" / "paper.yaml", ROOT / "experiments" / "paper_return.yaml")
 CHANGE = ("luminance_change", "contrast_change", "kl_divergence")
 
 
@@ -93,3 +96,41 @@ def test_docs_quote_the_measurement_of_the_current_presets() -> None:
     for name in SEQUENCES:
         assert data["after"]["sequences"][name]["params"] == catalog_params(name).model_dump(mode="json"), name
     assert markdown_tables(data) in (ROOT / "docs" / "synthetic.md").read_text()
+
+
+def _family(held_to: str, laplacian: float, mse: float) -> dict:
+    return {"held_to": held_to, "laplacian_var": {"median": laplacian}, "reprojected_mse": {"median": mse}}
+
+
+def test_each_family_is_judged_against_what_it_stands_for() -> None:
+    assert real_laplacian_bounds() == (1816.0, 7264.0)  # within 2x of 3632, real footage under trees
+    fams = {"trail": _family(REAL, 3000.0, 0.007), "flight": _family(REAL, 2000.0, 0.004),
+            "dark": _family(REAL, 1500.0, 0.004), "calm": _family(UNREAL, 250.0, 0.0003),
+            "street": _family(STRUCTURED, 300.0, 0.003), "loud": _family(STRUCTURED, 1600.0, 0.03)}
+    v = judge(fams)
+    assert v["trail"]["laplacian_var"]["within"] and v["flight"]["laplacian_var"]["within"]
+    assert not v["dark"]["laplacian_var"]["within"] and v["dark"]["reprojected_mse"]["within"]
+    # the calm forest and the street are held below the forests held to real footage, not to real footage
+    assert v["calm"]["laplacian_var"] == {"low": None, "high": 1500.0, "within": True}
+    assert v["calm"]["reprojected_mse"]["within"] and v["street"]["laplacian_var"]["within"]
+    assert not v["loud"]["laplacian_var"]["within"] and not v["loud"]["reprojected_mse"]["within"]
+
+
+def test_every_study_family_is_measured_over_seeds_and_within_its_range() -> None:
+    doc = json.loads(RESULTS.read_text())["families"]
+    families = study_families(STUDY_EXPERIMENTS)
+    assert {"synthetic_trail", "synthetic_forest", "synthetic_forest_calm", "synthetic_trail_long",
+            "synthetic_street"} <= set(families) <= set(doc["families"])
+    verdicts = judge(doc["families"])
+    for label, family in families.items():
+        rec = doc["families"][label]
+        assert rec["held_to"] == family.held_to, label
+        assert rec["params_seed0"] == family.params(doc["seeds"][0]).model_dump(mode="json"), label
+        assert len(rec["per_seed"]) == len(doc["seeds"]) >= 5
+        for key in JUDGED:
+            values = [row[key] for row in rec["per_seed"]]
+            assert rec[key]["median"] == pytest.approx(float(np.median(values)))
+            assert (rec[key]["min"], rec[key]["max"]) == (min(values), max(values))
+            assert verdicts[label][key]["within"], (label, key, rec[key], verdicts[label][key])
+            assert rec["judged"][key] == verdicts[label][key]
+    assert family_table(doc) in (ROOT / "docs" / "synthetic.md").read_text()

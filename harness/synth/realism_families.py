@@ -113,6 +113,18 @@ def measure_families(families: dict[str, Family], seeds: Iterable[int] = range(5
     }
 
 
+def merge_family_docs(docs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """One document of the families of several :func:`measure_families` documents (the same method and seeds),
+    judged together."""
+    if len({(d["method"], tuple(d["seeds"])) for d in docs}) != 1:
+        raise ValueError("the documents were measured by different methods or seeds")
+    merged = {**docs[0], "families": {k: v for d in docs for k, v in d["families"].items()}}
+    verdicts = judge(merged["families"])
+    for label, fam in merged["families"].items():
+        fam["judged"] = verdicts[label]
+    return merged
+
+
 def _fmt(value: float) -> str:
     return f"{value:.0f}" if value >= 10 else f"{value:.2g}" if value < 1e-3 else f"{value:.4f}"
 
@@ -140,4 +152,5 @@ def family_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["REAL", "STRUCTURED", "UNREAL", "Family", "family_table", "judge", "measure_families"]
+__all__ = ["REAL", "STRUCTURED", "UNREAL", "Family", "family_table", "judge", "measure_families",
+           "merge_family_docs"]

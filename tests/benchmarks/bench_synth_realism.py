@@ -23,7 +23,7 @@ import cv2
 
 from harness.experiments.study.realism_scope import study_families
 from harness.synth.realism import format_table, markdown_tables, measure, write_measurement
-from harness.synth.realism_families import family_table, measure_families
+from harness.synth.realism_families import family_table, measure_families, merge_family_docs
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "experiments" / "results" / "synthetic_realism.json"
@@ -45,11 +45,22 @@ def main() -> None:
     ap.add_argument("--label", default="after", help="key of this measurement in the results file")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--families", action="store_true", help="measure the study's scene families over seeds 0-4")
+    ap.add_argument("--only", nargs="+", help="with --families: only these families (labels), e.g. one per process")
+    ap.add_argument("--merge", nargs="+", type=Path, help="merge the families of these result files (each written "
+                    "by --families --only ... --out FILE) into --out's 'families'")
     args = ap.parse_args()
     cv2.setNumThreads(1)
     log = lambda msg: print(msg, file=sys.stderr, flush=True)
+    if args.merge:
+        fam = merge_family_docs([json.loads(p.read_text())["families"] for p in args.merge])
+        fam.pop("commit", None)
+        out = write_measurement(fam, args.out, "families", _commit())
+        print(family_table(fam) + f"\nwritten to {out}")
+        return
     if args.families:
-        fam = measure_families(study_families(STUDY_EXPERIMENTS), range(5), args.pairs, progress=log)
+        families = study_families(STUDY_EXPERIMENTS)
+        families = {k: v for k, v in families.items() if not args.only or k in args.only}
+        fam = measure_families(families, range(5), args.pairs, progress=log)
         out = write_measurement(fam, args.out, "families", _commit())
         print(family_table(fam) + f"\nwritten to {out}")
         return
