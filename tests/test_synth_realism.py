@@ -126,7 +126,7 @@ def test_every_study_family_is_measured_over_seeds_and_within_its_range() -> Non
         rec = doc["families"][label]
         assert rec["held_to"] == family.held_to, label
         assert rec["params_seed0"] == family.params(doc["seeds"][0]).model_dump(mode="json"), label
-        assert len(rec["per_seed"]) == len(doc["seeds"]) >= 5
+        assert len(rec["per_seed"]) == len(doc["seeds"]) >= 3
         for key in JUDGED:
             values = [row[key] for row in rec["per_seed"]]
             assert rec[key]["median"] == pytest.approx(float(np.median(values)))

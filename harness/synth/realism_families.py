@@ -138,7 +138,8 @@ def _bound(judged: dict[str, Any]) -> str:
 def family_table(doc: dict[str, Any]) -> str:
     """The families' table (markdown) from a :func:`measure_families` document."""
     verdicts = judge(doc["families"])
-    lines = ["| family | held to | variance of the Laplacian, median (range) | within | reprojected MSE, median "
+    lines = [f"Measured {doc['method']}.", "",
+             "| family | held to | variance of the Laplacian, median (range) | within | reprojected MSE, median "
              "(range) | within |", "|---|---|---|---|---|---|"]
     lap = ", ".join(f"{_fmt(v)} ({k})" for k, v in doc["real_laplacian_var"].items())
     mse = ", ".join(f"{_fmt(v)} ({k})" for k, v in doc["real_reprojected_mse"].items())

@@ -7,8 +7,9 @@ file docs/synthetic.md quotes. About 5 min on one core at 30 pairs.
 
 ``--families`` measures instead every scene family of the study (the synthetic families of
 ``experiments/paper.yaml`` and ``experiments/paper_return.yaml`` and the structured synthetic references of their
-appearance study, :func:`harness.experiments.study.realism_scope.study_families`) over seeds 0-4
-(:mod:`harness.synth.realism_families`) and stores it under ``families``. About 15 min on one core at 30 pairs.
+appearance study, :func:`harness.experiments.study.realism_scope.study_families`) over seeds 0..``--seeds``-1
+(:mod:`harness.synth.realism_families`) and stores it under ``families``. About 2 min per family and seed on one
+free core at 30 pairs.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def main() -> None:
     ap.add_argument("--label", default="after", help="key of this measurement in the results file")
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--families", action="store_true", help="measure the study's scene families over seeds 0-4")
+    ap.add_argument("--seeds", type=int, default=5, help="with --families: seeds 0..N-1 of each family")
     ap.add_argument("--only", nargs="+", help="with --families: only these families (labels), e.g. one per process")
     ap.add_argument("--merge", nargs="+", type=Path, help="merge the families of these result files (each written "
                     "by --families --only ... --out FILE) into --out's 'families'")
@@ -60,7 +62,7 @@ def main() -> None:
     if args.families:
         families = study_families(STUDY_EXPERIMENTS)
         families = {k: v for k, v in families.items() if not args.only or k in args.only}
-        fam = measure_families(families, range(5), args.pairs, progress=log)
+        fam = measure_families(families, range(args.seeds), args.pairs, progress=log)
         out = write_measurement(fam, args.out, "families", _commit())
         print(family_table(fam) + f"\nwritten to {out}")
         return
