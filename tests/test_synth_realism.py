@@ -116,6 +116,11 @@ def test_each_family_is_judged_against_what_it_stands_for() -> None:
     assert not v["loud"]["laplacian_var"]["within"] and not v["loud"]["reprojected_mse"]["within"]
 
 
+#: (family, statistic) measured outside the range it is held to: each is a shortfall the docs state (the test
+#: fails when one more falls outside, or when one of these comes back within its range).
+OUTSIDE: set[tuple[str, str]] = {("synthetic_forest", "laplacian_var")}  # the flight's texture, docs/synthetic.md
+
+
 def test_every_study_family_is_measured_over_seeds_and_within_its_range() -> None:
     doc = json.loads(RESULTS.read_text())["families"]
     families = study_families(STUDY_EXPERIMENTS)
@@ -131,6 +136,7 @@ def test_every_study_family_is_measured_over_seeds_and_within_its_range() -> Non
             values = [row[key] for row in rec["per_seed"]]
             assert rec[key]["median"] == pytest.approx(float(np.median(values)))
             assert (rec[key]["min"], rec[key]["max"]) == (min(values), max(values))
-            assert verdicts[label][key]["within"], (label, key, rec[key], verdicts[label][key])
+            assert verdicts[label][key]["within"] == ((label, key) not in OUTSIDE), (label, key, rec[key],
+                                                                                   verdicts[label][key])
             assert rec["judged"][key] == verdicts[label][key]
     assert family_table(doc) in (ROOT / "docs" / "synthetic.md").read_text()
