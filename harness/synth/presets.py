@@ -168,10 +168,11 @@ class SynthParams(BaseModel):
 PRESETS: dict[str, dict[str, Any]] = {
     # The hard case: dappled light that changes, wind in the undergrowth, a noisy sensor, winding drone motion at
     # 0.75 m/s (15 m in the catalog's 20 s: 5 cm a frame at 15 Hz, as a walking camera at 30 Hz), sRGB-encoded
-    # like the video it is compared with; full texture contrast, a structured floor and little blur keep its
-    # variance of the Laplacian within 2x of real footage under trees (experiments/results/synthetic_realism.json).
+    # like the video it is compared with; full texture contrast, a structured floor, no blur and a sensor less
+    # noisy than it was keep its variance of the Laplacian within 2x of real footage under trees and its histogram
+    # change above the calm forest's (experiments/results/synthetic_realism.json, tests/test_synth_stats.py).
     "forest": {
-        "lighting": 0.7, "wind": 0.7, "blur": 0.02, "noise": 0.6, "ambient": 0.15,
+        "lighting": 0.7, "wind": 0.7, "blur": 0.0, "noise": 0.45, "ambient": 0.15,
         "scene": {"texture_contrast": 2.0, "floor_detail": 1.0},
         "camera": {"response": "srgb"},
         "motion": {"profile": "drone", "length_m": 15.0},
