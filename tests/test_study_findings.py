@@ -4,6 +4,7 @@ checked against its store and run folders."""
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import sqlite3
@@ -12,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.experiments.stats import compare_samples, compare_success
+from harness.experiments.pairtest import holm_family, paired_test
 from harness.experiments.study.appearance_order import (
     ORDERINGS,
     Ordering,
@@ -27,7 +28,7 @@ from harness.experiments.study.clouds import (
     height_above_ground,
 )
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
-from harness.experiments.study.families import family_verdict
+from harness.experiments.study.families import PAIR, comparison_verdict
 from harness.experiments.study.legs import leg_verdict, run_leg_verdict
 from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
 from tests._study_findings_fixtures import (
@@ -134,20 +135,26 @@ def test_loop_closure_messages_and_verdicts() -> None:
 
 
 def test_family_verdict() -> None:
-    ok_same = compare_success([True] * 4 + [False], [True] * 4 + [False])
-    tracked_same = compare_samples([0.9, 0.95, 0.92, 0.97, 0.1], [0.91, 0.94, 0.93, 0.96, 0.12])
-    same = family_verdict(ok_same, tracked_same)  # 4/5 each: the ok-rate interval is far wider than +-0.2
-    assert same.verdict == CANNOT_TELL and "reaches beyond" in same.why
-    flat_ok = compare_success([False] * 10, [False] * 10)
-    flat_tracked = compare_samples([0.0] * 10, [0.0] * 10)
-    assert family_verdict(flat_ok, flat_tracked).verdict == AGREES
-    split_ok = compare_success([False] * 5, [True] * 5)
-    v = family_verdict(split_ok, compare_samples([0.1] * 5, [1.0] * 5))
-    assert v.verdict == DIFFERS and "B ahead" in v.why
-    wide = family_verdict(compare_success([True, False], [False, True]), compare_samples([0.2, 0.9], [0.9, 0.2]))
-    assert wide.verdict == CANNOT_TELL
-    empty = family_verdict(compare_success([], [True]), compare_samples([], [1.0]))
-    assert empty.verdict == CANNOT_TELL
+    margins = {"success_rate": 0.1, "tracked_fraction": 0.05}
+
+    def tests(a_ok, b_ok, a_tr, b_tr):
+        return holm_family([paired_test(a_ok, b_ok, binary=True, metric="success_rate", n_boot=500),
+                            paired_test(a_tr, b_tr, binary=False, metric="tracked_fraction", n_boot=500)])
+
+    close = comparison_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
+                                     [0.91, 0.94, 0.93, 0.96, 0.12]), 0.05, margins)
+    assert close.verdict == AGREES  # paired by scene: every difference within 0.02, the same scenes ok
+    noisy = comparison_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
+                                     [0.98, 0.87, 1.0, 0.89, 0.18]), 0.05, margins)
+    assert noisy.verdict == CANNOT_TELL and "beyond their margin" in noisy.why  # differences of +-0.08
+    flat = comparison_verdict(tests([0.0] * 10, [0.0] * 10, [0.0] * 10, [0.0] * 10), 0.05, margins)
+    assert flat.verdict == AGREES
+    split = comparison_verdict(tests([0.0] * 10, [1.0] * 10, [0.1] * 10, [1.0] * 10), 0.05, margins)
+    assert split.verdict == DIFFERS and "significant after Holm" in split.why
+    few = comparison_verdict(tests([0.0] * 3, [1.0] * 3, [0.1] * 3, [1.0] * 3), 0.05, margins)
+    assert few.verdict == CANNOT_TELL and "smallest attainable p is 0.25" in few.why  # 2 / 2^3
+    empty = comparison_verdict(tests([], [], [], []), 0.05, margins)
+    assert empty.verdict == CANNOT_TELL and empty.why.startswith("no test")
 
 
 # -- the report on a fabricated sweep ------------------------------------------------------------------------
@@ -270,22 +277,32 @@ def test_families_count_the_stored_outcomes(fabricated) -> None:
     family = {"orbslam2": "f", "orbslam3": "f", "dso": "d", "lsd_slam": "d", "svo": "s"}
     ok = {"f": 0, "d": 0, "s": 0}
     n = {"f": 0, "d": 0, "s": 0}
-    for system, _, status, _, _ in _store(sweep):
+    for system, params, status, _, _ in _store(sweep):
+        if json.loads(params).get("n_features") == 1000:
+            continue  # each system once: ORB-SLAM2 by the paper's setting, 3000 features
         n[family[system]] += 1
         ok[family[system]] += status == "ok"
-    rows = {r["comparison"]: r for r in report.study.paper.rows["families"]}
-    main = rows["feature-based vs direct"]
-    assert (main["ok_a"], main["n_a"], main["ok_b"], main["n_b"]) == (ok["f"], n["f"], ok["d"], n["d"])
-    with_svo = rows["feature-based vs direct and semi-direct (SVO)"]
-    assert (with_svo["ok_b"], with_svo["n_b"]) == (ok["d"] + ok["s"], n["d"] + n["s"])
-    pair = rows["the paper's pair"]
-    assert (pair["group_a"], pair["ok_a"], pair["n_a"], pair["ok_b"], pair["n_b"]) == (
-        "orbslam2 n_features=3000", 4, 4, 4, 4)
-    assert pair["verdict"] == AGREES  # both track every frame of every run
-    assert with_svo["verdict"] == DIFFERS  # tracked fraction: 1.0 against a median of 0.22
+    rows = report.study.paper.rows["families"]
+    main = [r for r in rows if r["comparison"] == "feature-based vs direct"]
+    assert [(r["group_a"], r["group_b"]) for r in main] == [
+        ("orbslam2 n_features=3000", "dso"), ("orbslam2 n_features=3000", "lsd_slam"), ("orbslam3", "dso"),
+        ("orbslam3", "lsd_slam")]
+    # one scene: the older design, the reruns of that scene as independent samples
+    assert all(r["design"] == "independent" and r["reason"].startswith("reruns of one scene") for r in rows)
+    assert (main[0]["ok_a"], main[0]["n_a"], main[1]["ok_b"], main[1]["n_b"]) == (4, 4, 0, 4)
+    with_svo = [r for r in rows if r["comparison"] == "feature-based vs direct and semi-direct (SVO)"]
+    assert len(with_svo) == 6 and with_svo[0]["verdict"] == CANNOT_TELL  # 4 against 4 runs: floor 2/70 before Holm
+    (pair,) = [r for r in rows if r["comparison"] == PAIR]
+    assert (pair["group_a"], pair["group_b"], pair["ok_a"], pair["n_a"], pair["ok_b"], pair["n_b"]) == (
+        "orbslam2 n_features=3000", "dso", 4, 4, 4, 4)
+    assert pair["verdict"] == AGREES  # both track every frame of every run: every interval is 0
     summaries = {(f["family"]): f for f in report.study.paper.rows["family_summaries"]}
     assert {k: (f["n_ok"], f["n_runs"]) for k, f in summaries.items()} == {
         "feature-based": (ok["f"], n["f"]), "direct": (ok["d"], n["d"]), "semi-direct": (ok["s"], n["s"])}
+    with (report.markdown.parent / "verdicts.csv").open() as fh:
+        csv_rows = [r for r in csv.DictReader(fh) if r["family"] == f"families: {PAIR}"]
+    assert [(r["arm_a"], r["arm_b"], r["design"]) for r in csv_rows] == [
+        ("orbslam2 n_features=3000", "dso", "independent")] * 2
 
 
 @pytest.mark.slow

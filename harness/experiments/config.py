@@ -85,6 +85,12 @@ class RegressionConfig(BaseModel):
         return value
 
 
+DEFAULT_MARGINS: dict[str, float] = {
+    "success_rate": 0.1, "tracked_fraction": 0.05, "correct_fraction": 0.05, "longest_tracked_fraction": 0.05,
+}
+"""The study's equivalence margins unless the experiment states its own (StudyConfig.margins)."""
+
+
 class StudyConfig(BaseModel):
     """The paper-study section of ``harness report`` (harness.experiments.study.build): findings against the paper's
     claims, leg-coloured trajectories over GPS and ground truth, point clouds, scale drift, the verdict of the two
@@ -102,6 +108,13 @@ class StudyConfig(BaseModel):
         default_factory=lambda: ["tracked_fraction", "correct_fraction"], min_length=1,
         description="Run metrics whose two values of `compare` are tested (those the runs report); the first is "
         "the one shown beside the ok counts."
+    )
+    margins: dict[str, float] = Field(
+        default_factory=lambda: dict(DEFAULT_MARGINS),
+        description="Metric -> the equivalence margin (its unit) within which a paired comparison may say \"no "
+        "difference\": the effect's 95 % interval must lie inside +-margin. Defaults: 0.05 for the fractions of "
+        "frames (5 of 100 frames, under one second of a clip), 0.1 for success_rate (the difference of the share of "
+        "scenes ok: one scene in ten); a metric without a margin is never called equivalent."
     )
     holm: bool = Field(
         True, description="Judge the study's verdicts on Holm-adjusted p over all its tests (one family); false: "

@@ -288,7 +288,7 @@ def wilcoxon_exact(d: Sequence[float] | np.ndarray) -> tuple[float, float, float
     return w / 2.0, float(min(1.0, 2.0 * min(lower, upper))), float(min(1.0, 2.0 ** (1 - x.size)))
 
 
-def mcnemar_exact(ok_a: Sequence[bool], ok_b: Sequence[bool]) -> tuple[float, float, float]:
+def mcnemar_exact(ok_a: Sequence[bool] | np.ndarray, ok_b: Sequence[bool] | np.ndarray) -> tuple[float, float, float]:
     """(scenes where only B is ok, two-sided p, attainable floor) of the exact McNemar test: the binomial test
     (p = 1/2) of the discordant scenes, those where one arm is ok and the other not; floor 2 / 2^n_discordant."""
     a, b = np.asarray(ok_a, dtype=bool), np.asarray(ok_b, dtype=bool)
@@ -298,6 +298,16 @@ def mcnemar_exact(ok_a: Sequence[bool], ok_b: Sequence[bool]) -> tuple[float, fl
         return 0.0, 1.0, 1.0
     p = float(sps.binomtest(only_b, n, 0.5, alternative="two-sided").pvalue)
     return float(only_b), min(1.0, p), float(min(1.0, 2.0 ** (1 - n)))
+
+
+def mean_diff_of_pairs(d: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The mean paired difference along ``axis`` (the difference of ok rates of 0/1 values)."""
+    return np.asarray(np.mean(d, axis=axis))
+
+
+def median_of_pairs(d: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The median paired difference along ``axis``."""
+    return np.asarray(np.median(d, axis=axis))
 
 
 def paired_bootstrap_ci(
@@ -344,12 +354,13 @@ def paired_test(
         return PairTest(NO_TEST, metric, 0, 0, math.nan, math.nan, math.nan, effect_name, math.nan, math.nan,
                         math.nan, design=PAIRED)  # fmt: skip
     d = xb - xa
+    stat_fn: Callable[..., np.ndarray]
     if binary:
         statistic, p, floor = mcnemar_exact(xa > 0.5, xb > 0.5)
-        name, effect, stat_fn = MCNEMAR, float(d.mean()), np.mean
+        name, effect, stat_fn = MCNEMAR, float(d.mean()), mean_diff_of_pairs
     else:
         statistic, p, floor = wilcoxon_exact(d)
-        name, effect, stat_fn = WILCOXON, float(np.median(d)), np.median
+        name, effect, stat_fn = WILCOXON, float(np.median(d)), median_of_pairs
     low, high = paired_bootstrap_ci(d, stat_fn, n_boot=n_boot, confidence=confidence, seed=seed)
     return PairTest(name, metric, n, n, statistic, p, p, effect_name, effect, low, high, design=PAIRED,
                     n_pairs=n, floor=floor)  # fmt: skip
@@ -385,6 +396,24 @@ def holm_family(tests: Sequence[PairTest]) -> list[PairTest]:
     """The tests with ``p_holm`` set by Holm's adjustment over all of them (one family)."""
     adjusted = holm_adjust([t.p for t in tests])
     return [replace(t, p_holm=p) for t, p in zip(tests, adjusted)]
+
+
+def finding(test: PairTest, alpha: float = 0.05, *, adjusted: bool = True, margin: float | None = None,
+            reason: str = "") -> str:
+    """What a test shows, in the words every table uses: "significant" (the Holm-adjusted p below alpha, or the
+    unadjusted p when ``adjusted`` is False, said so); "no difference within +-margin" only when the effect's
+    interval lies inside ``margin`` (:func:`equivalent`); otherwise "not shown" with why (the attainable floor
+    when it is not below alpha, else "inconclusive"); "no test: REASON" without a test. Never "n.s."."""
+    if test.test == NO_TEST or not math.isfinite(test.p):
+        return f"no test: {reason or 'no values to compare'}"
+    p = test.p_holm if adjusted else test.p
+    if p < alpha:
+        return "significant" if adjusted else f"p < {alpha:g} (unadjusted)"
+    if margin is not None and equivalent(test, margin):
+        return f"no difference within +-{margin:g}"
+    if math.isfinite(test.floor) and test.floor >= alpha:
+        return f"not shown: floor {test.floor:.2g} >= {alpha:g} (too few scenes differ to show a difference)"
+    return "not shown (inconclusive)" if margin is not None else "not shown (inconclusive; no margin stated)"
 
 
 def significance(p_holm: float, alpha: float = 0.05, adjusted: bool = True) -> str:

@@ -23,8 +23,10 @@ import numpy as np
 
 from harness.experiments.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
 from harness.experiments.pairtest import (
+    INDEPENDENT,
     BootstrapMethod,
     PairTest,
+    finding,
     holm_family,
     median_diff,
     pair_test,
@@ -255,6 +257,10 @@ class FeatureVerdict:
     mannwhitney_p_holm: float = math.nan
     holm: bool = True
     tests: tuple[PairTest, ...] = ()
+    design: str = INDEPENDENT  # "paired" by scene, "independent" (reruns of one scene) or "none"
+    n_pairs: int = 0  # common scenes of a paired verdict
+    reason: str = ""  # why there is no test, or "reruns of one scene (NAME)" for the independent design
+    words: tuple[str, ...] = ()  # per test, what it shows (harness.experiments.pairtest.finding)
 
     def test(self, metric: str) -> PairTest | None:
         """The test on ``metric`` ("success_rate" for Fisher's), None when it was not tested."""
@@ -266,9 +272,10 @@ class FeatureVerdict:
         the tests were kept give an empty ``tests``."""
         floats = {name for name, f in cls.__dataclass_fields__.items() if f.type in ("float", float)}
         tests = tuple(PairTest(**t) for t in data.get("tests") or ())  # PairTest reads null as NaN
-        known = set(cls.__dataclass_fields__) - {"tests"}
+        known = set(cls.__dataclass_fields__) - {"tests", "words"}
         fields: dict[str, Any] = {k: math.nan if v is None and k in floats else v
                                   for k, v in data.items() if k in known}
+        fields["words"] = tuple(data.get("words") or ())
         return cls(**fields, tests=tests)
 
 
@@ -300,10 +307,12 @@ def feature_verdict(
     return adjust_verdicts([base], alpha=alpha, holm=holm)[0]
 
 
-def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, holm: bool = True
-                    ) -> list[FeatureVerdict]:
+def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, holm: bool = True,
+                    margins: Mapping[str, float] | None = None) -> list[FeatureVerdict]:
     """The verdicts judged as one family: Holm's adjustment over every test of every verdict, each verdict's
-    wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so)."""
+    wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so); ``words`` per test by
+    :func:`harness.experiments.pairtest.finding` with the metric's equivalence margin from ``margins``."""
+    margins = margins or {}
     flat = [t for v in verdicts for t in v.tests]
     adjusted = holm_family(flat) if holm else flat
     out, k = [], 0
@@ -315,6 +324,8 @@ def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, 
             v, tests=mine, holm=holm, fisher_p_holm=fisher.p_holm, mannwhitney_p_holm=first.p_holm,
             fisher_verdict=significance(fisher.p_holm, alpha, holm),
             mannwhitney_verdict=significance(first.p_holm, alpha, holm),
+            words=tuple(finding(t, alpha, adjusted=holm, margin=margins.get(t.metric), reason=v.reason)
+                        for t in mine),
         ))  # fmt: skip
     return out
 

@@ -141,7 +141,8 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
         study = build_study(experiment, runs, out_dir, fig_dir, read_sessions(sweep_dir))
     rows = verdict_rows(comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
-                        alpha=experiment.alpha, holm=experiment.holm)  # fmt: skip
+                        alpha=experiment.alpha, holm=experiment.holm,
+                        extra=study.paper.verdict_rows if study is not None else ())  # fmt: skip
     sections = [
         summary.verdicts_section(rows, experiment.alpha),
         summary.flags_section(finished, pages),

@@ -370,12 +370,13 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     refs = references(runs, result.notes)
     result.findings = findings(runs, refs, study)
     result.verdicts = study_verdicts(runs, study.compare, study.metrics, alpha=experiment.alpha, holm=study.holm,
-                                     n_boot=experiment.bootstrap, seed=experiment.seed)  # fmt: skip
+                                     n_boot=experiment.bootstrap, seed=experiment.seed,
+                                     margins=study.margins)  # fmt: skip
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
         findings_section(result.findings, study),
-        verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
+        verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm, study.margins),
         traj,
         cloud,
         drift_section(result.drift, out_dir, fig_dir, result.figures),

@@ -1,103 +1,90 @@
-"""Feature-based against direct methods: tracked (status ok) rates and tracked fractions by family.
+"""Feature-based against direct methods, each system counted once and compared paired by scene.
 
 The families, the paper's own pair and its words are the experiment's (``study.families``, the paper's Sec.
 III-C): feature-based, direct and semi-direct (direct image alignment for tracking, features later in its
 pipeline). The semi-direct systems are kept apart in the main comparison and counted as direct in a second one,
 since the rates measured here are of tracking, which they do directly.
 
-The paper saw "no specific advantage in this environment for feature-based vs. direct methods". A comparison
-differs when Fisher's exact test on the ok counts or the Mann-Whitney U test on tracked fractions is significant;
-it agrees when neither is and both bootstrap 95 % intervals (of the difference of ok rates, of the difference of
-median tracked fractions) lie within +-:data:`EQUIVALENCE_MARGIN`; otherwise it cannot tell. Only runs with a
-system outcome (ok, lost, not_initialised, diverged) count.
+**Each system enters once**, by one arm (:func:`system_arms`): the paper's setting where ``study.families.pair``
+names the system (ORB-SLAM2 at 3000 features), else the system's only arm, else its first arm in plan order (said
+in the table). Pooling ORB-SLAM2 at 1000 and at 3000 features with ORB-SLAM3 would count one system twice and treat
+two settings as replicates of a family.
+
+**Each cross pair of systems** (a feature-based system against a direct one) is tested paired by scene on every
+scene family (:func:`harness.experiments.by_scene.arm_tests`: exact McNemar on ok, exact Wilcoxon signed-rank on
+tracked fraction), and **Holm's adjustment runs over every test of one comparison on one scene family** (all its
+cross pairs and both metrics). Every cross pair, rather than per scene the best system of each family: the best of
+k systems per scene is a maximum, biased up for the family with more systems, and it hides which system carries a
+difference; the cross pairs show that, and Holm pays for their number. The paper's pair (ORB-SLAM2 at 3000
+features against DSO) is stated in advance, so it is its own family of two tests.
+
+A comparison **differs** when a test is significant after Holm; it **agrees** ("no specific advantage") only when
+every test's interval lies inside its equivalence margin (``study.margins``); otherwise it cannot tell. Only runs
+with a system outcome (ok, lost, not_initialised, diverged) count.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from harness.experiments.by_scene import arm_tests, family_label, scene_values
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.paper_claims import SystemArm
-from harness.experiments.report.runframes import runs_by_dataset
-from harness.experiments.stats import Comparison, compare_samples, compare_success
+from harness.experiments.pairtest import PAIRED, PairTest, finding, holm_family
+from harness.experiments.report.verdicts import test_row
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import (
-    AGREES,
-    CANNOT_TELL,
-    DIFFERS,
-    OUTCOMES,
-    Verdict,
-    dataset_name,
-    fmt_ci,
-    fmt_num,
-    metric,
-    status,
-)
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, OUTCOMES, Verdict, fmt_ci, fmt_num, status
 from harness.experiments.sweep.sweepdir import FinishedRun
 
 FEATURE_BASED, DIRECT, SEMI_DIRECT = "feature-based", "direct", "semi-direct"
-#: A difference of ok rate or of median tracked fraction within this is "no specific advantage".
-EQUIVALENCE_MARGIN = 0.2
+PAIR = "the paper's pair"
+MAIN = "feature-based vs direct"
+FAMILY_METRICS = ("tracked_fraction",)
+
+
+@dataclass(frozen=True)
+class SystemArm:
+    """The one arm a system enters the families with: its runs (system outcomes only), label and why."""
+
+    system: str
+    label: str
+    rule: str
+    runs: tuple[FinishedRun, ...]
 
 
 @dataclass(frozen=True)
 class FamilyRow:
+    """One cross pair of systems (A of the first family, B of the second) on one scene family: the design, the
+    ok counts (scenes ok of common scenes when paired, runs otherwise), the tests (ok, then tracked fraction) with
+    their Holm-adjusted p over the comparison's tests, what each shows, and the comparison's verdict."""
+
     dataset: str
     analogue: str | None
     comparison: str
     group_a: str
     group_b: str
+    design: str
+    n_pairs: int
     ok_a: int
     n_a: int
     ok_b: int
     n_b: int
-    ok_diff: float
-    ok_ci: tuple[float, float]
-    fisher_p: float
-    median_tracked_a: float
-    median_tracked_b: float
-    tracked_ci: tuple[float, float]
-    mannwhitney_p: float
+    tests: tuple[PairTest, ...]
+    words: tuple[str, ...]
+    reason: str
     verdict: str
     why: str
 
 
-def family_verdict(ok: Comparison, tracked: Comparison, alpha: float = 0.05,
-                   margin: float = EQUIVALENCE_MARGIN) -> Verdict:
-    """The module docstring's rule on B - A (the ok-rate and tracked-fraction comparisons)."""
-    if not (ok.n_a and ok.n_b):
-        return Verdict(CANNOT_TELL, "a family has no run with a system outcome")
-    for c, what in ((ok, "ok rate"), (tracked, "tracked fraction")):
-        if math.isfinite(c.p_value) and c.p_value < alpha:
-            ahead = "B" if c.diff > 0 else "A"
-            return Verdict(DIFFERS, f"{what}: {ahead} ahead, p = {c.p_value:.2g}")
-    inside = all(math.isfinite(c.ci_low) and -margin <= c.ci_low and c.ci_high <= margin for c in (ok, tracked))
-    if inside:
-        return Verdict(AGREES, f"no significant difference, both intervals within +-{margin:g}")
-    return Verdict(CANNOT_TELL, f"no significant difference, but an interval reaches beyond +-{margin:g}")
-
-
-def _compare(dataset: str, label: str, a: Sequence[FinishedRun], b: Sequence[FinishedRun], names: tuple[str, str],
-             alpha: float, study: StudyConfig) -> FamilyRow:
-    ok = compare_success([status(r) == "ok" for r in a], [status(r) == "ok" for r in b], alpha=alpha)
-    tracked = compare_samples([metric(r, "tracked_fraction") for r in a], [metric(r, "tracked_fraction") for r in b],
-                              alpha=alpha)
-    v = family_verdict(ok, tracked, alpha)
-    return FamilyRow(dataset_name(dataset), paper_analogue(dataset, study), label, names[0], names[1],
-                     sum(status(r) == "ok" for r in a), len(a), sum(status(r) == "ok" for r in b), len(b), ok.diff,
-                     (ok.ci_low, ok.ci_high), ok.p_value, tracked.median_a, tracked.median_b,
-                     (tracked.ci_low, tracked.ci_high), tracked.p_value, v.verdict, v.why)
-
-
 @dataclass(frozen=True)
 class FamilySummary:
-    """One family on one dataset: its systems, runs with a system outcome, how many ok, the median tracked
-    fraction."""
+    """One family on one scene family: its systems (one arm each), their runs with a system outcome, how many ok,
+    and the median over scenes of the per-scene median tracked fraction of its systems."""
 
     dataset: str
     family: str
@@ -108,63 +95,137 @@ class FamilySummary:
     median_tracked_fraction: float
 
 
-def family_summaries(runs: Sequence[FinishedRun], study: StudyConfig) -> list[FamilySummary]:
-    """Per dataset and family of ``study.families`` with runs that have a system outcome."""
-    family = study.families.systems if study.families is not None else {}
-    out = []
-    for dataset, group in runs_by_dataset(runs).items():
-        for name in dict.fromkeys(family.values()):
-            mine = [r for r in group if status(r) in OUTCOMES and family.get(r.plan.system) == name]
-            if not mine:
+def system_arms(done: Sequence[FinishedRun], study: StudyConfig) -> dict[str, SystemArm]:
+    """System -> its one arm by the module docstring's rule, for the systems of ``study.families``."""
+    if study.families is None:
+        return {}
+    pair = {a.system: a for a in study.families.pair or ()}
+    out = {}
+    for system in study.families.systems:
+        mine = [r for r in done if r.plan.system == system and status(r) in OUTCOMES]
+        if not mine:
+            continue
+        arms = list(dict.fromkeys(r.plan.arm_id for r in mine))
+        if system in pair and pair[system].params:
+            chosen = [r for r in mine if all(r.plan.params.get(k) == v for k, v in pair[system].params.items())]
+            if chosen:
+                out[system] = SystemArm(system, pair[system].label(), "the paper's setting", tuple(chosen))
                 continue
-            n_ok = sum(status(r) == "ok" for r in mine)
-            tracked = [metric(r, "tracked_fraction") for r in mine if math.isfinite(metric(r, "tracked_fraction"))]
-            out.append(FamilySummary(dataset_name(dataset), name, _systems(mine), len(mine), n_ok, n_ok / len(mine),
-                                     float(np.median(tracked)) if tracked else math.nan))
+        rule = "its only arm" if len(arms) == 1 else f"its first of {len(arms)} arms"
+        first = [r for r in mine if r.plan.arm_id == arms[0]]
+        label = system if len(arms) == 1 else f"{system} {arms[0].split('/')[-1]}"
+        out[system] = SystemArm(system, label, rule, tuple(first))
     return out
 
 
-def _arm_runs(done: Sequence[FinishedRun], arm: SystemArm) -> tuple[list[FinishedRun], str]:
-    """The runs of ``arm``'s system that set its parameter values (all its runs when none does), and their
-    label."""
-    mine = [r for r in done if r.plan.system == arm.system]
-    at_paper = [r for r in mine if all(r.plan.params.get(k) == v for k, v in arm.params.items())] or mine
-    return at_paper, arm.label() if at_paper is not mine else arm.system
+def _by_family(runs: Sequence[FinishedRun]) -> dict[str, list[FinishedRun]]:
+    out: dict[str, list[FinishedRun]] = {}
+    for r in runs:
+        out.setdefault(family_label(r.plan), []).append(r)
+    return out
 
 
-def family_rows(runs: Sequence[FinishedRun], study: StudyConfig, alpha: float = 0.05) -> list[FamilyRow]:
-    """Per dataset: feature-based vs direct; feature-based vs direct with the semi-direct systems; the paper's
-    pair (``study.families.pair``). None without ``study.families``."""
+def _only(arm: SystemArm, family: str) -> list[FinishedRun]:
+    return [r for r in arm.runs if family_label(r.plan) == family]
+
+
+def _comparison(family: str, label: str, pairs: Sequence[tuple[SystemArm, SystemArm]], study: StudyConfig,
+                alpha: float, n_boot: int, seed: int) -> list[FamilyRow]:
+    """Every pair's tests on ``family``, Holm over all of them, and the comparison's verdict on each row."""
+    tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, n_boot=n_boot, seed=seed))
+              for a, b in pairs]
+    adjusted = holm_family([t for _, _, at in tested for t in at.tests])
+    verdict = comparison_verdict(adjusted, alpha, study.margins)
+    rows, k = [], 0
+    for a, b, at in tested:
+        mine = tuple(adjusted[k: k + len(at.tests)])
+        k += len(at.tests)
+        words = tuple(finding(t, alpha, margin=study.margins.get(t.metric), reason=at.reason) for t in mine)
+        rows.append(FamilyRow(family, paper_analogue(family, study), label, a.label, b.label, at.design,
+                              at.n_pairs, at.ok_a, at.n_a, at.ok_b, at.n_b, mine, words, at.reason,
+                              verdict.verdict, verdict.why))  # fmt: skip
+    return rows
+
+
+def comparison_verdict(tests: Sequence[PairTest], alpha: float, margins: Mapping[str, float]) -> Verdict:
+    """One comparison's tests (Holm-adjusted over them): differs on a test significant after Holm; agrees when
+    every tested interval is inside its metric's margin; else cannot tell (with the smallest attainable p)."""
+    done = [t for t in tests if math.isfinite(t.p)]
+    if not done:
+        return Verdict(CANNOT_TELL, "no test: no pair of systems has a finished run on a common scene")
+    hits = [t for t in done if t.p_holm < alpha]
+    if hits:
+        best = min(hits, key=lambda t: t.p_holm)
+        return Verdict(DIFFERS, f"{len(hits)} of {len(done)} tests significant after Holm ({best.metric}: "
+                                f"B - A {fmt_num(best.effect)}, p (Holm) = {best.p_holm:.2g})")
+    inside = [t for t in done if t.metric in margins and all(math.isfinite(x) for x in (t.ci_low, t.ci_high))
+              and -margins[t.metric] <= t.ci_low and t.ci_high <= margins[t.metric]]
+    if len(inside) == len(done):
+        return Verdict(AGREES, f"every interval inside its margin ({len(done)} tests)")
+    floors = [t.floor for t in done if math.isfinite(t.floor)]
+    low = f"; the smallest attainable p is {min(floors):.2g}" if floors else ""
+    return Verdict(CANNOT_TELL, f"no test significant after Holm and {len(done) - len(inside)} of {len(done)} "
+                                f"intervals reach beyond their margin{low}")
+
+
+def family_rows(runs: Sequence[FinishedRun], study: StudyConfig, alpha: float = 0.05, n_boot: int = 2000,
+                seed: int = 0) -> list[FamilyRow]:
+    """Per scene family: feature-based vs direct; with the semi-direct systems; the paper's pair
+    (``study.families.pair``). [] without ``study.families``."""
     if study.families is None:
         return []
     family = study.families.systems
     out = []
-    for dataset, group in runs_by_dataset(runs).items():
-        done = [r for r in group if status(r) in OUTCOMES and r.plan.system in family]
-        feature = [r for r in done if family[r.plan.system] == FEATURE_BASED]
-        direct = [r for r in done if family[r.plan.system] == DIRECT]
-        semi = [r for r in done if family[r.plan.system] == SEMI_DIRECT]
-        if not feature and not direct:
+    for name, group in _by_family(runs).items():
+        arms = system_arms(group, study)
+        feature = [a for s, a in arms.items() if family[s] == FEATURE_BASED]
+        direct = [a for s, a in arms.items() if family[s] == DIRECT]
+        semi = [a for s, a in arms.items() if family[s] == SEMI_DIRECT]
+        if not feature or not (direct or semi):
             continue
-        out.append(_compare(dataset, "feature-based vs direct", feature, direct,
-                            (_systems(feature), _systems(direct)), alpha, study))
+        if direct:
+            out += _comparison(name, MAIN, [(a, b) for a in feature for b in direct], study, alpha, n_boot, seed)
         if semi:
-            out.append(_compare(dataset, f"feature-based vs direct and semi-direct ({_names(semi, study)})", feature,
-                                direct + semi, (_systems(feature), _systems(direct + semi)), alpha, study))
+            names = ", ".join(study.names.get(a.system, a.system) for a in semi)
+            label = f"feature-based vs direct and semi-direct ({names})"
+            out += _comparison(name, label, [(a, b) for a in feature for b in direct + semi], study, alpha, n_boot,
+                               seed)  # fmt: skip
         if study.families.pair is not None:
-            (a, label_a), (b, label_b) = (_arm_runs(done, arm) for arm in study.families.pair)
-            if a and b:
-                out.append(_compare(dataset, "the paper's pair", a, b, (label_a, label_b), alpha, study))
+            sa, sb = (arm.system for arm in study.families.pair)
+            if sa in arms and sb in arms:
+                out += _comparison(name, PAIR, [(arms[sa], arms[sb])], study, alpha, n_boot, seed)
     return out
 
 
-def _names(runs: Sequence[FinishedRun], study: StudyConfig) -> str:
-    """The systems of ``runs`` as the paper names them (``study.names``)."""
-    return ", ".join(study.names.get(s, s) for s in dict.fromkeys(r.plan.system for r in runs))
+def family_summaries(runs: Sequence[FinishedRun], study: StudyConfig) -> list[FamilySummary]:
+    """Per scene family and family of ``study.families``: its systems' one arm each (:func:`system_arms`)."""
+    if study.families is None:
+        return []
+    out = []
+    for name, group in _by_family(runs).items():
+        arms = system_arms(group, study)
+        for fam in dict.fromkeys(study.families.systems.values()):
+            mine = [a for s, a in arms.items() if study.families.systems[s] == fam]
+            if not mine:
+                continue
+            n_runs = sum(len(a.runs) for a in mine)
+            n_ok = sum(status(r) == "ok" for a in mine for r in a.runs)
+            per_scene = [v.values["tracked_fraction"] for a in mine
+                         for v in scene_values(a.runs, ["tracked_fraction"]).values()]  # fmt: skip
+            finite = [v for v in per_scene if math.isfinite(v)]
+            median = float(np.median(finite)) if finite else math.nan
+            out.append(FamilySummary(name, fam, ", ".join(a.label for a in mine), n_runs, n_ok, n_ok / n_runs,
+                                     median))
+    return out
 
 
-def _systems(runs: Sequence[FinishedRun]) -> str:
-    return ", ".join(dict.fromkeys(r.plan.system for r in runs)) or "none"
+def family_verdict_rows(rows: Sequence[FamilyRow], alpha: float) -> list[dict[str, Any]]:
+    """The families' tests as rows of verdicts.csv (family "families: COMPARISON")."""
+    del alpha  # the words are the rows' own
+    return [test_row(f"families: {r.comparison}", t, True, r.words[i], r.design,
+                     system=f"{r.group_a.split()[0]} vs {r.group_b.split()[0]}", dataset=r.dataset,
+                     arm_a=r.group_a, arm_b=r.group_b)
+            for r in rows for i, t in enumerate(r.tests)]  # fmt: skip
 
 
 def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study: StudyConfig) -> Section:
@@ -175,23 +236,35 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
     by_family: dict[str, list[str]] = {}
     for system, name in study.families.systems.items():
         by_family.setdefault(name, []).append(system)
+    margins = ", ".join(f"{m} +-{study.margins[m]:g}" for m in ("success_rate", *FAMILY_METRICS)
+                        if m in study.margins) or "none stated"  # fmt: skip
     sec.para("Families: " + "; ".join(f"{name}: {', '.join(systems)}" for name, systems in by_family.items())
              + " (a semi-direct system tracks by direct image alignment, so a second comparison counts it as "
-             f"direct). The paper: {study.families.quote}. Differs when Fisher's exact test on the ok counts or the "
-             "Mann-Whitney U test on tracked fraction is significant; agrees when neither is and both 95 % "
-             f"bootstrap intervals of B - A lie within +-{EQUIVALENCE_MARGIN:g}; runs with a system outcome only "
-             "(ok, lost, not_initialised, diverged).")
-    sec.add_table(["dataset", "family", "systems", "runs", "ok", "ok rate", "median tracked fraction"], [
+             f"direct). The paper: {study.families.quote}. Each system enters once, by one arm (the paper's setting "
+             "where the paper's pair names the system, else its only arm); every cross pair of systems is compared "
+             "paired by scene (exact McNemar on ok, exact Wilcoxon signed-rank on tracked fraction), Holm over all "
+             "tests of one comparison on one scene family; the paper's pair is its own family. Differs on a test "
+             f"significant after Holm; agrees only when every interval lies inside its margin ({margins}); "
+             "otherwise cannot tell. Runs with a system outcome only (ok, lost, not_initialised, diverged).")
+    sec.add_table(["scene family", "family", "systems (one arm each)", "runs", "ok", "ok rate",
+                   "median tracked fraction (over scenes)"], [
         [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), fmt_num(f.ok_rate),
          fmt_num(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
     if not rows:
-        sec.para("No dataset has runs of both families.")
+        sec.para("No scene family has runs of both families.")
         return sec
-    header = ["dataset", "paper's dataset", "comparison", "A", "B", "ok A", "ok B", "ok B - A (95 %)", "Fisher p",
-              "median tracked A", "median tracked B", "tracked B - A (95 %)", "Mann-Whitney p", "verdict"]
-    sec.add_table(header, [[
-        r.dataset, r.analogue or "-", r.comparison, r.group_a, r.group_b, f"{r.ok_a}/{r.n_a}", f"{r.ok_b}/{r.n_b}",
-        f"{fmt_num(r.ok_diff)} {fmt_ci(r.ok_ci)}", fmt_num(r.fisher_p, 2), fmt_num(r.median_tracked_a),
-        fmt_num(r.median_tracked_b), fmt_ci(r.tracked_ci), fmt_num(r.mannwhitney_p, 2), f"{r.verdict}: {r.why}",
-    ] for r in rows])  # fmt: skip
+    header = ["scene family", "paper's dataset", "comparison", "A", "B", "design (n)", "ok A", "ok B",
+              "ok B - A (95 %)", "McNemar p (Holm) / floor", "tracked B - A (95 %)", "Wilcoxon p (Holm) / floor",
+              "findings", "verdict of the comparison"]
+    body = []
+    for r in rows:
+        ok, tracked = r.tests[0], r.tests[1]
+        design = f"paired ({r.n_pairs})" if r.design == PAIRED else f"{r.design}: {r.reason}"
+        body.append([r.dataset, r.analogue or "-", r.comparison, r.group_a, r.group_b, design, f"{r.ok_a}/{r.n_a}",
+                     f"{r.ok_b}/{r.n_b}", f"{fmt_num(ok.effect)} {fmt_ci((ok.ci_low, ok.ci_high))}",
+                     f"{fmt_num(ok.p_holm, 2)} / {fmt_num(ok.floor, 2)}",
+                     f"{fmt_num(tracked.effect)} {fmt_ci((tracked.ci_low, tracked.ci_high))}",
+                     f"{fmt_num(tracked.p_holm, 2)} / {fmt_num(tracked.floor, 2)}", "; ".join(r.words),
+                     f"{r.verdict}: {r.why}"])  # fmt: skip
+    sec.add_table(header, body)
     return sec

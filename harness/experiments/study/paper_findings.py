@@ -20,7 +20,7 @@ from harness.experiments.config import Experiment, StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.study.appearance_order import appearance_tables, check_orderings, ordering_section
 from harness.experiments.study.clouds import cloud_rows, cloud_section, cloud_verdicts
-from harness.experiments.study.families import family_rows, family_section, family_summaries
+from harness.experiments.study.families import family_rows, family_section, family_summaries, family_verdict_rows
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.study.legs import leg_rows, leg_section
 from harness.experiments.study.loops import loop_rows, loop_section
@@ -35,6 +35,7 @@ class PaperFindings:
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     rows: dict[str, Any] = field(default_factory=dict)
+    verdict_rows: list[dict[str, Any]] = field(default_factory=list)  # the families' tests, for verdicts.csv
 
 
 def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str, DatasetReference], out_dir: Path,
@@ -50,7 +51,8 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     verdicts = cloud_verdicts(clouds, list(dict.fromkeys(r.plan.dataset for r in done)), experiment.alpha, study)
     legs = leg_rows(done, study)
     loops = loop_rows(done, refs, experiment.systems, study)
-    families = family_rows(done, study, experiment.alpha)
+    families = family_rows(done, study, experiment.alpha, experiment.bootstrap, experiment.seed)
+    out.verdict_rows = family_verdict_rows(families, experiment.alpha)
     summaries = family_summaries(done, study)
     out.sections = [
         ordering_section(orderings, tables),
