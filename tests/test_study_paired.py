@@ -151,3 +151,40 @@ def test_arm_tests_need_two_common_scenes_for_a_paired_design() -> None:
     b = [scene_run("svo", 0, status="lost", tracked=0.0), scene_run("svo", 2, status="lost", tracked=0.0)]
     at = arm_tests(a, b, ["tracked_fraction"])
     assert at.design == INDEPENDENT and at.scenes == ("seed0",)
+
+
+def test_cumulative_curves_count_scenes_not_runs(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.experiments.study.scene_curves import curves_section, scene_curves
+
+    runs = [scene_run("dso", k, tracked=0.9, correct_fraction=0.1 * k, ate_sim3_rmse=0.05 * (k + 1), repeat=r)
+            for k in range(10) for r in range(3 if k == 0 else 1)]  # fmt: skip
+    runs += [scene_run("svo", k, status="lost", tracked=0.1, correct_fraction=0.0) for k in range(4)]
+    dso, svo = scene_curves(runs)
+    assert (dso.family, dso.n_scenes, svo.n_scenes) == ("synthetic_trail", 10, 4)  # the reruns are one scene
+    assert dso.share_correct_at_least(0.5) == pytest.approx(0.5)  # scenes 5..9
+    assert dso.share_ate_at_most(0.25) == pytest.approx(0.5)  # 0.05 .. 0.25
+    assert svo.share_ate_at_most(1e9) == 0.0  # no ATE on any scene: never below an error
+    figures: list[Path] = []
+    sec = curves_section([dso, svo], tmp_path, tmp_path, figures)
+    assert [p.name for p in figures] == ["study_curves_synthetic_trail.png"]
+    assert figures[0].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and sec.title == "Study: cumulative curves over scenes"
+
+
+def test_spread_within_a_scene_comes_from_its_reruns_only(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from harness.experiments.study.scene_curves import scene_spreads, spread_section
+
+    runs = [scene_run("orbslam3", 0, tracked=t, ate_sim3_rmse=a, repeat=r)
+            for r, (t, a) in enumerate([(0.9, 0.1), (0.6, 0.3), (0.8, float("nan"))])]  # fmt: skip
+    runs += [scene_run("orbslam3", k, tracked=0.5) for k in range(1, 5)]
+    (spread,) = scene_spreads(runs)
+    assert (spread.scene, spread.n_runs) == ("seed0", 3)
+    assert spread.tracked_range == pytest.approx(0.3) and spread.ate_range == pytest.approx(0.2)
+    figures: list[Path] = []
+    spread_section([spread], tmp_path, tmp_path, figures)
+    assert figures[0].name == "study_spread_within_scene.png" and figures[0].stat().st_size > 1000

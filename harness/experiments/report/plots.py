@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import textwrap
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -358,6 +359,61 @@ def scale_drift_figure(
     _interval_panel(axes[0], arms, [(r[0], r[1], r[2]) for r in rows], "scale drift [% per 100 m]", False)
     _interval_panel(axes[1], arms, [(r[0], r[3], r[4]) for r in rows], "return/outbound scale ratio", True)
     fig.suptitle("scale drift per run with 95 % intervals", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def cumulative_figure(title: str, arms: list[tuple[str, int, Sequence[float], Sequence[float]]], path: Path) -> None:
+    """Two panels of cumulative curves over scenes (the TUM monoVO benchmark's way): per arm (label, number of
+    scenes, per-scene correct fractions, per-scene ATEs in m), the fraction of its scenes with correct fraction
+    >= x (NaN counts as 0) and with ATE <= x (a scene without an ATE never counts); steps at the values."""
+    import matplotlib.pyplot as plt
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.0, 4.2), dpi=100)
+    finite_ate = [v for _, _, _, ate in arms for v in ate if math.isfinite(v)]
+    top = max(finite_ate) * 1.05 if finite_ate else 1.0
+    for k, (label, n, correct, ate) in enumerate(arms):
+        colour = ARM_COLOURS[k % len(ARM_COLOURS)]
+        c = np.sort(np.nan_to_num(np.asarray(correct, dtype=float), nan=0.0))[::-1]
+        left.step(np.concatenate([[1.0], c, [0.0]]), np.concatenate([[0.0], np.arange(1, c.size + 1) / n,
+                  [c.size / n]]), where="post", color=colour, label=f"{label} ({n})")  # fmt: skip
+        a = np.sort(np.asarray([v for v in ate if math.isfinite(v)], dtype=float))
+        right.step(np.concatenate([[0.0], a, [top]]), np.concatenate([[0.0], np.arange(1, a.size + 1) / n,
+                   [a.size / n]]), where="post", color=colour, label=f"{label} ({n})")  # fmt: skip
+    left.set_xlim(1.0, 0.0)
+    left.set_xlabel("correct fraction x (decreasing)")
+    left.set_ylabel("fraction of scenes with correct fraction >= x")
+    right.set_xlim(0.0, top)
+    right.set_xlabel("ATE Sim(3) x [m]")
+    right.set_ylabel("fraction of scenes with ATE <= x")
+    for ax in (left, right):
+        ax.set_ylim(0.0, 1.02)
+        ax.grid(True, alpha=0.3)
+    left.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"{title}: cumulative over scenes (one value a scene: the median of its reruns)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def spread_figure(groups: list[tuple[str, Sequence[float], Sequence[float]]], path: Path) -> None:
+    """Spread within a scene: per (arm, scene) label, each rerun's tracked fraction (left) and ATE in m (right) as
+    dots on one row, joined by their range; NaN values left out."""
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10.0, max(2.5, 0.35 * len(groups) + 1.2)), dpi=100, sharey=True)
+    for ax, k, label in ((axes[0], 1, "tracked fraction"), (axes[1], 2, "ATE Sim(3) [m]")):
+        for row, (_, tracked, ate) in enumerate(groups):
+            values = [v for v in (tracked if k == 1 else ate) if math.isfinite(v)]
+            if values:
+                ax.plot([min(values), max(values)], [row, row], color="#999999", lw=1.0)
+                ax.plot(values, [row] * len(values), "o", ms=4, color="#0072B2")
+        ax.set_xlabel(label)
+        ax.grid(True, axis="x", alpha=0.3)
+    axes[0].set_yticks(range(len(groups)), [_wrap(g[0]) for g in groups], fontsize=6)
+    axes[0].invert_yaxis()
+    fig.suptitle("spread within a scene: each system's reruns of one scene", fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -63,6 +63,7 @@ from harness.experiments.study.geometry import (
     tracked_path_m,
 )
 from harness.experiments.study.maps import MapSearch, failure_map_section, map_searches
+from harness.experiments.study.scene_curves import curves_section, scene_curves, scene_spreads, spread_section
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.settings import names_a_path
 
@@ -393,6 +394,9 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.figures += result.paper.figures
     result.notes += result.paper.notes
     done = finished_runs(runs)
+    curves, spreads = scene_curves(done), scene_spreads(done)
+    result.sections += [curves_section(curves, out_dir, fig_dir, result.figures),
+                        spread_section(spreads, out_dir, fig_dir, result.figures)]
     cost, repeats = study_cost(done, sessions), repeatability(done)
     result.sections.append(cost_section(cost, repeats, {r.plan.dataset: dataset_name(r.plan.dataset) for r in done}))
     (out_dir / FINDINGS_FILE).write_text(markdown_page(f"The study: {experiment.name}", [
@@ -406,6 +410,8 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "appearance_datasets": result.appearance_datasets,
         "failure_maps": [asdict(m) for m in result.map_searches],
         "paper_findings": result.paper.rows,
+        "scene_curves": [asdict(c) for c in curves],
+        "spread_within_scene": [asdict(x) for x in spreads],
         "cost": asdict(cost),
         "repeats": [asdict(r) for r in repeats],
         "notes": result.notes,
