@@ -69,12 +69,12 @@ def test_no_verdict_without_significance() -> None:
     rng = np.random.default_rng(3)
     a, b = rng.normal(0, 1, 8), rng.normal(0.05, 1, 8)
     c = compare_samples(a, b, higher_is_better=True)
-    assert c.p_value > 0.05 and c.verdict == "n.s."
+    assert c.p_value > 0.05 and c.verdict == "not shown"
     # two repeats per arm can never reach p < 0.05 (smallest exact two-sided p is 1/3)
     c2 = compare_samples([1.0, 1.1], [5.0, 5.1], higher_is_better=True)
-    assert c2.p_value == pytest.approx(1 / 3) and c2.verdict == "n.s."
+    assert c2.p_value == pytest.approx(1 / 3) and c2.verdict == "not shown"
     same = compare_samples([1.0, 1.0], [1.0, 1.0])
-    assert same.p_value == 1.0 and same.verdict == "n.s."
+    assert same.p_value == 1.0 and same.verdict == "not shown"
 
 
 def test_bootstrap_is_seeded() -> None:
@@ -105,7 +105,7 @@ def test_one_factor_pairs_and_compare_arms() -> None:
     samples += [Sample("s3/f/3000", "ok", {"ate": v}, True) for v in (0.5, 0.55, 0.45, 0.52, 0.48)]
     out = compare_arms(samples, arms[:2], ["ate"], directions={"ate": False})
     assert [c.metric for c in out] == ["success_rate", "ate"]
-    assert out[0].verdict == "n.s." and out[0].diff == 0.0
+    assert out[0].verdict == "not shown" and out[0].diff == 0.0
     assert out[1].verdict == "B better" and out[1].p_holm >= out[1].p_value
 
 
@@ -153,7 +153,7 @@ def test_success_rate_comparison_fisher() -> None:
     c = compare_success([True] * 8, [False] * 7 + [True], arm_a="a", arm_b="b")
     assert c.metric == "success_rate" and c.diff == pytest.approx(-7 / 8)
     assert c.p_value < 0.01 and c.verdict == "B worse" and c.ci_high < 0
-    assert compare_success([True, False], [True, False]).verdict == "n.s."
+    assert compare_success([True, False], [True, False]).verdict == "not shown"
 
 
 # -- exact tests against values computed by hand ----------------------------------------------------------------

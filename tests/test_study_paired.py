@@ -188,3 +188,21 @@ def test_spread_within_a_scene_comes_from_its_reruns_only(tmp_path: Path) -> Non
     figures: list[Path] = []
     spread_section([spread], tmp_path, tmp_path, figures)
     assert figures[0].name == "study_spread_within_scene.png" and figures[0].stat().st_size > 1000
+
+
+def test_pairwise_comparisons_pair_arms_that_share_scenes() -> None:
+    from harness.experiments.stats import ArmKey, compare_arms
+    from harness.experiments.sweep.sweepdir import sweep_samples
+
+    runs = _feature_count_sweep(reruns_of_first=3)
+    arms = [ArmKey(f"orbslam2/synthetic_trail/n_features={n}", "orbslam2", "synthetic_trail", {"n_features": n})
+            for n in (1000, 3000)]  # fmt: skip
+    out = compare_arms(sweep_samples(runs), arms, ["tracked_fraction"], directions={"tracked_fraction": True},
+                       holm=True)
+    assert [(c.metric, c.test.design, c.test.n_pairs) for c in out if c.test] == [
+        ("success_rate", PAIRED, 10), ("tracked_fraction", PAIRED, 10)]
+    assert all(c.verdict == "B better" and c.p_value == pytest.approx(2 / 1024) for c in out)
+    one_scene = [r for r in runs if r.plan.scene == "seed0"]  # three reruns of one scene: independent samples
+    (ok, tracked) = compare_arms(sweep_samples(one_scene), arms, ["tracked_fraction"], holm=True)
+    assert tracked.test is not None and tracked.test.design == INDEPENDENT and tracked.n_a == 3
+    assert tracked.verdict == "not shown"

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.experiments.pairtest import INDEPENDENT, NO_TEST, PAIRED, PairTest, pair_test, paired_test
+from harness.experiments.stats import scene_ok, scene_value
 from harness.experiments.sweep.sweepdir import FinishedRun, PlanEntry, run_metric, run_status
 
 MIN_PAIRS = 2
@@ -61,7 +62,7 @@ class SceneValue:
 
     @property
     def ok(self) -> bool:
-        return 2 * self.n_ok > self.n_runs
+        return scene_ok([True] * self.n_ok + [False] * (self.n_runs - self.n_ok))
 
 
 def scene_values(runs: Sequence[FinishedRun], metrics: Sequence[str]) -> dict[str, SceneValue]:
@@ -71,10 +72,7 @@ def scene_values(runs: Sequence[FinishedRun], metrics: Sequence[str]) -> dict[st
         by_scene.setdefault(scene_of(r.plan), []).append(r)
     out = {}
     for scene, group in by_scene.items():
-        values = {}
-        for m in metrics:
-            finite = [v for v in (run_metric(r, m) for r in group) if math.isfinite(v)]
-            values[m] = float(np.median(finite)) if finite else math.nan
+        values = {m: scene_value(run_metric(r, m) for r in group) for m in metrics}
         out[scene] = SceneValue(scene, len(group), sum(run_status(r) == "ok" for r in group), values)
     return out
 

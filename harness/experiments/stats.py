@@ -7,7 +7,9 @@ Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of 
   (Fisher's exact test and the difference of ok rates for successes; the exact Mann-Whitney test with the
   Hodges-Lehmann shift and Cliff's delta for values), beside the difference of medians (B - A) with its bootstrap
   CI. A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p
-  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "n.s.".
+  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "not shown".
+- arms that share >= 2 scenes are compared paired by scene (:func:`compare_by_scene`): one value per arm and scene
+  (:func:`scene_value`, :func:`scene_ok`), McNemar and Wilcoxon signed-rank on the common scenes.
   With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
 """
 
@@ -30,6 +32,7 @@ from harness.experiments.pairtest import (
     holm_family,
     median_diff,
     pair_test,
+    paired_test,
     significance,
 )
 from harness.experiments.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
@@ -44,6 +47,19 @@ class Sample:
     status: str
     metrics: Mapping[str, float]
     success: bool
+    scene: str = ""  # the scene of its family ("" when unknown): arms sharing >= 2 scenes are compared paired
+
+
+def scene_value(values: Iterable[float | None]) -> float:
+    """One arm's value on one scene: the median of the finite values of its reruns (NaN when none). Reruns of one
+    scene are summarised, never treated as replicates of a comparison."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
+def scene_ok(oks: Sequence[bool]) -> bool:
+    """One arm's outcome on one scene: ok when a strict majority of its finished runs were (1 of 2 is not)."""
+    return 2 * sum(bool(v) for v in oks) > len(oks)
 
 
 @dataclass(frozen=True)
@@ -330,9 +346,48 @@ def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, 
     return out
 
 
+MIN_SCENES = 2
+"""Fewest common scenes for arms to be compared paired by scene."""
+
+
+def compare_by_scene(
+    a: Sequence[Sample], b: Sequence[Sample], metrics: Sequence[str], *, arm_a: str, arm_b: str,
+    directions: Mapping[str, bool | None], alpha: float = 0.05, n_boot: int = 2000, seed: int = 0,
+) -> list[Comparison]:
+    """Arm B against arm A paired by scene (one value per arm and scene: :func:`scene_value`, :func:`scene_ok`),
+    on the scenes both have, when there are at least :data:`MIN_SCENES`: McNemar on ok, Wilcoxon on each metric
+    (:func:`harness.experiments.pairtest.paired_test`); ``diff`` and its interval are the paired effect. [] when the
+    arms share fewer scenes (the caller then compares the runs as independent samples)."""
+    sa, sb = _by_scene(a), _by_scene(b)
+    common = [k for k in sa if k and k in sb]
+    if len(common) < MIN_SCENES:
+        return []
+    pairs = [("success_rate", [float(scene_ok([s.success for s in sa[k]])) for k in common],
+              [float(scene_ok([s.success for s in sb[k]])) for k in common], True)]
+    for m in metrics:
+        pairs.append((m, [scene_value(_value(s.metrics.get(m)) for s in sa[k]) for k in common],
+                      [scene_value(_value(s.metrics.get(m)) for s in sb[k]) for k in common], False))
+    out = []
+    for metric, va, vb, binary in pairs:
+        test = paired_test(va, vb, binary=binary, metric=metric, n_boot=n_boot, seed=seed)
+        significant = bool(math.isfinite(test.p) and test.p < alpha)
+        direction = True if binary else directions.get(metric)
+        out.append(Comparison(arm_a, arm_b, metric, test.n_a, test.n_b, scene_value(va), scene_value(vb),
+                              test.effect, test.ci_low, test.ci_high, test.statistic, test.p, test.p, significant,
+                              _verdict(test.effect, significant, direction), test))  # fmt: skip
+    return out
+
+
+def _by_scene(samples: Sequence[Sample]) -> dict[str, list[Sample]]:
+    out: dict[str, list[Sample]] = {}
+    for s in samples:
+        out.setdefault(s.scene, []).append(s)
+    return out
+
+
 def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
     if not significant or not math.isfinite(diff) or diff == 0:
-        return "n.s."
+        return "not shown"
     if higher_is_better is None:
         return "B higher" if diff > 0 else "B lower"
     better = (diff > 0) == higher_is_better
@@ -384,6 +439,11 @@ def compare_arms(
     directions = directions or {}
     out: list[Comparison] = []
     for a, b in one_factor_pairs(arms):
+        paired = compare_by_scene(by_arm.get(a.arm_id, []), by_arm.get(b.arm_id, []), metrics, arm_a=a.arm_id,
+                                  arm_b=b.arm_id, directions=directions, alpha=alpha, n_boot=n_boot, seed=seed)
+        if paired:
+            out += paired
+            continue
         out.append(
             compare_success([s.success for s in by_arm.get(a.arm_id, [])],
                             [s.success for s in by_arm.get(b.arm_id, [])],

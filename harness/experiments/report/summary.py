@@ -69,7 +69,9 @@ def _smallest_p(n_a: int, n_b: int) -> float:
 
 
 #: How the summary names the effects of ``verdicts.csv``.
-EFFECT_WORDS = {"hodges_lehmann_shift": "shift (Hodges-Lehmann)", "ok_rate_diff": "difference in ok rate"}
+EFFECT_WORDS = {"hodges_lehmann_shift": "shift (Hodges-Lehmann)", "ok_rate_diff": "difference in ok rate",
+                "median_paired_diff": "median paired difference",
+                "paired_ok_rate_diff": "difference in the share of scenes ok"}
 
 
 def _arm_name(arm: str, system: str) -> str:
@@ -87,10 +89,14 @@ def verdict_sentence(row: Mapping[str, Any]) -> str:
     name = EFFECT_WORDS.get(str(row["effect_name"]), str(row["effect_name"]))
     effect = (f"{name} {fmt(row['effect'], 3)} (95 % CI {fmt(row['ci_low'], 3)} to {fmt(row['ci_high'], 3)})")
     holm = f", Holm-adjusted {fmt(row['p_holm'], 3)}" if row.get("adjusted") == "holm" else ""
-    floor = _smallest_p(n_a, n_b)
+    if row.get("design") == "paired":
+        design = f"paired by scene on {row.get('n_pairs')} scenes, this test could give p no lower than"
+        floor = float(row.get("floor") or math.nan)
+    else:
+        design, floor = f"with {n_a} against {n_b} runs no test can give p below", _smallest_p(n_a, n_b)
     return (f"{row['metric']}, {where}: {_arm_name(str(row['arm_b']), system)} against "
             f"{_arm_name(str(row['arm_a']), system)}: {effect}, p = {fmt(row['p'], 3)}{holm}: {row['verdict']}; "
-            f"with {n_a} against {n_b} runs no test can give p below {fmt(floor, 2)}.")
+            f"{design} {fmt(floor, 2)}.")
 
 
 def _testable(row: Mapping[str, Any]) -> bool:

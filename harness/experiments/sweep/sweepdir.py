@@ -249,5 +249,5 @@ def sweep_samples(runs: list[SweepRun]) -> list[Any]:
             continue
         status = str(getattr(run.record.status, "value", run.record.status))
         out.append(Sample(arm_id=run.plan.arm_id, status=status, metrics=dict(run.record.metrics),
-                          success=status == "ok"))
+                          success=status == "ok", scene=run.plan.scene or Path(run.plan.dataset).name))
     return out
