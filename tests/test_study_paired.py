@@ -206,3 +206,12 @@ def test_pairwise_comparisons_pair_arms_that_share_scenes() -> None:
     (ok, tracked) = compare_arms(sweep_samples(one_scene), arms, ["tracked_fraction"], holm=True)
     assert tracked.test is not None and tracked.test.design == INDEPENDENT and tracked.n_a == 3
     assert tracked.verdict == "not shown"
+
+
+def test_an_arm_without_a_finished_run_gets_a_no_test_row(tmp_path: Path) -> None:
+    from harness.experiments.sweep.sweepdir import SweepRun
+
+    done = [scene_run("orbslam2", k, params={"n_features": 1000}) for k in range(3)]
+    planned = [SweepRun(scene_run("orbslam2", k, params={"n_features": 3000}).plan, None) for k in range(3)]
+    (v,) = study_verdicts(as_sweep(done) + planned, "n_features", ["tracked_fraction"], alpha=0.05)
+    assert v.design == NO_TEST and v.words == (f"no test: {NO_COMMON_SCENE}",) * 2 and (v.n_a, v.n_b) == (0, 0)

@@ -191,7 +191,7 @@ def _arm_keys(runs: list[SweepRun]) -> list[ArmKey]:
         p = r.plan
         if p.arm_id not in seen:
             varied = {k: p.params[k] for k in p.varied if k in p.params}
-            seen[p.arm_id] = ArmKey(p.arm_id, p.system, p.dataset, varied)
+            seen[p.arm_id] = ArmKey(p.arm_id, p.system, p.family or p.dataset, varied)  # a family's arms share it
     return list(seen.values())
 
 

@@ -36,9 +36,10 @@ from harness.experiments.pairtest import (
     significance,
 )
 from harness.experiments.stats import ArmKey, Comparison, FeatureVerdict, adjust_verdicts
-from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs, run_metric
+from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric
 
 CSV_FILE = "verdicts.csv"
+NO_RUNS = "an arm has no finished run with a value"
 CSV_COLUMNS = (
     "family", "test", "metric", "system", "dataset", "arm_a", "arm_b", "n_a", "n_b", "statistic", "p", "p_holm",
     "adjusted", "verdict", "effect_name", "effect", "ci_low", "ci_high", "cliffs_delta", "cliffs_low", "cliffs_high",
@@ -57,10 +58,12 @@ def study_verdicts(
     if not param:
         return []
     arms: dict[tuple[str, str], dict[Any, list[FinishedRun]]] = {}
-    for r in finished_runs(runs):
+    for r in runs:  # every planned arm, so that one without a finished run still gets its row ("no test")
         if param not in r.plan.varied or param not in r.plan.params:
             continue
-        arms.setdefault((r.plan.system, family_label(r.plan)), {}).setdefault(r.plan.params[param], []).append(r)
+        mine = arms.setdefault((r.plan.system, family_label(r.plan)), {}).setdefault(r.plan.params[param], [])
+        if r.record is not None:
+            mine.append(FinishedRun(r.plan, r.record))
     out = []
     for (system, family), by_value in arms.items():
         if len(by_value) != 2:
@@ -181,7 +184,9 @@ def verdict_rows(
         if c.test is None:
             continue
         a = arms.get(c.arm_a)
-        rows.append(test_row("pairwise", c.test, holm, c.verdict, system=a.system if a else "",
+        untested = c.test.test == NO_TEST
+        rows.append(test_row("pairwise", c.test, holm, f"no test: {NO_RUNS}" if untested else c.verdict,
+                             "none" if untested else "", system=a.system if a else "",
                          dataset=Path(a.dataset).name if a else "", arm_a=c.arm_a, arm_b=c.arm_b))  # fmt: skip
     for v in study:
         for i, t in enumerate(v.tests):
