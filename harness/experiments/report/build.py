@@ -228,9 +228,12 @@ def _arms_section(
 def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool) -> Section:
     sec = Section("Pairwise comparisons (arms differing in one factor)")
     sec.para(
-        "Two-sided Mann-Whitney test of B against A, exact given the ties; diff = median(B) - median(A) and the "
-        "Hodges-Lehmann shift (median of all B - A differences), each with a seeded 95 % bootstrap CI; "
-        f"success_rate by Fisher's exact test, effect the difference of rates; a verdict only where p < {alpha}"
+        "Arms that share at least two scenes: paired by scene (one value per arm and scene, the median of its "
+        "reruns; ok by majority), the exact Wilcoxon signed-rank test with diff = the median paired difference "
+        "B - A, success_rate by the exact McNemar test; other pairs: the two-sided Mann-Whitney test of B against "
+        "A, exact given the ties, diff = median(B) - median(A) and the Hodges-Lehmann shift, success_rate by "
+        "Fisher's exact test; every effect with a seeded 95 % bootstrap CI; a verdict only where p < "
+        f"{alpha}"
         + (f" after Holm's adjustment over all {len(comparisons)} comparisons." if holm else
            f", unadjusted for the {len(comparisons)} comparisons (Holm-adjusted p shown beside it; `holm: true` "
            "judges on it).")  # fmt: skip
