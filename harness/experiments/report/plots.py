@@ -411,6 +411,7 @@ def spread_figure(groups: list[tuple[str, Sequence[float], Sequence[float]]], pa
                 ax.plot(values, [row] * len(values), "o", ms=4, color="#0072B2")
         ax.set_xlabel(label)
         ax.grid(True, axis="x", alpha=0.3)
+    axes[0].set_xlim(-0.02, 1.02)  # a fraction of frames
     axes[0].set_yticks(range(len(groups)), [_wrap(g[0]) for g in groups], fontsize=6)
     axes[0].invert_yaxis()
     fig.suptitle("spread within a scene: each system's reruns of one scene", fontsize=10)
