@@ -215,3 +215,16 @@ def test_an_arm_without_a_finished_run_gets_a_no_test_row(tmp_path: Path) -> Non
     planned = [SweepRun(scene_run("orbslam2", k, params={"n_features": 3000}).plan, None) for k in range(3)]
     (v,) = study_verdicts(as_sweep(done) + planned, "n_features", ["tracked_fraction"], alpha=0.05)
     assert v.design == NO_TEST and v.words == (f"no test: {NO_COMMON_SCENE}",) * 2 and (v.n_a, v.n_b) == (0, 0)
+
+
+def test_the_verdict_table_states_what_reruns_of_one_scene_allow() -> None:
+    from harness.experiments.report.verdicts import verdict_section
+
+    runs = as_sweep([scene_run("orbslam2", 0, params={"n_features": n}, repeat=r) for n in (1000, 3000)
+                     for r in range(2)])  # fmt: skip
+    text = "\n".join(verdict_section(study_verdicts(runs, "n_features", ["tracked_fraction"], alpha=0.05),
+                                     "n_features", 0.05).md)  # fmt: skip
+    assert "2 against 2 runs: 2/6 = 0.33" in text and "independent: reruns of one scene (seed0)" in text
+    paired = "\n".join(verdict_section(study_verdicts(_feature_count_sweep(), "n_features", METRICS, alpha=0.05),
+                                       "n_features", 0.05).md)  # fmt: skip
+    assert "runs: 2/" not in paired and "paired (10 scenes)" in paired

@@ -114,7 +114,8 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float,
              "(older sweeps) is tested as independent samples of its reruns (Fisher, Mann-Whitney): reruns of one "
              f"scene, which say nothing about another scene. {family}. \"No difference\" only where the effect's "
              f"interval lies inside the equivalence margin (study.margins: {stated}); otherwise \"not shown\", with "
-             "the floor (the smallest p the scenes allow) where it is not below alpha.")  # fmt: skip
+             f"the floor (the smallest p the scenes allow) where it is not below alpha. {_smallest_p_text(rows)}"
+             )  # fmt: skip
     header = ["system", "family", "A", "B", "design (n)", "test", "A (ok or median)", "B (ok or median)", "p",
               "p (Holm)", "floor", "finding", "effect", "95 % CI", "Cliff's delta [95 % CI]"]
     body = []
@@ -133,6 +134,16 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float,
                          _interval(t.ci_low, t.ci_high), cliff])  # fmt: skip
     sec.add_table(header, body)
     return sec
+
+
+def _smallest_p_text(rows: list[FeatureVerdict]) -> str:
+    """What the reruns of one scene allow (the independent design): with n_a and n_b runs the smallest two-sided p
+    either test can give is 2 / C(n_a + n_b, n_a) (every run of one arm above every run of the other)."""
+    sizes = sorted({(min(t.n_a, t.n_b), max(t.n_a, t.n_b)) for v in rows if v.design == INDEPENDENT
+                    for t in v.tests if t.n_a and t.n_b})  # fmt: skip
+    parts = [f"{a} against {b} runs: 2/{math.comb(a + b, a)} = {2 / math.comb(a + b, a):.2g}" for a, b in sizes]
+    return ("For reruns of one scene, the smallest p either test can give, whatever the data (every run of one arm "
+            f"above every run of the other): {'; '.join(parts)}.") if parts else ""
 
 
 def _design_text(v: FeatureVerdict) -> str:
