@@ -7,7 +7,9 @@ Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of 
   (Fisher's exact test and the difference of ok rates for successes; the exact Mann-Whitney test with the
   Hodges-Lehmann shift and Cliff's delta for values), beside the difference of medians (B - A) with its bootstrap
   CI. A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p
-  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "n.s.".
+  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "not shown".
+- arms that share >= 2 scenes are compared paired by scene (:func:`compare_by_scene`): one value per arm and scene
+  (:func:`scene_value`, :func:`scene_ok`), McNemar and Wilcoxon signed-rank on the common scenes.
   With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
 """
 
@@ -23,11 +25,14 @@ import numpy as np
 
 from harness.experiments.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
 from harness.experiments.pairtest import (
+    INDEPENDENT,
     BootstrapMethod,
     PairTest,
+    finding,
     holm_family,
     median_diff,
     pair_test,
+    paired_test,
     significance,
 )
 from harness.experiments.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
@@ -42,6 +47,19 @@ class Sample:
     status: str
     metrics: Mapping[str, float]
     success: bool
+    scene: str = ""  # the scene of its family ("" when unknown): arms sharing >= 2 scenes are compared paired
+
+
+def scene_value(values: Iterable[float | None]) -> float:
+    """One arm's value on one scene: the median of the finite values of its reruns (NaN when none). Reruns of one
+    scene are summarised, never treated as replicates of a comparison."""
+    finite = [float(v) for v in values if v is not None and math.isfinite(v)]
+    return float(np.median(finite)) if finite else math.nan
+
+
+def scene_ok(oks: Sequence[bool]) -> bool:
+    """One arm's outcome on one scene: ok when a strict majority of its finished runs were (1 of 2 is not)."""
+    return 2 * sum(bool(v) for v in oks) > len(oks)
 
 
 @dataclass(frozen=True)
@@ -255,6 +273,10 @@ class FeatureVerdict:
     mannwhitney_p_holm: float = math.nan
     holm: bool = True
     tests: tuple[PairTest, ...] = ()
+    design: str = INDEPENDENT  # "paired" by scene, "independent" (reruns of one scene) or "none"
+    n_pairs: int = 0  # common scenes of a paired verdict
+    reason: str = ""  # why there is no test, or "reruns of one scene (NAME)" for the independent design
+    words: tuple[str, ...] = ()  # per test, what it shows (harness.experiments.pairtest.finding)
 
     def test(self, metric: str) -> PairTest | None:
         """The test on ``metric`` ("success_rate" for Fisher's), None when it was not tested."""
@@ -266,9 +288,10 @@ class FeatureVerdict:
         the tests were kept give an empty ``tests``."""
         floats = {name for name, f in cls.__dataclass_fields__.items() if f.type in ("float", float)}
         tests = tuple(PairTest(**t) for t in data.get("tests") or ())  # PairTest reads null as NaN
-        known = set(cls.__dataclass_fields__) - {"tests"}
+        known = set(cls.__dataclass_fields__) - {"tests", "words"}
         fields: dict[str, Any] = {k: math.nan if v is None and k in floats else v
                                   for k, v in data.items() if k in known}
+        fields["words"] = tuple(data.get("words") or ())
         return cls(**fields, tests=tests)
 
 
@@ -300,10 +323,12 @@ def feature_verdict(
     return adjust_verdicts([base], alpha=alpha, holm=holm)[0]
 
 
-def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, holm: bool = True
-                    ) -> list[FeatureVerdict]:
+def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, holm: bool = True,
+                    margins: Mapping[str, float] | None = None) -> list[FeatureVerdict]:
     """The verdicts judged as one family: Holm's adjustment over every test of every verdict, each verdict's
-    wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so)."""
+    wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so); ``words`` per test by
+    :func:`harness.experiments.pairtest.finding` with the metric's equivalence margin from ``margins``."""
+    margins = margins or {}
     flat = [t for v in verdicts for t in v.tests]
     adjusted = holm_family(flat) if holm else flat
     out, k = [], 0
@@ -315,13 +340,54 @@ def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, 
             v, tests=mine, holm=holm, fisher_p_holm=fisher.p_holm, mannwhitney_p_holm=first.p_holm,
             fisher_verdict=significance(fisher.p_holm, alpha, holm),
             mannwhitney_verdict=significance(first.p_holm, alpha, holm),
+            words=tuple(finding(t, alpha, adjusted=holm, margin=margins.get(t.metric), reason=v.reason)
+                        for t in mine),
         ))  # fmt: skip
+    return out
+
+
+MIN_SCENES = 2
+"""Fewest common scenes for arms to be compared paired by scene."""
+
+
+def compare_by_scene(
+    a: Sequence[Sample], b: Sequence[Sample], metrics: Sequence[str], *, arm_a: str, arm_b: str,
+    directions: Mapping[str, bool | None], alpha: float = 0.05, n_boot: int = 2000, seed: int = 0,
+) -> list[Comparison]:
+    """Arm B against arm A paired by scene (one value per arm and scene: :func:`scene_value`, :func:`scene_ok`),
+    on the scenes both have, when there are at least :data:`MIN_SCENES`: McNemar on ok, Wilcoxon on each metric
+    (:func:`harness.experiments.pairtest.paired_test`); ``diff`` and its interval are the paired effect. [] when the
+    arms share fewer scenes (the caller then compares the runs as independent samples)."""
+    sa, sb = _by_scene(a), _by_scene(b)
+    common = [k for k in sa if k and k in sb]
+    if len(common) < MIN_SCENES:
+        return []
+    pairs = [("success_rate", [float(scene_ok([s.success for s in sa[k]])) for k in common],
+              [float(scene_ok([s.success for s in sb[k]])) for k in common], True)]
+    for m in metrics:
+        pairs.append((m, [scene_value(_value(s.metrics.get(m)) for s in sa[k]) for k in common],
+                      [scene_value(_value(s.metrics.get(m)) for s in sb[k]) for k in common], False))
+    out = []
+    for metric, va, vb, binary in pairs:
+        test = paired_test(va, vb, binary=binary, metric=metric, n_boot=n_boot, seed=seed)
+        significant = bool(math.isfinite(test.p) and test.p < alpha)
+        direction = True if binary else directions.get(metric)
+        out.append(Comparison(arm_a, arm_b, metric, test.n_a, test.n_b, scene_value(va), scene_value(vb),
+                              test.effect, test.ci_low, test.ci_high, test.statistic, test.p, test.p, significant,
+                              _verdict(test.effect, significant, direction), test))  # fmt: skip
+    return out
+
+
+def _by_scene(samples: Sequence[Sample]) -> dict[str, list[Sample]]:
+    out: dict[str, list[Sample]] = {}
+    for s in samples:
+        out.setdefault(s.scene, []).append(s)
     return out
 
 
 def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
     if not significant or not math.isfinite(diff) or diff == 0:
-        return "n.s."
+        return "not shown"
     if higher_is_better is None:
         return "B higher" if diff > 0 else "B lower"
     better = (diff > 0) == higher_is_better
@@ -373,6 +439,11 @@ def compare_arms(
     directions = directions or {}
     out: list[Comparison] = []
     for a, b in one_factor_pairs(arms):
+        paired = compare_by_scene(by_arm.get(a.arm_id, []), by_arm.get(b.arm_id, []), metrics, arm_a=a.arm_id,
+                                  arm_b=b.arm_id, directions=directions, alpha=alpha, n_boot=n_boot, seed=seed)
+        if paired:
+            out += paired
+            continue
         out.append(
             compare_success([s.success for s in by_arm.get(a.arm_id, [])],
                             [s.success for s in by_arm.get(b.arm_id, [])],

@@ -141,7 +141,8 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
         study = build_study(experiment, runs, out_dir, fig_dir, read_sessions(sweep_dir))
     rows = verdict_rows(comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
-                        alpha=experiment.alpha, holm=experiment.holm)  # fmt: skip
+                        alpha=experiment.alpha, holm=experiment.holm,
+                        extra=study.paper.verdict_rows if study is not None else ())  # fmt: skip
     sections = [
         summary.verdicts_section(rows, experiment.alpha),
         summary.flags_section(finished, pages),
@@ -190,7 +191,7 @@ def _arm_keys(runs: list[SweepRun]) -> list[ArmKey]:
         p = r.plan
         if p.arm_id not in seen:
             varied = {k: p.params[k] for k in p.varied if k in p.params}
-            seen[p.arm_id] = ArmKey(p.arm_id, p.system, p.dataset, varied)
+            seen[p.arm_id] = ArmKey(p.arm_id, p.system, p.family or p.dataset, varied)  # a family's arms share it
     return list(seen.values())
 
 
@@ -227,9 +228,12 @@ def _arms_section(
 def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool) -> Section:
     sec = Section("Pairwise comparisons (arms differing in one factor)")
     sec.para(
-        "Two-sided Mann-Whitney test of B against A, exact given the ties; diff = median(B) - median(A) and the "
-        "Hodges-Lehmann shift (median of all B - A differences), each with a seeded 95 % bootstrap CI; "
-        f"success_rate by Fisher's exact test, effect the difference of rates; a verdict only where p < {alpha}"
+        "Arms that share at least two scenes: paired by scene (one value per arm and scene, the median of its "
+        "reruns; ok by majority), the exact Wilcoxon signed-rank test with diff = the median paired difference "
+        "B - A, success_rate by the exact McNemar test; other pairs: the two-sided Mann-Whitney test of B against "
+        "A, exact given the ties, diff = median(B) - median(A) and the Hodges-Lehmann shift, success_rate by "
+        "Fisher's exact test; every effect with a seeded 95 % bootstrap CI; a verdict only where p < "
+        f"{alpha}"
         + (f" after Holm's adjustment over all {len(comparisons)} comparisons." if holm else
            f", unadjusted for the {len(comparisons)} comparisons (Holm-adjusted p shown beside it; `holm: true` "
            "judges on it).")  # fmt: skip
