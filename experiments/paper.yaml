@@ -64,6 +64,9 @@ study:
   analogues: {trail: SFU Forest, trail_long: SFU Forest, forest: Hillwood UAV, forest_calm: Unreal}
   # The first claim that matches an arm is its claim; one without an outcome says why the paper says nothing.
   claims:
+    # Each claim is judged over the scenes of a family (test ok_rate: the exact 95 % Clopper-Pearson interval of
+    # the share of scenes with the claimed outcome against one half); contradicted_by says what would contradict
+    # it; window_s: a claim about a duration, not testable on clips shorter than it.
     - system: orbslam3
       outcome: null
       quote: not in the paper (2019)
@@ -74,48 +77,73 @@ study:
     - system: [lsd_slam, svo]
       outcome: fails
       quote: LSD-SLAM and SVO fail to start tracking on any of the forest videos
+      contradicted_by: ok (tracked to the end) on more than half of the scenes
     - system: [orbslam2, dso]
       analogue: Unreal
       outcome: tracks
       quote: ORBSLAM2 and DSO also did not appear to find tracking difficult on Unreal data
+      contradicted_by: ok on fewer than half of the calm scenes
     - system: orbslam2
       params: {n_features: {below: 3000}}
       outcome: fails
       quote: the two systems that were able to maintain tracking only did so ... if we substantially increased the
         number of features extracted per image (on ORBSLAM2 we use 3000 vs. the default 1000)
+      contradicted_by: ORB-SLAM2 at 1000 features ok on more than half of the scenes
     - system: [orbslam2, dso]
       analogue: SFU Forest
       outcome: tracks
       quote: full sequences were obtained using either ORBSLAM2 [at 3000 features] or DSO on the SFU "dry" video
+      contradicted_by: ok (the full sequence) on fewer than half of the trail scenes
     - system: [orbslam2, dso]
       analogue: Hillwood UAV
       outcome: partial
       quote: on Hillwood data, ORBSLAM2 and DSO achieved tracking for a small portion of the video (less than 1
         minute)
+      contradicted_by: tracking the whole of a clip longer than a minute, or never starting, on most scenes
+      window_s: 60
   # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
-  # together"; the ratio below which the words hold.
+  # together"; the ratio below which the words hold (test threshold: the ratio's interval against it).
   return_leg:
     - system: orbslam2
       ratio_below: 0.9
       reading: 10 % shorter, visible in a top-down plot
       quote: the return route appears shorter
+      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.9
+      needs: [ground_truth]
     - system: dso
       ratio_below: 0.5
       reading: the return folded onto half its length or less
       quote: the return route stacks frames together
+      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.5
+      needs: [ground_truth]
+  # Test output: the closure messages of each system's own source in its runs' output. A system without loop
+  # closure (DSO, a visual odometry) cannot contradict it: not testable here.
   loop_closure:
     systems: [orbslam2, dso]
     quote: neither system manages to recognise previously visited locations and correct the drift
+    test: output
+    contradicted_by: a loop-closure message in the output of a run that tracked past the turn
+  # Test paired: per scene the log ratio of points per metre of tracked path, Wilcoxon over the scenes.
   density:
     denser: dso
     than: orbslam2
     quote: DSO's denser map recovers notably more structure
+    contradicted_by: ORB-SLAM2's map as dense or denser, significantly over scenes
+    needs: [ground_truth]
+  # Test paired: per scene the fraction of the aligned map on the ground, Wilcoxon against one half.
   ground:
     systems: [orbslam2]
     quote: "ORB-SLAM2's points (Fig. 2b): the ground here is providing the majority of the tracked features"
+    test: paired
+    contradicted_by: less than half of the map on the ground, significantly over scenes
+    needs: [ground_truth]
   # Sec. III-C: "a sparse feature-based method, ... both direct methods and ... semi-direct, using direct methods
   # for tracking and then using features later in its pipeline"; ORB-SLAM3 (later) is feature-based too.
+  # Test equivalence: "no specific advantage" agrees only when the paired intervals (ok rate, tracked fraction)
+  # lie inside +-margin, never from a p above alpha.
   families:
     systems: {orbslam2: feature-based, orbslam3: feature-based, dso: direct, lsd_slam: direct, svo: semi-direct}
     pair: [{system: orbslam2, params: {n_features: 3000}}, {system: dso}]
     quote: no specific advantage in this environment for feature-based (ORBSLAM2) vs. direct (DSO) methods
+    contradicted_by: a difference of ok rate or tracked fraction beyond the margin, significant over scenes
+    margin: 0.2

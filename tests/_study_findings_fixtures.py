@@ -59,6 +59,8 @@ class FakeRun:
     n_trees: int = 0
     ratio: tuple[float, float, float] | None = None
     stdout: list[str] = field(default_factory=list)
+    scene: int = 0  # the scene of its family (write_fake_sweep with a family)
+    family: str = ""  # the scene family it runs on ("": the clip itself)
 
 
 def _map_frame(p: np.ndarray) -> np.ndarray:
@@ -126,8 +128,19 @@ def paper_study():
     return load_experiment(PAPER_YAML).study
 
 
+def scene_path(root: Path, clip: str, family: str, scene: int) -> str:
+    """Scene ``scene`` of ``family``: a folder under ``root/scenes`` linked to the generated ``clip`` (every
+    scene shares its frames; the runs on it differ)."""
+    path = root / "scenes" / f"{family}_seed{scene}"
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.symlink_to(Path(clip), target_is_directory=True)
+    return str(path)
+
+
 def write_fake_sweep(root: Path, clip: str, runs: list[FakeRun]) -> Path:
-    """experiment.yaml, plan.json, runs.sqlite and a run folder per run of ``runs``, under ``root/sweep``."""
+    """experiment.yaml, plan.json, runs.sqlite and a run folder per run of ``runs``, under ``root/sweep``; a run
+    with a ``family`` runs on its scene of that family (:func:`scene_path`), recorded in plan.json."""
     from harness.formats.tum import read_tum
     from harness.run.api import RunRecord
     from harness.run.store import ResultsStore
@@ -145,13 +158,17 @@ def write_fake_sweep(root: Path, clip: str, runs: list[FakeRun]) -> Path:
     with ResultsStore(sweep / "runs.sqlite") as store:
         for k, run in enumerate(runs):
             label = ",".join(f"{a}={b}" for a, b in run.params.items()) or "default"
-            arm = f"{run.system}/{CLIP_NAME}/{label}"
+            arm = f"{run.system}/{run.family or CLIP_NAME}/{label}"
             key = f"key{k:03d}"
             run_dir = sweep / "runs" / f"run{k:03d}"
-            metrics = write_fake_run(run_dir, clip, gt, run, rng)
-            plan.append({"key": key, "arm_id": arm, "repeat": run.repeat, "system": run.system, "dataset": clip,
-                         "params": run.params, "varied": list(run.params)})
+            dataset = scene_path(root, clip, run.family, run.scene) if run.family else clip
+            metrics = write_fake_run(run_dir, dataset, gt, run, rng)
+            entry = {"key": key, "arm_id": arm, "repeat": run.repeat, "system": run.system, "dataset": dataset,
+                     "params": run.params, "varied": list(run.params)}
+            if run.family:
+                entry.update(family=run.family, scene=f"seed{run.scene}")
+            plan.append(entry)
             store.add(RunRecord(run_id=f"run{k:03d}", key=key, run_dir=run_dir, status=run.status, metrics=metrics,
-                                params=run.params, system=run.system, dataset=clip, repeat=run.repeat))
+                                params=run.params, system=run.system, dataset=dataset, repeat=run.repeat))
     (sweep / "plan.json").write_text(json.dumps({"runs": plan}, indent=1))
     return sweep

@@ -21,7 +21,7 @@ from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
 from harness.experiments.document import fmt
 from harness.experiments.stats import feature_verdict
-from harness.experiments.study.claims import NO_CLAIM_STATED, agreement, paper_analogue, paper_claim
+from harness.experiments.study.claims import NO_CLAIM_STATED, SceneOutcome, paper_analogue, paper_claim, rate_verdict
 from harness.experiments.study.geometry import aligned_length_m, farthest_interior_point
 from tests._study_findings_fixtures import paper_claim_fields, paper_study
 
@@ -121,7 +121,7 @@ def test_findings_match_the_store(study_report) -> None:
         if ate:
             assert f.median_ate_per_length > f.median_ate_sim3_rmse / 10.0
         # a generated clip outside the catalog stands for none of the paper's datasets
-        assert f.analogue is None and f.claim == "no counterpart in the paper" and f.agreement == "n/a (no claim)"
+        assert f.analogue is None and f.claim == "no counterpart in the paper" and f.agreement == "no test"
         assert saved["findings"][k]["n_ok"] == f.n_ok
 
 
@@ -265,18 +265,18 @@ def test_verdict_logic_on_fixed_counts() -> None:
 
 
 def test_agreement_with_the_paper() -> None:
-    assert agreement("tracks", ["ok", "ok", "lost", "ok", "crashed"]) == "agrees"
-    assert agreement("tracks", ["lost", "not_initialised", "ok"]) == "differs"
-    assert agreement("fails", ["not_initialised"] * 5) == "agrees"
-    assert agreement("fails", ["not_initialised", "ok"]) == "differs"
-    assert agreement("fails", ["crashed"] * 5).startswith("n/a")
-    assert agreement("partial", ["lost"] * 5, n_initialised=5) == "agrees"
-    assert agreement("partial", ["not_initialised"] * 5, n_initialised=0) == "differs"
-    # a diverged run is the system's outcome (tracked, but off the reference): it counts, and it is not ok
-    assert agreement("fails", ["diverged"] * 5) == "agrees"
-    assert agreement("tracks", ["diverged", "diverged", "ok"]) == "differs"
-    assert agreement("partial", ["lost", "ok"], n_initialised=2) == "differs"
-    assert agreement(None, ["ok"]).startswith("n/a")
+    # a scene counts as ok (initialised) when more than half of its runs with a system outcome are
+    assert SceneOutcome("seed0", 3, 2, 3).ok and not SceneOutcome("seed0", 3, 1, 3).ok
+    assert not SceneOutcome("seed0", 2, 1, 2).ok  # one of two reruns is no majority
+    ten = [SceneOutcome(f"seed{k}", 1, int(k < 9), 1) for k in range(10)]
+    assert rate_verdict("tracks", ten).verdict == "agrees"  # 9 of 10: [0.55, 1.00] above one half
+    assert rate_verdict("fails", ten).verdict == "differs"
+    never = [SceneOutcome(f"seed{k}", 1, 0, 0) for k in range(10)]
+    assert rate_verdict("fails", never).verdict == "agrees"
+    assert rate_verdict("partial", never).verdict == "differs"  # never started: not "a small portion"
+    assert rate_verdict("tracks", [SceneOutcome("seed0", 0, 0, 0)]).text() == (
+        "no test: no scene with a run with a system outcome")  # crashed, timed out: nothing of the system
+    assert rate_verdict(None, ten).text() == "no test: the paper says nothing of this arm here"
 
 
 @pytest.mark.parametrize(

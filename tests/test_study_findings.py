@@ -26,7 +26,7 @@ from harness.experiments.study.clouds import (
     ground_verdict,
     height_above_ground,
 )
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, NO_TEST, NOT_TESTABLE, majority
 from harness.experiments.study.families import family_verdict
 from harness.experiments.study.legs import leg_verdict, run_leg_verdict
 from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
@@ -76,20 +76,25 @@ def test_ordering_verdict_needs_both_roles() -> None:
                                                  "laplacian_var", "sift_matches", "reprojected_mse"}
 
 
+def _per_scene(values: list[float]) -> dict[str, float]:
+    return {f"seed{k}": v for k, v in enumerate(values)}
+
+
 def test_density_verdict() -> None:
-    dso, orb = [30.0, 32.0, 35.0, 31.0], [8.0, 9.0, 7.5, 10.0]
-    assert density_verdict(dso, orb).verdict == AGREES
-    assert density_verdict(orb, dso).verdict == DIFFERS
-    assert density_verdict([9.0, 8.0, 10.0, 7.0], orb).verdict == CANNOT_TELL
-    v = density_verdict([30.0], orb)
-    assert v.verdict == CANNOT_TELL and "fewer than 2" in v.why
+    dso = _per_scene([30.0, 32.0, 35.0, 31.0, 29.0, 33.0, 34.0, 30.5])
+    orb = _per_scene([8.0, 9.0, 7.5, 10.0, 8.5, 9.5, 7.0, 8.2])
+    assert density_verdict(dso, orb)[0].verdict == AGREES
+    assert density_verdict(orb, dso)[0].verdict == DIFFERS
+    assert density_verdict(_per_scene([9.0, 8.0, 10.0, 7.0, 8.9, 9.1, 6.5, 8.4]), orb)[0].verdict == CANNOT_TELL
+    v, n = density_verdict(_per_scene([30.0]), orb)
+    assert n == 1 and v.verdict == "cannot tell (1 scene)" and "smallest p 1 scene(s) allow is 1" in v.why
 
 
 def test_ground_verdict_and_height_above_ground() -> None:
-    assert ground_verdict([0.8, 0.7, 0.9]).verdict == AGREES
-    assert ground_verdict([0.2, 0.1]).verdict == DIFFERS
-    assert ground_verdict([0.8, 0.3]).verdict == CANNOT_TELL
-    assert ground_verdict([math.nan]).verdict == CANNOT_TELL
+    assert ground_verdict(_per_scene([0.8, 0.7, 0.9, 0.75, 0.85, 0.95]))[0].verdict == AGREES
+    assert ground_verdict(_per_scene([0.2, 0.1, 0.3, 0.15, 0.25, 0.05]))[0].verdict == DIFFERS
+    assert ground_verdict(_per_scene([0.8, 0.3, 0.7, 0.2, 0.6, 0.4]))[0].verdict == CANNOT_TELL
+    assert ground_verdict({})[0].verdict == NO_TEST
     # the camera at 1.4 m above a ground that rises 1 m along x; points at 0.1 m above it, at 3 m, and 1 m below
     cams = np.column_stack([np.arange(11.0), np.zeros(11), 1.4 + 0.1 * np.arange(11.0)])
     pts = np.array([[2.0, 0.5, 0.3], [5.0, -1.0, 3.5], [8.0, 0.0, -0.2]])
@@ -129,7 +134,10 @@ def test_loop_closure_messages_and_verdicts() -> None:
     assert loop_verdict("orbslam2", [unread], PAPER.loop_closure) == ("unknown", loop_verdict("orbslam2", [unread], PAPER.loop_closure)[1])
     assert loop_verdict("orbslam2", [unread], PAPER.loop_closure)[1].verdict == CANNOT_TELL  # no system output to read
     assert loop_verdict("lsd_slam", [back], PAPER.loop_closure)[0] == "unknown"  # its output cannot say
-    assert loop_verdict("dso", [back], PAPER.loop_closure)[0] == "no (cannot)" and loop_verdict("dso", [back], PAPER.loop_closure)[1].verdict == AGREES
+    # a visual odometry cannot close a loop: the claim cannot come out any other way, so it is not testable
+    closed_text, v = loop_verdict("dso", [back], PAPER.loop_closure)
+    assert closed_text == "no (cannot)" and v.verdict == NOT_TESTABLE and "has no loop closure" in v.why
+    assert v.text().startswith("not testable here: dso has no loop closure")
     assert loop_verdict("orbslam3", [closed], PAPER.loop_closure)[1].verdict == NO_CLAIM  # not in the paper
 
 
@@ -200,6 +208,10 @@ def test_report_has_every_finding(fabricated) -> None:
     saved = json.loads((report.markdown.parent / "study.json").read_text())["paper_findings"]
     assert set(saved) >= {"appearance_orderings", "point_clouds", "point_cloud_verdicts", "return_outbound",
                           "loop_closure", "families"}
+    # a clip outside the catalog stands for none of the paper's datasets: its findings run no test, and say so
+    findings = json.loads((report.markdown.parent / "study.json").read_text())["findings"]
+    assert findings and all(f["agreement"] == "no test" and f["test"] == "none" for f in findings)
+    assert "| no test: the paper says nothing of this arm here |" in md and "| n.s." not in md
     # no appearance dataset listed: every ordering cannot tell, saying which role is missing
     assert all(o["verdict"] == CANNOT_TELL and "dataset among those computed" in o["why"]
                for o in saved["appearance_orderings"])
@@ -226,10 +238,11 @@ def test_point_clouds_match_the_run_folders(fabricated) -> None:
     (lone,) = by_system[("orbslam2", "n_features=1000")]
     assert lone["ground_fraction"] == pytest.approx(0.0, abs=0.01)
     verdicts = {(v["subject"], v["claim"][:5]): v for v in report.study.paper.rows["point_cloud_verdicts"]}
-    assert verdicts[("dso vs orbslam2 n_features=3000", "DSO's")]["verdict"] == AGREES
-    assert verdicts[("dso vs orbslam2 n_features=1000", "DSO's")]["verdict"] == CANNOT_TELL  # one run with a map
-    assert verdicts[("orbslam2 n_features=3000", "ORB-S")]["verdict"] == AGREES
-    assert verdicts[("orbslam2 n_features=1000", "ORB-S")]["verdict"] == DIFFERS
+    # one scene with four reruns: reruns are not replicates, so no claim on the maps can be decided here
+    for key in (("dso vs orbslam2 n_features=3000", "DSO's"), ("dso vs orbslam2 n_features=1000", "DSO's"),
+                ("orbslam2 n_features=3000", "ORB-S"), ("orbslam2 n_features=1000", "ORB-S")):
+        assert verdicts[key]["verdict"] == "cannot tell (1 scene)" and verdicts[key]["n_scenes"] == 1, key
+    assert "on the ground on 1 of 1 scene(s)" in verdicts[("orbslam2 n_features=3000", "ORB-S")]["why"]
     assert MAP_SCALE != 1.0  # the maps were in their own frame and scale: the fractions above needed the Sim(3)
 
 
@@ -255,7 +268,7 @@ def test_loop_closure_read_from_the_logs(fabricated) -> None:
     assert rows["orbslam3"]["closed"] == "yes, in 1 of 4 run(s)"  # "*Loop detected" once; "PR: ..." is no closure
     assert rows["orbslam2"]["closed"] == "no" and rows["orbslam2"]["verdict"] == AGREES
     assert all(r["return_frames"] == 0 for r in rows["svo"]["runs"])
-    assert rows["dso"]["verdict"] == AGREES
+    assert rows["dso"]["verdict"] == NOT_TESTABLE and "has no loop closure" in rows["dso"]["why"]
     assert rows["lsd_slam"]["closed"] == "unknown" and rows["lsd_slam"]["verdict"] == NO_CLAIM
     arm_3000 = [r for r in rows["orbslam2"]["runs"] if r["arm_id"].endswith("3000")]
     assert all(r["one_map_both_legs"] and r["return_frames"] > 0 for r in arm_3000)

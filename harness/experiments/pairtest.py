@@ -288,7 +288,7 @@ def wilcoxon_exact(d: Sequence[float] | np.ndarray) -> tuple[float, float, float
     return w / 2.0, float(min(1.0, 2.0 * min(lower, upper))), float(min(1.0, 2.0 ** (1 - x.size)))
 
 
-def mcnemar_exact(ok_a: Sequence[bool], ok_b: Sequence[bool]) -> tuple[float, float, float]:
+def mcnemar_exact(ok_a: Sequence[bool] | np.ndarray, ok_b: Sequence[bool] | np.ndarray) -> tuple[float, float, float]:
     """(scenes where only B is ok, two-sided p, attainable floor) of the exact McNemar test: the binomial test
     (p = 1/2) of the discordant scenes, those where one arm is ok and the other not; floor 2 / 2^n_discordant."""
     a, b = np.asarray(ok_a, dtype=bool), np.asarray(ok_b, dtype=bool)
@@ -344,6 +344,7 @@ def paired_test(
         return PairTest(NO_TEST, metric, 0, 0, math.nan, math.nan, math.nan, effect_name, math.nan, math.nan,
                         math.nan, design=PAIRED)  # fmt: skip
     d = xb - xa
+    stat_fn: Callable[..., np.ndarray]
     if binary:
         statistic, p, floor = mcnemar_exact(xa > 0.5, xb > 0.5)
         name, effect, stat_fn = MCNEMAR, float(d.mean()), np.mean

@@ -33,7 +33,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -51,7 +51,15 @@ from harness.experiments.report import plots
 from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.report.verdicts import study_verdicts, verdict_section
 from harness.experiments.stats import FeatureVerdict
-from harness.experiments.study.claims import agreement, paper_analogue, paper_claim
+from harness.experiments.study.claims import (
+    CLAIM_RATE,
+    claim_verdict,
+    matching_claim,
+    min_scenes,
+    paper_analogue,
+    paper_claim,
+    scene_outcomes,
+)
 from harness.experiments.study.common import dataset_name, initialised, interval, metric, status
 from harness.experiments.study.cost import cost_section, repeatability, study_cost
 from harness.experiments.study.geometry import (
@@ -63,6 +71,7 @@ from harness.experiments.study.geometry import (
     tracked_path_m,
 )
 from harness.experiments.study.maps import MapSearch, failure_map_section, map_searches
+from harness.experiments.study.testable import family_of, median_or_nan
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.settings import names_a_path
 
@@ -76,24 +85,32 @@ FINDINGS_FILE = "findings.md"
 
 @dataclass(frozen=True)
 class Finding:
-    """One arm (a system with its varied parameters) on one dataset: counts over the finished repeats, medians
-    over those that reported the metric (tracked fraction 0..1, ATE in metres), and what the paper saw on the
-    dataset it stands for."""
+    """One arm (a system with its varied parameters) on one scene family (``dataset``: the family's name; a plain
+    dataset is a family of one scene), aggregated over its scenes: how many scenes count as ok and initialised
+    (more than half of a scene's runs with a system outcome), run counts beside them, medians over the scenes of
+    each scene's median (tracked fraction 0..1, ATE in metres), what the paper saw on the dataset the family
+    stands for, the test that decides (``test``), the outcome that would contradict it and the verdict."""
 
     system: str
     dataset: str
     params: str  # the arm's varied parameters, "k=v,..." ("" for a system at its defaults)
+    n_scenes: int  # scenes with a run with a system outcome
+    n_ok_scenes: int
+    n_initialised_scenes: int
     n_runs: int
     n_initialised: int
     n_ok: int
     status_counts: dict[str, int]
-    median_tracked_fraction: float
-    median_ate_sim3_rmse: float
-    n_ate: int
-    median_ate_per_length: float  # median over runs of ATE / aligned length (see aligned_length_m); NaN if none
+    median_tracked_fraction: float  # median over scenes of the scene's median
+    median_ate_sim3_rmse: float  # median over scenes of the scene's median
+    n_ate: int  # scenes with an ATE
+    median_ate_per_length: float  # ATE / aligned length (see aligned_length_m), median over scenes; NaN if none
     analogue: str | None  # the paper's dataset this one stands for
     claim: str
-    agreement: str
+    test: str  # the test that decides (ok_rate), or "none" without a claim
+    contradicted_by: str
+    agreement: str  # agrees, differs, cannot tell (n scenes), not testable here, no test
+    why: str
 
 
 @dataclass(frozen=True)
@@ -138,32 +155,43 @@ def _median(values: Sequence[float]) -> tuple[float, int]:
     return (float(np.median(finite)) if finite else math.nan), len(finite)
 
 
+def _scene_medians(group: Sequence[FinishedRun], value: Callable[[FinishedRun], float]) -> tuple[float, int]:
+    """The median over scenes of each scene's median of ``value`` (NaN where none), and the scenes with one."""
+    by_scene: dict[str, list[float]] = {}
+    for r in group:
+        by_scene.setdefault(r.plan.dataset, []).append(value(r))
+    return _median([median_or_nan(v) for v in by_scene.values()])
+
+
 def findings(runs: Sequence[SweepRun], refs: dict[str, DatasetReference], study: StudyConfig) -> list[Finding]:
-    """One :class:`Finding` per arm x dataset of the finished runs, in plan order, beside the claims of
+    """One :class:`Finding` per arm x scene family of the finished runs, in plan order, beside the claims of
     ``study``; path lengths from ``refs``."""
     groups: dict[tuple[str, str], list[FinishedRun]] = {}
     for r in finished_runs(runs):
-        groups.setdefault((r.plan.arm_id, r.plan.dataset), []).append(r)
+        groups.setdefault((r.plan.arm_id, family_of(r)), []).append(r)
     out = []
-    for (_, dataset), group in groups.items():
+    for (_, family), group in groups.items():
         plan = group[0].plan
-        statuses = [status(r) for r in group]
         counts: dict[str, int] = {}
-        for s in statuses:
+        for s in (status(r) for r in group):
             counts[s] = counts.get(s, 0) + 1
-        tracked, _ = _median([metric(r, "tracked_fraction") for r in group])
-        ate, n_ate = _median([metric(r, "ate_sim3_rmse") for r in group])
-        analogue = paper_analogue(dataset, study)
+        scenes = [s for s in scene_outcomes(group) if s.n_runs]
+        tracked, _ = _scene_medians(group, lambda r: metric(r, "tracked_fraction"))
+        ate, n_ate = _scene_medians(group, lambda r: metric(r, "ate_sim3_rmse"))
+        per_length, _ = _scene_medians(group, lambda r: ate_per_length(
+            r, refs[r.plan.dataset].reference if r.plan.dataset in refs else None))
+        analogue = paper_analogue(family, study)
         kind, words = paper_claim(study, plan.system, analogue, plan.params)
-        n_init = sum(1 for r in group if initialised(r))
-        ref = refs[dataset].reference if dataset in refs else None
-        per_length, _ = _median([ate_per_length(r, ref) for r in group])
+        claim = matching_claim(study, plan.system, analogue, plan.params)
+        test, contra, v = claim_verdict(claim, kind, scenes, group, refs)
         out.append(Finding(
-            system=plan.system, dataset=dataset_name(dataset), params=varied_label(plan.params, plan.varied),
-            n_runs=len(group), n_initialised=n_init, n_ok=counts.get("ok", 0),
+            system=plan.system, dataset=dataset_name(family), params=varied_label(plan.params, plan.varied),
+            n_scenes=len(scenes), n_ok_scenes=sum(s.ok for s in scenes),
+            n_initialised_scenes=sum(s.initialised for s in scenes), n_runs=len(group),
+            n_initialised=sum(1 for r in group if initialised(r)), n_ok=counts.get("ok", 0),
             status_counts=dict(sorted(counts.items())), median_tracked_fraction=tracked,
             median_ate_sim3_rmse=ate, n_ate=n_ate, median_ate_per_length=per_length, analogue=analogue, claim=words,
-            agreement=agreement(kind, statuses, n_init),
+            test=test, contradicted_by=contra, agreement=v.verdict, why=v.why,
         ))
     return out
 
@@ -207,23 +235,27 @@ def findings_section(rows: list[Finding], study: StudyConfig) -> Section:
     sec = Section("Study: findings against the paper")
     stands_for = ", ".join(f"{preset} for {paper}" for preset, paper in study.analogues.items()) or (
         "none stated in the experiment")
-    sec.para("Per system, parameters and dataset. Initialised: at least one tracked frame; tracked: status ok. "
-          "Medians over the repeats that reported the metric (n). ATE / length: per run, the ATE over the "
-          "distance of the reference each aligned segment spans (frame-weighted mean over segments: each is "
-          "aligned on its own, so a run that starts a new map every few frames is judged on those short pieces), "
-          "median over the runs; a map that tracks but has no recognisable structure shows here. The paper's "
-          f"dataset each synthetic preset stands for (study.analogues): {stands_for}. The agreement is judged on "
-          "runs with a system outcome (ok, lost, not_initialised, diverged): a claim that the system tracks agrees "
-          "when at least half are ok, that it fails when none is, that it tracked a small part when none is ok but "
-          "one initialised.")
-    header = ["system", "parameters", "dataset", "paper's dataset", "runs", "initialised", "tracked (ok)",
-              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "agreement"]
+    sec.para("Per system, parameters and scene family, over its scenes (the replicate is a scene; reruns of a "
+          "scene measure the system's own nondeterminism). A scene is initialised (at least one tracked frame) "
+          "or tracked (status ok) when more than half of its runs with a system outcome (ok, lost, "
+          "not_initialised, diverged) are; runs that crashed, timed out or ran out of memory say nothing of the "
+          "system. Medians over the scenes of each scene's median (n: scenes with the metric). ATE / length: per "
+          "run, the ATE over the distance of the reference each aligned segment spans (frame-weighted mean over "
+          "segments, each aligned on its own). The paper's dataset each synthetic preset stands for "
+          f"(study.analogues): {stands_for}. Test ok_rate: the exact 95 % Clopper-Pearson interval of the share "
+          f"of scenes with the claimed outcome against {CLAIM_RATE:g}: agrees above it, differs below it, cannot "
+          f"tell across it or on fewer than {min_scenes()} scenes (too few for either); a claim the data cannot "
+          "contradict (a duration longer than the clips, ground truth or GPS the scenes lack) is not testable "
+          "here; an arm the paper says nothing of runs no test.")
+    header = ["system", "parameters", "family", "paper's dataset", "scenes", "initialised", "tracked (ok)", "runs",
+              "statuses", "median tracked fraction", "median ATE Sim(3) [m] (n)", "ATE / length", "paper", "test",
+              "contradicted by", "verdict"]
     body = [
-        [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_runs),
-         f"{f.n_initialised}/{f.n_runs}", f"{f.n_ok}/{f.n_runs}",
+        [f.system, f.params or "defaults", f.dataset, f.analogue or "-", str(f.n_scenes),
+         f"{f.n_initialised_scenes}/{f.n_scenes}", f"{f.n_ok_scenes}/{f.n_scenes}", str(f.n_runs),
          ", ".join(f"{k} {v}" for k, v in f.status_counts.items()), _na(f.median_tracked_fraction, 3),
          f"{_na(f.median_ate_sim3_rmse)} ({f.n_ate})", _percent(f.median_ate_per_length),
-         f.claim, f.agreement]
+         f.claim, f.test, f.contradicted_by, f"{f.agreement}: {f.why}"]
         for f in rows
     ]
     sec.add_table(header, body)

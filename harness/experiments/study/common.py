@@ -17,19 +17,34 @@ AGREES = "agrees"
 DIFFERS = "differs"
 CANNOT_TELL = "cannot tell"
 NO_CLAIM = "n/a"
+#: A claim the data cannot contradict (a rule of :mod:`harness.experiments.study.testable` says why).
+NOT_TESTABLE = "not testable here"
+#: A row that ran no test (too few values, nothing to compare): never read as "not significant".
+NO_TEST = "no test"
 #: Statuses that are outcomes of the system (the others are infrastructure failures).
 OUTCOMES = SYSTEM_OUTCOMES
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """One of :data:`AGREES`, :data:`DIFFERS`, :data:`CANNOT_TELL` (or :data:`NO_CLAIM`), and why."""
+    """One of :data:`AGREES`, :data:`DIFFERS`, :data:`CANNOT_TELL`, :data:`NOT_TESTABLE`, :data:`NO_TEST` (or
+    :data:`NO_CLAIM`), and why."""
 
     verdict: str
     why: str
 
     def text(self) -> str:
         return f"{self.verdict}: {self.why}" if self.why else self.verdict
+
+
+def no_test(reason: str) -> Verdict:
+    """The verdict of a row that ran no test: reads "no test: REASON"."""
+    return Verdict(NO_TEST, reason)
+
+
+def not_testable(reason: str) -> Verdict:
+    """The verdict of a claim the data cannot contradict: reads "not testable here: REASON"."""
+    return Verdict(NOT_TESTABLE, reason)
 
 
 def interval(value: object) -> tuple[float, float] | None:

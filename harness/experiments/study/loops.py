@@ -6,6 +6,10 @@ system that closes loops, that a visual odometry system cannot, or that its outp
 paper says did not recognise previously visited places are the experiment's (``study.loop_closure``).
 
 A loop on an out-and-back path can only close once the run tracks past the turn onto the return leg.
+
+The claim (test ``output``) is contradicted by a closure message in the output of a run of a named system. Of a
+system that has no loop closure (a visual odometry such as DSO) the claim cannot come out any other way: it is
+"not testable here" (:func:`harness.experiments.study.testable.loop_reason`), never "agrees".
 """
 
 from __future__ import annotations
@@ -23,8 +27,17 @@ from harness.experiments.document import Section
 from harness.experiments.paper_claims import SystemsClaim
 from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name
+from harness.experiments.study.common import (
+    AGREES,
+    CANNOT_TELL,
+    DIFFERS,
+    NO_CLAIM,
+    Verdict,
+    dataset_name,
+    not_testable,
+)
 from harness.experiments.study.geometry import DatasetReference
+from harness.experiments.study.testable import loop_reason
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames
 from harness.run.declaration import LoopClosureOutput
@@ -38,6 +51,9 @@ def loop_output(system: str) -> LoopClosureOutput | None:
     runner = registry().get(system)
     return runner.declaration.loop_closure if runner is not None else None
 
+
+#: What contradicts "did not recognise previously visited locations", unless the experiment states it.
+CONTRADICTED_BY = "a closure message in the output of a run of a named system"
 
 _SYSTEM_LOG = re.compile(r"===== system (?:stdout|stderr) =====\n(.*?)(?=\n===== |\Z)", re.S)
 
@@ -116,7 +132,8 @@ def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | Non
         why = out.source if out is not None else "what it prints on a loop closure is not known"
         return "unknown", Verdict(CANNOT_TELL if claim else NO_CLAIM, why)
     if not out.closes:
-        return "no (cannot)", Verdict(AGREES if claim else NO_CLAIM, out.source)
+        reason = loop_reason(system) or out.source
+        return "no (cannot)", not_testable(reason) if claim else Verdict(NO_CLAIM, out.source)
     read = [r for r in runs if r.closures is not None]
     closed = [r for r in read if r.closures]
     back = [r for r in read if r.return_frames > 0]
@@ -160,7 +177,10 @@ def loop_section(rows: list[LoopRow], study: StudyConfig) -> Section:
              else "no claim on loop closure stated in the experiment")
     sec.para("Whether each system closed the loop, read from its own output (the system stdout and stderr kept in "
              "log.txt): the message each system's source prints when it closes a loop. The paper: "
-             f"{words}. A forward-looking camera on an "
+             f"{words}. Contradicted by: "
+             f"{(paper.contradicted_by if paper is not None else None) or CONTRADICTED_BY}; test: output. A system "
+             "without loop closure (a visual odometry) cannot contradict it: not testable here. A forward-looking "
+             "camera on an "
              "out-and-back path sees the return leg from the other side, so most places look new; the turn is "
              "where views overlap.")
     if not rows:

@@ -24,6 +24,7 @@ from harness.experiments.study.families import family_rows, family_section, fami
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.study.legs import leg_rows, leg_section
 from harness.experiments.study.loops import loop_rows, loop_section
+from harness.experiments.study.testable import family_of
 from harness.experiments.sweep.sweepdir import SweepRun, finished_runs
 
 
@@ -47,7 +48,7 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     tables = appearance_tables(study.appearance_datasets, out.notes, study)
     orderings = check_orderings(tables, experiment.alpha)
     clouds, aligned = cloud_rows(done, refs)
-    verdicts = cloud_verdicts(clouds, list(dict.fromkeys(r.plan.dataset for r in done)), experiment.alpha, study)
+    verdicts = cloud_verdicts(clouds, list(dict.fromkeys(family_of(r) for r in done)), experiment.alpha, study, refs)
     legs = leg_rows(done, study)
     loops = loop_rows(done, refs, experiment.systems, study)
     families = family_rows(done, study, experiment.alpha)

@@ -1,0 +1,47 @@
+"""A claim of "no difference" (the paper's "no specific advantage ... feature-based vs. direct", "the paper's pair
+agrees") judged by equivalence, never by a p above alpha: a p above alpha is what too few scenes give whatever
+the truth, so it cannot contradict anything.
+
+The rule (test ``equivalence``) on the comparisons of the claim (:class:`harness.experiments.pairtest.PairTest`,
+paired by scene: the ok rate and the tracked fraction, each a difference B - A on 0..1):
+
+- **agrees** when every comparison is equivalent within +-margin: its 95 % interval lies inside the margin
+  (:func:`harness.experiments.pairtest.equivalent`);
+- **differs** when a comparison shows a difference larger than the margin: significant (Holm-adjusted p below
+  alpha) with its effect beyond the margin;
+- **cannot tell** otherwise (an interval reaches past the margin: the data are too few to show equivalence);
+- **no test** when a comparison has no interval (no scene with both arms).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from harness.experiments.pairtest import PairTest, equivalent
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_ci, no_test
+
+#: What contradicts a "no difference" claim unless the experiment states it.
+CONTRADICTED_BY = "a difference beyond the margin, significant over scenes"
+
+
+def _describe(test: PairTest) -> str:
+    n = f"{test.n_pairs} scene(s)" if test.n_pairs else f"{test.n_a} vs {test.n_b} run(s)"
+    return f"{test.metric} {test.effect:+.3g} {fmt_ci((test.ci_low, test.ci_high))} over {n}"
+
+
+def no_difference_verdict(tests: Sequence[PairTest], margin: float, alpha: float = 0.05) -> Verdict:
+    """The module docstring's rule on ``tests`` (the claim's comparisons of B against A) with +-``margin``."""
+    if not tests:
+        return no_test("no comparison of the two sides")
+    lacking = [t.metric for t in tests if equivalent(t, margin) is None]
+    if lacking:
+        return no_test(f"no interval for {', '.join(lacking)} (no scene with both sides)")
+    text = "; ".join(_describe(t) for t in tests)
+    beyond = [t for t in tests if math.isfinite(t.p_holm) and t.p_holm < alpha and abs(t.effect) > margin]
+    if beyond:
+        return Verdict(DIFFERS, f"{beyond[0].metric} differs by more than +-{margin:g} (p = {beyond[0].p_holm:.2g}): "
+                       f"{text}")
+    if all(equivalent(t, margin) for t in tests):
+        return Verdict(AGREES, f"every interval inside +-{margin:g}: {text}")
+    return Verdict(CANNOT_TELL, f"an interval reaches beyond +-{margin:g}, too wide to show no difference: {text}")
