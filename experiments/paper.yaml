@@ -109,13 +109,11 @@ study:
       reading: 10 % shorter, visible in a top-down plot
       quote: the return route appears shorter
       contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.9
-      needs: [ground_truth]
     - system: dso
       ratio_below: 0.5
       reading: the return folded onto half its length or less
       quote: the return route stacks frames together
       contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.5
-      needs: [ground_truth]
   # Test output: the closure messages of each system's own source in its runs' output. A system without loop
   # closure (DSO, a visual odometry) cannot contradict it: not testable here.
   loop_closure:

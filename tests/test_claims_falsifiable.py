@@ -9,6 +9,7 @@ Forest) and two of synthetic_forest (Hillwood)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 from pydantic import ValidationError
@@ -170,3 +171,14 @@ def test_density_claim_paired_over_the_families_scenes(family_study) -> None:
     assert (density.verdict, density.n_scenes, density.test) == (AGREES, N_TRAIL, "paired")
     ground = verdicts[(TRAIL, "ORB-S")]
     assert ground.verdict == AGREES and ground.n_scenes == N_TRAIL  # 300 of 320 points on the ground, every scene
+
+
+def test_the_claims_file_the_docs_quote_is_the_experiments() -> None:
+    from harness.experiments.study.claim_table import claims_markdown
+
+    path = Path(__file__).resolve().parents[1] / "experiments" / "paper_claims.md"
+    text = claims_markdown(paper_study())
+    assert path.read_text() == text, ("experiments/paper_claims.md is not paper.yaml's claims: rewrite it with "
+                                      "harness.experiments.study.claim_table.write_claims")
+    assert "| loop closure |" in text and "dso: no loop closure" in text  # the rule, from dso's declaration
+    assert "clips shorter than 60 s" in text

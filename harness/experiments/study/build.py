@@ -51,6 +51,7 @@ from harness.experiments.report import plots
 from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.report.verdicts import study_verdicts, verdict_section
 from harness.experiments.stats import FeatureVerdict
+from harness.experiments.study.claim_table import claims_section
 from harness.experiments.study.claims import (
     CLAIM_RATE,
     claim_verdict,
@@ -406,6 +407,7 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
     result.sections = [
+        claims_section(study),
         findings_section(result.findings, study),
         verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
         traj,
