@@ -182,3 +182,18 @@ def test_the_claims_file_the_docs_quote_is_the_experiments() -> None:
                                       "harness.experiments.study.claim_table.write_claims")
     assert "| loop closure |" in text and "dso: no loop closure" in text  # the rule, from dso's declaration
     assert "clips shorter than 60 s" in text
+
+
+def test_a_row_without_a_test_reads_no_test() -> None:
+    from harness.experiments.pairtest import untested
+    from harness.experiments.report.verdicts import verdict_rows
+    from harness.experiments.stats import feature_verdict
+
+    rows = verdict_rows([], {}, [feature_verdict(0, 0, 0, 0)])  # no run in either arm
+    assert rows and all(r["verdict"] == "no test: arm A has no value" for r in rows)
+    identical = paired_test([0.4] * 10, [0.4] * 10, binary=False, metric="tracked_fraction")  # identical scenes
+    assert identical.p == 1.0 and untested(identical) == "no test: no scene of 10 where the arms differ"
+    three = paired_test([0.1, 0.2, 0.3], [0.9, 0.8, 0.7], binary=False, metric="tracked_fraction")
+    assert untested(three) == "no test: the smallest p 3 scene(s) allow is 0.25, not below 0.05"
+    ten = paired_test([0.1] * 10, [0.9] * 10, binary=False, metric="tracked_fraction")
+    assert untested(ten) is None  # ten scenes one way: p = 0.002, a test that can reject

@@ -388,6 +388,23 @@ def holm_family(tests: Sequence[PairTest]) -> list[PairTest]:
     return [replace(t, p_holm=p) for t, p in zip(tests, adjusted)]
 
 
+def untested(test: PairTest, alpha: float = 0.05) -> str | None:
+    """Why ``test`` decides nothing, as "no test: REASON" (never "not significant"): it ran on no values (an arm
+    or every scene without one), or its attainable floor is not below ``alpha`` (too few scenes, or no scene where
+    the arms differ); None for a test that could reject."""
+    if test.test == NO_TEST or not math.isfinite(test.p):
+        if test.design == PAIRED:
+            return "no test: no scene with a value in both arms"
+        side = "A" if test.n_a == 0 else "B" if test.n_b == 0 else "either"
+        return f"no test: arm {side} has no value" if side != "either" else "no test: no p"
+    if test.design == PAIRED and test.floor >= 1.0:
+        return f"no test: no scene of {test.n_pairs} where the arms differ"
+    if math.isfinite(test.floor) and test.floor >= alpha:
+        return (f"no test: the smallest p {test.n_pairs} scene(s) allow is {test.floor:.2g}, not below {alpha:g}"
+                if test.n_pairs else f"no test: the smallest attainable p is {test.floor:.2g}")
+    return None
+
+
 def significance(p_holm: float, alpha: float = 0.05, adjusted: bool = True) -> str:
     """"significant" when the Holm-adjusted p is below alpha, "not significant" otherwise, "n/a" for a p that is
     not finite. ``adjusted`` False (a family left unadjusted on request): "p < alpha (unadjusted)" or "n.s."."""

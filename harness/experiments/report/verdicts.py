@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.experiments.document import Section, fmt
-from harness.experiments.pairtest import FISHER, MW_PERMUTATION, PairTest, significance
+from harness.experiments.pairtest import FISHER, MW_PERMUTATION, PairTest, significance, untested
 from harness.experiments.stats import ArmKey, Comparison, FeatureVerdict, adjust_verdicts, feature_verdict
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs, run_metric, run_status
 
@@ -134,7 +134,9 @@ def _wording(t: PairTest, alpha: float, holm: bool) -> str:
 # -- verdicts.csv ----------------------------------------------------------------------------------------------
 
 
-def _row(family: str, t: PairTest, adjusted: bool, verdict: str, **where: Any) -> dict[str, Any]:
+def _row(family: str, t: PairTest, adjusted: bool, verdict: str, alpha: float = 0.05, **where: Any
+         ) -> dict[str, Any]:
+    verdict = untested(t, alpha) or verdict  # a row that ran no test says why, never "n.s."
     row = {"family": family, "test": t.test, "metric": t.metric, **where, "n_a": t.n_a, "n_b": t.n_b,
            "statistic": t.statistic, "p": t.p, "p_holm": t.p_holm, "adjusted": "holm" if adjusted else "none",
            "verdict": verdict, "effect_name": t.effect_name, "effect": t.effect, "ci_low": t.ci_low,
@@ -154,11 +156,11 @@ def verdict_rows(
         if c.test is None:
             continue
         a = arms.get(c.arm_a)
-        rows.append(_row("pairwise", c.test, holm, c.verdict, system=a.system if a else "",
+        rows.append(_row("pairwise", c.test, holm, c.verdict, alpha, system=a.system if a else "",
                          dataset=Path(a.dataset).name if a else "", arm_a=c.arm_a, arm_b=c.arm_b))  # fmt: skip
     for v in study:
         for t in v.tests:
-            rows.append(_row("study", t, v.holm, _wording(t, alpha, v.holm), system=v.system, dataset=v.dataset,
+            rows.append(_row("study", t, v.holm, _wording(t, alpha, v.holm), alpha, system=v.system, dataset=v.dataset,
                              arm_a=f"{v.param}={v.value_a}", arm_b=f"{v.param}={v.value_b}"))  # fmt: skip
     return rows
 
