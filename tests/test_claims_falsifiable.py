@@ -135,6 +135,7 @@ def family_study(tmp_path_factory: pytest.TempPathFactory):
     from harness.experiments.study.build import findings
     from harness.experiments.study.clouds import cloud_rows, cloud_verdicts
     from harness.experiments.study.geometry import references
+    from harness.experiments.study.loops import loop_rows
     from harness.experiments.sweep.sweepdir import finished_runs, load_sweep_runs
 
     root = tmp_path_factory.mktemp("families")
@@ -144,7 +145,8 @@ def family_study(tmp_path_factory: pytest.TempPathFactory):
     refs = references(runs, [])
     rows, _ = cloud_rows(finished_runs(runs), refs)
     families = list(dict.fromkeys(r.plan.family for r in finished_runs(runs)))
-    return findings(runs, refs, study), cloud_verdicts(rows, families, 0.05, study, refs)
+    loops = loop_rows(finished_runs(runs), refs, ["orbslam2", "dso"], study)
+    return findings(runs, refs, study), cloud_verdicts(rows, families, 0.05, study, refs), loops
 
 
 def test_findings_aggregate_an_arm_over_its_scenes(family_study) -> None:
@@ -197,3 +199,12 @@ def test_a_row_without_a_test_reads_no_test() -> None:
     assert untested(three) == "no test: the smallest p 3 scene(s) allow is 0.25, not below 0.05"
     ten = paired_test([0.1] * 10, [0.9] * 10, binary=False, metric="tracked_fraction")
     assert untested(ten) is None  # ten scenes one way: p = 0.002, a test that can reject
+
+
+def test_a_loop_closure_claim_on_an_odometry_is_not_testable(family_study) -> None:
+    rows = {(r.system, r.dataset): r for r in family_study[2]}
+    dso = rows[("dso", TRAIL)]  # one row over the family's ten out-and-back scenes
+    assert len(dso.runs) == N_TRAIL and dso.verdict == NOT_TESTABLE and "has no loop closure" in dso.why
+    assert all(r.return_frames > 0 for r in dso.runs)  # it tracked the return leg: still it could not close a loop
+    orb = rows[("orbslam2", TRAIL)]  # it can close loops, but no run tracked past the turn
+    assert orb.verdict == CANNOT_TELL and "past the turn" in orb.why

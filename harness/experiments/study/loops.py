@@ -25,7 +25,6 @@ from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.paper_claims import SystemsClaim
-from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.study.claims import paper_analogue
 from harness.experiments.study.common import (
     AGREES,
@@ -37,7 +36,7 @@ from harness.experiments.study.common import (
     not_testable,
 )
 from harness.experiments.study.geometry import DatasetReference
-from harness.experiments.study.testable import loop_reason
+from harness.experiments.study.testable import family_of, loop_reason
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames
 from harness.run.declaration import LoopClosureOutput
@@ -152,20 +151,24 @@ def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | Non
 
 def loop_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference], systems: Sequence[str],
               study: StudyConfig) -> list[LoopRow]:
-    """Per out-and-back dataset (a turn time in ``refs``) and system with finished runs there."""
+    """Per scene family with out-and-back scenes (a turn time in ``refs``) and system with finished runs there:
+    every run of the system on those scenes, each judged against its own scene's turn (``turn_s`` of the row: the
+    first scene's)."""
+    families: dict[str, list[tuple[FinishedRun, float]]] = {}
+    for r in runs:
+        ref = refs.get(r.plan.dataset)
+        if ref is not None and ref.turn_s is not None:
+            families.setdefault(family_of(r), []).append((r, ref.turn_s))
     out = []
-    for dataset, group in runs_by_dataset(runs).items():
-        ref = refs.get(dataset)
-        if ref is None or ref.turn_s is None:
-            continue
+    for family, group in families.items():
         for system in systems:
-            mine = [loop_run(r, ref.turn_s) for r in group if r.plan.system == system]
+            mine = [loop_run(r, turn) for r, turn in group if r.plan.system == system]
             if not mine:
                 continue
             closed, v = loop_verdict(system, mine, study.loop_closure)
             declared = loop_output(system)
             source = declared.source if declared is not None else "unknown"
-            out.append(LoopRow(system, dataset_name(dataset), paper_analogue(dataset, study), ref.turn_s, mine, source,
+            out.append(LoopRow(system, dataset_name(family), paper_analogue(family, study), group[0][1], mine, source,
                                closed, v.verdict, v.why))
     return out
 
@@ -186,7 +189,7 @@ def loop_section(rows: list[LoopRow], study: StudyConfig) -> Section:
     if not rows:
         sec.para("No dataset of the sweep is out-and-back (no turning point on its reference).")
         return sec
-    header = ["system", "dataset", "paper's dataset", "runs", "tracked past the turn", "one map over both legs",
+    header = ["system", "family", "paper's dataset", "runs", "tracked past the turn", "one map over both legs",
               "what it prints on a closure", "closed the loop", "verdict"]
     sec.add_table(header, [[
         r.system, r.dataset, r.analogue or "-", str(len(r.runs)), str(sum(x.return_frames > 0 for x in r.runs)),
