@@ -54,7 +54,7 @@ def test_pair_verdict() -> None:
     same = pair_verdict(RNG.normal(1.0, 0.1, 40), RNG.normal(1.0, 0.1, 40))[0]
     assert same.verdict == CANNOT_TELL and "no clear difference" in same.why
     few = pair_verdict(high[:4], low)[0]
-    assert few.verdict == CANNOT_TELL and "fewer than 5" in few.why
+    assert few.verdict == NO_TEST and "fewer than 5" in few.why
     _, numbers = pair_verdict(high, low)
     assert numbers["median_higher"] == pytest.approx(np.median(high))
     assert numbers["median_lower"] == pytest.approx(np.median(low))
@@ -71,7 +71,7 @@ def test_ordering_verdict_needs_both_roles() -> None:
     assert ordering_verdict([pair(AGREES), pair(DIFFERS)], o, roles).verdict == DIFFERS
     assert ordering_verdict([pair(AGREES), pair(CANNOT_TELL)], o, roles).verdict == CANNOT_TELL
     v = ordering_verdict([], o, {"forest": ["a"]})
-    assert v.verdict == CANNOT_TELL and "no classic dataset" in v.why
+    assert v.verdict == NO_TEST and "no classic dataset" in v.why
     assert {x.statistic for x in ORDERINGS} == {"luminance_change", "contrast_change", "kl_divergence",
                                                  "laplacian_var", "sift_matches", "reprojected_mse"}
 
@@ -211,9 +211,13 @@ def test_report_has_every_finding(fabricated) -> None:
     # a clip outside the catalog stands for none of the paper's datasets: its findings run no test, and say so
     findings = json.loads((report.markdown.parent / "study.json").read_text())["findings"]
     assert findings and all(f["agreement"] == "no test" and f["test"] == "none" for f in findings)
+    claims = json.loads((report.markdown.parent / "study.json").read_text())["claims"]
+    assert {c["kind"] for c in claims} >= {"tracking", "loop closure", "density", "families"}
+    assert all(c["test"] and c["contradicted_by"] for c in claims)
+    assert "## Study: the paper's claims and what would contradict them" in md
     assert "| no test: the paper says nothing of this arm here |" in md and "| n.s." not in md
     # no appearance dataset listed: every ordering cannot tell, saying which role is missing
-    assert all(o["verdict"] == CANNOT_TELL and "dataset among those computed" in o["why"]
+    assert all(o["verdict"] == NO_TEST and "dataset among those computed" in o["why"]
                for o in saved["appearance_orderings"])
 
 

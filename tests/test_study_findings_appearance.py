@@ -18,7 +18,7 @@ from harness.experiments.study.appearance_order import (
     check_orderings,
     ordering_section,
 )
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS
+from harness.experiments.study.common import AGREES, DIFFERS, NO_TEST
 from tests._study_findings_fixtures import paper_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -81,10 +81,10 @@ def test_orderings_on_the_presets(clips: dict[str, str]) -> None:
     # the calm preset is blurred and still: both forest clips above it, as the paper found for Unreal
     assert by[("laplacian_var", FOREST, SIMULATED)].verdict == AGREES
     assert by[("reprojected_mse", FOREST, SIMULATED)].verdict == AGREES
-    # no classic dataset here: every ordering against one cannot tell, and says so
+    # no classic dataset here: every ordering against one runs no test, and says so
     for key, c in by.items():
         if CLASSIC in key:
-            assert c.verdict == CANNOT_TELL and "no classic dataset" in c.why
+            assert c.verdict == NO_TEST and "no classic dataset" in c.why
     md = "\n".join(ordering_section(checks, tables).md)
     assert "| Fig. 3d | laplacian_var |" in md and "findings_app_forest_calm75 (simulated)" in md
 

@@ -29,7 +29,7 @@ from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.stats import compare_samples
 from harness.experiments.study.claims import paper_analogue, preset_analogue
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, dataset_name, fmt_num
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, dataset_name, fmt_num, no_test
 from harness.settings import names_a_path
 from harness.synth.catalog import read_generator_params
 
@@ -129,14 +129,14 @@ def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | 
                  alpha: float = 0.05) -> tuple[Verdict, dict]:
     """Whether ``higher``'s values lie above ``lower``'s: agrees when Mann-Whitney p < alpha and the bootstrap 95 %
     interval of median(higher) - median(lower) is above zero, differs when significant with the interval below
-    zero, cannot tell otherwise or with fewer than :data:`MIN_VALUES` finite values on a side."""
+    zero, cannot tell otherwise; no test with fewer than :data:`MIN_VALUES` finite values on a side."""
     a = [float(v) for v in higher if math.isfinite(v)]
     b = [float(v) for v in lower if math.isfinite(v)]
     cmp = compare_samples(b, a, alpha=alpha)
     numbers = {"n_higher": len(a), "n_lower": len(b), "median_higher": cmp.median_b, "median_lower": cmp.median_a,
                "p": cmp.p_value, "ci_low": cmp.ci_low, "ci_high": cmp.ci_high}
     if min(len(a), len(b)) < MIN_VALUES:
-        return Verdict(CANNOT_TELL, f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
+        return no_test(f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
     significant = math.isfinite(cmp.p_value) and cmp.p_value < alpha
     if significant and cmp.ci_low > 0:
         return Verdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
@@ -147,10 +147,10 @@ def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | 
 
 
 def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> Verdict:
-    """All pairs agree: agrees; any pair differs: differs; otherwise (or with a role missing) cannot tell."""
+    """All pairs agree: agrees; any pair differs: differs; otherwise cannot tell; no test with a role missing."""
     for role in (ordering.higher, ordering.lower):
         if not present.get(role):
-            return Verdict(CANNOT_TELL, f"no {role} dataset among those computed")
+            return no_test(f"no {role} dataset among those computed")
     verdicts = [p.verdict for p in pairs]
     if any(v == DIFFERS for v in verdicts):
         bad = [f"{p.higher} vs {p.lower}" for p in pairs if p.verdict == DIFFERS]

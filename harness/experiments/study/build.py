@@ -2,12 +2,14 @@
 
 Written for a sweep whose experiment has a ``study:`` block (:class:`harness.experiments.config.StudyConfig`):
 
-- **findings**: per system x dataset (arms pooled), how many repeats initialised (at least one tracked frame) and
-  tracked (status ok), the status counts, the median tracked fraction and median Sim(3) ATE (m), beside the
-  paper's claim for that arm as the experiment states it (``study.claims`` on the paper's dataset the preset
-  stands for, ``study.analogues``; :mod:`harness.experiments.study.claims`) and whether the runs agree with it
-  (judged on runs with a system outcome: ok, lost, not_initialised, diverged; runs that crashed, timed out, ran out of
-  memory or wrote bad output say nothing about the system);
+- **the claims** (:mod:`harness.experiments.study.claim_table`): each claim of the experiment with its test, the
+  outcome that would contradict it and when the data cannot;
+- **findings**: per arm x scene family, over its scenes (a scene is ok / initialised when most of its runs with a
+  system outcome are: ok, lost, not_initialised, diverged; runs that crashed, timed out, ran out of memory or wrote
+  bad output say nothing about the system), the run and status counts, the medians over scenes of the tracked
+  fraction and the Sim(3) ATE (m), beside the paper's claim for that arm as the experiment states it
+  (``study.claims`` on the paper's dataset the family's preset stands for, ``study.analogues``), its test and the
+  verdict (:mod:`harness.experiments.study.claims`; "not testable here" by :mod:`harness.experiments.study.testable`);
 - **out/back trajectories** (the paper's Fig. 2b): per dataset one panel per system, ground truth and GPS with
   every run's tracked segments, each Sim(3)-aligned on its own onto the reference
   (:func:`harness.traj.tracking.segmented_ate`), coloured by leg: outbound before the reference's turning point
@@ -51,7 +53,7 @@ from harness.experiments.report import plots
 from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.report.verdicts import study_verdicts, verdict_section
 from harness.experiments.stats import FeatureVerdict
-from harness.experiments.study.claim_table import claims_section
+from harness.experiments.study.claim_table import claim_rows, claims_section
 from harness.experiments.study.claims import (
     CLAIM_RATE,
     claim_verdict,
@@ -433,6 +435,7 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "tests in verdicts.csv, one row per run in runs.csv."], result.sections), encoding="utf-8")
     result.json_path = out_dir / "study.json"
     result.json_path.write_text(json.dumps(json_safe({
+        "claims": [asdict(c) for c in claim_rows(study)],
         "findings": [asdict(f) for f in result.findings],
         "verdicts": [asdict(v) for v in result.verdicts],
         "scale_drift": [asdict(d) for d in result.drift],
