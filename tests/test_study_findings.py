@@ -214,8 +214,9 @@ def test_report_has_every_finding(fabricated) -> None:
     claims = json.loads((report.markdown.parent / "study.json").read_text())["claims"]
     assert {c["kind"] for c in claims} >= {"tracking", "loop closure", "density", "families"}
     assert all(c["test"] and c["contradicted_by"] for c in claims)
-    assert "## Study: the paper's claims and what would contradict them" in md
-    assert "| no test: the paper says nothing of this arm here |" in md and "| n.s." not in md
+    study_md = (report.markdown.parent / "findings.md").read_text()
+    assert "## Study: the paper's claims and what would contradict them" in study_md
+    assert "| no test: the paper says nothing of this arm here |" in study_md and "| n.s." not in study_md
     # no appearance dataset listed: every ordering cannot tell, saying which role is missing
     assert all(o["verdict"] == NO_TEST and "dataset among those computed" in o["why"]
                for o in saved["appearance_orderings"])
