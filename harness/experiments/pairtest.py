@@ -398,21 +398,40 @@ def holm_family(tests: Sequence[PairTest]) -> list[PairTest]:
     return [replace(t, p_holm=p) for t, p in zip(tests, adjusted)]
 
 
+def untested(test: PairTest, alpha: float = 0.05) -> str | None:
+    """Why ``test`` decides nothing, as "no test: REASON" (never "not significant"): it ran on no values (an arm
+    or every scene without one), or its attainable floor is not below ``alpha`` (too few scenes, or no scene where
+    the arms differ); None for a test that could reject."""
+    if test.test == NO_TEST or not math.isfinite(test.p):
+        if test.design == PAIRED:
+            return "no test: no scene with a value in both arms"
+        side = "A" if test.n_a == 0 else "B" if test.n_b == 0 else "either"
+        return f"no test: arm {side} has no value" if side != "either" else "no test: no p"
+    if test.design == PAIRED and test.floor >= 1.0:
+        return f"no test: no scene of {test.n_pairs} where the arms differ"
+    if math.isfinite(test.floor) and test.floor >= alpha:
+        return (f"no test: the smallest p {test.n_pairs} scene(s) allow is {test.floor:.2g}, not below {alpha:g}"
+                if test.n_pairs else f"no test: the smallest attainable p is {test.floor:.2g}")
+    return None
+
+
 def finding(test: PairTest, alpha: float = 0.05, *, adjusted: bool = True, margin: float | None = None,
             reason: str = "") -> str:
-    """What a test shows, in the words every table uses: "significant" (the Holm-adjusted p below alpha, or the
-    unadjusted p when ``adjusted`` is False, said so); "no difference within +-margin" only when the effect's
-    interval lies inside ``margin`` (:func:`equivalent`); otherwise "not shown" with why (the attainable floor
-    when it is not below alpha, else "inconclusive"); "no test: REASON" without a test. Never "n.s."."""
-    if test.test == NO_TEST or not math.isfinite(test.p):
-        return f"no test: {reason or 'no values to compare'}"
+    """What a test shows, in the words every table uses: "no test: REASON" when it decides nothing
+    (:func:`untested`, or ``reason`` for a test that did not run); "significant" (the Holm-adjusted p below alpha,
+    or the unadjusted p when ``adjusted`` is False, said so); "no difference within +-margin" only when the
+    effect's interval lies inside ``margin`` (:func:`equivalent`); otherwise "not shown (inconclusive)". Never
+    "n.s."."""
+    if reason and (test.test == NO_TEST or not math.isfinite(test.p)):
+        return f"no test: {reason}"
+    why = untested(test, alpha)
+    if why is not None:
+        return why
     p = test.p_holm if adjusted else test.p
     if p < alpha:
         return "significant" if adjusted else f"p < {alpha:g} (unadjusted)"
     if margin is not None and equivalent(test, margin):
         return f"no difference within +-{margin:g}"
-    if math.isfinite(test.floor) and test.floor >= alpha:
-        return f"not shown: floor {test.floor:.2g} >= {alpha:g} (too few scenes differ to show a difference)"
     return "not shown (inconclusive)" if margin is not None else "not shown (inconclusive; no margin stated)"
 
 

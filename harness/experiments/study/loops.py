@@ -6,6 +6,10 @@ system that closes loops, that a visual odometry system cannot, or that its outp
 paper says did not recognise previously visited places are the experiment's (``study.loop_closure``).
 
 A loop on an out-and-back path can only close once the run tracks past the turn onto the return leg.
+
+The claim (test ``output``) is contradicted by a closure message in the output of a run of a named system. Of a
+system that has no loop closure (a visual odometry such as DSO) the claim cannot come out any other way: it is
+"not testable here" (:func:`harness.experiments.study.testable.loop_reason`), never "agrees".
 """
 
 from __future__ import annotations
@@ -21,10 +25,18 @@ from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.paper_claims import SystemsClaim
-from harness.experiments.report.runframes import runs_by_dataset
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name
+from harness.experiments.study.common import (
+    AGREES,
+    CANNOT_TELL,
+    DIFFERS,
+    NO_CLAIM,
+    Verdict,
+    dataset_name,
+    not_testable,
+)
 from harness.experiments.study.geometry import DatasetReference
+from harness.experiments.study.testable import family_of, loop_reason
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames
 from harness.run.declaration import LoopClosureOutput
@@ -38,6 +50,9 @@ def loop_output(system: str) -> LoopClosureOutput | None:
     runner = registry().get(system)
     return runner.declaration.loop_closure if runner is not None else None
 
+
+#: What contradicts "did not recognise previously visited locations", unless the experiment states it.
+CONTRADICTED_BY = "a closure message in the output of a run of a named system"
 
 _SYSTEM_LOG = re.compile(r"===== system (?:stdout|stderr) =====\n(.*?)(?=\n===== |\Z)", re.S)
 
@@ -116,7 +131,8 @@ def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | Non
         why = out.source if out is not None else "what it prints on a loop closure is not known"
         return "unknown", Verdict(CANNOT_TELL if claim else NO_CLAIM, why)
     if not out.closes:
-        return "no (cannot)", Verdict(AGREES if claim else NO_CLAIM, out.source)
+        reason = loop_reason(system) or out.source
+        return "no (cannot)", not_testable(reason) if claim else Verdict(NO_CLAIM, out.source)
     read = [r for r in runs if r.closures is not None]
     closed = [r for r in read if r.closures]
     back = [r for r in read if r.return_frames > 0]
@@ -135,20 +151,24 @@ def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | Non
 
 def loop_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference], systems: Sequence[str],
               study: StudyConfig) -> list[LoopRow]:
-    """Per out-and-back dataset (a turn time in ``refs``) and system with finished runs there."""
+    """Per scene family with out-and-back scenes (a turn time in ``refs``) and system with finished runs there:
+    every run of the system on those scenes, each judged against its own scene's turn (``turn_s`` of the row: the
+    first scene's)."""
+    families: dict[str, list[tuple[FinishedRun, float]]] = {}
+    for r in runs:
+        ref = refs.get(r.plan.dataset)
+        if ref is not None and ref.turn_s is not None:
+            families.setdefault(family_of(r), []).append((r, ref.turn_s))
     out = []
-    for dataset, group in runs_by_dataset(runs).items():
-        ref = refs.get(dataset)
-        if ref is None or ref.turn_s is None:
-            continue
+    for family, group in families.items():
         for system in systems:
-            mine = [loop_run(r, ref.turn_s) for r in group if r.plan.system == system]
+            mine = [loop_run(r, turn) for r, turn in group if r.plan.system == system]
             if not mine:
                 continue
             closed, v = loop_verdict(system, mine, study.loop_closure)
             declared = loop_output(system)
             source = declared.source if declared is not None else "unknown"
-            out.append(LoopRow(system, dataset_name(dataset), paper_analogue(dataset, study), ref.turn_s, mine, source,
+            out.append(LoopRow(system, dataset_name(family), paper_analogue(family, study), group[0][1], mine, source,
                                closed, v.verdict, v.why))
     return out
 
@@ -160,13 +180,16 @@ def loop_section(rows: list[LoopRow], study: StudyConfig) -> Section:
              else "no claim on loop closure stated in the experiment")
     sec.para("Whether each system closed the loop, read from its own output (the system stdout and stderr kept in "
              "log.txt): the message each system's source prints when it closes a loop. The paper: "
-             f"{words}. A forward-looking camera on an "
+             f"{words}. Contradicted by: "
+             f"{(paper.contradicted_by if paper is not None else None) or CONTRADICTED_BY}; test: output. A system "
+             "without loop closure (a visual odometry) cannot contradict it: not testable here. A forward-looking "
+             "camera on an "
              "out-and-back path sees the return leg from the other side, so most places look new; the turn is "
              "where views overlap.")
     if not rows:
         sec.para("No dataset of the sweep is out-and-back (no turning point on its reference).")
         return sec
-    header = ["system", "dataset", "paper's dataset", "runs", "tracked past the turn", "one map over both legs",
+    header = ["system", "family", "paper's dataset", "runs", "tracked past the turn", "one map over both legs",
               "what it prints on a closure", "closed the loop", "verdict"]
     sec.add_table(header, [[
         r.system, r.dataset, r.analogue or "-", str(len(r.runs)), str(sum(x.return_frames > 0 for x in r.runs)),
