@@ -199,9 +199,12 @@ def test_score_run_metrics_carry_joint_and_windowed(back_walk) -> None:
     lo, hi = m["scale_drift_ci95_pct_per_100m"]
     assert lo < m["scale_drift_pct_per_100m"] < hi
     assert m["scale_drift_windowed_pct_per_100m"] is not None
-    assert m["return_outbound_scale_ratio"] is not None and len(m["return_outbound_scale_ratio_ci95"]) == 2
+    # without ground truth the ratio is against GPS only (the turn found in the GPS track)
+    assert m["return_outbound_scale_ratio"] is None
+    assert m["return_outbound_scale_ratio_gps"] is not None and len(m["return_outbound_scale_ratio_gps_ci95"]) == 2
     keys = ("scale_drift_pct_per_100m", "scale_drift_ci95_pct_per_100m", "scale_drift_method",
-            "scale_drift_windowed_pct_per_100m", "return_outbound_scale_ratio", "return_outbound_scale_ratio_ci95")
+            "scale_drift_windowed_pct_per_100m", "return_outbound_scale_ratio", "return_outbound_scale_ratio_ci95",
+            "return_outbound_scale_ratio_gps", "return_outbound_scale_ratio_gps_ci95")
     metrics = RunMetrics(status="ok", n_frames=1, n_tracked=1, tracked_fraction=1.0, n_losses=0,
                          longest_tracked_run=1, longest_tracked_fraction=1.0, n_reinits=0, n_relocalisations=0,
                          n_segments=1, runtime_s=1.0, **{k: m[k] for k in keys})
@@ -211,7 +214,8 @@ def test_score_run_metrics_carry_joint_and_windowed(back_walk) -> None:
     g = score_run(exact.timestamps_s, None, None, None, exact.positions, exact.quat_xyzw, ground_truth=back_walk)
     assert g.scale_drift_source == "ground_truth" and g.scale_drift_method == "joint"
     assert g.scale_drift_pct_per_100m == pytest.approx(DRIFT, abs=0.01)
-    assert g.return_outbound_scale_ratio == pytest.approx((1 + DRIFT / 100) ** 3, abs=0.02)
+    # the return leg's length over the outbound's (1 / the legs model's rho): a steady drift over 300 m legs
+    assert g.return_outbound_scale_ratio == pytest.approx((1 + DRIFT / 100) ** -3, abs=0.02)
 
 
 def test_horizontal_joint_fit_matches_the_3d_one(out_walk) -> None:

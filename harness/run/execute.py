@@ -222,6 +222,8 @@ def _metrics(
         scale_ratio_last_first=score.scale_ratio_last_first,
         return_outbound_scale_ratio=score.return_outbound_scale_ratio,
         return_outbound_scale_ratio_ci95=score.return_outbound_scale_ratio_ci95,
+        return_outbound_scale_ratio_gps=score.return_outbound_scale_ratio_gps,
+        return_outbound_scale_ratio_gps_ci95=score.return_outbound_scale_ratio_gps_ci95,
         scale_drift_source=score.scale_drift_source,
         gps_ape_sim3_rmse=score.gps_ape_sim3_rmse,
         n_correct=c.n_correct if c else None,

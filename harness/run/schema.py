@@ -69,8 +69,13 @@ class RunMetrics(BaseModel):
     scale_drift_method: str | None = Field(None, description="How the headline drift was fitted: joint.")
     scale_drift_windowed_pct_per_100m: float | None = Field(None, description="Drift of the per-window scales.")
     scale_ratio_last_first: float | None = None
-    return_outbound_scale_ratio: float | None = Field(None, description="Return/outbound leg scale (out and back).")
+    return_outbound_scale_ratio: float | None = Field(
+        None, description="Out and back: the return leg's length over the outbound leg's in the estimate, relative to "
+        "the ground truth's (< 1: the return appears shorter; the turn found in the ground truth).")
     return_outbound_scale_ratio_ci95: list[float] | None = None
+    return_outbound_scale_ratio_gps: float | None = Field(
+        None, description="The same against GPS, where the GPS can tell (harness.traj.return_leg).")
+    return_outbound_scale_ratio_gps_ci95: list[float] | None = None
     scale_drift_source: str | None = None
     gps_ape_sim3_rmse: float | None = None
     n_correct: int | None = Field(None, ge=0, description="Tracked frames within the correctness bound.")

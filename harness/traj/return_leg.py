@@ -37,9 +37,13 @@ from typing import Any
 import numpy as np
 
 from harness.errors import TrajectoryError
-from harness.traj.api import MIN_DRIFT_DISTANCE_M
+from harness.traj.api import MIN_DRIFT_DISTANCE_M, gps_reference
+from harness.traj.gps import accuracy_weights
+from harness.traj.out_and_back import find_turn
 from harness.traj.scale_drift import path_distance, smoothed_path_distance
 from harness.traj.scale_drift_joint import joint_scale_drift, return_outbound_ratio
+from harness.types.gps import GpsFixes
+from harness.types.trajectory import Trajectory
 
 MEASURED = "measured"
 CANNOT_TELL = "cannot tell"
@@ -185,3 +189,76 @@ def drift_measure(
     ci = (float(d.ci95_pct_per_100m[0]), float(d.ci95_pct_per_100m[1]))
     why = drift_cannot_tell(ci)
     return result(CANNOT_TELL if why else MEASURED, why, float(d.drift_pct_per_100m), ci)
+
+
+@dataclass(frozen=True)
+class ReturnLegScores:
+    """A tracked segment's :class:`LegRatio` and :class:`DriftMeasure` against each reference there is (ground
+    truth first, then GPS), the turn time (s, None: not out-and-back) and where it was found, and the GPS error (m)
+    the GPS ratio was gated on."""
+
+    ratios: tuple[LegRatio, ...] = ()
+    drifts: tuple[DriftMeasure, ...] = ()
+    turn_time_s: float | None = None
+    turn_source: str | None = None
+    gps_error_m: float | None = None
+
+    def ratio(self, reference: str) -> LegRatio | None:
+        """The measured ratio against ``reference``; None when there is none or it cannot tell."""
+        return next((r for r in self.ratios if r.reference == reference and r.status == MEASURED), None)
+
+
+def gps_error_m(gps_t: np.ndarray, gps_enu: np.ndarray, accuracy_m: np.ndarray,
+                ground_truth: Trajectory | None) -> float:
+    """The GPS error (m) a ratio against GPS is gated on: the larger of the fixes' reported horizontal accuracy
+    (RMS) and, with ground truth, the RMS horizontal distance of the fixes from it after their median offset (both
+    east-north-up); NaN when neither is known."""
+    acc = np.asarray(accuracy_m, dtype=float)
+    values = [float(np.sqrt(np.nanmean(acc ** 2)))] if np.isfinite(acc).any() else []
+    if ground_truth is not None and len(ground_truth) >= 2:
+        inside = (gps_t >= ground_truth.timestamps_s[0]) & (gps_t <= ground_truth.timestamps_s[-1])
+        if inside.sum() >= 2:
+            truth = np.column_stack([np.interp(gps_t[inside], ground_truth.timestamps_s, ground_truth.positions[:, k])
+                                     for k in range(2)])
+            off = gps_enu[inside, :2] - truth
+            off -= np.median(off, axis=0)
+            values.append(float(np.sqrt(np.mean(np.sum(off ** 2, axis=1)))))
+    return max(values) if values else math.nan
+
+
+def score_return_leg(est: Trajectory, ground_truth: Trajectory | None, gps: GpsFixes | None, *,
+                     gps_t_offset: float = 0.0) -> ReturnLegScores:
+    """Ratio and drift of ``est`` (one tracked segment, world-from-camera, its own clock) against the ground truth
+    and against the GPS (``gps_t_offset`` s added to the estimate's times reaches the GPS clock). The turn is found
+    in the ground truth; without one, in the GPS track (noted in ``turn_source``). Leg lengths and the drift's path
+    are read on the ground truth where there is one. Never raises."""
+    t_est, first = np.unique(est.timestamps_s, return_index=True)
+    p_est = est.positions[first]
+    refs: list[tuple[str, np.ndarray, np.ndarray, np.ndarray | None]] = []
+    gps_err = None
+    if ground_truth is not None and len(ground_truth) >= 2:
+        refs.append((GROUND_TRUTH, ground_truth.timestamps_s, ground_truth.positions, None))
+    if gps is not None and len(gps) >= 2:
+        try:
+            track, acc, _ = gps_reference(gps)
+        except TrajectoryError:
+            track = None
+        if track is not None:
+            g_t = track.timestamps_s - gps_t_offset
+            gps_err = gps_error_m(g_t, track.positions, acc, ground_truth)
+            refs.append((GPS, g_t, track.positions, accuracy_weights(acc)))
+    if not refs or len(t_est) < 2:
+        return ReturnLegScores(gps_error_m=gps_err)
+    path_t, path_p = (refs[0][1], refs[0][2])
+    path_dist = path_distance(path_p) if refs[0][0] == GROUND_TRUTH else smoothed_path_distance(path_p, path_t, 5.0)
+    path_m = float(np.interp(t_est[-1], path_t, path_dist) - np.interp(t_est[0], path_t, path_dist))
+    drifts = tuple(drift_measure(rt, rp, t_est, p_est, name, weights=w, path_m=path_m) for name, rt, rp, w in refs)
+    turn = find_turn(path_t, path_p)
+    if turn is None:
+        return ReturnLegScores((), drifts, None, None, gps_err)
+    path = (path_t, path_p) if refs[0][0] == GROUND_TRUTH else None
+    ratios = tuple(
+        leg_ratio(rt, rp, t_est, p_est, turn.time_s, name, weights=w, path=path,
+                  gps_error_m=gps_err if name == GPS else None)  # an unknown (NaN) GPS error gates nothing
+        for name, rt, rp, w in refs)
+    return ReturnLegScores(ratios, drifts, turn.time_s, refs[0][0], gps_err)

@@ -1,6 +1,6 @@
 """Scores of one run from its per-frame arrays: tracking statistics, per-segment Sim(3) ATE with coverage, which
-frames are correct, and the scale drift of the longest tracked segment against ground truth or GPS
-(:func:`score_run`; :func:`score_frames` on a frame table)."""
+frames are correct, the scale drift of the longest tracked segment against ground truth or GPS, and its
+return/outbound ratio on an out-and-back (:func:`score_run`; :func:`score_frames` on a frame table)."""
 
 from __future__ import annotations
 
@@ -29,6 +29,7 @@ from harness.traj.correct import (
     gt_correctness,
 )
 from harness.traj.local_frame import reference_notes
+from harness.traj.return_leg import GPS, GROUND_TRUTH, ReturnLegScores, score_return_leg
 from harness.traj.scale_drift_joint import JointScaleDrift
 from harness.traj.tracking import (
     SegmentedAte,
@@ -62,6 +63,8 @@ class RunScore:
     scale_drift_windowed_pct_per_100m: float | None = None
     return_outbound_scale_ratio: float | None = None
     return_outbound_scale_ratio_ci95: tuple[float, float] | None = None
+    return_outbound_scale_ratio_gps: float | None = None
+    return_outbound_scale_ratio_gps_ci95: tuple[float, float] | None = None
     correctness: Correctness | None = None
     drift_by_source: dict[str, JointScaleDrift] = field(default_factory=dict)
 
@@ -80,6 +83,8 @@ class RunScore:
             scale_ratio_last_first=self.scale_ratio_last_first,
             return_outbound_scale_ratio=self.return_outbound_scale_ratio,
             return_outbound_scale_ratio_ci95=_interval(self.return_outbound_scale_ratio_ci95),
+            return_outbound_scale_ratio_gps=self.return_outbound_scale_ratio_gps,
+            return_outbound_scale_ratio_gps_ci95=_interval(self.return_outbound_scale_ratio_gps_ci95),
             gps_ape_sim3_rmse=self.gps_ape_sim3_rmse,
             gps_error_floor_m=self.gps_error_floor_m,
         )
@@ -143,11 +148,13 @@ def score_run(
         notes += [f"segment {s.segment}: {s.note}" for s in ate.segments if s.note]
     correctness = _correctness(ground_truth, gps, ate, t, p, seg, v, trk.n_tracked, gps_t_offset)
     segs = split_segments(seg, v)
-    drift = _DriftScores()
+    drift, legs = _DriftScores(), ReturnLegScores()
     if segs:
         main = max(segs, key=len)
         drift = _scale_drift(Trajectory(t[main], p[main], q[main]), ground_truth, gps, t_max_diff=t_max_diff,
                              window_m=window_m, horizontal=horizontal, gps_t_offset=gps_t_offset)  # fmt: skip
+        legs = score_return_leg(Trajectory(t[main], p[main], q[main]), ground_truth, gps, gps_t_offset=gps_t_offset)
+    gt_legs, gps_legs = legs.ratio(GROUND_TRUTH), legs.ratio(GPS)
     joint = drift.joint
     drift_pct = finite_or_none(joint.drift.drift_pct_per_100m if joint.drift is not None else None)
     return RunScore(
@@ -164,8 +171,10 @@ def score_run(
         scale_drift_ci95_pct_per_100m=joint.drift.ci95_pct_per_100m if joint.drift is not None else None,
         scale_drift_method=joint.drift.method if joint.drift is not None else None,
         scale_drift_windowed_pct_per_100m=finite_or_none(drift.windowed),
-        return_outbound_scale_ratio=joint.legs.ratio if joint.legs is not None else None,
-        return_outbound_scale_ratio_ci95=joint.legs.ci95 if joint.legs is not None else None,
+        return_outbound_scale_ratio=gt_legs.ratio if gt_legs is not None else None,
+        return_outbound_scale_ratio_ci95=(gt_legs.ci_low, gt_legs.ci_high) if gt_legs is not None else None,
+        return_outbound_scale_ratio_gps=gps_legs.ratio if gps_legs is not None else None,
+        return_outbound_scale_ratio_gps_ci95=(gps_legs.ci_low, gps_legs.ci_high) if gps_legs is not None else None,
         correctness=correctness,
         drift_by_source=drift.by_source,
     )
