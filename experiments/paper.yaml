@@ -92,17 +92,8 @@ study:
       outcome: partial
       quote: on Hillwood data, ORBSLAM2 and DSO achieved tracking for a small portion of the video (less than 1
         minute)
-  # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
-  # together"; the ratio below which the words hold.
-  return_leg:
-    - system: orbslam2
-      ratio_below: 0.9
-      reading: 10 % shorter, visible in a top-down plot
-      quote: the return route appears shorter
-    - system: dso
-      ratio_below: 0.5
-      reading: the return folded onto half its length or less
-      quote: the return route stacks frames together
+  # Fig. 2b's return leg is judged by experiments/paper_return.yaml (its study.return_leg): no scene here goes out
+  # and back.
   loop_closure:
     systems: [orbslam2, dso]
     quote: neither system manages to recognise previously visited locations and correct the drift

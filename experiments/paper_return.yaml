@@ -33,6 +33,9 @@ study:
   compare: null
   names: {orbslam2: ORB-SLAM2, orbslam3: ORB-SLAM3, dso: DSO}
   analogues: {trail_long: SFU Forest}
+  # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
+  # together"; the ratio (return leg's length over the outbound's, each against the reference) below which the
+  # words hold.
   return_leg:
     - system: orbslam2
       ratio_below: 0.9

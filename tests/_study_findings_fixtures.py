@@ -59,6 +59,7 @@ class FakeRun:
     n_trees: int = 0
     ratio: tuple[float, float, float] | None = None
     stdout: list[str] = field(default_factory=list)
+    return_scale: float = 1.0  # the estimate's return-leg steps scaled by this (its return/outbound ratio)
 
 
 def _map_frame(p: np.ndarray) -> np.ndarray:
@@ -76,6 +77,15 @@ def _map_points(gt: Trajectory, run: FakeRun, rng: np.random.Generator) -> np.nd
     return _map_frame(np.column_stack([xy, z]))
 
 
+def _legs_scaled(p: np.ndarray, return_scale: float) -> np.ndarray:
+    """Positions (N,3) whose steps after the farthest point from the start (the turn) are scaled by
+    ``return_scale``."""
+    k = int(np.argmax(np.linalg.norm(p[:, :2] - p[0, :2], axis=1)))
+    steps = np.diff(p, axis=0)
+    steps[k:] *= return_scale
+    return np.vstack((p[:1], p[0] + np.cumsum(steps, axis=0)))
+
+
 def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: np.random.Generator) -> dict:
     """The run folder; returns its metrics."""
     run_dir.mkdir(parents=True)
@@ -83,7 +93,7 @@ def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: 
     tracked = np.zeros(n, bool)
     if run.tracked is not None:
         tracked[run.tracked] = True
-    positions = np.where(tracked[:, None], _map_frame(gt.positions), np.nan)
+    positions = np.where(tracked[:, None], _map_frame(_legs_scaled(gt.positions, run.return_scale)), np.nan)
     quat = np.where(tracked[:, None], gt.quat_xyzw, np.nan)
     state = np.where(tracked, "ok", "lost" if run.tracked is not None else "not_initialised").astype(object)
     frames = FrameTable(index=np.arange(n), timestamps_s=gt.timestamps_s, state=state,
@@ -110,13 +120,17 @@ def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: 
 
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "experiments" / "paper.yaml"
+RETURN_YAML = PAPER_YAML.with_name("paper_return.yaml")
 CLAIM_KEYS = ("names", "analogues", "claims", "return_leg", "loop_closure", "density", "ground", "families")
 
 
 def paper_claim_fields() -> dict:
-    """The claims of the shipped experiments/paper.yaml (its ``study:`` keys that state the paper's claims)."""
+    """The claims of the shipped experiments/paper.yaml (its ``study:`` keys that state the paper's claims), with
+    the return-leg claims of experiments/paper_return.yaml (the experiment that goes out and back)."""
     study = yaml.safe_load(PAPER_YAML.read_text())["study"]
-    return {k: study[k] for k in CLAIM_KEYS if k in study}
+    out = {k: study[k] for k in CLAIM_KEYS if k in study}
+    out["return_leg"] = yaml.safe_load(RETURN_YAML.read_text())["study"]["return_leg"]
+    return out
 
 
 def paper_study():

@@ -19,7 +19,6 @@ from scipy import stats as sps
 
 from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
-from harness.experiments.document import fmt
 from harness.experiments.stats import feature_verdict
 from harness.experiments.study.claims import NO_CLAIM_STATED, agreement, paper_analogue, paper_claim
 from harness.experiments.study.geometry import aligned_length_m, farthest_interior_point
@@ -172,8 +171,7 @@ def test_a_malformed_session_line_names_the_file_and_line(tmp_path: Path) -> Non
     assert "line 2" in err.value.message and str(err.value.file).endswith("sessions.jsonl")
 
 
-def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report) -> None:
-    from harness.experiments.study.build import MIN_DRIFT_PATH_M
+def test_drift_from_a_short_path_cannot_tell(study_report) -> None:
     from harness.experiments.study.geometry import dataset_reference
     from harness.traj.scale_drift import path_distance
 
@@ -182,19 +180,18 @@ def test_drift_rates_from_a_short_path_are_marked_as_extrapolations(study_report
     assert reference is not None
     total = float(path_distance(reference.positions)[-1])
     assert 4.0 <= total < 10.0  # 2 m out and 2 m back, with the walk's sway and the turn
-    rows = report.study.drift
-    assert len(rows) == 4
+    legs = report.study.legs
+    assert legs is not None and not legs.out_and_back  # a 2 m leg is no out-and-back to measure a ratio on
+    assert len(legs.drifts) == 4 * 2  # every run against ground truth and against GPS
     md = report.markdown.read_text()
-    for r in rows:
-        assert 0.0 <= r.tracked_path_m <= total + 1e-9 < MIN_DRIFT_PATH_M
-        row = f"| {r.arm_id} | {r.repeat} | {r.status} |"
-        if math.isfinite(r.drift_pct_per_100m):  # a rate per 100 m from 4 m of path: said to be extrapolated
-            line = next(line for line in md.splitlines() if line.startswith(row))
-            assert f"{fmt(r.drift_pct_per_100m)} (extrapolated) | - |" in line, line
-        elif not math.isfinite(r.return_outbound_ratio):  # nothing to show: not listed
-            assert row not in md
+    assert "no out-and-back scene: the return leg is measured by experiments/paper_return.yaml" in md
+    for d in legs.drifts:
+        assert d.status == "cannot tell" and d.path_m <= total + 1e-9
+        assert "shorter than 20 m" in d.reason or d.reason == "nothing tracked", d.reason
     saved = json.loads((report.markdown.parent / "study.json").read_text())
-    assert [d["tracked_path_m"] for d in saved["scale_drift"]] == pytest.approx([r.tracked_path_m for r in rows])
+    assert [d["reason"] for d in saved["scale_drift_by_reference"]] == [d.reason for d in legs.drifts]
+    assert [d["tracked_path_m"] for d in saved["scale_drift"]] == pytest.approx(
+        [r.tracked_path_m for r in report.study.drift])
 
 
 def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
@@ -409,17 +406,24 @@ def test_shipped_mapping_time_comparison(tmp_path: Path) -> None:
     assert {(p.spec.params["pacing"], p.spec.params["idle_ratio"]) for p in plan} == {("realtime", 4)}
 
 
-def test_scale_drift_figure_draws_intervals(tmp_path: Path) -> None:
+def test_interval_figure_draws_the_measured_values_and_counts_the_rest(tmp_path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    from harness.experiments.report.plots import scale_drift_figure
+    from harness.experiments.study.legs import DriftEntry
+    from harness.experiments.study.legs_report import interval_figure
 
-    rows = [("a", 4.0, (2.5, 6.0), 0.93, (0.9, 0.97)), ("a", 5.5, None, math.nan, None),
-            ("b", -1.0, (-3.0, 0.5), 1.02, (0.98, 1.06))]
+    def entry(arm: str, reference: str, value: float, ci: tuple[float, float] | None) -> DriftEntry:
+        status, reason = ("measured", "") if ci is not None else ("cannot tell", "too wide")
+        lo, hi = ci or (math.nan, math.nan)
+        return DriftEntry(arm.split("/")[0], arm, "", "fam", "seed0", 0, "ok", reference, status, reason, value, lo,
+                          hi, 120.0)
+
+    rows = [entry("a/f/default", "ground_truth", 4.0, (2.5, 6.0)), entry("a/f/default", "gps", 5.5, None),
+            entry("b/f/default", "gps", -1.0, (-3.0, 0.5))]
     drawn = tmp_path / "drift.png"
-    scale_drift_figure(rows, drawn)
-    empty = tmp_path / "empty.png"
-    scale_drift_figure([("a", math.nan, None, math.nan, None)], empty)
+    interval_figure(rows, [r.drift_pct_per_100m for r in rows], {}, "drift", 0.0, drawn)
+    unsure = tmp_path / "unsure.png"
+    interval_figure(rows[1:2], [5.5], {}, "drift", 0.0, unsure)
     assert drawn.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and drawn.stat().st_size > 10_000
-    assert drawn.read_bytes() != empty.read_bytes()
+    assert drawn.read_bytes() != unsure.read_bytes()

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness.experiments.config import load_experiment
 from harness.experiments.stats import compare_samples, compare_success
 from harness.experiments.study.appearance_order import (
     ORDERINGS,
@@ -28,11 +29,12 @@ from harness.experiments.study.clouds import (
 )
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, majority
 from harness.experiments.study.families import family_verdict
-from harness.experiments.study.legs import leg_verdict, run_leg_verdict
+from harness.experiments.study.legs import LegEntry, leg_claim, legs_verdict
 from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
 from tests._study_findings_fixtures import (
     CLIP_NAME,
     MAP_SCALE,
+    RETURN_YAML,
     FakeRun,
     out_and_back_clip,
     paper_study,
@@ -41,6 +43,7 @@ from tests._study_findings_fixtures import (
 
 RNG = np.random.default_rng(1)
 PAPER = paper_study()
+RETURN_CLAIMS = load_experiment(RETURN_YAML).study.return_leg
 
 
 # -- verdict functions ---------------------------------------------------------------------------------------
@@ -100,16 +103,27 @@ def test_ground_verdict_and_height_above_ground() -> None:
     assert all(math.isnan(v) for v in ground_fractions(np.zeros(0), 1.4))
 
 
-def test_leg_verdicts() -> None:
-    assert run_leg_verdict(0.8, (0.75, 0.85), 0.9) == AGREES
-    assert run_leg_verdict(0.95, (0.93, 0.97), 0.5) == DIFFERS
-    assert run_leg_verdict(0.9, (0.85, 0.95), 0.9) == CANNOT_TELL
-    assert run_leg_verdict(0.8, None, 0.9) == CANNOT_TELL
-    assert leg_verdict("orbslam2", [0.8, 0.82, 0.95], [(0.75, 0.85), (0.8, 0.84), (0.9, 1.0)], PAPER.return_leg).verdict == AGREES
-    assert leg_verdict("dso", [0.95, 0.96], [(0.93, 0.97), (0.94, 0.98)], PAPER.return_leg).verdict == DIFFERS
-    assert leg_verdict("dso", [0.95, 0.3], [(0.93, 0.97), (0.2, 0.4)], PAPER.return_leg).verdict == CANNOT_TELL
-    assert leg_verdict("dso", [], [], PAPER.return_leg).verdict == CANNOT_TELL
-    assert leg_verdict("svo", [0.5], [(0.4, 0.6)], PAPER.return_leg).verdict == NO_CLAIM
+def _leg(system: str, ratio: float, ci: tuple[float, float] | None, scene: str = "seed0") -> LegEntry:
+    """A ratio entry of one run against ground truth (None: the run could not tell)."""
+    status, reason = ("measured", "") if ci is not None else ("cannot tell", "tracked one leg only")
+    return LegEntry(system, f"{system}/fam/default", "", "fam", scene, 0, "ok", "ground_truth", status, reason,
+                    100.0, 100.0, ratio, *(ci or (math.nan, math.nan)), 500, 500, "ground_truth")
+
+
+def test_leg_verdicts_need_every_interval_on_one_side() -> None:
+    claims = RETURN_CLAIMS
+    orb, dso = leg_claim("orbslam2", claims), leg_claim("dso", claims)
+    assert orb is not None and dso is not None and (orb.ratio_below, dso.ratio_below) == (0.9, 0.5)
+    assert legs_verdict([_leg("orbslam2", 0.8, (0.75, 0.85)), _leg("orbslam2", 0.82, (0.8, 0.84))], orb).verdict == AGREES
+    straddles = legs_verdict([_leg("orbslam2", 0.8, (0.75, 0.85)), _leg("orbslam2", 0.95, (0.88, 1.0))], orb)
+    assert straddles.verdict == CANNOT_TELL and "1 straddle it" in straddles.why
+    assert legs_verdict([_leg("dso", 0.95, (0.93, 0.97)), _leg("dso", 0.96, (0.94, 0.98))], dso).verdict == DIFFERS
+    both_sides = legs_verdict([_leg("dso", 0.95, (0.93, 0.97)), _leg("dso", 0.3, (0.2, 0.4))], dso)
+    assert both_sides.verdict == CANNOT_TELL and "1 below 0.5, 1 above" in both_sides.why
+    lost = legs_verdict([_leg("dso", 0.3, (0.2, 0.4)), _leg("dso", math.nan, None, "seed1")], dso)
+    assert lost.verdict == CANNOT_TELL and "seed1: tracked one leg only" in lost.why
+    assert legs_verdict([], dso).verdict == CANNOT_TELL
+    assert legs_verdict([_leg("svo", 0.5, (0.4, 0.6))], leg_claim("svo", claims)).verdict == NO_CLAIM
     assert majority([AGREES, AGREES, DIFFERS], "runs").verdict == AGREES
 
 
@@ -160,10 +174,11 @@ def _runs() -> list[FakeRun]:
         runs.append(FakeRun("orbslam2", {"n_features": 1000}, k, "lost", before_turn,
                             n_trees=(60 if k == 0 else 0), stdout=["New Map created with 90 points"]))
         runs.append(FakeRun("orbslam2", {"n_features": 3000}, k, "ok", whole, n_ground=320, n_trees=80,
-                            ratio=(0.8 + 0.01 * k, 0.76 + 0.01 * k, 0.84 + 0.01 * k),
+                            ratio=(0.8 + 0.01 * k, 0.76 + 0.01 * k, 0.84 + 0.01 * k), return_scale=0.8,
                             stdout=["New Map created with 180 points", "Starting Global Bundle Adjustment"]))
         runs.append(FakeRun("dso", {}, k, "ok", whole, n_ground=600, n_trees=2400 + 100 * k,
-                            ratio=(0.95, 0.93, 0.97), stdout=["INITIALIZE FROM INITIALIZER (2000 pts)!"]))
+                            ratio=(0.95, 0.93, 0.97), return_scale=0.95,
+                            stdout=["INITIALIZE FROM INITIALIZER (2000 pts)!"]))
         runs.append(FakeRun("lsd_slam", {}, k, "not_initialised", None, stdout=["Started mapping thread!"]))
         runs.append(FakeRun("svo", {}, k, "lost", slice(0, 20), stdout=["Init: Selected first frame."]))
         lines = ["*Loop detected"] if k == 0 else (["PR: Loop detected with Reffine Sim3"] if k == 1 else [])
@@ -198,8 +213,8 @@ def test_report_has_every_finding(fabricated) -> None:
     figure = report.markdown.parent / "figures" / f"study_density_{CLIP_NAME}.png"
     assert figure.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and figure in report.study.figures
     saved = json.loads((report.markdown.parent / "study.json").read_text())["paper_findings"]
-    assert set(saved) >= {"appearance_orderings", "point_clouds", "point_cloud_verdicts", "return_outbound",
-                          "loop_closure", "families"}
+    assert set(saved) >= {"appearance_orderings", "point_clouds", "point_cloud_verdicts", "loop_closure",
+                          "families"}
     # no appearance dataset listed: every ordering cannot tell, saying which role is missing
     assert all(o["verdict"] == CANNOT_TELL and "dataset among those computed" in o["why"]
                for o in saved["appearance_orderings"])
@@ -233,20 +248,38 @@ def test_point_clouds_match_the_run_folders(fabricated) -> None:
     assert MAP_SCALE != 1.0  # the maps were in their own frame and scale: the fractions above needed the Sim(3)
 
 
-def test_return_leg_verdicts_read_the_stored_ratios(fabricated) -> None:
+def test_return_leg_is_measured_again_from_the_run_folders(fabricated) -> None:
+    """The fabricated estimates' return legs are scaled by a known factor (ORB-SLAM2 at 3000: 0.8, DSO: 0.95):
+    the study recovers it against the exact ground truth and cannot tell against the 5 m canopy GPS on a 12 m
+    leg; the stored (fabricated) metric is not what it reads."""
     sweep, report = fabricated
-    rows = {r["system"]: r for r in report.study.paper.rows["return_outbound"]}
-    stored = {}
-    for system, _, _, metrics, _ in _store(sweep):
-        m = json.loads(metrics)
-        if m.get("return_outbound_scale_ratio") is not None:
-            stored.setdefault(system, []).append(m["return_outbound_scale_ratio"])
-    assert set(rows) == set(stored) == {"orbslam2", "dso"}
-    for system, ratios in stored.items():
-        assert sorted(rows[system]["ratios"]) == pytest.approx(sorted(ratios))
-    assert rows["orbslam2"]["verdict"] == AGREES  # 0.80-0.83, intervals below 0.9: shorter
-    assert rows["dso"]["verdict"] == DIFFERS  # 0.95 [0.93, 0.97]: shorter, but no stacking
-    assert rows["dso"]["direction"].startswith("shorter in 4")
+    saved = json.loads((report.markdown.parent / "study.json").read_text())
+    entries = saved["return_leg"]
+    gt = {}
+    for e in entries:
+        assert {"system", "scene", "reference", "outbound_m", "ratio", "ci_low", "ci_high"} <= set(e)
+        if e["reference"] == "ground_truth" and e["status"] == "measured":
+            gt.setdefault(e["arm_id"].split("/")[0] + e["params"], []).append(e)
+    for e in gt["orbslam2n_features=3000"]:
+        assert e["ratio"] == pytest.approx(0.8, abs=0.02) and e["ci_low"] <= 0.8 + 0.02 and e["ci_high"] < 0.9
+    for e in gt["dso"]:
+        assert e["ratio"] == pytest.approx(0.95, abs=0.02) and e["ci_low"] > 0.5
+    gps = [e for e in entries if e["reference"] == "gps"]
+    # 1 Hz canopy GPS on an 18 s walk: 9 fixes a leg
+    assert gps and all(e["status"] == "cannot tell" and e["ratio"] is None for e in gps)
+    assert any("fewer than the 20 each leg needs" in e["reason"] for e in gps)
+    lost = [e for e in entries if e["params"] == "n_features=1000" and e["reference"] == "ground_truth"]
+    assert len(lost) == 4 and all(e["status"] == "cannot tell" for e in lost)  # tracked before the turn only
+    summary = {(s["arm_id"].split("/")[0] + s["params"], s["reference"]): s for s in saved["return_leg_summary"]}
+    assert summary[("orbslam2n_features=3000", "ground_truth")]["verdict"] == AGREES
+    assert summary[("dso", "ground_truth")]["verdict"] == DIFFERS  # shorter, but nothing like stacking
+    assert summary[("orbslam2n_features=1000", "ground_truth")]["verdict"] == CANNOT_TELL
+    assert summary[("dso", "gps")]["verdict"] == CANNOT_TELL
+    md = report.markdown.read_text()
+    section = md[md.index("## Study: the return leg"):]
+    assert f"study_traj_{CLIP_NAME}.png" in section.split("\n## ")[0]  # the top-down figure beside the table
+    drift = saved["scale_drift_by_reference"]
+    assert {d["reference"] for d in drift} == {"ground_truth", "gps"}
 
 
 def test_loop_closure_read_from_the_logs(fabricated) -> None:

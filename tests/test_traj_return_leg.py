@@ -90,3 +90,17 @@ def test_drift_against_ground_truth_and_gps_and_the_cannot_tell_rule() -> None:
     assert drift_cannot_tell((-99.99, 2.6e7)).startswith("the interval spans")
     assert "both 0 and +50" in drift_cannot_tell((-20.0, 60.0))
     assert drift_cannot_tell((-12.0, -8.0)) == "" and drift_cannot_tell((-5.0, 30.0)) == ""
+
+
+def test_the_docs_name_the_rule_as_the_code_has_it() -> None:
+    from pathlib import Path
+
+    from harness.traj import return_leg
+
+    docs = Path(__file__).resolve().parents[1] / "docs"
+    method = (docs / "experiments.md").read_text()
+    for name in ("MIN_LEG_COVER", "MIN_LEG_POINTS", "MIN_EXTENT_OVER_GPS_ERROR", "MAX_DRIFT_WIDTH_PCT", "DRIFT_TELL_PCT"):
+        assert f"`{name}`" in method and hasattr(return_leg, name), name
+    assert f"the\n  {return_leg.MIN_DRIFT_DISTANCE_M:g} m a rate per 100 m needs" in method
+    gate = f"an\n  outbound extent at least {return_leg.MIN_EXTENT_OVER_GPS_ERROR:g} times the GPS error"
+    assert gate in (docs / "evaluation.md").read_text()

@@ -60,6 +60,10 @@ MIN_EXTENT_OVER_GPS_ERROR = 10.0
 MAX_DRIFT_WIDTH_PCT = 100.0
 #: A drift interval containing 0 and +- this (% per 100 m) says nothing either.
 DRIFT_TELL_PCT = 50.0
+#: Seconds of block means the turn is searched on: the exact ground truth needs only its sway smoothed (1 s); a GPS
+#: track, the 5 s of :func:`harness.traj.out_and_back.find_turn`.
+GT_TURN_SMOOTH_S = 1.0
+GPS_TURN_SMOOTH_S = 5.0
 
 
 @dataclass(frozen=True)
@@ -253,7 +257,7 @@ def score_return_leg(est: Trajectory, ground_truth: Trajectory | None, gps: GpsF
     path_dist = path_distance(path_p) if refs[0][0] == GROUND_TRUTH else smoothed_path_distance(path_p, path_t, 5.0)
     path_m = float(np.interp(t_est[-1], path_t, path_dist) - np.interp(t_est[0], path_t, path_dist))
     drifts = tuple(drift_measure(rt, rp, t_est, p_est, name, weights=w, path_m=path_m) for name, rt, rp, w in refs)
-    turn = find_turn(path_t, path_p)
+    turn = find_turn(path_t, path_p, GT_TURN_SMOOTH_S if refs[0][0] == GROUND_TRUTH else GPS_TURN_SMOOTH_S)
     if turn is None:
         return ReturnLegScores((), drifts, None, None, gps_err)
     path = (path_t, path_p) if refs[0][0] == GROUND_TRUTH else None

@@ -14,8 +14,11 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   (:func:`harness.traj.out_and_back.find_turn`), return after it, on the ground plane (x east, y north);
 - **point clouds** (Fig. 2c): per dataset and system the ``points.ply`` of the run with most tracked frames, moved
   by the Sim(3) of the map segment the points belong to, top-down over the ground truth;
-- **scale drift** per run with its 95 % interval (``scale_drift_pct_per_100m``, ``scale_drift_ci95_pct_per_100m``)
-  and the return/outbound scale ratio; a metric the runs did not report is "n/a";
+- **the return leg** (Fig. 2b; :mod:`harness.experiments.study.legs`): each run's return/outbound ratio against
+  ground truth and GPS, measured again from its folder, a summary per arm and the paper's words judged from it,
+  beside the top-down figures;
+- **scale drift** per run against ground truth and GPS with its 95 % interval, or "cannot tell"
+  (:mod:`harness.experiments.study.legs_report`); the stored metrics per run stay in ``study.json`` (``scale_drift``);
 - **feature-count verdicts**: per system and dataset, the two values of ``study.compare`` (e.g. n_features 1000
   and 3000): Fisher's exact test on the ok counts, the exact Mann-Whitney test on tracked and correct fraction,
   effects with bootstrap intervals, Holm over the family (:mod:`harness.experiments.report.verdicts`);
@@ -23,7 +26,7 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
   the appearance cache; a dataset path that does not exist is skipped with a note;
 - **the paper's remaining findings** (:mod:`harness.experiments.study.paper_findings`): the appearance orderings, cloud
-  density and the ground, the return leg, loop closure, feature-based against direct, each with a verdict.
+  density and the ground, loop closure, feature-based against direct, each with a verdict.
 
 Figures go to ``OUT/figures/study_*.png`` and ``OUT/figures/appearance/``; the numbers to ``OUT/study.json``.
 """
@@ -62,14 +65,14 @@ from harness.experiments.study.geometry import (
     run_geometry,
     tracked_path_m,
 )
+from harness.experiments.study.legs import LegStudy, measure_legs
+from harness.experiments.study.legs_report import drift_section, leg_section, traj_figure_path
 from harness.experiments.study.maps import MapSearch, failure_map_section, map_searches
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.settings import names_a_path
 
 log = logging.getLogger(__name__)
 
-#: A drift rate per 100 m is plotted only for runs that tracked at least this far (m); below, it is an extrapolation.
-MIN_DRIFT_PATH_M = 100.0
 #: The study's sections on their own, beside the report.
 FINDINGS_FILE = "findings.md"
 
@@ -128,6 +131,7 @@ class StudyResult:
     sections: list[Section] = field(default_factory=list)
     json_path: Path | None = None
     paper: Any = None  # the paper's remaining findings (harness.experiments.study.paper_findings.PaperFindings)
+    legs: LegStudy | None = None  # the return leg and the drift per reference (harness.experiments.study.legs)
 
 
 # -- numbers -------------------------------------------------------------------------------------------------
@@ -230,44 +234,6 @@ def findings_section(rows: list[Finding], study: StudyConfig) -> Section:
     return sec
 
 
-def drift_section(rows: list[DriftRow], out_dir: Path, fig_dir: Path, figures: list[Path]) -> Section:
-    sec = Section("Study: scale drift and the return/outbound scale ratio")
-    sec.para("scale_drift_pct_per_100m with its 95 % interval (error bars) per run and what it was measured against "
-          "(the GPS where the dataset has it), the joint drift against the exact ground truth beside it, and the "
-          "ratio of the return "
-          "leg's scale to the outbound leg's (1 = no drift between the legs); n/a where a run did not report it "
-          "(nothing tracked, too short, no out-and-back reference, or an estimator that is not there). Tracked "
-          "path: the reference's distance between the run's first and last tracked frame; a rate per 100 m from "
-          f"less than {MIN_DRIFT_PATH_M:g} m is an extrapolation, marked in the table and left out of the figure.")
-    path = fig_dir / "study_scale_drift.png"
-    plots.scale_drift_figure(
-        [(r.arm_id, r.drift_pct_per_100m if _measured(r) else math.nan, r.drift_ci95, r.return_outbound_ratio,
-          r.ratio_ci95) for r in rows], path)  # fmt: skip
-    figures.append(path)
-    short = sum(1 for r in rows if math.isfinite(r.drift_pct_per_100m) and not _measured(r))
-    sec.figure(path, f"scale drift per run (95 % intervals; {short} run(s) tracked less than {MIN_DRIFT_PATH_M:g} m "
-                     "are left out) and return/outbound scale ratio", out_dir)  # fmt: skip
-    listed = [r for r in rows if math.isfinite(r.drift_pct_per_100m) or math.isfinite(r.return_outbound_ratio)]
-    if len(listed) < len(rows):
-        sec.para(f"{len(rows) - len(listed)} run(s) reported neither value and are not listed. A rate from less than "
-                 f"{MIN_DRIFT_PATH_M:g} m of path is shown as an extrapolation without its interval (both are in "
-                 "study.json).")
-    header = ["arm", "repeat", "status", "tracked path [m]", "scale drift [%/100 m]", "95 % interval", "against",
-              "vs ground truth [%/100 m]", "95 % interval", "return/outbound", "95 % interval"]
-    body = [[r.arm_id, str(r.repeat), r.status, _na(r.tracked_path_m, 3),
-             _na(r.drift_pct_per_100m) if _measured(r) else f"{_na(r.drift_pct_per_100m)} (extrapolated)",
-             _ci(r.drift_ci95) if _measured(r) else "-", r.source or "n/a", _na(r.drift_gt_pct_per_100m),
-             _ci(r.drift_gt_ci95), _na(r.return_outbound_ratio), _ci(r.ratio_ci95)]
-            for r in listed]  # fmt: skip
-    sec.add_table(header, body)
-    return sec
-
-
-def _measured(row: DriftRow) -> bool:
-    """The drift rate was measured over at least MIN_DRIFT_PATH_M (or the path is unknown)."""
-    return not row.tracked_path_m < MIN_DRIFT_PATH_M
-
-
 def _system_panels(
     group: list[FinishedRun], systems: Sequence[str], ref: DatasetReference, notes: list[str]
 ) -> tuple[list[plots.LegPanel], list[plots.CloudPanel]]:
@@ -313,7 +279,7 @@ def geometry_sections(
         panels, clouds = _system_panels(group, systems, ref, notes)
         if not panels:
             continue
-        path = fig_dir / f"study_traj_{slug(name)}.png"
+        path = traj_figure_path(fig_dir, name)
         plots.legs_top_down(ref.reference, ref.kind, ref.gps_xyz, panels, f"{name} ({ref.turn_note})", path)
         figures.append(path)
         traj.figure(path, f"{name}: outbound and return legs per system against {ref.kind} and GPS", out_dir)
@@ -373,12 +339,15 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
                                      n_boot=experiment.bootstrap, seed=experiment.seed)  # fmt: skip
     result.drift = drift_rows(runs, refs)
     traj, cloud = geometry_sections(runs, experiment.systems, refs, out_dir, fig_dir, result.figures, result.notes)
+    result.legs = legs = measure_legs(finished_runs(runs), study)
+    result.notes += legs.notes
     result.sections = [
         findings_section(result.findings, study),
         verdict_section(result.verdicts, study.compare, experiment.alpha, study.holm),
         traj,
+        leg_section(legs, study, list(result.figures), out_dir, fig_dir, result.figures),
         cloud,
-        drift_section(result.drift, out_dir, fig_dir, result.figures),
+        drift_section(legs.drifts, out_dir, fig_dir, result.figures),
         appearance_section(study, out_dir, fig_dir, result.figures, result.notes, result.appearance_datasets),
     ]
     map_notes: list[str] = []
@@ -402,6 +371,9 @@ def build_study(experiment: Experiment, runs: list[SweepRun], out_dir: Path, fig
         "findings": [asdict(f) for f in result.findings],
         "verdicts": [asdict(v) for v in result.verdicts],
         "scale_drift": [asdict(d) for d in result.drift],
+        "scale_drift_by_reference": [asdict(d) for d in legs.drifts],
+        "return_leg": [asdict(e) for e in legs.ratios],
+        "return_leg_summary": [asdict(s) for s in legs.summaries],
         "appearance_datasets": result.appearance_datasets,
         "failure_maps": [asdict(m) for m in result.map_searches],
         "paper_findings": result.paper.rows,

@@ -1,12 +1,19 @@
-"""The return leg against the outbound one (Fig. 2b): each run's ``return_outbound_scale_ratio`` (the return
-leg's scale over the outbound leg's, with its 95 % interval) read against the paper's words.
+"""The return leg against the outbound leg (the paper's Fig. 2b), measured again from each run folder: the
+return/outbound ratio and the scale drift per 100 m of the run's longest tracked segment against the scene's
+ground truth and against its GPS (:func:`harness.traj.return_leg.score_return_leg`; the turn found in the ground
+truth), so that stored runs need no rerun; then per arm and reference a summary over the scenes, and the paper's
+words judged from it.
 
 The paper describes the top-down tracks by eye (ORB-SLAM2's return route "appears shorter", DSO's "stacks frames
 together"); the experiment states each system's words with the ratio below which they hold (``study.return_leg``):
-a return leg that appears shorter in a top-down plot is at least 10 % below the outbound one's scale (ratio 0.9,
-30 m of a 300 m leg); frames stacked together are placed at most half as far apart as on the outbound leg (0.5).
-A run agrees when its whole interval lies below the threshold, differs when it lies above, cannot tell when it straddles
-it; an arm's verdict is its runs' majority (:func:`harness.experiments.study.common.majority`).
+a return leg that appears shorter in a top-down plot is at least 10 % shorter than the outbound one (ratio 0.9);
+frames stacked together are placed at most half as far apart as on the outbound leg (0.5).
+
+The rule, per arm and reference over its runs (one a scene, and a scene's repeats): **agrees** when every run's
+95 % interval lies below the threshold; **differs** when every run's interval lies above it; **cannot tell** when an
+interval straddles it, the runs fall on both sides, or a run could not tell (it did not track both legs, too few
+reference points on a leg, GPS too poor for the leg's extent; the reason is given). The ground truth is the exact
+reference and decides the verdict the study states first; the GPS rows say what canopy GPS alone could tell.
 """
 
 from __future__ import annotations
@@ -14,66 +21,186 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from harness.experiments.config import StudyConfig
-from harness.experiments.document import Section
+from harness.datasets.catalog import open_sequence
+from harness.errors import HarnessError
+from harness.experiments.config import StudyConfig, varied_label
 from harness.experiments.paper_claims import LegClaim
-from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import (
-    AGREES,
-    CANNOT_TELL,
-    DIFFERS,
-    NO_CLAIM,
-    Verdict,
-    dataset_name,
-    fmt_ci,
-    fmt_num,
-    interval,
-    majority,
-    metric,
-)
+from harness.experiments.report.runframes import dataset_source, runs_by_dataset
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name, status
 from harness.experiments.sweep.sweepdir import FinishedRun
+from harness.formats.run_frames import read_run_frames
+from harness.traj.out_and_back import find_turn
+from harness.traj.return_leg import GPS, GROUND_TRUTH, GT_TURN_SMOOTH_S, MEASURED, ReturnLegScores, score_return_leg
+from harness.traj.tracking import split_segments
+from harness.types.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
-class LegRow:
-    """One arm on one dataset: its runs' ratios and intervals, the median, and the verdict on the paper's words."""
+class RunIdentity:
+    """Which run an entry is about: system, arm, its varied parameters ("k=v,...", "" at defaults), the scene
+    family and the scene's label in it, the repeat, and the run's status."""
 
     system: str
     arm_id: str
-    dataset: str
-    analogue: str | None
-    ratios: list[float]
-    intervals: list[tuple[float, float] | None]
-    sources: list[str]
+    params: str
+    family: str
+    scene: str
+    repeat: int
+    run_status: str
+
+
+@dataclass(frozen=True)
+class LegEntry:
+    """One run's return/outbound ratio against one reference (``ground_truth`` or ``gps``): < 1 the return leg
+    appears shorter; 95 % interval; the reference's path (m) tracked on each leg, the reference points on them;
+    ``status`` measured or cannot tell (``reason``)."""
+
+    system: str
+    arm_id: str
+    params: str
+    family: str
+    scene: str
+    repeat: int
+    run_status: str
+    reference: str
+    status: str
+    reason: str
+    outbound_m: float
+    return_m: float
+    ratio: float
+    ci_low: float
+    ci_high: float
+    n_outbound: int
+    n_return: int
+    turn_source: str | None
+
+
+@dataclass(frozen=True)
+class DriftEntry:
+    """One run's joint scale drift (% per 100 m) against one reference, its 95 % interval and the path (m) it
+    spans; ``status`` measured or cannot tell (``reason``)."""
+
+    system: str
+    arm_id: str
+    params: str
+    family: str
+    scene: str
+    repeat: int
+    run_status: str
+    reference: str
+    status: str
+    reason: str
+    drift_pct_per_100m: float
+    ci_low: float
+    ci_high: float
+    path_m: float
+
+
+@dataclass(frozen=True)
+class LegSummary:
+    """One arm against one reference over its runs: how many measured, median and range of the ratios, how many
+    intervals lie below / above the paper's threshold or straddle it, and the verdict on the paper's words."""
+
+    system: str
+    arm_id: str
+    params: str
+    reference: str
+    n_runs: int
+    n_measured: int
     median_ratio: float
-    direction: str
-    claim: str
+    min_ratio: float
+    max_ratio: float
     threshold: float
+    quote: str
+    n_below: int
+    n_above: int
+    n_straddle: int
+    n_cannot_tell: int
     verdict: str
     why: str
 
 
-def run_leg_verdict(ratio: float, ci: tuple[float, float] | None, threshold: float) -> str:
-    """One run: agrees when its 95 % interval lies below ``threshold``, differs when above, else cannot tell
-    (also without an interval)."""
-    if not math.isfinite(ratio) or ci is None:
-        return CANNOT_TELL
-    if ci[1] < threshold:
-        return AGREES
-    if ci[0] > threshold:
-        return DIFFERS
-    return CANNOT_TELL
+@dataclass
+class LegStudy:
+    """Everything :func:`measure_legs` found: the entries, the summaries, the out-and-back scenes (dataset path ->
+    scene name, in plan order) and notes."""
+
+    ratios: list[LegEntry]
+    drifts: list[DriftEntry]
+    summaries: list[LegSummary]
+    out_and_back: dict[str, str]
+    notes: list[str]
 
 
-def direction(intervals: Sequence[tuple[float, float] | None]) -> str:
-    """How many runs' intervals put the return leg shorter (below 1), longer (above 1), or include 1."""
-    shorter = sum(1 for c in intervals if c is not None and c[1] < 1)
-    longer = sum(1 for c in intervals if c is not None and c[0] > 1)
-    n = sum(1 for c in intervals if c is not None)
-    return f"shorter in {shorter}, longer in {longer}, 1 inside the interval in {n - shorter - longer} of {n}"
+def _identity(run: FinishedRun) -> RunIdentity:
+    p = run.plan
+    return RunIdentity(p.system, p.arm_id, varied_label(p.params, p.varied), p.family or dataset_name(p.dataset),
+                       p.scene or dataset_name(p.dataset), p.repeat, status(run))
+
+
+def _longest_segment(run: FinishedRun) -> tuple[Trajectory | None, str]:
+    """The run's longest tracked segment (world-from-camera, its own clock), or None and why."""
+    try:
+        frames = read_run_frames(Path(run.record.run_dir))
+    except HarnessError as exc:
+        return None, f"no frames to read ({exc.message})"
+    segs = [s for s in split_segments(frames.segment, frames.valid) if len(s) >= 2]
+    if not segs:
+        return None, "nothing tracked"
+    main = max(segs, key=len)
+    return Trajectory(frames.timestamps_s[main], frames.positions[main], frames.quat_xyzw[main]), ""
+
+
+def _run_entries(run: FinishedRun, scores: ReturnLegScores | None, why: str, references: Sequence[str],
+                 out_and_back: bool) -> tuple[list[LegEntry], list[DriftEntry]]:
+    """The run's entries, one per reference; "cannot tell" with ``why`` when it has no scores."""
+    who = _identity(run).__dict__
+    nan = math.nan
+    if scores is None:
+        legs = [LegEntry(**who, reference=ref, status=CANNOT_TELL, reason=why, outbound_m=0.0, return_m=0.0,
+                         ratio=nan, ci_low=nan, ci_high=nan, n_outbound=0, n_return=0, turn_source=None)
+                for ref in references] if out_and_back else []
+        drifts = [DriftEntry(**who, reference=ref, status=CANNOT_TELL, reason=why, drift_pct_per_100m=nan,
+                             ci_low=nan, ci_high=nan, path_m=0.0) for ref in references]
+        return legs, drifts
+    legs = [LegEntry(**who, reference=r.reference, status=r.status, reason=r.reason, outbound_m=r.outbound_m,
+                     return_m=r.return_m, ratio=r.ratio, ci_low=r.ci_low, ci_high=r.ci_high, n_outbound=r.n_outbound,
+                     n_return=r.n_return, turn_source=scores.turn_source) for r in scores.ratios]
+    drifts = [DriftEntry(**who, reference=d.reference, status=d.status, reason=d.reason,
+                         drift_pct_per_100m=d.drift_pct_per_100m, ci_low=d.ci_low, ci_high=d.ci_high, path_m=d.path_m)
+              for d in scores.drifts]
+    return legs, drifts
+
+
+def measure_legs(runs: Sequence[FinishedRun], study: StudyConfig) -> LegStudy:
+    """Every finished run's ratio and drift against each reference its scene has, read from its folder and the
+    scene's dataset; summaries per arm and reference judged against ``study.return_leg``."""
+    out = LegStudy([], [], [], {}, [])
+    for dataset, group in runs_by_dataset(runs).items():
+        try:
+            seq = open_sequence(dataset_source(dataset, group))
+        except HarnessError as exc:
+            out.notes.append(f"return leg: {dataset_name(dataset)} skipped: {exc.message}")
+            continue
+        gt, gps = seq.ground_truth, seq.gps
+        gt = gt if gt is not None and len(gt) >= 2 else None
+        references = ([GROUND_TRUTH] if gt is not None else []) + ([GPS] if gps is not None and len(gps) else [])
+        track = (gt.timestamps_s, gt.positions) if gt is not None else None
+        is_out_and_back = track is not None and find_turn(*track, smooth_s=GT_TURN_SMOOTH_S) is not None
+        if is_out_and_back:
+            out.out_and_back[dataset] = group[0].plan.scene or dataset_name(dataset)
+        for run in group:
+            est, why = _longest_segment(run)
+            scores = score_return_leg(est, gt, gps) if est is not None else None
+            legs, drifts = _run_entries(run, scores, why, references, is_out_and_back)
+            out.ratios += legs
+            out.drifts += drifts
+    out.summaries = leg_summaries(out.ratios, study.return_leg)
+    return out
 
 
 def leg_claim(system: str, claims: Sequence[LegClaim]) -> LegClaim | None:
@@ -81,57 +208,48 @@ def leg_claim(system: str, claims: Sequence[LegClaim]) -> LegClaim | None:
     return next((c for c in claims if c.system == system), None)
 
 
-def leg_verdict(system: str, ratios: Sequence[float], intervals: Sequence[tuple[float, float] | None],
-                claims: Sequence[LegClaim]) -> Verdict:
-    """The arm's verdict on the paper's words for ``system`` (its claim in ``claims``); n/a for a system
-    without."""
-    claim = leg_claim(system, claims)
+def legs_verdict(entries: Sequence[LegEntry], claim: LegClaim | None) -> Verdict:
+    """The rule of the module docstring on one arm's entries against one reference."""
     if claim is None:
         return Verdict(NO_CLAIM, "no claim on this system's return leg stated in the experiment")
-    threshold = claim.ratio_below
-    runs = [run_leg_verdict(r, c, threshold) for r, c in zip(ratios, intervals) if math.isfinite(r)]
-    v = majority(runs, "runs with a ratio")
-    return Verdict(v.verdict, f"ratio below {threshold:g}? {v.why}")
+    if not entries:
+        return Verdict(CANNOT_TELL, "no run")
+    t = claim.ratio_below
+    unsure = [e for e in entries if e.status != MEASURED]
+    below = sum(1 for e in entries if e.status == MEASURED and e.ci_high < t)
+    above = sum(1 for e in entries if e.status == MEASURED and e.ci_low > t)
+    straddle = len(entries) - below - above - len(unsure)
+    tally = (f"of {len(entries)} run(s) {below} below {t:g}, {above} above, {straddle} straddle it, "
+             f"{len(unsure)} cannot tell")
+    if unsure:
+        return Verdict(CANNOT_TELL, f"{tally} (first: {unsure[0].scene}: {unsure[0].reason})")
+    if below == len(entries):
+        return Verdict(AGREES, tally)
+    if above == len(entries):
+        return Verdict(DIFFERS, tally)
+    return Verdict(CANNOT_TELL, tally)
 
 
-def leg_rows(runs: Sequence[FinishedRun], study: StudyConfig) -> list[LegRow]:
-    """Per arm and dataset with at least one run that reported a return/outbound ratio, in plan order."""
-    groups: dict[tuple[str, str], list[FinishedRun]] = {}
-    for r in runs:
-        if math.isfinite(metric(r, "return_outbound_scale_ratio")):
-            groups.setdefault((r.plan.arm_id, r.plan.dataset), []).append(r)
+def leg_summaries(entries: Sequence[LegEntry], claims: Sequence[LegClaim]) -> list[LegSummary]:
+    """Per arm and reference (plan order, ground truth first): :class:`LegSummary` of its entries."""
+    groups: dict[tuple[str, str], list[LegEntry]] = {}
+    for e in entries:
+        groups.setdefault((e.arm_id, e.reference), []).append(e)
+    arms = list(dict.fromkeys(e.arm_id for e in entries))
     out = []
-    for (arm, dataset), group in groups.items():
-        system = group[0].plan.system
-        ratios = [metric(r, "return_outbound_scale_ratio") for r in group]
-        cis = [interval(r.record.metrics.get("return_outbound_scale_ratio_ci95")) for r in group]
-        v = leg_verdict(system, ratios, cis, study.return_leg)
-        claim = leg_claim(system, study.return_leg)
-        threshold, words = (claim.ratio_below, claim.quote) if claim is not None else (math.nan, "-")
-        out.append(LegRow(system, arm, dataset_name(dataset), paper_analogue(dataset, study), ratios, cis,
-                          [str(r.record.metrics.get("scale_drift_source") or "n/a") for r in group],
-                          float(np.median(ratios)), direction(cis), words, threshold, v.verdict, v.why))
+    for (arm, reference), group in sorted(groups.items(), key=lambda kv: (arms.index(kv[0][0]),
+                                                                          kv[0][1] != GROUND_TRUTH)):
+        claim = leg_claim(group[0].system, claims)
+        v = legs_verdict(group, claim)
+        ratios = [e.ratio for e in group if e.status == MEASURED]
+        t = claim.ratio_below if claim is not None else math.nan
+        below = sum(1 for e in group if e.status == MEASURED and e.ci_high < t)
+        above = sum(1 for e in group if e.status == MEASURED and e.ci_low > t)
+        out.append(LegSummary(
+            system=group[0].system, arm_id=arm, params=group[0].params, reference=reference, n_runs=len(group),
+            n_measured=len(ratios), median_ratio=float(np.median(ratios)) if ratios else math.nan,
+            min_ratio=min(ratios, default=math.nan), max_ratio=max(ratios, default=math.nan), threshold=t,
+            quote=claim.quote if claim is not None else "-", n_below=below, n_above=above,
+            n_straddle=len(ratios) - below - above if claim is not None else 0,
+            n_cannot_tell=len(group) - len(ratios), verdict=v.verdict, why=v.why))
     return out
-
-
-def leg_section(rows: list[LegRow], study: StudyConfig) -> Section:
-    sec = Section("Study: the return leg against the outbound leg (Fig. 2b)")
-    words = "; ".join(f"{c.system}: '{c.quote}' = ratio below {c.ratio_below:g} ({c.reading})"
-                      for c in study.return_leg) or "none stated in the experiment"
-    sec.para("return_outbound_scale_ratio per run with its 95 % interval (the return leg's scale over the outbound "
-             f"leg's; 1 = the same). The paper's words in numbers: {words}. A run agrees when its "
-             "interval lies below the threshold, differs when above it; the arm takes its runs' majority. The "
-             "direction column says only whether the return is shorter at all.")
-    if not rows:
-        sec.para("No run reported a return/outbound ratio (no out-and-back reference, or nothing tracked on both "
-                 "legs).")
-        return sec
-    header = ["arm", "dataset", "paper's dataset", "ratios (95 % intervals)", "source", "median", "direction",
-              "paper", "verdict"]
-    sec.add_table(header, [[
-        r.arm_id.split("/", 1)[0] + " " + r.arm_id.split("/")[-1], r.dataset, r.analogue or "-",
-        "; ".join(f"{fmt_num(x)} {fmt_ci(c)}" for x, c in zip(r.ratios, r.intervals)),
-        ", ".join(sorted(set(r.sources))),
-        fmt_num(r.median_ratio), r.direction, r.claim, f"{r.verdict}: {r.why}",
-    ] for r in rows])  # fmt: skip
-    return sec

@@ -3,7 +3,6 @@ verdict (agrees / differs / cannot tell, with why), computed from the sweep's ru
 
 - :mod:`.appearance_order`: the orderings of the appearance statistics across the datasets (Fig. 3 and 4);
 - :mod:`.clouds`: points per map, density along the tracked path, and the share on the ground (Fig. 2c);
-- :mod:`.legs`: the return/outbound scale ratios against the paper's words on each system (Fig. 2b);
 - :mod:`.loops`: whether any system closed the loop on an out-and-back dataset, from its own output;
 - :mod:`.families`: feature-based against direct methods.
 
@@ -22,7 +21,6 @@ from harness.experiments.study.appearance_order import appearance_tables, check_
 from harness.experiments.study.clouds import cloud_rows, cloud_section, cloud_verdicts
 from harness.experiments.study.families import family_rows, family_section, family_summaries
 from harness.experiments.study.geometry import DatasetReference
-from harness.experiments.study.legs import leg_rows, leg_section
 from harness.experiments.study.loops import loop_rows, loop_section
 from harness.experiments.sweep.sweepdir import SweepRun, finished_runs
 
@@ -48,14 +46,12 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
     orderings = check_orderings(tables, experiment.alpha)
     clouds, aligned = cloud_rows(done, refs)
     verdicts = cloud_verdicts(clouds, list(dict.fromkeys(r.plan.dataset for r in done)), experiment.alpha, study)
-    legs = leg_rows(done, study)
     loops = loop_rows(done, refs, experiment.systems, study)
     families = family_rows(done, study, experiment.alpha)
     summaries = family_summaries(done, study)
     out.sections = [
         ordering_section(orderings, tables),
         cloud_section(clouds, verdicts, aligned, done, refs, out_dir, fig_dir, out.figures, study),
-        leg_section(legs, study),
         loop_section(loops, study),
         family_section(families, summaries, study),
     ]
@@ -65,7 +61,6 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
         "appearance_roles": {name: role for name, (role, _) in tables.items()},
         "point_clouds": [asdict(r) for r in clouds],
         "point_cloud_verdicts": [asdict(v) for v in verdicts],
-        "return_outbound": [asdict(r) for r in legs],
         "loop_closure": [asdict(r) for r in loops],
         "families": [asdict(r) for r in families],
         "family_summaries": [asdict(f) for f in summaries],
