@@ -142,7 +142,7 @@ def leg_ratio(
     for leg, got, whole in (("outbound", out_m, leg_out), ("return", back_m, leg_back)):
         if got < MIN_LEG_COVER * whole:
             return result(CANNOT_TELL, f"tracked {got:.0f} m of the {whole:.0f} m {leg} leg, fewer than "
-                                       f"{MIN_LEG_COVER:.0%} of it")
+                                       f"{100 * MIN_LEG_COVER:g} % of it")
     if min(n_out, n_back) < MIN_LEG_POINTS:
         return result(CANNOT_TELL, f"{n_out} {reference} points on the outbound leg and {n_back} on the return, "
                                    f"fewer than the {MIN_LEG_POINTS} each leg needs")

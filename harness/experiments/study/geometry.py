@@ -21,6 +21,7 @@ from harness.formats.run_frames import read_run_frames
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
+from harness.traj.return_leg import GPS_TURN_SMOOTH_S, GT_TURN_SMOOTH_S
 from harness.traj.scale_drift import path_distance
 from harness.traj.tracking import MIN_SEGMENT_POSES, split_segments
 from harness.types.frames import FrameTable
@@ -134,7 +135,8 @@ def dataset_reference(dataset: str) -> DatasetReference:
         gps_xyz = enu
     turn_s, note = None, "not out-and-back (no turning point found)"
     if reference is not None and len(reference) >= 2:
-        turn = find_turn(reference.timestamps_s, reference.positions)
+        smooth = GT_TURN_SMOOTH_S if kind == "ground truth" else GPS_TURN_SMOOTH_S  # the return leg's turn
+        turn = find_turn(reference.timestamps_s, reference.positions, smooth)
         if turn is not None:
             turn_s, note = turn.time_s, f"turn at {turn.time_s:.1f} s, {turn.radius_m:.0f} m from the start"
         elif (short := farthest_interior_point(reference.timestamps_s, reference.positions)) is not None:

@@ -59,10 +59,11 @@ def leg_section(legs: LegStudy, study: StudyConfig, figures: Sequence[Path], out
         "(< 1: the return appears shorter), of the longest tracked segment: one Sim(3) with a scale per leg, the "
         "turn found in the ground truth; against the ground truth and against the GPS, each with the fit's 95 % "
         "interval (Huber sandwich inflated by the residuals' autocorrelation time). Cannot tell: the segment does "
-        f"not span the turn or covers less than {MIN_LEG_COVER:.0%} of a leg, fewer than {MIN_LEG_POINTS} reference "
-        f"points on a leg, or (GPS) a tracked outbound extent below {MIN_EXTENT_OVER_GPS_ERROR:g} times the GPS "
-        f"error. The paper's words in numbers: {words}. Per arm and reference: agrees when every run's interval "
-        "lies below the threshold, differs when every one lies above, else cannot tell; the ground truth decides.")
+        f"not span the turn or covers less than {100 * MIN_LEG_COVER:g} % of a leg, fewer than {MIN_LEG_POINTS} "
+        f"reference points on a leg, or (GPS) a tracked outbound extent below {MIN_EXTENT_OVER_GPS_ERROR:g} times "
+        f"the GPS error. The paper's words in numbers: {words}. Per arm and reference: agrees when every run's "
+        "interval lies below the threshold, differs when every one lies above, else cannot tell; the ground truth "
+        "decides.")
     header = ["arm", "against", "runs measured", "median ratio", "range", "below / above / straddle / cannot tell",
               "paper", "verdict"]
     sec.add_table(header, [[
