@@ -41,7 +41,9 @@ def _ci(lo: float, hi: float) -> str:
 
 
 def _arm_label(arm_id: str) -> str:
-    return arm_id.split("/", 1)[0] + " " + arm_id.split("/")[-1]
+    """"system params (family)" of an arm id system/family/params."""
+    parts = arm_id.split("/")
+    return f"{parts[0]} {parts[-1]}" + (f" ({'/'.join(parts[1:-1])})" if len(parts) > 2 else "")
 
 
 def leg_section(legs: LegStudy, study: StudyConfig, figures: Sequence[Path], out_dir: Path, fig_dir: Path,
