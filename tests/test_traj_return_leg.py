@@ -72,7 +72,11 @@ def test_poor_gps_or_one_leg_cannot_tell(out_and_back) -> None:
     assert r.status == CANNOT_TELL and "return leg" in r.reason
     r = leg_ratio(gt.timestamps_s, gt.positions, est.timestamps_s[:200], est.positions[:200], turn.time_s,
                   "ground_truth", path=(gt.timestamps_s, gt.positions))
-    assert r.status == CANNOT_TELL and "one leg only" in r.reason
+    assert r.status == CANNOT_TELL and "one leg only" in r.reason and r.return_m == 0.0
+    back = est.timestamps_s > turn.time_s + 20.0  # found again on the return leg only
+    r = leg_ratio(gt.timestamps_s, gt.positions, est.timestamps_s[back], est.positions[back], turn.time_s,
+                  "ground_truth", path=(gt.timestamps_s, gt.positions))
+    assert r.status == CANNOT_TELL and r.outbound_m == 0.0 and 70 < r.return_m < 85
 
 
 def test_drift_against_ground_truth_and_gps_and_the_cannot_tell_rule() -> None:

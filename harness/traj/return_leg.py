@@ -109,9 +109,10 @@ class DriftMeasure:
 
 def _leg_spans(path_t: np.ndarray, path_dist: np.ndarray, t0: float, t1: float, turn_s: float
                ) -> tuple[float, float, float, float]:
-    """(tracked outbound m, tracked return m, whole outbound leg m, whole return leg m) along the path."""
+    """(tracked outbound m, tracked return m, whole outbound leg m, whole return leg m) along the path; a segment
+    on one side of the turn tracks nothing of the other leg."""
     d0, d1, dt = (float(np.interp(x, path_t, path_dist)) for x in (t0, t1, turn_s))
-    return dt - d0, d1 - dt, dt - float(path_dist[0]), float(path_dist[-1]) - dt
+    return min(dt, d1) - d0, d1 - max(dt, d0), dt - float(path_dist[0]), float(path_dist[-1]) - dt
 
 
 def leg_ratio(
