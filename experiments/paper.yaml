@@ -105,19 +105,8 @@ study:
         minute)
       contradicted_by: tracking the whole of a clip longer than a minute, or never starting, on most scenes
       window_s: 60
-  # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
-  # together"; the ratio below which the words hold (test threshold: the ratio's interval against it).
-  return_leg:
-    - system: orbslam2
-      ratio_below: 0.9
-      reading: 10 % shorter, visible in a top-down plot
-      quote: the return route appears shorter
-      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.9
-    - system: dso
-      ratio_below: 0.5
-      reading: the return folded onto half its length or less
-      quote: the return route stacks frames together
-      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.5
+  # Fig. 2b's return leg is judged by experiments/paper_return.yaml (its study.return_leg): no scene here goes out
+  # and back.
   # Test output: the closure messages of each system's own source in its runs' output. A system without loop
   # closure (DSO, a visual odometry) cannot contradict it: not testable here.
   loop_closure:

@@ -35,12 +35,17 @@ study:
   compare: null
   names: {orbslam2: ORB-SLAM2, orbslam3: ORB-SLAM3, dso: DSO}
   analogues: {trail_long: SFU Forest}
+  # Fig. 2b: "suffer scale drift on the return route, which for ORBSLAM2 appears shorter and for DSO stacks frames
+  # together"; the ratio (return leg's length over the outbound's, each against the reference) below which the
+  # words hold.
   return_leg:
     - system: orbslam2
       ratio_below: 0.9
       reading: 10 % shorter, visible in a top-down plot
       quote: the return route appears shorter
+      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.9
     - system: dso
       ratio_below: 0.5
       reading: the return folded onto half its length or less
       quote: the return route stacks frames together
+      contradicted_by: a return/outbound scale ratio whose interval lies at or above 0.5

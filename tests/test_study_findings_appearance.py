@@ -19,7 +19,7 @@ from harness.experiments.study.appearance_order import (
     check_orderings,
     ordering_section,
 )
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_TEST
+from harness.experiments.study.common import AGREES, DIFFERS, NO_TEST
 from harness.experiments.study.reference_motion import MIN_STEP_FRACTION, camera_step_m, check_reference
 from tests._study_findings_fixtures import paper_study
 

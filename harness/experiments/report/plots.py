@@ -318,52 +318,6 @@ def clouds_top_down(reference: Trajectory | None, panels: list[CloudPanel], titl
     plt.close(fig)
 
 
-def _interval_panel(
-    ax: Any, arms: list[str], points: list[tuple[str, float, tuple[float, float] | None]], label: str,
-    line_at_one: bool,
-) -> None:
-    """One panel of :func:`scale_drift_figure`: (arm, value, 95 % interval or None) per run as error bars, the
-    runs of one arm side by side; NaN values are left out."""
-    seen = 0
-    per_arm: dict[str, int] = {}
-    for arm, value, ci in points:
-        if value is None or not math.isfinite(value):
-            continue
-        k = per_arm.get(arm, 0)
-        per_arm[arm] = k + 1
-        x = arms.index(arm) + (k - 2) * 0.06
-        err = None if ci is None else [[max(0.0, value - ci[0])], [max(0.0, ci[1] - value)]]
-        ax.errorbar([x], [value], yerr=err, fmt="o", ms=4, capsize=3, color="#0072B2", alpha=0.85)
-        seen += 1
-    if line_at_one:
-        ax.axhline(1.0, color="black", lw=0.8, ls="--")
-    if not seen:
-        ax.text(0.5, 0.5, "n/a: no run reported it", transform=ax.transAxes, ha="center", va="center",
-                color="#D55E00")
-    ax.set_xticks(range(len(arms)), [_wrap(a) for a in arms], fontsize=6)
-    ax.set_xlim(-0.6, max(len(arms) - 0.4, 0.6))
-    ax.set_ylabel(label, fontsize=8)
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.tick_params(axis="y", labelsize=7)
-
-
-def scale_drift_figure(
-    rows: list[tuple[str, float, tuple[float, float] | None, float, tuple[float, float] | None]], path: Path
-) -> None:
-    """Two panels over the arms: each run's scale drift (% per 100 m) with its 95 % interval as an error bar,
-    and its return/outbound scale ratio with its interval (dashed line at 1); "n/a" where no run reported it."""
-    import matplotlib.pyplot as plt
-
-    arms = list(dict.fromkeys(r[0] for r in rows))
-    fig, axes = plt.subplots(1, 2, figsize=(max(7.0, 1.1 * len(arms) + 4.0), 4.6), dpi=100)
-    _interval_panel(axes[0], arms, [(r[0], r[1], r[2]) for r in rows], "scale drift [% per 100 m]", False)
-    _interval_panel(axes[1], arms, [(r[0], r[3], r[4]) for r in rows], "return/outbound scale ratio", True)
-    fig.suptitle("scale drift per run with 95 % intervals", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-
-
 def cumulative_figure(title: str, arms: list[tuple[str, int, Sequence[float], Sequence[float]]], path: Path) -> None:
     """Two panels of cumulative curves over scenes (the TUM monoVO benchmark's way): per arm (label, number of
     scenes, per-scene correct fractions, per-scene ATEs in m), the fraction of its scenes with correct fraction
