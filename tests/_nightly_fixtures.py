@@ -51,3 +51,24 @@ def three_nights(tmp_path_factory: pytest.TempPathFactory) -> ThreeNights:
            "--junit", str(tmp / "fail.xml"), "--workers", "2", "-q"]  # fmt: skip
     proc = subprocess.run(cmd, env=harness_env(), capture_output=True, text=True, timeout=600, check=False)
     return ThreeNights(tmp, root, created, rerun, proc)
+
+
+#: The scenes of the generated nightly of tests/test_nightly_scenes.py: each with its own level of tracking (the
+#: baseline's tracked fraction there), as the seeds of a synthetic preset differ.
+SCENE_LEVELS = {"seed0": 0.55, "seed1": 0.7, "seed2": 0.8, "seed3": 0.9, "seed4": 0.95}
+SCENE_ARM = "orbslam3/synthetic_forest/default"
+
+
+def scene_runs(prefix: str, levels: dict[str, float], *, repeats: int = 2, arm: str = SCENE_ARM) -> list:
+    """Generated runs of one arm on the scenes of ``levels``: ``repeats`` runs a scene at tracked fraction
+    level +- 0.01 (status ok above 0.5, else lost) and an ATE that grows as tracking falls."""
+    from harness.experiments.nightly.baselines import NightlyRun
+
+    out = []
+    for scene, level in levels.items():
+        for repeat in range(repeats):
+            tracked = round(level + (0.01 if repeat % 2 else -0.01), 4)
+            metrics = {"tracked_fraction": tracked, "ate_sim3_rmse": round(0.05 + 0.2 * (1.0 - tracked), 4)}
+            out.append(NightlyRun(arm, repeat, f"{prefix}-{scene}-{repeat}", "ok" if tracked > 0.5 else "lost",
+                                  metrics, scene))  # fmt: skip
+    return out

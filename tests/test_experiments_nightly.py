@@ -46,7 +46,7 @@ def test_regression_detected_and_baseline_rerun_passes(three_nights: ThreeNights
                for c in rerun.checks if c.verdict != "pass"]
     assert not rerun.regressed, outside
     suite = ET.parse(tmp / "pass.xml").getroot()
-    assert suite.get("failures") == "0" and int(suite.get("tests")) == len(rerun.checks)
+    assert suite.get("failures") == "0" and int(suite.get("tests")) == len(rerun.verdicts) == len(rerun.checks)
 
     proc = three_nights.degraded  # 150 features through the CLI
     assert proc.returncode == 1, proc.stdout + proc.stderr

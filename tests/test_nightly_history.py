@@ -114,6 +114,7 @@ def _store_nights(root: Path, n_nights: int) -> list[str]:
     baseline (tracked 0.9 in its 2 runs), then reruns with the nightly's own band check; night 5 regresses
     (tracked 0.5), night 9 improves its ATE, night 11 misses it. Only night 3's report is still on disk."""
     from harness.experiments.config import Direction, RegressionConfig
+    from harness.experiments.nightly.baselines import NightlyRun
     from harness.experiments.nightly.history import record_night
     from harness.experiments.nightly.run import judge, metric_band
     from harness.run.model import RunRecord
@@ -133,7 +134,7 @@ def _store_nights(root: Path, n_nights: int) -> list[str]:
                                    status="ok", metrics=metrics, params={}, system="orbslam3", dataset="clip",
                                    repeat=repeat, created_at=float(i))  # fmt: skip
                 store.add(record)
-                runs.append((NIGHTLY_ARM, repeat, record.run_id))
+                runs.append(NightlyRun(NIGHTLY_ARM, repeat, record.run_id, "ok", metrics))
             checks = []
             if i > 0:
                 for metric, base, value, direction in (("tracked_fraction", base_tracked, tracked, Direction.higher),

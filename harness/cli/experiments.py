@@ -125,8 +125,8 @@ def nightly(
     if result.regressed and not update_baseline:
         n = result.count("regressed") + result.count("missing")
         raise RegressionDetected(
-            f"{n} check(s) regressed against baseline '{baseline}'" + (f", {len(result.errors)} run(s) raised"
-                                                                       if result.errors else ""),
+            f"{n} arm metric(s) regressed against baseline '{baseline}' on a majority of their scenes"
+            + (f", {len(result.errors)} run(s) raised" if result.errors else ""),
             file=result.junit_path or result.sweep_dir,
         )
 
@@ -136,17 +136,23 @@ def _print_nightly(result: NightlyResult) -> None:
 
     console = _console()
     if result.compared:
-        table = Table(title=f"nightly {result.experiment} vs baseline '{result.baseline}'")
-        for col in ("arm", "metric", "better", "baseline", "band", "now", "n", "verdict"):
+        table = Table(title=f"nightly {result.experiment} vs baseline '{result.baseline}', scene by scene")
+        for col in ("arm", "scene", "metric", "better", "baseline", "band", "now", "n", "verdict"):
             table.add_column(col, justify="right" if col in ("baseline", "band", "now", "n") else "left")
         colour = {"pass": "green", "regressed": "red", "missing": "red", "improved": "cyan", "new": "yellow"}
         for c in result.checks:
             table.add_row(
-                c.arm_id, c.metric, c.direction, f"{c.baseline_median:.4g}", f"[{c.low:.4g}, {c.high:.4g}]",
+                c.arm_id, c.scene, c.metric, c.direction, f"{c.baseline_median:.4g}", f"[{c.low:.4g}, {c.high:.4g}]",
                 f"{c.current_median:.4g}", f"{c.n_current}/{c.n_baseline}",
                 f"[{colour.get(c.verdict, 'white')}]{c.verdict}[/]",
             )
         console.print(table)
+        over = Table(title="verdict over scenes (regressed: a strict majority of the scenes worse)")
+        for col in ("arm", "metric", "scenes", "verdict"):
+            over.add_column(col)
+        for v in result.verdicts:
+            over.add_row(v.arm_id, v.metric, v.summary(), f"[{colour.get(v.verdict, 'white')}]{v.verdict}[/]")
+        console.print(over)
         console.print(
             f"{result.count('pass')} pass, {result.count('regressed') + result.count('missing')} regressed, "
             f"{result.count('improved')} improved, {result.count('new')} new; "

@@ -8,8 +8,14 @@ Tables, created through ``ResultsStore.apply_migrations("experiments", MIGRATION
 - ``baseline_runs``: the repeats a baseline was made of (arm, repeat, run id, status, metrics as JSON), so that
   its bands can be recomputed with other settings later.
 - ``nights``, ``night_runs``, ``night_checks``: every night the nightly ran (its sweep folder's name, the baseline
-  it was compared with, its report), the runs it was made of by arm, and each band check exactly as judged that
-  night: the history page's data (:mod:`.history`).
+  it was compared with, its report), the runs it was made of by arm and scene, and each band check of a scene
+  exactly as judged that night: the history page's data (:mod:`.history`);
+- ``night_verdicts``: each night's verdict of every (arm, metric) over its scenes (:mod:`.scenes`).
+
+The replicate is a scene: runs, baseline runs and band checks carry the scene they ran on (``seed3``, or the
+dataset's folder name). Rows written before scenes (version 2 of the component) have an empty scene, read as the
+arm's dataset folder name (:func:`legacy_scene`), the label a plan of that time gets
+(:class:`harness.experiments.sweep.sweepdir.PlanEntry`).
 """
 
 from __future__ import annotations
@@ -78,23 +84,53 @@ MIGRATIONS: tuple[str, ...] = (
     );
     CREATE INDEX night_checks_night ON night_checks(night);
     """,
+    # 3: the scene of every baseline run, night run and band check ('' in older rows: legacy_scene), and the
+    # nights' verdicts over scenes
+    """
+    ALTER TABLE baseline_runs ADD COLUMN scene TEXT NOT NULL DEFAULT '';
+    ALTER TABLE night_runs ADD COLUMN scene TEXT NOT NULL DEFAULT '';
+    ALTER TABLE night_checks ADD COLUMN scene TEXT NOT NULL DEFAULT '';
+    CREATE TABLE night_verdicts (
+        night TEXT NOT NULL REFERENCES nights(night),
+        arm_id TEXT NOT NULL,
+        metric TEXT NOT NULL,
+        direction TEXT NOT NULL,
+        n_scenes INTEGER NOT NULL,
+        n_regressed INTEGER NOT NULL,
+        n_missing INTEGER NOT NULL,
+        n_improved INTEGER NOT NULL,
+        verdict TEXT NOT NULL
+    );
+    CREATE INDEX night_verdicts_night ON night_verdicts(night);
+    """,
 )
+
+
+def legacy_scene(arm_id: str, scene: str = "") -> str:
+    """``scene``, or for a row written before scenes (empty) the arm's dataset folder name (``a/trail_clip80/b``
+    -> ``trail_clip80``): such an arm ran on one dataset, its only scene."""
+    if scene:
+        return scene
+    parts = arm_id.split("/")
+    return parts[1] if len(parts) >= 3 else arm_id
 
 
 @dataclass(frozen=True)
 class NightlyRun:
-    """One run of a baseline or of a night: its arm, repeat, status and metrics."""
+    """One run of a baseline or of a night: its arm, repeat, status, metrics and the scene it ran on."""
 
     arm_id: str
     repeat: int
     run_id: str
     status: str
     metrics: dict[str, Any]
+    scene: str = ""
 
 
 @dataclass(frozen=True)
 class BandCheck:
-    """One band check of a night (a row of its nightly table); NaN where the night or the baseline had no value."""
+    """One band check of one scene of an arm on a night (a row of its nightly table): the scene's runs against the
+    same scene's baseline band; NaN where the night or the baseline had no value."""
 
     arm_id: str
     metric: str
@@ -106,6 +142,7 @@ class BandCheck:
     low: float
     high: float
     verdict: str
+    scene: str = ""
 
 
 @dataclass(frozen=True)
@@ -147,11 +184,11 @@ def save_baseline(
         )
         baseline_id = int(cur.lastrowid)
         conn.executemany(
-            "INSERT INTO baseline_runs(baseline_id, arm_id, repeat, run_id, status, metrics_json) "
-            "VALUES (?, ?, ?, ?, ?, ?)",
+            "INSERT INTO baseline_runs(baseline_id, arm_id, repeat, run_id, status, metrics_json, scene) "
+            "VALUES (?, ?, ?, ?, ?, ?, ?)",
             [
                 (baseline_id, r.arm_id, r.repeat, r.run_id, r.status,
-                 json.dumps(r.metrics, sort_keys=True, default=str))
+                 json.dumps(r.metrics, sort_keys=True, default=str), legacy_scene(r.arm_id, r.scene))
                 for r in runs
             ],
         )
@@ -172,9 +209,10 @@ def _load(conn: Any, name: str) -> Baseline | None:
     if row is None:
         return None
     runs = tuple(
-        NightlyRun(r["arm_id"], int(r["repeat"]), r["run_id"], r["status"], json.loads(r["metrics_json"]))
+        NightlyRun(r["arm_id"], int(r["repeat"]), r["run_id"], r["status"], json.loads(r["metrics_json"]),
+                   legacy_scene(r["arm_id"], r["scene"]))
         for r in conn.execute(
-            "SELECT * FROM baseline_runs WHERE baseline_id = ? ORDER BY arm_id, repeat", (row["baseline_id"],)
+            "SELECT * FROM baseline_runs WHERE baseline_id = ? ORDER BY arm_id, scene, repeat", (row["baseline_id"],)
         )
     )
     return Baseline(

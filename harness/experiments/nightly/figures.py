@@ -32,7 +32,9 @@ CAPTION = (
     "tolerance band of the baseline that night was compared with (baseline median ± k·σ, the dashed line its "
     "median). A vermillion ring marks a regression (the median outside the band on the bad side), a green "
     "triangle an improvement, a vermillion cross a metric the night did not measure; a dotted vertical line marks "
-    "a night saved as the baseline."
+    "a night saved as the baseline. For an arm run on several scenes the dots are the runs of every scene, the "
+    "line joins the medians over scenes of the scenes' values, the verdict marked is the one over scenes, and no "
+    "band is drawn: each scene has its own, in the table of scenes below."
 )
 
 
@@ -72,15 +74,22 @@ def metric_series(history: History, arm_id: str, metric: str) -> MetricSeries:
             values = [1.0 if r.status == "ok" else 0.0 for r in runs]
         else:
             values = [v for r in runs if math.isfinite(v := _finite(r.metrics.get(metric)))]
-        check = next((c for c in night.checks if c.arm_id == arm_id and c.metric == metric), None)
+        checks = [c for c in night.checks if c.arm_id == arm_id and c.metric == metric]
+        judged = next((v for v in night.arm_verdicts if v.arm_id == arm_id and v.metric == metric), None)
         series.runs.append(values)
-        if check is None:  # a night without a baseline to compare with: its own median, no band
+        band = (math.nan, math.nan, math.nan)
+        if not checks:  # a night without a baseline to compare with: its own median, no band
             median = float(np.mean(values) if metric == "success_rate" else np.median(values)) if values else math.nan
-            band = (math.nan, math.nan, math.nan)
             verdict = ""
-        else:
+        elif len(checks) == 1:  # one scene: its band
+            check = checks[0]
             median, band, verdict = check.current_median, (check.low, check.high, check.baseline_median), check.verdict
-            series.direction = check.direction
+        else:  # several scenes, each with its own band: the median over scenes and the verdict over scenes
+            medians = [c.current_median for c in checks if math.isfinite(c.current_median)]
+            median = float(np.median(medians)) if medians else math.nan
+            verdict = judged.verdict if judged is not None else ""
+        if checks:
+            series.direction = checks[0].direction
         series.median.append(median)
         series.low.append(band[0])
         series.high.append(band[1])

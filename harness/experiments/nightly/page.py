@@ -1,5 +1,6 @@
 """The nightly history page: every tracked metric of every arm over the nights, with the band each night was
-judged by and its regressions marked, and each night linked to its report.
+judged by and its regressions marked, each night linked to its report, and under each arm one row per scene of the
+latest night it was checked (each scene against its own baseline band) with the verdict over scenes.
 
 ``write_history(root)`` reads ``root/runs.sqlite`` (:func:`harness.experiments.nightly.history.load_history`) and
 writes ``root/history/index.html``, ``root/history/history.md`` and ``root/history/figures/*.png``: a static,
@@ -16,9 +17,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from harness.errors import ExperimentError
-from harness.experiments.document import Section, fmt, html_page, markdown_page, slug
+from harness.experiments.document import Rich, Section, fmt, html_page, markdown_page, slug
 from harness.experiments.nightly.figures import CAPTION, MetricSeries, metric_series, plot_metric_history
 from harness.experiments.nightly.history import History, Night, load_history
+from harness.experiments.nightly.scenes import FAILING, ArmVerdict
 
 HISTORY_DIR = "history"
 HISTORY_HTML = "index.html"
@@ -32,7 +34,7 @@ VERDICTS = ("pass", "regressed", "improved", "missing", "new")
 EXTRA_CSS = """.grid{display:grid;grid-template-columns:repeat(auto-fill,minmax(min(100%,360px),1fr));gap:1em}
 .grid figure{margin:0}figcaption{font-size:0.85em}.scroll{overflow-x:auto;max-width:100%}
 h1,h2,p,figcaption{overflow-wrap:anywhere}td{overflow-wrap:break-word}.regressed{color:#D55E00;font-weight:bold}
-.improved{color:#007a5a}@media (max-width:600px){body{margin:0.6em}}"""
+.improved{color:#007a5a}.out{color:#D55E00;font-weight:bold}@media (max-width:600px){body{margin:0.6em}}"""
 
 
 @dataclass
@@ -68,19 +70,34 @@ def _report_link(root: Path, out_dir: Path, night: Night) -> tuple[str, str]:
     return f"[report]({rel})", f'<a href="{html.escape(rel)}">report</a>'
 
 
+def _scenes_note(v: ArmVerdict) -> str:
+    """`` (3 of 5 scenes)`` for an arm of several scenes, nothing for one of a single scene."""
+    return f" ({v.n_bad} of {v.n_scenes} scenes)" if v.n_scenes > 1 else ""
+
+
 def _regressions_by_arm(night: Night) -> list[str]:
-    """``arm: metric, metric`` for each arm with a regressed or missing metric that night."""
+    """``arm: metric, metric`` for each arm with a metric regressed or missing over its scenes that night."""
     by_arm: dict[str, list[str]] = {}
-    for c in night.checks:
-        if c.verdict in ("regressed", "missing"):
-            by_arm.setdefault(c.arm_id, []).append(c.metric + (" (missing)" if c.verdict == "missing" else ""))
+    for v in night.arm_verdicts:
+        if v.verdict in FAILING:
+            by_arm.setdefault(v.arm_id, []).append(
+                v.metric + (" (missing)" if v.verdict == "missing" else "") + _scenes_note(v))
     return [f"{arm}: {', '.join(metrics)}" for arm, metrics in by_arm.items()]
+
+
+def _lone_scenes(night: Night) -> list[str]:
+    """``arm scene: metric`` for each scene out of band on the bad side whose arm did not regress on that metric
+    over its scenes (shown, not a verdict)."""
+    failing = {(v.arm_id, v.metric) for v in night.arm_verdicts if v.verdict in FAILING}
+    return [f"{c.arm_id} {c.scene}: {c.metric}" for c in night.checks
+            if c.verdict in FAILING and (c.arm_id, c.metric) not in failing]  # fmt: skip
 
 
 def _nights_section(history: History, root: Path, out_dir: Path) -> Section:
     """The nights, newest first: runs, verdict counts, the regressions named, the link to each report."""
     sec = Section("Nights")
-    header = ["night (UTC start)", "compared with", "runs", *VERDICTS[:4], "regressions", "report"]
+    header = ["night (UTC start)", "compared with", "runs", *VERDICTS[:4], "regressions", "single scenes worse",
+              "report"]
     md_rows, html_rows = [], []
     for night in reversed(history.nights):
         regressed = _regressions_by_arm(night)
@@ -89,10 +106,11 @@ def _nights_section(history: History, root: Path, out_dir: Path) -> Section:
         if night.saved_as is not None:
             baseline += f"; saved as #{night.saved_as}"
         cells = [night.name, baseline, _counts(night),
-                 *(str(len(night.verdicts(v))) for v in VERDICTS[:4]), "; ".join(regressed) or "–"]  # fmt: skip
+                 *(str(len(night.judged(v))) for v in VERDICTS[:4]), "; ".join(regressed) or "–",
+                 "; ".join(_lone_scenes(night)) or "–"]  # fmt: skip
         link_md, link_html = _report_link(root, out_dir, night)
         md_rows.append("| " + " | ".join([*cells, link_md]) + " |")
-        row_class = ' class="regressed"' if regressed else ""
+        row_class = ' class="regressed"' if night.regressed else ""
         tds = "".join(f"<td>{html.escape(c)}</td>" for c in cells)
         html_rows.append(f'<tr id="night-{html.escape(night.name)}"{row_class}>{tds}<td>{link_html}</td></tr>')
     sec.md.append("\n".join(["| " + " | ".join(header) + " |", "|" + "---|" * len(header), *md_rows]))
@@ -127,21 +145,66 @@ def _arm_section(history: History, arm_id: str, fig_dir: Path, out_dir: Path, re
         figures.append(f'<figure><img src="{html.escape(rel)}" alt="{html.escape(caption)}" width="560" height="320" '
                        f'style="height:auto"><figcaption>{html.escape(caption)}</figcaption></figure>')
     sec.html.append('<div class="grid">' + "".join(figures) + "</div>")
+    _scenes_table(sec, history, arm_id)
     return sec
+
+
+def _scenes_table(sec: Section, history: History, arm_id: str) -> None:
+    """The latest night that checked ``arm_id``: one row per scene (its runs' median or rate against its own
+    baseline band, and the scene's verdict), then the verdict over scenes of each metric."""
+    night = next((n for n in reversed(history.nights) if any(c.arm_id == arm_id for c in n.checks)), None)
+    if night is None:
+        return
+    verdicts = [v for v in night.arm_verdicts if v.arm_id == arm_id and v.metric != "*"]
+    metrics = [v.metric for v in verdicts]
+    checks = {(c.scene, c.metric): c for c in night.checks if c.arm_id == arm_id}
+    rows: list[list[str | Rich]] = []
+    for scene in night.scenes(arm_id):
+        n_runs = sum(1 for r in night.runs if r.arm_id == arm_id and r.scene == scene)
+        cells: list[str | Rich] = [scene, str(n_runs)]
+        for metric in metrics:
+            c = checks.get((scene, metric))
+            new = checks.get((scene, "*"))
+            text = (f"{fmt(c.current_median)} in [{fmt(c.low)}, {fmt(c.high)}]: {c.verdict}" if c is not None
+                    else "new scene" if new is not None else "–")  # fmt: skip
+            bad = c is not None and c.verdict in FAILING
+            cells.append(Rich(text, f'<span class="out">{html.escape(text)}</span>') if bad else text)
+        rows.append(cells)
+    over: list[str | Rich] = ["over scenes", str(sum(1 for r in night.runs if r.arm_id == arm_id))]
+    for v in verdicts:
+        text = f"{v.summary()}: {v.verdict}"
+        over.append(Rich(text, f'<span class="out">{html.escape(text)}</span>') if v.verdict in FAILING else text)
+    rows.append(over)
+    sec.para(f"Scenes of {arm_id} on night {night.name}: each scene's median (for success_rate the fraction of "
+             "runs ok) against that scene's own baseline band, and the verdict over scenes: regressed when a strict "
+             "majority of the scenes compared is worse (a single scene out of band is shown, not a verdict).")
+    sec.add_table(["scene", "runs", *metrics], rows)
 
 
 def _intro(history: History, root: Path) -> list[str]:
     first, last = history.nights[0], history.nights[-1]
-    counts = ", ".join(f"{len(last.verdicts(v))} {v}" for v in VERDICTS)
+    counts = ", ".join(f"{len(last.judged(v))} {v}" for v in VERDICTS)
     text = [f"{len(history.nights)} night(s) of the nightly suite '{last.experiment}', from {_when(first)} to "
             f"{_when(last)}, read from {root.name}/runs.sqlite. The latest night, {last.name}, against baseline "
             f"'{last.baseline}': {counts}."]  # fmt: skip
-    bad = [c for c in last.checks if c.verdict in ("regressed", "missing")]
+    bad = [v for v in last.arm_verdicts if v.verdict in FAILING]
     if bad:
-        text.append("Regressed on the latest night: " + "; ".join(
-            f"{c.metric} of {c.arm_id}, median {fmt(c.current_median)} outside the band "
-            f"[{fmt(c.low)}, {fmt(c.high)}] ({c.direction} is better)" for c in bad) + ".")
+        text.append("Regressed on the latest night: " + "; ".join(_regression_text(last, v) for v in bad) + ".")
+    lone = _lone_scenes(last)
+    if lone:
+        text.append("Worse on single scenes only (shown, not a regression): " + "; ".join(lone) + ".")
     return text
+
+
+def _regression_text(night: Night, v: ArmVerdict) -> str:
+    """The regression of ``v`` in words: the band of its one scene, or how many of its scenes were worse."""
+    checks = [c for c in night.checks if c.arm_id == v.arm_id and c.metric == v.metric]
+    if len(checks) == 1:
+        c = checks[0]
+        return (f"{c.metric} of {c.arm_id}, median {fmt(c.current_median)} outside the band "
+                f"[{fmt(c.low)}, {fmt(c.high)}] ({c.direction} is better)")  # fmt: skip
+    worse = ", ".join(c.scene for c in checks if c.verdict in FAILING)
+    return f"{v.metric} of {v.arm_id}, worse on {v.n_bad} of {v.n_scenes} scenes ({worse}; {v.direction} is better)"
 
 
 def write_history(root: str | Path, out_dir: str | Path | None = None) -> HistoryResult:

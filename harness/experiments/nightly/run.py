@@ -1,13 +1,15 @@
-"""Nightly regression: run a suite, compare every arm with a stored baseline using bands from its spread.
+"""Nightly regression: run a suite, compare every scene of every arm with the same scene's stored baseline using
+bands from its spread, and judge each arm over its scenes (:mod:`.scenes`: a strict majority of the scenes out of
+band on the bad side is a regression; one scene alone is not, when the arm has several).
 
-Band of one arm and metric (documented in docs/experiments.md, "Regression bands"):
+Band of one arm, scene and metric (documented in docs/experiments.md, "Regression bands"):
 
     sigma  = max(IQR_baseline / c(n), floor),  floor = max(abs_floor[metric], rel_floor[metric] * |median_baseline|)
     band   = median_baseline +- k * sigma
 
-IQR / c(n) is the robust standard deviation of the baseline's n repeats, unbiased for normal samples of that size
-(:func:`harness.experiments.stats.iqr_consistency`); the floor stops the band from collapsing when the few repeats
-happen to agree. The suite's new median outside the band on the bad side
+IQR / c(n) is the robust standard deviation of the baseline's n repeats of that scene, unbiased for normal samples
+of that size (:func:`harness.experiments.stats.iqr_consistency`); the floor stops the band from collapsing when the
+few repeats happen to agree. The suite's new median outside the band on the bad side
 (by the metric's direction) is a regression, on the good side an improvement. The success rate (status ok) is
 banded binomially: ``p_baseline +- max(k * sqrt(p (1 - p) / n_baseline), 1 / n_baseline)``.
 
@@ -23,21 +25,38 @@ import logging
 import math
 import time
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
 from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Direction, Experiment, RegressionConfig, load_experiment
-from harness.experiments.nightly.baselines import BandCheck, NightlyRun, load_baseline, save_baseline
+from harness.experiments.nightly.baselines import BandCheck, NightlyRun, legacy_scene, load_baseline, save_baseline
 from harness.experiments.nightly.history import record_night
 from harness.experiments.nightly.page import write_history
-from harness.experiments.stats import Sample, summarise_metric
+from harness.experiments.nightly.scenes import (
+    FAILING,
+    IMPROVED,
+    MISSING,
+    NEW,
+    PASS,
+    REGRESSED,
+    ArmVerdict,
+    arm_verdicts,
+)
+from harness.experiments.stats import summarise_metric
 from harness.experiments.sweep.executors import RunFn
 from harness.experiments.sweep.run import run_sweep
-from harness.experiments.sweep.sweepdir import SweepRun, finished_runs, load_sweep_runs, open_store, sweep_samples
+from harness.experiments.sweep.sweepdir import (
+    SweepRun,
+    finished_runs,
+    load_sweep_runs,
+    open_store,
+    run_status,
+)
 from harness.progress import ProgressFn
 
 log = logging.getLogger(__name__)
@@ -75,7 +94,7 @@ DEFAULT_REL_FLOORS: dict[str, float] = {
     "scale_drift_pct_per_100m": 0.25,
 }
 
-PASS, REGRESSED, IMPROVED, NEW, MISSING = "pass", "regressed", "improved", "new", "missing"
+__all__ = ["IMPROVED", "MISSING", "NEW", "PASS", "REGRESSED", "check_arms", "judge", "metric_band", "run_nightly"]
 
 
 @dataclass(frozen=True)
@@ -101,7 +120,8 @@ class NightlyResult:
     baseline: str
     sweep_dir: Path
     database: Path
-    checks: list[BandCheck] = field(default_factory=list)
+    checks: list[BandCheck] = field(default_factory=list)  # one per (arm, scene, metric)
+    verdicts: list[ArmVerdict] = field(default_factory=list)  # one per (arm, metric), over its scenes
     baseline_versions: dict[str, str] = field(default_factory=dict)
     current_versions: dict[str, str] = field(default_factory=dict)
     baseline_updated: bool = False
@@ -113,10 +133,13 @@ class NightlyResult:
 
     @property
     def regressed(self) -> bool:
-        return any(c.verdict in (REGRESSED, MISSING) for c in self.checks) or bool(self.errors)
+        """Whether an arm regressed over its scenes (or a run raised); a single scene out of band is not enough
+        when the arm has several."""
+        return any(v.verdict in FAILING for v in self.verdicts) or bool(self.errors)
 
     def count(self, verdict: str) -> int:
-        return sum(1 for c in self.checks if c.verdict == verdict)
+        """The (arm, metric) verdicts over scenes equal to ``verdict``."""
+        return sum(1 for v in self.verdicts if v.verdict == verdict)
 
 
 # -- pure band math ------------------------------------------------------------------------------------------
@@ -155,27 +178,42 @@ def judge(value: float, band: Band, direction: Direction) -> str:
     return IMPROVED if good else REGRESSED
 
 
+class Replicate(Protocol):
+    """A run as the band checks see it: a baseline's or tonight's (:class:`NightlyRun`; a
+    :class:`harness.experiments.stats.Sample` is one of a single scene)."""
+
+    @property
+    def arm_id(self) -> str: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def metrics(self) -> Mapping[str, Any]: ...
+
+
+def _by_scene(runs: Sequence[Replicate]) -> dict[tuple[str, str], list[Replicate]]:
+    out: dict[tuple[str, str], list[Replicate]] = {}
+    for r in runs:
+        out.setdefault((r.arm_id, legacy_scene(r.arm_id, getattr(r, "scene", ""))), []).append(r)
+    return out
+
+
 def check_arms(
-    baseline: list[Sample], current: list[Sample], metrics: list[str], experiment: Experiment
+    baseline: Sequence[Replicate], current: Sequence[Replicate], metrics: list[str], experiment: Experiment
 ) -> list[BandCheck]:
-    """Every (arm, metric) of the current suite against the baseline's band; arms absent from the baseline are
-    'new' (never a failure)."""
+    """Every (arm, scene, metric) of the current suite against the same scene's baseline band; an arm absent from
+    the baseline, or a scene absent from the arm's baseline, is 'new' (never a failure). A run without a scene
+    (written before scenes) is on its arm's dataset (:func:`legacy_scene`)."""
     cfg = experiment.regression
-    base_by: dict[str, list[Sample]] = {}
-    for s in baseline:
-        base_by.setdefault(s.arm_id, []).append(s)
-    cur_by: dict[str, list[Sample]] = {}
-    for s in current:
-        cur_by.setdefault(s.arm_id, []).append(s)
+    base_by = _by_scene(baseline)
     checks: list[BandCheck] = []
-    for arm_id, cur in cur_by.items():
-        base = base_by.get(arm_id)
+    for (arm_id, scene), cur in _by_scene(current).items():
+        base = base_by.get((arm_id, scene))
         if not base:
-            checks.append(BandCheck(arm_id, "*", "", 0, len(cur), math.nan, math.nan, math.nan, math.nan, NEW))
+            checks.append(BandCheck(arm_id, "*", "", 0, len(cur), math.nan, math.nan, math.nan, math.nan, NEW, scene))
             continue
-        band = success_band([s.success for s in base], cfg.k)
-        rate = sum(s.success for s in cur) / len(cur)
-        checks.append(_row(arm_id, "success_rate", Direction.higher, len(base), len(cur), band, rate))
+        band = success_band([s.status == "ok" for s in base], cfg.k)
+        rate = sum(s.status == "ok" for s in cur) / len(cur)
+        checks.append(_row(arm_id, scene, "success_rate", Direction.higher, len(base), len(cur), band, rate))
         for metric in metrics:
             direction = experiment.direction(metric)
             values = _finite(s.metrics.get(metric) for s in base)
@@ -184,14 +222,16 @@ def check_arms(
                 continue  # not measured by the baseline: nothing to hold the suite to
             cur_values = _finite(s.metrics.get(metric) for s in cur)
             median = float(np.median(cur_values)) if cur_values else math.nan
-            checks.append(_row(arm_id, metric, direction, len(values), len(cur_values), mband, median))
+            checks.append(_row(arm_id, scene, metric, direction, len(values), len(cur_values), mband, median))
     return checks
 
 
-def _row(arm_id: str, metric: str, direction: Direction, n_b: int, n_c: int, band: Band, value: float) -> BandCheck:
+def _row(
+    arm_id: str, scene: str, metric: str, direction: Direction, n_b: int, n_c: int, band: Band, value: float
+) -> BandCheck:
     return BandCheck(
         arm_id, metric, direction.value, n_b, n_c, band.centre, value, band.low, band.high,
-        judge(value, band, direction),
+        judge(value, band, direction), scene,
     )
 
 
@@ -224,12 +264,16 @@ def _save_as_baseline(
     store: Any, baseline: str, experiment: str, runs: list[SweepRun], versions: dict[str, str], sweep_dir: Path
 ) -> int:
     """Save the finished runs of this night as baseline ``baseline``; returns its id."""
-    return save_baseline(
-        store, baseline, experiment,
-        [NightlyRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, str(r.record.status), r.record.metrics)
-         for r in finished_runs(runs)],
-        versions, str(sweep_dir),
-    )
+    return save_baseline(store, baseline, experiment, nightly_runs(runs), versions, str(sweep_dir))
+
+
+def nightly_runs(runs: list[SweepRun]) -> list[NightlyRun]:
+    """The finished runs of a night by arm, repeat and scene (the plan's scene label)."""
+    return [
+        NightlyRun(r.plan.arm_id, r.plan.repeat, r.record.run_id, run_status(r), dict(r.record.metrics),
+                   legacy_scene(r.plan.arm_id, r.plan.scene))
+        for r in finished_runs(runs)
+    ]
 
 
 def run_nightly(
@@ -276,16 +320,16 @@ def run_nightly(
         runs = load_sweep_runs(sweep_dir)
         for run in finished_runs(runs):  # every nightly run also lands in the long-lived database
             store.add(run.record)
-        current = sweep_samples(runs)
+        current = nightly_runs(runs)
         versions = _versions(runs)
         result = NightlyResult(
             experiment=experiment.name, baseline=baseline, sweep_dir=sweep_dir, database=database,
             current_versions=versions, errors=list(sweep.errors), compared=stored is not None,
         )
         if stored is not None:
-            base_samples = [Sample(r.arm_id, r.status, r.metrics, r.status == "ok") for r in stored.runs]
             metrics = list(experiment.regression.metrics or experiment.metrics or DEFAULT_METRICS)
-            result.checks = check_arms(base_samples, current, metrics, experiment)
+            result.checks = check_arms(list(stored.runs), current, metrics, experiment)
+            result.verdicts = arm_verdicts(result.checks)
             result.baseline_versions = stored.system_versions
         saved_as = None
         if update_baseline:
@@ -295,9 +339,9 @@ def run_nightly(
         result.report_path = _night_report(sweep_dir) if report and documents else None
         record_night(
             store, sweep_dir.name, experiment=experiment.name, baseline=baseline,
-            runs=[(r.plan.arm_id, r.plan.repeat, r.record.run_id) for r in finished_runs(runs)],
-            checks=result.checks, compared_with=stored.baseline_id if stored is not None else None,
-            saved_as=saved_as, n_errors=len(result.errors),
+            runs=current, checks=result.checks, verdicts=result.verdicts,
+            compared_with=stored.baseline_id if stored is not None else None, saved_as=saved_as,
+            n_errors=len(result.errors),
             report=result.report_path.relative_to(root).as_posix() if result.report_path is not None else None,
         )
     finally:
@@ -344,15 +388,16 @@ def _versions(runs: list[Any]) -> dict[str, str]:
 
 
 def write_junit(result: NightlyResult, path: Path) -> Path:
-    """One testsuite, one testcase per (arm, metric); regressions are failures, errors are errors."""
-    checks = result.checks
+    """One testsuite, one testcase per (arm, metric) judged over its scenes, each scene's band check a line of its
+    text; a regression over scenes is a failure, a run that raised an error."""
+    verdicts = result.verdicts
     suite = ET.Element(
         "testsuite",
         name=f"nightly.{result.experiment}",
-        tests=str(len(checks) + len(result.errors)),
-        failures=str(sum(1 for c in checks if c.verdict in (REGRESSED, MISSING))),
+        tests=str(len(verdicts) + len(result.errors)),
+        failures=str(sum(1 for v in verdicts if v.verdict in FAILING)),
         errors=str(len(result.errors)),
-        skipped=str(sum(1 for c in checks if c.verdict == NEW)),
+        skipped=str(sum(1 for v in verdicts if v.verdict == NEW)),
         timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()),
     )
     props = ET.SubElement(suite, "properties")
@@ -361,19 +406,17 @@ def write_junit(result: NightlyResult, path: Path) -> Path:
         ET.SubElement(props, "property", name=f"version.{system}", value=version)
     for system, version in sorted(result.baseline_versions.items()):
         ET.SubElement(props, "property", name=f"baseline_version.{system}", value=version)
-    for c in checks:
-        case = ET.SubElement(suite, "testcase", classname=c.arm_id, name=c.metric)
-        what = "rate" if c.metric == "success_rate" else "median"
-        text = (
-            f"{c.metric}: current {what} {c.current_median:.6g} (n={c.n_current}), baseline {what} "
-            f"{c.baseline_median:.6g} (n={c.n_baseline}), band [{c.low:.6g}, {c.high:.6g}], {c.direction} is better"
-        )
-        if c.verdict in (REGRESSED, MISSING):
-            ET.SubElement(case, "failure", message=f"{c.verdict}: {c.metric}", type=c.verdict).text = text
-        elif c.verdict == NEW:
+    for v in verdicts:
+        case = ET.SubElement(suite, "testcase", classname=v.arm_id, name=v.metric)
+        lines = [f"{v.metric} over scenes: {v.summary()} (a verdict needs {v.needed}): {v.verdict}"]
+        lines += [_check_text(c) for c in result.checks if c.arm_id == v.arm_id and c.metric == v.metric]
+        text = "\n".join(lines)
+        if v.verdict in FAILING:
+            ET.SubElement(case, "failure", message=f"{v.verdict}: {v.metric}", type=v.verdict).text = text
+        elif v.verdict == NEW:
             ET.SubElement(case, "skipped", message="arm not in the baseline")
         else:
-            ET.SubElement(case, "system-out").text = f"{c.verdict}: {text}"
+            ET.SubElement(case, "system-out").text = text
     for key, message in result.errors:
         case = ET.SubElement(suite, "testcase", classname="harness", name=f"run {key}")
         ET.SubElement(case, "error", message="run raised", type="error").text = message
@@ -381,3 +424,12 @@ def write_junit(result: NightlyResult, path: Path) -> Path:
     ET.indent(suite)
     ET.ElementTree(suite).write(path, encoding="utf-8", xml_declaration=True)
     return path
+
+
+def _check_text(c: BandCheck) -> str:
+    what = "rate" if c.metric == "success_rate" else "median"
+    return (
+        f"scene {c.scene}: current {what} {c.current_median:.6g} (n={c.n_current}), baseline {what} "
+        f"{c.baseline_median:.6g} (n={c.n_baseline}), band [{c.low:.6g}, {c.high:.6g}], {c.direction} is better: "
+        f"{c.verdict}"
+    )
