@@ -1,16 +1,23 @@
-# Nightly regression suite: short synthetic forest clips with ORB-SLAM3, 5 repeats each (10 runs, about 2 minutes on
-# 2 cores). `harness nightly experiments/nightly.yaml --baseline main` compares every arm with the stored baseline.
+# Nightly regression suite: ORB-SLAM3 on 4 scenes (seeds 0-3) each of the synthetic forest and trail presets,
+# 80-frame clips, 2 repeats a scene (16 runs); each scene is compared with its own baseline and an arm regresses
+# when a strict majority of its scenes is worse (docs/experiments.md, "Verdict over scenes").
+# Cost, measured (experiments/results/nightly/cost.md): about 1.1-1.3x the CPU time of the suite it replaced
+# (2 datasets x 5 repeats of 120 frames), 1.07x the frames; 80 frames keep the motion per frame of the
+# 120-frame head of the 300-frame presets (4 m over 80 frames, 5 cm a frame).
+# `harness nightly experiments/nightly.yaml --baseline main` compares every arm with the stored baseline.
 name: nightly
-description: Short forest clips (synthetic forest and trail, 120 frames at 320x240) with ORB-SLAM3 defaults.
+description: Short forest clips (4 scenes each of the synthetic forest and trail, 80 frames at 320x240) with ORB-SLAM3 defaults.
 systems: [orbslam3]
-datasets: [synthetic_forest, synthetic_trail]
+datasets:
+  - {name: synthetic_forest, scenes: 4, synth: {frames: 80, motion: {length_m: 4.0}}}
+  - {name: synthetic_trail, scenes: 4, synth: {frames: 80, motion: {length_m: 4.0}}}
 params:
   n_features: 1000
-repeats: 5
+repeats: 2
 input:
-  head: 120
   resize: [320, 240]
-timeout_s: 300
+# a hung run, not a slow one: trail runs took up to 300 s of wall time on a shared 2-core machine (load about 30)
+timeout_s: 600
 memory_limit_mb: 2048
 appearance: true
 regression:

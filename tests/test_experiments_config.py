@@ -9,6 +9,7 @@ import pytest
 from harness.datasets.catalog import looks_like_path
 from harness.errors import ConfigError
 from harness.experiments.config import Direction, load_experiment, parse_experiment
+from harness.experiments.scenes import family_name
 from harness.settings import names_a_path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -138,7 +139,7 @@ def test_shipped_experiments_validate(name: str, tmp_path: Path) -> None:
     assert "n_features" in exp.grid or "n_features" in exp.params
     if name != "feature_count":  # the stand-ins run here: on the synthetic presets
         assert exp.systems == (["orbslam2", "orbslam3"] if name == "feature_count_synthetic" else ["orbslam3"])
-        assert set(exp.datasets) == {"synthetic_forest", "synthetic_trail"}
+        assert {family_name(d) for d in exp.datasets} == {"synthetic_forest", "synthetic_trail"}
         assert all(p.key for p in exp.plan(tmp_path))
     if name == "feature_count_synthetic":
         assert exp.repeats == 5 and exp.grid["n_features"] == [1000, 3000]
