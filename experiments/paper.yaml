@@ -21,7 +21,7 @@
 #
 # Clip lengths follow from lockstep: each frame waits for the system's mapping, so a run costs what the system's
 # processing costs. ORB-SLAM2 at 3000 features maps about every frame at about 1.2 s of CPU a frame at 640x480 on
-# the trail; 100 frames (6.7 s at 15 Hz, 5 m at the catalog's 5 cm a frame) of 25 scenes keep the whole study near
+# the trail; 100 frames (6.7 s at 15 Hz, 5 m at the catalog's 5 cm a frame) of 30 scenes keep the whole study near
 # 1.5 hours on 2 cores while leaving every system time to initialise (the slowest, ORB-SLAM3, within about 60
 # frames). The claims about minutes of tracking cannot be judged on such clips, and the study says so.
 #
@@ -33,14 +33,14 @@
 name: paper
 description: >
   Garforth & Webb's comparison rerun on synthetic forest scenes at lockstep pacing: ORB-SLAM2 (1000 and 3000 ORB
-  features), DSO, LSD-SLAM, SVO and ORB-SLAM3 on ten forest trails, ten forest flights and five calm forests, one
+  features), DSO, LSD-SLAM, SVO and ORB-SLAM3 on ten forest trails, ten forest flights and ten calm forests, one
   world and path per scene, compared paired by scene. The paper found that only ORB-SLAM2 with 3000 features and
   DSO tracked the forest and that LSD-SLAM and SVO failed to start.
 systems: [orbslam2, dso, orbslam3, lsd_slam, svo]
 datasets:
   - {name: synthetic_trail, scenes: 10, repeat_scenes: 1, synth: {frames: 100, motion: {length_m: 5.0}}}
   - {name: synthetic_forest, scenes: 10, repeat_scenes: 1, synth: {frames: 100, motion: {length_m: 5.0}}}
-  - {name: synthetic_forest_calm, scenes: 5, repeat_scenes: 0, synth: {frames: 100, motion: {length_m: 5.0}}}
+  - {name: synthetic_forest_calm, scenes: 10, repeat_scenes: 0, synth: {frames: 100, motion: {length_m: 5.0}}}
 system_grid:
   orbslam2:
     n_features: [1000, 3000]

@@ -377,15 +377,24 @@ def test_system_grid_arms_and_errors(tmp_path: Path) -> None:
 
 def test_shipped_paper_experiment(tmp_path: Path) -> None:
     exp = load_experiment(REPO / "experiments" / "paper.yaml")
-    assert exp.systems == ["orbslam2", "dso", "lsd_slam", "svo", "orbslam3"]
-    assert exp.datasets == ["synthetic_trail_return", "synthetic_forest", "synthetic_forest_calm"]
+    assert exp.systems == ["orbslam2", "dso", "orbslam3", "lsd_slam", "svo"]
+    families = {d.name: d for d in exp.datasets if not isinstance(d, str)}
+    assert list(families) == ["synthetic_trail", "synthetic_forest", "synthetic_forest_calm"]
+    # the replicates are scenes: ten of each family, enough for the paired tests and the ok-rate rule
+    assert [families[n].scenes for n in families] == [10, 10, 10]
     assert exp.repeats == 3 and len(exp.arms()) == 6 * 3
     plan = exp.plan(tmp_path)
-    assert len(plan) == 54 and not any("pacing" in p.spec.params for p in plan)  # every system's default: lockstep
+    per_arm = {a.arm_id: sum(1 for p in plan if p.arm.arm_id == a.arm_id) for a in exp.arms()}
+    assert set(per_arm.values()) == {12, 10}  # the first scene of trail and flight three times, the others once
+    assert len(plan) == 6 * (12 + 12 + 10) and not any("pacing" in p.spec.params for p in plan)  # lockstep
     assert exp.study is not None and exp.study.compare == "n_features"
     assert exp.study.appearance_datasets[-1] == "euroc"  # the catalog entry: skipped with a note until prepared
     data = yaml.safe_load((REPO / "experiments" / "paper.yaml").read_text())
     assert "backend" not in data  # every system on its default backend
+    ret = load_experiment(REPO / "experiments" / "paper_return.yaml")
+    (long,) = ret.datasets
+    assert not isinstance(long, str) and long.scenes == 3
+    assert long.scene_params(0).motion.length_m >= 100 and long.scene_params(0).motion.return_leg
 
 
 def test_shipped_feature_count_finding(tmp_path: Path) -> None:

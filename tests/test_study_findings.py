@@ -29,9 +29,10 @@ from harness.experiments.study.clouds import (
     height_above_ground,
 )
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, NO_TEST, NOT_TESTABLE, majority
-from harness.experiments.study.families import PAIR, comparison_verdict
+from harness.experiments.study.families import PAIR
 from harness.experiments.study.legs import LegEntry, leg_claim, legs_verdict
 from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
+from harness.experiments.study.no_difference import no_difference_verdict
 from tests._study_findings_fixtures import (
     CLIP_NAME,
     MAP_SCALE,
@@ -163,20 +164,20 @@ def test_family_verdict() -> None:
         return holm_family([paired_test(a_ok, b_ok, binary=True, metric="success_rate", n_boot=500),
                             paired_test(a_tr, b_tr, binary=False, metric="tracked_fraction", n_boot=500)])
 
-    close = comparison_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
-                                     [0.91, 0.94, 0.93, 0.96, 0.12]), 0.05, margins)
+    close = no_difference_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
+                                     [0.91, 0.94, 0.93, 0.96, 0.12]), margins, 0.05)
     assert close.verdict == AGREES  # paired by scene: every difference within 0.02, the same scenes ok
-    noisy = comparison_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
-                                     [0.98, 0.87, 1.0, 0.89, 0.18]), 0.05, margins)
-    assert noisy.verdict == CANNOT_TELL and "beyond their margin" in noisy.why  # differences of +-0.08
-    flat = comparison_verdict(tests([0.0] * 10, [0.0] * 10, [0.0] * 10, [0.0] * 10), 0.05, margins)
+    noisy = no_difference_verdict(tests([1.0] * 4 + [0.0], [1.0] * 4 + [0.0], [0.9, 0.95, 0.92, 0.97, 0.1],
+                                     [0.98, 0.87, 1.0, 0.89, 0.18]), margins, 0.05)
+    assert noisy.verdict == CANNOT_TELL and "beyond its margin" in noisy.why  # differences of +-0.08
+    flat = no_difference_verdict(tests([0.0] * 10, [0.0] * 10, [0.0] * 10, [0.0] * 10), margins, 0.05)
     assert flat.verdict == AGREES
-    split = comparison_verdict(tests([0.0] * 10, [1.0] * 10, [0.1] * 10, [1.0] * 10), 0.05, margins)
+    split = no_difference_verdict(tests([0.0] * 10, [1.0] * 10, [0.1] * 10, [1.0] * 10), margins, 0.05)
     assert split.verdict == DIFFERS and "significant after Holm" in split.why
-    few = comparison_verdict(tests([0.0] * 3, [1.0] * 3, [0.1] * 3, [1.0] * 3), 0.05, margins)
+    few = no_difference_verdict(tests([0.0] * 3, [1.0] * 3, [0.1] * 3, [1.0] * 3), margins, 0.05)
     assert few.verdict == CANNOT_TELL and "smallest attainable p is 0.25" in few.why  # 2 / 2^3
-    empty = comparison_verdict(tests([], [], [], []), 0.05, margins)
-    assert empty.verdict == CANNOT_TELL and empty.why.startswith("no test")
+    empty = no_difference_verdict(tests([], [], [], []), margins, 0.05)
+    assert empty.text().startswith("no test")
 
 
 # -- the report on a fabricated sweep ------------------------------------------------------------------------

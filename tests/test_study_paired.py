@@ -73,7 +73,7 @@ def test_a_one_scene_sweep_is_independent_reruns_of_that_scene() -> None:
     assert v.design == INDEPENDENT and v.n_pairs == 0 and v.reason == "reruns of one scene (seed0)"
     assert [t.test for t in v.tests] == [FISHER, "mann_whitney_exact"] and (v.n_a, v.n_b) == (3, 3)
     assert all(t.floor == pytest.approx(0.1) for t in v.tests)  # 2 / C(6, 3): nothing can reach 0.05
-    assert v.words[1].startswith("not shown: floor 0.1 >= 0.05")
+    assert v.words[1].startswith("no test: the smallest attainable p is 0.1")
 
 
 def test_no_common_scene_is_no_test_with_its_reason(tmp_path: Path) -> None:

@@ -65,9 +65,10 @@ def test_street_variance_of_the_laplacian_below_the_forests() -> None:
 
 
 #: sha256 (first 16 hex digits) of frames 0, 9 and 19 of each preset at 96x72, 20 frames, and of its parameter
-#: dump, as the generator made them before the street existed.
+#: dump, as the generator made them before the street existed (the forest as its preset is now, without blur and
+#: with a sensor noise of 0.45: the same bytes with and without the street's code).
 FOREST_HASHES = {
-    "forest": ("d4631bcbbc3a8875", "6adb24f8a9830936"),
+    "forest": ("982fb3b2be7bdc29", "a48d14126c9b429b"),
     "forest_calm": ("3d9edeb1442d29e8", "a599410ecc718b26"),
     "trail": ("c2b90e5a038e2ef9", "8ab560d7201bcd90"),
     "trail_long": ("0b33fa20caac222c", "1cd76127f41d294d"),

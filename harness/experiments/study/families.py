@@ -26,7 +26,7 @@ with a system outcome (ok, lost, not_initialised, diverged) count.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,7 +38,8 @@ from harness.experiments.document import Section
 from harness.experiments.pairtest import PAIRED, PairTest, finding, holm_family
 from harness.experiments.report.verdicts import test_row
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, OUTCOMES, Verdict, fmt_ci, fmt_num, status
+from harness.experiments.study.common import OUTCOMES, fmt_ci, fmt_num, status
+from harness.experiments.study.no_difference import no_difference_verdict
 from harness.experiments.sweep.sweepdir import FinishedRun
 
 FEATURE_BASED, DIRECT, SEMI_DIRECT = "feature-based", "direct", "semi-direct"
@@ -135,7 +136,9 @@ def _comparison(family: str, label: str, pairs: Sequence[tuple[SystemArm, System
     tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, n_boot=n_boot, seed=seed))
               for a, b in pairs]
     adjusted = holm_family([t for _, _, at in tested for t in at.tests])
-    verdict = comparison_verdict(adjusted, alpha, study.margins)
+    # the claim's own margin where it states one, else the study's per metric
+    margin = study.families.margin if study.families is not None else study.margins
+    verdict = no_difference_verdict(adjusted, margin, alpha)
     rows, k = [], 0
     for a, b, at in tested:
         mine = tuple(adjusted[k: k + len(at.tests)])
@@ -145,27 +148,6 @@ def _comparison(family: str, label: str, pairs: Sequence[tuple[SystemArm, System
                               at.n_pairs, at.ok_a, at.n_a, at.ok_b, at.n_b, mine, words, at.reason,
                               verdict.verdict, verdict.why))  # fmt: skip
     return rows
-
-
-def comparison_verdict(tests: Sequence[PairTest], alpha: float, margins: Mapping[str, float]) -> Verdict:
-    """One comparison's tests (Holm-adjusted over them): differs on a test significant after Holm; agrees when
-    every tested interval is inside its metric's margin; else cannot tell (with the smallest attainable p)."""
-    done = [t for t in tests if math.isfinite(t.p)]
-    if not done:
-        return Verdict(CANNOT_TELL, "no test: no pair of systems has a finished run on a common scene")
-    hits = [t for t in done if t.p_holm < alpha]
-    if hits:
-        best = min(hits, key=lambda t: t.p_holm)
-        return Verdict(DIFFERS, f"{len(hits)} of {len(done)} tests significant after Holm ({best.metric}: "
-                                f"B - A {fmt_num(best.effect)}, p (Holm) = {best.p_holm:.2g})")
-    inside = [t for t in done if t.metric in margins and all(math.isfinite(x) for x in (t.ci_low, t.ci_high))
-              and -margins[t.metric] <= t.ci_low and t.ci_high <= margins[t.metric]]
-    if len(inside) == len(done):
-        return Verdict(AGREES, f"every interval inside its margin ({len(done)} tests)")
-    floors = [t.floor for t in done if math.isfinite(t.floor)]
-    low = f"; the smallest attainable p is {min(floors):.2g}" if floors else ""
-    return Verdict(CANNOT_TELL, f"no test significant after Holm and {len(done) - len(inside)} of {len(done)} "
-                                f"intervals reach beyond their margin{low}")
 
 
 def family_rows(runs: Sequence[FinishedRun], study: StudyConfig, alpha: float = 0.05, n_boot: int = 2000,

@@ -16,7 +16,7 @@ paired by scene: the ok rate and the tracked fraction, each a difference B - A o
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from harness.experiments.pairtest import PairTest, equivalent
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_ci, no_test
@@ -30,18 +30,26 @@ def _describe(test: PairTest) -> str:
     return f"{test.metric} {test.effect:+.3g} {fmt_ci((test.ci_low, test.ci_high))} over {n}"
 
 
-def no_difference_verdict(tests: Sequence[PairTest], margin: float, alpha: float = 0.05) -> Verdict:
-    """The module docstring's rule on ``tests`` (the claim's comparisons of B against A) with +-``margin``."""
+def no_difference_verdict(tests: Sequence[PairTest], margin: float | Mapping[str, float], alpha: float = 0.05
+                          ) -> Verdict:
+    """The module docstring's rule on ``tests`` (the claim's comparisons of B against A) with +-``margin`` (one
+    for every metric, or metric -> margin; a metric without one cannot be shown equivalent)."""
     if not tests:
         return no_test("no comparison of the two sides")
-    lacking = [t.metric for t in tests if equivalent(t, margin) is None]
+
+    def width(t: PairTest) -> float:
+        return margin if isinstance(margin, (int, float)) else margin.get(t.metric, math.nan)
+
+    lacking = [t.metric for t in tests if equivalent(t, width(t)) is None]
     if lacking:
         return no_test(f"no interval for {', '.join(lacking)} (no scene with both sides)")
     text = "; ".join(_describe(t) for t in tests)
-    beyond = [t for t in tests if math.isfinite(t.p_holm) and t.p_holm < alpha and abs(t.effect) > margin]
+    beyond = [t for t in tests if math.isfinite(t.p_holm) and t.p_holm < alpha and not abs(t.effect) <= width(t)]
     if beyond:
-        return Verdict(DIFFERS, f"{beyond[0].metric} differs by more than +-{margin:g} (p = {beyond[0].p_holm:.2g}): "
-                       f"{text}")
-    if all(equivalent(t, margin) for t in tests):
-        return Verdict(AGREES, f"every interval inside +-{margin:g}: {text}")
-    return Verdict(CANNOT_TELL, f"an interval reaches beyond +-{margin:g}, too wide to show no difference: {text}")
+        return Verdict(DIFFERS, f"{beyond[0].metric} differs beyond +-{width(beyond[0]):g}, significant after Holm "
+                       f"(p = {beyond[0].p_holm:.2g}): {text}")
+    if all(equivalent(t, width(t)) for t in tests):
+        return Verdict(AGREES, f"every interval inside its margin: {text}")
+    floors = [t.floor for t in tests if math.isfinite(t.floor)]
+    low = f"; the smallest attainable p is {min(floors):.2g}" if floors else ""
+    return Verdict(CANNOT_TELL, f"an interval reaches beyond its margin, too wide to show no difference{low}: {text}")
