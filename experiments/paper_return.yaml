@@ -9,7 +9,7 @@
 # 2 m/s, 20 cm a frame. The frame step is the budget's choice: at lockstep ORB-SLAM2 at 3000 features costs about
 # 1.2 s of CPU a frame here, so one scene costs it about 20 minutes of CPU, ten times what DSO or ORB-SLAM3 take for
 # one scene; the catalog's 14 cm a frame (1.4 m/s at 10 Hz) would cost 1400 frames a scene. DSO and ORB-SLAM3 run
-# on three scenes and ORB-SLAM2 on the first two (system_scenes), which is what fitted beside the study on 2 cores.
+# on three scenes and ORB-SLAM2 on the first (system_scenes), which is what fitted beside the study on 2 cores.
 # Each scene is its own world and path (seeds 0-2). The ratio and the drift are measured against ground truth (the
 # turn found in ground truth) and against the canopy GPS, each with its interval (docs/experiments.md).
 name: paper_return
@@ -17,7 +17,7 @@ description: >
   The out-and-back of the paper's Fig. 2b at a length where drift shows: 100 m each way on three synthetic forest
   trails under canopy GPS; ORB-SLAM2 at 3000 features, DSO and ORB-SLAM3, one run a scene at lockstep pacing.
 systems: [dso, orbslam3, orbslam2]
-system_scenes: {orbslam2: 2}
+system_scenes: {orbslam2: 1}
 datasets:
   - {name: synthetic_trail_long, scenes: 3, synth: {frames: 1000, fps: 10.0, motion: {length_m: 100.0}}}
 system_grid:

@@ -60,21 +60,27 @@ def test_each_quoted_block_equals_its_file(doc: Path, name: str, path: str, sect
         assert source.read_text() == run_table_markdown(read_run_table(source.with_name(RUN_TABLE)))
 
 
-def test_the_papers_results_are_of_the_shipped_experiment() -> None:
-    """experiments/results/paper/ holds the report of a sweep of experiments/paper.yaml as it is now: one finding
-    per arm and dataset of its plan, every planned run finished, the sweep's wall time recorded."""
+@pytest.mark.parametrize("name", ["paper", "paper_return"])
+def test_the_papers_results_are_of_the_shipped_experiment(name: str) -> None:
+    """experiments/results/NAME/ holds the report of a sweep of experiments/NAME.yaml as it is now: one finding per
+    arm and scene family of its plan, every planned run finished on every scene, the sweep's wall time recorded."""
     import json
 
     from harness.experiments.config import load_experiment
+    from harness.experiments.scenes import family_name
 
-    exp = load_experiment(REPO / "experiments" / "paper.yaml")
-    study = json.loads((REPO / "experiments" / "results" / "paper" / "study.json").read_text())
+    exp = load_experiment(REPO / "experiments" / f"{name}.yaml")
+    results = REPO / "experiments" / "results" / name
+    study = json.loads((results / "study.json").read_text())
+    plan = exp.plan(REPO / "runs")
     arms = {(f["system"], f["params"] or "defaults", f["dataset"]) for f in study["findings"]}
     assert len(arms) == len(study["findings"]) == len(exp.arms())
-    assert {f["dataset"] for f in study["findings"]} == set(exp.datasets)
-    assert sum(f["n_runs"] for f in study["findings"]) == len(exp.arms()) * exp.repeats
+    assert {f["dataset"] for f in study["findings"]} == {family_name(d) for d in exp.datasets}
+    assert sum(f["n_runs"] for f in study["findings"]) == len(plan)
+    scenes = {(r.arm.arm_id, r.scene) for r in plan}
+    assert sum(f["n_scenes"] for f in study["findings"]) == len(scenes)  # every arm has a run on every scene
     assert study["cost"]["wall_s"] > 0 and study["cost"]["cpu_count"] >= 1
-    rows = read_run_table(REPO / "experiments" / "results" / "paper" / RUN_TABLE)
-    assert len(rows) == len(exp.arms()) * exp.repeats and {r.pacing for r in rows} == {"lockstep"}
+    rows = read_run_table(results / RUN_TABLE)
+    assert len(rows) == len(plan) and {r.pacing for r in rows} == {"lockstep"}
     for fig in study["figures"]:
-        assert (REPO / "experiments" / "results" / "paper" / fig).is_file(), fig
+        assert (results / fig).is_file(), fig

@@ -117,8 +117,8 @@ def test_each_family_is_judged_against_what_it_stands_for() -> None:
 
 
 #: (family, statistic) measured outside the range it is held to: each is a shortfall the docs state (the test
-#: fails when one more falls outside, or when one of these comes back within its range).
-OUTSIDE: set[tuple[str, str]] = {("synthetic_forest", "laplacian_var")}  # the flight's texture, docs/synthetic.md
+#: fails when one more falls outside, or when one of these comes back within its range); none today.
+OUTSIDE: set[tuple[str, str]] = set()
 
 
 def test_every_study_family_is_measured_over_seeds_and_within_its_range() -> None:
