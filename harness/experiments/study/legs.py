@@ -54,10 +54,9 @@ class RunIdentity:
 
 
 @dataclass(frozen=True)
-class LegEntry:
-    """One run's return/outbound ratio against one reference (``ground_truth`` or ``gps``): < 1 the return leg
-    appears shorter; 95 % interval; the reference's path (m) tracked on each leg, the reference points on them;
-    ``status`` measured or cannot tell (``reason``)."""
+class RunMeasure:
+    """What one run was measured against (``ground_truth`` or ``gps``) and whether it could be: the fields every
+    measurement of a run in this section starts with (flat in study.json)."""
 
     system: str
     arm_id: str
@@ -67,8 +66,15 @@ class LegEntry:
     repeat: int
     run_status: str
     reference: str
-    status: str
+    status: str  # measured or cannot tell
     reason: str
+
+
+@dataclass(frozen=True)
+class LegEntry(RunMeasure):
+    """One run's return/outbound ratio against one reference: < 1 the return leg appears shorter; 95 % interval;
+    the reference's path (m) tracked on each leg, the reference points on them."""
+
     outbound_m: float
     return_m: float
     ratio: float
@@ -80,20 +86,10 @@ class LegEntry:
 
 
 @dataclass(frozen=True)
-class DriftEntry:
+class DriftEntry(RunMeasure):
     """One run's joint scale drift (% per 100 m) against one reference, its 95 % interval and the path (m) it
-    spans; ``status`` measured or cannot tell (``reason``)."""
+    spans."""
 
-    system: str
-    arm_id: str
-    params: str
-    family: str
-    scene: str
-    repeat: int
-    run_status: str
-    reference: str
-    status: str
-    reason: str
     drift_pct_per_100m: float
     ci_low: float
     ci_high: float
