@@ -28,6 +28,25 @@ def shared_dir() -> Path:
     return SHARED
 
 
+def _session_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A fresh cache directory for this session; under pytest-xdist one directory shared by every worker (the
+    harness's caches lock what they build, so a dataset or vocabulary one worker builds the other reuses)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        shared = tmp_path_factory.getbasetemp().parent / "harness-cache"
+        shared.mkdir(exist_ok=True)
+        return shared
+    return tmp_path_factory.mktemp("harness-cache")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under ``--dist loadgroup`` a test file runs on one worker, so its module fixtures are built once; files
+    that share a costly session fixture name one group (``pytestmark = pytest.mark.xdist_group("NAME")``)."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+
+
 @pytest.fixture(scope="session", autouse=True)
 def harness_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Point HARNESS_CACHE (and so the data root) at one directory for the whole session.
@@ -35,7 +54,7 @@ def harness_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     Generated datasets and vocabularies are built once per session; set HARNESS_TEST_CACHE to keep them across
     sessions while developing.
     """
-    root = Path(os.environ.get("HARNESS_TEST_CACHE") or tmp_path_factory.mktemp("harness-cache"))
+    root = Path(os.environ.get("HARNESS_TEST_CACHE") or _session_cache_dir(tmp_path_factory))
     os.environ["HARNESS_CACHE"] = str(root)
     os.environ.pop("HARNESS_DATA", None)
     return root

@@ -16,7 +16,7 @@ from harness.experiments.nightly.run import run_nightly
 from harness.experiments.sweep.sweepdir import open_store
 from tests._nightly_fixtures import NIGHTLY_ARM, NIGHTLY_REPEATS, ThreeNights
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("three_nights")]  # one worker builds the nights
 
 
 def test_missing_baseline_fails_before_running(tmp_path: Path) -> None:

@@ -20,7 +20,7 @@ from harness.experiments.sweep.sweepdir import open_store
 from tests._browser import check_page
 from tests._nightly_fixtures import NIGHTLY_ARM, NIGHTLY_REPEATS, ThreeNights
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("three_nights")]  # one worker builds the nights
 
 
 @pytest.fixture(scope="module")
