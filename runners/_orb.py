@@ -61,6 +61,10 @@ def orb_from_settings_keys(orb: dict | OrbParams | None) -> tuple[OrbParams, boo
     return params, rgb
 
 
+#: The inputs the ORB systems declare: their parameter ``vocab``, a DBoW2 vocabulary file.
+ORB_INPUTS = ("vocab",)
+
+
 class OrbVocabularyMixin:
     """For runners whose parameters are :class:`OrbParams`: which DBoW2 vocabulary a run uses (the parameter
     ``vocab``, else the harness-built default), recorded as the run's resolved input ``vocabulary`` (path, sha256,

@@ -25,7 +25,14 @@ from harness.run.declaration import (
     SystemDeclaration,
 )
 from runners._classic import ClassicRunner, read_orbslam2_keyframes
-from runners._orb import OrbParams, OrbVocabularyMixin, orb_entries, orb_from_settings_keys, settings_comment
+from runners._orb import (
+    ORB_INPUTS,
+    OrbParams,
+    OrbVocabularyMixin,
+    orb_entries,
+    orb_from_settings_keys,
+    settings_comment,
+)
 from runners._settings import radtan_or_none, require_fps
 
 if TYPE_CHECKING:
@@ -79,6 +86,7 @@ class OrbSlam2Runner(OrbVocabularyMixin, ClassicRunner[OrbSlam2Params]):
                                   camera_models=(DistortionModel.none, DistortionModel.radtan)),
         loop_closure=LoopClosureOutput(
             True, (r"Loop detected!",), "prints 'Loop detected!' (LoopClosing::CorrectLoop)"),
+        inputs=ORB_INPUTS,
     )  # fmt: skip
 
     def build_request(self, seq: Sequence, params: OrbSlam2Params, workdir: Path, input_dir: Path) -> ExecRequest:

@@ -14,7 +14,14 @@ from harness.formats.driver_args import long_option_args
 from harness.formats.opencv_yaml import Entry, opencv_yaml_text
 from harness.run.contract import ExecOutcome, ExecRequest, Runner, SystemOutput, collect_driver_output
 from harness.run.declaration import Capabilities, Image, LoopClosureOutput, SystemDeclaration
-from runners._orb import OrbParams, OrbVocabularyMixin, orb_entries, orb_from_settings_keys, settings_comment
+from runners._orb import (
+    ORB_INPUTS,
+    OrbParams,
+    OrbVocabularyMixin,
+    orb_entries,
+    orb_from_settings_keys,
+    settings_comment,
+)
 from runners._pacing import PacedRunnerMixin
 from runners._settings import radtan_or_none, require_fps
 
@@ -69,6 +76,7 @@ class OrbSlam3Runner(OrbVocabularyMixin, PacedRunnerMixin, Runner[OrbSlam3Params
             DistortionModel.none, DistortionModel.radtan, DistortionModel.equidistant)),
         loop_closure=LoopClosureOutput(True, (r"\*Loop detected", r"\*Merge detected"),
                                        "prints '*Loop detected' or '*Merge detected' (LoopClosing::Run)"),
+        inputs=ORB_INPUTS,
     )  # fmt: skip
 
     def local_version(self) -> str:

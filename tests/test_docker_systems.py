@@ -114,7 +114,7 @@ def test_harness_run_with_the_docker_backend(built_image, short_sequence, small_
     assert image == OrbSlam3Runner.docker_image
     res = CliRunner().invoke(app, [
         "run", "--system", "orbslam3", "--dataset", str(short_sequence), "--backend", "docker",
-        "--set", "n_features=1500", "--vocab", str(small_vocab), "--out", str(tmp_path / "runs"),
+        "--set", "n_features=1500", "--input", f"vocab={small_vocab}", "--out", str(tmp_path / "runs"),
         "--timeout", "600", "--no-appearance", "--json",
     ])  # fmt: skip
     assert res.exit_code == 0, res.output

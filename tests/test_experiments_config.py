@@ -147,10 +147,20 @@ def test_shipped_experiments_validate(name: str, tmp_path: Path) -> None:
         assert backends == {"orbslam2": "docker", "orbslam3": "local"}  # each system's default backend
 
 
-def test_vocab_relative_to_file_and_arm_clash(tmp_path: Path) -> None:
-    path = write(tmp_path, BASE + "vocab: voc/ORBvoc.txt\n")
+def test_inputs_relative_to_file_and_arm_clash(tmp_path: Path) -> None:
+    """``inputs: {NAME: PATH}`` sets the declared input of every arm whose system declares it (the path relative to
+    the file); an input no system declares, or a declared input at the top level, is refused naming it."""
+    path = write(tmp_path, BASE.replace("[orbslam3]", "[orbslam3, dso]") + "inputs: {vocab: voc/ORBvoc.txt}\n")
     plan = load_experiment(path).plan(tmp_path / "out", base_dir=tmp_path)
-    assert plan[0].spec.params["vocab"] == str((tmp_path / "voc" / "ORBvoc.txt").resolve())
+    by_system = {p.spec.system: p.spec.params for p in plan}
+    assert by_system["orbslam3"]["vocab"] == str((tmp_path / "voc" / "ORBvoc.txt").resolve())
+    assert "vocab" not in by_system["dso"]
+    with pytest.raises(ConfigError, match="no system of the experiment declares the input 'vocabulary'") as info:
+        load_experiment(write(tmp_path, BASE + "inputs: {vocabulary: v.txt}\n"))
+    assert info.value.field == "inputs.vocabulary" and "orbslam3: vocab" in info.value.message
+    with pytest.raises(ConfigError, match="is a system input: write it under inputs") as info:
+        load_experiment(write(tmp_path, BASE + "vocab: v.txt\n"))
+    assert info.value.field == "vocab"
     clash = write(tmp_path, BASE.replace("[synthetic_forest, synthetic_trail]", "[./a/clip, ./b/clip]"))
     with pytest.raises(ConfigError, match="same arm"):
         load_experiment(clash).plan(tmp_path / "out", base_dir=tmp_path)

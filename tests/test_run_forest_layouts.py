@@ -35,7 +35,7 @@ def source(seq_dir: Path) -> tuple[list[np.ndarray], np.ndarray, object, object]
 
 def _run(dataset: Path, vocab: Path, out: Path, camera: str | None = None, rectify: bool = False
          ) -> tuple[dict, dict]:
-    spec = RunSpec(system="orbslam3", dataset=str(dataset), params={"n_features": 1000}, vocab=vocab,
+    spec = RunSpec(system="orbslam3", dataset=str(dataset), params={"n_features": 1000, "vocab": str(vocab.resolve())},
                    input=InputOptions(camera=camera, rectify=rectify), out_root=out, appearance=False,
                    timeout_s=300)
     rec = execute_run(spec)

@@ -438,7 +438,7 @@ def test_orbslam3_run_kept_when_the_store_breaks(tmp_path: Path, harness_cache: 
     t.start()
     try:
         code, _, err = cli(["run", "--system", "ORBSLAM3", "--dataset", str(seq), "--set", "input.head=60",
-                            "--vocab", str(vocab), "--out", str(out), "--no-appearance"], capsys, monkeypatch)  # fmt: skip
+                            "--input", f"vocab={vocab}", "--out", str(out), "--no-appearance"], capsys, monkeypatch)  # fmt: skip
     finally:
         stop.set()
         t.join()

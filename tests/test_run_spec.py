@@ -16,7 +16,15 @@ import yaml
 
 from harness.errors import ConfigError, HarnessError, RunnerError
 from harness.run.api import InputOptions, RunSpec
-from harness.run.spec import config_spec, load_mapping, parse_sets, resolve_run_spec
+from harness.run.spec import (
+    config_spec,
+    declared_inputs,
+    load_mapping,
+    parse_input_items,
+    parse_sets,
+    resolve_run_spec,
+    with_inputs,
+)
 from runners import registry
 from tests._run_fixtures import OracleRunner
 
@@ -253,15 +261,36 @@ def test_a_spec_of_an_earlier_version_keeps_its_key(tmp_path: Path) -> None:
     assert resolve_run_spec(config=config, repeat=2).key("v1") == spec.key("v1")  # rerun of an earlier run directory
 
 
-def test_vocab_option_sets_the_parameter_of_a_system_that_has_it(tmp_path: Path) -> None:
-    """``--vocab PATH`` is short for ``--set vocab=PATH`` with the path made absolute, over a vocab from --set; a
-    system without that parameter is refused naming the option."""
-    from harness.cli.run import vocab_option
-
+def test_input_option_sets_a_declared_input_and_refuses_another(tmp_path: Path) -> None:
+    """``--input NAME=PATH`` sets the parameter of an input the system declares, the path made absolute, over a
+    value from --set; an undeclared name is refused naming the option and the declared inputs, a system without
+    inputs says it has none, and an item without a path is refused."""
     spec = resolve_run_spec(system="orbslam3", dataset="d", sets=["vocab=elsewhere.txt"])
-    assert vocab_option(spec, None) is spec
-    given = vocab_option(spec, tmp_path / "sub" / ".." / "v.txt")
+    assert with_inputs(spec, {}) == spec
+    given = with_inputs(spec, parse_input_items([f"vocab={tmp_path / 'sub' / '..' / 'v.txt'}"]))
     assert given.params["vocab"] == str((tmp_path / "v.txt").resolve())
-    with pytest.raises(ConfigError, match=f"{SYSTEM} has no parameter 'vocab'") as info:
-        vocab_option(resolve_run_spec(system=SYSTEM, dataset="d"), tmp_path / "v.txt")
-    assert info.value.field == "--vocab"
+    with pytest.raises(ConfigError, match="orbslam3 has no input 'vocabulary'") as info:
+        with_inputs(spec, parse_input_items(["vocabulary=v.txt"]))
+    assert info.value.field == "--input vocabulary" and info.value.expected == "one of: vocab"
+    assert info.value.hint == "did you mean vocab?"
+    with pytest.raises(ConfigError, match=f"{SYSTEM} has no input 'vocab'") as info:
+        with_inputs(resolve_run_spec(system=SYSTEM, dataset="d"), {"vocab": tmp_path / "v.txt"})
+    assert info.value.expected == f"none: {SYSTEM} declares no inputs"
+    for item in ("vocab", "vocab=", "=v.txt"):
+        with pytest.raises(ConfigError, match="is not NAME=PATH") as info:
+            parse_input_items([item])
+        assert info.value.field == "--input"
+
+
+def test_declared_inputs_are_file_parameters_of_their_system() -> None:
+    """Every input a registered system declares is one of its parameters, a path with a default (None: the
+    system's own); the ORB systems declare their vocabulary, the others nothing."""
+    from harness.run.systems import get_runner, system_names
+
+    for name in system_names():
+        runner = get_runner(name)
+        for declared in declared_inputs(name):
+            field = runner.Params.model_fields[declared]
+            assert "Path" in str(field.annotation) and field.default is None, (name, declared)
+    assert {n: declared_inputs(n) for n in system_names() if declared_inputs(n)} == {
+        "orbslam2": ("vocab",), "orbslam3": ("vocab",)}

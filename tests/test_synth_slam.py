@@ -15,7 +15,7 @@ pytestmark = pytest.mark.slow
 
 
 def _tracked(dataset: str, out: Path, vocab: Path) -> float:
-    rec = execute_run(RunSpec(system="orbslam3", dataset=dataset, out_root=out, vocab=vocab, appearance=False,
+    rec = execute_run(RunSpec(system="orbslam3", dataset=dataset, out_root=out, params={"vocab": str(vocab.resolve())}, appearance=False,
                               timeout_s=600))  # fmt: skip
     assert rec.status in {"ok", "lost", "not_initialised"}, rec.metrics.get("failure")
     return float(rec.metrics["tracked_fraction"] or 0.0)

@@ -13,7 +13,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from harness import __version__
-from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth
+from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth, vocab
 from harness.errors import HarnessError
 
 app = typer.Typer(
@@ -42,7 +42,7 @@ def _root(
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
-for module in (datasets, synth, evaluate, appearance, run, build, experiments, failure_map):
+for module in (datasets, synth, evaluate, appearance, run, vocab, build, experiments, failure_map):
     module.register(app)
 
 

@@ -1,9 +1,9 @@
-"""CLI: `harness run`, `harness results`, `harness params` and `harness vocab build|default`."""
+"""CLI: `harness run`, `harness results` and `harness params`."""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import typer
 
@@ -18,9 +18,6 @@ from harness.cli.options import (
     system_option,
     timeout_option,
 )
-
-if TYPE_CHECKING:
-    from harness.run.model import RunSpec
 
 # (metric, header) of the run/results table; it fits a 100-column terminal. --wide adds WIDE_COLUMNS.
 SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
@@ -64,7 +61,10 @@ def run(
     memory_mb: int | None = typer.Option(None, "--memory-mb", help="Memory limit of the system, MiB."),
     repeat: int = typer.Option(1, "--repeat", "-n", min=1, help="Run N times (repeat indices 0..N-1)."),
     out: Path | None = out_option(None, "Output root (default $HARNESS_RUNS or ./runs)."),
-    vocab: Path | None = typer.Option(None, "--vocab", help="ORB vocabulary (e.g. the official ORBvoc.txt)."),
+    inputs: list[str] = typer.Option(
+        [], "--input", help="NAME=PATH: a file the system declares as an input, made absolute, over the parameter "
+        "NAME from --config, --params or --set (repeatable; `harness params SYSTEM` marks its inputs)."
+    ),
     calibration: Path | None = typer.Option(
         None, "--calibration", help="Calibration YAML (docs/datasets.md) used instead of the dataset's own, for any "
         "dataset (short for --set input.calibration=FILE)."
@@ -79,7 +79,7 @@ def run(
 
     from harness.cli.progress import ProgressDisplay
     from harness.run.api import execute_run
-    from harness.run.spec import resolve_run_spec
+    from harness.run.spec import parse_input_items, resolve_run_spec, with_inputs
 
     with options_named({"timeout_s": "--timeout", "memory_limit_mb": "--memory-mb"}):
         spec = resolve_run_spec(
@@ -87,7 +87,7 @@ def run(
             backend=backend, timeout_s=timeout, memory_limit_mb=memory_mb, out_root=out, rerun=rerun,
             appearance=not no_appearance, calibration=calibration,
         )
-    spec = vocab_option(spec, vocab)
+    spec = with_inputs(spec, parse_input_items(inputs))
     with ProgressDisplay() as display:
         records = [execute_run(spec.model_copy(update={"repeat": i}), progress=display) for i in range(repeat)]
     if as_json:
@@ -137,7 +137,8 @@ def results(
 
 
 def params_cmd(system: str = system_option(..., "System name.")) -> None:
-    """List a system's parameters with their defaults and meaning (for --set / --params)."""
+    """List a system's parameters with their defaults and meaning (for --set / --params; its declared inputs for
+    --input)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -149,41 +150,9 @@ def params_cmd(system: str = system_option(..., "System name.")) -> None:
     for col in ("name", "default", "description"):
         table.add_column(col, overflow="fold")
     for name, field in runner.Params.model_fields.items():
-        table.add_row(name, _fmt(field.default), field.description or "")
+        declared = f"Input: --input {name}=PATH. " if name in runner.declaration.inputs else ""
+        table.add_row(name, _fmt(field.default), declared + (field.description or ""))
     Console().print(table)
-
-
-def vocab_build(
-    images: list[str] = typer.Option(..., "--images", help="Image files, directories, datasets (repeatable)."),
-    k: int = typer.Option(10, "--k", help="Branching factor."),
-    levels: int = typer.Option(5, "--levels", help="Depth L (ORB-SLAM needs L >= 5)."),
-    out: Path = out_option(..., "Output vocabulary file (.txt)."),
-    max_images: int = typer.Option(300, "--max-images", help="Sub-sample to at most this many images."),
-    features: int = typer.Option(1000, "--features", help="ORB features per training image."),
-) -> None:
-    """Train a DBoW2 text vocabulary on ORB descriptors (hierarchical k-means, Hamming distance)."""
-    from harness.cli.progress import ProgressDisplay
-    from harness.vocab import build_vocabulary
-
-    named = {"k": "--k", "levels": "--levels", "max_images": "--max-images", "n_features": "--features"}
-    with options_named(named), ProgressDisplay() as display:
-        result = build_vocabulary(images, k=k, levels=levels, out=out, max_images=max_images,
-                                  n_features=features, progress=display)  # fmt: skip
-    typer.echo(
-        f"wrote {result.path}: k={result.k} L={result.levels}, {result.n_words} words ({result.n_nodes} nodes) "
-        f"from {result.n_descriptors} descriptors of {result.n_images} images; sha256 {result.sha256}"
-    )
-
-
-def vocab_default() -> None:
-    """Print the default vocabulary's path and sha256, building it on first use."""
-    from harness.cli.progress import ProgressDisplay
-    from harness.vocab import default_vocabulary, vocabulary_info
-
-    with ProgressDisplay() as display:
-        path = default_vocabulary(progress=display)
-    info = vocabulary_info(path)
-    typer.echo(f"{info['path']} k={info['k']} L={info['levels']} sha256 {info['sha256']}")
 
 
 def register(app: typer.Typer) -> None:
@@ -191,10 +160,6 @@ def register(app: typer.Typer) -> None:
     app.command("run")(run)
     app.command("results")(results)
     app.command("params")(params_cmd)
-    vocab_app = typer.Typer(help="ORB vocabularies (DBoW2 text) for ORB-SLAM.", no_args_is_help=True)
-    vocab_app.command("build")(vocab_build)
-    vocab_app.command("default")(vocab_default)
-    app.add_typer(vocab_app, name="vocab")
 
 
 def _check_filter(store: Any, column: str, value: str | None, option: str) -> str | None:
@@ -267,13 +232,3 @@ def _summary(records: list[Any], title: str | None = None, wide: bool = False, s
     if show_dir and len(records) == 1:
         console.print(f"run directory: {records[0].run_dir}", highlight=False, soft_wrap=True)
 
-
-def vocab_option(spec: RunSpec, vocab: Path | None) -> RunSpec:
-    """The RunSpec ``spec`` with ``--vocab PATH`` applied: short for ``--set vocab=PATH`` with the path made
-    absolute, over any vocab the config, params file or ``--set`` gave; refused for a system without that
-    parameter, naming the option."""
-    if vocab is None:
-        return spec
-    from harness.run.spec import with_params
-
-    return with_params(spec, {"vocab": str(vocab.expanduser().resolve())}, option="--vocab")

@@ -22,7 +22,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 from pydantic_core import ErrorDetails
 
-from harness.errors import ConfigError, FieldValueError, closest
+from harness.errors import ConfigError, FieldValueError, HarnessError, closest
 from harness.experiments.paper_claims import DensityClaim, FamilyClaim, LegClaim, PaperClaim, SystemsClaim
 from harness.experiments.scenes import (
     DatasetEntry,
@@ -196,8 +196,10 @@ class Experiment(BaseModel):
     )
     appearance: bool = Field(True, description="Compute the appearance statistics of every run's frames.")
     rerun: bool = Field(False, description="Write a rerun .rrd recording per run.")
-    vocab: Path | None = Field(None, description="ORB vocabulary file, the systems' parameter vocab of every arm "
-                               "(default: the harness builds/caches one).")
+    inputs: dict[str, Path] = Field(
+        default_factory=dict, description="Declared input -> file (relative to the file), set for every arm whose "
+        "system declares that input (`harness params SYSTEM` marks them); unset: each system's default."
+    )
     lost_below: float = Field(
         0.5, ge=0, le=1, description="A run's status is 'lost' when its tracked fraction is below this."
     )
@@ -279,8 +281,25 @@ class Experiment(BaseModel):
             out[normalise_system(system)] = grid
         return out
 
+    @model_validator(mode="before")
+    @classmethod
+    def _input_at_top(cls, data: Any) -> Any:
+        """A top-level key that is a declared input of one of the systems (as earlier versions had one) is refused
+        pointing to ``inputs``."""
+        if isinstance(data, dict):
+            stray = [str(k) for k in data if k not in cls.model_fields]
+            for key in stray:
+                if any(key in _declared(system) for system in data.get("systems") or ()):
+                    raise FieldValueError(key, f"'{key}' is a system input: write it under inputs ({{{key}: PATH}})")
+        return data
+
     @model_validator(mode="after")
     def _consistent(self) -> Experiment:
+        for name in self.inputs:
+            if not any(name in _declared(system) for system in self.systems):
+                declared = "; ".join(f"{s}: {', '.join(_declared(s)) or 'none'}" for s in self.systems)
+                raise FieldValueError(f"inputs.{name}", f"no system of the experiment declares the input '{name}' "
+                                      f"(declared inputs: {declared})")  # fmt: skip
         grids = {"grid": self.grid, **{f"system_grid.{s}": g for s, g in self.system_grid.items()}}
         for where, grid in grids.items():
             if self.mode is GridMode.zipped and grid:
@@ -353,12 +372,12 @@ class Experiment(BaseModel):
         return {family_name(d): entry_scenes(d, base_dir) for d in self.datasets}
 
     def _arm_params(self, arm: Arm, base_dir: Path | None) -> dict[str, Any]:
-        """The arm's system parameters, with the experiment's ``vocab`` (relative to the file, made absolute) over
-        the arm's own."""
-        if self.vocab is None:
-            return dict(arm.params)
-        vocab = self.vocab.expanduser() if base_dir is None else base_dir / self.vocab.expanduser()
-        return {**arm.params, "vocab": str(vocab.resolve())}
+        """The arm's system parameters, with the experiment's ``inputs`` its system declares (relative to the file,
+        made absolute) over the arm's own."""
+        declared = _declared(arm.system)
+        paths = {name: path.expanduser() if base_dir is None else base_dir / path.expanduser()
+                 for name, path in self.inputs.items() if name in declared}  # fmt: skip
+        return {**arm.params, **{name: str(path.resolve()) for name, path in paths.items()}}
 
     def _spec(self, arm: Arm, dataset: str, repeat: int, out_root: Path, base_dir: Path | None) -> RunSpec:
         from harness.run.api import default_backend
@@ -519,6 +538,17 @@ def _message(err: ErrorDetails) -> str:
         return "required key is missing"
     text = str(err["msg"])
     return text.removeprefix("Value error, ")
+
+
+def _declared(system: Any) -> tuple[str, ...]:
+    """The inputs ``system`` declares; none for a name that is not a system (refused elsewhere, naming it)."""
+    from harness.run.spec import declared_inputs
+    from harness.run.systems import normalise_system
+
+    try:
+        return declared_inputs(normalise_system(str(system)))
+    except HarnessError:
+        return ()
 
 
 def _known_fields(loc: tuple[Any, ...]) -> list[str]:

@@ -95,14 +95,17 @@ class LoopClosureOutput:
 @dataclass(frozen=True)
 class SystemDeclaration:
     """Everything the core needs to know of a system besides its code: its ``image`` (None: no docker backend),
-    the ``log_patterns`` a run counts in its output, its ``native`` output files, its ``capabilities`` and what it
-    prints on a ``loop_closure`` (None: not known)."""
+    the ``log_patterns`` a run counts in its output, its ``native`` output files, its ``capabilities``, what it
+    prints on a ``loop_closure`` (None: not known) and its ``inputs``: the names of its parameters that hold a file
+    it reads besides the sequence (each None for the system's default), given as ``--input NAME=PATH`` and an
+    experiment's ``inputs: {NAME: PATH}`` (:func:`harness.run.spec.with_inputs`)."""
 
     image: Image | None = None
     log_patterns: tuple[LogPattern, ...] = ()
     native: NativeOutputs = NativeOutputs()
     capabilities: Capabilities = Capabilities()
     loop_closure: LoopClosureOutput | None = None
+    inputs: tuple[str, ...] = ()
 
 
 def match_log_patterns(patterns: Iterable[LogPattern], text: str, max_examples: int = 5

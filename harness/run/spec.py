@@ -195,12 +195,42 @@ def resolve_run_spec(
         raise type(exc)(exc.message, file=source, field=field, expected=exc.expected, hint=exc.hint) from None
 
 
-def with_params(spec: RunSpec, params: dict[str, Any], option: str) -> RunSpec:
-    """``spec`` with the system parameters ``params`` set (over any value it has), given by the command-line
-    ``option`` (one that is short for ``--set``); a parameter the system does not have is refused naming it."""
-    fields = get_runner(spec.system).Params.model_fields
-    for key in params:
-        if key not in fields:
-            raise ConfigError(f"{spec.system} has no parameter '{key}' (what {option} sets)", field=option,
-                              hint=f"drop {option} for {spec.system}")  # fmt: skip
-    return spec.model_copy(update={"params": {**spec.params, **params}})
+INPUT_OPTION = "--input"
+
+
+def declared_inputs(system: str) -> tuple[str, ...]:
+    """The inputs ``system`` declares (:attr:`harness.run.declaration.SystemDeclaration.inputs`): names of its
+    parameters that hold a file it reads besides the sequence."""
+    return get_runner(system).declaration.inputs
+
+
+def check_input_name(system: str, name: str, file: str | Path | None, field: str) -> None:
+    """Refuse an input ``system`` does not declare, naming ``field`` (in ``file``) and the inputs it declares."""
+    declared = declared_inputs(system)
+    if name not in declared:
+        expected = "one of: " + ", ".join(declared) if declared else f"none: {system} declares no inputs"
+        raise ConfigError(f"{system} has no input '{name}'", file=file, field=field, expected=expected,
+                          hint=closest(name, declared) or None)  # fmt: skip
+
+
+def parse_input_items(items: Iterable[str], option: str = INPUT_OPTION) -> dict[str, Path]:
+    """``NAME=PATH`` items -> {NAME: absolute PATH} (a later item replaces an earlier one of the same name); an item
+    without a name or a path is refused naming ``option``."""
+    inputs: dict[str, Path] = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        if not sep or not name.strip() or not raw.strip():
+            raise ConfigError(f"'{item}' is not NAME=PATH", field=option, expected=f"e.g. {option} vocab=ORBvoc.txt")
+        inputs[name.strip()] = Path(raw.strip()).expanduser().resolve()
+    return inputs
+
+
+def with_inputs(spec: RunSpec, inputs: dict[str, Path], option: str = INPUT_OPTION) -> RunSpec:
+    """``spec`` with each declared input ``NAME: PATH`` set: the system parameter NAME takes the absolute PATH,
+    over any value the config, params file or ``--set`` gave; an input the system does not declare is refused
+    naming ``option`` and the inputs it declares."""
+    for name in inputs:
+        check_input_name(spec.system, name, None, f"{option} {name}")
+    paths = {name: str(Path(path).expanduser().resolve()) for name, path in inputs.items()}
+    return spec.model_copy(update={"params": {**spec.params, **paths}})
+

@@ -42,8 +42,8 @@ def main() -> None:
     cached_statistics(seq, AppearanceSettings(fps=None, skip=0))  # warm the appearance cache
     print(f"appearance cache ready in {time.perf_counter() - t0:.1f} s ({len(seq)} frames)")
     with tempfile.TemporaryDirectory() as out:
-        spec = RunSpec(system="orbslam3", dataset=args.dataset, out_root=Path(out), vocab=vocab,
-                       params={"n_features": args.features, "pacing": args.pacing,
+        spec = RunSpec(system="orbslam3", dataset=args.dataset, out_root=Path(out),
+                       params={"n_features": args.features, "pacing": args.pacing, "vocab": str(vocab.resolve()),
                                **({"playback_speed": args.speed} if args.pacing == "realtime" else {})})  # fmt: skip
         t0 = time.perf_counter()
         rec = execute_run(spec)

@@ -168,15 +168,17 @@ def choose_backend(config: FailureMapConfig) -> str:
     return backend
 
 
-def _warm_vocabulary(config: FailureMapConfig, progress: ProgressFn | None) -> None:
-    """Build the default ORB vocabulary once, here, before parallel runs would each wait for it."""
+def _warm_inputs(config: FailureMapConfig, progress: ProgressFn | None) -> None:
+    """Resolve once, here, the declared inputs of every system (building a default on first use), before
+    parallel runs would each wait for it."""
     from harness.run.systems import get_runner
 
-    needs = [s for s in config.systems if "vocab" in get_runner(s).Params.model_fields]
-    if needs and config.params.get("vocab") is None:
-        from harness.vocab import default_vocabulary
-
-        default_vocabulary(progress=progress)
+    for system in config.systems:
+        runner = get_runner(system)
+        if runner.declaration.inputs:
+            fields = runner.Params.model_fields
+            runner.resolved_inputs(runner.parse_params({k: v for k, v in config.params.items() if k in fields}),
+                                   progress=progress)  # fmt: skip
 
 
 def experiment_for(config: FailureMapConfig, points: list[GridPoint], backend: str) -> Any:
@@ -219,13 +221,13 @@ def run_failure_map(
     write ``failure_map.json``, ``loss_model.json``, ``failure_map.html``/``.md`` and ``figures/*.png`` there.
 
     ``workers``/``scheduler`` are those of :func:`run_sweep`; ``progress`` receives the events of generation,
-    appearance statistics and the vocabulary, then the sweep's; ``data_root`` overrides where the sequences are kept
-    (default ``harness.settings.data_root()/failure_map``)."""
+    appearance statistics and the systems' default inputs, then the sweep's; ``data_root`` overrides where the
+    sequences are kept (default ``harness.settings.data_root()/failure_map``)."""
     out = Path(out_dir).resolve()
     backend = choose_backend(config)
     points = grid_points(config, data_root)
     sequences = prepare_sequences(points, progress, gen_workers)
-    _warm_vocabulary(config, progress)
+    _warm_inputs(config, progress)
     experiment = experiment_for(config, points, backend)
     sweep = run_sweep(experiment, out, workers=workers, scheduler=scheduler, progress=progress)
     return write_failure_map(config, out, points, sequences, sweep)
