@@ -11,9 +11,10 @@ import errno
 import types
 from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, TypeVar, Union, get_args, get_origin
+from typing import TYPE_CHECKING, Any, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ValidationError
+if TYPE_CHECKING:  # pydantic is imported where a model is checked, so that the CLI starts without it
+    from pydantic import BaseModel
 
 
 class HarnessError(Exception):
@@ -121,6 +122,8 @@ def closest(name: str, choices: Iterable[str], n: int = 3) -> str:
 
 def _model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] | None:
     """The pydantic model class that holds the field at ``loc`` (the location minus its last part), or None."""
+    from pydantic import BaseModel
+
     current: Any = model
     for part in loc:
         current = _unwrap_model(current, part)
@@ -131,6 +134,8 @@ def _model_at(model: type[BaseModel], loc: tuple[Any, ...]) -> type[BaseModel] |
 
 def _unwrap_model(tp: Any, part: Any) -> Any:
     """The type one step down ``part`` (a field name, list index or dict key) from type ``tp``."""
+    from pydantic import BaseModel
+
     if isinstance(tp, type) and issubclass(tp, BaseModel):
         field = tp.model_fields.get(str(part))
         if field is None:
@@ -145,6 +150,8 @@ def _unwrap_model(tp: Any, part: Any) -> Any:
 
 def _as_model(tp: Any) -> Any:
     """``tp`` with Optional/Union around a single pydantic model removed (the model or container is returned)."""
+    from pydantic import BaseModel
+
     origin = get_origin(tp)
     if origin is Union or origin is types.UnionType:
         candidates = [a for a in get_args(tp) if a is not type(None)]
@@ -170,7 +177,7 @@ def field_hint(model: type[BaseModel], loc: tuple[Any, ...], list_valid: bool = 
     return "; ".join(p for p in (text, near) if p) or None
 
 
-M = TypeVar("M", bound=BaseModel)
+M = TypeVar("M", bound="BaseModel")
 
 
 def os_error_line(exc: OSError) -> str:
@@ -201,6 +208,8 @@ def validated(
     """``model.model_validate(data)``, with the first pydantic error raised as ``error`` naming the file, the field
     (dotted location) and, when given, what was expected; ``prefix`` goes before pydantic's message. An unknown
     key (``extra="forbid"``) gets a hint listing the valid keys at that level and the closest ones."""
+    from pydantic import ValidationError
+
     try:
         return model.model_validate(data)
     except ValidationError as exc:

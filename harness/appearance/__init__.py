@@ -1,6 +1,6 @@
 """The paper's visual appearance statistics (Garforth & Webb, Methods III-D): per frame, incremental, cached.
 
-The names below are loaded on first use, so that importing a light submodule (``harness.appearance.settings``,
+The names below are loaded on first use, so that importing a light submodule (``harness.appearance.crop``,
 which the CLI needs for its choices) does not import OpenCV and the dataset readers.
 """
 
@@ -11,8 +11,9 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from harness.appearance.cache import cache_key, cached_statistics
+    from harness.appearance.crop import Crop
     from harness.appearance.pipeline import AppearanceResult, run_appearance, stream_statistics
-    from harness.appearance.settings import CONVENTIONS, AppearanceSettings, Crop, kept_frames
+    from harness.appearance.settings import CONVENTIONS, AppearanceSettings, kept_frames
     from harness.appearance.statistics import COLUMNS, STATISTICS
     from harness.appearance.table import (
         AppearanceTable,
@@ -30,7 +31,7 @@ _HOME = {
     "stream_statistics": "pipeline",
     "CONVENTIONS": "settings",
     "AppearanceSettings": "settings",
-    "Crop": "settings",
+    "Crop": "crop",
     "kept_frames": "settings",
     "AppearanceTable": "table",
     "join_by_timestamp": "table",

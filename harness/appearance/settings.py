@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from enum import Enum
 from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from harness.appearance.crop import Crop
 from harness.errors import DatasetError, validated
 
 if TYPE_CHECKING:
@@ -21,14 +21,6 @@ RANSAC_THRESHOLD_PX = 3.0
 MIN_HOMOGRAPHY_MATCHES = 4
 LAPLACIAN_SIZE = (320, 240)  # width, height
 HISTOGRAM_BINS = 256
-
-
-class Crop(str, Enum):
-    """Which part of each grey frame the statistics see (the paper cropped the top half to remove the sky)."""
-
-    none = "none"
-    top_half = "top-half"
-    bottom_half = "bottom-half"
 
 
 class AppearanceSettings(BaseModel):

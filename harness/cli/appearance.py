@@ -9,7 +9,7 @@ from typing import Any
 import typer
 from typer.core import TyperGroup
 
-from harness.appearance.settings import Crop
+from harness.appearance.crop import Crop
 from harness.cli.options import out_option
 
 

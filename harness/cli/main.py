@@ -9,22 +9,43 @@ import sys
 from typing import Any
 
 import typer
-from rich.console import Console
-from rich.markup import escape
+from typer.core import TyperGroup
 
 from harness import __version__
 from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth, vocab
 from harness.errors import HarnessError
 
+
+class _RootGroup(TyperGroup):
+    """The root command: its ``--help`` in click's plain layout, since typer's rich one imports rich.markdown and
+    pygments (0.1 s, half the start-up budget); every command's own ``--help`` keeps the rich layout."""
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        super(TyperGroup, self).format_help(ctx, formatter)
+
+
 app = typer.Typer(
     name="harness",
+    cls=_RootGroup,
     help="Benchmark monocular SLAM in forests: datasets, runs, scores, appearance statistics, sweeps.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
 
-err_console = Console(stderr=True)
+
+def _say(markup: str) -> None:
+    """Print one line of rich markup on stderr (rich is imported here: not every command needs it)."""
+    from rich.console import Console
+
+    Console(stderr=True).print(markup, highlight=False, soft_wrap=True)
+
+
+def _error_line(text: str) -> None:
+    """``error: TEXT`` in red on stderr, ``text`` shown as is."""
+    from rich.markup import escape
+
+    _say(f"[red]error:[/red] {escape(text)}")
 
 
 def _version(value: bool) -> None:
@@ -66,7 +87,7 @@ def _stop(signum: int, frame: object) -> None:
 def _interrupted(signum: int | None) -> None:
     """One line for an interrupted command; exit 128 + the signal."""
     signum = signum or signal.SIGINT
-    err_console.print(INTERRUPTED_LINE.format(name=signal.Signals(signum).name), highlight=False, soft_wrap=True)
+    _say(INTERRUPTED_LINE.format(name=signal.Signals(signum).name))
     sys.exit(128 + signum)
 
 
@@ -131,7 +152,7 @@ def _main() -> None:
             _interrupted(_STOPPED_BY[0])
     except HarnessError as exc:
         text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())  # always one line
-        err_console.print(f"[red]error:[/red] {escape(text)}", highlight=False, soft_wrap=True)
+        _error_line(text)
         sys.exit(exc.exit_code)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
@@ -139,16 +160,16 @@ def _main() -> None:
         from harness.errors import os_error_line
 
         where = f"{exc.filename}: " if exc.filename else ""
-        err_console.print(f"[red]error:[/red] {escape(where + os_error_line(exc))}", highlight=False, soft_wrap=True)
+        _error_line(where + os_error_line(exc))
         sys.exit(2)
     except typer.Abort:
-        err_console.print("aborted")
+        _say("aborted")
         sys.exit(130)
     except KeyboardInterrupt:
         _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
         if _is_bad_value(exc):  # an option's value out of its range or not of its type: one line naming it
-            err_console.print(f"[red]error:[/red] {escape(_bad_value_line(exc))}", highlight=False, soft_wrap=True)
+            _error_line(_bad_value_line(exc))
             sys.exit(2)
         if _is_usage_error(exc):
             usage: Any = exc

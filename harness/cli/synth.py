@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from harness.cli.options import Fps, Size, frames_option, out_option, seed_option
-from harness.synth.presets import PRESET_NAMES
+from harness.synth.preset_table import PRESET_NAMES
 
 
 def _parse_size(size: str) -> tuple[int, int]:
