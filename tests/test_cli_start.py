@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -67,3 +68,47 @@ def test_help_lists_every_command() -> None:
     listed = _python("-m", "harness", "--help").stdout
     commands = listed.split("Commands:")[1].split()
     assert [n for n in names if n not in commands] == []
+
+
+def _command(name: str) -> Any:
+    """The click command ``harness NAME`` as the root builds it when it is named."""
+    import typer
+
+    from harness.cli.main import app
+
+    group = typer.main.get_command(app)
+    return group.get_command(typer.Context(group), name)  # type: ignore[attr-defined]
+
+
+def test_failure_map_options_are_its_config_fields() -> None:
+    """Every option of `harness failure-map` that sets a FailureMapConfig field has that field's description as
+    its help and the field's default as its default (the grids as comma-separated text)."""
+    from harness.cli.failure_map import FIELDS
+    from harness.experiments.failure_map.grid import FailureMapConfig
+
+    options = {p.name: p for p in _command("failure-map").params}
+    for name, path in {**FIELDS, "lighting": "lighting", "wind": "wind", "system": "systems"}.items():
+        field = FailureMapConfig.model_fields[path]
+        assert (options[name].help or "").startswith(field.description or "?"), name
+        if name in ("lighting", "wind"):
+            assert [float(v) for v in options[name].default.split(",")] == field.default
+        elif name != "system":
+            assert options[name].default == field.default, name
+    assert options["system"].required and options["backend"].help.endswith("One of: auto | local | docker.")
+    assert options["timeout"].opts == ["--timeout"] and options["repeats"].opts == ["--repeats", "-r"]
+
+
+def test_synth_options_are_generator_fields_and_reach_the_params() -> None:
+    """`harness synth`'s generator options carry the SynthParams field's description; unset they keep the preset's
+    value, given they reach the nested field they name (motion, gps, camera)."""
+    from harness.cli.options import model_field, nested_values
+    from harness.cli.synth import FIELDS, FLAGS
+    from harness.synth.presets import SynthParams
+
+    options = {p.name: p for p in _command("synth").params}
+    for name, path in {**FIELDS, **FLAGS}.items():
+        assert (options[name].help or "").startswith(model_field(SynthParams, path).description or "?"), name
+        assert options[name].default in (None, False), name
+    assert options["motion"].help.endswith("One of: trail | drone | survey | sideways. Unset: the preset's value.")
+    given = nested_values({"length_m": 3.0, "gps_rate": 1.0, "fps": None, "return_leg": True}, {**FIELDS, **FLAGS})
+    assert given == {"motion": {"length_m": 3.0, "return_leg": True}, "gps": {"rate_hz": 1.0}}

@@ -1,25 +1,17 @@
-"""``harness failure-map``: thin command over :func:`harness.experiments.failure_map.run.run_failure_map`."""
+"""``harness failure-map``: thin command over :func:`harness.experiments.failure_map.run.run_failure_map`.
+
+Its options that set a field of :class:`harness.experiments.failure_map.grid.FailureMapConfig` are generated from
+that field (help and default), so the command is built on first use (:func:`command`)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import typer
 
-from harness.cli.options import (
-    Fps,
-    Size,
-    Workers,
-    backend_option,
-    frames_option,
-    out_option,
-    quiet_option,
-    seed_option,
-    set_option,
-    system_option,
-    timeout_option,
-)
+from harness.cli.options import Size, Workers, field_option, out_option, quiet_option, set_option, with_options
 
 if TYPE_CHECKING:
     from harness.experiments.failure_map.run import FailureMapResult
@@ -58,29 +50,42 @@ def _settings(items: list[str]) -> dict[str, object]:
     return params
 
 
-def failure_map(
-    system: list[str] = system_option(..., "System to map (repeatable)."),
-    out: Path | None = out_option(None, "Output and sweep directory (default: $HARNESS_RUNS/failure_map/PRESET)."),
-    preset: str = typer.Option("forest", "--preset", help="Synthetic preset giving everything but lighting and wind."),
-    lighting: str = typer.Option("0,0.25,0.5,0.75,1", "--lighting", help="Lighting-change values, comma-separated."),
-    wind: str = typer.Option("0,0.5,1", "--wind", help="Wind values, comma-separated."),
-    repeats: int = typer.Option(3, "--repeats", "-r", help="Runs of every system on every sequence."),
-    frames: int | None = frames_option("Frames per sequence [300]."),
-    size: Size = None,
-    fps: Fps = None,
-    seed: int = seed_option(0, "World seed (the same scene at every grid point)."),
-    backend: str = backend_option("auto", "auto | local | docker.", short=False),
-    workers: Workers = 1,
-    dask: str | None = typer.Option(None, "--dask", help="Dask scheduler address tcp://HOST:PORT (instead of -j)."),
-    horizon: int = typer.Option(5, "--horizon", help="Loss model: a loss within this many frames."),
-    window: int = typer.Option(5, "--window", help="Loss model: statistics averaged over frames t-window..t."),
-    bootstrap: int = typer.Option(1000, "--bootstrap", help="Loss model: cluster-bootstrap resamples over runs."),
-    timeout: float = timeout_option(600.0, "Wall-clock limit of one run, seconds."),
-    compare: str | None = typer.Option(None, "--compare", help="PARAM=A,B: run every cell at both values of one "
-                                       "system parameter and test B against A, e.g. n_features=1000,3000."),
-    param: list[str] = set_option("System parameter common to every run, KEY=VALUE (repeatable)."),
-    quiet: bool = quiet_option("No progress bars."),
-) -> None:
+#: Option -> the FailureMapConfig field it sets, for the options generated from the field (help and default).
+FIELDS = {
+    "preset": "preset", "repeats": "repeats", "frames": "frames", "fps": "fps", "seed": "seed", "backend": "backend",
+    "horizon": "horizon", "window": "window", "bootstrap": "bootstrap", "timeout": "timeout_s",
+}  # fmt: skip
+
+
+def command() -> Callable[..., None]:
+    """The ``failure-map`` command function, its options generated from FailureMapConfig's fields."""
+    from harness.experiments.failure_map.grid import FailureMapConfig as Config
+
+    def listed(name: str) -> tuple[Any, Any]:  # a list of numbers as one comma-separated value
+        default = ",".join(f"{v:g}" for v in Config.model_fields[name].default)
+        return field_option(Config, name, default=default, annotation=str, unset="")
+
+    options: dict[str, tuple[Any, Any]] = {
+        "system": field_option(Config, "systems", "--system", "-s", default=..., annotation=list[str]),
+        "out": (Path | None, out_option(None, "Output and sweep directory (default: "
+                                              "$HARNESS_RUNS/failure_map/PRESET).")),
+        "lighting": listed("lighting"),
+        "wind": listed("wind"),
+        "size": (Size, None),
+        **{name: field_option(Config, path, "--" + name, *(("-r",) if name == "repeats" else ()))
+           for name, path in FIELDS.items()},
+        "workers": (Workers, 1),
+        "dask": (str | None, typer.Option(None, "--dask", help="Dask scheduler address tcp://HOST:PORT (instead of "
+                                          "-j).")),
+        "compare": (str | None, typer.Option(None, "--compare", help="PARAM=A,B: run every cell at both values of "
+                                             "one system parameter and test B against A, e.g. n_features=1000,3000.")),
+        "param": (list[str], set_option("System parameter common to every run, KEY=VALUE (repeatable).")),
+        "quiet": (bool, quiet_option("No progress bars.")),
+    }
+    return with_options(options)(failure_map)
+
+
+def failure_map(**values: Any) -> None:
     """Map tracked fraction over the synthetic forest's lighting and wind, and rank the appearance statistics by
     how well they predict the next loss of track."""
     from harness.cli.experiments import RunsRaised
@@ -88,16 +93,17 @@ def failure_map(
     from harness.cli.synth import _parse_size
     from harness.experiments.failure_map.run import default_out_dir, parse_config, run_failure_map
 
+    size, compare = values["size"], values["compare"]
     config = parse_config({
-        "systems": system, "preset": preset, "lighting": _floats(lighting, "--lighting"),
-        "wind": _floats(wind, "--wind"), "repeats": repeats, "frames": frames,
-        "size": _parse_size(size) if size else None, "fps": fps, "seed": seed, "backend": backend,
-        "horizon": horizon, "window": window, "bootstrap": bootstrap, "timeout_s": timeout,
-        "compare": _compare(compare) if compare else {}, "params": _settings(param),
+        **{path: values[name] for name, path in FIELDS.items()}, "systems": values["system"],
+        "lighting": _floats(values["lighting"], "--lighting"), "wind": _floats(values["wind"], "--wind"),
+        "size": _parse_size(size) if size else None, "compare": _compare(compare) if compare else {},
+        "params": _settings(values["param"]),
     }, source="harness failure-map")
-    out_dir = out or default_out_dir(preset)
-    with ProgressDisplay(enabled=not quiet) as display:  # one live display: stages, then the runs
-        result = run_failure_map(config, out_dir, workers=workers, scheduler=dask, progress=display.callback)
+    out_dir = values["out"] or default_out_dir(values["preset"])
+    with ProgressDisplay(enabled=not values["quiet"]) as display:  # one live display: stages, then the runs
+        result = run_failure_map(config, out_dir, workers=values["workers"], scheduler=values["dask"],
+                                 progress=display.callback)  # fmt: skip
     _print(result)
     if result.sweep.errors:
         raise RunsRaised(f"{len(result.sweep.errors)} run(s) raised instead of finishing", file=result.out_dir)
@@ -147,7 +153,3 @@ def _print(result: FailureMapResult) -> None:
     console.print(f"report: {result.html} and {result.markdown}; grid {result.json_path}; "
                   f"loss model {result.loss_model_path}", highlight=False, soft_wrap=True)
 
-
-def register(app: typer.Typer) -> None:
-    """Add this area's command to the root app."""
-    app.command("failure-map")(failure_map)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 import signal
@@ -12,13 +13,50 @@ import typer
 from typer.core import TyperGroup
 
 from harness import __version__
-from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth, vocab
+from harness.cli import appearance, build, datasets, evaluate, experiments, run, vocab
 from harness.errors import HarnessError
+
+#: Commands built when named, because their options are generated from config models whose modules import the
+#: generator: name -> (the module whose ``command()`` builds it, its place in the list, its one-line help).
+LAZY_COMMANDS: dict[str, tuple[str, int, str]] = {
+    "synth": ("harness.cli.synth", 1, "Render a synthetic forest sequence (canonical layout, ground truth, GPS)."),
+    "failure-map": ("harness.cli.failure_map", 10, "Map tracked fraction over the synthetic forest's lighting and "
+                    "wind; rank the appearance statistics as predictors of a loss of track."),
+}
 
 
 class _RootGroup(TyperGroup):
-    """The root command: its ``--help`` in click's plain layout, since typer's rich one imports rich.markdown and
-    pygments (0.1 s, half the start-up budget); every command's own ``--help`` keeps the rich layout."""
+    """The root command: the commands of :data:`LAZY_COMMANDS` are built when named, and its ``--help`` uses click's
+    plain layout, since typer's rich one imports rich.markdown and pygments (0.1 s, half the start-up budget);
+    every command's own ``--help`` keeps the rich layout."""
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        names = [n for n in super().list_commands(ctx) if n not in LAZY_COMMANDS]
+        for name, (_, place, _) in sorted(LAZY_COMMANDS.items(), key=lambda item: item[1][1]):
+            names.insert(min(place, len(names)), name)
+        return names
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in LAZY_COMMANDS and cmd_name not in self.commands:
+            module_name, _, short_help = LAZY_COMMANDS[cmd_name]
+            one = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+            one.command(cmd_name, short_help=short_help)(importlib.import_module(module_name).command())
+            one.callback()(lambda: None)  # a group of one, so that the command keeps its name
+            self.commands[cmd_name] = _finite_floats(typer.main.get_command(one).commands[cmd_name])  # type: ignore[attr-defined]
+        return super().get_command(ctx, cmd_name)
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        """Every command with its one-line help, the lazy ones without building them."""
+        names = self.list_commands(ctx)
+        limit = formatter.width - 6 - max(map(len, names))
+        rows = []
+        for name in names:
+            if name in LAZY_COMMANDS and name not in self.commands:
+                rows.append((name, LAZY_COMMANDS[name][2]))
+            elif not (cmd := self.get_command(ctx, name)).hidden:
+                rows.append((name, cmd.get_short_help_str(limit=limit)))
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
 
     def format_help(self, ctx: Any, formatter: Any) -> None:
         super(TyperGroup, self).format_help(ctx, formatter)
@@ -63,7 +101,7 @@ def _root(
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
-for module in (datasets, synth, evaluate, appearance, run, vocab, build, experiments, failure_map):
+for module in (datasets, evaluate, appearance, run, vocab, build, experiments):
     module.register(app)
 
 
