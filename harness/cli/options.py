@@ -75,16 +75,6 @@ def set_option(help: str) -> Any:
     return typer.Option([], "--set", help=help)
 
 
-def frames_option(help: str) -> Any:
-    """``--frames`` (default: the preset's): the number of frames of a synthetic sequence."""
-    return typer.Option(None, "--frames", help=help)
-
-
-def seed_option(default: Any, help: str) -> Any:
-    """``--seed``: the seed of a synthetic world."""
-    return typer.Option(default, "--seed", help=help)
-
-
 def json_option(help: str) -> Any:
     """``--json`` (off by default): print JSON instead of a table."""
     return typer.Option(False, "--json", help=help)
@@ -103,7 +93,6 @@ def workers_option(help: str) -> Any:
 Wide = Annotated[bool, typer.Option("--wide", help="Every column: full run id, init frame, drift, ms/frame, RSS.")]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar.")]
 Workers = Annotated[int, typer.Option("--workers", "-j", min=0, help="Local worker processes (0: in this process).")]
-Fps = Annotated[float | None, typer.Option("--fps", help="Frame rate, Hz [15].")]
 Size = Annotated[str | None, typer.Option("--size", help="Image size WIDTHxHEIGHT [640x480].")]
 EstFormat = Annotated[TrajFormat | None, typer.Option("--est-format", help="Estimate format (default: detected).")]
 EstTimes = Annotated[Path | None, typer.Option("--est-times", help="Times file for a KITTI estimate.")]
