@@ -154,7 +154,8 @@ def read_header(path: Path) -> tuple[int, int]:
     """(k, L) from the first line of a DBoW2 text vocabulary; a wrong header raises RunnerError."""
     path = Path(path)
     if not path.is_file():
-        raise RunnerError("vocabulary file not found", file=path, hint="pass --vocab PATH to ORBvoc.txt or omit it")
+        raise RunnerError("vocabulary file not found", file=path,
+                          hint="pass --input vocab=PATH to ORBvoc.txt or omit it")
     with open(path, "rb") as fh:
         head = fh.readline(256).decode(errors="replace").split()
     try:
