@@ -23,8 +23,8 @@ STUDY_CLIP = {"frames": 100, "motion": {"length_m": 5.0}}
 def _run(family: str, out: Path, vocab: Path) -> tuple[str, float]:
     scene = entry_scenes(SceneFamily(name=family, scenes=1, synth=STUDY_CLIP), None)[0]
     ensure_scenes([scene])
-    rec = execute_run(RunSpec(system="orbslam3", dataset=scene.dataset, out_root=out, vocab=vocab, appearance=False,
-                              timeout_s=600))  # fmt: skip
+    rec = execute_run(RunSpec(system="orbslam3", dataset=scene.dataset, out_root=out,
+                              params={"vocab": str(vocab.resolve())}, appearance=False, timeout_s=600))
     assert rec.status in {"ok", "lost", "not_initialised"}, rec.metrics.get("failure")
     return rec.status, float(rec.metrics["tracked_fraction"] or 0.0)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import logging
 import math
 import signal
@@ -9,22 +10,80 @@ import sys
 from typing import Any
 
 import typer
-from rich.console import Console
-from rich.markup import escape
+from typer.core import TyperGroup
 
 from harness import __version__
-from harness.cli import appearance, build, datasets, evaluate, experiments, failure_map, run, synth
+from harness.cli import appearance, build, datasets, evaluate, experiments, run, vocab
 from harness.errors import HarnessError
+
+#: Commands built when named, because their options are generated from config models whose modules import the
+#: generator: name -> (the module whose ``command()`` builds it, its place in the list, its one-line help).
+LAZY_COMMANDS: dict[str, tuple[str, int, str]] = {
+    "synth": ("harness.cli.synth", 1, "Render a synthetic forest sequence (canonical layout, ground truth, GPS)."),
+    "failure-map": ("harness.cli.failure_map", 10, "Map tracked fraction over the synthetic forest's lighting and "
+                    "wind; rank the appearance statistics as predictors of a loss of track."),
+}
+
+
+class _RootGroup(TyperGroup):
+    """The root command: the commands of :data:`LAZY_COMMANDS` are built when named, and its ``--help`` uses click's
+    plain layout, since typer's rich one imports rich.markdown and pygments (0.1 s, half the start-up budget);
+    every command's own ``--help`` keeps the rich layout."""
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        names = [n for n in super().list_commands(ctx) if n not in LAZY_COMMANDS]
+        for name, (_, place, _) in sorted(LAZY_COMMANDS.items(), key=lambda item: item[1][1]):
+            names.insert(min(place, len(names)), name)
+        return names
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in LAZY_COMMANDS and cmd_name not in self.commands:
+            module_name, _, short_help = LAZY_COMMANDS[cmd_name]
+            one = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+            one.command(cmd_name, short_help=short_help)(importlib.import_module(module_name).command())
+            one.callback()(lambda: None)  # a group of one, so that the command keeps its name
+            self.commands[cmd_name] = _finite_floats(typer.main.get_command(one).commands[cmd_name])  # type: ignore[attr-defined]
+        return super().get_command(ctx, cmd_name)
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        """Every command with its one-line help, the lazy ones without building them."""
+        names = self.list_commands(ctx)
+        limit = formatter.width - 6 - max(map(len, names))
+        rows = []
+        for name in names:
+            if name in LAZY_COMMANDS and name not in self.commands:
+                rows.append((name, LAZY_COMMANDS[name][2]))
+            elif not (cmd := self.get_command(ctx, name)).hidden:
+                rows.append((name, cmd.get_short_help_str(limit=limit)))
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        super(TyperGroup, self).format_help(ctx, formatter)
+
 
 app = typer.Typer(
     name="harness",
+    cls=_RootGroup,
     help="Benchmark monocular SLAM in forests: datasets, runs, scores, appearance statistics, sweeps.",
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
 )
 
-err_console = Console(stderr=True)
+
+def _say(markup: str) -> None:
+    """Print one line of rich markup on stderr (rich is imported here: not every command needs it)."""
+    from rich.console import Console
+
+    Console(stderr=True).print(markup, highlight=False, soft_wrap=True)
+
+
+def _error_line(text: str) -> None:
+    """``error: TEXT`` in red on stderr, ``text`` shown as is."""
+    from rich.markup import escape
+
+    _say(f"[red]error:[/red] {escape(text)}")
 
 
 def _version(value: bool) -> None:
@@ -42,7 +101,7 @@ def _root(
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
-for module in (datasets, synth, evaluate, appearance, run, build, experiments, failure_map):
+for module in (datasets, evaluate, appearance, run, vocab, build, experiments):
     module.register(app)
 
 
@@ -66,7 +125,7 @@ def _stop(signum: int, frame: object) -> None:
 def _interrupted(signum: int | None) -> None:
     """One line for an interrupted command; exit 128 + the signal."""
     signum = signum or signal.SIGINT
-    err_console.print(INTERRUPTED_LINE.format(name=signal.Signals(signum).name), highlight=False, soft_wrap=True)
+    _say(INTERRUPTED_LINE.format(name=signal.Signals(signum).name))
     sys.exit(128 + signum)
 
 
@@ -131,7 +190,7 @@ def _main() -> None:
             _interrupted(_STOPPED_BY[0])
     except HarnessError as exc:
         text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())  # always one line
-        err_console.print(f"[red]error:[/red] {escape(text)}", highlight=False, soft_wrap=True)
+        _error_line(text)
         sys.exit(exc.exit_code)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
@@ -139,16 +198,16 @@ def _main() -> None:
         from harness.errors import os_error_line
 
         where = f"{exc.filename}: " if exc.filename else ""
-        err_console.print(f"[red]error:[/red] {escape(where + os_error_line(exc))}", highlight=False, soft_wrap=True)
+        _error_line(where + os_error_line(exc))
         sys.exit(2)
     except typer.Abort:
-        err_console.print("aborted")
+        _say("aborted")
         sys.exit(130)
     except KeyboardInterrupt:
         _interrupted(_STOPPED_BY[0] if _STOPPED_BY else None)
     except Exception as exc:  # click usage errors arrive here in non-standalone mode
         if _is_bad_value(exc):  # an option's value out of its range or not of its type: one line naming it
-            err_console.print(f"[red]error:[/red] {escape(_bad_value_line(exc))}", highlight=False, soft_wrap=True)
+            _error_line(_bad_value_line(exc))
             sys.exit(2)
         if _is_usage_error(exc):
             usage: Any = exc
