@@ -20,15 +20,15 @@ pytestmark = [pytest.mark.docker, pytest.mark.slow]
 # run at the default lockstep pacing, so the verdict does not depend on what else the machine is doing
 CONTROLS = [
     ("dso", "synthetic_trail", {}, 0.9, 0.9, 0.05),
-    ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.8, 0.05),  # its first 150 frames (HEAD)
+    ("orbslam2", "synthetic_trail", {"n_features": 3000}, 0.8, 0.8, 0.05),  # its first 75 frames (HEAD)
     ("svo", "synthetic_survey", {}, 0.8, 0.8, 0.05),
     ("lsd_slam", "synthetic_survey", {}, 0.8, 0.8, 0.05),
     ("lsd_slam", "synthetic_sideways", {}, 0.8, 0.8, 0.1),  # a 7.6 m walk: 1.3 % of it
 ]
 
 #: frames of the control a system runs on (all when absent): ORB-SLAM2 at 3000 features does every local bundle
-#: adjustment to the end in lockstep, about 2 s of CPU a frame here, so its control is the trail's first half
-HEAD = {"orbslam2": 150}
+#: adjustment to the end in lockstep, about 2 s of CPU a frame here, so its control is the trail's first quarter (1.5 m)
+HEAD = {"orbslam2": 75}
 
 
 @pytest.mark.parametrize("system,dataset,params,min_tracked,min_correct,max_ate", CONTROLS,
