@@ -98,7 +98,9 @@ def test_image_matches_local_backend(
         assert status_docker == status_local == RunStatus.ok
     # nothing was written into the (read-only) dataset, and the container is gone
     assert not any(p.name.startswith(("driver_", "stdout", "stderr", "colmap")) for p in short_sequence.iterdir())
-    assert docker_engine.containers.list(all=True, filters={"ancestor": image}) == []
+    # (this run's container, by its run label: another test may be running the same image meanwhile)
+    label = f"org.forest-slam-harness.run={(tmp_path / 'docker').resolve()}"
+    assert docker_engine.containers.list(all=True, filters={"label": label}) == []
     shutil.rmtree(tmp_path / "docker", ignore_errors=True)
 
 
