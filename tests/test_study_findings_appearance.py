@@ -14,6 +14,7 @@ from harness.experiments.study.appearance_order import (
     CLASSIC,
     FOREST,
     SIMULATED,
+    analogue_role,
     appearance_role,
     appearance_tables,
     check_orderings,
@@ -63,6 +64,16 @@ def test_roles_follow_the_paper(clips: dict[str, str], tmp_path: Path) -> None:
     notes: list[str] = []
     assert appearance_tables([str(tmp_path / "absent")], notes, PAPER) == {}
     assert notes and "is not there" in notes[0]
+
+
+def test_an_analogue_takes_the_role_its_catalog_entries_state() -> None:
+    """The paper's dataset a preset stands for is looked up in the catalog (``paper_name``), never by its name."""
+    assert analogue_role("Unreal") == SIMULATED and analogue_role("Hillwood UAV") == FOREST
+    assert analogue_role("SFU Forest") == FOREST and analogue_role("a dataset the paper never used") is None
+    elsewhere = PAPER.model_copy(update={"analogues": {**PAPER.analogues, "forest_calm": "Hillwood UAV"}})
+    assert appearance_role("synthetic_forest_calm", elsewhere) == FOREST
+    unknown = PAPER.model_copy(update={"analogues": {**PAPER.analogues, "forest_calm": "Calm Woods"}})
+    assert appearance_role("synthetic_forest_calm", unknown) is None
 
 
 def _check_pairs(checks, tables) -> None:

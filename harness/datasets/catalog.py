@@ -51,6 +51,7 @@ _TUM_MONO_HOW = (
 _ENTRIES = [
     CatalogEntry(
         name="sfu_forest",
+        paper_name="SFU Forest",
         environment="forest",
         description="SFU Mountain, dry, after the trail enters the canopy",
         format="sfu",
@@ -81,6 +82,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="hillwood_ar",
+        paper_name="Hillwood UAV",
         environment="forest",
         description="Hillwood forest, Parrot AR.Drone (3 videos)",
         format=None,
@@ -92,6 +94,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="hillwood_bebop",
+        paper_name="Hillwood UAV",
         environment="forest",
         description="Hillwood forest, Parrot Bebop",
         format=None,
@@ -176,6 +179,7 @@ _ENTRIES = [
     ),
     CatalogEntry(
         name="unreal",
+        paper_name="Unreal",
         environment="simulated_forest",
         description="Unreal Engine forest flythrough (paper's simulated data)",
         format=None,

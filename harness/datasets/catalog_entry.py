@@ -23,6 +23,10 @@ class CatalogEntry(BaseModel):
     name: str
     description: str
     environment: Environment = Field(description="What the dataset films (:data:`Environment`).")
+    paper_name: str | None = Field(
+        None, description="How the paper (Garforth & Webb 2019, Table I) names it, as an experiment's "
+        "`study.analogues` values do; None for a dataset the paper did not use."
+    )
     format: str | None = Field(description="Reader format (see FORMATS), 'synthetic', or None = detected.")
     source: str = Field(description="Home page or 'bring your own'.")
     url: str | None = Field(None, description="Direct download URL used by fetch_dataset.")
@@ -45,5 +49,10 @@ class CatalogEntry(BaseModel):
         return self.storage or self.name
 
     @property
+    def generated(self) -> bool:
+        """True for an entry the procedural generator renders (format 'synthetic')."""
+        return self.format == "synthetic"
+
+    @property
     def bring_your_own(self) -> bool:
-        return self.url is None and self.format != "synthetic"
+        return self.url is None and not self.generated

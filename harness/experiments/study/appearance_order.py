@@ -33,7 +33,7 @@ from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.stats import compare_samples
-from harness.experiments.study.claims import paper_analogue, preset_analogue
+from harness.experiments.study.claims import analogue_environment, paper_analogue, preset_analogue
 from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
@@ -122,6 +122,14 @@ def environment_role(environment: str) -> str | None:
     return CLASSIC if environment in STRUCTURED_ENVIRONMENTS else None
 
 
+def analogue_role(analogue: str) -> str | None:
+    """The role of the paper's dataset ``analogue`` (a ``study.analogues`` value): that of the environment its
+    catalog entries state (:func:`~harness.experiments.study.claims.analogue_environment`); None when the catalog
+    does not know it."""
+    environment = analogue_environment(analogue)
+    return None if environment is None else environment_role(environment)
+
+
 def format_role(fmt: str) -> str | None:
     """The role of a dataset read by reader format ``fmt``: the role every catalog entry of that format shares,
     None when they differ (SFU's forest and road) or none has it."""
@@ -136,7 +144,7 @@ def appearance_role(dataset: str, study: StudyConfig) -> str | None:
     its reader format. None for one it has no place for."""
     analogue = paper_analogue(dataset, study)
     if analogue is not None:
-        return SIMULATED if analogue == "Unreal" else FOREST
+        return analogue_role(analogue)
     name = dataset_name(dataset)
     if not names_a_path(dataset):
         entry = CATALOG.get(name.split(":")[0])
@@ -144,14 +152,14 @@ def appearance_role(dataset: str, study: StudyConfig) -> str | None:
             return None
         role = environment_role(entry.environment)
         # a synthetic forest stands only for what study.analogues maps it to; a synthetic street is structured
-        return role if entry.format != "synthetic" or role == CLASSIC else None
+        return role if not entry.generated or role == CLASSIC else None
     if Path(dataset).expanduser().exists():
         params = read_generator_params(Path(dataset).expanduser())
         if params is not None:  # a generated clip stands for what its preset stands for
             if params.scene.kind == "street":
                 return CLASSIC
             stands_for = preset_analogue(params.preset, study)
-            return None if stands_for is None else SIMULATED if stands_for == "Unreal" else FOREST
+            return None if stands_for is None else analogue_role(stands_for)
         try:
             return format_role(detect_format(Path(dataset)))
         except HarnessError:

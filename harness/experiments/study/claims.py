@@ -23,6 +23,7 @@ from typing import Any
 
 from scipy import stats as sps
 
+from harness.datasets.catalog import CATALOG
 from harness.experiments.config import StudyConfig
 from harness.experiments.paper_claims import PaperClaim, ParamBound
 from harness.experiments.study.common import (
@@ -56,6 +57,13 @@ def paper_analogue(dataset: str, study: StudyConfig) -> str | None:
     for any other."""
     preset = catalog_preset(dataset_name(dataset))
     return study.analogues.get(preset) if preset else None
+
+
+def analogue_environment(analogue: str | None) -> str | None:
+    """What the paper's dataset ``analogue`` (a ``study.analogues`` value) films, read from the catalog entries the
+    paper names so (``paper_name``); None when no entry has that name or the entries disagree."""
+    environments = {e.environment for e in CATALOG.values() if analogue is not None and e.paper_name == analogue}
+    return environments.pop() if len(environments) == 1 else None
 
 
 def preset_analogue(preset: str | None, study: StudyConfig) -> str | None:

@@ -12,13 +12,13 @@ from harness.datasets.catalog import CATALOG
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.experiments.config import load_experiment
 from harness.experiments.scenes import SceneFamily
-from harness.experiments.study.claims import paper_analogue
+from harness.experiments.study.claims import analogue_environment, paper_analogue
 from harness.synth.catalog import CATALOG_NAMES
 from harness.synth.realism_families import REAL, STRUCTURED, UNREAL, Family, HeldTo
 
 
 def _held_to(name: str, analogue: str | None) -> HeldTo:
-    if analogue == "Unreal":
+    if analogue_environment(analogue) == "simulated_forest":  # the paper's game-engine forest
         return UNREAL  # type: ignore[return-value]
     if CATALOG[name].environment in STRUCTURED_ENVIRONMENTS:
         return STRUCTURED  # type: ignore[return-value]

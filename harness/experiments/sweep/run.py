@@ -197,7 +197,7 @@ def _catalog_data_present(name: str) -> bool:
     if parsed is None:
         return True
     entry, _ = parsed
-    return entry.format != "synthetic" or dataset_dir(entry).exists()
+    return not entry.generated or dataset_dir(entry).exists()
 
 
 def select_todo(plan: list[PlannedRun], store: Any, retry_failed: bool) -> tuple[list[PlannedRun], int]:
