@@ -13,6 +13,7 @@ import pytest
 
 from harness.backends.docker_build import DOCKER_DIR, build_context, image_specs
 from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
+from harness.formats.dockerfile import dockerfile_instructions
 
 IMAGE_SPECS = image_specs()  # from the runners' declarations
 SYSTEMS = sorted(IMAGE_SPECS)
@@ -32,30 +33,10 @@ def context_file(ctx: bytes, name: str) -> str:
         return member.read().decode()
 
 
-def instructions(path: Path) -> list[tuple[str, str]]:
-    """(INSTRUCTION, arguments) with continuation lines joined and comments dropped."""
-    out, buf = [], ""
-    for raw in path.read_text().splitlines():
-        line = raw.strip()
-        if not buf and (not line or line.startswith("#")):
-            continue
-        if line.startswith("#"):
-            continue
-        if line.endswith("\\"):
-            buf += line[:-1] + " "
-            continue
-        buf += line
-        word, _, rest = buf.partition(" ")
-        out.append((word.upper(), rest.strip()))
-        buf = ""
-    assert not buf, f"{path}: dangling line continuation"
-    return out
-
-
 @pytest.mark.parametrize("system", SYSTEMS)
 def test_dockerfile_structure(system: str) -> None:
     path = DOCKER_DIR / system / "Dockerfile"
-    ins = instructions(path)
+    ins = dockerfile_instructions(path)
     known = {"ARG", "FROM", "LABEL", "ENV", "CMD", "COPY", "RUN", "WORKDIR", "USER", "ENTRYPOINT"}
     assert {w for w, _ in ins} <= known, f"{path}: unknown instruction"
     # base: ARG BASE_IMAGE=debian:bookworm then FROM ${BASE_IMAGE}; exactly one stage
@@ -69,10 +50,9 @@ def test_dockerfile_structure(system: str) -> None:
                        (LABEL_VERSION, "HARNESS_VERSION"), (LABEL_SOURCE, "HARNESS_SOURCE")):  # fmt: skip
         assert f'{label}="${{{arg}}}"' in labels and arg in args
     assert args["HARNESS_SYSTEM"] == system
-    # pinned upstream commits, the same as the builder's
+    # pinned upstream commits: full ones (the defaults agree with the declaration: tests/test_systems_declared.py)
     for comp in IMAGE_SPECS[system].components:
-        assert args[f"{comp.arg}_URL"] == comp.url
-        assert re.fullmatch(r"[0-9a-f]{40}", args[f"{comp.arg}_REF"]) and args[f"{comp.arg}_REF"] == comp.ref
+        assert re.fullmatch(r"[0-9a-f]{40}", comp.ref)
     # apt hygiene: update + --no-install-recommends + lists removed, in the same RUN
     runs = [a for w, a in ins if w == "RUN"]
     apt = [r for r in runs if "apt-get install" in r]
@@ -94,7 +74,7 @@ def test_copy_sources_exist_in_the_context(system: str) -> None:
 
     ctx, _ = build_context(system)
     names = context_names(ctx)
-    for word, argstr in instructions(DOCKER_DIR / system / "Dockerfile"):
+    for word, argstr in dockerfile_instructions(DOCKER_DIR / system / "Dockerfile"):
         if word != "COPY":
             continue
         for src in argstr.split()[:-1]:

@@ -1,7 +1,8 @@
 """Adding a system as docs/running.md says, with no file of the repository touched: one runner module and its docker
 folder outside the repository, registered by an entry point. The new system has an image definition, runs through
 ``harness.run`` on the local backend with a real driver executable (a script that writes the classic drivers'
-output format), and is listed by ``harness systems``."""
+output format), and is listed by ``harness systems``; ``.ci/run``'s image step builds it, the docs' systems table
+check and the Dockerfile pins check pass with it, and ``git status`` is as before."""
 
 from __future__ import annotations
 
@@ -14,10 +15,13 @@ from pathlib import Path
 import pytest
 
 from harness.backends.docker_build import _build_args, build_context, image_spec
+from harness.backends.images import ImageBuild, build_plan, pin_mismatches
 from harness.run.api import RunSpec, execute_run
 from harness.run.schema import validate_run_dir
+from harness.run.system_table import systems_markdown
 from harness.run.systems import ENTRY_POINT_GROUP, get_runner, system_names
 from tests._run_fixtures import write_tiny_sequence
+from tests._systems_fixtures import readme_systems_table, run_ci_image_step
 
 ROOT = Path(__file__).resolve().parents[1]
 NAME = "throwaway_slam"
@@ -91,7 +95,7 @@ DRIVER = textwrap.dedent(
 
 DOCKERFILE = """ARG BASE_IMAGE=debian:bookworm
 FROM ${BASE_IMAGE}
-ARG STUB_VERSION
+ARG STUB_VERSION=1
 ARG HARNESS_SYSTEM=throwaway_slam
 ARG HARNESS_UPSTREAM_REF=unknown
 ARG HARNESS_VERSION=unknown
@@ -172,7 +176,21 @@ def test_a_system_added_outside_the_repository(tmp_path: Path, monkeypatch: pyte
     row, note = [line.split() for line in r.stdout.splitlines() if line.split()[:1] == [NAME]]
     assert row[1:4] == ["local", "docker,local", "ready"], r.stdout  # docker first, no engine: local runs it
     assert note[1:3] == ["(docker):", "Docker"], r.stdout  # the table's note says why docker cannot
-    assert _repo_state() == before
+
+    # what adding a system once meant editing elsewhere is derived from its declaration: CI builds its image,
+    # the docs' table (of the shipped systems) still holds, its Dockerfile's pins are checked
+    plan = build_plan()
+    assert plan[-1] == ImageBuild(NAME, None)
+    proc, builds = run_ci_image_step(tmp_path, [b.source_archive for b in plan if b.source_archive], [site])
+    assert proc.returncode == 0 and builds[-1] == f"build --system {NAME} --quiet", proc.stderr
+    assert len(builds) == len(plan) and f"built {NAME} in " in proc.stdout
+    assert readme_systems_table() == systems_markdown() and NAME not in systems_markdown()
+    row = f"| `{NAME}` | docker, local | a stub driver that reports the ground truth | STUB_VERSION=1 |"
+    assert row in systems_markdown(system_names()).splitlines()
+    assert pin_mismatches(spec) == []
+    (spec.context_dir / "Dockerfile").write_text(DOCKERFILE.replace("STUB_VERSION=1", "STUB_VERSION=2"))
+    assert pin_mismatches(spec) == [f"{spec.context_dir / 'Dockerfile'}: ARG STUB_VERSION=2, the declaration pins 1"]
+    assert _repo_state() == before  # git status: the repository untouched
 
 
 def test_a_bad_entry_point_is_an_error_naming_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

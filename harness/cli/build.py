@@ -49,15 +49,36 @@ def build(
     )
 
 
+def _print_declared(images: bool, markdown: bool) -> None:
+    """``harness systems --images`` / ``--markdown``: plain lines derived from the systems' declarations."""
+    if images:
+        from harness.backends.images import build_plan
+
+        for b in build_plan():
+            typer.echo(f"{b.system} {b.source_archive or '-'}")
+    if markdown:
+        from harness.run.system_table import systems_markdown
+
+        typer.echo(systems_markdown(), nl=False)
+
+
 def register(app: typer.Typer) -> None:
     """Add `build` and `systems` to the root app."""
 
     app.command("build")(build)
 
     @app.command("systems")
-    def systems() -> None:
+    def systems(
+        images: bool = typer.Option(False, "--images", help="Print the images CI builds, one line each: the "
+                                    "system and its pinned source archive's file name (- for none), then stop."),
+        markdown: bool = typer.Option(False, "--markdown", help="Print the docs' systems table (the systems this "
+                                      "repository ships, from their declarations), then stop."),
+    ) -> None:
         """List every system, whether it can run now on its default backend (the first listed; otherwise the
         other backend that can, or no), and whether its binary/wheel or image is present."""
+        if images or markdown:
+            _print_declared(images, markdown)
+            return
         from rich.markup import escape
 
         from harness.backends.docker_build import system_statuses

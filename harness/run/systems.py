@@ -63,6 +63,13 @@ def declaration(name: str) -> SystemDeclaration:
     return runner_class(name).declaration
 
 
+def shipped_system_names() -> list[str]:
+    """The systems this repository ships (``runners/registry.py``), in registry order: every registered one but
+    those of entry points."""
+    plugins = _entry_point_systems(tuple(sys.path))
+    return [name for name in registry() if name not in plugins]
+
+
 def system_names() -> list[str]:
     """Every registered system name, sorted."""
     return sorted(registry())
