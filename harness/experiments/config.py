@@ -170,8 +170,8 @@ class Experiment(BaseModel):
     description: str = Field("", description="Free text shown in reports.")
     systems: list[str] = Field(..., min_length=1, description="Registered system names (`harness systems`).")
     datasets: list[DatasetEntry] = Field(
-        ..., min_length=1, description="Catalog names (e.g. synthetic_forest) or dataset paths (relative to the "
-        "file), each one scene, or scene families ({name, scenes, synth}: harness.experiments.scenes)."
+        ..., min_length=1, description="Catalog names (`harness datasets` lists them) or dataset paths (relative "
+        "to the file), each one scene, or scene families ({name, scenes, synth}: harness.experiments.scenes)."
     )
     params: dict[str, Any] = Field(default_factory=dict, description="System parameters common to every arm.")
     grid: dict[str, list[Any]] = Field(
