@@ -14,7 +14,7 @@ from harness.backends.images import build_plan, pin_mismatches
 from harness.run.declaration import Component
 from harness.run.system_table import systems_markdown
 from harness.run.systems import shipped_system_names
-from tests._systems_fixtures import ci_image_step, readme_systems_table, run_ci_image_step
+from tests._systems_fixtures import ROOT, ci_image_step, readme_systems_table, run_ci_image_step
 
 SPECS = image_specs()
 
@@ -68,3 +68,16 @@ def test_ci_stops_on_a_missing_archive(tmp_path: Path) -> None:
     assert proc.returncode == 1 and builds == ["build --system orbslam2 --quiet --source "
                                                f"{tmp_path / 'upstream' / 'orbslam2.tar.gz'}"]  # fmt: skip
     assert f"missing {tmp_path / 'upstream' / 'dso.tar.gz'} (pinned sources)" in proc.stderr
+
+
+def test_the_image_table_quotes_the_declared_commits() -> None:
+    """docs/docker.md's image table (measured build times and sizes, so written by hand) quotes each image's pinned
+    commits: every component's abbreviated commit stands in its row, and every commit-like word there is one."""
+    rows = {m[1]: m[2] for m in re.finditer(r"^\| `(\w+)` \| ([^|]+) \|", (ROOT / "docs" / "docker.md").read_text(),
+                                            re.M)}  # fmt: skip
+    assert set(SPECS) <= set(rows)
+    for system, spec in SPECS.items():
+        refs = [c.ref for c in spec.components]
+        assert all(ref[:7] in rows[system] for ref in refs), (system, rows[system])
+        quoted = [w for w in re.findall(r"\b[0-9a-f]{7,40}\b", rows[system]) if re.search("[a-f]", w)]
+        assert all(any(ref.startswith(w) for ref in refs) for w in quoted), (system, quoted)
