@@ -48,7 +48,7 @@ def docker_engine():
 def built_image(docker_engine) -> Callable[[str], str]:
     """``built_image(system) -> tag``: builds docker/<system> once per session (layer cache makes rebuilds of an
     unchanged context take seconds) and returns the tag the system's runner uses."""
-    from harness.backends.docker_build import build_image
+    from harness.images.build import build_image
 
     done: dict[str, str] = {}
 
@@ -65,7 +65,7 @@ def classic_image(docker_engine) -> Callable[[str], str]:
     """``classic_image(system) -> tag`` for orbslam2/dso/lsd_slam/svo: present, or built from the pinned upstream
     archive beside the clone (offline); a failure (CI) or skip with the reason when neither is possible."""
     from harness import docker_engine as de
-    from harness.backends.docker_build import build_image, default_tag
+    from harness.images.build import build_image, default_tag
     from tests.conftest import SHARED_UPSTREAM
 
     def _image(system: str) -> str:

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from harness.backends.docker_build import DOCKER_DIR
 from harness.calibration import Calibration
 from harness.datasets.canonical import CanonicalWriter
+from harness.images.build import DOCKER_DIR
 from harness.run.contract import FrameState, collect_driver_output
 from harness.run.systems import get_runner
 from runners._classic import ClassicRunner

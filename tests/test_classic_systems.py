@@ -74,7 +74,7 @@ def test_every_system_is_ready_on_its_default_backend_once_the_images_exist(clas
     import subprocess
     import sys
 
-    from harness.backends.docker_build import system_statuses
+    from harness.images.build import system_statuses
 
     for system in ("orbslam2", "dso", "lsd_slam", "svo"):
         classic_image(system)

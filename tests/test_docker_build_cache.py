@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import (
+from harness.images.build import (
     PINNED_SOURCE,
     Component,
     ImageSpec,

@@ -7,7 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from harness.backends.docker_build import default_tag
+from harness.images.build import default_tag
 from runners.registry import SYSTEMS
 
 

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import DOCKER_DIR, build_context, image_specs
 from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
+from harness.images.build import DOCKER_DIR, build_context, image_specs
 
 IMAGE_SPECS = image_specs()  # from the runners' declarations
 SYSTEMS = sorted(IMAGE_SPECS)

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.backends.docker_build import image_specs
 from harness.calibration import DistortionModel
+from harness.images.build import image_specs
 from harness.run.systems import registry
 
 ROOT = Path(__file__).resolve().parents[1]

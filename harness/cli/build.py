@@ -24,8 +24,8 @@ def build(
     from rich.console import Console
     from rich.markup import escape
 
-    from harness.backends.docker_build import build_image, default_tag
     from harness.cli.progress import ProgressDisplay
+    from harness.images.build import build_image, default_tag
     from harness.progress import ProgressEvent
 
     console = Console()
@@ -60,7 +60,7 @@ def register(app: typer.Typer) -> None:
         other backend that can, or no), and whether its binary/wheel or image is present."""
         from rich.markup import escape
 
-        from harness.backends.docker_build import system_statuses
+        from harness.images.build import system_statuses
 
         def short(reason: str | None, ok: str) -> str:
             if reason is None:

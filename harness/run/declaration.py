@@ -2,7 +2,7 @@
 :class:`~harness.run.contract.Runner`.
 
 The core reads these fields through the registry (:mod:`harness.run.systems`) and derives from them what it used to
-keep in tables of its own: the image definitions the builder uses (:mod:`harness.backends.docker_build`), the log
+keep in tables of its own: the image definitions the builder uses (:mod:`harness.images.build`), the log
 messages a run counts, the files a system writes besides the driver output contract, and what the system accepts.
 Each pinned upstream commit and checksum of a system stands in its declaration only.
 """
@@ -36,7 +36,7 @@ class Image:
 
     ``components`` its pinned upstream repositories; ``needs_harness`` the image runs a python child and gets this
     harness's source; ``build_args`` the image's own build args; ``source_sha256`` the content digests
-    (:func:`harness.backends.docker_build.source_digest`) of sources known to be exactly the pinned commits;
+    (:func:`harness.images.build.source_digest`) of sources known to be exactly the pinned commits;
     ``folder`` the build folder (Dockerfile and the files it copies): None for ``docker/<system>/`` of this
     repository, a relative path under ``docker/``, or an absolute path (a system outside this repository)."""
 
