@@ -188,8 +188,8 @@ def test_the_claims_file_the_docs_quote_is_the_experiments() -> None:
 
 def test_a_row_without_a_test_reads_no_test() -> None:
     from harness.experiments.pairtest import untested
-    from harness.experiments.report.verdicts import verdict_rows
     from harness.experiments.stats import feature_verdict
+    from harness.experiments.verdicts import verdict_rows
 
     rows = verdict_rows([], {}, [feature_verdict(0, 0, 0, 0)])  # no run in either arm
     assert rows and all(r["verdict"] == "no test: arm A has no value" for r in rows)

@@ -209,3 +209,37 @@ def test_no_import_cycles(package: str) -> None:
     components = [c for c in strongly_connected(graph) if any(m.split(".")[0] == package for m in c)]
     report = [f"{' -> '.join(one_cycle(graph, c))}  (tangle of {len(c)}: {', '.join(c)})" for c in components]
     assert not report, "import cycles:\n" + "\n".join(report)
+
+
+def folder_of(module: str) -> str:
+    """The folder a module counts in for the folder graph: a sub-package of ``harness.experiments`` (a module of
+    its own there is its own folder), else a top-level package of ``harness`` (a module of its own: its own folder),
+    else ``runners``."""
+    parts = module.split(".")
+    depth = 3 if parts[:2] == ["harness", "experiments"] else 2
+    return ".".join(parts[:depth]) if parts[0] == "harness" else parts[0]
+
+
+def folder_graph() -> dict[str, set[str]]:
+    """Folder -> the folders its modules import (the full graph, function bodies included)."""
+    folders: dict[str, set[str]] = {}
+    for module, deps in import_graph(function_bodies=True).items():
+        folders.setdefault(folder_of(module), set()).update(folder_of(d) for d in deps)
+    return {f: deps - {f} for f, deps in folders.items()}
+
+
+def test_folder_of() -> None:
+    assert folder_of("harness.experiments.study.build") == "harness.experiments.study"
+    assert folder_of("harness.experiments.pairtest") == "harness.experiments.pairtest"
+    assert folder_of("harness.experiments") == "harness.experiments"
+    assert folder_of("harness.run.contract") == "harness.run"
+    assert folder_of("runners.registry") == "runners"
+
+
+def test_no_cycles_between_experiment_folders() -> None:
+    """The report imports the study, never the reverse; what both use lives below both."""
+    graph = {f: {d for d in deps if d.startswith("harness.experiments")}
+             for f, deps in folder_graph().items() if f.startswith("harness.experiments")}
+    components = strongly_connected(graph)
+    assert not components, f"cycles between folders: {[one_cycle(graph, c) for c in components]}"
+    assert "harness.experiments.study" in graph["harness.experiments.report"]

@@ -13,8 +13,8 @@ import pytest
 from harness.experiments.by_scene import NO_COMMON_SCENE, arm_tests, scene_values
 from harness.experiments.config import DEFAULT_MARGINS, StudyConfig
 from harness.experiments.pairtest import FISHER, INDEPENDENT, MCNEMAR, NO_TEST, PAIRED, WILCOXON, holm_adjust
-from harness.experiments.report.verdicts import CSV_COLUMNS, study_verdicts, verdict_rows, write_verdicts_csv
 from harness.experiments.study.families import MAIN, PAIR, family_rows, family_verdict_rows, system_arms
+from harness.experiments.verdicts import CSV_COLUMNS, study_verdicts, verdict_rows, write_verdicts_csv
 from tests._paired_fixtures import as_sweep, scene_run
 from tests._study_findings_fixtures import paper_study
 
@@ -218,7 +218,7 @@ def test_an_arm_without_a_finished_run_gets_a_no_test_row(tmp_path: Path) -> Non
 
 
 def test_the_verdict_table_states_what_reruns_of_one_scene_allow() -> None:
-    from harness.experiments.report.verdicts import verdict_section
+    from harness.experiments.verdicts import verdict_section
 
     runs = as_sweep([scene_run("orbslam2", 0, params={"n_features": n}, repeat=r) for n in (1000, 3000)
                      for r in range(2)])  # fmt: skip

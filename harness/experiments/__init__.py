@@ -4,11 +4,12 @@ One sub-package per product, over a shared part:
 
 - shared: ``pairtest`` (every p-value, effect size and interval: pure numpy/scipy) -> ``stats`` (summaries and
   comparisons) -> ``config`` (experiment files, the study's claims among them); ``document`` (sections, tables,
-  pages);
+  pages); ``palette`` (the figures' colours); ``runframes`` (one run's frames, reference and aligned segments) ->
+  ``verdicts`` (the arms tested against each other, the study's verdicts, ``verdicts.csv``);
 - :mod:`.sweep`: ``sweepdir`` (the sweep directory) -> ``checks`` (what is refused before a run starts) -> ``run``;
-- :mod:`.report`: ``runframes`` (one run's frames, reference and aligned segments) -> ``plots`` (figures) ->
-  ``verdicts`` (the study's verdicts, ``verdicts.csv``) -> ``build`` (``harness report``, which adds the study);
-- :mod:`.study`: the paper study of a report, the paper's claims read from the experiment;
+- :mod:`.study`: the paper study of a report, the paper's claims read from the experiment, and its figures;
+- :mod:`.report`: ``plots`` (figures) -> ``runpage`` -> ``build`` (``harness report``, which adds the study: the
+  report imports the study, never the reverse);
 - :mod:`.failure_map`: the lighting x wind map, its loss model, figures and documents;
 - :mod:`.nightly`: ``baselines`` -> ``history`` -> ``figures`` -> ``page`` -> ``run`` (the regression against the
   baseline, and the history page of every night).

@@ -11,7 +11,7 @@ of every finished run against the ground truth or the GPS track (each tracked se
 with harness.traj, as in the paper's Fig. 2); every run's timeline; the failed runs with their log tail. Each run
 has its page (:mod:`harness.experiments.report.runpage`). Figures are PNG files under ``OUT/figures/`` written with
 matplotlib's Agg backend; every test, with its p, Holm-adjusted p, effect and interval, is a row of
-``OUT/verdicts.csv`` (:mod:`harness.experiments.report.verdicts`); ``OUT/report_cost.json`` measures the folder.
+``OUT/verdicts.csv`` (:mod:`harness.experiments.verdicts`); ``OUT/report_cost.json`` measures the folder.
 """
 
 from __future__ import annotations
@@ -32,9 +32,8 @@ from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Experiment
 from harness.experiments.document import Rich, Section, fmt, html_page, link, markdown_page, slug
 from harness.experiments.report import plots, summary
-from harness.experiments.report.runframes import dataset_source, load_reference, log_tail, runs_by_dataset
 from harness.experiments.report.runpage import RunPage, write_run_pages
-from harness.experiments.report.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
+from harness.experiments.runframes import dataset_source, load_reference, log_tail, runs_by_dataset
 from harness.experiments.stats import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
 from harness.experiments.study.build import StudyResult, build_study
 from harness.experiments.sweep.sweepdir import (
@@ -47,6 +46,7 @@ from harness.experiments.sweep.sweepdir import (
     run_status,
     sweep_samples,
 )
+from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
 from harness.run.schema import RECORDING

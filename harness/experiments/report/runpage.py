@@ -25,8 +25,9 @@ from harness.datasets.catalog import open_sequence
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError
 from harness.experiments.document import Rich, Section, fmt, html_page, link, slug
+from harness.experiments.palette import INCORRECT_COLOUR, STATE_COLOURS
 from harness.experiments.report import plots, runplots, thumbs
-from harness.experiments.report.runframes import (
+from harness.experiments.runframes import (
     dataset_source,
     frame_correctness,
     log_tail,
@@ -49,8 +50,8 @@ MAX_RECORDING_BYTES = 20_000_000
 MAX_TIMELINE_STATS = 8
 #: Run statuses, one Okabe-Ito colour each (the frame states' colours where they mean the same; sky blue for a
 #: late start that then tracked to the end).
-STATUS_COLOURS = {"ok": plots.STATE_COLOURS["ok"], "lost": plots.STATE_COLOURS["lost"],
-                  "late_init": "#56B4E9", "diverged": plots.INCORRECT_COLOUR, "not_initialised": "#999999"}
+STATUS_COLOURS = {"ok": STATE_COLOURS["ok"], "lost": STATE_COLOURS["lost"],
+                  "late_init": "#56B4E9", "diverged": INCORRECT_COLOUR, "not_initialised": "#999999"}
 #: The metrics a page and the arms table show first (the rest one click away).
 KEY_METRICS = ("tracked_fraction", "correct_fraction", "ate_sim3_rmse", "scale_drift_pct_per_100m", "n_losses",
                "init_frame", "runtime_s")

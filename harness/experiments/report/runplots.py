@@ -1,5 +1,5 @@
 """The run page's top-down figure: one run against the reference (ground truth, or GPS in local ENU metres),
-each tracked segment Sim(3)-aligned on its own (:func:`harness.experiments.report.runframes.align_segments`),
+each tracked segment Sim(3)-aligned on its own (:func:`harness.experiments.runframes.align_segments`),
 correct and incorrect frames in two colours and the frames without a pose marked on the reference at their time.
 """
 
@@ -10,14 +10,9 @@ from pathlib import Path
 import numpy as np
 
 from harness.errors import HarnessError
-from harness.experiments.report.plots import (
-    ARM_COLOURS,
-    INCORRECT_COLOUR,
-    STATE_COLOURS,
-    finish_top_down,
-    plane_axes,
-)
-from harness.experiments.report.runframes import align_segments
+from harness.experiments.palette import ARM_COLOURS, INCORRECT_COLOUR, STATE_COLOURS
+from harness.experiments.report.plots import finish_top_down, plane_axes
+from harness.experiments.runframes import align_segments
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
 

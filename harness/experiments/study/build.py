@@ -23,7 +23,7 @@ Written for a sweep whose experiment has a ``study:`` block (:class:`harness.exp
   (:mod:`harness.experiments.study.legs_report`); the stored metrics per run stay in ``study.json`` (``scale_drift``);
 - **feature-count verdicts**: per system and dataset, the two values of ``study.compare`` (e.g. n_features 1000
   and 3000): Fisher's exact test on the ok counts, the exact Mann-Whitney test on tracked and correct fraction,
-  effects with bootstrap intervals, Holm over the family (:mod:`harness.experiments.report.verdicts`);
+  effects with bootstrap intervals, Holm over the family (:mod:`harness.experiments.verdicts`);
 - **appearance** (Fig. 3 and 4): ``harness appearance compare`` (:func:`harness.appearance.compare.compare_datasets`)
   over ``study.appearance_datasets``, each computed once with the paper's conventions (skip 30, 10 fps) through
   the appearance cache; a dataset path that does not exist is skipped with a note;
@@ -52,10 +52,9 @@ from harness.datasets.catalog import open_sequence
 from harness.errors import HarnessError
 from harness.experiments.config import Experiment, StudyConfig, varied_label
 from harness.experiments.document import Section, fmt, json_safe, markdown_page, slug
-from harness.experiments.report import plots
-from harness.experiments.report.runframes import runs_by_dataset
-from harness.experiments.report.verdicts import study_verdicts, verdict_section
+from harness.experiments.runframes import runs_by_dataset
 from harness.experiments.stats import FeatureVerdict
+from harness.experiments.study import plots
 from harness.experiments.study.claim_table import claim_rows, claims_section
 from harness.experiments.study.claims import (
     CLAIM_RATE,
@@ -82,6 +81,7 @@ from harness.experiments.study.maps import MapSearch, failure_map_section, map_s
 from harness.experiments.study.scene_curves import curves_section, scene_curves, scene_spreads, spread_section
 from harness.experiments.study.testable import family_of, median_or_nan
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
+from harness.experiments.verdicts import study_verdicts, verdict_section
 from harness.settings import names_a_path
 
 log = logging.getLogger(__name__)

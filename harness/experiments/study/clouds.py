@@ -33,7 +33,7 @@ from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
 from harness.experiments.pairtest import PairTest, paired_test
 from harness.experiments.paper_claims import DensityClaim, Falsifiable
-from harness.experiments.report.runframes import dataset_source, runs_by_dataset
+from harness.experiments.runframes import dataset_source, runs_by_dataset
 from harness.experiments.study.claims import paper_analogue
 from harness.experiments.study.common import (
     AGREES,

@@ -14,7 +14,7 @@ import numpy as np
 
 from harness.datasets.catalog import open_sequence
 from harness.errors import HarnessError
-from harness.experiments.report.runframes import align_segments, dataset_source, load_reference, runs_by_dataset
+from harness.experiments.runframes import align_segments, dataset_source, load_reference, runs_by_dataset
 from harness.experiments.study.common import dataset_name, metric
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs
 from harness.formats.run_frames import read_run_frames
@@ -117,7 +117,7 @@ def references(runs: Sequence[SweepRun], notes: list[str]) -> dict[str, DatasetR
 
 
 def dataset_reference(dataset: str) -> DatasetReference:
-    """The run code's reference of ``dataset`` (:func:`harness.experiments.report.runframes.load_reference`), its GPS
+    """The run code's reference of ``dataset`` (:func:`harness.experiments.runframes.load_reference`), its GPS
     fixes in the reference frame (both east-north-up: shifted by their median offset to the ground truth) and the
     turning point of an out-and-back reference."""
     reference, kind = load_reference(dataset)

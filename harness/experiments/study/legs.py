@@ -29,7 +29,7 @@ from harness.datasets.catalog import open_sequence
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig, varied_label
 from harness.experiments.paper_claims import LegClaim
-from harness.experiments.report.runframes import dataset_source, runs_by_dataset
+from harness.experiments.runframes import dataset_source, runs_by_dataset
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name, status
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames

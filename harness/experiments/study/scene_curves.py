@@ -23,7 +23,7 @@ import numpy as np
 
 from harness.experiments.by_scene import family_label, scene_of, scene_values
 from harness.experiments.document import Section, fmt, slug
-from harness.experiments.report import plots
+from harness.experiments.study import plots
 from harness.experiments.sweep.sweepdir import FinishedRun, run_metric, run_status
 
 CORRECT, ATE = "correct_fraction", "ate_sim3_rmse"
