@@ -14,13 +14,13 @@ from pathlib import Path
 import pytest
 from pydantic import ValidationError
 
-from harness.experiments.pairtest import PAIRED, PAIRED_RATE_DIFF, PairTest, paired_test
 from harness.experiments.paper_claims import ClaimTest, PaperClaim, SystemsClaim
 from harness.experiments.study.claims import SceneOutcome, clopper_pearson, min_scenes, rate_verdict
 from harness.experiments.study.clouds import density_verdict, ground_verdict
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_TEST, NOT_TESTABLE
 from harness.experiments.study.no_difference import no_difference_verdict
 from harness.experiments.study.testable import loop_reason, window_reason
+from harness.stats.pairtest import PAIRED, PAIRED_RATE_DIFF, PairTest, paired_test
 from tests._study_findings_fixtures import FakeRun, out_and_back_clip, paper_study, write_fake_sweep
 
 TRAIL, FOREST = "synthetic_trail", "synthetic_forest"
@@ -187,9 +187,9 @@ def test_the_claims_file_the_docs_quote_is_the_experiments() -> None:
 
 
 def test_a_row_without_a_test_reads_no_test() -> None:
-    from harness.experiments.pairtest import untested
-    from harness.experiments.stats import feature_verdict
     from harness.experiments.verdicts import verdict_rows
+    from harness.stats.arms import feature_verdict
+    from harness.stats.pairtest import untested
 
     rows = verdict_rows([], {}, [feature_verdict(0, 0, 0, 0)])  # no run in either arm
     assert rows and all(r["verdict"] == "no test: arm A has no value" for r in rows)

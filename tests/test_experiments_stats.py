@@ -9,7 +9,7 @@ import pytest
 
 from harness.experiments.config import Direction, parse_experiment
 from harness.experiments.nightly.run import check_arms, judge, metric_band, success_band
-from harness.experiments.stats import (
+from harness.stats.arms import (
     ArmKey,
     Sample,
     bootstrap_median_diff_ci,
@@ -148,7 +148,7 @@ def test_check_arms_flags_only_the_degraded_arm() -> None:
 
 
 def test_success_rate_comparison_fisher() -> None:
-    from harness.experiments.stats import compare_success
+    from harness.stats.arms import compare_success
 
     c = compare_success([True] * 8, [False] * 7 + [True], arm_a="a", arm_b="b")
     assert c.metric == "success_rate" and c.diff == pytest.approx(-7 / 8)
@@ -163,7 +163,7 @@ def test_zero_of_five_against_five_of_five_is_2_over_252_on_both_tests() -> None
     """The smallest two-sided p for 5 against 5: both extreme labellings of C(10, 5) = 252, on Fisher's test of
     the ok counts and on the Mann-Whitney test of tracked fractions tied within each arm (scipy's default takes the
     normal approximation there and says 0.0040)."""
-    from harness.experiments.pairtest import FISHER, MW_EXACT, pair_test
+    from harness.stats.pairtest import FISHER, MW_EXACT, pair_test
 
     ok = pair_test([0.0] * 5, [1.0] * 5, binary=True, metric="success_rate")
     assert (ok.test, ok.n_a, ok.n_b) == (FISHER, 5, 5) and ok.p == pytest.approx(2 / 252, rel=1e-12)
@@ -180,7 +180,7 @@ def test_mann_whitney_with_ties_is_the_exact_conditional_p() -> None:
     """A = 0.1, 0.2, 0.2; B = 0.2, 0.3, 0.4. Midranks of the pool: 1, 3, 3, 3, 5, 6; B's rank sum is 3 + 5 + 6 = 14.
     Of the C(6, 3) = 20 ways to pick B's three ranks, sum >= 14 only for {5, 6, 3} (three ways, one per tied 3), and
     every way has sum <= 14: p = 2 min(3/20, 1) = 0.3 (scipy's exact method ignores the ties and says 0.2)."""
-    from harness.experiments.pairtest import mann_whitney, rank_sum_distribution
+    from harness.stats.pairtest import mann_whitney, rank_sum_distribution
 
     test, u, p = mann_whitney([0.1, 0.2, 0.2], [0.2, 0.3, 0.4])
     assert test == "mann_whitney_exact" and p == pytest.approx(0.3, rel=1e-12)
@@ -194,7 +194,7 @@ def test_mann_whitney_with_ties_is_the_exact_conditional_p() -> None:
 def test_mann_whitney_equals_scipy_exact_without_ties_and_the_permutation_test_with_them() -> None:
     from scipy import stats as sps
 
-    from harness.experiments.pairtest import mann_whitney
+    from harness.stats.pairtest import mann_whitney
 
     rng = np.random.default_rng(4)
     for _ in range(3):
@@ -211,7 +211,7 @@ def test_mann_whitney_equals_scipy_exact_without_ties_and_the_permutation_test_w
 
 def test_holm_on_a_small_family_by_hand() -> None:
     """p = 0.02, 0.001, 0.04: sorted 0.001 x 3 = 0.003, 0.02 x 2 = 0.04, 0.04 x 1 = 0.04 (kept monotone)."""
-    from harness.experiments.pairtest import holm_family, pair_test
+    from harness.stats.pairtest import holm_family, pair_test
 
     assert holm_adjust([0.02, 0.001, 0.04]) == pytest.approx([0.04, 0.003, 0.04])
     assert holm_adjust([0.5, 0.01]) == pytest.approx([0.5, 0.02])
@@ -221,7 +221,7 @@ def test_holm_on_a_small_family_by_hand() -> None:
 
 def test_hodges_lehmann_and_cliffs_delta_by_hand() -> None:
     """A = 1, 2, 3; B = 2, 4: differences b - a = 1, 0, -1, 3, 2, 1 -> median 1; signs + 0 - + + + -> 3/6."""
-    from harness.experiments.pairtest import cliffs_delta, hodges_lehmann
+    from harness.stats.pairtest import cliffs_delta, hodges_lehmann
 
     a, b = np.array([1.0, 2.0, 3.0]), np.array([2.0, 4.0])
     assert float(hodges_lehmann(a, b)) == 1.0 and float(cliffs_delta(a, b)) == 0.5
@@ -234,7 +234,7 @@ def test_hodges_lehmann_and_cliffs_delta_by_hand() -> None:
 def test_study_family_is_judged_after_holm() -> None:
     """Two systems, each 0/5 against 5/5 on ok and on tracked fraction: alone each test is 0.0079 < 0.05; as one
     family of four, Holm multiplies the smallest by 4 (0.032 < 0.05, still significant); with 16 tests nothing is."""
-    from harness.experiments.stats import adjust_verdicts, feature_verdict
+    from harness.stats.arms import adjust_verdicts, feature_verdict
 
     one = feature_verdict(0, 5, 5, 5, {"tracked_fraction": ([0.0] * 5, [1.0] * 5)}, system="s")
     assert one.fisher_p == pytest.approx(2 / 252) and one.fisher_p_holm == pytest.approx(2 * 2 / 252)
@@ -251,7 +251,7 @@ def test_study_family_is_judged_after_holm() -> None:
     from dataclasses import asdict
 
     from harness.experiments.document import json_safe
-    from harness.experiments.stats import FeatureVerdict
+    from harness.stats.arms import FeatureVerdict
 
     assert FeatureVerdict.from_dict(json_safe(asdict(two))).tests[2].metric == "correct_fraction"
     # read back from JSON (NaN and infinities as null) it equals what was computed, undefined fields included

@@ -19,9 +19,9 @@ from scipy import stats as sps
 
 from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
-from harness.experiments.stats import feature_verdict
 from harness.experiments.study.claims import NO_CLAIM_STATED, SceneOutcome, paper_analogue, paper_claim, rate_verdict
 from harness.experiments.study.geometry import aligned_length_m, farthest_interior_point
+from harness.stats.arms import feature_verdict
 from tests._study_findings_fixtures import paper_claim_fields, paper_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -221,7 +221,7 @@ def test_fisher_verdict_equals_scipy_on_the_stored_counts(study_report) -> None:
     assert float(study[0]["p"]) == pytest.approx(expected, rel=1e-12)
     assert (int(study[0]["n_a"]), int(study[0]["n_b"])) == (2, 2) and study[0]["adjusted"] == "holm"
     finite = [float(r["p"]) for r in study if r["p"]]
-    from harness.experiments.pairtest import holm_adjust
+    from harness.stats.pairtest import holm_adjust
 
     assert [float(r["p_holm"]) for r in study if r["p"]] == pytest.approx(holm_adjust(finite))
     assert {r["family"] for r in rows} == {"study", "pairwise"}

@@ -5,7 +5,8 @@ including those inside functions and under ``if TYPE_CHECKING:``):
 - ``harness/formats`` (one module per file format) imports nothing from the trajectory maths, the dataset layouts,
   the experiments or the runs;
 - the trajectory maths (``harness/traj``) imports no format, except the orchestration modules named in
-  :data:`TRAJ_ORCHESTRATION`.
+  :data:`TRAJ_ORCHESTRATION`;
+- the pure statistics (``harness/stats``) import no other harness module than themselves (numpy and scipy only).
 """
 
 from __future__ import annotations
@@ -27,8 +28,9 @@ FORBIDDEN = {
     "harness.types": ("harness",),  # all of harness but what ALLOWED_BELOW lists
     "harness.formats": ("harness.traj", "harness.datasets", "harness.experiments", "harness.run", "runners"),
     "harness.traj": ("harness.formats", "harness.datasets", "harness.experiments", "harness.run", "runners"),
+    "harness.stats": ("harness", "runners"),  # all of harness but what ALLOWED_BELOW lists: numpy, scipy, itself
 }
-ALLOWED_BELOW = {"harness.types": ("harness.errors", "harness.types")}
+ALLOWED_BELOW = {"harness.types": ("harness.errors", "harness.types"), "harness.stats": ("harness.stats",)}
 
 
 def _module_name(path: Path) -> str:

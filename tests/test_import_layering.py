@@ -230,7 +230,8 @@ def folder_graph() -> dict[str, set[str]]:
 
 def test_folder_of() -> None:
     assert folder_of("harness.experiments.study.build") == "harness.experiments.study"
-    assert folder_of("harness.experiments.pairtest") == "harness.experiments.pairtest"
+    assert folder_of("harness.experiments.config") == "harness.experiments.config"
+    assert folder_of("harness.stats.pairtest") == "harness.stats"
     assert folder_of("harness.experiments") == "harness.experiments"
     assert folder_of("harness.run.contract") == "harness.run"
     assert folder_of("runners.registry") == "runners"

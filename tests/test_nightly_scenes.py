@@ -18,9 +18,9 @@ from harness.experiments.nightly.history import load_history, record_night
 from harness.experiments.nightly.page import write_history
 from harness.experiments.nightly.run import NightlyResult, check_arms, write_junit
 from harness.experiments.nightly.scenes import arm_verdicts, majority, scene_verdict
-from harness.experiments.stats import Sample
 from harness.experiments.sweep.sweepdir import open_store
 from harness.run.model import RunRecord
+from harness.stats.arms import Sample
 from tests._browser import check_page
 from tests._nightly_fixtures import SCENE_ARM, SCENE_LEVELS, scene_runs
 

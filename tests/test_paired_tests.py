@@ -1,5 +1,5 @@
 """Arms paired by scene: exact Wilcoxon signed-rank and McNemar tests, their floors, intervals over scenes and the
-equivalence judgement (harness.experiments.pairtest)."""
+equivalence judgement (harness.stats.pairtest)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from harness.experiments.pairtest import (
+from harness.stats.pairtest import (
     MCNEMAR,
     PAIRED,
     WILCOXON,

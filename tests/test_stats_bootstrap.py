@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from harness.experiments.stats import bootstrap_ci, bootstrap_median_diff_ci, compare_samples, compare_success
+from harness.stats.arms import bootstrap_ci, bootstrap_median_diff_ci, compare_samples, compare_success
 
 
 def _hand_percentile(a: list[float], b: list[float], n_boot: int, seed: int) -> tuple[float, float]:
@@ -74,7 +74,7 @@ def test_mean_statistic_for_rates() -> None:
 def test_effect_intervals_of_the_pair_test() -> None:
     """The Hodges-Lehmann shift and Cliff's delta come with seeded bootstrap intervals that hold the estimate; a
     clear shift of 0.5 is inside the shift's interval and the delta's interval sits near +1."""
-    from harness.experiments.pairtest import cliffs_delta, hodges_lehmann, pair_test
+    from harness.stats.pairtest import cliffs_delta, hodges_lehmann, pair_test
 
     rng = np.random.default_rng(9)
     a, b = rng.normal(0.0, 0.1, 8), rng.normal(0.5, 0.1, 8)

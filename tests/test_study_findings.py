@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 from harness.experiments.config import load_experiment
-from harness.experiments.pairtest import holm_family, paired_test
 from harness.experiments.study.appearance_order import (
     ORDERINGS,
     Ordering,
@@ -33,6 +32,7 @@ from harness.experiments.study.families import PAIR
 from harness.experiments.study.legs import LegEntry, leg_claim, legs_verdict
 from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
 from harness.experiments.study.no_difference import no_difference_verdict
+from harness.stats.pairtest import holm_family, paired_test
 from tests._study_findings_fixtures import (
     CLIP_NAME,
     MAP_SCALE,

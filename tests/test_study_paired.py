@@ -12,9 +12,9 @@ import pytest
 
 from harness.experiments.by_scene import NO_COMMON_SCENE, arm_tests, scene_values
 from harness.experiments.config import DEFAULT_MARGINS, StudyConfig
-from harness.experiments.pairtest import FISHER, INDEPENDENT, MCNEMAR, NO_TEST, PAIRED, WILCOXON, holm_adjust
 from harness.experiments.study.families import MAIN, PAIR, family_rows, family_verdict_rows, system_arms
 from harness.experiments.verdicts import CSV_COLUMNS, study_verdicts, verdict_rows, write_verdicts_csv
+from harness.stats.pairtest import FISHER, INDEPENDENT, MCNEMAR, NO_TEST, PAIRED, WILCOXON, holm_adjust
 from tests._paired_fixtures import as_sweep, scene_run
 from tests._study_findings_fixtures import paper_study
 
@@ -191,8 +191,8 @@ def test_spread_within_a_scene_comes_from_its_reruns_only(tmp_path: Path) -> Non
 
 
 def test_pairwise_comparisons_pair_arms_that_share_scenes() -> None:
-    from harness.experiments.stats import ArmKey, compare_arms
     from harness.experiments.sweep.sweepdir import sweep_samples
+    from harness.stats.arms import ArmKey, compare_arms
 
     runs = _feature_count_sweep(reruns_of_first=3)
     arms = [ArmKey(f"orbslam2/synthetic_trail/n_features={n}", "orbslam2", "synthetic_trail", {"n_features": n})

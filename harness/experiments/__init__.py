@@ -2,10 +2,11 @@
 
 One sub-package per product, over a shared part:
 
-- shared: ``pairtest`` (every p-value, effect size and interval: pure numpy/scipy) -> ``stats`` (summaries and
-  comparisons) -> ``config`` (experiment files, the study's claims among them); ``document`` (sections, tables,
-  pages); ``palette`` (the figures' colours); ``runframes`` (one run's frames, reference and aligned segments) ->
-  ``verdicts`` (the arms tested against each other, the study's verdicts, ``verdicts.csv``);
+- shared, over the pure statistics of :mod:`harness.stats` (``pairtest``: every p-value, effect size and interval;
+  ``arms``: summaries and comparisons): ``config`` (experiment files, the study's claims among them);
+  ``document`` (sections, tables, pages); ``palette`` (the figures' colours); ``runframes`` (one run's frames,
+  reference and aligned segments) -> ``verdicts`` (the arms tested against each other, the study's verdicts,
+  ``verdicts.csv``);
 - :mod:`.sweep`: ``sweepdir`` (the sweep directory) -> ``checks`` (what is refused before a run starts) -> ``run``;
 - :mod:`.study`: the paper study of a report, the paper's claims read from the experiment, and its figures;
 - :mod:`.report`: ``plots`` (figures) -> ``runpage`` -> ``build`` (``harness report``, which adds the study: the

@@ -1,5 +1,5 @@
 """Two arms compared scene by scene: one value per (arm, scene), then the paired tests of
-:mod:`harness.experiments.pairtest` on the scenes both arms finished.
+:mod:`harness.stats.pairtest` on the scenes both arms finished.
 
 The replicate of a comparison is a scene (a world and path of a family), never a rerun of one scene:
 
@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.experiments.pairtest import INDEPENDENT, NO_TEST, PAIRED, PairTest, pair_test, paired_test
-from harness.experiments.stats import scene_ok, scene_value
 from harness.experiments.sweep.sweepdir import FinishedRun, PlanEntry, run_metric, run_status
+from harness.stats.arms import scene_ok, scene_value
+from harness.stats.pairtest import INDEPENDENT, NO_TEST, PAIRED, PairTest, pair_test, paired_test
 
 MIN_PAIRS = 2
 """Fewest common scenes for a paired test (with fewer, one scene's reruns are all there is)."""

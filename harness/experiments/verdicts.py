@@ -7,7 +7,7 @@ or, for an older sweep with one scene, the independent tests of its reruns (Fish
 effect size, bootstrap interval and attainable floor. All of them are one family: Holm's adjustment over every test
 of every system and family (``study.holm``, on by default); "significant" is said only of an adjusted p below alpha,
 "no difference" only of an interval inside the metric's equivalence margin (``study.margins``), "not shown"
-otherwise (:func:`harness.experiments.pairtest.finding`).
+otherwise (:func:`harness.stats.pairtest.finding`).
 
 ``verdicts.csv`` (:func:`write_verdicts_csv`) holds the sweep's pairwise comparisons (family "pairwise",
 Holm-adjusted over the report's comparisons; the verdict uses the adjusted p only when the experiment asks for it,
@@ -24,7 +24,9 @@ from typing import Any
 
 from harness.experiments.by_scene import arm_tests, family_label
 from harness.experiments.document import Section, fmt
-from harness.experiments.pairtest import (
+from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric
+from harness.stats.arms import ArmKey, Comparison, FeatureVerdict, adjust_verdicts
+from harness.stats.pairtest import (
     FISHER,
     INDEPENDENT,
     MCNEMAR,
@@ -35,8 +37,6 @@ from harness.experiments.pairtest import (
     PairTest,
     significance,
 )
-from harness.experiments.stats import ArmKey, Comparison, FeatureVerdict, adjust_verdicts
-from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric
 
 CSV_FILE = "verdicts.csv"
 NO_RUNS = "an arm has no finished run with a value"

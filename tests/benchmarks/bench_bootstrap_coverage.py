@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from harness.experiments.stats import BootstrapMethod, bootstrap_median_diff_ci
+from harness.stats.arms import BootstrapMethod, bootstrap_median_diff_ci
 
 METHODS: tuple[BootstrapMethod, ...] = ("percentile", "BCa")
 

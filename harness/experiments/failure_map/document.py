@@ -14,7 +14,7 @@ from harness.experiments.failure_map.grid import Cell, CellComparison, FailureMa
 from harness.experiments.failure_map.loss_model import CORRELATION_FLAG, VIF_FLAG
 from harness.experiments.failure_map.loss_summary import across_arms
 from harness.experiments.failure_map.plots import COMPARE_FIGURE, forest_plot_name
-from harness.experiments.pairtest import PairTest
+from harness.stats.pairtest import PairTest
 
 MD_FILE = "failure_map.md"
 HTML_FILE = "failure_map.html"

@@ -15,9 +15,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from harness.appearance.statistics import FIG3
 from harness.errors import validated
 from harness.experiments.failure_map import loss_model as lm
-from harness.experiments.stats import FeatureVerdict
 from harness.experiments.sweep.run import RETRYABLE_STATUSES
 from harness.run.model import MAX_MEMORY_MB
+from harness.stats.arms import FeatureVerdict
 from harness.synth.presets import SynthParams
 
 #: Per-sequence statistics drawn against the tracked fraction (medians over the sequence's frames): the paper's

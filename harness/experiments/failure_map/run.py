@@ -45,9 +45,9 @@ from harness.experiments.failure_map.grid import (
     usable,
 )
 from harness.experiments.failure_map.grid import parse_config as parse_config  # re-exported: part of the API
-from harness.experiments.stats import adjust_verdicts, feature_verdict
 from harness.experiments.sweep.run import SweepResult, run_sweep
 from harness.progress import ProgressFn
+from harness.stats.arms import adjust_verdicts, feature_verdict
 
 log = logging.getLogger(__name__)
 
@@ -387,7 +387,7 @@ def write_found_preset(
 def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
     """Read the ``failure_map.json`` that :func:`write_failure_map` left in ``out_dir``; ExperimentError naming the
     file when it is missing or is not one."""
-    from harness.experiments.stats import FeatureVerdict
+    from harness.stats.arms import FeatureVerdict
 
     path = Path(out_dir) / JSON_FILE
     if not path.is_file():

@@ -8,7 +8,7 @@ Band of one arm, scene and metric (documented in docs/experiments.md, "Regressio
     band   = median_baseline +- k * sigma
 
 IQR / c(n) is the robust standard deviation of the baseline's n repeats of that scene, unbiased for normal samples
-of that size (:func:`harness.experiments.stats.iqr_consistency`); the floor stops the band from collapsing when the
+of that size (:func:`harness.stats.arms.iqr_consistency`); the floor stops the band from collapsing when the
 few repeats happen to agree. The suite's new median outside the band on the bad side
 (by the metric's direction) is a regression, on the good side an improvement. The success rate (status ok) is
 banded binomially: ``p_baseline +- max(k * sqrt(p (1 - p) / n_baseline), 1 / n_baseline)``.
@@ -47,7 +47,6 @@ from harness.experiments.nightly.scenes import (
     ArmVerdict,
     arm_verdicts,
 )
-from harness.experiments.stats import summarise_metric
 from harness.experiments.sweep.executors import RunFn
 from harness.experiments.sweep.run import run_sweep
 from harness.experiments.sweep.sweepdir import (
@@ -58,6 +57,7 @@ from harness.experiments.sweep.sweepdir import (
     run_status,
 )
 from harness.progress import ProgressFn
+from harness.stats.arms import summarise_metric
 
 log = logging.getLogger(__name__)
 
@@ -180,7 +180,7 @@ def judge(value: float, band: Band, direction: Direction) -> str:
 
 class Replicate(Protocol):
     """A run as the band checks see it: a baseline's or tonight's (:class:`NightlyRun`; a
-    :class:`harness.experiments.stats.Sample` is one of a single scene)."""
+    :class:`harness.stats.arms.Sample` is one of a single scene)."""
 
     @property
     def arm_id(self) -> str: ...

@@ -34,7 +34,6 @@ from harness.experiments.document import Rich, Section, fmt, html_page, link, ma
 from harness.experiments.report import plots, summary
 from harness.experiments.report.runpage import RunPage, write_run_pages
 from harness.experiments.runframes import dataset_source, load_reference, log_tail, runs_by_dataset
-from harness.experiments.stats import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
 from harness.experiments.study.build import StudyResult, build_study
 from harness.experiments.sweep.sweepdir import (
     FinishedRun,
@@ -50,6 +49,7 @@ from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_
 from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
 from harness.run.schema import RECORDING
+from harness.stats.arms import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
 from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)

@@ -19,8 +19,8 @@ from typing import Any
 from harness.experiments.config import Experiment
 from harness.experiments.document import Cell, Rich, Section, fmt, join_cells, link
 from harness.experiments.report.runpage import RunPage, status_badge
-from harness.experiments.stats import ArmSummary
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric, run_status
+from harness.stats.arms import ArmSummary
 
 #: Repeats whose tracked or correct fractions span more than this disagree.
 DISAGREE_SPAN = 0.25

@@ -8,7 +8,7 @@ TUM RGB-D, the Bebop office when prepared). A classic clip whose camera barely m
 (:mod:`~harness.experiments.study.reference_motion`): it is left out with a note. An ordering "A above B" of one
 statistic is checked on every pair of a dataset in role A and one in role B: the per-frame-pair values (the
 paper's conventions: skip the first 30 frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 %
-interval of the difference of the medians (:func:`harness.experiments.stats.compare_samples`). Consecutive pairs
+interval of the difference of the medians (:func:`harness.stats.arms.compare_samples`). Consecutive pairs
 of one clip are correlated, so the p-values are optimistic; a pair agrees only when the test is significant and
 the interval excludes zero.
 """
@@ -32,7 +32,6 @@ from harness.datasets.sequence import Sequence as SequenceOfFrames
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.stats import compare_samples
 from harness.experiments.study.claims import paper_analogue, preset_analogue
 from harness.experiments.study.common import (
     AGREES,
@@ -45,6 +44,7 @@ from harness.experiments.study.common import (
 )
 from harness.experiments.study.reference_motion import camera_step_m, check_reference
 from harness.settings import names_a_path
+from harness.stats.arms import compare_samples
 from harness.synth.catalog import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"

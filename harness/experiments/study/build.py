@@ -53,7 +53,6 @@ from harness.errors import HarnessError
 from harness.experiments.config import Experiment, StudyConfig, varied_label
 from harness.experiments.document import Section, fmt, json_safe, markdown_page, slug
 from harness.experiments.runframes import runs_by_dataset
-from harness.experiments.stats import FeatureVerdict
 from harness.experiments.study import plots
 from harness.experiments.study.claim_table import claim_rows, claims_section
 from harness.experiments.study.claims import (
@@ -83,6 +82,7 @@ from harness.experiments.study.testable import family_of, median_or_nan
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.experiments.verdicts import study_verdicts, verdict_section
 from harness.settings import names_a_path
+from harness.stats.arms import FeatureVerdict
 
 log = logging.getLogger(__name__)
 

@@ -10,7 +10,7 @@ travels at. Without ground truth or a known camera height the fraction is not co
 
 **Over scenes.** The replicate is a scene: per scene, the median over its runs. Density (test ``paired``): per
 scene the log of the ratio of the denser system's points per metre to the arm's; the exact Wilcoxon signed-rank
-test over the scenes (:func:`harness.experiments.pairtest.paired_test`) with the median ratio and its interval
+test over the scenes (:func:`harness.stats.pairtest.paired_test`) with the median ratio and its interval
 bootstrapped over scenes. Agrees when p < alpha and the interval of the ratio lies above 1, differs when p < alpha
 and it lies below 1 (the other map denser on most scenes contradicts the claim), cannot tell otherwise; when the
 scenes are too few for any p below alpha (the test's attainable floor, 2 / 2^n) it cannot tell (n scenes). Ten
@@ -31,7 +31,6 @@ from scipy.spatial import cKDTree
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
-from harness.experiments.pairtest import PairTest, paired_test
 from harness.experiments.paper_claims import DensityClaim, Falsifiable
 from harness.experiments.runframes import dataset_source, runs_by_dataset
 from harness.experiments.study.claims import paper_analogue
@@ -53,6 +52,7 @@ from harness.experiments.study.testable import family_of, median_or_nan, scene_l
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.ply import read_ply
 from harness.run.schema import POINTS
+from harness.stats.pairtest import PairTest, paired_test
 from harness.synth.catalog import read_generator_params
 
 #: A point is on the ground within this fraction of the camera height above or below the ground.

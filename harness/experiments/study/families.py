@@ -35,12 +35,12 @@ import numpy as np
 from harness.experiments.by_scene import arm_tests, family_label, scene_values
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.pairtest import PAIRED, PairTest, finding, holm_family
 from harness.experiments.study.claims import paper_analogue
 from harness.experiments.study.common import OUTCOMES, fmt_ci, fmt_num, status
 from harness.experiments.study.no_difference import no_difference_verdict
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.experiments.verdicts import test_row
+from harness.stats.pairtest import PAIRED, PairTest, finding, holm_family
 
 FEATURE_BASED, DIRECT, SEMI_DIRECT = "feature-based", "direct", "semi-direct"
 PAIR = "the paper's pair"

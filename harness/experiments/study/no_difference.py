@@ -2,11 +2,11 @@
 agrees") judged by equivalence, never by a p above alpha: a p above alpha is what too few scenes give whatever
 the truth, so it cannot contradict anything.
 
-The rule (test ``equivalence``) on the comparisons of the claim (:class:`harness.experiments.pairtest.PairTest`,
+The rule (test ``equivalence``) on the comparisons of the claim (:class:`harness.stats.pairtest.PairTest`,
 paired by scene: the ok rate and the tracked fraction, each a difference B - A on 0..1):
 
 - **agrees** when every comparison is equivalent within +-margin: its 95 % interval lies inside the margin
-  (:func:`harness.experiments.pairtest.equivalent`);
+  (:func:`harness.stats.pairtest.equivalent`);
 - **differs** when a comparison shows a difference larger than the margin: significant (Holm-adjusted p below
   alpha) with its effect beyond the margin;
 - **cannot tell** otherwise (an interval reaches past the margin: the data are too few to show equivalence);
@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from harness.experiments.pairtest import PairTest, equivalent
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_ci, no_test
+from harness.stats.pairtest import PairTest, equivalent
 
 #: What contradicts a "no difference" claim unless the experiment states it.
 CONTRADICTED_BY = "a difference beyond the margin, significant over scenes"

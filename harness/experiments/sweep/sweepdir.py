@@ -240,8 +240,8 @@ def load_sweep_runs(sweep_dir: Path) -> list[SweepRun]:
 
 
 def sweep_samples(runs: list[SweepRun]) -> list[Any]:
-    """The finished runs as :class:`harness.experiments.stats.Sample` s (success: status ok)."""
-    from harness.experiments.stats import Sample
+    """The finished runs as :class:`harness.stats.arms.Sample` s (success: status ok)."""
+    from harness.stats.arms import Sample
 
     out = []
     for run in runs:

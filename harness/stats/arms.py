@@ -3,7 +3,7 @@
 Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of repeats, never one number:
 - per arm and metric: median, quartiles (linear interpolation, numpy's default), IQR, n;
 - success rate: the fraction of repeats whose status is ok and whose tracked fraction reaches the threshold;
-- pairwise: every p-value, effect size and interval comes from :func:`harness.experiments.pairtest.pair_test`
+- pairwise: every p-value, effect size and interval comes from :func:`harness.stats.pairtest.pair_test`
   (Fisher's exact test and the difference of ok rates for successes; the exact Mann-Whitney test with the
   Hodges-Lehmann shift and Cliff's delta for values), beside the difference of medians (B - A) with its bootstrap
   CI. A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p
@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from harness.experiments.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
-from harness.experiments.pairtest import (
+from harness.stats.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
+from harness.stats.pairtest import (
     INDEPENDENT,
     BootstrapMethod,
     PairTest,
@@ -35,8 +35,8 @@ from harness.experiments.pairtest import (
     paired_test,
     significance,
 )
-from harness.experiments.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
-from harness.experiments.pairtest import holm_adjust as holm_adjust  # re-exported: part of the API
+from harness.stats.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
+from harness.stats.pairtest import holm_adjust as holm_adjust  # re-exported: part of the API
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,7 @@ class ArmSummary:
 @dataclass(frozen=True)
 class Comparison:
     """Arm B against arm A on one metric; ``diff`` = median(B) - median(A) with its bootstrap CI; ``test`` the
-    p-value's test with its effect size and interval (:class:`harness.experiments.pairtest.PairTest`)."""
+    p-value's test with its effect size and interval (:class:`harness.stats.pairtest.PairTest`)."""
 
     arm_a: str
     arm_b: str
@@ -276,7 +276,7 @@ class FeatureVerdict:
     design: str = INDEPENDENT  # "paired" by scene, "independent" (reruns of one scene) or "none"
     n_pairs: int = 0  # common scenes of a paired verdict
     reason: str = ""  # why there is no test, or "reruns of one scene (NAME)" for the independent design
-    words: tuple[str, ...] = ()  # per test, what it shows (harness.experiments.pairtest.finding)
+    words: tuple[str, ...] = ()  # per test, what it shows (harness.stats.pairtest.finding)
 
     def test(self, metric: str) -> PairTest | None:
         """The test on ``metric`` ("success_rate" for Fisher's), None when it was not tested."""
@@ -327,7 +327,7 @@ def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, 
                     margins: Mapping[str, float] | None = None) -> list[FeatureVerdict]:
     """The verdicts judged as one family: Holm's adjustment over every test of every verdict, each verdict's
     wording from its adjusted p (``holm`` False: from the unadjusted p, and said to be so); ``words`` per test by
-    :func:`harness.experiments.pairtest.finding` with the metric's equivalence margin from ``margins``."""
+    :func:`harness.stats.pairtest.finding` with the metric's equivalence margin from ``margins``."""
     margins = margins or {}
     flat = [t for v in verdicts for t in v.tests]
     adjusted = holm_family(flat) if holm else flat
@@ -356,7 +356,7 @@ def compare_by_scene(
 ) -> list[Comparison]:
     """Arm B against arm A paired by scene (one value per arm and scene: :func:`scene_value`, :func:`scene_ok`),
     on the scenes both have, when there are at least :data:`MIN_SCENES`: McNemar on ok, Wilcoxon on each metric
-    (:func:`harness.experiments.pairtest.paired_test`); ``diff`` and its interval are the paired effect. [] when the
+    (:func:`harness.stats.pairtest.paired_test`); ``diff`` and its interval are the paired effect. [] when the
     arms share fewer scenes (the caller then compares the runs as independent samples)."""
     sa, sb = _by_scene(a), _by_scene(b)
     common = [k for k in sa if k and k in sb]
