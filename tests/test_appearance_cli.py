@@ -89,7 +89,7 @@ def test_compare_a_parent_directory_and_a_missing_one(sources: tuple[Path, Path]
 def test_compare_with_a_single_frame_dataset_has_empty_distances(sources: tuple[Path, Path], tmp_path: Path) -> None:
     from harness.appearance import AppearanceSettings, run_appearance
     from harness.appearance.compare import compare_datasets
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     seq = open_sequence(sources[0])
     run_appearance(seq.head(1), AppearanceSettings(skip=0), tmp_path / "one")

@@ -33,7 +33,7 @@ EUROC = "data/euroc_v101_micro"
 
 @pytest.fixture(scope="module")
 def euroc(shared_dir: Path):
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     return open_sequence(shared_dir / EUROC)
 

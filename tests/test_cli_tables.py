@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
+from harness.catalog.named import CATALOG
 from harness.cli.tables import PIPE_WIDTH, Col, fit_widths, print_table
-from harness.datasets.catalog import CATALOG
 from harness.run.api import RunRecord
 from harness.run.store import ResultsStore
 from runners.registry import SYSTEMS

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from _datasets_fixtures import RangeServer, mean_index, write_euroc, write_sfu, write_video, zip_tree
 
-from harness.datasets.catalog import CATALOG, CatalogEntry, open_sequence
+from harness.catalog.fetch import download, fetch_dataset
+from harness.catalog.info import catalog_status, dataset_info
+from harness.catalog.named import CATALOG, CatalogEntry, open_sequence
+from harness.catalog.prepare import prepare_dataset
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
-from harness.datasets.fetch import download, fetch_dataset
-from harness.datasets.info import catalog_status, dataset_info
-from harness.datasets.prepare import prepare_dataset
 from harness.errors import DatasetError, NetworkError
 from harness.formats.calibration_yaml import write_calibration_yaml
 

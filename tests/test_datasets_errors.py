@@ -8,7 +8,7 @@ import pytest
 from _datasets_fixtures import H, W, write_bag, write_image_folder, write_kitti, write_tum_mono, write_video
 
 from harness.calibration import Calibration
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.errors import CalibrationError, ConfigError, DatasetError, FrameReadError
 
 

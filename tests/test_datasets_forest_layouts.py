@@ -21,9 +21,9 @@ from _forest_fixtures import (
 from scipy.spatial.transform import Rotation
 
 from harness.calibration import Calibration, DistortionModel
-from harness.datasets.catalog import open_sequence
+from harness.catalog.info import dataset_info
+from harness.catalog.named import open_sequence
 from harness.datasets.formats import detect_format
-from harness.datasets.info import dataset_info
 from harness.errors import CalibrationError, ConfigError, DatasetError, HarnessError
 from harness.types.trajectory import Trajectory
 
@@ -254,8 +254,8 @@ def test_finnforest_index_matched(tmp_path: Path) -> None:
 
 def test_catalog_entries_and_prepared_camera(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
-    from harness.datasets.catalog import CATALOG
-    from harness.datasets.prepare import prepare_dataset
+    from harness.catalog.named import CATALOG
+    from harness.catalog.prepare import prepare_dataset
 
     for name in ("rover", "fomo", "tartanair_seasonsforest", "tartanair_winter", "tartanair_gascola",
                  "botanic_garden", "finnforest"):

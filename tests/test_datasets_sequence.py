@@ -10,7 +10,7 @@ import pytest
 from _datasets_fixtures import H, W, mean_index, write_image_folder, write_video
 
 from harness.calibration import Calibration
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 
 
 @pytest.fixture()

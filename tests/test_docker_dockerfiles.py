@@ -186,7 +186,7 @@ def test_pinned_upstream_archives_are_recognised(system: str) -> None:
 
 
 def test_path_map_rewrites_host_paths_at_boundaries(tmp_path: Path) -> None:
-    from harness.backends.docker import CONTAINER_INPUTS, CONTAINER_WORKDIR, PathMap
+    from harness.run.backends.docker import CONTAINER_INPUTS, CONTAINER_WORKDIR, PathMap
 
     work, data, vocab = tmp_path / "w", tmp_path / "root" / "data", tmp_path / "root" / "vocab" / "v.txt"
     m = PathMap(work, [data, work / "input", vocab, data])

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker import DockerBackend
 from harness.docker_engine import BASE_IMAGE
 from harness.errors import DockerError, RunnerError
+from harness.run.backends.docker import DockerBackend
 from harness.run.contract import ExecRequest
 
 pytestmark = [pytest.mark.docker, pytest.mark.slow]
@@ -39,8 +39,8 @@ def _req(argv: list[str], work: Path, data: Path, **kw) -> ExecRequest:
 
 
 def test_backends_by_name() -> None:
-    from harness.backends.local import LocalBackend
     from harness.run.backends import get_backend
+    from harness.run.backends.local import LocalBackend
 
     assert isinstance(get_backend("local"), LocalBackend) and get_backend("local").name == "local"
     assert DockerBackend.name == "docker"
@@ -162,7 +162,7 @@ def test_ctrl_c_removes_the_container(docker_engine, dirs) -> None:
 _WORKER = """
 import os, sys
 from pathlib import Path
-from harness.backends.docker import DockerBackend
+from harness.run.backends.docker import DockerBackend
 from harness.docker_engine import BASE_IMAGE
 from harness.experiments.sweep.executors import _pool_worker_init
 from harness.run.contract import ExecRequest

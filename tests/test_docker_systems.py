@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker import DockerBackend
-from harness.backends.local import LocalBackend
+from harness.run.backends.docker import DockerBackend
+from harness.run.backends.local import LocalBackend
 from harness.run.contract import ExecOutcome, RunStatus, SystemOutput
 from harness.run.status import classify
 from harness.run.systems import get_runner

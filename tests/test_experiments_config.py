@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.datasets.catalog import looks_like_path
+from harness.catalog.named import looks_like_path
 from harness.errors import ConfigError
 from harness.experiments.config import Direction, load_experiment, parse_experiment
 from harness.experiments.scenes import family_name

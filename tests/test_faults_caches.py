@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from harness.datasets.prepare import prepare_dataset
+from harness.catalog.prepare import prepare_dataset
 from harness.synth import make_params
 from harness.synth.catalog import ensure_generated
 from harness.vocab import check_vocabulary, default_vocabulary, default_vocabulary_path
@@ -46,7 +46,7 @@ SYNTH = PREAMBLE + textwrap.dedent(
 )
 PREPARE = PREAMBLE + textwrap.dedent(
     """
-    from harness.datasets.prepare import prepare_dataset
+    from harness.catalog.prepare import prepare_dataset
     prepare_dataset("euroc", sys.argv[1], slow, root=Path(sys.argv[2]), sequence=sys.argv[3])
     """
 )

@@ -16,8 +16,8 @@ import pytest
 from harness.appearance import AppearanceSettings, cached_statistics
 from harness.appearance.cache import cache_dir
 from harness.appearance.pipeline import APPEARANCE_CSV
-from harness.datasets.catalog import open_sequence
-from harness.datasets.prepare import prepare_dataset
+from harness.catalog.named import open_sequence
+from harness.catalog.prepare import prepare_dataset
 from harness.errors import DatasetError
 from harness.formats import entry_checksum
 from harness.formats.entry_checksum import CHECKSUM, checksum_path, verify_entry, write_checksum

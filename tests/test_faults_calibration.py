@@ -114,7 +114,7 @@ def test_a_calibration_for_other_images_is_refused_in_one_line(guessed: Path, tm
 
 
 def test_calibration_option_on_a_catalog_dataset(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from harness.datasets.prepare import prepare_dataset
+    from harness.catalog.prepare import prepare_dataset
     from tests._datasets_fixtures import write_euroc
 
     monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))

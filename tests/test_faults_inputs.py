@@ -162,7 +162,7 @@ def test_sigkill_while_computing_appearance_leaves_no_temporary(harness_cache: P
     """SIGKILL of `harness run` while it computes the appearance statistics leaves a temporary folder in the
     appearance cache; the next computation of that entry removes it and the cache holds only complete entries."""
     from harness.appearance import AppearanceSettings, cached_statistics
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     seq_dir = clean_sequence(harness_cache)
     cache = tmp_path / "cache"

@@ -132,7 +132,7 @@ def test_sigkill_of_the_harness_kills_the_whole_system_tree(tiny: Path, tmp_path
         proc.send_signal(signal.SIGKILL)
         assert _gone_after(GRANDCHILD, t0) < GONE_WITHIN_S
         assert _gone_after(CHILD, t0) < GONE_WITHIN_S
-        assert _gone_after("harness.backends.guard", t0) < GONE_WITHIN_S
+        assert _gone_after("harness.run.backends.guard", t0) < GONE_WITHIN_S
     finally:
         proc.kill()
         proc.wait()
@@ -168,7 +168,7 @@ DOCKER_DRIVER = textwrap.dedent(
     """
     import sys
     from pathlib import Path
-    from harness.backends.docker import DockerBackend
+    from harness.run.backends.docker import DockerBackend
     from harness.run.contract import ExecRequest
     DockerBackend().execute(ExecRequest(argv=["sleep", "600"], workdir=Path(sys.argv[1]), image=sys.argv[2],
                                         timeout_s=600, memory_limit_mb=256))

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 from harness.calibration import Calibration
+from harness.catalog.named import open_sequence
 from harness.datasets.canonical import CanonicalWriter, read_canonical
-from harness.datasets.catalog import open_sequence
 from harness.errors import ConfigError, HarnessError, SettingsError
 from harness.formats.driver_args import key_value_args, long_option_args, parse_key_value_args
 from harness.formats.dso_camera import dso_camera_text, from_dso_camera_txt

@@ -169,13 +169,13 @@ def one_cycle(graph: dict[str, set[str]], component: list[str]) -> list[str]:
 
 def test_graph_sees_known_edges() -> None:
     graph = import_graph()
-    assert "harness.datasets.catalog" in graph["harness.datasets.prepare"]
+    assert "harness.catalog.named" in graph["harness.catalog.prepare"]
     assert "harness.datasets" in graph["harness.synth.catalog"]  # a parent package's __init__ runs too
-    assert "harness.datasets" not in graph["harness.datasets.prepare"]  # ... but not the importer's own package
-    assert "harness.synth" not in graph["harness.datasets.catalog"]  # the synthetic generator is imported lazily
+    assert "harness.datasets" not in graph["harness.datasets.catalog_forest"]  # ... but not the importer's own package
+    assert "harness.synth" not in graph["harness.catalog.named"]  # the synthetic generator is imported lazily
     full = import_graph(function_bodies=True)
     assert graph.keys() == full.keys() and all(graph[m] <= full[m] for m in graph)
-    assert "harness.synth" in full["harness.datasets.catalog"]  # ... which the full graph follows
+    assert "harness.synth" in full["harness.catalog.named"]  # ... which the full graph follows
     assert "runners.registry" in full["harness.run.systems"]  # the core's one entry into the registry, in a function
     assert "runners.registry" not in graph["harness.run.systems"]
     assert full["harness.run"] == set()  # every adapter and backend runs this __init__: the API sits above them
@@ -244,3 +244,15 @@ def test_no_cycles_between_experiment_folders() -> None:
     components = strongly_connected(graph)
     assert not components, f"cycles between folders: {[one_cycle(graph, c) for c in components]}"
     assert "harness.experiments.study" in graph["harness.experiments.report"]
+
+
+def test_no_cycles_between_folders() -> None:
+    """No two folders import each other, directly or round a circle (function bodies included), but for the core's
+    one deliberate entry into the registry (``harness.run.systems`` -> ``runners.registry``)."""
+    graph = folder_graph()
+    assert "runners" in graph["harness.run"] and "harness.run" in graph["runners"]
+    graph["harness.run"] = graph["harness.run"] - {"runners"}
+    components = strongly_connected(graph)
+    assert not components, f"cycles between folders: {[one_cycle(graph, c) for c in components]}"
+    assert "harness.synth" in graph["harness.catalog"] and "harness.datasets" in graph["harness.synth"]
+    assert "harness.run" in graph["harness.images"]  # image building reads the registry, above the run contract

@@ -12,7 +12,7 @@ import pytest
 import yaml
 from _forest_fixtures import write_botanic_garden, write_finnforest, write_fomo, write_rover, write_tartanair
 
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE
@@ -84,7 +84,7 @@ def test_run_tartanair(source, vocab: Path, tmp_path: Path, monkeypatch: pytest.
         padded.append(canvas)
     # the clean sequence runs at 15 Hz: prepare it as a catalog entry would be, with its rate
     traj = write_tartanair(tmp_path / "gascola" / "Easy" / "P000", padded, gt)
-    from harness.datasets.prepare import prepare_dataset
+    from harness.catalog.prepare import prepare_dataset
 
     data = tmp_path / "data"
     out = prepare_dataset("tartanair_gascola", traj, root=data, fps=15.0, link=True)

@@ -106,7 +106,7 @@ def test_the_street_is_a_moving_classic_reference(clips: dict[str, str], street:
     notes: list[str] = []
     tables = appearance_tables([*clips.values(), street], notes, PAPER)
     assert not notes and tables[Path(street).name][0] == CLASSIC
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     steps = {k: camera_step_m(open_sequence(v)) for k, v in {**clips, "street": street}.items()}
     assert steps["street"] == pytest.approx(steps["trail"], rel=0.05)  # the trail's walk and speed
@@ -131,7 +131,7 @@ def test_a_reference_that_does_not_move_is_refused() -> None:
 def test_the_still_euroc_clip_is_no_reference(clips: dict[str, str], street: str) -> None:
     if not EUROC.is_dir():
         pytest.skip(f"the real EuRoC frames are not there ({EUROC}); a fresh clone has no ../shared/data")
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     step = camera_step_m(open_sequence(str(EUROC)))
     assert step is not None and step < 0.002  # the 95-frame clip: the camera moves under 2 mm between pairs

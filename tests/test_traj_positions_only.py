@@ -73,9 +73,9 @@ def test_camera_option_keeps_old_hashes() -> None:
 
 
 def test_fetch_tartanair_from_mirror_and_unreachable(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    from harness.datasets.catalog import open_sequence
-    from harness.datasets.fetch import fetch_dataset
-    from harness.datasets.info import dataset_info
+    from harness.catalog.fetch import fetch_dataset
+    from harness.catalog.info import dataset_info
+    from harness.catalog.named import open_sequence
 
     monkeypatch.setenv("HARNESS_DATA", str(tmp_path / "data"))
     rng = np.random.default_rng(1)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from _datasets_fixtures import H, W, frame, write_euroc, write_image_folder
 
+from harness.catalog.named import open_sequence
 from harness.cli.main import main
-from harness.datasets.catalog import open_sequence
 from harness.errors import CalibrationError, DatasetError, FrameReadError, HarnessError, closest
 
 

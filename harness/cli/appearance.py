@@ -50,8 +50,8 @@ def run(
     from rich.table import Table
 
     from harness.appearance import STATISTICS, AppearanceSettings, run_appearance
+    from harness.catalog.named import open_sequence
     from harness.cli.progress import ProgressDisplay
-    from harness.datasets.catalog import open_sequence
     from harness.settings import runs_root
 
     settings = AppearanceSettings.from_options(fps=fps or None, skip=skip, crop=crop.value)

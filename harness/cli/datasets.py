@@ -17,8 +17,8 @@ def _catalog() -> None:
     fetch`; ``manual``: by hand, as `harness dataset info NAME` says)."""
     from rich.markup import escape
 
+    from harness.catalog.info import catalog_status
     from harness.cli.tables import Col, print_table, table_console
-    from harness.datasets.info import catalog_status
     from harness.settings import data_root
 
     # status beside the name, hidden last; the ground truth is cut first (`dataset info` has it whole)
@@ -44,7 +44,7 @@ def info(
     fps: float | None = typer.Option(None, help="Frame rate of a layout without timestamps (TartanAir)."),
 ) -> None:
     """Format, frame count, duration, resolution, fps, calibration, ground truth / GPS of a dataset."""
-    from harness.datasets.info import dataset_info
+    from harness.catalog.info import dataset_info
 
     opts: dict = {k: v for k, v in (("camera", camera), ("fps", fps)) if v is not None}
     if topic:
@@ -119,8 +119,8 @@ def prepare(
     sequence: str | None = typer.Option(None, help="Prepare one of several sequences (opened as NAME:SEQUENCE)."),
 ) -> None:
     """Turn a download into the canonical layout under the data root (or record a pointer with --link)."""
+    from harness.catalog.prepare import prepare_dataset
     from harness.cli.progress import ProgressDisplay
-    from harness.datasets.prepare import prepare_dataset
 
     given = {"topic": topic, "fps": fps, "times": times, "camera": camera}
     opts: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
@@ -145,8 +145,8 @@ def fetch(
     timeout: float = typer.Option(10.0, help="Seconds to wait for the server before giving up."),
 ) -> None:
     """Download (resumable, checksummed) and prepare a dataset."""
+    from harness.catalog.fetch import fetch_dataset
     from harness.cli.progress import ProgressDisplay
-    from harness.datasets.fetch import fetch_dataset
 
     with ProgressDisplay() as display:
         out = fetch_dataset(name, display, timeout_s=timeout, prepare_progress=display)

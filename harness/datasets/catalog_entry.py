@@ -1,4 +1,4 @@
-"""One named dataset of the catalog (:mod:`harness.datasets.catalog`): where it comes from, how it is read, what
+"""One named dataset of the catalog (:mod:`harness.catalog.named`): where it comes from, how it is read, what
 it provides. Its own module, so the modules that declare entries (the forest datasets, the synthetic ones) import
 it without loading the catalog."""
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.datasets.sequence import Sequence
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.run.schema import LOG, WORK

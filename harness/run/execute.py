@@ -55,7 +55,7 @@ log = logging.getLogger(__name__)
 def open_input(spec_dataset: str, options: InputOptions, progress: ProgressFn | None = None) -> Sequence:
     """The dataset (catalog name or path) cut and transformed by ``options`` (``progress``: its generation), with
     ``options.calibration`` over the dataset's own calibration when given."""
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     chosen: dict[str, Any] = {"camera": options.camera} if options.camera is not None else {}
     if options.calibration is not None:

@@ -69,7 +69,7 @@ def _source_images(sources: Iterable[str | Path], max_images: int) -> Iterator[n
         else:
             names.append(str(src))
     for name in names:  # a catalog name or a dataset layout the readers recognise
-        from harness.datasets.catalog import open_sequence
+        from harness.catalog.named import open_sequence
 
         seq = open_sequence(name)
         n = len(seq)

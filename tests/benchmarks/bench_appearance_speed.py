@@ -111,7 +111,7 @@ MEMORY_CHILD = r"""
 import json, resource, sys, time
 from pathlib import Path
 from harness.appearance import AppearanceSettings, run_appearance
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 if __name__ == "__main__":
     seq = open_sequence(Path(sys.argv[1]))
     t0 = time.perf_counter()
@@ -132,7 +132,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from harness.appearance import AppearanceSettings, kept_frames, run_appearance
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     cv2.setNumThreads(1)
     print(f"cores: {os.cpu_count()}, load average at start: {os.getloadavg()}")

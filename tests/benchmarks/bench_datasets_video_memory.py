@@ -50,7 +50,7 @@ def main() -> int:
 
     import cv2  # noqa: F401  (the baseline includes every import the streaming needs)
 
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     baseline_mb = peak_rss_mb()
     tmp = tempfile.TemporaryDirectory()

@@ -25,7 +25,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from harness.appearance import AppearanceSettings, cached_statistics
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
     from harness.run.api import RunSpec, execute_run
     from harness.vocab import default_vocabulary
 

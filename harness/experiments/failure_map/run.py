@@ -137,7 +137,7 @@ def prepare_sequences(
     appearance statistics once (harness.appearance's cache, the settings the runs join: every frame, no skip)."""
     from harness.appearance import AppearanceSettings, cached_statistics
     from harness.appearance.table import summarise
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
     from harness.synth.catalog import ensure_generated
 
     settings = AppearanceSettings(fps=None, skip=0)
@@ -433,7 +433,7 @@ def read_found_preset(path: Path) -> FoundPreset:
 
 def ground_truths(points: list[GridPoint]) -> dict[str, Any]:
     """Sequence name -> its ground-truth trajectory (world-from-camera), None where it has none."""
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     out: dict[str, Any] = {}
     for point in points:

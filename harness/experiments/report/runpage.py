@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError
 from harness.experiments.document import Rich, Section, fmt, html_page, link, slug

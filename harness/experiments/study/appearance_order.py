@@ -25,7 +25,7 @@ import numpy as np
 from harness.appearance.cache import cached_statistics
 from harness.appearance.settings import AppearanceSettings
 from harness.appearance.table import AppearanceTable
-from harness.datasets.catalog import CATALOG, open_sequence
+from harness.catalog.named import CATALOG, open_sequence
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.datasets.formats import detect_format
 from harness.datasets.sequence import Sequence as SequenceOfFrames

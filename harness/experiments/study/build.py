@@ -48,7 +48,7 @@ import numpy as np
 from harness.appearance.cache import cache_dir, cached_statistics
 from harness.appearance.compare import compare_datasets
 from harness.appearance.settings import AppearanceSettings
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.errors import HarnessError
 from harness.experiments.config import Experiment, StudyConfig, varied_label
 from harness.experiments.document import Section, fmt, json_safe, markdown_page, slug

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.errors import HarnessError
 from harness.experiments.runframes import align_segments, dataset_source, load_reference, runs_by_dataset
 from harness.experiments.study.common import dataset_name, metric

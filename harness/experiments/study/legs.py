@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.datasets.catalog import open_sequence
+from harness.catalog.named import open_sequence
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig, varied_label
 from harness.experiments.paper_claims import LegClaim

@@ -8,7 +8,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from pathlib import Path
 
-from harness.datasets.catalog import CATALOG
+from harness.catalog.named import CATALOG
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.experiments.config import load_experiment
 from harness.experiments.scenes import SceneFamily

@@ -54,7 +54,7 @@ def _kill_descendants() -> None:
                 continue
     except Exception:  # best effort while dying: nothing to report to
         pass
-    docker_backend = sys.modules.get("harness.backends.docker")  # imported only if this process ran a container
+    docker_backend = sys.modules.get("harness.run.backends.docker")  # imported only if this process ran a container
     if docker_backend is not None:
         docker_backend.remove_running_containers()
     partial = sys.modules.get("harness.run.partial")  # the unfinished run folder of the run it was stopped in

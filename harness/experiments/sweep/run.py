@@ -153,7 +153,7 @@ def check_grid_params(experiment: Experiment) -> None:
 
 def _check_datasets(experiment: Experiment, datasets: list[str]) -> None:
     """A dataset path must exist and a name must be in the catalog (its data may still need preparing)."""
-    from harness.datasets.catalog import CATALOG
+    from harness.catalog.named import CATALOG
 
     for dataset in datasets:
         if Path(dataset).is_absolute():
@@ -191,7 +191,7 @@ def _check_dataset_opens(experiment: Experiment, dataset: str) -> None:
 def _catalog_data_present(name: str) -> bool:
     """False for a synthetic catalog dataset not generated yet (the first run generates it, with its progress);
     True for everything else (an unprepared dataset is refused by opening it)."""
-    from harness.datasets.catalog import dataset_dir, parse_name
+    from harness.catalog.named import dataset_dir, parse_name
 
     parsed = parse_name(name)
     if parsed is None:

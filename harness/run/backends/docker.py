@@ -24,8 +24,8 @@ import time
 from pathlib import Path, PurePosixPath
 from typing import TYPE_CHECKING, Any
 
-from harness.backends.guard import DeathGuard
 from harness.errors import DockerError, RunnerError
+from harness.run.backends.guard import DeathGuard
 from harness.run.contract import ExecOutcome, ExecRequest
 
 if TYPE_CHECKING:

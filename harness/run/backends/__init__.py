@@ -1,4 +1,6 @@
-"""Backend selection by name (``local`` child process, ``docker`` container)."""
+"""The backends that execute a runner's :class:`harness.run.contract.ExecRequest`, beside the contract they
+implement: ``local`` (a child process, :mod:`.local`) and ``docker`` (a container, :mod:`.docker`), with the guard
+that kills a run when the harness dies (:mod:`.guard`); and their selection by name."""
 
 from __future__ import annotations
 
@@ -11,11 +13,11 @@ BACKEND_NAMES = ("local", "docker")
 def get_backend(name: str) -> Backend:
     """The backend called ``name``; an unknown name raises RunnerError listing the valid ones."""
     if name == "local":
-        from harness.backends.local import LocalBackend
+        from harness.run.backends.local import LocalBackend
 
         return LocalBackend()
     if name == "docker":
-        from harness.backends.docker import DockerBackend
+        from harness.run.backends.docker import DockerBackend
 
         return DockerBackend()
     raise RunnerError(f"unknown backend '{name}'", field="backend", expected=" or ".join(BACKEND_NAMES))

@@ -7,7 +7,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from harness.datasets.catalog import (
+from harness.catalog.named import (
     CATALOG,
     CatalogEntry,
     dataset_dir,

@@ -11,10 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.calibration import Calibration
-from harness.datasets import canonical
-from harness.datasets._common import resolve_calibration
-from harness.datasets.archive import extract_archive, is_archive
-from harness.datasets.catalog import (
+from harness.catalog.named import (
     SPLIT_OPTION,
     CatalogEntry,
     dataset_dir,
@@ -22,6 +19,9 @@ from harness.datasets.catalog import (
     prepared_sequences,
     shipped_calibration,
 )
+from harness.datasets import canonical
+from harness.datasets._common import resolve_calibration
+from harness.datasets.archive import extract_archive, is_archive
 from harness.datasets.formats import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
@@ -63,7 +63,7 @@ def prepare_dataset(
     """
     entry = get_entry(name)
     if entry.format == "synthetic":
-        from harness import synth  # on first use only, as in catalog._open_entry (the generator is above us)
+        from harness import synth  # on first use only, as in named._open_entry (importing the generator is slow)
 
         return synth.ensure_dataset(entry.name, root or data_root(), progress=progress)
     if from_path is None:

@@ -199,8 +199,8 @@ def _forest_entries() -> list[CatalogEntry]:
 class _Catalog(Mapping[str, CatalogEntry]):
     """Every entry by name, in listing order: the datasets above, the embedded synthetic ones, the forest datasets
     in their published layouts. The synthetic entries are those of the generator's catalog
-    (:func:`harness.synth.catalog.catalog_entries`, declared once there), read on the first look-up: the generator
-    sits above this package."""
+    (:func:`harness.synth.catalog.catalog_entries`, declared once there), read on the first look-up, so that a
+    look-up of another entry does not import the generator."""
 
     @functools.cached_property
     def _entries(self) -> dict[str, CatalogEntry]:
@@ -355,8 +355,7 @@ def _open_entry(entry: CatalogEntry, root: Path | None, options: dict[str, Any],
     progress = options.pop("progress", None)
     split_s = options.pop(SPLIT_OPTION, None)
     if entry.format == "synthetic":
-        # on first use only: the generator sits above this package (it writes harness.datasets.canonical, which
-        # runs this package's __init__), and no other entry needs it
+        # on first use only: importing the generator is slow, and no other entry needs it
         from harness import synth
 
         path = synth.ensure_dataset(entry.name, root or data_root(), progress=progress)

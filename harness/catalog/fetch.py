@@ -15,8 +15,8 @@ import urllib.request
 from pathlib import Path
 from urllib.parse import urlparse
 
-from harness.datasets.catalog import CatalogEntry, get_entry
-from harness.datasets.prepare import prepare_dataset
+from harness.catalog.named import CatalogEntry, get_entry
+from harness.catalog.prepare import prepare_dataset
 from harness.errors import DatasetError, NetworkError
 from harness.progress import ProgressFn, report
 from harness.settings import data_root

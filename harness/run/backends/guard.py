@@ -4,7 +4,7 @@ Two mechanisms, both armed before the system runs:
 
 - the system's first process gets a parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGKILL)``, set between fork
   and exec by :func:`die_with_parent`), so it is killed the instant its harness dies, however that happens;
-- a small guard process (``python -m harness.backends.guard``, in its own session) holds the read end of a pipe
+- a small guard process (``python -m harness.run.backends.guard``, in its own session) holds the read end of a pipe
   whose write end only the harness has. It is told the process group or container of the run; when the pipe
   closes without ``done`` (the harness was SIGKILLed, crashed, or was killed by the OOM killer) it SIGKILLs that
   group and force-removes that container, which reaches what the parent-death signal cannot: grandchildren and
@@ -75,7 +75,7 @@ class DeathGuard:
         self._proc: subprocess.Popen[bytes] | None = None
         try:
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", "harness.backends.guard"], stdin=subprocess.PIPE,
+                [sys.executable, "-m", "harness.run.backends.guard"], stdin=subprocess.PIPE,
                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True, env=_guard_env(),
             )  # fmt: skip
         except OSError as exc:  # the parent-death signal still ends the system's first process

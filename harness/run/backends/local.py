@@ -8,7 +8,7 @@ for multi-threaded C++ systems, so it cannot be the limit itself). An allocation
 raises here: the outcome records it.
 
 The run dies with the harness: the child gets a parent-death signal and a guard process ends its group should the
-harness be killed (:mod:`harness.backends.guard`); an exception in the harness while it waits (Ctrl-C, SIGTERM
+harness be killed (:mod:`harness.run.backends.guard`); an exception in the harness while it waits (Ctrl-C, SIGTERM
 turned into KeyboardInterrupt) kills the group before it propagates.
 """
 
@@ -24,8 +24,8 @@ from pathlib import Path
 
 import psutil
 
-from harness.backends.guard import DeathGuard, die_with_parent
 from harness.errors import RunnerError
+from harness.run.backends.guard import DeathGuard, die_with_parent
 from harness.run.contract import ExecOutcome, ExecRequest
 
 log = logging.getLogger(__name__)
