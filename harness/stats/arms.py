@@ -37,6 +37,7 @@ from harness.stats.pairtest import (
 )
 from harness.stats.pairtest import bootstrap_ci as bootstrap_ci  # re-exported: part of the API
 from harness.stats.pairtest import holm_adjust as holm_adjust  # re-exported: part of the API
+from harness.stats.verdict import Verdict
 
 
 @dataclass(frozen=True)
@@ -117,7 +118,7 @@ class Comparison:
     p_value: float
     p_holm: float
     significant: bool
-    verdict: str
+    verdict: Verdict
     test: PairTest | None = None
 
 
@@ -385,13 +386,13 @@ def _by_scene(samples: Sequence[Sample]) -> dict[str, list[Sample]]:
     return out
 
 
-def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> str:
+def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> Verdict:
     if not significant or not math.isfinite(diff) or diff == 0:
-        return "not shown"
+        return Verdict.NOT_SHOWN
     if higher_is_better is None:
-        return "B higher" if diff > 0 else "B lower"
+        return Verdict.B_HIGHER if diff > 0 else Verdict.B_LOWER
     better = (diff > 0) == higher_is_better
-    return "B better" if better else "B worse"
+    return Verdict.B_BETTER if better else Verdict.B_WORSE
 
 
 @dataclass(frozen=True)

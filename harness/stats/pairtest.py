@@ -36,6 +36,8 @@ from typing import Literal
 import numpy as np
 from scipy import stats as sps
 
+from harness.stats.verdict import Verdict
+
 BootstrapMethod = Literal["BCa", "percentile"]
 
 BCA_MIN_N = 3
@@ -429,7 +431,7 @@ def finding(test: PairTest, alpha: float = 0.05, *, adjusted: bool = True, margi
         return why
     p = test.p_holm if adjusted else test.p
     if p < alpha:
-        return "significant" if adjusted else f"p < {alpha:g} (unadjusted)"
+        return Verdict.SIGNIFICANT if adjusted else f"p < {alpha:g} (unadjusted)"
     if margin is not None and equivalent(test, margin):
         return f"no difference within +-{margin:g}"
     return "not shown (inconclusive)" if margin is not None else "not shown (inconclusive; no margin stated)"
@@ -439,7 +441,7 @@ def significance(p_holm: float, alpha: float = 0.05, adjusted: bool = True) -> s
     """"significant" when the Holm-adjusted p is below alpha, "not significant" otherwise, "n/a" for a p that is
     not finite. ``adjusted`` False (a family left unadjusted on request): "p < alpha (unadjusted)" or "n.s."."""
     if p_holm is None or not math.isfinite(p_holm):
-        return "n/a"
+        return Verdict.NOT_APPLICABLE
     if not adjusted:
         return f"p < {alpha:g} (unadjusted)" if p_holm < alpha else "n.s. (unadjusted)"
-    return "significant" if p_holm < alpha else "not significant"
+    return Verdict.SIGNIFICANT if p_holm < alpha else Verdict.NOT_SIGNIFICANT

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from harness.errors import TrajectoryError
+from harness.stats.verdict import Verdict
 from harness.traj.api import MIN_DRIFT_DISTANCE_M, gps_reference
 from harness.traj.gps import accuracy_weights
 from harness.traj.out_and_back import find_turn
@@ -46,7 +47,7 @@ from harness.types.gps import GpsFixes
 from harness.types.trajectory import Trajectory
 
 MEASURED = "measured"
-CANNOT_TELL = "cannot tell"
+CANNOT_TELL = Verdict.CANNOT_TELL  # a measurement without an interval: the one verdict vocabulary's word
 GROUND_TRUTH = "ground_truth"
 GPS = "gps"
 

@@ -37,7 +37,7 @@ from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
     DIFFERS,
-    Verdict,
+    ClaimVerdict,
     dataset_name,
     fmt_num,
     no_test,
@@ -160,7 +160,7 @@ def appearance_role(dataset: str, study: StudyConfig) -> str | None:
 
 
 def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | np.ndarray,
-                 alpha: float = 0.05) -> tuple[Verdict, dict]:
+                 alpha: float = 0.05) -> tuple[ClaimVerdict, dict]:
     """Whether ``higher``'s values lie above ``lower``'s: agrees when Mann-Whitney p < alpha and the bootstrap 95 %
     interval of median(higher) - median(lower) is above zero, differs when significant with the interval below
     zero, cannot tell otherwise; no test with fewer than :data:`MIN_VALUES` finite values on a side."""
@@ -173,14 +173,14 @@ def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | 
         return no_test(f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
     significant = math.isfinite(cmp.p_value) and cmp.p_value < alpha
     if significant and cmp.ci_low > 0:
-        return Verdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
+        return ClaimVerdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
     if significant and cmp.ci_high < 0:
-        return Verdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
-    return Verdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
+        return ClaimVerdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
+    return ClaimVerdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
                                 f"[{cmp.ci_low:.3g}, {cmp.ci_high:.3g}])"), numbers
 
 
-def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> Verdict:
+def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> ClaimVerdict:
     """All pairs agree: agrees; any pair differs: differs; otherwise cannot tell; no test with a role missing."""
     for role in (ordering.higher, ordering.lower):
         if not present.get(role):
@@ -188,10 +188,10 @@ def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: di
     verdicts = [p.verdict for p in pairs]
     if any(v == DIFFERS for v in verdicts):
         bad = [f"{p.higher} vs {p.lower}" for p in pairs if p.verdict == DIFFERS]
-        return Verdict(DIFFERS, f"reversed for {', '.join(bad)}")
+        return ClaimVerdict(DIFFERS, f"reversed for {', '.join(bad)}")
     if verdicts and all(v == AGREES for v in verdicts):
-        return Verdict(AGREES, f"all {len(verdicts)} pair(s) in the paper's order")
-    return Verdict(CANNOT_TELL, f"{verdicts.count(AGREES)} of {len(verdicts)} pair(s) in the paper's order, "
+        return ClaimVerdict(AGREES, f"all {len(verdicts)} pair(s) in the paper's order")
+    return ClaimVerdict(CANNOT_TELL, f"{verdicts.count(AGREES)} of {len(verdicts)} pair(s) in the paper's order, "
                                 "the others not resolved")
 
 

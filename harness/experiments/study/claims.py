@@ -30,7 +30,7 @@ from harness.experiments.study.common import (
     CANNOT_TELL,
     DIFFERS,
     OUTCOMES,
-    Verdict,
+    ClaimVerdict,
     dataset_name,
     initialised,
     no_test,
@@ -155,7 +155,7 @@ def contradiction(claim: str) -> str:
     return _share(claim, [])[2]
 
 
-def rate_verdict(claim: str | None, scenes: Sequence[SceneOutcome], *, confidence: float = CONFIDENCE) -> Verdict:
+def rate_verdict(claim: str | None, scenes: Sequence[SceneOutcome], *, confidence: float = CONFIDENCE) -> ClaimVerdict:
     """The module docstring's rule on the scenes (those with a run with a system outcome); "no test" without a
     claim or without such a scene."""
     if claim is None:
@@ -169,13 +169,13 @@ def rate_verdict(claim: str | None, scenes: Sequence[SceneOutcome], *, confidenc
     text = (f"{what} on {k} of {n} scene(s), {100 * confidence:g} % interval [{low:.2f}, {high:.2f}] against "
             f"{CLAIM_RATE:g}")
     if n < min_scenes(CLAIM_RATE, confidence):
-        return Verdict(f"{CANNOT_TELL} ({n} scene{'s' if n != 1 else ''})",
+        return ClaimVerdict(f"{CANNOT_TELL} ({n} scene{'s' if n != 1 else ''})",
                        f"{text}; fewer than {min_scenes(CLAIM_RATE, confidence)} scenes cannot decide")
     if low > CLAIM_RATE:
-        return Verdict(AGREES, text)
+        return ClaimVerdict(AGREES, text)
     if high < CLAIM_RATE:
-        return Verdict(DIFFERS, text)
-    return Verdict(CANNOT_TELL, text)
+        return ClaimVerdict(DIFFERS, text)
+    return ClaimVerdict(CANNOT_TELL, text)
 
 
 def scene_outcomes(group: Sequence[FinishedRun]) -> list[SceneOutcome]:
@@ -192,7 +192,7 @@ def scene_outcomes(group: Sequence[FinishedRun]) -> list[SceneOutcome]:
 
 
 def claim_verdict(claim: PaperClaim | None, kind: str | None, scenes: list[SceneOutcome], group: list[FinishedRun],
-                   refs: dict[str, DatasetReference]) -> tuple[str, str, Verdict]:
+                   refs: dict[str, DatasetReference]) -> tuple[str, str, ClaimVerdict]:
     """(test, contradicting outcome, verdict) of the arm's claim on its scenes: not testable by the rules of
     :mod:`harness.experiments.study.testable`, else :func:`rate_verdict`."""
     if claim is None or kind is None:

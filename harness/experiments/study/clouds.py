@@ -38,7 +38,7 @@ from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
     DIFFERS,
-    Verdict,
+    ClaimVerdict,
     dataset_name,
     fmt_ci,
     fmt_num,
@@ -158,7 +158,7 @@ def scene_values(rows: Sequence[CloudRow], value: str) -> dict[str, float]:
     return {k: v for k, v in medians.items() if math.isfinite(v)}
 
 
-def paired_verdict(test: PairTest, alpha: float, above: str, below: str) -> Verdict:
+def paired_verdict(test: PairTest, alpha: float, above: str, below: str) -> ClaimVerdict:
     """A paired test over scenes read as a claim that the effect is positive: agrees when p < alpha and its
     interval lies above 0 (``above`` says what it shows), differs when p < alpha and below 0 (``below``), "cannot
     tell (n scenes)" when the test's attainable floor is not below alpha, cannot tell otherwise."""
@@ -167,17 +167,17 @@ def paired_verdict(test: PairTest, alpha: float, above: str, below: str) -> Verd
         return no_test("no scene with a value on both sides")
     text = f"Wilcoxon over {n} scene(s) p = {test.p:.2g}"
     if not test.floor < alpha:
-        return Verdict(f"{CANNOT_TELL} ({n} scene{'s' if n != 1 else ''})",
+        return ClaimVerdict(f"{CANNOT_TELL} ({n} scene{'s' if n != 1 else ''})",
                        f"{text}; the smallest p {n} scene(s) allow is {test.floor:.2g}, not below {alpha:g}")
     if test.p < alpha and test.ci_low > 0:
-        return Verdict(AGREES, f"{above}: {text}")
+        return ClaimVerdict(AGREES, f"{above}: {text}")
     if test.p < alpha and test.ci_high < 0:
-        return Verdict(DIFFERS, f"{below}: {text}")
-    return Verdict(CANNOT_TELL, f"no clear difference: {text}")
+        return ClaimVerdict(DIFFERS, f"{below}: {text}")
+    return ClaimVerdict(CANNOT_TELL, f"no clear difference: {text}")
 
 
 def density_verdict(denser: dict[str, float], other: dict[str, float], alpha: float = 0.05,
-                    names: tuple[str, str] = ("A", "B")) -> tuple[Verdict, int]:
+                    names: tuple[str, str] = ("A", "B")) -> tuple[ClaimVerdict, int]:
     """Points per metre of tracked path of the system the paper found denser (``denser``: scene -> its median)
     against another's (``other``; ``names``: the two systems), paired by scene on the log ratio (module
     docstring); (verdict, scenes compared)."""
@@ -189,11 +189,11 @@ def density_verdict(denser: dict[str, float], other: dict[str, float], alpha: fl
              if scenes else "")
     v = paired_verdict(test, alpha, f"{names[0]} denser, {ratio}", f"{names[1]} denser, {ratio}")
     if v.verdict not in (AGREES, DIFFERS) and ratio:
-        v = Verdict(v.verdict, f"{v.why}; {ratio}")
+        v = ClaimVerdict(v.verdict, f"{v.why}; {ratio}")
     return v, len(scenes)
 
 
-def ground_verdict(fractions: dict[str, float], alpha: float = 0.05) -> tuple[Verdict, int]:
+def ground_verdict(fractions: dict[str, float], alpha: float = 0.05) -> tuple[ClaimVerdict, int]:
     """"Mostly on the ground" (``fractions``: scene -> the median fraction of its runs' points on the ground),
     tested against one half over scenes (module docstring); (verdict, scenes)."""
     if not fractions:
@@ -203,11 +203,11 @@ def ground_verdict(fractions: dict[str, float], alpha: float = 0.05) -> tuple[Ve
     text = (f"more than half on the ground on {sum(v > GROUND_MAJORITY for v in values)} of {len(values)} "
             f"scene(s) (median {np.median(values):.2f})")
     v = paired_verdict(test, alpha, text, text)
-    return (Verdict(v.verdict, f"{v.why}; {text}") if v.verdict not in (AGREES, DIFFERS) else v), len(values)
+    return (ClaimVerdict(v.verdict, f"{v.why}; {text}") if v.verdict not in (AGREES, DIFFERS) else v), len(values)
 
 
 def _density(here: list[CloudRow], mine: list[CloudRow], density: DensityClaim, label: str, alpha: float
-             ) -> tuple[str, str, Verdict, int]:
+             ) -> tuple[str, str, ClaimVerdict, int]:
     """(subject, values, verdict, scenes) of the density claim on one arm's rows ``mine`` of a family."""
     system = mine[0].system
     denser = scene_values([r for r in here if r.system == density.denser], "points_per_m")
@@ -251,7 +251,7 @@ def cloud_verdicts(rows: Sequence[CloudRow], datasets: Sequence[str], alpha: flo
 
 
 def _testable(claim: Falsifiable, rows: Sequence[CloudRow], refs: dict[str, DatasetReference] | None,
-              needs: tuple[str, ...] = ()) -> Verdict | None:
+              needs: tuple[str, ...] = ()) -> ClaimVerdict | None:
     """"not testable here" when the rows' scenes lack what ``claim`` needs (and ``needs``); None otherwise."""
     if refs is None:
         return None

@@ -12,23 +12,26 @@ from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.experiments.sweep.sweepdir import run_metric as metric
 from harness.experiments.sweep.sweepdir import run_status as status  # noqa: F401 - the study's name for it
 from harness.run.contract import SYSTEM_OUTCOMES
+from harness.stats.verdict import Verdict
 
-AGREES = "agrees"
-DIFFERS = "differs"
-CANNOT_TELL = "cannot tell"
-NO_CLAIM = "n/a"
+# the study's names for the members of the one verdict enumeration
+AGREES = Verdict.AGREES
+DIFFERS = Verdict.DIFFERS
+CANNOT_TELL = Verdict.CANNOT_TELL
+NO_CLAIM = Verdict.NOT_APPLICABLE
 #: A claim the data cannot contradict (a rule of :mod:`harness.experiments.study.testable` says why).
-NOT_TESTABLE = "not testable here"
+NOT_TESTABLE = Verdict.NOT_TESTABLE
 #: A row that ran no test (too few values, nothing to compare): never read as "not significant".
-NO_TEST = "no test"
+NO_TEST = Verdict.NO_TEST
 #: Statuses that are outcomes of the system (the others are infrastructure failures).
 OUTCOMES = SYSTEM_OUTCOMES
 
 
 @dataclass(frozen=True)
-class Verdict:
-    """One of :data:`AGREES`, :data:`DIFFERS`, :data:`CANNOT_TELL`, :data:`NOT_TESTABLE`, :data:`NO_TEST` (or
-    :data:`NO_CLAIM`), and why."""
+class ClaimVerdict:
+    """A claim's :class:`~harness.stats.verdict.Verdict` (:data:`AGREES`, :data:`DIFFERS`, :data:`CANNOT_TELL`,
+    :data:`NOT_TESTABLE`, :data:`NO_TEST` or :data:`NO_CLAIM`; :data:`CANNOT_TELL` may carry its scene count, as
+    "cannot tell (3 scenes)"), and why."""
 
     verdict: str
     why: str
@@ -37,14 +40,14 @@ class Verdict:
         return f"{self.verdict}: {self.why}" if self.why else self.verdict
 
 
-def no_test(reason: str) -> Verdict:
+def no_test(reason: str) -> ClaimVerdict:
     """The verdict of a row that ran no test: reads "no test: REASON"."""
-    return Verdict(NO_TEST, reason)
+    return ClaimVerdict(NO_TEST, reason)
 
 
-def not_testable(reason: str) -> Verdict:
+def not_testable(reason: str) -> ClaimVerdict:
     """The verdict of a claim the data cannot contradict: reads "not testable here: REASON"."""
-    return Verdict(NOT_TESTABLE, reason)
+    return ClaimVerdict(NOT_TESTABLE, reason)
 
 
 def interval(value: object) -> tuple[float, float] | None:
@@ -53,18 +56,18 @@ def interval(value: object) -> tuple[float, float] | None:
     return None
 
 
-def majority(verdicts: Sequence[str], what: str) -> Verdict:
+def majority(verdicts: Sequence[str], what: str) -> ClaimVerdict:
     """The verdict more than half of ``verdicts`` (one per run) share; cannot tell without one (``what``: the runs,
     e.g. "runs with a ratio")."""
     if not verdicts:
-        return Verdict(CANNOT_TELL, f"no {what}")
+        return ClaimVerdict(CANNOT_TELL, f"no {what}")
     counts = {v: verdicts.count(v) for v in (AGREES, DIFFERS, CANNOT_TELL)}
     tally = (f"{counts[AGREES]} agree, {counts[DIFFERS]} differ, {counts[CANNOT_TELL]} cannot tell of "
              f"{len(verdicts)} {what}")
     for v in (AGREES, DIFFERS):
         if 2 * counts[v] > len(verdicts):
-            return Verdict(v, tally)
-    return Verdict(CANNOT_TELL, f"no majority: {tally}")
+            return ClaimVerdict(v, tally)
+    return ClaimVerdict(CANNOT_TELL, f"no majority: {tally}")
 
 
 def fmt_ci(ci: tuple[float, float] | None, digits: int = 3) -> str:

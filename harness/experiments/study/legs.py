@@ -30,7 +30,7 @@ from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig, varied_label
 from harness.experiments.paper_claims import LegClaim
 from harness.experiments.runframes import dataset_source, runs_by_dataset
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name, status
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, ClaimVerdict, dataset_name, status
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.formats.run_frames import read_run_frames
 from harness.traj.out_and_back import find_turn
@@ -204,12 +204,12 @@ def leg_claim(system: str, claims: Sequence[LegClaim]) -> LegClaim | None:
     return next((c for c in claims if c.system == system), None)
 
 
-def legs_verdict(entries: Sequence[LegEntry], claim: LegClaim | None) -> Verdict:
+def legs_verdict(entries: Sequence[LegEntry], claim: LegClaim | None) -> ClaimVerdict:
     """The rule of the module docstring on one arm's entries against one reference."""
     if claim is None:
-        return Verdict(NO_CLAIM, "no claim on this system's return leg stated in the experiment")
+        return ClaimVerdict(NO_CLAIM, "no claim on this system's return leg stated in the experiment")
     if not entries:
-        return Verdict(CANNOT_TELL, "no run")
+        return ClaimVerdict(CANNOT_TELL, "no run")
     t = claim.ratio_below
     unsure = [e for e in entries if e.status != MEASURED]
     below = sum(1 for e in entries if e.status == MEASURED and e.ci_high < t)
@@ -218,12 +218,12 @@ def legs_verdict(entries: Sequence[LegEntry], claim: LegClaim | None) -> Verdict
     tally = (f"of {len(entries)} run(s) {below} below {t:g}, {above} above, {straddle} straddle it, "
              f"{len(unsure)} cannot tell")
     if unsure:
-        return Verdict(CANNOT_TELL, f"{tally} (first: {unsure[0].scene}: {unsure[0].reason})")
+        return ClaimVerdict(CANNOT_TELL, f"{tally} (first: {unsure[0].scene}: {unsure[0].reason})")
     if below == len(entries):
-        return Verdict(AGREES, tally)
+        return ClaimVerdict(AGREES, tally)
     if above == len(entries):
-        return Verdict(DIFFERS, tally)
-    return Verdict(CANNOT_TELL, tally)
+        return ClaimVerdict(DIFFERS, tally)
+    return ClaimVerdict(CANNOT_TELL, tally)
 
 
 def leg_summaries(entries: Sequence[LegEntry], claims: Sequence[LegClaim]) -> list[LegSummary]:

@@ -12,7 +12,7 @@ from typing import Any
 
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
-from harness.experiments.study.common import fmt_num
+from harness.experiments.study.common import CANNOT_TELL, fmt_num
 from harness.experiments.study.legs import DriftEntry, LegEntry, LegStudy
 from harness.traj.api import MIN_DRIFT_DISTANCE_M
 from harness.traj.return_leg import (
@@ -84,7 +84,7 @@ def leg_section(legs: LegStudy, study: StudyConfig, figures: Sequence[Path], out
                    "95 % interval", "note"], [[
         _arm_label(e.arm_id), e.scene, str(e.repeat), e.run_status, REFERENCE_NAMES.get(e.reference, e.reference),
         f"{e.outbound_m:.0f} / {e.return_m:.0f}",
-        fmt_num(e.ratio) if e.status == MEASURED else "cannot tell", _ci(e.ci_low, e.ci_high) if e.status ==
+        fmt_num(e.ratio) if e.status == MEASURED else CANNOT_TELL, _ci(e.ci_low, e.ci_high) if e.status ==
         MEASURED else "-", e.reason or "-",
     ] for e in legs.ratios])  # fmt: skip
     for dataset, scene in legs.out_and_back.items():
@@ -117,7 +117,7 @@ def drift_section(drifts: Sequence[DriftEntry], out_dir: Path, fig_dir: Path, dr
     sec.add_table(["arm", "scene", "repeat", "status", "against", "path [m]", "drift [%/100 m]", "95 % interval",
                    "note"], [[
         _arm_label(d.arm_id), d.scene, str(d.repeat), d.run_status, REFERENCE_NAMES.get(d.reference, d.reference),
-        f"{d.path_m:.0f}", fmt_num(d.drift_pct_per_100m) if d.status == MEASURED else "cannot tell",
+        f"{d.path_m:.0f}", fmt_num(d.drift_pct_per_100m) if d.status == MEASURED else CANNOT_TELL,
         _ci(d.ci_low, d.ci_high) if d.status == MEASURED else "-", d.reason or "-",
     ] for d in drifts])  # fmt: skip
     return sec

@@ -31,7 +31,7 @@ from harness.experiments.study.common import (
     CANNOT_TELL,
     DIFFERS,
     NO_CLAIM,
-    Verdict,
+    ClaimVerdict,
     dataset_name,
     not_testable,
 )
@@ -122,30 +122,31 @@ def loop_run(run: FinishedRun, turn_s: float) -> LoopRun:
     return LoopRun(run.plan.arm_id, run.plan.repeat, status, back, spans, n if text is not None else None, examples)
 
 
-def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | None) -> tuple[str, Verdict]:
+def loop_verdict(system: str, runs: Sequence[LoopRun], paper: SystemsClaim | None) -> tuple[str, ClaimVerdict]:
     """(whether the system closed the loop: yes / no / unknown, the verdict on the paper's claim ``paper`` that
     its systems did not recognise a previously visited location; n/a for a system the claim does not name)."""
     out = loop_output(system)
     claim = paper is not None and system in paper.systems
     if out is None or out.closes is None:
         why = out.source if out is not None else "what it prints on a loop closure is not known"
-        return "unknown", Verdict(CANNOT_TELL if claim else NO_CLAIM, why)
+        return "unknown", ClaimVerdict(CANNOT_TELL if claim else NO_CLAIM, why)
     if not out.closes:
         reason = loop_reason(system) or out.source
-        return "no (cannot)", not_testable(reason) if claim else Verdict(NO_CLAIM, out.source)
+        return "no (cannot)", not_testable(reason) if claim else ClaimVerdict(NO_CLAIM, out.source)
     read = [r for r in runs if r.closures is not None]
     closed = [r for r in read if r.closures]
     back = [r for r in read if r.return_frames > 0]
     if closed:
         closed_text = f"yes, in {len(closed)} of {len(read)} run(s)"
-        return closed_text, Verdict(DIFFERS if claim else NO_CLAIM, f"{sum(r.closures or 0 for r in closed)} closure "
-                                    f"message(s), e.g. {closed[0].examples[0]!r}")
+        n_closures = sum(r.closures or 0 for r in closed)
+        return closed_text, ClaimVerdict(DIFFERS if claim else NO_CLAIM,
+                                         f"{n_closures} closure message(s), e.g. {closed[0].examples[0]!r}")
     if not read:
-        return "unknown", Verdict(CANNOT_TELL if claim else NO_CLAIM, "no run left its system output")
+        return "unknown", ClaimVerdict(CANNOT_TELL if claim else NO_CLAIM, "no run left its system output")
     if not back:
-        return "no", Verdict(CANNOT_TELL if claim else NO_CLAIM,
+        return "no", ClaimVerdict(CANNOT_TELL if claim else NO_CLAIM,
                              "no run tracked past the turn, where a loop could close")
-    return "no", Verdict(AGREES if claim else NO_CLAIM, f"no closure message in {len(read)} run(s); {len(back)} "
+    return "no", ClaimVerdict(AGREES if claim else NO_CLAIM, f"no closure message in {len(read)} run(s); {len(back)} "
                          f"tracked the return leg, {sum(r.one_map_both_legs for r in back)} in one map")
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, Verdict, fmt_ci, no_test
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, ClaimVerdict, fmt_ci, no_test
 from harness.stats.pairtest import PairTest, equivalent
 
 #: What contradicts a "no difference" claim unless the experiment states it.
@@ -31,7 +31,7 @@ def _describe(test: PairTest) -> str:
 
 
 def no_difference_verdict(tests: Sequence[PairTest], margin: float | Mapping[str, float], alpha: float = 0.05
-                          ) -> Verdict:
+                          ) -> ClaimVerdict:
     """The module docstring's rule on ``tests`` (the claim's comparisons of B against A) with +-``margin`` (one
     for every metric, or metric -> margin; a metric without one cannot be shown equivalent)."""
     if not tests:
@@ -46,10 +46,11 @@ def no_difference_verdict(tests: Sequence[PairTest], margin: float | Mapping[str
     text = "; ".join(_describe(t) for t in tests)
     beyond = [t for t in tests if math.isfinite(t.p_holm) and t.p_holm < alpha and not abs(t.effect) <= width(t)]
     if beyond:
-        return Verdict(DIFFERS, f"{beyond[0].metric} differs beyond +-{width(beyond[0]):g}, significant after Holm "
-                       f"(p = {beyond[0].p_holm:.2g}): {text}")
+        return ClaimVerdict(DIFFERS, f"{beyond[0].metric} differs beyond +-{width(beyond[0]):g}, significant "
+                            f"after Holm (p = {beyond[0].p_holm:.2g}): {text}")
     if all(equivalent(t, width(t)) for t in tests):
-        return Verdict(AGREES, f"every interval inside its margin: {text}")
+        return ClaimVerdict(AGREES, f"every interval inside its margin: {text}")
     floors = [t.floor for t in tests if math.isfinite(t.floor)]
     low = f"; the smallest attainable p is {min(floors):.2g}" if floors else ""
-    return Verdict(CANNOT_TELL, f"an interval reaches beyond its margin, too wide to show no difference{low}: {text}")
+    return ClaimVerdict(CANNOT_TELL,
+                        f"an interval reaches beyond its margin, too wide to show no difference{low}: {text}")
