@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from harness.numbers import number as fmt  # noqa: F401 - the one number formatter, under the pages' name
+
 PAGE_CSS = """*{box-sizing:border-box}body{font-family:system-ui,sans-serif;margin:0 auto;padding:1em 1.2em;
 max-width:1400px;line-height:1.4;overflow-wrap:anywhere}table{border-collapse:collapse;font-size:0.85em;margin:0}
 .tbl{overflow-x:auto;max-width:100%;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;text-align:left;
@@ -29,13 +31,6 @@ overflow-x:auto;font-size:0.8em;max-width:100%}code{overflow-wrap:anywhere}detai
 summary{cursor:pointer;font-weight:600}.flag{border-left:4px solid #D55E00;background:#fff4ec;padding:0.4em 0.8em;
 margin:0.6em 0}.badge{display:inline-block;padding:0 0.4em;border-radius:3px;color:#fff;font-size:0.85em}
 .badge.dark{color:#000}.thumbs{display:flex;flex-wrap:wrap;gap:0.5em}.thumbs figure{width:150px}"""
-
-
-def fmt(v: float | None, digits: int = 4) -> str:
-    """``v`` with ``digits`` significant digits; an en dash for None, NaN or an infinity."""
-    if v is None or not math.isfinite(v):
-        return "–"
-    return f"{v:.{digits}g}"
 
 
 def json_safe(value: Any) -> Any:

@@ -25,6 +25,7 @@ from typing import Any
 from harness.experiments.by_scene import arm_tests, family_label
 from harness.experiments.document import Section, fmt
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric
+from harness.numbers import interval, p_value
 from harness.stats.arms import ArmKey, Comparison, FeatureVerdict, adjust_verdicts
 from harness.stats.pairtest import (
     FISHER,
@@ -82,14 +83,6 @@ def study_verdicts(
     return adjust_verdicts(out, alpha=alpha, holm=holm, margins=margins)
 
 
-def _p(p: float) -> str:
-    return "n/a" if p is None or not math.isfinite(p) else f"{p:.4f}"
-
-
-def _interval(low: float, high: float, digits: int = 3) -> str:
-    return "n/a" if not (math.isfinite(low) and math.isfinite(high)) else f"[{fmt(low, digits)}, {fmt(high, digits)}]"
-
-
 def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float, holm: bool = True,
                     margins: Mapping[str, float] | None = None) -> Section:
     """One table row per test of every verdict: the design and scenes, the counts or medians, p, Holm-adjusted p,
@@ -126,12 +119,12 @@ def verdict_section(rows: list[FeatureVerdict], param: str | None, alpha: float,
             else:
                 sa, sb = _median_text(v, t, "a"), _median_text(v, t, "b")
             cliff = "-" if not math.isfinite(t.cliffs_delta) else (
-                f"{fmt(t.cliffs_delta, 3)} {_interval(t.cliffs_low, t.cliffs_high)}")
+                f"{fmt(t.cliffs_delta, 3)} {interval(t.cliffs_low, t.cliffs_high)}")
             words = v.words[i] if i < len(v.words) else _wording(t, alpha, holm)
             body.append([v.system, v.dataset, f"{v.param}={v.value_a}", f"{v.param}={v.value_b}",
-                         _design_text(v), _test_label(t), sa, sb, _p(t.p), _p(t.p_holm) if holm else "-",
-                         _p(t.floor), words, f"{t.effect_name} {fmt(t.effect, 3)}",
-                         _interval(t.ci_low, t.ci_high), cliff])  # fmt: skip
+                         _design_text(v), _test_label(t), sa, sb, p_value(t.p), p_value(t.p_holm) if holm else "-",
+                         p_value(t.floor), words, f"{t.effect_name} {fmt(t.effect, 3)}",
+                         interval(t.ci_low, t.ci_high), cliff])  # fmt: skip
     sec.add_table(header, body)
     return sec
 

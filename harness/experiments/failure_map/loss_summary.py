@@ -19,6 +19,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from harness.numbers import number
+
 #: A statistic that ranks first in at least this share of the bootstrap resamples is a stable first.
 STABLE_SHARE = 0.5
 
@@ -39,7 +41,7 @@ def _share(effect: Mapping[str, Any]) -> str:
 
 def _num(value: Any) -> str:
     """A VIF or condition number: JSON wrote an infinite one (a singular design) as null."""
-    return "inf" if value is None else f"{float(value):.1f}"
+    return number(None if value is None else float(value), 1, missing="inf", fixed=True)
 
 
 def _arms(names: Sequence[str]) -> str:

@@ -81,6 +81,7 @@ from harness.experiments.study.scene_curves import curves_section, scene_curves,
 from harness.experiments.study.testable import family_of, median_or_nan
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, SweepSession, finished_runs
 from harness.experiments.verdicts import study_verdicts, verdict_section
+from harness.numbers import NA
 from harness.settings import names_a_path
 from harness.stats.arms import FeatureVerdict
 
@@ -228,7 +229,7 @@ def drift_rows(runs: Sequence[SweepRun], refs: dict[str, DatasetReference]) -> l
 
 
 def _na(v: float, digits: int = 4) -> str:
-    return "n/a" if v is None or not math.isfinite(v) else fmt(v, digits)
+    return fmt(v, digits, missing=NA)
 
 
 def _percent(v: float) -> str:

@@ -3,7 +3,6 @@ values differ (:mod:`harness.experiments.failure_map`), and the section that sho
 
 from __future__ import annotations
 
-import math
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
 from harness.experiments.failure_map.grid import CellComparison
 from harness.experiments.failure_map.run import FoundPreset, default_out_dir, read_failure_map
+from harness.numbers import p_value
 from harness.settings import names_a_path
 
 
@@ -41,10 +41,6 @@ class MapSearch:
     compare_figure: Path | None  # the copy under the report's figures
 
 
-
-
-def _p(p: float) -> str:
-    return "n/a" if not math.isfinite(p) else f"{p:.4f}"
 
 
 
@@ -124,7 +120,8 @@ def _closest(cell: CellComparison | None) -> str:
         return "n/a"
     v = cell.verdict
     return (f"lighting {cell.lighting:g}, wind {cell.wind:g}: {v.ok_a}/{v.n_a}, {v.ok_b}/{v.n_b}, "
-            f"{_p(v.fisher_p)}, {_p(v.mannwhitney_p)}; {_p(v.fisher_p_holm)}, {_p(v.mannwhitney_p_holm)}")
+            f"{p_value(v.fisher_p)}, {p_value(v.mannwhitney_p)}; "
+            f"{p_value(v.fisher_p_holm)}, {p_value(v.mannwhitney_p_holm)}")
 
 
 def _found(row: MapSearch) -> str:
