@@ -9,7 +9,7 @@ import ast
 import re
 from pathlib import Path
 
-from harness.datasets.catalog import CATALOG
+from harness.catalog.named import CATALOG
 
 ROOT = Path(__file__).resolve().parents[1]
 TOKEN = re.compile(r"[A-Za-z0-9_]+")

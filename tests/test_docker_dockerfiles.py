@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import DOCKER_DIR, build_context, image_specs
 from harness.docker_engine import LABEL_REF, LABEL_SOURCE, LABEL_SYSTEM, LABEL_VERSION
 from harness.formats.dockerfile import dockerfile_instructions
+from harness.images.build import DOCKER_DIR, build_context, image_specs
 
 IMAGE_SPECS = image_specs()  # from the runners' declarations
 SYSTEMS = sorted(IMAGE_SPECS)
@@ -166,7 +166,7 @@ def test_pinned_upstream_archives_are_recognised(system: str) -> None:
 
 
 def test_path_map_rewrites_host_paths_at_boundaries(tmp_path: Path) -> None:
-    from harness.backends.docker import CONTAINER_INPUTS, CONTAINER_WORKDIR, PathMap
+    from harness.run.backends.docker import CONTAINER_INPUTS, CONTAINER_WORKDIR, PathMap
 
     work, data, vocab = tmp_path / "w", tmp_path / "root" / "data", tmp_path / "root" / "vocab" / "v.txt"
     m = PathMap(work, [data, work / "input", vocab, data])

@@ -169,13 +169,13 @@ def one_cycle(graph: dict[str, set[str]], component: list[str]) -> list[str]:
 
 def test_graph_sees_known_edges() -> None:
     graph = import_graph()
-    assert "harness.datasets.catalog" in graph["harness.datasets.prepare"]
+    assert "harness.catalog.named" in graph["harness.catalog.prepare"]
     assert "harness.datasets" in graph["harness.synth.catalog"]  # a parent package's __init__ runs too
-    assert "harness.datasets" not in graph["harness.datasets.prepare"]  # ... but not the importer's own package
-    assert "harness.synth" not in graph["harness.datasets.catalog"]  # the synthetic generator is imported lazily
+    assert "harness.datasets" not in graph["harness.datasets.catalog_forest"]  # ... but not the importer's own package
+    assert "harness.synth" not in graph["harness.catalog.named"]  # the synthetic generator is imported lazily
     full = import_graph(function_bodies=True)
     assert graph.keys() == full.keys() and all(graph[m] <= full[m] for m in graph)
-    assert "harness.synth" in full["harness.datasets.catalog"]  # ... which the full graph follows
+    assert "harness.synth" in full["harness.catalog.named"]  # ... which the full graph follows
     assert "runners.registry" in full["harness.run.systems"]  # the core's one entry into the registry, in a function
     assert "runners.registry" not in graph["harness.run.systems"]
     assert full["harness.run"] == set()  # every adapter and backend runs this __init__: the API sits above them
@@ -209,3 +209,50 @@ def test_no_import_cycles(package: str) -> None:
     components = [c for c in strongly_connected(graph) if any(m.split(".")[0] == package for m in c)]
     report = [f"{' -> '.join(one_cycle(graph, c))}  (tangle of {len(c)}: {', '.join(c)})" for c in components]
     assert not report, "import cycles:\n" + "\n".join(report)
+
+
+def folder_of(module: str) -> str:
+    """The folder a module counts in for the folder graph: a sub-package of ``harness.experiments`` (a module of
+    its own there is its own folder), else a top-level package of ``harness`` (a module of its own: its own folder),
+    else ``runners``."""
+    parts = module.split(".")
+    depth = 3 if parts[:2] == ["harness", "experiments"] else 2
+    return ".".join(parts[:depth]) if parts[0] == "harness" else parts[0]
+
+
+def folder_graph() -> dict[str, set[str]]:
+    """Folder -> the folders its modules import (the full graph, function bodies included)."""
+    folders: dict[str, set[str]] = {}
+    for module, deps in import_graph(function_bodies=True).items():
+        folders.setdefault(folder_of(module), set()).update(folder_of(d) for d in deps)
+    return {f: deps - {f} for f, deps in folders.items()}
+
+
+def test_folder_of() -> None:
+    assert folder_of("harness.experiments.study.build") == "harness.experiments.study"
+    assert folder_of("harness.experiments.config") == "harness.experiments.config"
+    assert folder_of("harness.stats.pairtest") == "harness.stats"
+    assert folder_of("harness.experiments") == "harness.experiments"
+    assert folder_of("harness.run.contract") == "harness.run"
+    assert folder_of("runners.registry") == "runners"
+
+
+def test_no_cycles_between_experiment_folders() -> None:
+    """The report imports the study, never the reverse; what both use lives below both."""
+    graph = {f: {d for d in deps if d.startswith("harness.experiments")}
+             for f, deps in folder_graph().items() if f.startswith("harness.experiments")}
+    components = strongly_connected(graph)
+    assert not components, f"cycles between folders: {[one_cycle(graph, c) for c in components]}"
+    assert "harness.experiments.study" in graph["harness.experiments.report"]
+
+
+def test_no_cycles_between_folders() -> None:
+    """No two folders import each other, directly or round a circle (function bodies included), but for the core's
+    one deliberate entry into the registry (``harness.run.systems`` -> ``runners.registry``)."""
+    graph = folder_graph()
+    assert "runners" in graph["harness.run"] and "harness.run" in graph["runners"]
+    graph["harness.run"] = graph["harness.run"] - {"runners"}
+    components = strongly_connected(graph)
+    assert not components, f"cycles between folders: {[one_cycle(graph, c) for c in components]}"
+    assert "harness.synth" in graph["harness.catalog"] and "harness.datasets" in graph["harness.synth"]
+    assert "harness.run" in graph["harness.images"]  # image building reads the registry, above the run contract

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import _build_args, build_context, image_spec
-from harness.backends.images import ImageBuild, build_plan, pin_mismatches
+from harness.images.build import _build_args, build_context, image_spec
+from harness.images.plan import ImageBuild, build_plan, pin_mismatches
 from harness.run.api import RunSpec, execute_run
 from harness.run.schema import validate_run_dir
 from harness.run.system_table import systems_markdown

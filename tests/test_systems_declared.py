@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from harness.backends.docker_build import ImageSpec, image_specs
-from harness.backends.images import build_plan, pin_mismatches
+from harness.images.build import ImageSpec, image_specs
+from harness.images.plan import build_plan, pin_mismatches
 from harness.run.declaration import Component
 from harness.run.system_table import systems_markdown
 from harness.run.systems import shipped_system_names

@@ -24,8 +24,8 @@ def build(
     from rich.console import Console
     from rich.markup import escape
 
-    from harness.backends.docker_build import build_image, default_tag
     from harness.cli.progress import ProgressDisplay
+    from harness.images.build import build_image, default_tag
     from harness.progress import ProgressEvent
 
     console = Console()
@@ -52,7 +52,7 @@ def build(
 def _print_declared(images: bool, markdown: bool) -> None:
     """``harness systems --images`` / ``--markdown``: plain lines derived from the systems' declarations."""
     if images:
-        from harness.backends.images import build_plan
+        from harness.images.plan import build_plan
 
         for b in build_plan():
             typer.echo(f"{b.system} {b.source_archive or '-'}")
@@ -81,7 +81,7 @@ def register(app: typer.Typer) -> None:
             return
         from rich.markup import escape
 
-        from harness.backends.docker_build import system_statuses
+        from harness.images.build import system_statuses
 
         def short(reason: str | None, ok: str) -> str:
             if reason is None:

@@ -45,9 +45,9 @@ from harness.experiments.failure_map.grid import (
     usable,
 )
 from harness.experiments.failure_map.grid import parse_config as parse_config  # re-exported: part of the API
-from harness.experiments.stats import adjust_verdicts, feature_verdict
 from harness.experiments.sweep.run import SweepResult, run_sweep
 from harness.progress import ProgressFn
+from harness.stats.arms import adjust_verdicts, feature_verdict
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +137,7 @@ def prepare_sequences(
     appearance statistics once (harness.appearance's cache, the settings the runs join: every frame, no skip)."""
     from harness.appearance import AppearanceSettings, cached_statistics
     from harness.appearance.table import summarise
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
     from harness.synth.catalog import ensure_generated
 
     settings = AppearanceSettings(fps=None, skip=0)
@@ -389,7 +389,7 @@ def write_found_preset(
 def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
     """Read the ``failure_map.json`` that :func:`write_failure_map` left in ``out_dir``; ExperimentError naming the
     file when it is missing or is not one."""
-    from harness.experiments.stats import FeatureVerdict
+    from harness.stats.arms import FeatureVerdict
 
     path = Path(out_dir) / JSON_FILE
     if not path.is_file():
@@ -435,7 +435,7 @@ def read_found_preset(path: Path) -> FoundPreset:
 
 def ground_truths(points: list[GridPoint]) -> dict[str, Any]:
     """Sequence name -> its ground-truth trajectory (world-from-camera), None where it has none."""
-    from harness.datasets.catalog import open_sequence
+    from harness.catalog.named import open_sequence
 
     out: dict[str, Any] = {}
     for point in points:

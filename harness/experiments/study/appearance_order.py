@@ -8,7 +8,7 @@ TUM RGB-D, the Bebop office when prepared). A classic clip whose camera barely m
 (:mod:`~harness.experiments.study.reference_motion`): it is left out with a note. An ordering "A above B" of one
 statistic is checked on every pair of a dataset in role A and one in role B: the per-frame-pair values (the
 paper's conventions: skip the first 30 frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 %
-interval of the difference of the medians (:func:`harness.experiments.stats.compare_samples`). Consecutive pairs
+interval of the difference of the medians (:func:`harness.stats.arms.compare_samples`). Consecutive pairs
 of one clip are correlated, so the p-values are optimistic; a pair agrees only when the test is significant and
 the interval excludes zero.
 """
@@ -25,26 +25,26 @@ import numpy as np
 from harness.appearance.cache import cached_statistics
 from harness.appearance.settings import AppearanceSettings
 from harness.appearance.table import AppearanceTable
-from harness.datasets.catalog import CATALOG, open_sequence
+from harness.catalog.named import CATALOG, open_sequence
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.datasets.formats import detect_format
 from harness.datasets.sequence import Sequence as SequenceOfFrames
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
-from harness.experiments.stats import compare_samples
 from harness.experiments.study.claims import analogue_environment, paper_analogue, preset_analogue
 from harness.experiments.study.common import (
     AGREES,
     CANNOT_TELL,
     DIFFERS,
-    Verdict,
+    ClaimVerdict,
     dataset_name,
     fmt_num,
     no_test,
 )
 from harness.experiments.study.reference_motion import camera_step_m, check_reference
 from harness.settings import names_a_path
+from harness.stats.arms import compare_samples
 from harness.synth.catalog import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
@@ -168,7 +168,7 @@ def appearance_role(dataset: str, study: StudyConfig) -> str | None:
 
 
 def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | np.ndarray,
-                 alpha: float = 0.05) -> tuple[Verdict, dict]:
+                 alpha: float = 0.05) -> tuple[ClaimVerdict, dict]:
     """Whether ``higher``'s values lie above ``lower``'s: agrees when Mann-Whitney p < alpha and the bootstrap 95 %
     interval of median(higher) - median(lower) is above zero, differs when significant with the interval below
     zero, cannot tell otherwise; no test with fewer than :data:`MIN_VALUES` finite values on a side."""
@@ -181,14 +181,14 @@ def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | 
         return no_test(f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
     significant = math.isfinite(cmp.p_value) and cmp.p_value < alpha
     if significant and cmp.ci_low > 0:
-        return Verdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
+        return ClaimVerdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
     if significant and cmp.ci_high < 0:
-        return Verdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
-    return Verdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
+        return ClaimVerdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
+    return ClaimVerdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
                                 f"[{cmp.ci_low:.3g}, {cmp.ci_high:.3g}])"), numbers
 
 
-def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> Verdict:
+def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> ClaimVerdict:
     """All pairs agree: agrees; any pair differs: differs; otherwise cannot tell; no test with a role missing."""
     for role in (ordering.higher, ordering.lower):
         if not present.get(role):
@@ -196,10 +196,10 @@ def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: di
     verdicts = [p.verdict for p in pairs]
     if any(v == DIFFERS for v in verdicts):
         bad = [f"{p.higher} vs {p.lower}" for p in pairs if p.verdict == DIFFERS]
-        return Verdict(DIFFERS, f"reversed for {', '.join(bad)}")
+        return ClaimVerdict(DIFFERS, f"reversed for {', '.join(bad)}")
     if verdicts and all(v == AGREES for v in verdicts):
-        return Verdict(AGREES, f"all {len(verdicts)} pair(s) in the paper's order")
-    return Verdict(CANNOT_TELL, f"{verdicts.count(AGREES)} of {len(verdicts)} pair(s) in the paper's order, "
+        return ClaimVerdict(AGREES, f"all {len(verdicts)} pair(s) in the paper's order")
+    return ClaimVerdict(CANNOT_TELL, f"{verdicts.count(AGREES)} of {len(verdicts)} pair(s) in the paper's order, "
                                 "the others not resolved")
 
 

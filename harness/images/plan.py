@@ -2,7 +2,7 @@
 Dockerfile's pinned defaults agree with its declaration.
 
 The declaration (:class:`~harness.run.declaration.Image`) is the one source of a system's pins: the builder passes
-them as build args (:func:`harness.backends.docker_build._build_args`). A Dockerfile may repeat a pin as an
+them as build args (:func:`harness.images.build._build_args`). A Dockerfile may repeat a pin as an
 ``ARG`` default (so that a plain ``docker build`` of the folder clones the same commit, and so that the engine's
 layer cache of existing images stays valid); :func:`pin_mismatches` is the check that such a default never
 drifts from the declaration."""
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from harness.backends.docker_build import ImageSpec, image_specs
 from harness.formats.dockerfile import dockerfile_args
+from harness.images.build import ImageSpec, image_specs
 
 
 @dataclass(frozen=True)
