@@ -16,11 +16,10 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from harness.formats.ply import write_ply
-from harness.formats.run_frames import write_run_frames
-from harness.formats.tum import write_tum
-from harness.run.contract import ExecOutcome
-from harness.run.rundir import write_log
+from harness.run.contract import ExecOutcome, SystemOutput
+from harness.run.folder import RunFolder
+from harness.run.rundir import harness_info, host_info
+from harness.run.schema import DatasetInfo, HarnessInfo, HostInfo, RunConfig, RunInfo, RunMetrics, SystemInfo
 from harness.synth.presets import SynthParams
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
@@ -101,24 +100,40 @@ def write_fake_run(run_dir: Path, clip: str, gt: Trajectory, run: FakeRun, rng: 
     frames = FrameTable(index=np.arange(n), timestamps_s=gt.timestamps_s, state=state,
                         segment=np.where(tracked, 0, -1), positions=positions, quat_xyzw=quat,
                         n_tracked_points=np.where(tracked, 150, 0), process_ms=np.full(n, 20.0))
-    write_run_frames(run_dir / "frames.csv", frames, None)
-    write_tum(run_dir / "trajectory.tum", frames.trajectory(), header=False)
-    if run.n_ground + run.n_trees:
-        write_ply(run_dir / "points.ply", _map_points(gt, run, rng))
+    folder = RunFolder(run_dir)
+    folder.write_frames(frames, None)
+    points = _map_points(gt, run, rng) if run.n_ground + run.n_trees else None
+    folder.write_outputs(frames, SystemOutput(frames=[], points=points))
     work = run_dir / "work"
     work.mkdir()
     (work / "stdout.log").write_text("\n".join(run.stdout) + "\n")
     (work / "stderr.log").write_text("")
     outcome = ExecOutcome(0, None, False, False, 10.0, 100.0, work / "stdout.log", work / "stderr.log")
-    write_log(run_dir, [f"harness: {run.system} on {clip}"], outcome, [f"status: {run.status}"])
-    (run_dir / "config.yaml").write_text(yaml.safe_dump({"dataset": {"path": clip}}))
+    folder.write_log([f"harness: {run.system} on {clip}"], outcome, [f"status: {run.status}"])
+    folder.write_config(_config(run_dir.name, clip, run, n, gt))
     metrics = {"status": run.status, "n_frames": n, "n_tracked": int(tracked.sum()),
                "tracked_fraction": float(tracked.mean()), "n_map_points": run.n_ground + run.n_trees}
     if run.ratio is not None:
         metrics.update(return_outbound_scale_ratio=run.ratio[0], return_outbound_scale_ratio_ci95=list(run.ratio[1:]),
                        scale_drift_source="ground truth")
-    (run_dir / "metrics.json").write_text(json.dumps(metrics))
+    zero = dict.fromkeys(("n_losses", "longest_tracked_run", "n_reinits", "n_relocalisations", "n_segments"), 0)
+    folder.write_metrics(RunMetrics(**zero, longest_tracked_fraction=0.0, runtime_s=10.0, **metrics))
     return metrics
+
+
+def _config(run_id: str, clip: str, run: FakeRun, n: int, gt: Trajectory) -> RunConfig:
+    """The run's config.yaml: the dataset it read (``clip``) and what ran, the rest as a run records it."""
+    stamp = "2026-01-01T00:00:00.000000Z"
+    return RunConfig(
+        run=RunInfo(run_id=run_id, key=run_id, repeat=run.repeat, started_utc=stamp, finished_utc=stamp),
+        system=SystemInfo(name=run.system, version="fabricated", backend="local", argv=[]),
+        params=dict(run.params),
+        dataset=DatasetInfo(name=Path(clip).name, path=clip, input={}, n_frames=n,
+                            duration_s=float(gt.timestamps_s[-1] - gt.timestamps_s[0]), fps=5.0, ground_truth=True,
+                            gps=False, materialised=False),
+        calibration={}, limits={}, appearance=None, harness=HarnessInfo(**harness_info()),
+        host=HostInfo(**host_info()), spec={"system": run.system, "dataset": clip, "params": dict(run.params)},
+    )  # fmt: skip
 
 
 PAPER_YAML = Path(__file__).resolve().parent.parent / "experiments" / "paper.yaml"

@@ -257,8 +257,9 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     closure message too. ORB-SLAM3 loads the escaped settings (it prints the feature count it read), the run ends with
     a status of its tracking, not ``crashed``, no atlas is written, the run's log.txt gains no line and the study
     counts no loop closure from the folder's name (the system prints the keyframe file's path, relative)."""
-    from harness.experiments.study.loops import count_closures, system_output
+    from harness.experiments.study.loops import count_closures
     from harness.run.api import InputOptions, RunSpec, execute_run
+    from harness.run.folder import RunFolder
 
     folder = tmp_path / f"clip\n{ATLAS}\n# {EVIL['breaks_yaml']}"
     folder.mkdir()
@@ -279,7 +280,7 @@ def test_orbslam3_runs_on_an_image_folder_whose_name_injects_a_key(seq_dir: Path
     header, footer = log.split("\n===== system stdout =====\n")[0], log.split("\n===== harness =====\n")[1]
     assert f"\\n{ATLAS}" in header and log.count("===== system stdout =====") == 1
     assert not [line for line in (header + footer).splitlines() if line.startswith("System.")]
-    assert count_closures("orbslam3", system_output(rec.run_dir) or "") == (0, [])  # as the study reads it
+    assert count_closures("orbslam3", RunFolder(rec.run_dir).system_output() or "") == (0, [])  # as the study reads it
     # ORB-SLAM3 saves an atlas as NAME.osa, relative to its working directory (the run's work dir)
     written = [*out.rglob("*"), *Path.cwd().iterdir()]
     assert not [p for p in written if p.suffix == ".osa" or p.name.startswith("atlas")]

@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from harness.cli.main import app
 from harness.run.api import RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from runners import registry
 from tests._run_fixtures import OracleRunner, write_tiny_sequence
 

@@ -8,7 +8,7 @@ import pytest
 
 from harness.formats.ply import read_ply
 from harness.run.api import InputOptions, RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from runners.colmap import colmap_binary
 from tests._run_seq import clean_sequence
 

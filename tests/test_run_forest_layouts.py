@@ -14,7 +14,7 @@ from _forest_fixtures import write_botanic_garden, write_finnforest, write_fomo,
 
 from harness.datasets.catalog import open_sequence
 from harness.run.api import InputOptions, RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from harness.traj.local_frame import POSITIONS_ONLY_NOTE
 
 pytestmark = pytest.mark.slow

@@ -10,7 +10,7 @@ import pytest
 
 from harness.formats.ply import read_ply
 from harness.run.api import InputOptions, RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from harness.run.store import ResultsStore
 from harness.vocab import file_sha256
 

@@ -21,8 +21,8 @@ from pathlib import Path
 import pytest
 
 from harness.run.api import InputOptions, RunSpec, execute_run
+from harness.run.folder import validate_run_dir
 from harness.run.safety import find_run_dirs, rebuild_store
-from harness.run.schema import validate_run_dir
 from harness.run.store import STORE_NAME, ResultsStore, StoreError
 from runners import registry
 from tests._run_fixtures import ORACLE, OracleRunner, write_tiny_sequence

@@ -12,7 +12,7 @@ import pytest
 from harness.errors import ConfigError, RunnerError
 from harness.run.api import InputOptions, RunSpec, execute_run
 from harness.run.contract import SYSTEM_OUTCOMES, ExecOutcome, RunStatus
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from harness.run.status import classify
 from harness.traj.tracking import tracking_stats
 from runners import registry

@@ -31,8 +31,9 @@ from harness.experiments.study.clouds import (
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, NO_TEST, NOT_TESTABLE, majority
 from harness.experiments.study.families import PAIR
 from harness.experiments.study.legs import LegEntry, leg_claim, legs_verdict
-from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict, system_output
+from harness.experiments.study.loops import LoopRun, count_closures, loop_verdict
 from harness.experiments.study.no_difference import no_difference_verdict
+from harness.run.folder import RunFolder
 from tests._study_findings_fixtures import (
     CLIP_NAME,
     MAP_SCALE,
@@ -319,7 +320,7 @@ def test_loop_closure_read_from_the_logs(fabricated) -> None:
     arm_3000 = [r for r in rows["orbslam2"]["runs"] if r["arm_id"].endswith("3000")]
     assert all(r["one_map_both_legs"] and r["return_frames"] > 0 for r in arm_3000)
     for run_dir in (sweep / "runs").iterdir():  # the system output is read back from log.txt
-        assert system_output(run_dir) == (run_dir / "work" / "stdout.log").read_text() + "\n"
+        assert RunFolder(run_dir).system_output() == (run_dir / "work" / "stdout.log").read_text() + "\n"
     md = report.markdown.read_text()
     assert "Closed a loop: orbslam3; cannot tell for lsd_slam." in md
 
@@ -367,7 +368,7 @@ def test_a_real_orbslam3_run_leaves_its_own_output_to_read(tmp_path: Path) -> No
     clip = generated_clip(make_params("trail", frames=60, fps=15.0, seed=0, camera={"width": 320, "height": 240},
                                       motion={"length_m": 2.0, "return_leg": True}), "study_trail_return60")
     rec = execute_run(RunSpec(system="orbslam3", dataset=clip, out_root=tmp_path, appearance=False, timeout_s=240))
-    text = system_output(Path(rec.run_dir))
+    text = RunFolder(Path(rec.run_dir)).system_output()
     assert text is not None and "Creation of new map with id: 0" in text  # ORB-SLAM3's own line
     assert "===== harness =====" not in text  # the harness's lines are not the system's
     n, _ = count_closures("orbslam3", text)

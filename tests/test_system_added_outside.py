@@ -15,7 +15,7 @@ import pytest
 
 from harness.backends.docker_build import _build_args, build_context, image_spec
 from harness.run.api import RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from harness.run.systems import ENTRY_POINT_GROUP, get_runner, system_names
 from tests._run_fixtures import write_tiny_sequence
 

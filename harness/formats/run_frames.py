@@ -55,9 +55,9 @@ def write_run_frames(path: Path, frames: FrameTable, appearance: dict[str, np.nd
     return path
 
 
-def _columns(path: Path) -> tuple[list[str], dict[str, list[str]]]:
-    """Header and raw string columns (cells stripped; blank lines skipped); TrajectoryError naming the line of a
-    row cut short."""
+def frame_columns(path: Path) -> tuple[list[str], dict[str, list[str]]]:
+    """``frames.csv``'s header and raw string columns by name (cells stripped; blank lines skipped);
+    TrajectoryError naming the line of a row cut short."""
     rows: list[list[str]] = []
     line_numbers: list[int] = []
     with path.open(newline="") as fh:
@@ -105,7 +105,7 @@ def read_run_frames(run_dir: Path, *, poses: bool = True) -> FrameTable:
     path = run_dir / FRAMES
     if not path.is_file():
         raise TrajectoryError("frames.csv is missing", file=path)
-    header, cols = _columns(path)
+    header, cols = frame_columns(path)
     for name in ("timestamp", "state"):
         if name not in cols:
             raise TrajectoryError(f"column '{name}' is missing", file=path, field=name)

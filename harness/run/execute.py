@@ -19,7 +19,6 @@ from pydantic import BaseModel
 from harness.calibration import CalibrationSource
 from harness.datasets.sequence import Sequence
 from harness.errors import HarnessError, RunnerError
-from harness.formats.run_frames import write_run_frames
 from harness.progress import ProgressFn, report
 from harness.run.contract import (
     DRIVER_FRAMES,
@@ -31,21 +30,20 @@ from harness.run.contract import (
     RunStatus,
     SystemOutput,
 )
+from harness.run.folder import RunFolder
 from harness.run.model import InputOptions, RunRecord, RunSpec
 from harness.run.resolved import ResolvedInput
-from harness.run.rundir import (
-    FrameArrays,
-    frame_arrays,
-    frames_path,
-    harness_info,
-    host_info,
-    metrics_path,
-    write_config,
-    write_json,
-    write_log,
-    write_outputs,
+from harness.run.rundir import FrameArrays, frame_arrays, harness_info, host_info
+from harness.run.schema import (
+    WORK,
+    DatasetInfo,
+    HarnessInfo,
+    HostInfo,
+    RunConfig,
+    RunInfo,
+    RunMetrics,
+    SystemInfo,
 )
-from harness.run.schema import WORK, RunMetrics
 from harness.run.status import classify
 from harness.traj.run_score import RunScore, score_run
 
@@ -91,7 +89,7 @@ def dataset_label(dataset: str) -> str:
     return p.name if ("/" in dataset or p.exists()) else dataset
 
 
-def _utc(ts: float) -> str:
+def utc_stamp(ts: float) -> str:
     return datetime.fromtimestamp(ts, UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
 
 
@@ -192,13 +190,14 @@ def _metrics(
     pacing: dict[str, Any] | None,
     load: float | None,
     calibration: CalibrationSource | None = None,
-) -> dict[str, Any]:
+) -> RunMetrics:
+    """``metrics.json`` of a run: its score, the system's output and the process's outcome."""
     t = score.tracking
     ms = frames.process_ms[np.isfinite(frames.process_ms)]
     has_gt = seq.ground_truth is not None
     c = score.correctness
     drift = score.to_metrics()
-    metrics = RunMetrics(
+    return RunMetrics(
         status=status,
         failure=failure,
         calibration=calibration,
@@ -248,7 +247,6 @@ def _metrics(
         score_notes=[*score.notes, *_pacing_notes(pacing, seq, outcome.wall_s if outcome else wall_s, load)],
         system=dict(output.notes) if output else {},
     )
-    return metrics.model_dump(mode="json")
 
 
 def _check_first_frame(seq: Sequence) -> None:
@@ -386,26 +384,27 @@ def _execute_into(
     correct = score.correctness.correct_of_tracked if score.correctness else None
     status, failure = classify(outcome, bad, int(frames.valid.sum()), len(seq), spec.lost_below, correct,
                                spec.timeout_s, n_losses=score.tracking.n_losses)
-    write_run_frames(frames_path(run_dir), frames, appearance)
-    write_outputs(run_dir, frames, output)
+    folder = RunFolder(run_dir)
+    folder.write_frames(frames, appearance)
+    folder.write_outputs(frames, output)
     pacing = run.runner.pacing(run.params)
     source = seq.calibration.source(supplied=spec.input.calibration is not None)
-    metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing, load,
-                       source)
-    write_json(metrics_path(run_dir), metrics)
+    typed_metrics = _metrics(score, frames, output, outcome, seq, status, failure, time.time() - run.started, pacing,
+                             load, source)  # fmt: skip
+    folder.write_metrics(typed_metrics)
+    metrics = typed_metrics.model_dump(mode="json")
     finished = time.time()
     argv = [str(a).replace(str(run_dir), str(run.final_dir)) for a in req.argv]  # the paths as they will be
-    write_config(run_dir, _run_config(run, req, argv, appearance_info, finished))
+    folder.write_config(_run_config(run, req, argv, appearance_info, finished))
     from harness.run.recording import make_recorder
 
     try:
         make_recorder(spec.rerun, run_dir).record(seq, frames, output, appearance)
     except Exception as exc:
         log.warning("recording.rrd not written: %s", exc)
-    write_log(
-        run_dir,
+    folder.write_log(
         [f"run {run.run_id}", f"system {spec.system} {run.version} via {spec.backend}", f"dataset {spec.dataset}",
-         f"argv {' '.join(argv)}", f"started {_utc(run.started)}"],
+         f"argv {' '.join(argv)}", f"started {utc_stamp(run.started)}"],
         outcome,
         [f"status {status.value}" + (f": {failure}" if failure else ""),
          f"exit_code {outcome.exit_code} signal {outcome.signal} timed_out {outcome.timed_out} oom {outcome.oom}",
@@ -446,29 +445,29 @@ def _execute_system(
 
 
 def _run_config(run: _Run, req: ExecRequest, argv: list[str], appearance_info: dict | None,
-                finished: float) -> dict[str, Any]:
+                finished: float) -> RunConfig:
     """The resolved configuration saved as the run's config.yaml (enough to rerun it as is)."""
     spec, seq = run.spec, run.seq
-    return {
-        "run": {"run_id": run.run_id, "key": run.key, "repeat": spec.repeat, "started_utc": _utc(run.started),
-                "finished_utc": _utc(finished)},
-        "system": {"name": spec.system, "version": run.version, "backend": spec.backend, "image": req.image,
-                   "argv": argv, "pacing": run.runner.pacing(run.params)},
-        "params": run.params.model_dump(mode="json"),
-        "dataset": {
-            "name": dataset_label(spec.dataset), "path": str(Path(seq.source.path).resolve()),
-            "input": spec.input.model_dump(mode="json"), "n_frames": len(seq), "duration_s": seq.duration_s,
-            "fps": seq.fps, "ground_truth": seq.ground_truth is not None, "gps": seq.gps is not None,
-            "camera": seq.camera, "ground_truth_positions_only": bool(seq.ground_truth is not None
-                                                                      and seq.ground_truth.positions_only),
-            "materialised": (run.workdir / "input").exists(),
-        },
-        "calibration": seq.calibration.to_dict(),
-        "resolved_inputs": {name: item.model_dump(mode="json") for name, item in run.resolved.items()},
-        "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": req.cpus,
-                   "lost_below": spec.lost_below},
-        "appearance": appearance_info,
-        "harness": harness_info(),
-        "host": host_info(),
-        "spec": spec.model_dump(mode="json"),
-    }  # fmt: skip
+    return RunConfig(
+        run=RunInfo(run_id=run.run_id, key=run.key, repeat=spec.repeat, started_utc=utc_stamp(run.started),
+                    finished_utc=utc_stamp(finished)),
+        system=SystemInfo(name=spec.system, version=run.version, backend=spec.backend, image=req.image, argv=argv,
+                          pacing=run.runner.pacing(run.params)),
+        params=run.params.model_dump(mode="json"),
+        dataset=DatasetInfo(
+            name=dataset_label(spec.dataset), path=str(Path(seq.source.path).resolve()),
+            input=spec.input.model_dump(mode="json"), n_frames=len(seq), duration_s=seq.duration_s,
+            fps=seq.fps, ground_truth=seq.ground_truth is not None, gps=seq.gps is not None,
+            camera=seq.camera, ground_truth_positions_only=bool(seq.ground_truth is not None
+                                                                and seq.ground_truth.positions_only),
+            materialised=(run.workdir / "input").exists(),
+        ),
+        calibration=seq.calibration.to_dict(),
+        resolved_inputs=dict(run.resolved),
+        limits={"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": req.cpus,
+                "lost_below": spec.lost_below},
+        appearance=appearance_info,
+        harness=HarnessInfo(**harness_info()),
+        host=HostInfo(**host_info()),
+        spec=spec.model_dump(mode="json"),
+    )  # fmt: skip

@@ -1,8 +1,8 @@
-"""Writers for the files of a run directory (layout and schema: :mod:`harness.run.schema`)."""
+"""What a run folder records that the harness computes: the system's frames placed onto the fed ones, and the
+harness's and host's provenance (written by :mod:`harness.run.folder`)."""
 
 from __future__ import annotations
 
-import json
 import os
 import platform
 import socket
@@ -12,22 +12,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from harness import __version__
-from harness.formats.ply import write_ply
-from harness.formats.settings_values import escape_text
-from harness.formats.tum import write_tum
-from harness.run.contract import ExecOutcome, FrameRecord, SystemOutput
-from harness.run.schema import (
-    CONFIG,
-    FRAMES,
-    KEYFRAMES,
-    LOG,
-    METRICS,
-    POINTS,
-    TRAJECTORY,
-)
+from harness.run.contract import FrameRecord
 from harness.types.frames import FrameTable
 
 #: The run's per-frame arrays over the N frames fed (the run's input order): a FrameTable whose ``state`` is
@@ -82,67 +69,6 @@ def frame_arrays(
         arr.positions[j] = mats[keep, :3, 3]
         arr.quat_xyzw[j] = Rotation.from_matrix(mats[keep, :3, :3]).as_quat()
     return arr, problem
-
-
-def write_outputs(run_dir: Path, frames: FrameArrays, output: SystemOutput | None) -> None:
-    """trajectory.tum (every frame with a valid pose; empty when none), keyframes.tum and points.ply when present."""
-    write_tum(run_dir / TRAJECTORY, frames.trajectory(), header=False)
-    if output is not None and output.keyframes is not None:
-        write_tum(run_dir / KEYFRAMES, output.keyframes, header=False)
-    if output is not None and output.points is not None and len(output.points):
-        write_ply(run_dir / POINTS, output.points, output.colours)
-
-
-def write_log(run_dir: Path, header: list[str], outcome: ExecOutcome | None, footer: list[str]) -> Path:
-    """``log.txt``: what the harness did, the system's stdout and stderr, and the status. The harness's own lines
-    are escaped (:func:`~harness.formats.settings_values.escape_text`): a path or name holding a line break cannot
-    add a line or a section marker that a reader of the log (the study's loop count) would take for the system's."""
-    path = run_dir / LOG
-    header, footer = [escape_text(line) for line in header], [escape_text(line) for line in footer]
-    with open(path, "w", errors="replace") as fh:
-        fh.write("\n".join(header) + "\n")
-        if outcome is not None:
-            for title, p in (("stdout", outcome.stdout_path), ("stderr", outcome.stderr_path)):
-                fh.write(f"\n===== system {title} =====\n")
-                try:
-                    fh.write(Path(p).read_text(errors="replace"))
-                except OSError as exc:
-                    fh.write(f"(unreadable: {exc})\n")
-        fh.write("\n===== harness =====\n" + "\n".join(footer) + "\n")
-    return path
-
-
-def write_json(path: Path, data: dict[str, Any]) -> Path:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=False, default=_json_default) + "\n")
-    tmp.replace(path)
-    return path
-
-
-def write_config(run_dir: Path, config: dict[str, Any]) -> Path:
-    path = run_dir / CONFIG
-    path.write_text(yaml.safe_dump(json.loads(json.dumps(config, default=_json_default)), sort_keys=False))
-    return path
-
-
-def metrics_path(run_dir: Path) -> Path:
-    return run_dir / METRICS
-
-
-def frames_path(run_dir: Path) -> Path:
-    return run_dir / FRAMES
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, Path):
-        return str(o)
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if hasattr(o, "value"):
-        return o.value
-    return str(o)
 
 
 _GIT: dict[str, Any] | None = None

@@ -13,8 +13,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from harness.errors import HarnessError, os_error_line, validated
+from harness.run.folder import read_config, read_metrics
 from harness.run.model import RunRecord, RunSpec
-from harness.run.schema import CONFIG, METRICS, RunDirError, read_config, read_metrics
+from harness.run.schema import CONFIG, METRICS, RunDirError
 from harness.run.store import STORE_NAME, ResultsStore, StoreError
 
 log = logging.getLogger(__name__)

@@ -1,4 +1,5 @@
-"""The schema of a run directory ``<out_root>/<system>/<dataset>/<run-id>/``, and its validator.
+"""The schema of a run directory ``<out_root>/<system>/<dataset>/<run-id>/`` (written, read and validated by
+:mod:`harness.run.folder`).
 
 ``config.yaml`` and ``metrics.json`` are described by the pydantic models below (their JSON Schema is
 :func:`run_dir_schema`); ``frames.csv`` by :data:`FRAME_COLUMNS` plus the appearance statistics columns.
@@ -6,15 +7,12 @@
 
 from __future__ import annotations
 
-import csv
-import json
-from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from harness.calibration import CalibrationSource
-from harness.errors import HarnessError, os_error_line, validated
+from harness.errors import HarnessError
 from harness.formats.run_frames import FRAME_COLUMNS as FRAME_COLUMNS
 from harness.formats.run_frames import FRAMES as FRAMES
 from harness.formats.run_frames import TRAJECTORY as TRAJECTORY
@@ -133,9 +131,9 @@ class DatasetInfo(BaseModel):
     fps: float | None
     ground_truth: bool
     gps: bool
-    materialised: bool
     camera: str | None = None  # the camera read from a multi-camera dataset
     ground_truth_positions_only: bool = False  # a 3-DoF reference: no rotation error is scored
+    materialised: bool
 
 
 class HarnessInfo(BaseModel):
@@ -200,68 +198,3 @@ def run_dir_schema() -> dict[str, Any]:
             POINTS: "PLY map points x y z [red green blue]",
         },
     }
-
-
-def read_config(run_dir: Path) -> tuple[RunConfig, dict[str, Any]]:
-    """A run directory's config.yaml, validated, with the mapping it was read from; RunDirError naming the file
-    (and the field) when it is missing, unreadable or invalid."""
-    from harness.formats.yamlio import load_yaml_text
-
-    path = Path(run_dir) / CONFIG
-    data = load_yaml_text(_read_text(path), path, RunDirError)
-    return validated(RunConfig, data, RunDirError, file=path), data
-
-
-def read_metrics(run_dir: Path) -> tuple[RunMetrics, dict[str, Any]]:
-    """A run directory's metrics.json, validated, with the mapping it was read from; RunDirError naming the file
-    (and the field) when it is missing, unreadable or invalid."""
-    path = Path(run_dir) / METRICS
-    try:
-        data = json.loads(_read_text(path))
-    except ValueError as exc:
-        raise RunDirError(f"unreadable: {exc}", file=path) from None
-    return validated(RunMetrics, data, RunDirError, file=path), data
-
-
-def _read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise RunDirError(f"unreadable: {os_error_line(exc)}", file=exc.filename or path) from None
-    except UnicodeDecodeError as exc:
-        raise RunDirError(f"unreadable: {exc}", file=path) from None
-
-
-def validate_run_dir(run_dir: Path) -> tuple[RunConfig, RunMetrics]:
-    """Check ``run_dir`` against the schema; raise :class:`RunDirError` naming the file and field on a violation."""
-    run_dir = Path(run_dir)
-    for name in REQUIRED_FILES:
-        if not (run_dir / name).is_file():
-            raise RunDirError("required file missing", file=run_dir / name)
-    config, _ = read_config(run_dir)
-    metrics, _ = read_metrics(run_dir)
-    with open(run_dir / FRAMES, newline="") as fh:
-        rows = list(csv.reader(fh))
-    header = rows[0] if rows else []
-    if tuple(header[: len(FRAME_COLUMNS)]) != FRAME_COLUMNS:
-        raise RunDirError("wrong leading columns", file=run_dir / FRAMES, expected=",".join(FRAME_COLUMNS))
-    if len(rows) - 1 != metrics.n_frames:
-        raise RunDirError(f"{len(rows) - 1} rows but n_frames = {metrics.n_frames}", file=run_dir / FRAMES)
-    n_valid = 0
-    for lineno, row in enumerate(rows[1:], 2):
-        if len(row) != len(header):
-            raise RunDirError(f"line {lineno}: {len(row)} cells", file=run_dir / FRAMES, expected=str(len(header)))
-        if row[2] not in FRAME_STATES:
-            raise RunDirError(f"line {lineno}: state '{row[2]}'", file=run_dir / FRAMES,
-                              expected=", ".join(FRAME_STATES))
-        if row[3] not in ("0", "1"):
-            raise RunDirError(f"line {lineno}: pose_valid '{row[3]}'", file=run_dir / FRAMES, expected="0 or 1")
-        n_valid += row[3] == "1"
-    n_traj = sum(1 for line in (run_dir / TRAJECTORY).read_text().splitlines() if line.strip())
-    if n_traj != n_valid or n_valid != metrics.n_tracked:
-        raise RunDirError(
-            f"{n_traj} trajectory poses, {n_valid} valid frames, n_tracked {metrics.n_tracked}: must agree",
-            file=run_dir / TRAJECTORY,
-        )
-    return config, metrics
-

@@ -229,12 +229,12 @@ def build_design(
 def read_run_table(run_dir: Path, run_id: str | None = None) -> RunTable:
     """A run directory's frames.csv as a :class:`RunTable` (tracked = ``pose_valid`` 1; every other numeric
     column as a statistic). ExperimentError when the file or its ``pose_valid`` column is missing."""
-    from harness.formats.run_frames import read_run_frames
-    from harness.run.rundir import frames_path
+    from harness.run.folder import RunFolder
 
-    path = frames_path(Path(run_dir))
+    folder = RunFolder(Path(run_dir))
+    path = folder.frames_path
     try:
-        table = read_run_frames(Path(run_dir), poses=False)
+        table = folder.frames(poses=False)
     except TrajectoryError as exc:
         raise ExperimentError(exc.message, file=path, field=exc.field) from None
     if table.reported_valid is None:

@@ -32,7 +32,7 @@ from harness.errors import ExperimentError, HarnessError
 from harness.experiments.config import Experiment
 from harness.experiments.document import Rich, Section, fmt, html_page, link, markdown_page, slug
 from harness.experiments.report import plots, summary
-from harness.experiments.report.runframes import dataset_source, load_reference, log_tail, runs_by_dataset
+from harness.experiments.report.runframes import dataset_source, load_reference, runs_by_dataset
 from harness.experiments.report.runpage import RunPage, write_run_pages
 from harness.experiments.report.verdicts import CSV_FILE, verdict_rows, write_verdicts_csv
 from harness.experiments.stats import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
@@ -47,8 +47,8 @@ from harness.experiments.sweep.sweepdir import (
     run_status,
     sweep_samples,
 )
-from harness.formats.run_frames import read_run_frames
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
+from harness.run.folder import RunFolder
 from harness.run.schema import RECORDING
 from harness.types.trajectory import Trajectory
 
@@ -293,7 +293,7 @@ def _dataset_tracks(
     tracks, spans = [], []
     for r in group:
         try:
-            frames = read_run_frames(Path(r.record.run_dir))
+            frames = RunFolder(Path(r.record.run_dir)).frames()
         except HarnessError as exc:
             log.info("no frames for run %s: %s", r.record.run_id, exc)
             continue
@@ -368,7 +368,7 @@ def _failure_section(finished: list[FinishedRun], pages: dict[str, RunPage]) -> 
         return sec
     for r in failed:
         run_dir = Path(r.record.run_dir)
-        log_path, tail = log_tail(run_dir)
+        log_path, tail = RunFolder(run_dir).log_tail()
         head = f"{r.plan.arm_id} · repeat {r.plan.repeat} · status **{r.record.status}** · {run_dir}"
         reason = r.record.metrics.get("failure")
         if reason:

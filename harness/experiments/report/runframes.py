@@ -1,6 +1,6 @@
-"""One finished run as the reports read it (its frames come from :func:`harness.formats.run_frames.read_run_frames`,
-frames.csv joined with trajectory.tum): the dataset it read, that dataset's reference trajectory, and its tracked
-segments Sim(3)-aligned onto the reference.
+"""One finished run as the reports read it (its run folder through :class:`harness.run.folder.RunFolder`, its
+frames being frames.csv joined with trajectory.tum): the dataset it read, that dataset's reference trajectory,
+and its tracked segments Sim(3)-aligned onto the reference.
 
 Positions are camera-to-world translations in metres; timestamps in seconds.
 """
@@ -12,12 +12,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from harness.datasets.catalog import open_sequence
 from harness.datasets.sequence import Sequence
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.run.schema import LOG, WORK
+from harness.run.folder import RunFolder
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.run_score import score_run
@@ -36,22 +35,6 @@ class AlignedSegment:
     positions: np.ndarray  # (M, 3) aligned positions in the reference frame, metres
 
 
-def run_dataset_path(run_dir: Path) -> str | None:
-    """The dataset directory a run read (config.yaml ``dataset.path``), or None."""
-    from harness.run.schema import CONFIG
-
-    path = run_dir / CONFIG
-    if not path.is_file():
-        return None
-    try:
-        from harness.formats.yamlio import load_yaml
-
-        data = load_yaml(path.read_text())
-        return str(data["dataset"]["path"])
-    except (yaml.YAMLError, KeyError, TypeError):
-        return None
-
-
 def runs_by_dataset(runs: Iterable[FinishedRun]) -> dict[str, list[FinishedRun]]:
     """The runs grouped by the dataset of their plan, in plan order."""
     out: dict[str, list[FinishedRun]] = {}
@@ -62,7 +45,7 @@ def runs_by_dataset(runs: Iterable[FinishedRun]) -> dict[str, list[FinishedRun]]
 
 def dataset_source(dataset: str, runs: Iterable[FinishedRun]) -> str:
     """The dataset directory the runs read (the first run's config.yaml that names one), else ``dataset``."""
-    return next((p for r in runs if (p := run_dataset_path(Path(r.record.run_dir)))), dataset)
+    return next((p for r in runs if (p := RunFolder(Path(r.record.run_dir)).dataset_path())), dataset)
 
 
 def load_reference(dataset: str) -> tuple[Trajectory | None, str]:
@@ -107,19 +90,3 @@ def align_segments(frames: FrameTable, reference: Trajectory) -> list[AlignedSeg
         mask = valid & (segment_ids == seg.segment)
         out.append(AlignedSegment(seg.segment, mask, seg.alignment, seg.alignment.apply_points(t.positions[mask])))
     return out
-
-
-def log_tail(run_dir: Path, n_lines: int = 20) -> tuple[Path | None, str]:
-    """The last ``n_lines`` lines of the run's log (``log.txt``, ``*.log``, ``stderr*`` or ``stdout*``), newest
-    first found."""
-    candidates: list[Path] = []
-    for pattern in (LOG, "*.log", "stderr*", "stdout*", f"{WORK}/*.log", f"{WORK}/std*"):
-        candidates += [p for p in sorted(run_dir.glob(pattern)) if p.is_file() and p not in candidates]
-    for path in candidates:
-        try:
-            lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-        except OSError:
-            continue
-        if lines:
-            return path, "\n".join(lines[-n_lines:])
-    return (candidates[0] if candidates else None), ""

@@ -29,12 +29,11 @@ from harness.experiments.report import plots, runplots, thumbs
 from harness.experiments.report.runframes import (
     dataset_source,
     frame_correctness,
-    log_tail,
     runs_by_dataset,
     sequence_reference,
 )
 from harness.experiments.sweep.sweepdir import FinishedRun, run_status
-from harness.formats.run_frames import read_run_frames
+from harness.run.folder import RunFolder
 from harness.run.schema import CONFIG, METRICS, RECORDING
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
@@ -118,7 +117,7 @@ def _write_run_page(r: FinishedRun, data: _Dataset, out_dir: Path, fig_dir: Path
     sections = [_metrics_section(r)]
     timeline, n_losses = None, 0
     try:
-        frames: FrameTable | None = read_run_frames(Path(r.record.run_dir))
+        frames: FrameTable | None = RunFolder(Path(r.record.run_dir)).frames()
     except HarnessError as exc:
         frames = None
         sections.append(_note_section("Tracking", f"no frames to draw: {exc.message}"))
@@ -223,7 +222,7 @@ def _thumbs_section(frames: FrameTable, data: _Dataset, assets: Path, base: Path
 
 def _log_section(r: FinishedRun, assets: Path) -> Section:
     sec = Section(f"Log (last {PAGE_LOG_LINES} lines)")
-    log_path, tail = log_tail(Path(r.record.run_dir), PAGE_LOG_LINES)
+    log_path, tail = RunFolder(Path(r.record.run_dir)).log_tail(PAGE_LOG_LINES)
     (assets / LOG_TAIL_FILE).write_text(tail + "\n", encoding="utf-8")
     sec.raw_html(f"<pre>{html.escape(tail or '(no log)')}</pre>")
     if log_path is not None:

@@ -51,8 +51,7 @@ from harness.experiments.study.density_plot import density_figure
 from harness.experiments.study.geometry import DatasetReference, aligned_points, run_geometry, tracked_path_m
 from harness.experiments.study.testable import family_of, median_or_nan, scene_label, untestable
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.formats.ply import read_ply
-from harness.run.schema import POINTS
+from harness.run.folder import RunFolder
 from harness.synth.catalog import read_generator_params
 
 #: A point is on the ground within this fraction of the camera height above or below the ground.
@@ -126,13 +125,13 @@ def cloud_rows(runs: Sequence[FinishedRun], refs: dict[str, DatasetReference]) -
         params = read_generator_params(Path(dataset_source(dataset, group)))
         height = params.camera_height_m if params is not None else None
         for r in group:
-            path = Path(r.record.run_dir) / POINTS
-            if not path.is_file():
-                continue
             try:
-                n_points = len(read_ply(path)[0])
+                points = RunFolder(Path(r.record.run_dir)).points()
             except HarnessError:
                 continue
+            if points is None:
+                continue
+            n_points = len(points[0])
             path_m = tracked_path_m(r, ref.reference if ref is not None else None)
             ground = below = math.nan
             if reference is not None:

@@ -17,7 +17,7 @@ from harness.errors import HarnessError
 from harness.experiments.report.runframes import align_segments, dataset_source, load_reference, runs_by_dataset
 from harness.experiments.study.common import dataset_name, metric
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, finished_runs
-from harness.formats.run_frames import read_run_frames
+from harness.run.folder import RunFolder
 from harness.traj.align import Sim3
 from harness.traj.gps import to_enu
 from harness.traj.out_and_back import MIN_LEG_FRACTION, find_turn
@@ -38,7 +38,7 @@ def tracked_path_m(run: FinishedRun, reference: Trajectory | None) -> float:
     if reference is None or len(reference) < 2:
         return math.nan
     try:
-        frames = read_run_frames(Path(run.record.run_dir))
+        frames = RunFolder(Path(run.record.run_dir)).frames()
     except HarnessError:
         return math.nan
     t = frames.timestamps_s[frames.valid]
@@ -54,7 +54,7 @@ def ate_per_length(run: FinishedRun, reference: Trajectory | None) -> float:
     if not math.isfinite(ate) or reference is None or len(reference) < 2:
         return math.nan
     try:
-        frames = read_run_frames(Path(run.record.run_dir))
+        frames = RunFolder(Path(run.record.run_dir)).frames()
     except HarnessError:
         return math.nan
     return ate / aligned_length_m(frames, reference)
@@ -162,7 +162,7 @@ def run_geometry(run: FinishedRun, reference: Trajectory | None) -> RunGeometry:
     """The run's frames.csv + trajectory.tum, each tracked segment Sim(3)-aligned on its own onto ``reference``."""
     geo = RunGeometry(run)
     try:
-        frames = read_run_frames(Path(run.record.run_dir))
+        frames = RunFolder(Path(run.record.run_dir)).frames()
         geo.n_tracked = int(frames.valid.sum())
         aligned = align_segments(frames, reference) if reference is not None else []
     except HarnessError as exc:
@@ -179,19 +179,17 @@ def aligned_points(geo: RunGeometry) -> np.ndarray | None:
     """The run's points.ply in the reference frame: moved by the Sim(3) of the map segment the points belong to
     (``points_segment`` reported by the driver, else the largest aligned segment); None without points or
     alignment."""
-    from harness.formats.ply import read_ply
-
-    path = Path(geo.run.record.run_dir) / "points.ply"
-    if not path.is_file() or not geo.alignments:
+    folder = RunFolder(Path(geo.run.record.run_dir))
+    if not folder.points_path.is_file() or not geo.alignments:
         return None
     timing = (geo.run.record.metrics.get("system") or {}).get("driver_timing") or {}
     seg = timing.get("points_segment")
     if not isinstance(seg, int) or seg not in geo.alignments:
         seg = max(geo.segment_sizes, key=lambda k: geo.segment_sizes[k])
     try:
-        points, _ = read_ply(path)
+        points, _ = folder.points() or (np.zeros((0, 3)), None)
     except HarnessError as exc:
-        log.info("unreadable points of %s: %s", path, exc)
+        log.info("unreadable points of %s: %s", folder.points_path, exc)
         return None
     points = points[np.isfinite(points).all(axis=1)]
     if not len(points):

@@ -32,7 +32,7 @@ from harness.experiments.paper_claims import LegClaim
 from harness.experiments.report.runframes import dataset_source, runs_by_dataset
 from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, NO_CLAIM, Verdict, dataset_name, status
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.formats.run_frames import read_run_frames
+from harness.run.folder import RunFolder
 from harness.traj.out_and_back import find_turn
 from harness.traj.return_leg import GPS, GROUND_TRUTH, GT_TURN_SMOOTH_S, MEASURED, ReturnLegScores, score_return_leg
 from harness.traj.tracking import split_segments
@@ -141,7 +141,7 @@ def _identity(run: FinishedRun) -> RunIdentity:
 def _longest_segment(run: FinishedRun) -> tuple[Trajectory | None, str]:
     """The run's longest tracked segment (world-from-camera, its own clock), or None and why."""
     try:
-        frames = read_run_frames(Path(run.record.run_dir))
+        frames = RunFolder(Path(run.record.run_dir)).frames()
     except HarnessError as exc:
         return None, f"no frames to read ({exc.message})"
     segs = [s for s in split_segments(frames.segment, frames.valid) if len(s) >= 2]

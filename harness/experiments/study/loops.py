@@ -38,8 +38,8 @@ from harness.experiments.study.common import (
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.study.testable import family_of, loop_reason
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.formats.run_frames import read_run_frames
 from harness.run.declaration import LoopClosureOutput
+from harness.run.folder import RunFolder
 from harness.traj.tracking import split_segments
 
 
@@ -53,8 +53,6 @@ def loop_output(system: str) -> LoopClosureOutput | None:
 
 #: What contradicts "did not recognise previously visited locations", unless the experiment states it.
 CONTRADICTED_BY = "a closure message in the output of a run of a named system"
-
-_SYSTEM_LOG = re.compile(r"===== system (?:stdout|stderr) =====\n(.*?)(?=\n===== |\Z)", re.S)
 
 
 @dataclass(frozen=True)
@@ -84,19 +82,6 @@ class LoopRow:
     why: str
 
 
-def system_output(run_dir: Path) -> str | None:
-    """The system's stdout and stderr: the sections of log.txt, else work/stdout.log and work/stderr.log; None
-    when neither is there."""
-    from harness.run.schema import LOG, WORK
-
-    log = run_dir / LOG
-    if log.is_file():
-        return "\n".join(_SYSTEM_LOG.findall(log.read_text(errors="replace")))
-    parts = [p.read_text(errors="replace") for p in (run_dir / WORK / "stdout.log", run_dir / WORK / "stderr.log")
-             if p.is_file()]
-    return "\n".join(parts) if parts else None
-
-
 def count_closures(system: str, text: str) -> tuple[int, list[str]]:
     """Closure messages of ``system`` in ``text`` and the first few lines that hold one."""
     out = loop_output(system)
@@ -107,11 +92,11 @@ def count_closures(system: str, text: str) -> tuple[int, list[str]]:
 
 
 def loop_run(run: FinishedRun, turn_s: float) -> LoopRun:
-    text = system_output(Path(run.record.run_dir))
+    text = RunFolder(Path(run.record.run_dir)).system_output()
     n, examples = count_closures(run.plan.system, text) if text is not None else (0, [])
     back, spans = 0, False
     try:
-        frames = read_run_frames(Path(run.record.run_dir))
+        frames = RunFolder(Path(run.record.run_dir)).frames()
         t = frames.timestamps_s
         back = int(np.sum(frames.valid & (t > turn_s)))
         spans = any(t[idx[0]] < turn_s < t[idx[-1]] for idx in split_segments(frames.segment, frames.valid)

@@ -22,7 +22,7 @@ from harness.experiments.paper_claims import Falsifiable
 from harness.experiments.study.common import dataset_name
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.formats.run_frames import read_run_frames
+from harness.run.folder import RunFolder
 from harness.synth.catalog import read_generator_params
 
 
@@ -34,7 +34,7 @@ def clip_duration_s(dataset: str, runs: Sequence[FinishedRun] = ()) -> float:
         return params.frames / params.fps
     for run in runs:
         try:
-            t = read_run_frames(Path(run.record.run_dir)).timestamps_s
+            t = RunFolder(Path(run.record.run_dir)).frames().timestamps_s
         except HarnessError:
             continue
         if len(t) >= 2:

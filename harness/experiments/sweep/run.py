@@ -331,7 +331,7 @@ def _execute(todo: list[PlannedRun], store: Any, executor: Executor, result: Swe
                             queue.append(run)
                             continue
                         log.warning("run %s (%s, repeat %d): %s", run.key, run.arm.arm_id, run.repeat, exc.reason)
-                        record = _dead_worker_record(run, exc.reason, result.sweep_dir)
+                        record = _dead_worker_record(run, exc.reason)
                     except Exception as exc:
                         _report_error(run, exc, result, report)
                         continue
@@ -376,47 +376,13 @@ def _store_record(store: Any, run: PlannedRun, record: Any, result: SweepResult,
                   run.arm.arm_id, status))  # fmt: skip
 
 
-def _dead_worker_record(run: PlannedRun, reason: str, sweep_dir: Path) -> Any:
-    """The ``crashed`` record of a run whose pool worker died, with a run folder holding its config.yaml,
-    metrics.json and a log.txt that says why (the system's own output died with the worker's unfinished folder;
-    a rebuild reads the folder back like any other)."""
-    from datetime import UTC, datetime
+def _dead_worker_record(run: PlannedRun, reason: str) -> Any:
+    """The ``crashed`` record of a run whose pool worker died, its run folder written by the run package like any
+    other (:func:`harness.run.crashed.write_crashed_run`; the system's own output died with the worker's
+    unfinished folder; a rebuild reads the folder back like any other)."""
+    from harness.run.crashed import write_crashed_run
 
-    from harness.run.api import RunRecord
-    from harness.run.contract import RunStatus
-    from harness.run.execute import dataset_label, new_run_id
-    from harness.run.rundir import harness_info, host_info, metrics_path, write_config, write_json
-    from harness.run.schema import LOG, RunMetrics
-    from harness.run.systems import get_runner
-
-    now = time.time()
-    spec = run.spec
-    version = get_runner(spec.system).version(spec.backend)
-    run_id = new_run_id(run.key, run.repeat, now)
-    run_dir = Path(spec.out_root) / spec.system / dataset_label(spec.dataset) / run_id
-    metrics = RunMetrics(status=RunStatus.crashed, failure=reason, n_frames=0, n_tracked=0, tracked_fraction=0.0,
-                         n_losses=0, longest_tracked_run=0, longest_tracked_fraction=0.0, n_reinits=0,
-                         n_relocalisations=0, n_segments=0, runtime_s=0.0).model_dump(mode="json")  # fmt: skip
-    stamp = datetime.fromtimestamp(now, UTC).strftime("%Y-%m-%dT%H:%M:%S.%fZ")
-    run_dir.mkdir(parents=True)
-    write_json(metrics_path(run_dir), metrics)
-    write_config(run_dir, {
-        "run": {"run_id": run_id, "key": run.key, "repeat": run.repeat, "started_utc": stamp, "finished_utc": stamp},
-        "system": {"name": spec.system, "version": version, "backend": spec.backend, "image": None, "argv": []},
-        "params": dict(spec.params),
-        "dataset": {"name": dataset_label(spec.dataset), "path": str(spec.dataset),
-                    "input": spec.input.model_dump(mode="json"), "n_frames": 0, "duration_s": 0.0, "fps": None,
-                    "ground_truth": False, "gps": False, "materialised": False},
-        "calibration": {}, "resolved_inputs": {}, "appearance": None,
-        "limits": {"timeout_s": spec.timeout_s, "memory_limit_mb": spec.memory_limit_mb, "cpus": spec.cpus,
-                   "lost_below": spec.lost_below},
-        "harness": harness_info(), "host": host_info(), "spec": spec.model_dump(mode="json"),
-    })  # fmt: skip
-    (run_dir / LOG).write_text(f"run {run_id}\nsystem {spec.system} on {spec.dataset}\nstatus crashed: {reason}\n")
-    return RunRecord(run_id=run_id, key=run.key, run_dir=run_dir, status=RunStatus.crashed.value, metrics=metrics,
-                     params=dict(spec.params), system=spec.system, dataset=dataset_label(spec.dataset),
-                     repeat=run.repeat, version=version, backend=spec.backend, params_hash=spec.params_hash(),
-                     created_at=now)  # fmt: skip
+    return write_crashed_run(run.spec, run.key, run.repeat, reason)
 
 
 def _status(record: Any) -> str:
