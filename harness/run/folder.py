@@ -25,7 +25,7 @@ from harness.errors import HarnessError, os_error_line, validated
 from harness.formats.ply import read_ply, write_ply
 from harness.formats.run_frames import frame_columns, read_run_frames, write_run_frames
 from harness.formats.settings_values import escape_text
-from harness.formats.tum import write_tum
+from harness.formats.tum import read_tum, write_tum
 from harness.run.contract import ExecOutcome, SystemOutput
 from harness.run.schema import (
     CONFIG,
@@ -45,6 +45,7 @@ from harness.run.schema import (
     RunMetrics,
 )
 from harness.types.frames import FrameTable
+from harness.types.trajectory import Trajectory
 
 #: The sections of log.txt that hold the system's own stdout and stderr (:meth:`RunFolder.write_log`).
 _SYSTEM_LOG = re.compile(r"===== system (?:stdout|stderr) =====\n(.*?)(?=\n===== |\Z)", re.S)
@@ -161,6 +162,15 @@ class RunFolder:
             return self.config().dataset.path
         except RunDirError:
             return None
+
+    def trajectory(self) -> Trajectory:
+        """``trajectory.tum``: every frame with a valid pose, world-from-camera (metres, seconds); empty when the
+        run tracked nothing. TrajectoryError when it is missing or unreadable."""
+        return _read_tum_or_empty(self.trajectory_path)
+
+    def keyframes(self) -> Trajectory | None:
+        """``keyframes.tum``: the system's keyframe poses, world-from-camera; None when it reported none."""
+        return _read_tum_or_empty(self.keyframes_path) if self.keyframes_path.is_file() else None
 
     def points(self) -> tuple[np.ndarray, np.ndarray | None] | None:
         """``points.ply``: (N,3) map points in the run's world frame (metres) and (N,3) uint8 colours or None;
@@ -321,6 +331,13 @@ def _read_only(table: FrameTable) -> FrameTable:
         if a is not None:
             a.setflags(write=False)
     return table
+
+
+def _read_tum_or_empty(path: Path) -> Trajectory:
+    """A TUM file the run wrote; an empty file (nothing tracked) is an empty trajectory."""
+    if path.is_file() and not path.read_text().strip():
+        return Trajectory(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 4)))
+    return read_tum(path)
 
 
 def _read_text(path: Path) -> str:
