@@ -34,7 +34,7 @@ from harness.experiments.report.runframes import (
 )
 from harness.experiments.sweep.sweepdir import FinishedRun, run_status
 from harness.run.folder import RunFolder
-from harness.run.schema import CONFIG, METRICS, RECORDING
+from harness.run.schema import CONFIG, RECORDING
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
 
@@ -232,19 +232,18 @@ def _log_section(r: FinishedRun, assets: Path) -> Section:
 
 def _files_section(r: FinishedRun, assets: Path, base: Path) -> Section:
     sec = Section("Files and how to rerun")
-    run_dir = Path(r.record.run_dir)
+    folder = RunFolder(Path(r.record.run_dir))
+    run_dir, rrd = folder.path, folder.recording_path
     links: list[str] = []
-    for name in (CONFIG, METRICS, RECORDING):
-        src = run_dir / name
-        if not src.is_file() or (name == RECORDING and src.stat().st_size > MAX_RECORDING_BYTES):
+    for src in (folder.config_path, folder.metrics_path, rrd):
+        if not src.is_file() or (src == rrd and src.stat().st_size > MAX_RECORDING_BYTES):
             continue
-        shutil.copyfile(src, assets / name)
-        links.append(link(name, f"{assets.name}/{name}").html)
+        shutil.copyfile(src, assets / src.name)
+        links.append(link(src.name, f"{assets.name}/{src.name}").html)
     links.append(link(LOG_TAIL_FILE, f"{assets.name}/{LOG_TAIL_FILE}").html)
     sec.raw_html("<p>Copies beside this page: " + " · ".join(links) + "</p>")
     rel = f"{RUNS_DIR}/{assets.name}/{CONFIG}"
     sec.raw_html(f"<p>Rerun it (from the report folder): <code>harness run --config {html.escape(rel)}</code></p>")
-    rrd = run_dir / RECORDING
     if (assets / RECORDING).is_file():
         sec.raw_html(f"<p>Its Rerun recording: <code>rerun {html.escape(f'{RUNS_DIR}/{assets.name}/{RECORDING}')}"
                      "</code></p>")
