@@ -17,7 +17,7 @@ import pytest
 from harness.images.build import _build_args, build_context, image_spec
 from harness.images.plan import ImageBuild, build_plan, pin_mismatches
 from harness.run.api import RunSpec, execute_run
-from harness.run.schema import validate_run_dir
+from harness.run.folder import validate_run_dir
 from harness.run.system_table import systems_markdown
 from harness.run.systems import ENTRY_POINT_GROUP, get_runner, system_names
 from tests._run_fixtures import write_tiny_sequence

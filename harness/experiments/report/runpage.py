@@ -30,13 +30,12 @@ from harness.experiments.report import plots, runplots, thumbs
 from harness.experiments.runframes import (
     dataset_source,
     frame_correctness,
-    log_tail,
     runs_by_dataset,
     sequence_reference,
 )
 from harness.experiments.sweep.sweepdir import FinishedRun, run_status
-from harness.formats.run_frames import read_run_frames
-from harness.run.schema import CONFIG, METRICS, RECORDING
+from harness.run.folder import RunFolder
+from harness.run.schema import CONFIG, RECORDING
 from harness.types.frames import FrameTable
 from harness.types.trajectory import Trajectory
 
@@ -119,7 +118,7 @@ def _write_run_page(r: FinishedRun, data: _Dataset, out_dir: Path, fig_dir: Path
     sections = [_metrics_section(r)]
     timeline, n_losses = None, 0
     try:
-        frames: FrameTable | None = read_run_frames(Path(r.record.run_dir))
+        frames: FrameTable | None = RunFolder(Path(r.record.run_dir)).frames()
     except HarnessError as exc:
         frames = None
         sections.append(_note_section("Tracking", f"no frames to draw: {exc.message}"))
@@ -224,7 +223,7 @@ def _thumbs_section(frames: FrameTable, data: _Dataset, assets: Path, base: Path
 
 def _log_section(r: FinishedRun, assets: Path) -> Section:
     sec = Section(f"Log (last {PAGE_LOG_LINES} lines)")
-    log_path, tail = log_tail(Path(r.record.run_dir), PAGE_LOG_LINES)
+    log_path, tail = RunFolder(Path(r.record.run_dir)).log_tail(PAGE_LOG_LINES)
     (assets / LOG_TAIL_FILE).write_text(tail + "\n", encoding="utf-8")
     sec.raw_html(f"<pre>{html.escape(tail or '(no log)')}</pre>")
     if log_path is not None:
@@ -234,19 +233,18 @@ def _log_section(r: FinishedRun, assets: Path) -> Section:
 
 def _files_section(r: FinishedRun, assets: Path, base: Path) -> Section:
     sec = Section("Files and how to rerun")
-    run_dir = Path(r.record.run_dir)
+    folder = RunFolder(Path(r.record.run_dir))
+    run_dir, rrd = folder.path, folder.recording_path
     links: list[str] = []
-    for name in (CONFIG, METRICS, RECORDING):
-        src = run_dir / name
-        if not src.is_file() or (name == RECORDING and src.stat().st_size > MAX_RECORDING_BYTES):
+    for src in (folder.config_path, folder.metrics_path, rrd):
+        if not src.is_file() or (src == rrd and src.stat().st_size > MAX_RECORDING_BYTES):
             continue
-        shutil.copyfile(src, assets / name)
-        links.append(link(name, f"{assets.name}/{name}").html)
+        shutil.copyfile(src, assets / src.name)
+        links.append(link(src.name, f"{assets.name}/{src.name}").html)
     links.append(link(LOG_TAIL_FILE, f"{assets.name}/{LOG_TAIL_FILE}").html)
     sec.raw_html("<p>Copies beside this page: " + " · ".join(links) + "</p>")
     rel = f"{RUNS_DIR}/{assets.name}/{CONFIG}"
     sec.raw_html(f"<p>Rerun it (from the report folder): <code>harness run --config {html.escape(rel)}</code></p>")
-    rrd = run_dir / RECORDING
     if (assets / RECORDING).is_file():
         sec.raw_html(f"<p>Its Rerun recording: <code>rerun {html.escape(f'{RUNS_DIR}/{assets.name}/{RECORDING}')}"
                      "</code></p>")
