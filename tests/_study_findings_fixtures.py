@@ -31,7 +31,7 @@ MAP_SCALE = 0.3
 def generated_clip(params: SynthParams, name: str) -> str:
     """The sequence of ``params`` under the data root as ``name`` (generated once per session)."""
     from harness.settings import data_root
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
 
     return str(ensure_generated(params, data_root() / name, progress=False, workers=1))
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from harness.appearance.stats import (
+from harness.appearance.measures import (
     histogram,
     kl_divergence,
     laplacian_variance,

@@ -11,7 +11,7 @@ import pytest
 from _appearance_fixtures import texture, translated_frames
 
 from harness.appearance import AppearanceTracker
-from harness.appearance.stats import (
+from harness.appearance.measures import (
     covered_mask,
     frame_features,
     good_matches,

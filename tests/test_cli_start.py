@@ -15,7 +15,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 #: Modules a command may need but the CLI's start must not import.
-HEAVY = ("numpy", "scipy", "cv2", "pydantic", "yaml", "matplotlib", "harness.synth.presets", "harness.synth.catalog",
+HEAVY = ("numpy", "scipy", "cv2", "pydantic", "yaml", "matplotlib", "harness.synth.presets", "harness.synth.embedded",
          "harness.datasets", "harness.experiments", "harness.run", "harness.traj.trajectory", "harness.vocab")
 START_BUDGET_S = 0.25
 

@@ -70,7 +70,7 @@ def test_every_entry_states_its_environment() -> None:
 
 
 def test_synthetic_entries_are_described_from_their_generator_parameters() -> None:
-    from harness.synth.catalog import catalog_params
+    from harness.synth.embedded import catalog_params
 
     for name in ("synthetic_forest_calm", "synthetic_trail_return"):
         e, params = CATALOG[name], catalog_params(name)
@@ -155,7 +155,7 @@ def test_synthetic_entry_is_generated_on_first_open_then_reused(
 ) -> None:
     """The catalog generates a synthetic entry under the data root on first use (a 4-frame, 96x72 version of the
     entry, the real generator) and opens the same files afterwards."""
-    from harness.synth import catalog as synth_catalog
+    from harness.synth import embedded as synth_catalog
     from harness.synth import make_params
 
     tiny = {"frames": 4, "fps": 10.0, "seed": 0, "camera": {"width": 96, "height": 72}, "motion": {"length_m": 1.0}}

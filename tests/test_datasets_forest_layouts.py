@@ -23,7 +23,7 @@ from scipy.spatial.transform import Rotation
 from harness.calibration import Calibration, DistortionModel
 from harness.catalog.info import dataset_info
 from harness.catalog.named import open_sequence
-from harness.datasets.formats import detect_format
+from harness.datasets.layouts import detect_format
 from harness.errors import CalibrationError, ConfigError, DatasetError, HarnessError
 from harness.types.trajectory import Trajectory
 

@@ -24,7 +24,7 @@ from _datasets_fixtures import (
 
 from harness.calibration import Calibration, DistortionModel
 from harness.catalog.named import open_sequence
-from harness.datasets.formats import detect_format
+from harness.datasets.layouts import detect_format
 
 REPO = Path(__file__).resolve().parents[1]
 

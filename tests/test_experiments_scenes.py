@@ -13,7 +13,7 @@ from harness.errors import ConfigError
 from harness.experiments.config import load_experiment, parse_experiment
 from harness.experiments.sweep.run import plan_sweep
 from harness.experiments.sweep.sweepdir import read_plan, read_sweep_experiment, write_sweep_files
-from harness.synth.catalog import catalog_params
+from harness.synth.embedded import catalog_params
 
 FAMILY = """
 name: scenes

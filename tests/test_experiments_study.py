@@ -33,7 +33,7 @@ CLIP_NAME = "study_trail_return60"
 def _clip() -> str:
     """60 frames at 320x240, 15 Hz, of the trail preset going 2 m out and back, with ground truth and GPS."""
     from harness.settings import data_root
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
     from harness.synth.presets import make_params
 
     params = make_params("trail", frames=60, fps=15.0, seed=0, camera={"width": 320, "height": 240},

@@ -19,7 +19,7 @@ import pytest
 
 from harness.catalog.prepare import prepare_dataset
 from harness.synth import make_params
-from harness.synth.catalog import ensure_generated
+from harness.synth.embedded import ensure_generated
 from harness.vocab import check_vocabulary, default_vocabulary, default_vocabulary_path
 from tests._datasets_fixtures import write_euroc
 
@@ -38,7 +38,7 @@ PREAMBLE = textwrap.dedent(
 SYNTH = PREAMBLE + textwrap.dedent(
     """
     from harness.synth import make_params
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
     params = make_params("forest", frames=int(sys.argv[2]), fps=10.0, camera={"width": 160, "height": 120},
                          motion={"length_m": 1.0})
     ensure_generated(params, Path(sys.argv[1]), progress=slow, workers=1)

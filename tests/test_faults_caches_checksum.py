@@ -23,7 +23,7 @@ from harness.formats import entry_checksum
 from harness.formats.entry_checksum import CHECKSUM, checksum_path, verify_entry, write_checksum
 from harness.run.api import RunSpec, execute_run
 from harness.synth import make_params
-from harness.synth.catalog import ensure_generated
+from harness.synth.embedded import ensure_generated
 from harness.vocab import default_vocabulary, default_vocabulary_path
 from runners import registry
 from tests._datasets_fixtures import write_euroc, write_video

@@ -170,7 +170,7 @@ def one_cycle(graph: dict[str, set[str]], component: list[str]) -> list[str]:
 def test_graph_sees_known_edges() -> None:
     graph = import_graph()
     assert "harness.catalog.named" in graph["harness.catalog.prepare"]
-    assert "harness.datasets" in graph["harness.synth.catalog"]  # a parent package's __init__ runs too
+    assert "harness.datasets" in graph["harness.synth.embedded"]  # a parent package's __init__ runs too
     assert "harness.datasets" not in graph["harness.datasets.catalog_forest"]  # ... but not the importer's own package
     assert "harness.synth" not in graph["harness.catalog.named"]  # the synthetic generator is imported lazily
     full = import_graph(function_bodies=True)

@@ -31,7 +31,7 @@ PAPER = paper_study()
 
 def _clip(preset: str) -> str:
     from harness.settings import data_root
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
     from harness.synth.presets import make_params
 
     params = make_params(preset, frames=75, fps=15.0, seed=0, camera={"width": 320, "height": 240})

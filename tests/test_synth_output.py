@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from harness.datasets.canonical import read_canonical
 from harness.errors import ConfigError, DatasetError
-from harness.synth import catalog, ensure_dataset, generate, make_params, make_renderer
+from harness.synth import embedded, ensure_dataset, generate, make_params, make_renderer
 from harness.synth.presets import validate_params
 
 TINY = {"frames": 6, "fps": 10.0, "camera": {"width": 160, "height": 120}, "motion": {"length_m": 1.0}}
@@ -174,7 +174,7 @@ def test_bad_parameters_name_the_field() -> None:
 
 
 def test_ensure_dataset_generates_once_then_reuses(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setitem(catalog._CATALOG, "synthetic_trail", ("trail", TINY))
+    monkeypatch.setitem(embedded._CATALOG, "synthetic_trail", ("trail", TINY))
     path = ensure_dataset("synthetic_trail", tmp_path, progress=False, workers=1)
     assert path == tmp_path / "synthetic_trail" and (path / "times.txt").is_file()
     stamp = (path / "images" / "000000.png").stat().st_mtime_ns

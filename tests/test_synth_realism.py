@@ -14,7 +14,7 @@ from harness.experiments.study.realism_scope import study_families
 from harness.formats.entry_checksum import checksum_path
 from harness.synth import catalog_params, make_params, make_renderer
 from harness.synth.camera import make_camera
-from harness.synth.catalog import ensure_generated
+from harness.synth.embedded import ensure_generated
 from harness.synth.realism import markdown_tables, pair_medians, real_laplacian_bounds, real_mse_bounds
 from harness.synth.realism_families import JUDGED, REAL, STRUCTURED, UNREAL, family_table, judge
 from harness.synth.render import Effects, Renderer

@@ -12,11 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.appearance.stats import laplacian_variance
+from harness.appearance.measures import laplacian_variance
 from harness.catalog.named import open_sequence
 from harness.datasets.canonical import is_canonical
 from harness.synth import catalog_params, make_params, make_renderer
-from harness.synth.catalog import ensure_generated
+from harness.synth.embedded import ensure_generated
 from harness.synth.realism import camera_motion_per_frame
 from harness.synth.street import WALL
 

@@ -12,9 +12,9 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from harness.appearance.cache import cache_key, cached_statistics
     from harness.appearance.crop import Crop
+    from harness.appearance.names import COLUMNS, STATISTICS
     from harness.appearance.pipeline import AppearanceResult, run_appearance, stream_statistics
     from harness.appearance.settings import CONVENTIONS, AppearanceSettings, kept_frames
-    from harness.appearance.statistics import COLUMNS, STATISTICS
     from harness.appearance.table import (
         AppearanceTable,
         join_by_timestamp,

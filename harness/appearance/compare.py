@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.appearance.names import FIG3, FIG4, LABELS, STATISTICS
 from harness.appearance.pipeline import APPEARANCE_CSV, SUMMARY_JSON
-from harness.appearance.statistics import FIG3, FIG4, LABELS, STATISTICS
 from harness.appearance.table import AppearanceTable, describe, read_appearance_csv
 from harness.errors import DatasetError, HarnessError
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.appearance.statistics import COLUMNS, STATISTICS
+from harness.appearance.names import COLUMNS, STATISTICS
 from harness.appearance.tracker import FrameStats
 from harness.errors import DatasetError
 

@@ -8,9 +8,9 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
+from harness.appearance.measures import FrameFeatures, frame_features, make_sift, pair_statistics
+from harness.appearance.names import COLUMNS
 from harness.appearance.settings import SIFT_FEATURES
-from harness.appearance.statistics import COLUMNS
-from harness.appearance.stats import FrameFeatures, frame_features, make_sift, pair_statistics
 
 log = logging.getLogger(__name__)
 

@@ -18,7 +18,7 @@ from harness.catalog.named import (
     prepared_sequences,
     unknown_dataset,
 )
-from harness.datasets.formats import detect_format
+from harness.datasets.layouts import detect_format
 from harness.datasets.sequence import Sequence
 
 

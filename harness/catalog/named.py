@@ -3,7 +3,7 @@
 A catalog dataset lives under ``harness.settings.data_root()/<storage>``: either in the canonical layout (what
 ``prepare_dataset`` writes by default), in any other supported layout, or as a recorded pointer
 (``pointer.json``: the user's own copy, its format and reader options). The synthetic entries are declared by
-the generator (``harness.synth.catalog``) and generated on first use by ``harness.synth.ensure_dataset``.
+the generator (``harness.synth.embedded``) and generated on first use by ``harness.synth.ensure_dataset``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 
 from harness.calibration import Calibration
 from harness.datasets.catalog_entry import CatalogEntry as CatalogEntry  # the entry type, defined below the catalog
-from harness.datasets.formats import detect_format, open_path
+from harness.datasets.layouts import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError, closest
 from harness.formats.calibration_yaml import read_calibration_yaml
@@ -203,12 +203,12 @@ def _forest_entries() -> list[CatalogEntry]:
 class _Catalog(Mapping[str, CatalogEntry]):
     """Every entry by name, in listing order: the datasets above, the embedded synthetic ones, the forest datasets
     in their published layouts. The synthetic entries are those of the generator's catalog
-    (:func:`harness.synth.catalog.catalog_entries`, declared once there), read on the first look-up, so that a
+    (:func:`harness.synth.embedded.catalog_entries`, declared once there), read on the first look-up, so that a
     look-up of another entry does not import the generator."""
 
     @functools.cached_property
     def _entries(self) -> dict[str, CatalogEntry]:
-        from harness.synth.catalog import catalog_entries
+        from harness.synth.embedded import catalog_entries
 
         return {e.name: e for e in (*_ENTRIES, *catalog_entries(), *_forest_entries())}
 

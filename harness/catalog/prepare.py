@@ -22,7 +22,7 @@ from harness.catalog.named import (
 from harness.datasets import canonical
 from harness.datasets._common import resolve_calibration
 from harness.datasets.archive import extract_archive, is_archive
-from harness.datasets.formats import detect_format, open_path
+from harness.datasets.layouts import detect_format, open_path
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError
 from harness.filelock import exclusive_lock, lock_file, remove_stale_temporaries, temporary_prefix

@@ -23,7 +23,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from harness.datasets._common import ReaderOptions, parse_options, read_tum_ground_truth, resolve_calibration
-from harness.datasets._layouts import choose_camera, find_first, images_in, match_count, matrix4
+from harness.datasets._multicam import choose_camera, find_first, images_in, match_count, matrix4
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence

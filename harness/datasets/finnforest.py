@@ -23,7 +23,7 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
-from harness.datasets._layouts import choose_camera, images_in, match_count
+from harness.datasets._multicam import choose_camera, images_in, match_count
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence

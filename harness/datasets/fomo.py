@@ -19,7 +19,7 @@ from typing import Any, Literal
 import numpy as np
 
 from harness.datasets._common import ReaderOptions, list_images, parse_options, resolve_calibration
-from harness.datasets._layouts import choose_camera, positions_at
+from harness.datasets._multicam import choose_camera, positions_at
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.image_folder import image_size
 from harness.datasets.sequence import Sequence

@@ -28,7 +28,7 @@ import numpy as np
 
 from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
-from harness.datasets._layouts import (
+from harness.datasets._multicam import (
     choose_camera,
     files_for_list,
     find_first,

@@ -19,7 +19,7 @@ from pydantic import Field
 
 from harness.calibration import Calibration
 from harness.datasets._common import ReaderOptions, parse_options, resolve_calibration
-from harness.datasets._layouts import images_in
+from harness.datasets._multicam import images_in
 from harness.datasets.canonical import ImageListSource
 from harness.datasets.sequence import Sequence
 from harness.errors import DatasetError

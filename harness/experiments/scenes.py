@@ -65,7 +65,7 @@ class SceneFamily(BaseModel):
     @model_validator(mode="after")
     def _synthetic(self) -> SceneFamily:
         if isinstance(self.scenes, int):
-            from harness.synth.catalog import CATALOG_NAMES
+            from harness.synth.embedded import CATALOG_NAMES
 
             if self.name not in CATALOG_NAMES:
                 raise ValueError(f"a number of scenes needs a synthetic catalog name, got {self.name!r} (one of "
@@ -83,7 +83,7 @@ class SceneFamily(BaseModel):
 
     def scene_params(self, seed: int) -> Any:
         """The generator parameters (harness.synth.presets.SynthParams) of the family's scene ``seed``."""
-        from harness.synth.catalog import catalog_params
+        from harness.synth.embedded import catalog_params
 
         return catalog_params(self.name, {**self.synth, "seed": seed})
 
@@ -159,7 +159,7 @@ def resolve_dataset(dataset: str, base_dir: Path | None) -> str:
 
 def ensure_scenes(scenes: list[Scene], progress: Any = None) -> None:
     """Generate every generated scene that is not on disk yet (each once; cached by its parameters)."""
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
 
     for scene in scenes:
         if scene.params is not None:

@@ -5,7 +5,7 @@ Public API: :func:`make_params` / :class:`SynthParams` (presets ``forest``, ``fo
 :func:`ensure_dataset` and :data:`CATALOG_NAMES` (the embedded datasets).
 """
 
-from harness.synth.catalog import CATALOG_NAMES, catalog_params, ensure_dataset
+from harness.synth.embedded import CATALOG_NAMES, catalog_params, ensure_dataset
 from harness.synth.generate import generate, ground_truth, make_renderer, render_frames
 from harness.synth.presets import PRESET_NAMES, PRESETS, SynthParams, make_params
 

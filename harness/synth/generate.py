@@ -147,7 +147,7 @@ def generate(params: SynthParams, out: Path, *, workers: int = 1, progress: Prog
                     write_gps_errors(tmp / GPS_ERRORS, track)
                     extra["gps_errors"] = {"file": GPS_ERRORS, "multipath_fixes": int(track.multipath.sum())}
             writer.write_manifest(manifest(params, extra))
-        write_checksum(tmp)  # published with the dataset: a later change on disk is noticed (synth.catalog)
+        write_checksum(tmp)  # published with the dataset: a later change on disk is noticed (synth.embedded)
         if out.exists():
             shutil.rmtree(out)
         os.replace(tmp, out)

@@ -1,6 +1,6 @@
 """How far the synthetic forest's frame-to-frame change sits from real footage, and what each effect contributes.
 
-The paper's change statistics (reprojected MSE, luminance, contrast and KL change; :mod:`harness.appearance.stats`)
+The paper's change statistics (reprojected MSE, luminance, contrast and KL change; :mod:`harness.appearance.measures`)
 are measured on pairs of consecutive frames of a catalog sequence at its native rate, at ``n_pairs`` times spread
 evenly over the sequence (after the first ``skip`` frames, as ``harness appearance run`` skips them). Every row
 of :func:`ablation_variants` changes one thing: one effect of the renderer frozen or skipped (:class:`Effects`),
@@ -21,9 +21,9 @@ from typing import Any, Literal
 import cv2
 import numpy as np
 
-from harness.appearance.stats import frame_features, make_sift, pair_statistics
+from harness.appearance.measures import frame_features, make_sift, pair_statistics
 from harness.synth.camera import make_camera
-from harness.synth.catalog import catalog_params
+from harness.synth.embedded import catalog_params
 from harness.synth.presets import SynthParams
 from harness.synth.render import Effects, Renderer
 from harness.synth.scene import build_world
@@ -33,7 +33,7 @@ from harness.synth.scene import build_world
 REAL_MSE: dict[str, float] = {"park under trees (30 fps)": 0.0023, "city street (30 fps)": 0.0081}
 REAL_FACTOR = 3.0
 STATISTICS = ("reprojected_mse", "luminance_change", "contrast_change", "kl_divergence")
-#: Median variance of the Laplacian (:func:`harness.appearance.stats.laplacian_variance`, the paper's 320x240
+#: Median variance of the Laplacian (:func:`harness.appearance.measures.laplacian_variance`, the paper's 320x240
 #: convention) of real footage: the bound the synthetic forests are held to (within LAPLACIAN_FACTOR of it).
 REAL_LAPLACIAN: dict[str, float] = {"park under trees (720x480 grey, 30 fps)": 3632.0}
 LAPLACIAN_FACTOR = 2.0

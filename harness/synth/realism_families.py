@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from harness.synth.catalog import catalog_params
+from harness.synth.embedded import catalog_params
 from harness.synth.presets import merge_overrides
 from harness.synth.realism import (
     LAPLACIAN_FACTOR,
@@ -106,7 +106,7 @@ def measure_families(families: dict[str, Family], seeds: Iterable[int] = range(5
     return {
         "method": f"per seed: median over {n_pairs} consecutive-frame pairs spread evenly after the first 30 "
                   "frames, native frame rate (the variance of the Laplacian over both frames of every pair, "
-                  "harness.appearance.stats.laplacian_variance at 320x240); per family: the median of the seeds' "
+                  "harness.appearance.measures.laplacian_variance at 320x240); per family: the median of the seeds' "
                   f"medians and their range, seeds {seeds[0]}-{seeds[-1]}",
         "real_laplacian_var": REAL_LAPLACIAN, "laplacian_factor": LAPLACIAN_FACTOR,
         "real_reprojected_mse": REAL_MSE, "real_factor": REAL_FACTOR, "seeds": seeds, "families": measured,

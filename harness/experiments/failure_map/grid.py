@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from harness.appearance.statistics import FIG3
+from harness.appearance.names import FIG3
 from harness.errors import validated
 from harness.experiments.failure_map import loss_model as lm
 from harness.experiments.sweep.run import RETRYABLE_STATUSES

@@ -37,7 +37,7 @@ import numpy as np
 from scipy.special import expit
 from scipy.stats import norm
 
-from harness.appearance.statistics import PAPER_STATISTICS
+from harness.appearance.names import PAPER_STATISTICS
 from harness.errors import ExperimentError, TrajectoryError
 from harness.traj.motion import camera_motion
 from harness.types.trajectory import Trajectory

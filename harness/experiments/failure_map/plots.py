@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from harness.appearance.statistics import LABELS
+from harness.appearance.names import LABELS
 from harness.experiments.document import slug
 from harness.experiments.failure_map.grid import (
     SEQUENCE_STATS,

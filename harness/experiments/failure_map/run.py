@@ -138,7 +138,7 @@ def prepare_sequences(
     from harness.appearance import AppearanceSettings, cached_statistics
     from harness.appearance.table import summarise
     from harness.catalog.named import open_sequence
-    from harness.synth.catalog import ensure_generated
+    from harness.synth.embedded import ensure_generated
 
     settings = AppearanceSettings(fps=None, skip=0)
     out = []

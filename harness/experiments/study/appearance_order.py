@@ -27,7 +27,7 @@ from harness.appearance.settings import AppearanceSettings
 from harness.appearance.table import AppearanceTable
 from harness.catalog.named import CATALOG, open_sequence
 from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
-from harness.datasets.formats import detect_format
+from harness.datasets.layouts import detect_format
 from harness.datasets.sequence import Sequence as SequenceOfFrames
 from harness.errors import HarnessError
 from harness.experiments.config import StudyConfig
@@ -45,7 +45,7 @@ from harness.experiments.study.common import (
 from harness.experiments.study.reference_motion import camera_step_m, check_reference
 from harness.settings import names_a_path
 from harness.stats.arms import compare_samples
-from harness.synth.catalog import read_generator_params
+from harness.synth.embedded import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
 #: Fewer finite values than this in either dataset: the pair cannot tell.

@@ -41,7 +41,7 @@ from harness.experiments.study.common import (
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.study.testable import scene_label, untestable
 from harness.experiments.sweep.sweepdir import FinishedRun
-from harness.synth.catalog import catalog_preset
+from harness.synth.embedded import catalog_preset
 
 #: The share of scenes a claim on tracking speaks of: "tracks" is ok on more than this share of the scenes.
 CLAIM_RATE = 0.5

@@ -52,7 +52,7 @@ from harness.experiments.study.testable import family_of, median_or_nan, scene_l
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.run.folder import RunFolder
 from harness.stats.pairtest import PairTest, paired_test
-from harness.synth.catalog import read_generator_params
+from harness.synth.embedded import read_generator_params
 
 #: A point is on the ground within this fraction of the camera height above or below the ground.
 GROUND_BAND = 0.5

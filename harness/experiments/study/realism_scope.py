@@ -13,7 +13,7 @@ from harness.datasets.catalog_entry import STRUCTURED_ENVIRONMENTS
 from harness.experiments.config import load_experiment
 from harness.experiments.scenes import SceneFamily
 from harness.experiments.study.claims import analogue_environment, paper_analogue
-from harness.synth.catalog import CATALOG_NAMES
+from harness.synth.embedded import CATALOG_NAMES
 from harness.synth.realism_families import REAL, STRUCTURED, UNREAL, Family, HeldTo
 
 

@@ -23,7 +23,7 @@ from harness.experiments.study.common import dataset_name
 from harness.experiments.study.geometry import DatasetReference
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.run.folder import RunFolder
-from harness.synth.catalog import read_generator_params
+from harness.synth.embedded import read_generator_params
 
 
 def clip_duration_s(dataset: str, runs: Sequence[FinishedRun] = ()) -> float:

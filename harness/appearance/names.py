@@ -1,6 +1,6 @@
 """The names of the appearance statistics: the one list every table, figure and model of them reads.
 
-A statistic added here (and computed by :mod:`harness.appearance.stats`) reaches appearance.csv, frames.csv, the
+A statistic added here (and computed by :mod:`harness.appearance.measures`) reaches appearance.csv, frames.csv, the
 comparison across datasets and the loss model's default features by itself.
 """
 
