@@ -47,6 +47,24 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
 
 
+def _printable(text: str) -> str:
+    """``text`` with every lone surrogate (a non-UTF-8 byte of a file name, as Python decodes it) escaped."""
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]):  # type: ignore[no-untyped-def]
+    """A test's report as UTF-8: the tests of non-UTF-8 file names capture such names in their output, which a
+    pytest-xdist worker cannot send to the controller as they are."""
+    outcome = yield
+    report = outcome.get_result()
+    report.sections = [(key, _printable(value)) for key, value in report.sections]
+    if report.longrepr is not None and not isinstance(report.longrepr, tuple):
+        text = str(report.longrepr)
+        if _printable(text) != text:
+            report.longrepr = _printable(text)
+
+
 @pytest.fixture(scope="session", autouse=True)
 def harness_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Point HARNESS_CACHE (and so the data root) at one directory for the whole session.
