@@ -14,6 +14,12 @@ from tests._docker_fixtures import built_image, classic_image, docker_engine  # 
 from tests._nightly_fixtures import three_nights  # noqa: F401 - three real nights, shared by the nightly tests
 from tests._orphans import left_running, session_processes, session_token
 
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    # pytest-xdist starts its workers with COLUMNS=80 and LINES=24, which the CLI's tables read as a terminal's
+    # width; a worker runs the tests in the environment a single pytest process has
+    for _name in ("COLUMNS", "LINES"):
+        os.environ.pop(_name, None)
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
 SHARED_UPSTREAM = SHARED / "upstream"  # the pinned upstream sources of the classic images, one archive each

@@ -39,12 +39,12 @@ class World:
 @pytest.fixture(scope="module")
 def world(tmp_path_factory: pytest.TempPathFactory, harness_cache: Path) -> Iterator[World]:
     registry.SYSTEMS[OracleRunner.name] = OracleRunner
-    base = tmp_path_factory.mktemp("bad-inputs")
-    tiny = write_tiny_sequence(base / "tiny", n=20, width=160, height=120)
-    out = base / "out"
-    rec = execute_run(RunSpec(system="test_oracle", dataset=str(tiny), out_root=out))  # appearance cached too
-    assert rec.status == "ok"
-    try:
+    try:  # the oracle leaves the registry even when the set-up fails
+        base = tmp_path_factory.mktemp("bad-inputs")
+        tiny = write_tiny_sequence(base / "tiny", n=20, width=160, height=120)
+        out = base / "out"
+        rec = execute_run(RunSpec(system="test_oracle", dataset=str(tiny), out_root=out))  # appearance cached too
+        assert rec.status == "ok"
         yield World(tiny=tiny, out=out, scratch=base / "scratch", cache=harness_cache)
     finally:
         registry.SYSTEMS.pop(OracleRunner.name, None)

@@ -37,8 +37,8 @@ _HOME = {
     "join_by_timestamp": "table",
     "read_appearance_csv": "table",
     "write_appearance_csv": "table",
-    "COLUMNS": "statistics",
-    "STATISTICS": "statistics",
+    "COLUMNS": "names",
+    "STATISTICS": "names",
     "AppearanceTracker": "tracker",
     "FrameStats": "tracker",
 }
