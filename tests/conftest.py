@@ -47,10 +47,17 @@ def _session_cache_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under ``--dist loadgroup`` a test file runs on one worker, so its module fixtures are built once; files
-    that share a costly session fixture name one group (``pytestmark = pytest.mark.xdist_group("NAME")``)."""
+    that share a costly session fixture name one group (``pytestmark = pytest.mark.xdist_group("NAME")``); the
+    groups of slow tests come first."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::", 1)[0]))
+
+    def group(item: pytest.Item) -> str:
+        return str(item.get_closest_marker("xdist_group").args[0])  # type: ignore[union-attr]
+
+    slow = {group(item) for item in items if item.get_closest_marker("slow") or item.get_closest_marker("docker")}
+    items.sort(key=lambda item: group(item) not in slow)
 
 
 def _printable(text: str) -> str:

@@ -38,16 +38,21 @@ class World:
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory: pytest.TempPathFactory, harness_cache: Path) -> Iterator[World]:
+    # a cache of this module's own, so that "the cache is unchanged" speaks of these commands only (another test
+    # worker writes into the session's shared cache meanwhile)
+    base = tmp_path_factory.mktemp("bad-inputs")
+    cache = base / "cache"
+    os.environ["HARNESS_CACHE"] = str(cache)
     registry.SYSTEMS[OracleRunner.name] = OracleRunner
-    try:  # the oracle leaves the registry even when the set-up fails
-        base = tmp_path_factory.mktemp("bad-inputs")
+    try:  # the oracle and the session's cache come back even when the set-up fails
         tiny = write_tiny_sequence(base / "tiny", n=20, width=160, height=120)
         out = base / "out"
         rec = execute_run(RunSpec(system="test_oracle", dataset=str(tiny), out_root=out))  # appearance cached too
         assert rec.status == "ok"
-        yield World(tiny=tiny, out=out, scratch=base / "scratch", cache=harness_cache)
+        yield World(tiny=tiny, out=out, scratch=base / "scratch", cache=cache)
     finally:
         registry.SYSTEMS.pop(OracleRunner.name, None)
+        os.environ["HARNESS_CACHE"] = str(harness_cache)
 
 
 @pytest.fixture(autouse=True)
