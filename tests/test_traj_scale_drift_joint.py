@@ -129,16 +129,17 @@ def test_turn_found_only_for_out_and_back(out_walk, back_walk) -> None:
     assert find_turn(np.arange(600.0), loop) is None
 
 
-def test_return_leg_shorter_gives_ratio_above_one(back_walk) -> None:
-    """No drift; the estimate's return leg is 4 % shorter (scale est -> metres x1.04 after the turn)."""
+def test_return_leg_shorter_gives_ratio_below_one(back_walk) -> None:
+    """No drift; the estimate's return leg is shorter (scale est -> metres x1.04 after the turn): the length ratio
+    is 1 / 1.04, in the CLI's JSON as in a run's metrics."""
     d_turn = 0.5 * back_walk.path_length_m()
     est = drifting_estimate(back_walk, lambda d: EST_SCALE * np.where(d >= d_turn, 1.04, 1.0), seed=5)
     res = evaluate_gps(gps_fixes(back_walk, 1.0, 20.0, seed=2), est)
     legs = res.joint.legs
     assert legs is not None
-    assert legs.ci95[0] <= 1.04 <= legs.ci95[1]
-    assert legs.ci95[0] > 1.0
-    assert legs.ratio == pytest.approx(1.04, abs=0.01)
+    assert legs.ci95[0] <= 1 / 1.04 <= legs.ci95[1]
+    assert legs.ci95[1] < 1.0
+    assert legs.ratio == pytest.approx(1 / 1.04, abs=0.01)
     out = res.to_json()
     assert out["return_outbound_scale_ratio"] == pytest.approx(legs.ratio)
     assert out["return_outbound_scale_ratio_ci95"] == list(legs.ci95)
@@ -157,7 +158,7 @@ def test_ratio_and_errors_of_the_maths_api(back_walk) -> None:
         joint_scale_drift(t + 1e5, g, est.timestamps_s, est.positions)
     # steady drift: the legs' scales differ by about exp(kappa * leg / 100), leg = 300 m
     r = return_outbound_ratio(t, g, est.timestamps_s, est.positions, turn_time_s=float(np.median(t)))
-    assert r.ratio == pytest.approx((1 + DRIFT / 100) ** 3, abs=0.02)
+    assert r.ratio == pytest.approx((1 + DRIFT / 100) ** -3, abs=0.02)
 
 
 def test_eval_gps_json_and_table(tmp_path: Path, back_walk) -> None:

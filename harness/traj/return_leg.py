@@ -4,14 +4,14 @@ or GPS, each with a 95 % interval or "cannot tell" with the reason (the paper's 
 **Ratio.** The turn is found in the ground truth (:func:`harness.traj.out_and_back.find_turn`; the exact path, not
 the canopy GPS, decides where the turn is), and the same turn time splits the GPS fixes. One Sim(3) maps the whole
 tracked segment onto the reference with a scale ``s_out`` on the outbound leg and ``s_out * rho`` on the return
-leg (the ``legs`` model of :func:`harness.traj.scale_drift_joint.fit_joint`). The ratio reported is ``1 / rho``:
-the return leg's length in the estimate over its outbound leg's, each relative to the reference's, so < 1 means the
-return route appears shorter (the paper's words on ORB-SLAM2), far below 1 that its frames are stacked together
-(DSO). ``rho`` is kept by ``return_outbound_ratio`` for the CLI's ``harness eval gps``.
+leg (the ``legs`` model of :func:`harness.traj.scale_drift_joint.fit_joint`). The ratio reported is ``1 / rho``
+(:class:`harness.traj.scale_drift_joint.LegScaleRatio`, as ``harness eval gps`` prints it): the return leg's length
+in the estimate over its outbound leg's, each relative to the reference's, so < 1 means the return route appears
+shorter (the paper's words on ORB-SLAM2), far below 1 that its frames are stacked together (DSO).
 
 **Interval.** The fit's own interval: the Huber sandwich covariance inflated by the integrated autocorrelation
 time of the residuals (an effective sample size), a Student t quantile on ``log rho``, turned into an interval of
-the ratio by ``exp`` and inversion. It needs no refits and is the interval the joint drift already reports; its
+the ratio by ``exp(-log rho)``. It needs no refits and is the interval the joint drift already reports; its
 coverage against GPS with correlated canopy error is measured by ``tests/benchmarks/bench_scale_drift.py`` (near
 nominal on out-and-back paths). Against ground truth the residuals are the estimate's own position error (smooth,
 correlated over many frames), which the autocorrelation time accounts for in the same way; the interval then says
@@ -156,10 +156,10 @@ def leg_ratio(
                                     est_distance=smoothed_path_distance(ep, et, 1.0))
     except TrajectoryError as exc:
         return result(CANNOT_TELL, f"the fit failed: {exc.message}")
-    lo, hi = 1.0 / fit.ci95[1], 1.0 / fit.ci95[0]
+    lo, hi = fit.ci95
     if not all(math.isfinite(v) and v > 0 for v in (fit.ratio, lo, hi)):
         return result(CANNOT_TELL, "the fit is degenerate (no finite interval)")
-    return result(MEASURED, "", 1.0 / fit.ratio, (lo, hi), fit.n_effective)
+    return result(MEASURED, "", fit.ratio, (lo, hi), fit.n_effective)
 
 
 def drift_cannot_tell(ci: tuple[float, float]) -> str:

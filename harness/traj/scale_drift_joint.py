@@ -387,9 +387,10 @@ def joint_scale_drift(
 
 @dataclass(frozen=True)
 class LegScaleRatio:
-    """Scale (estimate -> GPS metres) fitted on the return leg over the scale on the outbound leg, one Sim(3) for
-    both legs (``legs`` model of :func:`fit_joint`), with its 95 % interval. > 1: the estimate's return leg is
-    shorter than its outbound leg."""
+    """The return leg's length over the outbound leg's in the estimate, each relative to the reference's: ``1 / rho``
+    where ``rho`` is the scale (estimate -> reference metres) fitted on the return leg over the scale on the
+    outbound leg, one Sim(3) for both legs (``legs`` model of :func:`fit_joint`), with its 95 % interval.
+    < 1: the estimate's return leg appears shorter than its outbound leg."""
 
     ratio: float
     ci95: tuple[float, float]
@@ -414,12 +415,13 @@ def return_outbound_ratio(
     max_gap_s: float | None = None,
     smooth_s: float = 1.0,
 ) -> LegScaleRatio:
-    """Return/outbound scale ratio of the ``legs`` model, split at ``turn_time_s`` (s; see :func:`fit_joint`)."""
+    """Return/outbound length ratio (:class:`LegScaleRatio`) of the ``legs`` model, split at ``turn_time_s`` (s;
+    see :func:`fit_joint`)."""
     et = np.asarray(est_t, dtype=np.float64)
     if not (et[0] < turn_time_s < et[-1]):
         raise TrajectoryError("the turning point lies outside the estimate's time span: no return leg to score")
     fit = fit_joint(fix_t, fix_pos, est_t, est_pos, "legs", weights=weights, turn_time_s=turn_time_s,
                     est_distance=est_distance, max_gap_s=max_gap_s, smooth_s=smooth_s)
-    lo, hi = fit.interval(1)
-    return LegScaleRatio(float(np.exp(fit.scale_params[1])), (float(np.exp(lo)), float(np.exp(hi))),
+    lo, hi = fit.interval(1)  # of log rho: the ratio is exp(-log rho), its interval the inverted one
+    return LegScaleRatio(float(np.exp(-fit.scale_params[1])), (float(np.exp(-hi)), float(np.exp(-lo))),
                          float(turn_time_s), fit.n_fixes, fit.n_effective)
