@@ -26,8 +26,8 @@ def short_sequence(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from harness.synth.generate import generate
     from harness.synth.presets import make_params
 
-    out = tmp_path_factory.mktemp("docker-seq") / "trail40"
-    generate(make_params("trail", frames=40, seed=3), out, workers=1)
+    out = tmp_path_factory.mktemp("docker-seq") / "trail40"  # 320x240: what is compared is the backend, not the image
+    generate(make_params("trail", frames=40, seed=3, camera={"width": 320, "height": 240}), out, workers=1)
     return out
 
 

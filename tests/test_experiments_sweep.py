@@ -20,6 +20,8 @@ from harness.experiments.sweep.run import SweepEvent, run_sweep
 from harness.experiments.sweep.sweepdir import load_sweep_runs, read_plan
 
 pytestmark = pytest.mark.slow
+#: Frames of the clip a sweep here runs: enough for ORB-SLAM3 to initialise and track; what is tested is the sweep
+SHORT = 40
 
 
 @pytest.fixture(scope="module")
@@ -29,11 +31,13 @@ def dataset() -> str:
 
 @pytest.fixture(scope="module")
 def dask_sweep(tmp_path_factory: pytest.TempPathFactory, dataset: str) -> tuple[Path, Path, list[SweepEvent]]:
-    """Two arms (1000 and 3000 features) x 2 repeats on a 2-worker LocalCluster (processes, 1 thread each)."""
+    """Two arms (1000 and 3000 features) x 2 repeats of the clip's first 40 frames on a 2-worker LocalCluster
+    (processes, 1 thread each)."""
     from distributed import LocalCluster
 
     root = tmp_path_factory.mktemp("dask-sweep")
-    exp = write_experiment(root / "exp.yaml", "dask_pair", dataset, grid={"n_features": [1000, 3000]}, repeats=2)
+    exp = write_experiment(root / "exp.yaml", "dask_pair", dataset, grid={"n_features": [1000, 3000]}, repeats=2,
+                           frames=SHORT)  # fmt: skip
     events: list[SweepEvent] = []
     with LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as cluster:
         result = run_sweep(exp, root / "sweep", scheduler=cluster.scheduler_address, progress=events.append)
@@ -53,7 +57,7 @@ def test_dask_sweep_stores_every_run_once(dask_sweep: tuple[Path, Path, list[Swe
     }
     for r in runs:  # a real orbslam3 run: it tracked most of the clip and wrote its frames
         assert r.record.system == "orbslam3" and r.record.params["n_features"] in (1000, 3000)
-        assert r.record.metrics["n_frames"] == 70
+        assert r.record.metrics["n_frames"] == SHORT
         assert Path(r.record.run_dir, "frames.csv").is_file()
     assert sum(r.record.status == "ok" for r in runs) >= 3
     done = [e for e in events if e.kind == "done"]
@@ -93,7 +97,8 @@ def test_report_of_the_sweep(dask_sweep: tuple[Path, Path, list[SweepEvent]], tm
 def test_resume_after_sigkill(tmp_path: Path, dataset: str) -> None:
     """Kill the sweep process (and its workers) with SIGKILL once the first run is stored; the rerun keeps every
     finished run, redoes only the rest, and stores nothing twice."""
-    exp = write_experiment(tmp_path / "exp.yaml", "kill_resume", dataset, params={"n_features": 1000}, repeats=3)
+    exp = write_experiment(tmp_path / "exp.yaml", "kill_resume", dataset, params={"n_features": 1000}, repeats=3,
+                           frames=SHORT)  # fmt: skip
     sweep_dir = tmp_path / "sweep"
     db = sweep_dir / "runs.sqlite"
     cmd = [sys.executable, "-m", "harness", "sweep", str(exp), "--out", str(sweep_dir), "--workers", "1", "-q"]
@@ -133,7 +138,7 @@ def test_retry_failed_redoes_only_failures(tmp_path: Path, dataset: str) -> None
     part of the key, so a longer one lets the same run finish)."""
     def experiment(timeout_s: float) -> Path:
         return write_experiment(tmp_path / "exp.yaml", "retry", dataset, params={"n_features": 1000}, repeats=1,
-                                frames=40, timeout_s=timeout_s)
+                                frames=SHORT, timeout_s=timeout_s)
 
     sweep_dir = tmp_path / "sweep"
     first = run_sweep(experiment(0.3), sweep_dir, workers=0)

@@ -18,11 +18,14 @@ pytestmark = pytest.mark.slow
 
 
 # lockstep pacing (the default): each frame goes in when every ORB-SLAM3 thread is idle, so 3000 features track on
-# a shared 2-core machine as on a quiet one
-@pytest.mark.parametrize(("n_features", "frames"), [(1000, 80), (3000, 60)])
-def test_orbslam3_tracks_synthetic(seq_dir: Path, vocab: Path, tmp_path: Path, n_features: int, frames: int) -> None:
+# a shared 2-core machine as on a quiet one; the 3000-feature run at 320x240 (at 640x480 its lockstep mapping of 60
+# frames costs 2.5 min on a quiet core, at 320x240 45 s)
+@pytest.mark.parametrize(("n_features", "frames", "size"), [(1000, 80, None), (3000, 60, (320, 240))])
+def test_orbslam3_tracks_synthetic(seq_dir: Path, vocab: Path, tmp_path: Path, n_features: int, frames: int,
+                                   size: tuple[int, int] | None) -> None:  # fmt: skip
     spec = RunSpec(system="orbslam3", dataset=str(seq_dir), params={"n_features": n_features},
-                   input=InputOptions(head=frames), out_root=tmp_path, appearance=False, timeout_s=600)  # fmt: skip
+                   input=InputOptions(head=frames, resize=size), out_root=tmp_path, appearance=False,
+                   timeout_s=600)  # fmt: skip
     rec = execute_run(spec)
     if rec.status == "ok" and (rec.metrics["ate_sim3_rmse"] or 1.0) >= 0.1:
         # ORB-SLAM3 is not deterministic: a poor monocular initialisation now and then gives 15-20 cm on this path
