@@ -4,11 +4,19 @@ percentile interval for degenerate samples and n < 3, seeded."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pytest
 
-from harness.stats.arms import bootstrap_ci, bootstrap_median_diff_ci, compare_samples, compare_success
+from harness.stats.arms import bootstrap_ci
+from harness.stats.pairtest import MEDIAN_DIFF, median_diff, pair_test
+
+
+def _median_diff_ci(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, **kw: Any) -> tuple[float, float]:
+    """The seeded bootstrap interval of median(b) - median(a) (the value tests' MEDIAN_DIFF effect)."""
+    return bootstrap_ci(a, b, median_diff, **kw)
 
 
 def _hand_percentile(a: list[float], b: list[float], n_boot: int, seed: int) -> tuple[float, float]:
@@ -25,30 +33,31 @@ def test_percentile_method_is_the_written_out_percentile_bootstrap() -> None:
     rng = np.random.default_rng(11)
     a, b = rng.lognormal(0, 1, 7).tolist(), rng.lognormal(0.4, 1, 9).tolist()
     for seed in (0, 5):
-        assert bootstrap_median_diff_ci(a, b, seed=seed, method="percentile") == _hand_percentile(a, b, 2000, seed)
+        assert _median_diff_ci(a, b, seed=seed, method="percentile") == _hand_percentile(a, b, 2000, seed)
 
 
 def test_bca_by_default_and_seeded() -> None:
     rng = np.random.default_rng(3)
     a, b = rng.lognormal(0, 1, 10), rng.lognormal(0.5, 1, 10)  # skewed: BCa moves the interval
-    bca = bootstrap_median_diff_ci(a, b, seed=7)
-    assert bca != bootstrap_median_diff_ci(a, b, seed=7, method="percentile")
-    assert bca == bootstrap_median_diff_ci(a, b, seed=7) and bca != bootstrap_median_diff_ci(a, b, seed=8)
+    bca = _median_diff_ci(a, b, seed=7)
+    assert bca != _median_diff_ci(a, b, seed=7, method="percentile")
+    assert bca == _median_diff_ci(a, b, seed=7) and bca != _median_diff_ci(a, b, seed=8)
     assert bca[0] < float(np.median(b) - np.median(a)) < bca[1]
 
 
 def test_degenerate_and_small_samples_get_the_percentile_interval() -> None:
-    assert bootstrap_median_diff_ci([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) == (0.0, 0.0)  # BCa undefined
-    assert bootstrap_median_diff_ci([1.0, 1.0, 1.0], [2.0, 2.0, 2.0]) == (1.0, 1.0)
-    assert bootstrap_median_diff_ci([1.0, 1.0], [1.0, 1.0]) == (0.0, 0.0)
-    assert bootstrap_median_diff_ci([1.0], [2.0]) == (1.0, 1.0)  # one value each: its resamples are itself
-    assert bootstrap_median_diff_ci([1.0], [2.0, 3.0]) == (1.0, 2.0)
+    assert _median_diff_ci([1.0, 1.0, 1.0], [1.0, 1.0, 1.0]) == (0.0, 0.0)  # BCa undefined
+    assert _median_diff_ci([1.0, 1.0, 1.0], [2.0, 2.0, 2.0]) == (1.0, 1.0)
+    assert _median_diff_ci([1.0, 1.0], [1.0, 1.0]) == (0.0, 0.0)
+    assert _median_diff_ci([1.0], [2.0]) == (1.0, 1.0)  # one value each: its resamples are itself
+    assert _median_diff_ci([1.0], [2.0, 3.0]) == (1.0, 2.0)
     a, b = [1.0, 1.2], [2.0, 2.5, 3.1, 4.0]  # n = 2 in one group: percentile
-    assert bootstrap_median_diff_ci(a, b) == bootstrap_median_diff_ci(a, b, method="percentile")
-    assert all(math.isnan(v) for v in bootstrap_median_diff_ci([], [1.0, 2.0]))
-    same = compare_samples([0.5] * 4, [0.5] * 4)
+    assert _median_diff_ci(a, b) == _median_diff_ci(a, b, method="percentile")
+    assert all(math.isnan(v) for v in _median_diff_ci([], [1.0, 2.0]))
+    same = pair_test([0.5] * 4, [0.5] * 4, binary=False, metric="m", effect=MEDIAN_DIFF)
     assert (same.ci_low, same.ci_high) == (0.0, 0.0)
-    assert (compare_success([True] * 5, [True] * 5).ci_low, compare_success([True] * 5, [True] * 5).ci_high) == (0, 0)
+    ok = pair_test([True] * 5, [True] * 5, binary=True, metric="success_rate")
+    assert (ok.ci_low, ok.ci_high) == (0, 0)
 
 
 def test_bca_coverage_of_a_known_difference() -> None:
@@ -57,7 +66,7 @@ def test_bca_coverage_of_a_known_difference() -> None:
     rng = np.random.default_rng(2026)
     sims, hits = 240, 0
     for s in range(sims):
-        low, high = bootstrap_median_diff_ci(rng.normal(0, 1, 8), rng.normal(0.5, 1, 8), n_boot=1000, seed=s)
+        low, high = _median_diff_ci(rng.normal(0, 1, 8), rng.normal(0.5, 1, 8), n_boot=1000, seed=s)
         hits += low <= 0.5 <= high
     se = math.sqrt(0.95 * 0.05 / sims)
     assert hits / sims == pytest.approx(0.95, abs=3 * se)
@@ -67,8 +76,8 @@ def test_mean_statistic_for_rates() -> None:
     a, b = [1.0] * 6 + [0.0] * 2, [1.0] * 2 + [0.0] * 6
     low, high = bootstrap_ci(a, b, lambda x, y, axis=-1: np.mean(y, axis=axis) - np.mean(x, axis=axis))
     assert low < -0.5 < high
-    c = compare_success([True] * 6 + [False] * 2, [True] * 2 + [False] * 6)
-    assert (c.ci_low, c.ci_high) == (low, high)
+    c = pair_test([True] * 6 + [False] * 2, [True] * 2 + [False] * 6, binary=True, metric="success_rate")
+    assert (c.ci_low, c.ci_high) == (low, high) and (c.median_a, c.median_b) == (0.75, 0.25)  # the ok rates
 
 
 def test_effect_intervals_of_the_pair_test() -> None:
@@ -84,5 +93,31 @@ def test_effect_intervals_of_the_pair_test() -> None:
     assert t.cliffs_delta == pytest.approx(float(cliffs_delta(a, b))) and t.cliffs_low > 0.5
     assert (t.ci_low, t.ci_high) == bootstrap_ci(a, b, hodges_lehmann, seed=3)
     assert pair_test(a, b, binary=False, metric="tracked_fraction", seed=3) == t  # seeded
-    c = compare_samples(a, b, metric="tracked_fraction")
-    assert c.test is not None and c.test.p == c.p_value and c.test.effect_name == "hodges_lehmann_shift"
+    assert t.effect_name == "hodges_lehmann_shift" and (t.median_a, t.median_b) == (np.median(a), np.median(b))
+    m = pair_test(a, b, binary=False, metric="tracked_fraction", effect=MEDIAN_DIFF, seed=3)
+    assert m.p == t.p and (m.cliffs_delta, m.cliffs_low, m.cliffs_high) == (t.cliffs_delta, t.cliffs_low, t.cliffs_high)
+    assert m.effect == m.median_b - m.median_a and (m.ci_low, m.ci_high) == _median_diff_ci(a, b, seed=3)
+    with pytest.raises(ValueError, match="unknown effect"):
+        pair_test(a, b, binary=False, metric="tracked_fraction", effect="mean")
+
+
+# (p, median A, median B, median B - median A, ci_low, ci_high) as the removed compare_samples(a, b) gave them
+# (seed 0, 2000 resamples, BCa where it is defined): the appearance orderings' numbers in the shipped findings.md
+# and study.json came from it, so the median-difference test must give them bit for bit.
+OLD_COMPARE_SAMPLES = {
+    "shift": (([0.12, 0.31, 0.25, 0.4, 0.18, 0.22, 0.35], [0.52, 0.61, 0.45, 0.7, 0.58, 0.49]),
+              (0.0011655011655011655, 0.25, 0.55, 0.30000000000000004, 0.17000000000000004, 0.44999999999999996)),
+    "ties": (([1.0, 2.0, 2.0, 3.0, 3.0, 3.0, 5.0], [2.0, 2.0, 2.5, 3.0, 1.0, 1.0]),
+             (0.2727272727272727, 3.0, 2.0, -1.0, -3.4403271396639106, 0.25)),
+    "small": (([1.0, 2.0], [0.5, 0.4, 0.3]), (0.2, 1.5, 0.4, -1.1, -1.7, -0.5)),
+    "nonfinite": (([1.0, math.nan, 2.0, 3.0, 4.0, 5.0], [0.5, 0.6, math.inf, 0.7, 0.8]),
+                  (0.015873015873015872, 3.0, 0.6499999999999999, -2.35, -4.35, -0.3500000000000001)),
+}
+
+
+@pytest.mark.parametrize("case", sorted(OLD_COMPARE_SAMPLES))
+def test_the_median_difference_test_gives_the_old_comparisons_numbers_exactly(case: str) -> None:
+    (a, b), expected = OLD_COMPARE_SAMPLES[case]
+    t = pair_test(a, b, binary=False, metric="m", effect=MEDIAN_DIFF)
+    assert (t.p, t.median_a, t.median_b, t.effect, t.ci_low, t.ci_high) == expected
+    assert t.effect_name == MEDIAN_DIFF

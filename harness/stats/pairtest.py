@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
-from typing import Literal
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any, Literal
 
 import numpy as np
 from scipy import stats as sps
@@ -59,6 +59,10 @@ MW_PERMUTATION = "mann_whitney_permutation"
 NO_TEST = "none"
 RATE_DIFF = "ok_rate_diff"
 HL_SHIFT = "hodges_lehmann_shift"
+MEDIAN_DIFF = "median_diff"
+"""The effect median(B) - median(A) of a value test, asked of :func:`pair_test` with ``effect=MEDIAN_DIFF``."""
+VALUE_EFFECTS = (HL_SHIFT, MEDIAN_DIFF)
+"""The effects :func:`pair_test` offers for values."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +73,10 @@ class PairTest:
     ``p`` two-sided;
     ``p_holm`` Holm-adjusted over the family it was judged in (equal to ``p`` until :func:`holm_family`);
     ``effect`` (named by ``effect_name``) with its bootstrap interval ``[ci_low, ci_high]``; ``cliffs_delta`` with
-    its interval for value tests (NaN for Fisher)."""
+    its interval for value tests (NaN for Fisher);
+    ``median_a``, ``median_b`` what was compared, described: the medians of each arm's finite values (a binary
+    test: the ok rates; a paired test: of each arm's per-scene values), NaN for an arm without one;
+    ``arm_a``, ``arm_b`` the labels of the two arms ("" when the caller gave none)."""
 
     test: str
     metric: str
@@ -88,13 +95,34 @@ class PairTest:
     design: str = INDEPENDENT  # "paired" (by scene: n_a = n_b = n_pairs) or "independent"
     n_pairs: int = 0  # scenes in a paired test (0 for an independent one)
     floor: float = math.nan  # the smallest two-sided p this test could give on these data (its attainable floor)
+    median_a: float = math.nan
+    median_b: float = math.nan
+    arm_a: str = ""
+    arm_b: str = ""
 
     def __post_init__(self) -> None:
         # one NaN object for "not defined", so that a test read back from JSON (null) equals the one computed
         for name in ("statistic", "p", "p_holm", "effect", "ci_low", "ci_high", "cliffs_delta", "cliffs_low",
-                     "cliffs_high", "floor"):  # fmt: skip
+                     "cliffs_high", "floor", "median_a", "median_b"):  # fmt: skip
             value = getattr(self, name)
             object.__setattr__(self, name, math.nan if value is None or math.isnan(value) else float(value))
+
+    def to_dict(self, *, described: bool = True) -> dict[str, Any]:
+        """The fields by name (NaN kept: :func:`harness.experiments.document.json_safe` writes it as null);
+        ``described`` False leaves out the description of the inputs (:data:`DESCRIPTION`), as the files written
+        before the tests carried it hold them."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        return out if described else {k: v for k, v in out.items() if k not in DESCRIPTION}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> PairTest:
+        """Rebuild from :meth:`to_dict` read back from JSON (null as NaN); a file written without the description
+        of the inputs gives NaN medians and empty labels."""
+        return cls(**dict(data))
+
+
+DESCRIPTION = ("median_a", "median_b", "arm_a", "arm_b")
+"""The fields of :class:`PairTest` that describe its inputs rather than test them."""
 
 
 # -- bootstrap -----------------------------------------------------------------------------------------------
@@ -225,36 +253,62 @@ def fisher(ok_a: int, n_a: int, ok_b: int, n_b: int) -> tuple[float, float]:
     return float(ok_b), float(res.pvalue)
 
 
+def _median(x: np.ndarray) -> float:
+    return float(np.median(x)) if x.size else math.nan
+
+
+def _mean(x: np.ndarray) -> float:
+    return float(x.mean()) if x.size else math.nan
+
+
+def _finite(values: Sequence[float] | Sequence[bool]) -> np.ndarray:
+    return np.asarray([float(v) for v in values if math.isfinite(float(v))], dtype=np.float64)
+
+
 def pair_test(
     a: Sequence[float] | Sequence[bool],
     b: Sequence[float] | Sequence[bool],
     *,
     binary: bool,
     metric: str,
+    effect: str = HL_SHIFT,
+    arm_a: str = "",
+    arm_b: str = "",
     n_boot: int = 2000,
     confidence: float = 0.95,
     seed: int = 0,
 ) -> PairTest:
     """Arm B against arm A: Fisher's exact test and the difference of ok rates when ``binary`` (values are
-    successes), else the exact Mann-Whitney test with the Hodges-Lehmann shift and Cliff's delta; every effect
-    with its bootstrap interval. Non-finite values are left out."""
-    xa = np.asarray([float(v) for v in a if math.isfinite(float(v))], dtype=np.float64)
-    xb = np.asarray([float(v) for v in b if math.isfinite(float(v))], dtype=np.float64)
+    successes), else the exact Mann-Whitney test with Cliff's delta and the ``effect`` of :data:`VALUE_EFFECTS`:
+    the Hodges-Lehmann shift (:data:`HL_SHIFT`), or median(B) - median(A) (:data:`MEDIAN_DIFF`); every effect
+    with its bootstrap interval (:func:`bootstrap_ci`, ``seed`` for each). Non-finite values are left out; the
+    test carries the medians (binary: the ok rates) of the values kept and the arms' labels."""
+    if effect not in VALUE_EFFECTS:
+        raise ValueError(f"unknown effect {effect!r} of a value test; one of {', '.join(VALUE_EFFECTS)}")
+    xa, xb = _finite(a), _finite(b)
+    n_a, n_b, nan = int(xa.size), int(xb.size), math.nan
     if binary:
-        if not (xa.size and xb.size):
-            return PairTest(NO_TEST, metric, int(xa.size), int(xb.size), math.nan, math.nan, math.nan, RATE_DIFF,
-                            math.nan, math.nan, math.nan)  # fmt: skip
-        count, p = fisher(int(xa.sum()), int(xa.size), int(xb.sum()), int(xb.size))
-        low, high = bootstrap_ci(xa, xb, mean_diff, n_boot=n_boot, confidence=confidence, seed=seed)
-        return PairTest(FISHER, metric, int(xa.size), int(xb.size), count, p, p, RATE_DIFF,
-                        float(xb.mean() - xa.mean()), low, high)  # fmt: skip
+        rate_a, rate_b = _mean(xa), _mean(xb)
+        if not (n_a and n_b):
+            test = PairTest(NO_TEST, metric, n_a, n_b, nan, nan, nan, RATE_DIFF, nan, nan, nan)
+        else:
+            count, p = fisher(int(xa.sum()), n_a, int(xb.sum()), n_b)
+            low, high = bootstrap_ci(xa, xb, mean_diff, n_boot=n_boot, confidence=confidence, seed=seed)
+            test = PairTest(FISHER, metric, n_a, n_b, count, p, p, RATE_DIFF, float(xb.mean() - xa.mean()), low,
+                            high)  # fmt: skip
+        return replace(test, median_a=rate_a, median_b=rate_b, arm_a=arm_a, arm_b=arm_b)
+    med_a, med_b = _median(xa), _median(xb)
     name, u, p = mann_whitney(xa, xb, seed=seed)
     if name == NO_TEST:
-        return PairTest(NO_TEST, metric, int(xa.size), int(xb.size), u, p, p, HL_SHIFT, math.nan, math.nan, math.nan)
-    low, high = bootstrap_ci(xa, xb, hodges_lehmann, n_boot=n_boot, confidence=confidence, seed=seed)
-    d_low, d_high = bootstrap_ci(xa, xb, cliffs_delta, n_boot=n_boot, confidence=confidence, seed=seed)
-    return PairTest(name, metric, int(xa.size), int(xb.size), u, p, p, HL_SHIFT, float(hodges_lehmann(xa, xb)),
-                    low, high, float(cliffs_delta(xa, xb)), d_low, d_high)  # fmt: skip
+        test = PairTest(NO_TEST, metric, n_a, n_b, u, p, p, effect, nan, nan, nan)
+    else:
+        value, stat_fn = ((med_b - med_a, median_diff) if effect == MEDIAN_DIFF
+                          else (float(hodges_lehmann(xa, xb)), hodges_lehmann))  # fmt: skip
+        low, high = bootstrap_ci(xa, xb, stat_fn, n_boot=n_boot, confidence=confidence, seed=seed)
+        d_low, d_high = bootstrap_ci(xa, xb, cliffs_delta, n_boot=n_boot, confidence=confidence, seed=seed)
+        test = PairTest(name, metric, n_a, n_b, u, p, p, effect, value, low, high, float(cliffs_delta(xa, xb)),
+                        d_low, d_high)  # fmt: skip
+    return replace(test, median_a=med_a, median_b=med_b, arm_a=arm_a, arm_b=arm_b)
 
 
 # -- paired by scene -----------------------------------------------------------------------------------------
@@ -335,6 +389,8 @@ def paired_test(
     *,
     binary: bool,
     metric: str,
+    arm_a: str = "",
+    arm_b: str = "",
     n_boot: int = 2000,
     confidence: float = 0.95,
     seed: int = 0,
@@ -343,18 +399,22 @@ def paired_test(
     a scene: the median of its reruns, or whether most of them were ok). ``binary``: the exact McNemar test with
     the difference of ok rates; else the exact Wilcoxon signed-rank test with the median of the paired
     differences b - a. Every effect has a bootstrap interval over scenes; scenes where either value is not finite
-    are left out (n_pairs counts those kept)."""
+    are left out (n_pairs counts those kept). The test carries each arm's median (binary: its ok rate) of its
+    finite per-scene values, a scene the other arm has no value on included, and the arms' labels."""
     xa = np.asarray([float(v) for v in a], dtype=np.float64)
     xb = np.asarray([float(v) for v in b], dtype=np.float64)
     if xa.shape != xb.shape:
         raise ValueError(f"paired values need one value a scene in each arm, got {xa.size} and {xb.size}")
+    centre = _mean if binary else _median
+    med_a, med_b = centre(xa[np.isfinite(xa)]), centre(xb[np.isfinite(xb)])
     keep = np.isfinite(xa) & np.isfinite(xb)
     xa, xb = xa[keep], xb[keep]
     n = int(xa.size)
     effect_name = PAIRED_RATE_DIFF if binary else PAIRED_MEDIAN
     if n == 0:
         return PairTest(NO_TEST, metric, 0, 0, math.nan, math.nan, math.nan, effect_name, math.nan, math.nan,
-                        math.nan, design=PAIRED)  # fmt: skip
+                        math.nan, design=PAIRED, median_a=med_a, median_b=med_b, arm_a=arm_a,
+                        arm_b=arm_b)  # fmt: skip
     d = xb - xa
     stat_fn: Callable[..., np.ndarray]
     if binary:
@@ -365,7 +425,8 @@ def paired_test(
         name, effect, stat_fn = WILCOXON, float(np.median(d)), median_of_pairs
     low, high = paired_bootstrap_ci(d, stat_fn, n_boot=n_boot, confidence=confidence, seed=seed)
     return PairTest(name, metric, n, n, statistic, p, p, effect_name, effect, low, high, design=PAIRED,
-                    n_pairs=n, floor=floor)  # fmt: skip
+                    n_pairs=n, floor=floor, median_a=med_a, median_b=med_b, arm_a=arm_a,
+                    arm_b=arm_b)  # fmt: skip
 
 
 def equivalent(test: PairTest, margin: float) -> bool | None:
@@ -435,6 +496,19 @@ def finding(test: PairTest, alpha: float = 0.05, *, adjusted: bool = True, margi
     if margin is not None and equivalent(test, margin):
         return f"no difference within +-{margin:g}"
     return "not shown (inconclusive)" if margin is not None else "not shown (inconclusive; no margin stated)"
+
+
+def direction(test: PairTest, alpha: float = 0.05, *, holm: bool, higher_is_better: bool | None) -> Verdict:
+    """The direction word of B against A: "not shown" unless the test's p (its Holm-adjusted p when ``holm``) is
+    below ``alpha`` and its effect is not zero; then "B better" or "B worse" by the sign of the effect and whether
+    a higher value is better, or "B higher" / "B lower" for a metric without a direction (``higher_is_better``
+    None)."""
+    p = test.p_holm if holm else test.p
+    if not (math.isfinite(p) and p < alpha) or not math.isfinite(test.effect) or test.effect == 0:
+        return Verdict.NOT_SHOWN
+    if higher_is_better is None:
+        return Verdict.B_HIGHER if test.effect > 0 else Verdict.B_LOWER
+    return Verdict.B_BETTER if (test.effect > 0) == higher_is_better else Verdict.B_WORSE
 
 
 def significance(p_holm: float, alpha: float = 0.05, adjusted: bool = True) -> str:
