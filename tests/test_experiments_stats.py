@@ -12,15 +12,20 @@ from harness.experiments.nightly.run import check_arms, judge, metric_band, succ
 from harness.stats.arms import (
     ArmKey,
     Sample,
-    bootstrap_median_diff_ci,
+    bootstrap_ci,
     compare_arms,
-    compare_samples,
+    comparison_verdict,
     holm_adjust,
     iqr_consistency,
     one_factor_pairs,
     summarise_arms,
     summarise_metric,
 )
+from harness.stats.pairtest import MEDIAN_DIFF, PairTest, direction, median_diff, pair_test
+
+
+def _values(a: list[float], b: list[float], seed: int = 0) -> PairTest:
+    return pair_test(a, b, binary=False, metric="tracked_fraction", effect=MEDIAN_DIFF, seed=seed)
 
 
 def test_summary_median_iqr() -> None:
@@ -54,33 +59,39 @@ def test_arm_summary_success_rate_and_statuses() -> None:
 def test_clear_difference_is_significant_with_the_right_verdict() -> None:
     a = [0.50, 0.52, 0.48, 0.51, 0.49, 0.50]
     b = [0.80, 0.82, 0.79, 0.81, 0.83, 0.80]
-    c = compare_samples(a, b, metric="tracked_fraction", higher_is_better=True, seed=1)
-    assert c.p_value < 0.01 and c.significant
-    assert c.diff == pytest.approx(np.median(b) - np.median(a))
-    assert c.ci_low > 0 and c.ci_high < 0.4 and c.ci_low <= c.diff <= c.ci_high
-    assert c.verdict == "B better"
-    worse = compare_samples(b, a, higher_is_better=True)
-    assert worse.verdict == "B worse"
-    neutral = compare_samples(a, b, higher_is_better=None)
-    assert neutral.verdict == "B higher"
+    c = _values(a, b, seed=1)
+    assert c.p < 0.01 and (c.median_a, c.median_b) == (np.median(a), np.median(b))
+    assert c.effect == pytest.approx(np.median(b) - np.median(a))
+    assert c.ci_low > 0 and c.ci_high < 0.4 and c.ci_low <= c.effect <= c.ci_high
+    assert direction(c, holm=False, higher_is_better=True) == "B better"
+    assert direction(_values(b, a), holm=False, higher_is_better=True) == "B worse"
+    assert direction(c, holm=False, higher_is_better=None) == "B higher"
+    assert direction(_values(b, a), holm=False, higher_is_better=None) == "B lower"
+    # the Hodges-Lehmann shift (the default effect) says the same direction
+    assert direction(pair_test(a, b, binary=False, metric="m"), holm=False, higher_is_better=True) == "B better"
 
 
 def test_no_verdict_without_significance() -> None:
     rng = np.random.default_rng(3)
     a, b = rng.normal(0, 1, 8), rng.normal(0.05, 1, 8)
-    c = compare_samples(a, b, higher_is_better=True)
-    assert c.p_value > 0.05 and c.verdict == "not shown"
+    c = _values(list(a), list(b))
+    assert c.p > 0.05 and direction(c, holm=False, higher_is_better=True) == "not shown"
     # two repeats per arm can never reach p < 0.05 (smallest exact two-sided p is 1/3)
-    c2 = compare_samples([1.0, 1.1], [5.0, 5.1], higher_is_better=True)
-    assert c2.p_value == pytest.approx(1 / 3) and c2.verdict == "not shown"
-    same = compare_samples([1.0, 1.0], [1.0, 1.0])
-    assert same.p_value == 1.0 and same.verdict == "not shown"
+    c2 = _values([1.0, 1.1], [5.0, 5.1])
+    assert c2.p == pytest.approx(1 / 3) and direction(c2, holm=False, higher_is_better=True) == "not shown"
+    same = _values([1.0, 1.0], [1.0, 1.0])
+    assert same.p == 1.0 and direction(same, holm=False, higher_is_better=None) == "not shown"
+    # judged on the Holm-adjusted p when asked: significant alone, not after the family's adjustment
+    strong = _values([0.5, 0.52, 0.48, 0.51, 0.49, 0.5], [0.8, 0.82, 0.79, 0.81, 0.83, 0.8])
+    adjusted = PairTest(**{**strong.to_dict(), "p_holm": 0.2})
+    assert direction(adjusted, holm=False, higher_is_better=True) == "B better"
+    assert direction(adjusted, holm=True, higher_is_better=True) == "not shown"
 
 
 def test_bootstrap_is_seeded() -> None:
     a, b = [1, 2, 3, 4, 5], [3, 4, 5, 6, 7]
-    assert bootstrap_median_diff_ci(a, b, seed=7) == bootstrap_median_diff_ci(a, b, seed=7)
-    low, high = bootstrap_median_diff_ci(a, b, seed=7, n_boot=4000)
+    assert bootstrap_ci(a, b, median_diff, seed=7) == bootstrap_ci(a, b, median_diff, seed=7)
+    low, high = bootstrap_ci(a, b, median_diff, seed=7, n_boot=4000)
     assert low <= 2.0 <= high
 
 
@@ -103,10 +114,15 @@ def test_one_factor_pairs_and_compare_arms() -> None:
                      ("s2/f/1000", "s2/f/3000")}
     samples = [Sample("s3/f/1000", "ok", {"ate": v}, True) for v in (1.0, 1.1, 0.9, 1.05, 0.95)]
     samples += [Sample("s3/f/3000", "ok", {"ate": v}, True) for v in (0.5, 0.55, 0.45, 0.52, 0.48)]
-    out = compare_arms(samples, arms[:2], ["ate"], directions={"ate": False})
+    out = compare_arms(samples, arms[:2], ["ate"])
     assert [c.metric for c in out] == ["success_rate", "ate"]
-    assert out[0].verdict == "not shown" and out[0].diff == 0.0
-    assert out[1].verdict == "B better" and out[1].p_holm >= out[1].p_value
+    assert all((c.arm_a, c.arm_b) == ("s3/f/1000", "s3/f/3000") for c in out)
+    directions = {"ate": False}
+    assert comparison_verdict(out[0], directions) == "not shown" and out[0].effect == 0.0
+    assert (out[0].median_a, out[0].median_b) == (1.0, 1.0)  # the ok rates
+    assert comparison_verdict(out[1], directions) == "B better" and out[1].p_holm >= out[1].p
+    assert (out[1].median_a, out[1].median_b) == (1.0, 0.5) and out[1].effect_name == "hodges_lehmann_shift"
+    assert comparison_verdict(out[1], {"ate": True}) == "B worse"
 
 
 def test_bands_and_judgement() -> None:
@@ -148,12 +164,12 @@ def test_check_arms_flags_only_the_degraded_arm() -> None:
 
 
 def test_success_rate_comparison_fisher() -> None:
-    from harness.stats.arms import compare_success
-
-    c = compare_success([True] * 8, [False] * 7 + [True], arm_a="a", arm_b="b")
-    assert c.metric == "success_rate" and c.diff == pytest.approx(-7 / 8)
-    assert c.p_value < 0.01 and c.verdict == "B worse" and c.ci_high < 0
-    assert compare_success([True, False], [True, False]).verdict == "not shown"
+    c = pair_test([True] * 8, [False] * 7 + [True], binary=True, metric="success_rate", arm_a="a", arm_b="b")
+    assert c.metric == "success_rate" and c.effect == pytest.approx(-7 / 8) and (c.arm_a, c.arm_b) == ("a", "b")
+    assert (c.median_a, c.median_b) == (1.0, 1 / 8)
+    assert c.p < 0.01 and comparison_verdict(c, {}) == "B worse" and c.ci_high < 0
+    same = pair_test([True, False], [True, False], binary=True, metric="success_rate")
+    assert comparison_verdict(same, {}) == "not shown"
 
 
 # -- exact tests against values computed by hand ----------------------------------------------------------------
@@ -248,14 +264,18 @@ def test_study_family_is_judged_after_holm() -> None:
     two = feature_verdict(1, 5, 4, 5, {"tracked_fraction": ([0.1, 0.2], [0.9, 0.8]),
                                        "correct_fraction": ([0.1, 0.1], [0.7, 0.9])})  # fmt: skip
     assert two.test("correct_fraction") is not None and two.test("correct_fraction").n_b == 2
-    from dataclasses import asdict
-
     from harness.experiments.document import json_safe
-    from harness.stats.arms import FeatureVerdict
+    from harness.stats.arms import VERDICT_KEYS, FeatureVerdict
 
-    assert FeatureVerdict.from_dict(json_safe(asdict(two))).tests[2].metric == "correct_fraction"
+    assert FeatureVerdict.from_dict(json_safe(two.to_dict())).tests[2].metric == "correct_fraction"
+    # the flat numbers are the tests': the ok test's and the first metric's
+    assert (two.fisher_p, two.mannwhitney_p_holm) == (two.tests[0].p, two.tests[1].p_holm)
+    assert (two.median_tracked_a, two.median_tracked_b) == (0.15000000000000002, 0.8500000000000001)
+    assert two.metric == "tracked_fraction" and tuple(two.to_dict()) == VERDICT_KEYS
     # read back from JSON (NaN and infinities as null) it equals what was computed, undefined fields included
     single = feature_verdict(0, 1, 0, 1, {"tracked_fraction": ([0.1], [0.3])})
     assert math.isnan(single.test("success_rate").cliffs_delta)
-    assert FeatureVerdict.from_dict(json_safe(asdict(single))) == single
-    assert FeatureVerdict.from_dict(json_safe(asdict(two))) == two
+    assert FeatureVerdict.from_dict(json_safe(single.to_dict())) == single
+    back = FeatureVerdict.from_dict(json_safe(two.to_dict()))
+    assert back.tests[:2] == two.tests[:2] and json_safe(back.to_dict()) == json_safe(two.to_dict())
+    assert math.isnan(back.tests[2].median_a)  # a further metric's medians are not in the file

@@ -192,20 +192,23 @@ def test_spread_within_a_scene_comes_from_its_reruns_only(tmp_path: Path) -> Non
 
 def test_pairwise_comparisons_pair_arms_that_share_scenes() -> None:
     from harness.experiments.sweep.sweepdir import sweep_samples
-    from harness.stats.arms import ArmKey, compare_arms
+    from harness.stats.arms import ArmKey, compare_arms, comparison_verdict
 
     runs = _feature_count_sweep(reruns_of_first=3)
     arms = [ArmKey(f"orbslam2/synthetic_trail/n_features={n}", "orbslam2", "synthetic_trail", {"n_features": n})
             for n in (1000, 3000)]  # fmt: skip
-    out = compare_arms(sweep_samples(runs), arms, ["tracked_fraction"], directions={"tracked_fraction": True},
-                       holm=True)
-    assert [(c.metric, c.test.design, c.test.n_pairs) for c in out if c.test] == [
-        ("success_rate", PAIRED, 10), ("tracked_fraction", PAIRED, 10)]
-    assert all(c.verdict == "B better" and c.p_value == pytest.approx(2 / 1024) for c in out)
+    directions = {"tracked_fraction": True}
+    out = compare_arms(sweep_samples(runs), arms, ["tracked_fraction"])
+    assert [(c.metric, c.design, c.n_pairs) for c in out] == [("success_rate", PAIRED, 10),
+                                                              ("tracked_fraction", PAIRED, 10)]
+    assert all(comparison_verdict(c, directions, holm=True) == "B better" and c.p == pytest.approx(2 / 1024)
+               for c in out)  # fmt: skip
+    assert (out[0].median_a, out[0].median_b) == (0.0, 1.0)  # the shares of scenes ok
+    assert out[1].median_a == pytest.approx(0.245) and out[1].arm_b == arms[1].arm_id  # over scenes
     one_scene = [r for r in runs if r.plan.scene == "seed0"]  # three reruns of one scene: independent samples
-    (ok, tracked) = compare_arms(sweep_samples(one_scene), arms, ["tracked_fraction"], holm=True)
-    assert tracked.test is not None and tracked.test.design == INDEPENDENT and tracked.n_a == 3
-    assert tracked.verdict == "not shown"
+    (ok, tracked) = compare_arms(sweep_samples(one_scene), arms, ["tracked_fraction"])
+    assert tracked.design == INDEPENDENT and tracked.n_a == 3
+    assert comparison_verdict(tracked, {}, holm=True) == "not shown"
 
 
 def test_an_arm_without_a_finished_run_gets_a_no_test_row(tmp_path: Path) -> None:
@@ -228,3 +231,28 @@ def test_the_verdict_table_states_what_reruns_of_one_scene_allow() -> None:
     paired = "\n".join(verdict_section(study_verdicts(_feature_count_sweep(), "n_features", METRICS, alpha=0.05),
                                        "n_features", 0.05).md)  # fmt: skip
     assert "runs: 2/" not in paired and "paired (10 scenes)" in paired
+
+
+@pytest.mark.parametrize("experiment", ["paper", "paper_return"])
+def test_the_shipped_study_json_reads_and_writes_back_the_same(experiment: str) -> None:
+    """Each verdict (and each family row) of a shipped study.json read with from_dict and written with to_dict
+    gives the file's entry: the keys in their order and every value, the flat copies of the tests included."""
+    import json
+
+    from harness.experiments.document import json_safe
+    from harness.experiments.study.families import FamilyRow
+    from harness.stats.arms import FeatureVerdict
+
+    path = Path(__file__).resolve().parent.parent / "experiments" / "results" / experiment / "study.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    if experiment == "paper":  # the out-and-back compares no parameter: its file has no verdict to read
+        assert len(data["verdicts"]) == 3 and len(data["paper_findings"]["families"]) == 33
+    for entry in data["verdicts"]:
+        back = json_safe(FeatureVerdict.from_dict(entry).to_dict())
+        assert json.dumps(back) == json.dumps(entry)
+    for entry in data["paper_findings"].get("families", []):
+        assert json.dumps(json_safe(FamilyRow.from_dict(entry).to_dict())) == json.dumps(entry)
+    verdicts = [FeatureVerdict.from_dict(e) for e in data["verdicts"]]
+    for v in verdicts:  # what the files do not hold is restored from what they do
+        assert (v.tests[1].median_a, v.tests[0].median_a) == (v.median_tracked_a, v.ok_a / v.n_a)
+        assert v.tests[0].arm_b == f"{v.param}={v.value_b}"

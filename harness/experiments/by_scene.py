@@ -19,10 +19,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-
-import numpy as np
 
 from harness.experiments.sweep.sweepdir import FinishedRun, PlanEntry, run_metric, run_status
 from harness.stats.arms import scene_ok, scene_value
@@ -81,7 +79,7 @@ def scene_values(runs: Sequence[FinishedRun], metrics: Sequence[str]) -> dict[st
 class ArmTests:
     """Arm B against arm A: the design (``paired`` by scene, ``independent`` reruns of one scene, or ``none``), the
     common scenes, the ok counts (scenes ok for a paired design, runs ok otherwise) and the tests, ok first then
-    one per metric; ``reason`` says why there is no test."""
+    one per metric (each with the medians it compared); ``reason`` says why there is no test."""
 
     design: str
     scenes: tuple[str, ...]
@@ -91,8 +89,6 @@ class ArmTests:
     n_b: int
     tests: tuple[PairTest, ...]
     reason: str = ""
-    medians: Mapping[str, tuple[float, float]] = field(default_factory=dict)  # metric -> (A, B): over the
-    # common scenes' values (paired) or over the runs (independent)
 
     @property
     def n_pairs(self) -> int:
@@ -100,51 +96,44 @@ class ArmTests:
 
 
 def arm_tests(
-    runs_a: Sequence[FinishedRun], runs_b: Sequence[FinishedRun], metrics: Sequence[str], *, n_boot: int = 2000,
-    seed: int = 0,
+    runs_a: Sequence[FinishedRun], runs_b: Sequence[FinishedRun], metrics: Sequence[str], *, arm_a: str = "",
+    arm_b: str = "", n_boot: int = 2000, seed: int = 0,
 ) -> ArmTests:
     """The tests of B against A on ok and each of ``metrics`` (module docstring: paired by scene on >= 2 common
-    scenes, independent reruns of one common scene, else none)."""
+    scenes, independent reruns of one common scene, else none), labelled ``arm_a`` and ``arm_b``."""
     va, vb = scene_values(runs_a, metrics), scene_values(runs_b, metrics)
     common = tuple(s for s in va if s in vb)
     if not common:
-        none = tuple(_no_test(m) for m in (OK_METRIC, *metrics))
+        none = tuple(replace(_no_test(m), arm_a=arm_a, arm_b=arm_b) for m in (OK_METRIC, *metrics))
         return ArmTests(NO_TEST, (), 0, 0, 0, 0, none, NO_COMMON_SCENE)
     if len(common) < MIN_PAIRS:
-        return _independent(runs_a, runs_b, metrics, common[0], n_boot=n_boot, seed=seed)
+        return _independent(runs_a, runs_b, metrics, common[0], arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed)
     a, b = [va[s] for s in common], [vb[s] for s in common]
     tests = [paired_test([float(x.ok) for x in a], [float(x.ok) for x in b], binary=True, metric=OK_METRIC,
-                         n_boot=n_boot, seed=seed)]  # fmt: skip
+                         arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed)]  # fmt: skip
     for m in metrics:
         tests.append(paired_test([x.values[m] for x in a], [x.values[m] for x in b], binary=False, metric=m,
-                                 n_boot=n_boot, seed=seed))  # fmt: skip
-    medians = {m: (_median([x.values[m] for x in a]), _median([x.values[m] for x in b])) for m in metrics}
-    return ArmTests(PAIRED, common, sum(x.ok for x in a), len(a), sum(x.ok for x in b), len(b), tuple(tests),
-                    medians=medians)  # fmt: skip
+                                 arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed))  # fmt: skip
+    return ArmTests(PAIRED, common, sum(x.ok for x in a), len(a), sum(x.ok for x in b), len(b), tuple(tests))
 
 
 def _independent(
     runs_a: Sequence[FinishedRun], runs_b: Sequence[FinishedRun], metrics: Sequence[str], scene: str, *,
-    n_boot: int, seed: int,
+    arm_a: str, arm_b: str, n_boot: int, seed: int,
 ) -> ArmTests:
     """The older design: the reruns of the one common scene as two independent samples."""
     ra = [r for r in runs_a if scene_of(r.plan) == scene]
     rb = [r for r in runs_b if scene_of(r.plan) == scene]
     ok_a = [float(run_status(r) == "ok") for r in ra]
     ok_b = [float(run_status(r) == "ok") for r in rb]
-    tests = [pair_test(ok_a, ok_b, binary=True, metric=OK_METRIC, n_boot=n_boot, seed=seed)]
+    tests = [pair_test(ok_a, ok_b, binary=True, metric=OK_METRIC, arm_a=arm_a, arm_b=arm_b, n_boot=n_boot,
+                       seed=seed)]  # fmt: skip
     for m in metrics:
         tests.append(pair_test([run_metric(r, m) for r in ra], [run_metric(r, m) for r in rb], binary=False,
-                               metric=m, n_boot=n_boot, seed=seed))  # fmt: skip
+                               metric=m, arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed))  # fmt: skip
     floored = tuple(replace(t, floor=_independent_floor(t.n_a, t.n_b)) for t in tests)
-    medians = {m: (_median([run_metric(r, m) for r in ra]), _median([run_metric(r, m) for r in rb])) for m in metrics}
     return ArmTests(INDEPENDENT, (scene,), int(sum(ok_a)), len(ra), int(sum(ok_b)), len(rb), floored,
-                    f"reruns of one scene ({scene})", medians)  # fmt: skip
-
-
-def _median(values: Sequence[float]) -> float:
-    finite = [v for v in values if math.isfinite(v)]
-    return float(np.median(finite)) if finite else math.nan
+                    f"reruns of one scene ({scene})")  # fmt: skip
 
 
 def _independent_floor(n_a: int, n_b: int) -> float:

@@ -26,7 +26,7 @@ from harness.experiments.by_scene import arm_tests, family_label
 from harness.experiments.document import Section, fmt
 from harness.experiments.sweep.sweepdir import FinishedRun, SweepRun, run_metric
 from harness.numbers import interval, p_value
-from harness.stats.arms import ArmKey, Comparison, FeatureVerdict, adjust_verdicts
+from harness.stats.arms import ArmKey, FeatureVerdict, adjust_verdicts, comparison_verdict
 from harness.stats.pairtest import (
     FISHER,
     INDEPENDENT,
@@ -72,13 +72,11 @@ def study_verdicts(
         (va, ra), (vb, rb) = sorted(by_value.items(), key=lambda kv: kv[0])
         reported = [m for m in metrics if any(math.isfinite(run_metric(r, m)) for r in (*ra, *rb))]
         used = reported or list(metrics[:1]) or ["tracked_fraction"]
-        at = arm_tests(ra, rb, used, n_boot=n_boot, seed=seed)
-        med_a, med_b = at.medians.get(used[0], (math.nan, math.nan))
+        at = arm_tests(ra, rb, used, arm_a=f"{param}={va}", arm_b=f"{param}={vb}", n_boot=n_boot, seed=seed)
         out.append(FeatureVerdict(
             system=system, dataset=family, param=param, value_a=va, value_b=vb, ok_a=at.ok_a, n_a=at.n_a,
-            ok_b=at.ok_b, n_b=at.n_b, fisher_p=at.tests[0].p, fisher_verdict="", median_tracked_a=med_a,
-            median_tracked_b=med_b, mannwhitney_p=at.tests[1].p, mannwhitney_verdict="", metric=used[0], holm=holm,
-            tests=at.tests, design=at.design, n_pairs=at.n_pairs, reason=at.reason,
+            ok_b=at.ok_b, n_b=at.n_b, holm=holm, tests=at.tests, design=at.design, n_pairs=at.n_pairs,
+            reason=at.reason,
         ))  # fmt: skip
     return adjust_verdicts(out, alpha=alpha, holm=holm, margins=margins)
 
@@ -152,9 +150,9 @@ def _test_label(t: PairTest) -> str:
 
 
 def _median_text(v: FeatureVerdict, t: PairTest, arm: str) -> str:
+    """The verdict's first metric: the test's median (over scenes when paired) and n; another metric: n."""
     if t.metric == v.metric:
-        med = v.median_tracked_a if arm == "a" else v.median_tracked_b
-        return f"{fmt(med, 3)} (n {t.n_a if arm == 'a' else t.n_b})"
+        return f"{fmt(t.median_a if arm == 'a' else t.median_b, 3)} (n {t.n_a if arm == 'a' else t.n_b})"
     return f"n {t.n_a if arm == 'a' else t.n_b}"
 
 
@@ -178,20 +176,21 @@ def test_row(family: str, t: PairTest, adjusted: bool, verdict: str, design: str
 
 
 def verdict_rows(
-    comparisons: Iterable[Comparison], arms: Mapping[str, ArmKey], study: Iterable[FeatureVerdict] = (),
-    *, alpha: float = 0.05, holm: bool = False, extra: Iterable[Mapping[str, Any]] = (),
+    comparisons: Iterable[PairTest], arms: Mapping[str, ArmKey], study: Iterable[FeatureVerdict] = (),
+    *, alpha: float = 0.05, holm: bool = False, directions: Mapping[str, bool | None] | None = None,
+    extra: Iterable[Mapping[str, Any]] = (),
 ) -> list[dict[str, Any]]:
-    """The rows of ``verdicts.csv``: the sweep's pairwise comparisons (``holm``: whether their verdicts use the
-    adjusted p), every test of the study's verdicts, then ``extra`` rows (the families' tests, :func:`test_row`)."""
+    """The rows of ``verdicts.csv``: the sweep's pairwise comparisons (:func:`harness.stats.arms.compare_arms`,
+    worded by :func:`harness.stats.arms.comparison_verdict` with the metrics' ``directions``; ``holm``: whether
+    from the adjusted p), every test of the study's verdicts, then ``extra`` rows (the families' tests,
+    :func:`test_row`)."""
     rows = []
-    for c in comparisons:
-        if c.test is None:
-            continue
-        a = arms.get(c.arm_a)
-        untested = c.test.test == NO_TEST
-        rows.append(test_row("pairwise", c.test, holm, f"no test: {NO_RUNS}" if untested else c.verdict,
-                             "none" if untested else "", system=a.system if a else "",
-                         dataset=Path(a.dataset).name if a else "", arm_a=c.arm_a, arm_b=c.arm_b))  # fmt: skip
+    for t in comparisons:
+        a = arms.get(t.arm_a)
+        untested = t.test == NO_TEST
+        words = f"no test: {NO_RUNS}" if untested else comparison_verdict(t, directions or {}, alpha=alpha, holm=holm)
+        rows.append(test_row("pairwise", t, holm, words, "none" if untested else "", system=a.system if a else "",
+                             dataset=Path(a.dataset).name if a else "", arm_a=t.arm_a, arm_b=t.arm_b))  # fmt: skip
     for v in study:
         for i, t in enumerate(v.tests):
             words = v.words[i] if i < len(v.words) else _wording(t, alpha, v.holm)

@@ -3,11 +3,11 @@
 Pure numpy/scipy. SLAM is nondeterministic run to run, so an arm is a sample of repeats, never one number:
 - per arm and metric: median, quartiles (linear interpolation, numpy's default), IQR, n;
 - success rate: the fraction of repeats whose status is ok and whose tracked fraction reaches the threshold;
-- pairwise: every p-value, effect size and interval comes from :func:`harness.stats.pairtest.pair_test`
-  (Fisher's exact test and the difference of ok rates for successes; the exact Mann-Whitney test with the
-  Hodges-Lehmann shift and Cliff's delta for values), beside the difference of medians (B - A) with its bootstrap
-  CI. A verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p
-  over the family where asked (:func:`compare_arms`, the study's verdicts); otherwise "not shown".
+- pairwise: a comparison is a :class:`harness.stats.pairtest.PairTest` (:func:`compare_arms`), which carries the
+  medians it compared beside its p-value, effect size and interval (Fisher's exact test and the difference of ok
+  rates for successes; the exact Mann-Whitney test with the Hodges-Lehmann shift and Cliff's delta for values). A
+  verdict ("B better", "B worse", "B higher", "B lower") is given only when p < alpha, on the Holm-adjusted p over
+  the family where asked (:func:`comparison_verdict`, the study's verdicts); otherwise "not shown".
 - arms that share >= 2 scenes are compared paired by scene (:func:`compare_by_scene`): one value per arm and scene
   (:func:`scene_value`, :func:`scene_ok`), McNemar and Wilcoxon signed-rank on the common scenes.
   With 2 repeats per arm no difference can be significant (the smallest exact two-sided p is 1/3).
@@ -26,11 +26,11 @@ import numpy as np
 from harness.stats.pairtest import BCA_MIN_N as BCA_MIN_N  # re-exported: part of the API
 from harness.stats.pairtest import (
     INDEPENDENT,
-    BootstrapMethod,
+    NO_TEST,
     PairTest,
+    direction,
     finding,
     holm_family,
-    median_diff,
     pair_test,
     paired_test,
     significance,
@@ -99,29 +99,6 @@ class ArmSummary:
         return self.n_success / self.n_runs if self.n_runs else math.nan
 
 
-@dataclass(frozen=True)
-class Comparison:
-    """Arm B against arm A on one metric; ``diff`` = median(B) - median(A) with its bootstrap CI; ``test`` the
-    p-value's test with its effect size and interval (:class:`harness.stats.pairtest.PairTest`)."""
-
-    arm_a: str
-    arm_b: str
-    metric: str
-    n_a: int
-    n_b: int
-    median_a: float
-    median_b: float
-    diff: float
-    ci_low: float
-    ci_high: float
-    u_statistic: float
-    p_value: float
-    p_holm: float
-    significant: bool
-    verdict: Verdict
-    test: PairTest | None = None
-
-
 @functools.lru_cache(maxsize=256)
 def iqr_consistency(n: int, reps: int = 40000) -> float:
     """E[IQR] of ``n`` standard normal values with numpy's (linear) quartiles, by a seeded Monte Carlo (exact
@@ -177,82 +154,23 @@ def numeric_metric_names(samples: Iterable[Sample]) -> list[str]:
     return list(names)
 
 
-def bootstrap_median_diff_ci(
-    a: Sequence[float] | np.ndarray,
-    b: Sequence[float] | np.ndarray,
-    *,
-    n_boot: int = 2000,
-    confidence: float = 0.95,
-    seed: int = 0,
-    method: BootstrapMethod = "BCa",
-) -> tuple[float, float]:
-    """Seeded bootstrap CI of median(b) - median(a): BCa where the sample allows, else percentile
-    (:func:`bootstrap_ci`)."""
-    return bootstrap_ci(a, b, median_diff, n_boot=n_boot, confidence=confidence, seed=seed, method=method)
-
-
-def compare_samples(
-    a: Sequence[float],
-    b: Sequence[float],
-    *,
-    arm_a: str = "A",
-    arm_b: str = "B",
-    metric: str = "metric",
-    higher_is_better: bool | None = None,
-    alpha: float = 0.05,
-    n_boot: int = 2000,
-    seed: int = 0,
-) -> Comparison:
-    """The exact Mann-Whitney test (:func:`pair_test`) and a bootstrap CI of the median difference B - A, with a
-    verdict if p < alpha (this comparison alone; :func:`compare_arms` judges a family)."""
-    xa = [float(v) for v in a if math.isfinite(v)]
-    xb = [float(v) for v in b if math.isfinite(v)]
-    med_a = float(np.median(xa)) if xa else math.nan
-    med_b = float(np.median(xb)) if xb else math.nan
-    test = pair_test(xa, xb, binary=False, metric=metric, n_boot=n_boot, seed=seed)
-    low, high = bootstrap_median_diff_ci(xa, xb, n_boot=n_boot, seed=seed)
-    significant = bool(math.isfinite(test.p) and test.p < alpha)
-    return Comparison(
-        arm_a=arm_a,
-        arm_b=arm_b,
-        metric=metric,
-        n_a=len(xa),
-        n_b=len(xb),
-        median_a=med_a,
-        median_b=med_b,
-        diff=med_b - med_a,
-        ci_low=low,
-        ci_high=high,
-        u_statistic=test.statistic,
-        p_value=test.p,
-        p_holm=test.p,
-        significant=significant,
-        verdict=_verdict(med_b - med_a, significant, higher_is_better),
-        test=test,
-    )
-
-
-def compare_success(
-    a: Sequence[bool], b: Sequence[bool], *, arm_a: str = "A", arm_b: str = "B", alpha: float = 0.05,
-    n_boot: int = 2000, seed: int = 0,
-) -> Comparison:
-    """Success rates of two arms: Fisher's exact test on the 2x2 table and a 95 % bootstrap CI of rate(B) - rate(A)
-    (:func:`pair_test`)."""
-    test = pair_test([float(v) for v in a], [float(v) for v in b], binary=True, metric="success_rate",
-                     n_boot=n_boot, seed=seed)  # fmt: skip
-    ra = float(np.mean(a)) if len(a) else math.nan
-    rb = float(np.mean(b)) if len(b) else math.nan
-    significant = bool(math.isfinite(test.p) and test.p < alpha)
-    return Comparison(arm_a, arm_b, "success_rate", test.n_a, test.n_b, ra, rb, rb - ra, test.ci_low, test.ci_high,
-                      math.nan, test.p, test.p, significant, _verdict(rb - ra, significant, True), test)  # fmt: skip
+#: The keys of a verdict in ``study.json`` and ``failure_map.json``, in their order: the fields, and the flat copies
+#: of its first two tests (the ok test and the first metric's) that the files have always held.
+VERDICT_KEYS = (
+    "system", "dataset", "param", "value_a", "value_b", "ok_a", "n_a", "ok_b", "n_b", "fisher_p", "fisher_verdict",
+    "median_tracked_a", "median_tracked_b", "mannwhitney_p", "mannwhitney_verdict", "metric", "fisher_p_holm",
+    "mannwhitney_p_holm", "holm", "tests", "design", "n_pairs", "reason", "words",
+)
 
 
 @dataclass(frozen=True)
 class FeatureVerdict:
-    """Arm B (the larger value of ``param``) against arm A on one system and dataset: Fisher's exact test on the ok
-    counts and the Mann-Whitney test on each metric (``tests``, the first Fisher's); the flat fields repeat the ok
-    test and the first metric's (``metric``, by default tracked fraction). The verdicts are said from the
-    Holm-adjusted p over the family the verdict was judged in (``holm``; unadjusted only on request)."""
+    """Arm B (the larger value of ``param``) against arm A on one system and dataset: the ok test (Fisher's, or
+    McNemar's paired by scene) and a test on each metric (``tests``, the ok test first, then the verdict's
+    ``metric``). The ok counts are of runs (scenes when paired); everything else said of a test is read from it:
+    the ``fisher_*`` and ``mannwhitney_*`` properties (the names the files have always used, whatever the test)
+    are the first two tests', judged at ``alpha`` from the Holm-adjusted p over the family the verdict was judged
+    in (``holm``; unadjusted only on request)."""
 
     system: str
     dataset: str
@@ -263,37 +181,88 @@ class FeatureVerdict:
     n_a: int
     ok_b: int
     n_b: int
-    fisher_p: float
-    fisher_verdict: str
-    median_tracked_a: float
-    median_tracked_b: float
-    mannwhitney_p: float
-    mannwhitney_verdict: str
-    metric: str = "tracked_fraction"
-    fisher_p_holm: float = math.nan
-    mannwhitney_p_holm: float = math.nan
     holm: bool = True
     tests: tuple[PairTest, ...] = ()
     design: str = INDEPENDENT  # "paired" by scene, "independent" (reruns of one scene) or "none"
     n_pairs: int = 0  # common scenes of a paired verdict
     reason: str = ""  # why there is no test, or "reruns of one scene (NAME)" for the independent design
     words: tuple[str, ...] = ()  # per test, what it shows (harness.stats.pairtest.finding)
+    alpha: float = 0.05  # the level the verdicts are said at (not in the files: the experiment's)
 
     def test(self, metric: str) -> PairTest | None:
-        """The test on ``metric`` ("success_rate" for Fisher's), None when it was not tested."""
+        """The test on ``metric`` ("success_rate" for the ok test), None when it was not tested."""
         return next((t for t in self.tests if t.metric == metric), None)
 
+    def _nth(self, i: int) -> PairTest:
+        if len(self.tests) <= i:
+            nan = math.nan
+            return PairTest(NO_TEST, "tracked_fraction", 0, 0, nan, nan, nan, "", nan, nan, nan)
+        return self.tests[i]
+
+    @property
+    def metric(self) -> str:
+        """The verdict's metric: its first metric test's (tracked fraction by default)."""
+        return self._nth(1).metric
+
+    @property
+    def fisher_p(self) -> float:
+        return self._nth(0).p
+
+    @property
+    def fisher_p_holm(self) -> float:
+        return self._nth(0).p_holm
+
+    @property
+    def fisher_verdict(self) -> str:
+        return significance(self.fisher_p_holm, self.alpha, self.holm) if self.tests else ""
+
+    @property
+    def mannwhitney_p(self) -> float:
+        return self._nth(1).p
+
+    @property
+    def mannwhitney_p_holm(self) -> float:
+        return self._nth(1).p_holm
+
+    @property
+    def mannwhitney_verdict(self) -> str:
+        return significance(self.mannwhitney_p_holm, self.alpha, self.holm) if self.tests else ""
+
+    @property
+    def median_tracked_a(self) -> float:
+        return self._nth(1).median_a
+
+    @property
+    def median_tracked_b(self) -> float:
+        return self._nth(1).median_b
+
+    def to_dict(self) -> dict[str, Any]:
+        """The verdict as the files hold it (:data:`VERDICT_KEYS`): the fields, the first two tests' numbers flat,
+        and the tests without the description of their inputs (the first metric's medians are the flat
+        ``median_tracked_a``/``_b``); NaN kept (:func:`harness.experiments.document.json_safe` writes null)."""
+        out = {k: getattr(self, k) for k in VERDICT_KEYS}
+        out["tests"] = tuple(t.to_dict(described=False) for t in self.tests)
+        return out
+
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> FeatureVerdict:
-        """Rebuild from :func:`dataclasses.asdict` output read back from JSON (null for NaN); files written before
-        the tests were kept give an empty ``tests``."""
-        floats = {name for name, f in cls.__dataclass_fields__.items() if f.type in ("float", float)}
-        tests = tuple(PairTest(**t) for t in data.get("tests") or ())  # PairTest reads null as NaN
-        known = set(cls.__dataclass_fields__) - {"tests", "words"}
-        fields: dict[str, Any] = {k: math.nan if v is None and k in floats else v
-                                  for k, v in data.items() if k in known}
-        fields["words"] = tuple(data.get("words") or ())
-        return cls(**fields, tests=tests)
+    def from_dict(cls, data: Mapping[str, Any], *, alpha: float = 0.05) -> FeatureVerdict:
+        """Rebuild from :meth:`to_dict` output read back from JSON (null for NaN), judged at ``alpha``. What the
+        files do not hold of the tests is restored where it is known: the ok rates from the counts, the first
+        metric's medians from the flat keys, the labels "param=value" (the medians of a further metric stay NaN).
+        Files written before the tests were kept give an empty ``tests``."""
+        own = {f for f in cls.__dataclass_fields__} - {"tests", "words", "alpha"}
+        fields: dict[str, Any] = {k: v for k, v in data.items() if k in own}
+        param = fields.get("param") or ""
+        labels = (f"{param}={fields.get('value_a')}", f"{param}={fields.get('value_b')}") if param else ("", "")
+        tests = [replace(PairTest.from_dict(t), arm_a=labels[0], arm_b=labels[1]) for t in data.get("tests") or ()]
+        if tests:
+            rates = (ok / n if n else math.nan for ok, n in ((data["ok_a"], data["n_a"]), (data["ok_b"], data["n_b"])))
+            tests[0] = replace(tests[0], median_a=next(rates), median_b=next(rates))
+        if len(tests) > 1:
+            med_a, med_b = (math.nan if data.get(k) is None else float(data[k])
+                            for k in ("median_tracked_a", "median_tracked_b"))  # fmt: skip
+            tests[1] = replace(tests[1], median_a=med_a, median_b=med_b)
+        return cls(**fields, tests=tuple(tests), words=tuple(data.get("words") or ()), alpha=alpha)
 
 
 def feature_verdict(
@@ -306,21 +275,14 @@ def feature_verdict(
     ``values`` (name -> (A's values, B's values); the first is the verdict's ``metric``), judged as a family of its
     own (Holm over these tests; :func:`adjust_verdicts` judges several verdicts as one family)."""
     values = dict(values or {"tracked_fraction": ((), ())})
+    arm_a, arm_b = (f"{param}={value_a}", f"{param}={value_b}") if param else ("", "")
     tests = [pair_test([1.0] * ok_a + [0.0] * (n_a - ok_a), [1.0] * ok_b + [0.0] * (n_b - ok_b), binary=True,
-                       metric="success_rate", n_boot=n_boot, seed=seed)]  # fmt: skip
+                       metric="success_rate", arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed)]  # fmt: skip
     for metric, (va, vb) in values.items():
         tests.append(pair_test([float(v) for v in va], [float(v) for v in vb], binary=False, metric=metric,
-                               n_boot=n_boot, seed=seed))  # fmt: skip
-    metric, (va, vb) = next(iter(values.items()))
-    fa = [float(v) for v in va if math.isfinite(float(v))]
-    fb = [float(v) for v in vb if math.isfinite(float(v))]
-    base = FeatureVerdict(
-        system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
-        ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b, fisher_p=tests[0].p, fisher_verdict="",
-        median_tracked_a=float(np.median(fa)) if fa else math.nan,
-        median_tracked_b=float(np.median(fb)) if fb else math.nan,
-        mannwhitney_p=tests[1].p, mannwhitney_verdict="", metric=metric, holm=holm, tests=tuple(tests),
-    )
+                               arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed))  # fmt: skip
+    base = FeatureVerdict(system=system, dataset=dataset, param=param, value_a=value_a, value_b=value_b,
+                          ok_a=ok_a, n_a=n_a, ok_b=ok_b, n_b=n_b, holm=holm, tests=tuple(tests))  # fmt: skip
     return adjust_verdicts([base], alpha=alpha, holm=holm)[0]
 
 
@@ -336,11 +298,8 @@ def adjust_verdicts(verdicts: Sequence[FeatureVerdict], *, alpha: float = 0.05, 
     for v in verdicts:
         mine = tuple(adjusted[k : k + len(v.tests)])
         k += len(v.tests)
-        fisher, first = mine[0], mine[1]
         out.append(replace(
-            v, tests=mine, holm=holm, fisher_p_holm=fisher.p_holm, mannwhitney_p_holm=first.p_holm,
-            fisher_verdict=significance(fisher.p_holm, alpha, holm),
-            mannwhitney_verdict=significance(first.p_holm, alpha, holm),
+            v, tests=mine, holm=holm, alpha=alpha,
             words=tuple(finding(t, alpha, adjusted=holm, margin=margins.get(t.metric), reason=v.reason)
                         for t in mine),
         ))  # fmt: skip
@@ -353,12 +312,12 @@ MIN_SCENES = 2
 
 def compare_by_scene(
     a: Sequence[Sample], b: Sequence[Sample], metrics: Sequence[str], *, arm_a: str, arm_b: str,
-    directions: Mapping[str, bool | None], alpha: float = 0.05, n_boot: int = 2000, seed: int = 0,
-) -> list[Comparison]:
+    n_boot: int = 2000, seed: int = 0,
+) -> list[PairTest]:
     """Arm B against arm A paired by scene (one value per arm and scene: :func:`scene_value`, :func:`scene_ok`),
     on the scenes both have, when there are at least :data:`MIN_SCENES`: McNemar on ok, Wilcoxon on each metric
-    (:func:`harness.stats.pairtest.paired_test`); ``diff`` and its interval are the paired effect. [] when the
-    arms share fewer scenes (the caller then compares the runs as independent samples)."""
+    (:func:`harness.stats.pairtest.paired_test`), labelled ``arm_a`` and ``arm_b``. [] when the arms share fewer
+    scenes (the caller then compares the runs as independent samples)."""
     sa, sb = _by_scene(a), _by_scene(b)
     common = [k for k in sa if k and k in sb]
     if len(common) < MIN_SCENES:
@@ -368,15 +327,8 @@ def compare_by_scene(
     for m in metrics:
         pairs.append((m, [scene_value(_value(s.metrics.get(m)) for s in sa[k]) for k in common],
                       [scene_value(_value(s.metrics.get(m)) for s in sb[k]) for k in common], False))
-    out = []
-    for metric, va, vb, binary in pairs:
-        test = paired_test(va, vb, binary=binary, metric=metric, n_boot=n_boot, seed=seed)
-        significant = bool(math.isfinite(test.p) and test.p < alpha)
-        direction = True if binary else directions.get(metric)
-        out.append(Comparison(arm_a, arm_b, metric, test.n_a, test.n_b, scene_value(va), scene_value(vb),
-                              test.effect, test.ci_low, test.ci_high, test.statistic, test.p, test.p, significant,
-                              _verdict(test.effect, significant, direction), test))  # fmt: skip
-    return out
+    return [paired_test(va, vb, binary=binary, metric=metric, arm_a=arm_a, arm_b=arm_b, n_boot=n_boot, seed=seed)
+            for metric, va, vb, binary in pairs]
 
 
 def _by_scene(samples: Sequence[Sample]) -> dict[str, list[Sample]]:
@@ -386,13 +338,17 @@ def _by_scene(samples: Sequence[Sample]) -> dict[str, list[Sample]]:
     return out
 
 
-def _verdict(diff: float, significant: bool, higher_is_better: bool | None) -> Verdict:
-    if not significant or not math.isfinite(diff) or diff == 0:
-        return Verdict.NOT_SHOWN
-    if higher_is_better is None:
-        return Verdict.B_HIGHER if diff > 0 else Verdict.B_LOWER
-    better = (diff > 0) == higher_is_better
-    return Verdict.B_BETTER if better else Verdict.B_WORSE
+def higher_is_better(metric: str, directions: Mapping[str, bool | None]) -> bool | None:
+    """Whether a higher value of ``metric`` is better (``directions``; True for the ok rate), None when the metric
+    has no direction."""
+    return True if metric == "success_rate" else directions.get(metric)
+
+
+def comparison_verdict(test: PairTest, directions: Mapping[str, bool | None], *, alpha: float = 0.05,
+                       holm: bool = False) -> Verdict:
+    """The direction word of a comparison of :func:`compare_arms` (:func:`harness.stats.pairtest.direction` with
+    the metric's direction from ``directions``)."""
+    return direction(test, alpha, holm=holm, higher_is_better=higher_is_better(test.metric, directions))
 
 
 @dataclass(frozen=True)
@@ -427,50 +383,32 @@ def compare_arms(
     arms: Sequence[ArmKey],
     metrics: Sequence[str],
     *,
-    directions: Mapping[str, bool | None] | None = None,
-    alpha: float = 0.05,
     n_boot: int = 2000,
     seed: int = 0,
-    holm: bool = False,
-) -> list[Comparison]:
-    """Compare every one-factor pair of arms on every metric; ``holm`` makes significance use Holm-adjusted p."""
+) -> list[PairTest]:
+    """Every one-factor pair of arms on ok and on every metric, labelled with the arms' ids: paired by scene where
+    they share >= :data:`MIN_SCENES` scenes (:func:`compare_by_scene`), else the runs as independent samples
+    (Fisher's test on ok, the Mann-Whitney test with the Hodges-Lehmann shift on each metric); ``p_holm`` by Holm
+    over all of them (the report's family). Their words: :func:`comparison_verdict`."""
     by_arm: dict[str, list[Sample]] = {}
     for s in samples:
         by_arm.setdefault(s.arm_id, []).append(s)
-    directions = directions or {}
-    out: list[Comparison] = []
+    out: list[PairTest] = []
     for a, b in one_factor_pairs(arms):
-        paired = compare_by_scene(by_arm.get(a.arm_id, []), by_arm.get(b.arm_id, []), metrics, arm_a=a.arm_id,
-                                  arm_b=b.arm_id, directions=directions, alpha=alpha, n_boot=n_boot, seed=seed)
+        ra, rb = by_arm.get(a.arm_id, []), by_arm.get(b.arm_id, [])
+        paired = compare_by_scene(ra, rb, metrics, arm_a=a.arm_id, arm_b=b.arm_id, n_boot=n_boot, seed=seed)
         if paired:
             out += paired
             continue
-        out.append(
-            compare_success([s.success for s in by_arm.get(a.arm_id, [])],
-                            [s.success for s in by_arm.get(b.arm_id, [])],
-                            arm_a=a.arm_id, arm_b=b.arm_id, alpha=alpha, n_boot=n_boot, seed=seed)
-        )
+        out.append(pair_test([float(s.success) for s in ra], [float(s.success) for s in rb], binary=True,
+                             metric="success_rate", arm_a=a.arm_id, arm_b=b.arm_id, n_boot=n_boot,
+                             seed=seed))  # fmt: skip
         for metric in metrics:
-            va = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(a.arm_id, [])) if v is not None]
-            vb = [v for v in (_value(s.metrics.get(metric)) for s in by_arm.get(b.arm_id, [])) if v is not None]
-            out.append(
-                compare_samples(
-                    va, vb, arm_a=a.arm_id, arm_b=b.arm_id, metric=metric,
-                    higher_is_better=directions.get(metric), alpha=alpha, n_boot=n_boot, seed=seed,
-                )
-            )
-    adjusted = holm_adjust([c.p_value for c in out])  # the sweep's family: every comparison of the report
-    final = []
-    for c, p_adj in zip(out, adjusted):
-        significant = bool(math.isfinite(p_adj) and p_adj < alpha) if holm else c.significant
-        final.append(
-            replace(
-                c, p_holm=p_adj, significant=significant,
-                test=replace(c.test, p_holm=p_adj) if c.test is not None else None,
-                verdict=_verdict(c.diff, significant, True if c.metric == "success_rate" else directions.get(c.metric)),
-            )
-        )
-    return final
+            va = [v for v in (_value(s.metrics.get(metric)) for s in ra) if v is not None]
+            vb = [v for v in (_value(s.metrics.get(metric)) for s in rb) if v is not None]
+            out.append(pair_test(va, vb, binary=False, metric=metric, arm_a=a.arm_id, arm_b=b.arm_id,
+                                 n_boot=n_boot, seed=seed))  # fmt: skip
+    return holm_family(out)  # the sweep's family: every comparison of the report
 
 
 def _value(value: object) -> float | None:

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from harness.stats.arms import BootstrapMethod, bootstrap_median_diff_ci
+from harness.stats.pairtest import BootstrapMethod, bootstrap_ci, median_diff
 
 METHODS: tuple[BootstrapMethod, ...] = ("percentile", "BCa")
 
@@ -39,7 +39,7 @@ def main() -> None:
                 else:
                     a, b, truth = rng.lognormal(0, 1, n), rng.lognormal(0.5, 1, n), math.exp(0.5) - 1.0
                 for method in METHODS:
-                    low, high = bootstrap_median_diff_ci(a, b, n_boot=args.n_boot, seed=s, method=method)
+                    low, high = bootstrap_ci(a, b, median_diff, n_boot=args.n_boot, seed=s, method=method)
                     hits[method] += low <= truth <= high
             pct, bca = hits["percentile"] / args.sims, hits["BCa"] / args.sims
             print(f"{dist:<12} {n:>3} {pct:>10.3f} {bca:>6.3f} {abs(bca - 0.95) / se:>14.1f}", flush=True)

@@ -204,6 +204,11 @@ class CellComparison:
     verdict: FeatureVerdict
     holds: bool
 
+    def to_dict(self) -> dict[str, Any]:
+        """As ``failure_map.json`` holds it: the verdict by :meth:`FeatureVerdict.to_dict`."""
+        return {"lighting": self.lighting, "wind": self.wind, "sequence": self.sequence,
+                "verdict": self.verdict.to_dict(), "holds": self.holds}  # fmt: skip
+
 
 def usable(run: RunSummary) -> bool:
     """A finished run whose outcome is the system's (not an infrastructure failure)."""

@@ -256,7 +256,7 @@ def write_failure_map(
         "sweep_dir": str(out),
         "sequences": [asdict(s) for s in sequences],
         "cells": [asdict(c) for c in cells],
-        "comparisons": [asdict(c) for c in comparisons],
+        "comparisons": [c.to_dict() for c in comparisons],
         "found_preset": str(found) if found else None,
         "runs": [asdict(r) for r in runs],
         "sweep": {"planned": sweep.planned, "skipped": sweep.skipped, "executed": sweep.executed,
@@ -400,7 +400,7 @@ def read_failure_map(out_dir: str | Path) -> FailureMapSummary:
         config = parse_config(data["config"], source=path)
         comparisons = [
             CellComparison(float(c["lighting"]), float(c["wind"]), str(c["sequence"]),
-                           FeatureVerdict.from_dict(c["verdict"]), bool(c["holds"]))
+                           FeatureVerdict.from_dict(c["verdict"], alpha=config.alpha), bool(c["holds"]))
             for c in data["comparisons"]
         ]  # fmt: skip
         runs = data["runs"]

@@ -4,8 +4,9 @@ that opens from disk and publishes as static files (no network at view time).
 Contents, in reading order: what was compared on what, the verdicts in words with their numbers and what the
 design allows, the outliers (arms whose repeats disagree) and failures linked to their run pages
 (:mod:`harness.experiments.report.summary`); the per-arm table (the columns that matter, every metric's median
-[IQR] one click away); the pairwise comparisons (the exact Mann-Whitney test, bootstrap CIs of the median
-difference and the Hodges-Lehmann shift; Fisher's exact test on success; a verdict only below alpha, on
+[IQR] one click away); the pairwise comparisons (one :class:`~harness.stats.pairtest.PairTest` a row: paired by
+scene where the arms share scenes, else the exact Mann-Whitney test with the Hodges-Lehmann shift and Fisher's exact
+test on success; the medians compared, the effect with its bootstrap CI; a verdict only below alpha, on
 Holm-adjusted p with ``holm: true``); the study's sections; box plots per metric and arm; top-down trajectories
 of every finished run against the ground truth or the GPS track (each tracked segment Sim(3)-aligned on its own
 with harness.traj, as in the paper's Fig. 2); every run's timeline; the failed runs with their log tail. Each run
@@ -22,6 +23,7 @@ import logging
 import math
 import os
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -49,7 +51,15 @@ from harness.experiments.verdicts import CSV_FILE, verdict_rows, write_verdicts_
 from harness.formats.run_table import RUN_TABLE, RUN_TABLE_MD, run_row, run_table_markdown, write_run_table
 from harness.run.folder import RunFolder
 from harness.run.schema import RECORDING
-from harness.stats.arms import ArmKey, ArmSummary, Comparison, compare_arms, numeric_metric_names, summarise_arms
+from harness.stats.arms import (
+    ArmKey,
+    ArmSummary,
+    compare_arms,
+    comparison_verdict,
+    numeric_metric_names,
+    summarise_arms,
+)
+from harness.stats.pairtest import PairTest
 from harness.types.trajectory import Trajectory
 
 log = logging.getLogger(__name__)
@@ -131,23 +141,20 @@ def write_report(sweep_dir: str | Path, out_dir: str | Path) -> ReportResult:
     summaries = summarise_arms(samples, metrics)
     arms = _arm_keys(runs)
     directions = {m: (d.value == "higher") if (d := experiment.direction(m)) else None for m in metrics}
-    comparisons = compare_arms(
-        samples, arms, metrics, directions=directions, alpha=experiment.alpha, n_boot=experiment.bootstrap,
-        seed=experiment.seed, holm=experiment.holm,
-    )
+    comparisons = compare_arms(samples, arms, metrics, n_boot=experiment.bootstrap, seed=experiment.seed)
     figures: list[Path] = []
     pages = write_run_pages(finished, out_dir, fig_dir, experiment.name, figures)
     study = None
     if experiment.study is not None:  # the paper-study section, after the pairwise comparisons
         study = build_study(experiment, runs, out_dir, fig_dir, read_sessions(sweep_dir))
     rows = verdict_rows(comparisons, {a.arm_id: a for a in arms}, study.verdicts if study is not None else (),
-                        alpha=experiment.alpha, holm=experiment.holm,
+                        alpha=experiment.alpha, holm=experiment.holm, directions=directions,
                         extra=study.paper.verdict_rows if study is not None else ())  # fmt: skip
     sections = [
         summary.verdicts_section(rows, experiment.alpha),
         summary.flags_section(finished, pages),
         _arms_section(experiment, runs, summaries, metrics, finished, pages),
-        _comparison_section(comparisons, experiment.alpha, experiment.holm),
+        _comparison_section(comparisons, directions, experiment.alpha, experiment.holm),
         *(study.sections if study is not None else []),
         _boxplot_section(summaries, metrics, fig_dir, figures),
         _trajectory_section(finished, fig_dir, figures, pages),
@@ -225,14 +232,16 @@ def _arms_section(
     return sec
 
 
-def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool) -> Section:
+def _comparison_section(comparisons: list[PairTest], directions: Mapping[str, bool | None], alpha: float,
+                        holm: bool) -> Section:
     sec = Section("Pairwise comparisons (arms differing in one factor)")
     sec.para(
         "Arms that share at least two scenes: paired by scene (one value per arm and scene, the median of its "
-        "reruns; ok by majority), the exact Wilcoxon signed-rank test with diff = the median paired difference "
-        "B - A, success_rate by the exact McNemar test; other pairs: the two-sided Mann-Whitney test of B against "
-        "A, exact given the ties, diff = median(B) - median(A) and the Hodges-Lehmann shift, success_rate by "
-        "Fisher's exact test; every effect with a seeded 95 % bootstrap CI; a verdict only where p < "
+        "reruns; ok by majority), the exact Wilcoxon signed-rank test with its effect the median paired difference "
+        "B - A, success_rate by the exact McNemar test with the difference of the shares of scenes ok; other pairs: "
+        "the two-sided Mann-Whitney test of B against A, exact given the ties, with the Hodges-Lehmann shift, "
+        "success_rate by Fisher's exact test with the difference of ok rates; medians over scenes (paired) or runs, "
+        "ok rates for success_rate; every effect with a seeded 95 % bootstrap CI; a verdict only where p < "
         f"{alpha}"
         + (f" after Holm's adjustment over all {len(comparisons)} comparisons." if holm else
            f", unadjusted for the {len(comparisons)} comparisons (Holm-adjusted p shown beside it; `holm: true` "
@@ -241,25 +250,18 @@ def _comparison_section(comparisons: list[Comparison], alpha: float, holm: bool)
     if not comparisons:
         sec.para("No pair of arms differs in exactly one factor.")
         return sec
-    header = ["A", "B", "metric", "median A", "median B", "diff", "95% CI", "effect", "95% CI", "U", "p",
-              "p (Holm)", "verdict"]
+    header = ["A", "B", "metric", "median A", "median B", "effect", "95% CI", "statistic", "p", "p (Holm)",
+              "verdict"]
     rows = [
-        [c.arm_a, c.arm_b, c.metric, fmt(c.median_a), fmt(c.median_b), fmt(c.diff),
-         f"[{fmt(c.ci_low)}, {fmt(c.ci_high)}]", *_effect_cells(c), fmt(c.u_statistic), fmt(c.p_value, 3),
-         fmt(c.p_holm, 3), c.verdict]
-        for c in comparisons
+        [t.arm_a, t.arm_b, t.metric, fmt(t.median_a), fmt(t.median_b), f"{t.effect_name} {fmt(t.effect)}",
+         f"[{fmt(t.ci_low)}, {fmt(t.ci_high)}]", fmt(t.statistic), fmt(t.p, 3), fmt(t.p_holm, 3),
+         comparison_verdict(t, directions, alpha=alpha, holm=holm)]
+        for t in comparisons
     ]
     sec.raw_html(f"<details><summary>All {len(comparisons)} comparisons</summary>")
     sec.add_table(header, rows)
     sec.raw_html("</details>")
     return sec
-
-
-def _effect_cells(c: Comparison) -> list[str]:
-    """The comparison's effect (Hodges-Lehmann shift, or the difference of rates) and its bootstrap CI."""
-    if c.test is None or c.metric == "success_rate":
-        return ["-", "-"]
-    return [f"HL {fmt(c.test.effect)}", f"[{fmt(c.test.ci_low)}, {fmt(c.test.ci_high)}]"]
 
 
 def _boxplot_section(

@@ -8,7 +8,8 @@ TUM RGB-D, the Bebop office when prepared). A classic clip whose camera barely m
 (:mod:`~harness.experiments.study.reference_motion`): it is left out with a note. An ordering "A above B" of one
 statistic is checked on every pair of a dataset in role A and one in role B: the per-frame-pair values (the
 paper's conventions: skip the first 30 frames, 10 fps) by the two-sided Mann-Whitney U test and a bootstrap 95 %
-interval of the difference of the medians (:func:`harness.stats.arms.compare_samples`). Consecutive pairs
+interval of the difference of the medians (:func:`harness.stats.pairtest.pair_test` with its effect
+:data:`~harness.stats.pairtest.MEDIAN_DIFF`). Consecutive pairs
 of one clip are correlated, so the p-values are optimistic; a pair agrees only when the test is significant and
 the interval excludes zero.
 """
@@ -44,7 +45,7 @@ from harness.experiments.study.common import (
 )
 from harness.experiments.study.reference_motion import camera_step_m, check_reference
 from harness.settings import names_a_path
-from harness.stats.arms import compare_samples
+from harness.stats.pairtest import MEDIAN_DIFF, pair_test
 from harness.synth.embedded import read_generator_params
 
 FOREST, SIMULATED, CLASSIC = "forest", "simulated", "classic"
@@ -174,18 +175,18 @@ def pair_verdict(higher: Sequence[float] | np.ndarray, lower: Sequence[float] | 
     zero, cannot tell otherwise; no test with fewer than :data:`MIN_VALUES` finite values on a side."""
     a = [float(v) for v in higher if math.isfinite(v)]
     b = [float(v) for v in lower if math.isfinite(v)]
-    cmp = compare_samples(b, a, alpha=alpha)
-    numbers = {"n_higher": len(a), "n_lower": len(b), "median_higher": cmp.median_b, "median_lower": cmp.median_a,
-               "p": cmp.p_value, "ci_low": cmp.ci_low, "ci_high": cmp.ci_high}
+    test = pair_test(b, a, binary=False, metric="appearance", effect=MEDIAN_DIFF, arm_a="lower", arm_b="higher")
+    numbers = {"n_higher": len(a), "n_lower": len(b), "median_higher": test.median_b,
+               "median_lower": test.median_a, "p": test.p, "ci_low": test.ci_low, "ci_high": test.ci_high}
     if min(len(a), len(b)) < MIN_VALUES:
         return no_test(f"fewer than {MIN_VALUES} values ({len(a)}, {len(b)})"), numbers
-    significant = math.isfinite(cmp.p_value) and cmp.p_value < alpha
-    if significant and cmp.ci_low > 0:
-        return ClaimVerdict(AGREES, f"higher, p = {cmp.p_value:.2g}"), numbers
-    if significant and cmp.ci_high < 0:
-        return ClaimVerdict(DIFFERS, f"lower, p = {cmp.p_value:.2g}"), numbers
-    return ClaimVerdict(CANNOT_TELL, f"no clear difference (p = {cmp.p_value:.2g}, interval "
-                                f"[{cmp.ci_low:.3g}, {cmp.ci_high:.3g}])"), numbers
+    significant = math.isfinite(test.p) and test.p < alpha
+    if significant and test.ci_low > 0:
+        return ClaimVerdict(AGREES, f"higher, p = {test.p:.2g}"), numbers
+    if significant and test.ci_high < 0:
+        return ClaimVerdict(DIFFERS, f"lower, p = {test.p:.2g}"), numbers
+    return ClaimVerdict(CANNOT_TELL, f"no clear difference (p = {test.p:.2g}, interval "
+                                f"[{test.ci_low:.3g}, {test.ci_high:.3g}])"), numbers
 
 
 def ordering_verdict(pairs: Sequence[PairCheck], ordering: Ordering, present: dict[str, list[str]]) -> ClaimVerdict:

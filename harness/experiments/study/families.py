@@ -26,8 +26,8 @@ with a system outcome (ok, lost, not_initialised, diverged) count.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -81,6 +81,21 @@ class FamilyRow:
     verdict: str
     why: str
 
+    def to_dict(self) -> dict[str, Any]:
+        """As ``study.json`` holds it: the fields, each test without the description of its inputs
+        (:meth:`~harness.stats.pairtest.PairTest.to_dict`)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["tests"] = tuple(t.to_dict(described=False) for t in self.tests)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FamilyRow:
+        """Rebuild from :meth:`to_dict` read back from JSON (null for NaN)."""
+        known = {f.name for f in fields(cls)} - {"tests", "words"}
+        return cls(**{k: v for k, v in data.items() if k in known},
+                   tests=tuple(PairTest.from_dict(t) for t in data.get("tests") or ()),
+                   words=tuple(data.get("words") or ()))  # fmt: skip
+
 
 @dataclass(frozen=True)
 class FamilySummary:
@@ -133,8 +148,9 @@ def _only(arm: SystemArm, family: str) -> list[FinishedRun]:
 def _comparison(family: str, label: str, pairs: Sequence[tuple[SystemArm, SystemArm]], study: StudyConfig,
                 alpha: float, n_boot: int, seed: int) -> list[FamilyRow]:
     """Every pair's tests on ``family``, Holm over all of them, and the comparison's verdict on each row."""
-    tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, n_boot=n_boot, seed=seed))
-              for a, b in pairs]
+    tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, arm_a=a.label, arm_b=b.label,
+                               n_boot=n_boot, seed=seed))
+              for a, b in pairs]  # fmt: skip
     adjusted = holm_family([t for _, _, at in tested for t in at.tests])
     # the claim's own margin where it states one, else the study's per metric
     margin = study.families.margin if study.families is not None else study.margins

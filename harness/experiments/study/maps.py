@@ -4,7 +4,7 @@ values differ (:mod:`harness.experiments.failure_map`), and the section that sho
 from __future__ import annotations
 
 import shutil
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +39,13 @@ class MapSearch:
     closest: CellComparison | None
     found: FoundPreset | None
     compare_figure: Path | None  # the copy under the report's figures
+
+    def to_dict(self) -> dict[str, Any]:
+        """As ``study.json`` holds it: the closest cell by :meth:`CellComparison.to_dict`."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["closest"] = self.closest.to_dict() if self.closest is not None else None
+        out["found"] = asdict(self.found) if self.found is not None else None
+        return out
 
 
 

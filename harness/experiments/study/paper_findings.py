@@ -65,7 +65,7 @@ def paper_findings(experiment: Experiment, runs: list[SweepRun], refs: dict[str,
         "point_clouds": [asdict(r) for r in clouds],
         "point_cloud_verdicts": [asdict(v) for v in verdicts],
         "loop_closure": [asdict(r) for r in loops],
-        "families": [asdict(r) for r in families],
+        "families": [r.to_dict() for r in families],
         "family_summaries": [asdict(f) for f in summaries],
     }
     return out
