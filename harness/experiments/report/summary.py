@@ -70,7 +70,7 @@ def _smallest_p(n_a: int, n_b: int) -> float:
 
 #: How the summary names the effects of ``verdicts.csv``.
 EFFECT_WORDS = {"hodges_lehmann_shift": "shift (Hodges-Lehmann)", "ok_rate_diff": "difference in ok rate",
-                "median_paired_diff": "median paired difference",
+                "median_paired_diff": "median paired difference", "median_diff": "difference of medians",
                 "paired_ok_rate_diff": "difference in the share of scenes ok"}
 
 
