@@ -11,12 +11,26 @@ DASH = "–"
 NA = "n/a"
 
 
-def number(v: float | None, digits: int = 4, *, missing: str = DASH, fixed: bool = False) -> str:
+def number(
+    v: float | None, digits: int = 4, *, missing: str = DASH, fixed: bool = False,
+    small: tuple[float, int] | None = None, large: tuple[float, int] | None = None, nonfinite: bool = False,
+) -> str:
     """``v`` with ``digits`` significant digits (``fixed``: ``digits`` decimals); ``missing`` for None, NaN or an
-    infinity."""
-    if v is None or not math.isfinite(v):
+    infinity. ``small`` (below, digits): a value below ``below`` gets that many significant digits instead (so that
+    fixed decimals do not write it as 0.0000); ``large`` (from, decimals): a value from ``from`` up gets that many
+    decimals. ``nonfinite``: NaN and the infinities written as Python writes them (nan, inf), only None missing."""
+    if v is None or not (nonfinite or math.isfinite(v)):
         return missing
+    if large is not None and v >= large[0]:
+        return f"{v:.{large[1]}f}"
+    if small is not None and v < small[0]:
+        return f"{v:.{small[1]}g}"
     return f"{v:.{digits}f}" if fixed else f"{v:.{digits}g}"
+
+
+def number_or_na(v: float | None, digits: int = 3) -> str:
+    """A value of the study's tables: :func:`number` with three significant digits, :data:`NA` when missing."""
+    return number(v, digits, missing=NA)
 
 
 def interval(low: float, high: float, digits: int = 3, *, missing: str = NA) -> str:

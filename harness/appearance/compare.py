@@ -8,6 +8,7 @@ import itertools
 import json
 import logging
 from dataclasses import asdict, dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from harness.appearance.names import FIG3, FIG4, LABELS, STATISTICS
 from harness.appearance.pipeline import APPEARANCE_CSV, SUMMARY_JSON
 from harness.appearance.table import AppearanceTable, describe, read_appearance_csv
 from harness.errors import DatasetError, HarnessError
+from harness.numbers import number
 
 log = logging.getLogger(__name__)
 
@@ -134,8 +136,8 @@ def box_figure(tables: dict[str, AppearanceTable], stats: tuple[str, ...], title
     return path
 
 
-def _fmt(v: float | None) -> str:
-    return "" if v is None else f"{v:.4g}"
+#: The report's numbers: four significant digits, an empty cell for a missing one (:func:`harness.numbers.number`).
+_fmt = partial(number, digits=4, missing="", nonfinite=True)
 
 
 def markdown_report(tables: dict[str, AppearanceTable], dists: list[Distance], figures: list[Path]) -> str:

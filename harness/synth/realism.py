@@ -15,6 +15,7 @@ import json
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -22,6 +23,7 @@ import cv2
 import numpy as np
 
 from harness.appearance.measures import frame_features, make_sift, pair_statistics
+from harness.numbers import number
 from harness.synth.camera import make_camera
 from harness.synth.embedded import catalog_params
 from harness.synth.presets import SynthParams
@@ -205,8 +207,8 @@ def format_table(doc: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _fmt(value: float) -> str:
-    return f"{value:.2g}" if value < 1e-3 else f"{value:.4f}"
+#: The tables' numbers: four decimals, two significant digits below 0.001 (:func:`harness.numbers.number`).
+_fmt = partial(number, digits=4, fixed=True, small=(1e-3, 2), nonfinite=True)
 
 
 def markdown_tables(data: dict[str, Any]) -> str:

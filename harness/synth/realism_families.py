@@ -18,10 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Literal
 
 import numpy as np
 
+from harness.numbers import number
 from harness.synth.embedded import catalog_params
 from harness.synth.presets import merge_overrides
 from harness.synth.realism import (
@@ -125,8 +127,9 @@ def merge_family_docs(docs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     return merged
 
 
-def _fmt(value: float) -> str:
-    return f"{value:.0f}" if value >= 10 else f"{value:.2g}" if value < 1e-3 else f"{value:.4f}"
+#: The table's numbers: four decimals, none from 10 up, two significant digits below 0.001
+#: (:func:`harness.numbers.number`).
+_fmt = partial(number, digits=4, fixed=True, small=(1e-3, 2), large=(10.0, 0), nonfinite=True)
 
 
 def _bound(judged: dict[str, Any]) -> str:

@@ -40,10 +40,10 @@ from harness.experiments.study.common import (
     DIFFERS,
     ClaimVerdict,
     dataset_name,
-    fmt_num,
     no_test,
 )
 from harness.experiments.study.reference_motion import camera_step_m, check_reference
+from harness.numbers import number_or_na
 from harness.settings import names_a_path
 from harness.stats.pairtest import MEDIAN_DIFF, pair_test
 from harness.synth.embedded import read_generator_params
@@ -277,8 +277,8 @@ def ordering_section(checks: list[OrderingCheck], tables: dict[str, tuple[str, A
         lo = sorted({(p.lower, p.median_lower) for p in c.pairs})
         body.append([
             c.ordering.figure, c.ordering.statistic, c.ordering.claim,
-            f"{c.ordering.higher}: " + (", ".join(f"{n} {fmt_num(m)}" for n, m in hi) or "none"),
-            f"{c.ordering.lower}: " + (", ".join(f"{n} {fmt_num(m)}" for n, m in lo) or "none"),
+            f"{c.ordering.higher}: " + (", ".join(f"{n} {number_or_na(m)}" for n, m in hi) or "none"),
+            f"{c.ordering.lower}: " + (", ".join(f"{n} {number_or_na(m)}" for n, m in lo) or "none"),
             f"{sum(p.verdict == AGREES for p in c.pairs)}/{len(c.pairs)}", f"{c.verdict}: {c.why}",
         ])
     sec.add_table(header, body)
@@ -286,5 +286,5 @@ def ordering_section(checks: list[OrderingCheck], tables: dict[str, tuple[str, A
                else math.nan for n, (_, t) in tables.items()}
     if medians:
         sec.para("Median reprojected MSE per dataset (frame-to-frame overlap, Fig. 4b): "
-                 + ", ".join(f"{n} {fmt_num(m)}" for n, m in medians.items()) + ".")
+                 + ", ".join(f"{n} {number_or_na(m)}" for n, m in medians.items()) + ".")
     return sec

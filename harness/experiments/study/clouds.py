@@ -40,8 +40,6 @@ from harness.experiments.study.common import (
     DIFFERS,
     ClaimVerdict,
     dataset_name,
-    fmt_ci,
-    fmt_num,
     no_test,
     not_testable,
     status,
@@ -50,6 +48,7 @@ from harness.experiments.study.density_plot import density_figure
 from harness.experiments.study.geometry import DatasetReference, aligned_points, run_geometry, tracked_path_m
 from harness.experiments.study.testable import family_of, median_or_nan, scene_label, untestable
 from harness.experiments.sweep.sweepdir import FinishedRun
+from harness.numbers import interval, number_or_na
 from harness.run.folder import RunFolder
 from harness.stats.pairtest import PairTest, paired_test
 from harness.synth.embedded import read_generator_params
@@ -184,7 +183,7 @@ def density_verdict(denser: dict[str, float], other: dict[str, float], alpha: fl
     test = paired_test([math.log(other[k]) for k in scenes], [math.log(denser[k]) for k in scenes], binary=False,
                        metric="log_points_per_m_ratio")
     ratio = (f"{sum(denser[k] > other[k] for k in scenes)} of {len(scenes)} scene(s) denser, median ratio "
-             f"{math.exp(test.effect):.3g} {fmt_ci((math.exp(test.ci_low), math.exp(test.ci_high)))}"
+             f"{math.exp(test.effect):.3g} {interval(math.exp(test.ci_low), math.exp(test.ci_high))}"
              if scenes else "")
     v = paired_verdict(test, alpha, f"{names[0]} denser, {ratio}", f"{names[1]} denser, {ratio}")
     if v.verdict not in (AGREES, DIFFERS) and ratio:
@@ -263,7 +262,7 @@ def _testable(claim: Falsifiable, rows: Sequence[CloudRow], refs: dict[str, Data
 
 
 def _list(values: Sequence[float]) -> str:
-    return ", ".join(fmt_num(v) for v in values) or "none"
+    return ", ".join(number_or_na(v) for v in values) or "none"
 
 
 def cloud_section(rows: list[CloudRow], verdicts: list[CloudVerdict], aligned: dict, runs: Sequence[FinishedRun],
@@ -288,9 +287,9 @@ def cloud_section(rows: list[CloudRow], verdicts: list[CloudVerdict], aligned: d
         arms.setdefault((r.dataset, r.arm_id), []).append(r)
     sec.add_table(["dataset", "arm", "runs with a cloud", "median points", "median points/m", "median on the ground",
                    "median below the ground"], [
-        [d, a.split("/", 1)[0] + " " + a.split("/")[-1], str(len(g)), fmt_num(_median([c.n_points for c in g])),
-         fmt_num(_median([c.points_per_m for c in g])), fmt_num(_median([c.ground_fraction for c in g])),
-         fmt_num(_median([c.below_ground_fraction for c in g]))] for (d, a), g in arms.items()])  # fmt: skip
+        [d, a.split("/", 1)[0] + " " + a.split("/")[-1], str(len(g)), number_or_na(_median([c.n_points for c in g])),
+         number_or_na(_median([c.points_per_m for c in g])), number_or_na(_median([c.ground_fraction for c in g])),
+         number_or_na(_median([c.below_ground_fraction for c in g]))] for (d, a), g in arms.items()])  # fmt: skip
     for dataset, group in runs_by_dataset(runs).items():
         ref = refs.get(dataset)
         panels = []

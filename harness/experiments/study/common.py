@@ -8,11 +8,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness import numbers
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.experiments.sweep.sweepdir import run_metric as metric
 from harness.experiments.sweep.sweepdir import run_status as status  # noqa: F401 - the study's name for it
-from harness.numbers import NA, number
 from harness.run.contract import SYSTEM_OUTCOMES
 from harness.stats.verdict import Verdict
 
@@ -70,16 +68,6 @@ def majority(verdicts: Sequence[str], what: str) -> ClaimVerdict:
         if 2 * counts[v] > len(verdicts):
             return ClaimVerdict(v, tally)
     return ClaimVerdict(CANNOT_TELL, f"no majority: {tally}")
-
-
-def fmt_ci(ci: tuple[float, float] | None, digits: int = 3) -> str:
-    """An interval in the study's tables (:func:`harness.numbers.interval`, "n/a" when missing)."""
-    return NA if ci is None else numbers.interval(ci[0], ci[1], digits)
-
-
-def fmt_num(v: float, digits: int = 3) -> str:
-    """A value in the study's tables: :func:`harness.numbers.number` with three digits, "n/a" when missing."""
-    return number(v, digits, missing=NA)
 
 
 def dataset_name(dataset: str) -> str:

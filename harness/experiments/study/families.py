@@ -36,10 +36,11 @@ from harness.experiments.by_scene import arm_tests, family_label, scene_values
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import OUTCOMES, fmt_ci, fmt_num, status
+from harness.experiments.study.common import OUTCOMES, status
 from harness.experiments.study.no_difference import no_difference_verdict
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.experiments.verdicts import test_row
+from harness.numbers import interval, number_or_na
 from harness.stats.pairtest import PAIRED, PairTest, finding, holm_family
 
 FEATURE_BASED, DIRECT, SEMI_DIRECT = "feature-based", "direct", "semi-direct"
@@ -246,8 +247,8 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
              "otherwise cannot tell. Runs with a system outcome only (ok, lost, not_initialised, diverged).")
     sec.add_table(["scene family", "family", "systems (one arm each)", "runs", "ok", "ok rate",
                    "median tracked fraction (over scenes)"], [
-        [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), fmt_num(f.ok_rate),
-         fmt_num(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
+        [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), number_or_na(f.ok_rate),
+         number_or_na(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
     if not rows:
         sec.para("No scene family has runs of both families.")
         return sec
@@ -259,10 +260,10 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
         ok, tracked = r.tests[0], r.tests[1]
         design = f"paired ({r.n_pairs})" if r.design == PAIRED else f"{r.design}: {r.reason}"
         body.append([r.dataset, r.analogue or "-", r.comparison, r.group_a, r.group_b, design, f"{r.ok_a}/{r.n_a}",
-                     f"{r.ok_b}/{r.n_b}", f"{fmt_num(ok.effect)} {fmt_ci((ok.ci_low, ok.ci_high))}",
-                     f"{fmt_num(ok.p_holm, 2)} / {fmt_num(ok.floor, 2)}",
-                     f"{fmt_num(tracked.effect)} {fmt_ci((tracked.ci_low, tracked.ci_high))}",
-                     f"{fmt_num(tracked.p_holm, 2)} / {fmt_num(tracked.floor, 2)}", "; ".join(r.words),
+                     f"{r.ok_b}/{r.n_b}", f"{number_or_na(ok.effect)} {interval(ok.ci_low, ok.ci_high)}",
+                     f"{number_or_na(ok.p_holm, 2)} / {number_or_na(ok.floor, 2)}",
+                     f"{number_or_na(tracked.effect)} {interval(tracked.ci_low, tracked.ci_high)}",
+                     f"{number_or_na(tracked.p_holm, 2)} / {number_or_na(tracked.floor, 2)}", "; ".join(r.words),
                      f"{r.verdict}: {r.why}"])  # fmt: skip
     sec.add_table(header, body)
     return sec

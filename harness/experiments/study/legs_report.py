@@ -12,9 +12,9 @@ from typing import Any
 
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section, slug
-from harness.experiments.study.common import CANNOT_TELL, fmt_num
+from harness.experiments.study.common import CANNOT_TELL
 from harness.experiments.study.legs import DriftEntry, LegEntry, LegStudy
-from harness.numbers import interval
+from harness.numbers import interval, number_or_na
 from harness.traj.api import MIN_DRIFT_DISTANCE_M
 from harness.traj.return_leg import (
     DRIFT_TELL_PCT,
@@ -67,7 +67,7 @@ def leg_section(legs: LegStudy, study: StudyConfig, figures: Sequence[Path], out
               "paper", "verdict"]
     sec.add_table(header, [[
         _arm_label(s.arm_id), REFERENCE_NAMES.get(s.reference, s.reference), f"{s.n_measured}/{s.n_runs}",
-        fmt_num(s.median_ratio), interval(s.min_ratio, s.max_ratio),
+        number_or_na(s.median_ratio), interval(s.min_ratio, s.max_ratio),
         f"{s.n_below} / {s.n_above} / {s.n_straddle} / {s.n_cannot_tell}",
         f"{s.quote} (below {s.threshold:g})" if math.isfinite(s.threshold) else s.quote, f"{s.verdict}: {s.why}",
     ] for s in legs.summaries])  # fmt: skip
@@ -81,7 +81,7 @@ def leg_section(legs: LegStudy, study: StudyConfig, figures: Sequence[Path], out
                    "95 % interval", "note"], [[
         _arm_label(e.arm_id), e.scene, str(e.repeat), e.run_status, REFERENCE_NAMES.get(e.reference, e.reference),
         f"{e.outbound_m:.0f} / {e.return_m:.0f}",
-        fmt_num(e.ratio) if e.status == MEASURED else CANNOT_TELL, interval(e.ci_low, e.ci_high) if e.status ==
+        number_or_na(e.ratio) if e.status == MEASURED else CANNOT_TELL, interval(e.ci_low, e.ci_high) if e.status ==
         MEASURED else "-", e.reason or "-",
     ] for e in legs.ratios])  # fmt: skip
     for dataset, scene in legs.out_and_back.items():
@@ -114,7 +114,7 @@ def drift_section(drifts: Sequence[DriftEntry], out_dir: Path, fig_dir: Path, dr
     sec.add_table(["arm", "scene", "repeat", "status", "against", "path [m]", "drift [%/100 m]", "95 % interval",
                    "note"], [[
         _arm_label(d.arm_id), d.scene, str(d.repeat), d.run_status, REFERENCE_NAMES.get(d.reference, d.reference),
-        f"{d.path_m:.0f}", fmt_num(d.drift_pct_per_100m) if d.status == MEASURED else CANNOT_TELL,
+        f"{d.path_m:.0f}", number_or_na(d.drift_pct_per_100m) if d.status == MEASURED else CANNOT_TELL,
         interval(d.ci_low, d.ci_high) if d.status == MEASURED else "-", d.reason or "-",
     ] for d in drifts])  # fmt: skip
     return sec

@@ -18,7 +18,8 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, ClaimVerdict, fmt_ci, no_test
+from harness.experiments.study.common import AGREES, CANNOT_TELL, DIFFERS, ClaimVerdict, no_test
+from harness.numbers import interval
 from harness.stats.pairtest import PairTest, equivalent
 
 #: What contradicts a "no difference" claim unless the experiment states it.
@@ -27,7 +28,7 @@ CONTRADICTED_BY = "a difference beyond the margin, significant over scenes"
 
 def _describe(test: PairTest) -> str:
     n = f"{test.n_pairs} scene(s)" if test.n_pairs else f"{test.n_a} vs {test.n_b} run(s)"
-    return f"{test.metric} {test.effect:+.3g} {fmt_ci((test.ci_low, test.ci_high))} over {n}"
+    return f"{test.metric} {test.effect:+.3g} {interval(test.ci_low, test.ci_high)} over {n}"
 
 
 def no_difference_verdict(tests: Sequence[PairTest], margin: float | Mapping[str, float], alpha: float = 0.05
