@@ -12,8 +12,12 @@ Pure numpy/scipy. :func:`pair_test` takes the values of arm A and arm B and retu
   Two-sided p = min(1, 2 min(P(W <= w), P(W >= w))), the convention of scipy's exact test, which it equals when
   there are no ties (scipy's ``method="auto"`` takes the normal approximation whenever there are ties: 0/5 against
   5/5 gives 0.0040 there, while the smallest attainable exact p for 5 against 5 is 2/252 = 0.0079). The effect is
-  the Hodges-Lehmann shift, median over all pairs of b_j - a_i (in the metric's unit), with Cliff's delta,
-  P(b > a) - P(b < a), beside it.
+  the Hodges-Lehmann shift, median over all pairs of b_j - a_i (in the metric's unit), or on request
+  (:data:`MEDIAN_DIFF`) the difference of the medians, with Cliff's delta, P(b > a) - P(b < a), beside it.
+
+A :class:`PairTest` is the one comparison of two arms every table reads: besides the test it carries what it
+compared (each arm's median, the arms' labels); :func:`direction` words it (B better, B worse, B higher, B lower,
+not shown).
 
 Arms run on the same scenes are compared **paired by scene** (:func:`paired_test`): the exact McNemar test on
 ok / not ok and the exact Wilcoxon signed-rank test on values, each with its attainable floor (the smallest p the
