@@ -26,8 +26,8 @@ with a system outcome (ok, lost, not_initialised, diverged) count.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -36,10 +36,11 @@ from harness.experiments.by_scene import arm_tests, family_label, scene_values
 from harness.experiments.config import StudyConfig
 from harness.experiments.document import Section
 from harness.experiments.study.claims import paper_analogue
-from harness.experiments.study.common import OUTCOMES, fmt_ci, fmt_num, status
+from harness.experiments.study.common import OUTCOMES, status
 from harness.experiments.study.no_difference import no_difference_verdict
 from harness.experiments.sweep.sweepdir import FinishedRun
 from harness.experiments.verdicts import test_row
+from harness.numbers import interval, number_or_na
 from harness.stats.pairtest import PAIRED, PairTest, finding, holm_family
 
 FEATURE_BASED, DIRECT, SEMI_DIRECT = "feature-based", "direct", "semi-direct"
@@ -80,6 +81,21 @@ class FamilyRow:
     reason: str
     verdict: str
     why: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """As ``study.json`` holds it: the fields, each test without the description of its inputs
+        (:meth:`~harness.stats.pairtest.PairTest.to_dict`)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["tests"] = tuple(t.to_dict(described=False) for t in self.tests)
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> FamilyRow:
+        """Rebuild from :meth:`to_dict` read back from JSON (null for NaN)."""
+        known = {f.name for f in fields(cls)} - {"tests", "words"}
+        return cls(**{k: v for k, v in data.items() if k in known},
+                   tests=tuple(PairTest.from_dict(t) for t in data.get("tests") or ()),
+                   words=tuple(data.get("words") or ()))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -133,8 +149,9 @@ def _only(arm: SystemArm, family: str) -> list[FinishedRun]:
 def _comparison(family: str, label: str, pairs: Sequence[tuple[SystemArm, SystemArm]], study: StudyConfig,
                 alpha: float, n_boot: int, seed: int) -> list[FamilyRow]:
     """Every pair's tests on ``family``, Holm over all of them, and the comparison's verdict on each row."""
-    tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, n_boot=n_boot, seed=seed))
-              for a, b in pairs]
+    tested = [(a, b, arm_tests(_only(a, family), _only(b, family), FAMILY_METRICS, arm_a=a.label, arm_b=b.label,
+                               n_boot=n_boot, seed=seed))
+              for a, b in pairs]  # fmt: skip
     adjusted = holm_family([t for _, _, at in tested for t in at.tests])
     # the claim's own margin where it states one, else the study's per metric
     margin = study.families.margin if study.families is not None else study.margins
@@ -230,8 +247,8 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
              "otherwise cannot tell. Runs with a system outcome only (ok, lost, not_initialised, diverged).")
     sec.add_table(["scene family", "family", "systems (one arm each)", "runs", "ok", "ok rate",
                    "median tracked fraction (over scenes)"], [
-        [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), fmt_num(f.ok_rate),
-         fmt_num(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
+        [f.dataset, f.family, f.systems, str(f.n_runs), str(f.n_ok), number_or_na(f.ok_rate),
+         number_or_na(f.median_tracked_fraction)] for f in summaries])  # fmt: skip
     if not rows:
         sec.para("No scene family has runs of both families.")
         return sec
@@ -243,10 +260,10 @@ def family_section(rows: list[FamilyRow], summaries: list[FamilySummary], study:
         ok, tracked = r.tests[0], r.tests[1]
         design = f"paired ({r.n_pairs})" if r.design == PAIRED else f"{r.design}: {r.reason}"
         body.append([r.dataset, r.analogue or "-", r.comparison, r.group_a, r.group_b, design, f"{r.ok_a}/{r.n_a}",
-                     f"{r.ok_b}/{r.n_b}", f"{fmt_num(ok.effect)} {fmt_ci((ok.ci_low, ok.ci_high))}",
-                     f"{fmt_num(ok.p_holm, 2)} / {fmt_num(ok.floor, 2)}",
-                     f"{fmt_num(tracked.effect)} {fmt_ci((tracked.ci_low, tracked.ci_high))}",
-                     f"{fmt_num(tracked.p_holm, 2)} / {fmt_num(tracked.floor, 2)}", "; ".join(r.words),
+                     f"{r.ok_b}/{r.n_b}", f"{number_or_na(ok.effect)} {interval(ok.ci_low, ok.ci_high)}",
+                     f"{number_or_na(ok.p_holm, 2)} / {number_or_na(ok.floor, 2)}",
+                     f"{number_or_na(tracked.effect)} {interval(tracked.ci_low, tracked.ci_high)}",
+                     f"{number_or_na(tracked.p_holm, 2)} / {number_or_na(tracked.floor, 2)}", "; ".join(r.words),
                      f"{r.verdict}: {r.why}"])  # fmt: skip
     sec.add_table(header, body)
     return sec
