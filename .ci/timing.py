@@ -2,10 +2,10 @@
 
     python .ci/timing.py --log CI_LOG --junit JUNIT_XML > experiments/results/ci_timing.md
 
-CI_LOG is what `.ci/run` printed (its "built SYSTEM in N s" lines give the image build times); JUNIT_XML the
-pytest JUnit report of its test phase (PYTEST_ADDOPTS="--junitxml=FILE"), whose testsuite ``time`` is the test
-phase's wall time and whose test cases give each test file's summed time. Standard library only: it runs on
-whatever Python the machine has.
+CI_LOG is what `.ci/run` printed: its "built SYSTEM in N s" lines give the image build times, "ci run took N s"
+the whole run's, its `docker system df` the images' disk. JUNIT_XML is the pytest JUnit report of its test phase
+(PYTEST_ADDOPTS="--junitxml=FILE"): its testsuite ``time`` is the test phase's wall time, its test cases give each
+test file's summed time. Standard library only: it runs on whatever Python the machine has.
 """
 
 from __future__ import annotations
@@ -18,6 +18,8 @@ from collections import defaultdict
 from pathlib import Path
 
 BUILT = re.compile(r"^built (?P<system>\S+) in (?P<seconds>\d+) s$", re.M)
+TOOK = re.compile(r"^ci run took (?P<seconds>\d+) s$", re.M)
+IMAGES = re.compile(r"^Images\s+(?P<count>\d+)\s+\d+\s+(?P<size>\S+)", re.M)  # a line of `docker system df`
 SLOWEST = 12
 
 
@@ -46,8 +48,14 @@ def summary(log: str, junit: ET.Element) -> str:
     lines += [f"| image {system} | {minutes(s)} |" for system, s in built]
     lines.append(f"| tests ({len(cases)}: {', '.join(f'{v} {k}' for k, v in sorted(outcome.items()))}) | "
                  f"{minutes(wall)} |")
-    lines += ["", f"Summed over the tests: {minutes(total)} ({total / wall:.2f} times the wall time: the two "
-              f"workers' share of it). The {SLOWEST} test files of most summed time:", "",
+    lines += [f"| the whole run, from the installs to the end of the tests | {minutes(int(m['seconds']))} |"
+              for m in TOOK.finditer(log)]
+    disk = IMAGES.search(log)
+    if disk:
+        lines += ["", f"Images in the engine after the builds (`docker system df`, the base image among them): "
+                  f"{disk['count']}, {disk['size']}."]
+    lines += ["", f"Summed over the tests: {minutes(total)}, {total / wall:.2f} times the wall time of the test "
+              f"phase. The {SLOWEST} test files of most summed time:", "",
               "| file | summed time |", "|---|---|"]
     for name, seconds in sorted(per_file.items(), key=lambda kv: -kv[1])[:SLOWEST]:
         lines.append(f"| `tests/{name}` | {minutes(seconds)} |")

@@ -39,7 +39,8 @@ def run_ci_image_step(tmp_path: Path, archives: list[str], pythonpath: list[Path
     shim.chmod(0o755)
     log = tmp_path / "builds.log"
     env = {k: v for k, v in os.environ.items() if k not in ("COLUMNS", "LINES")}
-    env.update(BUILD_LOG=str(log), HARNESS_UPSTREAM_DIR=str(upstream),
+    # CI_TIMES: where the step records its build times (.ci/run's own file is the CI run's, never the test's)
+    env.update(BUILD_LOG=str(log), HARNESS_UPSTREAM_DIR=str(upstream), CI_TIMES=str(tmp_path / "times.log"),
                PYTHONPATH=os.pathsep.join(str(p) for p in [*(pythonpath or []), ROOT]))  # fmt: skip
     proc = subprocess.run(["bash", "-euo", "pipefail", "-c", ci_image_step()], cwd=work, env=env,
                           capture_output=True, text=True, timeout=120)  # fmt: skip

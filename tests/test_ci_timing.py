@@ -19,7 +19,7 @@ JUNIT = """<?xml version="1.0" encoding="utf-8"?>
 <testcase classname="tests.test_c" name="test_four" time="0.0"><skipped message="no data"/></testcase>
 </testsuite></testsuites>
 """
-LOG = "== images\nbuilt orbslam2 in 253 s\nnoise built x\nbuilt dso in 110 s\n"
+LOG = "== images\nbuilt orbslam2 in 253 s\nnoise built x\nbuilt dso in 110 s\nTYPE  TOTAL  ACTIVE  SIZE\nImages          7         0         4.25GB    4.25GB (100%)\nci run took 3000 s\n"
 
 
 def _module():  # the script is not a package module: load it from its path
@@ -37,7 +37,9 @@ def test_summary_of_builds_tests_and_slowest_files(tmp_path: Path) -> None:
                           str(tmp_path / "j.xml")], capture_output=True, text=True, check=True).stdout
     assert "| image orbslam2 | 4 min 13 s |\n| image dso | 1 min 50 s |\n" in out
     assert "| tests (4: 1 failure, 2 passed, 1 skipped) | 2 min 6 s |" in out
-    assert "Summed over the tests: 4 min 10 s (2.00 times the wall time" in out
+    assert "Images in the engine after the builds (`docker system df`, the base image among them): 7, 4.25GB." in out
+    assert "| the whole run, from the installs to the end of the tests | 50 min 0 s |" in out
+    assert "Summed over the tests: 4 min 10 s, 2.00 times the wall time of the test phase." in out
     # files by summed time: test_b (130 s) before test_a (120.5 s)
     assert out.index("`tests/test_b.py` | 2 min 10 s") < out.index("`tests/test_a.py` | 2 min 0 s")
 

@@ -271,7 +271,7 @@ def test_real_grid_stores_every_run_and_draws_the_maps(real_map: tuple[Path, obj
         assert v["n_a"] == v["n_b"] == 1 and (v["value_a"], v["value_b"]) == (1000, 3000) and v["fisher_p"] == 1.0
     assert data["found_preset"] is None and not (out / "found_preset.yaml").exists()
     seqs = {(s["lighting"], s["wind"]): s for s in data["sequences"]}
-    assert all(s["n_frames"] == 70 for s in seqs.values())
+    assert all(s["n_frames"] == GRID["frames"] for s in seqs.values())
     for wind in (0.0, 1.0):  # the lighting control changes the measured statistics, as the generator promises
         calm, bright = seqs[(0.0, wind)]["statistics"], seqs[(1.0, wind)]["statistics"]
         assert bright["luminance_change"]["median"] > calm["luminance_change"]["median"]
@@ -307,7 +307,7 @@ def test_rerun_through_the_cli_runs_nothing_new(real_map: tuple[Path, object]) -
     seq_dirs = [Path(s.path) for s in result.sequences]
     stamps = [(d / "manifest.json").stat().st_mtime_ns for d in seq_dirs]
     argv = [sys.executable, "-m", "harness", "failure-map", "--system", "orbslam3", "--preset", "forest",
-            "--lighting", "0,1", "--wind", "0,1", "--repeats", "1", "--frames", "70", "--size", "320x240",
+            "--lighting", "0,1", "--wind", "0,1", "--repeats", "1", "--frames", str(GRID["frames"]), "--size", "320x240",
             "--timeout", "600", "--bootstrap", "200", "--compare", "n_features=1000,3000", "-j", "2", "-q",
             "--out", str(out)]
     proc = subprocess.run(argv, capture_output=True, text=True, timeout=600, env=dict(os.environ))

@@ -1,9 +1,11 @@
-"""Lockstep pacing makes a run's verdict independent of the machine's load: the same run alone and beside two
-CPU-bound processes (the small-scale form of tests/benchmarks/bench_pacing_load.py), for ORB-SLAM3 and ORB-SLAM2 at
-3000 features and DSO, the systems whose realtime results a busy machine changed."""
+"""Lockstep pacing makes a run's verdict independent of the machine's load: the same run alone and on an
+overcommitted machine (the small-scale form of tests/benchmarks/bench_pacing_load.py, whose load is two CPU-bound
+processes beside the run), for ORB-SLAM3 and ORB-SLAM2 at 3000 features and DSO, the systems whose realtime results
+a busy machine changed."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -17,12 +19,19 @@ from harness.run.api import InputOptions, RunSpec, execute_run
 
 pytestmark = pytest.mark.slow
 
-#: 60 frames at 320x240: the 3000-feature runs do all their mapping in lockstep, which at 640x480 costs minutes
+#: 320x240: the 3000-feature runs do all their mapping in lockstep, which at 640x480 costs minutes
 SIZE = (320, 240)
 
 
+def hogs_to_overcommit() -> int:
+    """Busy loops that, with the run and the suite's other workers (pytest-xdist's, each counted as busy), make one
+    CPU-bound process more than the machine has cores: at least one."""
+    others = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")) - 1
+    return max(1, (os.cpu_count() or 1) - others)
+
+
 @contextmanager
-def cpu_hogs(n: int = 2) -> Iterator[None]:
+def cpu_hogs(n: int) -> Iterator[None]:
     """``n`` busy-looping processes for the duration of the block (killed and reaped after it)."""
     hogs = [subprocess.Popen([sys.executable, "-c", "while True:\n    pass\n"]) for _ in range(n)]
     try:
@@ -36,7 +45,7 @@ def cpu_hogs(n: int = 2) -> Iterator[None]:
 
 def _same_verdict_quiet_and_loaded(spec: RunSpec, tmp_path: Path) -> None:
     quiet = execute_run(spec.model_copy(update={"out_root": tmp_path / "quiet"}))
-    with cpu_hogs():
+    with cpu_hogs(hogs_to_overcommit()):
         loaded = execute_run(spec.model_copy(update={"out_root": tmp_path / "loaded"}))
     q, lo = quiet.metrics, loaded.metrics
     summary = (f"quiet {quiet.status} tracked {q['tracked_fraction']:.3f} ({q['runtime_s']:.0f} s, load "
@@ -49,8 +58,9 @@ def _same_verdict_quiet_and_loaded(spec: RunSpec, tmp_path: Path) -> None:
 
 
 def test_orbslam3_at_3000_features_same_verdict_quiet_and_loaded(tmp_path: Path) -> None:
+    # 40 frames: ORB-SLAM3 initialises on the second or third, and the loaded run takes four times the quiet one's
     spec = RunSpec(system="orbslam3", dataset="synthetic_trail", params={"n_features": 3000}, appearance=False,
-                   input=InputOptions(head=60, resize=SIZE), timeout_s=900, out_root=tmp_path)  # fmt: skip
+                   input=InputOptions(head=40, resize=SIZE), timeout_s=900, out_root=tmp_path)  # fmt: skip
     _same_verdict_quiet_and_loaded(spec, tmp_path)
 
 

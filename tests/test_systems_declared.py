@@ -58,6 +58,8 @@ def test_ci_builds_every_declared_image_from_its_archive(tmp_path: Path) -> None
     assert builds == [f"build --system {b.system} --quiet"
                       + (f" --source {upstream}/{b.source_archive}" if b.source_archive else "") for b in plan]
     assert re.findall(r"built (\w+) in \d+ s", proc.stdout) == [b.system for b in plan]
+    # and recorded for .ci/timing.py, in the file the step was given (CI_TIMES), not in CI's own
+    assert re.findall(r"built (\w+) in \d+ s", (tmp_path / "times.log").read_text()) == [b.system for b in plan]
     # the step names no system (the apt line before it installs Debian's colmap package): its list is the
     # declarations'
     assert not [name for name in SPECS if re.search(rf"\b{name}\b", ci_image_step())]
